@@ -1,0 +1,126 @@
+//! Lowering a checked AST to the plain-data IR: names to indices, quantities to SI.
+//!
+//! Only called on a mission without errors; what the checks guarantee is relied upon here
+//! (every target exists, every unit is known and of the right dimension).
+
+use std::collections::BTreeMap;
+
+use crate::{
+    ast::{self, Guard, Item, Statement},
+    check::si_value,
+    ir,
+};
+
+/// Lowers a checked file. A file the checks passed always has a mission, a robot and a period.
+pub fn lower(file: &ast::File) -> ir::Mission {
+    let Some(m) = &file.mission else {
+        unreachable!("lowering is only called on a checked mission")
+    };
+    let mut ids = BTreeMap::new();
+    let mut order = Vec::new();
+    for item in &m.items {
+        let name = match item {
+            Item::Task(t) => &t.name.node,
+            Item::Final(f) => &f.name.node,
+            _ => continue,
+        };
+        if !ids.contains_key(name.as_str()) {
+            ids.insert(name.as_str(), order.len());
+            order.push(item);
+        }
+    }
+    let si = |q: &ast::Quantity| si_value(q).map_or(q.value, |(v, _)| v);
+    let mut robot = String::new();
+    let mut period_s = 0.0;
+    for item in &m.items {
+        match item {
+            Item::Robot(r) if robot.is_empty() => robot = r.node.clone(),
+            Item::Period(q) if period_s == 0.0 => period_s = si(q),
+            _ => {}
+        }
+    }
+    let states = order
+        .iter()
+        .map(|item| match item {
+            Item::Task(t) => ir::State {
+                name: t.name.node.clone(),
+                kind: ir::StateKind::Task(lower_task(t, &ids, &si)),
+            },
+            Item::Final(f) => ir::State {
+                name: f.name.node.clone(),
+                kind: ir::StateKind::Final {
+                    outcome: if f.failure.is_some() {
+                        ir::Outcome::Failure
+                    } else {
+                        ir::Outcome::Success
+                    },
+                },
+            },
+            _ => unreachable!("only states are ordered"),
+        })
+        .collect();
+    let initial = order
+        .iter()
+        .position(|i| matches!(i, Item::Task(_)))
+        .unwrap_or(0);
+    ir::Mission {
+        name: m.name.node.clone(),
+        robot,
+        period_s,
+        initial,
+        states,
+    }
+}
+
+fn lower_task(
+    t: &ast::Task,
+    ids: &BTreeMap<&str, usize>,
+    si: &impl Fn(&ast::Quantity) -> f64,
+) -> ir::Task {
+    let mut motion = None;
+    let mut transitions = Vec::new();
+    for s in &t.body {
+        match s {
+            Statement::Move(mv) => {
+                motion.get_or_insert(ir::Motion::MoveTo {
+                    target: [si(&mv.target.x), si(&mv.target.y)],
+                    profile: ir::Trapezoid {
+                        vmax_mps: si(&mv.profile.vmax),
+                        amax_mps2: si(&mv.profile.amax),
+                    },
+                });
+            }
+            Statement::Transition(tr) => {
+                let (guard, text) = match &tr.guard {
+                    Guard::Done(_) => (ir::Guard::Done, "done".to_string()),
+                    Guard::Elapsed { cmp, value, .. } => (
+                        ir::Guard::Elapsed {
+                            cmp: match cmp.node {
+                                ast::Cmp::Lt => ir::Cmp::Lt,
+                                ast::Cmp::Le => ir::Cmp::Le,
+                                ast::Cmp::Gt => ir::Cmp::Gt,
+                                ast::Cmp::Ge => ir::Cmp::Ge,
+                            },
+                            seconds: si(value),
+                        },
+                        format!(
+                            "elapsed {} {}{}",
+                            cmp.node.as_str(),
+                            value.value,
+                            value.unit.as_ref().map_or(String::new(), |u| format!(" {}", u.node))
+                        ),
+                    ),
+                };
+                transitions.push(ir::Transition {
+                    guard,
+                    target: ids[tr.target.node.as_str()],
+                    text,
+                });
+            }
+        }
+    }
+    ir::Task {
+        motion,
+        transitions,
+    }
+}

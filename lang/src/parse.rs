@@ -1,0 +1,651 @@
+//! The parser: source text to [`ast::File`], with nom.
+//!
+//! One function per production, the production quoted in its doc comment, `cut` after the
+//! keyword that commits a branch so that an error points at the real problem. Parsing never
+//! fails and never panics: the block levels (mission items, task statements) are plain loops
+//! that record a diagnostic for a line they cannot parse, skip it (and any block it opens) and go
+//! on, so one run reports every problem. No production recurses, so no input can overflow the
+//! stack.
+
+use nom::{
+    Err, IResult, Input as _, Parser,
+    branch::alt,
+    combinator::{cut, opt},
+    error::{ErrorKind, ParseError},
+};
+use nom_locate::LocatedSpan;
+
+use crate::{
+    ast::{self, Cmp, Guard, Item, Statement},
+    diag::Diagnostic,
+    span::{Span, Spanned},
+};
+
+pub type Input<'a> = LocatedSpan<&'a str>;
+type PResult<'a, T> = IResult<Input<'a>, T, PError>;
+
+/// What the parser expected at a byte offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PError {
+    pub offset: usize,
+    pub expected: String,
+    pub help: Option<&'static str>,
+}
+
+impl PError {
+    fn at(i: Input<'_>, expected: impl Into<String>) -> Self {
+        PError {
+            offset: i.location_offset(),
+            expected: expected.into(),
+            help: None,
+        }
+    }
+}
+
+impl<'a> ParseError<Input<'a>> for PError {
+    fn from_error_kind(input: Input<'a>, kind: ErrorKind) -> Self {
+        PError::at(input, kind.description().to_lowercase())
+    }
+
+    fn append(_: Input<'a>, _: ErrorKind, other: Self) -> Self {
+        other
+    }
+
+    /// Of two alternatives, the one that got further wins; at the same place, both are listed.
+    fn or(self, other: Self) -> Self {
+        match self.offset.cmp(&other.offset) {
+            std::cmp::Ordering::Greater => self,
+            std::cmp::Ordering::Less => other,
+            std::cmp::Ordering::Equal if self.expected == other.expected => self,
+            std::cmp::Ordering::Equal => PError {
+                expected: format!("{} or {}", other.expected, self.expected),
+                help: other.help.or(self.help),
+                ..self
+            },
+        }
+    }
+}
+
+/// Parses a whole mission file. Returns what could be built and every syntax problem.
+pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
+    let mut diags = Vec::new();
+    let mission = file(Input::new(src), src, &mut diags);
+    (ast::File { mission }, diags)
+}
+
+const ITEM_HELP: &str =
+    "a mission holds `robot \"FILE\"`, `period DURATION`, `task NAME { ... }` and `final NAME`";
+const STATEMENT_HELP: &str = "a task holds `move to (X, Y) trapezoid(vmax V, amax A)` and \
+                              `on GUARD -> STATE` lines";
+
+/// `file := mission EOF`
+fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
+    let i = skip_ws(i);
+    let header = (kw("mission"), cut(string), cut(sym("{"))).parse(i);
+    let (mut i, (start, name, open)) = match header {
+        Ok(ok) => ok,
+        Err(Err::Error(mut e) | Err::Failure(mut e)) => {
+            if e.offset == i.location_offset() {
+                e.expected = "`mission \"NAME\" {`".into();
+                e.help = Some("a mission file starts with `mission \"NAME\" {` and ends with `}`");
+            }
+            diags.push(syntax_error(&e, src));
+            return None;
+        }
+        Err(Err::Incomplete(_)) => return None,
+    };
+    let mut items = Vec::new();
+    let end = loop {
+        i = skip_ws(i);
+        if let Ok((rest, close)) = sym("}").parse(i) {
+            i = rest;
+            break close;
+        }
+        if i.fragment().is_empty() {
+            diags.push(unclosed("mission", open, i));
+            break span_at(i);
+        }
+        match item(i, src, diags) {
+            Ok((rest, it)) => {
+                items.push(it);
+                i = rest;
+            }
+            Err(e) => {
+                diags.push(syntax_error(&e, src));
+                i = skip_line(i);
+            }
+        }
+    };
+    let i = skip_ws(i);
+    if !i.fragment().is_empty() {
+        diags.push(
+            Diagnostic::error("wmm::parse::trailing", "unexpected text after the mission block")
+                .label(Span::new(i.location_offset(), src.len()), "outside the mission")
+                .help("a file holds one mission; move this inside its braces or delete it"),
+        );
+    }
+    Some(ast::Mission {
+        name,
+        items,
+        span: start.to(end),
+    })
+}
+
+/// `item := robot | period | task | final`
+fn item<'a>(
+    i: Input<'a>,
+    src: &str,
+    diags: &mut Vec<Diagnostic>,
+) -> Result<(Input<'a>, Item), PError> {
+    let word = peek_word(i);
+    let result = match word {
+        "robot" => robot(i),
+        "period" => period(i),
+        "final" => final_state(i),
+        "task" => return task(i, src, diags),
+        _ => Err(Err::Error(PError {
+            help: Some(ITEM_HELP),
+            ..PError::at(i, "`robot`, `period`, `task` or `final`")
+        })),
+    };
+    finish(result)
+}
+
+/// `robot := "robot" string`
+fn robot(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("robot").parse(i)?;
+    let (i, path) = cut(expect("the robot file's path in quotes", string)).parse(i)?;
+    Ok((i, Item::Robot(path)))
+}
+
+/// `period := "period" quantity`
+fn period(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("period").parse(i)?;
+    let (i, q) = cut(quantity).parse(i)?;
+    Ok((i, Item::Period(q)))
+}
+
+/// `final := "final" ident ("success" | "failure")?`
+fn final_state(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, start) = kw("final").parse(i)?;
+    let (i, name) = cut(expect("the final state's name", ident)).parse(i)?;
+    let success = kw("success").map(|s| (s, false));
+    let failure = kw("failure").map(|s| (s, true));
+    let (i, outcome) = opt(alt((success, failure))).parse(i)?;
+    let end = outcome.map_or(name.span, |(s, _)| s);
+    let failure = outcome.filter(|&(_, f)| f).map(|(s, _)| s);
+    Ok((
+        i,
+        Item::Final(ast::Final {
+            span: start.to(end),
+            name,
+            failure,
+        }),
+    ))
+}
+
+/// `task := "task" ident "{" statement* "}"`
+fn task<'a>(
+    i: Input<'a>,
+    src: &str,
+    diags: &mut Vec<Diagnostic>,
+) -> Result<(Input<'a>, Item), PError> {
+    let header = (kw("task"), cut(expect("the task's name", ident)), cut(sym("{"))).parse(i);
+    let (mut i, (start, name, open)) = finish(header)?;
+    let mut body = Vec::new();
+    let end = loop {
+        i = skip_ws(i);
+        if let Ok((rest, close)) = sym("}").parse(i) {
+            i = rest;
+            break close;
+        }
+        if i.fragment().is_empty() {
+            diags.push(unclosed("task", open, i));
+            break span_at(i);
+        }
+        // A keyword that starts a mission item here means the task's `}` is missing.
+        if matches!(peek_word(i), "task" | "final" | "robot" | "period") {
+            diags.push(unclosed("task", open, i));
+            break span_at(i);
+        }
+        match finish(statement(i)) {
+            Ok((rest, s)) => {
+                body.push(s);
+                i = rest;
+            }
+            Err(e) => {
+                diags.push(syntax_error(&e, src));
+                i = skip_line(i);
+            }
+        }
+    };
+    Ok((
+        i,
+        Item::Task(ast::Task {
+            name,
+            body,
+            span: start.to(end),
+        }),
+    ))
+}
+
+/// `statement := move | transition`
+fn statement(i: Input<'_>) -> PResult<'_, Statement> {
+    match peek_word(i) {
+        "move" => move_to.map(Statement::Move).parse(i),
+        "on" => transition.map(Statement::Transition).parse(i),
+        _ => Err(Err::Error(PError {
+            help: Some(STATEMENT_HELP),
+            ..PError::at(i, "`move` or `on`")
+        })),
+    }
+}
+
+/// `move := "move" "to" point profile`
+fn move_to(i: Input<'_>) -> PResult<'_, ast::Move> {
+    let (i, start) = kw("move").parse(i)?;
+    let (i, _) = cut(kw("to")).parse(i)?;
+    let (i, target) = cut(point).parse(i)?;
+    let (i, profile) = cut(expect("a velocity profile: `trapezoid(vmax V, amax A)`", trapezoid))
+        .parse(i)?;
+    Ok((
+        i,
+        ast::Move {
+            span: start.to(profile.span),
+            target,
+            profile,
+        },
+    ))
+}
+
+/// `point := "(" quantity "," quantity ")"`
+fn point(i: Input<'_>) -> PResult<'_, ast::Point> {
+    let (i, open) = expect("a point `(X, Y)`", sym("(")).parse(i)?;
+    let (i, x) = cut(quantity).parse(i)?;
+    let (i, _) = cut(sym(",")).parse(i)?;
+    let (i, y) = cut(quantity).parse(i)?;
+    let (i, close) = cut(sym(")")).parse(i)?;
+    Ok((i, ast::Point { x, y, span: open.to(close) }))
+}
+
+/// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ")"`
+fn trapezoid(i: Input<'_>) -> PResult<'_, ast::Trapezoid> {
+    let (i, start) = kw("trapezoid").parse(i)?;
+    let (i, _) = cut(sym("(")).parse(i)?;
+    let (i, _) = cut(kw("vmax")).parse(i)?;
+    let (i, vmax) = cut(quantity).parse(i)?;
+    let (i, _) = cut(sym(",")).parse(i)?;
+    let (i, _) = cut(kw("amax")).parse(i)?;
+    let (i, amax) = cut(quantity).parse(i)?;
+    let (i, close) = cut(sym(")")).parse(i)?;
+    Ok((
+        i,
+        ast::Trapezoid {
+            vmax,
+            amax,
+            span: start.to(close),
+        },
+    ))
+}
+
+/// `transition := "on" guard "->" ident`
+fn transition(i: Input<'_>) -> PResult<'_, ast::Transition> {
+    let (i, start) = kw("on").parse(i)?;
+    let (i, guard) = cut(guard).parse(i)?;
+    let (i, _) = cut(sym("->")).parse(i)?;
+    let (i, target) = cut(expect("the name of the state to go to", ident)).parse(i)?;
+    Ok((
+        i,
+        ast::Transition {
+            guard,
+            span: start.to(target.span),
+            target,
+        },
+    ))
+}
+
+/// `guard := "done" | "elapsed" cmp quantity`
+fn guard(i: Input<'_>) -> PResult<'_, Guard> {
+    let done = kw("done").map(Guard::Done);
+    let elapsed = |i| {
+        let (i, start) = kw("elapsed").parse(i)?;
+        let (i, cmp) = cut(cmp).parse(i)?;
+        let (i, value) = cut(quantity).parse(i)?;
+        let span = start.to(value.span);
+        Ok((i, Guard::Elapsed { cmp, value, span }))
+    };
+    expect("a guard: `done` or `elapsed > DURATION`", alt((done, elapsed))).parse(i)
+}
+
+/// `cmp := "<=" | ">=" | "<" | ">"`
+fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
+    let one = |s: &'static str, c: Cmp| sym(s).map(move |span| Spanned::new(c, span));
+    expect(
+        "a comparison (`<`, `<=`, `>`, `>=`)",
+        alt((one("<=", Cmp::Le), one(">=", Cmp::Ge), one("<", Cmp::Lt), one(">", Cmp::Gt))),
+    )
+    .parse(i)
+}
+
+/// `quantity := number unit?` where the unit follows on the same line.
+fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
+    let start = i.location_offset();
+    let (i, (value, number_span)) = expect("a number with its unit, e.g. `0.5 m`", number)
+        .parse(i)?;
+    let blanks = i
+        .fragment()
+        .find(|c: char| c != ' ' && c != '\t')
+        .unwrap_or(i.fragment().len());
+    let after_blanks = i.take_from(blanks);
+    let unit_len = after_blanks
+        .fragment()
+        .char_indices()
+        .take_while(|&(k, c)| {
+            if k == 0 {
+                c.is_ascii_alphabetic()
+            } else {
+                c.is_ascii_alphanumeric() || matches!(c, '/' | '^' | '²' | '·' | '*')
+            }
+        })
+        .map(|(k, c)| k + c.len_utf8())
+        .last()
+        .unwrap_or(0);
+    let (i, unit) = if unit_len > 0 {
+        let (rest, text) = after_blanks.take_split(unit_len);
+        let span = Span::new(text.location_offset(), rest.location_offset());
+        (rest, Some(Spanned::new(text.fragment().to_string(), span)))
+    } else {
+        (i, None)
+    };
+    let end = unit.as_ref().map_or(number_span.end, |u| u.span.end);
+    Ok((
+        skip_ws(i),
+        ast::Quantity {
+            value,
+            unit,
+            span: Span::new(start, end),
+        },
+    ))
+}
+
+/// `number := [+-]? digit+ ("." digit+)? ([eE] [+-]? digit+)?`, finite.
+fn number(i: Input<'_>) -> PResult<'_, (f64, Span)> {
+    let s = i.fragment().as_bytes();
+    let digits = |from: usize| from + s[from..].iter().take_while(|b| b.is_ascii_digit()).count();
+    let mut k = usize::from(matches!(s.first(), Some(b'+' | b'-')));
+    let int_end = digits(k);
+    if int_end == k {
+        return Err(Err::Error(PError::at(i, "a number")));
+    }
+    k = int_end;
+    if s.get(k) == Some(&b'.') && s.get(k + 1).is_some_and(u8::is_ascii_digit) {
+        k = digits(k + 1);
+    }
+    if matches!(s.get(k), Some(b'e' | b'E')) {
+        let sign = usize::from(matches!(s.get(k + 1), Some(b'+' | b'-')));
+        let exp_end = digits(k + 1 + sign);
+        if exp_end > k + 1 + sign {
+            k = exp_end;
+        }
+    }
+    let (rest, text) = i.take_split(k);
+    match text.fragment().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok((rest, (v, span_of(text)))),
+        _ => Err(Err::Failure(PError::at(i, "a finite number"))),
+    }
+}
+
+/// `string := '"' [^"\n]* '"'`
+fn string(i: Input<'_>) -> PResult<'_, Spanned<String>> {
+    if !i.fragment().starts_with('"') {
+        return Err(Err::Error(PError::at(i, "a string in double quotes")));
+    }
+    let body = &i.fragment()[1..];
+    match body.find(['"', '\n']) {
+        Some(k) if body.as_bytes()[k] == b'"' => {
+            let (rest, text) = i.take_split(k + 2);
+            let value = body[..k].to_string();
+            Ok((skip_ws(rest), Spanned::new(value, span_of(text))))
+        }
+        _ => Err(Err::Failure(PError {
+            help: Some("close the string with `\"` on the same line"),
+            ..PError::at(i, "a closing `\"`")
+        })),
+    }
+}
+
+/// `ident := [A-Za-z_] [A-Za-z0-9_]*`
+fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
+    let n = word_len(i.fragment());
+    if n == 0 {
+        return Err(Err::Error(PError::at(i, "a name")));
+    }
+    let (rest, text) = i.take_split(n);
+    Ok((
+        skip_ws(rest),
+        Spanned::new(text.fragment().to_string(), span_of(text)),
+    ))
+}
+
+/// A keyword: exactly `word`, not the start of a longer name.
+fn kw<'a>(word: &'static str) -> impl Parser<Input<'a>, Output = Span, Error = PError> {
+    move |i: Input<'a>| {
+        let n = word_len(i.fragment());
+        if &i.fragment()[..n] == word {
+            let (rest, text) = i.take_split(n);
+            Ok((skip_ws(rest), span_of(text)))
+        } else {
+            Err(Err::Error(PError::at(i, format!("`{word}`"))))
+        }
+    }
+}
+
+/// A punctuation token.
+fn sym<'a>(token: &'static str) -> impl Parser<Input<'a>, Output = Span, Error = PError> {
+    move |i: Input<'a>| {
+        if i.fragment().starts_with(token) {
+            let (rest, text) = i.take_split(token.len());
+            Ok((skip_ws(rest), span_of(text)))
+        } else {
+            Err(Err::Error(PError::at(i, format!("`{token}`"))))
+        }
+    }
+}
+
+/// Names what `p` expects when it fails without consuming anything.
+fn expect<'a, O>(
+    what: &'static str,
+    mut p: impl Parser<Input<'a>, Output = O, Error = PError>,
+) -> impl Parser<Input<'a>, Output = O, Error = PError> {
+    move |i: Input<'a>| {
+        p.parse(i).map_err(|e| {
+            e.map(|mut err| {
+                if err.offset == i.location_offset() {
+                    err.expected = what.into();
+                }
+                err
+            })
+        })
+    }
+}
+
+fn finish<'a, T>(r: PResult<'a, T>) -> Result<(Input<'a>, T), PError> {
+    r.map_err(|e| match e {
+        Err::Error(e) | Err::Failure(e) => e,
+        Err::Incomplete(_) => PError {
+            offset: usize::MAX,
+            expected: "more input".into(),
+            help: None,
+        },
+    })
+}
+
+fn word_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    if !b.first().is_some_and(|c| c.is_ascii_alphabetic() || *c == b'_') {
+        return 0;
+    }
+    b.iter()
+        .take_while(|c| c.is_ascii_alphanumeric() || **c == b'_')
+        .count()
+}
+
+fn peek_word<'s>(i: Input<'s>) -> &'s str {
+    let s: &'s str = i.fragment();
+    &s[..word_len(s)]
+}
+
+/// Skips blanks, newlines and `//` comments.
+fn skip_ws(i: Input<'_>) -> Input<'_> {
+    let s = i.fragment();
+    let mut k = 0;
+    loop {
+        let rest = &s[k..];
+        let trimmed = rest.trim_start();
+        k += rest.len() - trimmed.len();
+        if trimmed.starts_with("//") {
+            k += trimmed.find('\n').unwrap_or(trimmed.len());
+        } else {
+            return i.take_from(k);
+        }
+    }
+}
+
+/// Error recovery: skips the rest of the line at `i`, and the whole of any block that the line
+/// opens, stopping before a `}` that closes an enclosing block.
+fn skip_line(i: Input<'_>) -> Input<'_> {
+    let s = i.fragment().as_bytes();
+    let mut depth = 0usize;
+    let mut in_string = false;
+    let mut k = 0;
+    while k < s.len() {
+        let c = s[k];
+        if in_string {
+            in_string = c != b'"' && c != b'\n';
+        } else {
+            match c {
+                b'"' => in_string = true,
+                b'{' => depth += 1,
+                b'}' if depth == 0 => break,
+                b'}' => depth -= 1,
+                b'\n' if depth == 0 => {
+                    k += 1;
+                    break;
+                }
+                b'/' if s.get(k + 1) == Some(&b'/') => {
+                    while k < s.len() && s[k] != b'\n' {
+                        k += 1;
+                    }
+                    continue;
+                }
+                _ => {}
+            }
+        }
+        k += 1;
+    }
+    // Never stand still: a lone `}` at the start is skipped as well.
+    if k == 0 && !s.is_empty() {
+        k = 1;
+    }
+    i.take_from(k)
+}
+
+fn span_of(i: Input<'_>) -> Span {
+    Span::new(i.location_offset(), i.location_offset() + i.fragment().len())
+}
+
+fn span_at(i: Input<'_>) -> Span {
+    Span::new(i.location_offset(), i.location_offset())
+}
+
+fn unclosed(what: &str, open: Span, at: Input<'_>) -> Diagnostic {
+    Diagnostic::error("wmm::parse::unclosed", format!("the {what} block is not closed"))
+        .label(span_at(at), "expected `}` here")
+        .label(open, "block opened here")
+        .help("add the missing `}`")
+}
+
+/// The syntax diagnostic for a parse error: what was expected, what was found.
+fn syntax_error(e: &PError, src: &str) -> Diagnostic {
+    let at = e.offset.min(src.len());
+    let rest = &src[at..];
+    let (found, len) = if rest.is_empty() {
+        ("end of file".to_string(), 0)
+    } else if word_len(rest) > 0 {
+        let n = word_len(rest);
+        (format!("`{}`", &rest[..n]), n)
+    } else {
+        let c = rest.chars().next().map_or(' ', |c| c);
+        let shown = if c == '\n' { "end of line".to_string() } else { format!("`{c}`") };
+        (shown, c.len_utf8())
+    };
+    let d = Diagnostic::error(
+        "wmm::parse::syntax",
+        format!("expected {}, found {found}", e.expected),
+    )
+    .label(Span::new(at, at + len), format!("expected {}", e.expected));
+    match e.help {
+        Some(h) => d.help(h),
+        None => d,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spans_cover_their_text() {
+        let src = "mission \"m\" {\n  period 10 ms\n  final done_ok failure\n}\n";
+        let (file, diags) = parse(src);
+        assert!(diags.is_empty(), "{diags:?}");
+        let m = file.mission.expect("mission parsed");
+        assert_eq!(&src[m.name.span.start..m.name.span.end], "\"m\"");
+        let Item::Period(q) = &m.items[0] else {
+            panic!("period first")
+        };
+        assert_eq!(&src[q.span.start..q.span.end], "10 ms");
+        let Item::Final(f) = &m.items[1] else {
+            panic!("final second")
+        };
+        assert_eq!(&src[f.span.start..f.span.end], "final done_ok failure");
+        assert_eq!(&src[m.span.start..m.span.end], src.trim_end());
+    }
+
+    #[test]
+    fn units_stop_at_the_line_end() {
+        let (file, diags) = parse("mission \"m\" {\n period 10\n final x\n}");
+        assert!(diags.is_empty(), "{diags:?}");
+        let m = file.mission.expect("parsed");
+        let Item::Period(q) = &m.items[0] else {
+            panic!("period first")
+        };
+        assert_eq!(q.unit, None);
+        assert_eq!(m.items.len(), 2);
+    }
+
+    #[test]
+    fn every_bad_line_is_reported() {
+        let src = "mission \"m\" {\n robt \"x\"\n task a {\n  move too (1 m, 2 m)\n  on done -> b\n  jump\n }\n final b\n}\n";
+        let (file, diags) = parse(src);
+        let codes: Vec<_> = diags.iter().map(|d| d.message.as_str()).collect();
+        assert_eq!(
+            codes,
+            [
+                "expected `robot`, `period`, `task` or `final`, found `robt`",
+                "expected `to`, found `too`",
+                "expected `move` or `on`, found `jump`",
+            ]
+        );
+        let m = file.mission.expect("parsed");
+        assert_eq!(m.tasks().count(), 1);
+        assert_eq!(m.finals().count(), 1);
+    }
+
+    #[test]
+    fn no_input_panics() {
+        for src in ["", "}", "{", "mission", "mission \"", "mission \"a\" {", "mission \"a\" { task", "\u{0}\u{fffd}é", "mission \"a\" { period 1e999 s }", "mission \"a\" {}}}"] {
+            let _ = parse(src);
+        }
+    }
+}

@@ -1,0 +1,133 @@
+//! Units of measure: every quantity in a mission carries one, and checks compare dimensions
+//! before anything is lowered to SI values.
+
+use std::fmt;
+
+/// A physical dimension as exponents of length, mass, time and plane angle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Dim {
+    pub length: i8,
+    pub mass: i8,
+    pub time: i8,
+    pub angle: i8,
+}
+
+impl Dim {
+    pub const NONE: Dim = Dim::new(0, 0, 0, 0);
+    pub const LENGTH: Dim = Dim::new(1, 0, 0, 0);
+    pub const TIME: Dim = Dim::new(0, 0, 1, 0);
+    pub const VELOCITY: Dim = Dim::new(1, 0, -1, 0);
+    pub const ACCELERATION: Dim = Dim::new(1, 0, -2, 0);
+    pub const ANGLE: Dim = Dim::new(0, 0, 0, 1);
+    pub const ANGULAR_VELOCITY: Dim = Dim::new(0, 0, -1, 1);
+    pub const FORCE: Dim = Dim::new(1, 1, -2, 0);
+    pub const TORQUE: Dim = Dim::new(2, 1, -2, 0);
+
+    pub const fn new(length: i8, mass: i8, time: i8, angle: i8) -> Self {
+        Dim {
+            length,
+            mass,
+            time,
+            angle,
+        }
+    }
+
+    /// A unit of this dimension to suggest in a hint.
+    pub fn example_unit(self) -> Option<&'static str> {
+        UNITS.iter().find(|u| u.dim == self).map(|u| u.name)
+    }
+}
+
+impl fmt::Display for Dim {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let named = [
+            (Dim::NONE, "a plain number"),
+            (Dim::LENGTH, "a length"),
+            (Dim::TIME, "a time"),
+            (Dim::VELOCITY, "a velocity"),
+            (Dim::ACCELERATION, "an acceleration"),
+            (Dim::ANGLE, "an angle"),
+            (Dim::ANGULAR_VELOCITY, "an angular velocity"),
+            (Dim::FORCE, "a force"),
+            (Dim::TORQUE, "a torque"),
+        ];
+        match named.iter().find(|(d, _)| d == self) {
+            Some((_, name)) => f.write_str(name),
+            None => write!(
+                f,
+                "m^{} kg^{} s^{} rad^{}",
+                self.length, self.mass, self.time, self.angle
+            ),
+        }
+    }
+}
+
+/// A unit: its spelling, its dimension and the factor that takes it to SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    pub dim: Dim,
+    pub to_si: f64,
+}
+
+const fn unit(name: &'static str, dim: Dim, to_si: f64) -> Unit {
+    Unit { name, dim, to_si }
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// Every unit the language knows. The first unit of each dimension is the one hints suggest.
+pub const UNITS: &[Unit] = &[
+    unit("m", Dim::LENGTH, 1.0),
+    unit("cm", Dim::LENGTH, 1e-2),
+    unit("mm", Dim::LENGTH, 1e-3),
+    unit("s", Dim::TIME, 1.0),
+    unit("ms", Dim::TIME, 1e-3),
+    unit("m/s", Dim::VELOCITY, 1.0),
+    unit("cm/s", Dim::VELOCITY, 1e-2),
+    unit("mm/s", Dim::VELOCITY, 1e-3),
+    unit("m/s2", Dim::ACCELERATION, 1.0),
+    unit("m/s^2", Dim::ACCELERATION, 1.0),
+    unit("m/s²", Dim::ACCELERATION, 1.0),
+    unit("rad", Dim::ANGLE, 1.0),
+    unit("deg", Dim::ANGLE, DEG),
+    unit("rad/s", Dim::ANGULAR_VELOCITY, 1.0),
+    unit("deg/s", Dim::ANGULAR_VELOCITY, DEG),
+    unit("N", Dim::FORCE, 1.0),
+    unit("N·m", Dim::TORQUE, 1.0),
+    unit("N*m", Dim::TORQUE, 1.0),
+    unit("Nm", Dim::TORQUE, 1.0),
+];
+
+pub fn lookup(name: &str) -> Option<Unit> {
+    UNITS.iter().copied().find(|u| u.name == name)
+}
+
+/// The known unit closest to `name` in edit distance, for "did you mean" hints.
+pub fn closest(name: &str) -> Option<&'static str> {
+    crate::check::closest(name, UNITS.iter().map(|u| u.name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conversions_to_si() {
+        let mm = lookup("mm").expect("mm is known");
+        assert_eq!(mm.dim, Dim::LENGTH);
+        assert!((250.0 * mm.to_si - 0.25).abs() < 1e-15);
+        let deg = lookup("deg").expect("deg is known");
+        assert!((180.0 * deg.to_si - std::f64::consts::PI).abs() < 1e-15);
+        assert_eq!(lookup("m/s²").map(|u| u.dim), Some(Dim::ACCELERATION));
+        assert_eq!(lookup("furlong"), None);
+    }
+
+    #[test]
+    fn every_dimension_has_a_name_and_hint() {
+        for u in UNITS {
+            assert!(!u.dim.to_string().starts_with("m^"), "{} has no name", u.name);
+            assert!(u.dim.example_unit().is_some());
+        }
+    }
+}
