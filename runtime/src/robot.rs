@@ -1,0 +1,362 @@
+//! The robot description file (RON): plain data as a user writes it, and its validation into a
+//! [`Wmm`] model. Unknown fields, missing fields and inconsistent values get a located
+//! diagnostic.
+
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+use wmm_lang::{Diagnostic, Span};
+
+use crate::model::{Arm, Body, Joint, JointKind, Limits, Wheel, Wmm};
+
+/// A robot file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Robot")]
+pub struct RobotDesc {
+    pub name: String,
+    pub platform: PlatformDesc,
+    pub wheels: Vec<WheelDesc>,
+    pub arm: ArmDesc,
+    pub home: HomeDesc,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Platform")]
+pub struct PlatformDesc {
+    /// kg
+    pub mass: f64,
+    /// Centre of mass in the platform frame, m.
+    pub com: (f64, f64, f64),
+    /// About the centre of mass, kg·m².
+    pub inertia: InertiaDesc,
+    pub footprint: Footprint,
+}
+
+/// Inertia tensor entries, kg·m²; products default to zero.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Inertia")]
+pub struct InertiaDesc {
+    pub ixx: f64,
+    pub iyy: f64,
+    pub izz: f64,
+    #[serde(default)]
+    pub ixy: f64,
+    #[serde(default)]
+    pub ixz: f64,
+    #[serde(default)]
+    pub iyz: f64,
+}
+
+/// The platform's outline on the ground, in its frame, for obstacle distances.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Footprint {
+    /// m
+    Circle { radius: f64 },
+}
+
+/// One wheel in Campion's notation (DESIGN.md §2): centre at polar (l, alpha) in the platform
+/// frame, wheel plane at beta from OpA, radius r. Lengths m, angles rad.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Wheel")]
+pub enum WheelDesc {
+    Fixed {
+        name: String,
+        l: f64,
+        alpha: f64,
+        beta: f64,
+        r: f64,
+        /// About the spin axis, kg·m².
+        spin_inertia: f64,
+        actuated: bool,
+    },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Arm")]
+pub struct ArmDesc {
+    /// Arm base frame in the platform frame.
+    pub mount: Pose,
+    pub joints: Vec<JointDesc>,
+    /// Tool frame in the last joint's frame.
+    pub tool: Pose,
+}
+
+/// A rigid transform: translation (m), then roll-pitch-yaw (rad, fixed axes X, Y, Z as URDF).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    pub xyz: (f64, f64, f64),
+    pub rpy: (f64, f64, f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename = "JointKind")]
+pub enum JointKindDesc {
+    Revolute,
+    Prismatic,
+}
+
+/// A joint by modified Denavit–Hartenberg parameters (Khalil–Kleinfinger):
+/// T = RotX(alpha) · TransX(a) · RotZ(theta) · TransZ(d), the joint variable adding to theta
+/// (revolute) or d (prismatic). The link is the body the joint moves.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Joint")]
+pub struct JointDesc {
+    pub name: String,
+    pub kind: JointKindDesc,
+    pub alpha: f64,
+    pub a: f64,
+    pub theta: f64,
+    pub d: f64,
+    pub limits: LimitsDesc,
+    pub link: LinkDesc,
+}
+
+/// Position (rad or m), velocity (rad/s or m/s) and effort (N·m or N) limits.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Limits")]
+pub struct LimitsDesc {
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+    pub effort: f64,
+}
+
+/// Link inertial parameters in the joint's frame: mass kg, centre of mass m, inertia about the
+/// centre of mass kg·m².
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Link")]
+pub struct LinkDesc {
+    pub mass: f64,
+    pub com: (f64, f64, f64),
+    pub inertia: InertiaDesc,
+}
+
+/// The configuration the robot starts in: platform (x m, y m, heading rad) and arm joints.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Home")]
+pub struct HomeDesc {
+    pub platform: (f64, f64, f64),
+    pub arm: Vec<f64>,
+}
+
+/// Reads and validates a robot file; `src` is its text. Every problem found is returned.
+pub fn load(src: &str) -> Result<Wmm, Vec<Diagnostic>> {
+    let desc: RobotDesc = ron::from_str(src).map_err(|e| vec![ron_error(src, &e)])?;
+    let mut diags = Vec::new();
+    validate(&desc, src, &mut diags);
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    Wmm::new(build(&desc)).map_err(|e| {
+        vec![
+            Diagnostic::error("wmm::robot::wheels", e.to_string())
+                .label(locate(src, "wheels"), "these wheels")
+                .help("a platform needs wheels that let it move: check each wheel's beta"),
+        ]
+    })
+}
+
+fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
+    let start = offset_of(src, e.span.start.line, e.span.start.col);
+    let end = offset_of(src, e.span.end.line, e.span.end.col).max(start);
+    let message = e.code.to_string();
+    let help = match &e.code {
+        ron::Error::NoSuchStructField { expected, .. } => format!(
+            "the fields allowed here are: {}",
+            expected.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ")
+        ),
+        ron::Error::MissingStructField { field, .. } => format!("add `{field}: ...`"),
+        ron::Error::NoSuchEnumVariant { expected, .. } => format!(
+            "write one of: {}",
+            expected.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ")
+        ),
+        _ => "see docs/robot-format.md for the robot file format".to_string(),
+    };
+    Diagnostic::error("wmm::robot::syntax", first_lower(&message))
+        .label(Span::new(start, end.max(start + 1).min(src.len().max(start))), "here")
+        .help(help)
+}
+
+fn first_lower(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) => f.to_lowercase().chain(c).collect::<String>().trim_end_matches('.').to_string(),
+        None => String::new(),
+    }
+}
+
+/// Byte offset of a 1-based line and column (in characters).
+fn offset_of(src: &str, line: usize, col: usize) -> usize {
+    let mut offset = 0;
+    for (k, l) in src.split_inclusive('\n').enumerate() {
+        if k + 1 == line {
+            return offset
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(b, _)| b);
+        }
+        offset += l.len();
+    }
+    src.len()
+}
+
+/// The span of the first `needle` in the file, or of its start: serde gives no spans for
+/// values, so value checks point at the entry they concern by its name.
+fn locate(src: &str, needle: &str) -> Span {
+    src.find(needle)
+        .map_or(Span::new(0, 0), |k| Span::new(k, k + needle.len()))
+}
+
+fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
+    let mut bad = |what: String, at: Span, help: &str| {
+        out.push(
+            Diagnostic::error("wmm::robot::value", what)
+                .label(at, "in this entry")
+                .help(help.to_string()),
+        );
+    };
+    let all_finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+    let p = &d.platform;
+    if !(p.mass > 0.0 && p.mass.is_finite()) {
+        bad(format!("the platform mass must be positive, not {}", p.mass), locate(src, "platform"), "give the mass in kg");
+    }
+    let Footprint::Circle { radius } = p.footprint;
+    if !(radius > 0.0 && radius.is_finite()) {
+        bad(format!("the footprint radius must be positive, not {radius}"), locate(src, "footprint"), "give the radius in m");
+    }
+    if d.wheels.is_empty() {
+        bad("the platform has no wheels".into(), locate(src, "wheels"), "add at least one wheel: see docs/robot-format.md");
+    }
+    for w in &d.wheels {
+        let WheelDesc::Fixed { name, l, alpha, beta, r, spin_inertia, .. } = w;
+        let at = locate(src, &format!("\"{name}\""));
+        if !all_finite(&[*l, *alpha, *beta, *r, *spin_inertia]) {
+            bad(format!("the wheel `{name}` has a value that is not a finite number"), at, "write every parameter as a finite number");
+        } else if *r <= 0.0 {
+            bad(format!("the wheel `{name}` has radius {r} m"), at, "a wheel's radius `r` must be positive, in m");
+        } else if *l < 0.0 {
+            bad(format!("the wheel `{name}` has a negative distance l = {l} m"), at, "`l` is the distance from the platform centre, >= 0; put the direction in `alpha`");
+        } else if *spin_inertia < 0.0 {
+            bad(format!("the wheel `{name}` has a negative spin inertia"), at, "inertias are >= 0, in kg·m²");
+        }
+    }
+    if d.arm.joints.is_empty() {
+        bad("the arm has no joint".into(), locate(src, "joints"), "add at least one `Joint(...)`");
+    }
+    for j in &d.arm.joints {
+        let at = locate(src, &format!("\"{}\"", j.name));
+        let lim = &j.limits;
+        if !all_finite(&[j.alpha, j.a, j.theta, j.d, lim.lower, lim.upper, lim.velocity, lim.effort, j.link.mass]) {
+            bad(format!("the joint `{}` has a value that is not a finite number", j.name), at, "write every parameter as a finite number");
+        } else if lim.lower >= lim.upper {
+            bad(format!("the joint `{}` has lower limit {} not below its upper limit {}", j.name, lim.lower, lim.upper), at, "swap `lower` and `upper`, or widen the range");
+        } else if lim.velocity <= 0.0 || lim.effort <= 0.0 {
+            bad(format!("the joint `{}` has a velocity or effort limit that is not positive", j.name), at, "limits are magnitudes: give positive `velocity` and `effort`");
+        } else if j.link.mass < 0.0 {
+            bad(format!("the link of joint `{}` has a negative mass", j.name), at, "give the link mass in kg, >= 0");
+        }
+    }
+    let mut names: Vec<&str> = d.arm.joints.iter().map(|j| j.name.as_str()).collect();
+    names.extend(d.wheels.iter().map(|w| match w {
+        WheelDesc::Fixed { name, .. } => name.as_str(),
+    }));
+    for (k, n) in names.iter().enumerate() {
+        if names[..k].contains(n) {
+            bad(format!("the name `{n}` is used twice"), locate(src, &format!("\"{n}\"")), "give every joint and wheel its own name");
+        }
+    }
+    if d.home.arm.len() != d.arm.joints.len() {
+        bad(
+            format!("`home.arm` has {} values for {} joints", d.home.arm.len(), d.arm.joints.len()),
+            locate(src, "home"),
+            "give one home value per arm joint, in order",
+        );
+    } else {
+        for (j, &v) in d.arm.joints.iter().zip(&d.home.arm) {
+            if !(v >= j.limits.lower && v <= j.limits.upper) {
+                bad(
+                    format!("the home value {v} of `{}` is outside its limits [{}, {}]", j.name, j.limits.lower, j.limits.upper),
+                    locate(src, "home"),
+                    "start the robot within its joint limits",
+                );
+            }
+        }
+    }
+}
+
+fn pose(p: &Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p.xyz.0, p.xyz.1, p.xyz.2),
+        UnitQuaternion::from_euler_angles(p.rpy.0, p.rpy.1, p.rpy.2),
+    )
+}
+
+fn inertia(i: &InertiaDesc) -> Matrix3<f64> {
+    Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+}
+
+fn v3(v: (f64, f64, f64)) -> Vector3<f64> {
+    Vector3::new(v.0, v.1, v.2)
+}
+
+/// The model's parts from a validated description.
+fn build(d: &RobotDesc) -> crate::model::Parts {
+    let joints = d
+        .arm
+        .joints
+        .iter()
+        .map(|j| Joint {
+            name: j.name.clone(),
+            kind: match j.kind {
+                JointKindDesc::Revolute => JointKind::Revolute,
+                JointKindDesc::Prismatic => JointKind::Prismatic,
+            },
+            placement: crate::model::mdh(j.alpha, j.a, j.theta, j.d),
+            axis: Vector3::z_axis(),
+            limits: Limits {
+                lower: j.limits.lower,
+                upper: j.limits.upper,
+                velocity: j.limits.velocity,
+                effort: j.limits.effort,
+            },
+            link: Body {
+                mass: j.link.mass,
+                com: v3(j.link.com),
+                inertia: inertia(&j.link.inertia),
+            },
+        })
+        .collect();
+    let wheels = d
+        .wheels
+        .iter()
+        .map(|w| match w {
+            WheelDesc::Fixed { name, l, alpha, beta, r, spin_inertia, actuated } => Wheel {
+                name: name.clone(),
+                l: *l,
+                alpha: *alpha,
+                beta: *beta,
+                r: *r,
+                spin_inertia: *spin_inertia,
+                actuated: *actuated,
+            },
+        })
+        .collect();
+    crate::model::Parts {
+        name: d.name.clone(),
+        platform: Body {
+            mass: d.platform.mass,
+            com: v3(d.platform.com),
+            inertia: inertia(&d.platform.inertia),
+        },
+        footprint: d.platform.footprint,
+        wheels,
+        arm: Arm {
+            mount: pose(&d.arm.mount),
+            joints,
+            tool: pose(&d.arm.tool),
+        },
+        home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],
+        home_arm: d.home.arm.clone(),
+    }
+}

@@ -1,0 +1,188 @@
+//! The run loop: executor, controller and backend, ticked at the mission's period with
+//! mission time computed from the tick count (no clock, no drift).
+
+use nalgebra::DVector;
+use wmm_lang::ir;
+
+use crate::{
+    backend::{Backend, BackendError},
+    control::{Gains, pinv_solve},
+    exec::{Executor, Step},
+    model::Wmm,
+    trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
+};
+
+/// How a run is bounded and tuned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunConfig {
+    /// The run stops, timed out, when mission time reaches this, s.
+    pub max_time_s: f64,
+    pub gains: Gains,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            max_time_s: 3600.0,
+            gains: Gains::default(),
+        }
+    }
+}
+
+/// What a finished run reports: enough for the timeline and for tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub mission: String,
+    pub robot: String,
+    pub backend: String,
+    pub period_s: f64,
+    pub events: Vec<Event>,
+    pub outcome: RunOutcome,
+    pub final_state: String,
+    /// Mission time at the end, s.
+    pub t_end: f64,
+    pub ticks: u64,
+    /// End-effector position at the end, m.
+    pub final_xi: [f64; 2],
+    /// Target of the last motion the mission ran, m.
+    pub last_target: Option<[f64; 2]>,
+    /// Configuration at the end.
+    pub final_q: Vec<f64>,
+}
+
+#[derive(Debug)]
+pub enum RunError {
+    Backend(BackendError),
+    Trace(TraceError),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Backend(e) => e.fmt(f),
+            RunError::Trace(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<BackendError> for RunError {
+    fn from(e: BackendError) -> Self {
+        RunError::Backend(e)
+    }
+}
+
+impl From<TraceError> for RunError {
+    fn from(e: TraceError) -> Self {
+        RunError::Trace(e)
+    }
+}
+
+/// Runs `mission` on `backend` until a final state or the time limit, sending every event and
+/// every tick's sample to `sink`.
+pub fn run(
+    mission: &ir::Mission,
+    model: &Wmm,
+    backend: &mut dyn Backend,
+    sink: &mut dyn TraceSink,
+    config: &RunConfig,
+) -> Result<RunSummary, RunError> {
+    let period = mission.period_s;
+    let mut all_events = Vec::new();
+    let mut new_events = Vec::new();
+    let mut sample = Sample {
+        q: vec![0.0; model.n()],
+        u: vec![0.0; model.ndof()],
+        ..Sample::default()
+    };
+    backend.observe(&mut sample.q)?;
+    let mut xi = model.ee_planar(&sample.q);
+    let mut exec = Executor::start(mission, 0.0, xi, &mut new_events);
+    let mut last_target = exec.target();
+    let mut damping = false;
+    let mut tick: u64 = 0;
+    let mut step = exec.step(0.0, xi, &mut new_events);
+    let outcome = loop {
+        let t = tick as f64 * period;
+        for e in new_events.drain(..) {
+            sink.event(&e)?;
+            all_events.push(e);
+        }
+        last_target = exec.target().or(last_target);
+        sample.t = t;
+        sample.state.clear();
+        sample.state.push_str(exec.current());
+        sample.xi = xi;
+        let setpoint = match step {
+            Step::Ended(outcome) => {
+                sample.u.fill(0.0);
+                sample.xi_ref = xi;
+                sample.xi_dot_ref = [0.0, 0.0];
+                sample.lambda = 0.0;
+                sink.sample(&sample)?;
+                backend.stop()?;
+                break outcome;
+            }
+            Step::Track(sp) => sp,
+        };
+        if t >= config.max_time_s {
+            sample.u.fill(0.0);
+            sink.sample(&sample)?;
+            backend.stop()?;
+            let e = Event {
+                t,
+                kind: EventKind::Ended {
+                    outcome: RunOutcome::TimedOut,
+                    state: exec.current().to_string(),
+                },
+            };
+            sink.event(&e)?;
+            all_events.push(e);
+            break RunOutcome::TimedOut;
+        }
+        // ż = ξ̇* + kp (ξ* − ξ); u = J̄⋆ ż.
+        let kp = config.gains.kp;
+        let zdot = DVector::from_fn(2, |k, _| {
+            setpoint.xi_dot[k] + kp * (setpoint.xi[k] - xi[k])
+        });
+        let (u, lambda) = pinv_solve(&model.jbar(&sample.q), &zdot, &config.gains);
+        if (lambda > 0.0) != damping {
+            damping = lambda > 0.0;
+            let e = Event {
+                t,
+                kind: EventKind::Damping {
+                    active: damping,
+                    lambda,
+                    task: exec.current().to_string(),
+                },
+            };
+            sink.event(&e)?;
+            all_events.push(e);
+        }
+        sample.u.copy_from_slice(u.as_slice());
+        sample.xi_ref = setpoint.xi;
+        sample.xi_dot_ref = setpoint.xi_dot;
+        sample.lambda = lambda;
+        sink.sample(&sample)?;
+        backend.apply(&sample.u, period)?;
+        tick += 1;
+        backend.observe(&mut sample.q)?;
+        xi = model.ee_planar(&sample.q);
+        step = exec.step(tick as f64 * period, xi, &mut new_events);
+    };
+    Ok(RunSummary {
+        mission: mission.name.clone(),
+        robot: model.name.clone(),
+        backend: backend.name(),
+        period_s: period,
+        events: all_events,
+        outcome,
+        final_state: exec.current().to_string(),
+        t_end: tick as f64 * period,
+        ticks: tick,
+        final_xi: xi,
+        last_target,
+        final_q: sample.q,
+    })
+}

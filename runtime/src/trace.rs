@@ -1,0 +1,200 @@
+//! What a run records: events (with their causes) and per-tick samples, the [`TraceSink`] they
+//! go to, the MCAP writer, and the text timeline that snapshot tests compare.
+
+pub mod mcap;
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+pub use wmm_lang::ir::Outcome;
+
+/// Something that happened, at mission time `t` (s).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    pub t: f64,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum EventKind {
+    /// The executor entered a state (a task or a final state).
+    Entered {
+        state: String,
+        from: Option<String>,
+        reason: Reason,
+    },
+    /// The pseudo-inverse started (λ > 0) or stopped damping near a singularity.
+    Damping { active: bool, lambda: f64, task: String },
+    /// The run ended: in a final state, or at the time limit.
+    Ended { outcome: RunOutcome, state: String },
+}
+
+/// Why a state was entered, with the values that made it so.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "cause", rename_all = "snake_case")]
+pub enum Reason {
+    Start,
+    /// A transition's guard held: as written, with the values it read.
+    Guard { guard: String, values: Vec<(String, f64)> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunOutcome {
+    Success,
+    Failure,
+    /// No final state was reached within the run's time limit.
+    TimedOut,
+}
+
+impl From<Outcome> for RunOutcome {
+    fn from(o: Outcome) -> Self {
+        match o {
+            Outcome::Success => RunOutcome::Success,
+            Outcome::Failure => RunOutcome::Failure,
+        }
+    }
+}
+
+/// The state of one control tick. The run loop reuses one value: no allocation per tick.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Sample {
+    /// Mission time, s.
+    pub t: f64,
+    /// The current state's name.
+    pub state: String,
+    /// Full configuration [q_m, x, y, ϑ, φ].
+    pub q: Vec<f64>,
+    /// Control inputs [u_m, η] commanded this tick.
+    pub u: Vec<f64>,
+    /// Operational position (planar end-effector), m.
+    pub xi: [f64; 2],
+    /// Operational set-point, m.
+    pub xi_ref: [f64; 2],
+    /// Set-point velocity, m/s.
+    pub xi_dot_ref: [f64; 2],
+    /// Damping of the pseudo-inverse (0: exact).
+    pub lambda: f64,
+}
+
+/// Where a run's trace goes. Implementations write a file, keep a summary, or both.
+pub trait TraceSink {
+    fn event(&mut self, event: &Event) -> Result<(), TraceError>;
+    fn sample(&mut self, sample: &Sample) -> Result<(), TraceError>;
+}
+
+/// A sink that records nothing.
+#[derive(Debug, Default)]
+pub struct NoTrace;
+
+impl TraceSink for NoTrace {
+    fn event(&mut self, _: &Event) -> Result<(), TraceError> {
+        Ok(())
+    }
+    fn sample(&mut self, _: &Sample) -> Result<(), TraceError> {
+        Ok(())
+    }
+}
+
+/// Writing a trace failed.
+#[derive(Debug)]
+pub struct TraceError(pub String);
+
+impl std::fmt::Display for TraceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write the trace: {}", self.0)
+    }
+}
+
+impl std::error::Error for TraceError {}
+
+/// The text timeline of a run: one line per event, then a result block. Deterministic and
+/// rounded (times to the millisecond, lengths to a tenth of a millimetre) so that snapshots
+/// compare what matters.
+pub fn timeline(summary: &crate::RunSummary) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "mission \"{}\" · robot {} · period {} ms · backend {}",
+        summary.mission,
+        summary.robot,
+        fmt_num(summary.period_s * 1e3, 3),
+        summary.backend
+    );
+    for e in &summary.events {
+        let _ = write!(out, "{:>9.3} s  ", e.t);
+        match &e.kind {
+            EventKind::Entered { state, reason, .. } => {
+                let _ = write!(out, "enter {state:<12}");
+                match reason {
+                    Reason::Start => out.push_str(" (start)"),
+                    Reason::Guard { guard, values } => {
+                        let _ = write!(out, " (on {guard}");
+                        for (name, v) in values {
+                            let _ = write!(out, "; {}", fmt_value(name, *v));
+                        }
+                        out.push(')');
+                    }
+                }
+            }
+            EventKind::Damping { active, lambda, task } => {
+                let _ = write!(
+                    out,
+                    "{} damping in {task} (lambda {})",
+                    if *active { "start" } else { "stop" },
+                    fmt_num(*lambda, 4)
+                );
+            }
+            EventKind::Ended { outcome, state } => {
+                let _ = write!(out, "end   {state:<12} ({})", outcome_word(*outcome));
+            }
+        }
+        out.push('\n');
+    }
+    let _ = writeln!(
+        out,
+        "result: {} in `{}` at {:.3} s after {} ticks",
+        outcome_word(summary.outcome),
+        summary.final_state,
+        summary.t_end,
+        summary.ticks
+    );
+    let [x, y] = summary.final_xi;
+    let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
+    if let Some([tx, ty]) = summary.last_target {
+        let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
+        let _ = write!(out, ", {} mm from the last target ({tx:.4} m, {ty:.4} m)", fmt_num(err * 1e3, 1));
+    }
+    out.push('\n');
+    out
+}
+
+fn outcome_word(o: RunOutcome) -> &'static str {
+    match o {
+        RunOutcome::Success => "success",
+        RunOutcome::Failure => "failure",
+        RunOutcome::TimedOut => "timed out",
+    }
+}
+
+/// A guard value with its unit, by the value's name.
+fn fmt_value(name: &str, v: f64) -> String {
+    match name {
+        "error_m" => format!("error {} mm", fmt_num(v * 1e3, 1)),
+        "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
+        _ => fmt_num(v, 4),
+    }
+}
+
+/// `v` with `digits` decimals, never "-0".
+fn fmt_num(v: f64, digits: usize) -> String {
+    let s = format!("{v:.digits$}");
+    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}

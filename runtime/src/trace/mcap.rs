@@ -1,0 +1,128 @@
+//! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
+//! reader) on two channels, `/wmm/state` (one message per tick) and `/wmm/events`, plus a
+//! `wmm.mission` metadata record. Log times are mission time in nanoseconds.
+
+use std::{
+    collections::BTreeMap,
+    io::{Seek, Write},
+};
+
+use mcap::{Writer, records::MessageHeader};
+
+use super::{Event, Sample, TraceError, TraceSink};
+
+pub const STATE_TOPIC: &str = "/wmm/state";
+pub const EVENTS_TOPIC: &str = "/wmm/events";
+
+const STATE_SCHEMA: &str = r#"{
+  "title": "wmm.State",
+  "description": "One operational control tick",
+  "type": "object",
+  "properties": {
+    "t": {"type": "number", "description": "mission time, s"},
+    "state": {"type": "string", "description": "current state of the mission"},
+    "q": {"type": "array", "items": {"type": "number"}, "description": "configuration [q_m, x, y, theta, phi]"},
+    "u": {"type": "array", "items": {"type": "number"}, "description": "control inputs [u_m, eta]"},
+    "xi": {"type": "array", "items": {"type": "number"}, "description": "end-effector planar position, m"},
+    "xi_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point, m"},
+    "xi_dot_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point velocity, m/s"},
+    "lambda": {"type": "number", "description": "pseudo-inverse damping"}
+  },
+  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda"]
+}"#;
+
+const EVENT_SCHEMA: &str = r#"{
+  "title": "wmm.Event",
+  "description": "A state change of the mission executor, with its cause",
+  "type": "object",
+  "properties": {
+    "t": {"type": "number", "description": "mission time, s"},
+    "event": {"type": "string", "enum": ["entered", "damping", "ended"]}
+  },
+  "required": ["t", "event"]
+}"#;
+
+/// Writes a trace to any `Write + Seek` (a file, or a `Cursor` in tests).
+pub struct McapTrace<W: Write + Seek> {
+    writer: Writer<W>,
+    state: u16,
+    events: u16,
+    sequence: u32,
+}
+
+impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapTrace").field("sequence", &self.sequence).finish()
+    }
+}
+
+fn err(e: impl std::fmt::Display) -> TraceError {
+    TraceError(e.to_string())
+}
+
+impl<W: Write + Seek> McapTrace<W> {
+    /// Starts a trace; `metadata` (mission name, robot, tool version, ...) goes into a
+    /// `wmm.mission` metadata record.
+    pub fn new(out: W, metadata: BTreeMap<String, String>) -> Result<Self, TraceError> {
+        let mut writer = Writer::new(out).map_err(err)?;
+        let no_metadata = BTreeMap::new();
+        let state_schema = writer
+            .add_schema("wmm.State", "jsonschema", STATE_SCHEMA.as_bytes())
+            .map_err(err)?;
+        let state = writer
+            .add_channel(state_schema, STATE_TOPIC, "json", &no_metadata)
+            .map_err(err)?;
+        let event_schema = writer
+            .add_schema("wmm.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
+            .map_err(err)?;
+        let events = writer
+            .add_channel(event_schema, EVENTS_TOPIC, "json", &no_metadata)
+            .map_err(err)?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "wmm.mission".into(),
+                metadata,
+            })
+            .map_err(err)?;
+        Ok(McapTrace {
+            writer,
+            state,
+            events,
+            sequence: 0,
+        })
+    }
+
+    fn write(&mut self, channel_id: u16, t: f64, data: &[u8]) -> Result<(), TraceError> {
+        let time = (t.max(0.0) * 1e9).round() as u64;
+        self.sequence += 1;
+        self.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id,
+                    sequence: self.sequence,
+                    log_time: time,
+                    publish_time: time,
+                },
+                data,
+            )
+            .map_err(err)
+    }
+
+    /// Writes the summary and footer; the file is complete after this.
+    pub fn finish(mut self) -> Result<(), TraceError> {
+        self.writer.finish().map_err(err)?;
+        Ok(())
+    }
+}
+
+impl<W: Write + Seek> TraceSink for McapTrace<W> {
+    fn event(&mut self, event: &Event) -> Result<(), TraceError> {
+        let data = serde_json::to_vec(event).map_err(err)?;
+        self.write(self.events, event.t, &data)
+    }
+
+    fn sample(&mut self, sample: &Sample) -> Result<(), TraceError> {
+        let data = serde_json::to_vec(sample).map_err(err)?;
+        self.write(self.state, sample.t, &data)
+    }
+}
