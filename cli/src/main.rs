@@ -1,1 +1,87 @@
-fn main(){}
+//! `wmm`: lint, dry-run and run missions of wheeled mobile manipulators.
+//!
+//! Only this crate knows clap, the terminal, the file system and exit codes; `main` is the one
+//! place that turns an outcome into an exit code.
+
+// The CLI is the one crate that talks to the terminal.
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+mod check;
+mod load;
+mod run;
+
+use std::{path::PathBuf, process::ExitCode};
+
+use clap::{Parser, Subcommand};
+
+/// Process exit codes of `wmm`, one per kind of outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Exit {
+    /// 0: the command did what was asked (`check`: no error; `run`, `dry-run`: the mission
+    /// ended in a success state).
+    Success = 0,
+    /// 1: an input file has errors (mission or robot); the diagnostics were printed.
+    InvalidInput = 1,
+    /// 2: the command line is wrong (unknown subcommand or option; printed by clap).
+    Usage = 2,
+    /// 3: the mission ran and ended in a failure state, or timed out.
+    MissionFailed = 3,
+    /// 4: a file could not be read or written, or the backend failed.
+    Io = 4,
+}
+
+#[derive(Debug, Parser)]
+#[command(name = "wmm", version, about = "Script, lint and run reactive missions of wheeled mobile manipulators")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Check a mission (and the robot it names) without running it; prints every problem.
+    Check {
+        /// The mission file (`*.wmm`).
+        file: PathBuf,
+    },
+    /// Run a mission on the ideal kinematic backend and print its timeline; writes nothing.
+    DryRun {
+        /// The mission file (`*.wmm`).
+        file: PathBuf,
+        #[command(flatten)]
+        limits: run::Limits,
+    },
+    /// Run a mission on the built-in simulator, print its timeline and record an MCAP trace.
+    Run {
+        /// The mission file (`*.wmm`).
+        file: PathBuf,
+        /// Where to write the trace [default: the mission's name with `.mcap`, in the current
+        /// directory].
+        #[arg(long, value_name = "OUT.mcap")]
+        trace: Option<PathBuf>,
+        #[command(flatten)]
+        limits: run::Limits,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let usage = e.use_stderr();
+            let _ = e.print();
+            return ExitCode::from(if usage { Exit::Usage as u8 } else { Exit::Success as u8 });
+        }
+    };
+    let exit = match cli.command {
+        Command::Check { file } => check::check(&file),
+        Command::DryRun { file, limits } => run::dry_run(&file, &limits),
+        Command::Run {
+            file,
+            trace,
+            limits,
+        } => run::run(&file, trace.as_deref(), &limits),
+    };
+    ExitCode::from(exit as u8)
+}

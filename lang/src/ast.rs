@@ -16,6 +16,8 @@ pub struct File {
 pub struct Mission {
     pub name: Spanned<String>,
     pub items: Vec<Item>,
+    /// Some lines could not be parsed and were skipped (the diagnostics say which).
+    pub recovered: bool,
     pub span: Span,
 }
 
@@ -45,6 +47,8 @@ impl Item {
 pub struct Task {
     pub name: Ident,
     pub body: Vec<Statement>,
+    /// Lines of the body that could not be parsed and were skipped.
+    pub errors: usize,
     pub span: Span,
 }
 

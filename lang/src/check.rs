@@ -43,7 +43,11 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     for t in m.tasks() {
         task(t, &states, out);
     }
-    reachability(m, out);
+    // After a syntax error, a missing transition would make every state after it unreachable:
+    // report reachability only for a mission that parsed whole.
+    if !m.recovered {
+        reachability(m, out);
+    }
 }
 
 /// Exactly one `robot` and one `period`, with sensible values.
@@ -74,7 +78,9 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    if robots.is_empty() {
+    // A line that failed to parse may have been the `robot` or `period` line: say nothing of
+    // them missing until the file parses.
+    if robots.is_empty() && !m.recovered {
         out.push(
             Diagnostic::error("wmm::check::missing_robot", "the mission names no robot")
                 .label(m.name.span, "which robot runs this mission?")
@@ -82,6 +88,7 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
         );
     }
     match periods.first() {
+        None if m.recovered => {}
         None => out.push(
             Diagnostic::error("wmm::check::missing_period", "the mission has no operational period")
                 .label(m.name.span, "how often does the controller run?")
@@ -199,7 +206,9 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
             out.push(d);
         }
     }
-    if transitions == 0 {
+    // A task whose lines did not all parse may have lost its transitions: the syntax error says
+    // enough.
+    if transitions == 0 && t.errors == 0 {
         out.push(
             Diagnostic::error(
                 "wmm::check::no_way_out",

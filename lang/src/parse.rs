@@ -95,6 +95,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
         Err(Err::Incomplete(_)) => return None,
     };
     let mut items = Vec::new();
+    let errors_before = diags.len();
     let end = loop {
         i = skip_ws(i);
         if let Ok((rest, close)) = sym("}").parse(i) {
@@ -102,7 +103,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
             break close;
         }
         if i.fragment().is_empty() {
-            diags.push(unclosed("mission", open, i));
+            diags.push(unclosed("mission", open, i, src));
             break span_at(i);
         }
         match item(i, src, diags) {
@@ -127,6 +128,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
     Some(ast::Mission {
         name,
         items,
+        recovered: diags.len() > errors_before,
         span: start.to(end),
     })
 }
@@ -193,6 +195,7 @@ fn task<'a>(
     let header = (kw("task"), cut(expect("the task's name", ident)), cut(sym("{"))).parse(i);
     let (mut i, (start, name, open)) = finish(header)?;
     let mut body = Vec::new();
+    let mut errors = 0;
     let end = loop {
         i = skip_ws(i);
         if let Ok((rest, close)) = sym("}").parse(i) {
@@ -200,12 +203,12 @@ fn task<'a>(
             break close;
         }
         if i.fragment().is_empty() {
-            diags.push(unclosed("task", open, i));
+            diags.push(unclosed("task", open, i, src));
             break span_at(i);
         }
         // A keyword that starts a mission item here means the task's `}` is missing.
         if matches!(peek_word(i), "task" | "final" | "robot" | "period") {
-            diags.push(unclosed("task", open, i));
+            diags.push(unclosed("task", open, i, src));
             break span_at(i);
         }
         match finish(statement(i)) {
@@ -215,6 +218,7 @@ fn task<'a>(
             }
             Err(e) => {
                 diags.push(syntax_error(&e, src));
+                errors += 1;
                 i = skip_line(i);
             }
         }
@@ -224,6 +228,7 @@ fn task<'a>(
         Item::Task(ast::Task {
             name,
             body,
+            errors,
             span: start.to(end),
         }),
     ))
@@ -407,10 +412,13 @@ fn string(i: Input<'_>) -> PResult<'_, Spanned<String>> {
             let value = body[..k].to_string();
             Ok((skip_ws(rest), Spanned::new(value, span_of(text))))
         }
-        _ => Err(Err::Failure(PError {
-            help: Some("close the string with `\"` on the same line"),
-            ..PError::at(i, "a closing `\"`")
-        })),
+        _ => {
+            let line_end = 1 + body.find('\n').unwrap_or(body.len());
+            Err(Err::Failure(PError {
+                help: Some("close the string with `\"` on the same line"),
+                ..PError::at(i.take_from(line_end), "a closing `\"`")
+            }))
+        }
     }
 }
 
@@ -520,9 +528,10 @@ fn skip_line(i: Input<'_>) -> Input<'_> {
     let mut k = 0;
     while k < s.len() {
         let c = s[k];
-        if in_string {
-            in_string = c != b'"' && c != b'\n';
+        if in_string && c != b'\n' {
+            in_string = c != b'"';
         } else {
+            in_string = false;
             match c {
                 b'"' => in_string = true,
                 b'{' => depth += 1,
@@ -558,9 +567,11 @@ fn span_at(i: Input<'_>) -> Span {
     Span::new(i.location_offset(), i.location_offset())
 }
 
-fn unclosed(what: &str, open: Span, at: Input<'_>) -> Diagnostic {
+fn unclosed(what: &str, open: Span, at: Input<'_>, src: &str) -> Diagnostic {
+    // At the end of the file, point just after the last text rather than past a final newline.
+    let at = at.location_offset().min(src.trim_end().len());
     Diagnostic::error("wmm::parse::unclosed", format!("the {what} block is not closed"))
-        .label(span_at(at), "expected `}` here")
+        .label(Span::new(at, at), "expected `}` here")
         .label(open, "block opened here")
         .help("add the missing `}`")
 }

@@ -151,7 +151,7 @@ pub fn load(src: &str) -> Result<Wmm, Vec<Diagnostic>> {
     Wmm::new(build(&desc)).map_err(|e| {
         vec![
             Diagnostic::error("wmm::robot::wheels", e.to_string())
-                .label(locate(src, "wheels"), "these wheels")
+                .label(locate(src, "wheels:"), "these wheels")
                 .help("a platform needs wheels that let it move: check each wheel's beta"),
         ]
     })
@@ -219,14 +219,14 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     let all_finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     let p = &d.platform;
     if !(p.mass > 0.0 && p.mass.is_finite()) {
-        bad(format!("the platform mass must be positive, not {}", p.mass), locate(src, "platform"), "give the mass in kg");
+        bad(format!("the platform mass must be positive, not {}", p.mass), locate(src, "platform:"), "give the mass in kg");
     }
     let Footprint::Circle { radius } = p.footprint;
     if !(radius > 0.0 && radius.is_finite()) {
-        bad(format!("the footprint radius must be positive, not {radius}"), locate(src, "footprint"), "give the radius in m");
+        bad(format!("the footprint radius must be positive, not {radius}"), locate(src, "footprint:"), "give the radius in m");
     }
     if d.wheels.is_empty() {
-        bad("the platform has no wheels".into(), locate(src, "wheels"), "add at least one wheel: see docs/robot-format.md");
+        bad("the platform has no wheels".into(), locate(src, "wheels:"), "add at least one wheel: see docs/robot-format.md");
     }
     for w in &d.wheels {
         let WheelDesc::Fixed { name, l, alpha, beta, r, spin_inertia, .. } = w;
@@ -242,7 +242,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         }
     }
     if d.arm.joints.is_empty() {
-        bad("the arm has no joint".into(), locate(src, "joints"), "add at least one `Joint(...)`");
+        bad("the arm has no joint".into(), locate(src, "joints:"), "add at least one `Joint(...)`");
     }
     for j in &d.arm.joints {
         let at = locate(src, &format!("\"{}\"", j.name));
@@ -269,7 +269,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     if d.home.arm.len() != d.arm.joints.len() {
         bad(
             format!("`home.arm` has {} values for {} joints", d.home.arm.len(), d.arm.joints.len()),
-            locate(src, "home"),
+            locate(src, "home:"),
             "give one home value per arm joint, in order",
         );
     } else {
@@ -277,7 +277,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             if !(v >= j.limits.lower && v <= j.limits.upper) {
                 bad(
                     format!("the home value {v} of `{}` is outside its limits [{}, {}]", j.name, j.limits.lower, j.limits.upper),
-                    locate(src, "home"),
+                    locate(src, "home:"),
                     "start the robot within its joint limits",
                 );
             }

@@ -121,7 +121,7 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
         "mission \"{}\" · robot {} · period {} ms · backend {}",
         summary.mission,
         summary.robot,
-        fmt_num(summary.period_s * 1e3, 3),
+        (summary.period_s * 1e6).round() / 1e3,
         summary.backend
     );
     for e in &summary.events {

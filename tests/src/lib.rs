@@ -1,1 +1,55 @@
+//! Helpers for wmm's end-to-end and snapshot tests: load a mission from disk the way the CLI
+//! does, run it, render what a user would see.
 
+use std::path::{Path, PathBuf};
+
+use wmm_lang::Compiled;
+use wmm_runtime::{RunConfig, RunSummary, Wmm, backend::Kinematic, trace::TraceSink};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the workspace")
+        .to_path_buf()
+}
+
+/// A path relative to the repository root, with `/` separators, for stable snapshot names.
+pub fn rel(path: &Path) -> String {
+    path.strip_prefix(root())
+        .unwrap_or(path)
+        .to_string_lossy()
+        .replace('\\', "/")
+}
+
+/// Compiles the mission at `path`.
+pub fn compile(path: &Path) -> (String, Compiled) {
+    let src = std::fs::read_to_string(path).expect("mission file readable");
+    let compiled = wmm_lang::compile(&src);
+    (src, compiled)
+}
+
+/// Everything `wmm check` would print for a mission file: its diagnostics, rendered.
+pub fn diagnostics(path: &Path) -> String {
+    let (src, compiled) = compile(path);
+    wmm_lang::render(&compiled.diagnostics, &rel(path), &src)
+}
+
+/// Loads the robot a compiled mission names, relative to the mission file.
+pub fn robot_for(mission_path: &Path, robot: &str) -> Wmm {
+    let path = mission_path.parent().expect("has a folder").join(robot);
+    let src = std::fs::read_to_string(&path).expect("robot file readable");
+    wmm_runtime::robot::load(&src).expect("robot file valid")
+}
+
+/// Runs a mission file on the kinematic backend, sending the trace to `sink`.
+pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, RunSummary) {
+    let (_, compiled) = compile(path);
+    assert!(!compiled.has_errors(), "{}", diagnostics(path));
+    let mission = compiled.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let mut backend = Kinematic::new(&model);
+    let summary = wmm_runtime::run(&mission, &model, &mut backend, sink, &RunConfig::default())
+        .expect("run completes");
+    (mission, summary)
+}

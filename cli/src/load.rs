@@ -1,0 +1,80 @@
+//! Reading a mission and its robot from disk, printing every diagnostic on the way.
+
+use std::path::{Path, PathBuf};
+
+use wmm_lang::{Diagnostic, Span, ast::Item, ir};
+use wmm_runtime::Wmm;
+
+use crate::Exit;
+
+/// A mission that compiled, with the robot it names.
+pub struct Loaded {
+    pub mission: ir::Mission,
+    pub model: Wmm,
+    pub robot_path: PathBuf,
+    pub source: String,
+    pub warnings: usize,
+}
+
+fn read(path: &Path) -> Result<String, Exit> {
+    std::fs::read_to_string(path).map_err(|e| {
+        eprintln!("error: cannot read `{}`: {e}", path.display());
+        Exit::Io
+    })
+}
+
+/// Reads, compiles and checks `file` and loads its robot; prints diagnostics (warnings too).
+pub fn load(file: &Path) -> Result<Loaded, Exit> {
+    let source = read(file)?;
+    let name = file.display().to_string();
+    let compiled = wmm_lang::compile(&source);
+    if !compiled.diagnostics.is_empty() {
+        eprint!("{}", wmm_lang::render(&compiled.diagnostics, &name, &source));
+    }
+    let warnings = compiled.diagnostics.iter().filter(|d| !d.is_error()).count();
+    let Some(mission) = compiled.mission else {
+        let errors = compiled.diagnostics.len() - warnings;
+        eprintln!("error: `{name}` has {errors} error{}", if errors == 1 { "" } else { "s" });
+        return Err(Exit::InvalidInput);
+    };
+    let robot_span = compiled
+        .ast
+        .mission
+        .iter()
+        .flat_map(|m| &m.items)
+        .find_map(|i| match i {
+            Item::Robot(r) => Some(r.span),
+            _ => None,
+        })
+        .unwrap_or(Span::new(0, 0));
+    let robot_path = file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&mission.robot);
+    let robot_src = match std::fs::read_to_string(&robot_path) {
+        Ok(s) => s,
+        Err(e) => {
+            let d = Diagnostic::error(
+                "wmm::check::robot_not_found",
+                format!("cannot read the robot file `{}`: {e}", robot_path.display()),
+            )
+            .label(robot_span, "this file")
+            .help("the path is relative to the mission file's folder");
+            eprint!("{}", wmm_lang::render(&[d], &name, &source));
+            return Err(Exit::InvalidInput);
+        }
+    };
+    let model = wmm_runtime::robot::load(&robot_src).map_err(|diags| {
+        let robot_name = robot_path.display().to_string();
+        eprint!("{}", wmm_lang::render(&diags, &robot_name, &robot_src));
+        eprintln!("error: the robot file `{robot_name}` is not valid");
+        Exit::InvalidInput
+    })?;
+    Ok(Loaded {
+        mission,
+        model,
+        robot_path,
+        source,
+        warnings,
+    })
+}

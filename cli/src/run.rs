@@ -1,0 +1,116 @@
+//! `wmm dry-run FILE` and `wmm run FILE`: execute a mission, print its timeline, record a trace.
+
+use std::{collections::BTreeMap, fs::File, io::BufWriter, path::Path};
+
+use wmm_runtime::{
+    RunConfig,
+    backend::Kinematic,
+    trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
+};
+
+use crate::{Exit, load};
+
+/// Bounds every run takes.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Limits {
+    /// Stop the run, as timed out, after this much mission time (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 3600.0)]
+    max_time: f64,
+}
+
+fn config(limits: &Limits) -> RunConfig {
+    RunConfig {
+        max_time_s: limits.max_time,
+        ..RunConfig::default()
+    }
+}
+
+fn exit_for(outcome: RunOutcome) -> Exit {
+    match outcome {
+        RunOutcome::Success => Exit::Success,
+        RunOutcome::Failure | RunOutcome::TimedOut => Exit::MissionFailed,
+    }
+}
+
+pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
+    let l = match load::load(file) {
+        Ok(l) => l,
+        Err(exit) => return exit,
+    };
+    let mut backend = Kinematic::new(&l.model);
+    match wmm_runtime::run(&l.mission, &l.model, &mut backend, &mut NoTrace, &config(limits)) {
+        Ok(summary) => {
+            print!("{}", trace::timeline(&summary));
+            exit_for(summary.outcome)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Exit::Io
+        }
+    }
+}
+
+pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
+    let l = match load::load(file) {
+        Ok(l) => l,
+        Err(exit) => return exit,
+    };
+    let default_path;
+    let trace_path = match trace_path {
+        Some(p) => p,
+        None => {
+            let stem = file.file_stem().map_or("trace".into(), |s| s.to_string_lossy());
+            default_path = std::path::PathBuf::from(format!("{stem}.mcap"));
+            &default_path
+        }
+    };
+    let out = match File::create(trace_path) {
+        Ok(f) => BufWriter::new(f),
+        Err(e) => {
+            eprintln!("error: cannot create the trace `{}`: {e}", trace_path.display());
+            return Exit::Io;
+        }
+    };
+    // The built-in simulator is, for now, the ideal kinematic robot; the dynamic simulator
+    // replaces it here when it lands.
+    let mut backend = Kinematic::new(&l.model);
+    let metadata = BTreeMap::from([
+        ("mission".to_string(), l.mission.name.clone()),
+        ("mission_file".to_string(), file.display().to_string()),
+        ("mission_source".to_string(), l.source.clone()),
+        ("robot".to_string(), l.model.name.clone()),
+        ("robot_file".to_string(), l.robot_path.display().to_string()),
+        ("backend".to_string(), "kinematic".to_string()),
+        ("wmm_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+    ]);
+    let mut sink = match McapTrace::new(out, metadata) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Io;
+        }
+    };
+    let result = wmm_runtime::run(
+        &l.mission,
+        &l.model,
+        &mut backend,
+        &mut sink as &mut dyn TraceSink,
+        &config(limits),
+    );
+    // Finish the file whatever happened, so that what was recorded stays readable.
+    let finished = sink.finish();
+    let summary = match result {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Io;
+        }
+    };
+    if let Err(e) = finished {
+        eprintln!("error: {e}");
+        return Exit::Io;
+    }
+    print!("{}", trace::timeline(&summary));
+    eprintln!("trace: {}", trace_path.display());
+    exit_for(summary.outcome)
+}

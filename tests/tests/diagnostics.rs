@@ -1,0 +1,42 @@
+//! Bad inputs: every mission in `tests/bad/` and every robot file in `tests/bad_robots/` is
+//! rendered as the user sees it and snapshotted; none may panic or pass.
+
+
+use wmm_tests::{diagnostics, rel};
+
+#[test]
+fn bad_missions() {
+    insta::glob!("../bad", "*.wmm", |path: &Path| {
+        let (_, compiled) = wmm_tests::compile(path);
+        assert!(compiled.has_errors(), "{} has no error", rel(path));
+        assert!(compiled.mission.is_none());
+        insta::assert_snapshot!(diagnostics(path));
+    });
+}
+
+#[test]
+fn bad_robots() {
+    insta::glob!("../bad_robots", "*.ron", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let diags = match wmm_runtime::robot::load(&src) {
+            Ok(_) => panic!("{} loads", rel(path)),
+            Err(d) => d,
+        };
+        assert!(!diags.is_empty());
+        insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
+    });
+}
+
+#[test]
+fn unknown_task_has_code_span_and_hint() {
+    let src = std::fs::read_to_string(wmm_tests::root().join("tests/bad/unknown_task.wmm"))
+        .expect("readable");
+    let compiled = wmm_lang::compile(&src);
+    let d = compiled
+        .diagnostics
+        .iter()
+        .find(|d| d.code == "wmm::check::unknown_task")
+        .expect("reported");
+    assert_eq!(&src[d.labels[0].span.start..d.labels[0].span.end], "finsh");
+    assert_eq!(d.help.as_deref(), Some("did you mean `finish`?"));
+}

@@ -1,0 +1,58 @@
+//! Every shipped mission: it checks clean, runs to its success state, and its timeline matches
+//! the snapshot.
+
+
+use wmm_runtime::trace::{NoTrace, RunOutcome, timeline};
+use wmm_tests::{compile, rel, root, run};
+
+/// The shipped missions, in name order.
+fn shipped() -> Vec<std::path::PathBuf> {
+    let mut paths: Vec<_> = std::fs::read_dir(root().join("missions"))
+        .expect("missions/ exists")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
+        .collect();
+    paths.sort();
+    paths
+}
+
+#[test]
+fn shipped_missions_timelines() {
+    let paths = shipped();
+    assert!(!paths.is_empty());
+    for path in paths {
+        let (_, compiled) = compile(&path);
+        assert!(compiled.diagnostics.is_empty(), "{} is not clean", rel(&path));
+        let (_, summary) = run(&path, &mut NoTrace);
+        assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
+        let stem = path.file_stem().expect("named").to_string_lossy().to_string();
+        insta::assert_snapshot!(format!("timeline@{stem}"), timeline(&summary));
+    }
+}
+
+#[test]
+fn hello_ends_within_a_millimetre_of_its_target() {
+    let (_, summary) = run(&root().join("missions/hello.wmm"), &mut NoTrace);
+    let [x, y] = summary.final_xi;
+    let err = ((x - 1.2).powi(2) + (y - 0.8).powi(2)).sqrt();
+    assert!(err < 1e-3, "final error {err} m");
+    assert_eq!(summary.last_target, Some([1.2, 0.8]));
+    assert_eq!(summary.final_state, "finish");
+}
+
+#[test]
+fn a_mission_that_runs_out_of_time_ends_in_its_failure_state() {
+    let (_, summary) = run(&root().join("tests/cases/times_out.wmm"), &mut NoTrace);
+    assert_eq!(summary.outcome, RunOutcome::Failure);
+    assert_eq!(summary.final_state, "abort");
+    // 2 s at 10 ms, the guard `elapsed > 2 s` first holds on tick 201.
+    assert_eq!(summary.ticks, 201);
+}
+
+#[test]
+fn the_same_mission_gives_the_same_timeline() {
+    let path = root().join("missions/hello.wmm");
+    let a = timeline(&run(&path, &mut NoTrace).1);
+    let b = timeline(&run(&path, &mut NoTrace).1);
+    assert_eq!(a, b);
+}

@@ -1,0 +1,90 @@
+//! Arbitrary input never panics and always terminates: random bytes, random edits of a real
+//! mission, and pathological nesting.
+
+use wmm_tests::root;
+
+/// A small deterministic generator: the same cases on every run.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+const PIECES: &[&str] = &[
+    "mission", "task", "final", "robot", "period", "move", "to", "on", "done", "elapsed", "->",
+    "{", "}", "(", ")", ",", "\"", "\n", " ", "1.5", "m", "ms", "m/s", "//", "é", "\u{0}", "-", ">",
+    "trapezoid", "vmax", "amax", "1e999", "failure", "x",
+];
+
+fn compile_all(src: &str) {
+    let c = wmm_lang::compile(src);
+    // Rendering must not panic either, whatever the spans.
+    let _ = wmm_lang::render(&c.diagnostics, "fuzz.wmm", src);
+    for d in &c.diagnostics {
+        for l in &d.labels {
+            assert!(l.span.start <= l.span.end && l.span.end <= src.len(), "{d:?} in {src:?}");
+        }
+    }
+}
+
+#[test]
+fn random_token_soup() {
+    let mut rng = Lcg(1);
+    for _ in 0..4000 {
+        let n = rng.below(60);
+        let src: String = (0..n).map(|_| PIECES[rng.below(PIECES.len())]).collect();
+        compile_all(&src);
+    }
+}
+
+#[test]
+fn random_edits_of_a_real_mission() {
+    let hello = std::fs::read_to_string(root().join("missions/hello.wmm")).expect("readable");
+    let mut rng = Lcg(2);
+    for _ in 0..3000 {
+        let mut s: Vec<char> = hello.chars().collect();
+        for _ in 0..1 + rng.below(4) {
+            let at = rng.below(s.len() + 1);
+            match rng.below(3) {
+                0 if at < s.len() => {
+                    s.remove(at);
+                }
+                1 => {
+                    let piece = PIECES[rng.below(PIECES.len())];
+                    for (k, c) in piece.chars().enumerate() {
+                        s.insert(at + k, c);
+                    }
+                }
+                _ => s.truncate(at),
+            }
+        }
+        compile_all(&s.into_iter().collect::<String>());
+    }
+}
+
+#[test]
+fn random_bytes() {
+    let mut rng = Lcg(3);
+    for _ in 0..2000 {
+        let bytes: Vec<u8> = (0..rng.below(200)).map(|_| rng.next() as u8).collect();
+        compile_all(&String::from_utf8_lossy(&bytes));
+    }
+}
+
+#[test]
+fn deep_nesting_gives_a_diagnostic_not_a_stack_overflow() {
+    for open in ["(", "{"] {
+        let src = format!(
+            "mission \"m\" {{ task a {{ move to {} }} }}",
+            open.repeat(10_000)
+        );
+        let c = wmm_lang::compile(&src);
+        assert!(c.has_errors());
+    }
+}

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""Reads a wmm trace with the independent Python `mcap` reader (pip install mcap), lists its
+channels, message counts and metadata, and checks what a finished run must hold.
+
+    python3 tools/mcap_check.py hello.mcap --expect-end success --target 1.2 0.8 --tol 0.001
+
+Exits non-zero when a check fails. Not needed by `cargo test`; CI runs it on the trace of the
+README's main command.
+"""
+import argparse
+import json
+import math
+import sys
+
+from mcap.reader import make_reader
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("trace")
+    ap.add_argument("--expect-end", choices=["success", "failure", "timed_out"])
+    ap.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"))
+    ap.add_argument("--tol", type=float, default=1e-3, help="metres")
+    args = ap.parse_args()
+
+    with open(args.trace, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        if summary is None:
+            print("error: the trace has no summary section (unfinished file?)")
+            return 1
+        counts = summary.statistics.channel_message_counts
+        print(f"{args.trace}: {summary.statistics.message_count} messages")
+        for ch in sorted(summary.channels.values(), key=lambda c: c.topic):
+            schema = summary.schemas[ch.schema_id]
+            print(f"  {ch.topic:<14} {ch.message_encoding} {schema.name:<10} {counts.get(ch.id, 0)} messages")
+        for m in reader.iter_metadata():
+            print(f"  metadata {m.name}: {', '.join(sorted(m.metadata))}")
+
+        last_state, events, prev_t = None, [], -1.0
+        for _, channel, message in reader.iter_messages(log_time_order=True):
+            body = json.loads(message.data)
+            if message.log_time / 1e9 + 1e-12 < prev_t:
+                print("error: messages are not in time order")
+                return 1
+            prev_t = message.log_time / 1e9
+            if channel.topic == "/wmm/state":
+                last_state = body
+            elif channel.topic == "/wmm/events":
+                events.append(body)
+
+    failures = []
+    topics = {c.topic for c in summary.channels.values()}
+    for topic in ("/wmm/state", "/wmm/events"):
+        if topic not in topics:
+            failures.append(f"no channel {topic}")
+    if last_state is None or not events:
+        failures.append("no state or no event messages")
+    if args.expect_end and events:
+        end = events[-1]
+        if end.get("event") != "ended" or end.get("outcome") != args.expect_end:
+            failures.append(f"last event is {end}, expected ended/{args.expect_end}")
+    if args.target and last_state is not None:
+        err = math.dist(last_state["xi"], args.target)
+        print(f"  final end-effector {last_state['xi']}, {err * 1e3:.3f} mm from the target")
+        if err > args.tol:
+            failures.append(f"final error {err} m above {args.tol} m")
+    for f in failures:
+        print(f"error: {f}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
