@@ -16,11 +16,22 @@ pub struct Loaded {
     pub warnings: usize,
 }
 
-fn read(path: &Path) -> Result<String, Exit> {
-    std::fs::read_to_string(path).map_err(|e| {
+/// Reads a text file: I/O failures exit 4, bytes that are not UTF-8 text are bad input (1).
+pub fn read(path: &Path) -> Result<String, Exit> {
+    let bytes = std::fs::read(path).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
-    })
+    })?;
+    String::from_utf8(bytes).map_err(|e| not_utf8(path, &e))
+}
+
+fn not_utf8(path: &Path, e: &std::string::FromUtf8Error) -> Exit {
+    let at = e.utf8_error().valid_up_to();
+    eprintln!(
+        "error: `{}` is not UTF-8 text (invalid byte at offset {at})\n  help: save the file as UTF-8",
+        path.display()
+    );
+    Exit::InvalidInput
 }
 
 /// Reads, compiles and checks `file` and loads its robot; prints diagnostics (warnings too).
@@ -29,12 +40,22 @@ pub fn load(file: &Path) -> Result<Loaded, Exit> {
     let name = file.display().to_string();
     let compiled = wmm_lang::compile(&source);
     if !compiled.diagnostics.is_empty() {
-        eprint!("{}", wmm_lang::render(&compiled.diagnostics, &name, &source));
+        eprint!(
+            "{}",
+            wmm_lang::render(&compiled.diagnostics, &name, &source)
+        );
     }
-    let warnings = compiled.diagnostics.iter().filter(|d| !d.is_error()).count();
+    let warnings = compiled
+        .diagnostics
+        .iter()
+        .filter(|d| !d.is_error())
+        .count();
     let Some(mission) = compiled.mission else {
         let errors = compiled.diagnostics.len() - warnings;
-        eprintln!("error: `{name}` has {errors} error{}", if errors == 1 { "" } else { "s" });
+        eprintln!(
+            "error: `{name}` has {errors} error{}",
+            if errors == 1 { "" } else { "s" }
+        );
         return Err(Exit::InvalidInput);
     };
     let robot_span = compiled
@@ -47,12 +68,9 @@ pub fn load(file: &Path) -> Result<Loaded, Exit> {
             _ => None,
         })
         .unwrap_or(Span::new(0, 0));
-    let robot_path = file
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join(&mission.robot);
-    let robot_src = match std::fs::read_to_string(&robot_path) {
-        Ok(s) => s,
+    let robot_path = file.parent().unwrap_or(Path::new(".")).join(&mission.robot);
+    let robot_src = match std::fs::read(&robot_path) {
+        Ok(bytes) => String::from_utf8(bytes).map_err(|e| not_utf8(&robot_path, &e))?,
         Err(e) => {
             let d = Diagnostic::error(
                 "wmm::check::robot_not_found",

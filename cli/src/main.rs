@@ -32,7 +32,11 @@ pub enum Exit {
 }
 
 #[derive(Debug, Parser)]
-#[command(name = "wmm", version, about = "Script, lint and run reactive missions of wheeled mobile manipulators")]
+#[command(
+    name = "wmm",
+    version,
+    about = "Script, lint and run reactive missions of wheeled mobile manipulators"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -71,7 +75,11 @@ fn main() -> ExitCode {
         Err(e) => {
             let usage = e.use_stderr();
             let _ = e.print();
-            return ExitCode::from(if usage { Exit::Usage as u8 } else { Exit::Success as u8 });
+            return ExitCode::from(if usage {
+                Exit::Usage as u8
+            } else {
+                Exit::Success as u8
+            });
         }
     };
     let exit = match cli.command {

@@ -38,7 +38,13 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         Err(exit) => return exit,
     };
     let mut backend = Kinematic::new(&l.model);
-    match wmm_runtime::run(&l.mission, &l.model, &mut backend, &mut NoTrace, &config(limits)) {
+    match wmm_runtime::run(
+        &l.mission,
+        &l.model,
+        &mut backend,
+        &mut NoTrace,
+        &config(limits),
+    ) {
         Ok(summary) => {
             print!("{}", trace::timeline(&summary));
             exit_for(summary.outcome)
@@ -59,7 +65,9 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     let trace_path = match trace_path {
         Some(p) => p,
         None => {
-            let stem = file.file_stem().map_or("trace".into(), |s| s.to_string_lossy());
+            let stem = file
+                .file_stem()
+                .map_or("trace".into(), |s| s.to_string_lossy());
             default_path = std::path::PathBuf::from(format!("{stem}.mcap"));
             &default_path
         }
@@ -67,7 +75,10 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     let out = match File::create(trace_path) {
         Ok(f) => BufWriter::new(f),
         Err(e) => {
-            eprintln!("error: cannot create the trace `{}`: {e}", trace_path.display());
+            eprintln!(
+                "error: cannot create the trace `{}`: {e}",
+                trace_path.display()
+            );
             return Exit::Io;
         }
     };
@@ -81,7 +92,10 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         ("robot".to_string(), l.model.name.clone()),
         ("robot_file".to_string(), l.robot_path.display().to_string()),
         ("backend".to_string(), "kinematic".to_string()),
-        ("wmm_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        (
+            "wmm_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
     ]);
     let mut sink = match McapTrace::new(out, metadata) {
         Ok(s) => s,

@@ -35,9 +35,12 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     }
     if m.finals().next().is_none() {
         out.push(
-            Diagnostic::error("wmm::check::no_final_state", "the mission has no final state")
-                .label(m.name.span, "this mission never ends")
-                .help("add `final finish` (success) or `final abort failure`, and transitions to it"),
+            Diagnostic::error(
+                "wmm::check::no_final_state",
+                "the mission has no final state",
+            )
+            .label(m.name.span, "this mission never ends")
+            .help("add `final finish` (success) or `final abort failure`, and transitions to it"),
         );
     }
     for t in m.tasks() {
@@ -68,13 +71,19 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             _ => None,
         })
         .collect();
-    for (what, spans) in [("robot", &robots), ("period", &periods.iter().map(|q| q.span).collect())] {
+    for (what, spans) in [
+        ("robot", &robots),
+        ("period", &periods.iter().map(|q| q.span).collect()),
+    ] {
         for &again in spans.iter().skip(1) {
             out.push(
-                Diagnostic::error("wmm::check::duplicate_item", format!("`{what}` is given twice"))
-                    .label(again, "given again here")
-                    .label(spans[0], "first given here")
-                    .help(format!("keep one `{what}` line")),
+                Diagnostic::error(
+                    "wmm::check::duplicate_item",
+                    format!("`{what}` is given twice"),
+                )
+                .label(again, "given again here")
+                .label(spans[0], "first given here")
+                .help(format!("keep one `{what}` line")),
             );
         }
     }
@@ -90,9 +99,12 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
     match periods.first() {
         None if m.recovered => {}
         None => out.push(
-            Diagnostic::error("wmm::check::missing_period", "the mission has no operational period")
-                .label(m.name.span, "how often does the controller run?")
-                .help("add `period 10 ms` (the paper's operational loop runs every 10 to 20 ms)"),
+            Diagnostic::error(
+                "wmm::check::missing_period",
+                "the mission has no operational period",
+            )
+            .label(m.name.span, "how often does the controller run?")
+            .help("add `period 10 ms` (the paper's operational loop runs every 10 to 20 ms)"),
         ),
         Some(q) => {
             positive(q, Dim::TIME, "the operational period", out);
@@ -160,7 +172,10 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
             Guard::Done(span) if moves.is_empty() => out.push(
                 Diagnostic::error(
                     "wmm::check::done_without_motion",
-                    format!("`on done` in the task `{}`, which has no motion to finish", t.name.node),
+                    format!(
+                        "`on done` in the task `{}`, which has no motion to finish",
+                        t.name.node
+                    ),
                 )
                 .label(*span, "never becomes true")
                 .help("add a `move to ...` line, or use `on elapsed > DURATION`"),
@@ -171,9 +186,12 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
                     && v < 0.0
                 {
                     out.push(
-                        Diagnostic::error("wmm::check::negative_time", "elapsed time is never negative")
-                            .label(value.span, "a negative duration")
-                            .help("compare against a duration of zero or more"),
+                        Diagnostic::error(
+                            "wmm::check::negative_time",
+                            "elapsed time is never negative",
+                        )
+                        .label(value.span, "a negative duration")
+                        .help("compare against a duration of zero or more"),
                     );
                 }
             }
@@ -181,10 +199,13 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
         let key = guard_key(&tr.guard);
         if let Some((_, first)) = guards_seen.iter().find(|(k, _)| *k == key) {
             out.push(
-                Diagnostic::warning("wmm::check::shadowed_guard", "this transition can never fire")
-                    .label(tr.guard.span(), "same guard as an earlier transition")
-                    .label(*first, "this one is tried first")
-                    .help("transitions are tried in order; remove or change one of the two"),
+                Diagnostic::warning(
+                    "wmm::check::shadowed_guard",
+                    "this transition can never fire",
+                )
+                .label(tr.guard.span(), "same guard as an earlier transition")
+                .label(*first, "this one is tried first")
+                .help("transitions are tried in order; remove or change one of the two"),
             );
         } else {
             guards_seen.push((key, tr.guard.span()));
@@ -200,7 +221,11 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!(
                     "define `task {target} {{ ... }}` or `final {target}`, or name one of: {}",
-                    states.keys().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                    states
+                        .keys()
+                        .map(|k| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )),
             };
             out.push(d);
@@ -212,7 +237,10 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
         out.push(
             Diagnostic::error(
                 "wmm::check::no_way_out",
-                format!("the task `{}` has no transition: the mission would stay in it forever", t.name.node),
+                format!(
+                    "the task `{}` has no transition: the mission would stay in it forever",
+                    t.name.node
+                ),
             )
             .label(t.name.span, "no way out of this task")
             .help("add `on done -> NEXT` or `on elapsed > DURATION -> NEXT`"),
@@ -288,7 +316,10 @@ fn expect_dim(q: &Quantity, dim: Dim, what: &str, out: &mut Vec<Diagnostic>) -> 
             out.push(
                 Diagnostic::error("wmm::check::missing_unit", format!("{what} needs a unit"))
                     .label(q.span, format!("{dim} without a unit"))
-                    .help(format!("write it with a unit, e.g. `{} {example}`", q.value)),
+                    .help(format!(
+                        "write it with a unit, e.g. `{} {example}`",
+                        q.value
+                    )),
             );
             None
         }
@@ -328,9 +359,12 @@ fn positive(q: &Quantity, dim: Dim, what: &str, out: &mut Vec<Diagnostic>) -> Op
         Some(v)
     } else {
         out.push(
-            Diagnostic::error("wmm::check::not_positive", format!("{what} must be positive"))
-                .label(q.span, "zero or negative")
-                .help(format!("give {what} a value greater than zero")),
+            Diagnostic::error(
+                "wmm::check::not_positive",
+                format!("{what} must be positive"),
+            )
+            .label(q.span, "zero or negative")
+            .help(format!("give {what} a value greater than zero")),
         );
         None
     }
@@ -353,7 +387,9 @@ fn edit_distance(a: &str, b: &str) -> usize {
         let mut diag = row[0];
         row[0] = i + 1;
         for (j, cb) in b.iter().enumerate() {
-            let next = (diag + usize::from(ca != *cb)).min(row[j] + 1).min(row[j + 1] + 1);
+            let next = (diag + usize::from(ca != *cb))
+                .min(row[j] + 1)
+                .min(row[j + 1] + 1);
             diag = row[j + 1];
             row[j + 1] = next;
         }
@@ -370,7 +406,10 @@ mod tests {
         assert_eq!(edit_distance("approach", "aproach"), 1);
         assert_eq!(edit_distance("", "abc"), 3);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
-        assert_eq!(closest("finsh", ["finish", "abort"].into_iter()), Some("finish"));
+        assert_eq!(
+            closest("finsh", ["finish", "abort"].into_iter()),
+            Some("finish")
+        );
         assert_eq!(closest("xyz", ["finish", "abort"].into_iter()), None);
     }
 }

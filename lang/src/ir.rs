@@ -48,7 +48,10 @@ pub struct Task {
 pub enum Motion {
     /// Straight line from where the task begins to `target` (planar end-effector position in
     /// the world frame, m) along a trapezoidal velocity profile.
-    MoveTo { target: [f64; 2], profile: Trapezoid },
+    MoveTo {
+        target: [f64; 2],
+        profile: Trapezoid,
+    },
 }
 
 /// Trapezoidal velocity profile bounds.

@@ -107,7 +107,10 @@ fn lower_task(
                             "elapsed {} {}{}",
                             cmp.node.as_str(),
                             value.value,
-                            value.unit.as_ref().map_or(String::new(), |u| format!(" {}", u.node))
+                            value
+                                .unit
+                                .as_ref()
+                                .map_or(String::new(), |u| format!(" {}", u.node))
                         ),
                     ),
                 };

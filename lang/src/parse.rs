@@ -120,9 +120,15 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
     let i = skip_ws(i);
     if !i.fragment().is_empty() {
         diags.push(
-            Diagnostic::error("wmm::parse::trailing", "unexpected text after the mission block")
-                .label(Span::new(i.location_offset(), src.len()), "outside the mission")
-                .help("a file holds one mission; move this inside its braces or delete it"),
+            Diagnostic::error(
+                "wmm::parse::trailing",
+                "unexpected text after the mission block",
+            )
+            .label(
+                Span::new(i.location_offset(), src.len()),
+                "outside the mission",
+            )
+            .help("a file holds one mission; move this inside its braces or delete it"),
         );
     }
     Some(ast::Mission {
@@ -192,7 +198,12 @@ fn task<'a>(
     src: &str,
     diags: &mut Vec<Diagnostic>,
 ) -> Result<(Input<'a>, Item), PError> {
-    let header = (kw("task"), cut(expect("the task's name", ident)), cut(sym("{"))).parse(i);
+    let header = (
+        kw("task"),
+        cut(expect("the task's name", ident)),
+        cut(sym("{")),
+    )
+        .parse(i);
     let (mut i, (start, name, open)) = finish(header)?;
     let mut body = Vec::new();
     let mut errors = 0;
@@ -251,8 +262,11 @@ fn move_to(i: Input<'_>) -> PResult<'_, ast::Move> {
     let (i, start) = kw("move").parse(i)?;
     let (i, _) = cut(kw("to")).parse(i)?;
     let (i, target) = cut(point).parse(i)?;
-    let (i, profile) = cut(expect("a velocity profile: `trapezoid(vmax V, amax A)`", trapezoid))
-        .parse(i)?;
+    let (i, profile) = cut(expect(
+        "a velocity profile: `trapezoid(vmax V, amax A)`",
+        trapezoid,
+    ))
+    .parse(i)?;
     Ok((
         i,
         ast::Move {
@@ -270,7 +284,14 @@ fn point(i: Input<'_>) -> PResult<'_, ast::Point> {
     let (i, _) = cut(sym(",")).parse(i)?;
     let (i, y) = cut(quantity).parse(i)?;
     let (i, close) = cut(sym(")")).parse(i)?;
-    Ok((i, ast::Point { x, y, span: open.to(close) }))
+    Ok((
+        i,
+        ast::Point {
+            x,
+            y,
+            span: open.to(close),
+        },
+    ))
 }
 
 /// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ")"`
@@ -319,7 +340,11 @@ fn guard(i: Input<'_>) -> PResult<'_, Guard> {
         let span = start.to(value.span);
         Ok((i, Guard::Elapsed { cmp, value, span }))
     };
-    expect("a guard: `done` or `elapsed > DURATION`", alt((done, elapsed))).parse(i)
+    expect(
+        "a guard: `done` or `elapsed > DURATION`",
+        alt((done, elapsed)),
+    )
+    .parse(i)
 }
 
 /// `cmp := "<=" | ">=" | "<" | ">"`
@@ -327,7 +352,12 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
     let one = |s: &'static str, c: Cmp| sym(s).map(move |span| Spanned::new(c, span));
     expect(
         "a comparison (`<`, `<=`, `>`, `>=`)",
-        alt((one("<=", Cmp::Le), one(">=", Cmp::Ge), one("<", Cmp::Lt), one(">", Cmp::Gt))),
+        alt((
+            one("<=", Cmp::Le),
+            one(">=", Cmp::Ge),
+            one("<", Cmp::Lt),
+            one(">", Cmp::Gt),
+        )),
     )
     .parse(i)
 }
@@ -335,8 +365,8 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
 /// `quantity := number unit?` where the unit follows on the same line.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
     let start = i.location_offset();
-    let (i, (value, number_span)) = expect("a number with its unit, e.g. `0.5 m`", number)
-        .parse(i)?;
+    let (i, (value, number_span)) =
+        expect("a number with its unit, e.g. `0.5 m`", number).parse(i)?;
     let blanks = i
         .fragment()
         .find(|c: char| c != ' ' && c != '\t')
@@ -490,7 +520,10 @@ fn finish<'a, T>(r: PResult<'a, T>) -> Result<(Input<'a>, T), PError> {
 
 fn word_len(s: &str) -> usize {
     let b = s.as_bytes();
-    if !b.first().is_some_and(|c| c.is_ascii_alphabetic() || *c == b'_') {
+    if !b
+        .first()
+        .is_some_and(|c| c.is_ascii_alphabetic() || *c == b'_')
+    {
         return 0;
     }
     b.iter()
@@ -560,7 +593,10 @@ fn skip_line(i: Input<'_>) -> Input<'_> {
 }
 
 fn span_of(i: Input<'_>) -> Span {
-    Span::new(i.location_offset(), i.location_offset() + i.fragment().len())
+    Span::new(
+        i.location_offset(),
+        i.location_offset() + i.fragment().len(),
+    )
 }
 
 fn span_at(i: Input<'_>) -> Span {
@@ -570,10 +606,13 @@ fn span_at(i: Input<'_>) -> Span {
 fn unclosed(what: &str, open: Span, at: Input<'_>, src: &str) -> Diagnostic {
     // At the end of the file, point just after the last text rather than past a final newline.
     let at = at.location_offset().min(src.trim_end().len());
-    Diagnostic::error("wmm::parse::unclosed", format!("the {what} block is not closed"))
-        .label(Span::new(at, at), "expected `}` here")
-        .label(open, "block opened here")
-        .help("add the missing `}`")
+    Diagnostic::error(
+        "wmm::parse::unclosed",
+        format!("the {what} block is not closed"),
+    )
+    .label(Span::new(at, at), "expected `}` here")
+    .label(open, "block opened here")
+    .help("add the missing `}`")
 }
 
 /// The syntax diagnostic for a parse error: what was expected, what was found.
@@ -587,7 +626,11 @@ fn syntax_error(e: &PError, src: &str) -> Diagnostic {
         (format!("`{}`", &rest[..n]), n)
     } else {
         let c = rest.chars().next().map_or(' ', |c| c);
-        let shown = if c == '\n' { "end of line".to_string() } else { format!("`{c}`") };
+        let shown = if c == '\n' {
+            "end of line".to_string()
+        } else {
+            format!("`{c}`")
+        };
         (shown, c.len_utf8())
     };
     let d = Diagnostic::error(
@@ -655,7 +698,18 @@ mod tests {
 
     #[test]
     fn no_input_panics() {
-        for src in ["", "}", "{", "mission", "mission \"", "mission \"a\" {", "mission \"a\" { task", "\u{0}\u{fffd}é", "mission \"a\" { period 1e999 s }", "mission \"a\" {}}}"] {
+        for src in [
+            "",
+            "}",
+            "{",
+            "mission",
+            "mission \"",
+            "mission \"a\" {",
+            "mission \"a\" { task",
+            "\u{0}\u{fffd}é",
+            "mission \"a\" { period 1e999 s }",
+            "mission \"a\" {}}}",
+        ] {
             let _ = parse(src);
         }
     }

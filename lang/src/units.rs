@@ -126,7 +126,11 @@ mod tests {
     #[test]
     fn every_dimension_has_a_name_and_hint() {
         for u in UNITS {
-            assert!(!u.dim.to_string().starts_with("m^"), "{} has no name", u.name);
+            assert!(
+                !u.dim.to_string().starts_with("m^"),
+                "{} has no name",
+                u.name
+            );
             assert!(u.dim.example_unit().is_some());
         }
     }

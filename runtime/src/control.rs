@@ -29,12 +29,7 @@ impl Default for Gains {
 /// damped). Uses a Cholesky factorisation, never an explicit inverse.
 pub fn pinv_solve(jbar: &DMatrix<f64>, zdot: &DVector<f64>, gains: &Gains) -> (DVector<f64>, f64) {
     let jjt = jbar * jbar.transpose();
-    let sigma_min = jjt
-        .clone()
-        .symmetric_eigenvalues()
-        .min()
-        .max(0.0)
-        .sqrt();
+    let sigma_min = jjt.clone().symmetric_eigenvalues().min().max(0.0).sqrt();
     let lambda = if sigma_min >= gains.sigma_min {
         0.0
     } else {

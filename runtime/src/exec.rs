@@ -39,9 +39,16 @@ struct Active {
 
 impl Active {
     fn setpoint(&self, t: f64) -> Setpoint {
-        let d = [self.target[0] - self.start[0], self.target[1] - self.start[1]];
+        let d = [
+            self.target[0] - self.start[0],
+            self.target[1] - self.start[1],
+        ];
         let len = self.profile.length;
-        let dir = if len > 0.0 { [d[0] / len, d[1] / len] } else { [0.0, 0.0] };
+        let dir = if len > 0.0 {
+            [d[0] / len, d[1] / len]
+        } else {
+            [0.0, 0.0]
+        };
         let (s, v) = self.profile.at(t);
         Setpoint {
             xi: [self.start[0] + s * dir[0], self.start[1] + s * dir[1]],
@@ -64,7 +71,12 @@ pub struct Executor<'m> {
 
 impl<'m> Executor<'m> {
     /// Enters the mission's initial state at `now`, the end-effector at `xi`.
-    pub fn start(mission: &'m ir::Mission, now: f64, xi: [f64; 2], events: &mut Vec<Event>) -> Self {
+    pub fn start(
+        mission: &'m ir::Mission,
+        now: f64,
+        xi: [f64; 2],
+        events: &mut Vec<Event>,
+    ) -> Self {
         let mut exec = Executor {
             mission,
             current: mission.initial,
@@ -108,9 +120,10 @@ impl<'m> Executor<'m> {
         for tr in &task.transitions {
             let (holds, values) = match tr.guard {
                 Guard::Done => (done, vec![("error_m".to_string(), error)]),
-                Guard::Elapsed { cmp, seconds } => {
-                    (cmp.holds(t_task, seconds), vec![("elapsed_s".to_string(), t_task)])
-                }
+                Guard::Elapsed { cmp, seconds } => (
+                    cmp.holds(t_task, seconds),
+                    vec![("elapsed_s".to_string(), t_task)],
+                ),
             };
             if holds {
                 let from = Some(self.current);
@@ -163,7 +176,8 @@ impl<'m> Executor<'m> {
             StateKind::Task(task) => {
                 self.motion = task.motion.as_ref().map(|m| match m {
                     Motion::MoveTo { target, profile } => {
-                        let len = ((target[0] - xi[0]).powi(2) + (target[1] - xi[1]).powi(2)).sqrt();
+                        let len =
+                            ((target[0] - xi[0]).powi(2) + (target[1] - xi[1]).powi(2)).sqrt();
                         Active {
                             start: xi,
                             target: *target,
@@ -243,6 +257,9 @@ mod tests {
         // Time is up but the end-effector lags by 1 mm: not done.
         exec.step(2.5, [0.999, 0.0], &mut events);
         assert_eq!(exec.ended(), None);
-        assert_eq!(exec.step(2.6, [1.0, 0.0002], &mut events), Step::Ended(RunOutcome::Failure));
+        assert_eq!(
+            exec.step(2.6, [1.0, 0.0002], &mut events),
+            Step::Ended(RunOutcome::Failure)
+        );
     }
 }

@@ -59,9 +59,10 @@ impl Joint {
                 Translation3::identity(),
                 UnitQuaternion::from_axis_angle(&self.axis, q),
             ),
-            JointKind::Prismatic => {
-                Isometry3::from_parts((self.axis.into_inner() * q).into(), UnitQuaternion::identity())
-            }
+            JointKind::Prismatic => Isometry3::from_parts(
+                (self.axis.into_inner() * q).into(),
+                UnitQuaternion::identity(),
+            ),
         }
     }
 }
@@ -169,7 +170,9 @@ fn rot_z(theta: f64) -> Matrix3<f64> {
 /// orthonormal; rank 2: the cross product of the two most independent rows.
 fn kernel_basis(rows: &[[f64; 3]]) -> Result<DMatrix<f64>, ModelError> {
     const TOL: f64 = 1e-9;
-    let c = DMatrix::from_fn(rows.len().max(1), 3, |i, j| rows.get(i).map_or(0.0, |r| r[j]));
+    let c = DMatrix::from_fn(rows.len().max(1), 3, |i, j| {
+        rows.get(i).map_or(0.0, |r| r[j])
+    });
     let rank = c.clone().svd(false, false).rank(TOL);
     let v = |r: &[f64; 3]| Vector3::new(r[0], r[1], r[2]);
     match rank {
@@ -189,7 +192,9 @@ fn kernel_basis(rows: &[[f64; 3]]) -> Result<DMatrix<f64>, ModelError> {
             let a = candidates[0].normalize();
             let b = candidates[1] - a * a.dot(&candidates[1]);
             let b = b.normalize();
-            Ok(DMatrix::from_columns(&[a, b].map(|c| nalgebra::DVector::from_column_slice(c.as_slice()))))
+            Ok(DMatrix::from_columns(&[a, b].map(|c| {
+                nalgebra::DVector::from_column_slice(c.as_slice())
+            })))
         }
         2 => {
             let mut best = Vector3::zeros();
@@ -381,7 +386,9 @@ mod tests {
 
     /// A deterministic pseudo-random sequence (no dependency, reproducible).
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
@@ -432,7 +439,11 @@ mod tests {
             let qd = m.s(&q) * nalgebra::DVector::from_vec(u.clone());
             let h = 1e-6;
             let at = |sign: f64| {
-                let qq: Vec<f64> = q.iter().zip(qd.iter()).map(|(a, b)| a + sign * h * b).collect();
+                let qq: Vec<f64> = q
+                    .iter()
+                    .zip(qd.iter())
+                    .map(|(a, b)| a + sign * h * b)
+                    .collect();
                 m.ee_planar(&qq)
             };
             let (p, n) = (at(1.0), at(-1.0));
@@ -440,7 +451,12 @@ mod tests {
             let an = m.jbar(&q) * nalgebra::DVector::from_vec(u);
             for k in 0..2 {
                 let scale = an[k].abs().max(1.0);
-                assert!((fd[k] - an[k]).abs() / scale < 1e-7, "row {k}: fd {} vs {}", fd[k], an[k]);
+                assert!(
+                    (fd[k] - an[k]).abs() / scale < 1e-7,
+                    "row {k}: fd {} vs {}",
+                    fd[k],
+                    an[k]
+                );
             }
         }
     }

@@ -65,7 +65,12 @@ mod tests {
 
     #[test]
     fn trapezoid_reaches_the_end_at_rest_within_bounds() {
-        for (len, vmax, amax) in [(0.9, 0.3, 0.2), (0.05, 0.3, 0.2), (2.0, 1.0, 4.0), (0.0, 1.0, 1.0)] {
+        for (len, vmax, amax) in [
+            (0.9, 0.3, 0.2),
+            (0.05, 0.3, 0.2),
+            (2.0, 1.0, 4.0),
+            (0.0, 1.0, 1.0),
+        ] {
             let p = Trapezoid::new(len, vmax, amax);
             let t_end = p.duration();
             assert!((p.at(t_end).0 - len).abs() < 1e-12);
@@ -83,7 +88,10 @@ mod tests {
                 prev_v = v;
                 s += v * dt;
             }
-            assert!((s - len).abs() < 1e-3 * len.max(1e-3), "{len}: integral {s}");
+            assert!(
+                (s - len).abs() < 1e-3 * len.max(1e-3),
+                "{len}: integral {s}"
+            );
         }
     }
 }

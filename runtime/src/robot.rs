@@ -164,24 +164,40 @@ fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
     let help = match &e.code {
         ron::Error::NoSuchStructField { expected, .. } => format!(
             "the fields allowed here are: {}",
-            expected.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ")
+            expected
+                .iter()
+                .map(|f| format!("`{f}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         ron::Error::MissingStructField { field, .. } => format!("add `{field}: ...`"),
         ron::Error::NoSuchEnumVariant { expected, .. } => format!(
             "write one of: {}",
-            expected.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ")
+            expected
+                .iter()
+                .map(|f| format!("`{f}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         _ => "see docs/robot-format.md for the robot file format".to_string(),
     };
     Diagnostic::error("wmm::robot::syntax", first_lower(&message))
-        .label(Span::new(start, end.max(start + 1).min(src.len().max(start))), "here")
+        .label(
+            Span::new(start, end.max(start + 1).min(src.len().max(start))),
+            "here",
+        )
         .help(help)
 }
 
 fn first_lower(s: &str) -> String {
     let mut c = s.chars();
     match c.next() {
-        Some(f) => f.to_lowercase().chain(c).collect::<String>().trim_end_matches('.').to_string(),
+        Some(f) => f
+            .to_lowercase()
+            .chain(c)
+            .collect::<String>()
+            .trim_end_matches('.')
+            .to_string(),
         None => String::new(),
     }
 }
@@ -219,42 +235,117 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     let all_finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     let p = &d.platform;
     if !(p.mass > 0.0 && p.mass.is_finite()) {
-        bad(format!("the platform mass must be positive, not {}", p.mass), locate(src, "platform:"), "give the mass in kg");
+        bad(
+            format!("the platform mass must be positive, not {}", p.mass),
+            locate(src, "platform:"),
+            "give the mass in kg",
+        );
     }
     let Footprint::Circle { radius } = p.footprint;
     if !(radius > 0.0 && radius.is_finite()) {
-        bad(format!("the footprint radius must be positive, not {radius}"), locate(src, "footprint:"), "give the radius in m");
+        bad(
+            format!("the footprint radius must be positive, not {radius}"),
+            locate(src, "footprint:"),
+            "give the radius in m",
+        );
     }
     if d.wheels.is_empty() {
-        bad("the platform has no wheels".into(), locate(src, "wheels:"), "add at least one wheel: see docs/robot-format.md");
+        bad(
+            "the platform has no wheels".into(),
+            locate(src, "wheels:"),
+            "add at least one wheel: see docs/robot-format.md",
+        );
     }
     for w in &d.wheels {
-        let WheelDesc::Fixed { name, l, alpha, beta, r, spin_inertia, .. } = w;
+        let WheelDesc::Fixed {
+            name,
+            l,
+            alpha,
+            beta,
+            r,
+            spin_inertia,
+            ..
+        } = w;
         let at = locate(src, &format!("\"{name}\""));
         if !all_finite(&[*l, *alpha, *beta, *r, *spin_inertia]) {
-            bad(format!("the wheel `{name}` has a value that is not a finite number"), at, "write every parameter as a finite number");
+            bad(
+                format!("the wheel `{name}` has a value that is not a finite number"),
+                at,
+                "write every parameter as a finite number",
+            );
         } else if *r <= 0.0 {
-            bad(format!("the wheel `{name}` has radius {r} m"), at, "a wheel's radius `r` must be positive, in m");
+            bad(
+                format!("the wheel `{name}` has radius {r} m"),
+                at,
+                "a wheel's radius `r` must be positive, in m",
+            );
         } else if *l < 0.0 {
-            bad(format!("the wheel `{name}` has a negative distance l = {l} m"), at, "`l` is the distance from the platform centre, >= 0; put the direction in `alpha`");
+            bad(
+                format!("the wheel `{name}` has a negative distance l = {l} m"),
+                at,
+                "`l` is the distance from the platform centre, >= 0; put the direction in `alpha`",
+            );
         } else if *spin_inertia < 0.0 {
-            bad(format!("the wheel `{name}` has a negative spin inertia"), at, "inertias are >= 0, in kg·m²");
+            bad(
+                format!("the wheel `{name}` has a negative spin inertia"),
+                at,
+                "inertias are >= 0, in kg·m²",
+            );
         }
     }
     if d.arm.joints.is_empty() {
-        bad("the arm has no joint".into(), locate(src, "joints:"), "add at least one `Joint(...)`");
+        bad(
+            "the arm has no joint".into(),
+            locate(src, "joints:"),
+            "add at least one `Joint(...)`",
+        );
     }
     for j in &d.arm.joints {
         let at = locate(src, &format!("\"{}\"", j.name));
         let lim = &j.limits;
-        if !all_finite(&[j.alpha, j.a, j.theta, j.d, lim.lower, lim.upper, lim.velocity, lim.effort, j.link.mass]) {
-            bad(format!("the joint `{}` has a value that is not a finite number", j.name), at, "write every parameter as a finite number");
+        if !all_finite(&[
+            j.alpha,
+            j.a,
+            j.theta,
+            j.d,
+            lim.lower,
+            lim.upper,
+            lim.velocity,
+            lim.effort,
+            j.link.mass,
+        ]) {
+            bad(
+                format!(
+                    "the joint `{}` has a value that is not a finite number",
+                    j.name
+                ),
+                at,
+                "write every parameter as a finite number",
+            );
         } else if lim.lower >= lim.upper {
-            bad(format!("the joint `{}` has lower limit {} not below its upper limit {}", j.name, lim.lower, lim.upper), at, "swap `lower` and `upper`, or widen the range");
+            bad(
+                format!(
+                    "the joint `{}` has lower limit {} not below its upper limit {}",
+                    j.name, lim.lower, lim.upper
+                ),
+                at,
+                "swap `lower` and `upper`, or widen the range",
+            );
         } else if lim.velocity <= 0.0 || lim.effort <= 0.0 {
-            bad(format!("the joint `{}` has a velocity or effort limit that is not positive", j.name), at, "limits are magnitudes: give positive `velocity` and `effort`");
+            bad(
+                format!(
+                    "the joint `{}` has a velocity or effort limit that is not positive",
+                    j.name
+                ),
+                at,
+                "limits are magnitudes: give positive `velocity` and `effort`",
+            );
         } else if j.link.mass < 0.0 {
-            bad(format!("the link of joint `{}` has a negative mass", j.name), at, "give the link mass in kg, >= 0");
+            bad(
+                format!("the link of joint `{}` has a negative mass", j.name),
+                at,
+                "give the link mass in kg, >= 0",
+            );
         }
     }
     let mut names: Vec<&str> = d.arm.joints.iter().map(|j| j.name.as_str()).collect();
@@ -263,12 +354,20 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     }));
     for (k, n) in names.iter().enumerate() {
         if names[..k].contains(n) {
-            bad(format!("the name `{n}` is used twice"), locate(src, &format!("\"{n}\"")), "give every joint and wheel its own name");
+            bad(
+                format!("the name `{n}` is used twice"),
+                locate(src, &format!("\"{n}\"")),
+                "give every joint and wheel its own name",
+            );
         }
     }
     if d.home.arm.len() != d.arm.joints.len() {
         bad(
-            format!("`home.arm` has {} values for {} joints", d.home.arm.len(), d.arm.joints.len()),
+            format!(
+                "`home.arm` has {} values for {} joints",
+                d.home.arm.len(),
+                d.arm.joints.len()
+            ),
             locate(src, "home:"),
             "give one home value per arm joint, in order",
         );
@@ -276,7 +375,10 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         for (j, &v) in d.arm.joints.iter().zip(&d.home.arm) {
             if !(v >= j.limits.lower && v <= j.limits.upper) {
                 bad(
-                    format!("the home value {v} of `{}` is outside its limits [{}, {}]", j.name, j.limits.lower, j.limits.upper),
+                    format!(
+                        "the home value {v} of `{}` is outside its limits [{}, {}]",
+                        j.name, j.limits.lower, j.limits.upper
+                    ),
                     locate(src, "home:"),
                     "start the robot within its joint limits",
                 );
@@ -293,7 +395,9 @@ fn pose(p: &Pose) -> Isometry3<f64> {
 }
 
 fn inertia(i: &InertiaDesc) -> Matrix3<f64> {
-    Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+    Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    )
 }
 
 fn v3(v: (f64, f64, f64)) -> Vector3<f64> {
@@ -331,7 +435,15 @@ fn build(d: &RobotDesc) -> crate::model::Parts {
         .wheels
         .iter()
         .map(|w| match w {
-            WheelDesc::Fixed { name, l, alpha, beta, r, spin_inertia, actuated } => Wheel {
+            WheelDesc::Fixed {
+                name,
+                l,
+                alpha,
+                beta,
+                r,
+                spin_inertia,
+                actuated,
+            } => Wheel {
                 name: name.clone(),
                 l: *l,
                 alpha: *alpha,

@@ -143,9 +143,7 @@ pub fn run(
         }
         // ż = ξ̇* + kp (ξ* − ξ); u = J̄⋆ ż.
         let kp = config.gains.kp;
-        let zdot = DVector::from_fn(2, |k, _| {
-            setpoint.xi_dot[k] + kp * (setpoint.xi[k] - xi[k])
-        });
+        let zdot = DVector::from_fn(2, |k, _| setpoint.xi_dot[k] + kp * (setpoint.xi[k] - xi[k]));
         let (u, lambda) = pinv_solve(&model.jbar(&sample.q), &zdot, &config.gains);
         if (lambda > 0.0) != damping {
             damping = lambda > 0.0;

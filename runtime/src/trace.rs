@@ -27,7 +27,11 @@ pub enum EventKind {
         reason: Reason,
     },
     /// The pseudo-inverse started (λ > 0) or stopped damping near a singularity.
-    Damping { active: bool, lambda: f64, task: String },
+    Damping {
+        active: bool,
+        lambda: f64,
+        task: String,
+    },
     /// The run ended: in a final state, or at the time limit.
     Ended { outcome: RunOutcome, state: String },
 }
@@ -38,7 +42,10 @@ pub enum EventKind {
 pub enum Reason {
     Start,
     /// A transition's guard held: as written, with the values it read.
-    Guard { guard: String, values: Vec<(String, f64)> },
+    Guard {
+        guard: String,
+        values: Vec<(String, f64)>,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -140,7 +147,11 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
                     }
                 }
             }
-            EventKind::Damping { active, lambda, task } => {
+            EventKind::Damping {
+                active,
+                lambda,
+                task,
+            } => {
                 let _ = write!(
                     out,
                     "{} damping in {task} (lambda {})",
@@ -166,7 +177,11 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
     let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
     if let Some([tx, ty]) = summary.last_target {
         let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
-        let _ = write!(out, ", {} mm from the last target ({tx:.4} m, {ty:.4} m)", fmt_num(err * 1e3, 1));
+        let _ = write!(
+            out,
+            ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
+            fmt_num(err * 1e3, 1)
+        );
     }
     out.push('\n');
     out
@@ -192,7 +207,10 @@ fn fmt_value(name: &str, v: f64) -> String {
 /// `v` with `digits` decimals, never "-0".
 fn fmt_num(v: f64, digits: usize) -> String {
     let s = format!("{v:.digits$}");
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         s.trim_start_matches('-').to_string()
     } else {
         s

@@ -1,7 +1,6 @@
 //! Bad inputs: every mission in `tests/bad/` and every robot file in `tests/bad_robots/` is
 //! rendered as the user sees it and snapshotted; none may panic or pass.
 
-
 use wmm_tests::{diagnostics, rel};
 
 #[test]

@@ -1,7 +1,6 @@
 //! Every shipped mission: it checks clean, runs to its success state, and its timeline matches
 //! the snapshot.
 
-
 use wmm_runtime::trace::{NoTrace, RunOutcome, timeline};
 use wmm_tests::{compile, rel, root, run};
 
@@ -22,10 +21,18 @@ fn shipped_missions_timelines() {
     assert!(!paths.is_empty());
     for path in paths {
         let (_, compiled) = compile(&path);
-        assert!(compiled.diagnostics.is_empty(), "{} is not clean", rel(&path));
+        assert!(
+            compiled.diagnostics.is_empty(),
+            "{} is not clean",
+            rel(&path)
+        );
         let (_, summary) = run(&path, &mut NoTrace);
         assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
-        let stem = path.file_stem().expect("named").to_string_lossy().to_string();
+        let stem = path
+            .file_stem()
+            .expect("named")
+            .to_string_lossy()
+            .to_string();
         insta::assert_snapshot!(format!("timeline@{stem}"), timeline(&summary));
     }
 }

@@ -8,7 +8,10 @@ struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
     fn below(&mut self, n: usize) -> usize {
@@ -17,9 +20,40 @@ impl Lcg {
 }
 
 const PIECES: &[&str] = &[
-    "mission", "task", "final", "robot", "period", "move", "to", "on", "done", "elapsed", "->",
-    "{", "}", "(", ")", ",", "\"", "\n", " ", "1.5", "m", "ms", "m/s", "//", "é", "\u{0}", "-", ">",
-    "trapezoid", "vmax", "amax", "1e999", "failure", "x",
+    "mission",
+    "task",
+    "final",
+    "robot",
+    "period",
+    "move",
+    "to",
+    "on",
+    "done",
+    "elapsed",
+    "->",
+    "{",
+    "}",
+    "(",
+    ")",
+    ",",
+    "\"",
+    "\n",
+    " ",
+    "1.5",
+    "m",
+    "ms",
+    "m/s",
+    "//",
+    "é",
+    "\u{0}",
+    "-",
+    ">",
+    "trapezoid",
+    "vmax",
+    "amax",
+    "1e999",
+    "failure",
+    "x",
 ];
 
 fn compile_all(src: &str) {
@@ -28,7 +62,10 @@ fn compile_all(src: &str) {
     let _ = wmm_lang::render(&c.diagnostics, "fuzz.wmm", src);
     for d in &c.diagnostics {
         for l in &d.labels {
-            assert!(l.span.start <= l.span.end && l.span.end <= src.len(), "{d:?} in {src:?}");
+            assert!(
+                l.span.start <= l.span.end && l.span.end <= src.len(),
+                "{d:?} in {src:?}"
+            );
         }
     }
 }

@@ -22,7 +22,9 @@ fn mcap_round_trip_in_memory() {
         .values()
         .map(|c| c.topic.clone())
         .collect();
-    assert!(topics.contains(&STATE_TOPIC.to_string()) && topics.contains(&EVENTS_TOPIC.to_string()));
+    assert!(
+        topics.contains(&STATE_TOPIC.to_string()) && topics.contains(&EVENTS_TOPIC.to_string())
+    );
 
     let mut states = Vec::new();
     let mut events = Vec::new();

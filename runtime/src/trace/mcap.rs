@@ -52,7 +52,9 @@ pub struct McapTrace<W: Write + Seek> {
 
 impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("McapTrace").field("sequence", &self.sequence).finish()
+        f.debug_struct("McapTrace")
+            .field("sequence", &self.sequence)
+            .finish()
     }
 }
 

@@ -1,0 +1,161 @@
+//! The `wmm` process seen from outside: exit codes and what it prints.
+
+use std::{
+    path::{Path, PathBuf},
+    process::{Command, Output},
+};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("cli/ is in the workspace")
+        .to_path_buf()
+}
+
+fn wmm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmm"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("wmm runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn check_of_a_good_mission_exits_0() {
+    let out = wmm(&["check", "missions/hello.wmm"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).starts_with("ok: mission \"hello\": 2 tasks, 2 final states"));
+}
+
+#[test]
+fn check_of_an_unknown_transition_target_exits_1_with_code_span_and_hint() {
+    let out = wmm(&["check", "tests/bad/unknown_task.wmm"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("wmm::check::unknown_task"), "{err}");
+    assert!(err.contains("tests/bad/unknown_task.wmm:6:20"), "{err}");
+    assert!(err.contains("on done -> finsh"), "{err}");
+    assert!(err.contains("help: did you mean `finish`?"), "{err}");
+    assert!(
+        err.contains("error: `tests/bad/unknown_task.wmm` has 2 errors"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_bad_robot_file_exits_1_naming_the_robot_file() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let robot = std::fs::read_to_string(root().join("tests/bad_robots/unknown_field.ron"))
+        .expect("readable");
+    std::fs::write(dir.join("robot.ron"), robot).expect("write");
+    let mission = std::fs::read_to_string(root().join("missions/hello.wmm"))
+        .expect("readable")
+        .replace("../examples/robots/unicycle_2r.ron", "robot.ron");
+    std::fs::write(dir.join("m.wmm"), mission).expect("write");
+    let out = wmm(&["check", dir.join("m.wmm").to_str().expect("utf-8")]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("wmm::robot::syntax") && err.contains("robot.ron:10:9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_robot_file_is_a_diagnostic_on_the_mission() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-norobot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mission = std::fs::read_to_string(root().join("missions/hello.wmm"))
+        .expect("readable")
+        .replace("../examples/robots/unicycle_2r.ron", "nowhere.ron");
+    std::fs::write(dir.join("m.wmm"), mission).expect("write");
+    let out = wmm(&["check", dir.join("m.wmm").to_str().expect("utf-8")]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("wmm::check::robot_not_found"), "{err}");
+    assert!(err.contains("robot \"nowhere.ron\""), "{err}");
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(wmm(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(wmm(&["check"]).status.code(), Some(2));
+    let help = wmm(&["--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    assert!(text(&help.stdout).contains("dry-run"));
+}
+
+#[test]
+fn a_mission_ending_in_failure_exits_3() {
+    let out = wmm(&["dry-run", "tests/cases/times_out.wmm"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(text(&out.stdout).contains("result: failure in `abort`"));
+}
+
+#[test]
+fn a_time_limit_exits_3() {
+    let out = wmm(&["dry-run", "missions/hello.wmm", "--max-time", "1"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        text(&out.stdout).contains("result: timed out in `reach`"),
+        "{}",
+        text(&out.stdout)
+    );
+}
+
+#[test]
+fn an_unreadable_file_exits_4() {
+    let out = wmm(&["check", "missions/does_not_exist.wmm"]);
+    assert_eq!(out.status.code(), Some(4));
+    assert!(text(&out.stderr).contains("cannot read `missions/does_not_exist.wmm`"));
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--trace",
+        "/nonexistent-dir/x.mcap",
+    ]);
+    assert_eq!(out.status.code(), Some(4));
+}
+
+#[test]
+fn garbage_input_is_a_diagnostic_not_a_panic() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-garbage-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let garbage: Vec<u8> = (0..4096u32)
+        .map(|k| (k.wrapping_mul(2654435761) >> 13) as u8)
+        .collect();
+    std::fs::write(dir.join("g.wmm"), garbage).expect("write");
+    let out = wmm(&["check", dir.join("g.wmm").to_str().expect("utf-8")]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    assert!(text(&out.stderr).contains("is not UTF-8 text"));
+    assert!(!text(&out.stderr).contains("panicked"));
+}
+
+#[test]
+fn run_writes_a_readable_trace_and_prints_the_timeline() {
+    let trace = std::env::temp_dir().join(format!("wmm-cli-run-{}.mcap", std::process::id()));
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("result: success in `finish`"));
+    let bytes = std::fs::read(&trace).expect("trace written");
+    std::fs::remove_file(&trace).ok();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("readable")
+        .expect("summary");
+    let stats = summary.stats.expect("statistics");
+    assert_eq!(summary.channels.len(), 2);
+    assert!(stats.message_count > 900, "{}", stats.message_count);
+}
