@@ -20,6 +20,23 @@ fn wmm(args: &[&str]) -> Output {
         .expect("wmm runs")
 }
 
+/// Runs `wmm check` on a copy of `missions/hello.wmm` in a fresh temporary folder whose robot
+/// line names `robot`, with `files` (name, contents) written beside it.
+fn check_hello_variant(tag: &str, robot: &str, files: &[(&str, &[u8])]) -> Output {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for (name, contents) in files {
+        std::fs::write(dir.join(name), contents).expect("write");
+    }
+    let mission = std::fs::read_to_string(root().join("missions/hello.wmm"))
+        .expect("readable")
+        .replace("../examples/robots/unicycle_2r.ron", robot);
+    std::fs::write(dir.join("m.wmm"), mission).expect("write");
+    let out = wmm(&["check", dir.join("m.wmm").to_str().expect("utf-8")]);
+    std::fs::remove_dir_all(&dir).ok();
+    out
+}
+
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
@@ -48,17 +65,8 @@ fn check_of_an_unknown_transition_target_exits_1_with_code_span_and_hint() {
 
 #[test]
 fn a_bad_robot_file_exits_1_naming_the_robot_file() {
-    let dir = std::env::temp_dir().join(format!("wmm-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let robot = std::fs::read_to_string(root().join("tests/bad_robots/unknown_field.ron"))
-        .expect("readable");
-    std::fs::write(dir.join("robot.ron"), robot).expect("write");
-    let mission = std::fs::read_to_string(root().join("missions/hello.wmm"))
-        .expect("readable")
-        .replace("../examples/robots/unicycle_2r.ron", "robot.ron");
-    std::fs::write(dir.join("m.wmm"), mission).expect("write");
-    let out = wmm(&["check", dir.join("m.wmm").to_str().expect("utf-8")]);
-    std::fs::remove_dir_all(&dir).ok();
+    let robot = std::fs::read(root().join("tests/bad_robots/unknown_field.ron")).expect("readable");
+    let out = check_hello_variant("badrobot", "robot.ron", &[("robot.ron", &robot)]);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(
@@ -69,14 +77,7 @@ fn a_bad_robot_file_exits_1_naming_the_robot_file() {
 
 #[test]
 fn a_missing_robot_file_is_a_diagnostic_on_the_mission() {
-    let dir = std::env::temp_dir().join(format!("wmm-cli-norobot-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let mission = std::fs::read_to_string(root().join("missions/hello.wmm"))
-        .expect("readable")
-        .replace("../examples/robots/unicycle_2r.ron", "nowhere.ron");
-    std::fs::write(dir.join("m.wmm"), mission).expect("write");
-    let out = wmm(&["check", dir.join("m.wmm").to_str().expect("utf-8")]);
-    std::fs::remove_dir_all(&dir).ok();
+    let out = check_hello_variant("norobot", "nowhere.ron", &[]);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(err.contains("wmm::check::robot_not_found"), "{err}");
@@ -126,14 +127,11 @@ fn an_unreadable_file_exits_4() {
 
 #[test]
 fn garbage_input_is_a_diagnostic_not_a_panic() {
-    let dir = std::env::temp_dir().join(format!("wmm-cli-garbage-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
     let garbage: Vec<u8> = (0..4096u32)
         .map(|k| (k.wrapping_mul(2654435761) >> 13) as u8)
         .collect();
-    std::fs::write(dir.join("g.wmm"), garbage).expect("write");
-    let out = wmm(&["check", dir.join("g.wmm").to_str().expect("utf-8")]);
-    std::fs::remove_dir_all(&dir).ok();
+    // The robot file is garbage: not UTF-8, so a located error and exit 1, never a panic.
+    let out = check_hello_variant("garbage", "g.ron", &[("g.ron", &garbage)]);
     assert_eq!(out.status.code(), Some(1), "{out:?}");
     assert!(text(&out.stderr).contains("is not UTF-8 text"));
     assert!(!text(&out.stderr).contains("panicked"));

@@ -1,6 +1,7 @@
 //! The syntax tree of a mission file. Every node carries the span it was parsed from; a node
 //! the parser could not build is absent and a diagnostic says why.
 
+pub use crate::ir::Cmp;
 use crate::span::{Span, Spanned};
 
 pub type Ident = Spanned<String>;
@@ -105,25 +106,6 @@ impl Guard {
     pub fn span(&self) -> Span {
         match self {
             Guard::Done(span) | Guard::Elapsed { span, .. } => *span,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Cmp {
-    Lt,
-    Le,
-    Gt,
-    Ge,
-}
-
-impl Cmp {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Cmp::Lt => "<",
-            Cmp::Le => "<=",
-            Cmp::Gt => ">",
-            Cmp::Ge => ">=",
         }
     }
 }

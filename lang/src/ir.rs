@@ -86,6 +86,15 @@ pub enum Cmp {
 }
 
 impl Cmp {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Cmp::Lt => "<",
+            Cmp::Le => "<=",
+            Cmp::Gt => ">",
+            Cmp::Ge => ">=",
+        }
+    }
+
     pub fn holds(self, lhs: f64, rhs: f64) -> bool {
         match self {
             Cmp::Lt => lhs < rhs,

@@ -95,12 +95,7 @@ fn lower_task(
                     Guard::Done(_) => (ir::Guard::Done, "done".to_string()),
                     Guard::Elapsed { cmp, value, .. } => (
                         ir::Guard::Elapsed {
-                            cmp: match cmp.node {
-                                ast::Cmp::Lt => ir::Cmp::Lt,
-                                ast::Cmp::Le => ir::Cmp::Le,
-                                ast::Cmp::Gt => ir::Cmp::Gt,
-                                ast::Cmp::Ge => ir::Cmp::Ge,
-                            },
+                            cmp: cmp.node,
                             seconds: si(value),
                         },
                         format!(

@@ -82,7 +82,7 @@ const STATEMENT_HELP: &str = "a task holds `move to (X, Y) trapezoid(vmax V, ama
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
     let i = skip_ws(i);
     let header = (kw("mission"), cut(string), cut(sym("{"))).parse(i);
-    let (mut i, (start, name, open)) = match header {
+    let (i, (start, name, open)) = match header {
         Ok(ok) => ok,
         Err(Err::Error(mut e) | Err::Failure(mut e)) => {
             if e.offset == i.location_offset() {
@@ -94,29 +94,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
         }
         Err(Err::Incomplete(_)) => return None,
     };
-    let mut items = Vec::new();
-    let errors_before = diags.len();
-    let end = loop {
-        i = skip_ws(i);
-        if let Ok((rest, close)) = sym("}").parse(i) {
-            i = rest;
-            break close;
-        }
-        if i.fragment().is_empty() {
-            diags.push(unclosed("mission", open, i, src));
-            break span_at(i);
-        }
-        match item(i, src, diags) {
-            Ok((rest, it)) => {
-                items.push(it);
-                i = rest;
-            }
-            Err(e) => {
-                diags.push(syntax_error(&e, src));
-                i = skip_line(i);
-            }
-        }
-    };
+    let (i, items, end, errors) = block(i, open, "mission", &[], src, diags, item);
     let i = skip_ws(i);
     if !i.fragment().is_empty() {
         diags.push(
@@ -134,7 +112,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
     Some(ast::Mission {
         name,
         items,
-        recovered: diags.len() > errors_before,
+        recovered: errors > 0,
         span: start.to(end),
     })
 }
@@ -204,36 +182,12 @@ fn task<'a>(
         cut(sym("{")),
     )
         .parse(i);
-    let (mut i, (start, name, open)) = finish(header)?;
-    let mut body = Vec::new();
-    let mut errors = 0;
-    let end = loop {
-        i = skip_ws(i);
-        if let Ok((rest, close)) = sym("}").parse(i) {
-            i = rest;
-            break close;
-        }
-        if i.fragment().is_empty() {
-            diags.push(unclosed("task", open, i, src));
-            break span_at(i);
-        }
-        // A keyword that starts a mission item here means the task's `}` is missing.
-        if matches!(peek_word(i), "task" | "final" | "robot" | "period") {
-            diags.push(unclosed("task", open, i, src));
-            break span_at(i);
-        }
-        match finish(statement(i)) {
-            Ok((rest, s)) => {
-                body.push(s);
-                i = rest;
-            }
-            Err(e) => {
-                diags.push(syntax_error(&e, src));
-                errors += 1;
-                i = skip_line(i);
-            }
-        }
-    };
+    let (i, (start, name, open)) = finish(header)?;
+    // A keyword that starts a mission item inside a task means the task's `}` is missing.
+    let items = &["task", "final", "robot", "period"];
+    let (i, body, end, errors) = block(i, open, "task", items, src, diags, |i, _, _| {
+        finish(statement(i))
+    });
     Ok((
         i,
         Item::Task(ast::Task {
@@ -243,6 +197,47 @@ fn task<'a>(
             span: start.to(end),
         }),
     ))
+}
+
+/// The inside of a `{ ... }` block opened at `open`, up to and including its `}`: elements
+/// parsed by `element` until the `}`, the end of the file or a word in `stop` (both reported as
+/// an unclosed block). A line that does not parse is reported, skipped, and counted. Returns the
+/// elements, the span of the end, and the number of skipped lines.
+#[allow(clippy::type_complexity)] // the element parser's signature is spelled out once, here
+fn block<'a, T>(
+    mut i: Input<'a>,
+    open: Span,
+    what: &str,
+    stop: &[&str],
+    src: &str,
+    diags: &mut Vec<Diagnostic>,
+    mut element: impl FnMut(Input<'a>, &str, &mut Vec<Diagnostic>) -> Result<(Input<'a>, T), PError>,
+) -> (Input<'a>, Vec<T>, Span, usize) {
+    let mut elements = Vec::new();
+    let mut errors = 0;
+    let end = loop {
+        i = skip_ws(i);
+        if let Ok((rest, close)) = sym("}").parse(i) {
+            i = rest;
+            break close;
+        }
+        if i.fragment().is_empty() || stop.contains(&peek_word(i)) {
+            diags.push(unclosed(what, open, i, src));
+            break span_at(i);
+        }
+        match element(i, src, diags) {
+            Ok((rest, e)) => {
+                elements.push(e);
+                i = rest;
+            }
+            Err(e) => {
+                diags.push(syntax_error(&e, src));
+                errors += 1;
+                i = skip_line(i);
+            }
+        }
+    };
+    (i, elements, end, errors)
 }
 
 /// `statement := move | transition`
