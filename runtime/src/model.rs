@@ -3,11 +3,12 @@
 //! D(q) q̇ = 0 and the mobility matrix S(q) with q̇ = S(q) u.
 //!
 //! Models are data, algorithms are functions of (model, q). Configuration
-//! q = [q_m ; x, y, ϑ ; φ] (arm joints, platform pose in the world, wheel spin angles); control
-//! inputs u = [u_m ; η] (arm joint rates, platform mobility inputs).
+//! q = [q_m ; x, y, ϑ ; φ ; β_oc ; β_c] (arm joints, platform pose in the world, wheel spin
+//! angles, castor and steering angles); control inputs u = [u_m ; η ; ζ] (arm joint rates,
+//! platform mobility inputs, steering rates).
 //!
-//! This first model covers fixed wheels (Σ is then constant); steerable, castor and Swedish
-//! wheels, with Σ(β_c), come with the generic model.
+//! Any wheel set of Campion's five types: fixed, centred steerable, off-centred (castor) and
+//! Swedish wheels.
 
 use std::fmt;
 
@@ -77,31 +78,116 @@ pub struct Arm {
     pub tool: Isometry3<f64>,
 }
 
-/// A fixed wheel in Campion's notation: centre at polar (l, α) in the platform frame, plane at
-/// β from OpA, radius r.
+/// The four wheel types of Campion, Bastin & d'Andréa-Novel (1996).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WheelKind {
+    /// Plane fixed on the platform.
+    Fixed,
+    /// Centred steerable: the plane turns about a vertical axis through the wheel centre;
+    /// its angle β_c is part of q.
+    Steerable,
+    /// Off-centred orientable (castor): the vertical axis is at distance `d` (m) from the wheel
+    /// centre; its angle β_oc is part of q and follows the platform's motion.
+    Castor { d: f64 },
+    /// Rollers at angle `gamma` (rad) to the wheel plane: no no-skid constraint.
+    Swedish { gamma: f64 },
+}
+
+/// A wheel in Campion's notation: centre at polar (l, α) in the platform frame, plane at β from
+/// OpA (for steerable and castor wheels, β in the robot file is the starting angle), radius r.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wheel {
     pub name: String,
+    pub kind: WheelKind,
     pub l: f64,
     pub alpha: f64,
     pub beta: f64,
     pub r: f64,
+    /// About the spin axis, kg·m².
     pub spin_inertia: f64,
+    /// About the steering axis, kg·m² (0 for fixed and Swedish wheels).
+    pub steer_inertia: f64,
+    /// The spin is driven by a motor.
     pub actuated: bool,
+    /// The steering is driven by a motor (steerable wheels).
+    pub steer_actuated: bool,
 }
 
 impl Wheel {
-    /// The rolling row: `rolling · R(ϑ)ᵀ ξ̇_p + r φ̇ = 0`.
-    pub fn rolling(&self) -> [f64; 3] {
-        let ab = self.alpha + self.beta;
-        [-ab.sin(), ab.cos(), self.l * self.beta.cos()]
+    /// The rolling row and J2 at wheel angle `beta`: `rolling · R(ϑ)ᵀ ξ̇_p + J2 φ̇ = 0`.
+    pub fn rolling(&self, beta: f64) -> ([f64; 3], f64) {
+        let gamma = match self.kind {
+            WheelKind::Swedish { gamma } => gamma,
+            _ => 0.0,
+        };
+        let ab = self.alpha + beta + gamma;
+        (
+            [-ab.sin(), ab.cos(), self.l * (beta + gamma).cos()],
+            self.r * gamma.cos(),
+        )
     }
 
-    /// The no-skid row: `no_skid · R(ϑ)ᵀ ξ̇_p = 0`.
-    pub fn no_skid(&self) -> [f64; 3] {
-        let ab = self.alpha + self.beta;
-        [ab.cos(), ab.sin(), self.l * self.beta.sin()]
+    /// The no-skid row at wheel angle `beta` (none for Swedish wheels):
+    /// `no_skid · R(ϑ)ᵀ ξ̇_p + d β̇ = 0`, the `d β̇` term for castors only.
+    pub fn no_skid(&self, beta: f64) -> Option<[f64; 3]> {
+        let ab = self.alpha + beta;
+        let offset = match self.kind {
+            WheelKind::Swedish { .. } => return None,
+            WheelKind::Castor { d } => d,
+            WheelKind::Fixed | WheelKind::Steerable => 0.0,
+        };
+        Some([ab.cos(), ab.sin(), offset + self.l * beta.sin()])
     }
+}
+
+/// Campion's feasible platform types, by (δ_mob, δ_st).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Campion {
+    /// (3, 0): omnidirectional.
+    Omnidirectional,
+    /// (2, 0): unicycle / differential drive.
+    Unicycle,
+    /// (2, 1): one centred steerable wheel, no fixed wheel.
+    TwoOne,
+    /// (1, 1): car-like.
+    CarLike,
+    /// (1, 2): two centred steerable wheels, no fixed wheel.
+    OneTwo,
+}
+
+impl Campion {
+    pub fn degrees(self) -> (usize, usize) {
+        match self {
+            Campion::Omnidirectional => (3, 0),
+            Campion::Unicycle => (2, 0),
+            Campion::TwoOne => (2, 1),
+            Campion::CarLike => (1, 1),
+            Campion::OneTwo => (1, 2),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Campion::Omnidirectional => "omnidirectional (3,0)",
+            Campion::Unicycle => "unicycle (2,0)",
+            Campion::TwoOne => "type (2,1)",
+            Campion::CarLike => "car-like (1,1)",
+            Campion::OneTwo => "type (1,2)",
+        }
+    }
+}
+
+/// How Σ(β_c) is built: a fixed analytic construction per type, so that it is continuous in
+/// β_c and never flips sign between ticks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum SigmaRule {
+    /// δ_mob = 3: Σ = I.
+    Identity,
+    /// δ_mob = 2: ker of the one independent row c = (a, b, e) of wheel `row` (a² + b² = 1):
+    /// Σ = [(b, −a, 0), (−a e, −b e, 1)].
+    Orthogonal { row: usize },
+    /// δ_mob = 1: Σ = c_a × c_b, the rows of wheels `a` and `b`.
+    Cross { a: usize, b: usize },
 }
 
 /// What a model is assembled from (see [`crate::robot::load`]).
@@ -116,11 +202,17 @@ pub struct Parts {
     pub home_arm: Vec<f64>,
 }
 
-/// A wheel set the model cannot use.
+/// A wheel set the model cannot use, with what makes it so.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelError {
-    /// rank C1f = 3: the no-skid constraints forbid every platform motion.
+    /// rank C1fc = 3: the no-skid constraints forbid every platform motion.
     Immobile { rank: usize },
+    /// (δ_mob, δ_st) is not one of Campion's five types.
+    NotCampion {
+        delta_mob: usize,
+        delta_st: usize,
+        why: &'static str,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -128,7 +220,17 @@ impl fmt::Display for ModelError {
         match self {
             ModelError::Immobile { rank } => write!(
                 f,
-                "the wheels' no-skid constraints have rank {rank}: the platform cannot move"
+                "the no-skid constraints of the fixed and steerable wheels have rank {rank}: the \
+                 platform cannot move"
+            ),
+            ModelError::NotCampion {
+                delta_mob,
+                delta_st,
+                why,
+            } => write!(
+                f,
+                "the wheels give (δ_mob, δ_st) = ({delta_mob}, {delta_st}), not one of Campion's \
+                 types (3,0), (2,0), (2,1), (1,1), (1,2): {why}"
             ),
         }
     }
@@ -136,7 +238,18 @@ impl fmt::Display for ModelError {
 
 impl std::error::Error for ModelError {}
 
+/// Where a wheel's angle β comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum BetaSource {
+    Constant(f64),
+    /// Index in q.
+    State(usize),
+}
+
 /// The wheeled mobile manipulator: its parts plus what is derived from them once.
+///
+/// q = [q_m (n_m) ; x, y, ϑ ; φ (N, file order) ; β_oc (castors, file order) ; β_c (steerable
+/// wheels, file order)], u = [u_m (n_m) ; η (δ_mob) ; ζ = β̇_c (δ_st)].
 #[derive(Debug, Clone)]
 pub struct Wmm {
     pub name: String,
@@ -146,8 +259,12 @@ pub struct Wmm {
     pub arm: Arm,
     /// The configuration the robot starts in, full q.
     pub home: Vec<f64>,
-    /// 3 × δ_mob basis of ker C1f, in the platform frame.
-    sigma: DMatrix<f64>,
+    pub campion: Campion,
+    sigma_rule: SigmaRule,
+    beta: Vec<BetaSource>,
+    /// Wheel indices of the castors and of the steerable wheels, in q order.
+    castors: Vec<usize>,
+    steerable: Vec<usize>,
 }
 
 /// T = RotX(α) · TransX(a) · RotZ(θ) · TransZ(d) (modified Denavit–Hartenberg).
@@ -165,61 +282,126 @@ fn rot_z(theta: f64) -> Matrix3<f64> {
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
-/// A basis of ker C (rows in `rows`), built by a fixed construction so that it never flips:
-/// rank 0: the identity; rank 1: the unit vectors least aligned with the constraint, made
-/// orthonormal; rank 2: the cross product of the two most independent rows.
-fn kernel_basis(rows: &[[f64; 3]]) -> Result<DMatrix<f64>, ModelError> {
-    const TOL: f64 = 1e-9;
-    let c = DMatrix::from_fn(rows.len().max(1), 3, |i, j| {
-        rows.get(i).map_or(0.0, |r| r[j])
-    });
-    let rank = c.clone().svd(false, false).rank(TOL);
-    let v = |r: &[f64; 3]| Vector3::new(r[0], r[1], r[2]);
-    match rank {
-        0 => Ok(DMatrix::identity(3, 3)),
-        1 => {
-            let n = rows
-                .iter()
-                .map(v)
-                .max_by(|a, b| a.norm().total_cmp(&b.norm()))
-                .map_or(Vector3::x(), |r| r.normalize());
-            let mut candidates: Vec<Vector3<f64>> = [Vector3::x(), Vector3::y(), Vector3::z()]
-                .iter()
-                .map(|e| e - n * n.dot(e))
-                .collect();
-            // Stable sort: ties keep the order x, y, ϑ.
-            candidates.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-            let a = candidates[0].normalize();
-            let b = candidates[1] - a * a.dot(&candidates[1]);
-            let b = b.normalize();
-            Ok(DMatrix::from_columns(&[a, b].map(|c| {
-                nalgebra::DVector::from_column_slice(c.as_slice())
-            })))
-        }
-        2 => {
-            let mut best = Vector3::zeros();
-            for (i, a) in rows.iter().enumerate() {
-                for b in &rows[i + 1..] {
-                    let x = v(a).cross(&v(b));
-                    if x.norm() > best.norm() {
-                        best = x;
-                    }
-                }
+fn v3(r: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(r[0], r[1], r[2])
+}
+
+/// The generic rank of rows that depend on steering angles: the largest rank over a few
+/// angles (a particular angle may be singular).
+fn generic_rank(rows: impl Fn(f64) -> Vec<[f64; 3]>) -> usize {
+    [0.0, 0.37, 1.1, 2.3]
+        .iter()
+        .map(|&t| {
+            let r = rows(t);
+            if r.is_empty() {
+                return 0;
             }
-            let k = best.normalize();
-            Ok(DMatrix::from_column_slice(3, 1, k.as_slice()))
-        }
-        rank => Err(ModelError::Immobile { rank }),
+            DMatrix::from_fn(r.len(), 3, |i, j| r[i][j])
+                .svd(false, false)
+                .rank(1e-9)
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Decides Campion's type and the Σ construction from the wheel set.
+fn classify(wheels: &[Wheel]) -> Result<(Campion, SigmaRule), ModelError> {
+    let fixed: Vec<usize> = (0..wheels.len())
+        .filter(|&i| wheels[i].kind == WheelKind::Fixed)
+        .collect();
+    let steer: Vec<usize> = (0..wheels.len())
+        .filter(|&i| wheels[i].kind == WheelKind::Steerable)
+        .collect();
+    // Steering angles perturbed together, each by its own amount, to find generic ranks.
+    let rows = |ids: &[usize], t: f64| -> Vec<[f64; 3]> {
+        ids.iter()
+            .enumerate()
+            .filter_map(|(k, &i)| {
+                let w = &wheels[i];
+                let beta = match w.kind {
+                    WheelKind::Steerable => w.beta + t * (1.0 + k as f64),
+                    _ => w.beta,
+                };
+                w.no_skid(beta)
+            })
+            .collect()
+    };
+    let all: Vec<usize> = fixed.iter().chain(&steer).copied().collect();
+    let rank = generic_rank(|t| rows(&all, t));
+    let rank_f = generic_rank(|t| rows(&fixed, t));
+    let rank_c = generic_rank(|t| rows(&steer, t));
+    if rank == 3 {
+        return Err(ModelError::Immobile { rank });
+    }
+    let delta_mob = 3 - rank;
+    let delta_st = steer.len();
+    let not = |why| ModelError::NotCampion {
+        delta_mob,
+        delta_st,
+        why,
+    };
+    if rank_c < steer.len() {
+        return Err(not(
+            "the steerable wheels are not independent; coordinated steering (e.g. Ackermann) is \
+             modelled as one steerable wheel",
+        ));
+    }
+    match (fixed.len(), rank_f, steer.len()) {
+        (0, _, 0) => Ok((Campion::Omnidirectional, SigmaRule::Identity)),
+        (_, 1, 0) => Ok((Campion::Unicycle, SigmaRule::Orthogonal { row: fixed[0] })),
+        (0, _, 1) => Ok((Campion::TwoOne, SigmaRule::Orthogonal { row: steer[0] })),
+        (_, 1, 1) => Ok((
+            Campion::CarLike,
+            SigmaRule::Cross {
+                a: fixed[0],
+                b: steer[0],
+            },
+        )),
+        (0, _, 2) => Ok((
+            Campion::OneTwo,
+            SigmaRule::Cross {
+                a: steer[0],
+                b: steer[1],
+            },
+        )),
+        (_, 2, 0) => Err(not(
+            "the fixed wheels' axles meet in one point: the platform could only turn about it",
+        )),
+        _ => Err(not(
+            "more steerable wheels than the platform's mobility allows",
+        )),
     }
 }
 
 impl Wmm {
     pub fn new(parts: Parts) -> Result<Self, ModelError> {
-        let rows: Vec<[f64; 3]> = parts.wheels.iter().map(Wheel::no_skid).collect();
-        let sigma = kernel_basis(&rows)?;
+        let (campion, sigma_rule) = classify(&parts.wheels)?;
+        let nm = parts.arm.joints.len();
+        let nw = parts.wheels.len();
+        let castors: Vec<usize> = (0..nw)
+            .filter(|&i| matches!(parts.wheels[i].kind, WheelKind::Castor { .. }))
+            .collect();
+        let steerable: Vec<usize> = (0..nw)
+            .filter(|&i| parts.wheels[i].kind == WheelKind::Steerable)
+            .collect();
+        let oc0 = nm + 3 + nw;
+        let c0 = oc0 + castors.len();
+        let beta = (0..nw)
+            .map(|i| {
+                if let Some(k) = castors.iter().position(|&c| c == i) {
+                    BetaSource::State(oc0 + k)
+                } else if let Some(k) = steerable.iter().position(|&c| c == i) {
+                    BetaSource::State(c0 + k)
+                } else {
+                    BetaSource::Constant(parts.wheels[i].beta)
+                }
+            })
+            .collect();
         let mut home = parts.home_arm.clone();
         home.extend(parts.home_platform);
-        home.extend(std::iter::repeat_n(0.0, parts.wheels.len()));
+        home.extend(std::iter::repeat_n(0.0, nw));
+        home.extend(castors.iter().map(|&i| parts.wheels[i].beta));
+        home.extend(steerable.iter().map(|&i| parts.wheels[i].beta));
         Ok(Wmm {
             name: parts.name,
             platform: parts.platform,
@@ -227,7 +409,11 @@ impl Wmm {
             wheels: parts.wheels,
             arm: parts.arm,
             home,
-            sigma,
+            campion,
+            sigma_rule,
+            beta,
+            castors,
+            steerable,
         })
     }
 
@@ -246,24 +432,93 @@ impl Wmm {
         self.n_arm() + 3
     }
 
-    /// n = n_m + 3 + N.
+    /// Index of the first castor angle β_oc in q.
+    pub fn castor_index(&self) -> usize {
+        self.spin_index() + self.wheels.len()
+    }
+
+    /// Index of the first steering angle β_c in q.
+    pub fn steer_index(&self) -> usize {
+        self.castor_index() + self.castors.len()
+    }
+
+    /// n = n_m + 3 + N + N_oc + N_c.
     pub fn n(&self) -> usize {
-        self.n_arm() + 3 + self.wheels.len()
+        self.steer_index() + self.steerable.len()
     }
 
     /// δ_mob: the platform's degree of mobility.
     pub fn delta_mob(&self) -> usize {
-        self.sigma.ncols()
+        self.campion.degrees().0
     }
 
-    /// ndof = n_m + δ_mob: the number of control inputs.
+    /// δ_st: the degree of steerability.
+    pub fn delta_st(&self) -> usize {
+        self.campion.degrees().1
+    }
+
+    /// δ_man = δ_mob + δ_st: the degree of manoeuvrability.
+    pub fn delta_man(&self) -> usize {
+        self.delta_mob() + self.delta_st()
+    }
+
+    /// ndof = n_m + δ_mob + δ_st: the number of control inputs.
     pub fn ndof(&self) -> usize {
-        self.n_arm() + self.delta_mob()
+        self.n_arm() + self.delta_man()
     }
 
-    /// Σ: the basis of admissible platform velocities in the platform frame (3 × δ_mob).
-    pub fn sigma(&self) -> &DMatrix<f64> {
-        &self.sigma
+    /// Wheel indices of the castors (in β_oc order) and of the steerable wheels (β_c order).
+    pub fn castors(&self) -> &[usize] {
+        &self.castors
+    }
+
+    pub fn steerable(&self) -> &[usize] {
+        &self.steerable
+    }
+
+    /// The angle β of wheel `i` at q.
+    pub fn wheel_beta(&self, i: usize, q: &[f64]) -> f64 {
+        match self.beta[i] {
+            BetaSource::Constant(b) => b,
+            BetaSource::State(k) => q[k],
+        }
+    }
+
+    /// C1fc(β_c): the no-skid rows of the fixed wheels, then of the steerable wheels.
+    pub fn c1fc(&self, q: &[f64]) -> DMatrix<f64> {
+        let ids: Vec<usize> = (0..self.wheels.len())
+            .filter(|&i| self.wheels[i].kind == WheelKind::Fixed)
+            .chain(self.steerable.iter().copied())
+            .collect();
+        let mut c = DMatrix::zeros(ids.len(), 3);
+        for (row, &i) in ids.iter().enumerate() {
+            if let Some(r) = self.wheels[i].no_skid(self.wheel_beta(i, q)) {
+                c.row_mut(row).copy_from_slice(&r);
+            }
+        }
+        c
+    }
+
+    fn row(&self, i: usize, q: &[f64]) -> [f64; 3] {
+        self.wheels[i]
+            .no_skid(self.wheel_beta(i, q))
+            .unwrap_or([0.0; 3])
+    }
+
+    /// Σ(β_c): the basis of admissible platform velocities in the platform frame
+    /// (3 × δ_mob), continuous in β_c.
+    pub fn sigma(&self, q: &[f64]) -> DMatrix<f64> {
+        match self.sigma_rule {
+            SigmaRule::Identity => DMatrix::identity(3, 3),
+            SigmaRule::Orthogonal { row } => {
+                let [a, b, e] = self.row(row, q);
+                DMatrix::from_column_slice(3, 2, &[b, -a, 0.0, -a * e, -b * e, 1.0])
+            }
+            SigmaRule::Cross { a, b } => {
+                let k = v3(self.row(a, q)).cross(&v3(self.row(b, q)));
+                DMatrix::from_column_slice(3, 1, k.as_slice())
+            }
+        }
     }
 
     /// Platform frame in the world at q.
@@ -298,8 +553,8 @@ impl Wmm {
         [p.x, p.y]
     }
 
-    /// The geometric Jacobian of the tool point in the world frame (6 × n: linear velocity
-    /// rows, then angular), with respect to q̇. Wheel spin columns are zero.
+    /// The geometric Jacobian of the tool frame in the world frame (6 × n: linear velocity of
+    /// the tool point, then angular velocity), with respect to q̇. Wheel columns are zero.
     pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
         let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
         self.frames(q, &mut frames);
@@ -325,53 +580,118 @@ impl Wmm {
         jac
     }
 
+    /// J(q) of the operational coordinates `op` (m × n).
+    pub fn op_jacobian(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
+        let full = self.jacobian(q);
+        let rows = op.rows();
+        DMatrix::from_fn(rows.len(), self.n(), |i, j| full[(rows[i], j)])
+    }
+
     /// J(q) of the planar end-effector position (2 × n).
     pub fn planar_jacobian(&self, q: &[f64]) -> DMatrix<f64> {
-        self.jacobian(q).rows(0, 2).into_owned()
+        self.op_jacobian(q, Operational::Planar)
     }
 
     /// S(q) (n × ndof) with q̇ = S(q) u.
     pub fn s(&self, q: &[f64]) -> DMatrix<f64> {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
+        let sigma = self.sigma(q);
         let mut s = DMatrix::zeros(self.n(), self.ndof());
         for j in 0..nm {
             s[(j, j)] = 1.0;
         }
         let k = self.platform_index();
-        let r_sigma = rot_z(q[k + 2]) * &self.sigma;
+        let r_sigma = rot_z(q[k + 2]) * &sigma;
         s.view_mut((k, nm), (3, dm)).copy_from(&r_sigma);
+        let dot = |row: [f64; 3], c: usize| -> f64 { (0..3).map(|a| row[a] * sigma[(a, c)]).sum() };
         for (i, w) in self.wheels.iter().enumerate() {
-            let roll = w.rolling();
+            let (roll, j2) = w.rolling(self.wheel_beta(i, q));
             for c in 0..dm {
-                let dot: f64 = (0..3).map(|a| roll[a] * self.sigma[(a, c)]).sum();
-                s[(self.spin_index() + i, nm + c)] = -dot / w.r;
+                s[(self.spin_index() + i, nm + c)] = -dot(roll, c) / j2;
             }
+        }
+        for (k_oc, &i) in self.castors.iter().enumerate() {
+            let WheelKind::Castor { d } = self.wheels[i].kind else {
+                unreachable!("castors are castors")
+            };
+            let row = self.row(i, q);
+            for c in 0..dm {
+                s[(self.castor_index() + k_oc, nm + c)] = -dot(row, c) / d;
+            }
+        }
+        for k_c in 0..self.steerable.len() {
+            s[(self.steer_index() + k_c, nm + dm + k_c)] = 1.0;
         }
         s
     }
 
-    /// D(q) with D(q) q̇ = 0: a rolling row per wheel, then a no-skid row per wheel.
+    /// D(q) with D(q) q̇ = 0: a rolling row per wheel, then a no-skid row per fixed, steerable
+    /// and castor wheel (file order).
     pub fn d(&self, q: &[f64]) -> DMatrix<f64> {
         let nw = self.wheels.len();
         let k = self.platform_index();
         let r = rot_z(q[k + 2]);
-        let mut d = DMatrix::zeros(2 * nw, self.n());
-        for (i, w) in self.wheels.iter().enumerate() {
-            for (row, c) in [(i, w.rolling()), (nw + i, w.no_skid())] {
-                // c · R(ϑ)ᵀ ξ̇_p = (R(ϑ) c) · ξ̇_p
-                let v = r * Vector3::new(c[0], c[1], c[2]);
-                for a in 0..3 {
-                    d[(row, k + a)] = v[a];
-                }
+        let no_skid: Vec<usize> = (0..nw)
+            .filter(|&i| !matches!(self.wheels[i].kind, WheelKind::Swedish { .. }))
+            .collect();
+        let mut d = DMatrix::zeros(nw + no_skid.len(), self.n());
+        // c · R(ϑ)ᵀ ξ̇_p = (R(ϑ) c) · ξ̇_p
+        let put = |d: &mut DMatrix<f64>, row: usize, c: [f64; 3]| {
+            let v = r * v3(c);
+            for a in 0..3 {
+                d[(row, k + a)] = v[a];
             }
-            d[(i, self.spin_index() + i)] = w.r;
+        };
+        for (i, w) in self.wheels.iter().enumerate() {
+            let (roll, j2) = w.rolling(self.wheel_beta(i, q));
+            put(&mut d, i, roll);
+            d[(i, self.spin_index() + i)] = j2;
+        }
+        for (row, &i) in no_skid.iter().enumerate() {
+            put(&mut d, nw + row, self.row(i, q));
+            if let WheelKind::Castor { d: offset } = self.wheels[i].kind {
+                let k_oc = self.castors.iter().position(|&c| c == i).unwrap_or(0);
+                d[(nw + row, self.castor_index() + k_oc)] = offset;
+            }
         }
         d
     }
 
-    /// J̄ = J S for the planar end-effector position (2 × ndof).
+    /// J̄ = J S restricted to the mobility inputs [u_m ; η], for the planar end-effector
+    /// position (2 × (n_m + δ_mob)). The steering inputs do not move the end-effector.
     pub fn jbar(&self, q: &[f64]) -> DMatrix<f64> {
-        self.planar_jacobian(q) * self.s(q)
+        self.op_jbar(q, Operational::Planar)
+    }
+
+    /// J̄ = (J S) restricted to the mobility inputs, for the operational coordinates `op`.
+    pub fn op_jbar(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
+        let js = self.op_jacobian(q, op) * self.s(q);
+        js.columns(0, self.n_arm() + self.delta_mob()).into_owned()
+    }
+}
+
+/// The operational coordinates a mission controls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Operational {
+    /// End-effector x, y in the world (m = 2).
+    Planar,
+    /// x, y, z (m = 3).
+    Position,
+    /// x, y, z and the angular velocity about the world z (m = 4).
+    PositionYaw,
+    /// Linear and angular velocity (m = 6).
+    Pose,
+}
+
+impl Operational {
+    /// Rows of the 6 × n geometric Jacobian that these coordinates keep.
+    pub fn rows(self) -> &'static [usize] {
+        match self {
+            Operational::Planar => &[0, 1],
+            Operational::Position => &[0, 1, 2],
+            Operational::PositionYaw => &[0, 1, 2, 5],
+            Operational::Pose => &[0, 1, 2, 3, 4, 5],
+        }
     }
 }
 
@@ -399,11 +719,12 @@ mod tests {
     #[test]
     fn unicycle_has_two_mobility_inputs() {
         let m = unicycle();
-        assert_eq!((m.n(), m.ndof(), m.delta_mob()), (7, 4, 2));
+        assert_eq!((m.n(), m.ndof(), m.delta_mob(), m.delta_st()), (7, 4, 2, 0));
+        assert_eq!(m.campion, Campion::Unicycle);
         // Σ = [e_x, e_ϑ]: forward speed and turning rate.
-        let sigma = m.sigma();
+        let sigma = m.sigma(&m.home);
         let expect = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-        assert!((sigma - expect).amax() < 1e-15, "{sigma}");
+        assert!((&sigma - expect).amax() < 1e-15, "{sigma}");
     }
 
     #[test]
@@ -481,13 +802,54 @@ mod tests {
         assert!((m.ee_pose(&q).translation.z - 0.3).abs() < 1e-12);
     }
 
+    fn wheel(kind: WheelKind, l: f64, alpha: f64, beta: f64) -> Wheel {
+        Wheel {
+            name: String::new(),
+            kind,
+            l,
+            alpha,
+            beta,
+            r: 0.1,
+            spin_inertia: 0.0,
+            steer_inertia: 0.0,
+            actuated: true,
+            steer_actuated: true,
+        }
+    }
+
     #[test]
-    fn immobile_wheel_sets_are_rejected() {
-        // Three fixed wheels pointing in three directions: no motion satisfies all no-skid rows.
-        let rows = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        assert_eq!(kernel_basis(&rows), Err(ModelError::Immobile { rank: 3 }));
-        let b = kernel_basis(&[[0.0, 1.0, 0.0], [0.0, 1.0, 0.5]]).expect("rank 2 moves");
-        assert_eq!(b.ncols(), 1);
-        assert!((b[(0, 0)].abs() - 1.0).abs() < 1e-12);
+    fn wheel_sets_that_are_not_campion_types_are_rejected() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let axle = [
+            wheel(WheelKind::Fixed, 0.25, FRAC_PI_2, 0.0),
+            wheel(WheelKind::Fixed, 0.25, -FRAC_PI_2, PI),
+        ];
+        // A sideways fixed wheel at the front and a lengthwise one at the rear: nothing moves.
+        let mut immobile = axle.to_vec();
+        immobile.push(wheel(WheelKind::Fixed, 0.3, 0.0, 0.0));
+        immobile.push(wheel(WheelKind::Fixed, 0.3, PI, FRAC_PI_2));
+        assert_eq!(classify(&immobile), Err(ModelError::Immobile { rank: 3 }));
+        // A sideways fixed wheel at the front: the platform can only spin about its centre.
+        let mut pivot = axle.to_vec();
+        pivot.push(wheel(WheelKind::Fixed, 0.3, 0.0, 0.0));
+        assert!(matches!(
+            classify(&pivot),
+            Err(ModelError::NotCampion {
+                delta_mob: 1,
+                delta_st: 0,
+                ..
+            })
+        ));
+        // A fixed axle with two steerable wheels: over-constrained.
+        let mut two = axle.to_vec();
+        two.push(wheel(WheelKind::Steerable, 0.5, 0.3, FRAC_PI_2));
+        two.push(wheel(WheelKind::Steerable, 0.5, -0.3, FRAC_PI_2));
+        assert!(classify(&two).is_err());
+        // Castors and Swedish wheels alone: omnidirectional.
+        let omni = [
+            wheel(WheelKind::Castor { d: 0.05 }, 0.3, 0.0, 0.0),
+            wheel(WheelKind::Swedish { gamma: 0.7 }, 0.3, 2.0, 0.0),
+        ];
+        assert_eq!(classify(&omni).map(|c| c.0), Ok(Campion::Omnidirectional));
     }
 }

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
-use crate::model::{Arm, Body, Joint, JointKind, Limits, Wheel, Wmm};
+use crate::model::{Arm, Body, Joint, JointKind, Limits, Wheel, WheelKind, Wmm};
 
 /// A robot file as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -55,7 +55,8 @@ pub enum Footprint {
 }
 
 /// One wheel in Campion's notation (DESIGN.md §2): centre at polar (l, alpha) in the platform
-/// frame, wheel plane at beta from OpA, radius r. Lengths m, angles rad.
+/// frame, wheel plane at beta from OpA (the starting angle, for wheels that turn), radius r.
+/// Lengths m, angles rad, inertias kg·m².
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Wheel")]
 pub enum WheelDesc {
@@ -65,10 +66,124 @@ pub enum WheelDesc {
         alpha: f64,
         beta: f64,
         r: f64,
-        /// About the spin axis, kg·m².
         spin_inertia: f64,
         actuated: bool,
     },
+    /// Centred steerable: turns about a vertical axis through its centre.
+    Steerable {
+        name: String,
+        l: f64,
+        alpha: f64,
+        beta: f64,
+        r: f64,
+        spin_inertia: f64,
+        steer_inertia: f64,
+        actuated: bool,
+        steer_actuated: bool,
+    },
+    /// Off-centred orientable (castor): (l, alpha) locate its vertical steering axis, as in
+    /// Campion; the wheel centre trails that axis by `d` (m).
+    Castor {
+        name: String,
+        l: f64,
+        alpha: f64,
+        beta: f64,
+        d: f64,
+        r: f64,
+        spin_inertia: f64,
+        steer_inertia: f64,
+        actuated: bool,
+    },
+    /// Swedish (Mecanum) wheel with rollers at `gamma` to the wheel plane.
+    Swedish {
+        name: String,
+        l: f64,
+        alpha: f64,
+        beta: f64,
+        gamma: f64,
+        r: f64,
+        spin_inertia: f64,
+        actuated: bool,
+    },
+}
+
+impl WheelDesc {
+    /// The model's wheel, with its kind.
+    pub fn to_wheel(&self) -> Wheel {
+        let common = |name: &String, l: f64, alpha: f64, beta: f64, r: f64, spin: f64| Wheel {
+            name: name.clone(),
+            kind: WheelKind::Fixed,
+            l,
+            alpha,
+            beta,
+            r,
+            spin_inertia: spin,
+            steer_inertia: 0.0,
+            actuated: false,
+            steer_actuated: false,
+        };
+        match self {
+            WheelDesc::Fixed {
+                name,
+                l,
+                alpha,
+                beta,
+                r,
+                spin_inertia,
+                actuated,
+            } => Wheel {
+                actuated: *actuated,
+                ..common(name, *l, *alpha, *beta, *r, *spin_inertia)
+            },
+            WheelDesc::Steerable {
+                name,
+                l,
+                alpha,
+                beta,
+                r,
+                spin_inertia,
+                steer_inertia,
+                actuated,
+                steer_actuated,
+            } => Wheel {
+                kind: WheelKind::Steerable,
+                steer_inertia: *steer_inertia,
+                actuated: *actuated,
+                steer_actuated: *steer_actuated,
+                ..common(name, *l, *alpha, *beta, *r, *spin_inertia)
+            },
+            WheelDesc::Castor {
+                name,
+                l,
+                alpha,
+                beta,
+                d,
+                r,
+                spin_inertia,
+                steer_inertia,
+                actuated,
+            } => Wheel {
+                kind: WheelKind::Castor { d: *d },
+                steer_inertia: *steer_inertia,
+                actuated: *actuated,
+                ..common(name, *l, *alpha, *beta, *r, *spin_inertia)
+            },
+            WheelDesc::Swedish {
+                name,
+                l,
+                alpha,
+                beta,
+                gamma,
+                r,
+                spin_inertia,
+                actuated,
+            } => Wheel {
+                kind: WheelKind::Swedish { gamma: *gamma },
+                actuated: *actuated,
+                ..common(name, *l, *alpha, *beta, *r, *spin_inertia)
+            },
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -256,40 +371,58 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "add at least one wheel: see docs/robot-format.md",
         );
     }
-    for w in &d.wheels {
-        let WheelDesc::Fixed {
-            name,
-            l,
-            alpha,
-            beta,
-            r,
-            spin_inertia,
-            ..
-        } = w;
+    for w in d.wheels.iter().map(WheelDesc::to_wheel) {
+        let name = &w.name;
         let at = locate(src, &format!("\"{name}\""));
-        if !all_finite(&[*l, *alpha, *beta, *r, *spin_inertia]) {
+        let (d_offset, gamma) = match w.kind {
+            WheelKind::Castor { d } => (d, 0.0),
+            WheelKind::Swedish { gamma } => (1.0, gamma),
+            _ => (1.0, 0.0),
+        };
+        if !all_finite(&[
+            w.l,
+            w.alpha,
+            w.beta,
+            w.r,
+            w.spin_inertia,
+            w.steer_inertia,
+            d_offset,
+            gamma,
+        ]) {
             bad(
                 format!("the wheel `{name}` has a value that is not a finite number"),
                 at,
                 "write every parameter as a finite number",
             );
-        } else if *r <= 0.0 {
+        } else if w.r <= 0.0 {
             bad(
-                format!("the wheel `{name}` has radius {r} m"),
+                format!("the wheel `{name}` has radius {} m", w.r),
                 at,
                 "a wheel's radius `r` must be positive, in m",
             );
-        } else if *l < 0.0 {
+        } else if w.l < 0.0 {
             bad(
-                format!("the wheel `{name}` has a negative distance l = {l} m"),
+                format!("the wheel `{name}` has a negative distance l = {} m", w.l),
                 at,
                 "`l` is the distance from the platform centre, >= 0; put the direction in `alpha`",
             );
-        } else if *spin_inertia < 0.0 {
+        } else if w.spin_inertia < 0.0 || w.steer_inertia < 0.0 {
             bad(
-                format!("the wheel `{name}` has a negative spin inertia"),
+                format!("the wheel `{name}` has a negative inertia"),
                 at,
                 "inertias are >= 0, in kg·m²",
+            );
+        } else if d_offset <= 0.0 {
+            bad(
+                format!("the castor `{name}` has offset d = {d_offset} m"),
+                at,
+                "a castor's offset `d` must be positive; a wheel with d = 0 is `Steerable`",
+            );
+        } else if gamma.cos().abs() < 1e-6 {
+            bad(
+                format!("the Swedish wheel `{name}` has rollers at 90°"),
+                at,
+                "with gamma = ±π/2 the wheel does not constrain its rolling: use |gamma| < π/2",
             );
         }
     }
@@ -349,9 +482,8 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         }
     }
     let mut names: Vec<&str> = d.arm.joints.iter().map(|j| j.name.as_str()).collect();
-    names.extend(d.wheels.iter().map(|w| match w {
-        WheelDesc::Fixed { name, .. } => name.as_str(),
-    }));
+    let wheel_names: Vec<String> = d.wheels.iter().map(|w| w.to_wheel().name).collect();
+    names.extend(wheel_names.iter().map(String::as_str));
     for (k, n) in names.iter().enumerate() {
         if names[..k].contains(n) {
             bad(
@@ -431,29 +563,7 @@ fn build(d: &RobotDesc) -> crate::model::Parts {
             },
         })
         .collect();
-    let wheels = d
-        .wheels
-        .iter()
-        .map(|w| match w {
-            WheelDesc::Fixed {
-                name,
-                l,
-                alpha,
-                beta,
-                r,
-                spin_inertia,
-                actuated,
-            } => Wheel {
-                name: name.clone(),
-                l: *l,
-                alpha: *alpha,
-                beta: *beta,
-                r: *r,
-                spin_inertia: *spin_inertia,
-                actuated: *actuated,
-            },
-        })
-        .collect();
+    let wheels = d.wheels.iter().map(WheelDesc::to_wheel).collect();
     crate::model::Parts {
         name: d.name.clone(),
         platform: Body {

@@ -158,7 +158,10 @@ pub fn run(
             sink.event(&e)?;
             all_events.push(e);
         }
-        sample.u.copy_from_slice(u.as_slice());
+        // Mobility inputs from the pseudo-inverse; steering rates held at zero until the
+        // controller drives the extended coordinates [ξ ; β_c].
+        sample.u.fill(0.0);
+        sample.u[..u.len()].copy_from_slice(u.as_slice());
         sample.xi_ref = setpoint.xi;
         sample.xi_dot_ref = setpoint.xi_dot;
         sample.lambda = lambda;
