@@ -1,0 +1,171 @@
+//! Every example robot against the identities and references of the kinematic model:
+//! D S = 0, Campion's type, J̄ against finite differences of forward kinematics along admissible
+//! motions q̇ = S u, and Σ(β_c) continuous in the steering angles.
+
+use nalgebra::{DMatrix, DVector, Rotation3};
+use wmm_runtime::{
+    Wmm,
+    model::{Campion, Operational},
+};
+use wmm_tests::root;
+
+/// (file, expected Campion type, n, ndof).
+const EXAMPLES: &[(&str, Campion, usize, usize)] = &[
+    ("unicycle_2r.ron", Campion::Unicycle, 7, 4),
+    ("unicycle_castor_6r.ron", Campion::Unicycle, 13, 8),
+    ("omni_mecanum_2r.ron", Campion::Omnidirectional, 9, 5),
+    ("tricycle_2_1_2r.ron", Campion::TwoOne, 11, 5),
+    ("car_like_2r.ron", Campion::CarLike, 9, 4),
+    ("two_steer_1_2_2r.ron", Campion::OneTwo, 13, 5),
+];
+
+fn load(file: &str) -> Wmm {
+    let src = std::fs::read_to_string(root().join("examples/robots").join(file)).expect("readable");
+    wmm_runtime::robot::load(&src).unwrap_or_else(|d| panic!("{file}: {d:?}"))
+}
+
+struct Lcg(u64);
+
+impl Lcg {
+    /// Uniform in [-1, 1).
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+fn random_q(m: &Wmm, rng: &mut Lcg) -> Vec<f64> {
+    let mut q: Vec<f64> = (0..m.n()).map(|_| 3.0 * rng.next()).collect();
+    for (j, joint) in m.arm.joints.iter().enumerate() {
+        let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+        q[j] = lo + (hi - lo) * (0.5 + 0.5 * rng.next());
+    }
+    q
+}
+
+#[test]
+fn every_example_is_its_campion_type() {
+    for &(file, campion, n, ndof) in EXAMPLES {
+        let m = load(file);
+        assert_eq!(m.campion, campion, "{file}");
+        assert_eq!((m.n(), m.ndof()), (n, ndof), "{file}");
+        assert_eq!((m.delta_mob(), m.delta_st()), campion.degrees(), "{file}");
+        assert_eq!(m.delta_man(), m.delta_mob() + m.delta_st());
+        assert_eq!(m.home.len(), m.n());
+    }
+}
+
+#[test]
+fn d_s_is_zero_at_random_configurations() {
+    let mut rng = Lcg(42);
+    for &(file, ..) in EXAMPLES {
+        let m = load(file);
+        for _ in 0..200 {
+            let q = random_q(&m, &mut rng);
+            let ds = m.d(&q) * m.s(&q);
+            assert!(ds.amax() < 1e-12, "{file}: |D S| = {}", ds.amax());
+        }
+    }
+}
+
+/// The tool pose at q + t q̇.
+fn pose_along(
+    m: &Wmm,
+    q: &[f64],
+    qd: &DVector<f64>,
+    t: f64,
+) -> (nalgebra::Vector3<f64>, Rotation3<f64>) {
+    let qq: Vec<f64> = q.iter().zip(qd.iter()).map(|(a, b)| a + t * b).collect();
+    let p = m.ee_pose(&qq);
+    (p.translation.vector, p.rotation.to_rotation_matrix())
+}
+
+#[test]
+fn jbar_matches_finite_differences_of_forward_kinematics_along_admissible_motions() {
+    let mut rng = Lcg(7);
+    let ops = [
+        Operational::Planar,
+        Operational::Position,
+        Operational::PositionYaw,
+        Operational::Pose,
+    ];
+    for &(file, ..) in EXAMPLES {
+        let m = load(file);
+        let nmob = m.n_arm() + m.delta_mob();
+        for _ in 0..50 {
+            let q = random_q(&m, &mut rng);
+            let u = DVector::from_fn(m.ndof(), |_, _| rng.next());
+            let qd = m.s(&q) * &u;
+            let h = 1e-6;
+            let (p1, r1) = pose_along(&m, &q, &qd, h);
+            let (p0, r0) = pose_along(&m, &q, &qd, -h);
+            let v = (p1 - p0) / (2.0 * h);
+            // The small rotation from one side to the other, as vee((R − Rᵀ)/2), exact to
+            // O(angle³); an axis-angle via acos loses half the digits at such small angles.
+            let dr = (r1 * r0.transpose()).into_inner();
+            let w = nalgebra::Vector3::new(
+                dr[(2, 1)] - dr[(1, 2)],
+                dr[(0, 2)] - dr[(2, 0)],
+                dr[(1, 0)] - dr[(0, 1)],
+            ) / (4.0 * h);
+            let twist = [v.x, v.y, v.z, w.x, w.y, w.z];
+            for op in ops {
+                let jbar = m.op_jbar(&q, op);
+                assert_eq!(jbar.ncols(), nmob);
+                let an = &jbar * u.rows(0, nmob);
+                for (k, &row) in op.rows().iter().enumerate() {
+                    let scale = an[k].abs().max(1.0);
+                    let err = (twist[row] - an[k]).abs() / scale;
+                    assert!(
+                        err < 1e-7,
+                        "{file} {op:?} row {row}: fd {} vs {}",
+                        twist[row],
+                        an[k]
+                    );
+                }
+            }
+            // The steering inputs do not move the end-effector: J S is zero there.
+            let js = m.jacobian(&q) * m.s(&q);
+            assert!(js.columns(nmob, m.delta_st()).amax() < 1e-15);
+        }
+    }
+}
+
+#[test]
+fn sigma_is_continuous_over_a_sweep_of_the_steering_angles() {
+    for &(file, ..) in EXAMPLES {
+        let m = load(file);
+        for &steered in m.steerable() {
+            let k = m.steer_index()
+                + m.steerable()
+                    .iter()
+                    .position(|&s| s == steered)
+                    .expect("in");
+            let mut q = m.home.clone();
+            let step = 1e-3;
+            let mut prev: Option<DMatrix<f64>> = None;
+            let mut angle = -std::f64::consts::PI;
+            while angle <= std::f64::consts::PI {
+                q[k] = angle;
+                let sigma = m.sigma(&q);
+                if let Some(p) = &prev {
+                    // Σ is smooth in β_c (trigonometric in it, with unit-size coefficients): no
+                    // jump, no flip of sign or basis between neighbouring angles.
+                    let jump = (&sigma - p).amax();
+                    assert!(
+                        jump < 3.0 * step,
+                        "{file}: Σ jumps by {jump} at β_c = {angle}"
+                    );
+                }
+                // And it stays a basis of ker C1fc.
+                let c = m.c1fc(&q) * &sigma;
+                assert!(c.amax() < 1e-12, "{file}: C1fc Σ = {c}");
+                prev = Some(sigma);
+                angle += step;
+            }
+        }
+    }
+}
