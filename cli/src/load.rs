@@ -82,17 +82,22 @@ pub fn load(file: &Path) -> Result<Loaded, Exit> {
             return Err(Exit::InvalidInput);
         }
     };
-    let model = wmm_runtime::robot::load(&robot_src).map_err(|diags| {
-        let robot_name = robot_path.display().to_string();
-        eprint!("{}", wmm_lang::render(&diags, &robot_name, &robot_src));
-        eprintln!("error: the robot file `{robot_name}` is not valid");
-        Exit::InvalidInput
-    })?;
+    let model = robot(&robot_path, &robot_src)?;
     Ok(Loaded {
         mission,
         model,
         robot_path,
         source,
         warnings,
+    })
+}
+
+/// Validates a robot file's text into a model; prints the diagnostics of a bad one.
+pub fn robot(path: &Path, src: &str) -> Result<Wmm, Exit> {
+    wmm_runtime::robot::load(src).map_err(|diags| {
+        let name = path.display().to_string();
+        eprint!("{}", wmm_lang::render(&diags, &name, src));
+        eprintln!("error: the robot file `{name}` is not valid");
+        Exit::InvalidInput
     })
 }

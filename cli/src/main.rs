@@ -8,6 +8,7 @@
 
 mod check;
 mod load;
+mod robot;
 mod run;
 
 use std::{path::PathBuf, process::ExitCode};
@@ -56,6 +57,22 @@ enum Command {
         #[command(flatten)]
         limits: run::Limits,
     },
+    /// Describe a robot file as the model sees it: wheels, degrees of mobility and
+    /// steerability, Campion's type, control inputs.
+    Robot {
+        /// The robot file (`*.ron`).
+        file: PathBuf,
+        /// Print JSON (stable keys) with the whole resolved model.
+        #[arg(long)]
+        json: bool,
+        /// Also give FK, J, S, B_bar and manipulability at the state in this JSON file:
+        /// `{"q": [...]}` in the order [q_m, x, y, theta, phi, beta_oc, beta_c].
+        #[arg(long, value_name = "STATE.json")]
+        at: Option<PathBuf>,
+        /// Operational coordinates for `--at`.
+        #[arg(long, value_enum, default_value = "pose")]
+        op: robot::Op,
+    },
     /// Run a mission on the built-in simulator, print its timeline and record an MCAP trace.
     Run {
         /// The mission file (`*.wmm`).
@@ -84,6 +101,7 @@ fn main() -> ExitCode {
     };
     let exit = match cli.command {
         Command::Check { file } => check::check(&file),
+        Command::Robot { file, json, at, op } => robot::robot(&file, json, at.as_deref(), op),
         Command::DryRun { file, limits } => run::dry_run(&file, &limits),
         Command::Run {
             file,

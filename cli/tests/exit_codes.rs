@@ -157,3 +157,77 @@ fn run_writes_a_readable_trace_and_prints_the_timeline() {
     assert_eq!(summary.channels.len(), 2);
     assert!(stats.message_count > 900, "{}", stats.message_count);
 }
+
+#[test]
+fn robot_describes_every_example_as_json() {
+    let expect = [
+        ("unicycle_2r", 7, 4, 2, 0),
+        ("unicycle_castor_6r", 13, 8, 2, 0),
+        ("omni_mecanum_2r", 9, 5, 3, 0),
+        ("tricycle_2_1_2r", 11, 5, 2, 1),
+        ("car_like_2r", 9, 4, 1, 1),
+        ("two_steer_1_2_2r", 13, 5, 1, 2),
+    ];
+    for (name, n, ndof, dmob, dst) in expect {
+        let file = format!("examples/robots/{name}.ron");
+        let out = wmm(&["robot", &file, "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(v["n"], n, "{name}");
+        assert_eq!(v["ndof"], ndof, "{name}");
+        assert_eq!(v["delta_mob"], dmob, "{name}");
+        assert_eq!(v["delta_st"], dst, "{name}");
+        assert_eq!(v["delta_man"], dmob + dst, "{name}");
+        assert_eq!(v["arm"]["mount"].as_array().map(Vec::len), Some(4));
+        let joints = v["arm"]["joints"].as_array().expect("joints");
+        assert!(
+            joints
+                .iter()
+                .all(|j| j["placement"].as_array().map(Vec::len) == Some(4))
+        );
+        assert_eq!(v["control_inputs"].as_array().map(Vec::len), Some(ndof));
+    }
+}
+
+#[test]
+fn robot_at_a_state_gives_the_kinematics_there() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-at-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let state = dir.join("state.json");
+    std::fs::write(
+        &state,
+        r#"{"q": [0.3, 1.2, 0.5, -0.2, 0.7, 0, 0], "u": [0, 0, 0, 0]}"#,
+    )
+    .expect("write");
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"q": [0.3]}"#).expect("write");
+    let robot = "examples/robots/unicycle_2r.ron";
+    let out = wmm(&[
+        "robot",
+        robot,
+        "--json",
+        "--at",
+        state.to_str().expect("utf-8"),
+        "--op",
+        "planar",
+    ]);
+    let wrong = wmm(&["robot", robot, "--at", bad.to_str().expect("utf-8")]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let at = &v["at"];
+    // The planar 2R by hand: base 0.1 m ahead of the platform centre, links 0.5 m and 0.4 m.
+    let (q1, q2, x, y, th) = (0.3f64, 1.2f64, 0.5f64, -0.2f64, 0.7f64);
+    let lx = 0.1 + 0.5 * q1.cos() + 0.4 * (q1 + q2).cos();
+    let ly = 0.5 * q1.sin() + 0.4 * (q1 + q2).sin();
+    let fk_x = at["fk"][0][3].as_f64().expect("number");
+    let fk_y = at["fk"][1][3].as_f64().expect("number");
+    assert!((fk_x - (x + th.cos() * lx - th.sin() * ly)).abs() < 1e-12);
+    assert!((fk_y - (y + th.sin() * lx + th.cos() * ly)).abs() < 1e-12);
+    assert_eq!(at["J"].as_array().map(Vec::len), Some(2));
+    assert_eq!(at["S"].as_array().map(Vec::len), Some(7));
+    assert_eq!(at["B_bar"][0].as_array().map(Vec::len), Some(4));
+    assert!(at["manipulability"].as_f64().expect("number") > 0.0);
+    assert_eq!(wrong.status.code(), Some(1));
+    assert!(text(&wrong.stderr).contains("`q` has 1 values, the robot has n = 7"));
+}

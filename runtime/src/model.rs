@@ -670,6 +670,26 @@ impl Wmm {
     }
 }
 
+impl Wmm {
+    /// B̄ = [J̄ 0 ; 0 I] (m + δ_st) × ndof, for the extended coordinates z = [ξ ; β_c].
+    pub fn bbar(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
+        let jbar = self.op_jbar(q, op);
+        let (m, nmob, dst) = (jbar.nrows(), jbar.ncols(), self.delta_st());
+        let mut b = DMatrix::zeros(m + dst, self.ndof());
+        b.view_mut((0, 0), (m, nmob)).copy_from(&jbar);
+        for k in 0..dst {
+            b[(m + k, nmob + k)] = 1.0;
+        }
+        b
+    }
+
+    /// Manipulability √det(J̄ J̄ᵀ) of the operational coordinates `op`.
+    pub fn manipulability(&self, q: &[f64], op: Operational) -> f64 {
+        let jbar = self.op_jbar(q, op);
+        (&jbar * jbar.transpose()).determinant().max(0.0).sqrt()
+    }
+}
+
 /// The operational coordinates a mission controls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Operational {
@@ -684,6 +704,22 @@ pub enum Operational {
 }
 
 impl Operational {
+    pub const ALL: [Operational; 4] = [
+        Operational::Planar,
+        Operational::Position,
+        Operational::PositionYaw,
+        Operational::Pose,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Operational::Planar => "planar",
+            Operational::Position => "position",
+            Operational::PositionYaw => "position-yaw",
+            Operational::Pose => "pose",
+        }
+    }
+
     /// Rows of the 6 × n geometric Jacobian that these coordinates keep.
     pub fn rows(self) -> &'static [usize] {
         match self {

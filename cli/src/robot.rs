@@ -1,0 +1,236 @@
+//! `wmm robot FILE [--json] [--at STATE.json] [--op OP]`: what the model makes of a robot file:
+//! wheels by type, dimensions, degrees of mobility and steerability, Campion's type, control
+//! inputs; with `--at`, the kinematic quantities at a state.
+
+use std::path::Path;
+
+use nalgebra::{DMatrix, Isometry3};
+use serde_json::{Value, json};
+use wmm_runtime::{
+    Wmm,
+    model::{JointKind, Operational, WheelKind},
+};
+
+use crate::{Exit, load};
+
+/// Operational coordinates for `--at`, as the CLI spells them.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Op {
+    Planar,
+    Position,
+    PositionYaw,
+    Pose,
+}
+
+impl From<Op> for Operational {
+    fn from(op: Op) -> Self {
+        match op {
+            Op::Planar => Operational::Planar,
+            Op::Position => Operational::Position,
+            Op::PositionYaw => Operational::PositionYaw,
+            Op::Pose => Operational::Pose,
+        }
+    }
+}
+
+fn matrix(m: &DMatrix<f64>) -> Value {
+    json!(
+        (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    )
+}
+
+fn transform(t: &Isometry3<f64>) -> Value {
+    matrix(&DMatrix::from_fn(4, 4, |i, j| t.to_homogeneous()[(i, j)]))
+}
+
+fn wheel_kind(k: WheelKind) -> &'static str {
+    match k {
+        WheelKind::Fixed => "fixed",
+        WheelKind::Steerable => "steerable",
+        WheelKind::Castor { .. } => "castor",
+        WheelKind::Swedish { .. } => "swedish",
+    }
+}
+
+/// Names of the control inputs, in u order.
+fn inputs(m: &Wmm) -> Vec<String> {
+    let mut names: Vec<String> = m
+        .arm
+        .joints
+        .iter()
+        .map(|j| format!("{} rate", j.name))
+        .collect();
+    names.extend((0..m.delta_mob()).map(|k| format!("eta{} (platform mobility)", k + 1)));
+    names.extend(
+        m.steerable()
+            .iter()
+            .map(|&i| format!("{} steering rate", m.wheels[i].name)),
+    );
+    names
+}
+
+fn model_json(m: &Wmm) -> Value {
+    let joints: Vec<Value> = m
+        .arm
+        .joints
+        .iter()
+        .map(|j| {
+            json!({
+                "name": j.name,
+                "type": match j.kind { JointKind::Revolute => "revolute", JointKind::Prismatic => "prismatic" },
+                "placement": transform(&j.placement),
+                "axis": [j.axis.x, j.axis.y, j.axis.z],
+                "limits": {"lower": j.limits.lower, "upper": j.limits.upper,
+                           "velocity": j.limits.velocity, "effort": j.limits.effort},
+                "link": {"mass": j.link.mass, "com": [j.link.com.x, j.link.com.y, j.link.com.z],
+                         "inertia": matrix(&DMatrix::from_fn(3, 3, |r, c| j.link.inertia[(r, c)]))},
+            })
+        })
+        .collect();
+    let wheels: Vec<Value> = m
+        .wheels
+        .iter()
+        .map(|w| {
+            let mut v = json!({
+                "name": w.name, "type": wheel_kind(w.kind), "l": w.l, "alpha": w.alpha,
+                "beta": w.beta, "r": w.r, "spin_inertia": w.spin_inertia,
+                "steer_inertia": w.steer_inertia, "actuated": w.actuated,
+                "steer_actuated": w.steer_actuated,
+            });
+            match w.kind {
+                WheelKind::Castor { d } => v["d"] = json!(d),
+                WheelKind::Swedish { gamma } => v["gamma"] = json!(gamma),
+                _ => {}
+            }
+            v
+        })
+        .collect();
+    json!({
+        "name": m.name,
+        "n": m.n(),
+        "ndof": m.ndof(),
+        "delta_mob": m.delta_mob(),
+        "delta_st": m.delta_st(),
+        "delta_man": m.delta_man(),
+        "campion_type": m.campion.name(),
+        "control_inputs": inputs(m),
+        "arm": {"mount": transform(&m.arm.mount), "tool": transform(&m.arm.tool), "joints": joints},
+        "wheels": wheels,
+        "home": m.home,
+    })
+}
+
+/// Reads `{"q": [...], "u": [...]}`; `u` is optional.
+fn read_state(path: &Path, m: &Wmm) -> Result<Vec<f64>, Exit> {
+    let text = load::read(path)?;
+    let bad = |msg: String| {
+        eprintln!("error: `{}`: {msg}", path.display());
+        eprintln!(
+            "  help: write {{\"q\": [...]}} with the {} values of q in the order [q_m, x, y, theta, phi, beta_oc, beta_c]",
+            m.n()
+        );
+        Exit::InvalidInput
+    };
+    let v: Value = serde_json::from_str(&text).map_err(|e| {
+        bad(format!(
+            "not JSON: {e} (line {}, column {})",
+            e.line(),
+            e.column()
+        ))
+    })?;
+    let q = v
+        .get("q")
+        .and_then(Value::as_array)
+        .ok_or_else(|| bad("no array `q`".into()))?;
+    let q: Option<Vec<f64>> = q.iter().map(Value::as_f64).collect();
+    let q = q.ok_or_else(|| bad("`q` holds something that is not a number".into()))?;
+    if q.len() != m.n() {
+        return Err(bad(format!(
+            "`q` has {} values, the robot has n = {}",
+            q.len(),
+            m.n()
+        )));
+    }
+    if q.iter().any(|x| !x.is_finite()) {
+        return Err(bad("`q` holds a value that is not finite".into()));
+    }
+    Ok(q)
+}
+
+fn at_json(m: &Wmm, q: &[f64], op: Operational) -> Value {
+    json!({
+        "operational": op.name(),
+        "fk": transform(&m.ee_pose(q)),
+        "J": matrix(&m.op_jacobian(q, op)),
+        "S": matrix(&m.s(q)),
+        "B_bar": matrix(&m.bbar(q, op)),
+        "manipulability": m.manipulability(q, op),
+    })
+}
+
+pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op) -> Exit {
+    let src = match load::read(file) {
+        Ok(s) => s,
+        Err(e) => return e,
+    };
+    let m = match load::robot(file, &src) {
+        Ok(m) => m,
+        Err(e) => return e,
+    };
+    let state = match at.map(|p| read_state(p, &m)).transpose() {
+        Ok(s) => s,
+        Err(e) => return e,
+    };
+    let op = Operational::from(op);
+    if json_out {
+        let mut v = model_json(&m);
+        if let Some(q) = &state {
+            v["at"] = at_json(&m, q, op);
+        }
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        return Exit::Success;
+    }
+    println!("robot {} ({})", m.name, m.campion.name());
+    println!("  wheels:");
+    for w in &m.wheels {
+        println!(
+            "    {:<12} {:<9} l {:.3} m, alpha {:.4} rad, beta {:.4} rad, r {:.3} m{}",
+            w.name,
+            wheel_kind(w.kind),
+            w.l,
+            w.alpha,
+            w.beta,
+            w.r,
+            if w.actuated { ", driven" } else { "" }
+        );
+    }
+    println!(
+        "  arm: {} joints ({})",
+        m.n_arm(),
+        m.arm
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "  n {}  ndof {}  delta_mob {}  delta_st {}  delta_man {}",
+        m.n(),
+        m.ndof(),
+        m.delta_mob(),
+        m.delta_st(),
+        m.delta_man()
+    );
+    println!("  control inputs: {}", inputs(&m).join(", "));
+    if let Some(q) = &state {
+        let p = m.ee_pose(q).translation.vector;
+        println!("  at the given q ({} coordinates):", op.name());
+        println!("    end-effector at ({:.4}, {:.4}, {:.4}) m", p.x, p.y, p.z);
+        println!("    manipulability {:.6}", m.manipulability(q, op));
+        println!("    B_bar ={}", m.bbar(q, op));
+    }
+    Exit::Success
+}
