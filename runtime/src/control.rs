@@ -1,76 +1,59 @@
-//! The kinematic control core: the pseudo-inverse of J̄ and the command u = J̄⋆ ż with position
-//! feedback. Reads no clock, opens no file.
+//! The kinematic control core: the command u = J̄⋆ ż with ż = ξ̇* + kp (ξ* − ξ), from the
+//! quantities of a [`Workspace`]. Reads no clock, opens no file, allocates nothing.
 
-use nalgebra::{DMatrix, DVector};
+use crate::{exec::Setpoint, kin::Workspace};
 
 /// Gains of the operational controller: configuration, not state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
-    /// Position feedback, 1/s: ż = ξ̇* + kp (ξ* − ξ).
+    /// Position feedback, 1/s.
     pub kp: f64,
-    /// Below this smallest singular value of J̄ the inverse is damped.
-    pub sigma_min: f64,
-    /// Damping at a singularity (λ at σ = 0).
-    pub lambda_max: f64,
 }
 
 impl Default for Gains {
     fn default() -> Self {
-        Gains {
-            kp: 4.0,
-            sigma_min: 0.02,
-            lambda_max: 0.05,
-        }
+        Gains { kp: 4.0 }
     }
 }
 
-/// Solves u = J̄ᵀ (J̄ J̄ᵀ + λ² I)⁻¹ ż, the minimum-norm (identity-weighted) solution, with λ = 0
-/// away from singularities and damped least squares near them. Returns u and λ (0 when not
-/// damped). Uses a Cholesky factorisation, never an explicit inverse.
-pub fn pinv_solve(jbar: &DMatrix<f64>, zdot: &DVector<f64>, gains: &Gains) -> (DVector<f64>, f64) {
-    let jjt = jbar * jbar.transpose();
-    let sigma_min = jjt.clone().symmetric_eigenvalues().min().max(0.0).sqrt();
-    let lambda = if sigma_min >= gains.sigma_min {
-        0.0
-    } else {
-        let r = sigma_min / gains.sigma_min;
-        gains.lambda_max * (1.0 - r * r).sqrt()
-    };
-    let m = jjt + DMatrix::identity(jbar.nrows(), jbar.nrows()) * (lambda * lambda);
-    let y = match m.clone().cholesky() {
-        Some(ch) => ch.solve(zdot),
-        // Only reachable with λ = 0 and a rank-deficient J̄ that the eigenvalue test missed by
-        // rounding: take the damped solution.
-        None => (m + DMatrix::identity(jbar.nrows(), jbar.nrows()) * gains.lambda_max.powi(2))
-            .cholesky()
-            .map_or_else(|| DVector::zeros(jbar.nrows()), |ch| ch.solve(zdot)),
-    };
-    (jbar.transpose() * y, lambda)
+/// Writes the mobility inputs [u_m ; η] into `u[..n_m + δ_mob]` and zero steering rates after
+/// them. `ws` must have been evaluated at the configuration where the end-effector is `xi`.
+pub fn kinematic_command(
+    ws: &Workspace,
+    gains: &Gains,
+    setpoint: &Setpoint,
+    xi: [f64; 2],
+    u: &mut [f64],
+) {
+    let zdot = [
+        setpoint.xi_dot[0] + gains.kp * (setpoint.xi[0] - xi[0]),
+        setpoint.xi_dot[1] + gains.kp * (setpoint.xi[1] - xi[1]),
+    ];
+    u.fill(0.0);
+    for (r, out) in u.iter_mut().take(ws.pinv.nrows()).enumerate() {
+        *out = ws.pinv[(r, 0)] * zdot[0] + ws.pinv[(r, 1)] * zdot[1];
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{kin::Weighting, model::Operational};
 
     #[test]
-    fn pinv_is_an_exact_minimum_norm_inverse_away_from_singularities() {
-        let j = DMatrix::from_row_slice(2, 4, &[1.0, 0.5, -0.2, 0.3, 0.1, 1.2, 0.4, -0.7]);
-        let zdot = DVector::from_vec(vec![0.3, -0.4]);
-        let (u, lambda) = pinv_solve(&j, &zdot, &Gains::default());
-        assert_eq!(lambda, 0.0);
-        assert!((&j * &u - &zdot).amax() < 1e-12);
-        // The minimum-norm solution, against nalgebra's SVD-based pseudo-inverse.
-        let reference = j.clone().pseudo_inverse(1e-12).expect("pseudo-inverse") * &zdot;
-        assert!((&u - reference).amax() < 1e-12);
-    }
-
-    #[test]
-    fn damped_near_singularities() {
-        let j = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1e-4]);
-        let zdot = DVector::from_vec(vec![0.0, 1.0]);
-        let (u, lambda) = pinv_solve(&j, &zdot, &Gains::default());
-        assert!(lambda > 0.0);
-        // Undamped, u[1] would be 1e4.
-        assert!(u[1].abs() < 1.0, "{u}");
+    fn the_command_realises_the_operational_velocity() {
+        let src = include_str!("../../examples/robots/unicycle_2r.ron");
+        let m = crate::robot::load(src).expect("valid");
+        let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("weights");
+        ws.evaluate(&m, &m.home);
+        let xi = m.ee_planar(&m.home);
+        let sp = Setpoint {
+            xi: [xi[0] + 0.01, xi[1]],
+            xi_dot: [0.2, -0.1],
+        };
+        let mut u = vec![0.0; m.ndof()];
+        kinematic_command(&ws, &Gains { kp: 3.0 }, &sp, xi, &mut u);
+        let v = &ws.jbar * nalgebra::DVector::from_column_slice(&u);
+        assert!((v[0] - (0.2 + 0.03)).abs() < 1e-12 && (v[1] + 0.1).abs() < 1e-12);
     }
 }

@@ -8,6 +8,7 @@
 pub mod backend;
 pub mod control;
 pub mod exec;
+pub mod kin;
 pub mod model;
 pub mod profile;
 pub mod robot;

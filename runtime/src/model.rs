@@ -508,15 +508,22 @@ impl Wmm {
     /// Σ(β_c): the basis of admissible platform velocities in the platform frame
     /// (3 × δ_mob), continuous in β_c.
     pub fn sigma(&self, q: &[f64]) -> DMatrix<f64> {
+        let mut out = DMatrix::zeros(3, self.delta_mob());
+        self.sigma_into(q, &mut out);
+        out
+    }
+
+    /// [`Wmm::sigma`] into a 3 × δ_mob matrix, allocating nothing.
+    pub fn sigma_into(&self, q: &[f64], out: &mut DMatrix<f64>) {
         match self.sigma_rule {
-            SigmaRule::Identity => DMatrix::identity(3, 3),
+            SigmaRule::Identity => out.fill_with_identity(),
             SigmaRule::Orthogonal { row } => {
                 let [a, b, e] = self.row(row, q);
-                DMatrix::from_column_slice(3, 2, &[b, -a, 0.0, -a * e, -b * e, 1.0])
+                out.copy_from_slice(&[b, -a, 0.0, -a * e, -b * e, 1.0]);
             }
             SigmaRule::Cross { a, b } => {
                 let k = v3(self.row(a, q)).cross(&v3(self.row(b, q)));
-                DMatrix::from_column_slice(3, 1, k.as_slice())
+                out.copy_from_slice(k.as_slice());
             }
         }
     }
@@ -594,15 +601,26 @@ impl Wmm {
 
     /// S(q) (n × ndof) with q̇ = S(q) u.
     pub fn s(&self, q: &[f64]) -> DMatrix<f64> {
-        let (nm, dm) = (self.n_arm(), self.delta_mob());
-        let sigma = self.sigma(q);
         let mut s = DMatrix::zeros(self.n(), self.ndof());
+        self.s_into(q, &self.sigma(q), &mut s);
+        s
+    }
+
+    /// S(q) into an n × ndof matrix, given Σ(β_c) at q; allocates nothing.
+    pub fn s_into(&self, q: &[f64], sigma: &DMatrix<f64>, s: &mut DMatrix<f64>) {
+        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        s.fill(0.0);
         for j in 0..nm {
             s[(j, j)] = 1.0;
         }
         let k = self.platform_index();
-        let r_sigma = rot_z(q[k + 2]) * &sigma;
-        s.view_mut((k, nm), (3, dm)).copy_from(&r_sigma);
+        let (sin, cos) = q[k + 2].sin_cos();
+        for c in 0..dm {
+            let (a, b, e) = (sigma[(0, c)], sigma[(1, c)], sigma[(2, c)]);
+            s[(k, nm + c)] = cos * a - sin * b;
+            s[(k + 1, nm + c)] = sin * a + cos * b;
+            s[(k + 2, nm + c)] = e;
+        }
         let dot = |row: [f64; 3], c: usize| -> f64 { (0..3).map(|a| row[a] * sigma[(a, c)]).sum() };
         for (i, w) in self.wheels.iter().enumerate() {
             let (roll, j2) = w.rolling(self.wheel_beta(i, q));
@@ -622,7 +640,6 @@ impl Wmm {
         for k_c in 0..self.steerable.len() {
             s[(self.steer_index() + k_c, nm + dm + k_c)] = 1.0;
         }
-        s
     }
 
     /// D(q) with D(q) q̇ = 0: a rolling row per wheel, then a no-skid row per fixed, steerable

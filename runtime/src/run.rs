@@ -1,14 +1,14 @@
 //! The run loop: executor, controller and backend, ticked at the mission's period with
 //! mission time computed from the tick count (no clock, no drift).
 
-use nalgebra::DVector;
 use wmm_lang::ir;
 
 use crate::{
     backend::{Backend, BackendError},
-    control::{Gains, pinv_solve},
+    control::{Gains, kinematic_command},
     exec::{Executor, Step},
-    model::Wmm,
+    kin::{Damping, Weighting, Workspace},
+    model::{Operational, Wmm},
     trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
 };
 
@@ -18,6 +18,7 @@ pub struct RunConfig {
     /// The run stops, timed out, when mission time reaches this, s.
     pub max_time_s: f64,
     pub gains: Gains,
+    pub damping: Damping,
 }
 
 impl Default for RunConfig {
@@ -25,6 +26,7 @@ impl Default for RunConfig {
         RunConfig {
             max_time_s: 3600.0,
             gains: Gains::default(),
+            damping: Damping::default(),
         }
     }
 }
@@ -89,6 +91,9 @@ pub fn run(
     config: &RunConfig,
 ) -> Result<RunSummary, RunError> {
     let period = mission.period_s;
+    let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
+        .map_err(|e| RunError::Backend(BackendError(e.to_string())))?;
+    ws.damping = config.damping;
     let mut all_events = Vec::new();
     let mut new_events = Vec::new();
     let mut sample = Sample {
@@ -141,10 +146,9 @@ pub fn run(
             all_events.push(e);
             break RunOutcome::TimedOut;
         }
-        // ż = ξ̇* + kp (ξ* − ξ); u = J̄⋆ ż.
-        let kp = config.gains.kp;
-        let zdot = DVector::from_fn(2, |k, _| setpoint.xi_dot[k] + kp * (setpoint.xi[k] - xi[k]));
-        let (u, lambda) = pinv_solve(&model.jbar(&sample.q), &zdot, &config.gains);
+        ws.evaluate(model, &sample.q);
+        kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
+        let lambda = ws.lambda;
         if (lambda > 0.0) != damping {
             damping = lambda > 0.0;
             let e = Event {
@@ -158,10 +162,6 @@ pub fn run(
             sink.event(&e)?;
             all_events.push(e);
         }
-        // Mobility inputs from the pseudo-inverse; steering rates held at zero until the
-        // controller drives the extended coordinates [ξ ; β_c].
-        sample.u.fill(0.0);
-        sample.u[..u.len()].copy_from_slice(u.as_slice());
         sample.xi_ref = setpoint.xi;
         sample.xi_dot_ref = setpoint.xi_dot;
         sample.lambda = lambda;

@@ -1,0 +1,489 @@
+//! The kinematic quantities of one control tick, evaluated into preallocated buffers: forward
+//! kinematics, J, S, J̄ = J S, the weighted pseudo-inverse J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ)⁻¹ (Cholesky;
+//! damped least squares near singularities, reported) and the null-space projector I − J̄⋆J̄.
+//!
+//! [`Workspace::evaluate`] allocates nothing: every matrix is sized once, in
+//! [`Workspace::new`]. The model's convenience functions (`Wmm::s`, `Wmm::op_jbar`, ...)
+//! compute the same quantities into fresh matrices, and tests compare the two.
+
+use nalgebra::{DMatrix, Isometry3, Vector3};
+
+use crate::model::{JointKind, Operational, Wmm};
+
+/// The weighting W of the pseudo-inverse, over the mobility inputs [u_m ; η].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Weighting {
+    /// W = I: the minimum-norm solution.
+    Identity,
+    /// W = diag(w), every w_i > 0 (e.g. actuator sizes).
+    Diagonal(Vec<f64>),
+    /// W symmetric positive definite, supplied (e.g. an inertia matrix).
+    Matrix(DMatrix<f64>),
+}
+
+/// The weighting is not usable.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WeightError {
+    /// It has the wrong size for the robot's mobility inputs.
+    Size { expected: usize, got: usize },
+    /// It is not positive definite (a diagonal entry ≤ 0, or Cholesky failed).
+    NotPositiveDefinite,
+}
+
+impl std::fmt::Display for WeightError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WeightError::Size { expected, got } => {
+                write!(
+                    f,
+                    "the weighting has size {got}, the robot has {expected} mobility inputs"
+                )
+            }
+            WeightError::NotPositiveDefinite => {
+                f.write_str("the weighting is not positive definite")
+            }
+        }
+    }
+}
+
+impl std::error::Error for WeightError {}
+
+/// When and how much the pseudo-inverse is damped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Damping {
+    /// Below this smallest singular value of J̄ W^{-1/2}, damp.
+    pub sigma_min: f64,
+    /// λ at σ = 0; λ² = λ_max² (1 − (σ/σ_min)²) in between (Nakamura–Maciejewski).
+    pub lambda_max: f64,
+}
+
+impl Default for Damping {
+    fn default() -> Self {
+        Damping {
+            sigma_min: 0.02,
+            lambda_max: 0.05,
+        }
+    }
+}
+
+/// Buffers and results of one evaluation.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    pub op: Operational,
+    pub damping: Damping,
+    /// World frames: platform, arm base, each joint, tool (see [`Wmm::frames`]).
+    pub frames: Vec<Isometry3<f64>>,
+    /// J(q), m × n.
+    pub j: DMatrix<f64>,
+    /// S(q), n × ndof.
+    pub s: DMatrix<f64>,
+    /// J̄ = J S on the mobility inputs, m × (n_m + δ_mob).
+    pub jbar: DMatrix<f64>,
+    /// J̄⋆, (n_m + δ_mob) × m.
+    pub pinv: DMatrix<f64>,
+    /// I − J̄⋆ J̄, (n_m + δ_mob) × (n_m + δ_mob).
+    pub null: DMatrix<f64>,
+    /// Damping used by the last evaluation (0: exact inverse).
+    pub lambda: f64,
+    /// Smallest singular value of J̄ W^{-1/2} when it was below the damping threshold; the
+    /// threshold itself otherwise (it was not computed further).
+    pub sigma_min: f64,
+    /// W⁻¹ (diagonal kept as a matrix too: the product is one loop either way).
+    w_inv: DMatrix<f64>,
+    w_inv_diag: Option<Vec<f64>>,
+    /// W⁻¹ J̄ᵀ.
+    wjt: DMatrix<f64>,
+    /// J̄ W⁻¹ J̄ᵀ (+ λ² I), then its Cholesky factor.
+    mmat: DMatrix<f64>,
+    scratch: DMatrix<f64>,
+    /// R(ϑ) Σ(β_c), 3 × δ_mob.
+    rsigma: DMatrix<f64>,
+    sigma: DMatrix<f64>,
+}
+
+impl Workspace {
+    pub fn new(model: &Wmm, op: Operational, weighting: Weighting) -> Result<Self, WeightError> {
+        let m = op.rows().len();
+        let n = model.n();
+        let nmob = model.n_arm() + model.delta_mob();
+        let (w_inv, w_inv_diag) = match weighting {
+            Weighting::Identity => (DMatrix::identity(nmob, nmob), Some(vec![1.0; nmob])),
+            Weighting::Diagonal(d) => {
+                if d.len() != nmob {
+                    return Err(WeightError::Size {
+                        expected: nmob,
+                        got: d.len(),
+                    });
+                }
+                if d.iter().any(|&w| !(w > 0.0 && w.is_finite())) {
+                    return Err(WeightError::NotPositiveDefinite);
+                }
+                let inv: Vec<f64> = d.iter().map(|w| 1.0 / w).collect();
+                (
+                    DMatrix::from_diagonal(&nalgebra::DVector::from_vec(inv.clone())),
+                    Some(inv),
+                )
+            }
+            Weighting::Matrix(w) => {
+                if w.nrows() != nmob || w.ncols() != nmob {
+                    return Err(WeightError::Size {
+                        expected: nmob,
+                        got: w.nrows(),
+                    });
+                }
+                let sym = (&w - w.transpose()).amax() <= 1e-12 * w.amax().max(1.0);
+                let inv = w
+                    .cholesky()
+                    .filter(|_| sym)
+                    .ok_or(WeightError::NotPositiveDefinite)?
+                    .inverse();
+                (inv, None)
+            }
+        };
+        Ok(Workspace {
+            op,
+            damping: Damping::default(),
+            frames: vec![Isometry3::identity(); model.n_arm() + 3],
+            j: DMatrix::zeros(m, n),
+            s: DMatrix::zeros(n, model.ndof()),
+            jbar: DMatrix::zeros(m, nmob),
+            pinv: DMatrix::zeros(nmob, m),
+            null: DMatrix::zeros(nmob, nmob),
+            lambda: 0.0,
+            sigma_min: 0.0,
+            w_inv,
+            w_inv_diag,
+            wjt: DMatrix::zeros(nmob, m),
+            mmat: DMatrix::zeros(m, m),
+            scratch: DMatrix::zeros(m, m),
+            rsigma: DMatrix::zeros(3, model.delta_mob()),
+            sigma: DMatrix::zeros(3, model.delta_mob()),
+        })
+    }
+
+    /// Evaluates everything at q. Allocates nothing.
+    pub fn evaluate(&mut self, model: &Wmm, q: &[f64]) {
+        model.frames(q, &mut self.frames);
+        self.jacobian(model);
+        model.sigma_into(q, &mut self.sigma);
+        model.s_into(q, &self.sigma, &mut self.s);
+        self.jbar_from_structure(model, q);
+        self.pseudo_inverse();
+    }
+
+    /// J (m × n) from the frames: arm columns, platform columns, zero wheel columns.
+    fn jacobian(&mut self, model: &Wmm) {
+        let rows = self.op.rows();
+        let tool = self.frames[self.frames.len() - 1].translation.vector;
+        self.j.fill(0.0);
+        let put = |j: &mut DMatrix<f64>, col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
+            for (i, &r) in rows.iter().enumerate() {
+                j[(i, col)] = if r < 3 { lin[r] } else { ang[r - 3] };
+            }
+        };
+        for (k, joint) in model.arm.joints.iter().enumerate() {
+            let f = &self.frames[2 + k];
+            let z = f.rotation * joint.axis.into_inner();
+            match joint.kind {
+                JointKind::Revolute => {
+                    put(&mut self.j, k, &z.cross(&(tool - f.translation.vector)), &z)
+                }
+                JointKind::Prismatic => put(&mut self.j, k, &z, &Vector3::zeros()),
+            }
+        }
+        let p = model.platform_index();
+        let r = tool - self.frames[0].translation.vector;
+        let zero = Vector3::zeros();
+        put(&mut self.j, p, &Vector3::x(), &zero);
+        put(&mut self.j, p + 1, &Vector3::y(), &zero);
+        put(
+            &mut self.j,
+            p + 2,
+            &Vector3::new(-r.y, r.x, 0.0),
+            &Vector3::z(),
+        );
+    }
+
+    /// J̄ = J S using S's structure: the arm block of S is I, the platform block R(ϑ)Σ, and J is
+    /// zero on the wheel coordinates.
+    fn jbar_from_structure(&mut self, model: &Wmm, q: &[f64]) {
+        let (nm, dm) = (model.n_arm(), model.delta_mob());
+        let p = model.platform_index();
+        let (s, c) = q[p + 2].sin_cos();
+        for k in 0..dm {
+            let (a, b, e) = (self.sigma[(0, k)], self.sigma[(1, k)], self.sigma[(2, k)]);
+            self.rsigma[(0, k)] = c * a - s * b;
+            self.rsigma[(1, k)] = s * a + c * b;
+            self.rsigma[(2, k)] = e;
+        }
+        for i in 0..self.j.nrows() {
+            for k in 0..nm {
+                self.jbar[(i, k)] = self.j[(i, k)];
+            }
+            for k in 0..dm {
+                self.jbar[(i, nm + k)] = (0..3)
+                    .map(|a| self.j[(i, p + a)] * self.rsigma[(a, k)])
+                    .sum();
+            }
+        }
+    }
+
+    /// J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ + λ²I)⁻¹ and N = I − J̄⋆J̄.
+    fn pseudo_inverse(&mut self) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        // W⁻¹ J̄ᵀ
+        match &self.w_inv_diag {
+            Some(d) => {
+                for (r, &w) in d.iter().enumerate() {
+                    for c in 0..m {
+                        self.wjt[(r, c)] = w * self.jbar[(c, r)];
+                    }
+                }
+            }
+            None => self
+                .wjt
+                .gemm_tr(1.0, &self.w_inv, &self.jbar.transpose(), 0.0),
+        }
+        self.mmat.gemm(1.0, &self.jbar, &self.wjt, 0.0);
+        // Exact inverse when M − σ_t² I is positive definite, i.e. σ_min(J̄W^{-1/2}) > σ_t.
+        let t2 = self.damping.sigma_min * self.damping.sigma_min;
+        self.scratch.copy_from(&self.mmat);
+        for i in 0..m {
+            self.scratch[(i, i)] -= t2;
+        }
+        if cholesky_in_place(&mut self.scratch) {
+            self.lambda = 0.0;
+            self.sigma_min = self.damping.sigma_min;
+        } else {
+            self.scratch.copy_from(&self.mmat);
+            let lmin = min_eigenvalue_in_place(&mut self.scratch).max(0.0);
+            self.sigma_min = lmin.sqrt();
+            let ratio = (self.sigma_min / self.damping.sigma_min).min(1.0);
+            self.lambda = self.damping.lambda_max * (1.0 - ratio * ratio).sqrt();
+            let l2 = (self.lambda * self.lambda).max(1e-300);
+            for i in 0..m {
+                self.mmat[(i, i)] += l2;
+            }
+        }
+        if !cholesky_in_place(&mut self.mmat) {
+            // Only when J̄ is exactly zero in some direction and λ underflowed: add the full
+            // damping.
+            self.mmat.gemm(1.0, &self.jbar, &self.wjt, 0.0);
+            self.lambda = self.damping.lambda_max;
+            for i in 0..m {
+                self.mmat[(i, i)] += self.lambda * self.lambda;
+            }
+            cholesky_in_place(&mut self.mmat);
+        }
+        // J̄⋆ rows: (M⁻¹ (W⁻¹J̄ᵀ)_rowᵀ)ᵀ, M symmetric.
+        for r in 0..nmob {
+            for c in 0..m {
+                self.pinv[(r, c)] = self.wjt[(r, c)];
+            }
+            chol_solve_row(&self.mmat, &mut self.pinv, r);
+        }
+        self.null.gemm(-1.0, &self.pinv, &self.jbar, 0.0);
+        for i in 0..nmob {
+            self.null[(i, i)] += 1.0;
+        }
+    }
+}
+
+/// Cholesky A = L Lᵀ in place (L in the lower triangle); false if A is not positive definite.
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        // Also false for NaN.
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place for b the row `row` of `rhs` (as a vector).
+fn chol_solve_row(l: &DMatrix<f64>, rhs: &mut DMatrix<f64>, row: usize) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = rhs[(row, i)];
+        for k in 0..i {
+            s -= l[(i, k)] * rhs[(row, k)];
+        }
+        rhs[(row, i)] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = rhs[(row, i)];
+        for k in i + 1..n {
+            s -= l[(k, i)] * rhs[(row, k)];
+        }
+        rhs[(row, i)] = s / l[(i, i)];
+    }
+}
+
+/// The smallest eigenvalue of a symmetric matrix, by cyclic Jacobi rotations in place.
+fn min_eigenvalue_in_place(a: &mut DMatrix<f64>) -> f64 {
+    let n = a.nrows();
+    for _sweep in 0..50 {
+        let mut off = 0.0;
+        for p in 0..n {
+            for q in p + 1..n {
+                off += a[(p, q)] * a[(p, q)];
+            }
+        }
+        if off < 1e-30 * (1.0 + a.norm_squared()) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+            }
+        }
+    }
+    (0..n).map(|i| a[(i, i)]).fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot(file: &str) -> Wmm {
+        let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+        let src = std::fs::read_to_string(path).expect("example exists");
+        crate::robot::load(&src).expect("valid")
+    }
+
+    #[test]
+    fn workspace_agrees_with_the_model_functions() {
+        let m = robot("unicycle_castor_6r.ron");
+        let mut q = m.home.clone();
+        q[m.platform_index() + 2] = 0.8;
+        q[m.castor_index()] = 0.4;
+        for op in Operational::ALL {
+            let mut ws = Workspace::new(&m, op, Weighting::Identity).expect("weights");
+            ws.evaluate(&m, &q);
+            assert!((&ws.j - m.op_jacobian(&q, op)).amax() < 1e-15);
+            assert!((&ws.s - m.s(&q)).amax() < 1e-15);
+            assert!((&ws.jbar - m.op_jbar(&q, op)).amax() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn weighted_pseudo_inverse_is_a_right_inverse_and_w_minimal() {
+        let m = robot("unicycle_castor_6r.ron");
+        let q = m.home.clone();
+        let nmob = m.n_arm() + m.delta_mob();
+        let diag: Vec<f64> = (0..nmob).map(|k| 0.5 + 0.3 * k as f64).collect();
+        let mut full =
+            DMatrix::from_fn(nmob, nmob, |i, j| 0.1 / (1.0 + (i as f64 - j as f64).abs()));
+        full += DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag.clone()));
+        for weighting in [
+            Weighting::Identity,
+            Weighting::Diagonal(diag.clone()),
+            Weighting::Matrix(full.clone()),
+        ] {
+            let w = match &weighting {
+                Weighting::Identity => DMatrix::identity(nmob, nmob),
+                Weighting::Diagonal(d) => {
+                    DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.clone()))
+                }
+                Weighting::Matrix(w) => w.clone(),
+            };
+            let mut ws = Workspace::new(&m, Operational::Position, weighting).expect("weights");
+            ws.evaluate(&m, &q);
+            assert_eq!(ws.lambda, 0.0);
+            let jp = &ws.jbar * &ws.pinv;
+            assert!((jp - DMatrix::identity(3, 3)).amax() < 1e-12);
+            // Reference: the definition, with explicit inverses.
+            let w_inv = w.clone().try_inverse().expect("invertible");
+            let reference = &w_inv
+                * ws.jbar.transpose()
+                * (&ws.jbar * &w_inv * ws.jbar.transpose())
+                    .try_inverse()
+                    .expect("full rank");
+            assert!((&ws.pinv - reference).amax() < 1e-10);
+            // N projects onto ker J̄ and is idempotent.
+            assert!((&ws.jbar * &ws.null).amax() < 1e-12);
+            assert!((&ws.null * &ws.null - &ws.null).amax() < 1e-12);
+        }
+        assert_eq!(
+            Workspace::new(&m, Operational::Planar, Weighting::Diagonal(vec![1.0; 3])).map(|_| ()),
+            Err(WeightError::Size {
+                expected: nmob,
+                got: 3
+            })
+        );
+        assert_eq!(
+            Workspace::new(
+                &m,
+                Operational::Planar,
+                Weighting::Diagonal(vec![-1.0; nmob])
+            )
+            .map(|_| ()),
+            Err(WeightError::NotPositiveDefinite)
+        );
+    }
+
+    #[test]
+    fn damped_near_a_singularity_and_reported() {
+        // The 6R arm alone, stretched, with full pose: J̄ loses rank when the platform cannot
+        // supply the missing direction. Use the position of the 2R arm at full extension with
+        // the platform's mobility frozen by a huge weight.
+        let m = robot("unicycle_2r.ron");
+        let mut q = m.home.clone();
+        q[0] = 0.0;
+        q[1] = 0.0;
+        let big = 1e12;
+        let mut ws = Workspace::new(
+            &m,
+            Operational::Planar,
+            Weighting::Diagonal(vec![1.0, 1.0, big, big]),
+        )
+        .expect("weights");
+        ws.evaluate(&m, &q);
+        assert!(ws.lambda > 0.0, "stretched arm: σ_min {}", ws.sigma_min);
+        assert!(ws.sigma_min < 1e-5);
+        // Bent: exact again.
+        q[1] = 1.0;
+        ws.evaluate(&m, &q);
+        assert_eq!(ws.lambda, 0.0);
+    }
+
+    #[test]
+    fn min_eigenvalue_by_jacobi() {
+        let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0]);
+        let reference = a.clone().symmetric_eigenvalues().min();
+        let mut s = a.clone();
+        assert!((min_eigenvalue_in_place(&mut s) - reference).abs() < 1e-12);
+    }
+}
