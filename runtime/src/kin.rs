@@ -240,11 +240,17 @@ impl Workspace {
                     }
                 }
             }
-            None => self
-                .wjt
-                .gemm_tr(1.0, &self.w_inv, &self.jbar.transpose(), 0.0),
+            None => {
+                for r in 0..nmob {
+                    for c in 0..m {
+                        self.wjt[(r, c)] = (0..nmob)
+                            .map(|k| self.w_inv[(r, k)] * self.jbar[(c, k)])
+                            .sum();
+                    }
+                }
+            }
         }
-        self.mmat.gemm(1.0, &self.jbar, &self.wjt, 0.0);
+        product(&self.jbar, &self.wjt, &mut self.mmat);
         // Exact inverse when M − σ_t² I is positive definite, i.e. σ_min(J̄W^{-1/2}) > σ_t.
         let t2 = self.damping.sigma_min * self.damping.sigma_min;
         self.scratch.copy_from(&self.mmat);
@@ -268,7 +274,7 @@ impl Workspace {
         if !cholesky_in_place(&mut self.mmat) {
             // Only when J̄ is exactly zero in some direction and λ underflowed: add the full
             // damping.
-            self.mmat.gemm(1.0, &self.jbar, &self.wjt, 0.0);
+            product(&self.jbar, &self.wjt, &mut self.mmat);
             self.lambda = self.damping.lambda_max;
             for i in 0..m {
                 self.mmat[(i, i)] += self.lambda * self.lambda;
@@ -282,9 +288,24 @@ impl Workspace {
             }
             chol_solve_row(&self.mmat, &mut self.pinv, r);
         }
-        self.null.gemm(-1.0, &self.pinv, &self.jbar, 0.0);
+        product(&self.pinv, &self.jbar, &mut self.null);
+        self.null.neg_mut();
         for i in 0..nmob {
             self.null[(i, i)] += 1.0;
+        }
+    }
+}
+
+/// out = a b, by plain loops: nalgebra's `gemm` hands larger products to matrixmultiply,
+/// which allocates packing buffers on every call.
+fn product(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    debug_assert_eq!(
+        (a.ncols(), out.nrows(), out.ncols()),
+        (b.nrows(), a.nrows(), b.ncols())
+    );
+    for c in 0..b.ncols() {
+        for r in 0..a.nrows() {
+            out[(r, c)] = (0..a.ncols()).map(|k| a[(r, k)] * b[(k, c)]).sum();
         }
     }
 }

@@ -1,0 +1,38 @@
+//! FK + J + S + J̄ + weighted pseudo-inverse + null-space projector for the 6R example
+//! (`unicycle_castor_6r`, full pose: m = 6, n = 13, ndof = 8), one `Workspace::evaluate`.
+//!
+//!     cargo bench -p wmm-runtime --bench kinematics
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use wmm_runtime::{
+    kin::{Weighting, Workspace},
+    model::Operational,
+};
+
+fn bench(c: &mut Criterion) {
+    let path = format!(
+        "{}/../examples/robots/unicycle_castor_6r.ron",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let model =
+        wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid");
+    let mut q = model.home.clone();
+    q[model.platform_index() + 2] = 0.4;
+    q[model.castor_index()] = 0.3;
+    for (name, op) in [
+        ("6r_pose", Operational::Pose),
+        ("6r_position", Operational::Position),
+    ] {
+        let mut ws = Workspace::new(&model, op, Weighting::Identity).expect("weights");
+        c.bench_function(&format!("kinematics/{name}"), |b| {
+            b.iter(|| {
+                ws.evaluate(&model, black_box(&q));
+                black_box(ws.null[(0, 0)])
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,91 @@
+//! `kin::Workspace::evaluate` allocates nothing: counted by a global allocator wrapper.
+
+// A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
+#![allow(unsafe_code)]
+
+use std::{
+    alloc::{GlobalAlloc, Layout, System},
+    cell::Cell,
+};
+
+use wmm_runtime::{
+    kin::{Weighting, Workspace},
+    model::Operational,
+};
+
+struct Counting;
+
+thread_local! {
+    /// Allocations made by this thread: the test harness's other threads do not count.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn evaluate_allocates_nothing() {
+    for file in [
+        "unicycle_castor_6r.ron",
+        "car_like_2r.ron",
+        "omni_mecanum_2r.ron",
+    ] {
+        let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+        let model = wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable"))
+            .expect("valid");
+        let nmob = model.n_arm() + model.delta_mob();
+        for (op, weighting) in [
+            (Operational::Pose, Weighting::Identity),
+            (Operational::Planar, Weighting::Diagonal(vec![2.0; nmob])),
+            (
+                Operational::Position,
+                Weighting::Matrix(nalgebra::DMatrix::identity(nmob, nmob) * 3.0),
+            ),
+        ] {
+            let mut ws = Workspace::new(&model, op, weighting).expect("weights");
+            let mut q = model.home.clone();
+            // Both the exact and the damped paths: the stretched arm is singular for Pose.
+            let before = allocations();
+            for k in 0..200 {
+                q[0] = 0.01 * k as f64;
+                if model.n_arm() > 2 {
+                    q[2] = if k % 2 == 0 { 0.0 } else { 1.0 };
+                }
+                ws.evaluate(&model, &q);
+            }
+            let after = allocations();
+            assert_eq!(
+                after - before,
+                0,
+                "{file} {op:?}: {} allocations",
+                after - before
+            );
+        }
+    }
+}
