@@ -91,13 +91,15 @@ pub struct Workspace {
     /// W⁻¹ (diagonal kept as a matrix too: the product is one loop either way).
     w_inv: DMatrix<f64>,
     w_inv_diag: Option<Vec<f64>>,
-    /// W⁻¹ J̄ᵀ.
-    wjt: DMatrix<f64>,
+    /// J̄ W⁻¹ (m × nmob): the transpose of W⁻¹ J̄ᵀ.
+    wj: DMatrix<f64>,
+    /// M⁻¹ J̄ W⁻¹ (m × nmob): the transpose of J̄⋆.
+    x: DMatrix<f64>,
+    /// Reciprocals of the Cholesky factor's diagonal.
+    inv_diag: Vec<f64>,
     /// J̄ W⁻¹ J̄ᵀ (+ λ² I), then its Cholesky factor.
     mmat: DMatrix<f64>,
     scratch: DMatrix<f64>,
-    /// R(ϑ) Σ(β_c), 3 × δ_mob.
-    rsigma: DMatrix<f64>,
     sigma: DMatrix<f64>,
 }
 
@@ -153,10 +155,11 @@ impl Workspace {
             sigma_min: 0.0,
             w_inv,
             w_inv_diag,
-            wjt: DMatrix::zeros(nmob, m),
+            wj: DMatrix::zeros(m, nmob),
+            x: DMatrix::zeros(m, nmob),
+            inv_diag: vec![0.0; m],
             mmat: DMatrix::zeros(m, m),
             scratch: DMatrix::zeros(m, m),
-            rsigma: DMatrix::zeros(3, model.delta_mob()),
             sigma: DMatrix::zeros(3, model.delta_mob()),
         })
     }
@@ -174,83 +177,109 @@ impl Workspace {
     /// J (m × n) from the frames: arm columns, platform columns, zero wheel columns.
     fn jacobian(&mut self, model: &Wmm) {
         let rows = self.op.rows();
+        let m = rows.len();
         let tool = self.frames[self.frames.len() - 1].translation.vector;
-        self.j.fill(0.0);
-        let put = |j: &mut DMatrix<f64>, col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
-            for (i, &r) in rows.iter().enumerate() {
-                j[(i, col)] = if r < 3 { lin[r] } else { ang[r - 3] };
+        let j = self.j.as_mut_slice();
+        j.fill(0.0);
+        let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
+            let out = &mut j[col * m..(col + 1) * m];
+            for (o, &r) in out.iter_mut().zip(rows) {
+                *o = if r < 3 { lin[r] } else { ang[r - 3] };
             }
         };
         for (k, joint) in model.arm.joints.iter().enumerate() {
             let f = &self.frames[2 + k];
             let z = f.rotation * joint.axis.into_inner();
             match joint.kind {
-                JointKind::Revolute => {
-                    put(&mut self.j, k, &z.cross(&(tool - f.translation.vector)), &z)
-                }
-                JointKind::Prismatic => put(&mut self.j, k, &z, &Vector3::zeros()),
+                JointKind::Revolute => put(k, &z.cross(&(tool - f.translation.vector)), &z),
+                JointKind::Prismatic => put(k, &z, &Vector3::zeros()),
             }
         }
         let p = model.platform_index();
         let r = tool - self.frames[0].translation.vector;
         let zero = Vector3::zeros();
-        put(&mut self.j, p, &Vector3::x(), &zero);
-        put(&mut self.j, p + 1, &Vector3::y(), &zero);
-        put(
-            &mut self.j,
-            p + 2,
-            &Vector3::new(-r.y, r.x, 0.0),
-            &Vector3::z(),
-        );
+        put(p, &Vector3::x(), &zero);
+        put(p + 1, &Vector3::y(), &zero);
+        put(p + 2, &Vector3::new(-r.y, r.x, 0.0), &Vector3::z());
     }
 
     /// J̄ = J S using S's structure: the arm block of S is I, the platform block R(ϑ)Σ, and J is
     /// zero on the wheel coordinates.
     fn jbar_from_structure(&mut self, model: &Wmm, q: &[f64]) {
         let (nm, dm) = (model.n_arm(), model.delta_mob());
+        let m = self.j.nrows();
         let p = model.platform_index();
         let (s, c) = q[p + 2].sin_cos();
+        let sg = self.sigma.as_slice();
+        let j = self.j.as_slice();
+        let jbar = self.jbar.as_mut_slice();
+        jbar[..nm * m].copy_from_slice(&j[..nm * m]);
+        let (jx, jy, jt) = (
+            &j[p * m..(p + 1) * m],
+            &j[(p + 1) * m..(p + 2) * m],
+            &j[(p + 2) * m..(p + 3) * m],
+        );
         for k in 0..dm {
-            let (a, b, e) = (self.sigma[(0, k)], self.sigma[(1, k)], self.sigma[(2, k)]);
-            self.rsigma[(0, k)] = c * a - s * b;
-            self.rsigma[(1, k)] = s * a + c * b;
-            self.rsigma[(2, k)] = e;
-        }
-        for i in 0..self.j.nrows() {
-            for k in 0..nm {
-                self.jbar[(i, k)] = self.j[(i, k)];
-            }
-            for k in 0..dm {
-                self.jbar[(i, nm + k)] = (0..3)
-                    .map(|a| self.j[(i, p + a)] * self.rsigma[(a, k)])
-                    .sum();
+            let (a, b, e) = (sg[3 * k], sg[3 * k + 1], sg[3 * k + 2]);
+            let (rx, ry) = (c * a - s * b, s * a + c * b);
+            let out = &mut jbar[(nm + k) * m..(nm + k + 1) * m];
+            for i in 0..m {
+                out[i] = jx[i] * rx + jy[i] * ry + jt[i] * e;
             }
         }
     }
 
-    /// J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ + λ²I)⁻¹ and N = I − J̄⋆J̄.
+    /// J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ + λ²I)⁻¹ and N = I − J̄⋆J̄. The loops run over contiguous
+    /// columns (nalgebra matrices are column-major).
     fn pseudo_inverse(&mut self) {
         let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
-        // W⁻¹ J̄ᵀ
+        let jbar = self.jbar.as_slice();
+        // wjt = W⁻¹ J̄ᵀ (nmob × m), kept transposed as J̄ W⁻ᵀ = J̄ W⁻¹ (m × nmob) in `wj`:
+        // column k of `wj` is Σ_l W⁻¹_kl J̄_col_l.
+        let wj = self.wj.as_mut_slice();
         match &self.w_inv_diag {
             Some(d) => {
-                for (r, &w) in d.iter().enumerate() {
-                    for c in 0..m {
-                        self.wjt[(r, c)] = w * self.jbar[(c, r)];
+                for (k, &w) in d.iter().enumerate() {
+                    for (o, &j) in wj[k * m..(k + 1) * m]
+                        .iter_mut()
+                        .zip(&jbar[k * m..(k + 1) * m])
+                    {
+                        *o = w * j;
                     }
                 }
             }
             None => {
-                for r in 0..nmob {
-                    for c in 0..m {
-                        self.wjt[(r, c)] = (0..nmob)
-                            .map(|k| self.w_inv[(r, k)] * self.jbar[(c, k)])
-                            .sum();
+                let w_inv = self.w_inv.as_slice();
+                for k in 0..nmob {
+                    let out = &mut wj[k * m..(k + 1) * m];
+                    out.fill(0.0);
+                    for l in 0..nmob {
+                        let w = w_inv[k + l * nmob];
+                        for (o, &j) in out.iter_mut().zip(&jbar[l * m..(l + 1) * m]) {
+                            *o += w * j;
+                        }
                     }
                 }
             }
         }
-        product(&self.jbar, &self.wjt, &mut self.mmat);
+        // M = J̄ W⁻¹ J̄ᵀ = Σ_k (J̄ W⁻¹)_col_k J̄_col_kᵀ, lower triangle then mirrored.
+        let mm = self.mmat.as_mut_slice();
+        mm.fill(0.0);
+        for k in 0..nmob {
+            let a = &wj[k * m..(k + 1) * m];
+            let b = &jbar[k * m..(k + 1) * m];
+            for c in 0..m {
+                let bc = b[c];
+                for (o, &ar) in mm[c * m + c..(c + 1) * m].iter_mut().zip(&a[c..]) {
+                    *o += ar * bc;
+                }
+            }
+        }
+        for c in 0..m {
+            for r in c + 1..m {
+                mm[r * m + c] = mm[c * m + r];
+            }
+        }
         // Exact inverse when M − σ_t² I is positive definite, i.e. σ_min(J̄W^{-1/2}) > σ_t.
         let t2 = self.damping.sigma_min * self.damping.sigma_min;
         self.scratch.copy_from(&self.mmat);
@@ -273,85 +302,97 @@ impl Workspace {
         }
         if !cholesky_in_place(&mut self.mmat) {
             // Only when J̄ is exactly zero in some direction and λ underflowed: add the full
-            // damping.
-            product(&self.jbar, &self.wjt, &mut self.mmat);
+            // damping to the diagonal of the (now factored-over) matrix, rebuilt.
             self.lambda = self.damping.lambda_max;
+            product_t(&self.jbar, &self.wj, &mut self.mmat);
             for i in 0..m {
                 self.mmat[(i, i)] += self.lambda * self.lambda;
             }
             cholesky_in_place(&mut self.mmat);
         }
-        // J̄⋆ rows: (M⁻¹ (W⁻¹J̄ᵀ)_rowᵀ)ᵀ, M symmetric.
+        // X = M⁻¹ (J̄ W⁻¹) (m × nmob), column by column; J̄⋆ = Xᵀ.
+        self.x.copy_from(&self.wj);
+        let l = self.mmat.as_slice();
+        for (i, inv) in self.inv_diag.iter_mut().enumerate() {
+            *inv = 1.0 / l[i + i * m];
+        }
+        let x = self.x.as_mut_slice();
+        for col in x.chunks_exact_mut(m) {
+            chol_solve(l, &self.inv_diag, col);
+        }
+        let pinv = self.pinv.as_mut_slice();
         for r in 0..nmob {
             for c in 0..m {
-                self.pinv[(r, c)] = self.wjt[(r, c)];
+                pinv[r + c * nmob] = x[c + r * m];
             }
-            chol_solve_row(&self.mmat, &mut self.pinv, r);
         }
-        product(&self.pinv, &self.jbar, &mut self.null);
-        self.null.neg_mut();
-        for i in 0..nmob {
-            self.null[(i, i)] += 1.0;
+        // N = I − J̄⋆ J̄: N_rs = δ_rs − X_col_r · J̄_col_s.
+        let null = self.null.as_mut_slice();
+        for s in 0..nmob {
+            let js = &jbar[s * m..(s + 1) * m];
+            for r in 0..nmob {
+                let xr = &x[r * m..(r + 1) * m];
+                let dot: f64 = xr.iter().zip(js).map(|(a, b)| a * b).sum();
+                null[r + s * nmob] = f64::from(u8::from(r == s)) - dot;
+            }
         }
     }
 }
 
-/// out = a b, by plain loops: nalgebra's `gemm` hands larger products to matrixmultiply,
-/// which allocates packing buffers on every call.
-fn product(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    debug_assert_eq!(
-        (a.ncols(), out.nrows(), out.ncols()),
-        (b.nrows(), a.nrows(), b.ncols())
-    );
-    for c in 0..b.ncols() {
+/// out = a bᵀ for a, b of the same shape (m × k), by plain loops.
+fn product_t(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    for c in 0..a.nrows() {
         for r in 0..a.nrows() {
-            out[(r, c)] = (0..a.ncols()).map(|k| a[(r, k)] * b[(k, c)]).sum();
+            out[(r, c)] = (0..a.ncols()).map(|k| a[(r, k)] * b[(c, k)]).sum();
         }
     }
 }
 
-/// Cholesky A = L Lᵀ in place (L in the lower triangle); false if A is not positive definite.
+/// Solves L Lᵀ x = b in place, L the lower triangle of the column-major n × n `l`, given the
+/// reciprocals of its diagonal (a multiplication is cheaper than a division).
+fn chol_solve(l: &[f64], inv_diag: &[f64], x: &mut [f64]) {
+    let n = inv_diag.len();
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i + k * n] * x[k];
+        }
+        x[i] = s * inv_diag[i];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k + i * n] * x[k];
+        }
+        x[i] = s * inv_diag[i];
+    }
+}
+
+/// Cholesky A = L Lᵀ in place (L in the lower triangle); false if A is not positive definite
+/// (or holds NaN).
 fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
+    let a = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = a[j + j * n];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            d -= a[j + k * n] * a[j + k * n];
         }
-        // Also false for NaN.
         if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return false;
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
+        a[j + j * n] = d;
+        let inv = 1.0 / d;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = a[i + j * n];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[i + k * n] * a[j + k * n];
             }
-            a[(i, j)] = s / d;
+            a[i + j * n] = s * inv;
         }
     }
     true
-}
-
-/// Solves L Lᵀ x = b in place for b the row `row` of `rhs` (as a vector).
-fn chol_solve_row(l: &DMatrix<f64>, rhs: &mut DMatrix<f64>, row: usize) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = rhs[(row, i)];
-        for k in 0..i {
-            s -= l[(i, k)] * rhs[(row, k)];
-        }
-        rhs[(row, i)] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = rhs[(row, i)];
-        for k in i + 1..n {
-            s -= l[(k, i)] * rhs[(row, k)];
-        }
-        rhs[(row, i)] = s / l[(i, i)];
-    }
 }
 
 /// The smallest eigenvalue of a symmetric matrix, by cyclic Jacobi rotations in place.

@@ -113,7 +113,42 @@ pub struct Wheel {
     pub steer_actuated: bool,
 }
 
+/// A wheel's constraint rows at one angle β (see [`Wheel::rolling`] and [`Wheel::no_skid`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelRows {
+    pub rolling: [f64; 3],
+    pub j2: f64,
+    pub no_skid: Option<[f64; 3]>,
+}
+
 impl Wheel {
+    /// Both rows at angle `beta`, sharing the trigonometry.
+    pub fn rows(&self, beta: f64) -> WheelRows {
+        match self.kind {
+            WheelKind::Swedish { .. } => {
+                let (rolling, j2) = self.rolling(beta);
+                WheelRows {
+                    rolling,
+                    j2,
+                    no_skid: None,
+                }
+            }
+            WheelKind::Fixed | WheelKind::Steerable | WheelKind::Castor { .. } => {
+                let offset = match self.kind {
+                    WheelKind::Castor { d } => d,
+                    _ => 0.0,
+                };
+                let (sab, cab) = (self.alpha + beta).sin_cos();
+                let (sb, cb) = beta.sin_cos();
+                WheelRows {
+                    rolling: [-sab, cab, self.l * cb],
+                    j2: self.r,
+                    no_skid: Some([cab, sab, offset + self.l * sb]),
+                }
+            }
+        }
+    }
+
     /// The rolling row and J2 at wheel angle `beta`: `rolling · R(ϑ)ᵀ ξ̇_p + J2 φ̇ = 0`.
     pub fn rolling(&self, beta: f64) -> ([f64; 3], f64) {
         let gamma = match self.kind {
@@ -262,6 +297,8 @@ pub struct Wmm {
     pub campion: Campion,
     sigma_rule: SigmaRule,
     beta: Vec<BetaSource>,
+    /// Rows of the wheels whose angle is constant (fixed and Swedish), computed once.
+    const_rows: Vec<Option<WheelRows>>,
     /// Wheel indices of the castors and of the steerable wheels, in q order.
     castors: Vec<usize>,
     steerable: Vec<usize>,
@@ -386,7 +423,7 @@ impl Wmm {
             .collect();
         let oc0 = nm + 3 + nw;
         let c0 = oc0 + castors.len();
-        let beta = (0..nw)
+        let beta: Vec<BetaSource> = (0..nw)
             .map(|i| {
                 if let Some(k) = castors.iter().position(|&c| c == i) {
                     BetaSource::State(oc0 + k)
@@ -395,6 +432,12 @@ impl Wmm {
                 } else {
                     BetaSource::Constant(parts.wheels[i].beta)
                 }
+            })
+            .collect();
+        let const_rows = (0..nw)
+            .map(|i| match beta[i] {
+                BetaSource::Constant(b) => Some(parts.wheels[i].rows(b)),
+                BetaSource::State(_) => None,
             })
             .collect();
         let mut home = parts.home_arm.clone();
@@ -411,6 +454,7 @@ impl Wmm {
             home,
             campion,
             sigma_rule,
+            const_rows,
             beta,
             castors,
             steerable,
@@ -499,10 +543,16 @@ impl Wmm {
         c
     }
 
+    /// Wheel `i`'s constraint rows at q (cached for constant angles).
+    pub fn wheel_rows(&self, i: usize, q: &[f64]) -> WheelRows {
+        match self.const_rows[i] {
+            Some(rows) => rows,
+            None => self.wheels[i].rows(self.wheel_beta(i, q)),
+        }
+    }
+
     fn row(&self, i: usize, q: &[f64]) -> [f64; 3] {
-        self.wheels[i]
-            .no_skid(self.wheel_beta(i, q))
-            .unwrap_or([0.0; 3])
+        self.wheel_rows(i, q).no_skid.unwrap_or([0.0; 3])
     }
 
     /// Σ(β_c): the basis of admissible platform velocities in the platform frame
@@ -609,36 +659,43 @@ impl Wmm {
     /// S(q) into an n × ndof matrix, given Σ(β_c) at q; allocates nothing.
     pub fn s_into(&self, q: &[f64], sigma: &DMatrix<f64>, s: &mut DMatrix<f64>) {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
-        s.fill(0.0);
-        for j in 0..nm {
-            s[(j, j)] = 1.0;
-        }
+        let (n, spin, oc) = (self.n(), self.spin_index(), self.castor_index());
         let k = self.platform_index();
+        let sg = sigma.as_slice();
+        let out = s.as_mut_slice();
+        out.fill(0.0);
+        // Column-major: entry (r, c) at r + c n.
+        for j in 0..nm {
+            out[j + j * n] = 1.0;
+        }
         let (sin, cos) = q[k + 2].sin_cos();
         for c in 0..dm {
-            let (a, b, e) = (sigma[(0, c)], sigma[(1, c)], sigma[(2, c)]);
-            s[(k, nm + c)] = cos * a - sin * b;
-            s[(k + 1, nm + c)] = sin * a + cos * b;
-            s[(k + 2, nm + c)] = e;
+            let (a, b, e) = (sg[3 * c], sg[3 * c + 1], sg[3 * c + 2]);
+            let col = &mut out[(nm + c) * n..(nm + c + 1) * n];
+            col[k] = cos * a - sin * b;
+            col[k + 1] = sin * a + cos * b;
+            col[k + 2] = e;
         }
-        let dot = |row: [f64; 3], c: usize| -> f64 { (0..3).map(|a| row[a] * sigma[(a, c)]).sum() };
+        let dot = |row: &[f64; 3], c: usize| {
+            row[0] * sg[3 * c] + row[1] * sg[3 * c + 1] + row[2] * sg[3 * c + 2]
+        };
+        let mut k_oc = 0;
         for (i, w) in self.wheels.iter().enumerate() {
-            let (roll, j2) = w.rolling(self.wheel_beta(i, q));
+            let rows = self.wheel_rows(i, q);
+            let inv = 1.0 / rows.j2;
             for c in 0..dm {
-                s[(self.spin_index() + i, nm + c)] = -dot(roll, c) / j2;
+                out[spin + i + (nm + c) * n] = -dot(&rows.rolling, c) * inv;
+            }
+            if let (WheelKind::Castor { d }, Some(row)) = (w.kind, rows.no_skid) {
+                for c in 0..dm {
+                    out[oc + k_oc + (nm + c) * n] = -dot(&row, c) / d;
+                }
+                k_oc += 1;
             }
         }
-        for (k_oc, &i) in self.castors.iter().enumerate() {
-            let WheelKind::Castor { d } = self.wheels[i].kind else {
-                unreachable!("castors are castors")
-            };
-            let row = self.row(i, q);
-            for c in 0..dm {
-                s[(self.castor_index() + k_oc, nm + c)] = -dot(row, c) / d;
-            }
-        }
+        let st = self.steer_index();
         for k_c in 0..self.steerable.len() {
-            s[(self.steer_index() + k_c, nm + dm + k_c)] = 1.0;
+            out[st + k_c + (nm + dm + k_c) * n] = 1.0;
         }
     }
 
@@ -867,6 +924,23 @@ mod tests {
             steer_inertia: 0.0,
             actuated: true,
             steer_actuated: true,
+        }
+    }
+
+    #[test]
+    fn rows_share_trigonometry_but_not_results() {
+        for kind in [
+            WheelKind::Fixed,
+            WheelKind::Steerable,
+            WheelKind::Castor { d: 0.07 },
+            WheelKind::Swedish { gamma: 0.6 },
+        ] {
+            let w = wheel(kind, 0.3, 0.8, 0.0);
+            for beta in [-2.0, 0.0, 0.4, 3.0] {
+                let rows = w.rows(beta);
+                assert_eq!((rows.rolling, rows.j2), w.rolling(beta));
+                assert_eq!(rows.no_skid, w.no_skid(beta));
+            }
         }
     }
 
