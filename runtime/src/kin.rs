@@ -93,13 +93,13 @@ pub struct Workspace {
     w_inv_diag: Option<Vec<f64>>,
     /// J̄ W⁻¹ (m × nmob): the transpose of W⁻¹ J̄ᵀ.
     wj: DMatrix<f64>,
-    /// M⁻¹ J̄ W⁻¹ (m × nmob): the transpose of J̄⋆.
-    x: DMatrix<f64>,
-    /// Reciprocals of the Cholesky factor's diagonal.
-    inv_diag: Vec<f64>,
+
     /// J̄ W⁻¹ J̄ᵀ (+ λ² I), then its Cholesky factor.
     mmat: DMatrix<f64>,
+    /// M, kept while `mmat` is factored.
     scratch: DMatrix<f64>,
+    /// M − σ_t² I, factored to test for a singularity.
+    test: DMatrix<f64>,
     sigma: DMatrix<f64>,
 }
 
@@ -156,10 +156,10 @@ impl Workspace {
             w_inv,
             w_inv_diag,
             wj: DMatrix::zeros(m, nmob),
-            x: DMatrix::zeros(m, nmob),
-            inv_diag: vec![0.0; m],
+
             mmat: DMatrix::zeros(m, m),
             scratch: DMatrix::zeros(m, m),
+            test: DMatrix::zeros(m, m),
             sigma: DMatrix::zeros(3, model.delta_mob()),
         })
     }
@@ -170,7 +170,7 @@ impl Workspace {
         self.jacobian(model);
         model.sigma_into(q, &mut self.sigma);
         model.s_into(q, &self.sigma, &mut self.s);
-        self.jbar_from_structure(model, q);
+        self.jbar_from_structure(model);
         self.pseudo_inverse();
     }
 
@@ -179,8 +179,9 @@ impl Workspace {
         let rows = self.op.rows();
         let m = rows.len();
         let tool = self.frames[self.frames.len() - 1].translation.vector;
+        // Every arm and platform column is overwritten below; the wheel columns were zeroed
+        // when the workspace was made and are never written.
         let j = self.j.as_mut_slice();
-        j.fill(0.0);
         let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
             let out = &mut j[col * m..(col + 1) * m];
             for (o, &r) in out.iter_mut().zip(rows) {
@@ -205,12 +206,13 @@ impl Workspace {
 
     /// J̄ = J S using S's structure: the arm block of S is I, the platform block R(ϑ)Σ, and J is
     /// zero on the wheel coordinates.
-    fn jbar_from_structure(&mut self, model: &Wmm, q: &[f64]) {
+    fn jbar_from_structure(&mut self, model: &Wmm) {
         let (nm, dm) = (model.n_arm(), model.delta_mob());
         let m = self.j.nrows();
         let p = model.platform_index();
-        let (s, c) = q[p + 2].sin_cos();
-        let sg = self.sigma.as_slice();
+        let n = model.n();
+        // The platform block R(ϑ)Σ of S, already computed.
+        let sm = self.s.as_slice();
         let j = self.j.as_slice();
         let jbar = self.jbar.as_mut_slice();
         jbar[..nm * m].copy_from_slice(&j[..nm * m]);
@@ -220,8 +222,8 @@ impl Workspace {
             &j[(p + 2) * m..(p + 3) * m],
         );
         for k in 0..dm {
-            let (a, b, e) = (sg[3 * k], sg[3 * k + 1], sg[3 * k + 2]);
-            let (rx, ry) = (c * a - s * b, s * a + c * b);
+            let col = (nm + k) * n + p;
+            let (rx, ry, e) = (sm[col], sm[col + 1], sm[col + 2]);
             let out = &mut jbar[(nm + k) * m..(nm + k + 1) * m];
             for i in 0..m {
                 out[i] = jx[i] * rx + jy[i] * ry + jt[i] * e;
@@ -231,11 +233,63 @@ impl Workspace {
 
     /// J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ + λ²I)⁻¹ and N = I − J̄⋆J̄. The loops run over contiguous
     /// columns (nalgebra matrices are column-major).
+    ///
+    /// Whether to damp is decided exactly: damp iff σ_min(J̄W^{-1/2}) < σ_t, i.e. iff
+    /// M − σ_t² I is not positive definite. The common case is settled without that second
+    /// factorisation: 1/tr(M⁻¹) ≤ λ_min(M), and tr(M⁻¹) = Σ_r w_r ‖row r of J̄⋆‖² for a
+    /// diagonal W, so once J̄⋆ is known, 1/tr(M⁻¹) ≥ σ_t² proves there is nothing to damp.
     fn pseudo_inverse(&mut self) {
         let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        self.weighted_transpose();
+        self.gram();
+        self.scratch.copy_from(&self.mmat);
+        let t2 = self.damping.sigma_min * self.damping.sigma_min;
+        let exact = self.factor_and_solve()
+            && match &self.w_inv_diag {
+                Some(d) => {
+                    let pinv = self.pinv.as_slice();
+                    let mut trace = 0.0;
+                    for c in 0..m {
+                        for (r, &p) in pinv[c * nmob..(c + 1) * nmob].iter().enumerate() {
+                            trace += p * p / d[r];
+                        }
+                    }
+                    trace * t2 <= 1.0 || self.not_singular(t2)
+                }
+                None => self.not_singular(t2),
+            };
+        if exact {
+            self.lambda = 0.0;
+            self.sigma_min = self.damping.sigma_min;
+        } else {
+            // scratch = M: its smallest eigenvalue gives σ_min and the damping.
+            self.mmat.copy_from(&self.scratch);
+            let lmin = min_eigenvalue_in_place(&mut self.scratch).max(0.0);
+            self.sigma_min = lmin.sqrt();
+            let ratio = (self.sigma_min / self.damping.sigma_min).min(1.0);
+            self.lambda = self.damping.lambda_max * (1.0 - ratio * ratio).sqrt();
+            // λ > 0 whenever σ_min < σ_t; keep the diagonal strictly positive even at λ → 0.
+            let l2 = (self.lambda * self.lambda).max(f64::MIN_POSITIVE);
+            for i in 0..m {
+                self.mmat[(i, i)] += l2;
+            }
+            if !self.factor_and_solve() {
+                // J̄ exactly zero in some direction with λ rounded away: full damping.
+                self.lambda = self.damping.lambda_max;
+                self.gram();
+                for i in 0..m {
+                    self.mmat[(i, i)] += self.lambda * self.lambda;
+                }
+                self.factor_and_solve();
+            }
+        }
+        self.null_projector();
+    }
+
+    /// `wj` = J̄ W⁻¹ (m × nmob), the transpose of W⁻¹ J̄ᵀ: column k is Σ_l W⁻¹_kl J̄_col_l.
+    fn weighted_transpose(&mut self) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
         let jbar = self.jbar.as_slice();
-        // wjt = W⁻¹ J̄ᵀ (nmob × m), kept transposed as J̄ W⁻ᵀ = J̄ W⁻¹ (m × nmob) in `wj`:
-        // column k of `wj` is Σ_l W⁻¹_kl J̄_col_l.
         let wj = self.wj.as_mut_slice();
         match &self.w_inv_diag {
             Some(d) => {
@@ -262,7 +316,12 @@ impl Workspace {
                 }
             }
         }
-        // M = J̄ W⁻¹ J̄ᵀ = Σ_k (J̄ W⁻¹)_col_k J̄_col_kᵀ, lower triangle then mirrored.
+    }
+
+    /// `mmat` = M = J̄ W⁻¹ J̄ᵀ = Σ_k (J̄ W⁻¹)_col_k J̄_col_kᵀ, lower triangle then mirrored.
+    fn gram(&mut self) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        let (jbar, wj) = (self.jbar.as_slice(), self.wj.as_slice());
         let mm = self.mmat.as_mut_slice();
         mm.fill(0.0);
         for k in 0..nmob {
@@ -280,91 +339,91 @@ impl Workspace {
                 mm[r * m + c] = mm[c * m + r];
             }
         }
-        // Exact inverse when M − σ_t² I is positive definite, i.e. σ_min(J̄W^{-1/2}) > σ_t.
-        let t2 = self.damping.sigma_min * self.damping.sigma_min;
-        self.scratch.copy_from(&self.mmat);
-        for i in 0..m {
-            self.scratch[(i, i)] -= t2;
+    }
+
+    /// Is M − t² I positive definite (M in `scratch`, left unchanged)?
+    fn not_singular(&mut self, t2: f64) -> bool {
+        self.test.copy_from(&self.scratch);
+        for i in 0..self.test.nrows() {
+            self.test[(i, i)] -= t2;
         }
-        if cholesky_in_place(&mut self.scratch) {
-            self.lambda = 0.0;
-            self.sigma_min = self.damping.sigma_min;
-        } else {
-            self.scratch.copy_from(&self.mmat);
-            let lmin = min_eigenvalue_in_place(&mut self.scratch).max(0.0);
-            self.sigma_min = lmin.sqrt();
-            let ratio = (self.sigma_min / self.damping.sigma_min).min(1.0);
-            self.lambda = self.damping.lambda_max * (1.0 - ratio * ratio).sqrt();
-            let l2 = (self.lambda * self.lambda).max(1e-300);
-            for i in 0..m {
-                self.mmat[(i, i)] += l2;
-            }
-        }
+        cholesky_in_place(&mut self.test)
+    }
+
+    /// Factors `mmat` = L Lᵀ in place and sets J̄⋆ = W⁻¹J̄ᵀ M⁻¹ by whole-column operations
+    /// (independent across rows, so they pipeline): Y Lᵀ = W⁻¹J̄ᵀ forward, then J̄⋆ L = Y
+    /// backward. False if `mmat` is not positive definite.
+    fn factor_and_solve(&mut self) -> bool {
         if !cholesky_in_place(&mut self.mmat) {
-            // Only when J̄ is exactly zero in some direction and λ underflowed: add the full
-            // damping to the diagonal of the (now factored-over) matrix, rebuilt.
-            self.lambda = self.damping.lambda_max;
-            product_t(&self.jbar, &self.wj, &mut self.mmat);
-            for i in 0..m {
-                self.mmat[(i, i)] += self.lambda * self.lambda;
-            }
-            cholesky_in_place(&mut self.mmat);
+            return false;
         }
-        // X = M⁻¹ (J̄ W⁻¹) (m × nmob), column by column; J̄⋆ = Xᵀ.
-        self.x.copy_from(&self.wj);
-        let l = self.mmat.as_slice();
-        for (i, inv) in self.inv_diag.iter_mut().enumerate() {
-            *inv = 1.0 / l[i + i * m];
-        }
-        let x = self.x.as_mut_slice();
-        for col in x.chunks_exact_mut(m) {
-            chol_solve(l, &self.inv_diag, col);
-        }
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        let (l, wj) = (self.mmat.as_slice(), self.wj.as_slice());
         let pinv = self.pinv.as_mut_slice();
         for r in 0..nmob {
-            for c in 0..m {
-                pinv[r + c * nmob] = x[c + r * m];
+            for j in 0..m {
+                pinv[r + j * nmob] = wj[j + r * m];
             }
         }
-        // N = I − J̄⋆ J̄: N_rs = δ_rs − X_col_r · J̄_col_s.
+        for j in 0..m {
+            let (done, rest) = pinv.split_at_mut(j * nmob);
+            let col = &mut rest[..nmob];
+            for k in 0..j {
+                let f = l[j + k * m];
+                for (o, &y) in col.iter_mut().zip(&done[k * nmob..(k + 1) * nmob]) {
+                    *o -= f * y;
+                }
+            }
+            let inv = 1.0 / l[j + j * m];
+            col.iter_mut().for_each(|o| *o *= inv);
+        }
+        for j in (0..m).rev() {
+            let (head, tail) = pinv.split_at_mut((j + 1) * nmob);
+            let col = &mut head[j * nmob..];
+            for k in j + 1..m {
+                let f = l[k + j * m];
+                for (o, &p) in col
+                    .iter_mut()
+                    .zip(&tail[(k - j - 1) * nmob..(k - j) * nmob])
+                {
+                    *o -= f * p;
+                }
+            }
+            let inv = 1.0 / l[j + j * m];
+            col.iter_mut().for_each(|o| *o *= inv);
+        }
+        true
+    }
+
+    /// N = I − J̄⋆ J̄, column s = e_s − Σ_j J̄⋆_col_j J̄_js. With a diagonal W⁻¹ = D,
+    /// J̄⋆J̄ = D K with K = J̄ᵀM⁻¹J̄ symmetric, so (J̄⋆J̄)_sr = (d_s / d_r) (J̄⋆J̄)_rs: only the
+    /// lower triangle is computed.
+    fn null_projector(&mut self) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        let (jbar, pinv) = (self.jbar.as_slice(), self.pinv.as_slice());
         let null = self.null.as_mut_slice();
+        let lower_only = self.w_inv_diag.is_some();
         for s in 0..nmob {
-            let js = &jbar[s * m..(s + 1) * m];
-            for r in 0..nmob {
-                let xr = &x[r * m..(r + 1) * m];
-                let dot: f64 = xr.iter().zip(js).map(|(a, b)| a * b).sum();
-                null[r + s * nmob] = f64::from(u8::from(r == s)) - dot;
+            let from = if lower_only { s } else { 0 };
+            let out = &mut null[s * nmob + from..(s + 1) * nmob];
+            out.fill(0.0);
+            for j in 0..m {
+                let f = jbar[j + s * m];
+                for (o, &p) in out.iter_mut().zip(&pinv[j * nmob + from..(j + 1) * nmob]) {
+                    *o -= p * f;
+                }
             }
         }
-    }
-}
-
-/// out = a bᵀ for a, b of the same shape (m × k), by plain loops.
-fn product_t(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    for c in 0..a.nrows() {
-        for r in 0..a.nrows() {
-            out[(r, c)] = (0..a.ncols()).map(|k| a[(r, k)] * b[(c, k)]).sum();
+        if let Some(d) = &self.w_inv_diag {
+            for s in 0..nmob {
+                for r in s + 1..nmob {
+                    null[s + r * nmob] = null[r + s * nmob] * (d[s] / d[r]);
+                }
+            }
         }
-    }
-}
-
-/// Solves L Lᵀ x = b in place, L the lower triangle of the column-major n × n `l`, given the
-/// reciprocals of its diagonal (a multiplication is cheaper than a division).
-fn chol_solve(l: &[f64], inv_diag: &[f64], x: &mut [f64]) {
-    let n = inv_diag.len();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i + k * n] * x[k];
+        for s in 0..nmob {
+            null[s + s * nmob] += 1.0;
         }
-        x[i] = s * inv_diag[i];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[k + i * n] * x[k];
-        }
-        x[i] = s * inv_diag[i];
     }
 }
 
@@ -539,6 +598,57 @@ mod tests {
         q[1] = 1.0;
         ws.evaluate(&m, &q);
         assert_eq!(ws.lambda, 0.0);
+    }
+
+    #[test]
+    fn damping_is_decided_exactly_by_the_smallest_singular_value() {
+        // Sweep through the stretched-arm singularity with the platform weighted out, and
+        // compare with σ_min from nalgebra's eigenvalues of J̄ W⁻¹ J̄ᵀ.
+        let m = robot("unicycle_2r.ron");
+        let big = 1e6;
+        let w = [1.0, 1.0, big, big];
+        for weighting in [
+            Weighting::Diagonal(w.to_vec()),
+            Weighting::Matrix(DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(
+                &w,
+            ))),
+        ] {
+            let mut ws = Workspace::new(&m, Operational::Planar, weighting).expect("weights");
+            let mut damped = 0;
+            for k in 0..400 {
+                let mut q = m.home.clone();
+                q[1] = -0.2 + 0.001 * k as f64;
+                ws.evaluate(&m, &q);
+                let w_inv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+                    4,
+                    w.iter().map(|x| 1.0 / x),
+                ));
+                let mm = &ws.jbar * w_inv * ws.jbar.transpose();
+                let sigma = mm.symmetric_eigenvalues().min().max(0.0).sqrt();
+                let t = ws.damping.sigma_min;
+                assert_eq!(ws.lambda > 0.0, sigma < t, "q2 = {}: σ {sigma}", q[1]);
+                if sigma < t {
+                    damped += 1;
+                    let r = sigma / t;
+                    let expect = ws.damping.lambda_max * (1.0 - r * r).sqrt();
+                    assert!(
+                        (ws.lambda - expect).abs() < 1e-9,
+                        "λ {} vs {expect}",
+                        ws.lambda
+                    );
+                    // The damped inverse: J̄ᵀ... = W⁻¹J̄ᵀ(M + λ²I)⁻¹.
+                    let reference = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+                        4,
+                        w.iter().map(|x| 1.0 / x),
+                    )) * ws.jbar.transpose()
+                        * (&mm + DMatrix::identity(2, 2) * ws.lambda.powi(2))
+                            .try_inverse()
+                            .expect("invertible");
+                    assert!((&ws.pinv - &reference).amax() < 1e-9 * reference.amax().max(1.0));
+                }
+            }
+            assert!(damped > 10 && damped < 390, "{damped} damped ticks");
+        }
     }
 
     #[test]

@@ -53,6 +53,23 @@ pub struct Joint {
 }
 
 impl Joint {
+    /// placement · motion(q): the joint's frame in its parent's at value `q`, composed directly
+    /// (the motion has no translation for a revolute joint, no rotation for a prismatic one).
+    pub fn transform(&self, q: f64) -> Isometry3<f64> {
+        match self.kind {
+            JointKind::Revolute => Isometry3::from_parts(
+                self.placement.translation,
+                self.placement.rotation * UnitQuaternion::from_axis_angle(&self.axis, q),
+            ),
+            JointKind::Prismatic => Isometry3::from_parts(
+                (self.placement.translation.vector
+                    + self.placement.rotation * (self.axis.into_inner() * q))
+                    .into(),
+                self.placement.rotation,
+            ),
+        }
+    }
+
     /// The joint's motion at value `q`: a rotation about, or a translation along, its axis.
     pub fn motion(&self, q: f64) -> Isometry3<f64> {
         match self.kind {
@@ -591,7 +608,7 @@ impl Wmm {
         out[0] = self.platform_pose(q);
         out[1] = out[0] * self.arm.mount;
         for (j, joint) in self.arm.joints.iter().enumerate() {
-            out[2 + j] = out[1 + j] * joint.placement * joint.motion(q[j]);
+            out[2 + j] = out[1 + j] * joint.transform(q[j]);
         }
         let last = out.len() - 1;
         out[last] = out[last - 1] * self.arm.tool;
@@ -924,6 +941,22 @@ mod tests {
             steer_inertia: 0.0,
             actuated: true,
             steer_actuated: true,
+        }
+    }
+
+    #[test]
+    fn joint_transform_is_placement_times_motion() {
+        let m = unicycle();
+        for joint in &m.arm.joints {
+            for kind in [JointKind::Revolute, JointKind::Prismatic] {
+                let j = Joint {
+                    kind,
+                    placement: mdh(0.4, 0.2, -0.3, 0.1),
+                    ..joint.clone()
+                };
+                let (a, b) = (j.transform(0.7), j.placement * j.motion(0.7));
+                assert!((a.to_homogeneous() - b.to_homogeneous()).amax() < 1e-15);
+            }
         }
     }
 
