@@ -167,6 +167,7 @@ fn at_json(m: &Wmm, q: &[f64], op: Operational) -> Value {
         "S": matrix(&m.s(q)),
         "B_bar": matrix(&m.bbar(q, op)),
         "manipulability": m.manipulability(q, op),
+        "manipulability_gradient": m.manipulability_gradient(q, op),
     })
 }
 

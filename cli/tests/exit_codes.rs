@@ -228,6 +228,10 @@ fn robot_at_a_state_gives_the_kinematics_there() {
     assert_eq!(at["S"].as_array().map(Vec::len), Some(7));
     assert_eq!(at["B_bar"][0].as_array().map(Vec::len), Some(4));
     assert!(at["manipulability"].as_f64().expect("number") > 0.0);
+    assert_eq!(
+        at["manipulability_gradient"].as_array().map(Vec::len),
+        Some(7)
+    );
     assert_eq!(wrong.status.code(), Some(1));
     assert!(text(&wrong.stderr).contains("`q` has 1 values, the robot has n = 7"));
 }

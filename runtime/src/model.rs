@@ -779,6 +779,164 @@ impl Wmm {
         let jbar = self.op_jbar(q, op);
         (&jbar * jbar.transpose()).determinant().max(0.0).sqrt()
     }
+
+    /// The analytic gradient ∂w/∂q (n values) of the manipulability w = √det(J̄J̄ᵀ):
+    /// ∂w/∂q_k = w ⟨(J̄J̄ᵀ)⁻¹J̄, ∂J̄/∂q_k⟩ (Frobenius), with ∂J̄/∂q_k from
+    /// [`Wmm::jbar_derivative`]. Zero where w = 0 (the gradient is not defined there).
+    pub fn manipulability_gradient(&self, q: &[f64], op: Operational) -> Vec<f64> {
+        let jbar = self.op_jbar(q, op);
+        let mm = &jbar * jbar.transpose();
+        let w = mm.determinant().max(0.0).sqrt();
+        let Some(minv) = mm.cholesky().map(|c| c.inverse()) else {
+            return vec![0.0; self.n()];
+        };
+        let g = minv * &jbar;
+        let rows = op.rows();
+        (0..self.n())
+            .map(|k| {
+                let d = self.jbar_derivative(q, k);
+                let mut dot = 0.0;
+                for (i, &r) in rows.iter().enumerate() {
+                    for c in 0..jbar.ncols() {
+                        dot += g[(i, c)] * d[(r, c)];
+                    }
+                }
+                w * dot
+            })
+            .collect()
+    }
+
+    /// ∂J̄/∂q_k of the full 6-row J̄ (linear, then angular velocity of the tool), analytic:
+    /// a revolute arm joint or the platform heading rotates every vector downstream of it, a
+    /// prismatic joint translates, a steering angle changes Σ(β_c); x, y, spins and castor
+    /// angles leave J̄ unchanged.
+    pub fn jbar_derivative(&self, q: &[f64], k: usize) -> DMatrix<f64> {
+        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        let mut frames = vec![Isometry3::identity(); nm + 3];
+        self.frames(q, &mut frames);
+        let p = frames[nm + 2].translation.vector;
+        let p0 = frames[0].translation.vector;
+        let axis = |j: usize| frames[2 + j].rotation * self.arm.joints[j].axis.into_inner();
+        let origin = |j: usize| frames[2 + j].translation.vector;
+        let ez = Vector3::z();
+        let mut d = DMatrix::zeros(6, nm + dm);
+        let mut set = |d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64>| {
+            for a in 0..3 {
+                d[(a, c)] += lin[a];
+                d[(3 + a, c)] += ang[a];
+            }
+        };
+        let pk = self.platform_index();
+        let rsigma = rot_z(q[pk + 2]) * self.sigma(q);
+        // ∂J̄_θ-column contribution of a change ∂p of the tool point.
+        let platform_from_dp = |d: &mut DMatrix<f64>,
+                                dp: Vector3<f64>,
+                                set: &mut dyn FnMut(
+            &mut DMatrix<f64>,
+            usize,
+            Vector3<f64>,
+            Vector3<f64>,
+        )| {
+            for c in 0..dm {
+                set(d, nm + c, ez.cross(&dp) * rsigma[(2, c)], Vector3::zeros());
+            }
+        };
+        if k < nm {
+            let zk = axis(k);
+            let kind_k = self.arm.joints[k].kind;
+            let dp = match kind_k {
+                JointKind::Revolute => zk.cross(&(p - origin(k))),
+                JointKind::Prismatic => zk,
+            };
+            for j in 0..nm {
+                let zj = axis(j);
+                let rj = p - origin(j);
+                let (lin, ang) = match (self.arm.joints[j].kind, kind_k, j > k) {
+                    // Downstream of a revolute joint: z_j and r_j rotate about z_k.
+                    (JointKind::Revolute, JointKind::Revolute, true) => {
+                        let dz = zk.cross(&zj);
+                        (dz.cross(&rj) + zj.cross(&zk.cross(&rj)), dz)
+                    }
+                    (JointKind::Prismatic, JointKind::Revolute, true) => {
+                        (zk.cross(&zj), Vector3::zeros())
+                    }
+                    // Downstream of a prismatic joint: everything translates, r_j unchanged.
+                    (_, JointKind::Prismatic, true) => (Vector3::zeros(), Vector3::zeros()),
+                    // Upstream (or the joint itself): only the tool point moves.
+                    (JointKind::Revolute, _, false) if j != k || kind_k == JointKind::Revolute => {
+                        (zj.cross(&dp), Vector3::zeros())
+                    }
+                    _ => (Vector3::zeros(), Vector3::zeros()),
+                };
+                set(&mut d, j, lin, ang);
+            }
+            platform_from_dp(&mut d, dp, &mut set);
+        } else if k == pk + 2 {
+            // The heading rotates every world vector about e_z.
+            for j in 0..nm {
+                let zj = axis(j);
+                let rj = p - origin(j);
+                let dz = ez.cross(&zj);
+                let (lin, ang) = match self.arm.joints[j].kind {
+                    JointKind::Revolute => (dz.cross(&rj) + zj.cross(&ez.cross(&rj)), dz),
+                    JointKind::Prismatic => (dz, Vector3::zeros()),
+                };
+                set(&mut d, j, lin, ang);
+            }
+            let (s, c) = q[pk + 2].sin_cos();
+            let drot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0);
+            let drs = drot * self.sigma(q);
+            let r = p - p0;
+            let jp_theta = ez.cross(&r);
+            for col in 0..dm {
+                let lin = Vector3::x() * drs[(0, col)]
+                    + Vector3::y() * drs[(1, col)]
+                    + jp_theta * drs[(2, col)]
+                    + ez.cross(&ez.cross(&r)) * rsigma[(2, col)];
+                set(&mut d, nm + col, lin, ez * drs[(2, col)]);
+            }
+        } else if let Some(ks) = (k >= self.steer_index()).then(|| k - self.steer_index()) {
+            let dsigma = rot_z(q[pk + 2]) * self.sigma_derivative(q, self.steerable[ks]);
+            let jp_theta = ez.cross(&(p - p0));
+            for col in 0..dm {
+                let lin = Vector3::x() * dsigma[(0, col)]
+                    + Vector3::y() * dsigma[(1, col)]
+                    + jp_theta * dsigma[(2, col)];
+                set(&mut d, nm + col, lin, ez * dsigma[(2, col)]);
+            }
+        }
+        d
+    }
+
+    /// ∂Σ/∂β of the steering angle of wheel `wheel` (a steerable wheel), 3 × δ_mob.
+    fn sigma_derivative(&self, q: &[f64], wheel: usize) -> DMatrix<f64> {
+        let drow = |i: usize| -> [f64; 3] {
+            if i != wheel {
+                return [0.0; 3];
+            }
+            let w = &self.wheels[i];
+            let beta = self.wheel_beta(i, q);
+            let ab = w.alpha + beta;
+            [-ab.sin(), ab.cos(), w.l * beta.cos()]
+        };
+        match self.sigma_rule {
+            SigmaRule::Identity => DMatrix::zeros(3, 3),
+            SigmaRule::Orthogonal { row } => {
+                let [a, b, e] = self.row(row, q);
+                let [da, db, de] = drow(row);
+                DMatrix::from_column_slice(
+                    3,
+                    2,
+                    &[db, -da, 0.0, -da * e - a * de, -db * e - b * de, 0.0],
+                )
+            }
+            SigmaRule::Cross { a, b } => {
+                let (ca, cb) = (v3(self.row(a, q)), v3(self.row(b, q)));
+                let k = v3(drow(a)).cross(&cb) + ca.cross(&v3(drow(b)));
+                DMatrix::from_column_slice(3, 1, k.as_slice())
+            }
+        }
+    }
 }
 
 /// The operational coordinates a mission controls.

@@ -169,3 +169,48 @@ fn sigma_is_continuous_over_a_sweep_of_the_steering_angles() {
         }
     }
 }
+
+#[test]
+fn manipulability_gradient_matches_finite_differences() {
+    let mut rng = Lcg(99);
+    let ops = [
+        Operational::Planar,
+        Operational::Position,
+        Operational::PositionYaw,
+        Operational::Pose,
+    ];
+    let mut checked = 0;
+    for &(file, ..) in EXAMPLES {
+        let m = load(file);
+        for op in ops {
+            if op.rows().len() > m.n_arm() + m.delta_mob() {
+                continue;
+            }
+            for _ in 0..25 {
+                let q = random_q(&m, &mut rng);
+                let w = m.manipulability(&q, op);
+                if w < 1e-3 {
+                    continue;
+                }
+                let grad = m.manipulability_gradient(&q, op);
+                assert_eq!(grad.len(), m.n());
+                let h = 1e-6;
+                for k in 0..m.n() {
+                    let mut qp = q.clone();
+                    let mut qm = q.clone();
+                    qp[k] += h;
+                    qm[k] -= h;
+                    let fd = (m.manipulability(&qp, op) - m.manipulability(&qm, op)) / (2.0 * h);
+                    let err = (fd - grad[k]).abs() / grad[k].abs().max(w).max(1e-3);
+                    assert!(
+                        err < 1e-6,
+                        "{file} {op:?} q[{k}]: fd {fd} vs analytic {}",
+                        grad[k]
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 200, "only {checked} configurations checked");
+}
