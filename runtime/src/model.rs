@@ -820,25 +820,14 @@ impl Wmm {
         let origin = |j: usize| frames[2 + j].translation.vector;
         let ez = Vector3::z();
         let mut d = DMatrix::zeros(6, nm + dm);
-        let mut set = |d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64>| {
-            for a in 0..3 {
-                d[(a, c)] += lin[a];
-                d[(3 + a, c)] += ang[a];
-            }
-        };
+        let set = add_twist;
         let pk = self.platform_index();
         let rsigma = rot_z(q[pk + 2]) * self.sigma(q);
-        // ∂J̄_θ-column contribution of a change ∂p of the tool point.
-        let platform_from_dp = |d: &mut DMatrix<f64>,
-                                dp: Vector3<f64>,
-                                set: &mut dyn FnMut(
-            &mut DMatrix<f64>,
-            usize,
-            Vector3<f64>,
-            Vector3<f64>,
-        )| {
+        // The θ-column of J_p is [e_z × (p − p0); e_z]: a change ∂p of the tool point changes
+        // each platform column c of J̄ by e_z × ∂p times (RΣ)_θc.
+        let platform_from_dp = |d: &mut DMatrix<f64>, dp: Vector3<f64>| {
             for c in 0..dm {
-                set(d, nm + c, ez.cross(&dp) * rsigma[(2, c)], Vector3::zeros());
+                add_twist(d, nm + c, ez.cross(&dp) * rsigma[(2, c)], Vector3::zeros());
             }
         };
         if k < nm {
@@ -870,7 +859,7 @@ impl Wmm {
                 };
                 set(&mut d, j, lin, ang);
             }
-            platform_from_dp(&mut d, dp, &mut set);
+            platform_from_dp(&mut d, dp);
         } else if k == pk + 2 {
             // The heading rotates every world vector about e_z.
             for j in 0..nm {
@@ -936,6 +925,14 @@ impl Wmm {
                 DMatrix::from_column_slice(3, 1, k.as_slice())
             }
         }
+    }
+}
+
+/// Adds a (linear, angular) twist to column `c` of a 6-row matrix.
+fn add_twist(d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64>) {
+    for a in 0..3 {
+        d[(a, c)] += lin[a];
+        d[(3 + a, c)] += ang[a];
     }
 }
 
