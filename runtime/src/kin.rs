@@ -6,9 +6,9 @@
 //! [`Workspace::new`]. The model's convenience functions (`Wmm::s`, `Wmm::op_jbar`, ...)
 //! compute the same quantities into fresh matrices, and tests compare the two.
 
-use nalgebra::{DMatrix, Isometry3, Vector3};
+use nalgebra::{DMatrix, Isometry3};
 
-use crate::model::{JointKind, Operational, Wmm};
+use crate::model::{Operational, Wmm};
 
 /// The weighting W of the pseudo-inverse, over the mobility inputs [u_m ; η].
 #[derive(Debug, Clone, PartialEq)]
@@ -167,41 +167,12 @@ impl Workspace {
     /// Evaluates everything at q. Allocates nothing.
     pub fn evaluate(&mut self, model: &Wmm, q: &[f64]) {
         model.frames(q, &mut self.frames);
-        self.jacobian(model);
+        // The wheel columns of J were zeroed when the workspace was made and are never written.
+        model.jacobian_into(&self.frames, self.op.rows(), &mut self.j);
         model.sigma_into(q, &mut self.sigma);
         model.s_into(q, &self.sigma, &mut self.s);
         self.jbar_from_structure(model);
         self.pseudo_inverse();
-    }
-
-    /// J (m × n) from the frames: arm columns, platform columns, zero wheel columns.
-    fn jacobian(&mut self, model: &Wmm) {
-        let rows = self.op.rows();
-        let m = rows.len();
-        let tool = self.frames[self.frames.len() - 1].translation.vector;
-        // Every arm and platform column is overwritten below; the wheel columns were zeroed
-        // when the workspace was made and are never written.
-        let j = self.j.as_mut_slice();
-        let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
-            let out = &mut j[col * m..(col + 1) * m];
-            for (o, &r) in out.iter_mut().zip(rows) {
-                *o = if r < 3 { lin[r] } else { ang[r - 3] };
-            }
-        };
-        for (k, joint) in model.arm.joints.iter().enumerate() {
-            let f = &self.frames[2 + k];
-            let z = f.rotation * joint.axis.into_inner();
-            match joint.kind {
-                JointKind::Revolute => put(k, &z.cross(&(tool - f.translation.vector)), &z),
-                JointKind::Prismatic => put(k, &z, &Vector3::zeros()),
-            }
-        }
-        let p = model.platform_index();
-        let r = tool - self.frames[0].translation.vector;
-        let zero = Vector3::zeros();
-        put(p, &Vector3::x(), &zero);
-        put(p + 1, &Vector3::y(), &zero);
-        put(p + 2, &Vector3::new(-r.y, r.x, 0.0), &Vector3::z());
     }
 
     /// J̄ = J S using S's structure: the arm block of S is I, the platform block R(ϑ)Σ, and J is

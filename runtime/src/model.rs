@@ -632,33 +632,47 @@ impl Wmm {
     pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
         let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
         self.frames(q, &mut frames);
-        let p = frames[frames.len() - 1].translation.vector;
         let mut jac = DMatrix::zeros(6, self.n());
-        for (j, joint) in self.arm.joints.iter().enumerate() {
-            let f = &frames[2 + j];
-            let z = f.rotation * joint.axis.into_inner();
-            let (lin, ang) = match joint.kind {
-                JointKind::Revolute => (z.cross(&(p - f.translation.vector)), z),
-                JointKind::Prismatic => (z, Vector3::zeros()),
-            };
-            jac.fixed_view_mut::<3, 1>(0, j).copy_from(&lin);
-            jac.fixed_view_mut::<3, 1>(3, j).copy_from(&ang);
-        }
-        let k = self.platform_index();
-        let r = p - frames[0].translation.vector;
-        jac[(0, k)] = 1.0;
-        jac[(1, k + 1)] = 1.0;
-        jac[(0, k + 2)] = -r.y;
-        jac[(1, k + 2)] = r.x;
-        jac[(5, k + 2)] = 1.0;
+        self.jacobian_into(&frames, Operational::Pose.rows(), &mut jac);
         jac
+    }
+
+    /// The rows `rows` (of the 6 of [`Wmm::jacobian`]) into `j` (rows.len() × n), from the
+    /// frames of [`Wmm::frames`]. Writes the arm and platform columns only: the wheel columns
+    /// of `j` must be zero. Allocates nothing.
+    pub fn jacobian_into(&self, frames: &[Isometry3<f64>], rows: &[usize], j: &mut DMatrix<f64>) {
+        let m = rows.len();
+        let tool = frames[frames.len() - 1].translation.vector;
+        let j = j.as_mut_slice();
+        let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
+            let out = &mut j[col * m..(col + 1) * m];
+            for (o, &r) in out.iter_mut().zip(rows) {
+                *o = if r < 3 { lin[r] } else { ang[r - 3] };
+            }
+        };
+        for (k, joint) in self.arm.joints.iter().enumerate() {
+            let f = &frames[2 + k];
+            let z = f.rotation * joint.axis.into_inner();
+            match joint.kind {
+                JointKind::Revolute => put(k, &z.cross(&(tool - f.translation.vector)), &z),
+                JointKind::Prismatic => put(k, &z, &Vector3::zeros()),
+            }
+        }
+        let p = self.platform_index();
+        let r = tool - frames[0].translation.vector;
+        let zero = Vector3::zeros();
+        put(p, &Vector3::x(), &zero);
+        put(p + 1, &Vector3::y(), &zero);
+        put(p + 2, &Vector3::new(-r.y, r.x, 0.0), &Vector3::z());
     }
 
     /// J(q) of the operational coordinates `op` (m × n).
     pub fn op_jacobian(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
-        let full = self.jacobian(q);
-        let rows = op.rows();
-        DMatrix::from_fn(rows.len(), self.n(), |i, j| full[(rows[i], j)])
+        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        self.frames(q, &mut frames);
+        let mut jac = DMatrix::zeros(op.rows().len(), self.n());
+        self.jacobian_into(&frames, op.rows(), &mut jac);
+        jac
     }
 
     /// J(q) of the planar end-effector position (2 × n).

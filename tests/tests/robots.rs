@@ -7,7 +7,7 @@ use wmm_runtime::{
     Wmm,
     model::{Campion, Operational},
 };
-use wmm_tests::root;
+use wmm_tests::{Lcg, root};
 
 /// (file, expected Campion type, n, ndof).
 const EXAMPLES: &[(&str, Campion, usize, usize)] = &[
@@ -24,24 +24,11 @@ fn load(file: &str) -> Wmm {
     wmm_runtime::robot::load(&src).unwrap_or_else(|d| panic!("{file}: {d:?}"))
 }
 
-struct Lcg(u64);
-
-impl Lcg {
-    /// Uniform in [-1, 1).
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 fn random_q(m: &Wmm, rng: &mut Lcg) -> Vec<f64> {
-    let mut q: Vec<f64> = (0..m.n()).map(|_| 3.0 * rng.next()).collect();
+    let mut q: Vec<f64> = (0..m.n()).map(|_| 3.0 * rng.uniform()).collect();
     for (j, joint) in m.arm.joints.iter().enumerate() {
         let (lo, hi) = (joint.limits.lower, joint.limits.upper);
-        q[j] = lo + (hi - lo) * (0.5 + 0.5 * rng.next());
+        q[j] = lo + (hi - lo) * (0.5 + 0.5 * rng.uniform());
     }
     q
 }
@@ -97,7 +84,7 @@ fn jbar_matches_finite_differences_of_forward_kinematics_along_admissible_motion
         let nmob = m.n_arm() + m.delta_mob();
         for _ in 0..50 {
             let q = random_q(&m, &mut rng);
-            let u = DVector::from_fn(m.ndof(), |_, _| rng.next());
+            let u = DVector::from_fn(m.ndof(), |_, _| rng.uniform());
             let qd = m.s(&q) * &u;
             let h = 1e-6;
             let (p1, r1) = pose_along(&m, &q, &qd, h);

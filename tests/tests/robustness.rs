@@ -1,23 +1,7 @@
 //! Arbitrary input never panics and always terminates: random bytes, random edits of a real
 //! mission, and pathological nesting.
 
-use wmm_tests::root;
-
-/// A small deterministic generator: the same cases on every run.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        self.0 >> 33
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+use wmm_tests::{Lcg, root};
 
 const PIECES: &[&str] = &[
     "mission",
@@ -109,7 +93,7 @@ fn random_edits_of_a_real_mission() {
 fn random_bytes() {
     let mut rng = Lcg(3);
     for _ in 0..2000 {
-        let bytes: Vec<u8> = (0..rng.below(200)).map(|_| rng.next() as u8).collect();
+        let bytes: Vec<u8> = (0..rng.below(200)).map(|_| rng.next_u64() as u8).collect();
         compile_all(&String::from_utf8_lossy(&bytes));
     }
 }
