@@ -289,7 +289,8 @@ impl Workspace {
         }
     }
 
-    /// `mmat` = M = J̄ W⁻¹ J̄ᵀ = Σ_k (J̄ W⁻¹)_col_k J̄_col_kᵀ, lower triangle then mirrored.
+    /// `mmat` = M = J̄ W⁻¹ J̄ᵀ = Σ_k (J̄ W⁻¹)_col_k J̄_col_kᵀ. The whole square is
+    /// accumulated: full-length column updates vectorise better than the triangle's short ones.
     fn gram(&mut self) {
         let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
         let (jbar, wj) = (self.jbar.as_slice(), self.wj.as_slice());
@@ -298,16 +299,10 @@ impl Workspace {
         for k in 0..nmob {
             let a = &wj[k * m..(k + 1) * m];
             let b = &jbar[k * m..(k + 1) * m];
-            for c in 0..m {
-                let bc = b[c];
-                for (o, &ar) in mm[c * m + c..(c + 1) * m].iter_mut().zip(&a[c..]) {
+            for (col, &bc) in mm.chunks_exact_mut(m).zip(b) {
+                for (o, &ar) in col.iter_mut().zip(a) {
                     *o += ar * bc;
                 }
-            }
-        }
-        for c in 0..m {
-            for r in c + 1..m {
-                mm[r * m + c] = mm[c * m + r];
             }
         }
     }
