@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use wmm_lang::{Diagnostic, Span, ast::Item, ir};
-use wmm_runtime::Wmm;
+use wmm_runtime::{Wmm, robot::LoadError};
 
 use crate::Exit;
 
@@ -92,11 +92,27 @@ pub fn load(file: &Path) -> Result<Loaded, Exit> {
     })
 }
 
-/// Validates a robot file's text into a model; prints the diagnostics of a bad one.
+/// Validates a robot file's text into a model, reading the files it refers to (a URDF arm)
+/// relative to its folder; prints the diagnostics of a bad one, in the file they are about.
 pub fn robot(path: &Path, src: &str) -> Result<Wmm, Exit> {
-    wmm_runtime::robot::load(src).map_err(|diags| {
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut read = |rel: &str| {
+        let p = dir.join(rel);
+        std::fs::read_to_string(&p).map_err(|e| format!("`{}`: {e}", p.display()))
+    };
+    wmm_runtime::robot::load_with(src, &mut read).map_err(|e| {
         let name = path.display().to_string();
-        eprint!("{}", wmm_lang::render(&diags, &name, src));
+        match &e {
+            LoadError::Robot(diags) => eprint!("{}", wmm_lang::render(diags, &name, src)),
+            LoadError::Urdf {
+                path: rel,
+                src: urdf,
+                diagnostics,
+            } => {
+                let urdf_name = dir.join(rel).display().to_string();
+                eprint!("{}", wmm_lang::render(diagnostics, &urdf_name, urdf));
+            }
+        }
         eprintln!("error: the robot file `{name}` is not valid");
         Exit::InvalidInput
     })

@@ -14,6 +14,7 @@ pub mod profile;
 pub mod robot;
 pub mod run;
 pub mod trace;
+pub mod urdf;
 
 pub use model::Wmm;
 pub use run::{RunConfig, RunSummary, run};

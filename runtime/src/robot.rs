@@ -186,14 +186,26 @@ impl WheelDesc {
     }
 }
 
+/// The arm: a chain given here by modified DH parameters, or read from a URDF file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Arm")]
-pub struct ArmDesc {
-    /// Arm base frame in the platform frame.
-    pub mount: Pose,
-    pub joints: Vec<JointDesc>,
-    /// Tool frame in the last joint's frame.
-    pub tool: Pose,
+pub enum ArmDesc {
+    Arm {
+        /// Arm base frame in the platform frame.
+        mount: Pose,
+        joints: Vec<JointDesc>,
+        /// Tool frame in the last joint's frame.
+        tool: Pose,
+    },
+    /// The serial chain of a URDF file from `base_link` to `tip_link` (the path relative to
+    /// the robot file). `mount` places `base_link` on the platform; `tool` follows `tip_link`.
+    Urdf {
+        file: String,
+        base_link: String,
+        tip_link: String,
+        mount: Pose,
+        tool: Pose,
+    },
 }
 
 /// A rigid transform: translation (m), then roll-pitch-yaw (rad, fixed axes X, Y, Z as URDF).
@@ -255,21 +267,113 @@ pub struct HomeDesc {
     pub arm: Vec<f64>,
 }
 
-/// Reads and validates a robot file; `src` is its text. Every problem found is returned.
+/// Why a robot file could not be loaded: problems in the robot file itself, or in a file it
+/// refers to (a URDF), each with the text its spans point into.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoadError {
+    Robot(Vec<Diagnostic>),
+    Urdf {
+        /// The path as the robot file gives it.
+        path: String,
+        src: String,
+        diagnostics: Vec<Diagnostic>,
+    },
+}
+
+impl LoadError {
+    pub fn diagnostics(&self) -> &[Diagnostic] {
+        match self {
+            LoadError::Robot(d) | LoadError::Urdf { diagnostics: d, .. } => d,
+        }
+    }
+}
+
+/// Reads and validates a robot file that refers to no other file; `src` is its text.
 pub fn load(src: &str) -> Result<Wmm, Vec<Diagnostic>> {
-    let desc: RobotDesc = ron::from_str(src).map_err(|e| vec![ron_error(src, &e)])?;
+    load_with(src, &mut |path: &str| {
+        Err(format!(
+            "`{path}`: this robot file may not refer to other files here"
+        ))
+    })
+    .map_err(|e| e.diagnostics().to_vec())
+}
+
+/// Reads and validates a robot file; `read` gives the text of a file it refers to (a URDF
+/// arm), by the path written in it. Every problem found is returned.
+pub fn load_with(
+    src: &str,
+    read: &mut dyn FnMut(&str) -> Result<String, String>,
+) -> Result<Wmm, LoadError> {
+    let desc: RobotDesc =
+        ron::from_str(src).map_err(|e| LoadError::Robot(vec![ron_error(src, &e)]))?;
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
+    // Resolve the arm even after problems above, so that its own checks are reported too.
+    let arm = match resolve_arm(&desc.arm, src, read) {
+        Ok(arm) => arm,
+        Err(_) if !diags.is_empty() => return Err(LoadError::Robot(diags)),
+        Err(e) => return Err(e),
+    };
+    check_arm(&desc, &arm, src, &mut diags);
     if !diags.is_empty() {
-        return Err(diags);
+        return Err(LoadError::Robot(diags));
     }
-    Wmm::new(build(&desc)).map_err(|e| {
-        vec![
+    Wmm::new(build(&desc, arm)).map_err(|e| {
+        LoadError::Robot(vec![
             Diagnostic::error("wmm::robot::wheels", e.to_string())
                 .label(locate(src, "wheels:"), "these wheels")
                 .help("a platform needs wheels that let it move: check each wheel's beta"),
-        ]
+        ])
     })
+}
+
+/// The model's arm: from DH parameters, or from the URDF chain.
+fn resolve_arm(
+    arm: &ArmDesc,
+    src: &str,
+    read: &mut dyn FnMut(&str) -> Result<String, String>,
+) -> Result<Arm, LoadError> {
+    match arm {
+        ArmDesc::Arm {
+            mount,
+            joints,
+            tool,
+        } => Ok(Arm {
+            mount: pose(mount),
+            joints: joints.iter().map(dh_joint).collect(),
+            tool: pose(tool),
+        }),
+        ArmDesc::Urdf {
+            file,
+            base_link,
+            tip_link,
+            mount,
+            tool,
+        } => {
+            let text = read(file).map_err(|e| {
+                LoadError::Robot(vec![
+                    Diagnostic::error(
+                        "wmm::robot::urdf_not_found",
+                        format!("cannot read the URDF file: {e}"),
+                    )
+                    .label(locate(src, &format!("\"{file}\"")), "this file")
+                    .help("the path is relative to the robot file's folder"),
+                ])
+            })?;
+            let chain = crate::urdf::chain(&text, base_link, tip_link).map_err(|diagnostics| {
+                LoadError::Urdf {
+                    path: file.clone(),
+                    src: text.clone(),
+                    diagnostics,
+                }
+            })?;
+            Ok(Arm {
+                mount: pose(mount),
+                joints: chain.joints,
+                tool: chain.tip * pose(tool),
+            })
+        }
+    }
 }
 
 fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
@@ -426,14 +530,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    if d.arm.joints.is_empty() {
+    let dh_joints: &[JointDesc] = match &d.arm {
+        ArmDesc::Arm { joints, .. } => joints,
+        ArmDesc::Urdf { .. } => &[],
+    };
+    if dh_joints.is_empty() && matches!(d.arm, ArmDesc::Arm { .. }) {
         bad(
             "the arm has no joint".into(),
             locate(src, "joints:"),
             "add at least one `Joint(...)`",
         );
     }
-    for j in &d.arm.joints {
+    for j in dh_joints {
         let at = locate(src, &format!("\"{}\"", j.name));
         let lim = &j.limits;
         if !all_finite(&[
@@ -481,7 +589,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    let mut names: Vec<&str> = d.arm.joints.iter().map(|j| j.name.as_str()).collect();
+}
+
+/// Checks that need the resolved arm: unique names, home values.
+fn check_arm(d: &RobotDesc, arm: &Arm, src: &str, out: &mut Vec<Diagnostic>) {
+    let mut bad = |what: String, at: Span, help: &str| {
+        out.push(
+            Diagnostic::error("wmm::robot::value", what)
+                .label(at, "in this entry")
+                .help(help.to_string()),
+        );
+    };
+    let mut names: Vec<&str> = arm.joints.iter().map(|j| j.name.as_str()).collect();
     let wheel_names: Vec<String> = d.wheels.iter().map(|w| w.to_wheel().name).collect();
     names.extend(wheel_names.iter().map(String::as_str));
     for (k, n) in names.iter().enumerate() {
@@ -493,18 +612,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    if d.home.arm.len() != d.arm.joints.len() {
+    if d.home.arm.len() != arm.joints.len() {
         bad(
             format!(
                 "`home.arm` has {} values for {} joints",
                 d.home.arm.len(),
-                d.arm.joints.len()
+                arm.joints.len()
             ),
             locate(src, "home:"),
             "give one home value per arm joint, in order",
         );
     } else {
-        for (j, &v) in d.arm.joints.iter().zip(&d.home.arm) {
+        for (j, &v) in arm.joints.iter().zip(&d.home.arm) {
             if !(v >= j.limits.lower && v <= j.limits.upper) {
                 bad(
                     format!(
@@ -536,33 +655,32 @@ fn v3(v: (f64, f64, f64)) -> Vector3<f64> {
     Vector3::new(v.0, v.1, v.2)
 }
 
-/// The model's parts from a validated description.
-fn build(d: &RobotDesc) -> crate::model::Parts {
-    let joints = d
-        .arm
-        .joints
-        .iter()
-        .map(|j| Joint {
-            name: j.name.clone(),
-            kind: match j.kind {
-                JointKindDesc::Revolute => JointKind::Revolute,
-                JointKindDesc::Prismatic => JointKind::Prismatic,
-            },
-            placement: crate::model::mdh(j.alpha, j.a, j.theta, j.d),
-            axis: Vector3::z_axis(),
-            limits: Limits {
-                lower: j.limits.lower,
-                upper: j.limits.upper,
-                velocity: j.limits.velocity,
-                effort: j.limits.effort,
-            },
-            link: Body {
-                mass: j.link.mass,
-                com: v3(j.link.com),
-                inertia: inertia(&j.link.inertia),
-            },
-        })
-        .collect();
+/// A joint given by modified DH parameters.
+fn dh_joint(j: &JointDesc) -> Joint {
+    Joint {
+        name: j.name.clone(),
+        kind: match j.kind {
+            JointKindDesc::Revolute => JointKind::Revolute,
+            JointKindDesc::Prismatic => JointKind::Prismatic,
+        },
+        placement: crate::model::mdh(j.alpha, j.a, j.theta, j.d),
+        axis: Vector3::z_axis(),
+        limits: Limits {
+            lower: j.limits.lower,
+            upper: j.limits.upper,
+            velocity: j.limits.velocity,
+            effort: j.limits.effort,
+        },
+        link: Body {
+            mass: j.link.mass,
+            com: v3(j.link.com),
+            inertia: inertia(&j.link.inertia),
+        },
+    }
+}
+
+/// The model's parts from a validated description and its resolved arm.
+fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
     let wheels = d.wheels.iter().map(WheelDesc::to_wheel).collect();
     crate::model::Parts {
         name: d.name.clone(),
@@ -573,11 +691,7 @@ fn build(d: &RobotDesc) -> crate::model::Parts {
         },
         footprint: d.platform.footprint,
         wheels,
-        arm: Arm {
-            mount: pose(&d.arm.mount),
-            joints,
-            tool: pose(&d.arm.tool),
-        },
+        arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],
         home_arm: d.home.arm.clone(),
     }

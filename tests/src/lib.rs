@@ -37,9 +37,16 @@ pub fn diagnostics(path: &Path) -> String {
 
 /// Loads the robot a compiled mission names, relative to the mission file.
 pub fn robot_for(mission_path: &Path, robot: &str) -> Wmm {
-    let path = mission_path.parent().expect("has a folder").join(robot);
-    let src = std::fs::read_to_string(&path).expect("robot file readable");
-    wmm_runtime::robot::load(&src).expect("robot file valid")
+    load_robot(&mission_path.parent().expect("has a folder").join(robot))
+}
+
+/// Loads a robot file, with the files it refers to read relative to it.
+pub fn load_robot(path: &Path) -> Wmm {
+    let src = std::fs::read_to_string(path).expect("robot file readable");
+    let dir = path.parent().expect("has a folder").to_path_buf();
+    let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+    wmm_runtime::robot::load_with(&src, &mut read)
+        .unwrap_or_else(|e| panic!("{}: {:?}", path.display(), e.diagnostics()))
 }
 
 /// Runs a mission file on the kinematic backend, sending the trace to `sink`.

@@ -39,3 +39,27 @@ fn unknown_task_has_code_span_and_hint() {
     assert_eq!(&src[d.labels[0].span.start..d.labels[0].span.end], "finsh");
     assert_eq!(d.help.as_deref(), Some("did you mean `finish`?"));
 }
+
+#[test]
+fn bad_urdf_arm() {
+    let path = wmm_tests::root().join("tests/bad_urdf/robot.ron");
+    let src = std::fs::read_to_string(&path).expect("readable");
+    let dir = path.parent().expect("folder").to_path_buf();
+    let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+    match wmm_runtime::robot::load_with(&src, &mut read) {
+        Err(wmm_runtime::robot::LoadError::Urdf {
+            path,
+            src,
+            diagnostics,
+        }) => {
+            assert_eq!(path, "broken.urdf");
+            assert_eq!(diagnostics.len(), 2, "{diagnostics:?}");
+            insta::assert_snapshot!(wmm_lang::render(
+                &diagnostics,
+                "tests/bad_urdf/broken.urdf",
+                &src
+            ));
+        }
+        other => panic!("expected URDF diagnostics, got {other:?}"),
+    }
+}

@@ -42,3 +42,49 @@ fn arm_fk_and_jacobian_match_pinocchio() {
         assert!(worst < 1e-12, "{name}: largest difference {worst:e}");
     }
 }
+
+#[test]
+fn an_arm_imported_from_urdf_matches_pinocchio_and_its_dh_twin() {
+    let text = std::fs::read_to_string(root().join("tests/fixtures/urdf_6r_pinocchio.json"))
+        .expect("fixtures exist");
+    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
+    let num = |v: &Value| v.as_f64().expect("number");
+    let urdf = wmm_tests::load_robot(&root().join("examples/robots/unicycle_castor_urdf6r.ron"));
+    let dh = wmm_tests::load_robot(&root().join("examples/robots/unicycle_castor_6r.ron"));
+    assert_eq!(urdf.n(), dh.n());
+    let mount = urdf.arm.mount.translation.vector;
+    let cases = fixtures["cases"].as_array().expect("cases");
+    assert!(cases.len() >= 20);
+    let mut worst = 0.0f64;
+    for case in cases {
+        let qm: Vec<f64> = case["q"].as_array().expect("q").iter().map(num).collect();
+        let mut q = urdf.home.clone();
+        q[..qm.len()].copy_from_slice(&qm);
+        q[urdf.platform_index()..urdf.platform_index() + 3].fill(0.0);
+        // Pinocchio's world is the URDF base; ours puts the base at the mount (a translation).
+        let fk = urdf.ee_pose(&q).to_homogeneous();
+        for r in 0..3 {
+            for c in 0..4 {
+                let shift = if c == 3 { mount[r] } else { 0.0 };
+                worst = worst.max((fk[(r, c)] - shift - num(&case["fk"][r][c])).abs());
+            }
+        }
+        let j = urdf.op_jacobian(&q, Operational::Pose);
+        for r in 0..6 {
+            for c in 0..urdf.n_arm() {
+                worst = worst.max((j[(r, c)] - num(&case["J"][r][c])).abs());
+            }
+        }
+        // The same arm written as DH parameters gives the same kinematics.
+        let twin = (dh.ee_pose(&q).to_homogeneous() - fk).amax();
+        assert!(twin < 1e-12, "DH twin differs by {twin:e}");
+        assert!((dh.jacobian(&q) - urdf.jacobian(&q)).amax() < 1e-12);
+    }
+    assert!(worst < 1e-12, "largest difference from Pinocchio {worst:e}");
+    // And the same inertial parameters.
+    for (a, b) in urdf.arm.joints.iter().zip(&dh.arm.joints) {
+        assert!((a.link.mass - b.link.mass).abs() < 1e-15);
+        assert!((a.link.com - b.link.com).norm() < 1e-12);
+        assert!((a.link.inertia - b.link.inertia).amax() < 1e-12);
+    }
+}

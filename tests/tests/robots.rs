@@ -13,6 +13,7 @@ use wmm_tests::{Lcg, root};
 const EXAMPLES: &[(&str, Campion, usize, usize)] = &[
     ("unicycle_2r.ron", Campion::Unicycle, 7, 4),
     ("unicycle_castor_6r.ron", Campion::Unicycle, 13, 8),
+    ("unicycle_castor_urdf6r.ron", Campion::Unicycle, 13, 8),
     ("omni_mecanum_2r.ron", Campion::Omnidirectional, 9, 5),
     ("tricycle_2_1_2r.ron", Campion::TwoOne, 11, 5),
     ("car_like_2r.ron", Campion::CarLike, 9, 4),
@@ -20,8 +21,7 @@ const EXAMPLES: &[(&str, Campion, usize, usize)] = &[
 ];
 
 fn load(file: &str) -> Wmm {
-    let src = std::fs::read_to_string(root().join("examples/robots").join(file)).expect("readable");
-    wmm_runtime::robot::load(&src).unwrap_or_else(|d| panic!("{file}: {d:?}"))
+    wmm_tests::load_robot(&root().join("examples/robots").join(file))
 }
 
 fn random_q(m: &Wmm, rng: &mut Lcg) -> Vec<f64> {

@@ -1,0 +1,465 @@
+//! Arms from URDF, the ecosystem's robot description: the serial chain from a base link to a tip
+//! link becomes the model's joints (placement + axis), with link inertials (fixed-attached links
+//! merged into the moving link they hang from) and the fixed offset to the tip as a tool
+//! transform. Problems get diagnostics located in the URDF text.
+//!
+//! Parsed with roxmltree, which keeps every node's byte range, so a diagnostic points at the
+//! element at fault.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use roxmltree::{Document, Node};
+use wmm_lang::{Diagnostic, Span};
+
+use crate::model::{Body, Joint, JointKind, Limits};
+
+/// The chain read from a URDF.
+#[derive(Debug, Clone)]
+pub struct Chain {
+    /// The moving joints from base to tip.
+    pub joints: Vec<Joint>,
+    /// The fixed transform from the last moving joint's frame to the tip link.
+    pub tip: Isometry3<f64>,
+}
+
+#[derive(Debug, Clone)]
+struct UJoint<'a> {
+    name: &'a str,
+    kind: &'a str,
+    parent: &'a str,
+    child: &'a str,
+    origin: Isometry3<f64>,
+    axis: Vector3<f64>,
+    limits: Option<Limits>,
+    node: Node<'a, 'a>,
+}
+
+fn span(node: Node<'_, '_>) -> Span {
+    let r = node.range();
+    Span::new(r.start, r.end)
+}
+
+fn err(node: Node<'_, '_>, message: String, help: &str) -> Diagnostic {
+    Diagnostic::error("wmm::urdf::value", message)
+        .label(span(node), "here")
+        .help(help.to_string())
+}
+
+/// Parses "x y z" (three finite numbers).
+fn triple(node: Node<'_, '_>, attr: &str, default: [f64; 3]) -> Result<[f64; 3], Diagnostic> {
+    let Some(text) = node.attribute(attr) else {
+        return Ok(default);
+    };
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(str::parse::<f64>)
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            err(
+                node,
+                format!("`{attr}` is not three numbers: \"{text}\""),
+                "write three numbers separated by spaces",
+            )
+        })?;
+    match v[..] {
+        [a, b, c] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c]),
+        _ => Err(err(
+            node,
+            format!("`{attr}` is not three finite numbers: \"{text}\""),
+            "write three numbers separated by spaces",
+        )),
+    }
+}
+
+fn number(node: Node<'_, '_>, attr: &str) -> Result<Option<f64>, Diagnostic> {
+    match node.attribute(attr) {
+        None => Ok(None),
+        Some(t) => t
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .map(Some)
+            .ok_or_else(|| {
+                err(
+                    node,
+                    format!("`{attr}` is not a finite number: \"{t}\""),
+                    "write a number",
+                )
+            }),
+    }
+}
+
+fn child<'a>(node: Node<'a, 'a>, tag: &str) -> Option<Node<'a, 'a>> {
+    node.children().find(|c| c.has_tag_name(tag))
+}
+
+/// `<origin xyz rpy>` (identity when absent); rpy as URDF: fixed axes X, Y, Z.
+fn origin(node: Node<'_, '_>) -> Result<Isometry3<f64>, Diagnostic> {
+    let Some(o) = child(node, "origin") else {
+        return Ok(Isometry3::identity());
+    };
+    let [x, y, z] = triple(o, "xyz", [0.0; 3])?;
+    let [r, p, w] = triple(o, "rpy", [0.0; 3])?;
+    Ok(Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, p, w),
+    ))
+}
+
+/// The link's inertial in its own frame; a link without `<inertial>` is massless.
+fn inertial(link: Node<'_, '_>) -> Result<Body, Diagnostic> {
+    let Some(i) = child(link, "inertial") else {
+        return Ok(Body {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        });
+    };
+    let frame = origin(i)?;
+    let mass_node = child(i, "mass").ok_or_else(|| {
+        err(
+            i,
+            "`<inertial>` has no `<mass>`".into(),
+            "add <mass value=\"KG\"/>",
+        )
+    })?;
+    let mass = number(mass_node, "value")?.unwrap_or(0.0);
+    if mass < 0.0 {
+        return Err(err(
+            mass_node,
+            format!("negative mass {mass}"),
+            "a mass is >= 0, in kg",
+        ));
+    }
+    let inertia = match child(i, "inertia") {
+        None => Matrix3::zeros(),
+        Some(n) => {
+            let g = |a: &str| number(n, a).map(|v| v.unwrap_or(0.0));
+            let (xx, yy, zz, xy, xz, yz) = (
+                g("ixx")?,
+                g("iyy")?,
+                g("izz")?,
+                g("ixy")?,
+                g("ixz")?,
+                g("iyz")?,
+            );
+            Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+        }
+    };
+    let rot = frame.rotation.to_rotation_matrix();
+    Ok(Body {
+        mass,
+        com: frame.translation.vector,
+        inertia: rot * inertia * rot.transpose(),
+    })
+}
+
+/// `b` expressed in a frame where `b`'s frame is at `t`, added to `a` (same frame as `a`).
+fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
+    let rot = t.rotation.to_rotation_matrix();
+    let b_com = t * nalgebra::Point3::from(b.com);
+    let b_inertia = rot * b.inertia * rot.transpose();
+    let mass = a.mass + b.mass;
+    if mass == 0.0 {
+        return a.clone();
+    }
+    let com = (a.com * a.mass + b_com.coords * b.mass) / mass;
+    // Parallel axis: I about the common centre of mass.
+    let shift = |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
+    let inertia =
+        a.inertia + shift(a.mass, a.com - com) + b_inertia + shift(b.mass, b_com.coords - com);
+    Body { mass, com, inertia }
+}
+
+/// Reads the chain from `base` to `tip` in the URDF text `src`.
+pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>> {
+    let doc = Document::parse(src).map_err(|e| {
+        let pos = e.pos();
+        let offset = offset_of(src, pos.row as usize, pos.col as usize);
+        vec![
+            Diagnostic::error("wmm::urdf::syntax", format!("not well-formed XML: {e}"))
+                .label(Span::new(offset, (offset + 1).min(src.len())), "here")
+                .help("a URDF file is XML: <robot> with <link> and <joint> elements"),
+        ]
+    })?;
+    let root = doc.root_element();
+    if !root.has_tag_name("robot") {
+        return Err(vec![err(
+            root,
+            format!(
+                "the root element is `<{}>`, not `<robot>`",
+                root.tag_name().name()
+            ),
+            "a URDF file's root element is <robot>",
+        )]);
+    }
+    let mut links = BTreeMap::new();
+    for l in root.children().filter(|c| c.has_tag_name("link")) {
+        let name = l.attribute("name").ok_or_else(|| {
+            vec![err(
+                l,
+                "a `<link>` without a name".into(),
+                "add name=\"...\"",
+            )]
+        })?;
+        links.insert(name, l);
+    }
+    let mut joints: Vec<UJoint<'_>> = Vec::new();
+    let mut problems = Vec::new();
+    for j in root.children().filter(|c| c.has_tag_name("joint")) {
+        match joint(j) {
+            Ok(uj) => joints.push(uj),
+            Err(d) => problems.push(d),
+        }
+    }
+    if !problems.is_empty() {
+        return Err(problems);
+    }
+    for (name, what) in [(base, "base"), (tip, "tip")] {
+        if !links.contains_key(name) {
+            let known: Vec<String> = links.keys().map(|k| format!("`{k}`")).collect();
+            return Err(vec![err(
+                root,
+                format!("no link named `{name}` (the chain's {what})"),
+                &format!("the links are: {}", known.join(", ")),
+            )]);
+        }
+    }
+    // Walk up from the tip to the base through each link's parent joint.
+    let mut path = Vec::new();
+    let mut at = tip;
+    while at != base {
+        let Some(j) = joints.iter().find(|j| j.child == at) else {
+            return Err(vec![err(
+                links[at],
+                format!(
+                    "no chain of joints leads from `{base}` to `{tip}`: `{at}` has no parent joint"
+                ),
+                "check base_link and tip_link: the tip must hang below the base",
+            )]);
+        };
+        if path.len() > joints.len() {
+            return Err(vec![err(
+                j.node,
+                "the joints form a cycle".into(),
+                "a URDF is a tree: each link has at most one parent joint",
+            )]);
+        }
+        path.push(j.clone());
+        at = j.parent;
+    }
+    path.reverse();
+    let mut out = Vec::new();
+    let mut pending = Isometry3::identity();
+    for j in &path {
+        let t = pending * j.origin;
+        let body = inertial(links[j.child]).map_err(|d| vec![d])?;
+        match j.kind {
+            "fixed" => {
+                // The child hangs rigidly from the last moving link (or from the base).
+                if let Some(last) = out.last_mut() {
+                    let last: &mut Joint = last;
+                    last.link = merge(&last.link, &body, &t);
+                }
+                pending = t;
+            }
+            "revolute" | "continuous" | "prismatic" => {
+                let limits = j.limits.unwrap_or(Limits {
+                    lower: f64::NEG_INFINITY,
+                    upper: f64::INFINITY,
+                    velocity: f64::INFINITY,
+                    effort: f64::INFINITY,
+                });
+                out.push(Joint {
+                    name: j.name.to_string(),
+                    kind: if j.kind == "prismatic" {
+                        JointKind::Prismatic
+                    } else {
+                        JointKind::Revolute
+                    },
+                    placement: t,
+                    axis: Unit::new_normalize(j.axis),
+                    limits,
+                    link: body,
+                });
+                pending = Isometry3::identity();
+            }
+            other => {
+                return Err(vec![err(
+                    j.node,
+                    format!("the joint `{}` is of type `{other}`", j.name),
+                    "an arm chain takes revolute, continuous, prismatic and fixed joints",
+                )]);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(vec![err(
+            root,
+            format!("no moving joint between `{base}` and `{tip}`"),
+            "choose base_link and tip_link around the arm's joints",
+        )]);
+    }
+    Ok(Chain {
+        joints: out,
+        tip: pending,
+    })
+}
+
+fn joint<'a>(j: Node<'a, 'a>) -> Result<UJoint<'a>, Diagnostic> {
+    let name = j
+        .attribute("name")
+        .ok_or_else(|| err(j, "a `<joint>` without a name".into(), "add name=\"...\""))?;
+    let kind = j.attribute("type").ok_or_else(|| {
+        err(
+            j,
+            format!("the joint `{name}` has no type"),
+            "add type=\"revolute\" (or continuous, prismatic, fixed)",
+        )
+    })?;
+    let link_of = |tag: &str| {
+        child(j, tag)
+            .and_then(|n| n.attribute("link"))
+            .ok_or_else(|| {
+                err(
+                    j,
+                    format!("the joint `{name}` has no `<{tag} link=...>`"),
+                    "every joint names its parent and child links",
+                )
+            })
+    };
+    let (parent, child_link) = (link_of("parent")?, link_of("child")?);
+    let axis = match child(j, "axis") {
+        Some(a) => Vector3::from(triple(a, "xyz", [1.0, 0.0, 0.0])?),
+        None => Vector3::x(),
+    };
+    if kind != "fixed" && axis.norm() < 1e-9 {
+        return Err(err(
+            j,
+            format!("the joint `{name}` has a zero axis"),
+            "give <axis xyz=\"0 0 1\"/> a non-zero direction",
+        ));
+    }
+    let limits = match (kind, child(j, "limit")) {
+        ("revolute" | "prismatic", None) => {
+            return Err(err(
+                j,
+                format!("the {kind} joint `{name}` has no `<limit>`"),
+                "URDF requires <limit lower upper effort velocity> for revolute and prismatic joints",
+            ));
+        }
+        (_, None) => None,
+        (_, Some(l)) => {
+            let get = |a: &str, default: f64| number(l, a).map(|v| v.unwrap_or(default));
+            let continuous = kind == "continuous";
+            let lower = if continuous {
+                f64::NEG_INFINITY
+            } else {
+                get("lower", 0.0)?
+            };
+            let upper = if continuous {
+                f64::INFINITY
+            } else {
+                get("upper", 0.0)?
+            };
+            let (velocity, effort) = (
+                get("velocity", f64::INFINITY)?,
+                get("effort", f64::INFINITY)?,
+            );
+            if lower >= upper {
+                return Err(err(
+                    l,
+                    format!("the joint `{name}` has lower limit {lower} not below upper {upper}"),
+                    "swap `lower` and `upper`, or widen the range",
+                ));
+            }
+            if velocity <= 0.0 || effort <= 0.0 {
+                return Err(err(
+                    l,
+                    format!(
+                        "the joint `{name}` has a velocity or effort limit that is not positive"
+                    ),
+                    "limits are magnitudes: give positive `velocity` and `effort`",
+                ));
+            }
+            Some(Limits {
+                lower,
+                upper,
+                velocity,
+                effort,
+            })
+        }
+    };
+    Ok(UJoint {
+        name,
+        kind,
+        parent,
+        child: child_link,
+        origin: origin(j)?,
+        axis,
+        limits,
+        node: j,
+    })
+}
+
+/// Byte offset of a 1-based row and column.
+fn offset_of(src: &str, row: usize, col: usize) -> usize {
+    let mut offset = 0;
+    for (k, l) in src.split_inclusive('\n').enumerate() {
+        if k + 1 == row {
+            return offset
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(b, _)| b);
+        }
+        offset += l.len();
+    }
+    src.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixed_links_merge_by_the_parallel_axis_theorem() {
+        let a = Body {
+            mass: 2.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::identity() * 0.1,
+        };
+        let b = Body {
+            mass: 2.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::identity() * 0.1,
+        };
+        let m = merge(&a, &b, &Isometry3::translation(1.0, 0.0, 0.0));
+        assert_eq!(m.mass, 4.0);
+        assert!((m.com - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+        // Two point-like masses 1 m apart: + 2 · 2 · 0.5² about y and z.
+        assert!((m.inertia[(0, 0)] - 0.2).abs() < 1e-15);
+        assert!((m.inertia[(1, 1)] - 1.2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_urdf_is_located() {
+        let src = "<robot name=\"r\">\n  <link name=\"a\"/>\n  <link name=\"b\"/>\n  <joint name=\"j\" type=\"revolute\">\n    <parent link=\"a\"/><child link=\"b\"/>\n  </joint>\n</robot>\n";
+        let d = chain(src, "a", "b").expect_err("no limit");
+        assert!(d[0].message.contains("has no `<limit>`"), "{d:?}");
+        assert_eq!(
+            &src[d[0].labels[0].span.start..d[0].labels[0].span.start + 6],
+            "<joint"
+        );
+        let d = chain("<robot><oops></robot>", "a", "b").expect_err("not XML");
+        assert_eq!(d[0].code, "wmm::urdf::syntax");
+        let d = chain(
+            src.replace("type=\"revolute\"", "type=\"fixed\"").as_str(),
+            "a",
+            "c",
+        )
+        .expect_err("no link c");
+        assert!(d[0].message.contains("no link named `c`"));
+    }
+}
