@@ -156,6 +156,21 @@ fn read_state(path: &Path, m: &Wmm) -> Result<Vec<f64>, Exit> {
     if q.iter().any(|x| !x.is_finite()) {
         return Err(bad("`q` holds a value that is not finite".into()));
     }
+    if let Some(u) = v.get("u") {
+        let u: Option<Vec<f64>> = u
+            .as_array()
+            .map(|a| a.iter().map(Value::as_f64).collect())
+            .unwrap_or(None);
+        match u {
+            Some(u) if u.len() == m.ndof() && u.iter().all(|x| x.is_finite()) => {}
+            _ => {
+                return Err(bad(format!(
+                    "`u` must hold the {} control inputs as finite numbers",
+                    m.ndof()
+                )));
+            }
+        }
+    }
     Ok(q)
 }
 

@@ -776,6 +776,18 @@ impl Wmm {
 }
 
 impl Wmm {
+    /// B(q) = [J ; 0 I] ((m + δ_st) × n): ż = B q̇ for the extended coordinates z = [ξ ; β_c].
+    pub fn b(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
+        let j = self.op_jacobian(q, op);
+        let m = j.nrows();
+        let mut b = DMatrix::zeros(m + self.delta_st(), self.n());
+        b.view_mut((0, 0), (m, self.n())).copy_from(&j);
+        for k in 0..self.delta_st() {
+            b[(m + k, self.steer_index() + k)] = 1.0;
+        }
+        b
+    }
+
     /// B̄ = [J̄ 0 ; 0 I] (m + δ_st) × ndof, for the extended coordinates z = [ξ ; β_c].
     pub fn bbar(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
         let jbar = self.op_jbar(q, op);

@@ -114,6 +114,14 @@ fn jbar_matches_finite_differences_of_forward_kinematics_along_admissible_motion
                     );
                 }
             }
+            // B̄ = B S: the extended coordinates [ξ ; β_c] through the mobility matrix.
+            for op in ops {
+                let b_s = m.b(&q, op) * m.s(&q);
+                assert!(
+                    (b_s - m.bbar(&q, op)).amax() < 1e-12,
+                    "{file} {op:?}: B S ≠ B̄"
+                );
+            }
             // The steering inputs do not move the end-effector: J S is zero there.
             let js = m.jacobian(&q) * m.s(&q);
             assert!(js.columns(nmob, m.delta_st()).amax() < 1e-15);
