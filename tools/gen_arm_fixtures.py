@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Reference forward kinematics and Jacobians of the example arms, computed by Pinocchio
+"""Reference forward kinematics, Jacobians and fixed-base dynamics (joint-space inertia M,
+nonlinear effects C(q,v)v + g, gravity g) of the example arms, computed by Pinocchio
 (pip install pin), for `tests/tests/pinocchio.rs`. Not needed by `cargo test`: the output is
 committed under tests/fixtures/.
 
@@ -44,14 +45,19 @@ def arm_model(text):
     model = pin.Model()
     parent = 0
     placement = pose(text, "mount")
-    joints = re.findall(r'Joint\(name: "(\w+)", kind: (\w+), alpha: ' + NUM + ", a: " + NUM + ", theta: " + NUM + ", d: " + NUM, text)
-    limits = []
-    for name, kind, alpha, a, theta, d in joints:
+    joints = re.findall(
+        r'Joint\(name: "(\w+)", kind: (\w+), alpha: ' + NUM + ", a: " + NUM + ", theta: " + NUM + ", d: " + NUM
+        + r",\s*limits: Limits\([^)]*\),\s*link: Link\(mass: " + NUM + r", com: \(" + NUM + ", " + NUM + ", " + NUM
+        + r"\),\s*inertia: Inertia\(ixx: " + NUM + ", iyy: " + NUM + ", izz: " + NUM + r"\)\)\)", text)
+    assert joints, "no joint parsed"
+    for name, kind, alpha, a, theta, d, mass, cx, cy, cz, ixx, iyy, izz in joints:
         jp = placement * mdh(float(alpha), float(a), float(theta), float(d))
         joint = pin.JointModelRZ() if kind == "Revolute" else pin.JointModelPZ()
         parent = model.addJoint(parent, joint, jp, name)
+        inertia = pin.Inertia(float(mass), np.array([float(cx), float(cy), float(cz)]),
+                              np.diag([float(ixx), float(iyy), float(izz)]))
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
         placement = pin.SE3.Identity()
-        limits.append(name)
     tool = pose(text, "tool")
     model.addFrame(pin.Frame("tool", parent, 0, tool, pin.FrameType.OP_FRAME))
     return model, [j[0] for j in joints]
@@ -71,14 +77,23 @@ def main():
             pin.forwardKinematics(model, data, q)
             pin.updateFramePlacements(model, data)
             J = pin.computeFrameJacobian(model, data, q, tool, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            v = rng.uniform(-1.5, 1.5, model.nv)
+            M = pin.crba(model, data, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            nle = pin.nonLinearEffects(model, data, q, v)
+            g = pin.computeGeneralizedGravity(model, data, q)
             cases.append({
                 "q": q.tolist(),
                 "fk": data.oMf[tool].homogeneous.tolist(),
                 "J": J.tolist(),
+                "v": v.tolist(),
+                "M": M.tolist(),
+                "nle": nle.tolist(),
+                "g": g.tolist(),
             })
         out[name] = {"joints": joints, "cases": cases}
     meta = {"generator": "tools/gen_arm_fixtures.py", "pinocchio": pin.__version__}
-    path = ROOT / "tests/fixtures/arm_kinematics_pinocchio.json"
+    path = ROOT / "tests/fixtures/arm_pinocchio.json"
     path.write_text(json.dumps({"meta": meta, "robots": out}, indent=1) + "\n")
     print(f"wrote {path}")
 

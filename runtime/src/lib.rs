@@ -7,6 +7,7 @@
 
 pub mod backend;
 pub mod control;
+pub mod dynamics;
 pub mod exec;
 pub mod kin;
 pub mod model;

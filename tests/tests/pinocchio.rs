@@ -8,7 +8,7 @@ use wmm_tests::root;
 
 #[test]
 fn arm_fk_and_jacobian_match_pinocchio() {
-    let text = std::fs::read_to_string(root().join("tests/fixtures/arm_kinematics_pinocchio.json"))
+    let text = std::fs::read_to_string(root().join("tests/fixtures/arm_pinocchio.json"))
         .expect("fixtures exist");
     let fixtures: Value = serde_json::from_str(&text).expect("JSON");
     let robots = fixtures["robots"].as_object().expect("robots");
@@ -86,5 +86,38 @@ fn an_arm_imported_from_urdf_matches_pinocchio_and_its_dh_twin() {
         assert!((a.link.mass - b.link.mass).abs() < 1e-15);
         assert!((a.link.com - b.link.com).norm() < 1e-12);
         assert!((a.link.inertia - b.link.inertia).amax() < 1e-12);
+    }
+}
+
+#[test]
+fn fixed_base_arm_dynamics_match_pinocchio() {
+    use wmm_runtime::dynamics::Tree;
+    let text = std::fs::read_to_string(root().join("tests/fixtures/arm_pinocchio.json"))
+        .expect("fixtures exist");
+    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
+    let num = |v: &Value| v.as_f64().expect("number");
+    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    for (name, robot) in fixtures["robots"].as_object().expect("robots") {
+        let src = std::fs::read_to_string(root().join(format!("examples/robots/{name}.ron")))
+            .expect("robot file");
+        let m = wmm_runtime::robot::load(&src).expect("valid");
+        let tree = Tree::arm(&m);
+        let mut worst = 0.0f64;
+        for case in robot["cases"].as_array().expect("cases") {
+            let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+            let a = tree.crba(&q);
+            for r in 0..q.len() {
+                for c in 0..q.len() {
+                    worst = worst.max((a[(r, c)] - num(&case["M"][r][c])).abs());
+                }
+            }
+            for (x, y) in tree.bias(&q, &v).iter().zip(vec(&case["nle"])) {
+                worst = worst.max((x - y).abs());
+            }
+            for (x, y) in tree.gravity_torques(&q).iter().zip(vec(&case["g"])) {
+                worst = worst.max((x - y).abs());
+            }
+        }
+        assert!(worst < 1e-10, "{name}: largest difference {worst:e}");
     }
 }
