@@ -4,12 +4,16 @@
 //!
 //! Spatial vectors are [angular ; linear], 6 × 1; a motion transform from a parent frame to a
 //! child frame is X = [Eᵀ 0 ; −Eᵀ[p]× Eᵀ], E the child's orientation and p its origin in the
-//! parent; forces go back with Xᵀ. This first version covers the fixed-base arm
-//! ([`Tree::arm`]); the whole robot (platform, wheels, arm) is a tree of the same kind.
+//! parent; forces go back with Xᵀ.
+//!
+//! [`Tree::arm`] is the fixed-base arm; [`Tree::whole`] the whole robot: the platform carried
+//! by x, y and ϑ joints (world-frame velocities, as in q), every wheel's spin (and steering)
+//! body, and the arm, with a map from tree coordinates to q. [`Reduced`] is eq. (27) of the
+//! paper: Ā = SᵀAS, C̄u = Sᵀ(AṠu + C S u), ḡ = Sᵀg.
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, Vector3, Vector6};
 
-use crate::model::{Body, JointKind, Wmm};
+use crate::model::{Body, JointKind, WheelKind, Wmm};
 
 /// How a tree node moves relative to its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +42,8 @@ pub struct Tree {
     pub nodes: Vec<Node>,
     /// Gravity in the base frame, m/s².
     pub gravity: Vector3<f64>,
+    /// `coord[i]`: the index in the robot's q of node i's coordinate.
+    pub coord: Vec<usize>,
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -135,9 +141,157 @@ impl Tree {
             })
             .collect();
         Tree {
+            coord: (0..model.n_arm()).collect(),
             nodes,
             gravity: Vector3::new(0.0, 0.0, -9.81),
         }
+    }
+
+    /// The whole robot as a tree over its full q (n coordinates): x, y (massless prismatic
+    /// joints along the world axes), ϑ (the platform body), each wheel (a steering body about
+    /// the vertical axis for steerable and castor wheels, then a spin body about the axle), and
+    /// the arm on the platform. Wheels carry only their spin and steering inertias (their mass
+    /// is part of the platform's); a wheel's centre is at its radius above the ground.
+    pub fn whole(model: &Wmm) -> Tree {
+        let massless = Body {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        };
+        let about = |axis: Vector3<f64>, inertia: f64| Body {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: axis * axis.transpose() * inertia,
+        };
+        let p = model.platform_index();
+        let mut nodes = vec![
+            Node {
+                parent: None,
+                placement: Isometry3::identity(),
+                joint: TreeJoint::Prismatic { axis: Vector3::x() },
+                body: massless.clone(),
+            },
+            Node {
+                parent: Some(0),
+                placement: Isometry3::identity(),
+                joint: TreeJoint::Prismatic { axis: Vector3::y() },
+                body: massless,
+            },
+            Node {
+                parent: Some(1),
+                placement: Isometry3::identity(),
+                joint: TreeJoint::Revolute { axis: Vector3::z() },
+                body: model.platform.clone(),
+            },
+        ];
+        let mut coord = vec![p, p + 1, p + 2];
+        let (mut k_oc, mut k_c) = (0, 0);
+        for (i, w) in model.wheels.iter().enumerate() {
+            let (sa, ca) = w.alpha.sin_cos();
+            let at = Isometry3::translation(w.l * ca, w.l * sa, w.r);
+            let steer_coord = match w.kind {
+                WheelKind::Castor { .. } => {
+                    k_oc += 1;
+                    Some(model.castor_index() + k_oc - 1)
+                }
+                WheelKind::Steerable => {
+                    k_c += 1;
+                    Some(model.steer_index() + k_c - 1)
+                }
+                WheelKind::Fixed | WheelKind::Swedish { .. } => None,
+            };
+            match steer_coord {
+                None => {
+                    // Axle along (cos(α+β), sin(α+β)): the no-skid direction.
+                    let (sab, cab) = (w.alpha + w.beta).sin_cos();
+                    let axle = Vector3::new(cab, sab, 0.0);
+                    nodes.push(Node {
+                        parent: Some(2),
+                        placement: at,
+                        joint: TreeJoint::Revolute { axis: axle },
+                        body: about(axle, w.spin_inertia),
+                    });
+                    coord.push(model.spin_index() + i);
+                }
+                Some(c) => {
+                    // The steering body turns by β about the vertical axis at (l, α); in its
+                    // frame the axle is along (cos α, sin α) and a castor's wheel trails the
+                    // axis by d along (sin α, −cos α).
+                    nodes.push(Node {
+                        parent: Some(2),
+                        placement: at,
+                        joint: TreeJoint::Revolute { axis: Vector3::z() },
+                        body: about(Vector3::z(), w.steer_inertia),
+                    });
+                    coord.push(c);
+                    let trail = match w.kind {
+                        WheelKind::Castor { d } => Vector3::new(sa, -ca, 0.0) * d,
+                        _ => Vector3::zeros(),
+                    };
+                    let axle = Vector3::new(ca, sa, 0.0);
+                    nodes.push(Node {
+                        parent: Some(nodes.len() - 1),
+                        placement: Isometry3::translation(trail.x, trail.y, trail.z),
+                        joint: TreeJoint::Revolute { axis: axle },
+                        body: about(axle, w.spin_inertia),
+                    });
+                    coord.push(model.spin_index() + i);
+                }
+            }
+        }
+        for (k, j) in model.arm.joints.iter().enumerate() {
+            nodes.push(Node {
+                parent: Some(if k == 0 { 2 } else { nodes.len() - 1 }),
+                placement: if k == 0 {
+                    model.arm.mount * j.placement
+                } else {
+                    j.placement
+                },
+                joint: match j.kind {
+                    JointKind::Revolute => TreeJoint::Revolute {
+                        axis: j.axis.into_inner(),
+                    },
+                    JointKind::Prismatic => TreeJoint::Prismatic {
+                        axis: j.axis.into_inner(),
+                    },
+                },
+                body: j.link.clone(),
+            });
+            coord.push(k);
+        }
+        Tree {
+            nodes,
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            coord,
+        }
+    }
+
+    /// Tree coordinates from the robot's q (or q̇, q̈).
+    pub fn gather(&self, q: &[f64]) -> Vec<f64> {
+        self.coord.iter().map(|&c| q[c]).collect()
+    }
+
+    /// A(q) in the robot's q order (n × n).
+    pub fn inertia_q(&self, q: &[f64]) -> DMatrix<f64> {
+        let a = self.crba(&self.gather(q));
+        let n = self.coord.len();
+        let mut out = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in 0..n {
+                out[(self.coord[i], self.coord[j])] = a[(i, j)];
+            }
+        }
+        out
+    }
+
+    /// RNEA in the robot's q order: τ = A q̈ + C q̇ + g.
+    pub fn rnea_q(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
+        let tau = self.rnea(&self.gather(q), &self.gather(qd), &self.gather(qdd));
+        let mut out = vec![0.0; tau.len()];
+        for (i, t) in tau.into_iter().enumerate() {
+            out[self.coord[i]] = t;
+        }
+        out
     }
 
     pub fn len(&self) -> usize {
@@ -231,6 +385,39 @@ impl Tree {
     }
 }
 
+/// The reduced dynamics (27) at (q, u): Ā u̇ + C̄u + ḡ = Γ̄.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reduced {
+    /// Ā = SᵀAS (ndof × ndof), symmetric positive definite.
+    pub a_bar: DMatrix<f64>,
+    /// C̄u = Sᵀ(AṠu + C S u).
+    pub c_bar_u: nalgebra::DVector<f64>,
+    /// ḡ = Sᵀ g.
+    pub g_bar: nalgebra::DVector<f64>,
+    /// A(q), n × n, in q order.
+    pub a: DMatrix<f64>,
+}
+
+/// Evaluates the reduced dynamics of `model` (its whole-body `tree`) at q with inputs u.
+pub fn reduced(model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) -> Reduced {
+    use nalgebra::DVector;
+    let s = model.s(q);
+    let u = DVector::from_column_slice(u);
+    let qd = &s * &u;
+    let sdot_u = model.s_dot_u(q, u.as_slice());
+    let a = tree.inertia_q(q);
+    let zero = vec![0.0; model.n()];
+    let g = DVector::from_vec(tree.rnea_q(q, &zero, &zero));
+    let bias = DVector::from_vec(tree.rnea_q(q, qd.as_slice(), &zero));
+    let c_qd = bias - &g;
+    Reduced {
+        a_bar: s.transpose() * &a * &s,
+        c_bar_u: s.transpose() * (&a * sdot_u + c_qd),
+        g_bar: s.transpose() * g,
+        a,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,6 +427,124 @@ mod tests {
         let m = crate::robot::load(src).expect("valid");
         let t = Tree::arm(&m);
         (m, t)
+    }
+
+    fn robot(file: &str) -> Wmm {
+        let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+        crate::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    }
+
+    const ROBOTS: [&str; 6] = [
+        "unicycle_2r.ron",
+        "unicycle_castor_6r.ron",
+        "omni_mecanum_2r.ron",
+        "tricycle_2_1_2r.ron",
+        "car_like_2r.ron",
+        "two_steer_1_2_2r.ron",
+    ];
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn s_dot_u_matches_finite_differences_of_s() {
+        let mut seed = 5;
+        for file in ROBOTS {
+            let m = robot(file);
+            for _ in 0..20 {
+                let q: Vec<f64> = (0..m.n()).map(|_| 2.0 * lcg(&mut seed)).collect();
+                let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
+                let uv = nalgebra::DVector::from_column_slice(&u);
+                let qd = m.s(&q) * &uv;
+                let h = 1e-6;
+                let at = |t: f64| -> Vec<f64> {
+                    q.iter().zip(qd.iter()).map(|(a, b)| a + t * b).collect()
+                };
+                let fd = (m.s(&at(h)) - m.s(&at(-h))) * &uv / (2.0 * h);
+                let an = m.s_dot_u(&q, &u);
+                assert!(
+                    (&fd - &an).amax() < 1e-7 * an.amax().max(1.0),
+                    "{file}: {fd} vs {an}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn reduced_inertia_is_spd_and_its_arm_block_is_the_fixed_base_arm() {
+        let mut seed = 9;
+        for file in ROBOTS {
+            let m = robot(file);
+            let whole = Tree::whole(&m);
+            let arm = Tree::arm(&m);
+            for _ in 0..20 {
+                let q: Vec<f64> = (0..m.n()).map(|_| 2.0 * lcg(&mut seed)).collect();
+                let u = vec![0.0; m.ndof()];
+                let r = reduced(&m, &whole, &q, &u);
+                assert!((&r.a_bar - r.a_bar.transpose()).amax() < 1e-12, "{file}");
+                assert!(
+                    r.a_bar.clone().cholesky().is_some(),
+                    "{file}: Ā not positive definite"
+                );
+                let am = arm.crba(&q[..m.n_arm()]);
+                let block = r.a_bar.view((0, 0), (m.n_arm(), m.n_arm()));
+                assert!((block - &am).amax() < 1e-12, "{file}: arm block of Ā");
+                // At rest the velocity terms vanish.
+                assert!(r.c_bar_u.amax() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn kinetic_energy_is_conserved_without_actuation_or_gravity() {
+        for file in [
+            "unicycle_2r.ron",
+            "unicycle_castor_6r.ron",
+            "car_like_2r.ron",
+        ] {
+            let m = robot(file);
+            let mut tree = Tree::whole(&m);
+            tree.gravity = Vector3::zeros();
+            let mut q = m.home.clone();
+            let mut u: Vec<f64> = (0..m.ndof())
+                .map(|k| 0.4 * ((k as f64) * 1.3).sin() + 0.1)
+                .collect();
+            let energy = |q: &[f64], u: &[f64]| {
+                let r = reduced(&m, &tree, q, u);
+                let uv = nalgebra::DVector::from_column_slice(u);
+                0.5 * uv.dot(&(&r.a_bar * &uv))
+            };
+            // ẋ = (q̇, u̇) = (S u, −Ā⁻¹ C̄u), RK4.
+            let f = |q: &[f64], u: &[f64]| -> (Vec<f64>, Vec<f64>) {
+                let r = reduced(&m, &tree, q, u);
+                let qd = m.s(q) * nalgebra::DVector::from_column_slice(u);
+                let ud = r.a_bar.cholesky().expect("spd").solve(&(-&r.c_bar_u));
+                (qd.as_slice().to_vec(), ud.as_slice().to_vec())
+            };
+            let e0 = energy(&q, &u);
+            let dt = 2e-3;
+            let axpy = |x: &[f64], k: &[f64], h: f64| -> Vec<f64> {
+                x.iter().zip(k).map(|(a, b)| a + h * b).collect()
+            };
+            for _ in 0..(10.0 / dt) as usize {
+                let (k1q, k1u) = f(&q, &u);
+                let (k2q, k2u) = f(&axpy(&q, &k1q, dt / 2.0), &axpy(&u, &k1u, dt / 2.0));
+                let (k3q, k3u) = f(&axpy(&q, &k2q, dt / 2.0), &axpy(&u, &k2u, dt / 2.0));
+                let (k4q, k4u) = f(&axpy(&q, &k3q, dt), &axpy(&u, &k3u, dt));
+                for i in 0..q.len() {
+                    q[i] += dt / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+                }
+                for i in 0..u.len() {
+                    u[i] += dt / 6.0 * (k1u[i] + 2.0 * k2u[i] + 2.0 * k3u[i] + k4u[i]);
+                }
+            }
+            let e1 = energy(&q, &u);
+            assert!(((e1 - e0) / e0).abs() < 1e-6, "{file}: energy {e0} -> {e1}");
+        }
     }
 
     #[test]

@@ -730,6 +730,57 @@ impl Wmm {
         }
     }
 
+    /// Ṡ u, the time derivative of S along q̇ = S(q) u, times u (n values): S changes with the
+    /// heading ϑ (R(ϑ)), the steering angles (Σ(β_c), the steerable wheels' rows) and the
+    /// castor angles (their rows).
+    pub fn s_dot_u(&self, q: &[f64], u: &[f64]) -> nalgebra::DVector<f64> {
+        use nalgebra::DVector;
+        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        let qd = self.s(q) * DVector::from_column_slice(u);
+        let eta = DVector::from_column_slice(&u[nm..nm + dm]);
+        let sigma = self.sigma(q);
+        let mut sigma_dot = DMatrix::zeros(3, dm);
+        for (k, &i) in self.steerable.iter().enumerate() {
+            sigma_dot += self.sigma_derivative(q, i) * qd[self.steer_index() + k];
+        }
+        let (v, vdot) = (&sigma * &eta, &sigma_dot * &eta);
+        let p = self.platform_index();
+        let th = q[p + 2];
+        let (s, c) = th.sin_cos();
+        let r_dot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0) * qd[p + 2];
+        let mut out = DVector::zeros(self.n());
+        let plat = r_dot * Vector3::new(v[0], v[1], v[2])
+            + rot_z(th) * Vector3::new(vdot[0], vdot[1], vdot[2]);
+        for a in 0..3 {
+            out[p + a] = plat[a];
+        }
+        let beta_rate = |i: usize| match self.beta[i] {
+            BetaSource::Constant(_) => 0.0,
+            BetaSource::State(k) => qd[k],
+        };
+        let dot3 = |a: [f64; 3], b: &DVector<f64>| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let mut k_oc = 0;
+        for (i, w) in self.wheels.iter().enumerate() {
+            let rows = self.wheel_rows(i, q);
+            let beta = self.wheel_beta(i, q);
+            let ab = w.alpha + beta;
+            let d_roll = [-ab.cos(), -ab.sin(), -w.l * beta.sin()];
+            let d_skid = [-ab.sin(), ab.cos(), w.l * beta.cos()];
+            let rate = beta_rate(i);
+            let roll_dot = if matches!(w.kind, WheelKind::Swedish { .. }) {
+                0.0
+            } else {
+                dot3(d_roll, &v) * rate
+            };
+            out[self.spin_index() + i] = -(roll_dot + dot3(rows.rolling, &vdot)) / rows.j2;
+            if let (WheelKind::Castor { d }, Some(row)) = (w.kind, rows.no_skid) {
+                out[self.castor_index() + k_oc] = -(dot3(d_skid, &v) * rate + dot3(row, &vdot)) / d;
+                k_oc += 1;
+            }
+        }
+        out
+    }
+
     /// D(q) with D(q) q̇ = 0: a rolling row per wheel, then a no-skid row per fixed, steerable
     /// and castor wheel (file order).
     pub fn d(&self, q: &[f64]) -> DMatrix<f64> {

@@ -121,3 +121,35 @@ fn fixed_base_arm_dynamics_match_pinocchio() {
         assert!(worst < 1e-10, "{name}: largest difference {worst:e}");
     }
 }
+
+#[test]
+fn whole_body_reduced_dynamics_match_pinocchio() {
+    use wmm_runtime::dynamics::{Tree, reduced};
+    let text = std::fs::read_to_string(root().join("tests/fixtures/whole_body_unicycle_2r.json"))
+        .expect("fixtures exist");
+    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
+    let num = |v: &Value| v.as_f64().expect("number");
+    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    let m = wmm_tests::load_robot(&root().join("examples/robots/unicycle_2r.ron"));
+    let tree = Tree::whole(&m);
+    let cases = fixtures["cases"].as_array().expect("cases");
+    assert!(cases.len() >= 20);
+    let mut worst = 0.0f64;
+    for case in cases {
+        let (q, u) = (vec(&case["q"]), vec(&case["u"]));
+        let r = reduced(&m, &tree, &q, &u);
+        for i in 0..m.n() {
+            for j in 0..m.n() {
+                worst = worst.max((r.a[(i, j)] - num(&case["A"][i][j])).abs());
+            }
+        }
+        for i in 0..m.ndof() {
+            for j in 0..m.ndof() {
+                worst = worst.max((r.a_bar[(i, j)] - num(&case["A_bar"][i][j])).abs());
+            }
+            worst = worst.max((r.c_bar_u[i] - num(&case["C_bar_u"][i])).abs());
+            worst = worst.max((r.g_bar[i] - num(&case["g_bar"][i])).abs());
+        }
+    }
+    assert!(worst < 1e-10, "largest difference {worst:e}");
+}
