@@ -418,6 +418,187 @@ pub fn reduced(model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) -> Reduced {
     }
 }
 
+impl Reduced {
+    /// A_m: the arm block of Ā (n_m × n_m), the fixed-base arm inertia.
+    pub fn a_m(&self, model: &Wmm) -> DMatrix<f64> {
+        let nm = model.n_arm();
+        self.a_bar.view((0, 0), (nm, nm)).into_owned()
+    }
+
+    /// Ā_p/m: the coupling of the arm rates with the platform inputs (n_m × (δ_mob + δ_st)).
+    pub fn a_pm(&self, model: &Wmm) -> DMatrix<f64> {
+        let nm = model.n_arm();
+        self.a_bar
+            .view((0, nm), (nm, model.delta_man()))
+            .into_owned()
+    }
+
+    /// Ā_p + Ā_mp: the platform-input block ((δ_mob + δ_st) × (δ_mob + δ_st)), the platform's
+    /// and wheels' own inertia plus what the arm adds to it.
+    pub fn a_p(&self, model: &Wmm) -> DMatrix<f64> {
+        let nm = model.n_arm();
+        let dm = model.delta_man();
+        self.a_bar.view((nm, nm), (dm, dm)).into_owned()
+    }
+}
+
+/// One actuated axis: an arm joint, a driven wheel spin or a steering motor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actuator {
+    pub name: String,
+    /// Index in q of the coordinate it drives.
+    pub coord: usize,
+}
+
+/// The actuated axes of a robot, in the order of Γ: arm joints, driven wheel spins (file
+/// order), steering motors (steerable wheels, in β_c order).
+pub fn actuators(model: &Wmm) -> Vec<Actuator> {
+    let mut out: Vec<Actuator> = model
+        .arm
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| Actuator {
+            name: j.name.clone(),
+            coord: k,
+        })
+        .collect();
+    for (i, w) in model.wheels.iter().enumerate() {
+        if w.actuated {
+            out.push(Actuator {
+                name: format!("{} spin", w.name),
+                coord: model.spin_index() + i,
+            });
+        }
+    }
+    for (k, &i) in model.steerable().iter().enumerate() {
+        if model.wheels[i].steer_actuated {
+            out.push(Actuator {
+                name: format!("{} steering", model.wheels[i].name),
+                coord: model.steer_index() + k,
+            });
+        }
+    }
+    out
+}
+
+/// M (n × n_act): generalized forces in q from actuator torques Γ.
+pub fn actuation_matrix(model: &Wmm) -> DMatrix<f64> {
+    let acts = actuators(model);
+    let mut m = DMatrix::zeros(model.n(), acts.len());
+    for (k, a) in acts.iter().enumerate() {
+        m[(a.coord, k)] = 1.0;
+    }
+    m
+}
+
+/// A robot whose actuators cannot produce every reduced generalized force.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Underactuated {
+    /// rank of M̄ = SᵀM, below ndof.
+    pub rank: usize,
+    pub ndof: usize,
+}
+
+impl std::fmt::Display for Underactuated {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the actuators span {} of the {} control inputs: the robot is underactuated",
+            self.rank, self.ndof
+        )
+    }
+}
+
+impl std::error::Error for Underactuated {}
+
+/// Computed torque (eq. 28): Γ_op = M̄⋆ (Ā u̇ + C̄u + ḡ + B̄ᵀf_c) with M̄ = SᵀM and M̄⋆ its
+/// minimum-norm right inverse M̄ᵀ(M̄M̄ᵀ)⁻¹ (the exact inverse when M̄ is square). `rhs` is the
+/// bracket (ndof values).
+pub fn computed_torque(
+    mbar: &DMatrix<f64>,
+    rhs: &nalgebra::DVector<f64>,
+) -> Result<nalgebra::DVector<f64>, Underactuated> {
+    let gram = mbar * mbar.transpose();
+    let ndof = mbar.nrows();
+    let rank = gram
+        .clone()
+        .svd(false, false)
+        .rank(1e-9 * gram.amax().max(1.0));
+    match gram.cholesky() {
+        Some(c) if rank == ndof => Ok(mbar.transpose() * c.solve(rhs)),
+        _ => Err(Underactuated { rank, ndof }),
+    }
+}
+
+/// The torque-space null-space projector I − B̄ᵀ (B̄Ā⁻¹B̄ᵀ)⁻¹ B̄ Ā⁻¹ with the inertia-weighted
+/// (dynamically consistent) generalized inverse: torques Γ̄0 projected by it produce no
+/// operational acceleration (B̄ Ā⁻¹ N Γ̄0 = 0).
+pub fn torque_null_projector(a_bar: &DMatrix<f64>, bbar: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a_bar.nrows();
+    let Some(ch) = a_bar.clone().cholesky() else {
+        return DMatrix::identity(n, n);
+    };
+    let ainv_bt = ch.solve(&bbar.transpose());
+    let lambda_inv = bbar * &ainv_bt;
+    let Some(l) = lambda_inv.cholesky() else {
+        return DMatrix::identity(n, n);
+    };
+    // B̄ᵀ (B̄Ā⁻¹B̄ᵀ)⁻¹ (Ā⁻¹B̄ᵀ)ᵀ, Ā symmetric.
+    DMatrix::identity(n, n) - bbar.transpose() * l.solve(&ainv_bt.transpose())
+}
+
+/// R(q) = J̄ Ā⁻¹ J̄ᵀ for the end-effector's linear velocity (3 × 3): the operational inverse
+/// inertia seen by an impact.
+pub fn operational_inverse_inertia(
+    model: &Wmm,
+    q: &[f64],
+    a_bar: &DMatrix<f64>,
+) -> nalgebra::Matrix3<f64> {
+    let jbar = model.op_jbar(q, crate::model::Operational::Position);
+    let mut j = DMatrix::zeros(3, model.ndof());
+    j.view_mut((0, 0), (3, jbar.ncols())).copy_from(&jbar);
+    let r = match a_bar.clone().cholesky() {
+        Some(ch) => &j * ch.solve(&j.transpose()),
+        None => DMatrix::zeros(3, 3),
+    };
+    nalgebra::Matrix3::from_fn(|i, k| r[(i, k)])
+}
+
+/// The impact force F̂ = (1 + e) vᵀn / (nᵀ R n) of the end-effector meeting a surface of unit
+/// normal `n` at velocity `v` with restitution `e` (N).
+pub fn impact_force(r: &nalgebra::Matrix3<f64>, v: &Vector3<f64>, n: &Vector3<f64>, e: f64) -> f64 {
+    (1.0 + e) * v.dot(n) / n.dot(&(r * n))
+}
+
+/// The wheel/ground reactions λ of eq. (25), A q̈ + C q̇ + g + Bᵀf_c = MΓ + Dᵀλ, for the motion
+/// (q, u, u̇) under torques Γ, with `contact` = Bᵀf_c (n values, zero without contact): the
+/// least-squares λ (the minimum-norm one when the wheels over-constrain the platform), exact
+/// when the motion obeys the reduced dynamics.
+pub fn wheel_reactions(
+    model: &Wmm,
+    tree: &Tree,
+    q: &[f64],
+    u: &[f64],
+    udot: &[f64],
+    gamma: &[f64],
+    contact: &nalgebra::DVector<f64>,
+) -> nalgebra::DVector<f64> {
+    use nalgebra::DVector;
+    let s = model.s(q);
+    let qd = &s * DVector::from_column_slice(u);
+    let qdd = &s * DVector::from_column_slice(udot) + model.s_dot_u(q, u);
+    let tau = DVector::from_vec(tree.rnea_q(q, qd.as_slice(), qdd.as_slice()));
+    let rhs = tau + contact - actuation_matrix(model) * DVector::from_column_slice(gamma);
+    // Dᵀ λ = rhs in least squares, by SVD: D's rows are dependent whenever several wheels
+    // share an axle (the unicycle's two no-skid rows are equal), and λ is then statically
+    // indeterminate; this is the minimum-norm solution.
+    let dt = model.d(q).transpose();
+    dt.svd(true, true)
+        .solve(&rhs, 1e-12)
+        .unwrap_or_else(|_| DVector::zeros(model.d(q).nrows()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -545,6 +726,78 @@ mod tests {
             let e1 = energy(&q, &u);
             assert!(((e1 - e0) / e0).abs() < 1e-6, "{file}: energy {e0} -> {e1}");
         }
+    }
+
+    #[test]
+    fn computed_torque_realises_the_motion_and_the_wheels_take_the_rest() {
+        use nalgebra::DVector;
+        let mut seed = 21;
+        for file in ROBOTS {
+            let m = robot(file);
+            let tree = Tree::whole(&m);
+            let mbar = m.s(&m.home).transpose() * actuation_matrix(&m);
+            for _ in 0..10 {
+                let q: Vec<f64> = (0..m.n()).map(|_| 2.0 * lcg(&mut seed)).collect();
+                let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
+                let ud: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
+                let r = reduced(&m, &tree, &q, &u);
+                let rhs = &r.a_bar * DVector::from_column_slice(&ud) + &r.c_bar_u + &r.g_bar;
+                let mbar = m.s(&q).transpose() * actuation_matrix(&m);
+                let gamma = match computed_torque(&mbar, &rhs) {
+                    Ok(g) => g,
+                    Err(e) => panic!("{file}: {e}"),
+                };
+                assert!(
+                    (&mbar * &gamma - &rhs).amax() < 1e-9 * rhs.amax().max(1.0),
+                    "{file}"
+                );
+                // Eq. (25) holds with the reactions λ: A q̈ + C q̇ + g − MΓ = Dᵀλ.
+                let zero = DVector::zeros(m.n());
+                let lambda = wheel_reactions(&m, &tree, &q, &u, &ud, gamma.as_slice(), &zero);
+                let s = m.s(&q);
+                let qd = &s * DVector::from_column_slice(&u);
+                let qdd = &s * DVector::from_column_slice(&ud) + m.s_dot_u(&q, &u);
+                let tau = DVector::from_vec(tree.rnea_q(&q, qd.as_slice(), qdd.as_slice()));
+                let residual = tau - actuation_matrix(&m) * &gamma - m.d(&q).transpose() * &lambda;
+                assert!(
+                    residual.amax() < 1e-8 * rhs.amax().max(1.0),
+                    "{file}: residual {}",
+                    residual.amax()
+                );
+            }
+            let _ = mbar;
+        }
+        // With every wheel passive, the platform inputs cannot be produced.
+        let mut m = robot("unicycle_2r.ron");
+        m.wheels.iter_mut().for_each(|w| w.actuated = false);
+        let mbar = m.s(&m.home).transpose() * actuation_matrix(&m);
+        let rhs = nalgebra::DVector::from_element(m.ndof(), 1.0);
+        assert_eq!(
+            computed_torque(&mbar, &rhs),
+            Err(Underactuated { rank: 2, ndof: 4 })
+        );
+    }
+
+    #[test]
+    fn null_space_torques_do_not_accelerate_the_end_effector() {
+        let m = robot("unicycle_castor_6r.ron");
+        let tree = Tree::whole(&m);
+        let q = m.home.clone();
+        let r = reduced(&m, &tree, &q, &vec![0.0; m.ndof()]);
+        let bbar = m.bbar(&q, crate::model::Operational::Position);
+        let n = torque_null_projector(&r.a_bar, &bbar);
+        let ainv = r.a_bar.clone().try_inverse().expect("invertible");
+        assert!((&bbar * &ainv * &n).amax() < 1e-10);
+        assert!((&n * &n - &n).amax() < 1e-10);
+        // R = J̄ Ā⁻¹ J̄ᵀ, symmetric positive definite, and the impact force it gives.
+        let rr = operational_inverse_inertia(&m, &q, &r.a_bar);
+        assert!((rr - rr.transpose()).amax() < 1e-12);
+        assert!(rr.cholesky().is_some());
+        let nrm = Vector3::new(1.0, 0.0, 0.0);
+        let v = Vector3::new(0.2, 0.05, 0.0);
+        let f = impact_force(&rr, &v, &nrm, 0.5);
+        assert!((f - 1.5 * 0.2 / rr[(0, 0)]).abs() < 1e-12);
+        assert!(f > 0.0);
     }
 
     #[test]
