@@ -72,6 +72,10 @@ enum Command {
         /// Operational coordinates for `--at`.
         #[arg(long, value_enum, default_value = "pose")]
         op: robot::Op,
+        /// With `--at`, also the dynamics there: A, A_bar, C_bar_u (at the state's `u`),
+        /// g_bar and the operational inverse inertia R.
+        #[arg(long)]
+        dynamics: bool,
     },
     /// Run a mission on the built-in simulator, print its timeline and record an MCAP trace.
     Run {
@@ -101,7 +105,13 @@ fn main() -> ExitCode {
     };
     let exit = match cli.command {
         Command::Check { file } => check::check(&file),
-        Command::Robot { file, json, at, op } => robot::robot(&file, json, at.as_deref(), op),
+        Command::Robot {
+            file,
+            json,
+            at,
+            op,
+            dynamics,
+        } => robot::robot(&file, json, at.as_deref(), op, dynamics),
         Command::DryRun { file, limits } => run::dry_run(&file, &limits),
         Command::Run {
             file,

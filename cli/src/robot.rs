@@ -8,6 +8,7 @@ use nalgebra::{DMatrix, Isometry3};
 use serde_json::{Value, json};
 use wmm_runtime::{
     Wmm,
+    dynamics::{Tree, operational_inverse_inertia, reduced},
     model::{JointKind, Operational, WheelKind},
 };
 
@@ -122,8 +123,8 @@ fn model_json(m: &Wmm) -> Value {
     })
 }
 
-/// Reads `{"q": [...], "u": [...]}`; `u` is optional.
-fn read_state(path: &Path, m: &Wmm) -> Result<Vec<f64>, Exit> {
+/// Reads `{"q": [...], "u": [...]}`; `u` is optional (zero).
+fn read_state(path: &Path, m: &Wmm) -> Result<(Vec<f64>, Vec<f64>), Exit> {
     let text = load::read(path)?;
     let bad = |msg: String| {
         eprintln!("error: `{}`: {msg}", path.display());
@@ -161,17 +162,28 @@ fn read_state(path: &Path, m: &Wmm) -> Result<Vec<f64>, Exit> {
             .as_array()
             .map(|a| a.iter().map(Value::as_f64).collect())
             .unwrap_or(None);
-        match u {
-            Some(u) if u.len() == m.ndof() && u.iter().all(|x| x.is_finite()) => {}
-            _ => {
-                return Err(bad(format!(
-                    "`u` must hold the {} control inputs as finite numbers",
-                    m.ndof()
-                )));
-            }
-        }
+        return match u {
+            Some(u) if u.len() == m.ndof() && u.iter().all(|x| x.is_finite()) => Ok((q, u)),
+            _ => Err(bad(format!(
+                "`u` must hold the {} control inputs as finite numbers",
+                m.ndof()
+            ))),
+        };
     }
-    Ok(q)
+    Ok((q, vec![0.0; m.ndof()]))
+}
+
+fn dynamics_json(m: &Wmm, q: &[f64], u: &[f64]) -> Value {
+    let tree = Tree::whole(m);
+    let r = reduced(m, &tree, q, u);
+    let rr = operational_inverse_inertia(m, q, &r.a_bar);
+    json!({
+        "A": matrix(&r.a),
+        "A_bar": matrix(&r.a_bar),
+        "C_bar_u": r.c_bar_u.as_slice(),
+        "g_bar": r.g_bar.as_slice(),
+        "R": matrix(&DMatrix::from_fn(3, 3, |i, j| rr[(i, j)])),
+    })
 }
 
 fn at_json(m: &Wmm, q: &[f64], op: Operational) -> Value {
@@ -186,7 +198,7 @@ fn at_json(m: &Wmm, q: &[f64], op: Operational) -> Value {
     })
 }
 
-pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op) -> Exit {
+pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: bool) -> Exit {
     let src = match load::read(file) {
         Ok(s) => s,
         Err(e) => return e,
@@ -200,10 +212,19 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op) -> Exit {
         Err(e) => return e,
     };
     let op = Operational::from(op);
+    if dynamics && state.is_none() {
+        eprintln!("error: `--dynamics` needs a state: give `--at STATE.json`");
+        return Exit::Usage;
+    }
     if json_out {
         let mut v = model_json(&m);
-        if let Some(q) = &state {
+        if let Some((q, u)) = &state {
             v["at"] = at_json(&m, q, op);
+            if dynamics {
+                for (k, x) in dynamics_json(&m, q, u).as_object().into_iter().flatten() {
+                    v["at"][k] = x.clone();
+                }
+            }
         }
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
         return Exit::Success;
@@ -241,12 +262,24 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op) -> Exit {
         m.delta_man()
     );
     println!("  control inputs: {}", inputs(&m).join(", "));
-    if let Some(q) = &state {
+    if let Some((q, u)) = &state {
         let p = m.ee_pose(q).translation.vector;
         println!("  at the given q ({} coordinates):", op.name());
         println!("    end-effector at ({:.4}, {:.4}, {:.4}) m", p.x, p.y, p.z);
         println!("    manipulability {:.6}", m.manipulability(q, op));
         println!("    B_bar ={}", m.bbar(q, op));
+        if dynamics {
+            let tree = Tree::whole(&m);
+            let r = reduced(&m, &tree, q, u);
+            println!("    A (n × n) ={}", r.a);
+            println!("    A_bar (ndof × ndof) ={}", r.a_bar);
+            println!("    C_bar_u ={}", r.c_bar_u.transpose());
+            println!("    g_bar ={}", r.g_bar.transpose());
+            println!(
+                "    R (operational inverse inertia) ={}",
+                operational_inverse_inertia(&m, q, &r.a_bar)
+            );
+        }
     }
     Exit::Success
 }
