@@ -11,7 +11,7 @@
 //! body, and the arm, with a map from tree coordinates to q. [`Reduced`] is eq. (27) of the
 //! paper: Ā = SᵀAS, C̄u = Sᵀ(AṠu + C S u), ḡ = Sᵀg.
 
-use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, Vector3};
 
 use crate::model::{Body, JointKind, WheelKind, Wmm};
 
@@ -50,7 +50,8 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// The spatial inertia of a body about its frame's origin.
+/// The spatial inertia of a body about its frame's origin, as a 6 × 6 matrix (for tests and
+/// display; the algorithms use [`Composite`]).
 pub fn spatial_inertia(b: &Body) -> Matrix6<f64> {
     let c = skew(&b.com);
     let mut i = Matrix6::zeros();
@@ -64,50 +65,234 @@ pub fn spatial_inertia(b: &Body) -> Matrix6<f64> {
     i
 }
 
-/// The motion transform from the parent's frame to a child frame located at `t` in it.
-fn motion_transform(t: &Isometry3<f64>) -> Matrix6<f64> {
-    let et = t.rotation.to_rotation_matrix().into_inner().transpose();
-    let p = skew(&t.translation.vector);
-    let mut x = Matrix6::zeros();
-    x.fixed_view_mut::<3, 3>(0, 0).copy_from(&et);
-    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&et);
-    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-et * p));
-    x
+/// A spatial inertia by its parts: mass, first moment h = m c and the rotational inertia
+/// about the frame's origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Composite {
+    pub mass: f64,
+    pub h: Vector3<f64>,
+    pub inertia: Matrix3<f64>,
 }
 
-/// Spatial motion cross product v × m.
-fn cross_motion(v: &Vector6<f64>, m: &Vector6<f64>) -> Vector6<f64> {
-    let (w, vl) = (v.fixed_rows::<3>(0), v.fixed_rows::<3>(3));
-    let (mw, ml) = (m.fixed_rows::<3>(0), m.fixed_rows::<3>(3));
-    let a = w.cross(&mw);
-    let b = w.cross(&ml) + vl.cross(&mw);
-    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
-}
-
-/// Spatial force cross product v ×* f.
-fn cross_force(v: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
-    let (w, vl) = (v.fixed_rows::<3>(0), v.fixed_rows::<3>(3));
-    let (n, fl) = (f.fixed_rows::<3>(0), f.fixed_rows::<3>(3));
-    let a = w.cross(&n) + vl.cross(&fl);
-    let b = w.cross(&fl);
-    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
-}
-
-impl TreeJoint {
-    /// The motion subspace S (6 × 1) in the node frame.
-    fn subspace(&self) -> Vector6<f64> {
-        match *self {
-            TreeJoint::Revolute { axis } => Vector6::new(axis.x, axis.y, axis.z, 0.0, 0.0, 0.0),
-            TreeJoint::Prismatic { axis } => Vector6::new(0.0, 0.0, 0.0, axis.x, axis.y, axis.z),
+impl Composite {
+    pub fn of(b: &Body) -> Self {
+        let c = skew(&b.com);
+        Composite {
+            mass: b.mass,
+            h: b.com * b.mass,
+            inertia: b.inertia - c * c * b.mass,
         }
     }
 
-    /// The joint's own motion at value `q`.
-    fn motion(&self, q: f64) -> Isometry3<f64> {
-        match *self {
-            TreeJoint::Revolute { axis } => Isometry3::rotation(axis * q),
-            TreeJoint::Prismatic { axis } => {
-                Isometry3::translation(axis.x * q, axis.y * q, axis.z * q)
+    /// I · (ω, v) = (I_o ω + h × v, m v − h × ω).
+    fn apply(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.inertia * w + self.h.cross(v),
+            v * self.mass - self.h.cross(w),
+        )
+    }
+
+    /// This inertia, given in a child frame at (E, p), expressed in the parent frame.
+    fn to_parent(&self, e: &Matrix3<f64>, p: &Vector3<f64>) -> Composite {
+        let h = e * self.h;
+        let (sp, sh) = (skew(p), skew(&h));
+        Composite {
+            mass: self.mass,
+            h: h + p * self.mass,
+            inertia: e * self.inertia * e.transpose() - sp * sp * self.mass - sp * sh - sh * sp,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Composite {
+    fn add_assign(&mut self, o: Composite) {
+        self.mass += o.mass;
+        self.h += o.h;
+        self.inertia += o.inertia;
+    }
+}
+
+/// Motion (ω, v) from the parent frame to a child at (E, p): (Eᵀω, Eᵀ(v + ω × p)).
+fn motion_to_child(
+    e: &Matrix3<f64>,
+    p: &Vector3<f64>,
+    w: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    (e.tr_mul(w), e.tr_mul(&(v + w.cross(p))))
+}
+
+/// Force (n, f) from a child at (E, p) to the parent frame: (E n + p × E f, E f).
+fn force_to_parent(
+    e: &Matrix3<f64>,
+    p: &Vector3<f64>,
+    n: &Vector3<f64>,
+    f: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let ef = e * f;
+    (e * n + p.cross(&ef), ef)
+}
+
+/// Per-node buffers of the recursive algorithms, sized once per tree.
+#[derive(Debug, Clone)]
+struct Scratch {
+    rot: Vec<Matrix3<f64>>,
+    pos: Vec<Vector3<f64>>,
+    vw: Vec<Vector3<f64>>,
+    vv: Vec<Vector3<f64>>,
+    aw: Vec<Vector3<f64>>,
+    av: Vec<Vector3<f64>>,
+    fn_: Vec<Vector3<f64>>,
+    ff: Vec<Vector3<f64>>,
+    ic: Vec<Composite>,
+    /// Body inertias, computed once.
+    body: Vec<Composite>,
+    /// Placement rotations, once.
+    place_rot: Vec<Matrix3<f64>>,
+}
+
+impl Scratch {
+    fn new(tree: &Tree) -> Self {
+        let n = tree.len();
+        Scratch {
+            rot: vec![Matrix3::identity(); n],
+            pos: vec![Vector3::zeros(); n],
+            vw: vec![Vector3::zeros(); n],
+            vv: vec![Vector3::zeros(); n],
+            aw: vec![Vector3::zeros(); n],
+            av: vec![Vector3::zeros(); n],
+            fn_: vec![Vector3::zeros(); n],
+            ff: vec![Vector3::zeros(); n],
+            ic: vec![
+                Composite::of(&Body {
+                    mass: 0.0,
+                    com: Vector3::zeros(),
+                    inertia: Matrix3::zeros()
+                });
+                n
+            ],
+            body: tree
+                .nodes
+                .iter()
+                .map(|nd| Composite::of(&nd.body))
+                .collect(),
+            place_rot: tree
+                .nodes
+                .iter()
+                .map(|nd| nd.placement.rotation.to_rotation_matrix().into_inner())
+                .collect(),
+        }
+    }
+
+    /// Each node's frame in its parent's at q: (E, p).
+    fn transforms(&mut self, tree: &Tree, q: &[f64]) {
+        for (i, nd) in tree.nodes.iter().enumerate() {
+            let (pr, pt) = (&self.place_rot[i], nd.placement.translation.vector);
+            match nd.joint {
+                TreeJoint::Revolute { axis } => {
+                    // Rodrigues: R = I + sin K + (1 − cos) K².
+                    let (s, c) = q[i].sin_cos();
+                    let k = skew(&axis);
+                    self.rot[i] = pr * (Matrix3::identity() + k * s + k * k * (1.0 - c));
+                    self.pos[i] = pt;
+                }
+                TreeJoint::Prismatic { axis } => {
+                    self.rot[i] = *pr;
+                    self.pos[i] = pt + pr * axis * q[i];
+                }
+            }
+        }
+    }
+
+    /// RNEA: τ = A q̈ + C q̇ (+ g when `gravity`), tree coordinates; transforms at q are
+    /// computed here.
+    fn rnea(
+        &mut self,
+        tree: &Tree,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        gravity: bool,
+        tau: &mut [f64],
+    ) {
+        self.transforms(tree, q);
+        let g0 = if gravity {
+            -tree.gravity
+        } else {
+            Vector3::zeros()
+        };
+        for (i, nd) in tree.nodes.iter().enumerate() {
+            let (pw, pv, paw, pav) = match nd.parent {
+                Some(p) => (self.vw[p], self.vv[p], self.aw[p], self.av[p]),
+                None => (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), g0),
+            };
+            let (e, p) = (&self.rot[i], &self.pos[i]);
+            let (mut w, mut v) = motion_to_child(e, p, &pw, &pv);
+            let (mut aw, mut av) = motion_to_child(e, p, &paw, &pav);
+            // S q̇ and v × S q̇.
+            let (sw, sv) = match nd.joint {
+                TreeJoint::Revolute { axis } => (axis * qd[i], Vector3::zeros()),
+                TreeJoint::Prismatic { axis } => (Vector3::zeros(), axis * qd[i]),
+            };
+            match nd.joint {
+                TreeJoint::Revolute { axis } => aw += axis * qdd[i],
+                TreeJoint::Prismatic { axis } => av += axis * qdd[i],
+            }
+            // v_i × S q̇, with v_i = X v_p + S q̇: (X v_p) × S q̇ is the same, S q̇ × S q̇ = 0.
+            aw += w.cross(&sw);
+            av += w.cross(&sv) + v.cross(&sw);
+            w += sw;
+            v += sv;
+            let inertia = &self.body[i];
+            let (n1, f1) = inertia.apply(&aw, &av);
+            let (hn, hf) = inertia.apply(&w, &v);
+            self.vw[i] = w;
+            self.vv[i] = v;
+            self.aw[i] = aw;
+            self.av[i] = av;
+            // v ×* (I v) = (ω × h_n + v × h_f, ω × h_f)
+            self.fn_[i] = n1 + w.cross(&hn) + v.cross(&hf);
+            self.ff[i] = f1 + w.cross(&hf);
+        }
+        for i in (0..tree.len()).rev() {
+            let nd = &tree.nodes[i];
+            tau[i] = match nd.joint {
+                TreeJoint::Revolute { axis } => axis.dot(&self.fn_[i]),
+                TreeJoint::Prismatic { axis } => axis.dot(&self.ff[i]),
+            };
+            if let Some(p) = nd.parent {
+                let (n, f) = force_to_parent(&self.rot[i], &self.pos[i], &self.fn_[i], &self.ff[i]);
+                self.fn_[p] += n;
+                self.ff[p] += f;
+            }
+        }
+    }
+
+    /// CRBA into `a` (tree coordinates), with the transforms already computed.
+    fn crba(&mut self, tree: &Tree, a: &mut DMatrix<f64>) {
+        self.ic.copy_from_slice(&self.body);
+        for i in (0..tree.len()).rev() {
+            if let Some(p) = tree.nodes[i].parent {
+                let up = self.ic[i].to_parent(&self.rot[i], &self.pos[i]);
+                self.ic[p] += up;
+            }
+        }
+        for i in 0..tree.len() {
+            let sub = |j: usize| match tree.nodes[j].joint {
+                TreeJoint::Revolute { axis } => (axis, Vector3::zeros()),
+                TreeJoint::Prismatic { axis } => (Vector3::zeros(), axis),
+            };
+            let (sw, sv) = sub(i);
+            let (mut n, mut f) = self.ic[i].apply(&sw, &sv);
+            a[(i, i)] = sw.dot(&n) + sv.dot(&f);
+            let mut j = i;
+            while let Some(p) = tree.nodes[j].parent {
+                (n, f) = force_to_parent(&self.rot[j], &self.pos[j], &n, &f);
+                j = p;
+                let (sw, sv) = sub(j);
+                let x = sw.dot(&n) + sv.dot(&f);
+                a[(i, j)] = x;
+                a[(j, i)] = x;
             }
         }
     }
@@ -302,74 +487,20 @@ impl Tree {
         self.nodes.is_empty()
     }
 
-    fn transforms(&self, q: &[f64]) -> Vec<Matrix6<f64>> {
-        self.nodes
-            .iter()
-            .zip(q)
-            .map(|(n, &qi)| motion_transform(&(n.placement * n.joint.motion(qi))))
-            .collect()
-    }
-
-    /// Inverse dynamics by RNEA: τ = A(q) q̈ + C(q,q̇) q̇ + g(q).
+    /// Inverse dynamics by RNEA: τ = A(q) q̈ + C(q,q̇) q̇ + g(q) (tree coordinates).
     pub fn rnea(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
-        let n = self.len();
-        let x = self.transforms(q);
-        // Gravity as an upward acceleration of the base.
-        let g = -self.gravity;
-        let a0 = Vector6::new(0.0, 0.0, 0.0, g.x, g.y, g.z);
-        let mut v = vec![Vector6::zeros(); n];
-        let mut a = vec![Vector6::zeros(); n];
-        let mut f = vec![Vector6::zeros(); n];
-        for i in 0..n {
-            let s = self.nodes[i].joint.subspace();
-            let (vp, ap) = match self.nodes[i].parent {
-                Some(p) => (v[p], a[p]),
-                None => (Vector6::zeros(), a0),
-            };
-            v[i] = x[i] * vp + s * qd[i];
-            a[i] = x[i] * ap + s * qdd[i] + cross_motion(&v[i], &(s * qd[i]));
-            let inertia = spatial_inertia(&self.nodes[i].body);
-            f[i] = inertia * a[i] + cross_force(&v[i], &(inertia * v[i]));
-        }
-        let mut tau = vec![0.0; n];
-        for i in (0..n).rev() {
-            tau[i] = self.nodes[i].joint.subspace().dot(&f[i]);
-            if let Some(p) = self.nodes[i].parent {
-                let back = x[i].transpose() * f[i];
-                f[p] += back;
-            }
-        }
+        let mut ws = Scratch::new(self);
+        let mut tau = vec![0.0; self.len()];
+        ws.rnea(self, q, qd, qdd, true, &mut tau);
         tau
     }
 
-    /// The joint-space inertia A(q) by CRBA.
+    /// The joint-space inertia A(q) by CRBA (tree coordinates).
     pub fn crba(&self, q: &[f64]) -> DMatrix<f64> {
-        let n = self.len();
-        let x = self.transforms(q);
-        let mut ic: Vec<Matrix6<f64>> = self
-            .nodes
-            .iter()
-            .map(|nd| spatial_inertia(&nd.body))
-            .collect();
-        for i in (0..n).rev() {
-            if let Some(p) = self.nodes[i].parent {
-                let up = x[i].transpose() * ic[i] * x[i];
-                ic[p] += up;
-            }
-        }
-        let mut a = DMatrix::zeros(n, n);
-        for i in 0..n {
-            let mut force = ic[i] * self.nodes[i].joint.subspace();
-            a[(i, i)] = self.nodes[i].joint.subspace().dot(&force);
-            let mut j = i;
-            while let Some(p) = self.nodes[j].parent {
-                force = x[j].transpose() * force;
-                j = p;
-                let v = self.nodes[j].joint.subspace().dot(&force);
-                a[(i, j)] = v;
-                a[(j, i)] = v;
-            }
-        }
+        let mut ws = Scratch::new(self);
+        let mut a = DMatrix::zeros(self.len(), self.len());
+        ws.transforms(self, q);
+        ws.crba(self, &mut a);
         a
     }
 

@@ -734,51 +734,66 @@ impl Wmm {
     /// heading ϑ (R(ϑ)), the steering angles (Σ(β_c), the steerable wheels' rows) and the
     /// castor angles (their rows).
     pub fn s_dot_u(&self, q: &[f64], u: &[f64]) -> nalgebra::DVector<f64> {
-        use nalgebra::DVector;
+        let qd = self.s(q) * nalgebra::DVector::from_column_slice(u);
+        let mut out = vec![0.0; self.n()];
+        self.s_dot_u_into(q, u, qd.as_slice(), &self.sigma(q), &mut out);
+        nalgebra::DVector::from_vec(out)
+    }
+
+    /// [`Wmm::s_dot_u`] given q̇ = S u and Σ at q, into `out` (n values); allocates nothing.
+    pub fn s_dot_u_into(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        qd: &[f64],
+        sigma: &DMatrix<f64>,
+        out: &mut [f64],
+    ) {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
-        let qd = self.s(q) * DVector::from_column_slice(u);
-        let eta = DVector::from_column_slice(&u[nm..nm + dm]);
-        let sigma = self.sigma(q);
-        let mut sigma_dot = DMatrix::zeros(3, dm);
+        let mut sigma_dot = Matrix3::zeros();
         for (k, &i) in self.steerable.iter().enumerate() {
-            sigma_dot += self.sigma_derivative(q, i) * qd[self.steer_index() + k];
+            sigma_dot += self.sigma_derivative3(q, i) * qd[self.steer_index() + k];
         }
-        let (v, vdot) = (&sigma * &eta, &sigma_dot * &eta);
+        let (mut v, mut vdot) = (Vector3::zeros(), Vector3::zeros());
+        for c in 0..dm {
+            for a in 0..3 {
+                v[a] += sigma[(a, c)] * u[nm + c];
+                vdot[a] += sigma_dot[(a, c)] * u[nm + c];
+            }
+        }
         let p = self.platform_index();
         let th = q[p + 2];
         let (s, c) = th.sin_cos();
         let r_dot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0) * qd[p + 2];
-        let mut out = DVector::zeros(self.n());
-        let plat = r_dot * Vector3::new(v[0], v[1], v[2])
-            + rot_z(th) * Vector3::new(vdot[0], vdot[1], vdot[2]);
-        for a in 0..3 {
-            out[p + a] = plat[a];
-        }
-        let beta_rate = |i: usize| match self.beta[i] {
-            BetaSource::Constant(_) => 0.0,
-            BetaSource::State(k) => qd[k],
-        };
-        let dot3 = |a: [f64; 3], b: &DVector<f64>| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        out.fill(0.0);
+        let plat = r_dot * v + rot_z(th) * vdot;
+        out[p..p + 3].copy_from_slice(plat.as_slice());
+        let dot3 = |a: [f64; 3], b: &Vector3<f64>| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let mut k_oc = 0;
         for (i, w) in self.wheels.iter().enumerate() {
             let rows = self.wheel_rows(i, q);
-            let beta = self.wheel_beta(i, q);
-            let ab = w.alpha + beta;
-            let d_roll = [-ab.cos(), -ab.sin(), -w.l * beta.sin()];
-            let d_skid = [-ab.sin(), ab.cos(), w.l * beta.cos()];
-            let rate = beta_rate(i);
-            let roll_dot = if matches!(w.kind, WheelKind::Swedish { .. }) {
-                0.0
+            let rate = match self.beta[i] {
+                BetaSource::Constant(_) => 0.0,
+                BetaSource::State(k) => qd[k],
+            };
+            // d/dβ of the rolling and no-skid rows (zero rate for constant angles).
+            let (roll_dot, skid_dot) = if rate == 0.0 {
+                (0.0, 0.0)
             } else {
-                dot3(d_roll, &v) * rate
+                let beta = self.wheel_beta(i, q);
+                let (sab, cab) = (w.alpha + beta).sin_cos();
+                let (sb, cb) = beta.sin_cos();
+                (
+                    dot3([-cab, -sab, -w.l * sb], &v) * rate,
+                    dot3([-sab, cab, w.l * cb], &v) * rate,
+                )
             };
             out[self.spin_index() + i] = -(roll_dot + dot3(rows.rolling, &vdot)) / rows.j2;
             if let (WheelKind::Castor { d }, Some(row)) = (w.kind, rows.no_skid) {
-                out[self.castor_index() + k_oc] = -(dot3(d_skid, &v) * rate + dot3(row, &vdot)) / d;
+                out[self.castor_index() + k_oc] = -(skid_dot + dot3(row, &vdot)) / d;
                 k_oc += 1;
             }
         }
-        out
     }
 
     /// D(q) with D(q) q̇ = 0: a rolling row per wheel, then a no-skid row per fixed, steerable
@@ -976,6 +991,12 @@ impl Wmm {
 
     /// ∂Σ/∂β of the steering angle of wheel `wheel` (a steerable wheel), 3 × δ_mob.
     fn sigma_derivative(&self, q: &[f64], wheel: usize) -> DMatrix<f64> {
+        let d = self.sigma_derivative3(q, wheel);
+        DMatrix::from_fn(3, self.delta_mob(), |i, j| d[(i, j)])
+    }
+
+    /// ∂Σ/∂β of steerable wheel `wheel` in the first δ_mob columns of a 3 × 3 (no allocation).
+    fn sigma_derivative3(&self, q: &[f64], wheel: usize) -> Matrix3<f64> {
         let drow = |i: usize| -> [f64; 3] {
             if i != wheel {
                 return [0.0; 3];
@@ -986,20 +1007,26 @@ impl Wmm {
             [-ab.sin(), ab.cos(), w.l * beta.cos()]
         };
         match self.sigma_rule {
-            SigmaRule::Identity => DMatrix::zeros(3, 3),
+            SigmaRule::Identity => Matrix3::zeros(),
             SigmaRule::Orthogonal { row } => {
                 let [a, b, e] = self.row(row, q);
                 let [da, db, de] = drow(row);
-                DMatrix::from_column_slice(
-                    3,
-                    2,
-                    &[db, -da, 0.0, -da * e - a * de, -db * e - b * de, 0.0],
+                Matrix3::new(
+                    db,
+                    -da * e - a * de,
+                    0.0,
+                    -da,
+                    -db * e - b * de,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
                 )
             }
             SigmaRule::Cross { a, b } => {
                 let (ca, cb) = (v3(self.row(a, q)), v3(self.row(b, q)));
                 let k = v3(drow(a)).cross(&cb) + ca.cross(&v3(drow(b)));
-                DMatrix::from_column_slice(3, 1, k.as_slice())
+                Matrix3::new(k.x, 0.0, 0.0, k.y, 0.0, 0.0, k.z, 0.0, 0.0)
             }
         }
     }
