@@ -93,7 +93,7 @@ impl Composite {
     }
 
     /// This inertia, given in a child frame at (E, p), expressed in the parent frame.
-    fn to_parent(&self, e: &Matrix3<f64>, p: &Vector3<f64>) -> Composite {
+    fn in_parent(&self, e: &Matrix3<f64>, p: &Vector3<f64>) -> Composite {
         let h = e * self.h;
         let (sp, sh) = (skew(p), skew(&h));
         Composite {
@@ -273,7 +273,7 @@ impl Scratch {
         self.ic.copy_from_slice(&self.body);
         for i in (0..tree.len()).rev() {
             if let Some(p) = tree.nodes[i].parent {
-                let up = self.ic[i].to_parent(&self.rot[i], &self.pos[i]);
+                let up = self.ic[i].in_parent(&self.rot[i], &self.pos[i]);
                 self.ic[p] += up;
             }
         }
