@@ -44,6 +44,8 @@ pub struct Tree {
     pub gravity: Vector3<f64>,
     /// `coord[i]`: the index in the robot's q of node i's coordinate.
     pub coord: Vec<usize>,
+    /// The inverse of `coord`.
+    index: Vec<usize>,
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -216,6 +218,11 @@ impl Scratch {
         tau: &mut [f64],
     ) {
         self.transforms(tree, q);
+        self.rnea_at(tree, qd, qdd, gravity, tau);
+    }
+
+    /// RNEA with the transforms already computed.
+    fn rnea_at(&mut self, tree: &Tree, qd: &[f64], qdd: &[f64], gravity: bool, tau: &mut [f64]) {
         let g0 = if gravity {
             -tree.gravity
         } else {
@@ -325,11 +332,7 @@ impl Tree {
                 body: j.link.clone(),
             })
             .collect();
-        Tree {
-            coord: (0..model.n_arm()).collect(),
-            nodes,
-            gravity: Vector3::new(0.0, 0.0, -9.81),
-        }
+        Tree::new(nodes, (0..model.n_arm()).collect())
     }
 
     /// The whole robot as a tree over its full q (n coordinates): x, y (massless prismatic
@@ -444,11 +447,25 @@ impl Tree {
             });
             coord.push(k);
         }
+        Tree::new(nodes, coord)
+    }
+
+    fn new(nodes: Vec<Node>, coord: Vec<usize>) -> Tree {
+        let mut index = vec![0; coord.len()];
+        for (k, &c) in coord.iter().enumerate() {
+            index[c] = k;
+        }
         Tree {
             nodes,
             gravity: Vector3::new(0.0, 0.0, -9.81),
             coord,
+            index,
         }
+    }
+
+    /// The tree node of q's coordinate `qi`.
+    pub fn index_of(&self, qi: usize) -> usize {
+        self.index[qi]
     }
 
     /// Tree coordinates from the robot's q (or q̇, q̈).
@@ -530,22 +547,163 @@ pub struct Reduced {
 }
 
 /// Evaluates the reduced dynamics of `model` (its whole-body `tree`) at q with inputs u.
+/// Allocates its result; a control loop keeps a [`DynWorkspace`] instead.
 pub fn reduced(model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) -> Reduced {
     use nalgebra::DVector;
-    let s = model.s(q);
-    let u = DVector::from_column_slice(u);
-    let qd = &s * &u;
-    let sdot_u = model.s_dot_u(q, u.as_slice());
-    let a = tree.inertia_q(q);
-    let zero = vec![0.0; model.n()];
-    let g = DVector::from_vec(tree.rnea_q(q, &zero, &zero));
-    let bias = DVector::from_vec(tree.rnea_q(q, qd.as_slice(), &zero));
-    let c_qd = bias - &g;
+    let mut ws = DynWorkspace::new(model, tree);
+    ws.reduced(model, tree, q, u);
+    let n = model.n();
+    let mut a = DMatrix::zeros(n, n);
+    for i in 0..n {
+        for j in 0..n {
+            a[(tree.coord[i], tree.coord[j])] = ws.tree_a[(i, j)];
+        }
+    }
     Reduced {
-        a_bar: s.transpose() * &a * &s,
-        c_bar_u: s.transpose() * (&a * sdot_u + c_qd),
-        g_bar: s.transpose() * g,
+        a_bar: ws.a_bar.clone(),
+        c_bar_u: DVector::from_column_slice(&ws.c_bar_u),
+        g_bar: DVector::from_column_slice(&ws.g_bar),
         a,
+    }
+}
+
+/// Buffers for evaluating the reduced dynamics every tick without allocating.
+#[derive(Debug, Clone)]
+pub struct DynWorkspace {
+    scratch: Scratch,
+    q_t: Vec<f64>,
+    qd_t: Vec<f64>,
+    qdd_t: Vec<f64>,
+    zero_t: Vec<f64>,
+    /// A in tree coordinates (see [`Tree::coord`]).
+    pub tree_a: DMatrix<f64>,
+    /// The last RNEA result, tree coordinates.
+    pub tree_tau: Vec<f64>,
+    tau_g: Vec<f64>,
+    sigma: DMatrix<f64>,
+    s: DMatrix<f64>,
+    qd: Vec<f64>,
+    sdu: Vec<f64>,
+    /// A S with tree rows.
+    a_s: DMatrix<f64>,
+    /// The structural non-zeros of S: (row in q, column).
+    s_nz: Vec<(usize, usize)>,
+    /// Ā, C̄u, ḡ of the last [`DynWorkspace::reduced`].
+    pub a_bar: DMatrix<f64>,
+    pub c_bar_u: Vec<f64>,
+    pub g_bar: Vec<f64>,
+}
+
+impl DynWorkspace {
+    pub fn new(model: &Wmm, tree: &Tree) -> Self {
+        let (n, ndof, nt) = (model.n(), model.ndof(), tree.len());
+        let (nm, dm) = (model.n_arm(), model.delta_mob());
+        let mut s_nz: Vec<(usize, usize)> = (0..nm).map(|j| (j, j)).collect();
+        let mobile_rows = (model.platform_index()..model.platform_index() + 3)
+            .chain(model.spin_index()..model.steer_index());
+        for r in mobile_rows {
+            s_nz.extend((0..dm).map(|c| (r, nm + c)));
+        }
+        s_nz.extend((0..model.delta_st()).map(|k| (model.steer_index() + k, nm + dm + k)));
+        DynWorkspace {
+            scratch: Scratch::new(tree),
+            q_t: vec![0.0; nt],
+            qd_t: vec![0.0; nt],
+            qdd_t: vec![0.0; nt],
+            zero_t: vec![0.0; nt],
+            tree_a: DMatrix::zeros(nt, nt),
+            tree_tau: vec![0.0; nt],
+            tau_g: vec![0.0; nt],
+            sigma: DMatrix::zeros(3, dm),
+            s: DMatrix::zeros(n, ndof),
+            qd: vec![0.0; n],
+            sdu: vec![0.0; n],
+            a_s: DMatrix::zeros(nt, ndof),
+            s_nz,
+            a_bar: DMatrix::zeros(ndof, ndof),
+            c_bar_u: vec![0.0; ndof],
+            g_bar: vec![0.0; ndof],
+        }
+    }
+
+    /// A workspace for a tree alone (no reduction), e.g. the fixed-base arm.
+    pub fn new_arm(tree: &Tree) -> Self {
+        let nt = tree.len();
+        DynWorkspace {
+            scratch: Scratch::new(tree),
+            q_t: vec![0.0; nt],
+            qd_t: vec![0.0; nt],
+            qdd_t: vec![0.0; nt],
+            zero_t: vec![0.0; nt],
+            tree_a: DMatrix::zeros(nt, nt),
+            tree_tau: vec![0.0; nt],
+            tau_g: vec![0.0; nt],
+            sigma: DMatrix::zeros(0, 0),
+            s: DMatrix::zeros(0, 0),
+            qd: Vec::new(),
+            sdu: Vec::new(),
+            a_s: DMatrix::zeros(0, 0),
+            s_nz: Vec::new(),
+            a_bar: DMatrix::zeros(0, 0),
+            c_bar_u: Vec::new(),
+            g_bar: Vec::new(),
+        }
+    }
+
+    /// CRBA and RNEA (q̈ = 0, with gravity) of the tree at (q, q̇) in tree coordinates: A into
+    /// `tree_a`, C q̇ + g into `tree_tau`. Allocates nothing.
+    pub fn crba_rnea(&mut self, tree: &Tree, q: &[f64], qd: &[f64]) {
+        self.scratch.transforms(tree, q);
+        self.scratch.crba(tree, &mut self.tree_a);
+        self.scratch
+            .rnea_at(tree, qd, &self.zero_t, true, &mut self.tree_tau);
+    }
+
+    /// Ā = SᵀAS, C̄u = Sᵀ(AṠu + C S u), ḡ = Sᵀg at (q, u) into `a_bar`, `c_bar_u`, `g_bar`:
+    /// one CRBA, one RNEA at (q̇ = Su, q̈ = Ṡu), one gravity pass, and products over the
+    /// structural non-zeros of S. Allocates nothing.
+    pub fn reduced(&mut self, model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) {
+        model.sigma_into(q, &mut self.sigma);
+        model.s_into(q, &self.sigma, &mut self.s);
+        self.qd.fill(0.0);
+        for &(r, c) in &self.s_nz {
+            self.qd[r] += self.s[(r, c)] * u[c];
+        }
+        model.s_dot_u_into(q, u, &self.qd, &self.sigma, &mut self.sdu);
+        for (k, &c) in tree.coord.iter().enumerate() {
+            self.q_t[k] = q[c];
+            self.qd_t[k] = self.qd[c];
+            self.qdd_t[k] = self.sdu[c];
+        }
+        self.scratch.transforms(tree, &self.q_t);
+        self.scratch.crba(tree, &mut self.tree_a);
+        self.scratch
+            .rnea_at(tree, &self.qd_t, &self.qdd_t, true, &mut self.tree_tau);
+        self.scratch
+            .rnea_at(tree, &self.zero_t, &self.zero_t, true, &mut self.tau_g);
+        // Rows of S in tree order: S_tree[k] = S[coord[k]].
+        let nt = tree.len();
+        self.a_s.fill(0.0);
+        for &(r, c) in &self.s_nz {
+            let k = tree.index_of(r);
+            let f = self.s[(r, c)];
+            for i in 0..nt {
+                self.a_s[(i, c)] += self.tree_a[(i, k)] * f;
+            }
+        }
+        self.a_bar.fill(0.0);
+        self.c_bar_u.fill(0.0);
+        self.g_bar.fill(0.0);
+        let ndof = self.a_bar.ncols();
+        for &(r, c1) in &self.s_nz {
+            let k = tree.index_of(r);
+            let f = self.s[(r, c1)];
+            for c2 in 0..ndof {
+                self.a_bar[(c1, c2)] += f * self.a_s[(k, c2)];
+            }
+            self.c_bar_u[c1] += f * (self.tree_tau[k] - self.tau_g[k]);
+            self.g_bar[c1] += f * self.tau_g[k];
+        }
     }
 }
 

@@ -89,3 +89,31 @@ fn evaluate_allocates_nothing() {
         }
     }
 }
+
+#[test]
+fn reduced_dynamics_allocate_nothing() {
+    use wmm_runtime::dynamics::{DynWorkspace, Tree};
+    for file in [
+        "unicycle_castor_6r.ron",
+        "car_like_2r.ron",
+        "two_steer_1_2_2r.ron",
+    ] {
+        let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+        let model = wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable"))
+            .expect("valid");
+        let tree = Tree::whole(&model);
+        let mut ws = DynWorkspace::new(&model, &tree);
+        let arm = Tree::arm(&model);
+        let mut arm_ws = DynWorkspace::new_arm(&arm);
+        let mut q = model.home.clone();
+        let u: Vec<f64> = (0..model.ndof()).map(|k| 0.1 * k as f64).collect();
+        let qa = vec![0.2; model.n_arm()];
+        let before = allocations();
+        for k in 0..100 {
+            q[0] = 0.01 * k as f64;
+            ws.reduced(&model, &tree, &q, &u);
+            arm_ws.crba_rnea(&arm, &qa, &qa);
+        }
+        assert_eq!(allocations() - before, 0, "{file}");
+    }
+}
