@@ -275,8 +275,30 @@ impl Scratch {
         }
     }
 
+    /// g(q) from the composite inertias of the last [`Scratch::crba`]: at rest every body has
+    /// the same (gravity) acceleration, so the force across joint i is the subtree's composite
+    /// inertia times that acceleration, in frame i.
+    fn gravity_from_composites(&mut self, tree: &Tree, tau: &mut [f64]) {
+        let g0 = -tree.gravity;
+        for (i, nd) in tree.nodes.iter().enumerate() {
+            let pav = match nd.parent {
+                Some(p) => self.av[p],
+                None => g0,
+            };
+            // A pure linear acceleration field: the angular part stays zero.
+            self.av[i] = self.rot[i].tr_mul(&pav);
+            let (n, f) = self.ic[i].apply(&Vector3::zeros(), &self.av[i]);
+            tau[i] = match nd.joint {
+                TreeJoint::Revolute { axis } => axis.dot(&n),
+                TreeJoint::Prismatic { axis } => axis.dot(&f),
+            };
+        }
+    }
+
     /// CRBA into `a` (tree coordinates), with the transforms already computed.
     fn crba(&mut self, tree: &Tree, a: &mut DMatrix<f64>) {
+        let nt = tree.len();
+        let a = a.as_mut_slice();
         self.ic.copy_from_slice(&self.body);
         for i in (0..tree.len()).rev() {
             if let Some(p) = tree.nodes[i].parent {
@@ -291,15 +313,15 @@ impl Scratch {
             };
             let (sw, sv) = sub(i);
             let (mut n, mut f) = self.ic[i].apply(&sw, &sv);
-            a[(i, i)] = sw.dot(&n) + sv.dot(&f);
+            a[i + i * nt] = sw.dot(&n) + sv.dot(&f);
             let mut j = i;
             while let Some(p) = tree.nodes[j].parent {
                 (n, f) = force_to_parent(&self.rot[j], &self.pos[j], &n, &f);
                 j = p;
                 let (sw, sv) = sub(j);
                 let x = sw.dot(&n) + sv.dot(&f);
-                a[(i, j)] = x;
-                a[(j, i)] = x;
+                a[i + j * nt] = x;
+                a[j + i * nt] = x;
             }
         }
     }
@@ -660,8 +682,8 @@ impl DynWorkspace {
     }
 
     /// Ā = SᵀAS, C̄u = Sᵀ(AṠu + C S u), ḡ = Sᵀg at (q, u) into `a_bar`, `c_bar_u`, `g_bar`:
-    /// one CRBA, one RNEA at (q̇ = Su, q̈ = Ṡu), one gravity pass, and products over the
-    /// structural non-zeros of S. Allocates nothing.
+    /// one RNEA at (q̇ = Su, q̈ = Ṡu), one CRBA whose composite inertias also give g, and
+    /// products over the structural non-zeros of S. Allocates nothing.
     pub fn reduced(&mut self, model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) {
         model.sigma_into(q, &mut self.sigma);
         model.s_into(q, &self.sigma, &mut self.s);
@@ -681,25 +703,33 @@ impl DynWorkspace {
             .rnea_at(tree, &self.qd_t, &self.qdd_t, true, &mut self.tree_tau);
         self.scratch
             .rnea_at(tree, &self.zero_t, &self.zero_t, true, &mut self.tau_g);
-        // Rows of S in tree order: S_tree[k] = S[coord[k]].
+        // Rows of S in tree order: S_tree[k] = S[coord[k]]. Column-major slices: (r, c) at
+        // r + c · rows.
         let nt = tree.len();
-        self.a_s.fill(0.0);
+        let ndof = self.a_bar.ncols();
+        let (ta, sm) = (self.tree_a.as_slice(), self.s.as_slice());
+        let n = self.s.nrows();
+        let a_s = self.a_s.as_mut_slice();
+        a_s.fill(0.0);
         for &(r, c) in &self.s_nz {
             let k = tree.index_of(r);
-            let f = self.s[(r, c)];
-            for i in 0..nt {
-                self.a_s[(i, c)] += self.tree_a[(i, k)] * f;
+            let f = sm[r + c * n];
+            for (o, &a) in a_s[c * nt..(c + 1) * nt]
+                .iter_mut()
+                .zip(&ta[k * nt..(k + 1) * nt])
+            {
+                *o += a * f;
             }
         }
-        self.a_bar.fill(0.0);
+        let a_bar = self.a_bar.as_mut_slice();
+        a_bar.fill(0.0);
         self.c_bar_u.fill(0.0);
         self.g_bar.fill(0.0);
-        let ndof = self.a_bar.ncols();
         for &(r, c1) in &self.s_nz {
             let k = tree.index_of(r);
-            let f = self.s[(r, c1)];
+            let f = sm[r + c1 * n];
             for c2 in 0..ndof {
-                self.a_bar[(c1, c2)] += f * self.a_s[(k, c2)];
+                a_bar[c1 + c2 * ndof] += f * a_s[k + c2 * nt];
             }
             self.c_bar_u[c1] += f * (self.tree_tau[k] - self.tau_g[k]);
             self.g_bar[c1] += f * self.tau_g[k];
