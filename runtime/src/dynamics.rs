@@ -831,6 +831,21 @@ impl std::fmt::Display for Underactuated {
 
 impl std::error::Error for Underactuated {}
 
+/// M̄ = SᵀM (ndof × n_act): reduced generalized forces from actuator torques, Γ̄ = M̄ Γ.
+pub fn mbar(model: &Wmm, q: &[f64]) -> DMatrix<f64> {
+    model.s(q).transpose() * actuation_matrix(model)
+}
+
+/// B̄ᵀ f_c (ndof values): the reduced generalized force of a force `f` (N, world frame) applied
+/// at the end-effector's tool point; zero on the steering inputs.
+pub fn contact_term(model: &Wmm, q: &[f64], f: &Vector3<f64>) -> nalgebra::DVector<f64> {
+    let jbar = model.op_jbar(q, crate::model::Operational::Position);
+    let mut out = nalgebra::DVector::zeros(model.ndof());
+    let t = jbar.transpose() * f;
+    out.rows_mut(0, t.len()).copy_from(&t);
+    out
+}
+
 /// Computed torque (eq. 28): Γ_op = M̄⋆ (Ā u̇ + C̄u + ḡ + B̄ᵀf_c) with M̄ = SᵀM and M̄⋆ its
 /// minimum-norm right inverse M̄ᵀ(M̄M̄ᵀ)⁻¹ (the exact inverse when M̄ is square). `rhs` is the
 /// bracket (ndof values).
@@ -1095,6 +1110,24 @@ mod tests {
             computed_torque(&mbar, &rhs),
             Err(Underactuated { rank: 2, ndof: 4 })
         );
+    }
+
+    #[test]
+    fn contact_term_does_the_virtual_work_of_the_force() {
+        use nalgebra::DVector;
+        let m = robot("car_like_2r.ron");
+        let mut seed = 3;
+        for _ in 0..10 {
+            let q: Vec<f64> = (0..m.n()).map(|_| lcg(&mut seed)).collect();
+            let u = DVector::from_fn(m.ndof(), |_, _| lcg(&mut seed));
+            let f = Vector3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 10.0;
+            // Power: (B̄ᵀf) · u = f · (velocity of the tool point), the velocity from J S u.
+            let qd = m.s(&q) * &u;
+            let v = m.op_jacobian(&q, crate::model::Operational::Position) * qd;
+            let lhs = contact_term(&m, &q, &f).dot(&u);
+            assert!((lhs - f.dot(&Vector3::new(v[0], v[1], v[2]))).abs() < 1e-12);
+        }
+        assert_eq!(mbar(&m, &m.home).shape(), (m.ndof(), actuators(&m).len()));
     }
 
     #[test]
