@@ -698,11 +698,10 @@ impl DynWorkspace {
             self.qdd_t[k] = self.sdu[c];
         }
         self.scratch.transforms(tree, &self.q_t);
-        self.scratch.crba(tree, &mut self.tree_a);
         self.scratch
             .rnea_at(tree, &self.qd_t, &self.qdd_t, true, &mut self.tree_tau);
-        self.scratch
-            .rnea_at(tree, &self.zero_t, &self.zero_t, true, &mut self.tau_g);
+        self.scratch.crba(tree, &mut self.tree_a);
+        self.scratch.gravity_from_composites(tree, &mut self.tau_g);
         // Rows of S in tree order: S_tree[k] = S[coord[k]]. Column-major slices: (r, c) at
         // r + c · rows.
         let nt = tree.len();
