@@ -135,6 +135,28 @@ fn force_to_parent(
     (e * n + p.cross(&ef), ef)
 }
 
+/// Appends the arm's joints to `nodes`, the first one a child of `base` (its placement
+/// composed with the mount), each next one a child of the previous.
+fn push_arm(model: &Wmm, base: Option<usize>, nodes: &mut Vec<Node>) {
+    for (k, j) in model.arm.joints.iter().enumerate() {
+        let (parent, placement) = if k == 0 {
+            (base, model.arm.mount * j.placement)
+        } else {
+            (Some(nodes.len() - 1), j.placement)
+        };
+        let axis = j.axis.into_inner();
+        nodes.push(Node {
+            parent,
+            placement,
+            joint: match j.kind {
+                JointKind::Revolute => TreeJoint::Revolute { axis },
+                JointKind::Prismatic => TreeJoint::Prismatic { axis },
+            },
+            body: j.link.clone(),
+        });
+    }
+}
+
 /// Per-node buffers of the recursive algorithms, sized once per tree.
 #[derive(Debug, Clone)]
 struct Scratch {
@@ -331,29 +353,8 @@ impl Tree {
     /// The fixed-base arm of a robot: its base at the mount, the platform held still, gravity
     /// along −z of the platform frame.
     pub fn arm(model: &Wmm) -> Tree {
-        let nodes = model
-            .arm
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(k, j)| Node {
-                parent: k.checked_sub(1),
-                placement: if k == 0 {
-                    model.arm.mount * j.placement
-                } else {
-                    j.placement
-                },
-                joint: match j.kind {
-                    JointKind::Revolute => TreeJoint::Revolute {
-                        axis: j.axis.into_inner(),
-                    },
-                    JointKind::Prismatic => TreeJoint::Prismatic {
-                        axis: j.axis.into_inner(),
-                    },
-                },
-                body: j.link.clone(),
-            })
-            .collect();
+        let mut nodes = Vec::new();
+        push_arm(model, None, &mut nodes);
         Tree::new(nodes, (0..model.n_arm()).collect())
     }
 
@@ -449,26 +450,8 @@ impl Tree {
                 }
             }
         }
-        for (k, j) in model.arm.joints.iter().enumerate() {
-            nodes.push(Node {
-                parent: Some(if k == 0 { 2 } else { nodes.len() - 1 }),
-                placement: if k == 0 {
-                    model.arm.mount * j.placement
-                } else {
-                    j.placement
-                },
-                joint: match j.kind {
-                    JointKind::Revolute => TreeJoint::Revolute {
-                        axis: j.axis.into_inner(),
-                    },
-                    JointKind::Prismatic => TreeJoint::Prismatic {
-                        axis: j.axis.into_inner(),
-                    },
-                },
-                body: j.link.clone(),
-            });
-            coord.push(k);
-        }
+        push_arm(model, Some(2), &mut nodes);
+        coord.extend(0..model.n_arm());
         Tree::new(nodes, coord)
     }
 

@@ -422,7 +422,7 @@ fn first_lower(s: &str) -> String {
 }
 
 /// Byte offset of a 1-based line and column (in characters).
-fn offset_of(src: &str, line: usize, col: usize) -> usize {
+pub(crate) fn offset_of(src: &str, line: usize, col: usize) -> usize {
     let mut offset = 0;
     for (k, l) in src.split_inclusive('\n').enumerate() {
         if k + 1 == line {

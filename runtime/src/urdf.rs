@@ -177,7 +177,7 @@ fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
 pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>> {
     let doc = Document::parse(src).map_err(|e| {
         let pos = e.pos();
-        let offset = offset_of(src, pos.row as usize, pos.col as usize);
+        let offset = crate::robot::offset_of(src, pos.row as usize, pos.col as usize);
         vec![
             Diagnostic::error("wmm::urdf::syntax", format!("not well-formed XML: {e}"))
                 .label(Span::new(offset, (offset + 1).min(src.len())), "here")
@@ -402,21 +402,6 @@ fn joint<'a>(j: Node<'a, 'a>) -> Result<UJoint<'a>, Diagnostic> {
         limits,
         node: j,
     })
-}
-
-/// Byte offset of a 1-based row and column.
-fn offset_of(src: &str, row: usize, col: usize) -> usize {
-    let mut offset = 0;
-    for (k, l) in src.split_inclusive('\n').enumerate() {
-        if k + 1 == row {
-            return offset
-                + l.char_indices()
-                    .nth(col.saturating_sub(1))
-                    .map_or(l.len(), |(b, _)| b);
-        }
-        offset += l.len();
-    }
-    src.len()
 }
 
 #[cfg(test)]
