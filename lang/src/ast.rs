@@ -83,30 +83,56 @@ pub struct Trapezoid {
     pub span: Span,
 }
 
-/// `transition := "on" guard "->" ident`
+/// `transition := "on" guard ("for" quantity)? "->" ident`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Transition {
     pub guard: Guard,
+    /// `for DURATION`: the guard must hold that long without a break.
+    pub hold: Option<Quantity>,
     pub target: Ident,
     pub span: Span,
 }
 
-/// `guard := "done" | "elapsed" comparison quantity`
+/// `guard := conj ("or" conj)*`, `conj := neg ("and" neg)*`, `neg := "not"* atom`,
+/// `atom := "(" guard ")" | "done" | ident cmp quantity`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Guard {
     Done(Span),
-    Elapsed {
+    /// A sensor value compared with a quantity: `elapsed > 30 s`.
+    Compare {
+        sensor: Ident,
         cmp: Spanned<Cmp>,
         value: Quantity,
         span: Span,
     },
+    Not(Box<Guard>, Span),
+    And(Box<Guard>, Box<Guard>),
+    Or(Box<Guard>, Box<Guard>),
 }
 
 impl Guard {
     pub fn span(&self) -> Span {
         match self {
-            Guard::Done(span) | Guard::Elapsed { span, .. } => *span,
+            Guard::Done(span) | Guard::Compare { span, .. } | Guard::Not(_, span) => *span,
+            Guard::And(a, b) | Guard::Or(a, b) => a.span().to(b.span()),
         }
+    }
+
+    /// Every `done` and comparison in the guard, left to right.
+    pub fn atoms(&self) -> Vec<&Guard> {
+        let mut out = Vec::new();
+        let mut stack = vec![self];
+        while let Some(g) = stack.pop() {
+            match g {
+                Guard::Done(_) | Guard::Compare { .. } => out.push(g),
+                Guard::Not(inner, _) => stack.push(inner),
+                Guard::And(a, b) | Guard::Or(a, b) => {
+                    stack.push(b);
+                    stack.push(a);
+                }
+            }
+        }
+        out
     }
 }
 

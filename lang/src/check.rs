@@ -9,6 +9,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use crate::{
     ast::{Guard, Item, Mission, Quantity, Statement, Task},
     diag::Diagnostic,
+    ir::Sensor,
     span::Span,
     units::{self, Dim},
 };
@@ -168,33 +169,25 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
             continue;
         };
         transitions += 1;
-        match &tr.guard {
-            Guard::Done(span) if moves.is_empty() => out.push(
-                Diagnostic::error(
-                    "wmm::check::done_without_motion",
-                    format!(
-                        "`on done` in the task `{}`, which has no motion to finish",
-                        t.name.node
-                    ),
-                )
-                .label(*span, "never becomes true")
-                .help("add a `move to ...` line, or use `on elapsed > DURATION`"),
-            ),
-            Guard::Done(_) => {}
-            Guard::Elapsed { value, .. } => {
-                if let Some(v) = expect_dim(value, Dim::TIME, "an elapsed time", out)
-                    && v < 0.0
-                {
-                    out.push(
-                        Diagnostic::error(
-                            "wmm::check::negative_time",
-                            "elapsed time is never negative",
-                        )
-                        .label(value.span, "a negative duration")
-                        .help("compare against a duration of zero or more"),
-                    );
-                }
+        for atom in tr.guard.atoms() {
+            match atom {
+                Guard::Done(span) if moves.is_empty() => out.push(
+                    Diagnostic::error(
+                        "wmm::check::done_without_motion",
+                        format!(
+                            "`done` in the task `{}`, which has no motion to finish",
+                            t.name.node
+                        ),
+                    )
+                    .label(*span, "never becomes true")
+                    .help("add a `move to ...` line, or use `on elapsed > DURATION`"),
+                ),
+                Guard::Compare { sensor, value, .. } => compare(sensor, value, out),
+                _ => {}
             }
+        }
+        if let Some(hold) = &tr.hold {
+            positive(hold, Dim::TIME, "the `for` duration", out);
         }
         let key = guard_key(&tr.guard);
         if let Some((_, first)) = guards_seen.iter().find(|(k, _)| *k == key) {
@@ -248,15 +241,59 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
     }
 }
 
-fn guard_key(g: &Guard) -> String {
-    match g {
-        Guard::Done(_) => "done".into(),
-        Guard::Elapsed { cmp, value, .. } => format!(
-            "elapsed {} {}",
-            cmp.node.as_str(),
-            si_value(value).map_or(f64::NAN, |(v, _)| v)
-        ),
+/// A comparison's sensor exists and its value has the sensor's dimension.
+fn compare(sensor: &crate::ast::Ident, value: &Quantity, out: &mut Vec<Diagnostic>) {
+    let Some(s) = Sensor::ALL.iter().find(|s| s.name() == sensor.node) else {
+        let names = Sensor::ALL.iter().map(|s| s.name());
+        let d = Diagnostic::error(
+            "wmm::check::unknown_sensor",
+            format!("unknown sensor `{}`", sensor.node),
+        )
+        .label(sensor.span, "no such sensor");
+        out.push(match closest(&sensor.node, names.clone()) {
+            Some(near) => d.help(format!("did you mean `{near}`?")),
+            None => d.help(format!(
+                "guards read: {}",
+                names
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+        });
+        return;
+    };
+    let dim = sensor_dim(*s);
+    if dim == Dim::NONE && value.unit.is_none() {
+        return;
     }
+    let what = format!("`{}`", s.name());
+    if let Some(v) = expect_dim(value, dim, &what, out)
+        && *s == Sensor::Elapsed
+        && v < 0.0
+    {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::negative_time",
+                "elapsed time is never negative",
+            )
+            .label(value.span, "a negative duration")
+            .help("compare against a duration of zero or more"),
+        );
+    }
+}
+
+/// The dimension of a sensor's values.
+pub fn sensor_dim(s: Sensor) -> Dim {
+    match s {
+        Sensor::Elapsed => Dim::TIME,
+        Sensor::Error => Dim::LENGTH,
+        Sensor::Manipulability => Dim::NONE,
+    }
+}
+
+/// The guard in canonical text (single spaces, values in SI), to compare guards.
+fn guard_key(g: &Guard) -> String {
+    crate::lower::guard_text(g, true)
 }
 
 /// States no transition leads to, starting from the first task.

@@ -64,8 +64,10 @@ pub struct Trapezoid {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Transition {
     pub guard: Guard,
+    /// The guard must hold this long without a break before the transition fires, s.
+    pub hold_s: Option<f64>,
     pub target: StateId,
-    /// The guard as the user wrote it, for traces.
+    /// The guard as the user wrote it (normalised spacing), for traces.
     pub text: String,
 }
 
@@ -73,8 +75,40 @@ pub struct Transition {
 pub enum Guard {
     /// The task's motion has finished and the end-effector is at its target.
     Done,
-    /// Time since the task was entered compared with `seconds`.
-    Elapsed { cmp: Cmp, seconds: f64 },
+    /// A sensor compared with a value in SI units.
+    Compare {
+        sensor: Sensor,
+        cmp: Cmp,
+        value: f64,
+    },
+    Not(Box<Guard>),
+    And(Vec<Guard>),
+    Or(Vec<Guard>),
+}
+
+/// What a guard can read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Sensor {
+    /// Time since the task was entered, s.
+    Elapsed,
+    /// Distance from the end-effector to the current motion's target (or to where the task
+    /// began, for a task without motion), m.
+    Error,
+    /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
+    Manipulability,
+}
+
+impl Sensor {
+    /// The name a mission uses, and the key of the value in traces.
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensor::Elapsed => "elapsed",
+            Sensor::Error => "error",
+            Sensor::Manipulability => "manipulability",
+        }
+    }
+
+    pub const ALL: [Sensor; 3] = [Sensor::Elapsed, Sensor::Error, Sensor::Manipulability];
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -91,28 +91,17 @@ fn lower_task(
                 });
             }
             Statement::Transition(tr) => {
-                let (guard, text) = match &tr.guard {
-                    Guard::Done(_) => (ir::Guard::Done, "done".to_string()),
-                    Guard::Elapsed { cmp, value, .. } => (
-                        ir::Guard::Elapsed {
-                            cmp: cmp.node,
-                            seconds: si(value),
-                        },
-                        format!(
-                            "elapsed {} {}{}",
-                            cmp.node.as_str(),
-                            value.value,
-                            value
-                                .unit
-                                .as_ref()
-                                .map_or(String::new(), |u| format!(" {}", u.node))
-                        ),
-                    ),
-                };
                 transitions.push(ir::Transition {
-                    guard,
+                    guard: lower_guard(&tr.guard, si),
+                    hold_s: tr.hold.as_ref().map(si),
                     target: ids[tr.target.node.as_str()],
-                    text,
+                    text: format!(
+                        "{}{}",
+                        guard_text(&tr.guard, false),
+                        tr.hold
+                            .as_ref()
+                            .map_or(String::new(), |h| format!(" for {}", quantity_text(h)))
+                    ),
                 });
             }
         }
@@ -120,5 +109,63 @@ fn lower_task(
     ir::Task {
         motion,
         transitions,
+    }
+}
+
+/// The IR of a checked guard (depth bounded by the parser).
+fn lower_guard(g: &Guard, si: &impl Fn(&ast::Quantity) -> f64) -> ir::Guard {
+    match g {
+        Guard::Done(_) => ir::Guard::Done,
+        Guard::Compare {
+            sensor, cmp, value, ..
+        } => ir::Guard::Compare {
+            sensor: *ir::Sensor::ALL
+                .iter()
+                .find(|s| s.name() == sensor.node)
+                .unwrap_or(&ir::Sensor::Elapsed),
+            cmp: cmp.node,
+            value: si(value),
+        },
+        Guard::Not(inner, _) => ir::Guard::Not(Box::new(lower_guard(inner, si))),
+        Guard::And(a, b) => ir::Guard::And(vec![lower_guard(a, si), lower_guard(b, si)]),
+        Guard::Or(a, b) => ir::Guard::Or(vec![lower_guard(a, si), lower_guard(b, si)]),
+    }
+}
+
+/// A quantity as written: `30 s`.
+fn quantity_text(q: &ast::Quantity) -> String {
+    match &q.unit {
+        Some(u) => format!("{} {}", q.value, u.node),
+        None => q.value.to_string(),
+    }
+}
+
+/// A guard as text with single spaces and parentheses where precedence needs them; with
+/// `si`, values in SI units (to compare guards whatever their units).
+pub fn guard_text(g: &Guard, si: bool) -> String {
+    let q = |v: &ast::Quantity| {
+        if si {
+            si_value(v).map_or(f64::NAN, |(x, _)| x).to_string()
+        } else {
+            quantity_text(v)
+        }
+    };
+    match g {
+        Guard::Done(_) => "done".into(),
+        Guard::Compare {
+            sensor, cmp, value, ..
+        } => format!("{} {} {}", sensor.node, cmp.node.as_str(), q(value)),
+        Guard::Not(inner, _) => match **inner {
+            Guard::And(..) | Guard::Or(..) => format!("not ({})", guard_text(inner, si)),
+            _ => format!("not {}", guard_text(inner, si)),
+        },
+        Guard::And(a, b) => {
+            let side = |x: &Guard| match x {
+                Guard::Or(..) => format!("({})", guard_text(x, si)),
+                _ => guard_text(x, si),
+            };
+            format!("{} and {}", side(a), side(b))
+        }
+        Guard::Or(a, b) => format!("{} or {}", guard_text(a, si), guard_text(b, si)),
     }
 }

@@ -95,6 +95,10 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
         Err(Err::Incomplete(_)) => return None,
     };
     let (i, items, end, errors) = block(i, open, "mission", &[], src, diags, item);
+    let recovered = errors > 0
+        || items
+            .iter()
+            .any(|it| matches!(it, Item::Task(t) if t.errors > 0));
     let i = skip_ws(i);
     if !i.fragment().is_empty() {
         diags.push(
@@ -112,7 +116,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
     Some(ast::Mission {
         name,
         items,
-        recovered: errors > 0,
+        recovered,
         span: start.to(end),
     })
 }
@@ -309,37 +313,175 @@ fn trapezoid(i: Input<'_>) -> PResult<'_, ast::Trapezoid> {
     ))
 }
 
-/// `transition := "on" guard "->" ident`
+/// `transition := "on" guard ("for" quantity)? "->" ident`
 fn transition(i: Input<'_>) -> PResult<'_, ast::Transition> {
     let (i, start) = kw("on").parse(i)?;
     let (i, guard) = cut(guard).parse(i)?;
-    let (i, _) = cut(sym("->")).parse(i)?;
+    let (i, hold) = opt(|i| {
+        let (i, _) = kw("for").parse(i)?;
+        cut(quantity).parse(i)
+    })
+    .parse(i)?;
+    let (i, _) = cut(expect("`->` and the state to go to", sym("->"))).parse(i)?;
     let (i, target) = cut(expect("the name of the state to go to", ident)).parse(i)?;
     Ok((
         i,
         ast::Transition {
             guard,
+            hold,
             span: start.to(target.span),
             target,
         },
     ))
 }
 
-/// `guard := "done" | "elapsed" cmp quantity`
-fn guard(i: Input<'_>) -> PResult<'_, Guard> {
-    let done = kw("done").map(Guard::Done);
-    let elapsed = |i| {
-        let (i, start) = kw("elapsed").parse(i)?;
-        let (i, cmp) = cut(cmp).parse(i)?;
-        let (i, value) = cut(quantity).parse(i)?;
-        let span = start.to(value.span);
-        Ok((i, Guard::Elapsed { cmp, value, span }))
+/// Guards nest at most this deep (parentheses and `not`).
+pub const MAX_GUARD_DEPTH: usize = 32;
+
+/// `guard := conj ("or" conj)*`, `conj := neg ("and" neg)*`, `neg := "not"* atom`,
+/// `atom := "(" guard ")" | "done" | ident cmp quantity`.
+///
+/// Operator precedence by explicit stacks, not recursion: no input can overflow the stack.
+fn guard(mut i: Input<'_>) -> PResult<'_, Guard> {
+    enum Op {
+        Not(Span),
+        And,
+        Or,
+        Open,
+    }
+    fn reduce(ops: &mut Vec<Op>, vals: &mut Vec<Guard>, stop_at_or: bool) {
+        while let Some(op) = ops.last() {
+            match op {
+                Op::And | Op::Or if !(stop_at_or && matches!(op, Op::Or)) => {
+                    let is_and = matches!(op, Op::And);
+                    ops.pop();
+                    let (Some(b), Some(a)) = (vals.pop(), vals.pop()) else {
+                        return;
+                    };
+                    vals.push(if is_and {
+                        Guard::And(Box::new(a), Box::new(b))
+                    } else {
+                        Guard::Or(Box::new(a), Box::new(b))
+                    });
+                }
+                _ => return,
+            }
+        }
+    }
+    fn negate(ops: &mut Vec<Op>, vals: &mut Vec<Guard>) {
+        while let Some(Op::Not(span)) = ops.last() {
+            let span = *span;
+            ops.pop();
+            if let Some(v) = vals.pop() {
+                let whole = span.to(v.span());
+                vals.push(Guard::Not(Box::new(v), whole));
+            }
+        }
+    }
+    let too_deep = |i: Input<'_>| {
+        Err(Err::Failure(PError {
+            help: Some("split the condition over several transitions, or simplify it"),
+            ..PError::at(i, format!("a guard nested at most {MAX_GUARD_DEPTH} deep"))
+        }))
     };
-    expect(
-        "a guard: `done` or `elapsed > DURATION`",
-        alt((done, elapsed)),
-    )
-    .parse(i)
+    let mut ops: Vec<Op> = Vec::new();
+    let mut vals: Vec<Guard> = Vec::new();
+    let mut depth = 0usize;
+    loop {
+        // Prefixes: `not` and `(`. Open parentheses and a run of `not` each count towards the
+        // depth limit.
+        let mut nots = 0;
+        loop {
+            if let Ok((rest, span)) = kw("not").parse(i) {
+                ops.push(Op::Not(span));
+                nots += 1;
+                i = rest;
+            } else if let Ok((rest, _)) = sym("(").parse(i) {
+                ops.push(Op::Open);
+                depth += 1;
+                i = rest;
+            } else {
+                break;
+            }
+            if depth + nots > MAX_GUARD_DEPTH {
+                return too_deep(i);
+            }
+        }
+        let (rest, a) = if vals.is_empty() && ops.is_empty() {
+            expect(
+                "a guard: `done`, or a comparison such as `elapsed > 30 s`",
+                atom,
+            )
+            .parse(i)?
+        } else {
+            cut(expect(
+                "a guard: `done`, or a comparison such as `elapsed > 30 s`",
+                atom,
+            ))
+            .parse(i)?
+        };
+        i = rest;
+        vals.push(a);
+        negate(&mut ops, &mut vals);
+        // Closing parentheses.
+        while let Ok((rest, _)) = sym(")").parse(i) {
+            reduce(&mut ops, &mut vals, false);
+            match ops.pop() {
+                Some(Op::Open) => {
+                    depth -= 1;
+                    i = rest;
+                    negate(&mut ops, &mut vals);
+                }
+                _ => {
+                    return Err(Err::Failure(PError {
+                        help: Some("remove it, or open it earlier with `(`"),
+                        ..PError::at(i, "no unmatched `)`")
+                    }));
+                }
+            }
+        }
+        if let Ok((rest, _)) = kw("and").parse(i) {
+            reduce(&mut ops, &mut vals, true);
+            ops.push(Op::And);
+            i = rest;
+        } else if let Ok((rest, _)) = kw("or").parse(i) {
+            reduce(&mut ops, &mut vals, false);
+            ops.push(Op::Or);
+            i = rest;
+        } else {
+            reduce(&mut ops, &mut vals, false);
+            if let Some(Op::Open) = ops.last() {
+                return Err(Err::Failure(PError {
+                    help: Some("close every `(` of the guard"),
+                    ..PError::at(i, "`)`")
+                }));
+            }
+            let g = vals
+                .pop()
+                .ok_or_else(|| Err::Error(PError::at(i, "a guard")))?;
+            return Ok((i, g));
+        }
+    }
+}
+
+/// `atom := "done" | ident cmp quantity` (parentheses are handled by [`guard`]).
+fn atom(i: Input<'_>) -> PResult<'_, Guard> {
+    if let Ok((rest, span)) = kw("done").parse(i) {
+        return Ok((rest, Guard::Done(span)));
+    }
+    let (i, sensor) = ident.parse(i)?;
+    let (i, cmp) = cut(cmp).parse(i)?;
+    let (i, value) = cut(quantity).parse(i)?;
+    let span = sensor.span.to(value.span);
+    Ok((
+        i,
+        Guard::Compare {
+            sensor,
+            cmp,
+            value,
+            span,
+        },
+    ))
 }
 
 /// `cmp := "<=" | ">=" | "<" | ">"`

@@ -2,7 +2,7 @@
 //! by the caller. Each tick it evaluates the current task's transitions in order (the first that
 //! holds fires, at most one per tick) and gives the operational set-point to track.
 
-use wmm_lang::ir::{self, Guard, Motion, StateId, StateKind};
+use wmm_lang::ir::{self, Guard, Motion, Sensor, StateId, StateKind};
 
 use crate::{
     profile::Trapezoid,
@@ -18,6 +18,14 @@ pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
 pub struct Setpoint {
     pub xi: [f64; 2],
     pub xi_dot: [f64; 2],
+}
+
+/// Sensor values the executor reads besides time and position (from the control core or the
+/// backend).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Readings {
+    /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
+    pub manipulability: f64,
 }
 
 /// What the executor decided this tick.
@@ -67,6 +75,8 @@ pub struct Executor<'m> {
     entry_xi: [f64; 2],
     motion: Option<Active>,
     ended: Option<RunOutcome>,
+    /// For each transition of the current task: since when its guard has held without a break.
+    since: Vec<Option<f64>>,
 }
 
 impl<'m> Executor<'m> {
@@ -84,6 +94,7 @@ impl<'m> Executor<'m> {
             entry_xi: xi,
             motion: None,
             ended: None,
+            since: Vec::new(),
         };
         exec.enter(mission.initial, None, now, xi, Reason::Start, events);
         exec
@@ -103,7 +114,13 @@ impl<'m> Executor<'m> {
     }
 
     /// One tick at `now` with the end-effector at `xi`.
-    pub fn step(&mut self, now: f64, xi: [f64; 2], events: &mut Vec<Event>) -> Step {
+    pub fn step(
+        &mut self,
+        now: f64,
+        xi: [f64; 2],
+        readings: &Readings,
+        events: &mut Vec<Event>,
+    ) -> Step {
         if let Some(outcome) = self.ended {
             return Step::Ended(outcome);
         }
@@ -117,23 +134,34 @@ impl<'m> Executor<'m> {
         let done = self
             .motion
             .is_some_and(|m| t_task >= m.profile.duration() && error <= DONE_TOLERANCE_M);
-        for tr in &task.transitions {
-            let (holds, values) = match tr.guard {
-                Guard::Done => (done, vec![("error_m".to_string(), error)]),
-                Guard::Elapsed { cmp, seconds } => (
-                    cmp.holds(t_task, seconds),
-                    vec![("elapsed_s".to_string(), t_task)],
-                ),
-            };
-            if holds {
-                let from = Some(self.current);
-                let reason = Reason::Guard {
-                    guard: tr.text.clone(),
-                    values,
-                };
-                self.enter(tr.target, from, now, xi, reason, events);
-                break;
+        let values = Values {
+            done,
+            elapsed: t_task,
+            error,
+            manipulability: readings.manipulability,
+        };
+        for (k, tr) in task.transitions.iter().enumerate() {
+            let holds = values.holds(&tr.guard);
+            let since = &mut self.since[k];
+            if !holds {
+                *since = None;
+                continue;
             }
+            let start = *since.get_or_insert(now);
+            if tr.hold_s.is_some_and(|h| now - start < h - 1e-9) {
+                continue;
+            }
+            let mut read = Vec::new();
+            values.read(&tr.guard, &mut read);
+            if let Some(h) = tr.hold_s {
+                read.push(("held_s".to_string(), (now - start).max(h)));
+            }
+            let reason = Reason::Guard {
+                guard: tr.text.clone(),
+                values: read,
+            };
+            self.enter(tr.target, Some(self.current), now, xi, reason, events);
+            break;
         }
         match self.ended {
             Some(outcome) => Step::Ended(outcome),
@@ -164,6 +192,10 @@ impl<'m> Executor<'m> {
         self.current = id;
         self.entered_at = now;
         self.entry_xi = xi;
+        self.since.clear();
+        if let StateKind::Task(task) = &state.kind {
+            self.since.resize(task.transitions.len(), None);
+        }
         events.push(Event {
             t: now,
             kind: EventKind::Entered {
@@ -201,6 +233,58 @@ impl<'m> Executor<'m> {
     }
 }
 
+/// What the guards of one tick read.
+#[derive(Debug, Clone, Copy)]
+struct Values {
+    done: bool,
+    elapsed: f64,
+    error: f64,
+    manipulability: f64,
+}
+
+impl Values {
+    fn sensor(&self, s: Sensor) -> f64 {
+        match s {
+            Sensor::Elapsed => self.elapsed,
+            Sensor::Error => self.error,
+            Sensor::Manipulability => self.manipulability,
+        }
+    }
+
+    /// Evaluates a guard (its depth is bounded by the language).
+    fn holds(&self, g: &Guard) -> bool {
+        match g {
+            Guard::Done => self.done,
+            Guard::Compare { sensor, cmp, value } => cmp.holds(self.sensor(*sensor), *value),
+            Guard::Not(inner) => !self.holds(inner),
+            Guard::And(gs) => gs.iter().all(|g| self.holds(g)),
+            Guard::Or(gs) => gs.iter().any(|g| self.holds(g)),
+        }
+    }
+
+    /// The values a guard read, each once, in order, named with their SI unit.
+    fn read(&self, g: &Guard, out: &mut Vec<(String, f64)>) {
+        let mut push = |name: String, v: f64| {
+            if !out.iter().any(|(n, _)| *n == name) {
+                out.push((name, v));
+            }
+        };
+        match g {
+            Guard::Done => push("error_m".into(), self.error),
+            Guard::Compare { sensor, .. } => {
+                let name = match sensor {
+                    Sensor::Elapsed => "elapsed_s".to_string(),
+                    Sensor::Error => "error_m".to_string(),
+                    Sensor::Manipulability => "manipulability".to_string(),
+                };
+                push(name, self.sensor(*sensor));
+            }
+            Guard::Not(inner) => self.read(inner, out),
+            Guard::And(gs) | Guard::Or(gs) => gs.iter().for_each(|g| self.read(g, out)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,11 +307,11 @@ mod tests {
         let mut events = Vec::new();
         let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
         assert_eq!(exec.current(), "a");
-        exec.step(0.4, [0.0, 0.0], &mut events);
+        exec.step(0.4, [0.0, 0.0], &Readings::default(), &mut events);
         assert_eq!(exec.current(), "a");
-        exec.step(0.6, [0.0, 0.0], &mut events);
+        exec.step(0.6, [0.0, 0.0], &Readings::default(), &mut events);
         assert_eq!(exec.current(), "c", "the second transition held first");
-        exec.step(1.7, [0.0, 0.0], &mut events);
+        exec.step(1.7, [0.0, 0.0], &Readings::default(), &mut events);
         assert_eq!(exec.ended(), Some(RunOutcome::Success));
         let names: Vec<_> = events
             .iter()
@@ -250,16 +334,62 @@ mod tests {
         let mut events = Vec::new();
         let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
         // The profile lasts 2 s (triangular: 1 s up, 1 s down).
-        let Step::Track(sp) = exec.step(1.0, [0.5, 0.0], &mut events) else {
+        let Step::Track(sp) = exec.step(1.0, [0.5, 0.0], &Readings::default(), &mut events) else {
             panic!("still running")
         };
         assert!((sp.xi[0] - 0.5).abs() < 1e-12 && (sp.xi_dot[0] - 1.0).abs() < 1e-12);
         // Time is up but the end-effector lags by 1 mm: not done.
-        exec.step(2.5, [0.999, 0.0], &mut events);
+        exec.step(2.5, [0.999, 0.0], &Readings::default(), &mut events);
         assert_eq!(exec.ended(), None);
         assert_eq!(
-            exec.step(2.6, [1.0, 0.0002], &mut events),
+            exec.step(2.6, [1.0, 0.0002], &Readings::default(), &mut events),
             Step::Ended(RunOutcome::Failure)
         );
+    }
+
+    #[test]
+    fn compound_guards_and_debouncing() {
+        let m = mission(
+            "mission \"m\" { robot \"r\" period 10 ms
+               task a {
+                 on not (elapsed < 1 s or manipulability < 0.5) and error < 1 m for 0.3 s -> b
+                 on elapsed > 5 s -> end
+               }
+               task b { on elapsed >= 0 s -> end }
+               final end }",
+        );
+        let mut events = Vec::new();
+        let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+        let good = Readings {
+            manipulability: 0.8,
+        };
+        let poor = Readings {
+            manipulability: 0.2,
+        };
+        // Before 1 s the guard is false; from 1 s it holds, but must hold 0.3 s.
+        exec.step(0.5, [0.0, 0.0], &good, &mut events);
+        exec.step(1.1, [0.0, 0.0], &good, &mut events);
+        exec.step(1.3, [0.0, 0.0], &good, &mut events);
+        assert_eq!(exec.current(), "a");
+        // A break (manipulability drops) restarts the wait.
+        exec.step(1.35, [0.0, 0.0], &poor, &mut events);
+        exec.step(1.5, [0.0, 0.0], &good, &mut events);
+        exec.step(1.7, [0.0, 0.0], &good, &mut events);
+        assert_eq!(exec.current(), "a");
+        exec.step(1.8, [0.0, 0.0], &good, &mut events);
+        assert_eq!(exec.current(), "b");
+        let EventKind::Entered {
+            reason: Reason::Guard { guard, values },
+            ..
+        } = &events[1].kind
+        else {
+            panic!("entered b: {:?}", events[1])
+        };
+        assert_eq!(
+            guard,
+            "not (elapsed < 1 s or manipulability < 0.5) and error < 1 m for 0.3 s"
+        );
+        let names: Vec<&str> = values.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["elapsed_s", "manipulability", "error_m", "held_s"]);
     }
 }

@@ -6,7 +6,7 @@ use wmm_lang::ir;
 use crate::{
     backend::{Backend, BackendError},
     control::{Gains, kinematic_command},
-    exec::{Executor, Step},
+    exec::{Executor, Readings, Step},
     kin::{Damping, Weighting, Workspace},
     model::{Operational, Wmm},
     trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
@@ -81,6 +81,21 @@ impl From<TraceError> for RunError {
     }
 }
 
+/// What the guards read from the control core: the manipulability of J̄ (2 × n for the planar
+/// coordinates: √det(J̄J̄ᵀ) in closed form).
+fn readings(ws: &Workspace) -> Readings {
+    let j = &ws.jbar;
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for k in 0..j.ncols() {
+        a += j[(0, k)] * j[(0, k)];
+        b += j[(0, k)] * j[(1, k)];
+        c += j[(1, k)] * j[(1, k)];
+    }
+    Readings {
+        manipulability: (a * c - b * b).max(0.0).sqrt(),
+    }
+}
+
 /// Runs `mission` on `backend` until a final state or the time limit, sending every event and
 /// every tick's sample to `sink`.
 pub fn run(
@@ -107,7 +122,8 @@ pub fn run(
     let mut last_target = exec.target();
     let mut damping = false;
     let mut tick: u64 = 0;
-    let mut step = exec.step(0.0, xi, &mut new_events);
+    ws.evaluate(model, &sample.q);
+    let mut step = exec.step(0.0, xi, &readings(&ws), &mut new_events);
     let outcome = loop {
         let t = tick as f64 * period;
         for e in new_events.drain(..) {
@@ -146,7 +162,6 @@ pub fn run(
             all_events.push(e);
             break RunOutcome::TimedOut;
         }
-        ws.evaluate(model, &sample.q);
         kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
         let lambda = ws.lambda;
         if (lambda > 0.0) != damping {
@@ -170,7 +185,8 @@ pub fn run(
         tick += 1;
         backend.observe(&mut sample.q)?;
         xi = model.ee_planar(&sample.q);
-        step = exec.step(tick as f64 * period, xi, &mut new_events);
+        ws.evaluate(model, &sample.q);
+        step = exec.step(tick as f64 * period, xi, &readings(&ws), &mut new_events);
     };
     Ok(RunSummary {
         mission: mission.name.clone(),

@@ -200,6 +200,8 @@ fn fmt_value(name: &str, v: f64) -> String {
     match name {
         "error_m" => format!("error {} mm", fmt_num(v * 1e3, 1)),
         "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
+        "held_s" => format!("held {} s", fmt_num(v, 3)),
+        "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
         _ => fmt_num(v, 4),
     }
 }

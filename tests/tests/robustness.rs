@@ -108,4 +108,19 @@ fn deep_nesting_gives_a_diagnostic_not_a_stack_overflow() {
         let c = wmm_lang::compile(&src);
         assert!(c.has_errors());
     }
+    // In a guard: the depth limit answers, with a diagnostic.
+    for open in ["(", "not "] {
+        let src = format!(
+            "mission \"m\" {{ robot \"r\" period 1 s task a {{ on {}done -> z }} final z }}",
+            open.repeat(10_000)
+        );
+        let c = wmm_lang::compile(&src);
+        assert!(
+            c.diagnostics
+                .iter()
+                .any(|d| d.message.contains("nested at most")),
+            "{:?}",
+            c.diagnostics
+        );
+    }
 }
