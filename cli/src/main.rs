@@ -7,6 +7,7 @@
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod check;
+mod graph;
 mod load;
 mod robot;
 mod run;
@@ -49,6 +50,14 @@ enum Command {
     Check {
         /// The mission file (`*.wmm`).
         file: PathBuf,
+    },
+    /// Print the mission's state machine as Graphviz DOT, or Mermaid with `--mermaid`.
+    Graph {
+        /// The mission file (`*.wmm`).
+        file: PathBuf,
+        /// Mermaid `stateDiagram-v2` instead of DOT.
+        #[arg(long)]
+        mermaid: bool,
     },
     /// Run a mission on the ideal kinematic backend and print its timeline; writes nothing.
     DryRun {
@@ -112,6 +121,7 @@ fn main() -> ExitCode {
             op,
             dynamics,
         } => robot::robot(&file, json, at.as_deref(), op, dynamics),
+        Command::Graph { file, mermaid } => graph::graph(&file, mermaid),
         Command::DryRun { file, limits } => run::dry_run(&file, &limits),
         Command::Run {
             file,

@@ -235,3 +235,36 @@ fn robot_at_a_state_gives_the_kinematics_there() {
     assert_eq!(wrong.status.code(), Some(1));
     assert!(text(&wrong.stderr).contains("`q` has 1 values, the robot has n = 7"));
 }
+
+#[test]
+fn graph_prints_the_state_machine() {
+    let dot = wmm(&["graph", "missions/hello.wmm"]);
+    assert_eq!(dot.status.code(), Some(0));
+    let dot = text(&dot.stdout);
+    assert!(dot.starts_with("digraph \"hello\" {"), "{dot}");
+    assert!(
+        dot.contains("\"reach\" -> \"back\" [label=\"1. done\"];"),
+        "{dot}"
+    );
+    assert!(
+        dot.contains("\"reach\" -> \"abort\" [label=\"2. elapsed > 30 s\"];"),
+        "{dot}"
+    );
+    assert!(
+        dot.contains("\"abort\" [shape=doublecircle, color=red];"),
+        "{dot}"
+    );
+    let mermaid = text(&wmm(&["graph", "missions/hello.wmm", "--mermaid"]).stdout);
+    assert!(
+        mermaid.starts_with("stateDiagram-v2\n    [*] --> reach\n"),
+        "{mermaid}"
+    );
+    assert!(
+        mermaid.contains("    back --> finish: 1. done\n"),
+        "{mermaid}"
+    );
+    assert_eq!(
+        wmm(&["graph", "tests/bad/unknown_task.wmm"]).status.code(),
+        Some(1)
+    );
+}
