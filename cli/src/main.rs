@@ -7,6 +7,7 @@
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod check;
+mod fmt;
 mod graph;
 mod load;
 mod robot;
@@ -50,6 +51,16 @@ enum Command {
     Check {
         /// The mission file (`*.wmm`).
         file: PathBuf,
+    },
+    /// Rewrite mission files in the canonical layout (comments kept); `--check` changes
+    /// nothing and exits 1 if a file is not formatted.
+    Fmt {
+        /// Mission files (`*.wmm`).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Only report files that are not formatted.
+        #[arg(long)]
+        check: bool,
     },
     /// Print the mission's state machine as Graphviz DOT, or Mermaid with `--mermaid`.
     Graph {
@@ -121,6 +132,7 @@ fn main() -> ExitCode {
             op,
             dynamics,
         } => robot::robot(&file, json, at.as_deref(), op, dynamics),
+        Command::Fmt { files, check } => fmt::fmt(&files, check),
         Command::Graph { file, mermaid } => graph::graph(&file, mermaid),
         Command::DryRun { file, limits } => run::dry_run(&file, &limits),
         Command::Run {

@@ -268,3 +268,37 @@ fn graph_prints_the_state_machine() {
         Some(1)
     );
 }
+
+#[test]
+fn fmt_rewrites_and_check_reports() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-fmt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let messy = dir.join("messy.wmm");
+    std::fs::write(
+        &messy,
+        "mission \"m\" {robot \"r\" period 10ms task a { on elapsed>1 s->z } final z}",
+    )
+    .expect("write");
+    let path = messy.to_str().expect("utf-8");
+    let check = wmm(&["fmt", "--check", path]);
+    assert_eq!(check.status.code(), Some(1));
+    assert!(text(&check.stdout).contains("is not formatted"));
+    assert_eq!(wmm(&["fmt", path]).status.code(), Some(0));
+    let formatted = std::fs::read_to_string(&messy).expect("readable");
+    assert!(
+        formatted.contains("    task a {\n        on elapsed > 1 s -> z\n    }\n"),
+        "{formatted}"
+    );
+    assert_eq!(wmm(&["fmt", "--check", path]).status.code(), Some(0));
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(
+        wmm(&["fmt", "--check", "missions/hello.wmm"]).status.code(),
+        Some(0)
+    );
+    assert_eq!(
+        wmm(&["fmt", "--check", "tests/bad/syntax_errors.wmm"])
+            .status
+            .code(),
+        Some(1)
+    );
+}

@@ -63,3 +63,58 @@ fn the_same_mission_gives_the_same_timeline() {
     let b = timeline(&run(&path, &mut NoTrace).1);
     assert_eq!(a, b);
 }
+
+#[test]
+fn shipped_missions_are_formatted() {
+    for path in shipped() {
+        let src = std::fs::read_to_string(&path).expect("readable");
+        let formatted = wmm_lang::fmt::format(&src).expect("formats");
+        assert_eq!(
+            formatted,
+            src,
+            "{} is not formatted: run `wmm fmt {}`",
+            rel(&path),
+            rel(&path)
+        );
+    }
+}
+
+#[test]
+fn formatting_is_idempotent_and_keeps_the_meaning() {
+    let mut files: Vec<_> = std::fs::read_dir(root().join("tests/bad"))
+        .expect("tests/bad")
+        .chain(std::fs::read_dir(root().join("tests/cases")).expect("tests/cases"))
+        .map(|e| e.expect("entry").path())
+        .collect();
+    files.sort();
+    let mut formatted_some = 0;
+    for path in files {
+        let src = std::fs::read_to_string(&path).expect("readable");
+        let Ok(once) = wmm_lang::fmt::format(&src) else {
+            continue;
+        };
+        formatted_some += 1;
+        let twice = wmm_lang::fmt::format(&once).expect("formats again");
+        assert_eq!(once, twice, "{}", rel(&path));
+        let (a, b) = (wmm_lang::compile(&src), wmm_lang::compile(&once));
+        assert_eq!(a.mission, b.mission, "{}", rel(&path));
+        assert_eq!(a.diagnostics.len(), b.diagnostics.len(), "{}", rel(&path));
+    }
+    assert!(formatted_some >= 5, "{formatted_some}");
+}
+
+#[test]
+fn any_layout_of_hello_formats_to_hello() {
+    let hello = std::fs::read_to_string(root().join("missions/hello.wmm")).expect("readable");
+    // Drop the indentation and double every blank between tokens (comments are kept as
+    // written): the same mission, laid out badly.
+    let squeezed: String = hello
+        .lines()
+        .map(|l| match l.trim_start() {
+            c if c.starts_with("//") => c.to_string(),
+            code => code.split_whitespace().collect::<Vec<_>>().join("  "),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert_eq!(wmm_lang::fmt::format(&squeezed).expect("formats"), hello);
+}

@@ -1,0 +1,44 @@
+//! `wmm fmt FILE... [--check]`: rewrites mission files in the canonical layout, or with
+//! `--check` only says which ones are not (exit 1), for CI.
+
+use std::path::PathBuf;
+
+use crate::{Exit, load};
+
+pub fn fmt(files: &[PathBuf], check: bool) -> Exit {
+    let mut exit = Exit::Success;
+    for file in files {
+        let src = match load::read(file) {
+            Ok(s) => s,
+            Err(e) => return e,
+        };
+        let formatted = match wmm_lang::fmt::format(&src) {
+            Ok(f) => f,
+            Err(diags) => {
+                eprint!(
+                    "{}",
+                    wmm_lang::render(&diags, &file.display().to_string(), &src)
+                );
+                eprintln!(
+                    "error: `{}` has syntax errors: not formatted",
+                    file.display()
+                );
+                exit = Exit::InvalidInput;
+                continue;
+            }
+        };
+        if formatted == src {
+            continue;
+        }
+        if check {
+            println!("{} is not formatted", file.display());
+            exit = Exit::InvalidInput;
+        } else if let Err(e) = std::fs::write(file, formatted) {
+            eprintln!("error: cannot write `{}`: {e}", file.display());
+            return Exit::Io;
+        } else {
+            eprintln!("formatted {}", file.display());
+        }
+    }
+    exit
+}

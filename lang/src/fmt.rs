@@ -1,0 +1,241 @@
+//! The canonical layout of a mission file: one item or statement per line, four spaces per
+//! brace level, single spaces between tokens (none inside parentheses, one after a comma),
+//! quantities as `NUMBER UNIT`, at most one blank line in a row, comments kept where they
+//! were (on their own line, or after the code of their line).
+//!
+//! Formatting works on tokens, so it keeps everything the user wrote; it refuses a file with
+//! syntax errors (the layout of a broken file is not knowable). `format(format(s)) ==
+//! format(s)`.
+
+use crate::{diag::Diagnostic, parse};
+
+#[derive(Debug, Clone, PartialEq)]
+enum Tok<'s> {
+    Word(&'s str),
+    /// A number and its unit, as `NUMBER UNIT`.
+    Quantity(String),
+    Str(&'s str),
+    Punct(&'static str),
+    Comment(&'s str),
+    /// Line breaks in the source before the next token (1: a new line, 2+: blank lines).
+    Breaks(usize),
+}
+
+const STATEMENT_STARTS: &[&str] = &["robot", "period", "task", "final", "move", "on"];
+
+/// Splits a source into tokens; `None` if something is not a token of the language.
+fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
+    let b = src.as_bytes();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < b.len() {
+        let c = b[k];
+        if c == b'\n' {
+            let mut n = 0;
+            while k < b.len() && (b[k] == b'\n' || b[k] == b' ' || b[k] == b'\t' || b[k] == b'\r') {
+                n += usize::from(b[k] == b'\n');
+                k += 1;
+            }
+            out.push(Tok::Breaks(n));
+            continue;
+        }
+        if c.is_ascii_whitespace() {
+            k += 1;
+            continue;
+        }
+        let rest = &src[k..];
+        if rest.starts_with("//") {
+            let end = rest.find('\n').unwrap_or(rest.len());
+            out.push(Tok::Comment(rest[..end].trim_end()));
+            k += end;
+            continue;
+        }
+        if c == b'"' {
+            let end = rest[1..].find('"')? + 2;
+            out.push(Tok::Str(&rest[..end]));
+            k += end;
+            continue;
+        }
+        if let Some(p) = ["->", "<=", ">=", "{", "}", "(", ")", ",", "<", ">"]
+            .iter()
+            .find(|p| rest.starts_with(**p))
+        {
+            out.push(Tok::Punct(p));
+            k += p.len();
+            continue;
+        }
+        if c.is_ascii_digit()
+            || ((c == b'-' || c == b'+') && b.get(k + 1).is_some_and(u8::is_ascii_digit))
+        {
+            let n = number_len(rest);
+            let after = &rest[n..];
+            let blanks = after.len() - after.trim_start_matches([' ', '\t']).len();
+            let unit_len = after[blanks..]
+                .char_indices()
+                .take_while(|&(j, ch)| {
+                    if j == 0 {
+                        ch.is_ascii_alphabetic()
+                    } else {
+                        ch.is_ascii_alphanumeric() || matches!(ch, '/' | '^' | '²' | '·' | '*')
+                    }
+                })
+                .map(|(j, ch)| j + ch.len_utf8())
+                .last()
+                .unwrap_or(0);
+            if unit_len > 0 {
+                out.push(Tok::Quantity(format!(
+                    "{} {}",
+                    &rest[..n],
+                    &after[blanks..blanks + unit_len]
+                )));
+                k += n + blanks + unit_len;
+            } else {
+                out.push(Tok::Quantity(rest[..n].to_string()));
+                k += n;
+            }
+            continue;
+        }
+        if c.is_ascii_alphabetic() || c == b'_' {
+            let n = rest
+                .bytes()
+                .take_while(|x| x.is_ascii_alphanumeric() || *x == b'_')
+                .count();
+            out.push(Tok::Word(&rest[..n]));
+            k += n;
+            continue;
+        }
+        return None;
+    }
+    Some(out)
+}
+
+fn number_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    let digits = |from: usize| from + b[from..].iter().take_while(|x| x.is_ascii_digit()).count();
+    let mut k = usize::from(matches!(b.first(), Some(b'+' | b'-')));
+    k = digits(k);
+    if b.get(k) == Some(&b'.') && b.get(k + 1).is_some_and(u8::is_ascii_digit) {
+        k = digits(k + 1);
+    }
+    if matches!(b.get(k), Some(b'e' | b'E')) {
+        let sign = usize::from(matches!(b.get(k + 1), Some(b'+' | b'-')));
+        let end = digits(k + 1 + sign);
+        if end > k + 1 + sign {
+            k = end;
+        }
+    }
+    k
+}
+
+/// The canonical layout of `src`, or the syntax diagnostics that prevent it.
+pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
+    let (_, diags) = parse::parse(src);
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let Some(toks) = lex(src) else {
+        return Err(vec![Diagnostic::error(
+            "wmm::fmt::token",
+            "the file holds text the formatter cannot place",
+        )]);
+    };
+    let mut out = String::new();
+    let mut depth = 0usize;
+    let mut parens = 0usize;
+    // At the start of a line: nothing written on it yet.
+    let mut fresh = true;
+    let mut pending_breaks = 0usize;
+    let mut prev: Option<&Tok<'_>> = None;
+    let newline = |out: &mut String, blank: bool| {
+        while out.ends_with(' ') {
+            out.pop();
+        }
+        if !out.is_empty() {
+            out.push('\n');
+            if blank {
+                out.push('\n');
+            }
+        }
+    };
+    for tok in &toks {
+        if let Tok::Breaks(n) = tok {
+            pending_breaks += n;
+            continue;
+        }
+        let closes = matches!(tok, Tok::Punct("}"));
+        let starts_statement =
+            parens == 0 && matches!(tok, Tok::Word(w) if STATEMENT_STARTS.contains(w));
+        let own_line_comment =
+            matches!(tok, Tok::Comment(_)) && (pending_breaks > 0 || prev.is_none());
+        let after_open = matches!(prev, Some(Tok::Punct("{")));
+        if !fresh && (closes || starts_statement || own_line_comment || after_open) {
+            // A blank line survives between statements, not right after `{` or before `}`.
+            newline(&mut out, pending_breaks >= 2 && !closes && !after_open);
+            fresh = true;
+        } else if fresh && pending_breaks >= 2 && !out.is_empty() && !closes && !after_open {
+            out.push('\n');
+        }
+        pending_breaks = 0;
+        if closes {
+            depth = depth.saturating_sub(1);
+        }
+        if fresh {
+            out.push_str(&"    ".repeat(depth));
+        } else {
+            let tight = matches!(tok, Tok::Punct(")" | ","))
+                || matches!(prev, Some(Tok::Punct("(")))
+                || (matches!(tok, Tok::Punct("(")) && matches!(prev, Some(Tok::Word("trapezoid"))));
+            if !tight {
+                out.push(' ');
+            }
+        }
+        match tok {
+            Tok::Word(w) | Tok::Str(w) | Tok::Comment(w) => out.push_str(w),
+            Tok::Quantity(q) => out.push_str(q),
+            Tok::Punct(p) => out.push_str(p),
+            Tok::Breaks(_) => {}
+        }
+        fresh = false;
+        match tok {
+            Tok::Punct("{") => depth += 1,
+            Tok::Punct("(") => parens += 1,
+            Tok::Punct(")") => parens = parens.saturating_sub(1),
+            Tok::Comment(_) => {
+                newline(&mut out, false);
+                fresh = true;
+            }
+            _ => {}
+        }
+        if closes {
+            newline(&mut out, false);
+            fresh = true;
+        }
+        prev = Some(tok);
+    }
+    while out.ends_with('\n') || out.ends_with(' ') {
+        out.pop();
+    }
+    out.push('\n');
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lays_out_a_squeezed_mission() {
+        let src = "mission \"m\" {robot \"r.ron\"   period 10ms\n\n\n\n task a { move to ( 1 m ,2m) trapezoid (vmax 1 m/s,amax 1m/s2) on done->b // go on\n on elapsed>3 s->b }\n// the end\nfinal b failure}";
+        let want = "mission \"m\" {\n    robot \"r.ron\"\n    period 10 ms\n\n    task a {\n        move to (1 m, 2 m) trapezoid(vmax 1 m/s, amax 1 m/s2)\n        on done -> b // go on\n        on elapsed > 3 s -> b\n    }\n    // the end\n    final b failure\n}\n";
+        let got = format(src).expect("formats");
+        assert_eq!(got, want);
+        assert_eq!(format(&got).expect("formats"), got, "idempotent");
+        // The formatted file means the same.
+        assert_eq!(crate::compile(src).mission, crate::compile(&got).mission);
+    }
+
+    #[test]
+    fn refuses_a_file_with_syntax_errors() {
+        assert!(format("mission \"m\" { robt }").is_err());
+    }
+}
