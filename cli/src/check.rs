@@ -6,8 +6,8 @@ use wmm_lang::ir::StateKind;
 
 use crate::{Exit, load};
 
-pub fn check(file: &Path) -> Exit {
-    match load::load(file) {
+pub fn check(file: &Path, overrides: &[(String, String)]) -> Exit {
+    match load::load(file, overrides) {
         Ok(l) => {
             let tasks = l
                 .mission

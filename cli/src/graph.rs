@@ -77,7 +77,7 @@ pub fn render(m: &Mission, mermaid: bool) -> String {
 }
 
 pub fn graph(file: &Path, mermaid: bool) -> Exit {
-    match load::load(file) {
+    match load::load(file, &[]) {
         Ok(l) => {
             print!("{}", render(&l.mission, mermaid));
             Exit::Success

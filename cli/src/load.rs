@@ -34,11 +34,12 @@ fn not_utf8(path: &Path, e: &std::string::FromUtf8Error) -> Exit {
     Exit::InvalidInput
 }
 
-/// Reads, compiles and checks `file` and loads its robot; prints diagnostics (warnings too).
-pub fn load(file: &Path) -> Result<Loaded, Exit> {
+/// Reads, compiles and checks `file` with the parameter `overrides` (name, value) and loads
+/// its robot; prints diagnostics (warnings too).
+pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit> {
     let source = read(file)?;
     let name = file.display().to_string();
-    let compiled = wmm_lang::compile(&source);
+    let compiled = wmm_lang::compile_with(&source, overrides);
     if !compiled.diagnostics.is_empty() {
         eprint!(
             "{}",

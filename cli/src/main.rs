@@ -51,6 +51,9 @@ enum Command {
     Check {
         /// The mission file (`*.wmm`).
         file: PathBuf,
+        /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = run::parse_set)]
+        set: Vec<(String, String)>,
     },
     /// Rewrite mission files in the canonical layout (comments kept); `--check` changes
     /// nothing and exits 1 if a file is not formatted.
@@ -124,7 +127,7 @@ fn main() -> ExitCode {
         }
     };
     let exit = match cli.command {
-        Command::Check { file } => check::check(&file),
+        Command::Check { file, set } => check::check(&file, &set),
         Command::Robot {
             file,
             json,

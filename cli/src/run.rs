@@ -10,12 +10,26 @@ use wmm_runtime::{
 
 use crate::{Exit, load};
 
-/// Bounds every run takes.
+/// Bounds and parameters every run takes.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Limits {
     /// Stop the run, as timed out, after this much mission time (s).
     #[arg(long, value_name = "SECONDS", default_value_t = 3600.0)]
     max_time: f64,
+    /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
+    set: Vec<(String, String)>,
+}
+
+pub fn parse_set(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((name, value)) if !name.trim().is_empty() => {
+            Ok((name.trim().to_string(), value.trim().to_string()))
+        }
+        _ => Err(format!(
+            "`{text}` is not NAME=VALUE, e.g. `--set speed=0.2m/s`"
+        )),
+    }
 }
 
 fn config(limits: &Limits) -> RunConfig {
@@ -33,7 +47,7 @@ fn exit_for(outcome: RunOutcome) -> Exit {
 }
 
 pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
-    let l = match load::load(file) {
+    let l = match load::load(file, &limits.set) {
         Ok(l) => l,
         Err(exit) => return exit,
     };
@@ -57,7 +71,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
 }
 
 pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
-    let l = match load::load(file) {
+    let l = match load::load(file, &limits.set) {
         Ok(l) => l,
         Err(exit) => return exit,
     };

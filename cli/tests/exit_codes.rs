@@ -302,3 +302,48 @@ fn fmt_rewrites_and_check_reports() {
         Some(1)
     );
 }
+
+#[test]
+fn set_overrides_a_parameter() {
+    let slow = wmm(&[
+        "dry-run",
+        "missions/reach_and_check.wmm",
+        "--set",
+        "speed=0.1 m/s",
+    ]);
+    let fast = wmm(&["dry-run", "missions/reach_and_check.wmm"]);
+    assert_eq!(slow.status.code(), Some(0), "{}", text(&slow.stderr));
+    assert_eq!(fast.status.code(), Some(0));
+    // The slower approach enters `settle` later.
+    let settle_time = |out: &Output| -> f64 {
+        let t = text(&out.stdout);
+        let line = t
+            .lines()
+            .find(|l| l.contains("enter settle"))
+            .expect("settle entered")
+            .to_string();
+        line.split_whitespace()
+            .next()
+            .expect("time")
+            .parse()
+            .expect("number")
+    };
+    assert!(settle_time(&slow) > settle_time(&fast) + 1.0);
+    let unknown = wmm(&[
+        "dry-run",
+        "missions/reach_and_check.wmm",
+        "--set",
+        "sped=1 m/s",
+    ]);
+    assert_eq!(unknown.status.code(), Some(1));
+    assert!(text(&unknown.stderr).contains("did you mean `speed`?"));
+    let wrong_unit = wmm(&[
+        "check",
+        "missions/reach_and_check.wmm",
+        "--set",
+        "speed=2 s",
+    ]);
+    let _ = wrong_unit;
+    let bad = wmm(&["dry-run", "missions/reach_and_check.wmm", "--set", "speed"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -30,6 +30,16 @@ pub enum Item {
     Period(Quantity),
     Task(Task),
     Final(Final),
+    /// `param := "param" ident "=" quantity`
+    Param(Param),
+}
+
+/// A mission parameter with its default; `wmm run --set NAME=VALUE` overrides it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    pub name: Ident,
+    pub default: Quantity,
+    pub span: Span,
 }
 
 impl Item {
@@ -39,6 +49,7 @@ impl Item {
             Item::Period(q) => q.span,
             Item::Task(t) => t.span,
             Item::Final(f) => f.span,
+            Item::Param(p) => p.span,
         }
     }
 }
@@ -145,13 +156,15 @@ pub struct Final {
     pub span: Span,
 }
 
-/// `quantity := number unit?` — the number as written and the unit's spelling, resolved by the
-/// checks.
+/// `quantity := number unit? | ident` — the number as written and the unit's spelling (resolved
+/// by the checks), or a parameter's name.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quantity {
     pub value: f64,
     pub unit: Option<Spanned<String>>,
     pub span: Span,
+    /// Written as a parameter's name: `value` and `unit` are the parameter's once resolved.
+    pub param: Option<Ident>,
 }
 
 impl Mission {

@@ -347,6 +347,10 @@ pub fn si_value(q: &Quantity) -> Option<(f64, Dim)> {
 
 /// Checks that `q` has dimension `dim`; returns its SI value when it does.
 fn expect_dim(q: &Quantity, dim: Dim, what: &str, out: &mut Vec<Diagnostic>) -> Option<f64> {
+    // A name that is no parameter has been reported already.
+    if q.param.is_some() && q.value.is_nan() {
+        return None;
+    }
     let example = dim.example_unit().unwrap_or("");
     match &q.unit {
         None => {

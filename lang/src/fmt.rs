@@ -21,7 +21,7 @@ enum Tok<'s> {
     Breaks(usize),
 }
 
-const STATEMENT_STARTS: &[&str] = &["robot", "period", "task", "final", "move", "on"];
+const STATEMENT_STARTS: &[&str] = &["robot", "period", "param", "task", "final", "move", "on"];
 
 /// Splits a source into tokens; `None` if something is not a token of the language.
 fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
@@ -56,7 +56,7 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
             k += end;
             continue;
         }
-        if let Some(p) = ["->", "<=", ">=", "{", "}", "(", ")", ",", "<", ">"]
+        if let Some(p) = ["->", "<=", ">=", "{", "}", "(", ")", ",", "<", ">", "="]
             .iter()
             .find(|p| rest.starts_with(**p))
         {
@@ -70,18 +70,7 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
             let n = number_len(rest);
             let after = &rest[n..];
             let blanks = after.len() - after.trim_start_matches([' ', '\t']).len();
-            let unit_len = after[blanks..]
-                .char_indices()
-                .take_while(|&(j, ch)| {
-                    if j == 0 {
-                        ch.is_ascii_alphabetic()
-                    } else {
-                        ch.is_ascii_alphanumeric() || matches!(ch, '/' | '^' | '²' | '·' | '*')
-                    }
-                })
-                .map(|(j, ch)| j + ch.len_utf8())
-                .last()
-                .unwrap_or(0);
+            let unit_len = parse::unit_len(&after[blanks..]);
             if unit_len > 0 {
                 out.push(Tok::Quantity(format!(
                     "{} {}",

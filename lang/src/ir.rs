@@ -16,6 +16,18 @@ pub struct Mission {
     /// The state the mission starts in: the first task.
     pub initial: StateId,
     pub states: Vec<State>,
+    /// The mission's parameters as resolved (defaults and `--set` overrides), in order.
+    pub params: Vec<Param>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Param {
+    pub name: String,
+    /// SI value.
+    pub value: f64,
+    /// As written (the default, or the override).
+    pub text: String,
+    pub overridden: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -10,6 +10,7 @@ pub mod diag;
 pub mod fmt;
 pub mod ir;
 pub mod lower;
+pub mod params;
 pub mod parse;
 pub mod span;
 pub mod units;
@@ -34,12 +35,22 @@ impl Compiled {
 
 /// Parses, checks and (when there is no error) lowers a mission source.
 pub fn compile(src: &str) -> Compiled {
-    let (ast, mut diagnostics) = parse::parse(src);
+    compile_with(src, &[])
+}
+
+/// [`compile`] with parameter overrides (name, value as written: `("speed", "0.2 m/s")`).
+pub fn compile_with(src: &str, overrides: &[(String, String)]) -> Compiled {
+    let (mut ast, mut diagnostics) = parse::parse(src);
+    let (param_diags, params) = params::resolve(&mut ast, overrides);
+    diagnostics.extend(param_diags);
     diagnostics.extend(check::check(&ast));
+    diagnostics.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     let mission = if diag::has_errors(&diagnostics) {
         None
     } else {
-        Some(lower::lower(&ast))
+        let mut m = lower::lower(&ast);
+        m.params = params;
+        Some(m)
     };
     Compiled {
         ast,

@@ -69,6 +69,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         period_s,
         initial,
         states,
+        params: Vec::new(),
     }
 }
 

@@ -73,8 +73,8 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
     (ast::File { mission }, diags)
 }
 
-const ITEM_HELP: &str =
-    "a mission holds `robot \"FILE\"`, `period DURATION`, `task NAME { ... }` and `final NAME`";
+const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `period DURATION`, `param NAME = VALUE`, \
+                         `task NAME { ... }` and `final NAME`";
 const STATEMENT_HELP: &str = "a task holds `move to (X, Y) trapezoid(vmax V, amax A)` and \
                               `on GUARD -> STATE` lines";
 
@@ -132,13 +132,31 @@ fn item<'a>(
         "robot" => robot(i),
         "period" => period(i),
         "final" => final_state(i),
+        "param" => param(i),
         "task" => return task(i, src, diags),
         _ => Err(Err::Error(PError {
             help: Some(ITEM_HELP),
-            ..PError::at(i, "`robot`, `period`, `task` or `final`")
+            ..PError::at(i, "`robot`, `period`, `param`, `task` or `final`")
         })),
     };
     finish(result)
+}
+
+/// `param := "param" ident "=" quantity`
+fn param(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, start) = kw("param").parse(i)?;
+    let (i, name) = cut(expect("the parameter's name", ident)).parse(i)?;
+    let (i, _) = cut(sym("=")).parse(i)?;
+    let (i, default) =
+        cut(expect("the default value, e.g. `0.3 m/s`", number_quantity)).parse(i)?;
+    Ok((
+        i,
+        Item::Param(ast::Param {
+            span: start.to(default.span),
+            name,
+            default,
+        }),
+    ))
 }
 
 /// `robot := "robot" string`
@@ -499,8 +517,26 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
     .parse(i)
 }
 
-/// `quantity := number unit?` where the unit follows on the same line.
+/// `quantity := number unit? | ident` where the unit follows on the same line; an identifier
+/// names a parameter.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
+    if word_len(i.fragment()) > 0 {
+        let (i, name) = ident.parse(i)?;
+        return Ok((
+            i,
+            ast::Quantity {
+                value: 0.0,
+                unit: None,
+                span: name.span,
+                param: Some(name),
+            },
+        ));
+    }
+    number_quantity(i)
+}
+
+/// `number unit?`: a quantity written out.
+fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
     let start = i.location_offset();
     let (i, (value, number_span)) =
         expect("a number with its unit, e.g. `0.5 m`", number).parse(i)?;
@@ -509,19 +545,7 @@ fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
         .find(|c: char| c != ' ' && c != '\t')
         .unwrap_or(i.fragment().len());
     let after_blanks = i.take_from(blanks);
-    let unit_len = after_blanks
-        .fragment()
-        .char_indices()
-        .take_while(|&(k, c)| {
-            if k == 0 {
-                c.is_ascii_alphabetic()
-            } else {
-                c.is_ascii_alphanumeric() || matches!(c, '/' | '^' | '²' | '·' | '*')
-            }
-        })
-        .map(|(k, c)| k + c.len_utf8())
-        .last()
-        .unwrap_or(0);
+    let unit_len = unit_len(after_blanks.fragment());
     let (i, unit) = if unit_len > 0 {
         let (rest, text) = after_blanks.take_split(unit_len);
         let span = Span::new(text.location_offset(), rest.location_offset());
@@ -536,8 +560,60 @@ fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
             value,
             unit,
             span: Span::new(start, end),
+            param: None,
         },
     ))
+}
+
+/// The language's keywords: never a unit, whatever follows a number.
+pub const KEYWORDS: &[&str] = &[
+    "mission",
+    "robot",
+    "period",
+    "param",
+    "task",
+    "final",
+    "success",
+    "failure",
+    "move",
+    "to",
+    "trapezoid",
+    "vmax",
+    "amax",
+    "on",
+    "for",
+    "done",
+    "and",
+    "or",
+    "not",
+];
+
+/// The length of the unit spelling at the start of `s`: a letter, then letters, digits and
+/// `/ ^ ² · *`; zero when that word is a keyword (`0.01 for 2 s`).
+pub(crate) fn unit_len(s: &str) -> usize {
+    let n = word_len(s);
+    if n > 0 && KEYWORDS.contains(&&s[..n]) && !s[n..].starts_with(['/', '^', '²', '·', '*']) {
+        return 0;
+    }
+    s.char_indices()
+        .take_while(|&(k, c)| {
+            if k == 0 {
+                c.is_ascii_alphabetic()
+            } else {
+                c.is_ascii_alphanumeric() || matches!(c, '/' | '^' | '²' | '·' | '*')
+            }
+        })
+        .map(|(k, c)| k + c.len_utf8())
+        .last()
+        .unwrap_or(0)
+}
+
+/// Parses a quantity written out (`0.3 m/s`), as `wmm run --set` gives it.
+pub fn parse_quantity(text: &str) -> Option<ast::Quantity> {
+    match number_quantity(Input::new(text.trim())) {
+        Ok((rest, q)) if rest.fragment().is_empty() => Some(q),
+        _ => None,
+    }
 }
 
 /// `number := [+-]? digit+ ("." digit+)? ([eE] [+-]? digit+)?`, finite.
@@ -823,7 +899,7 @@ mod tests {
         assert_eq!(
             codes,
             [
-                "expected `robot`, `period`, `task` or `final`, found `robt`",
+                "expected `robot`, `period`, `param`, `task` or `final`, found `robt`",
                 "expected `to`, found `too`",
                 "expected `move` or `on`, found `jump`",
             ]

@@ -1,0 +1,197 @@
+//! Mission parameters: `param NAME = VALUE` items, `--set NAME=VALUE` overrides, and the
+//! substitution of every use of a parameter's name by its value, before the checks run (so
+//! units and ranges are checked where the value is used).
+
+use std::collections::BTreeMap;
+
+use crate::{
+    ast::{self, Guard, Item, Quantity, Statement},
+    check::{closest, si_value},
+    diag::Diagnostic,
+    ir,
+    parse::parse_quantity,
+    span::Span,
+};
+
+/// Applies `overrides` (name, value as written) to the parameters' defaults and substitutes
+/// every use; returns the problems and the parameters as resolved.
+pub fn resolve(
+    file: &mut ast::File,
+    overrides: &[(String, String)],
+) -> (Vec<Diagnostic>, Vec<ir::Param>) {
+    let mut out = Vec::new();
+    let Some(m) = &mut file.mission else {
+        return (out, Vec::new());
+    };
+    let mut params: BTreeMap<String, (Quantity, Span, bool)> = BTreeMap::new();
+    let mut order = Vec::new();
+    for item in &m.items {
+        if let Item::Param(p) = item {
+            if let Some((_, first, _)) = params.get(&p.name.node) {
+                out.push(
+                    Diagnostic::error(
+                        "wmm::check::duplicate_param",
+                        format!("the parameter `{}` is defined twice", p.name.node),
+                    )
+                    .label(p.name.span, "defined again here")
+                    .label(*first, "first defined here")
+                    .help("keep one `param` line per name"),
+                );
+                continue;
+            }
+            params.insert(p.name.node.clone(), (p.default.clone(), p.name.span, false));
+            order.push(p.name.node.clone());
+        }
+    }
+    for (name, text) in overrides {
+        let Some((value, decl, overridden)) = params.get_mut(name) else {
+            let d = Diagnostic::error(
+                "wmm::check::unknown_override",
+                format!("`--set {name}=...`: the mission has no parameter `{name}`"),
+            )
+            .label(m.name.span, "this mission");
+            out.push(match closest(name, order.iter().map(String::as_str)) {
+                Some(near) => d.help(format!("did you mean `{near}`?")),
+                None if order.is_empty() => d.help("this mission declares no `param`"),
+                None => d.help(format!(
+                    "its parameters are: {}",
+                    order
+                        .iter()
+                        .map(|n| format!("`{n}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )),
+            });
+            continue;
+        };
+        let Some(mut q) = parse_quantity(text) else {
+            out.push(
+                Diagnostic::error(
+                    "wmm::check::bad_override",
+                    format!("`--set {name}={text}`: `{text}` is not a quantity"),
+                )
+                .label(*decl, "the parameter")
+                .help("give a number and its unit, e.g. `--set speed=0.2m/s`"),
+            );
+            continue;
+        };
+        let (new_dim, old_dim) = (si_value(&q).map(|x| x.1), si_value(value).map(|x| x.1));
+        if let (Some(a), Some(b)) = (new_dim, old_dim)
+            && a != b
+        {
+            out.push(
+                Diagnostic::error(
+                    "wmm::check::bad_override",
+                    format!("`--set {name}={text}` is {a}, the parameter is {b}"),
+                )
+                .label(*decl, "declared here")
+                .help("give the override in a unit of the parameter's dimension"),
+            );
+            continue;
+        }
+        // Labels of the value point at the declaration.
+        q.span = value.span;
+        if let Some(u) = &mut q.unit {
+            u.span = value.unit.as_ref().map_or(value.span, |v| v.span);
+        }
+        *value = q;
+        *overridden = true;
+    }
+    for item in &mut m.items {
+        let mut subst = |q: &mut Quantity| substitute(q, &params, &order, &mut out);
+        match item {
+            Item::Period(q) => subst(q),
+            Item::Task(t) => {
+                for s in &mut t.body {
+                    match s {
+                        Statement::Move(mv) => {
+                            for q in [
+                                &mut mv.target.x,
+                                &mut mv.target.y,
+                                &mut mv.profile.vmax,
+                                &mut mv.profile.amax,
+                            ] {
+                                subst(q);
+                            }
+                        }
+                        Statement::Transition(tr) => {
+                            guard(&mut tr.guard, &mut subst);
+                            if let Some(h) = &mut tr.hold {
+                                subst(h);
+                            }
+                        }
+                    }
+                }
+            }
+            Item::Param(p) if p.default.param.is_some() => subst(&mut p.default),
+            _ => {}
+        }
+    }
+    let resolved = order
+        .iter()
+        .map(|name| {
+            let (q, _, overridden) = &params[name];
+            ir::Param {
+                name: name.clone(),
+                value: si_value(q).map_or(q.value, |x| x.0),
+                text: match &q.unit {
+                    Some(u) => format!("{} {}", q.value, u.node),
+                    None => q.value.to_string(),
+                },
+                overridden: *overridden,
+            }
+        })
+        .collect();
+    (out, resolved)
+}
+
+fn guard(g: &mut Guard, subst: &mut impl FnMut(&mut Quantity)) {
+    match g {
+        Guard::Done(_) => {}
+        Guard::Compare { value, .. } => subst(value),
+        Guard::Not(inner, _) => guard(inner, subst),
+        Guard::And(a, b) | Guard::Or(a, b) => {
+            guard(a, subst);
+            guard(b, subst);
+        }
+    }
+}
+
+fn substitute(
+    q: &mut Quantity,
+    params: &BTreeMap<String, (Quantity, Span, bool)>,
+    order: &[String],
+    out: &mut Vec<Diagnostic>,
+) {
+    let Some(name) = &q.param else {
+        return;
+    };
+    match params.get(&name.node) {
+        Some((value, _, _)) => {
+            q.value = value.value;
+            q.unit = value.unit.clone().map(|mut u| {
+                u.span = q.span;
+                u
+            });
+        }
+        None => {
+            let d = Diagnostic::error(
+                "wmm::check::unknown_param",
+                format!("unknown parameter `{}`", name.node),
+            )
+            .label(name.span, "not a parameter of this mission");
+            out.push(
+                match closest(&name.node, order.iter().map(String::as_str)) {
+                    Some(near) => d.help(format!("did you mean `{near}`?")),
+                    None => d.help(format!(
+                        "write a value with its unit, or declare `param {} = VALUE`",
+                        name.node
+                    )),
+                },
+            );
+            // Unresolved: the checks skip it (see `check::expect_dim`).
+            q.value = f64::NAN;
+            q.unit = None;
+        }
+    }
+}
