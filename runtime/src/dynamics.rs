@@ -988,8 +988,16 @@ mod tests {
                     "{file}: Ā not positive definite"
                 );
                 let am = arm.crba(&q[..m.n_arm()]);
-                let block = r.a_bar.view((0, 0), (m.n_arm(), m.n_arm()));
-                assert!((block - &am).amax() < 1e-12, "{file}: arm block of Ā");
+                assert!((r.a_m(&m) - &am).amax() < 1e-12, "{file}: arm block of Ā");
+                // The blocks tile Ā: [A_m, Ā_p/m ; Ā_p/mᵀ, Ā_p + Ā_mp].
+                let (nm, dm) = (m.n_arm(), m.delta_man());
+                assert_eq!(r.a_pm(&m), r.a_bar.view((0, nm), (nm, dm)).into_owned());
+                let lower = r.a_bar.view((nm, 0), (dm, nm)).into_owned();
+                assert!((r.a_pm(&m).transpose() - lower).amax() < 1e-12);
+                assert!(
+                    r.a_p(&m).clone().cholesky().is_some(),
+                    "{file}: platform block SPD"
+                );
                 // At rest the velocity terms vanish.
                 assert!(r.c_bar_u.amax() < 1e-12);
             }

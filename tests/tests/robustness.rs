@@ -42,6 +42,14 @@ const PIECES: &[&str] = &[
 
 fn compile_all(src: &str) {
     let c = wmm_lang::compile(src);
+    // The formatter either refuses or gives a layout that formats to itself.
+    if let Ok(once) = wmm_lang::fmt::format(src) {
+        assert_eq!(
+            wmm_lang::fmt::format(&once).ok().as_ref(),
+            Some(&once),
+            "{src:?}"
+        );
+    }
     // Rendering must not panic either, whatever the spans.
     let _ = wmm_lang::render(&c.diagnostics, "fuzz.wmm", src);
     for d in &c.diagnostics {
