@@ -46,6 +46,22 @@ fn exit_for(outcome: RunOutcome) -> Exit {
     }
 }
 
+/// The mission's parameters as `name=value` (with `(--set)` for overrides), comma-separated.
+fn parameters(m: &wmm_lang::ir::Mission) -> String {
+    m.params
+        .iter()
+        .map(|p| {
+            format!(
+                "{}={}{}",
+                p.name,
+                p.text,
+                if p.overridden { " (--set)" } else { "" }
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     let l = match load::load(file, &limits.set) {
         Ok(l) => l,
@@ -110,6 +126,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
             "wmm_version".to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
         ),
+        ("parameters".to_string(), parameters(&l.mission)),
     ]);
     let mut sink = match McapTrace::new(out, metadata) {
         Ok(s) => s,

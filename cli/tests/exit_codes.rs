@@ -347,3 +347,30 @@ fn set_overrides_a_parameter() {
     let bad = wmm(&["dry-run", "missions/reach_and_check.wmm", "--set", "speed"]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn the_trace_records_the_parameters() {
+    let trace = std::env::temp_dir().join(format!("wmm-cli-params-{}.mcap", std::process::id()));
+    let out = wmm(&[
+        "run",
+        "missions/reach_and_check.wmm",
+        "--set",
+        "speed=0.1m/s",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let bytes = std::fs::read(&trace).expect("trace written");
+    std::fs::remove_file(&trace).ok();
+    let metadata: Vec<_> = mcap::read::LinearReader::new(&bytes)
+        .expect("reader")
+        .filter_map(|r| match r.expect("record") {
+            mcap::records::Record::Metadata(m) => Some(m),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        metadata[0].metadata["parameters"],
+        "speed=0.1 m/s (--set), patience=20 s"
+    );
+}
