@@ -57,3 +57,18 @@ fn mcap_round_trip_in_memory() {
     assert_eq!(metadata.len(), 1);
     assert_eq!(metadata[0].metadata["mission"], "hello");
 }
+
+#[test]
+fn the_same_mission_gives_a_byte_identical_trace() {
+    let trace = || {
+        let mut buf = Cursor::new(Vec::new());
+        let meta = BTreeMap::from([("mission".to_string(), "hello".to_string())]);
+        let mut sink = McapTrace::new(&mut buf, meta).expect("trace starts");
+        run(&root().join("missions/hello.wmm"), &mut sink);
+        sink.finish().expect("trace finishes");
+        buf.into_inner()
+    };
+    let (a, b) = (trace(), trace());
+    assert!(a.len() > 10_000);
+    assert!(a == b, "two runs differ");
+}
