@@ -171,7 +171,8 @@ fn task(t: &Task, states: &BTreeMap<&str, Span>, out: &mut Vec<Diagnostic>) {
         transitions += 1;
         for atom in tr.guard.atoms() {
             match atom {
-                Guard::Done(span) if moves.is_empty() => out.push(
+                // After a line of the task failed to parse, its motion may be the lost line.
+                Guard::Done(span) if moves.is_empty() && t.errors == 0 => out.push(
                     Diagnostic::error(
                         "wmm::check::done_without_motion",
                         format!(

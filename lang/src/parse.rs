@@ -452,8 +452,8 @@ fn guard(mut i: Input<'_>) -> PResult<'_, Guard> {
                 }
                 _ => {
                     return Err(Err::Failure(PError {
-                        help: Some("remove it, or open it earlier with `(`"),
-                        ..PError::at(i, "no unmatched `)`")
+                        help: Some("this `)` closes no `(`: remove it, or open it earlier"),
+                        ..PError::at(i, "`and`, `or`, `for` or `->`")
                     }));
                 }
             }
@@ -709,13 +709,15 @@ fn expect<'a, O>(
     mut p: impl Parser<Input<'a>, Output = O, Error = PError>,
 ) -> impl Parser<Input<'a>, Output = O, Error = PError> {
     move |i: Input<'a>| {
-        p.parse(i).map_err(|e| {
-            e.map(|mut err| {
+        p.parse(i).map_err(|e| match e {
+            // A failure already says what is wrong (a number too large, a string not closed).
+            Err::Error(mut err) => {
                 if err.offset == i.location_offset() {
                     err.expected = what.into();
                 }
-                err
-            })
+                Err::Error(err)
+            }
+            other => other,
         })
     }
 }

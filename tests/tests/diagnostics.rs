@@ -1,5 +1,5 @@
 //! Bad inputs: every mission in `tests/bad/` and every robot file in `tests/bad_robots/` is
-//! rendered as the user sees it and snapshotted; none may panic or pass.
+//! rendered as the user sees it and snapshotted; none may panic or pass without a diagnostic.
 
 use wmm_tests::{diagnostics, rel};
 
@@ -7,8 +7,18 @@ use wmm_tests::{diagnostics, rel};
 fn bad_missions() {
     insta::glob!("../bad", "*.wmm", |path: &Path| {
         let (_, compiled) = wmm_tests::compile(path);
-        assert!(compiled.has_errors(), "{} has no error", rel(path));
-        assert!(compiled.mission.is_none());
+        // Every file has a problem: an error, or a warning a user should see.
+        assert!(
+            !compiled.diagnostics.is_empty(),
+            "{} has no diagnostic",
+            rel(path)
+        );
+        assert_eq!(
+            compiled.mission.is_none(),
+            compiled.has_errors(),
+            "{}",
+            rel(path)
+        );
         insta::assert_snapshot!(diagnostics(path));
     });
 }
@@ -24,6 +34,14 @@ fn bad_robots() {
         assert!(!diags.is_empty());
         insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
     });
+}
+
+#[test]
+fn the_bad_corpus_is_large() {
+    let n = std::fs::read_dir(wmm_tests::root().join("tests/bad"))
+        .expect("tests/bad")
+        .count();
+    assert!(n >= 40, "{n} bad missions");
 }
 
 #[test]
