@@ -32,6 +32,10 @@ pub enum Item {
     Final(Final),
     /// `param := "param" ident "=" quantity`
     Param(Param),
+    /// `control := "control" ident` (`kinematic`)
+    Control(Ident),
+    /// `weight := "weight" ident` (`identity` or `inertia`)
+    Weight(Ident),
 }
 
 /// A mission parameter with its default; `wmm run --set NAME=VALUE` overrides it.
@@ -50,6 +54,7 @@ impl Item {
             Item::Task(t) => t.span,
             Item::Final(f) => f.span,
             Item::Param(p) => p.span,
+            Item::Control(i) | Item::Weight(i) => i.span,
         }
     }
 }

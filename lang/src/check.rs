@@ -97,6 +97,8 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
                 .help("add `robot \"../examples/robots/unicycle_2r.ron\"` (a path relative to the mission file)"),
         );
     }
+    choice(m, "control", &["kinematic"], &["torque"], out);
+    choice(m, "weight", &["identity", "inertia"], &[], out);
     match periods.first() {
         None if m.recovered => {}
         None => out.push(
@@ -110,6 +112,60 @@ fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
         Some(q) => {
             positive(q, Dim::TIME, "the operational period", out);
         }
+    }
+}
+
+/// A header item that names one of `allowed` (at most once); `planned` names are known to the
+/// design but not available yet.
+fn choice(m: &Mission, what: &str, allowed: &[&str], planned: &[&str], out: &mut Vec<Diagnostic>) {
+    let given: Vec<&crate::ast::Ident> = m
+        .items
+        .iter()
+        .filter_map(|i| match (i, what) {
+            (Item::Control(n), "control") | (Item::Weight(n), "weight") => Some(n),
+            _ => None,
+        })
+        .collect();
+    for again in given.iter().skip(1) {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::duplicate_item",
+                format!("`{what}` is given twice"),
+            )
+            .label(again.span, "given again here")
+            .label(given[0].span, "first given here")
+            .help(format!("keep one `{what}` line")),
+        );
+    }
+    let options = allowed
+        .iter()
+        .map(|a| format!("`{a}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    for n in given {
+        let name = n.node.as_str();
+        if allowed.contains(&name) {
+            continue;
+        }
+        let d = if planned.contains(&name) {
+            Diagnostic::error(
+                "wmm::check::unsupported",
+                format!("`{what} {name}` is not available in this version of wmm"),
+            )
+            .label(n.span, "not available yet")
+            .help(format!("use {options}"))
+        } else {
+            let d = Diagnostic::error(
+                "wmm::check::unknown_choice",
+                format!("unknown {what} `{name}`"),
+            )
+            .label(n.span, format!("not a {what}"));
+            match closest(name, allowed.iter().chain(planned).copied()) {
+                Some(near) => d.help(format!("did you mean `{near}`?")),
+                None => d.help(format!("write one of {options}")),
+            }
+        };
+        out.push(d);
     }
 }
 

@@ -21,7 +21,9 @@ enum Tok<'s> {
     Breaks(usize),
 }
 
-const STATEMENT_STARTS: &[&str] = &["robot", "period", "param", "task", "final", "move", "on"];
+const STATEMENT_STARTS: &[&str] = &[
+    "robot", "period", "control", "weight", "param", "task", "final", "move", "on",
+];
 
 /// Splits a source into tokens; `None` if something is not a token of the language.
 fn lex(src: &str) -> Option<Vec<Tok<'_>>> {

@@ -18,6 +18,18 @@ pub struct Mission {
     pub states: Vec<State>,
     /// The mission's parameters as resolved (defaults and `--set` overrides), in order.
     pub params: Vec<Param>,
+    /// How redundancy is resolved: the weighting W of the pseudo-inverse.
+    pub weight: Weight,
+}
+
+/// The weighting W of J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ)⁻¹.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Weight {
+    /// W = I: the minimum-norm solution (default).
+    #[default]
+    Identity,
+    /// W = Ā(q), the reduced inertia: the kinetic-energy-minimising solution.
+    Inertia,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

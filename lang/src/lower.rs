@@ -70,6 +70,15 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         initial,
         states,
         params: Vec::new(),
+        weight: m
+            .items
+            .iter()
+            .find_map(|i| match i {
+                Item::Weight(w) if w.node == "inertia" => Some(ir::Weight::Inertia),
+                Item::Weight(_) => Some(ir::Weight::Identity),
+                _ => None,
+            })
+            .unwrap_or_default(),
     }
 }
 

@@ -73,8 +73,8 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
     (ast::File { mission }, diags)
 }
 
-const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `period DURATION`, `param NAME = VALUE`, \
-                         `task NAME { ... }` and `final NAME`";
+const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `period DURATION`, `control MODE`, \
+                         `weight W`, `param NAME = VALUE`, `task NAME { ... }` and `final NAME`";
 const STATEMENT_HELP: &str = "a task holds `move to (X, Y) trapezoid(vmax V, amax A)` and \
                               `on GUARD -> STATE` lines";
 
@@ -133,13 +133,29 @@ fn item<'a>(
         "period" => period(i),
         "final" => final_state(i),
         "param" => param(i),
+        "control" => named_item(i, "control", Item::Control),
+        "weight" => named_item(i, "weight", Item::Weight),
         "task" => return task(i, src, diags),
         _ => Err(Err::Error(PError {
             help: Some(ITEM_HELP),
-            ..PError::at(i, "`robot`, `period`, `param`, `task` or `final`")
+            ..PError::at(
+                i,
+                "`robot`, `period`, `control`, `weight`, `param`, `task` or `final`",
+            )
         })),
     };
     finish(result)
+}
+
+/// `control := "control" ident`, `weight := "weight" ident`
+fn named_item<'a>(
+    i: Input<'a>,
+    keyword: &'static str,
+    make: fn(Spanned<String>) -> Item,
+) -> PResult<'a, Item> {
+    let (i, _) = kw(keyword).parse(i)?;
+    let (i, name) = cut(expect("a name", ident)).parse(i)?;
+    Ok((i, make(name)))
 }
 
 /// `param := "param" ident "=" quantity`
@@ -901,7 +917,7 @@ mod tests {
         assert_eq!(
             codes,
             [
-                "expected `robot`, `period`, `param`, `task` or `final`, found `robt`",
+                "expected `robot`, `period`, `control`, `weight`, `param`, `task` or `final`, found `robt`",
                 "expected `to`, found `too`",
                 "expected `move` or `on`, found `jump`",
             ]

@@ -91,6 +91,8 @@ pub struct Workspace {
     /// W⁻¹ (diagonal kept as a matrix too: the product is one loop either way).
     w_inv: DMatrix<f64>,
     w_inv_diag: Option<Vec<f64>>,
+    /// Cholesky factor of a weight set per tick ([`Workspace::set_weight_matrix`]).
+    w_chol: DMatrix<f64>,
     /// J̄ W⁻¹ (m × nmob): the transpose of W⁻¹ J̄ᵀ.
     wj: DMatrix<f64>,
 
@@ -155,6 +157,7 @@ impl Workspace {
             sigma_min: 0.0,
             w_inv,
             w_inv_diag,
+            w_chol: DMatrix::zeros(nmob, nmob),
             wj: DMatrix::zeros(m, nmob),
 
             mmat: DMatrix::zeros(m, m),
@@ -162,6 +165,51 @@ impl Workspace {
             test: DMatrix::zeros(m, m),
             sigma: DMatrix::zeros(3, model.delta_mob()),
         })
+    }
+
+    /// Replaces the weighting by W = the leading (n_m + δ_mob) block of `w` (e.g. the inertia
+    /// Ā(q) of this tick, for the inertia-weighted inverse). Allocates nothing; W must be
+    /// symmetric positive definite.
+    pub fn set_weight_matrix(&mut self, w: &DMatrix<f64>) -> Result<(), WeightError> {
+        let nmob = self.jbar.ncols();
+        if w.nrows() < nmob || w.ncols() < nmob {
+            return Err(WeightError::Size {
+                expected: nmob,
+                got: w.nrows(),
+            });
+        }
+        // Factor the block in `w_chol`, then W⁻¹ column by column into `w_inv`.
+        for c in 0..nmob {
+            for r in 0..nmob {
+                self.w_chol[(r, c)] = w[(r, c)];
+            }
+        }
+        if !cholesky_in_place(&mut self.w_chol) {
+            return Err(WeightError::NotPositiveDefinite);
+        }
+        let l = self.w_chol.as_slice();
+        let inv = self.w_inv.as_mut_slice();
+        inv.fill(0.0);
+        for c in 0..nmob {
+            let col = &mut inv[c * nmob..(c + 1) * nmob];
+            col[c] = 1.0;
+            for i in 0..nmob {
+                let mut s = col[i];
+                for k in 0..i {
+                    s -= l[i + k * nmob] * col[k];
+                }
+                col[i] = s / l[i + i * nmob];
+            }
+            for i in (0..nmob).rev() {
+                let mut s = col[i];
+                for k in i + 1..nmob {
+                    s -= l[k + i * nmob] * col[k];
+                }
+                col[i] = s / l[i + i * nmob];
+            }
+        }
+        self.w_inv_diag = None;
+        Ok(())
     }
 
     /// Evaluates everything at q. Allocates nothing.
@@ -615,6 +663,34 @@ mod tests {
             }
             assert!(damped > 10 && damped < 390, "{damped} damped ticks");
         }
+    }
+
+    #[test]
+    fn a_weight_set_per_tick_equals_the_same_weight_given_at_construction() {
+        let m = robot("unicycle_castor_6r.ron");
+        let q = m.home.clone();
+        let nmob = m.n_arm() + m.delta_mob();
+        let mut w = DMatrix::from_fn(nmob + 1, nmob + 1, |i, j| {
+            0.05 / (1.0 + (i as f64 - j as f64).abs())
+        });
+        for i in 0..=nmob {
+            w[(i, i)] += 1.0 + 0.2 * i as f64;
+        }
+        let block = w.view((0, 0), (nmob, nmob)).into_owned();
+        let mut fixed =
+            Workspace::new(&m, Operational::Position, Weighting::Matrix(block)).expect("weights");
+        let mut per_tick =
+            Workspace::new(&m, Operational::Position, Weighting::Identity).expect("weights");
+        per_tick.set_weight_matrix(&w).expect("spd");
+        fixed.evaluate(&m, &q);
+        per_tick.evaluate(&m, &q);
+        assert!((&fixed.pinv - &per_tick.pinv).amax() < 1e-12);
+        assert!((&fixed.null - &per_tick.null).amax() < 1e-12);
+        let bad = -DMatrix::<f64>::identity(nmob, nmob);
+        assert_eq!(
+            per_tick.set_weight_matrix(&bad),
+            Err(WeightError::NotPositiveDefinite)
+        );
     }
 
     #[test]

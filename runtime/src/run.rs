@@ -6,6 +6,7 @@ use wmm_lang::ir;
 use crate::{
     backend::{Backend, BackendError},
     control::{Gains, kinematic_command},
+    dynamics::{DynWorkspace, Tree},
     exec::{Executor, Readings, Step},
     kin::{Damping, Weighting, Workspace},
     model::{Operational, Wmm},
@@ -35,6 +36,7 @@ impl Default for RunConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSummary {
     pub mission: String,
+    pub weight: ir::Weight,
     pub robot: String,
     pub backend: String,
     pub period_s: f64,
@@ -108,6 +110,21 @@ pub fn run(
     let period = mission.period_s;
     let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
         .map_err(|e| RunError::Backend(BackendError(e.to_string())))?;
+    // `weight inertia`: W = Ā(q), evaluated every tick (the velocity terms are not needed).
+    let mut inertia = (mission.weight == ir::Weight::Inertia).then(|| {
+        let tree = Tree::whole(model);
+        let dyn_ws = DynWorkspace::new(model, &tree);
+        (tree, dyn_ws, vec![0.0; model.ndof()])
+    });
+    let mut evaluate = |ws: &mut Workspace, q: &[f64]| -> Result<(), RunError> {
+        if let Some((tree, dyn_ws, zero)) = &mut inertia {
+            dyn_ws.reduced(model, tree, q, zero);
+            ws.set_weight_matrix(&dyn_ws.a_bar)
+                .map_err(|e| RunError::Backend(BackendError(format!("inertia weighting: {e}"))))?;
+        }
+        ws.evaluate(model, q);
+        Ok(())
+    };
     ws.damping = config.damping;
     let mut all_events = Vec::new();
     let mut new_events = Vec::new();
@@ -122,7 +139,7 @@ pub fn run(
     let mut last_target = exec.target();
     let mut damping = false;
     let mut tick: u64 = 0;
-    ws.evaluate(model, &sample.q);
+    evaluate(&mut ws, &sample.q)?;
     let mut step = exec.step(0.0, xi, &readings(&ws), &mut new_events);
     let outcome = loop {
         let t = tick as f64 * period;
@@ -185,11 +202,12 @@ pub fn run(
         tick += 1;
         backend.observe(&mut sample.q)?;
         xi = model.ee_planar(&sample.q);
-        ws.evaluate(model, &sample.q);
+        evaluate(&mut ws, &sample.q)?;
         step = exec.step(tick as f64 * period, xi, &readings(&ws), &mut new_events);
     };
     Ok(RunSummary {
         mission: mission.name.clone(),
+        weight: mission.weight,
         robot: model.name.clone(),
         backend: backend.name(),
         period_s: period,

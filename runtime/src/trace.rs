@@ -131,6 +131,10 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
         (summary.period_s * 1e6).round() / 1e3,
         summary.backend
     );
+    if summary.weight == wmm_lang::ir::Weight::Inertia {
+        out.pop();
+        out.push_str(" · weight inertia\n");
+    }
     for e in &summary.events {
         let _ = write!(out, "{:>9.3} s  ", e.t);
         match &e.kind {

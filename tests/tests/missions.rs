@@ -118,3 +118,30 @@ fn any_layout_of_hello_formats_to_hello() {
         .join("\n");
     assert_eq!(wmm_lang::fmt::format(&squeezed).expect("formats"), hello);
 }
+
+#[test]
+fn inertia_weighting_moves_the_heavy_platform_less() {
+    let path = root().join("missions/inertia_weighted.wmm");
+    let src = std::fs::read_to_string(&path).expect("readable");
+    let identity_src = src.replace("weight inertia", "weight identity");
+    let dir = std::env::temp_dir().join(format!("wmm-weight-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("missions")).expect("dir");
+    let identity_path = dir.join("missions/identity.wmm");
+    std::fs::write(
+        &identity_path,
+        identity_src.replace("../examples", &format!("{}/examples", root().display())),
+    )
+    .expect("write");
+    let (_, inertia) = run(&path, &mut NoTrace);
+    let (_, identity) = run(&identity_path, &mut NoTrace);
+    std::fs::remove_dir_all(&dir).ok();
+    let travel = |s: &wmm_runtime::RunSummary| s.final_q[2].hypot(s.final_q[3]);
+    assert_eq!(inertia.outcome, RunOutcome::Success);
+    assert_eq!(identity.outcome, RunOutcome::Success);
+    assert!(
+        travel(&inertia) < 0.8 * travel(&identity),
+        "platform travel: inertia {} m, identity {} m",
+        travel(&inertia),
+        travel(&identity)
+    );
+}
