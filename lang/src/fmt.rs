@@ -69,7 +69,7 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
         if c.is_ascii_digit()
             || ((c == b'-' || c == b'+') && b.get(k + 1).is_some_and(u8::is_ascii_digit))
         {
-            let n = number_len(rest);
+            let n = parse::number_len(rest);
             let after = &rest[n..];
             let blanks = after.len() - after.trim_start_matches([' ', '\t']).len();
             let unit_len = parse::unit_len(&after[blanks..]);
@@ -98,24 +98,6 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
         return None;
     }
     Some(out)
-}
-
-fn number_len(s: &str) -> usize {
-    let b = s.as_bytes();
-    let digits = |from: usize| from + b[from..].iter().take_while(|x| x.is_ascii_digit()).count();
-    let mut k = usize::from(matches!(b.first(), Some(b'+' | b'-')));
-    k = digits(k);
-    if b.get(k) == Some(&b'.') && b.get(k + 1).is_some_and(u8::is_ascii_digit) {
-        k = digits(k + 1);
-    }
-    if matches!(b.get(k), Some(b'e' | b'E')) {
-        let sign = usize::from(matches!(b.get(k + 1), Some(b'+' | b'-')));
-        let end = digits(k + 1 + sign);
-        if end > k + 1 + sign {
-            k = end;
-        }
-    }
-    k
 }
 
 /// The canonical layout of `src`, or the syntax diagnostics that prevent it.

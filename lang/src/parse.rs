@@ -634,29 +634,38 @@ pub fn parse_quantity(text: &str) -> Option<ast::Quantity> {
 
 /// `number := [+-]? digit+ ("." digit+)? ([eE] [+-]? digit+)?`, finite.
 fn number(i: Input<'_>) -> PResult<'_, (f64, Span)> {
-    let s = i.fragment().as_bytes();
-    let digits = |from: usize| from + s[from..].iter().take_while(|b| b.is_ascii_digit()).count();
-    let mut k = usize::from(matches!(s.first(), Some(b'+' | b'-')));
-    let int_end = digits(k);
-    if int_end == k {
+    let k = number_len(i.fragment());
+    if k == 0 {
         return Err(Err::Error(PError::at(i, "a number")));
-    }
-    k = int_end;
-    if s.get(k) == Some(&b'.') && s.get(k + 1).is_some_and(u8::is_ascii_digit) {
-        k = digits(k + 1);
-    }
-    if matches!(s.get(k), Some(b'e' | b'E')) {
-        let sign = usize::from(matches!(s.get(k + 1), Some(b'+' | b'-')));
-        let exp_end = digits(k + 1 + sign);
-        if exp_end > k + 1 + sign {
-            k = exp_end;
-        }
     }
     let (rest, text) = i.take_split(k);
     match text.fragment().parse::<f64>() {
         Ok(v) if v.is_finite() => Ok((rest, (v, span_of(text)))),
         _ => Err(Err::Failure(PError::at(i, "a finite number"))),
     }
+}
+
+/// The length of the number at the start of `s` (0 if none):
+/// `[+-]? digit+ ("." digit+)? ([eE] [+-]? digit+)?`.
+pub(crate) fn number_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    let digits = |from: usize| from + b[from..].iter().take_while(|x| x.is_ascii_digit()).count();
+    let sign = usize::from(matches!(b.first(), Some(b'+' | b'-')));
+    let mut k = digits(sign);
+    if k == sign {
+        return 0;
+    }
+    if b.get(k) == Some(&b'.') && b.get(k + 1).is_some_and(u8::is_ascii_digit) {
+        k = digits(k + 1);
+    }
+    if matches!(b.get(k), Some(b'e' | b'E')) {
+        let exp_sign = usize::from(matches!(b.get(k + 1), Some(b'+' | b'-')));
+        let end = digits(k + 1 + exp_sign);
+        if end > k + 1 + exp_sign {
+            k = end;
+        }
+    }
+    k
 }
 
 /// `string := '"' [^"\n]* '"'`

@@ -601,7 +601,7 @@ pub struct DynWorkspace {
 
 impl DynWorkspace {
     pub fn new(model: &Wmm, tree: &Tree) -> Self {
-        let (n, ndof, nt) = (model.n(), model.ndof(), tree.len());
+        let (n, ndof) = (model.n(), model.ndof());
         let (nm, dm) = (model.n_arm(), model.delta_mob());
         let mut s_nz: Vec<(usize, usize)> = (0..nm).map(|j| (j, j)).collect();
         let mobile_rows = (model.platform_index()..model.platform_index() + 3)
@@ -610,29 +610,15 @@ impl DynWorkspace {
             s_nz.extend((0..dm).map(|c| (r, nm + c)));
         }
         s_nz.extend((0..model.delta_st()).map(|k| (model.steer_index() + k, nm + dm + k)));
-        DynWorkspace {
-            scratch: Scratch::new(tree),
-            q_t: vec![0.0; nt],
-            qd_t: vec![0.0; nt],
-            qdd_t: vec![0.0; nt],
-            zero_t: vec![0.0; nt],
-            tree_a: DMatrix::zeros(nt, nt),
-            tree_tau: vec![0.0; nt],
-            tau_g: vec![0.0; nt],
-            sigma: DMatrix::zeros(3, dm),
-            s: DMatrix::zeros(n, ndof),
-            qd: vec![0.0; n],
-            sdu: vec![0.0; n],
-            a_s: DMatrix::zeros(nt, ndof),
-            s_nz,
-            a_bar: DMatrix::zeros(ndof, ndof),
-            c_bar_u: vec![0.0; ndof],
-            g_bar: vec![0.0; ndof],
-        }
+        Self::sized(tree, n, ndof, dm, s_nz)
     }
 
     /// A workspace for a tree alone (no reduction), e.g. the fixed-base arm.
     pub fn new_arm(tree: &Tree) -> Self {
+        Self::sized(tree, 0, 0, 0, Vec::new())
+    }
+
+    fn sized(tree: &Tree, n: usize, ndof: usize, dm: usize, s_nz: Vec<(usize, usize)>) -> Self {
         let nt = tree.len();
         DynWorkspace {
             scratch: Scratch::new(tree),
@@ -643,15 +629,15 @@ impl DynWorkspace {
             tree_a: DMatrix::zeros(nt, nt),
             tree_tau: vec![0.0; nt],
             tau_g: vec![0.0; nt],
-            sigma: DMatrix::zeros(0, 0),
-            s: DMatrix::zeros(0, 0),
-            qd: Vec::new(),
-            sdu: Vec::new(),
-            a_s: DMatrix::zeros(0, 0),
-            s_nz: Vec::new(),
-            a_bar: DMatrix::zeros(0, 0),
-            c_bar_u: Vec::new(),
-            g_bar: Vec::new(),
+            sigma: DMatrix::zeros(if n == 0 { 0 } else { 3 }, dm),
+            s: DMatrix::zeros(n, ndof),
+            qd: vec![0.0; n],
+            sdu: vec![0.0; n],
+            a_s: DMatrix::zeros(nt, ndof),
+            s_nz,
+            a_bar: DMatrix::zeros(ndof, ndof),
+            c_bar_u: vec![0.0; ndof],
+            g_bar: vec![0.0; ndof],
         }
     }
 
