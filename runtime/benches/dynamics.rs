@@ -4,20 +4,14 @@
 //!
 //!     cargo bench -p wmm-runtime --bench dynamics
 
+mod common;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wmm_runtime::dynamics::{DynWorkspace, Tree};
 
 fn bench(c: &mut Criterion) {
-    let path = format!(
-        "{}/../examples/robots/unicycle_castor_6r.ron",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let model =
-        wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid");
-    let mut q = model.home.clone();
-    q[model.platform_index() + 2] = 0.4;
-    q[model.castor_index()] = 0.3;
+    let (model, q) = common::robot_6r();
     let u: Vec<f64> = (0..model.ndof()).map(|k| 0.1 * k as f64 - 0.2).collect();
     let tree = Tree::whole(&model);
     let mut ws = DynWorkspace::new(&model, &tree);

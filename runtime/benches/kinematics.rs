@@ -3,6 +3,8 @@
 //!
 //!     cargo bench -p wmm-runtime --bench kinematics
 
+mod common;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wmm_runtime::{
@@ -11,15 +13,7 @@ use wmm_runtime::{
 };
 
 fn bench(c: &mut Criterion) {
-    let path = format!(
-        "{}/../examples/robots/unicycle_castor_6r.ron",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let model =
-        wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid");
-    let mut q = model.home.clone();
-    q[model.platform_index() + 2] = 0.4;
-    q[model.castor_index()] = 0.3;
+    let (model, q) = common::robot_6r();
     for (name, op) in [
         ("6r_pose", Operational::Pose),
         ("6r_position", Operational::Position),

@@ -896,9 +896,10 @@ pub fn wheel_reactions(
     // share an axle (the unicycle's two no-skid rows are equal), and λ is then statically
     // indeterminate; this is the minimum-norm solution.
     let dt = model.d(q).transpose();
+    let rows = dt.ncols();
     dt.svd(true, true)
         .solve(&rhs, 1e-12)
-        .unwrap_or_else(|_| DVector::zeros(model.d(q).nrows()))
+        .unwrap_or_else(|_| DVector::zeros(rows))
 }
 
 #[cfg(test)]

@@ -212,6 +212,13 @@ impl Workspace {
         Ok(())
     }
 
+    /// The planar tool position [x, y] from the last evaluation's frames (what
+    /// [`Wmm::ee_planar`] computes, without recomputing the frames).
+    pub fn tool_planar(&self) -> [f64; 2] {
+        let p = self.frames[self.frames.len() - 1].translation.vector;
+        [p.x, p.y]
+    }
+
     /// Evaluates everything at q. Allocates nothing.
     pub fn evaluate(&mut self, model: &Wmm, q: &[f64]) {
         model.frames(q, &mut self.frames);

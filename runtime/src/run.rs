@@ -134,12 +134,12 @@ pub fn run(
         ..Sample::default()
     };
     backend.observe(&mut sample.q)?;
-    let mut xi = model.ee_planar(&sample.q);
+    evaluate(&mut ws, &sample.q)?;
+    let mut xi = ws.tool_planar();
     let mut exec = Executor::start(mission, 0.0, xi, &mut new_events);
     let mut last_target = exec.target();
     let mut damping = false;
     let mut tick: u64 = 0;
-    evaluate(&mut ws, &sample.q)?;
     let mut step = exec.step(0.0, xi, &readings(&ws), &mut new_events);
     let outcome = loop {
         let t = tick as f64 * period;
@@ -201,8 +201,8 @@ pub fn run(
         backend.apply(&sample.u, period)?;
         tick += 1;
         backend.observe(&mut sample.q)?;
-        xi = model.ee_planar(&sample.q);
         evaluate(&mut ws, &sample.q)?;
+        xi = ws.tool_planar();
         step = exec.step(tick as f64 * period, xi, &readings(&ws), &mut new_events);
     };
     Ok(RunSummary {
