@@ -1,17 +1,22 @@
-//! Reading a mission and its robot from disk, printing every diagnostic on the way.
+//! Reading a mission and what it refers to from disk, printing every diagnostic on the way.
 
 use std::path::{Path, PathBuf};
 
-use wmm_lang::{Diagnostic, Span, ast::Item, ir};
-use wmm_runtime::{Wmm, robot::LoadError};
+use wmm_lang::ir;
+use wmm_runtime::{
+    Wmm,
+    project::{self, FileReport},
+    support,
+};
 
 use crate::Exit;
 
-/// A mission that compiled, with the robot it names.
+/// A mission that compiled and checked against its robot and scene.
 pub struct Loaded {
     pub mission: ir::Mission,
     pub model: Wmm,
     pub robot_path: PathBuf,
+    pub scene_path: Option<PathBuf>,
     pub source: String,
     pub warnings: usize,
 }
@@ -22,99 +27,81 @@ pub fn read(path: &Path) -> Result<String, Exit> {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
     })?;
-    String::from_utf8(bytes).map_err(|e| not_utf8(path, &e))
+    String::from_utf8(bytes).map_err(|e| {
+        eprintln!("error: `{}`: {}", path.display(), not_utf8(&e));
+        Exit::InvalidInput
+    })
 }
 
-fn not_utf8(path: &Path, e: &std::string::FromUtf8Error) -> Exit {
-    let at = e.utf8_error().valid_up_to();
-    eprintln!(
-        "error: `{}` is not UTF-8 text (invalid byte at offset {at})\n  help: save the file as UTF-8",
-        path.display()
-    );
-    Exit::InvalidInput
+fn not_utf8(e: &std::string::FromUtf8Error) -> String {
+    format!(
+        "it is not UTF-8 text (invalid byte at offset {}): save the file as UTF-8",
+        e.utf8_error().valid_up_to()
+    )
 }
 
-/// Reads, compiles and checks `file` with the parameter `overrides` (name, value) and loads
-/// its robot; prints diagnostics (warnings too).
+/// A file referred to by a mission or a robot: its text, or why it cannot be read.
+pub fn read_referenced(path: &Path) -> Result<String, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| not_utf8(&e))
+}
+
+fn print(reports: &[FileReport]) {
+    for r in reports {
+        if !r.diagnostics.is_empty() {
+            eprint!("{}", wmm_lang::render(&r.diagnostics, &r.name, &r.src));
+        }
+    }
+}
+
+/// Reads, compiles and checks `file` with the parameter `overrides` (name, value), loads its
+/// robot and scene and checks the mission against them; prints diagnostics (warnings too).
 pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit> {
     let source = read(file)?;
-    let name = file.display().to_string();
-    let compiled = wmm_lang::compile_with(&source, overrides);
-    if !compiled.diagnostics.is_empty() {
-        eprint!(
-            "{}",
-            wmm_lang::render(&compiled.diagnostics, &name, &source)
-        );
-    }
-    let warnings = compiled
-        .diagnostics
-        .iter()
-        .filter(|d| !d.is_error())
-        .count();
-    let Some(mission) = compiled.mission else {
-        let errors = compiled.diagnostics.len() - warnings;
-        eprintln!(
-            "error: `{name}` has {errors} error{}",
-            if errors == 1 { "" } else { "s" }
-        );
-        return Err(Exit::InvalidInput);
-    };
-    let robot_span = compiled
-        .ast
-        .mission
-        .iter()
-        .flat_map(|m| &m.items)
-        .find_map(|i| match i {
-            Item::Robot(r) => Some(r.span),
-            _ => None,
-        })
-        .unwrap_or(Span::new(0, 0));
-    let robot_path = file.parent().unwrap_or(Path::new(".")).join(&mission.robot);
-    let robot_src = match std::fs::read(&robot_path) {
-        Ok(bytes) => String::from_utf8(bytes).map_err(|e| not_utf8(&robot_path, &e))?,
-        Err(e) => {
-            let d = Diagnostic::error(
-                "wmm::check::robot_not_found",
-                format!("cannot read the robot file `{}`: {e}", robot_path.display()),
-            )
-            .label(robot_span, "this file")
-            .help("the path is relative to the mission file's folder");
-            eprint!("{}", wmm_lang::render(&[d], &name, &source));
-            return Err(Exit::InvalidInput);
+    let loaded = project::load(file, &source, overrides, &mut read_referenced);
+    print(&loaded.reports);
+    let warnings = loaded.warnings();
+    match loaded.project {
+        Some(p) => Ok(Loaded {
+            mission: p.mission,
+            model: p.model,
+            robot_path: p.robot_path,
+            scene_path: p.scene_path,
+            source,
+            warnings,
+        }),
+        None => {
+            let errors = loaded.errors();
+            eprintln!(
+                "error: `{}` has {errors} error{}",
+                file.display(),
+                if errors == 1 { "" } else { "s" }
+            );
+            Err(Exit::InvalidInput)
         }
-    };
-    let model = robot(&robot_path, &robot_src)?;
-    Ok(Loaded {
-        mission,
-        model,
-        robot_path,
-        source,
-        warnings,
-    })
+    }
 }
 
 /// Validates a robot file's text into a model, reading the files it refers to (a URDF arm)
 /// relative to its folder; prints the diagnostics of a bad one, in the file they are about.
 pub fn robot(path: &Path, src: &str) -> Result<Wmm, Exit> {
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut read = |rel: &str| {
-        let p = dir.join(rel);
-        std::fs::read_to_string(&p).map_err(|e| format!("`{}`: {e}", p.display()))
-    };
-    wmm_runtime::robot::load_with(src, &mut read).map_err(|e| {
-        let name = path.display().to_string();
-        match &e {
-            LoadError::Robot(diags) => eprint!("{}", wmm_lang::render(diags, &name, src)),
-            LoadError::Urdf {
-                path: rel,
-                src: urdf,
-                diagnostics,
-            } => {
-                let urdf_name = dir.join(rel).display().to_string();
-                eprint!("{}", wmm_lang::render(diagnostics, &urdf_name, urdf));
-            }
-        }
-        eprintln!("error: the robot file `{name}` is not valid");
+    project::load_robot(path, src, &mut read_referenced).map_err(|report| {
+        print(std::slice::from_ref(&report));
+        eprintln!("error: the robot file `{}` is not valid", path.display());
         Exit::InvalidInput
     })
+}
+
+/// A loaded mission this version can execute; otherwise says what it cannot, and exits 1.
+pub fn runnable(l: &Loaded) -> Result<(), Exit> {
+    match support::unsupported(&l.mission) {
+        None => Ok(()),
+        Some(what) => {
+            eprintln!(
+                "error: this version of wmm checks but does not yet execute {what}\n  help: \
+                 `wmm check` validates the mission; to run it now, remove that construct"
+            );
+            Err(Exit::InvalidInput)
+        }
+    }
 }

@@ -67,6 +67,9 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         Ok(l) => l,
         Err(exit) => return exit,
     };
+    if let Err(exit) = load::runnable(&l) {
+        return exit;
+    }
     let mut backend = Kinematic::new(&l.model);
     match wmm_runtime::run(
         &l.mission,
@@ -91,6 +94,9 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         Ok(l) => l,
         Err(exit) => return exit,
     };
+    if let Err(exit) = load::runnable(&l) {
+        return exit;
+    }
     let default_path;
     let trace_path = match trace_path {
         Some(p) => p,
@@ -121,6 +127,12 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         ("mission_source".to_string(), l.source.clone()),
         ("robot".to_string(), l.model.name.clone()),
         ("robot_file".to_string(), l.robot_path.display().to_string()),
+        (
+            "scene_file".to_string(),
+            l.scene_path
+                .as_ref()
+                .map_or(String::new(), |p| p.display().to_string()),
+        ),
         ("backend".to_string(), "kinematic".to_string()),
         (
             "wmm_version".to_string(),

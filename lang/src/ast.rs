@@ -26,16 +26,99 @@ pub struct Mission {
 pub enum Item {
     /// `robot := "robot" string`
     Robot(Spanned<String>),
-    /// `period := "period" quantity`
+    /// `scene := "scene" string`
+    Scene(Spanned<String>),
+    /// `period := "period" quantity` (the operational loop)
     Period(Quantity),
+    /// `actuator_period := "actuator" "period" quantity` (the low-level velocity loop)
+    ActuatorPeriod(Quantity),
     Task(Task),
     Final(Final),
     /// `param := "param" ident "=" quantity`
     Param(Param),
-    /// `control := "control" ident` (`kinematic`)
+    /// `control := "control" ident` (`kinematic` or `torque`)
     Control(Ident),
     /// `weight := "weight" ident` (`identity` or `inertia`)
     Weight(Ident),
+    /// `operational := "operational" ident` (`planar`, `position`, `position_yaw`, `pose`)
+    Operational(Ident),
+    /// `blend := "blend" quantity`: the default blend time of a constraint switch.
+    Blend(Quantity),
+    /// `slow_down := "slow_down" "when" comparison`: the velocity-adaptation rule.
+    SlowDown(Comparison),
+    /// `alpha_max := "alpha_max" (quantity | "armijo")`
+    AlphaMax(AlphaMax),
+    Constraint(Constraint),
+}
+
+/// `alpha_max 1.0` or `alpha_max armijo`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AlphaMax {
+    Value(Quantity),
+    Armijo(Span),
+}
+
+/// `sensor cmp quantity`: a threshold on a named value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    pub sensor: Ident,
+    pub cmp: Spanned<Cmp>,
+    pub value: Quantity,
+    pub span: Span,
+}
+
+/// `constraint := "constraint" ident "=" potential ["default"] ["{" constraint_stmt* "}"]`
+#[derive(Debug, Clone, PartialEq)]
+pub struct Constraint {
+    pub name: Ident,
+    pub potential: Potential,
+    /// `default`: active when no other constraint is critical.
+    pub default: Option<Span>,
+    pub body: Vec<ConstraintStmt>,
+    pub span: Span,
+}
+
+/// `potential := ident ["(" arg ("," arg)* ")"]`: `obstacle_distance(platform)`,
+/// `joint_limits(shoulder, elbow)`, `manipulability`, `impact_reduction(normal(board))`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Potential {
+    pub kind: Ident,
+    pub args: Vec<Arg>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Arg {
+    /// A name: a body (`platform`, `arm`) or a joint.
+    Name(Ident),
+    /// `normal(SURFACE)` or `normal(X, Y[, Z])`.
+    Normal(Direction),
+}
+
+/// A direction: a surface's normal from the scene, or written out (plain numbers, normalised).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Direction {
+    Surface(Ident),
+    Vector(Vec<Quantity>, Span),
+}
+
+impl Direction {
+    pub fn span(&self) -> Span {
+        match self {
+            Direction::Surface(s) => s.span,
+            Direction::Vector(_, span) => *span,
+        }
+    }
+}
+
+/// `constraint_stmt := "gain" quantity | "activate" "when" comparison
+///                   | "release" "when" comparison | "blend" quantity`
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConstraintStmt {
+    Gain(Quantity),
+    Activate(Comparison),
+    Release(Comparison),
+    Blend(Quantity),
 }
 
 /// A mission parameter with its default; `wmm run --set NAME=VALUE` overrides it.
@@ -49,13 +132,50 @@ pub struct Param {
 impl Item {
     pub fn span(&self) -> Span {
         match self {
-            Item::Robot(s) => s.span,
-            Item::Period(q) => q.span,
+            Item::Robot(s) | Item::Scene(s) => s.span,
+            Item::Period(q) | Item::ActuatorPeriod(q) | Item::Blend(q) => q.span,
             Item::Task(t) => t.span,
             Item::Final(f) => f.span,
             Item::Param(p) => p.span,
-            Item::Control(i) | Item::Weight(i) => i.span,
+            Item::Control(i) | Item::Weight(i) | Item::Operational(i) => i.span,
+            Item::SlowDown(c) => c.span,
+            Item::AlphaMax(AlphaMax::Value(q)) => q.span,
+            Item::AlphaMax(AlphaMax::Armijo(s)) => *s,
+            Item::Constraint(c) => c.span,
         }
+    }
+
+    /// Every quantity of the item, in source order (for parameter substitution).
+    pub fn quantities_mut(&mut self) -> Vec<&mut Quantity> {
+        let mut out = Vec::new();
+        match self {
+            Item::Period(q) | Item::ActuatorPeriod(q) | Item::Blend(q) => out.push(q),
+            Item::AlphaMax(AlphaMax::Value(q)) => out.push(q),
+            Item::SlowDown(c) => out.push(&mut c.value),
+            Item::Param(p) if p.default.param.is_some() => out.push(&mut p.default),
+            Item::Constraint(c) => {
+                for a in &mut c.potential.args {
+                    if let Arg::Normal(Direction::Vector(v, _)) = a {
+                        out.extend(v.iter_mut());
+                    }
+                }
+                for st in &mut c.body {
+                    match st {
+                        ConstraintStmt::Gain(q) | ConstraintStmt::Blend(q) => out.push(q),
+                        ConstraintStmt::Activate(c) | ConstraintStmt::Release(c) => {
+                            out.push(&mut c.value)
+                        }
+                    }
+                }
+            }
+            Item::Task(t) => {
+                for st in &mut t.body {
+                    st.quantities_mut(&mut out);
+                }
+            }
+            _ => {}
+        }
+        out
     }
 }
 
@@ -72,22 +192,108 @@ pub struct Task {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Statement {
     Move(Move),
+    /// `hold`: keep the end-effector where the task began.
+    Hold(Span),
+    Push(Push),
+    Teleop(Teleop),
+    Use(Use),
+    /// `ignore := "ignore" ident`: the constraint is never active in this task.
+    Ignore(Ident),
     Transition(Transition),
 }
 
-/// `move := "move" "to" point profile`
+impl Statement {
+    pub fn span(&self) -> Span {
+        match self {
+            Statement::Move(m) => m.span,
+            Statement::Hold(s) => *s,
+            Statement::Push(p) => p.span,
+            Statement::Teleop(t) => t.span,
+            Statement::Use(u) => u.span,
+            Statement::Ignore(i) => i.span,
+            Statement::Transition(t) => t.span,
+        }
+    }
+
+    /// Whether the statement is a motion (at most one per task).
+    pub fn is_motion(&self) -> bool {
+        matches!(
+            self,
+            Statement::Move(_) | Statement::Hold(_) | Statement::Teleop(_)
+        )
+    }
+
+    fn quantities_mut<'a>(&'a mut self, out: &mut Vec<&'a mut Quantity>) {
+        match self {
+            Statement::Move(mv) => {
+                match &mut mv.path {
+                    Path::To { via, target } => {
+                        for p in via.iter_mut().chain(std::iter::once(target)) {
+                            out.extend(p.coords.iter_mut());
+                        }
+                    }
+                    Path::Tangent { distance, .. } => out.push(distance),
+                }
+                out.push(&mut mv.profile.vmax);
+                out.push(&mut mv.profile.amax);
+            }
+            Statement::Push(p) => {
+                out.push(&mut p.force);
+                if let Some(g) = &mut p.gains {
+                    out.push(&mut g.kp);
+                    out.push(&mut g.ki);
+                }
+            }
+            Statement::Teleop(t) => {
+                out.push(&mut t.limits.vmax);
+                out.push(&mut t.limits.amax);
+            }
+            Statement::Use(u) => {
+                if let Some((q, _)) = &mut u.within {
+                    out.push(q);
+                }
+            }
+            Statement::Transition(tr) => {
+                let mut stack = vec![&mut tr.guard];
+                while let Some(g) = stack.pop() {
+                    match g {
+                        Guard::Compare(c) | Guard::Signal(c) => out.push(&mut c.value),
+                        Guard::Not(inner, _) => stack.push(inner),
+                        Guard::And(v) | Guard::Or(v) => stack.extend(v.iter_mut()),
+                        Guard::Done(_) | Guard::Contact(_) => {}
+                    }
+                }
+                if let Some(h) = &mut tr.hold {
+                    out.push(h);
+                }
+            }
+            Statement::Hold(_) | Statement::Ignore(_) => {}
+        }
+    }
+}
+
+/// `move := "move" ("to" point ["via" point ("," point)*] | "along" "tangent" "(" ident ")"
+///          "by" quantity) profile`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Move {
-    pub target: Point,
+    pub path: Path,
     pub profile: Trapezoid,
     pub span: Span,
 }
 
-/// `point := "(" quantity "," quantity ")"`
+#[derive(Debug, Clone, PartialEq)]
+pub enum Path {
+    /// Straight segments through the via-points, in order, to the target.
+    To { via: Vec<Point>, target: Point },
+    /// Along the tangent of a scene surface, by a signed distance.
+    Tangent { surface: Ident, distance: Quantity },
+}
+
+/// `point := "(" quantity ("," quantity)* ")"`: as many coordinates as the operational space
+/// has (lengths, then angles).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
-    pub x: Quantity,
-    pub y: Quantity,
+    pub coords: Vec<Quantity>,
     pub span: Span,
 }
 
@@ -96,6 +302,39 @@ pub struct Point {
 pub struct Trapezoid {
     pub vmax: Quantity,
     pub amax: Quantity,
+    pub span: Span,
+}
+
+/// `push := "push" quantity "along" "normal" "(" ident ")" ["gains" "(" "kp" q "," "ki" q ")"]`
+#[derive(Debug, Clone, PartialEq)]
+pub struct Push {
+    pub force: Quantity,
+    pub surface: Ident,
+    pub gains: Option<PiGains>,
+    pub span: Span,
+}
+
+/// The force loop's PI gains (SI: m/s per N, and m/s per N·s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PiGains {
+    pub kp: Quantity,
+    pub ki: Quantity,
+    pub span: Span,
+}
+
+/// `teleop := "teleop" string "limits" "(" "vmax" q "," "amax" q ")"`
+#[derive(Debug, Clone, PartialEq)]
+pub struct Teleop {
+    pub source: Spanned<String>,
+    pub limits: Trapezoid,
+    pub span: Span,
+}
+
+/// `use := "use" ident ["within" quantity "of" ident]`
+#[derive(Debug, Clone, PartialEq)]
+pub struct Use {
+    pub constraint: Ident,
+    pub within: Option<(Quantity, Ident)>,
     pub span: Span,
 }
 
@@ -110,42 +349,46 @@ pub struct Transition {
 }
 
 /// `guard := conj ("or" conj)*`, `conj := neg ("and" neg)*`, `neg := "not"* atom`,
-/// `atom := "(" guard ")" | "done" | ident cmp quantity`.
+/// `atom := "(" guard ")" | "done" | "contact" | "signal" ident cmp quantity | ident cmp quantity`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Guard {
     Done(Span),
+    /// The end-effector is in contact (the force exceeds the contact threshold).
+    Contact(Span),
     /// A sensor value compared with a quantity: `elapsed > 30 s`.
-    Compare {
-        sensor: Ident,
-        cmp: Spanned<Cmp>,
-        value: Quantity,
-        span: Span,
-    },
+    Compare(Comparison),
+    /// A named signal from the backend: `signal gripper_closed > 0.5`.
+    Signal(Comparison),
     Not(Box<Guard>, Span),
-    And(Box<Guard>, Box<Guard>),
-    Or(Box<Guard>, Box<Guard>),
+    /// Two or more operands (a chain `a and b and c` is one node, so that nesting, not
+    /// length, decides the depth of the tree).
+    And(Vec<Guard>),
+    Or(Vec<Guard>),
 }
 
 impl Guard {
     pub fn span(&self) -> Span {
         match self {
-            Guard::Done(span) | Guard::Compare { span, .. } | Guard::Not(_, span) => *span,
-            Guard::And(a, b) | Guard::Or(a, b) => a.span().to(b.span()),
+            Guard::Done(span) | Guard::Contact(span) | Guard::Not(_, span) => *span,
+            Guard::Compare(c) | Guard::Signal(c) => c.span,
+            Guard::And(v) | Guard::Or(v) => match (v.first(), v.last()) {
+                (Some(a), Some(b)) => a.span().to(b.span()),
+                _ => Span::default(),
+            },
         }
     }
 
-    /// Every `done` and comparison in the guard, left to right.
+    /// Every `done`, `contact` and comparison in the guard, left to right.
     pub fn atoms(&self) -> Vec<&Guard> {
         let mut out = Vec::new();
         let mut stack = vec![self];
         while let Some(g) = stack.pop() {
             match g {
-                Guard::Done(_) | Guard::Compare { .. } => out.push(g),
-                Guard::Not(inner, _) => stack.push(inner),
-                Guard::And(a, b) | Guard::Or(a, b) => {
-                    stack.push(b);
-                    stack.push(a);
+                Guard::Done(_) | Guard::Contact(_) | Guard::Compare(_) | Guard::Signal(_) => {
+                    out.push(g)
                 }
+                Guard::Not(inner, _) => stack.push(inner),
+                Guard::And(v) | Guard::Or(v) => stack.extend(v.iter().rev()),
             }
         }
         out
@@ -176,6 +419,13 @@ impl Mission {
     pub fn tasks(&self) -> impl Iterator<Item = &Task> {
         self.items.iter().filter_map(|i| match i {
             Item::Task(t) => Some(t),
+            _ => None,
+        })
+    }
+
+    pub fn constraints(&self) -> impl Iterator<Item = &Constraint> {
+        self.items.iter().filter_map(|i| match i {
+            Item::Constraint(c) => Some(c),
             _ => None,
         })
     }

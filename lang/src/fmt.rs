@@ -22,8 +22,35 @@ enum Tok<'s> {
 }
 
 const STATEMENT_STARTS: &[&str] = &[
-    "robot", "period", "control", "weight", "param", "task", "final", "move", "on",
+    "robot",
+    "scene",
+    "period",
+    "actuator",
+    "control",
+    "operational",
+    "weight",
+    "blend",
+    "slow_down",
+    "alpha_max",
+    "constraint",
+    "gain",
+    "activate",
+    "release",
+    "param",
+    "task",
+    "final",
+    "move",
+    "hold",
+    "push",
+    "teleop",
+    "use",
+    "ignore",
+    "on",
 ];
+
+/// Words after which `(` is spaced: `move to (1 m, 2 m)`, `on (a or b)`; after any other word
+/// it is tight: `trapezoid(`, `normal(`, `joint_limits(`.
+const SPACED_BEFORE_PAREN: &[&str] = &["to", "via", "on", "not", "and", "or", "when"];
 
 /// Splits a source into tokens; `None` if something is not a token of the language.
 fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
@@ -136,8 +163,9 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
             continue;
         }
         let closes = matches!(tok, Tok::Punct("}"));
-        let starts_statement =
-            parens == 0 && matches!(tok, Tok::Word(w) if STATEMENT_STARTS.contains(w));
+        let starts_statement = parens == 0
+            && matches!(tok, Tok::Word(w) if STATEMENT_STARTS.contains(w))
+            && !matches!(prev, Some(Tok::Word("actuator")));
         let own_line_comment =
             matches!(tok, Tok::Comment(_)) && (pending_breaks > 0 || prev.is_none());
         let after_open = matches!(prev, Some(Tok::Punct("{")));
@@ -157,7 +185,8 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
         } else {
             let tight = matches!(tok, Tok::Punct(")" | ","))
                 || matches!(prev, Some(Tok::Punct("(")))
-                || (matches!(tok, Tok::Punct("(")) && matches!(prev, Some(Tok::Word("trapezoid"))));
+                || (matches!(tok, Tok::Punct("("))
+                    && matches!(prev, Some(Tok::Word(w)) if !SPACED_BEFORE_PAREN.contains(w)));
             if !tight {
                 out.push(' ');
             }

@@ -20,6 +20,172 @@ pub struct Mission {
     pub params: Vec<Param>,
     /// How redundancy is resolved: the weighting W of the pseudo-inverse.
     pub weight: Weight,
+    /// The scene file as written (relative to the mission file), if any.
+    pub scene: Option<String>,
+    pub control: Control,
+    pub operational: Operational,
+    /// Low-level velocity loop period, s (`None`: the backend's default).
+    pub actuator_period_s: Option<f64>,
+    /// Default blend time of a constraint switch, s.
+    pub blend_s: f64,
+    /// The velocity-adaptation rule: slow the operational trajectory down while α_s is below
+    /// this threshold (`None`: never).
+    pub slow_down_alpha: Option<f64>,
+    pub alpha_max: AlphaMax,
+    /// The secondary constraints, in the order written.
+    pub constraints: Vec<Constraint>,
+}
+
+/// Default blend time, s, when the mission gives none.
+pub const DEFAULT_BLEND_S: f64 = 0.5;
+/// Default gain of a constraint's potential.
+pub const DEFAULT_GAIN: f64 = 1.0;
+/// Default PI gains of the force loop: m/s per N, m/s per N·s.
+pub const DEFAULT_FORCE_KP: f64 = 0.002;
+pub const DEFAULT_FORCE_KI: f64 = 0.02;
+
+/// What the control computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Control {
+    /// Velocities u (c = u, E = B̄).
+    #[default]
+    Kinematic,
+    /// Torques Γ̄ by computed torque (E = B̄ᵀ⋆).
+    Torque,
+}
+
+/// The operational coordinates ξ of the end-effector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Operational {
+    /// (x, y) in the world frame.
+    #[default]
+    Planar,
+    /// (x, y, z).
+    Position,
+    /// (x, y, z, yaw).
+    PositionYaw,
+    /// (x, y, z, roll, pitch, yaw).
+    Pose,
+}
+
+impl Operational {
+    pub const ALL: [Operational; 4] = [
+        Operational::Planar,
+        Operational::Position,
+        Operational::PositionYaw,
+        Operational::Pose,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Operational::Planar => "planar",
+            Operational::Position => "position",
+            Operational::PositionYaw => "position_yaw",
+            Operational::Pose => "pose",
+        }
+    }
+
+    /// The number of coordinates m.
+    pub fn dim(self) -> usize {
+        match self {
+            Operational::Planar => 2,
+            Operational::Position => 3,
+            Operational::PositionYaw => 4,
+            Operational::Pose => 6,
+        }
+    }
+
+    /// How many of the coordinates are lengths (the rest are angles).
+    pub fn lengths(self) -> usize {
+        match self {
+            Operational::Planar => 2,
+            _ => 3,
+        }
+    }
+}
+
+/// The bound α_s,max of the redundancy term's scale.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum AlphaMax {
+    Value(f64),
+    /// Chosen each tick by Armijo's rule on the potential.
+    Armijo,
+}
+
+impl Default for AlphaMax {
+    fn default() -> Self {
+        AlphaMax::Value(1.0)
+    }
+}
+
+/// A secondary constraint: a potential with its gain and arbitration thresholds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Constraint {
+    pub name: String,
+    pub potential: Potential,
+    pub gain: f64,
+    /// Becomes a candidate when its indicator crosses this.
+    pub activate: Option<Threshold>,
+    /// Stops being one when its indicator crosses this (the other side: hysteresis).
+    pub release: Option<Threshold>,
+    /// Blend time when switching to this constraint, s (`None`: the mission's).
+    pub blend_s: Option<f64>,
+    /// Active when no other constraint is.
+    pub default: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Potential {
+    /// Distance from the obstacles to the platform's footprint or to the arm's links.
+    ObstacleDistance { body: Body },
+    /// Bowl-shaped, maximal at the limits, over the named joints (all arm joints if empty).
+    JointLimits { joints: Vec<String> },
+    /// Singularity avoidance by √det(J̄J̄ᵀ).
+    Manipulability,
+    /// Maximise nᵀR(q)n for the normal n.
+    ImpactReduction { normal: Direction },
+}
+
+impl Potential {
+    /// The indicator of criticality the thresholds compare.
+    pub fn indicator(&self) -> Sensor {
+        match self {
+            Potential::ObstacleDistance { .. } => Sensor::Distance,
+            Potential::JointLimits { .. } => Sensor::Margin,
+            Potential::Manipulability => Sensor::Manipulability,
+            Potential::ImpactReduction { .. } => Sensor::SurfaceDistance,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Potential::ObstacleDistance { .. } => "obstacle_distance",
+            Potential::JointLimits { .. } => "joint_limits",
+            Potential::Manipulability => "manipulability",
+            Potential::ImpactReduction { .. } => "impact_reduction",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Body {
+    Platform,
+    Arm,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Direction {
+    /// The normal of a scene surface, pointing out of it.
+    Surface(String),
+    /// A unit vector in the world frame (3 components; z = 0 when written with 2).
+    Vector([f64; 3]),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Threshold {
+    pub cmp: Cmp,
+    /// SI value.
+    pub value: f64,
 }
 
 /// The weighting W of J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ)⁻¹.
@@ -64,18 +230,52 @@ pub enum Outcome {
 pub struct Task {
     /// `None`: hold the end-effector where the task began.
     pub motion: Option<Motion>,
+    /// Hybrid force/velocity: the normal force set-point (with `motion` tangential).
+    pub push: Option<Push>,
+    /// Constraints this task forces into the arbitration (indices into `Mission::constraints`).
+    pub uses: Vec<Use>,
+    /// Constraints never active in this task.
+    pub ignores: Vec<usize>,
     /// Tried in order each tick; the first whose guard holds fires.
     pub transitions: Vec<Transition>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Motion {
-    /// Straight line from where the task begins to `target` (planar end-effector position in
-    /// the world frame, m) along a trapezoidal velocity profile.
+    /// Straight segments from where the task begins through `via` to `target` (operational
+    /// coordinates, SI), each a rest-to-rest trapezoidal profile.
     MoveTo {
-        target: [f64; 2],
+        via: Vec<Vec<f64>>,
+        target: Vec<f64>,
         profile: Trapezoid,
     },
+    /// Along the tangent of a scene surface by a signed distance, m.
+    Tangent {
+        surface: String,
+        distance_m: f64,
+        profile: Trapezoid,
+    },
+    /// Keep the end-effector where the task began.
+    Hold,
+    /// An on-line set-point from a recorded input, filtered within the bounds.
+    Teleop { source: String, limits: Trapezoid },
+}
+
+/// Push along a surface's normal with a force set-point, by a PI loop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Push {
+    pub force_n: f64,
+    pub surface: String,
+    pub kp: f64,
+    pub ki: f64,
+}
+
+/// A constraint a task puts into the arbitration, optionally only near a surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Use {
+    pub constraint: usize,
+    /// (distance, m; surface): only while the end-effector is within that distance.
+    pub within: Option<(f64, String)>,
 }
 
 /// Trapezoidal velocity profile bounds.
@@ -99,9 +299,17 @@ pub struct Transition {
 pub enum Guard {
     /// The task's motion has finished and the end-effector is at its target.
     Done,
+    /// The end-effector is in contact: the measured force exceeds the contact threshold.
+    Contact,
     /// A sensor compared with a value in SI units.
     Compare {
         sensor: Sensor,
+        cmp: Cmp,
+        value: f64,
+    },
+    /// A named signal from the backend compared with a plain number.
+    Signal {
+        name: String,
         cmp: Cmp,
         value: f64,
     },
@@ -120,6 +328,17 @@ pub enum Sensor {
     Error,
     /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
     Manipulability,
+    /// Magnitude of the end-effector force, N.
+    Force,
+    /// Distance from the nearest known obstacle to the platform's footprint, m.
+    Distance,
+    /// Smallest distance of an arm joint to one of its limits, rad.
+    Margin,
+    /// The scale α_s of the redundancy term.
+    Alpha,
+    /// Distance from the end-effector to the nearest scene surface, m (the impact-reduction
+    /// indicator; not a guard).
+    SurfaceDistance,
 }
 
 impl Sensor {
@@ -129,10 +348,25 @@ impl Sensor {
             Sensor::Elapsed => "elapsed",
             Sensor::Error => "error",
             Sensor::Manipulability => "manipulability",
+            Sensor::Force => "force",
+            Sensor::Distance => "distance",
+            Sensor::Margin => "margin",
+            Sensor::Alpha => "alpha",
+            Sensor::SurfaceDistance => "surface_distance",
         }
     }
 
-    pub const ALL: [Sensor; 3] = [Sensor::Elapsed, Sensor::Error, Sensor::Manipulability];
+    /// What guards can read.
+    pub const ALL: [Sensor; 8] = [
+        Sensor::Elapsed,
+        Sensor::Error,
+        Sensor::Manipulability,
+        Sensor::Force,
+        Sensor::Distance,
+        Sensor::Margin,
+        Sensor::Alpha,
+        Sensor::SurfaceDistance,
+    ];
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

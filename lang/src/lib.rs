@@ -7,6 +7,7 @@
 pub mod ast;
 pub mod check;
 pub mod diag;
+pub mod facts;
 pub mod fmt;
 pub mod ir;
 pub mod lower;

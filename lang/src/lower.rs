@@ -11,6 +11,10 @@ use crate::{
     ir,
 };
 
+fn si(q: &ast::Quantity) -> f64 {
+    si_value(q).map_or(q.value, |(v, _)| v)
+}
+
 /// Lowers a checked file. A file the checks passed always has a mission, a robot and a period.
 pub fn lower(file: &ast::File) -> ir::Mission {
     let Some(m) = &file.mission else {
@@ -29,22 +33,53 @@ pub fn lower(file: &ast::File) -> ir::Mission {
             order.push(item);
         }
     }
-    let si = |q: &ast::Quantity| si_value(q).map_or(q.value, |(v, _)| v);
-    let mut robot = String::new();
-    let mut period_s = 0.0;
+    let constraints: Vec<ir::Constraint> = m.constraints().map(lower_constraint).collect();
+    let constraint_ids: BTreeMap<&str, usize> = m
+        .constraints()
+        .enumerate()
+        .map(|(k, c)| (c.name.node.as_str(), k))
+        .collect();
+    let mut mission = ir::Mission {
+        name: m.name.node.clone(),
+        robot: String::new(),
+        period_s: 0.0,
+        initial: 0,
+        states: Vec::new(),
+        params: Vec::new(),
+        weight: ir::Weight::Identity,
+        scene: None,
+        control: ir::Control::Kinematic,
+        operational: crate::check::operational(m),
+        actuator_period_s: None,
+        blend_s: ir::DEFAULT_BLEND_S,
+        slow_down_alpha: None,
+        alpha_max: ir::AlphaMax::default(),
+        constraints,
+    };
+    // Every header item is given at most once (checked).
     for item in &m.items {
         match item {
-            Item::Robot(r) if robot.is_empty() => robot = r.node.clone(),
-            Item::Period(q) if period_s == 0.0 => period_s = si(q),
+            Item::Robot(r) => mission.robot = r.node.clone(),
+            Item::Scene(s) => mission.scene = Some(s.node.clone()),
+            Item::Period(q) => mission.period_s = si(q),
+            Item::ActuatorPeriod(q) => mission.actuator_period_s = Some(si(q)),
+            Item::Blend(q) => mission.blend_s = si(q),
+            Item::SlowDown(c) => mission.slow_down_alpha = Some(si(&c.value)),
+            Item::AlphaMax(ast::AlphaMax::Value(q)) => {
+                mission.alpha_max = ir::AlphaMax::Value(si(q))
+            }
+            Item::AlphaMax(ast::AlphaMax::Armijo(_)) => mission.alpha_max = ir::AlphaMax::Armijo,
+            Item::Weight(w) if w.node == "inertia" => mission.weight = ir::Weight::Inertia,
+            Item::Control(c) if c.node == "torque" => mission.control = ir::Control::Torque,
             _ => {}
         }
     }
-    let states = order
+    mission.states = order
         .iter()
         .map(|item| match item {
             Item::Task(t) => ir::State {
                 name: t.name.node.clone(),
-                kind: ir::StateKind::Task(lower_task(t, &ids, &si)),
+                kind: ir::StateKind::Task(lower_task(t, &ids, &constraint_ids)),
             },
             Item::Final(f) => ir::State {
                 name: f.name.node.clone(),
@@ -59,50 +94,146 @@ pub fn lower(file: &ast::File) -> ir::Mission {
             _ => unreachable!("only states are ordered"),
         })
         .collect();
-    let initial = order
+    mission.initial = order
         .iter()
         .position(|i| matches!(i, Item::Task(_)))
         .unwrap_or(0);
-    ir::Mission {
-        name: m.name.node.clone(),
-        robot,
-        period_s,
-        initial,
-        states,
-        params: Vec::new(),
-        weight: m
-            .items
-            .iter()
-            .find_map(|i| match i {
-                Item::Weight(w) if w.node == "inertia" => Some(ir::Weight::Inertia),
-                Item::Weight(_) => Some(ir::Weight::Identity),
-                _ => None,
-            })
-            .unwrap_or_default(),
+    mission
+}
+
+fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
+    let names = || {
+        c.potential.args.iter().filter_map(|a| match a {
+            ast::Arg::Name(n) => Some(n.node.clone()),
+            ast::Arg::Normal(_) => None,
+        })
+    };
+    let potential = match c.potential.kind.node.as_str() {
+        "obstacle_distance" => ir::Potential::ObstacleDistance {
+            body: if names().any(|n| n == "arm") {
+                ir::Body::Arm
+            } else {
+                ir::Body::Platform
+            },
+        },
+        "joint_limits" => ir::Potential::JointLimits {
+            joints: names().collect(),
+        },
+        "impact_reduction" => ir::Potential::ImpactReduction {
+            normal: c
+                .potential
+                .args
+                .iter()
+                .find_map(|a| match a {
+                    ast::Arg::Normal(d) => Some(lower_direction(d)),
+                    ast::Arg::Name(_) => None,
+                })
+                .unwrap_or(ir::Direction::Vector([1.0, 0.0, 0.0])),
+        },
+        _ => ir::Potential::Manipulability,
+    };
+    let mut out = ir::Constraint {
+        name: c.name.node.clone(),
+        potential,
+        gain: ir::DEFAULT_GAIN,
+        activate: None,
+        release: None,
+        blend_s: None,
+        default: c.default.is_some(),
+    };
+    let threshold = |t: &ast::Comparison| ir::Threshold {
+        cmp: t.cmp.node,
+        value: si(&t.value),
+    };
+    for st in &c.body {
+        match st {
+            ast::ConstraintStmt::Gain(q) => out.gain = si(q),
+            ast::ConstraintStmt::Blend(q) => out.blend_s = Some(si(q)),
+            ast::ConstraintStmt::Activate(t) => out.activate = Some(threshold(t)),
+            ast::ConstraintStmt::Release(t) => out.release = Some(threshold(t)),
+        }
+    }
+    out
+}
+
+fn lower_direction(d: &ast::Direction) -> ir::Direction {
+    match d {
+        ast::Direction::Surface(s) => ir::Direction::Surface(s.node.clone()),
+        ast::Direction::Vector(v, _) => {
+            let mut n = [0.0; 3];
+            for (k, q) in v.iter().take(3).enumerate() {
+                n[k] = si(q);
+            }
+            let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            ir::Direction::Vector(n.map(|x| x / norm))
+        }
+    }
+}
+
+fn trapezoid(t: &ast::Trapezoid) -> ir::Trapezoid {
+    ir::Trapezoid {
+        vmax_mps: si(&t.vmax),
+        amax_mps2: si(&t.amax),
     }
 }
 
 fn lower_task(
     t: &ast::Task,
     ids: &BTreeMap<&str, usize>,
-    si: &impl Fn(&ast::Quantity) -> f64,
+    constraints: &BTreeMap<&str, usize>,
 ) -> ir::Task {
-    let mut motion = None;
-    let mut transitions = Vec::new();
+    let mut task = ir::Task {
+        motion: None,
+        push: None,
+        uses: Vec::new(),
+        ignores: Vec::new(),
+        transitions: Vec::new(),
+    };
+    let coords = |p: &ast::Point| p.coords.iter().map(si).collect::<Vec<f64>>();
     for s in &t.body {
         match s {
             Statement::Move(mv) => {
-                motion.get_or_insert(ir::Motion::MoveTo {
-                    target: [si(&mv.target.x), si(&mv.target.y)],
-                    profile: ir::Trapezoid {
-                        vmax_mps: si(&mv.profile.vmax),
-                        amax_mps2: si(&mv.profile.amax),
+                task.motion.get_or_insert_with(|| match &mv.path {
+                    ast::Path::To { via, target } => ir::Motion::MoveTo {
+                        via: via.iter().map(coords).collect(),
+                        target: coords(target),
+                        profile: trapezoid(&mv.profile),
+                    },
+                    ast::Path::Tangent { surface, distance } => ir::Motion::Tangent {
+                        surface: surface.node.clone(),
+                        distance_m: si(distance),
+                        profile: trapezoid(&mv.profile),
                     },
                 });
             }
+            Statement::Hold(_) => {
+                task.motion.get_or_insert(ir::Motion::Hold);
+            }
+            Statement::Teleop(tp) => {
+                task.motion.get_or_insert_with(|| ir::Motion::Teleop {
+                    source: tp.source.node.clone(),
+                    limits: trapezoid(&tp.limits),
+                });
+            }
+            Statement::Push(p) => {
+                task.push.get_or_insert_with(|| ir::Push {
+                    force_n: si(&p.force),
+                    surface: p.surface.node.clone(),
+                    kp: p.gains.as_ref().map_or(ir::DEFAULT_FORCE_KP, |g| si(&g.kp)),
+                    ki: p.gains.as_ref().map_or(ir::DEFAULT_FORCE_KI, |g| si(&g.ki)),
+                });
+            }
+            Statement::Use(u) => task.uses.push(ir::Use {
+                constraint: constraints[u.constraint.node.as_str()],
+                within: u
+                    .within
+                    .as_ref()
+                    .map(|(d, s)| (si(d), s.node.clone())),
+            }),
+            Statement::Ignore(c) => task.ignores.push(constraints[c.node.as_str()]),
             Statement::Transition(tr) => {
-                transitions.push(ir::Transition {
-                    guard: lower_guard(&tr.guard, si),
+                task.transitions.push(ir::Transition {
+                    guard: lower_guard(&tr.guard),
                     hold_s: tr.hold.as_ref().map(si),
                     target: ids[tr.target.node.as_str()],
                     text: format!(
@@ -116,29 +247,30 @@ fn lower_task(
             }
         }
     }
-    ir::Task {
-        motion,
-        transitions,
-    }
+    task
 }
 
 /// The IR of a checked guard (depth bounded by the parser).
-fn lower_guard(g: &Guard, si: &impl Fn(&ast::Quantity) -> f64) -> ir::Guard {
+fn lower_guard(g: &Guard) -> ir::Guard {
     match g {
         Guard::Done(_) => ir::Guard::Done,
-        Guard::Compare {
-            sensor, cmp, value, ..
-        } => ir::Guard::Compare {
+        Guard::Contact(_) => ir::Guard::Contact,
+        Guard::Compare(c) => ir::Guard::Compare {
             sensor: *ir::Sensor::ALL
                 .iter()
-                .find(|s| s.name() == sensor.node)
+                .find(|s| s.name() == c.sensor.node)
                 .unwrap_or(&ir::Sensor::Elapsed),
-            cmp: cmp.node,
-            value: si(value),
+            cmp: c.cmp.node,
+            value: si(&c.value),
         },
-        Guard::Not(inner, _) => ir::Guard::Not(Box::new(lower_guard(inner, si))),
-        Guard::And(a, b) => ir::Guard::And(vec![lower_guard(a, si), lower_guard(b, si)]),
-        Guard::Or(a, b) => ir::Guard::Or(vec![lower_guard(a, si), lower_guard(b, si)]),
+        Guard::Signal(c) => ir::Guard::Signal {
+            name: c.sensor.node.clone(),
+            cmp: c.cmp.node,
+            value: si(&c.value),
+        },
+        Guard::Not(inner, _) => ir::Guard::Not(Box::new(lower_guard(inner))),
+        Guard::And(v) => ir::Guard::And(v.iter().map(lower_guard).collect()),
+        Guard::Or(v) => ir::Guard::Or(v.iter().map(lower_guard).collect()),
     }
 }
 
@@ -160,22 +292,31 @@ pub fn guard_text(g: &Guard, si: bool) -> String {
             quantity_text(v)
         }
     };
+    let join = |v: &[Guard], op: &str, paren_or: bool| {
+        v.iter()
+            .map(|x| match x {
+                Guard::Or(..) if paren_or => format!("({})", guard_text(x, si)),
+                Guard::And(..) | Guard::Or(..) if !paren_or => guard_text(x, si),
+                _ => guard_text(x, si),
+            })
+            .collect::<Vec<_>>()
+            .join(op)
+    };
     match g {
         Guard::Done(_) => "done".into(),
-        Guard::Compare {
-            sensor, cmp, value, ..
-        } => format!("{} {} {}", sensor.node, cmp.node.as_str(), q(value)),
+        Guard::Contact(_) => "contact".into(),
+        Guard::Compare(c) => format!("{} {} {}", c.sensor.node, c.cmp.node.as_str(), q(&c.value)),
+        Guard::Signal(c) => format!(
+            "signal {} {} {}",
+            c.sensor.node,
+            c.cmp.node.as_str(),
+            q(&c.value)
+        ),
         Guard::Not(inner, _) => match **inner {
             Guard::And(..) | Guard::Or(..) => format!("not ({})", guard_text(inner, si)),
             _ => format!("not {}", guard_text(inner, si)),
         },
-        Guard::And(a, b) => {
-            let side = |x: &Guard| match x {
-                Guard::Or(..) => format!("({})", guard_text(x, si)),
-                _ => guard_text(x, si),
-            };
-            format!("{} and {}", side(a), side(b))
-        }
-        Guard::Or(a, b) => format!("{} or {}", guard_text(a, si), guard_text(b, si)),
+        Guard::And(v) => join(v, " and ", true),
+        Guard::Or(v) => join(v, " or ", false),
     }
 }

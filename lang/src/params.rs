@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use crate::{
-    ast::{self, Guard, Item, Quantity, Statement},
+    ast::{self, Item, Quantity},
     check::{closest, si_value},
     diag::Diagnostic,
     ir,
@@ -98,33 +98,8 @@ pub fn resolve(
         *overridden = true;
     }
     for item in &mut m.items {
-        let mut subst = |q: &mut Quantity| substitute(q, &params, &order, &mut out);
-        match item {
-            Item::Period(q) => subst(q),
-            Item::Task(t) => {
-                for s in &mut t.body {
-                    match s {
-                        Statement::Move(mv) => {
-                            for q in [
-                                &mut mv.target.x,
-                                &mut mv.target.y,
-                                &mut mv.profile.vmax,
-                                &mut mv.profile.amax,
-                            ] {
-                                subst(q);
-                            }
-                        }
-                        Statement::Transition(tr) => {
-                            guard(&mut tr.guard, &mut subst);
-                            if let Some(h) = &mut tr.hold {
-                                subst(h);
-                            }
-                        }
-                    }
-                }
-            }
-            Item::Param(p) if p.default.param.is_some() => subst(&mut p.default),
-            _ => {}
+        for q in item.quantities_mut() {
+            substitute(q, &params, &order, &mut out);
         }
     }
     let resolved = order
@@ -143,18 +118,6 @@ pub fn resolve(
         })
         .collect();
     (out, resolved)
-}
-
-fn guard(g: &mut Guard, subst: &mut impl FnMut(&mut Quantity)) {
-    match g {
-        Guard::Done(_) => {}
-        Guard::Compare { value, .. } => subst(value),
-        Guard::Not(inner, _) => guard(inner, subst),
-        Guard::And(a, b) | Guard::Or(a, b) => {
-            guard(a, subst);
-            guard(b, subst);
-        }
-    }
 }
 
 fn substitute(

@@ -73,10 +73,34 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
     (ast::File { mission }, diags)
 }
 
-const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `period DURATION`, `control MODE`, \
-                         `weight W`, `param NAME = VALUE`, `task NAME { ... }` and `final NAME`";
-const STATEMENT_HELP: &str = "a task holds `move to (X, Y) trapezoid(vmax V, amax A)` and \
-                              `on GUARD -> STATE` lines";
+const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `scene \"FILE\"`, `period DURATION`, \
+                         `actuator period DURATION`, `control MODE`, `operational SPACE`, \
+                         `weight W`, `blend DURATION`, `slow_down when alpha < A`, \
+                         `alpha_max A`, `constraint NAME = POTENTIAL { ... }`, \
+                         `param NAME = VALUE`, `task NAME { ... }` and `final NAME`";
+const STATEMENT_HELP: &str = "a task holds one motion (`move to ...`, `move along tangent(S) by D \
+                              ...`, `hold`, `teleop \"FILE\" limits(...)`), `push F along \
+                              normal(S)`, `use C`, `ignore C` and `on GUARD -> STATE` lines";
+const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when INDICATOR < X`, \
+                               `release when INDICATOR > Y` and `blend DURATION`";
+
+/// The words that start a mission item.
+const ITEM_WORDS: &[&str] = &[
+    "robot",
+    "scene",
+    "period",
+    "actuator",
+    "control",
+    "operational",
+    "weight",
+    "blend",
+    "slow_down",
+    "alpha_max",
+    "constraint",
+    "param",
+    "task",
+    "final",
+];
 
 /// `file := mission EOF`
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
@@ -121,7 +145,8 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
     })
 }
 
-/// `item := robot | period | task | final`
+/// `item := robot | scene | period | actuator_period | control | operational | weight | blend
+///        | slow_down | alpha_max | constraint | param | task | final`
 fn item<'a>(
     i: Input<'a>,
     src: &str,
@@ -129,22 +154,229 @@ fn item<'a>(
 ) -> Result<(Input<'a>, Item), PError> {
     let word = peek_word(i);
     let result = match word {
-        "robot" => robot(i),
+        "robot" => file_item(i, "robot", Item::Robot),
+        "scene" => file_item(i, "scene", Item::Scene),
         "period" => period(i),
+        "actuator" => actuator_period(i),
         "final" => final_state(i),
         "param" => param(i),
         "control" => named_item(i, "control", Item::Control),
         "weight" => named_item(i, "weight", Item::Weight),
+        "operational" => named_item(i, "operational", Item::Operational),
+        "blend" => blend(i),
+        "slow_down" => slow_down(i),
+        "alpha_max" => alpha_max(i),
+        "constraint" => return constraint(i, src, diags),
         "task" => return task(i, src, diags),
         _ => Err(Err::Error(PError {
             help: Some(ITEM_HELP),
             ..PError::at(
                 i,
-                "`robot`, `period`, `control`, `weight`, `param`, `task` or `final`",
+                "`robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, \
+                 `slow_down`, `alpha_max`, `constraint`, `param`, `task` or `final`",
             )
         })),
     };
     finish(result)
+}
+
+/// `blend := "blend" quantity`
+fn blend(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("blend").parse(i)?;
+    let (i, q) = cut(quantity).parse(i)?;
+    Ok((i, Item::Blend(q)))
+}
+
+/// `slow_down := "slow_down" "when" comparison`
+fn slow_down(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, start) = kw("slow_down").parse(i)?;
+    let (i, _) = cut(kw("when")).parse(i)?;
+    let (i, mut c) = cut(expect("a threshold such as `alpha < 0.2`", comparison)).parse(i)?;
+    c.span = start.to(c.span);
+    Ok((i, Item::SlowDown(c)))
+}
+
+/// `alpha_max := "alpha_max" (quantity | "armijo")`
+fn alpha_max(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("alpha_max").parse(i)?;
+    if let Ok((i, span)) = kw("armijo").parse(i) {
+        return Ok((i, Item::AlphaMax(ast::AlphaMax::Armijo(span))));
+    }
+    let (i, q) = cut(expect(
+        "a number such as `1.0`, or `armijo`",
+        number_quantity,
+    ))
+    .parse(i)?;
+    Ok((i, Item::AlphaMax(ast::AlphaMax::Value(q))))
+}
+
+/// `comparison := ident cmp quantity`
+fn comparison(i: Input<'_>) -> PResult<'_, ast::Comparison> {
+    let (i, sensor) = ident.parse(i)?;
+    let (i, cmp) = cut(cmp).parse(i)?;
+    let (i, value) = cut(quantity).parse(i)?;
+    let span = sensor.span.to(value.span);
+    Ok((
+        i,
+        ast::Comparison {
+            sensor,
+            cmp,
+            value,
+            span,
+        },
+    ))
+}
+
+/// `constraint := "constraint" ident "=" potential ["default"] ["{" constraint_stmt* "}"]`
+fn constraint<'a>(
+    i: Input<'a>,
+    src: &str,
+    diags: &mut Vec<Diagnostic>,
+) -> Result<(Input<'a>, Item), PError> {
+    let header = (
+        kw("constraint"),
+        cut(expect("the constraint's name", ident)),
+        cut(sym("=")),
+        cut(expect(
+            "a potential: `obstacle_distance(platform)`, `joint_limits`, `manipulability` or \
+             `impact_reduction(normal(SURFACE))`",
+            potential,
+        )),
+        opt(kw("default")),
+    )
+        .parse(i);
+    let (i, (start, name, _, potential, default)) = finish(header)?;
+    let mut end = default.unwrap_or(potential.span);
+    let mut body = Vec::new();
+    let mut i = i;
+    if let Ok((rest, open)) = sym("{").parse(i) {
+        // `blend` is also a constraint statement: it does not end the block.
+        let stop: Vec<&str> = ITEM_WORDS.iter().copied().filter(|w| *w != "blend").collect();
+        let (rest, stmts, close, _) = block(rest, open, "constraint", &stop, src, diags, |i, _, _| {
+            finish(constraint_stmt(i))
+        });
+        body = stmts;
+        end = close;
+        i = rest;
+    }
+    Ok((
+        i,
+        Item::Constraint(ast::Constraint {
+            name,
+            potential,
+            default,
+            body,
+            span: start.to(end),
+        }),
+    ))
+}
+
+/// `potential := ident ["(" arg ("," arg)* ")"]`
+fn potential(i: Input<'_>) -> PResult<'_, ast::Potential> {
+    let (i, kind) = ident.parse(i)?;
+    let mut span = kind.span;
+    let mut args = Vec::new();
+    let mut i = i;
+    if let Ok((rest, _)) = sym("(").parse(i) {
+        i = rest;
+        loop {
+            let (rest, a) = cut(expect(
+                "an argument: a name, or `normal(...)`",
+                arg,
+            ))
+            .parse(i)?;
+            args.push(a);
+            i = rest;
+            if let Ok((rest, _)) = sym(",").parse(i) {
+                i = rest;
+                continue;
+            }
+            let (rest, close) = cut(expect("`,` or `)`", sym(")"))).parse(i)?;
+            span = span.to(close);
+            i = rest;
+            break;
+        }
+    }
+    Ok((i, ast::Potential { kind, args, span }))
+}
+
+/// `arg := "normal" direction | ident`
+fn arg(i: Input<'_>) -> PResult<'_, ast::Arg> {
+    if peek_word(i) == "normal" {
+        let (i, d) = direction(i)?;
+        return Ok((i, ast::Arg::Normal(d)));
+    }
+    let (i, name) = ident.parse(i)?;
+    Ok((i, ast::Arg::Name(name)))
+}
+
+/// `direction := "normal" "(" (ident | quantity ("," quantity)*) ")"`
+fn direction(i: Input<'_>) -> PResult<'_, ast::Direction> {
+    let (i, start) = kw("normal").parse(i)?;
+    let (i, _) = cut(sym("(")).parse(i)?;
+    if word_len(i.fragment()) > 0 {
+        let (i, surface) = ident.parse(i)?;
+        let (i, _) = cut(sym(")")).parse(i)?;
+        return Ok((i, ast::Direction::Surface(surface)));
+    }
+    let mut coords = Vec::new();
+    let mut i = i;
+    loop {
+        let (rest, q) = cut(expect("a surface's name or a number", number_quantity)).parse(i)?;
+        coords.push(q);
+        i = rest;
+        if let Ok((rest, _)) = sym(",").parse(i) {
+            i = rest;
+            continue;
+        }
+        let (rest, close) = cut(expect("`,` or `)`", sym(")"))).parse(i)?;
+        return Ok((rest, ast::Direction::Vector(coords, start.to(close))));
+    }
+}
+
+/// `constraint_stmt := "gain" quantity | "activate" "when" comparison
+///                   | "release" "when" comparison | "blend" quantity`
+fn constraint_stmt(i: Input<'_>) -> PResult<'_, ast::ConstraintStmt> {
+    use ast::ConstraintStmt as C;
+    let threshold = |word: &'static str, make: fn(ast::Comparison) -> C| {
+        move |i| {
+            let (i, start) = kw(word).parse(i)?;
+            let (i, _) = cut(kw("when")).parse(i)?;
+            let (i, mut c) =
+                cut(expect("a threshold such as `distance < 0.6 m`", comparison)).parse(i)?;
+            c.span = start.to(c.span);
+            Ok((i, make(c)))
+        }
+    };
+    match peek_word(i) {
+        "gain" => {
+            let (i, _) = kw("gain").parse(i)?;
+            cut(number_or_param).map(C::Gain).parse(i)
+        }
+        "blend" => {
+            let (i, _) = kw("blend").parse(i)?;
+            cut(quantity).map(C::Blend).parse(i)
+        }
+        "activate" => threshold("activate", C::Activate)(i),
+        "release" => threshold("release", C::Release)(i),
+        _ => Err(Err::Error(PError {
+            help: Some(CONSTRAINT_HELP),
+            ..PError::at(i, "`gain`, `activate`, `release` or `blend`")
+        })),
+    }
+}
+
+/// A plain quantity or a parameter's name (gains).
+fn number_or_param(i: Input<'_>) -> PResult<'_, ast::Quantity> {
+    expect("a number", quantity).parse(i)
+}
+
+/// `actuator_period := "actuator" "period" quantity`
+fn actuator_period(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("actuator").parse(i)?;
+    let (i, _) = cut(kw("period")).parse(i)?;
+    let (i, q) = cut(quantity).parse(i)?;
+    Ok((i, Item::ActuatorPeriod(q)))
 }
 
 /// `control := "control" ident`, `weight := "weight" ident`
@@ -175,11 +407,15 @@ fn param(i: Input<'_>) -> PResult<'_, Item> {
     ))
 }
 
-/// `robot := "robot" string`
-fn robot(i: Input<'_>) -> PResult<'_, Item> {
-    let (i, _) = kw("robot").parse(i)?;
-    let (i, path) = cut(expect("the robot file's path in quotes", string)).parse(i)?;
-    Ok((i, Item::Robot(path)))
+/// `robot := "robot" string`, `scene := "scene" string`
+fn file_item<'a>(
+    i: Input<'a>,
+    keyword: &'static str,
+    make: fn(Spanned<String>) -> Item,
+) -> PResult<'a, Item> {
+    let (i, _) = kw(keyword).parse(i)?;
+    let (i, path) = cut(expect("the file's path in quotes", string)).parse(i)?;
+    Ok((i, make(path)))
 }
 
 /// `period := "period" quantity`
@@ -222,8 +458,7 @@ fn task<'a>(
         .parse(i);
     let (i, (start, name, open)) = finish(header)?;
     // A keyword that starts a mission item inside a task means the task's `}` is missing.
-    let items = &["task", "final", "robot", "period"];
-    let (i, body, end, errors) = block(i, open, "task", items, src, diags, |i, _, _| {
+    let (i, body, end, errors) = block(i, open, "task", ITEM_WORDS, src, diags, |i, _, _| {
         finish(statement(i))
     });
     Ok((
@@ -278,23 +513,62 @@ fn block<'a, T>(
     (i, elements, end, errors)
 }
 
-/// `statement := move | transition`
+/// `statement := move | "hold" | push | teleop | use | ignore | transition`
 fn statement(i: Input<'_>) -> PResult<'_, Statement> {
     match peek_word(i) {
-        "move" => move_to.map(Statement::Move).parse(i),
+        "move" => move_stmt.map(Statement::Move).parse(i),
+        "hold" => kw("hold").map(Statement::Hold).parse(i),
+        "push" => push.map(Statement::Push).parse(i),
+        "teleop" => teleop.map(Statement::Teleop).parse(i),
+        "use" => use_stmt.map(Statement::Use).parse(i),
+        "ignore" => {
+            let (i, _) = kw("ignore").parse(i)?;
+            cut(expect("the constraint's name", ident))
+                .map(Statement::Ignore)
+                .parse(i)
+        }
         "on" => transition.map(Statement::Transition).parse(i),
         _ => Err(Err::Error(PError {
             help: Some(STATEMENT_HELP),
-            ..PError::at(i, "`move` or `on`")
+            ..PError::at(
+                i,
+                "`move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`",
+            )
         })),
     }
 }
 
-/// `move := "move" "to" point profile`
-fn move_to(i: Input<'_>) -> PResult<'_, ast::Move> {
+/// `move := "move" ("to" point ["via" point ("," point)*]
+///                 | "along" "tangent" "(" ident ")" "by" quantity) profile`
+fn move_stmt(i: Input<'_>) -> PResult<'_, ast::Move> {
     let (i, start) = kw("move").parse(i)?;
-    let (i, _) = cut(kw("to")).parse(i)?;
-    let (i, target) = cut(point).parse(i)?;
+    let (i, path) = if peek_word(i) == "along" {
+        let (i, _) = kw("along").parse(i)?;
+        let (i, _) = cut(kw("tangent")).parse(i)?;
+        let (i, _) = cut(sym("(")).parse(i)?;
+        let (i, surface) = cut(expect("the surface's name", ident)).parse(i)?;
+        let (i, _) = cut(sym(")")).parse(i)?;
+        let (i, _) = cut(kw("by")).parse(i)?;
+        let (i, distance) = cut(quantity).parse(i)?;
+        (i, ast::Path::Tangent { surface, distance })
+    } else {
+        let (i, _) = cut(expect("`to` or `along`", kw("to"))).parse(i)?;
+        let (mut i, target) = cut(point).parse(i)?;
+        let mut via = Vec::new();
+        if let Ok((rest, _)) = kw("via").parse(i) {
+            i = rest;
+            loop {
+                let (rest, p) = cut(point).parse(i)?;
+                via.push(p);
+                i = rest;
+                match sym(",").parse(i) {
+                    Ok((rest, _)) => i = rest,
+                    Err(_) => break,
+                }
+            }
+        }
+        (i, ast::Path::To { via, target })
+    };
     let (i, profile) = cut(expect(
         "a velocity profile: `trapezoid(vmax V, amax A)`",
         trapezoid,
@@ -304,32 +578,136 @@ fn move_to(i: Input<'_>) -> PResult<'_, ast::Move> {
         i,
         ast::Move {
             span: start.to(profile.span),
-            target,
+            path,
             profile,
         },
     ))
 }
 
-/// `point := "(" quantity "," quantity ")"`
+/// Points have at most this many coordinates (a pose: x, y, z, roll, pitch, yaw).
+const MAX_COORDS: usize = 6;
+
+/// `point := "(" quantity ("," quantity)* ")"`
 fn point(i: Input<'_>) -> PResult<'_, ast::Point> {
     let (i, open) = expect("a point `(X, Y)`", sym("(")).parse(i)?;
-    let (i, x) = cut(quantity).parse(i)?;
-    let (i, _) = cut(sym(",")).parse(i)?;
-    let (i, y) = cut(quantity).parse(i)?;
+    let mut coords = Vec::new();
+    let mut i = i;
+    loop {
+        let (rest, q) = cut(quantity).parse(i)?;
+        coords.push(q);
+        i = rest;
+        if coords.len() > MAX_COORDS {
+            return Err(Err::Failure(PError {
+                help: Some("a point has 2 (planar), 3 (position), 4 (position, yaw) or 6 (pose) coordinates"),
+                ..PError::at(i, format!("at most {MAX_COORDS} coordinates"))
+            }));
+        }
+        if let Ok((rest, _)) = sym(",").parse(i) {
+            i = rest;
+            continue;
+        }
+        let (rest, close) = cut(expect("`,` or `)`", sym(")"))).parse(i)?;
+        return Ok((
+            rest,
+            ast::Point {
+                coords,
+                span: open.to(close),
+            },
+        ));
+    }
+}
+
+/// `push := "push" quantity "along" "normal" "(" ident ")" ["gains" "(" "kp" quantity ","
+///          "ki" quantity ")"]`
+fn push(i: Input<'_>) -> PResult<'_, ast::Push> {
+    let (i, start) = kw("push").parse(i)?;
+    let (i, force) = cut(quantity).parse(i)?;
+    let (i, _) = cut(kw("along")).parse(i)?;
+    let (i, _) = cut(kw("normal")).parse(i)?;
+    let (i, _) = cut(sym("(")).parse(i)?;
+    let (i, surface) = cut(expect("the surface's name", ident)).parse(i)?;
     let (i, close) = cut(sym(")")).parse(i)?;
+    let (i, gains) = opt(|i| {
+        let (i, g) = kw("gains").parse(i)?;
+        let (i, _) = cut(sym("(")).parse(i)?;
+        let (i, _) = cut(kw("kp")).parse(i)?;
+        let (i, kp) = cut(quantity).parse(i)?;
+        let (i, _) = cut(sym(",")).parse(i)?;
+        let (i, _) = cut(kw("ki")).parse(i)?;
+        let (i, ki) = cut(quantity).parse(i)?;
+        let (i, end) = cut(sym(")")).parse(i)?;
+        Ok((
+            i,
+            ast::PiGains {
+                kp,
+                ki,
+                span: g.to(end),
+            },
+        ))
+    })
+    .parse(i)?;
+    let end = gains.as_ref().map_or(close, |g| g.span);
     Ok((
         i,
-        ast::Point {
-            x,
-            y,
-            span: open.to(close),
+        ast::Push {
+            force,
+            surface,
+            gains,
+            span: start.to(end),
+        },
+    ))
+}
+
+/// `teleop := "teleop" string "limits" "(" "vmax" quantity "," "amax" quantity ")"`
+fn teleop(i: Input<'_>) -> PResult<'_, ast::Teleop> {
+    let (i, start) = kw("teleop").parse(i)?;
+    let (i, source) = cut(expect("the input file's path in quotes", string)).parse(i)?;
+    let (i, limits) = cut(expect(
+        "the set-point's bounds: `limits(vmax V, amax A)`",
+        |i| bounds(i, "limits"),
+    ))
+    .parse(i)?;
+    Ok((
+        i,
+        ast::Teleop {
+            source,
+            span: start.to(limits.span),
+            limits,
+        },
+    ))
+}
+
+/// `use := "use" ident ["within" quantity "of" ident]`
+fn use_stmt(i: Input<'_>) -> PResult<'_, ast::Use> {
+    let (i, start) = kw("use").parse(i)?;
+    let (i, constraint) = cut(expect("the constraint's name", ident)).parse(i)?;
+    let (i, within) = opt(|i| {
+        let (i, _) = kw("within").parse(i)?;
+        let (i, d) = cut(quantity).parse(i)?;
+        let (i, _) = cut(kw("of")).parse(i)?;
+        let (i, s) = cut(expect("the surface's name", ident)).parse(i)?;
+        Ok((i, (d, s)))
+    })
+    .parse(i)?;
+    let end = within.as_ref().map_or(constraint.span, |(_, s)| s.span);
+    Ok((
+        i,
+        ast::Use {
+            constraint,
+            within,
+            span: start.to(end),
         },
     ))
 }
 
 /// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ")"`
 fn trapezoid(i: Input<'_>) -> PResult<'_, ast::Trapezoid> {
-    let (i, start) = kw("trapezoid").parse(i)?;
+    bounds(i, "trapezoid")
+}
+
+/// `WORD "(" "vmax" quantity "," "amax" quantity ")"`
+fn bounds<'a>(i: Input<'a>, word: &'static str) -> PResult<'a, ast::Trapezoid> {
+    let (i, start) = kw(word).parse(i)?;
     let (i, _) = cut(sym("(")).parse(i)?;
     let (i, _) = cut(kw("vmax")).parse(i)?;
     let (i, vmax) = cut(quantity).parse(i)?;
@@ -392,10 +770,18 @@ fn guard(mut i: Input<'_>) -> PResult<'_, Guard> {
                     let (Some(b), Some(a)) = (vals.pop(), vals.pop()) else {
                         return;
                     };
-                    vals.push(if is_and {
-                        Guard::And(Box::new(a), Box::new(b))
-                    } else {
-                        Guard::Or(Box::new(a), Box::new(b))
+                    // Flatten chains: `a and b and c` is one node.
+                    vals.push(match (is_and, a) {
+                        (true, Guard::And(mut v)) => {
+                            v.push(b);
+                            Guard::And(v)
+                        }
+                        (false, Guard::Or(mut v)) => {
+                            v.push(b);
+                            Guard::Or(v)
+                        }
+                        (true, a) => Guard::And(vec![a, b]),
+                        (false, a) => Guard::Or(vec![a, b]),
                     });
                 }
                 _ => return,
@@ -498,24 +884,25 @@ fn guard(mut i: Input<'_>) -> PResult<'_, Guard> {
     }
 }
 
-/// `atom := "done" | ident cmp quantity` (parentheses are handled by [`guard`]).
+/// `atom := "done" | "contact" | "signal" comparison | comparison` (parentheses are handled
+/// by [`guard`]).
 fn atom(i: Input<'_>) -> PResult<'_, Guard> {
     if let Ok((rest, span)) = kw("done").parse(i) {
         return Ok((rest, Guard::Done(span)));
     }
-    let (i, sensor) = ident.parse(i)?;
-    let (i, cmp) = cut(cmp).parse(i)?;
-    let (i, value) = cut(quantity).parse(i)?;
-    let span = sensor.span.to(value.span);
-    Ok((
-        i,
-        Guard::Compare {
-            sensor,
-            cmp,
-            value,
-            span,
-        },
-    ))
+    if let Ok((rest, span)) = kw("contact").parse(i) {
+        return Ok((rest, Guard::Contact(span)));
+    }
+    if let Ok((rest, start)) = kw("signal").parse(i) {
+        let (rest, mut c) = cut(expect(
+            "a signal's name and a comparison: `signal NAME > 0.5`",
+            comparison,
+        ))
+        .parse(rest)?;
+        c.span = start.to(c.span);
+        return Ok((rest, Guard::Signal(c)));
+    }
+    comparison.map(Guard::Compare).parse(i)
 }
 
 /// `cmp := "<=" | ">=" | "<" | ">"`
@@ -585,7 +972,22 @@ fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
 pub const KEYWORDS: &[&str] = &[
     "mission",
     "robot",
+    "scene",
     "period",
+    "actuator",
+    "control",
+    "operational",
+    "weight",
+    "blend",
+    "slow_down",
+    "alpha_max",
+    "armijo",
+    "constraint",
+    "default",
+    "gain",
+    "activate",
+    "release",
+    "when",
     "param",
     "task",
     "final",
@@ -593,12 +995,30 @@ pub const KEYWORDS: &[&str] = &[
     "failure",
     "move",
     "to",
+    "via",
+    "along",
+    "tangent",
+    "normal",
+    "by",
     "trapezoid",
+    "limits",
     "vmax",
     "amax",
+    "hold",
+    "push",
+    "gains",
+    "kp",
+    "ki",
+    "teleop",
+    "use",
+    "ignore",
+    "within",
+    "of",
     "on",
     "for",
     "done",
+    "contact",
+    "signal",
     "and",
     "or",
     "not",
@@ -926,9 +1346,9 @@ mod tests {
         assert_eq!(
             codes,
             [
-                "expected `robot`, `period`, `control`, `weight`, `param`, `task` or `final`, found `robt`",
-                "expected `to`, found `too`",
-                "expected `move` or `on`, found `jump`",
+                "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `constraint`, `param`, `task` or `final`, found `robt`",
+                "expected `to` or `along`, found `too`",
+                "expected `move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`, found `jump`",
             ]
         );
         let m = file.mission.expect("parsed");

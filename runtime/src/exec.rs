@@ -26,6 +26,8 @@ pub struct Setpoint {
 pub struct Readings {
     /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
     pub manipulability: f64,
+    /// Smallest distance of an arm joint to one of its limits, rad.
+    pub margin: f64,
 }
 
 /// What the executor decided this tick.
@@ -37,15 +39,71 @@ pub enum Step {
     Ended(RunOutcome),
 }
 
-/// A motion in progress: a straight line from `start` along a trapezoidal time law.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A motion in progress: straight segments through the via-points to the target, each a
+/// rest-to-rest trapezoidal time law, one after the other.
+#[derive(Debug, Clone, PartialEq)]
 struct Active {
-    start: [f64; 2],
-    target: [f64; 2],
-    profile: Trapezoid,
+    segments: Vec<Segment>,
 }
 
 impl Active {
+    /// From `start` through `points` (the last is the target).
+    fn new(start: [f64; 2], points: &[[f64; 2]], vmax: f64, amax: f64) -> Self {
+        let mut segments = Vec::with_capacity(points.len());
+        let (mut from, mut t0) = (start, 0.0);
+        for &to in points {
+            let len = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
+            let profile = Trapezoid::new(len, vmax, amax);
+            segments.push(Segment {
+                start: from,
+                target: to,
+                profile,
+                t0,
+            });
+            t0 += profile.duration();
+            from = to;
+        }
+        Active { segments }
+    }
+
+    fn target(&self) -> [f64; 2] {
+        self.segments.last().map_or([0.0, 0.0], |s| s.target)
+    }
+
+    fn duration(&self) -> f64 {
+        self.segments
+            .last()
+            .map_or(0.0, |s| s.t0 + s.profile.duration())
+    }
+
+    /// The set-point `t` after the motion began.
+    fn setpoint(&self, t: f64) -> Setpoint {
+        let seg = self
+            .segments
+            .iter()
+            .rev()
+            .find(|s| t >= s.t0)
+            .or(self.segments.first());
+        match seg {
+            Some(s) => s.setpoint(t - s.t0),
+            None => Setpoint {
+                xi: [0.0, 0.0],
+                xi_dot: [0.0, 0.0],
+            },
+        }
+    }
+}
+
+/// One straight segment of a motion, starting `t0` after the motion began.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    start: [f64; 2],
+    target: [f64; 2],
+    profile: Trapezoid,
+    t0: f64,
+}
+
+impl Segment {
     fn setpoint(&self, t: f64) -> Setpoint {
         let d = [
             self.target[0] - self.start[0],
@@ -106,7 +164,7 @@ impl<'m> Executor<'m> {
 
     /// The target of the current motion, if any.
     pub fn target(&self) -> Option<[f64; 2]> {
-        self.motion.map(|m| m.target)
+        self.motion.as_ref().map(Active::target)
     }
 
     pub fn ended(&self) -> Option<RunOutcome> {
@@ -129,16 +187,18 @@ impl<'m> Executor<'m> {
             unreachable!("a final state ends the run when entered")
         };
         let t_task = now - self.entered_at;
-        let goal = self.motion.map_or(self.entry_xi, |m| m.target);
+        let goal = self.motion.as_ref().map_or(self.entry_xi, Active::target);
         let error = ((xi[0] - goal[0]).powi(2) + (xi[1] - goal[1]).powi(2)).sqrt();
         let done = self
             .motion
-            .is_some_and(|m| t_task >= m.profile.duration() && error <= DONE_TOLERANCE_M);
+            .as_ref()
+            .is_some_and(|m| t_task >= m.duration() && error <= DONE_TOLERANCE_M);
         let values = Values {
             done,
             elapsed: t_task,
             error,
             manipulability: readings.manipulability,
+            margin: readings.margin,
         };
         for (k, tr) in task.transitions.iter().enumerate() {
             let holds = values.holds(&tr.guard);
@@ -206,17 +266,25 @@ impl<'m> Executor<'m> {
         });
         match &state.kind {
             StateKind::Task(task) => {
-                self.motion = task.motion.as_ref().map(|m| match m {
-                    Motion::MoveTo { target, profile } => {
-                        let len =
-                            ((target[0] - xi[0]).powi(2) + (target[1] - xi[1]).powi(2)).sqrt();
-                        Active {
-                            start: xi,
-                            target: *target,
-                            profile: Trapezoid::new(len, profile.vmax_mps, profile.amax_mps2),
-                        }
+                // What the executor cannot run was refused before the run (`crate::support`).
+                self.motion = match &task.motion {
+                    Some(Motion::MoveTo {
+                        via,
+                        target,
+                        profile,
+                    }) => {
+                        let planar = |p: &Vec<f64>| [p[0], p[1]];
+                        let points: Vec<[f64; 2]> =
+                            via.iter().chain([target]).map(planar).collect();
+                        Some(Active::new(
+                            xi,
+                            &points,
+                            profile.vmax_mps,
+                            profile.amax_mps2,
+                        ))
                     }
-                });
+                    _ => None,
+                };
             }
             StateKind::Final { outcome } => {
                 let outcome = RunOutcome::from(*outcome);
@@ -240,14 +308,19 @@ struct Values {
     elapsed: f64,
     error: f64,
     manipulability: f64,
+    margin: f64,
 }
 
 impl Values {
+    /// A sensor's value; NaN (no comparison holds) for what this executor does not measure,
+    /// which `crate::support` refuses before a run.
     fn sensor(&self, s: Sensor) -> f64 {
         match s {
             Sensor::Elapsed => self.elapsed,
             Sensor::Error => self.error,
             Sensor::Manipulability => self.manipulability,
+            Sensor::Margin => self.margin,
+            Sensor::Force | Sensor::Distance | Sensor::Alpha | Sensor::SurfaceDistance => f64::NAN,
         }
     }
 
@@ -255,6 +328,7 @@ impl Values {
     fn holds(&self, g: &Guard) -> bool {
         match g {
             Guard::Done => self.done,
+            Guard::Contact | Guard::Signal { .. } => false,
             Guard::Compare { sensor, cmp, value } => cmp.holds(self.sensor(*sensor), *value),
             Guard::Not(inner) => !self.holds(inner),
             Guard::And(gs) => gs.iter().all(|g| self.holds(g)),
@@ -273,12 +347,19 @@ impl Values {
             Guard::Done => push("error_m".into(), self.error),
             Guard::Compare { sensor, .. } => {
                 let name = match sensor {
-                    Sensor::Elapsed => "elapsed_s".to_string(),
-                    Sensor::Error => "error_m".to_string(),
-                    Sensor::Manipulability => "manipulability".to_string(),
+                    Sensor::Elapsed => "elapsed_s",
+                    Sensor::Error => "error_m",
+                    Sensor::Manipulability => "manipulability",
+                    Sensor::Margin => "margin_rad",
+                    Sensor::Force => "force_n",
+                    Sensor::Distance => "distance_m",
+                    Sensor::Alpha => "alpha",
+                    Sensor::SurfaceDistance => "surface_distance_m",
                 };
-                push(name, self.sensor(*sensor));
+                push(name.to_string(), self.sensor(*sensor));
             }
+            Guard::Contact => push("force_n".into(), f64::NAN),
+            Guard::Signal { name, .. } => push(format!("signal.{name}"), f64::NAN),
             Guard::Not(inner) => self.read(inner, out),
             Guard::And(gs) | Guard::Or(gs) => gs.iter().for_each(|g| self.read(g, out)),
         }
@@ -362,9 +443,11 @@ mod tests {
         let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
         let good = Readings {
             manipulability: 0.8,
+            ..Readings::default()
         };
         let poor = Readings {
             manipulability: 0.2,
+            ..Readings::default()
         };
         // Before 1 s the guard is false; from 1 s it holds, but must hold 0.3 s.
         exec.step(0.5, [0.0, 0.0], &good, &mut events);

@@ -12,8 +12,11 @@ pub mod exec;
 pub mod kin;
 pub mod model;
 pub mod profile;
+pub mod project;
 pub mod robot;
 pub mod run;
+pub mod scene;
+pub mod support;
 pub mod trace;
 pub mod urdf;
 

@@ -248,10 +248,31 @@ pub struct Parts {
     pub name: String,
     pub platform: Body,
     pub footprint: Footprint,
+    pub platform_limits: Option<PlatformLimits>,
+    pub sensors: Sensors,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     pub home_platform: [f64; 3],
     pub home_arm: Vec<f64>,
+}
+
+/// Velocity limits of the platform, in the world: the speed of its reference point and its
+/// yaw rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformLimits {
+    /// m/s
+    pub speed: f64,
+    /// rad/s
+    pub yaw_rate: f64,
+}
+
+/// What the robot measures besides its joints and odometry.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Sensors {
+    /// An end-effector force sensor.
+    pub force: bool,
+    /// Named signals its driver publishes (a gripper state, a button).
+    pub signals: Vec<String>,
 }
 
 /// A wheel set the model cannot use, with what makes it so.
@@ -307,6 +328,8 @@ pub struct Wmm {
     pub name: String,
     pub platform: Body,
     pub footprint: Footprint,
+    pub platform_limits: Option<PlatformLimits>,
+    pub sensors: Sensors,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     /// The configuration the robot starts in, full q.
@@ -466,6 +489,8 @@ impl Wmm {
             name: parts.name,
             platform: parts.platform,
             footprint: parts.footprint,
+            platform_limits: parts.platform_limits,
+            sensors: parts.sensors,
             wheels: parts.wheels,
             arm: parts.arm,
             home,
@@ -476,6 +501,51 @@ impl Wmm {
             castors,
             steerable,
         })
+    }
+
+    /// The smallest distance of a revolute arm joint to one of its limits at `q`, rad (∞ for
+    /// an arm without revolute joints).
+    pub fn joint_margin(&self, q: &[f64]) -> f64 {
+        self.arm
+            .joints
+            .iter()
+            .zip(q)
+            .filter(|(j, _)| j.kind == JointKind::Revolute)
+            .map(|(j, &x)| (x - j.limits.lower).min(j.limits.upper - x))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// An upper bound of the tool point's speed over every configuration, m/s, from the
+    /// velocity limits: ‖v‖ ≤ v_p + |ω| R_0 + Σ_k |q̇_k| R_k, where R_k bounds the distance
+    /// from joint k's axis to the tool (the lengths of the placements after it) and R_0 that
+    /// from the platform's reference point. ∞ when the platform has no limits.
+    pub fn max_tool_speed(&self) -> f64 {
+        let Some(p) = self.platform_limits else {
+            return f64::INFINITY;
+        };
+        let joints = &self.arm.joints;
+        let tool = self.arm.tool.translation.vector.norm();
+        // tail[k]: the lengths from joint k's frame to the tool.
+        let mut tail = vec![tool; joints.len() + 1];
+        for k in (0..joints.len()).rev() {
+            let next = joints
+                .get(k + 1)
+                .map_or(0.0, |j| j.placement.translation.vector.norm());
+            tail[k] = tail[k + 1] + next;
+        }
+        let first = joints
+            .first()
+            .map_or(0.0, |j| j.placement.translation.vector.norm());
+        let r0 = self.arm.mount.translation.vector.norm() + first + tail[0];
+        let arm: f64 = joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| match j.kind {
+                JointKind::Revolute => j.limits.velocity * tail[k],
+                JointKind::Prismatic => j.limits.velocity,
+            })
+            .sum();
+        p.speed + p.yaw_rate * r0 + arm
     }
 
     /// n_m: number of arm joints.

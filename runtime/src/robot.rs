@@ -17,6 +17,27 @@ pub struct RobotDesc {
     pub wheels: Vec<WheelDesc>,
     pub arm: ArmDesc,
     pub home: HomeDesc,
+    /// Optional: what the robot measures besides joints and odometry.
+    #[serde(default)]
+    pub sensors: SensorsDesc,
+}
+
+/// `sensors: Sensors(force: true, signals: ["gripper_closed"])`
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Sensors")]
+pub struct SensorsDesc {
+    #[serde(default)]
+    pub force: bool,
+    #[serde(default)]
+    pub signals: Vec<String>,
+}
+
+/// `limits: PlatformLimits(speed: 1.0, yaw_rate: 2.0)`: m/s and rad/s.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "PlatformLimits")]
+pub struct PlatformLimitsDesc {
+    pub speed: f64,
+    pub yaw_rate: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -29,6 +50,9 @@ pub struct PlatformDesc {
     /// About the centre of mass, kg·m².
     pub inertia: InertiaDesc,
     pub footprint: Footprint,
+    /// Optional: the platform's velocity limits.
+    #[serde(default)]
+    pub limits: Option<PlatformLimitsDesc>,
 }
 
 /// Inertia tensor entries, kg·m²; products default to zero.
@@ -304,8 +328,9 @@ pub fn load_with(
     src: &str,
     read: &mut dyn FnMut(&str) -> Result<String, String>,
 ) -> Result<Wmm, LoadError> {
-    let desc: RobotDesc =
-        ron::from_str(src).map_err(|e| LoadError::Robot(vec![ron_error(src, &e)]))?;
+    let desc: RobotDesc = ron_options()
+        .from_str(src)
+        .map_err(|e| LoadError::Robot(vec![ron_error(src, &e)]))?;
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
     // Resolve the arm even after problems above, so that its own checks are reported too.
@@ -376,7 +401,22 @@ fn resolve_arm(
     }
 }
 
+/// RON as robot and scene files are read: optional fields written without `Some(...)`.
+pub(crate) fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
 fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
+    ron_diagnostic(src, e, "wmm::robot::syntax", "docs/robot-format.md")
+}
+
+/// A RON syntax or shape error as a located diagnostic with `code`, pointing at `doc`.
+pub(crate) fn ron_diagnostic(
+    src: &str,
+    e: &ron::error::SpannedError,
+    code: &'static str,
+    doc: &str,
+) -> Diagnostic {
     let start = offset_of(src, e.span.start.line, e.span.start.col);
     let end = offset_of(src, e.span.end.line, e.span.end.col).max(start);
     let message = e.code.to_string();
@@ -398,9 +438,9 @@ fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-        _ => "see docs/robot-format.md for the robot file format".to_string(),
+        _ => format!("see {doc} for the file format"),
     };
-    Diagnostic::error("wmm::robot::syntax", first_lower(&message))
+    Diagnostic::error(code, first_lower(&message))
         .label(
             Span::new(start, end.max(start + 1).min(src.len().max(start))),
             "here",
@@ -438,7 +478,7 @@ pub(crate) fn offset_of(src: &str, line: usize, col: usize) -> usize {
 
 /// The span of the first `needle` in the file, or of its start: serde gives no spans for
 /// values, so value checks point at the entry they concern by its name.
-fn locate(src: &str, needle: &str) -> Span {
+pub(crate) fn locate(src: &str, needle: &str) -> Span {
     src.find(needle)
         .map_or(Span::new(0, 0), |k| Span::new(k, k + needle.len()))
 }
@@ -459,6 +499,29 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             locate(src, "platform:"),
             "give the mass in kg",
         );
+    }
+    if let Some(l) = &p.limits
+        && !(l.speed > 0.0 && l.speed.is_finite() && l.yaw_rate > 0.0 && l.yaw_rate.is_finite())
+    {
+        bad(
+            format!(
+                "the platform's limits must be positive, not speed {} and yaw_rate {}",
+                l.speed, l.yaw_rate
+            ),
+            locate(src, "limits:"),
+            "give the speed in m/s and the yaw rate in rad/s, both > 0",
+        );
+    }
+    for (k, s) in d.sensors.signals.iter().enumerate() {
+        let valid = s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !valid || d.sensors.signals[..k].contains(s) {
+            bad(
+                format!("the signal name `{s}` is not a valid, unique name"),
+                locate(src, "signals:"),
+                "a signal is named like a mission identifier (letters, digits, `_`), once",
+            );
+        }
     }
     let Footprint::Circle { radius } = p.footprint;
     if !(radius > 0.0 && radius.is_finite()) {
@@ -690,6 +753,14 @@ fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
             inertia: inertia(&d.platform.inertia),
         },
         footprint: d.platform.footprint,
+        platform_limits: d.platform.limits.map(|l| crate::model::PlatformLimits {
+            speed: l.speed,
+            yaw_rate: l.yaw_rate,
+        }),
+        sensors: crate::model::Sensors {
+            force: d.sensors.force,
+            signals: d.sensors.signals.clone(),
+        },
         wheels,
         arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],

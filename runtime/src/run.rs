@@ -58,6 +58,8 @@ pub struct RunSummary {
 pub enum RunError {
     Backend(BackendError),
     Trace(TraceError),
+    /// The mission uses a construct this run loop does not execute (see [`crate::support`]).
+    Unsupported(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -65,6 +67,10 @@ impl std::fmt::Display for RunError {
         match self {
             RunError::Backend(e) => e.fmt(f),
             RunError::Trace(e) => e.fmt(f),
+            RunError::Unsupported(what) => write!(
+                f,
+                "this version of wmm checks but does not yet execute {what}"
+            ),
         }
     }
 }
@@ -84,8 +90,8 @@ impl From<TraceError> for RunError {
 }
 
 /// What the guards read from the control core: the manipulability of J̄ (2 × n for the planar
-/// coordinates: √det(J̄J̄ᵀ) in closed form).
-fn readings(ws: &Workspace) -> Readings {
+/// coordinates: √det(J̄J̄ᵀ) in closed form) and the joints' margin to their limits.
+fn readings(ws: &Workspace, model: &Wmm, q: &[f64]) -> Readings {
     let j = &ws.jbar;
     let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
     for k in 0..j.ncols() {
@@ -95,6 +101,7 @@ fn readings(ws: &Workspace) -> Readings {
     }
     Readings {
         manipulability: (a * c - b * b).max(0.0).sqrt(),
+        margin: model.joint_margin(q),
     }
 }
 
@@ -107,6 +114,9 @@ pub fn run(
     sink: &mut dyn TraceSink,
     config: &RunConfig,
 ) -> Result<RunSummary, RunError> {
+    if let Some(what) = crate::support::unsupported(mission) {
+        return Err(RunError::Unsupported(what));
+    }
     let period = mission.period_s;
     let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
         .map_err(|e| RunError::Backend(BackendError(e.to_string())))?;
@@ -140,7 +150,7 @@ pub fn run(
     let mut last_target = exec.target();
     let mut damping = false;
     let mut tick: u64 = 0;
-    let mut step = exec.step(0.0, xi, &readings(&ws), &mut new_events);
+    let mut step = exec.step(0.0, xi, &readings(&ws, model, &sample.q), &mut new_events);
     let outcome = loop {
         let t = tick as f64 * period;
         for e in new_events.drain(..) {
@@ -203,7 +213,7 @@ pub fn run(
         backend.observe(&mut sample.q)?;
         evaluate(&mut ws, &sample.q)?;
         xi = ws.tool_planar();
-        step = exec.step(tick as f64 * period, xi, &readings(&ws), &mut new_events);
+        step = exec.step(tick as f64 * period, xi, &readings(&ws, model, &sample.q), &mut new_events);
     };
     Ok(RunSummary {
         mission: mission.name.clone(),

@@ -29,10 +29,19 @@ pub fn compile(path: &Path) -> (String, Compiled) {
     (src, compiled)
 }
 
-/// Everything `wmm check` would print for a mission file: its diagnostics, rendered.
+/// Everything `wmm check` would print for a mission file: the diagnostics of the mission and
+/// of the files it refers to (robot, URDF, scene), checked against them, rendered.
 pub fn diagnostics(path: &Path) -> String {
-    let (src, compiled) = compile(path);
-    wmm_lang::render(&compiled.diagnostics, &rel(path), &src)
+    let src = std::fs::read_to_string(path).expect("mission file readable");
+    // Paths relative to the repository root, so that messages do not depend on where it is.
+    let mut read = |p: &Path| std::fs::read_to_string(root().join(p)).map_err(|e| e.to_string());
+    let loaded = wmm_runtime::project::load(Path::new(&rel(path)), &src, &[], &mut read);
+    loaded
+        .reports
+        .iter()
+        .filter(|r| !r.diagnostics.is_empty())
+        .map(|r| wmm_lang::render(&r.diagnostics, &r.name, &r.src))
+        .collect()
 }
 
 /// Loads the robot a compiled mission names, relative to the mission file.

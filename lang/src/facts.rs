@@ -1,0 +1,280 @@
+//! Checks of a mission against what it refers to: the robot (its joints, control inputs,
+//! velocity limits and sensors), the scene (its surfaces) and the files it names. `lang` knows
+//! nothing of the runtime: the caller describes those as plain [`Facts`].
+
+use crate::{
+    ast::{self, Arg, Direction, Guard, Item, Path, Statement},
+    check::{closest, si_value},
+    diag::Diagnostic,
+    span::Span,
+};
+
+/// What the checks need to know of the robot a mission names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotFacts {
+    pub name: String,
+    /// The arm joints, in order.
+    pub joints: Vec<String>,
+    /// The number of control inputs: columns of J̄ (δ_mob + δ_st + n_m).
+    pub inputs: usize,
+    pub delta_mob: usize,
+    /// An upper bound of the end-effector's speed over every configuration, m/s, from the
+    /// velocity limits (∞ when some input has none).
+    pub max_tool_speed: f64,
+    /// The robot measures the end-effector force.
+    pub force_sensor: bool,
+    /// The named signals its backend provides.
+    pub signals: Vec<String>,
+}
+
+/// What the checks need to know of the scene.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SceneFacts {
+    pub surfaces: Vec<String>,
+}
+
+pub struct Facts<'a> {
+    /// `None` when the robot could not be loaded (that was reported).
+    pub robot: Option<RobotFacts>,
+    /// `None` when the mission has no scene or it could not be loaded.
+    pub scene: Option<SceneFacts>,
+    /// Whether a file named in the mission (relative to the mission file) can be read.
+    pub exists: &'a mut dyn FnMut(&str) -> bool,
+}
+
+impl std::fmt::Debug for Facts<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Facts")
+            .field("robot", &self.robot)
+            .field("scene", &self.scene)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Every problem of `file` against `facts`, in source order.
+pub fn check(file: &ast::File, facts: &mut Facts<'_>) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    let Some(m) = &file.mission else {
+        return out;
+    };
+    if let Some(r) = &facts.robot {
+        robot(m, r, &mut out);
+    }
+    if let Some(s) = &facts.scene {
+        for surface in surfaces(m) {
+            if !s.surfaces.iter().any(|n| *n == surface.node) {
+                let d = Diagnostic::error(
+                    "wmm::check::unknown_surface",
+                    format!("the scene has no surface `{}`", surface.node),
+                )
+                .label(surface.span, "not in the scene");
+                out.push(
+                    match closest(&surface.node, s.surfaces.iter().map(String::as_str)) {
+                        Some(near) => d.help(format!("did you mean `{near}`?")),
+                        None if s.surfaces.is_empty() => d.help("the scene defines no surface"),
+                        None => d.help(format!("the scene's surfaces: {}", list(&s.surfaces))),
+                    },
+                );
+            }
+        }
+    }
+    for t in m.tasks() {
+        for st in &t.body {
+            if let Statement::Teleop(tp) = st
+                && !tp.source.node.trim().is_empty()
+                && !(facts.exists)(&tp.source.node)
+            {
+                out.push(
+                    Diagnostic::error(
+                        "wmm::check::input_not_found",
+                        format!("cannot read the input file `{}`", tp.source.node),
+                    )
+                    .label(tp.source.span, "this file")
+                    .help("the path is relative to the mission file's folder"),
+                );
+            }
+        }
+    }
+    out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
+    out
+}
+
+fn list(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Every surface name the mission uses.
+fn surfaces(m: &ast::Mission) -> Vec<&ast::Ident> {
+    let mut out = Vec::new();
+    for c in m.constraints() {
+        for a in &c.potential.args {
+            if let Arg::Normal(Direction::Surface(s)) = a {
+                out.push(s);
+            }
+        }
+    }
+    for t in m.tasks() {
+        for st in &t.body {
+            match st {
+                Statement::Move(ast::Move {
+                    path: Path::Tangent { surface, .. },
+                    ..
+                }) => out.push(surface),
+                Statement::Push(p) => out.push(&p.surface),
+                Statement::Use(ast::Use {
+                    within: Some((_, s)),
+                    ..
+                }) => out.push(s),
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
+    let op = crate::check::operational(m);
+    let op_span = m
+        .items
+        .iter()
+        .find_map(|i| match i {
+            Item::Operational(n) => Some(n.span),
+            _ => None,
+        })
+        .unwrap_or(m.name.span);
+    if op.dim() > r.inputs {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::operational_too_large",
+                format!(
+                    "the robot `{}` has {} control inputs and cannot control {} operational coordinates",
+                    r.name,
+                    r.inputs,
+                    op.dim()
+                ),
+            )
+            .label(op_span, format!("`{}`: {} coordinates", op.name(), op.dim()))
+            .help(format!(
+                "its platform has a degree of mobility of {} and its arm {} joints: choose an \
+                 operational space of at most {} coordinates",
+                r.delta_mob,
+                r.joints.len(),
+                r.inputs
+            )),
+        );
+    } else if op.dim() == r.inputs
+        && let Some(c) = m.constraints().next()
+    {
+        out.push(
+            Diagnostic::warning(
+                "wmm::check::no_redundancy",
+                format!(
+                    "the robot `{}` has exactly {} control inputs for {} coordinates: no redundancy is left for constraints",
+                    r.name,
+                    r.inputs,
+                    op.dim()
+                ),
+            )
+            .label(c.name.span, "this constraint can never act")
+            .label(op_span, "operational space")
+            .help("a constraint acts in the null space of the operational task: use fewer operational coordinates"),
+        );
+    }
+    for c in m.constraints() {
+        if c.potential.kind.node != "joint_limits" {
+            continue;
+        }
+        for a in &c.potential.args {
+            if let Arg::Name(j) = a
+                && !r.joints.iter().any(|n| *n == j.node)
+            {
+                let d = Diagnostic::error(
+                    "wmm::check::unknown_joint",
+                    format!("the robot `{}` has no joint `{}`", r.name, j.node),
+                )
+                .label(j.span, "no such joint");
+                out.push(match closest(&j.node, r.joints.iter().map(String::as_str)) {
+                    Some(near) => d.help(format!("did you mean `{near}`?")),
+                    None => d.help(format!("its joints: {}", list(&r.joints))),
+                });
+            }
+        }
+    }
+    for t in m.tasks() {
+        for st in &t.body {
+            let vmax = match st {
+                Statement::Move(mv) => Some(&mv.profile.vmax),
+                Statement::Teleop(tp) => Some(&tp.limits.vmax),
+                _ => None,
+            };
+            if let Some(q) = vmax
+                && let Some((v, _)) = si_value(q)
+                && v > r.max_tool_speed
+            {
+                out.push(
+                    Diagnostic::error(
+                        "wmm::check::beyond_limits",
+                        format!(
+                            "{v} m/s is beyond what the robot `{}` can reach ({:.3} m/s at most)",
+                            r.name, r.max_tool_speed
+                        ),
+                    )
+                    .label(q.span, "too fast for this robot")
+                    .help(format!(
+                        "the velocity limits of its platform and joints bound the end-effector's \
+                         speed by {:.3} m/s: ask for less",
+                        r.max_tool_speed
+                    )),
+                );
+            }
+            if let Statement::Push(p) = st
+                && !r.force_sensor
+            {
+                out.push(no_force_sensor(r, p.span));
+            }
+            let Statement::Transition(tr) = st else {
+                continue;
+            };
+            for atom in tr.guard.atoms() {
+                match atom {
+                    Guard::Contact(span) if !r.force_sensor => {
+                        out.push(no_force_sensor(r, *span))
+                    }
+                    Guard::Compare(c) if c.sensor.node == "force" && !r.force_sensor => {
+                        out.push(no_force_sensor(r, c.sensor.span))
+                    }
+                    Guard::Signal(c) if !r.signals.iter().any(|s| *s == c.sensor.node) => {
+                        let d = Diagnostic::error(
+                            "wmm::check::unknown_signal",
+                            format!("the robot `{}` provides no signal `{}`", r.name, c.sensor.node),
+                        )
+                        .label(c.sensor.span, "not provided");
+                        out.push(
+                            match closest(&c.sensor.node, r.signals.iter().map(String::as_str)) {
+                                Some(near) => d.help(format!("did you mean `{near}`?")),
+                                None if r.signals.is_empty() => d.help(
+                                    "the robot file lists no signals: add them under `sensors: Sensors(signals: [...])`",
+                                ),
+                                None => d.help(format!("its signals: {}", list(&r.signals))),
+                            },
+                        );
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+}
+
+fn no_force_sensor(r: &RobotFacts, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::no_force_sensor",
+        format!("the robot `{}` has no force sensor", r.name),
+    )
+    .label(span, "needs the end-effector force")
+    .help("declare it in the robot file (`sensors: Sensors(force: true)`), or guard on something the robot measures")
+}

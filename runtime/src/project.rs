@@ -1,0 +1,189 @@
+//! A mission with everything it refers to: compiled, its robot and scene loaded, and checked
+//! against them. Files are read through a caller's function (this crate opens none), so the CLI
+//! and the tests load a mission the same way.
+
+use std::path::{Path, PathBuf};
+
+use wmm_lang::{
+    Diagnostic, Span,
+    ast::Item,
+    facts::{Facts, SceneFacts},
+    ir,
+};
+
+use crate::{
+    Wmm,
+    robot::{self, LoadError},
+    scene::{self, Scene},
+};
+
+/// The diagnostics about one file, with its text to render them.
+#[derive(Debug, Clone)]
+pub struct FileReport {
+    /// The file's path as the user gave it (or as joined from the mission's folder).
+    pub name: String,
+    pub src: String,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// A mission ready to run.
+#[derive(Debug, Clone)]
+pub struct Project {
+    pub mission: ir::Mission,
+    pub model: Wmm,
+    pub scene: Option<Scene>,
+    pub robot_path: PathBuf,
+    pub scene_path: Option<PathBuf>,
+}
+
+/// What loading found: the project when nothing is in error, and every file's diagnostics
+/// (warnings too), the mission's first.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub project: Option<Project>,
+    pub reports: Vec<FileReport>,
+}
+
+impl Loaded {
+    pub fn errors(&self) -> usize {
+        self.count(true)
+    }
+
+    pub fn warnings(&self) -> usize {
+        self.count(false)
+    }
+
+    fn count(&self, errors: bool) -> usize {
+        self.reports
+            .iter()
+            .flat_map(|r| &r.diagnostics)
+            .filter(|d| d.is_error() == errors)
+            .count()
+    }
+}
+
+/// A file's text, or why it cannot be had (for the diagnostic).
+pub type Reader<'a> = dyn FnMut(&Path) -> Result<String, String> + 'a;
+
+/// Compiles the mission `src` (read from `path`) with `overrides`, loads its robot and scene
+/// relative to it through `read`, and checks the mission against them.
+pub fn load(
+    path: &Path,
+    src: &str,
+    overrides: &[(String, String)],
+    read: &mut Reader<'_>,
+) -> Loaded {
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let compiled = wmm_lang::compile_with(src, overrides);
+    let mut mission_diags = compiled.diagnostics;
+    let mut reports = Vec::new();
+    let file_item = |want_scene: bool| {
+        compiled
+            .ast
+            .mission
+            .iter()
+            .flat_map(|m| &m.items)
+            .find_map(|i| match i {
+                Item::Robot(r) if !want_scene => Some(r.clone()),
+                Item::Scene(s) if want_scene => Some(s.clone()),
+                _ => None,
+            })
+            .filter(|f| !f.node.trim().is_empty())
+    };
+    let mut model = None;
+    let mut robot_path = PathBuf::new();
+    if let Some(r) = file_item(false) {
+        robot_path = dir.join(&r.node);
+        match read(&robot_path) {
+            Err(e) => mission_diags.push(not_found("robot", &robot_path, &e, r.span)),
+            Ok(text) => match load_robot(&robot_path, &text, read) {
+                Ok(m) => model = Some(m),
+                Err(report) => reports.push(report),
+            },
+        }
+    }
+    let mut scene = None;
+    let mut scene_path = None;
+    if let Some(s) = file_item(true) {
+        let p = dir.join(&s.node);
+        match read(&p) {
+            Err(e) => mission_diags.push(not_found("scene", &p, &e, s.span)),
+            Ok(text) => match scene::load(&text) {
+                Ok(sc) => scene = Some(sc),
+                Err(diagnostics) => reports.push(FileReport {
+                    name: p.display().to_string(),
+                    src: text,
+                    diagnostics,
+                }),
+            },
+        }
+        scene_path = Some(p);
+    }
+    let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
+    let mut facts = Facts {
+        robot: model.as_ref().map(crate::support::facts),
+        scene: scene.as_ref().map(|s: &Scene| SceneFacts {
+            surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
+        }),
+        exists: &mut exists,
+    };
+    mission_diags.extend(wmm_lang::facts::check(&compiled.ast, &mut facts));
+    mission_diags.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
+    let ok = !wmm_lang::diag::has_errors(&mission_diags) && reports.is_empty();
+    // The checks against the robot may have found errors the compilation did not.
+    let project = match (ok, compiled.mission, model) {
+        (true, Some(mission), Some(model)) => Some(Project {
+            mission,
+            model,
+            scene,
+            robot_path,
+            scene_path,
+        }),
+        _ => None,
+    };
+    reports.insert(
+        0,
+        FileReport {
+            name: path.display().to_string(),
+            src: src.to_string(),
+            diagnostics: mission_diags,
+        },
+    );
+    Loaded { project, reports }
+}
+
+fn not_found(what: &str, path: &Path, e: &str, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        if what == "robot" {
+            "wmm::check::robot_not_found"
+        } else {
+            "wmm::check::scene_not_found"
+        },
+        format!("cannot read the {what} file `{}`: {e}", path.display()),
+    )
+    .label(span, "this file")
+    .help("the path is relative to the mission file's folder")
+}
+
+/// Loads a robot file, reading the files it refers to relative to its folder; a bad one gives
+/// the report of the file at fault (the robot file, or its URDF).
+pub fn load_robot(path: &Path, src: &str, read: &mut Reader<'_>) -> Result<Wmm, FileReport> {
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut read_rel = |rel: &str| read(&dir.join(rel));
+    robot::load_with(src, &mut read_rel).map_err(|e| match e {
+        LoadError::Robot(diagnostics) => FileReport {
+            name: path.display().to_string(),
+            src: src.to_string(),
+            diagnostics,
+        },
+        LoadError::Urdf {
+            path: rel,
+            src,
+            diagnostics,
+        } => FileReport {
+            name: dir.join(rel).display().to_string(),
+            src,
+            diagnostics,
+        },
+    })
+}

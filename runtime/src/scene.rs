@@ -1,0 +1,205 @@
+//! The scene file (RON): the surfaces the end-effector can touch and the obstacles on the
+//! ground, some unknown until the robot's sensors see them. Plain data as a user writes it, and
+//! its validation; bad files get located diagnostics. See `docs/scene-format.md`.
+
+use serde::Deserialize;
+use wmm_lang::{Diagnostic, Span};
+
+use crate::robot::{locate, ron_diagnostic, ron_options};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Scene")]
+pub struct Scene {
+    #[serde(default)]
+    pub surfaces: Vec<Surface>,
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// A planar board: a rectangle through `point` with outward `normal`, `width` along the
+/// horizontal tangent n × z (or x when the board is horizontal), `height` along the other
+/// tangent, centred on `point`. World frame, SI units.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Surface")]
+pub struct Surface {
+    pub name: String,
+    pub point: (f64, f64, f64),
+    pub normal: (f64, f64, f64),
+    pub width: f64,
+    pub height: f64,
+    /// Contact stiffness, N/m, > 0.
+    pub stiffness: f64,
+    /// Contact damping, N·s/m, ≥ 0.
+    #[serde(default)]
+    pub damping: f64,
+    /// Coefficient of restitution e in [0, 1].
+    pub restitution: f64,
+    /// Coulomb friction coefficient, ≥ 0.
+    #[serde(default)]
+    pub friction: f64,
+}
+
+/// An obstacle on the ground: a circle (radius 0 for a point).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Obstacle")]
+pub struct Obstacle {
+    pub name: String,
+    /// (x, y), m.
+    pub position: (f64, f64),
+    #[serde(default)]
+    pub radius: f64,
+    /// When the robot knows of it.
+    #[serde(default)]
+    pub detect: Detect,
+}
+
+/// When an obstacle becomes known to the controller (unknown at planning time otherwise).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub enum Detect {
+    /// From the start.
+    #[default]
+    Always,
+    /// Once it is within this distance of the platform's footprint, m.
+    InRange(f64),
+    /// From this time on, s.
+    After(f64),
+}
+
+impl Scene {
+    pub fn surface(&self, name: &str) -> Option<&Surface> {
+        self.surfaces.iter().find(|s| s.name == name)
+    }
+}
+
+/// Reads and validates a scene file's text; every problem is returned.
+pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
+    let scene: Scene = ron_options()
+        .from_str(src)
+        .map_err(|e| vec![ron_diagnostic(src, &e, "wmm::scene::syntax", "docs/scene-format.md")])?;
+    let mut out = Vec::new();
+    let mut bad = |what: String, at: Span, help: &str| {
+        out.push(
+            Diagnostic::error("wmm::scene::value", what)
+                .label(at, "in this entry")
+                .help(help.to_string()),
+        );
+    };
+    let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+    let mut names: Vec<&str> = Vec::new();
+    for s in &scene.surfaces {
+        let at = locate(src, &format!("\"{}\"", s.name));
+        if names.contains(&s.name.as_str()) {
+            bad(
+                format!("the name `{}` is used twice", s.name),
+                at,
+                "surfaces and obstacles have unique names",
+            );
+        }
+        names.push(&s.name);
+        let (p, n) = (s.point, s.normal);
+        if !finite(&[p.0, p.1, p.2, n.0, n.1, n.2, s.width, s.height]) {
+            bad(
+                format!("the surface `{}` has a value that is not finite", s.name),
+                at,
+                "every number must be finite",
+            );
+        }
+        if (n.0 * n.0 + n.1 * n.1 + n.2 * n.2).sqrt() < 1e-9 {
+            bad(
+                format!("the normal of `{}` is zero", s.name),
+                at,
+                "give the outward normal, e.g. `normal: (-1.0, 0.0, 0.0)`; it is normalised",
+            );
+        }
+        if !(s.width > 0.0 && s.height > 0.0) {
+            bad(
+                format!("the surface `{}` must have a positive width and height", s.name),
+                at,
+                "give its extent in m",
+            );
+        }
+        if !(s.stiffness > 0.0 && s.stiffness.is_finite()) {
+            bad(
+                format!("the stiffness of `{}` must be positive", s.name),
+                at,
+                "give it in N/m, e.g. `stiffness: 5000.0`",
+            );
+        }
+        if !(s.damping >= 0.0 && s.damping.is_finite() && s.friction >= 0.0 && s.friction.is_finite()) {
+            bad(
+                format!("the damping and friction of `{}` must be zero or more", s.name),
+                at,
+                "damping in N·s/m, friction a coefficient",
+            );
+        }
+        if !(0.0..=1.0).contains(&s.restitution) {
+            bad(
+                format!(
+                    "the restitution of `{}` must be in [0, 1], not {}",
+                    s.name, s.restitution
+                ),
+                at,
+                "0: no rebound, 1: a perfectly elastic impact",
+            );
+        }
+    }
+    for o in &scene.obstacles {
+        let at = locate(src, &format!("\"{}\"", o.name));
+        if names.contains(&o.name.as_str()) {
+            bad(
+                format!("the name `{}` is used twice", o.name),
+                at,
+                "surfaces and obstacles have unique names",
+            );
+        }
+        names.push(&o.name);
+        if !finite(&[o.position.0, o.position.1]) || !(o.radius >= 0.0 && o.radius.is_finite()) {
+            bad(
+                format!("the obstacle `{}` needs a finite position and a radius ≥ 0", o.name),
+                at,
+                "position (x, y) and radius in m",
+            );
+        }
+        match o.detect {
+            Detect::InRange(r) if !(r > 0.0 && r.is_finite()) => bad(
+                format!("the detection range of `{}` must be positive", o.name),
+                at,
+                "give the sensor range in m, e.g. `detect: InRange(1.0)`",
+            ),
+            Detect::After(t) if !(t >= 0.0 && t.is_finite()) => bad(
+                format!("the detection time of `{}` must be zero or more", o.name),
+                at,
+                "give the time in s, e.g. `detect: After(4.0)`",
+            ),
+            _ => {}
+        }
+    }
+    if out.is_empty() { Ok(scene) } else { Err(out) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loads_a_board_and_obstacles() {
+        let src = r#"Scene(
+            surfaces: [Surface(name: "board", point: (2.0, 0.0, 0.3), normal: (-1.0, 0.0, 0.0),
+                               width: 2.0, height: 1.0, stiffness: 5000.0, restitution: 0.3)],
+            obstacles: [Obstacle(name: "crate", position: (1.0, 0.5), radius: 0.2,
+                                 detect: InRange(1.0))],
+        )"#;
+        let s = load(src).expect("valid");
+        assert_eq!(s.surface("board").map(|b| b.restitution), Some(0.3));
+        assert_eq!(s.obstacles[0].detect, Detect::InRange(1.0));
+    }
+
+    #[test]
+    fn reports_bad_values_with_their_entry() {
+        let src = r#"Scene(surfaces: [Surface(name: "b", point: (0.0, 0.0, 0.0),
+            normal: (0.0, 0.0, 0.0), width: 1.0, height: 1.0, stiffness: 1.0, restitution: 1.5)])"#;
+        let d = load(src).expect_err("invalid");
+        assert_eq!(d.len(), 2, "{d:?}");
+        assert!(d.iter().all(|d| d.labels[0].span.start == src.find("\"b\"").unwrap_or(0)));
+    }
+}

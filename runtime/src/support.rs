@@ -1,0 +1,87 @@
+//! What this version of the run loop executes, and the facts the language's robot-aware checks
+//! need from a model.
+//!
+//! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
+//! tasks (`move to` with via-points, `hold`) under velocity-resolved control with the
+//! pseudo-inverse weighting, guarded on time, error, manipulability, joint margins and `done`.
+//! A mission using more is refused before anything moves, with the construct named, rather than
+//! run with parts of it ignored.
+
+use wmm_lang::{
+    facts::RobotFacts,
+    ir::{self, Guard, Motion, Sensor, StateKind},
+};
+
+use crate::Wmm;
+
+/// The facts of `model` the mission checks use.
+pub fn facts(model: &Wmm) -> RobotFacts {
+    RobotFacts {
+        name: model.name.clone(),
+        joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
+        inputs: model.ndof(),
+        delta_mob: model.delta_mob(),
+        max_tool_speed: model.max_tool_speed(),
+        force_sensor: model.sensors.force,
+        signals: model.sensors.signals.clone(),
+    }
+}
+
+/// The first construct of `m` this run loop does not execute, described for the user.
+pub fn unsupported(m: &ir::Mission) -> Option<String> {
+    if m.control == ir::Control::Torque {
+        return Some("`control torque`".into());
+    }
+    if m.operational != ir::Operational::Planar {
+        return Some(format!("`operational {}`", m.operational.name()));
+    }
+    if let Some(c) = m.constraints.first() {
+        return Some(format!("the constraint `{}` ({})", c.name, c.potential.name()));
+    }
+    if m.slow_down_alpha.is_some() {
+        return Some("`slow_down` (velocity adaptation)".into());
+    }
+    for s in &m.states {
+        let StateKind::Task(t) = &s.kind else {
+            continue;
+        };
+        let what = match &t.motion {
+            Some(Motion::Tangent { .. }) => Some("`move along tangent(...)`".to_string()),
+            Some(Motion::Teleop { .. }) => Some("`teleop`".to_string()),
+            _ => None,
+        }
+        .or_else(|| t.push.as_ref().map(|_| "`push` (hybrid force control)".to_string()))
+        .or_else(|| {
+            t.transitions.iter().find_map(|tr| {
+                let mut stack = vec![&tr.guard];
+                while let Some(g) = stack.pop() {
+                    match g {
+                        Guard::Contact => return Some("the guard `contact`".to_string()),
+                        Guard::Signal { name, .. } => {
+                            return Some(format!("the guard on `signal {name}`"));
+                        }
+                        Guard::Compare { sensor, .. }
+                            if matches!(
+                                sensor,
+                                Sensor::Force
+                                    | Sensor::Distance
+                                    | Sensor::Alpha
+                                    | Sensor::SurfaceDistance
+                            ) =>
+                        {
+                            return Some(format!("the guard on `{}`", sensor.name()));
+                        }
+                        Guard::Not(inner) => stack.push(inner),
+                        Guard::And(v) | Guard::Or(v) => stack.extend(v),
+                        _ => {}
+                    }
+                }
+                None
+            })
+        });
+        if let Some(what) = what {
+            return Some(format!("{what} in the task `{}`", s.name));
+        }
+    }
+    None
+}
