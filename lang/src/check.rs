@@ -27,7 +27,7 @@ pub fn check(file: &crate::ast::File) -> Vec<Diagnostic> {
 fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     header(m, out);
     let states = state_names(m, out);
-    if m.tasks().next().is_none() {
+    if m.tasks().next().is_none() && !m.recovered {
         out.push(
             Diagnostic::error("wmm::check::no_task", "the mission has no task")
                 .label(m.name.span, "this mission")
@@ -233,10 +233,7 @@ fn slow_down(c: &ast::Comparison, out: &mut Vec<Diagnostic>) {
         out.push(
             Diagnostic::error(
                 "wmm::check::wrong_indicator",
-                format!(
-                    "`slow_down` is decided by `alpha`, not `{}`",
-                    c.sensor.node
-                ),
+                format!("`slow_down` is decided by `alpha`, not `{}`", c.sensor.node),
             )
             .label(c.sensor.span, "not the redundancy scale")
             .help("write `slow_down when alpha < 0.2`"),
@@ -326,8 +323,7 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                 [ast::Arg::Name(n)] if n.node == "platform" || n.node == "arm" => {}
                 [a, ..] => out.push(bad_arg(
                     arg_span(a),
-                    "`obstacle_distance` takes the body to keep clear: `platform` or `arm`"
-                        .into(),
+                    "`obstacle_distance` takes the body to keep clear: `platform` or `arm`".into(),
                     "write `obstacle_distance(platform)`",
                 )),
             }
@@ -370,8 +366,7 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                 [ast::Arg::Normal(d)] => direction(d, ctx, out),
                 _ => out.push(bad_arg(
                     p.span,
-                    "`impact_reduction` takes the surface normal to reduce the impact along"
-                        .into(),
+                    "`impact_reduction` takes the surface normal to reduce the impact along".into(),
                     "write `impact_reduction(normal(board))` or `impact_reduction(normal(1, 0))`",
                 )),
             }
@@ -411,7 +406,10 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             out.push(
                 Diagnostic::error(
                     "wmm::check::duplicate_item",
-                    format!("`{what}` is given twice in the constraint `{}`", c.name.node),
+                    format!(
+                        "`{what}` is given twice in the constraint `{}`",
+                        c.name.node
+                    ),
                 )
                 .label(span, "given again here")
                 .label(first, "first given here")
@@ -441,7 +439,10 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         (Some((a, _)), None) => out.push(
             Diagnostic::error(
                 "wmm::check::missing_release",
-                format!("the constraint `{}` activates but never releases", c.name.node),
+                format!(
+                    "the constraint `{}` activates but never releases",
+                    c.name.node
+                ),
             )
             .label(a.span, "activation threshold")
             .help(format!(
@@ -454,7 +455,10 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         (None, Some((r, _))) => out.push(
             Diagnostic::error(
                 "wmm::check::missing_activate",
-                format!("the constraint `{}` releases but never activates", c.name.node),
+                format!(
+                    "the constraint `{}` releases but never activates",
+                    c.name.node
+                ),
             )
             .label(r.span, "release threshold")
             .help("add `activate when ...` on the critical side of the release threshold"),
@@ -737,10 +741,13 @@ fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     }
     for again in pushes.iter().skip(1) {
         out.push(
-            Diagnostic::error("wmm::check::duplicate_push", "a task has one force set-point")
-                .label(again.span, "second `push`")
-                .label(pushes[0].span, "first `push`")
-                .help("keep one `push` line"),
+            Diagnostic::error(
+                "wmm::check::duplicate_push",
+                "a task has one force set-point",
+            )
+            .label(again.span, "second `push`")
+            .label(pushes[0].span, "first `push`")
+            .help("keep one `push` line"),
         );
     }
     if let Some(p) = pushes.first() {
@@ -768,7 +775,10 @@ fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                     "wmm::check::push_with_free_motion",
                     "a `push` combines with a motion along the surface only",
                 )
-                .label(other.span(), "this motion would fight the force along the normal")
+                .label(
+                    other.span(),
+                    "this motion would fight the force along the normal",
+                )
                 .label(p.span, "the force set-point")
                 .help("write `move along tangent(SURFACE) by DISTANCE trapezoid(...)`, or `hold`"),
             ),
@@ -811,10 +821,8 @@ fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                         _ => {}
                     }
                 }
-                Guard::Signal(c) => {
-                    if c.value.unit.is_some() {
-                        expect_dim(&c.value, Dim::NONE, "a signal's value", out);
-                    }
+                Guard::Signal(c) if c.value.unit.is_some() => {
+                    expect_dim(&c.value, Dim::NONE, "a signal's value", out);
                 }
                 _ => {}
             }
@@ -1124,7 +1132,10 @@ fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         out.push(
             Diagnostic::error(
                 "wmm::check::no_scene",
-                format!("`{}` is measured in a scene, and the mission has none", s.name()),
+                format!(
+                    "`{}` is measured in a scene, and the mission has none",
+                    s.name()
+                ),
             )
             .label(sensor.span, "nothing to measure")
             .help("add `scene \"FILE\"` to the mission's header"),

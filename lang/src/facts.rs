@@ -62,7 +62,7 @@ pub fn check(file: &ast::File, facts: &mut Facts<'_>) -> Vec<Diagnostic> {
     }
     if let Some(s) = &facts.scene {
         for surface in surfaces(m) {
-            if !s.surfaces.iter().any(|n| *n == surface.node) {
+            if !s.surfaces.contains(&surface.node) {
                 let d = Diagnostic::error(
                     "wmm::check::unknown_surface",
                     format!("the scene has no surface `{}`", surface.node),
@@ -190,17 +190,19 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
         }
         for a in &c.potential.args {
             if let Arg::Name(j) = a
-                && !r.joints.iter().any(|n| *n == j.node)
+                && !r.joints.contains(&j.node)
             {
                 let d = Diagnostic::error(
                     "wmm::check::unknown_joint",
                     format!("the robot `{}` has no joint `{}`", r.name, j.node),
                 )
                 .label(j.span, "no such joint");
-                out.push(match closest(&j.node, r.joints.iter().map(String::as_str)) {
-                    Some(near) => d.help(format!("did you mean `{near}`?")),
-                    None => d.help(format!("its joints: {}", list(&r.joints))),
-                });
+                out.push(
+                    match closest(&j.node, r.joints.iter().map(String::as_str)) {
+                        Some(near) => d.help(format!("did you mean `{near}`?")),
+                        None => d.help(format!("its joints: {}", list(&r.joints))),
+                    },
+                );
             }
         }
     }
@@ -241,16 +243,17 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             };
             for atom in tr.guard.atoms() {
                 match atom {
-                    Guard::Contact(span) if !r.force_sensor => {
-                        out.push(no_force_sensor(r, *span))
-                    }
+                    Guard::Contact(span) if !r.force_sensor => out.push(no_force_sensor(r, *span)),
                     Guard::Compare(c) if c.sensor.node == "force" && !r.force_sensor => {
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
-                    Guard::Signal(c) if !r.signals.iter().any(|s| *s == c.sensor.node) => {
+                    Guard::Signal(c) if !r.signals.contains(&c.sensor.node) => {
                         let d = Diagnostic::error(
                             "wmm::check::unknown_signal",
-                            format!("the robot `{}` provides no signal `{}`", r.name, c.sensor.node),
+                            format!(
+                                "the robot `{}` provides no signal `{}`",
+                                r.name, c.sensor.node
+                            ),
                         )
                         .label(c.sensor.span, "not provided");
                         out.push(

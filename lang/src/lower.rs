@@ -225,10 +225,7 @@ fn lower_task(
             }
             Statement::Use(u) => task.uses.push(ir::Use {
                 constraint: constraints[u.constraint.node.as_str()],
-                within: u
-                    .within
-                    .as_ref()
-                    .map(|(d, s)| (si(d), s.node.clone())),
+                within: u.within.as_ref().map(|(d, s)| (si(d), s.node.clone())),
             }),
             Statement::Ignore(c) => task.ignores.push(constraints[c.node.as_str()]),
             Statement::Transition(tr) => {

@@ -251,10 +251,15 @@ fn constraint<'a>(
     let mut i = i;
     if let Ok((rest, open)) = sym("{").parse(i) {
         // `blend` is also a constraint statement: it does not end the block.
-        let stop: Vec<&str> = ITEM_WORDS.iter().copied().filter(|w| *w != "blend").collect();
-        let (rest, stmts, close, _) = block(rest, open, "constraint", &stop, src, diags, |i, _, _| {
-            finish(constraint_stmt(i))
-        });
+        let stop: Vec<&str> = ITEM_WORDS
+            .iter()
+            .copied()
+            .filter(|w| *w != "blend")
+            .collect();
+        let (rest, stmts, close, _) =
+            block(rest, open, "constraint", &stop, src, diags, |i, _, _| {
+                finish(constraint_stmt(i))
+            });
         body = stmts;
         end = close;
         i = rest;
@@ -280,11 +285,7 @@ fn potential(i: Input<'_>) -> PResult<'_, ast::Potential> {
     if let Ok((rest, _)) = sym("(").parse(i) {
         i = rest;
         loop {
-            let (rest, a) = cut(expect(
-                "an argument: a name, or `normal(...)`",
-                arg,
-            ))
-            .parse(i)?;
+            let (rest, a) = cut(expect("an argument: a name, or `normal(...)`", arg)).parse(i)?;
             args.push(a);
             i = rest;
             if let Ok((rest, _)) = sym(",").parse(i) {
@@ -598,7 +599,9 @@ fn point(i: Input<'_>) -> PResult<'_, ast::Point> {
         i = rest;
         if coords.len() > MAX_COORDS {
             return Err(Err::Failure(PError {
-                help: Some("a point has 2 (planar), 3 (position), 4 (position, yaw) or 6 (pose) coordinates"),
+                help: Some(
+                    "a point has 2 (planar), 3 (position), 4 (position, yaw) or 6 (pose) coordinates",
+                ),
                 ..PError::at(i, format!("at most {MAX_COORDS} coordinates"))
             }));
         }
@@ -923,7 +926,8 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
 /// `quantity := number unit? | ident` where the unit follows on the same line; an identifier
 /// names a parameter.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
-    if word_len(i.fragment()) > 0 {
+    let n = word_len(i.fragment());
+    if n > 0 && !KEYWORDS.contains(&&i.fragment()[..n]) {
         let (i, name) = ident.parse(i)?;
         return Ok((
             i,
@@ -1115,6 +1119,12 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     let n = word_len(i.fragment());
     if n == 0 {
         return Err(Err::Error(PError::at(i, "a name")));
+    }
+    if KEYWORDS.contains(&&i.fragment()[..n]) {
+        return Err(Err::Error(PError {
+            help: Some("this word is a keyword of the language: it cannot be a name here"),
+            ..PError::at(i, "a name")
+        }));
     }
     let (rest, text) = i.take_split(n);
     Ok((

@@ -513,7 +513,10 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         );
     }
     for (k, s) in d.sensors.signals.iter().enumerate() {
-        let valid = s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        let valid = s
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         if !valid || d.sensors.signals[..k].contains(s) {
             bad(

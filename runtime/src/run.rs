@@ -213,7 +213,12 @@ pub fn run(
         backend.observe(&mut sample.q)?;
         evaluate(&mut ws, &sample.q)?;
         xi = ws.tool_planar();
-        step = exec.step(tick as f64 * period, xi, &readings(&ws, model, &sample.q), &mut new_events);
+        step = exec.step(
+            tick as f64 * period,
+            xi,
+            &readings(&ws, model, &sample.q),
+            &mut new_events,
+        );
     };
     Ok(RunSummary {
         mission: mission.name.clone(),

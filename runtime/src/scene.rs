@@ -73,9 +73,14 @@ impl Scene {
 
 /// Reads and validates a scene file's text; every problem is returned.
 pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
-    let scene: Scene = ron_options()
-        .from_str(src)
-        .map_err(|e| vec![ron_diagnostic(src, &e, "wmm::scene::syntax", "docs/scene-format.md")])?;
+    let scene: Scene = ron_options().from_str(src).map_err(|e| {
+        vec![ron_diagnostic(
+            src,
+            &e,
+            "wmm::scene::syntax",
+            "docs/scene-format.md",
+        )]
+    })?;
     let mut out = Vec::new();
     let mut bad = |what: String, at: Span, help: &str| {
         out.push(
@@ -86,8 +91,21 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
     };
     let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     let mut names: Vec<&str> = Vec::new();
+    // Entries are located in order: the n-th entry named X at the n-th `"X"` of the file.
+    let mut cursor = 0;
+    let mut entry = |name: &str| {
+        let needle = format!("\"{name}\"");
+        match src[cursor.min(src.len())..].find(&needle) {
+            Some(k) => {
+                let at = cursor + k;
+                cursor = at + needle.len();
+                Span::new(at, at + needle.len())
+            }
+            None => locate(src, &needle),
+        }
+    };
     for s in &scene.surfaces {
-        let at = locate(src, &format!("\"{}\"", s.name));
+        let at = entry(&s.name);
         if names.contains(&s.name.as_str()) {
             bad(
                 format!("the name `{}` is used twice", s.name),
@@ -113,7 +131,10 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
         }
         if !(s.width > 0.0 && s.height > 0.0) {
             bad(
-                format!("the surface `{}` must have a positive width and height", s.name),
+                format!(
+                    "the surface `{}` must have a positive width and height",
+                    s.name
+                ),
                 at,
                 "give its extent in m",
             );
@@ -125,9 +146,16 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
                 "give it in N/m, e.g. `stiffness: 5000.0`",
             );
         }
-        if !(s.damping >= 0.0 && s.damping.is_finite() && s.friction >= 0.0 && s.friction.is_finite()) {
+        if !(s.damping >= 0.0
+            && s.damping.is_finite()
+            && s.friction >= 0.0
+            && s.friction.is_finite())
+        {
             bad(
-                format!("the damping and friction of `{}` must be zero or more", s.name),
+                format!(
+                    "the damping and friction of `{}` must be zero or more",
+                    s.name
+                ),
                 at,
                 "damping in N·s/m, friction a coefficient",
             );
@@ -144,7 +172,7 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
         }
     }
     for o in &scene.obstacles {
-        let at = locate(src, &format!("\"{}\"", o.name));
+        let at = entry(&o.name);
         if names.contains(&o.name.as_str()) {
             bad(
                 format!("the name `{}` is used twice", o.name),
@@ -153,9 +181,12 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
             );
         }
         names.push(&o.name);
-        if !finite(&[o.position.0, o.position.1]) || !(o.radius >= 0.0 && o.radius.is_finite()) {
+        if !(finite(&[o.position.0, o.position.1]) && o.radius >= 0.0 && o.radius.is_finite()) {
             bad(
-                format!("the obstacle `{}` needs a finite position and a radius ≥ 0", o.name),
+                format!(
+                    "the obstacle `{}` needs a finite position and a radius ≥ 0",
+                    o.name
+                ),
                 at,
                 "position (x, y) and radius in m",
             );
@@ -200,6 +231,9 @@ mod tests {
             normal: (0.0, 0.0, 0.0), width: 1.0, height: 1.0, stiffness: 1.0, restitution: 1.5)])"#;
         let d = load(src).expect_err("invalid");
         assert_eq!(d.len(), 2, "{d:?}");
-        assert!(d.iter().all(|d| d.labels[0].span.start == src.find("\"b\"").unwrap_or(0)));
+        assert!(
+            d.iter()
+                .all(|d| d.labels[0].span.start == src.find("\"b\"").unwrap_or(0))
+        );
     }
 }

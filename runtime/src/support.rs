@@ -36,7 +36,11 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
         return Some(format!("`operational {}`", m.operational.name()));
     }
     if let Some(c) = m.constraints.first() {
-        return Some(format!("the constraint `{}` ({})", c.name, c.potential.name()));
+        return Some(format!(
+            "the constraint `{}` ({})",
+            c.name,
+            c.potential.name()
+        ));
     }
     if m.slow_down_alpha.is_some() {
         return Some("`slow_down` (velocity adaptation)".into());
@@ -50,7 +54,11 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
             Some(Motion::Teleop { .. }) => Some("`teleop`".to_string()),
             _ => None,
         }
-        .or_else(|| t.push.as_ref().map(|_| "`push` (hybrid force control)".to_string()))
+        .or_else(|| {
+            t.push
+                .as_ref()
+                .map(|_| "`push` (hybrid force control)".to_string())
+        })
         .or_else(|| {
             t.transitions.iter().find_map(|tr| {
                 let mut stack = vec![&tr.guard];

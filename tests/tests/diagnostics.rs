@@ -7,19 +7,17 @@ use wmm_tests::{diagnostics, rel};
 fn bad_missions() {
     insta::glob!("../bad", "*.wmm", |path: &Path| {
         let (_, compiled) = wmm_tests::compile(path);
-        // Every file has a problem: an error, or a warning a user should see.
-        assert!(
-            !compiled.diagnostics.is_empty(),
-            "{} has no diagnostic",
-            rel(path)
-        );
         assert_eq!(
             compiled.mission.is_none(),
             compiled.has_errors(),
             "{}",
             rel(path)
         );
-        insta::assert_snapshot!(diagnostics(path));
+        // Every file has a problem, in the mission or against its robot or scene: an error,
+        // or a warning a user should see.
+        let shown = diagnostics(path);
+        assert!(!shown.is_empty(), "{} has no diagnostic", rel(path));
+        insta::assert_snapshot!(shown);
     });
 }
 
@@ -28,6 +26,19 @@ fn bad_robots() {
     insta::glob!("../bad_robots", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
         let diags = match wmm_runtime::robot::load(&src) {
+            Ok(_) => panic!("{} loads", rel(path)),
+            Err(d) => d,
+        };
+        assert!(!diags.is_empty());
+        insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
+    });
+}
+
+#[test]
+fn bad_scenes() {
+    insta::glob!("../bad_scenes", "*.ron", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let diags = match wmm_runtime::scene::load(&src) {
             Ok(_) => panic!("{} loads", rel(path)),
             Err(d) => d,
         };
