@@ -1069,11 +1069,22 @@ fn blend_fits(t: &Task, ctx: &Ctx<'_>, used: &BTreeMap<&str, Span>, out: &mut Ve
     }
 }
 
+/// Pairs of atoms beyond which [`shadows`] only recognises identical guards.
+const IMPLIES_LIMIT: usize = 1024;
+
 /// Whether the later transition can never fire because the earlier one always fires first:
 /// its guard implies the earlier one's and it waits at least as long.
 fn shadows(earlier: &ast::Transition, later: &ast::Transition) -> bool {
     let hold = |t: &ast::Transition| t.hold.as_ref().and_then(si_value).map_or(0.0, |h| h.0);
-    hold(later) >= hold(earlier) && implies(&later.guard, &earlier.guard)
+    if hold(later) < hold(earlier) {
+        return false;
+    }
+    // The structural test compares sub-guards pairwise: keep it to guards of a sensible size
+    // (beyond, only identical guards are recognised), so that no input makes it quadratic.
+    if later.guard.atoms().len() * earlier.guard.atoms().len() > IMPLIES_LIMIT {
+        return guard_key(&later.guard) == guard_key(&earlier.guard);
+    }
+    implies(&later.guard, &earlier.guard)
 }
 
 /// A sufficient test that `a` implies `b` (whenever `a` holds, `b` does). Depth is bounded by

@@ -927,7 +927,7 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
 /// names a parameter.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
     let n = word_len(i.fragment());
-    if n > 0 && !KEYWORDS.contains(&&i.fragment()[..n]) {
+    if n > 0 && !RESERVED.contains(&&i.fragment()[..n]) {
         let (i, name) = ident.parse(i)?;
         return Ok((
             i,
@@ -1028,6 +1028,48 @@ pub const KEYWORDS: &[&str] = &[
     "not",
 ];
 
+/// The words that start an item or a statement, and the operators of guards: never a name (of a
+/// state, a constraint, a parameter), so that a missing value or name is reported where it is
+/// missing. The other keywords only mean something in their place (`limits`, `normal`, ...).
+pub const RESERVED: &[&str] = &[
+    "mission",
+    "robot",
+    "scene",
+    "period",
+    "actuator",
+    "control",
+    "operational",
+    "weight",
+    "blend",
+    "slow_down",
+    "alpha_max",
+    "constraint",
+    "gain",
+    "activate",
+    "release",
+    "param",
+    "task",
+    "final",
+    "move",
+    "hold",
+    "push",
+    "teleop",
+    "use",
+    "ignore",
+    "on",
+    "for",
+    "done",
+    "contact",
+    "signal",
+    "and",
+    "or",
+    "not",
+    "within",
+    "when",
+    "via",
+    "to",
+];
+
 /// The length of the unit spelling at the start of `s`: a letter, then letters, digits and
 /// `/ ^ ² · *`; zero when that word is a keyword (`0.01 for 2 s`).
 pub(crate) fn unit_len(s: &str) -> usize {
@@ -1120,9 +1162,9 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     if n == 0 {
         return Err(Err::Error(PError::at(i, "a name")));
     }
-    if KEYWORDS.contains(&&i.fragment()[..n]) {
+    if RESERVED.contains(&&i.fragment()[..n]) {
         return Err(Err::Error(PError {
-            help: Some("this word is a keyword of the language: it cannot be a name here"),
+            help: Some("this word is reserved by the language: it cannot be a name"),
             ..PError::at(i, "a name")
         }));
     }

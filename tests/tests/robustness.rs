@@ -38,6 +38,52 @@ const PIECES: &[&str] = &[
     "1e999",
     "failure",
     "x",
+    "constraint",
+    "=",
+    "obstacle_distance",
+    "joint_limits",
+    "manipulability",
+    "impact_reduction",
+    "normal",
+    "default",
+    "activate",
+    "release",
+    "when",
+    "distance",
+    "margin",
+    "<",
+    "blend",
+    "slow_down",
+    "alpha",
+    "alpha_max",
+    "armijo",
+    "via",
+    "along",
+    "tangent",
+    "by",
+    "hold",
+    "push",
+    "gains",
+    "kp",
+    "teleop",
+    "limits",
+    "use",
+    "ignore",
+    "within",
+    "of",
+    "contact",
+    "signal",
+    "force",
+    "N",
+    "deg",
+    "and",
+    "or",
+    "not",
+    "for",
+    "scene",
+    "actuator",
+    "operational",
+    "pose",
 ];
 
 fn compile_all(src: &str) {
@@ -94,6 +140,67 @@ fn random_edits_of_a_real_mission() {
             }
         }
         compile_all(&s.into_iter().collect::<String>());
+    }
+}
+
+#[test]
+fn random_edits_of_the_full_language_examples() {
+    let mut rng = Lcg(4);
+    for name in ["contact_transition.wmm", "teleop.wmm"] {
+        let src = std::fs::read_to_string(root().join("examples/language").join(name))
+            .expect("readable");
+        for _ in 0..1500 {
+            let mut s: Vec<char> = src.chars().collect();
+            for _ in 0..1 + rng.below(4) {
+                let at = rng.below(s.len() + 1);
+                match rng.below(3) {
+                    0 if at < s.len() => {
+                        s.remove(at);
+                    }
+                    1 => {
+                        let piece = PIECES[rng.below(PIECES.len())];
+                        for (k, c) in piece.chars().enumerate() {
+                            s.insert(at + k, c);
+                        }
+                    }
+                    _ => {
+                        let end = (at + rng.below(40)).min(s.len());
+                        s.drain(at..end);
+                    }
+                }
+            }
+            compile_all(&s.into_iter().collect::<String>());
+        }
+    }
+}
+
+#[test]
+fn long_guard_chains_do_not_deepen_the_tree() {
+    // 100 000 terms joined by `and`/`or` are one node each: checks, lowering, the shadowing
+    // test and the executor's evaluation stay shallow.
+    for op in ["and", "or"] {
+        let chain = vec!["elapsed > 1 s"; 100_000].join(&format!(" {op} "));
+        let src = format!(
+            "mission \"m\" {{ robot \"r\" period 1 s task a {{ on {chain} -> z on {chain} -> z \
+             on {chain} {op} error < 1 m -> z }} final z }}"
+        );
+        let c = wmm_lang::compile(&src);
+        assert!(
+            c.diagnostics
+                .iter()
+                .any(|d| d.code == "wmm::check::shadowed_guard"),
+            "{:?}",
+            c.diagnostics.first()
+        );
+        let m = c.mission.expect("lowered");
+        let wmm_lang::ir::StateKind::Task(t) = &m.states[0].kind else {
+            panic!("a task first")
+        };
+        let (wmm_lang::ir::Guard::And(v) | wmm_lang::ir::Guard::Or(v)) = &t.transitions[0].guard
+        else {
+            panic!("a chain")
+        };
+        assert_eq!(v.len(), 100_000);
     }
 }
 

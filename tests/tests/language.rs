@@ -1,0 +1,188 @@
+//! The whole language: the examples in `examples/language/` use every construct of DESIGN.md
+//! §6; they check clean against their robot and scene, are formatted, and lower to the IR the
+//! control core executes (snapshotted). A shipped mission with via-points runs through them.
+
+use std::path::PathBuf;
+
+use wmm_lang::ir::{
+    self, AlphaMax, Cmp, Control, Direction, Motion, Operational, Potential, StateKind, Threshold,
+};
+use wmm_runtime::{
+    backend::Kinematic,
+    trace::{Event, Sample, TraceError, TraceSink},
+};
+use wmm_tests::{compile, diagnostics, rel, root};
+
+fn examples() -> Vec<PathBuf> {
+    let mut paths: Vec<_> = std::fs::read_dir(root().join("examples/language"))
+        .expect("examples/language/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
+        .collect();
+    paths.sort();
+    paths
+}
+
+fn lowered(path: &std::path::Path) -> ir::Mission {
+    let (_, c) = compile(path);
+    c.mission.unwrap_or_else(|| panic!("{}", diagnostics(path)))
+}
+
+#[test]
+fn the_language_examples_check_clean_and_are_formatted() {
+    let paths = examples();
+    assert!(paths.len() >= 2);
+    for path in paths {
+        assert_eq!(diagnostics(&path), "", "{} is not clean", rel(&path));
+        let src = std::fs::read_to_string(&path).expect("readable");
+        assert_eq!(
+            wmm_lang::fmt::format(&src).expect("formats"),
+            src,
+            "{} is not formatted",
+            rel(&path)
+        );
+        let stem = path.file_stem().expect("named").to_string_lossy().to_string();
+        insta::assert_debug_snapshot!(format!("ir@{stem}"), lowered(&path));
+    }
+}
+
+#[test]
+fn the_contact_transition_lowers_to_si_with_its_hysteresis() {
+    let m = lowered(&root().join("examples/language/contact_transition.wmm"));
+    assert_eq!(m.control, Control::Kinematic);
+    assert_eq!(m.operational, Operational::Planar);
+    assert_eq!(m.actuator_period_s, Some(0.005));
+    assert_eq!(m.blend_s, 0.4);
+    assert_eq!(m.slow_down_alpha, Some(0.2));
+    assert_eq!(m.alpha_max, AlphaMax::Value(1.0));
+    assert_eq!(m.scene.as_deref(), Some("../scenes/board.ron"));
+    let limits = &m.constraints[1];
+    assert_eq!(
+        limits.potential,
+        Potential::JointLimits {
+            joints: vec!["shoulder".into(), "elbow".into()]
+        }
+    );
+    let deg = std::f64::consts::PI / 180.0;
+    let (a, r) = (limits.activate.expect("a"), limits.release.expect("r"));
+    assert_eq!(a.cmp, Cmp::Lt);
+    assert!((a.value - 10.0 * deg).abs() < 1e-15 && (r.value - 20.0 * deg).abs() < 1e-15);
+    assert_eq!(
+        m.constraints[0].release,
+        Some(Threshold {
+            cmp: Cmp::Gt,
+            value: 0.8
+        })
+    );
+    assert_eq!(m.constraints[0].gain, 2.0);
+    assert_eq!(m.constraints[0].blend_s, Some(0.3));
+    assert!(m.constraints[2].default);
+    assert_eq!(
+        m.constraints[3].potential,
+        Potential::ImpactReduction {
+            normal: Direction::Surface("board".into())
+        }
+    );
+    let StateKind::Task(approach) = &m.states[0].kind else {
+        panic!("approach first")
+    };
+    assert_eq!(
+        approach.motion,
+        Some(Motion::MoveTo {
+            via: vec![vec![1.2, 0.8]],
+            target: vec![2.3, 1.2],
+            profile: ir::Trapezoid {
+                vmax_mps: 0.15,
+                amax_mps2: 0.1
+            }
+        })
+    );
+    assert_eq!(approach.uses[0].constraint, 3);
+    assert_eq!(approach.uses[0].within, Some((0.2, "board".into())));
+    let StateKind::Task(slide) = &m.states[1].kind else {
+        panic!("slide second")
+    };
+    let push = slide.push.as_ref().expect("push");
+    assert_eq!((push.force_n, push.kp, push.ki), (10.0, 0.002, 0.02));
+    assert_eq!(slide.ignores, [0]);
+    assert_eq!(slide.transitions[1].hold_s, Some(0.2));
+}
+
+#[test]
+fn a_written_normal_is_normalised() {
+    let src = "mission \"m\" { robot \"r\" period 10 ms
+        constraint soft = impact_reduction(normal(3, 4)) default
+        task a { hold on elapsed > 1 s -> z } final z }";
+    let c = wmm_lang::compile(src);
+    let m = c.mission.expect("lowered");
+    assert_eq!(
+        m.constraints[0].potential,
+        Potential::ImpactReduction {
+            normal: Direction::Vector([0.6, 0.8, 0.0])
+        }
+    );
+}
+
+#[test]
+fn the_run_loop_refuses_what_it_does_not_execute_yet() {
+    for (path, what) in [
+        ("contact_transition.wmm", "the constraint `avoid`"),
+        ("teleop.wmm", "`operational position`"),
+    ] {
+        let path = root().join("examples/language").join(path);
+        let m = lowered(&path);
+        let model = wmm_tests::robot_for(&path, &m.robot);
+        let mut backend = Kinematic::new(&model);
+        let err = wmm_runtime::run(
+            &m,
+            &model,
+            &mut backend,
+            &mut wmm_runtime::trace::NoTrace,
+            &wmm_runtime::RunConfig::default(),
+        )
+        .expect_err("refused");
+        assert!(err.to_string().contains(what), "{err}");
+    }
+}
+
+/// Keeps every sample's position and set-point.
+#[derive(Default)]
+struct Samples(Vec<(f64, [f64; 2], [f64; 2], [f64; 2])>);
+
+impl TraceSink for Samples {
+    fn event(&mut self, _: &Event) -> Result<(), TraceError> {
+        Ok(())
+    }
+    fn sample(&mut self, s: &Sample) -> Result<(), TraceError> {
+        self.0.push((s.t, s.xi, s.xi_ref, s.xi_dot_ref));
+        Ok(())
+    }
+}
+
+#[test]
+fn via_points_are_visited_in_order_at_rest() {
+    let path = root().join("missions/via_points.wmm");
+    let mut samples = Samples::default();
+    let (_, summary) = wmm_tests::run(&path, &mut samples);
+    assert_eq!(summary.final_state, "finish");
+    let points = [[0.9, 0.7], [1.4, 0.9], [1.0, 0.0]];
+    // Within one 10 ms tick of a rest at a point, a 0.3 m/s² profile moves at most
+    // ½ a dt² = 15 µm and at a·dt = 3 mm/s.
+    let (amax, dt) = (0.3, 0.01);
+    let mut from = 0;
+    for p in points {
+        // The set-point comes to rest at the point, after the previous one.
+        let k = samples.0[from..]
+            .iter()
+            .position(|(_, _, r, v)| {
+                (r[0] - p[0]).hypot(r[1] - p[1]) <= 0.5 * amax * dt * dt + 1e-12
+                    && v[0].hypot(v[1]) <= amax * dt + 1e-12
+            })
+            .unwrap_or_else(|| panic!("the set-point never rests at {p:?}"))
+            + from;
+        let (_, xi, _, _) = samples.0[k];
+        let err = (xi[0] - p[0]).hypot(xi[1] - p[1]);
+        assert!(err < 2e-3, "{err} m from {p:?}");
+        from = k;
+    }
+}
