@@ -4,7 +4,7 @@
 //! Checks never stop at the first problem; each pushes into the diagnostics list, in source
 //! order of the first label.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 
 use crate::{
     ast::{self, Cmp, Constraint, Guard, Item, Mission, Quantity, Statement, Task},
@@ -1087,17 +1087,17 @@ fn shadows(earlier: &ast::Transition, later: &ast::Transition) -> bool {
     implies(&later.guard, &earlier.guard)
 }
 
-/// A sufficient test that `a` implies `b` (whenever `a` holds, `b` does). Depth is bounded by
-/// the parser's nesting limit.
+/// A sufficient test that `a` implies `b` (whenever `a` holds, `b` does), by structure: an
+/// atom implies itself or a wider comparison of the same sensor; `not x` implies `not y` when
+/// `y` implies `x`. Depth is bounded by the parser's nesting limit.
 fn implies(a: &Guard, b: &Guard) -> bool {
-    if guard_key(a) == guard_key(b) {
-        return true;
-    }
     match (a, b) {
         (_, Guard::Or(v)) if v.iter().any(|x| implies(a, x)) => true,
         (Guard::And(v), _) if v.iter().any(|x| implies(x, b)) => true,
         (_, Guard::And(v)) => v.iter().all(|x| implies(a, x)),
         (Guard::Or(v), _) => v.iter().all(|x| implies(x, b)),
+        (Guard::Not(x, _), Guard::Not(y, _)) => implies(y, x),
+        (Guard::Done(_), Guard::Done(_)) | (Guard::Contact(_), Guard::Contact(_)) => true,
         (Guard::Compare(x), Guard::Compare(y)) | (Guard::Signal(x), Guard::Signal(y))
             if x.sensor.node == y.sensor.node =>
         {
@@ -1190,11 +1190,12 @@ fn guard_key(g: &Guard) -> String {
 
 /// States no transition leads to, starting from the first task.
 fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
-    let tasks: BTreeMap<&str, &Task> = m.tasks().map(|t| (t.name.node.as_str(), t)).collect();
+    // Hashed: the order of these sets never reaches the output.
+    let tasks: HashMap<&str, &Task> = m.tasks().map(|t| (t.name.node.as_str(), t)).collect();
     let Some(first) = m.tasks().next() else {
         return;
     };
-    let mut reached = BTreeSet::from([first.name.node.as_str()]);
+    let mut reached = HashSet::from([first.name.node.as_str()]);
     let mut stack = vec![first];
     while let Some(t) = stack.pop() {
         for s in &t.body {
@@ -1211,7 +1212,7 @@ fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
         Item::Final(f) => Some(&f.name),
         _ => None,
     });
-    let mut reported = BTreeSet::new();
+    let mut reported = HashSet::new();
     for name in all {
         if !reached.contains(name.node.as_str()) && reported.insert(name.node.as_str()) {
             out.push(

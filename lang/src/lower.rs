@@ -3,7 +3,7 @@
 //! Only called on a mission without errors; what the checks guarantee is relied upon here
 //! (every target exists, every unit is known and of the right dimension).
 
-use std::collections::BTreeMap;
+use std::collections::HashMap;
 
 use crate::{
     ast::{self, Guard, Item, Statement},
@@ -20,7 +20,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
     let Some(m) = &file.mission else {
         unreachable!("lowering is only called on a checked mission")
     };
-    let mut ids = BTreeMap::new();
+    let mut ids = HashMap::new();
     let mut order = Vec::new();
     for item in &m.items {
         let name = match item {
@@ -34,7 +34,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         }
     }
     let constraints: Vec<ir::Constraint> = m.constraints().map(lower_constraint).collect();
-    let constraint_ids: BTreeMap<&str, usize> = m
+    let constraint_ids: HashMap<&str, usize> = m
         .constraints()
         .enumerate()
         .map(|(k, c)| (c.name.node.as_str(), k))
@@ -179,8 +179,8 @@ fn trapezoid(t: &ast::Trapezoid) -> ir::Trapezoid {
 
 fn lower_task(
     t: &ast::Task,
-    ids: &BTreeMap<&str, usize>,
-    constraints: &BTreeMap<&str, usize>,
+    ids: &HashMap<&str, usize>,
+    constraints: &HashMap<&str, usize>,
 ) -> ir::Task {
     let mut task = ir::Task {
         motion: None,

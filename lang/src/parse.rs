@@ -85,22 +85,25 @@ const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when
                                `release when INDICATOR > Y` and `blend DURATION`";
 
 /// The words that start a mission item.
-const ITEM_WORDS: &[&str] = &[
-    "robot",
-    "scene",
-    "period",
-    "actuator",
-    "control",
-    "operational",
-    "weight",
-    "blend",
-    "slow_down",
-    "alpha_max",
-    "constraint",
-    "param",
-    "task",
-    "final",
-];
+fn is_item_word(word: &str) -> bool {
+    matches!(
+        word,
+        "robot"
+            | "scene"
+            | "period"
+            | "actuator"
+            | "control"
+            | "operational"
+            | "weight"
+            | "blend"
+            | "slow_down"
+            | "alpha_max"
+            | "constraint"
+            | "param"
+            | "task"
+            | "final"
+    )
+}
 
 /// `file := mission EOF`
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
@@ -118,7 +121,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
         }
         Err(Err::Incomplete(_)) => return None,
     };
-    let (i, items, end, errors) = block(i, open, "mission", &[], src, diags, item);
+    let (i, items, end, errors) = block(i, open, "mission", |_| false, src, diags, item);
     let recovered = errors > 0
         || items
             .iter()
@@ -251,13 +254,9 @@ fn constraint<'a>(
     let mut i = i;
     if let Ok((rest, open)) = sym("{").parse(i) {
         // `blend` is also a constraint statement: it does not end the block.
-        let stop: Vec<&str> = ITEM_WORDS
-            .iter()
-            .copied()
-            .filter(|w| *w != "blend")
-            .collect();
+        let stop = |w: &str| w != "blend" && is_item_word(w);
         let (rest, stmts, close, _) =
-            block(rest, open, "constraint", &stop, src, diags, |i, _, _| {
+            block(rest, open, "constraint", stop, src, diags, |i, _, _| {
                 finish(constraint_stmt(i))
             });
         body = stmts;
@@ -459,7 +458,7 @@ fn task<'a>(
         .parse(i);
     let (i, (start, name, open)) = finish(header)?;
     // A keyword that starts a mission item inside a task means the task's `}` is missing.
-    let (i, body, end, errors) = block(i, open, "task", ITEM_WORDS, src, diags, |i, _, _| {
+    let (i, body, end, errors) = block(i, open, "task", is_item_word, src, diags, |i, _, _| {
         finish(statement(i))
     });
     Ok((
@@ -482,7 +481,7 @@ fn block<'a, T>(
     mut i: Input<'a>,
     open: Span,
     what: &str,
-    stop: &[&str],
+    stop: impl Fn(&str) -> bool,
     src: &str,
     diags: &mut Vec<Diagnostic>,
     mut element: impl FnMut(Input<'a>, &str, &mut Vec<Diagnostic>) -> Result<(Input<'a>, T), PError>,
@@ -495,7 +494,7 @@ fn block<'a, T>(
             i = rest;
             break close;
         }
-        if i.fragment().is_empty() || stop.contains(&peek_word(i)) {
+        if i.fragment().is_empty() || stop(peek_word(i)) {
             diags.push(unclosed(what, open, i, src));
             break span_at(i);
         }
@@ -927,7 +926,7 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
 /// names a parameter.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
     let n = word_len(i.fragment());
-    if n > 0 && !RESERVED.contains(&&i.fragment()[..n]) {
+    if n > 0 && !is_reserved(&i.fragment()[..n]) {
         let (i, name) = ident.parse(i)?;
         return Ok((
             i,
@@ -973,108 +972,114 @@ fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
 }
 
 /// The language's keywords: never a unit, whatever follows a number.
-pub const KEYWORDS: &[&str] = &[
-    "mission",
-    "robot",
-    "scene",
-    "period",
-    "actuator",
-    "control",
-    "operational",
-    "weight",
-    "blend",
-    "slow_down",
-    "alpha_max",
-    "armijo",
-    "constraint",
-    "default",
-    "gain",
-    "activate",
-    "release",
-    "when",
-    "param",
-    "task",
-    "final",
-    "success",
-    "failure",
-    "move",
-    "to",
-    "via",
-    "along",
-    "tangent",
-    "normal",
-    "by",
-    "trapezoid",
-    "limits",
-    "vmax",
-    "amax",
-    "hold",
-    "push",
-    "gains",
-    "kp",
-    "ki",
-    "teleop",
-    "use",
-    "ignore",
-    "within",
-    "of",
-    "on",
-    "for",
-    "done",
-    "contact",
-    "signal",
-    "and",
-    "or",
-    "not",
-];
+pub fn is_keyword(word: &str) -> bool {
+    matches!(
+        word,
+        "mission"
+            | "robot"
+            | "scene"
+            | "period"
+            | "actuator"
+            | "control"
+            | "operational"
+            | "weight"
+            | "blend"
+            | "slow_down"
+            | "alpha_max"
+            | "armijo"
+            | "constraint"
+            | "default"
+            | "gain"
+            | "activate"
+            | "release"
+            | "when"
+            | "param"
+            | "task"
+            | "final"
+            | "success"
+            | "failure"
+            | "move"
+            | "to"
+            | "via"
+            | "along"
+            | "tangent"
+            | "normal"
+            | "by"
+            | "trapezoid"
+            | "limits"
+            | "vmax"
+            | "amax"
+            | "hold"
+            | "push"
+            | "gains"
+            | "kp"
+            | "ki"
+            | "teleop"
+            | "use"
+            | "ignore"
+            | "within"
+            | "of"
+            | "on"
+            | "for"
+            | "done"
+            | "contact"
+            | "signal"
+            | "and"
+            | "or"
+            | "not"
+    )
+}
 
 /// The words that start an item or a statement, and the operators of guards: never a name (of a
 /// state, a constraint, a parameter), so that a missing value or name is reported where it is
 /// missing. The other keywords only mean something in their place (`limits`, `normal`, ...).
-pub const RESERVED: &[&str] = &[
-    "mission",
-    "robot",
-    "scene",
-    "period",
-    "actuator",
-    "control",
-    "operational",
-    "weight",
-    "blend",
-    "slow_down",
-    "alpha_max",
-    "constraint",
-    "gain",
-    "activate",
-    "release",
-    "param",
-    "task",
-    "final",
-    "move",
-    "hold",
-    "push",
-    "teleop",
-    "use",
-    "ignore",
-    "on",
-    "for",
-    "done",
-    "contact",
-    "signal",
-    "and",
-    "or",
-    "not",
-    "within",
-    "when",
-    "via",
-    "to",
-];
+pub fn is_reserved(word: &str) -> bool {
+    matches!(
+        word,
+        "mission"
+            | "robot"
+            | "scene"
+            | "period"
+            | "actuator"
+            | "control"
+            | "operational"
+            | "weight"
+            | "blend"
+            | "slow_down"
+            | "alpha_max"
+            | "constraint"
+            | "gain"
+            | "activate"
+            | "release"
+            | "param"
+            | "task"
+            | "final"
+            | "move"
+            | "hold"
+            | "push"
+            | "teleop"
+            | "use"
+            | "ignore"
+            | "on"
+            | "for"
+            | "done"
+            | "contact"
+            | "signal"
+            | "and"
+            | "or"
+            | "not"
+            | "within"
+            | "when"
+            | "via"
+            | "to"
+    )
+}
 
 /// The length of the unit spelling at the start of `s`: a letter, then letters, digits and
 /// `/ ^ ² · *`; zero when that word is a keyword (`0.01 for 2 s`).
 pub(crate) fn unit_len(s: &str) -> usize {
     let n = word_len(s);
-    if n > 0 && KEYWORDS.contains(&&s[..n]) && !s[n..].starts_with(['/', '^', '²', '·', '*']) {
+    if n > 0 && is_keyword(&s[..n]) && !s[n..].starts_with(['/', '^', '²', '·', '*']) {
         return 0;
     }
     s.char_indices()
@@ -1162,7 +1167,7 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     if n == 0 {
         return Err(Err::Error(PError::at(i, "a name")));
     }
-    if RESERVED.contains(&&i.fragment()[..n]) {
+    if is_reserved(&i.fragment()[..n]) {
         return Err(Err::Error(PError {
             help: Some("this word is reserved by the language: it cannot be a name"),
             ..PError::at(i, "a name")

@@ -41,7 +41,11 @@ fn the_language_examples_check_clean_and_are_formatted() {
             "{} is not formatted",
             rel(&path)
         );
-        let stem = path.file_stem().expect("named").to_string_lossy().to_string();
+        let stem = path
+            .file_stem()
+            .expect("named")
+            .to_string_lossy()
+            .to_string();
         insta::assert_debug_snapshot!(format!("ir@{stem}"), lowered(&path));
     }
 }
@@ -145,9 +149,12 @@ fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     }
 }
 
+/// One tick: time, position, set-point and set-point velocity.
+type Tick = (f64, [f64; 2], [f64; 2], [f64; 2]);
+
 /// Keeps every sample's position and set-point.
 #[derive(Default)]
-struct Samples(Vec<(f64, [f64; 2], [f64; 2], [f64; 2])>);
+struct Samples(Vec<Tick>);
 
 impl TraceSink for Samples {
     fn event(&mut self, _: &Event) -> Result<(), TraceError> {

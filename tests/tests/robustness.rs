@@ -147,8 +147,8 @@ fn random_edits_of_a_real_mission() {
 fn random_edits_of_the_full_language_examples() {
     let mut rng = Lcg(4);
     for name in ["contact_transition.wmm", "teleop.wmm"] {
-        let src = std::fs::read_to_string(root().join("examples/language").join(name))
-            .expect("readable");
+        let src =
+            std::fs::read_to_string(root().join("examples/language").join(name)).expect("readable");
         for _ in 0..1500 {
             let mut s: Vec<char> = src.chars().collect();
             for _ in 0..1 + rng.below(4) {
