@@ -1364,6 +1364,39 @@ fn edit_distance(a: &str, b: &str) -> usize {
 mod tests {
     use super::*;
 
+    /// The guard of the `k`-th transition of the first task of a one-task mission.
+    fn guards(lines: &str) -> Vec<Guard> {
+        let src = format!("mission \"m\" {{ task a {{ {lines} }} final z }}");
+        let (file, diags) = crate::parse::parse(&src);
+        assert!(diags.is_empty(), "{diags:?}");
+        let m = file.mission.expect("parsed");
+        let t = m.tasks().next().expect("a task");
+        t.body
+            .iter()
+            .filter_map(|s| match s {
+                Statement::Transition(tr) => Some(tr.guard.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn implication_between_guards() {
+        let g = guards(
+            "on force > 2 N -> z on force > 5 N -> z on force >= 2 N -> z on force > 2 N and done -> z \
+             on not force > 5 N -> z on not force > 2 N -> z on error < 2 mm or done -> z \
+             on error < 1 mm -> z on signal s > 1 -> z on signal t > 2 -> z",
+        );
+        let yes = [(1, 0), (0, 2), (3, 0), (5, 4), (7, 6), (3, 3)];
+        for (a, b) in yes {
+            assert!(implies(&g[a], &g[b]), "{a} ⇒ {b}");
+        }
+        let no = [(0, 1), (2, 0), (4, 5), (6, 7), (9, 8), (0, 4)];
+        for (a, b) in no {
+            assert!(!implies(&g[a], &g[b]), "not {a} ⇒ {b}");
+        }
+    }
+
     #[test]
     fn edit_distances() {
         assert_eq!(edit_distance("approach", "aproach"), 1);

@@ -193,3 +193,32 @@ fn via_points_are_visited_in_order_at_rest() {
         from = k;
     }
 }
+
+#[test]
+fn the_formatter_lays_out_every_construct() {
+    for path in examples() {
+        let src = std::fs::read_to_string(&path).expect("readable");
+        // The canonical layout without comments and blank lines...
+        let want: String = src
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.trim_start().starts_with("//"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        // ... is what the formatter makes of the same tokens squeezed onto one line, with
+        // irregular spacing.
+        let squeezed = want
+            .lines()
+            .map(str::trim)
+            .collect::<Vec<_>>()
+            .join("   ")
+            .replace(", ", ",")
+            .replace("( ", "(");
+        let got = wmm_lang::fmt::format(&squeezed).expect("formats");
+        assert_eq!(got, want, "{}", rel(&path));
+        assert_eq!(
+            wmm_lang::compile(&squeezed).mission,
+            Some(lowered(&path)),
+            "same meaning"
+        );
+    }
+}
