@@ -6,6 +6,7 @@ use wmm_lang::ir;
 use wmm_runtime::{
     Wmm,
     project::{self, FileReport},
+    scene::Scene,
     support,
 };
 
@@ -15,6 +16,7 @@ use crate::Exit;
 pub struct Loaded {
     pub mission: ir::Mission,
     pub model: Wmm,
+    pub scene: Option<Scene>,
     pub robot_path: PathBuf,
     pub scene_path: Option<PathBuf>,
     pub source: String,
@@ -65,6 +67,7 @@ pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit>
         Some(p) => Ok(Loaded {
             mission: p.mission,
             model: p.model,
+            scene: p.scene,
             robot_path: p.robot_path,
             scene_path: p.scene_path,
             source,

@@ -71,9 +71,10 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         return exit;
     }
     let mut backend = Kinematic::new(&l.model);
-    match wmm_runtime::run(
+    match wmm_runtime::run_in(
         &l.mission,
         &l.model,
+        l.scene.as_ref(),
         &mut backend,
         &mut NoTrace,
         &config(limits),
@@ -147,9 +148,10 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
             return Exit::Io;
         }
     };
-    let result = wmm_runtime::run(
+    let result = wmm_runtime::run_in(
         &l.mission,
         &l.model,
+        l.scene.as_ref(),
         &mut backend,
         &mut sink as &mut dyn TraceSink,
         &config(limits),

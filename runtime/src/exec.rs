@@ -22,12 +22,33 @@ pub struct Setpoint {
 
 /// Sensor values the executor reads besides time and position (from the control core or the
 /// backend).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Readings {
     /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
     pub manipulability: f64,
     /// Smallest distance of an arm joint to one of its limits, rad.
     pub margin: f64,
+    /// From the nearest known obstacle to the platform's footprint, m (∞: none known).
+    pub distance: f64,
+    /// From the end-effector to the nearest scene surface, m (∞: none).
+    pub surface_distance: f64,
+    /// The redundancy scale α_s of the last command.
+    pub alpha: f64,
+    /// The rate of the trajectory's time (1 as planned, less when slowed down).
+    pub time_scale: f64,
+}
+
+impl Default for Readings {
+    fn default() -> Self {
+        Readings {
+            manipulability: 0.0,
+            margin: f64::INFINITY,
+            distance: f64::INFINITY,
+            surface_distance: f64::INFINITY,
+            alpha: 0.0,
+            time_scale: 1.0,
+        }
+    }
 }
 
 /// What the executor decided this tick.
@@ -135,6 +156,10 @@ pub struct Executor<'m> {
     ended: Option<RunOutcome>,
     /// For each transition of the current task: since when its guard has held without a break.
     since: Vec<Option<f64>>,
+    /// The motion's own time: advances with mission time times the time scale (velocity
+    /// adaptation slows it, the path stays the same).
+    tau: f64,
+    last_now: f64,
 }
 
 impl<'m> Executor<'m> {
@@ -153,6 +178,8 @@ impl<'m> Executor<'m> {
             motion: None,
             ended: None,
             since: Vec::new(),
+            tau: 0.0,
+            last_now: now,
         };
         exec.enter(mission.initial, None, now, xi, Reason::Start, events);
         exec
@@ -171,6 +198,14 @@ impl<'m> Executor<'m> {
         self.ended
     }
 
+    /// The current task (`None` once the mission has ended).
+    pub fn task(&self) -> Option<&'m ir::Task> {
+        match &self.mission.states[self.current].kind {
+            StateKind::Task(t) => Some(t),
+            StateKind::Final { .. } => None,
+        }
+    }
+
     /// One tick at `now` with the end-effector at `xi`.
     pub fn step(
         &mut self,
@@ -187,18 +222,23 @@ impl<'m> Executor<'m> {
             unreachable!("a final state ends the run when entered")
         };
         let t_task = now - self.entered_at;
+        self.tau += (now - self.last_now).max(0.0) * readings.time_scale;
+        self.last_now = now;
         let goal = self.motion.as_ref().map_or(self.entry_xi, Active::target);
         let error = ((xi[0] - goal[0]).powi(2) + (xi[1] - goal[1]).powi(2)).sqrt();
         let done = self
             .motion
             .as_ref()
-            .is_some_and(|m| t_task >= m.duration() && error <= DONE_TOLERANCE_M);
+            .is_some_and(|m| self.tau >= m.duration() && error <= DONE_TOLERANCE_M);
         let values = Values {
             done,
             elapsed: t_task,
             error,
             manipulability: readings.manipulability,
             margin: readings.margin,
+            distance: readings.distance,
+            surface_distance: readings.surface_distance,
+            alpha: readings.alpha,
         };
         for (k, tr) in task.transitions.iter().enumerate() {
             let holds = values.holds(&tr.guard);
@@ -225,13 +265,19 @@ impl<'m> Executor<'m> {
         }
         match self.ended {
             Some(outcome) => Step::Ended(outcome),
-            None => Step::Track(self.setpoint(now)),
+            None => Step::Track(self.setpoint(readings.time_scale)),
         }
     }
 
-    fn setpoint(&self, now: f64) -> Setpoint {
+    /// The set-point at the motion's own time; its velocity is the path's rate times the time
+    /// scale.
+    fn setpoint(&self, time_scale: f64) -> Setpoint {
         match &self.motion {
-            Some(m) => m.setpoint(now - self.entered_at),
+            Some(m) => {
+                let mut sp = m.setpoint(self.tau);
+                sp.xi_dot = [sp.xi_dot[0] * time_scale, sp.xi_dot[1] * time_scale];
+                sp
+            }
             None => Setpoint {
                 xi: self.entry_xi,
                 xi_dot: [0.0, 0.0],
@@ -252,6 +298,8 @@ impl<'m> Executor<'m> {
         self.current = id;
         self.entered_at = now;
         self.entry_xi = xi;
+        self.tau = 0.0;
+        self.last_now = now;
         self.since.clear();
         if let StateKind::Task(task) = &state.kind {
             self.since.resize(task.transitions.len(), None);
@@ -309,6 +357,9 @@ struct Values {
     error: f64,
     manipulability: f64,
     margin: f64,
+    distance: f64,
+    surface_distance: f64,
+    alpha: f64,
 }
 
 impl Values {
@@ -320,7 +371,10 @@ impl Values {
             Sensor::Error => self.error,
             Sensor::Manipulability => self.manipulability,
             Sensor::Margin => self.margin,
-            Sensor::Force | Sensor::Distance | Sensor::Alpha | Sensor::SurfaceDistance => f64::NAN,
+            Sensor::Distance => self.distance,
+            Sensor::SurfaceDistance => self.surface_distance,
+            Sensor::Alpha => self.alpha,
+            Sensor::Force => f64::NAN,
         }
     }
 
@@ -399,7 +453,7 @@ mod tests {
             .map(|e| match &e.kind {
                 EventKind::Entered { state, .. } => format!("{:.1} {state}", e.t),
                 EventKind::Ended { state, .. } => format!("{:.1} end {state}", e.t),
-                EventKind::Damping { .. } => "damping".into(),
+                _ => "other".into(),
             })
             .collect();
         assert_eq!(names, ["0.0 a", "0.6 c", "1.7 end", "1.7 end end"]);

@@ -13,6 +13,7 @@ pub mod kin;
 pub mod model;
 pub mod profile;
 pub mod project;
+pub mod reactive;
 pub mod robot;
 pub mod run;
 pub mod scene;
@@ -21,4 +22,4 @@ pub mod trace;
 pub mod urdf;
 
 pub use model::Wmm;
-pub use run::{RunConfig, RunSummary, run};
+pub use run::{RunConfig, RunSummary, run, run_in};

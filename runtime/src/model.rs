@@ -976,20 +976,38 @@ impl Wmm {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
         let mut frames = vec![Isometry3::identity(); nm + 3];
         self.frames(q, &mut frames);
+        let s = self.s(q);
+        let mut d = DMatrix::zeros(6, nm + dm);
+        self.jbar_derivative_into(&frames, &s, q, k, &mut d);
+        d
+    }
+
+    /// [`Wmm::jbar_derivative`] from the frames and S(q) already computed at `q`, into `d`
+    /// (6 × (n_m + δ_mob), overwritten). Allocates nothing.
+    pub fn jbar_derivative_into(
+        &self,
+        frames: &[Isometry3<f64>],
+        s: &DMatrix<f64>,
+        q: &[f64],
+        k: usize,
+        d: &mut DMatrix<f64>,
+    ) {
+        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        d.fill(0.0);
         let p = frames[nm + 2].translation.vector;
         let p0 = frames[0].translation.vector;
         let axis = |j: usize| frames[2 + j].rotation * self.arm.joints[j].axis.into_inner();
         let origin = |j: usize| frames[2 + j].translation.vector;
         let ez = Vector3::z();
-        let mut d = DMatrix::zeros(6, nm + dm);
         let set = add_twist;
         let pk = self.platform_index();
-        let rsigma = rot_z(q[pk + 2]) * self.sigma(q);
+        // R(ϑ)Σ is the platform block of S.
+        let rsigma = |i: usize, c: usize| s[(pk + i, nm + c)];
         // The θ-column of J_p is [e_z × (p − p0); e_z]: a change ∂p of the tool point changes
         // each platform column c of J̄ by e_z × ∂p times (RΣ)_θc.
         let platform_from_dp = |d: &mut DMatrix<f64>, dp: Vector3<f64>| {
             for c in 0..dm {
-                add_twist(d, nm + c, ez.cross(&dp) * rsigma[(2, c)], Vector3::zeros());
+                add_twist(d, nm + c, ez.cross(&dp) * rsigma(2, c), Vector3::zeros());
             }
         };
         if k < nm {
@@ -1019,9 +1037,9 @@ impl Wmm {
                     }
                     _ => (Vector3::zeros(), Vector3::zeros()),
                 };
-                set(&mut d, j, lin, ang);
+                set(d, j, lin, ang);
             }
-            platform_from_dp(&mut d, dp);
+            platform_from_dp(d, dp);
         } else if k == pk + 2 {
             // The heading rotates every world vector about e_z.
             for j in 0..nm {
@@ -1032,37 +1050,27 @@ impl Wmm {
                     JointKind::Revolute => (dz.cross(&rj) + zj.cross(&ez.cross(&rj)), dz),
                     JointKind::Prismatic => (dz, Vector3::zeros()),
                 };
-                set(&mut d, j, lin, ang);
+                set(d, j, lin, ang);
             }
-            let (s, c) = q[pk + 2].sin_cos();
-            let drot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0);
-            let drs = drot * self.sigma(q);
+            // ∂(R(ϑ)Σ)/∂ϑ: the rotation's derivative takes (x, y) to (−y, x); no z row.
             let r = p - p0;
-            let jp_theta = ez.cross(&r);
             for col in 0..dm {
-                let lin = Vector3::x() * drs[(0, col)]
-                    + Vector3::y() * drs[(1, col)]
-                    + jp_theta * drs[(2, col)]
-                    + ez.cross(&ez.cross(&r)) * rsigma[(2, col)];
-                set(&mut d, nm + col, lin, ez * drs[(2, col)]);
+                let (dx, dy) = (-rsigma(1, col), rsigma(0, col));
+                let lin = Vector3::x() * dx
+                    + Vector3::y() * dy
+                    + ez.cross(&ez.cross(&r)) * rsigma(2, col);
+                set(d, nm + col, lin, Vector3::zeros());
             }
         } else if let Some(ks) = (k >= self.steer_index()).then(|| k - self.steer_index()) {
-            let dsigma = rot_z(q[pk + 2]) * self.sigma_derivative(q, self.steerable[ks]);
+            let dsigma = rot_z(q[pk + 2]) * self.sigma_derivative3(q, self.steerable[ks]);
             let jp_theta = ez.cross(&(p - p0));
             for col in 0..dm {
                 let lin = Vector3::x() * dsigma[(0, col)]
                     + Vector3::y() * dsigma[(1, col)]
                     + jp_theta * dsigma[(2, col)];
-                set(&mut d, nm + col, lin, ez * dsigma[(2, col)]);
+                set(d, nm + col, lin, ez * dsigma[(2, col)]);
             }
         }
-        d
-    }
-
-    /// ∂Σ/∂β of the steering angle of wheel `wheel` (a steerable wheel), 3 × δ_mob.
-    fn sigma_derivative(&self, q: &[f64], wheel: usize) -> DMatrix<f64> {
-        let d = self.sigma_derivative3(q, wheel);
-        DMatrix::from_fn(3, self.delta_mob(), |i, j| d[(i, j)])
     }
 
     /// ∂Σ/∂β of steerable wheel `wheel` in the first δ_mob columns of a 3 × 3 (no allocation).

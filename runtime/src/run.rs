@@ -10,6 +10,8 @@ use crate::{
     exec::{Executor, Readings, Step},
     kin::{Damping, Weighting, Workspace},
     model::{Operational, Wmm},
+    reactive::{self, Core, Env, Obstacles},
+    scene::Scene,
     trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
 };
 
@@ -90,8 +92,9 @@ impl From<TraceError> for RunError {
 }
 
 /// What the guards read from the control core: the manipulability of J̄ (2 × n for the planar
-/// coordinates: √det(J̄J̄ᵀ) in closed form) and the joints' margin to their limits.
-fn readings(ws: &Workspace, model: &Wmm, q: &[f64]) -> Readings {
+/// coordinates: √det(J̄J̄ᵀ) in closed form), the joints' margin to their limits, the distances
+/// to the known obstacles and to the scene's surfaces.
+fn readings(ws: &Workspace, model: &Wmm, q: &[f64], env: &Env<'_>) -> Readings {
     let j = &ws.jbar;
     let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
     for k in 0..j.ncols() {
@@ -102,14 +105,29 @@ fn readings(ws: &Workspace, model: &Wmm, q: &[f64]) -> Readings {
     Readings {
         manipulability: (a * c - b * b).max(0.0).sqrt(),
         margin: model.joint_margin(q),
+        distance: reactive::obstacle_platform(model, ws, env, None),
+        surface_distance: reactive::surface_distance(ws, env.scene, None),
+        ..Readings::default()
     }
 }
 
 /// Runs `mission` on `backend` until a final state or the time limit, sending every event and
-/// every tick's sample to `sink`.
+/// every tick's sample to `sink`; a mission without a scene.
 pub fn run(
     mission: &ir::Mission,
     model: &Wmm,
+    backend: &mut dyn Backend,
+    sink: &mut dyn TraceSink,
+    config: &RunConfig,
+) -> Result<RunSummary, RunError> {
+    run_in(mission, model, None, backend, sink, config)
+}
+
+/// [`run`] in a scene (its obstacles and surfaces).
+pub fn run_in(
+    mission: &ir::Mission,
+    model: &Wmm,
+    scene: Option<&Scene>,
     backend: &mut dyn Backend,
     sink: &mut dyn TraceSink,
     config: &RunConfig,
@@ -136,11 +154,21 @@ pub fn run(
         Ok(())
     };
     ws.damping = config.damping;
+    let mut core = Core::new(mission, model, &ws)
+        .map_err(|e| RunError::Backend(BackendError(format!("unknown joint `{}`", e.0))))?;
+    let mut obstacles = Obstacles::new(scene);
+    let crate::robot::Footprint::Circle {
+        radius: footprint,
+    } = model.footprint;
     let mut all_events = Vec::new();
     let mut new_events = Vec::new();
     let mut sample = Sample {
         q: vec![0.0; model.n()],
         u: vec![0.0; model.ndof()],
+        alpha: 0.0,
+        scale: 1.0,
+        time_scale: 1.0,
+        blend: 1.0,
         ..Sample::default()
     };
     backend.observe(&mut sample.q)?;
@@ -149,10 +177,31 @@ pub fn run(
     let mut exec = Executor::start(mission, 0.0, xi, &mut new_events);
     let mut last_target = exec.target();
     let mut damping = false;
+    let mut saturated = false;
+    let mut slowed = false;
     let mut tick: u64 = 0;
-    let mut step = exec.step(0.0, xi, &readings(&ws, model, &sample.q), &mut new_events);
+    let mut time_scale = 1.0;
+    let mut alpha = 0.0;
     let outcome = loop {
         let t = tick as f64 * period;
+        let platform = ws.frames[0].translation.vector;
+        obstacles.update(t, [platform.x, platform.y], footprint, |name, distance| {
+            new_events.push(Event {
+                t,
+                kind: EventKind::Obstacle {
+                    name: name.to_string(),
+                    distance,
+                },
+            })
+        });
+        let env = Env {
+            obstacles: &obstacles,
+            scene,
+        };
+        let mut read = readings(&ws, model, &sample.q, &env);
+        read.alpha = alpha;
+        read.time_scale = time_scale;
+        let step = exec.step(t, xi, &read, &mut new_events);
         for e in new_events.drain(..) {
             sink.event(&e)?;
             all_events.push(e);
@@ -189,36 +238,72 @@ pub fn run(
             all_events.push(e);
             break RunOutcome::TimedOut;
         }
+        let mut emit = |kind: EventKind| -> Result<(), RunError> {
+            let e = Event { t, kind };
+            sink.event(&e)?;
+            all_events.push(e);
+            Ok(())
+        };
+        if let Some(task) = exec.task()
+            && let Some(sw) = core.arbitrate(t, task, model, &ws, &sample.q, &env)
+        {
+            emit(EventKind::Constraint {
+                from: sw.from.map(|k| core.name(k).to_string()),
+                to: sw.to.map(|k| core.name(k).to_string()),
+                indicator: sw.indicator,
+                blend_s: sw.blend_s,
+                task: exec.current().to_string(),
+            })?;
+        }
         kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
+        let out = core.command(t, model, &ws, &sample.q, &env, &mut sample.u);
+        alpha = out.alpha;
+        if (out.scale < 1.0) != saturated {
+            saturated = out.scale < 1.0;
+            emit(EventKind::Saturation {
+                active: saturated,
+                scale: out.scale,
+                task: exec.current().to_string(),
+            })?;
+        }
+        if let Some(threshold) = mission.slow_down_alpha {
+            time_scale =
+                reactive::time_scale(time_scale, alpha, threshold, out.active.is_some(), period);
+            if (time_scale < 1.0) != slowed {
+                slowed = time_scale < 1.0;
+                emit(EventKind::SlowDown {
+                    active: slowed,
+                    alpha,
+                    task: exec.current().to_string(),
+                })?;
+            }
+        }
         let lambda = ws.lambda;
         if (lambda > 0.0) != damping {
             damping = lambda > 0.0;
-            let e = Event {
-                t,
-                kind: EventKind::Damping {
-                    active: damping,
-                    lambda,
-                    task: exec.current().to_string(),
-                },
-            };
-            sink.event(&e)?;
-            all_events.push(e);
+            emit(EventKind::Damping {
+                active: damping,
+                lambda,
+                task: exec.current().to_string(),
+            })?;
         }
         sample.xi_ref = setpoint.xi;
         sample.xi_dot_ref = setpoint.xi_dot;
         sample.lambda = lambda;
+        sample.constraint.clear();
+        if let Some(k) = out.active {
+            sample.constraint.push_str(core.name(k));
+        }
+        sample.blend = out.beta;
+        sample.alpha = out.alpha;
+        sample.scale = out.scale;
+        sample.time_scale = time_scale;
         sink.sample(&sample)?;
         backend.apply(&sample.u, period)?;
         tick += 1;
         backend.observe(&mut sample.q)?;
         evaluate(&mut ws, &sample.q)?;
         xi = ws.tool_planar();
-        step = exec.step(
-            tick as f64 * period,
-            xi,
-            &readings(&ws, model, &sample.q),
-            &mut new_events,
-        );
     };
     Ok(RunSummary {
         mission: mission.name.clone(),

@@ -48,6 +48,10 @@ pub struct Obstacle {
     pub position: (f64, f64),
     #[serde(default)]
     pub radius: f64,
+    /// Height above the ground, m (optional, default 0): the arm's links keep clear of the
+    /// cylinder of this radius and height.
+    #[serde(default)]
+    pub height: f64,
     /// When the robot knows of it.
     #[serde(default)]
     pub detect: Detect,
@@ -181,14 +185,19 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
             );
         }
         names.push(&o.name);
-        if !(finite(&[o.position.0, o.position.1]) && o.radius >= 0.0 && o.radius.is_finite()) {
+        if !(finite(&[o.position.0, o.position.1])
+            && o.radius >= 0.0
+            && o.radius.is_finite()
+            && o.height >= 0.0
+            && o.height.is_finite())
+        {
             bad(
                 format!(
-                    "the obstacle `{}` needs a finite position and a radius ≥ 0",
+                    "the obstacle `{}` needs a finite position, and a radius and height ≥ 0",
                     o.name
                 ),
                 at,
-                "position (x, y) and radius in m",
+                "position (x, y), radius and height in m",
             );
         }
         match o.detect {

@@ -3,7 +3,9 @@
 //!
 //! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
 //! tasks (`move to` with via-points, `hold`) under velocity-resolved control with the
-//! pseudo-inverse weighting, guarded on time, error, manipulability, joint margins and `done`.
+//! pseudo-inverse weighting, the secondary constraints (obstacle distance, joint limits,
+//! manipulability) with their arbitration, α_s scaling and velocity adaptation, guarded on
+//! time, error, manipulability, joint margins, distances, α_s and `done`.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -35,15 +37,15 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
     if m.operational != ir::Operational::Planar {
         return Some(format!("`operational {}`", m.operational.name()));
     }
-    if let Some(c) = m.constraints.first() {
-        return Some(format!(
-            "the constraint `{}` ({})",
-            c.name,
-            c.potential.name()
-        ));
+    if let Some(c) = m
+        .constraints
+        .iter()
+        .find(|c| matches!(c.potential, ir::Potential::ImpactReduction { .. }))
+    {
+        return Some(format!("the constraint `{}` ({})", c.name, c.potential.name()));
     }
-    if m.slow_down_alpha.is_some() {
-        return Some("`slow_down` (velocity adaptation)".into());
+    if m.alpha_max == ir::AlphaMax::Armijo {
+        return Some("`alpha_max armijo`".into());
     }
     for s in &m.states {
         let StateKind::Task(t) = &s.kind else {
@@ -68,17 +70,10 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
                         Guard::Signal { name, .. } => {
                             return Some(format!("the guard on `signal {name}`"));
                         }
-                        Guard::Compare { sensor, .. }
-                            if matches!(
-                                sensor,
-                                Sensor::Force
-                                    | Sensor::Distance
-                                    | Sensor::Alpha
-                                    | Sensor::SurfaceDistance
-                            ) =>
-                        {
-                            return Some(format!("the guard on `{}`", sensor.name()));
-                        }
+                        Guard::Compare {
+                            sensor: Sensor::Force,
+                            ..
+                        } => return Some("the guard on `force`".to_string()),
                         Guard::Not(inner) => stack.push(inner),
                         Guard::And(v) | Guard::Or(v) => stack.extend(v),
                         _ => {}

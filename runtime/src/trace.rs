@@ -34,6 +34,30 @@ pub enum EventKind {
     },
     /// The run ended: in a final state, or at the time limit.
     Ended { outcome: RunOutcome, state: String },
+    /// The arbitration switched the active constraint (`None`: no constraint), with the new
+    /// constraint's indicator and the blend time over which the potentials are blended.
+    Constraint {
+        from: Option<String>,
+        to: Option<String>,
+        indicator: f64,
+        blend_s: f64,
+        task: String,
+    },
+    /// The operational command started (or stopped) being scaled to fit the actuator limits.
+    Saturation {
+        active: bool,
+        scale: f64,
+        task: String,
+    },
+    /// The trajectory started (or stopped) being slowed in time because α_s is below the
+    /// `slow_down` threshold.
+    SlowDown {
+        active: bool,
+        alpha: f64,
+        task: String,
+    },
+    /// An obstacle became known to the controller, at this distance from the footprint (m).
+    Obstacle { name: String, distance: f64 },
 }
 
 /// Why a state was entered, with the values that made it so.
@@ -85,6 +109,16 @@ pub struct Sample {
     pub xi_dot_ref: [f64; 2],
     /// Damping of the pseudo-inverse (0: exact).
     pub lambda: f64,
+    /// The active constraint ("" for none).
+    pub constraint: String,
+    /// β of the constraint blend in progress (1: none).
+    pub blend: f64,
+    /// The scale α_s of the redundancy term.
+    pub alpha: f64,
+    /// The factor the operational command was scaled by to fit the actuator limits (1: none).
+    pub scale: f64,
+    /// The rate of the trajectory's time (1: as planned; < 1: slowed down).
+    pub time_scale: f64,
 }
 
 /// Where a run's trace goes. Implementations write a file, keep a summary, or both.
@@ -166,6 +200,54 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
             EventKind::Ended { outcome, state } => {
                 let _ = write!(out, "end   {state:<12} ({})", outcome_word(*outcome));
             }
+            EventKind::Constraint {
+                from,
+                to,
+                indicator,
+                blend_s,
+                task,
+            } => {
+                let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
+                let _ = write!(
+                    out,
+                    "constraint {} -> {} in {task} (indicator {}, blend {} s)",
+                    name(from),
+                    name(to),
+                    fmt_num(*indicator, 4),
+                    fmt_num(*blend_s, 3)
+                );
+            }
+            EventKind::Saturation {
+                active,
+                scale,
+                task,
+            } => {
+                let _ = write!(
+                    out,
+                    "{} saturation in {task} (scale {})",
+                    if *active { "start" } else { "stop" },
+                    fmt_num(*scale, 3)
+                );
+            }
+            EventKind::SlowDown {
+                active,
+                alpha,
+                task,
+            } => {
+                let _ = write!(
+                    out,
+                    "{} slow-down in {task} (alpha {})",
+                    if *active { "start" } else { "stop" },
+                    fmt_num(*alpha, 3)
+                );
+            }
+            EventKind::Obstacle { name, distance } => {
+                let _ = write!(
+                    out,
+                    "obstacle {name} detected at {} m",
+                    fmt_num(*distance, 3)
+                );
+            }
         }
         out.push('\n');
     }
@@ -206,6 +288,10 @@ fn fmt_value(name: &str, v: f64) -> String {
         "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
         "held_s" => format!("held {} s", fmt_num(v, 3)),
         "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
+        "margin_rad" => format!("margin {} deg", fmt_num(v.to_degrees(), 2)),
+        "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
+        "surface_distance_m" => format!("surface distance {} mm", fmt_num(v * 1e3, 1)),
+        "alpha" => format!("alpha {}", fmt_num(v, 3)),
         _ => fmt_num(v, 4),
     }
 }

@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use wmm_lang::Compiled;
-use wmm_runtime::{RunConfig, RunSummary, Wmm, backend::Kinematic, trace::TraceSink};
+use wmm_runtime::{
+    RunConfig, RunSummary, Wmm, backend::Kinematic, scene::Scene, trace::TraceSink,
+};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -49,6 +51,14 @@ pub fn robot_for(mission_path: &Path, robot: &str) -> Wmm {
     load_robot(&mission_path.parent().expect("has a folder").join(robot))
 }
 
+/// Loads the scene a compiled mission names, if any, relative to the mission file.
+pub fn scene_for(mission_path: &Path, mission: &wmm_lang::ir::Mission) -> Option<Scene> {
+    let rel = mission.scene.as_ref()?;
+    let path = mission_path.parent().expect("has a folder").join(rel);
+    let src = std::fs::read_to_string(&path).expect("scene file readable");
+    Some(wmm_runtime::scene::load(&src).unwrap_or_else(|d| panic!("{}: {d:?}", path.display())))
+}
+
 /// Loads a robot file, with the files it refers to read relative to it.
 pub fn load_robot(path: &Path) -> Wmm {
     let src = std::fs::read_to_string(path).expect("robot file readable");
@@ -64,8 +74,16 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     assert!(!compiled.has_errors(), "{}", diagnostics(path));
     let mission = compiled.mission.expect("lowered");
     let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission);
     let mut backend = Kinematic::new(&model);
-    let summary = wmm_runtime::run(&mission, &model, &mut backend, sink, &RunConfig::default())
+    let summary = wmm_runtime::run_in(
+        &mission,
+        &model,
+        scene.as_ref(),
+        &mut backend,
+        sink,
+        &RunConfig::default(),
+    )
         .expect("run completes");
     (mission, summary)
 }

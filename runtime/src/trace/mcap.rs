@@ -26,9 +26,14 @@ const STATE_SCHEMA: &str = r#"{
     "xi": {"type": "array", "items": {"type": "number"}, "description": "end-effector planar position, m"},
     "xi_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point, m"},
     "xi_dot_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point velocity, m/s"},
-    "lambda": {"type": "number", "description": "pseudo-inverse damping"}
+    "lambda": {"type": "number", "description": "pseudo-inverse damping"},
+    "constraint": {"type": "string", "description": "active constraint, empty for none"},
+    "blend": {"type": "number", "description": "blend factor beta of a constraint switch, 1 when none"},
+    "alpha": {"type": "number", "description": "scale alpha_s of the redundancy term"},
+    "scale": {"type": "number", "description": "operational command scale for the actuator limits, 1 when none"},
+    "time_scale": {"type": "number", "description": "rate of the trajectory's time, 1 as planned"}
   },
-  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda"]
+  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale"]
 }"#;
 
 const EVENT_SCHEMA: &str = r#"{
@@ -37,7 +42,7 @@ const EVENT_SCHEMA: &str = r#"{
   "type": "object",
   "properties": {
     "t": {"type": "number", "description": "mission time, s"},
-    "event": {"type": "string", "enum": ["entered", "damping", "ended"]}
+    "event": {"type": "string", "enum": ["entered", "damping", "ended", "constraint", "saturation", "slow_down", "obstacle"]}
   },
   "required": ["t", "event"]
 }"#;
