@@ -810,3 +810,368 @@ pub fn time_scale(previous: f64, alpha: f64, threshold: f64, active: bool, dt: f
 pub const MIN_TIME_SCALE: f64 = 0.05;
 /// How fast the time scale may change, 1/s.
 pub const TIME_SCALE_RATE: f64 = 2.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{kin::Weighting, model::Operational};
+
+    fn robot(src: &str) -> Wmm {
+        crate::robot::load(src).expect("valid robot")
+    }
+
+    fn unicycle_2r() -> Wmm {
+        robot(include_str!("../../examples/robots/unicycle_2r.ron"))
+    }
+
+    fn six_r() -> Wmm {
+        robot(include_str!("../../examples/robots/unicycle_castor_6r.ron"))
+    }
+
+    fn mission(src: &str) -> ir::Mission {
+        let c = wmm_lang::compile(src);
+        assert!(!c.has_errors(), "{:?}", c.diagnostics);
+        c.mission.expect("lowered")
+    }
+
+    fn scene() -> Scene {
+        crate::scene::load(
+            r#"Scene(obstacles: [
+                Obstacle(name: "a", position: (0.9, 0.4), radius: 0.1, height: 0.2),
+                Obstacle(name: "b", position: (-0.6, -0.7), radius: 0.2, height: 0.5),
+            ])"#,
+        )
+        .expect("valid scene")
+    }
+
+    /// Deterministic pseudo-random numbers in [0, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A configuration near home: arm joints within their limits, platform moved.
+    fn random_q(m: &Wmm, rng: &mut Lcg) -> Vec<f64> {
+        let mut q = m.home.clone();
+        for (k, j) in m.arm.joints.iter().enumerate() {
+            let (lo, hi) = (j.limits.lower, j.limits.upper);
+            q[k] = lo + (hi - lo) * (0.1 + 0.8 * rng.next());
+        }
+        let p = m.platform_index();
+        q[p] += rng.next() - 0.5;
+        q[p + 1] += rng.next() - 0.5;
+        q[p + 2] += 2.0 * rng.next() - 1.0;
+        q
+    }
+
+    /// Central differences of `f` over q, on the coordinates the model's motion reaches (the
+    /// arm, the platform pose).
+    fn fd(m: &Wmm, q: &[f64], f: &mut dyn FnMut(&[f64]) -> f64) -> Vec<f64> {
+        let h = 1e-6;
+        let mut g = vec![0.0; q.len()];
+        for k in 0..m.platform_index() + 3 {
+            let (mut a, mut b) = (q.to_vec(), q.to_vec());
+            a[k] += h;
+            b[k] -= h;
+            g[k] = (f(&a) - f(&b)) / (2.0 * h);
+        }
+        g
+    }
+
+    fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+        let scale = b.iter().fold(1.0_f64, |s, x| s.max(x.abs()));
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol * scale)
+    }
+
+    #[test]
+    fn potential_gradients_match_finite_differences() {
+        let sc = scene();
+        let mut obstacles = Obstacles::new(Some(&sc));
+        obstacles.known.fill(true);
+        let mut rng = Lcg(7);
+        for m in [unicycle_2r(), six_r()] {
+            for op in [Operational::Planar, Operational::Position] {
+                let mut ws = Workspace::new(&m, op, Weighting::Identity).expect("weights");
+                let nmob = ws.jbar.ncols();
+                let mk = ws.jbar.nrows();
+                let mut buf = ManipBuffers {
+                    dj: DMatrix::zeros(6, nmob),
+                    l: DMatrix::zeros(mk, mk),
+                    g: DMatrix::zeros(mk, nmob),
+                };
+                let env = Env {
+                    obstacles: &obstacles,
+                    scene: Some(&sc),
+                };
+                let joints: Vec<usize> = (0..m.n_arm()).collect();
+                let mut checked = 0;
+                let mut manip_checked = 0;
+                for _ in 0..40 {
+                    let q = random_q(&m, &mut rng);
+                    ws.evaluate(&m, &q);
+                    let mut g = vec![0.0; m.n()];
+                    // Obstacle distances (gradient of the indicator d).
+                    for arm in [false, true] {
+                        let d = if arm {
+                            obstacle_arm(&m, &ws, &env, Some(&mut g))
+                        } else {
+                            obstacle_platform(&m, &ws, &env, Some(&mut g))
+                        };
+                        let mut w2 = ws.clone();
+                        let num = fd(&m, &q, &mut |x| {
+                            w2.evaluate(&m, x);
+                            if arm {
+                                obstacle_arm(&m, &w2, &env, None)
+                            } else {
+                                obstacle_platform(&m, &w2, &env, None)
+                            }
+                        });
+                        // Skip the rare configurations where the nearest point changes
+                        // within the difference step (the distance is not smooth there).
+                        if d > 1e-3 {
+                            assert!(close(&g, &num, 1e-6), "arm {arm}: {g:?} vs {num:?}");
+                            checked += 1;
+                        }
+                    }
+                    joint_limits(&m, &joints, &q, Some(&mut g));
+                    let num = fd(&m, &q, &mut |x| joint_limits(&m, &joints, x, None).0);
+                    assert!(close(&g, &num, 1e-6), "joint limits");
+                    let w = manipulability(&m, &ws, &q, &mut buf, Some(&mut g));
+                    // A planar arm has no z motion: its position J̄ is rank-deficient.
+                    if w > 1e-6 {
+                        let mut w2 = ws.clone();
+                        let mut b2 = buf.clone();
+                        let num = fd(&m, &q, &mut |x| {
+                            w2.evaluate(&m, x);
+                            -manipulability(&m, &w2, x, &mut b2, None).ln()
+                        });
+                        assert!(close(&g, &num, 1e-5), "manipulability {g:?} vs {num:?}");
+                        manip_checked += 1;
+                    }
+                }
+                assert!(checked > 40, "{checked} distance gradients checked");
+                if op == Operational::Planar || m.n_arm() == 6 {
+                    assert_eq!(manip_checked, 40);
+                }
+            }
+        }
+    }
+
+    /// A core for `src` on `m`, its workspace evaluated at `q`.
+    fn core_at(src: &str, m: &Wmm, q: &[f64]) -> (ir::Mission, Core, Workspace) {
+        let mission = mission(src);
+        let mut ws = Workspace::new(m, Operational::Planar, Weighting::Identity).expect("ws");
+        ws.evaluate(m, q);
+        let core = Core::new(&mission, m, &ws).expect("joints known");
+        (mission, core, ws)
+    }
+
+    fn first_task(m: &ir::Mission) -> &ir::Task {
+        match &m.states[0].kind {
+            ir::StateKind::Task(t) => t,
+            ir::StateKind::Final { .. } => panic!("a task first"),
+        }
+    }
+
+    const LIMITS: &str = "mission \"m\" { robot \"r\" period 10 ms
+        constraint limits = joint_limits(elbow) {
+            activate when margin < 10 deg
+            release when margin > 20 deg
+        }
+        constraint dex = manipulability default
+        blend 0.5 s
+        task a { hold on elapsed > 100 s -> z } final z }";
+
+    #[test]
+    fn hysteresis_does_not_chatter_between_the_thresholds() {
+        let m = unicycle_2r();
+        let (mission, mut core, mut ws) = core_at(LIMITS, &m, &m.home);
+        let task = first_task(&mission);
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let upper = m.arm.joints[1].limits.upper;
+        let mut q = m.home.clone();
+        // Margin (deg) over time: clear, past activation, then oscillating between the
+        // thresholds 200 times, then past release.
+        let mut margins = vec![30.0, 8.0];
+        for k in 0..200 {
+            margins.push(if k % 2 == 0 { 12.0 } else { 18.0 });
+        }
+        margins.push(25.0);
+        let mut switches = Vec::new();
+        for (tick, deg) in margins.iter().enumerate() {
+            q[1] = upper - f64::to_radians(*deg);
+            ws.evaluate(&m, &q);
+            if let Some(s) = core.arbitrate(tick as f64 * 0.01, task, &m, &ws, &q, &env) {
+                switches.push((tick, s.to.map(|k| core.name(k).to_string())));
+            }
+        }
+        let names: Vec<(usize, Option<&str>)> =
+            switches.iter().map(|(t, n)| (*t, n.as_deref())).collect();
+        assert_eq!(
+            names,
+            [(0, Some("dex")), (1, Some("limits")), (202, Some("dex"))],
+            "one activation, one release, no chattering"
+        );
+    }
+
+    #[test]
+    fn the_redundancy_term_causes_no_operational_motion_and_decreases_the_potential() {
+        let mut rng = Lcg(11);
+        for m in [unicycle_2r(), six_r()] {
+            let src = "mission \"m\" { robot \"r\" period 10 ms
+                constraint dex = manipulability default blend 0 s
+                task a { hold on elapsed > 1 s -> z } final z }";
+            let (mission, mut core, mut ws) = core_at(src, &m, &m.home);
+            let task = first_task(&mission);
+            let obstacles = Obstacles::new(None);
+            let env = Env {
+                obstacles: &obstacles,
+                scene: None,
+            };
+            for _ in 0..50 {
+                let q = random_q(&m, &mut rng);
+                ws.evaluate(&m, &q);
+                core.arbitrate(1.0, task, &m, &ws, &q, &env);
+                let mut u = vec![0.0; m.ndof()];
+                let tick = core.command(1.0, &m, &ws, &q, &env, &mut u);
+                assert_eq!(tick.active.map(|k| core.name(k)), Some("dex"));
+                let nmob = ws.jbar.ncols();
+                let red = nalgebra::DVector::from_column_slice(&core.c_red);
+                let v = &ws.jbar * &red;
+                if ws.lambda == 0.0 {
+                    assert!(
+                        v.norm() <= 1e-10 * red.norm().max(1e-12),
+                        "‖J̄ N u0‖ = {} for ‖N u0‖ = {}",
+                        v.norm(),
+                        red.norm()
+                    );
+                }
+                // With no operational motion, Ṗ = −α ‖Nᵀ Sᵀ ∇P‖² ≤ 0.
+                assert!(tick.p_dot <= 1e-15, "Ṗ = {}", tick.p_dot);
+                for i in 0..nmob {
+                    assert!(u[i].abs() <= core.c_max[i] * (1.0 + 1e-12), "input {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_blend_is_continuous() {
+        let m = unicycle_2r();
+        let src = "mission \"m\" { robot \"r\" period 10 ms
+            constraint limits = joint_limits {
+                activate when margin < 30 deg
+                release when margin > 40 deg
+                blend 0.5 s
+            }
+            constraint dex = manipulability default
+            task a { hold on elapsed > 100 s -> z } final z }";
+        let mut q = m.home.clone();
+        q[1] = m.arm.joints[1].limits.upper - 0.9;
+        let (mission, mut core, ws) = core_at(src, &m, &q);
+        let task = first_task(&mission);
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let command = |core: &mut Core, t: f64| {
+            let mut u = vec![0.0; m.ndof()];
+            core.command(t, &m, &ws, &q, &env, &mut u);
+            core.c_red.clone()
+        };
+        // The default first (margin 0.9 rad > 40 deg? no: 51.6 deg, clear).
+        core.arbitrate(0.0, task, &m, &ws, &q, &env);
+        let dex = command(&mut core, 0.0);
+        // The elbow moves close to its limit: `limits` takes over at t = 1 s.
+        q[1] = m.arm.joints[1].limits.upper - 0.3;
+        let mut ws2 = ws.clone();
+        ws2.evaluate(&m, &q);
+        let sw = core.arbitrate(1.0, task, &m, &ws2, &q, &env).expect("a switch");
+        assert_eq!(sw.blend_s, 0.5);
+        let at = |core: &mut Core, t: f64| {
+            let mut u = vec![0.0; m.ndof()];
+            core.command(t, &m, &ws2, &q, &env, &mut u);
+            nalgebra::DVector::from_column_slice(&core.c_red)
+        };
+        let start = at(&mut core, 1.0);
+        let end = at(&mut core, 1.5);
+        // At the switch the command is the old constraint's (at the new configuration); the
+        // blend then moves it in steps no larger than the slope of β² allows.
+        let dex_only = "mission \"m\" { robot \"r\" period 10 ms
+            constraint dex = manipulability default
+            task a { hold on elapsed > 100 s -> z } final z }";
+        let (dex_mission, mut old_core, _) = core_at(dex_only, &m, &q);
+        old_core.arbitrate(0.0, first_task(&dex_mission), &m, &ws2, &q, &env);
+        let mut u = vec![0.0; m.ndof()];
+        old_core.command(10.0, &m, &ws2, &q, &env, &mut u);
+        assert!(dex.iter().all(|x| x.is_finite()));
+        let old = nalgebra::DVector::from_column_slice(&old_core.c_red);
+        assert!((&start - &old).norm() <= 1e-12 * old.norm().max(1.0));
+        let dt = 0.01;
+        let bound = (start.norm() + end.norm()) * 2.0 * dt / 0.5 + 1e-12;
+        let mut prev = start.clone();
+        let mut t = 1.0;
+        while t < 1.6 {
+            t += dt;
+            let c = at(&mut core, t);
+            assert!((&c - &prev).norm() <= bound, "jump at t = {t}");
+            prev = c;
+        }
+        assert!((&prev - &end).norm() <= 1e-12 * end.norm().max(1.0));
+    }
+
+    #[test]
+    fn alpha_keeps_every_input_within_its_bound() {
+        let mut rng = Lcg(5);
+        for _ in 0..2000 {
+            let n = 1 + (rng.next() * 8.0) as usize;
+            let c_max: Vec<f64> = (0..n).map(|_| 0.1 + rng.next()).collect();
+            let mut c_op: Vec<f64> = (0..n).map(|_| 4.0 * rng.next() - 2.0).collect();
+            let c_red: Vec<f64> = (0..n)
+                .map(|_| if rng.next() < 0.2 { 0.0 } else { 6.0 * rng.next() - 3.0 })
+                .collect();
+            let s = scale_into_limits(&mut c_op, &c_max);
+            assert!(s > 0.0 && s <= 1.0);
+            let a = alpha(&c_op, &c_red, &c_max, 1.0);
+            assert!((0.0..=1.0).contains(&a));
+            for i in 0..n {
+                let c = c_op[i] + a * c_red[i];
+                assert!(c.abs() <= c_max[i] * (1.0 + 1e-12), "{c} > {}", c_max[i]);
+            }
+            // α is the largest such scale (up to α_max): one component is at its bound, or
+            // α = α_max.
+            let tight = (0..n).any(|i| {
+                c_red[i] != 0.0 && ((c_op[i] + a * c_red[i]).abs() - c_max[i]).abs() < 1e-9
+            });
+            assert!(tight || a == 1.0);
+        }
+    }
+
+    #[test]
+    fn the_time_scale_follows_alpha_within_its_rate() {
+        let mut r = 1.0;
+        let dt = 0.01;
+        let mut trace = Vec::new();
+        for k in 0..300 {
+            let a = if k < 150 { 0.05 } else { 0.9 };
+            let next = time_scale(r, a, 0.2, true, dt);
+            assert!((next - r).abs() <= TIME_SCALE_RATE * dt + 1e-15);
+            r = next;
+            trace.push(r);
+        }
+        assert!((trace[149] - 0.25).abs() < 1e-12, "settles at α/A");
+        assert_eq!(trace[299], 1.0, "recovers");
+        assert!(trace.iter().all(|&x| (MIN_TIME_SCALE..=1.0).contains(&x)));
+    }
+}
