@@ -120,11 +120,14 @@ pub fn obstacle_platform(
     env: &Env<'_>,
     grad: Option<&mut [f64]>,
 ) -> f64 {
-    let p = ws.frames[0].translation.vector;
-    let crate::robot::Footprint::Circle { radius } = model.footprint;
+    let k = model.platform_index();
+    let theta = ws.frames[0].rotation.euler_angles().2;
+    let p0 = ws.frames[0].translation.vector;
+    let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
+    let radius = model.footprint.radius();
     let mut best = (f64::INFINITY, [0.0, 0.0]);
     for &[x, y, r, _] in env.obstacles.iter_known() {
-        let (dx, dy) = (p.x - x, p.y - y);
+        let (dx, dy) = (p[0] - x, p[1] - y);
         let rho = dx.hypot(dy);
         let d = rho - radius - r;
         if d < best.0 {
@@ -139,9 +142,10 @@ pub fn obstacle_platform(
     if let Some(g) = grad {
         g.fill(0.0);
         if best.0.is_finite() {
-            let k = model.platform_index();
+            // The centre moves with x, y, and about the origin with ϑ: ∂c/∂ϑ = e_z × R(ϑ)c.
             g[k] = best.1[0];
             g[k + 1] = best.1[1];
+            g[k + 2] = -best.1[0] * off[1] + best.1[1] * off[0];
         }
     }
     best.0
@@ -364,7 +368,11 @@ pub fn input_limits(model: &Wmm, ws: &Workspace, c_max: &mut [f64]) {
     if let Some(l) = model.platform_limits {
         let p = model.platform_index();
         for k in 0..model.delta_mob() {
-            let (rx, ry, e) = (ws.s[(p, nm + k)], ws.s[(p + 1, nm + k)], ws.s[(p + 2, nm + k)]);
+            let (rx, ry, e) = (
+                ws.s[(p, nm + k)],
+                ws.s[(p + 1, nm + k)],
+                ws.s[(p + 2, nm + k)],
+            );
             let v = rx.hypot(ry);
             let mut lim = f64::INFINITY;
             if v > 1e-12 {
@@ -577,10 +585,13 @@ impl Core {
             }
             Kind::ImpactReduction => {
                 let d = surface_distance(ws, env.scene, None);
-                (d, g.map(|g| {
-                    g.fill(0.0);
-                    (g, 0.0)
-                }))
+                (
+                    d,
+                    g.map(|g| {
+                        g.fill(0.0);
+                        (g, 0.0)
+                    }),
+                )
             }
         };
         if let Some((g, s)) = scale {
@@ -761,9 +772,9 @@ impl Core {
         }
         let a = alpha(&u[..nmob], &self.c_red, &self.c_max[..nmob], self.alpha_max);
         let mut p_dot = 0.0;
-        for c in 0..nmob {
-            u[c] += a * self.c_red[c];
-            p_dot += self.g[c] * u[c];
+        for ((uc, &red), &g) in u.iter_mut().zip(&self.c_red).zip(&self.g) {
+            *uc += a * red;
+            p_dot += g * *uc;
         }
         Tick {
             active,
@@ -783,9 +794,9 @@ fn criticality(c: &Resolved, v: f64) -> f64 {
     let Some(a) = c.activate else {
         return 0.0;
     };
-    let band = c
-        .release
-        .map_or(a.value.abs().max(1e-9), |r| (r.value - a.value).abs().max(1e-12));
+    let band = c.release.map_or(a.value.abs().max(1e-9), |r| {
+        (r.value - a.value).abs().max(1e-12)
+    });
     match a.cmp {
         Cmp::Lt | Cmp::Le => (a.value - v) / band,
         Cmp::Gt | Cmp::Ge => (v - a.value) / band,
@@ -895,7 +906,12 @@ mod tests {
         let mut obstacles = Obstacles::new(Some(&sc));
         obstacles.known.fill(true);
         let mut rng = Lcg(7);
-        for m in [unicycle_2r(), six_r()] {
+        for mut m in [unicycle_2r(), six_r()] {
+            // A footprint centred off the platform's origin, so that the heading matters.
+            m.footprint = crate::robot::Footprint::Circle {
+                radius: 0.3,
+                centre: (0.15, -0.05),
+            };
             for op in [Operational::Planar, Operational::Position] {
                 let mut ws = Workspace::new(&m, op, Weighting::Identity).expect("weights");
                 let nmob = ws.jbar.ncols();
@@ -1058,8 +1074,8 @@ mod tests {
                 }
                 // With no operational motion, Ṗ = −α ‖Nᵀ Sᵀ ∇P‖² ≤ 0.
                 assert!(tick.p_dot <= 1e-15, "Ṗ = {}", tick.p_dot);
-                for i in 0..nmob {
-                    assert!(u[i].abs() <= core.c_max[i] * (1.0 + 1e-12), "input {i}");
+                for (i, (x, max)) in u.iter().zip(&core.c_max).take(nmob).enumerate() {
+                    assert!(x.abs() <= max * (1.0 + 1e-12), "input {i}");
                 }
             }
         }
@@ -1097,7 +1113,9 @@ mod tests {
         q[1] = m.arm.joints[1].limits.upper - 0.3;
         let mut ws2 = ws.clone();
         ws2.evaluate(&m, &q);
-        let sw = core.arbitrate(1.0, task, &m, &ws2, &q, &env).expect("a switch");
+        let sw = core
+            .arbitrate(1.0, task, &m, &ws2, &q, &env)
+            .expect("a switch");
         assert_eq!(sw.blend_s, 0.5);
         let at = |core: &mut Core, t: f64| {
             let mut u = vec![0.0; m.ndof()];
@@ -1139,7 +1157,13 @@ mod tests {
             let c_max: Vec<f64> = (0..n).map(|_| 0.1 + rng.next()).collect();
             let mut c_op: Vec<f64> = (0..n).map(|_| 4.0 * rng.next() - 2.0).collect();
             let c_red: Vec<f64> = (0..n)
-                .map(|_| if rng.next() < 0.2 { 0.0 } else { 6.0 * rng.next() - 3.0 })
+                .map(|_| {
+                    if rng.next() < 0.2 {
+                        0.0
+                    } else {
+                        6.0 * rng.next() - 3.0
+                    }
+                })
                 .collect();
             let s = scale_into_limits(&mut c_op, &c_max);
             assert!(s > 0.0 && s <= 1.0);

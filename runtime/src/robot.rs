@@ -74,8 +74,34 @@ pub struct InertiaDesc {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum Footprint {
-    /// m
-    Circle { radius: f64 },
+    /// A circle of `radius` (m) centred at `centre` (m, in the platform frame; optional,
+    /// default the origin: a differential drive's body is often centred ahead of its axle).
+    Circle {
+        radius: f64,
+        #[serde(default)]
+        centre: (f64, f64),
+    },
+}
+
+impl Footprint {
+    pub fn radius(&self) -> f64 {
+        let Footprint::Circle { radius, .. } = *self;
+        radius
+    }
+
+    /// The centre in the platform frame.
+    pub fn centre(&self) -> [f64; 2] {
+        let Footprint::Circle { centre, .. } = *self;
+        [centre.0, centre.1]
+    }
+
+    /// The centre in the world for the platform at (x, y, ϑ), and its rotated offset R(ϑ)c.
+    pub fn centre_in_world(&self, x: f64, y: f64, theta: f64) -> ([f64; 2], [f64; 2]) {
+        let [cx, cy] = self.centre();
+        let (s, c) = theta.sin_cos();
+        let off = [c * cx - s * cy, s * cx + c * cy];
+        ([x + off[0], y + off[1]], off)
+    }
 }
 
 /// One wheel in Campion's notation (DESIGN.md §2): centre at polar (l, alpha) in the platform
@@ -526,7 +552,14 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    let Footprint::Circle { radius } = p.footprint;
+    let Footprint::Circle { radius, centre } = p.footprint;
+    if !(centre.0.is_finite() && centre.1.is_finite()) {
+        bad(
+            "the footprint's centre must be finite".into(),
+            locate(src, "footprint:"),
+            "give the centre in m in the platform frame",
+        );
+    }
     if !(radius > 0.0 && radius.is_finite()) {
         bad(
             format!("the footprint radius must be positive, not {radius}"),

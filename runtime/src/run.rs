@@ -157,9 +157,6 @@ pub fn run_in(
     let mut core = Core::new(mission, model, &ws)
         .map_err(|e| RunError::Backend(BackendError(format!("unknown joint `{}`", e.0))))?;
     let mut obstacles = Obstacles::new(scene);
-    let crate::robot::Footprint::Circle {
-        radius: footprint,
-    } = model.footprint;
     let mut all_events = Vec::new();
     let mut new_events = Vec::new();
     let mut sample = Sample {
@@ -184,8 +181,12 @@ pub fn run_in(
     let mut alpha = 0.0;
     let outcome = loop {
         let t = tick as f64 * period;
-        let platform = ws.frames[0].translation.vector;
-        obstacles.update(t, [platform.x, platform.y], footprint, |name, distance| {
+        let pk = model.platform_index();
+        let (centre, _) =
+            model
+                .footprint
+                .centre_in_world(sample.q[pk], sample.q[pk + 1], sample.q[pk + 2]);
+        obstacles.update(t, centre, model.footprint.radius(), |name, distance| {
             new_events.push(Event {
                 t,
                 kind: EventKind::Obstacle {

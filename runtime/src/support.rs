@@ -42,7 +42,11 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
         .iter()
         .find(|c| matches!(c.potential, ir::Potential::ImpactReduction { .. }))
     {
-        return Some(format!("the constraint `{}` ({})", c.name, c.potential.name()));
+        return Some(format!(
+            "the constraint `{}` ({})",
+            c.name,
+            c.potential.name()
+        ));
     }
     if m.alpha_max == ir::AlphaMax::Armijo {
         return Some("`alpha_max armijo`".into());

@@ -4,9 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use wmm_lang::Compiled;
-use wmm_runtime::{
-    RunConfig, RunSummary, Wmm, backend::Kinematic, scene::Scene, trace::TraceSink,
-};
+use wmm_runtime::{RunConfig, RunSummary, Wmm, backend::Kinematic, scene::Scene, trace::TraceSink};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -84,7 +82,7 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
         sink,
         &RunConfig::default(),
     )
-        .expect("run completes");
+    .expect("run completes");
     (mission, summary)
 }
 

@@ -130,7 +130,10 @@ fn a_written_normal_is_normalised() {
 #[test]
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     for (path, what) in [
-        ("contact_transition.wmm", "the constraint `soft` (impact_reduction)"),
+        (
+            "contact_transition.wmm",
+            "the constraint `soft` (impact_reduction)",
+        ),
         ("teleop.wmm", "`operational position`"),
     ] {
         let path = root().join("examples/language").join(path);

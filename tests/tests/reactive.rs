@@ -1,0 +1,118 @@
+//! The reactive control core in shipped missions: constraints switch as they become critical,
+//! keep the robot clear of obstacles and joint limits, and every command respects the
+//! actuator limits.
+
+use std::path::Path;
+
+use wmm_runtime::{
+    kin::{Weighting, Workspace},
+    model::Operational,
+    reactive,
+    trace::{Event, EventKind, Sample, TraceError, TraceSink},
+};
+use wmm_tests::{compile, rel, robot_for, root, run, scene_for};
+
+/// Keeps every sample and event.
+#[derive(Default)]
+struct Recorder {
+    samples: Vec<Sample>,
+    events: Vec<Event>,
+}
+
+impl TraceSink for Recorder {
+    fn event(&mut self, e: &Event) -> Result<(), TraceError> {
+        self.events.push(e.clone());
+        Ok(())
+    }
+    fn sample(&mut self, s: &Sample) -> Result<(), TraceError> {
+        self.samples.push(s.clone());
+        Ok(())
+    }
+}
+
+/// The smallest distance from the platform's footprint to a scene obstacle over a run.
+fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
+    let (_, c) = compile(path);
+    let mission = c.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission).expect("a scene");
+    let radius = model.footprint.radius();
+    let p = model.platform_index();
+    let fp = model.footprint;
+    samples
+        .iter()
+        .flat_map(|s| {
+            let (c, _) = fp.centre_in_world(s.q[p], s.q[p + 1], s.q[p + 2]);
+            scene
+                .obstacles
+                .iter()
+                .map(move |o| (c[0] - o.position.0).hypot(c[1] - o.position.1) - radius - o.radius)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A copy of a shipped mission with `edit` applied, beside it (so relative paths hold).
+fn variant(path: &Path, name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
+    let src = std::fs::read_to_string(path).expect("readable");
+    let out = path.with_file_name(format!(".{name}-{}.wmm", std::process::id()));
+    std::fs::write(&out, edit(&src)).expect("writable");
+    out
+}
+
+#[test]
+fn the_obstacle_potential_holds_the_platform_back() {
+    let path = root().join("missions/avoid_obstacle.wmm");
+    let mut with = Recorder::default();
+    let (_, summary) = run(&path, &mut with);
+    assert_eq!(summary.final_state, "finish");
+    let switched = with
+        .events
+        .iter()
+        .any(|e| matches!(&e.kind, EventKind::Constraint { to: Some(c), .. } if c == "avoid"));
+    assert!(switched, "the avoidance became active");
+    let free = variant(&path, "ignore-avoid", |s| {
+        s.replace(
+            "    task reach {\n",
+            "    task reach {\n        ignore avoid\n",
+        )
+    });
+    let mut without = Recorder::default();
+    let (_, free_summary) = run(&free, &mut without);
+    std::fs::remove_file(&free).expect("removable");
+    assert_eq!(free_summary.final_state, "finish");
+    let (a, b) = (
+        min_clearance(&path, &with.samples),
+        min_clearance(&path, &without.samples),
+    );
+    assert!(a > 0.0, "the crate is never touched");
+    assert!(a > b + 0.05, "avoidance keeps {a} m, without it {b} m");
+}
+
+#[test]
+fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
+    let mut paths: Vec<_> = std::fs::read_dir(root().join("missions"))
+        .expect("missions/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
+        .collect();
+    paths.sort();
+    for path in paths {
+        let mut rec = Recorder::default();
+        let (mission, _) = run(&path, &mut rec);
+        let model = robot_for(&path, &mission.robot);
+        let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
+        let mut c_max = vec![0.0; model.ndof()];
+        for s in &rec.samples {
+            ws.evaluate(&model, &s.q);
+            reactive::input_limits(&model, &ws, &mut c_max);
+            for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
+                assert!(
+                    u.abs() <= max * (1.0 + 1e-9),
+                    "{}: t = {} s, input {i}: |{u}| > {max}",
+                    rel(&path),
+                    s.t
+                );
+            }
+        }
+    }
+}
