@@ -483,6 +483,74 @@ mod tests {
     }
 
     #[test]
+    fn time_scaling_keeps_the_path() {
+        let m = mission(
+            "mission \"m\" { robot \"r\" period 10 ms
+               task a { move to (1 m, 0 m) via (0.5 m, 0.5 m) trapezoid(vmax 0.4 m/s, amax 0.5 m/s2)
+                        on done -> end }
+               final end }",
+        );
+        let run = |scale: &dyn Fn(usize) -> f64| {
+            let mut events = Vec::new();
+            let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+            let mut points = Vec::new();
+            for k in 1..20_000 {
+                let r = Readings {
+                    time_scale: scale(k),
+                    ..Readings::default()
+                };
+                let t = k as f64 * 0.01;
+                // The end-effector follows its set-point exactly.
+                let xi = points.last().map_or([0.0, 0.0], |p: &Setpoint| p.xi);
+                match exec.step(t, xi, &r, &mut events) {
+                    Step::Track(sp) => points.push(sp),
+                    Step::Ended(_) => return (points, t),
+                }
+            }
+            panic!("never done")
+        };
+        let (planned, t_planned) = run(&|_| 1.0);
+        // Slowed to between 10 % and 100 % of the planned rate, varying.
+        let (slowed, t_slowed) = run(&|k| 0.1 + 0.9 * (0.5 + 0.5 * (k as f64 * 0.013).sin()));
+        assert!(t_slowed > 1.5 * t_planned, "{t_slowed} vs {t_planned}");
+        // Every slowed set-point lies on the planned path (the two segments), in order, and
+        // its velocity is the path's direction scaled down.
+        let on_path = |p: [f64; 2]| {
+            let seg = |a: [f64; 2], b: [f64; 2]| {
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let s = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                    .clamp(0.0, 1.0);
+                (a[0] + s * dx - p[0]).hypot(a[1] + s * dy - p[1])
+            };
+            seg([0.0, 0.0], [0.5, 0.5]).min(seg([0.5, 0.5], [1.0, 0.0]))
+        };
+        let arc = |p: [f64; 2]| {
+            if p[0] <= 0.5 && (p[1] - p[0]).abs() < 1e-9 {
+                p[0].hypot(p[1])
+            } else {
+                0.5f64.hypot(0.5) + (p[0] - 0.5).hypot(p[1] - 0.5)
+            }
+        };
+        let mut last = 0.0;
+        for sp in &slowed {
+            assert!(on_path(sp.xi) < 1e-12, "{:?} off the path", sp.xi);
+            let s = arc(sp.xi);
+            assert!(s >= last - 1e-12, "backwards along the path");
+            last = s;
+        }
+        let peak = |v: &[Setpoint]| {
+            v.iter()
+                .map(|p| p.xi_dot[0].hypot(p.xi_dot[1]))
+                .fold(0.0, f64::max)
+        };
+        assert!(peak(&slowed) <= peak(&planned) + 1e-12);
+        for run in [&planned, &slowed] {
+            let end = run.last().expect("set-points").xi;
+            assert!((end[0] - 1.0).hypot(end[1]) <= DONE_TOLERANCE_M, "{end:?}");
+        }
+    }
+
+    #[test]
     fn compound_guards_and_debouncing() {
         let m = mission(
             "mission \"m\" { robot \"r\" period 10 ms

@@ -49,6 +49,28 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+#[path = "../benches/common/mod.rs"]
+mod common;
+
+#[test]
+fn a_full_control_tick_allocates_nothing() {
+    for forget_obstacle in [false, true] {
+        let mut fixture = common::ControlTick::new();
+        if forget_obstacle {
+            fixture.obstacles.known.fill(false);
+        }
+        // The first tick switches (and starts a blend); the next ones blend, then run steady.
+        fixture.tick(0.0);
+        let before = allocations();
+        for k in 1..100 {
+            fixture.q[0] = 0.001 * k as f64;
+            fixture.tick(0.01 * k as f64);
+        }
+        assert_eq!(allocations() - before, 0);
+        assert!(fixture.core.active().is_some());
+    }
+}
+
 #[test]
 fn evaluate_allocates_nothing() {
     for file in [

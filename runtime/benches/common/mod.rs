@@ -15,3 +15,93 @@ pub fn robot_6r() -> (Wmm, Vec<f64>) {
     q[model.castor_index()] = 0.3;
     (model, q)
 }
+
+/// One full kinematic control tick of the 6R example: model (FK, J, S, J̄, J̄⋆, N), every
+/// constraint's indicator and the arbitration, the active potential's gradient, the
+/// redundancy term, the actuator-limit scaling (α_s) and the operational command.
+#[allow(dead_code)] // each bench or test uses part of the fixture
+pub struct ControlTick {
+    pub model: Wmm,
+    pub q: Vec<f64>,
+    pub mission: wmm_lang::ir::Mission,
+    pub ws: wmm_runtime::kin::Workspace,
+    pub core: wmm_runtime::reactive::Core,
+    pub obstacles: wmm_runtime::reactive::Obstacles,
+    pub scene: wmm_runtime::scene::Scene,
+    pub u: Vec<f64>,
+}
+
+#[allow(dead_code)]
+impl ControlTick {
+    /// Three constraints (an obstacle near the platform, the joint limits, the manipulability
+    /// as default), planar operational coordinates, the obstacle known.
+    pub fn new() -> Self {
+        let (model, q) = robot_6r();
+        let c = wmm_lang::compile(
+            "mission \"bench\" { robot \"r\" scene \"s\" period 10 ms
+               constraint avoid = obstacle_distance(platform) {
+                   activate when distance < 0.6 m release when distance > 0.8 m }
+               constraint limits = joint_limits {
+                   activate when margin < 10 deg release when margin > 20 deg }
+               constraint dexterity = manipulability default
+               blend 0.4 s
+               task a { move to (1 m, 0.5 m) trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
+                        on done -> z }
+               final z }",
+        );
+        let mission = c.mission.expect("the bench mission compiles");
+        let scene = wmm_runtime::scene::load(
+            "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
+        )
+        .expect("valid scene");
+        let mut obstacles = wmm_runtime::reactive::Obstacles::new(Some(&scene));
+        obstacles.known.fill(true);
+        let ws = wmm_runtime::kin::Workspace::new(
+            &model,
+            wmm_runtime::model::Operational::Planar,
+            wmm_runtime::kin::Weighting::Identity,
+        )
+        .expect("weights");
+        let core = wmm_runtime::reactive::Core::new(&mission, &model, &ws).expect("joints");
+        let u = vec![0.0; model.ndof()];
+        ControlTick {
+            model,
+            q,
+            mission,
+            ws,
+            core,
+            obstacles,
+            scene,
+            u,
+        }
+    }
+
+    /// One tick at time `t`; returns α_s.
+    pub fn tick(&mut self, t: f64) -> f64 {
+        let wmm_lang::ir::StateKind::Task(task) = &self.mission.states[0].kind else {
+            unreachable!("the first state is a task")
+        };
+        self.ws.evaluate(&self.model, &self.q);
+        let env = wmm_runtime::reactive::Env {
+            obstacles: &self.obstacles,
+            scene: Some(&self.scene),
+        };
+        self.core
+            .arbitrate(t, task, &self.model, &self.ws, &self.q, &env);
+        let xi = self.ws.tool_planar();
+        let setpoint = wmm_runtime::exec::Setpoint {
+            xi: [xi[0] + 0.01, xi[1]],
+            xi_dot: [0.2, 0.05],
+        };
+        wmm_runtime::control::kinematic_command(
+            &self.ws,
+            &wmm_runtime::control::Gains::default(),
+            &setpoint,
+            xi,
+            &mut self.u,
+        );
+        self.core
+            .command(t, &self.model, &self.ws, &self.q, &env, &mut self.u)
+            .alpha
+    }
+}

@@ -1,0 +1,37 @@
+//! One full kinematic control tick of the 6R example (`unicycle_castor_6r`, n = 13,
+//! ndof = 8, planar operational coordinates): model, three constraints' indicators and their
+//! arbitration, the active potential's analytic gradient, the redundancy term and the
+//! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs).
+//!
+//!     cargo bench -p wmm-runtime --bench control
+
+mod common;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let mut fixture = common::ControlTick::new();
+    // Each potential as the active one: the obstacle (critical at the fixture's
+    // configuration), then the manipulability (the default, the costliest gradient).
+    fixture.tick(0.0);
+    let active = fixture
+        .core
+        .active()
+        .map(|k| fixture.core.name(k).to_string());
+    assert_eq!(active.as_deref(), Some("avoid"));
+    c.bench_function("control/6r_kinematic_tick_obstacle", |b| {
+        b.iter(|| black_box(fixture.tick(black_box(10.0))))
+    });
+    let mut manip = common::ControlTick::new();
+    manip.obstacles.known.fill(false);
+    manip.tick(0.0);
+    let active = manip.core.active().map(|k| manip.core.name(k).to_string());
+    assert_eq!(active.as_deref(), Some("dexterity"));
+    c.bench_function("control/6r_kinematic_tick_manipulability", |b| {
+        b.iter(|| black_box(manip.tick(black_box(10.0))))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
