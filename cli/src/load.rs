@@ -1,10 +1,14 @@
 //! Reading a mission and what it refers to from disk, printing every diagnostic on the way.
 
-use std::path::{Path, PathBuf};
+use std::{
+    collections::BTreeMap,
+    path::{Path, PathBuf},
+};
 
 use wmm_lang::ir;
 use wmm_runtime::{
     Wmm,
+    input::Input,
     project::{self, FileReport},
     scene::Scene,
     support,
@@ -17,6 +21,7 @@ pub struct Loaded {
     pub mission: ir::Mission,
     pub model: Wmm,
     pub scene: Option<Scene>,
+    pub inputs: BTreeMap<String, Input>,
     pub robot_path: PathBuf,
     pub scene_path: Option<PathBuf>,
     pub source: String,
@@ -68,6 +73,7 @@ pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit>
             mission: p.mission,
             model: p.model,
             scene: p.scene,
+            inputs: p.inputs,
             robot_path: p.robot_path,
             scene_path: p.scene_path,
             source,

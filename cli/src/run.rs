@@ -74,7 +74,10 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     match wmm_runtime::run_in(
         &l.mission,
         &l.model,
-        l.scene.as_ref(),
+        &wmm_runtime::World {
+            scene: l.scene.as_ref(),
+            inputs: &l.inputs,
+        },
         &mut backend,
         &mut NoTrace,
         &config(limits),
@@ -151,7 +154,10 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     let result = wmm_runtime::run_in(
         &l.mission,
         &l.model,
-        l.scene.as_ref(),
+        &wmm_runtime::World {
+            scene: l.scene.as_ref(),
+            inputs: &l.inputs,
+        },
         &mut backend,
         &mut sink as &mut dyn TraceSink,
         &config(limits),

@@ -4,7 +4,10 @@
 
 use wmm_lang::ir::{self, Guard, Motion, Sensor, StateId, StateKind};
 
+use std::collections::BTreeMap;
+
 use crate::{
+    input::{Filter, Input},
     profile::Trapezoid,
     trace::{Event, EventKind, Reason, RunOutcome},
 };
@@ -144,15 +147,38 @@ impl Segment {
     }
 }
 
+/// A tele-operated motion in progress: the recorded input through the set-point filter.
+#[derive(Debug, Clone)]
+struct Teleop<'m> {
+    input: &'m Input,
+    filter: Filter,
+}
+
+/// The motion of the current task.
+#[derive(Debug, Clone)]
+enum Running<'m> {
+    Path(Active),
+    Teleop(Teleop<'m>),
+}
+
+/// `done` of a tele-operation: the input has ended and the filtered set-point is at rest (below
+/// this speed, m/s).
+pub const TELEOP_REST_MPS: f64 = 1e-3;
+
+/// No recorded inputs.
+pub static NO_INPUTS: BTreeMap<String, Input> = BTreeMap::new();
+
 /// The executor's memory; the mission is configuration.
 #[derive(Debug, Clone)]
 pub struct Executor<'m> {
     mission: &'m ir::Mission,
+    /// Recorded inputs of the `teleop` tasks, by the file name as the mission writes it.
+    inputs: &'m BTreeMap<String, Input>,
     current: StateId,
     entered_at: f64,
     /// Where the end-effector was when the current state was entered.
     entry_xi: [f64; 2],
-    motion: Option<Active>,
+    motion: Option<Running<'m>>,
     ended: Option<RunOutcome>,
     /// For each transition of the current task: since when its guard has held without a break.
     since: Vec<Option<f64>>,
@@ -170,8 +196,21 @@ impl<'m> Executor<'m> {
         xi: [f64; 2],
         events: &mut Vec<Event>,
     ) -> Self {
+        Self::start_with(mission, &NO_INPUTS, now, xi, events)
+    }
+
+    /// [`Executor::start`] with the recorded inputs of the mission's `teleop` tasks (every one
+    /// the mission names must be there: the loader reads them).
+    pub fn start_with(
+        mission: &'m ir::Mission,
+        inputs: &'m BTreeMap<String, Input>,
+        now: f64,
+        xi: [f64; 2],
+        events: &mut Vec<Event>,
+    ) -> Self {
         let mut exec = Executor {
             mission,
+            inputs,
             current: mission.initial,
             entered_at: now,
             entry_xi: xi,
@@ -189,9 +228,12 @@ impl<'m> Executor<'m> {
         &self.mission.states[self.current].name
     }
 
-    /// The target of the current motion, if any.
+    /// The target of the current motion, if any (a tele-operation's: its current set-point).
     pub fn target(&self) -> Option<[f64; 2]> {
-        self.motion.as_ref().map(Active::target)
+        self.motion.as_ref().map(|m| match m {
+            Running::Path(p) => p.target(),
+            Running::Teleop(t) => t.filter.xi,
+        })
     }
 
     pub fn ended(&self) -> Option<RunOutcome> {
@@ -222,14 +264,25 @@ impl<'m> Executor<'m> {
             unreachable!("a final state ends the run when entered")
         };
         let t_task = now - self.entered_at;
-        self.tau += (now - self.last_now).max(0.0) * readings.time_scale;
+        let dt = (now - self.last_now).max(0.0);
+        self.tau += dt * readings.time_scale;
         self.last_now = now;
-        let goal = self.motion.as_ref().map_or(self.entry_xi, Active::target);
+        if let Some(Running::Teleop(tp)) = &mut self.motion
+            && dt > 0.0
+        {
+            tp.filter.step(tp.input.at(t_task), readings.time_scale, dt);
+        }
+        let goal = self.target().unwrap_or(self.entry_xi);
         let error = ((xi[0] - goal[0]).powi(2) + (xi[1] - goal[1]).powi(2)).sqrt();
-        let done = self
-            .motion
-            .as_ref()
-            .is_some_and(|m| self.tau >= m.duration() && error <= DONE_TOLERANCE_M);
+        let done = match &self.motion {
+            Some(Running::Path(m)) => self.tau >= m.duration() && error <= DONE_TOLERANCE_M,
+            // The operator's set-point has no target to reach: `done` when the recording is
+            // over and the filtered set-point has come to rest (guard on `error` for more).
+            Some(Running::Teleop(tp)) => {
+                t_task > tp.input.end() && tp.filter.speed() < TELEOP_REST_MPS
+            }
+            None => false,
+        };
         let values = Values {
             done,
             elapsed: t_task,
@@ -273,11 +326,16 @@ impl<'m> Executor<'m> {
     /// scale.
     fn setpoint(&self, time_scale: f64) -> Setpoint {
         match &self.motion {
-            Some(m) => {
+            Some(Running::Path(m)) => {
                 let mut sp = m.setpoint(self.tau);
                 sp.xi_dot = [sp.xi_dot[0] * time_scale, sp.xi_dot[1] * time_scale];
                 sp
             }
+            // The filter already applied the time scale (through K_f).
+            Some(Running::Teleop(tp)) => Setpoint {
+                xi: tp.filter.xi,
+                xi_dot: tp.filter.v,
+            },
             None => Setpoint {
                 xi: self.entry_xi,
                 xi_dot: [0.0, 0.0],
@@ -324,12 +382,20 @@ impl<'m> Executor<'m> {
                         let planar = |p: &Vec<f64>| [p[0], p[1]];
                         let points: Vec<[f64; 2]> =
                             via.iter().chain([target]).map(planar).collect();
-                        Some(Active::new(
+                        Some(Running::Path(Active::new(
                             xi,
                             &points,
                             profile.vmax_mps,
                             profile.amax_mps2,
-                        ))
+                        )))
+                    }
+                    Some(Motion::Teleop { source, limits }) => {
+                        self.inputs.get(source).map(|input| {
+                            Running::Teleop(Teleop {
+                                input,
+                                filter: Filter::new(limits.vmax_mps, limits.amax_mps2, xi),
+                            })
+                        })
                     }
                     _ => None,
                 };

@@ -9,6 +9,7 @@ pub mod backend;
 pub mod control;
 pub mod dynamics;
 pub mod exec;
+pub mod input;
 pub mod kin;
 pub mod model;
 pub mod profile;
@@ -22,4 +23,4 @@ pub mod trace;
 pub mod urdf;
 
 pub use model::Wmm;
-pub use run::{RunConfig, RunSummary, run, run_in};
+pub use run::{RunConfig, RunSummary, World, run, run_in};

@@ -2,17 +2,21 @@
 //! against them. Files are read through a caller's function (this crate opens none), so the CLI
 //! and the tests load a mission the same way.
 
-use std::path::{Path, PathBuf};
+use std::{
+    collections::BTreeMap,
+    path::{Path, PathBuf},
+};
 
 use wmm_lang::{
     Diagnostic, Span,
-    ast::Item,
+    ast::{Item, Statement},
     facts::{Facts, SceneFacts},
     ir,
 };
 
 use crate::{
     Wmm,
+    input::{self, Input},
     robot::{self, LoadError},
     scene::{self, Scene},
 };
@@ -34,6 +38,8 @@ pub struct Project {
     pub scene: Option<Scene>,
     pub robot_path: PathBuf,
     pub scene_path: Option<PathBuf>,
+    /// The recorded inputs of the `teleop` tasks, by the file name the mission writes.
+    pub inputs: BTreeMap<String, Input>,
 }
 
 /// What loading found: the project when nothing is in error, and every file's diagnostics
@@ -119,6 +125,32 @@ pub fn load(
         }
         scene_path = Some(p);
     }
+    let mut inputs = BTreeMap::new();
+    for t in compiled.ast.mission.iter().flat_map(|m| m.tasks()) {
+        for st in &t.body {
+            let Statement::Teleop(tp) = st else {
+                continue;
+            };
+            let rel = tp.source.node.as_str();
+            if rel.trim().is_empty() || inputs.contains_key(rel) {
+                continue;
+            }
+            let p = dir.join(rel);
+            // A file that cannot be read is reported by the checks (`input_not_found`).
+            if let Ok(text) = read(&p) {
+                match input::load(&text) {
+                    Ok(i) => {
+                        inputs.insert(rel.to_string(), i);
+                    }
+                    Err(diagnostics) => reports.push(FileReport {
+                        name: p.display().to_string(),
+                        src: text,
+                        diagnostics,
+                    }),
+                }
+            }
+        }
+    }
     let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
     let mut facts = Facts {
         robot: model.as_ref().map(crate::support::facts),
@@ -138,6 +170,7 @@ pub fn load(
             scene,
             robot_path,
             scene_path,
+            inputs,
         }),
         _ => None,
     };

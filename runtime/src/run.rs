@@ -1,6 +1,8 @@
 //! The run loop: executor, controller and backend, ticked at the mission's period with
 //! mission time computed from the tick count (no clock, no drift).
 
+use std::collections::BTreeMap;
+
 use wmm_lang::ir;
 
 use crate::{
@@ -8,6 +10,7 @@ use crate::{
     control::{Gains, kinematic_command},
     dynamics::{DynWorkspace, Tree},
     exec::{Executor, Readings, Step},
+    input::Input,
     kin::{Damping, Weighting, Workspace},
     model::{Operational, Wmm},
     reactive::{self, Core, Env, Obstacles},
@@ -111,8 +114,25 @@ fn readings(ws: &Workspace, model: &Wmm, q: &[f64], env: &Env<'_>) -> Readings {
     }
 }
 
+/// What a mission runs among besides the robot: the scene and the recorded inputs of its
+/// `teleop` tasks (by the file name the mission writes).
+#[derive(Debug, Clone, Copy)]
+pub struct World<'a> {
+    pub scene: Option<&'a Scene>,
+    pub inputs: &'a BTreeMap<String, Input>,
+}
+
+impl Default for World<'_> {
+    fn default() -> Self {
+        World {
+            scene: None,
+            inputs: &crate::exec::NO_INPUTS,
+        }
+    }
+}
+
 /// Runs `mission` on `backend` until a final state or the time limit, sending every event and
-/// every tick's sample to `sink`; a mission without a scene.
+/// every tick's sample to `sink`; a mission without a scene or inputs.
 pub fn run(
     mission: &ir::Mission,
     model: &Wmm,
@@ -120,14 +140,14 @@ pub fn run(
     sink: &mut dyn TraceSink,
     config: &RunConfig,
 ) -> Result<RunSummary, RunError> {
-    run_in(mission, model, None, backend, sink, config)
+    run_in(mission, model, &World::default(), backend, sink, config)
 }
 
-/// [`run`] in a scene (its obstacles and surfaces).
+/// [`run`] in a world (the scene's obstacles and surfaces, the recorded inputs).
 pub fn run_in(
     mission: &ir::Mission,
     model: &Wmm,
-    scene: Option<&Scene>,
+    world: &World<'_>,
     backend: &mut dyn Backend,
     sink: &mut dyn TraceSink,
     config: &RunConfig,
@@ -156,6 +176,7 @@ pub fn run_in(
     ws.damping = config.damping;
     let mut core = Core::new(mission, model, &ws)
         .map_err(|e| RunError::Backend(BackendError(format!("unknown joint `{}`", e.0))))?;
+    let scene = world.scene;
     let mut obstacles = Obstacles::new(scene);
     let mut all_events = Vec::new();
     let mut new_events = Vec::new();
@@ -171,7 +192,7 @@ pub fn run_in(
     backend.observe(&mut sample.q)?;
     evaluate(&mut ws, &sample.q)?;
     let mut xi = ws.tool_planar();
-    let mut exec = Executor::start(mission, 0.0, xi, &mut new_events);
+    let mut exec = Executor::start_with(mission, world.inputs, 0.0, xi, &mut new_events);
     let mut last_target = exec.target();
     let mut damping = false;
     let mut saturated = false;

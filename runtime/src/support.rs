@@ -57,7 +57,6 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
         };
         let what = match &t.motion {
             Some(Motion::Tangent { .. }) => Some("`move along tangent(...)`".to_string()),
-            Some(Motion::Teleop { .. }) => Some("`teleop`".to_string()),
             _ => None,
         }
         .or_else(|| {

@@ -57,6 +57,30 @@ pub fn scene_for(mission_path: &Path, mission: &wmm_lang::ir::Mission) -> Option
     Some(wmm_runtime::scene::load(&src).unwrap_or_else(|d| panic!("{}: {d:?}", path.display())))
 }
 
+/// Loads the recorded inputs of a compiled mission's `teleop` tasks, relative to the mission.
+pub fn inputs_for(
+    mission_path: &Path,
+    mission: &wmm_lang::ir::Mission,
+) -> std::collections::BTreeMap<String, wmm_runtime::input::Input> {
+    let dir = mission_path.parent().expect("has a folder");
+    mission
+        .states
+        .iter()
+        .filter_map(|s| match &s.kind {
+            wmm_lang::ir::StateKind::Task(t) => match &t.motion {
+                Some(wmm_lang::ir::Motion::Teleop { source, .. }) => Some(source.clone()),
+                _ => None,
+            },
+            _ => None,
+        })
+        .map(|source| {
+            let src = std::fs::read_to_string(dir.join(&source)).expect("input readable");
+            let input = wmm_runtime::input::load(&src).expect("valid input");
+            (source, input)
+        })
+        .collect()
+}
+
 /// Loads a robot file, with the files it refers to read relative to it.
 pub fn load_robot(path: &Path) -> Wmm {
     let src = std::fs::read_to_string(path).expect("robot file readable");
@@ -73,11 +97,15 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     let mission = compiled.mission.expect("lowered");
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
+    let inputs = inputs_for(path, &mission);
     let mut backend = Kinematic::new(&model);
     let summary = wmm_runtime::run_in(
         &mission,
         &model,
-        scene.as_ref(),
+        &wmm_runtime::World {
+            scene: scene.as_ref(),
+            inputs: &inputs,
+        },
         &mut backend,
         sink,
         &RunConfig::default(),

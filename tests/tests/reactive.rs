@@ -116,3 +116,37 @@ fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
         }
     }
 }
+
+#[test]
+fn the_teleoperated_set_point_keeps_its_bounds() {
+    let path = root().join("missions/teleop.wmm");
+    let mut rec = Recorder::default();
+    let (mission, summary) = run(&path, &mut rec);
+    assert_eq!(summary.final_state, "finish");
+    let wmm_lang::ir::StateKind::Task(task) = &mission.states[0].kind else {
+        panic!("a task first")
+    };
+    let Some(wmm_lang::ir::Motion::Teleop { limits, .. }) = &task.motion else {
+        panic!("a teleop task")
+    };
+    let dt = mission.period_s;
+    let drive: Vec<&Sample> = rec.samples.iter().filter(|s| s.state == "drive").collect();
+    assert!(drive.len() > 1000);
+    let mut peak_v: f64 = 0.0;
+    for w in drive.windows(2) {
+        let v = w[1].xi_dot_ref[0].hypot(w[1].xi_dot_ref[1]);
+        let a = (w[1].xi_dot_ref[0] - w[0].xi_dot_ref[0])
+            .hypot(w[1].xi_dot_ref[1] - w[0].xi_dot_ref[1])
+            / dt;
+        assert!(v <= limits.vmax_mps * (1.0 + 1e-9), "t {}: {v} m/s", w[1].t);
+        assert!(
+            a <= limits.amax_mps2 * (1.0 + 1e-6),
+            "t {}: {a} m/s²",
+            w[1].t
+        );
+        peak_v = peak_v.max(v);
+    }
+    // The joystick asks for 0.15 m/s: the bound is reached, not merely respected.
+    assert!(peak_v > 0.99 * limits.vmax_mps, "peak {peak_v}");
+    assert!(min_clearance(&path, &rec.samples) > 0.0);
+}

@@ -1,0 +1,197 @@
+//! Recorded operator inputs for tele-operation (`teleop "FILE"`): a CSV of the operational
+//! velocity set-point over time, and the on-line filter that turns it into a set-point within
+//! velocity and acceleration bounds (DESIGN.md §5: F(s) = K_f / (1 + τ s), K_f and τ varying).
+//!
+//! Format: one sample per line, `t_s, vx_mps, vy_mps` (a fourth column `vz_mps` is allowed and
+//! ignored by planar missions); `#` starts a comment; times strictly increase from ≥ 0. Between
+//! samples the velocity is held (a joystick is sampled, not interpolated); after the last one
+//! it is zero.
+
+use wmm_lang::{Diagnostic, Span};
+
+/// A recorded input: sample times and planar velocities.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Input {
+    pub t: Vec<f64>,
+    pub v: Vec<[f64; 2]>,
+}
+
+impl Input {
+    /// The velocity the operator asks for at time `t` (held between samples; zero before the
+    /// first and after the last).
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        match self.t.partition_point(|&s| s <= t) {
+            0 => [0.0, 0.0],
+            k if k == self.t.len() && t > self.t[k - 1] => [0.0, 0.0],
+            k => self.v[k - 1],
+        }
+    }
+
+    /// The time of the last sample, s.
+    pub fn end(&self) -> f64 {
+        self.t.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// Parses an input file; every bad line is reported with its location.
+pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
+    let mut input = Input::default();
+    let mut out = Vec::new();
+    let mut offset = 0;
+    for (n, line) in src.split_inclusive('\n').enumerate() {
+        let start = offset;
+        offset += line.len();
+        let text = line.split('#').next().unwrap_or("").trim_end();
+        if text.trim().is_empty() {
+            continue;
+        }
+        let span = Span::new(start, start + text.len());
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        let bad = |msg: String, help: &str| {
+            Diagnostic::error("wmm::input::value", msg)
+                .label(span, format!("line {}", n + 1))
+                .help(help.to_string())
+        };
+        if !(3..=4).contains(&fields.len()) {
+            out.push(bad(
+                format!("expected 3 or 4 numbers, found {}", fields.len()),
+                "write `t_s, vx_mps, vy_mps` (and optionally `vz_mps`)",
+            ));
+            continue;
+        }
+        let nums: Option<Vec<f64>> = fields
+            .iter()
+            .map(|f| f.parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect();
+        let Some(nums) = nums else {
+            out.push(bad(
+                "a field is not a finite number".into(),
+                "every field is a number such as `0.15`",
+            ));
+            continue;
+        };
+        let t = nums[0];
+        if t < 0.0 || input.t.last().is_some_and(|&last| t <= last) {
+            out.push(bad(
+                format!("the time {t} s does not come after the previous sample"),
+                "sample times start at 0 s or later and strictly increase",
+            ));
+            continue;
+        }
+        input.t.push(t);
+        input.v.push([nums[1], nums[2]]);
+    }
+    if out.is_empty() && input.t.is_empty() {
+        out.push(
+            Diagnostic::error("wmm::input::empty", "the input file holds no sample")
+                .label(Span::new(0, src.len().min(1)), "no `t, vx, vy` line")
+                .help("record at least one sample: `0.0, 0.1, 0.0`"),
+        );
+    }
+    if out.is_empty() { Ok(input) } else { Err(out) }
+}
+
+/// The on-line set-point filter: the operator's velocity v* becomes the filtered velocity v_f
+/// of τ v̇_f + v_f = K_f v*, with K_f = r · min(1, v_max / |v*|) (r ≤ 1: the velocity
+/// adaptation's time scale) so that |K_f v*| ≤ v_max, and τ = max(dt, |K_f v* − v_f| / a_max)
+/// so that |v̇_f| ≤ a_max. The set-point ξ*_f integrates v_f.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Filter {
+    pub vmax: f64,
+    pub amax: f64,
+    /// Filtered velocity, m/s.
+    pub v: [f64; 2],
+    /// Filtered position set-point, m.
+    pub xi: [f64; 2],
+}
+
+impl Filter {
+    pub fn new(vmax: f64, amax: f64, xi: [f64; 2]) -> Self {
+        Filter {
+            vmax,
+            amax,
+            v: [0.0, 0.0],
+            xi,
+        }
+    }
+
+    /// Advances by `dt` towards the operator's `target` velocity, at time scale `r`.
+    pub fn step(&mut self, target: [f64; 2], r: f64, dt: f64) {
+        let speed = target[0].hypot(target[1]);
+        let kf = r.clamp(0.0, 1.0)
+            * if speed > self.vmax {
+                self.vmax / speed
+            } else {
+                1.0
+            };
+        let goal = [kf * target[0], kf * target[1]];
+        let gap = (goal[0] - self.v[0]).hypot(goal[1] - self.v[1]);
+        let tau = (gap / self.amax).max(dt);
+        let k = dt / tau;
+        for i in 0..2 {
+            self.v[i] += k * (goal[i] - self.v[i]);
+            self.xi[i] += self.v[i] * dt;
+        }
+    }
+
+    pub fn speed(&self) -> f64 {
+        self.v[0].hypot(self.v[1])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_samples_and_holds_between_them() {
+        let i = load("# t, vx, vy\n0.0, 0.1, 0.0\n0.5, 0.2, -0.1, 0.0 # with vz\n\n1.0,0,0\n")
+            .expect("valid");
+        assert_eq!(i.t, [0.0, 0.5, 1.0]);
+        assert_eq!(i.at(0.25), [0.1, 0.0]);
+        assert_eq!(i.at(0.5), [0.2, -0.1]);
+        assert_eq!(i.at(3.0), [0.0, 0.0]);
+        assert_eq!(i.end(), 1.0);
+    }
+
+    #[test]
+    fn reports_every_bad_line() {
+        let src = "0.0, 0.1\n0.5, 0.1, 0\n0.6, x, 0\n0.4, 0, 0\n";
+        let d = load(src).expect_err("invalid");
+        assert_eq!(d.len(), 3, "{d:?}");
+        assert_eq!(d[2].labels[0].span.start, src.find("0.4").unwrap_or(0));
+        assert!(load("# nothing\n").is_err());
+    }
+
+    #[test]
+    fn the_filter_keeps_its_bounds_and_follows_a_feasible_input() {
+        let (vmax, amax, dt) = (0.2, 0.4, 0.01);
+        let mut f = Filter::new(vmax, amax, [0.0, 0.0]);
+        // A rough joystick: steps, reversals, values beyond the velocity bound.
+        let mut seed = 9u64;
+        let mut target = [0.0, 0.0];
+        for k in 0..5000 {
+            if k % 37 == 0 {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                let a = (seed >> 33) as f64 / (1u64 << 31) as f64;
+                let b = (seed >> 11 & 0xffff) as f64 / 65536.0;
+                target = [0.8 * (a - 0.5), 0.8 * (b - 0.5)];
+            }
+            let before = f.v;
+            f.step(target, 1.0, dt);
+            let acc = (f.v[0] - before[0]).hypot(f.v[1] - before[1]) / dt;
+            assert!(f.speed() <= vmax * (1.0 + 1e-12), "speed {}", f.speed());
+            assert!(acc <= amax * (1.0 + 1e-9), "acceleration {acc}");
+        }
+        // A feasible constant input is reached exactly.
+        for _ in 0..200 {
+            f.step([0.1, -0.05], 1.0, dt);
+        }
+        assert!((f.v[0] - 0.1).abs() < 1e-12 && (f.v[1] + 0.05).abs() < 1e-12);
+        // Slowed by the velocity adaptation: K_f scales with r.
+        for _ in 0..200 {
+            f.step([0.1, -0.05], 0.5, dt);
+        }
+        assert!((f.v[0] - 0.05).abs() < 1e-12);
+    }
+}
