@@ -128,9 +128,9 @@ impl Filter {
         let gap = (goal[0] - self.v[0]).hypot(goal[1] - self.v[1]);
         let tau = (gap / self.amax).max(dt);
         let k = dt / tau;
-        for i in 0..2 {
-            self.v[i] += k * (goal[i] - self.v[i]);
-            self.xi[i] += self.v[i] * dt;
+        for ((v, x), g) in self.v.iter_mut().zip(self.xi.iter_mut()).zip(goal) {
+            *v += k * (g - *v);
+            *x += *v * dt;
         }
     }
 
