@@ -70,7 +70,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     if let Err(exit) = load::runnable(&l) {
         return exit;
     }
-    let mut backend = Kinematic::new(&l.model);
+    let mut backend = Kinematic::in_scene(&l.model, l.scene.as_ref());
     match wmm_runtime::run_in(
         &l.mission,
         &l.model,
@@ -124,7 +124,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     };
     // The built-in simulator is, for now, the ideal kinematic robot; the dynamic simulator
     // replaces it here when it lands.
-    let mut backend = Kinematic::new(&l.model);
+    let mut backend = Kinematic::in_scene(&l.model, l.scene.as_ref());
     let metadata = BTreeMap::from([
         ("mission".to_string(), l.mission.name.clone()),
         ("mission_file".to_string(), file.display().to_string()),

@@ -41,7 +41,7 @@ pub const DEFAULT_BLEND_S: f64 = 0.5;
 /// Default gain of a constraint's potential.
 pub const DEFAULT_GAIN: f64 = 1.0;
 /// Default PI gains of the force loop: m/s per N, m/s per N·s.
-pub const DEFAULT_FORCE_KP: f64 = 0.002;
+pub const DEFAULT_FORCE_KP: f64 = 0.004;
 pub const DEFAULT_FORCE_KI: f64 = 0.02;
 
 /// What the control computes.

@@ -3,9 +3,12 @@
 
 use std::fmt;
 
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector3};
 
-use crate::model::Wmm;
+use crate::{
+    model::Wmm,
+    scene::{Scene, Surface},
+};
 
 /// A robot the runtime can drive: it reports its configuration and takes control inputs u
 /// (`ndof` values) held for a period. Time is the caller's: a backend never reads a clock.
@@ -18,6 +21,11 @@ pub trait Backend {
     fn apply(&mut self, u: &[f64], dt: f64) -> Result<(), BackendError>;
     /// Stops the robot: every control input to zero.
     fn stop(&mut self) -> Result<(), BackendError>;
+    /// The force the environment applies to the end-effector (world frame, N), if the robot
+    /// measures it.
+    fn force(&self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 /// The backend failed; the run stops.
@@ -34,12 +42,23 @@ impl std::error::Error for BackendError {}
 
 /// The ideal kinematic robot: q̇ = S(q) u integrated exactly enough (RK4 substeps), u held over
 /// each period. Wheels never slip, actuators track perfectly. Deterministic.
+///
+/// In a scene, its force sensor reads the compliant contact of the tool point with the
+/// surfaces: the robot is stiff and goes where it is commanded, the surface deflects by the
+/// penetration p (along its normal, within its extent) and pushes back with
+/// k p + c ṗ (≥ 0) along its outward normal.
 #[derive(Debug, Clone)]
 pub struct Kinematic<'m> {
     model: &'m Wmm,
     q: DVector<f64>,
     /// RK4 steps per applied period.
     pub substeps: usize,
+    surfaces: Vec<Surface>,
+    /// Penetration of each surface at the last observation, m.
+    depth: Vec<f64>,
+    force: [f64; 3],
+    /// Whether the robot has a force sensor (robot file); without one `force` is `None`.
+    sensor: bool,
 }
 
 impl<'m> Kinematic<'m> {
@@ -49,7 +68,50 @@ impl<'m> Kinematic<'m> {
             model,
             q: DVector::from_column_slice(&model.home),
             substeps: 4,
+            surfaces: Vec::new(),
+            depth: Vec::new(),
+            force: [0.0; 3],
+            sensor: model.sensors.force,
         }
+    }
+
+    /// Starts at home among the surfaces of `scene`.
+    pub fn in_scene(model: &'m Wmm, scene: Option<&Scene>) -> Self {
+        let mut k = Kinematic::new(model);
+        k.surfaces = scene.map_or(Vec::new(), |s| s.surfaces.clone());
+        k.depth = vec![0.0; k.surfaces.len()];
+        k.contact(0.0);
+        k
+    }
+
+    /// The contact force at the current configuration; `dt` (0 at the start) gives ṗ.
+    fn contact(&mut self, dt: f64) {
+        let tool = self.model.ee_pose(self.q.as_slice()).translation.vector;
+        let mut f = Vector3::zeros();
+        for (s, depth) in self.surfaces.iter().zip(&mut self.depth) {
+            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
+            let r = tool - Vector3::new(s.point.0, s.point.1, s.point.2);
+            // The board's extent: along the horizontal tangent n × z (x when horizontal) and
+            // the other tangent.
+            let t1 = {
+                let h = n.cross(&Vector3::z());
+                if h.norm() > 1e-9 {
+                    h.normalize()
+                } else {
+                    Vector3::x()
+                }
+            };
+            let t2 = n.cross(&t1);
+            let p = -r.dot(&n);
+            let inside = r.dot(&t1).abs() <= s.width / 2.0 && r.dot(&t2).abs() <= s.height / 2.0;
+            let p = if inside && p > 0.0 { p } else { 0.0 };
+            let rate = if dt > 0.0 { (p - *depth) / dt } else { 0.0 };
+            *depth = p;
+            if p > 0.0 {
+                f += n * (s.stiffness * p + s.damping * rate).max(0.0);
+            }
+        }
+        self.force = [f.x, f.y, f.z];
     }
 
     fn qdot(&self, q: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
@@ -85,7 +147,14 @@ impl Backend for Kinematic<'_> {
             let k4 = self.qdot(&(q + &k3 * h), &u);
             self.q += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         }
+        if !self.surfaces.is_empty() {
+            self.contact(dt);
+        }
         Ok(())
+    }
+
+    fn force(&self) -> Option<[f64; 3]> {
+        self.sensor.then_some(self.force)
     }
 
     fn stop(&mut self) -> Result<(), BackendError> {

@@ -1,7 +1,10 @@
 //! The kinematic control core: the command u = J̄⋆ ż with ż = ξ̇* + kp (ξ* − ξ), from the
 //! quantities of a [`Workspace`]. Reads no clock, opens no file, allocates nothing.
 
-use crate::{exec::Setpoint, kin::Workspace};
+use crate::{
+    exec::{ForceSetpoint, Setpoint},
+    kin::Workspace,
+};
 
 /// Gains of the operational controller: configuration, not state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,10 +38,94 @@ pub fn kinematic_command(
     }
 }
 
+/// The force loop of hybrid control: a PI on the normal-force error giving the velocity into
+/// the surface, bounded by [`FORCE_APPROACH_MPS`] with conditional integration (no wind-up
+/// while saturated, e.g. before contact).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ForceLoop {
+    pub integral: f64,
+}
+
+/// The fastest the force loop moves the end-effector along the normal, m/s.
+pub const FORCE_APPROACH_MPS: f64 = 0.05;
+
+impl ForceLoop {
+    /// The velocity into the surface for the force error `e` (N) over `dt`.
+    pub fn step(&mut self, kp: f64, ki: f64, e: f64, dt: f64) -> f64 {
+        let trial = self.integral + e * dt;
+        let v = kp * e + ki * trial;
+        if v.abs() <= FORCE_APPROACH_MPS {
+            self.integral = trial;
+            v
+        } else {
+            (kp * e + ki * self.integral).clamp(-FORCE_APPROACH_MPS, FORCE_APPROACH_MPS)
+        }
+    }
+}
+
+/// Hybrid force/velocity: the position loop and the set-point velocity act in the tangent
+/// direction only; along the normal n the end-effector moves into the surface at the force
+/// loop's velocity. `f_n` is the measured normal contact force (≥ 0).
+#[allow(clippy::too_many_arguments)] // the controller's inputs, each named
+pub fn hybrid_command(
+    ws: &Workspace,
+    gains: &Gains,
+    setpoint: &Setpoint,
+    xi: [f64; 2],
+    force: &ForceSetpoint,
+    lp: &mut ForceLoop,
+    f_n: f64,
+    dt: f64,
+    u: &mut [f64],
+) {
+    let n = force.normal;
+    let along = |v: [f64; 2]| v[0] * n[0] + v[1] * n[1];
+    let tangential = |v: [f64; 2]| {
+        let a = along(v);
+        [v[0] - a * n[0], v[1] - a * n[1]]
+    };
+    let e = tangential([setpoint.xi[0] - xi[0], setpoint.xi[1] - xi[1]]);
+    let v = tangential(setpoint.xi_dot);
+    let into = lp.step(force.kp, force.ki, force.force_n - f_n, dt);
+    let zdot = [
+        v[0] + gains.kp * e[0] - into * n[0],
+        v[1] + gains.kp * e[1] - into * n[1],
+    ];
+    u.fill(0.0);
+    for (r, out) in u.iter_mut().take(ws.pinv.nrows()).enumerate() {
+        *out = ws.pinv[(r, 0)] * zdot[0] + ws.pinv[(r, 1)] * zdot[1];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::{kin::Weighting, model::Operational};
+
+    #[test]
+    fn the_force_loop_is_bounded_and_does_not_wind_up() {
+        let mut lp = ForceLoop::default();
+        // Far from contact the error stays: the loop reaches its bound and stops integrating
+        // there (kp e + ki ∫e = v_max: ∫e = (0.05 − 0.02) / 0.02).
+        let mut v = 0.0;
+        for _ in 0..10_000 {
+            v = lp.step(0.002, 0.02, 10.0, 0.01);
+            assert!(v <= FORCE_APPROACH_MPS);
+        }
+        assert!((v - FORCE_APPROACH_MPS).abs() < 1e-12);
+        assert!(lp.integral <= 1.5 + 1e-9, "wound up to {}", lp.integral);
+        // So contact is met without a long unwinding: the loop backs off at once.
+        lp = ForceLoop::default();
+        // Against a spring of 5000 N/m with an ideal velocity actuator, the force settles at
+        // the set-point.
+        let (k, dt) = (5000.0, 0.01);
+        let mut x = 0.0f64;
+        for _ in 0..2000 {
+            let f = k * x.max(0.0);
+            x += lp.step(0.002, 0.02, 10.0 - f, dt) * dt;
+        }
+        assert!((k * x - 10.0).abs() < 1e-6, "{} N", k * x);
+    }
 
     #[test]
     fn the_command_realises_the_operational_velocity() {

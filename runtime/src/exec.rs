@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use crate::{
     input::{Filter, Input},
     profile::Trapezoid,
+    scene::{Scene, Surface},
     trace::{Event, EventKind, Reason, RunOutcome},
 };
 
@@ -21,6 +22,32 @@ pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
 pub struct Setpoint {
     pub xi: [f64; 2],
     pub xi_dot: [f64; 2],
+}
+
+/// Hybrid force/velocity control of the current task: the force to hold along the surface's
+/// normal (planar, unit, pointing out of the surface), with the PI gains; the position
+/// set-point then only acts in the tangent direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceSetpoint {
+    pub normal: [f64; 2],
+    pub force_n: f64,
+    pub kp: f64,
+    pub ki: f64,
+}
+
+/// A surface's outward normal and horizontal tangent n × z in the plane (unit vectors).
+pub fn planar_frame(s: &Surface) -> ([f64; 2], [f64; 2]) {
+    let n = nalgebra::Vector3::new(s.normal.0, s.normal.1, s.normal.2);
+    let t = n.cross(&nalgebra::Vector3::z());
+    let unit = |x: f64, y: f64| {
+        let l = x.hypot(y);
+        if l > 1e-12 {
+            [x / l, y / l]
+        } else {
+            [1.0, 0.0]
+        }
+    };
+    (unit(n.x, n.y), unit(t.x, t.y))
 }
 
 /// Sensor values the executor reads besides time and position (from the control core or the
@@ -39,6 +66,11 @@ pub struct Readings {
     pub alpha: f64,
     /// The rate of the trajectory's time (1 as planned, less when slowed down).
     pub time_scale: f64,
+    /// Magnitude of the end-effector force, N (0 without a sensor: the checks refuse force
+    /// guards on a robot without one).
+    pub force: f64,
+    /// The force exceeds the contact threshold.
+    pub contact: bool,
 }
 
 impl Default for Readings {
@@ -50,6 +82,8 @@ impl Default for Readings {
             surface_distance: f64::INFINITY,
             alpha: 0.0,
             time_scale: 1.0,
+            force: 0.0,
+            contact: false,
         }
     }
 }
@@ -174,6 +208,9 @@ pub struct Executor<'m> {
     mission: &'m ir::Mission,
     /// Recorded inputs of the `teleop` tasks, by the file name as the mission writes it.
     inputs: &'m BTreeMap<String, Input>,
+    /// The scene's surfaces (tangent motions, force set-points).
+    scene: Option<&'m Scene>,
+    push: Option<ForceSetpoint>,
     current: StateId,
     entered_at: f64,
     /// Where the end-effector was when the current state was entered.
@@ -196,7 +233,7 @@ impl<'m> Executor<'m> {
         xi: [f64; 2],
         events: &mut Vec<Event>,
     ) -> Self {
-        Self::start_with(mission, &NO_INPUTS, now, xi, events)
+        Self::start_with(mission, &NO_INPUTS, None, now, xi, events)
     }
 
     /// [`Executor::start`] with the recorded inputs of the mission's `teleop` tasks (every one
@@ -204,6 +241,7 @@ impl<'m> Executor<'m> {
     pub fn start_with(
         mission: &'m ir::Mission,
         inputs: &'m BTreeMap<String, Input>,
+        scene: Option<&'m Scene>,
         now: f64,
         xi: [f64; 2],
         events: &mut Vec<Event>,
@@ -211,6 +249,8 @@ impl<'m> Executor<'m> {
         let mut exec = Executor {
             mission,
             inputs,
+            scene,
+            push: None,
             current: mission.initial,
             entered_at: now,
             entry_xi: xi,
@@ -238,6 +278,11 @@ impl<'m> Executor<'m> {
 
     pub fn ended(&self) -> Option<RunOutcome> {
         self.ended
+    }
+
+    /// The force set-point of the current task (`push`), if any.
+    pub fn force_setpoint(&self) -> Option<ForceSetpoint> {
+        self.push
     }
 
     /// The current task (`None` once the mission has ended).
@@ -292,6 +337,8 @@ impl<'m> Executor<'m> {
             distance: readings.distance,
             surface_distance: readings.surface_distance,
             alpha: readings.alpha,
+            force: readings.force,
+            contact: readings.contact,
         };
         for (k, tr) in task.transitions.iter().enumerate() {
             let holds = values.holds(&tr.guard);
@@ -389,6 +436,15 @@ impl<'m> Executor<'m> {
                             profile.amax_mps2,
                         )))
                     }
+                    Some(Motion::Tangent {
+                        surface,
+                        distance_m,
+                        profile,
+                    }) => self.scene.and_then(|s| s.surface(surface)).map(|s| {
+                        let (_, t) = planar_frame(s);
+                        let end = [xi[0] + distance_m * t[0], xi[1] + distance_m * t[1]];
+                        Running::Path(Active::new(xi, &[end], profile.vmax_mps, profile.amax_mps2))
+                    }),
                     Some(Motion::Teleop { source, limits }) => {
                         self.inputs.get(source).map(|input| {
                             Running::Teleop(Teleop {
@@ -399,6 +455,15 @@ impl<'m> Executor<'m> {
                     }
                     _ => None,
                 };
+                self.push = task.push.as_ref().and_then(|p| {
+                    let s = self.scene.and_then(|sc| sc.surface(&p.surface))?;
+                    Some(ForceSetpoint {
+                        normal: planar_frame(s).0,
+                        force_n: p.force_n,
+                        kp: p.kp,
+                        ki: p.ki,
+                    })
+                });
             }
             StateKind::Final { outcome } => {
                 let outcome = RunOutcome::from(*outcome);
@@ -426,6 +491,8 @@ struct Values {
     distance: f64,
     surface_distance: f64,
     alpha: f64,
+    force: f64,
+    contact: bool,
 }
 
 impl Values {
@@ -440,7 +507,7 @@ impl Values {
             Sensor::Distance => self.distance,
             Sensor::SurfaceDistance => self.surface_distance,
             Sensor::Alpha => self.alpha,
-            Sensor::Force => f64::NAN,
+            Sensor::Force => self.force,
         }
     }
 
@@ -448,7 +515,8 @@ impl Values {
     fn holds(&self, g: &Guard) -> bool {
         match g {
             Guard::Done => self.done,
-            Guard::Contact | Guard::Signal { .. } => false,
+            Guard::Contact => self.contact,
+            Guard::Signal { .. } => false,
             Guard::Compare { sensor, cmp, value } => cmp.holds(self.sensor(*sensor), *value),
             Guard::Not(inner) => !self.holds(inner),
             Guard::And(gs) => gs.iter().all(|g| self.holds(g)),
@@ -478,7 +546,7 @@ impl Values {
                 };
                 push(name.to_string(), self.sensor(*sensor));
             }
-            Guard::Contact => push("force_n".into(), f64::NAN),
+            Guard::Contact => push("force_n".into(), self.force),
             Guard::Signal { name, .. } => push(format!("signal.{name}"), f64::NAN),
             Guard::Not(inner) => self.read(inner, out),
             Guard::And(gs) | Guard::Or(gs) => gs.iter().for_each(|g| self.read(g, out)),

@@ -7,7 +7,7 @@ use wmm_lang::ir;
 
 use crate::{
     backend::{Backend, BackendError},
-    control::{Gains, kinematic_command},
+    control::{ForceLoop, Gains, hybrid_command, kinematic_command},
     dynamics::{DynWorkspace, Tree},
     exec::{Executor, Readings, Step},
     input::Input,
@@ -25,6 +25,8 @@ pub struct RunConfig {
     pub max_time_s: f64,
     pub gains: Gains,
     pub damping: Damping,
+    /// `contact` holds when the end-effector force exceeds this, N.
+    pub contact_threshold_n: f64,
 }
 
 impl Default for RunConfig {
@@ -33,6 +35,7 @@ impl Default for RunConfig {
             max_time_s: 3600.0,
             gains: Gains::default(),
             damping: Damping::default(),
+            contact_threshold_n: 1.0,
         }
     }
 }
@@ -192,7 +195,9 @@ pub fn run_in(
     backend.observe(&mut sample.q)?;
     evaluate(&mut ws, &sample.q)?;
     let mut xi = ws.tool_planar();
-    let mut exec = Executor::start_with(mission, world.inputs, 0.0, xi, &mut new_events);
+    let mut exec = Executor::start_with(mission, world.inputs, scene, 0.0, xi, &mut new_events);
+    let mut force_loop = ForceLoop::default();
+    let mut force_state = String::new();
     let mut last_target = exec.target();
     let mut damping = false;
     let mut saturated = false;
@@ -223,6 +228,11 @@ pub fn run_in(
         let mut read = readings(&ws, model, &sample.q, &env);
         read.alpha = alpha;
         read.time_scale = time_scale;
+        let force = backend.force();
+        let f = force.unwrap_or([0.0; 3]);
+        read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        read.contact = read.force > config.contact_threshold_n;
+        sample.force = f;
         let step = exec.step(t, xi, &read, &mut new_events);
         for e in new_events.drain(..) {
             sink.event(&e)?;
@@ -277,7 +287,33 @@ pub fn run_in(
                 task: exec.current().to_string(),
             })?;
         }
-        kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
+        match exec.force_setpoint() {
+            Some(fs) => {
+                if force_state != exec.current() {
+                    force_loop = ForceLoop::default();
+                    force_state.clear();
+                    force_state.push_str(exec.current());
+                }
+                // The surface pushes along its outward normal: that component is the contact
+                // force the loop regulates.
+                let f_n = f[0] * fs.normal[0] + f[1] * fs.normal[1];
+                hybrid_command(
+                    &ws,
+                    &config.gains,
+                    &setpoint,
+                    xi,
+                    &fs,
+                    &mut force_loop,
+                    f_n,
+                    period,
+                    &mut sample.u,
+                );
+            }
+            None => {
+                force_state.clear();
+                kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
+            }
+        }
         let out = core.command(t, model, &ws, &sample.q, &env, &mut sample.u);
         alpha = out.alpha;
         if (out.scale < 1.0) != saturated {

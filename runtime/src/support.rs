@@ -2,16 +2,16 @@
 //! need from a model.
 //!
 //! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
-//! tasks (`move to` with via-points, `hold`) under velocity-resolved control with the
-//! pseudo-inverse weighting, the secondary constraints (obstacle distance, joint limits,
-//! manipulability) with their arbitration, α_s scaling and velocity adaptation, guarded on
-//! time, error, manipulability, joint margins, distances, α_s and `done`.
+//! tasks (`move to` with via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
+//! under velocity-resolved control with the pseudo-inverse weighting, the secondary
+//! constraints (obstacle distance, joint limits, manipulability) with their arbitration, α_s
+//! scaling and velocity adaptation, guarded on everything but named signals.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
 use wmm_lang::{
     facts::RobotFacts,
-    ir::{self, Guard, Motion, Sensor, StateKind},
+    ir::{self, Guard, StateKind},
 };
 
 use crate::Wmm;
@@ -55,35 +55,19 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
         let StateKind::Task(t) = &s.kind else {
             continue;
         };
-        let what = match &t.motion {
-            Some(Motion::Tangent { .. }) => Some("`move along tangent(...)`".to_string()),
-            _ => None,
-        }
-        .or_else(|| {
-            t.push
-                .as_ref()
-                .map(|_| "`push` (hybrid force control)".to_string())
-        })
-        .or_else(|| {
-            t.transitions.iter().find_map(|tr| {
-                let mut stack = vec![&tr.guard];
-                while let Some(g) = stack.pop() {
-                    match g {
-                        Guard::Contact => return Some("the guard `contact`".to_string()),
-                        Guard::Signal { name, .. } => {
-                            return Some(format!("the guard on `signal {name}`"));
-                        }
-                        Guard::Compare {
-                            sensor: Sensor::Force,
-                            ..
-                        } => return Some("the guard on `force`".to_string()),
-                        Guard::Not(inner) => stack.push(inner),
-                        Guard::And(v) | Guard::Or(v) => stack.extend(v),
-                        _ => {}
+        let what = t.transitions.iter().find_map(|tr| {
+            let mut stack = vec![&tr.guard];
+            while let Some(g) = stack.pop() {
+                match g {
+                    Guard::Signal { name, .. } => {
+                        return Some(format!("the guard on `signal {name}`"));
                     }
+                    Guard::Not(inner) => stack.push(inner),
+                    Guard::And(v) | Guard::Or(v) => stack.extend(v),
+                    _ => {}
                 }
-                None
-            })
+            }
+            None
         });
         if let Some(what) = what {
             return Some(format!("{what} in the task `{}`", s.name));

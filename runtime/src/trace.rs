@@ -119,6 +119,9 @@ pub struct Sample {
     pub scale: f64,
     /// The rate of the trajectory's time (1: as planned; < 1: slowed down).
     pub time_scale: f64,
+    /// The force the environment applies to the end-effector, world frame, N (0 without a
+    /// sensor).
+    pub force: [f64; 3],
 }
 
 /// Where a run's trace goes. Implementations write a file, keep a summary, or both.
@@ -292,6 +295,7 @@ fn fmt_value(name: &str, v: f64) -> String {
         "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
         "surface_distance_m" => format!("surface distance {} mm", fmt_num(v * 1e3, 1)),
         "alpha" => format!("alpha {}", fmt_num(v, 3)),
+        "force_n" => format!("force {} N", fmt_num(v, 2)),
         _ => fmt_num(v, 4),
     }
 }

@@ -98,7 +98,7 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
-    let mut backend = Kinematic::new(&model);
+    let mut backend = Kinematic::in_scene(&model, scene.as_ref());
     let summary = wmm_runtime::run_in(
         &mission,
         &model,

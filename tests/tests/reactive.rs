@@ -150,3 +150,32 @@ fn the_teleoperated_set_point_keeps_its_bounds() {
     assert!(peak_v > 0.99 * limits.vmax_mps, "peak {peak_v}");
     assert!(min_clearance(&path, &rec.samples) > 0.0);
 }
+
+#[test]
+fn hybrid_control_holds_the_force_while_sliding() {
+    let path = root().join("missions/push_slide.wmm");
+    let mut rec = Recorder::default();
+    let (_, summary) = run(&path, &mut rec);
+    assert_eq!(summary.final_state, "finish");
+    let force = |s: &Sample| s.force[0].hypot(s.force[1]).hypot(s.force[2]);
+    let slide: Vec<&Sample> = rec.samples.iter().filter(|s| s.state == "slide").collect();
+    let (start, end) = (slide[0], slide[slide.len() - 1]);
+    // Along the board (its tangent is +y): the 0.4 m the task asks for.
+    assert!(((end.xi[1] - start.xi[1]) - 0.4).abs() < 1e-3);
+    // Along the normal the force stays at its 10 N set-point within 2 %, every tick.
+    for s in &slide {
+        assert!((force(s) - 10.0).abs() < 0.2, "t {}: {} N", s.t, force(s));
+    }
+    // Pressing, it settled there first (the transition waited for it).
+    let press: Vec<&Sample> = rec.samples.iter().filter(|s| s.state == "press").collect();
+    let peak = press.iter().map(|s| force(s)).fold(0.0, f64::max);
+    assert!(peak < 12.0, "overshoot to {peak} N");
+    // Before contact no force is measured.
+    let approach_end = rec
+        .samples
+        .iter()
+        .filter(|s| s.state == "approach")
+        .map(force)
+        .fold(0.0, f64::max);
+    assert!(approach_end < 2.0);
+}

@@ -31,9 +31,10 @@ const STATE_SCHEMA: &str = r#"{
     "blend": {"type": "number", "description": "blend factor beta of a constraint switch, 1 when none"},
     "alpha": {"type": "number", "description": "scale alpha_s of the redundancy term"},
     "scale": {"type": "number", "description": "operational command scale for the actuator limits, 1 when none"},
-    "time_scale": {"type": "number", "description": "rate of the trajectory's time, 1 as planned"}
+    "time_scale": {"type": "number", "description": "rate of the trajectory's time, 1 as planned"},
+    "force": {"type": "array", "items": {"type": "number"}, "description": "end-effector contact force, world frame, N"}
   },
-  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale"]
+  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force"]
 }"#;
 
 const EVENT_SCHEMA: &str = r#"{
