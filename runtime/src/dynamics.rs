@@ -902,6 +902,242 @@ pub fn wheel_reactions(
         .unwrap_or_else(|_| DVector::zeros(rows))
 }
 
+/// The impact-reduction criterion ρ(q) = nᵀR(q)n = nᵀ J̄ Ā⁻¹ J̄ᵀ n (J̄ of the tool's linear
+/// velocity) and its analytic gradient over q, allocation-free. Maximising ρ minimises the
+/// impact force F̂ = (1 + e) vᵀn / ρ.
+///
+/// With b = J̄ᵀn and a = Ā⁻¹b: ∂ρ/∂q_k = 2 aᵀ(∂J̄_kᵀ n) − aᵀ ∂Ā_k a, and for Ā = SᵀAS,
+/// aᵀ∂Ā_k a = 2 (∂S_k a)ᵀ(A v) + vᵀ∂A_k v with v = S a. Over the tree in world coordinates
+/// (motion subspaces S_i, body velocities V_i of the joint rates v, composite momenta h_i of
+/// the subtrees): (A v)_i = S_i · h_i and vᵀ∂A_k v = 2 (V_parent(k) × S_k) · h_k (the
+/// derivative of the kinetic energy at fixed rates). ∂S_k a is Ṡ a along q̇ = e_k
+/// ([`Wmm::s_dot_u_into`] is linear in q̇) and ∂J̄_k is [`Wmm::jbar_derivative_into`].
+#[derive(Debug, Clone)]
+pub struct ImpactWorkspace {
+    tree: Tree,
+    dynamics: DynWorkspace,
+    j3: DMatrix<f64>,
+    /// J̄ of the tool's linear velocity, 3 × ndof (zero steering columns).
+    jbar3: DMatrix<f64>,
+    /// Ā, then its Cholesky factor.
+    l: DMatrix<f64>,
+    b: Vec<f64>,
+    a: Vec<f64>,
+    /// v = S a (q coordinates), A v, ∂S_k a, e_k.
+    v: Vec<f64>,
+    av: Vec<f64>,
+    ds: Vec<f64>,
+    unit: Vec<f64>,
+    sigma: DMatrix<f64>,
+    dj: DMatrix<f64>,
+    /// Per tree node, in the world: frame, motion subspace (ω; v at the origin), body
+    /// velocity, composite momentum (angular about the origin; linear).
+    frames: Vec<Isometry3<f64>>,
+    subspace: Vec<[Vector3<f64>; 2]>,
+    velocity: Vec<[Vector3<f64>; 2]>,
+    momentum: Vec<[Vector3<f64>; 2]>,
+}
+
+impl ImpactWorkspace {
+    pub fn new(model: &Wmm) -> Self {
+        let tree = Tree::whole(model);
+        let dynamics = DynWorkspace::new(model, &tree);
+        let (n, ndof, nt) = (model.n(), model.ndof(), tree.len());
+        let nmob = model.n_arm() + model.delta_mob();
+        let zero = [Vector3::zeros(); 2];
+        ImpactWorkspace {
+            dynamics,
+            j3: DMatrix::zeros(3, n),
+            jbar3: DMatrix::zeros(3, ndof),
+            l: DMatrix::zeros(ndof, ndof),
+            b: vec![0.0; ndof],
+            a: vec![0.0; ndof],
+            v: vec![0.0; n],
+            av: vec![0.0; n],
+            ds: vec![0.0; n],
+            unit: vec![0.0; n],
+            sigma: DMatrix::zeros(3, model.delta_mob()),
+            dj: DMatrix::zeros(6, nmob),
+            frames: vec![Isometry3::identity(); nt],
+            subspace: vec![zero; nt],
+            velocity: vec![zero; nt],
+            momentum: vec![zero; nt],
+            tree,
+        }
+    }
+
+    /// ρ at q for the unit normal `n`; with `grad`, ∂ρ/∂q into it (n values). `frames` and `s`
+    /// are the kinematic workspace's at q. Returns 0 (and a zero gradient) where Ā is not
+    /// positive definite.
+    pub fn evaluate(
+        &mut self,
+        model: &Wmm,
+        frames: &[Isometry3<f64>],
+        s: &DMatrix<f64>,
+        q: &[f64],
+        n: &Vector3<f64>,
+        grad: Option<&mut [f64]>,
+    ) -> f64 {
+        let ndof = model.ndof();
+        let nmob = model.n_arm() + model.delta_mob();
+        // Ā (the velocity terms are not needed: u = 0).
+        self.a.fill(0.0);
+        self.dynamics.reduced(model, &self.tree, q, &self.a);
+        model.jacobian_into(frames, &[0, 1, 2], &mut self.j3);
+        // J̄ = J S on every input (the steering columns of S only move wheel coordinates,
+        // which J ignores: they stay zero).
+        self.j3.mul_to(s, &mut self.jbar3);
+        for c in 0..ndof {
+            self.b[c] = (0..3).map(|r| self.jbar3[(r, c)] * n[r]).sum();
+        }
+        // a = Ā⁻¹ b by Cholesky, in place.
+        self.l.copy_from(&self.dynamics.a_bar);
+        for j in 0..ndof {
+            let mut d = self.l[(j, j)];
+            for k in 0..j {
+                d -= self.l[(j, k)] * self.l[(j, k)];
+            }
+            if d <= 0.0 {
+                if let Some(g) = grad {
+                    g.fill(0.0);
+                }
+                return 0.0;
+            }
+            let d = d.sqrt();
+            self.l[(j, j)] = d;
+            for i in j + 1..ndof {
+                let mut x = self.l[(i, j)];
+                for k in 0..j {
+                    x -= self.l[(i, k)] * self.l[(j, k)];
+                }
+                self.l[(i, j)] = x / d;
+            }
+        }
+        for i in 0..ndof {
+            let mut x = self.b[i];
+            for k in 0..i {
+                x -= self.l[(i, k)] * self.a[k];
+            }
+            self.a[i] = x / self.l[(i, i)];
+        }
+        for i in (0..ndof).rev() {
+            let mut x = self.a[i];
+            for k in i + 1..ndof {
+                x -= self.l[(k, i)] * self.a[k];
+            }
+            self.a[i] = x / self.l[(i, i)];
+        }
+        let rho: f64 = self.a.iter().zip(&self.b).map(|(a, b)| a * b).sum();
+        let Some(grad) = grad else {
+            return rho;
+        };
+        // v = S a, the world pass over the tree, A v.
+        for (r, out) in self.v.iter_mut().enumerate() {
+            *out = (0..ndof).map(|c| s[(r, c)] * self.a[c]).sum();
+        }
+        self.world_pass(model, q);
+        self.av.fill(0.0);
+        for (i, &c) in self.tree.coord.iter().enumerate() {
+            let [w, lin] = &self.subspace[i];
+            let [hn, hf] = &self.momentum[i];
+            self.av[c] = w.dot(hn) + lin.dot(hf);
+        }
+        grad.fill(0.0);
+        model.sigma_into(q, &mut self.sigma);
+        let nt = self.tree.len();
+        for k in 0..nt {
+            let c = self.tree.coord[k];
+            // vᵀ ∂A_c v = 2 (V_parent × S_k) · h_k.
+            let [pw, pv] = match self.tree.nodes[k].parent {
+                Some(p) => self.velocity[p],
+                None => [Vector3::zeros(); 2],
+            };
+            let [sw, sv] = self.subspace[k];
+            let (cw, cv) = (pw.cross(&sw), pw.cross(&sv) + pv.cross(&sw));
+            let [hn, hf] = self.momentum[k];
+            let vav = 2.0 * (cw.dot(&hn) + cv.dot(&hf));
+            grad[c] -= vav;
+        }
+        // 2 (∂S_k a)·(A v) where S depends on q_k: the heading, castor and steering angles.
+        let heading = model.platform_index() + 2;
+        for k in std::iter::once(heading).chain(model.castor_index()..model.n()) {
+            self.unit.fill(0.0);
+            self.unit[k] = 1.0;
+            model.s_dot_u_into(q, &self.a, &self.unit, &self.sigma, &mut self.ds);
+            let d: f64 = self.ds.iter().zip(&self.av).map(|(x, y)| x * y).sum();
+            grad[k] -= 2.0 * d;
+        }
+        // 2 aᵀ ∂J̄_kᵀ n, over the coordinates J̄ depends on.
+        let nm = model.n_arm();
+        for k in (0..nm)
+            .chain([heading])
+            .chain(model.steer_index()..model.n())
+        {
+            model.jbar_derivative_into(frames, s, q, k, &mut self.dj);
+            let mut x = 0.0;
+            for c in 0..nmob {
+                x += self.a[c] * (0..3).map(|r| self.dj[(r, c)] * n[r]).sum::<f64>();
+            }
+            grad[k] += 2.0 * x;
+        }
+        rho
+    }
+
+    /// World frames, motion subspaces, velocities (of the rates v) and composite momenta of
+    /// the tree's nodes.
+    fn world_pass(&mut self, _model: &Wmm, q: &[f64]) {
+        let nt = self.tree.len();
+        for i in 0..nt {
+            let node = &self.tree.nodes[i];
+            let qi = q[self.tree.coord[i]];
+            let motion = match node.joint {
+                TreeJoint::Revolute { axis } => Isometry3::from_parts(
+                    nalgebra::Translation3::identity(),
+                    nalgebra::UnitQuaternion::from_scaled_axis(axis * qi),
+                ),
+                TreeJoint::Prismatic { axis } => {
+                    Isometry3::from_parts((axis * qi).into(), nalgebra::UnitQuaternion::identity())
+                }
+            };
+            let local = node.placement * motion;
+            let f = match node.parent {
+                Some(p) => self.frames[p] * local,
+                None => local,
+            };
+            self.frames[i] = f;
+            let o = f.translation.vector;
+            self.subspace[i] = match node.joint {
+                TreeJoint::Revolute { axis } => {
+                    let z = f.rotation * axis;
+                    [z, o.cross(&z)]
+                }
+                TreeJoint::Prismatic { axis } => [Vector3::zeros(), f.rotation * axis],
+            };
+            let rate = self.v[self.tree.coord[i]];
+            let [sw, sv] = self.subspace[i];
+            let [pw, pv] = match node.parent {
+                Some(p) => self.velocity[p],
+                None => [Vector3::zeros(); 2],
+            };
+            self.velocity[i] = [pw + sw * rate, pv + sv * rate];
+            // The body's momentum in the world: its inertia about the world origin.
+            let inertia =
+                Composite::of(&node.body).in_parent(f.rotation.to_rotation_matrix().matrix(), &o);
+            let [w, v] = self.velocity[i];
+            let (hn, hf) = inertia.apply(&w, &v);
+            self.momentum[i] = [hn, hf];
+        }
+        // Composite momenta: children into parents (parents come first).
+        for i in (0..nt).rev() {
+            if let Some(p) = self.tree.nodes[i].parent {
+                let [hn, hf] = self.momentum[i];
+                self.momentum[p][0] += hn;
+                self.momentum[p][1] += hf;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -932,6 +1168,53 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn impact_criterion_and_its_gradient_match_r_and_finite_differences() {
+        let mut seed = 17;
+        for file in ROBOTS {
+            let m = robot(file);
+            let mut iw = ImpactWorkspace::new(&m);
+            let mut frames = vec![Isometry3::identity(); m.n_arm() + 3];
+            let mut worst: f64 = 0.0;
+            for _ in 0..15 {
+                let q: Vec<f64> = (0..m.n()).map(|_| lcg(&mut seed)).collect();
+                let n =
+                    Vector3::new(lcg(&mut seed), lcg(&mut seed), 0.5 * lcg(&mut seed)).normalize();
+                let mut rho_at = |q: &[f64], grad: Option<&mut [f64]>| {
+                    m.frames(q, &mut frames);
+                    let s = m.s(q);
+                    iw.evaluate(&m, &frames, &s, q, &n, grad)
+                };
+                let mut g = vec![0.0; m.n()];
+                let rho = rho_at(&q, Some(&mut g));
+                // ρ = nᵀ R n with R from the reference implementation.
+                let a_bar = reduced(&m, &Tree::whole(&m), &q, &vec![0.0; m.ndof()]).a_bar;
+                let r = operational_inverse_inertia(&m, &q, &a_bar);
+                assert!((rho - n.dot(&(r * n))).abs() <= 1e-12 * rho.abs().max(1e-9));
+                assert!(
+                    g.iter().filter(|x| x.abs() > 1e-3 * rho).count() >= 2,
+                    "{g:?}"
+                );
+                // Central differences over every coordinate of q.
+                let h = 1e-6;
+                for k in 0..m.n() {
+                    let (mut a, mut b) = (q.clone(), q.clone());
+                    a[k] += h;
+                    b[k] -= h;
+                    let num = (rho_at(&a, None) - rho_at(&b, None)) / (2.0 * h);
+                    let scale = g.iter().fold(rho.abs(), |s, x| s.max(x.abs()));
+                    worst = worst.max((g[k] - num).abs() / scale);
+                    assert!(
+                        (g[k] - num).abs() <= 1e-6 * scale,
+                        "{file}: ∂ρ/∂q_{k} = {} vs {num}",
+                        g[k]
+                    );
+                }
+            }
+            assert!(worst < 1e-6, "{file}: {worst}");
+        }
     }
 
     #[test]

@@ -318,7 +318,14 @@ impl<'m> Executor<'m> {
             tp.filter.step(tp.input.at(t_task), readings.time_scale, dt);
         }
         let goal = self.target().unwrap_or(self.entry_xi);
-        let error = ((xi[0] - goal[0]).powi(2) + (xi[1] - goal[1]).powi(2)).sqrt();
+        let mut diff = [xi[0] - goal[0], xi[1] - goal[1]];
+        // Under hybrid control the normal direction is force-controlled: the error is the
+        // tangential one.
+        if let Some(p) = &self.push {
+            let a = diff[0] * p.normal[0] + diff[1] * p.normal[1];
+            diff = [diff[0] - a * p.normal[0], diff[1] - a * p.normal[1]];
+        }
+        let error = diff[0].hypot(diff[1]);
         let done = match &self.motion {
             Some(Running::Path(m)) => self.tau >= m.duration() && error <= DONE_TOLERANCE_M,
             // The operator's set-point has no target to reach: `done` when the recording is

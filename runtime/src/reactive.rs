@@ -11,6 +11,7 @@ use nalgebra::{DMatrix, Vector3};
 use wmm_lang::ir::{self, Cmp, Potential};
 
 use crate::{
+    dynamics::ImpactWorkspace,
     kin::Workspace,
     model::{JointKind, Wmm},
     scene::{Detect, Scene},
@@ -94,8 +95,8 @@ enum Kind {
     /// Arm joint indices (revolute ones count for the margin).
     JointLimits(Vec<usize>),
     Manipulability,
-    /// Not executed by this core (refused by [`crate::support`]).
-    ImpactReduction,
+    /// Along a written normal, or a scene surface's.
+    ImpactReduction(ir::Direction),
 }
 
 /// The constraint a task can name, resolved.
@@ -464,6 +465,8 @@ pub struct Core {
     u0: Vec<f64>,
     pub c_max: Vec<f64>,
     manip: ManipBuffers,
+    /// The impact-reduction criterion's workspace, when a constraint needs it.
+    impact: Option<Box<ImpactWorkspace>>,
 }
 
 impl Core {
@@ -493,7 +496,7 @@ impl Core {
                         .collect::<Result<_, _>>()?,
                 ),
                 Potential::Manipulability => Kind::Manipulability,
-                Potential::ImpactReduction { .. } => Kind::ImpactReduction,
+                Potential::ImpactReduction { normal } => Kind::ImpactReduction(normal.clone()),
             };
             constraints.push(Resolved {
                 kind,
@@ -506,7 +509,12 @@ impl Core {
         }
         let (m, nmob, n) = (ws.jbar.nrows(), ws.jbar.ncols(), model.n());
         let k = constraints.len();
+        let impact = constraints
+            .iter()
+            .any(|c| matches!(c.kind, Kind::ImpactReduction(_)))
+            .then(|| Box::new(ImpactWorkspace::new(model)));
         Ok(Core {
+            impact,
             names: mission.constraints.iter().map(|c| c.name.clone()).collect(),
             constraints,
             mission_blend_s: mission.blend_s,
@@ -554,6 +562,7 @@ impl Core {
     ) -> f64 {
         // `which`: Some(false) → self.grad, Some(true) → self.grad_old, None → no gradient.
         let (grad, grad_old, manip) = (&mut self.grad, &mut self.grad_old, &mut self.manip);
+        let impact = &mut self.impact;
         let g = match which {
             Some(false) => Some(&mut grad[..]),
             Some(true) => Some(&mut grad_old[..]),
@@ -583,15 +592,37 @@ impl Core {
                 let w = manipulability(model, ws, q, manip, g.as_deref_mut());
                 (w, g.map(|g| (g, 1.0)))
             }
-            Kind::ImpactReduction => {
-                let d = surface_distance(ws, env.scene, None);
-                (
-                    d,
-                    g.map(|g| {
-                        g.fill(0.0);
-                        (g, 0.0)
-                    }),
-                )
+            Kind::ImpactReduction(direction) => {
+                let (d, n) = match direction {
+                    ir::Direction::Surface(name) => {
+                        let n = env
+                            .scene
+                            .and_then(|s| s.surface(name))
+                            .map_or(Vector3::x(), |s| {
+                                Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize()
+                            });
+                        (surface_distance(ws, env.scene, Some(name)), n)
+                    }
+                    ir::Direction::Vector(v) => (
+                        surface_distance(ws, env.scene, None),
+                        Vector3::new(v[0], v[1], v[2]),
+                    ),
+                };
+                match (g, impact.as_deref_mut()) {
+                    (Some(g), Some(iw)) => {
+                        // P = −ln ρ: ∇P = −∇ρ / ρ (scale-free, like the manipulability's).
+                        let rho = iw.evaluate(model, &ws.frames, &ws.s, q, &n, Some(g));
+                        let s = if rho > 0.0 { -1.0 / rho } else { 0.0 };
+                        (d, Some((g, s)))
+                    }
+                    (g, _) => (
+                        d,
+                        g.map(|g| {
+                            g.fill(0.0);
+                            (g, 0.0)
+                        }),
+                    ),
+                }
             }
         };
         if let Some((g, s)) = scale {

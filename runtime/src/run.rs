@@ -18,6 +18,10 @@ use crate::{
     trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
 };
 
+/// A slow-down is reported when the trajectory's rate falls below this fraction of the planned
+/// one (and its end when the rate is back to 1): the per-tick `time_scale` shows every change.
+pub const SLOW_DOWN_REPORT: f64 = 0.9;
+
 /// How a run is bounded and tuned.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunConfig {
@@ -327,8 +331,9 @@ pub fn run_in(
         if let Some(threshold) = mission.slow_down_alpha {
             time_scale =
                 reactive::time_scale(time_scale, alpha, threshold, out.active.is_some(), period);
-            if (time_scale < 1.0) != slowed {
-                slowed = time_scale < 1.0;
+            // Reported with hysteresis: from below 90 % of the planned rate back to 100 %.
+            if (slowed && time_scale >= 1.0) || (!slowed && time_scale < SLOW_DOWN_REPORT) {
+                slowed = !slowed;
                 emit(EventKind::SlowDown {
                     active: slowed,
                     alpha,

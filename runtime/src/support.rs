@@ -4,7 +4,8 @@
 //! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
 //! tasks (`move to` with via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
 //! under velocity-resolved control with the pseudo-inverse weighting, the secondary
-//! constraints (obstacle distance, joint limits, manipulability) with their arbitration, α_s
+//! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
+//! arbitration, α_s
 //! scaling and velocity adaptation, guarded on everything but named signals.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
@@ -36,17 +37,6 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
     }
     if m.operational != ir::Operational::Planar {
         return Some(format!("`operational {}`", m.operational.name()));
-    }
-    if let Some(c) = m
-        .constraints
-        .iter()
-        .find(|c| matches!(c.potential, ir::Potential::ImpactReduction { .. }))
-    {
-        return Some(format!(
-            "the constraint `{}` ({})",
-            c.name,
-            c.potential.name()
-        ));
     }
     if m.alpha_max == ir::AlphaMax::Armijo {
         return Some("`alpha_max armijo`".into());

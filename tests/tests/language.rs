@@ -128,14 +128,15 @@ fn a_written_normal_is_normalised() {
 }
 
 #[test]
+fn the_contact_transition_runs_to_its_success_state() {
+    let path = root().join("examples/language/contact_transition.wmm");
+    let (_, summary) = wmm_tests::run(&path, &mut wmm_runtime::trace::NoTrace);
+    assert_eq!(summary.final_state, "finish");
+}
+
+#[test]
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
-    for (path, what) in [
-        (
-            "contact_transition.wmm",
-            "the constraint `soft` (impact_reduction)",
-        ),
-        ("teleop.wmm", "`operational position`"),
-    ] {
+    for (path, what) in [("teleop.wmm", "`operational position`")] {
         let path = root().join("examples/language").join(path);
         let m = lowered(&path);
         let model = wmm_tests::robot_for(&path, &m.robot);

@@ -179,3 +179,39 @@ fn hybrid_control_holds_the_force_while_sliding() {
         .fold(0.0, f64::max);
     assert!(approach_end < 2.0);
 }
+
+/// ρ = nᵀR(q)n of the board's normal at the first sample of state `state`.
+fn rho_entering(path: &Path, samples: &[Sample], state: &str) -> f64 {
+    let (_, c) = compile(path);
+    let mission = c.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission).expect("a scene");
+    let board = scene.surface("board").expect("a board");
+    let n = nalgebra::Vector3::new(board.normal.0, board.normal.1, board.normal.2).normalize();
+    let s = samples.iter().find(|s| s.state == state).expect("entered");
+    let mut iw = wmm_runtime::dynamics::ImpactWorkspace::new(&model);
+    let mut frames = vec![nalgebra::Isometry3::identity(); model.n_arm() + 3];
+    model.frames(&s.q, &mut frames);
+    iw.evaluate(&model, &frames, &model.s(&s.q), &s.q, &n, None)
+}
+
+#[test]
+fn impact_reduction_raises_the_inverse_inertia_seen_by_the_impact() {
+    let path = root().join("missions/push_slide.wmm");
+    let mut with = Recorder::default();
+    let (_, summary) = run(&path, &mut with);
+    assert_eq!(summary.final_state, "finish");
+    let off = variant(&path, "no-impact-reduction", |s| {
+        s.replace("        use soft within 0.5 m of board\n", "")
+    });
+    let mut without = Recorder::default();
+    let (_, off_summary) = run(&off, &mut without);
+    let (a, b) = (
+        rho_entering(&path, &with.samples, "press"),
+        rho_entering(&off, &without.samples, "press"),
+    );
+    std::fs::remove_file(&off).expect("removable");
+    assert_eq!(off_summary.final_state, "finish");
+    // F̂ = (1 + e) vᵀn / ρ: a larger ρ, a smaller impact force at the same velocity.
+    assert!(a > 1.2 * b, "ρ with impact reduction {a}, without {b}");
+}
