@@ -136,8 +136,15 @@ fn the_contact_transition_runs_to_its_success_state() {
 
 #[test]
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
-    for (path, what) in [("teleop.wmm", "`operational position`")] {
-        let path = root().join("examples/language").join(path);
+    for (path, what) in [
+        ("examples/language/teleop.wmm", "`operational position`"),
+        ("tests/cases/torque.wmm", "`control torque`"),
+        (
+            "tests/cases/signal_guard.wmm",
+            "the guard on `signal deadman` in the task `wait`",
+        ),
+    ] {
+        let path = root().join(path);
         let m = lowered(&path);
         let model = wmm_tests::robot_for(&path, &m.robot);
         let mut backend = Kinematic::new(&model);
