@@ -4,7 +4,7 @@ use std::{collections::BTreeMap, fs::File, io::BufWriter, path::Path};
 
 use wmm_runtime::{
     RunConfig,
-    backend::Kinematic,
+    backend::{Backend, Dynamic, Kinematic},
     trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
 };
 
@@ -39,6 +39,17 @@ fn config(limits: &Limits) -> RunConfig {
     }
 }
 
+/// The built-in robot a mission runs on: the dynamic model under `control torque`, the ideal
+/// kinematic robot (with the scene's compliant surfaces) otherwise.
+fn backend_for(l: &load::Loaded) -> Box<dyn Backend + '_> {
+    match l.mission.control {
+        wmm_lang::ir::Control::Torque => Box::new(Dynamic::new(&l.model)),
+        wmm_lang::ir::Control::Kinematic => {
+            Box::new(Kinematic::in_scene(&l.model, l.scene.as_ref()))
+        }
+    }
+}
+
 fn exit_for(outcome: RunOutcome) -> Exit {
     match outcome {
         RunOutcome::Success => Exit::Success,
@@ -70,7 +81,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     if let Err(exit) = load::runnable(&l) {
         return exit;
     }
-    let mut backend = Kinematic::in_scene(&l.model, l.scene.as_ref());
+    let mut backend = backend_for(&l);
     match wmm_runtime::run_in(
         &l.mission,
         &l.model,
@@ -78,7 +89,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
             scene: l.scene.as_ref(),
             inputs: &l.inputs,
         },
-        &mut backend,
+        backend.as_mut(),
         &mut NoTrace,
         &config(limits),
     ) {
@@ -124,7 +135,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     };
     // The built-in simulator is, for now, the ideal kinematic robot; the dynamic simulator
     // replaces it here when it lands.
-    let mut backend = Kinematic::in_scene(&l.model, l.scene.as_ref());
+    let mut backend = backend_for(&l);
     let metadata = BTreeMap::from([
         ("mission".to_string(), l.mission.name.clone()),
         ("mission_file".to_string(), file.display().to_string()),
@@ -137,7 +148,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
                 .as_ref()
                 .map_or(String::new(), |p| p.display().to_string()),
         ),
-        ("backend".to_string(), "kinematic".to_string()),
+        ("backend".to_string(), backend.name()),
         (
             "wmm_version".to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
@@ -158,7 +169,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
             scene: l.scene.as_ref(),
             inputs: &l.inputs,
         },
-        &mut backend,
+        backend.as_mut(),
         &mut sink as &mut dyn TraceSink,
         &config(limits),
     );

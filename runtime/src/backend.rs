@@ -6,6 +6,7 @@ use std::fmt;
 use nalgebra::{DVector, Vector3};
 
 use crate::{
+    dynamics::{DynWorkspace, Tree},
     model::Wmm,
     scene::{Scene, Surface},
 };
@@ -25,6 +26,23 @@ pub trait Backend {
     /// measures it.
     fn force(&self) -> Option<[f64; 3]> {
         None
+    }
+    /// Writes the current control-input velocities u (ndof values) into `u`.
+    fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
+        let _ = u;
+        Err(BackendError(format!(
+            "the {} backend does not report its velocities",
+            self.name()
+        )))
+    }
+    /// Applies the actuator torques `gamma` (one per actuator, [`crate::dynamics::actuators`]
+    /// order) for `dt` seconds.
+    fn apply_torque(&mut self, gamma: &[f64], dt: f64) -> Result<(), BackendError> {
+        let _ = (gamma, dt);
+        Err(BackendError(format!(
+            "the {} backend takes velocities, not torques",
+            self.name()
+        )))
     }
 }
 
@@ -59,6 +77,8 @@ pub struct Kinematic<'m> {
     force: [f64; 3],
     /// Whether the robot has a force sensor (robot file); without one `force` is `None`.
     sensor: bool,
+    /// The inputs applied last (an ideal robot moves at them).
+    u: Vec<f64>,
 }
 
 impl<'m> Kinematic<'m> {
@@ -72,6 +92,7 @@ impl<'m> Kinematic<'m> {
             depth: Vec::new(),
             force: [0.0; 3],
             sensor: model.sensors.force,
+            u: vec![0.0; model.ndof()],
         }
     }
 
@@ -137,6 +158,7 @@ impl Backend for Kinematic<'_> {
                 self.model.ndof()
             )));
         }
+        self.u.copy_from_slice(u);
         let u = DVector::from_column_slice(u);
         let h = dt / self.substeps as f64;
         for _ in 0..self.substeps {
@@ -157,7 +179,143 @@ impl Backend for Kinematic<'_> {
         self.sensor.then_some(self.force)
     }
 
+    fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
+        u.copy_from_slice(&self.u);
+        Ok(())
+    }
+
     fn stop(&mut self) -> Result<(), BackendError> {
+        self.u.fill(0.0);
+        Ok(())
+    }
+}
+
+/// The robot's reduced dynamics (paper eq. 27), Ā(q) u̇ + C̄(q, u) u + ḡ(q) = M̄(q) Γ with
+/// q̇ = S(q) u, integrated by RK4 with steps of at most `max_step` while the actuator torques
+/// Γ are held: the backend of torque control. No contact and no friction; gravity along −z.
+/// Deterministic.
+#[derive(Debug, Clone)]
+pub struct Dynamic<'m> {
+    model: &'m Wmm,
+    tree: Tree,
+    dynamics: DynWorkspace,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    /// The q coordinate each actuator drives.
+    actuated: Vec<usize>,
+    /// Longest integration step, s.
+    pub max_step: f64,
+    s: nalgebra::DMatrix<f64>,
+    sigma: nalgebra::DMatrix<f64>,
+}
+
+impl<'m> Dynamic<'m> {
+    /// At rest at the robot's home configuration.
+    pub fn new(model: &'m Wmm) -> Self {
+        let tree = Tree::whole(model);
+        let dynamics = DynWorkspace::new(model, &tree);
+        Dynamic {
+            model,
+            dynamics,
+            tree,
+            q: model.home.clone(),
+            u: vec![0.0; model.ndof()],
+            actuated: crate::dynamics::actuators(model)
+                .iter()
+                .map(|a| a.coord)
+                .collect(),
+            max_step: 1e-3,
+            s: nalgebra::DMatrix::zeros(model.n(), model.ndof()),
+            sigma: nalgebra::DMatrix::zeros(3, model.delta_mob()),
+        }
+    }
+
+    /// (q̇, u̇) at (q, u) under the torques Γ.
+    fn derivative(&mut self, q: &[f64], u: &[f64], gamma: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        self.dynamics.reduced(self.model, &self.tree, q, u);
+        self.model.sigma_into(q, &mut self.sigma);
+        self.model.s_into(q, &self.sigma, &mut self.s);
+        let ndof = self.model.ndof();
+        // Γ̄ = Sᵀ M Γ: actuator k drives coordinate `actuated[k]`.
+        let mut rhs = nalgebra::DVector::zeros(ndof);
+        for c in 0..ndof {
+            let mut g = 0.0;
+            for (k, &coord) in self.actuated.iter().enumerate() {
+                g += self.s[(coord, c)] * gamma[k];
+            }
+            rhs[c] = g - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
+        }
+        let ud = self
+            .dynamics
+            .a_bar
+            .clone()
+            .cholesky()
+            .map_or(nalgebra::DVector::zeros(ndof), |c| c.solve(&rhs));
+        let qd = &self.s * nalgebra::DVector::from_column_slice(u);
+        (qd.as_slice().to_vec(), ud.as_slice().to_vec())
+    }
+}
+
+impl Backend for Dynamic<'_> {
+    fn name(&self) -> String {
+        "dynamic".into()
+    }
+
+    fn observe(&mut self, q: &mut [f64]) -> Result<(), BackendError> {
+        q.copy_from_slice(&self.q);
+        Ok(())
+    }
+
+    fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
+        u.copy_from_slice(&self.u);
+        Ok(())
+    }
+
+    fn apply(&mut self, _u: &[f64], _dt: f64) -> Result<(), BackendError> {
+        Err(BackendError(
+            "the dynamic backend takes torques (`control torque`); velocity commands need the \
+             simulator's actuator loops"
+                .into(),
+        ))
+    }
+
+    fn apply_torque(&mut self, gamma: &[f64], dt: f64) -> Result<(), BackendError> {
+        if gamma.len() != self.actuated.len() {
+            return Err(BackendError(format!(
+                "{} torques given, the robot has {} actuators",
+                gamma.len(),
+                self.actuated.len()
+            )));
+        }
+        let steps = (dt / self.max_step).ceil().max(1.0) as usize;
+        let h = dt / steps as f64;
+        let axpy = |x: &[f64], k: &[f64], a: f64| -> Vec<f64> {
+            x.iter().zip(k).map(|(x, k)| x + a * k).collect()
+        };
+        for _ in 0..steps {
+            let (q, u) = (self.q.clone(), self.u.clone());
+            let (k1q, k1u) = self.derivative(&q, &u, gamma);
+            let (k2q, k2u) =
+                self.derivative(&axpy(&q, &k1q, h / 2.0), &axpy(&u, &k1u, h / 2.0), gamma);
+            let (k3q, k3u) =
+                self.derivative(&axpy(&q, &k2q, h / 2.0), &axpy(&u, &k2u, h / 2.0), gamma);
+            let (k4q, k4u) = self.derivative(&axpy(&q, &k3q, h), &axpy(&u, &k3u, h), gamma);
+            for i in 0..q.len() {
+                self.q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+            }
+            for i in 0..u.len() {
+                self.u[i] += h / 6.0 * (k1u[i] + 2.0 * k2u[i] + 2.0 * k3u[i] + k4u[i]);
+            }
+        }
+        if self.q.iter().chain(&self.u).any(|x| !x.is_finite()) {
+            return Err(BackendError("the simulation diverged".into()));
+        }
+        Ok(())
+    }
+
+    /// The brakes: every input velocity to zero at once.
+    fn stop(&mut self) -> Result<(), BackendError> {
+        self.u.fill(0.0);
         Ok(())
     }
 }

@@ -137,6 +137,7 @@ mod tests {
         let sp = Setpoint {
             xi: [xi[0] + 0.01, xi[1]],
             xi_dot: [0.2, -0.1],
+            xi_ddot: [0.0, 0.0],
         };
         let mut u = vec![0.0; m.ndof()];
         kinematic_command(&ws, &Gains { kp: 3.0 }, &sp, xi, &mut u);

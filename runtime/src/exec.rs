@@ -22,6 +22,8 @@ pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
 pub struct Setpoint {
     pub xi: [f64; 2],
     pub xi_dot: [f64; 2],
+    /// The set-point's acceleration (feed-forward of torque control), m/s².
+    pub xi_ddot: [f64; 2],
 }
 
 /// Hybrid force/velocity control of the current task: the force to hold along the surface's
@@ -147,6 +149,7 @@ impl Active {
             None => Setpoint {
                 xi: [0.0, 0.0],
                 xi_dot: [0.0, 0.0],
+                xi_ddot: [0.0, 0.0],
             },
         }
     }
@@ -174,9 +177,11 @@ impl Segment {
             [0.0, 0.0]
         };
         let (s, v) = self.profile.at(t);
+        let a = self.profile.accel(t);
         Setpoint {
             xi: [self.start[0] + s * dir[0], self.start[1] + s * dir[1]],
             xi_dot: [v * dir[0], v * dir[1]],
+            xi_ddot: [a * dir[0], a * dir[1]],
         }
     }
 }
@@ -382,17 +387,21 @@ impl<'m> Executor<'m> {
         match &self.motion {
             Some(Running::Path(m)) => {
                 let mut sp = m.setpoint(self.tau);
+                let r2 = time_scale * time_scale;
                 sp.xi_dot = [sp.xi_dot[0] * time_scale, sp.xi_dot[1] * time_scale];
+                sp.xi_ddot = [sp.xi_ddot[0] * r2, sp.xi_ddot[1] * r2];
                 sp
             }
             // The filter already applied the time scale (through K_f).
             Some(Running::Teleop(tp)) => Setpoint {
                 xi: tp.filter.xi,
                 xi_dot: tp.filter.v,
+                xi_ddot: tp.filter.a,
             },
             None => Setpoint {
                 xi: self.entry_xi,
                 xi_dot: [0.0, 0.0],
+                xi_ddot: [0.0, 0.0],
             },
         }
     }

@@ -101,6 +101,8 @@ pub struct Filter {
     pub amax: f64,
     /// Filtered velocity, m/s.
     pub v: [f64; 2],
+    /// Its rate over the last step, m/s².
+    pub a: [f64; 2],
     /// Filtered position set-point, m.
     pub xi: [f64; 2],
 }
@@ -111,6 +113,7 @@ impl Filter {
             vmax,
             amax,
             v: [0.0, 0.0],
+            a: [0.0, 0.0],
             xi,
         }
     }
@@ -128,7 +131,14 @@ impl Filter {
         let gap = (goal[0] - self.v[0]).hypot(goal[1] - self.v[1]);
         let tau = (gap / self.amax).max(dt);
         let k = dt / tau;
-        for ((v, x), g) in self.v.iter_mut().zip(self.xi.iter_mut()).zip(goal) {
+        for (((v, x), a), g) in self
+            .v
+            .iter_mut()
+            .zip(&mut self.xi)
+            .zip(&mut self.a)
+            .zip(goal)
+        {
+            *a = k * (g - *v) / dt;
             *v += k * (g - *v);
             *x += *v * dt;
         }

@@ -19,6 +19,7 @@ pub mod robot;
 pub mod run;
 pub mod scene;
 pub mod support;
+pub mod torque;
 pub mod trace;
 pub mod urdf;
 

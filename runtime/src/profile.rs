@@ -41,6 +41,20 @@ impl Trapezoid {
         2.0 * self.t_acc + self.t_flat
     }
 
+    /// The path acceleration (m/s²) at time `t` from the start (0 outside the profile).
+    pub fn accel(&self, t: f64) -> f64 {
+        let (ta, tf) = (self.t_acc, self.t_flat);
+        if t <= 0.0 || t >= 2.0 * ta + tf {
+            0.0
+        } else if t < ta {
+            self.amax
+        } else if t < ta + tf {
+            0.0
+        } else {
+            -self.amax
+        }
+    }
+
     /// Path abscissa (m) and its rate (m/s) at time `t` from the start; clamped outside.
     pub fn at(&self, t: f64) -> (f64, f64) {
         let (ta, tf, a, v) = (self.t_acc, self.t_flat, self.amax, self.v_peak);

@@ -727,19 +727,8 @@ impl Core {
         input_limits(model, ws, &mut self.c_max);
         let scale = scale_into_limits(&mut u[..nmob], &self.c_max[..nmob]);
         let beta = self.beta(t);
-        let Some(k) = self.active else {
+        if !self.blended_gradient(t, model, ws, q, env) {
             self.c_red.fill(0.0);
-            let from = self.blend_from;
-            // Blending out to no constraint: P = P_old (1 − β²).
-            if let Some(old) = from.filter(|_| beta < 1.0) {
-                self.evaluate(old, model, ws, q, env, Some(true));
-                let w = 1.0 - beta * beta;
-                for x in self.grad_old.iter_mut() {
-                    *x *= w;
-                }
-                std::mem::swap(&mut self.grad, &mut self.grad_old);
-                return self.redundancy(ws, u, scale, beta, None);
-            }
             return Tick {
                 active: None,
                 beta,
@@ -747,6 +736,50 @@ impl Core {
                 scale,
                 p_dot: 0.0,
             };
+        }
+        self.redundancy(ws, u, scale, beta, self.active)
+    }
+
+    /// The (blended) potential's gradient over the inputs, Sᵀ∇P with the gain (n_mob values;
+    /// zeros when no constraint acts), for torque control: after [`Core::arbitrate`].
+    pub fn input_gradient(
+        &mut self,
+        t: f64,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        env: &Env<'_>,
+    ) -> &[f64] {
+        if self.blended_gradient(t, model, ws, q, env) {
+            self.project_gradient(ws);
+        } else {
+            self.g.fill(0.0);
+        }
+        &self.g
+    }
+
+    /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
+    /// (P = P_new β² + P_old (1 − β²)); false when none acts.
+    fn blended_gradient(
+        &mut self,
+        t: f64,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        env: &Env<'_>,
+    ) -> bool {
+        let beta = self.beta(t);
+        let Some(k) = self.active else {
+            // Blending out to no constraint: P = P_old (1 − β²).
+            let Some(old) = self.blend_from.filter(|_| beta < 1.0) else {
+                return false;
+            };
+            self.evaluate(old, model, ws, q, env, Some(false));
+            let w = 1.0 - beta * beta;
+            for x in self.grad.iter_mut() {
+                *x *= w;
+            }
+            return true;
         };
         self.evaluate(k, model, ws, q, env, Some(false));
         if beta < 1.0 {
@@ -765,7 +798,19 @@ impl Core {
                 }
             }
         }
-        self.redundancy(ws, u, scale, beta, Some(k))
+        true
+    }
+
+    /// g = S_mobᵀ ∇P.
+    fn project_gradient(&mut self, ws: &Workspace) {
+        let nmob = ws.jbar.ncols();
+        for c in 0..nmob {
+            let mut s = 0.0;
+            for (r, &gr) in self.grad.iter().enumerate() {
+                s += ws.s[(r, c)] * gr;
+            }
+            self.g[c] = s;
+        }
     }
 
     /// u₀ = −Nᵀ Sᵀ ∇P (gain in ∇P), c_red = N u₀, α_s, and c = c_op + α_s c_red.
@@ -778,14 +823,7 @@ impl Core {
         active: Option<usize>,
     ) -> Tick {
         let nmob = ws.jbar.ncols();
-        // g = S_mobᵀ ∇P.
-        for c in 0..nmob {
-            let mut s = 0.0;
-            for (r, &gr) in self.grad.iter().enumerate() {
-                s += ws.s[(r, c)] * gr;
-            }
-            self.g[c] = s;
-        }
+        self.project_gradient(ws);
         let n = &ws.null;
         for c in 0..nmob {
             let mut s = 0.0;

@@ -15,6 +15,7 @@ use crate::{
     model::{Operational, Wmm},
     reactive::{self, Core, Env, Obstacles},
     scene::Scene,
+    torque::{TorqueGains, TorqueWorkspace},
     trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
 };
 
@@ -31,6 +32,8 @@ pub struct RunConfig {
     pub damping: Damping,
     /// `contact` holds when the end-effector force exceeds this, N.
     pub contact_threshold_n: f64,
+    /// Gains of `control torque`.
+    pub torque_gains: TorqueGains,
 }
 
 impl Default for RunConfig {
@@ -40,6 +43,7 @@ impl Default for RunConfig {
             gains: Gains::default(),
             damping: Damping::default(),
             contact_threshold_n: 1.0,
+            torque_gains: TorqueGains::default(),
         }
     }
 }
@@ -183,6 +187,19 @@ pub fn run_in(
     ws.damping = config.damping;
     let mut core = Core::new(mission, model, &ws)
         .map_err(|e| RunError::Backend(BackendError(format!("unknown joint `{}`", e.0))))?;
+    let mut torque = match mission.control {
+        ir::Control::Kinematic => None,
+        ir::Control::Torque => Some(
+            TorqueWorkspace::new(model, ws.jbar.nrows())
+                .map_err(|e| RunError::Unsupported(e.to_string()))?,
+        ),
+    };
+    let alpha_max = match mission.alpha_max {
+        ir::AlphaMax::Value(a) => a,
+        ir::AlphaMax::Armijo => 1.0,
+    };
+    let mut u_meas = vec![0.0; model.ndof()];
+    let mut grad = vec![0.0; ws.jbar.ncols()];
     let scene = world.scene;
     let mut obstacles = Obstacles::new(scene);
     let mut all_events = Vec::new();
@@ -291,7 +308,7 @@ pub fn run_in(
                 task: exec.current().to_string(),
             })?;
         }
-        match exec.force_setpoint() {
+        match exec.force_setpoint().filter(|_| torque.is_none()) {
             Some(fs) => {
                 if force_state != exec.current() {
                     force_loop = ForceLoop::default();
@@ -318,7 +335,34 @@ pub fn run_in(
                 kinematic_command(&ws, &config.gains, &setpoint, xi, &mut sample.u);
             }
         }
-        let out = core.command(t, model, &ws, &sample.q, &env, &mut sample.u);
+        let out = match &mut torque {
+            None => core.command(t, model, &ws, &sample.q, &env, &mut sample.u),
+            Some(tw) => {
+                backend.observe_velocity(&mut u_meas)?;
+                grad.copy_from_slice(core.input_gradient(t, model, &ws, &sample.q, &env));
+                sample.torque.resize(model.ndof(), 0.0);
+                let tick = tw.command(
+                    model,
+                    &ws,
+                    &sample.q,
+                    &u_meas,
+                    &setpoint,
+                    xi,
+                    &config.torque_gains,
+                    &grad,
+                    alpha_max,
+                    &mut sample.torque,
+                );
+                sample.u.copy_from_slice(&u_meas);
+                reactive::Tick {
+                    active: core.active(),
+                    beta: core.beta(t),
+                    alpha: tick.alpha,
+                    scale: tick.scale,
+                    p_dot: 0.0,
+                }
+            }
+        };
         alpha = out.alpha;
         if (out.scale < 1.0) != saturated {
             saturated = out.scale < 1.0;
@@ -362,7 +406,11 @@ pub fn run_in(
         sample.scale = out.scale;
         sample.time_scale = time_scale;
         sink.sample(&sample)?;
-        backend.apply(&sample.u, period)?;
+        if torque.is_some() {
+            backend.apply_torque(&sample.torque, period)?;
+        } else {
+            backend.apply(&sample.u, period)?;
+        }
         tick += 1;
         backend.observe(&mut sample.q)?;
         evaluate(&mut ws, &sample.q)?;

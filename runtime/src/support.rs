@@ -6,7 +6,8 @@
 //! under velocity-resolved control with the pseudo-inverse weighting, the secondary
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
 //! arbitration, α_s
-//! scaling and velocity adaptation, guarded on everything but named signals.
+//! scaling and velocity adaptation, guarded on everything but named signals; `control torque`
+//! (computed torque, without `push`) on fully actuated platforms without steering.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -32,8 +33,16 @@ pub fn facts(model: &Wmm) -> RobotFacts {
 
 /// The first construct of `m` this run loop does not execute, described for the user.
 pub fn unsupported(m: &ir::Mission) -> Option<String> {
-    if m.control == ir::Control::Torque {
-        return Some("`control torque`".into());
+    if m.control == ir::Control::Torque
+        && let Some(s) = m
+            .states
+            .iter()
+            .find(|s| matches!(&s.kind, StateKind::Task(t) if t.push.is_some()))
+    {
+        return Some(format!(
+            "`push` under `control torque` in the task `{}`",
+            s.name
+        ));
     }
     if m.operational != ir::Operational::Planar {
         return Some(format!("`operational {}`", m.operational.name()));

@@ -122,6 +122,9 @@ pub struct Sample {
     /// The force the environment applies to the end-effector, world frame, N (0 without a
     /// sensor).
     pub force: [f64; 3],
+    /// Under `control torque`: the actuator torques commanded (N·m), `u` being the measured
+    /// input velocities; empty otherwise.
+    pub torque: Vec<f64>,
 }
 
 /// Where a run's trace goes. Implementations write a file, keep a summary, or both.

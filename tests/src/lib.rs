@@ -98,7 +98,10 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
-    let mut backend = Kinematic::in_scene(&model, scene.as_ref());
+    let mut backend: Box<dyn wmm_runtime::backend::Backend> = match mission.control {
+        wmm_lang::ir::Control::Torque => Box::new(wmm_runtime::backend::Dynamic::new(&model)),
+        wmm_lang::ir::Control::Kinematic => Box::new(Kinematic::in_scene(&model, scene.as_ref())),
+    };
     let summary = wmm_runtime::run_in(
         &mission,
         &model,
@@ -106,7 +109,7 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
             scene: scene.as_ref(),
             inputs: &inputs,
         },
-        &mut backend,
+        backend.as_mut(),
         sink,
         &RunConfig::default(),
     )

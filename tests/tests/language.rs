@@ -138,7 +138,10 @@ fn the_contact_transition_runs_to_its_success_state() {
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     for (path, what) in [
         ("examples/language/teleop.wmm", "`operational position`"),
-        ("tests/cases/torque.wmm", "`control torque`"),
+        (
+            "tests/cases/torque.wmm",
+            "torque control of a platform with steerable wheels",
+        ),
         (
             "tests/cases/signal_guard.wmm",
             "the guard on `signal deadman` in the task `wait`",

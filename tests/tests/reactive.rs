@@ -100,6 +100,21 @@ fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
         let mut rec = Recorder::default();
         let (mission, _) = run(&path, &mut rec);
         let model = robot_for(&path, &mission.robot);
+        if mission.control == wmm_lang::ir::Control::Torque {
+            // The commands are actuator torques: within the effort limits.
+            let tw = wmm_runtime::torque::TorqueWorkspace::new(&model, 2).expect("torque");
+            for s in &rec.samples {
+                for (i, (g, max)) in s.torque.iter().zip(&tw.effort).enumerate() {
+                    assert!(
+                        g.abs() <= max * (1.0 + 1e-9),
+                        "{}: t = {} s, actuator {i}: |{g}| > {max}",
+                        rel(&path),
+                        s.t
+                    );
+                }
+            }
+            continue;
+        }
         let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
         let mut c_max = vec![0.0; model.ndof()];
         for s in &rec.samples {
@@ -214,4 +229,23 @@ fn impact_reduction_raises_the_inverse_inertia_seen_by_the_impact() {
     assert_eq!(off_summary.final_state, "finish");
     // F̂ = (1 + e) vᵀn / ρ: a larger ρ, a smaller impact force at the same velocity.
     assert!(a > 1.2 * b, "ρ with impact reduction {a}, without {b}");
+}
+
+#[test]
+fn torque_control_tracks_the_trajectory_on_the_dynamic_model() {
+    let path = root().join("missions/torque_reach.wmm");
+    let mut rec = Recorder::default();
+    let (_, summary) = run(&path, &mut rec);
+    assert_eq!(summary.backend, "dynamic");
+    assert_eq!(summary.final_state, "finish");
+    let worst = rec
+        .samples
+        .iter()
+        .filter(|s| s.state == "reach")
+        .map(|s| (s.xi[0] - s.xi_ref[0]).hypot(s.xi[1] - s.xi_ref[1]))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "tracking error up to {worst} m");
+    let [x, y] = summary.final_xi;
+    assert!((x - 1.3).hypot(y - 0.6) < 1e-4);
+    assert!(rec.samples.iter().all(|s| s.torque.len() == 4));
 }

@@ -92,6 +92,7 @@ impl ControlTick {
         let setpoint = wmm_runtime::exec::Setpoint {
             xi: [xi[0] + 0.01, xi[1]],
             xi_dot: [0.2, 0.05],
+            xi_ddot: [0.0, 0.0],
         };
         wmm_runtime::control::kinematic_command(
             &self.ws,

@@ -1,0 +1,407 @@
+//! Torque control (DESIGN.md §5, torque form): computed torque in the reduced coordinates with
+//! the dynamically consistent inverse, c = c_op + α_s (I − E⋆E) c₀ with c the actuator torques,
+//! E = B̄ᵀ⋆ and the redundancy term projected by the torque null-space projector.
+//!
+//! With Ā, C̄u, ḡ at (q, u), B̄ = J̄ (ndof columns), Λ = (B̄Ā⁻¹B̄ᵀ)⁻¹ and X = Ā⁻¹B̄ᵀ:
+//! u̇_op = X Λ (ξ̈_d − J̄̇u) with ξ̈_d = ξ̈* + k_d(ξ̇* − ξ̇) + k_p(ξ* − ξ), Γ̄_op = Ā u̇_op + C̄u +
+//! ḡ; the redundancy generalized force Γ̄₀ = −K Sᵀ∇P − k_n Ā u (the potential, and damping of
+//! the self-motion) is projected by N_τ = I − B̄ᵀΛXᵀ; the actuator torques are Γ = M̄⁻¹Γ̄ (M̄ =
+//! SᵀM square: a fully actuated platform without steering). Allocation-free.
+
+use nalgebra::DMatrix;
+
+use crate::{
+    dynamics::{DynWorkspace, Tree, actuators},
+    exec::Setpoint,
+    kin::Workspace,
+    model::Wmm,
+    reactive::{alpha, scale_into_limits},
+};
+
+/// Gains of the torque controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueGains {
+    /// Position feedback, 1/s².
+    pub kp: f64,
+    /// Velocity feedback, 1/s.
+    pub kd: f64,
+    /// Damping of the self-motion (null space), 1/s.
+    pub null_damping: f64,
+}
+
+impl Default for TorqueGains {
+    fn default() -> Self {
+        TorqueGains {
+            kp: 36.0,
+            kd: 12.0,
+            null_damping: 4.0,
+        }
+    }
+}
+
+/// Why a robot cannot be torque-controlled by this controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NotTorqueControllable {
+    Steered,
+    /// M̄ is not square: `actuators` actuators for `ndof` inputs.
+    Actuation {
+        actuators: usize,
+        ndof: usize,
+    },
+}
+
+impl std::fmt::Display for NotTorqueControllable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NotTorqueControllable::Steered => {
+                f.write_str("torque control of a platform with steerable wheels")
+            }
+            NotTorqueControllable::Actuation { actuators, ndof } => write!(
+                f,
+                "torque control of a robot with {actuators} actuators for {ndof} control inputs"
+            ),
+        }
+    }
+}
+
+/// What one torque command did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueTick {
+    pub alpha: f64,
+    /// The factor the operational torques were scaled by to fit the effort limits (1: none).
+    pub scale: f64,
+}
+
+/// Buffers of the torque controller, sized once.
+#[derive(Debug, Clone)]
+pub struct TorqueWorkspace {
+    tree: Tree,
+    pub dynamics: DynWorkspace,
+    actuated: Vec<usize>,
+    /// Effort limits per actuator.
+    pub effort: Vec<f64>,
+    l: DMatrix<f64>,
+    x: DMatrix<f64>,
+    lam: DMatrix<f64>,
+    dj: DMatrix<f64>,
+    mbar: DMatrix<f64>,
+    perm: Vec<usize>,
+    qd: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    udot: Vec<f64>,
+    g_op: Vec<f64>,
+    g_red: Vec<f64>,
+    pub c_op: Vec<f64>,
+    pub c_red: Vec<f64>,
+}
+
+impl TorqueWorkspace {
+    /// For `model` with m operational coordinates.
+    pub fn new(model: &Wmm, m: usize) -> Result<Self, NotTorqueControllable> {
+        if model.delta_st() > 0 {
+            return Err(NotTorqueControllable::Steered);
+        }
+        let acts = actuators(model);
+        let ndof = model.ndof();
+        if acts.len() != ndof {
+            return Err(NotTorqueControllable::Actuation {
+                actuators: acts.len(),
+                ndof,
+            });
+        }
+        let effort = acts
+            .iter()
+            .map(|a| {
+                if a.coord < model.n_arm() {
+                    model.arm.joints[a.coord].limits.effort
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        let tree = Tree::whole(model);
+        let dynamics = DynWorkspace::new(model, &tree);
+        Ok(TorqueWorkspace {
+            dynamics,
+            tree,
+            actuated: acts.iter().map(|a| a.coord).collect(),
+            effort,
+            l: DMatrix::zeros(ndof, ndof),
+            x: DMatrix::zeros(ndof, m),
+            lam: DMatrix::zeros(m, m),
+            dj: DMatrix::zeros(6, ndof),
+            mbar: DMatrix::zeros(ndof, ndof),
+            perm: vec![0; ndof],
+            qd: vec![0.0; model.n()],
+            y: vec![0.0; m],
+            z: vec![0.0; m],
+            udot: vec![0.0; ndof],
+            g_op: vec![0.0; ndof],
+            g_red: vec![0.0; ndof],
+            c_op: vec![0.0; ndof],
+            c_red: vec![0.0; ndof],
+        })
+    }
+
+    /// The actuator torques into `gamma` for the set-point, at (q, u) with the end-effector at
+    /// `xi`; `grad` is Sᵀ∇P on the inputs (the gain included; zeros without a constraint).
+    /// `ws` is the kinematic workspace evaluated at q (identity weighting: only J̄, S, frames
+    /// are used).
+    #[allow(clippy::too_many_arguments)] // the controller's inputs, each named
+    pub fn command(
+        &mut self,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        u: &[f64],
+        setpoint: &Setpoint,
+        xi: [f64; 2],
+        gains: &TorqueGains,
+        grad: &[f64],
+        alpha_max: f64,
+        gamma: &mut [f64],
+    ) -> TorqueTick {
+        let ndof = model.ndof();
+        let m = ws.jbar.nrows();
+        let b = &ws.jbar;
+        self.dynamics.reduced(model, &self.tree, q, u);
+        // ξ̇ = J̄u, J̄̇u = Σ_k ∂J̄/∂q_k q̇_k u (q̇ = S u).
+        for (r, out) in self.qd.iter_mut().enumerate() {
+            *out = (0..ndof).map(|c| ws.s[(r, c)] * u[c]).sum();
+        }
+        let rows = ws.op.rows();
+        let mut jdot_u = [0.0; 2];
+        let heading = model.platform_index() + 2;
+        for k in (0..model.n_arm()).chain([heading]) {
+            if self.qd[k] == 0.0 {
+                continue;
+            }
+            model.jbar_derivative_into(&ws.frames, &ws.s, q, k, &mut self.dj);
+            for (i, &r) in rows.iter().enumerate().take(2) {
+                jdot_u[i] += self.qd[k] * (0..ndof).map(|c| self.dj[(r, c)] * u[c]).sum::<f64>();
+            }
+        }
+        let mut acc = [0.0; 2];
+        for i in 0..m.min(2) {
+            let v: f64 = (0..ndof).map(|c| b[(i, c)] * u[c]).sum();
+            acc[i] = setpoint.xi_ddot[i]
+                + gains.kd * (setpoint.xi_dot[i] - v)
+                + gains.kp * (setpoint.xi[i] - xi[i])
+                - jdot_u[i];
+        }
+        // Cholesky of Ā, X = Ā⁻¹B̄ᵀ, Λ⁻¹ = B̄X and its Cholesky.
+        self.l.copy_from(&self.dynamics.a_bar);
+        if !cholesky_in_place(&mut self.l) {
+            gamma.fill(0.0);
+            return TorqueTick {
+                alpha: 0.0,
+                scale: 0.0,
+            };
+        }
+        for i in 0..m {
+            for c in 0..ndof {
+                self.udot[c] = b[(i, c)];
+            }
+            cholesky_solve(&self.l, &mut self.udot);
+            for c in 0..ndof {
+                self.x[(c, i)] = self.udot[c];
+            }
+        }
+        for i in 0..m {
+            for k in 0..m {
+                self.lam[(i, k)] = (0..ndof).map(|c| b[(i, c)] * self.x[(c, k)]).sum();
+            }
+        }
+        let lam_ok = cholesky_in_place(&mut self.lam);
+        // u̇_op = X Λ a.
+        self.y[..m].copy_from_slice(&acc[..m]);
+        if lam_ok {
+            cholesky_solve(&self.lam, &mut self.y);
+        } else {
+            self.y.fill(0.0);
+        }
+        for c in 0..ndof {
+            self.udot[c] = (0..m).map(|i| self.x[(c, i)] * self.y[i]).sum();
+        }
+        // Γ̄_op = Ā u̇_op + C̄u + ḡ; Γ̄₀ = −grad − k_n Ā u.
+        let a = &self.dynamics.a_bar;
+        for r in 0..ndof {
+            let (mut au, mut aud) = (0.0, 0.0);
+            for c in 0..ndof {
+                aud += a[(r, c)] * self.udot[c];
+                au += a[(r, c)] * u[c];
+            }
+            self.g_op[r] = aud + self.dynamics.c_bar_u[r] + self.dynamics.g_bar[r];
+            self.g_red[r] = -grad.get(r).copied().unwrap_or(0.0) - gains.null_damping * au;
+        }
+        // N_τ Γ̄₀ = Γ̄₀ − B̄ᵀ Λ Xᵀ Γ̄₀.
+        for i in 0..m {
+            self.z[i] = (0..ndof).map(|c| self.x[(c, i)] * self.g_red[c]).sum();
+        }
+        if lam_ok {
+            cholesky_solve(&self.lam, &mut self.z);
+            for c in 0..ndof {
+                self.g_red[c] -= (0..m).map(|i| b[(i, c)] * self.z[i]).sum::<f64>();
+            }
+        }
+        // Γ = M̄⁻¹ Γ̄, M̄ = SᵀM.
+        for (k, &coord) in self.actuated.iter().enumerate() {
+            for c in 0..ndof {
+                self.mbar[(c, k)] = ws.s[(coord, c)];
+            }
+        }
+        if !lu_in_place(&mut self.mbar, &mut self.perm) {
+            gamma.fill(0.0);
+            return TorqueTick {
+                alpha: 0.0,
+                scale: 0.0,
+            };
+        }
+        self.c_op.copy_from_slice(&self.g_op);
+        lu_solve(&self.mbar, &self.perm, &mut self.c_op, &mut self.udot);
+        self.c_red.copy_from_slice(&self.g_red);
+        lu_solve(&self.mbar, &self.perm, &mut self.c_red, &mut self.udot);
+        let scale = scale_into_limits(&mut self.c_op, &self.effort);
+        let al = alpha(&self.c_op, &self.c_red, &self.effort, alpha_max);
+        for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
+            *g = op + al * red;
+        }
+        TorqueTick { alpha: al, scale }
+    }
+}
+
+/// Lower Cholesky factor in place (the upper triangle is left as it was); false if not
+/// positive definite.
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place (b → x), L from [`cholesky_in_place`].
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// LU with partial pivoting in place (P A = L U, unit L below the diagonal); false if
+/// singular.
+fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize]) -> bool {
+    let n = a.nrows();
+    for (i, p) in perm.iter_mut().enumerate() {
+        *p = i;
+    }
+    let scale = a.amax().max(1e-300);
+    for k in 0..n {
+        let (mut piv, mut best) = (k, a[(k, k)].abs());
+        for i in k + 1..n {
+            if a[(i, k)].abs() > best {
+                piv = i;
+                best = a[(i, k)].abs();
+            }
+        }
+        if best <= 1e-12 * scale {
+            return false;
+        }
+        if piv != k {
+            a.swap_rows(piv, k);
+            perm.swap(piv, k);
+        }
+        for i in k + 1..n {
+            let f = a[(i, k)] / a[(k, k)];
+            a[(i, k)] = f;
+            for j in k + 1..n {
+                a[(i, j)] -= f * a[(k, j)];
+            }
+        }
+    }
+    true
+}
+
+/// Solves A x = b in place (b → x) from [`lu_in_place`]; `tmp` has n values.
+fn lu_solve(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], tmp: &mut [f64]) {
+    let n = lu.nrows();
+    for i in 0..n {
+        tmp[i] = b[perm[i]];
+    }
+    for i in 0..n {
+        let mut s = tmp[i];
+        for k in 0..i {
+            s -= lu[(i, k)] * tmp[k];
+        }
+        tmp[i] = s;
+    }
+    for i in (0..n).rev() {
+        let mut s = tmp[i];
+        for k in i + 1..n {
+            s -= lu[(i, k)] * tmp[k];
+        }
+        tmp[i] = s / lu[(i, i)];
+    }
+    b.copy_from_slice(&tmp[..n]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn in_place_factorisations_solve() {
+        let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let b = [1.0, -2.0, 0.5];
+        let want = a
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&b))
+            .expect("x");
+        let mut l = a.clone();
+        assert!(cholesky_in_place(&mut l));
+        let mut x = b;
+        cholesky_solve(&l, &mut x);
+        assert!((nalgebra::DVector::from_column_slice(&x) - &want).norm() < 1e-14);
+        // An unsymmetric matrix needing a pivot.
+        let m = DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0]);
+        let want = m
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&b))
+            .expect("x");
+        let mut lu = m.clone();
+        let mut perm = vec![0; 3];
+        assert!(lu_in_place(&mut lu, &mut perm));
+        let (mut x, mut tmp) = (b, [0.0; 3]);
+        lu_solve(&lu, &perm, &mut x, &mut tmp);
+        assert!((nalgebra::DVector::from_column_slice(&x) - &want).norm() < 1e-14);
+    }
+}
