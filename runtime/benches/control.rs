@@ -1,7 +1,8 @@
 //! One full kinematic control tick of the 6R example (`unicycle_castor_6r`, n = 13,
 //! ndof = 8, planar operational coordinates): model, three constraints' indicators and their
 //! arbitration, the active potential's analytic gradient, the redundancy term and the
-//! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs).
+//! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs). The
+//! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs.
 //!
 //!     cargo bench -p wmm-runtime --bench control
 
@@ -30,6 +31,12 @@ fn bench(c: &mut Criterion) {
     assert_eq!(active.as_deref(), Some("dexterity"));
     c.bench_function("control/6r_kinematic_tick_manipulability", |b| {
         b.iter(|| black_box(manip.tick(black_box(10.0))))
+    });
+    let mut torque = common::ControlTick::new();
+    torque.torque_tick(0.0);
+    assert!(torque.gamma.iter().all(|g| g.is_finite()));
+    c.bench_function("control/6r_torque_tick_obstacle", |b| {
+        b.iter(|| black_box(torque.torque_tick(black_box(10.0))))
     });
 }
 

@@ -68,6 +68,13 @@ fn a_full_control_tick_allocates_nothing() {
         }
         assert_eq!(allocations() - before, 0);
         assert!(fixture.core.active().is_some());
+        fixture.torque_tick(1.0);
+        let before = allocations();
+        for k in 1..100 {
+            fixture.q[0] = 0.001 * k as f64;
+            fixture.torque_tick(1.0 + 0.01 * k as f64);
+        }
+        assert_eq!(allocations() - before, 0, "torque tick");
     }
 }
 

@@ -29,6 +29,10 @@ pub struct ControlTick {
     pub obstacles: wmm_runtime::reactive::Obstacles,
     pub scene: wmm_runtime::scene::Scene,
     pub u: Vec<f64>,
+    pub torque: wmm_runtime::torque::TorqueWorkspace,
+    pub gamma: Vec<f64>,
+    pub grad: Vec<f64>,
+    pub u_meas: Vec<f64>,
 }
 
 #[allow(dead_code)]
@@ -64,7 +68,13 @@ impl ControlTick {
         .expect("weights");
         let core = wmm_runtime::reactive::Core::new(&mission, &model, &ws).expect("joints");
         let u = vec![0.0; model.ndof()];
+        let torque = wmm_runtime::torque::TorqueWorkspace::new(&model, 2).expect("actuated");
+        let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
         ControlTick {
+            torque,
+            gamma: vec![0.0; model.ndof()],
+            grad: vec![0.0; ws.jbar.ncols()],
+            u_meas,
             model,
             q,
             mission,
@@ -74,6 +84,50 @@ impl ControlTick {
             scene,
             u,
         }
+    }
+
+    /// One torque-control tick at time `t` (the robot moving at `u_meas`): model, indicators
+    /// and arbitration, the potential's input gradient, the reduced dynamics, computed torque
+    /// with the dynamically consistent inverse, the torque null-space projection and α_s
+    /// against the effort limits. Returns α_s.
+    pub fn torque_tick(&mut self, t: f64) -> f64 {
+        let wmm_lang::ir::StateKind::Task(task) = &self.mission.states[0].kind else {
+            unreachable!("the first state is a task")
+        };
+        self.ws.evaluate(&self.model, &self.q);
+        let env = wmm_runtime::reactive::Env {
+            obstacles: &self.obstacles,
+            scene: Some(&self.scene),
+        };
+        self.core
+            .arbitrate(t, task, &self.model, &self.ws, &self.q, &env);
+        self.grad.copy_from_slice(self.core.input_gradient(
+            t,
+            &self.model,
+            &self.ws,
+            &self.q,
+            &env,
+        ));
+        let xi = self.ws.tool_planar();
+        let setpoint = wmm_runtime::exec::Setpoint {
+            xi: [xi[0] + 0.01, xi[1]],
+            xi_dot: [0.2, 0.05],
+            xi_ddot: [0.1, 0.0],
+        };
+        self.torque
+            .command(
+                &self.model,
+                &self.ws,
+                &self.q,
+                &self.u_meas,
+                &setpoint,
+                xi,
+                &wmm_runtime::torque::TorqueGains::default(),
+                &self.grad,
+                1.0,
+                &mut self.gamma,
+            )
+            .alpha
     }
 
     /// One tick at time `t`; returns α_s.
