@@ -467,7 +467,24 @@ pub struct Core {
     manip: ManipBuffers,
     /// The impact-reduction criterion's workspace, when a constraint needs it.
     impact: Option<Box<ImpactWorkspace>>,
+    /// `alpha_max armijo`: the line search's step and trial workspace.
+    armijo: Option<Armijo>,
 }
+
+/// Armijo's rule for α_s,max: the largest α in {1, ½, ¼, …} for which one period of the
+/// redundancy motion decreases the potential enough, P(q + dt S α c_red) ≤ P(q) + σ α dt
+/// ∇Pᵀ S c_red.
+#[derive(Debug, Clone)]
+struct Armijo {
+    dt: f64,
+    ws: Box<Workspace>,
+    q: Vec<f64>,
+}
+
+/// The sufficient-decrease fraction σ of Armijo's rule.
+pub const ARMIJO_SIGMA: f64 = 1e-4;
+/// Halvings tried before α_s,max is left at its last value.
+pub const ARMIJO_HALVINGS: usize = 10;
 
 impl Core {
     /// The core for `mission`'s constraints on `model` (`ws` sized for it).
@@ -522,6 +539,11 @@ impl Core {
                 ir::AlphaMax::Value(a) => a,
                 ir::AlphaMax::Armijo => 1.0,
             },
+            armijo: (mission.alpha_max == ir::AlphaMax::Armijo).then(|| Armijo {
+                dt: mission.period_s,
+                ws: Box::new(ws.clone()),
+                q: vec![0.0; n],
+            }),
             candidate: vec![false; k],
             active: None,
             blend_from: None,
@@ -737,7 +759,98 @@ impl Core {
                 p_dot: 0.0,
             };
         }
-        self.redundancy(ws, u, scale, beta, self.active)
+        self.null_direction(ws);
+        let alpha_max = match self.armijo.take() {
+            Some(mut a) => {
+                let max = self.armijo_alpha_max(t, model, ws, q, env, &mut a);
+                self.armijo = Some(a);
+                max
+            }
+            None => self.alpha_max,
+        };
+        self.apply_alpha(u, nmob, alpha_max, scale, beta)
+    }
+
+    /// The potential's value (blended, with the gains) at the configuration of `ws`.
+    fn potential_value(
+        &mut self,
+        t: f64,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        env: &Env<'_>,
+    ) -> f64 {
+        let beta = self.beta(t);
+        let b2 = beta * beta;
+        let mut p = 0.0;
+        if let Some(k) = self.active {
+            p += if beta < 1.0 { b2 } else { 1.0 } * self.value(k, model, ws, q, env);
+        }
+        if let Some(old) = self.blend_from.filter(|_| beta < 1.0) {
+            p += (1.0 - b2) * self.value(old, model, ws, q, env);
+        }
+        p
+    }
+
+    /// One constraint's potential P (with its gain).
+    fn value(&mut self, k: usize, model: &Wmm, ws: &Workspace, q: &[f64], env: &Env<'_>) -> f64 {
+        let c = &self.constraints[k];
+        let p = match &c.kind {
+            Kind::ObstaclePlatform => {
+                1.0 / obstacle_platform(model, ws, env, None).max(MIN_DISTANCE_M)
+            }
+            Kind::ObstacleArm => 1.0 / obstacle_arm(model, ws, env, None).max(MIN_DISTANCE_M),
+            Kind::JointLimits(joints) => joint_limits(model, joints, q, None).0,
+            Kind::Manipulability => -manipulability(model, ws, q, &mut self.manip, None).ln(),
+            Kind::ImpactReduction(direction) => {
+                let n = match direction {
+                    ir::Direction::Surface(name) => env
+                        .scene
+                        .and_then(|s| s.surface(name))
+                        .map_or(Vector3::x(), |s| {
+                            Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize()
+                        }),
+                    ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
+                };
+                match self.impact.as_deref_mut() {
+                    Some(iw) => -iw.evaluate(model, &ws.frames, &ws.s, q, &n, None).ln(),
+                    None => 0.0,
+                }
+            }
+        };
+        c.gain * p
+    }
+
+    /// Armijo's rule along the redundancy direction `c_red` (see [`Armijo`]).
+    fn armijo_alpha_max(
+        &mut self,
+        t: f64,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        env: &Env<'_>,
+        a: &mut Armijo,
+    ) -> f64 {
+        let nmob = ws.jbar.ncols();
+        let slope: f64 = self.g.iter().zip(&self.c_red).map(|(g, c)| g * c).sum();
+        if slope >= 0.0 {
+            return self.alpha_max;
+        }
+        let p0 = self.potential_value(t, model, ws, q, env);
+        let mut alpha = self.alpha_max;
+        for _ in 0..ARMIJO_HALVINGS {
+            for (r, out) in a.q.iter_mut().enumerate() {
+                let qd: f64 = (0..nmob).map(|c| ws.s[(r, c)] * self.c_red[c]).sum();
+                *out = q[r] + a.dt * alpha * qd;
+            }
+            a.ws.evaluate(model, &a.q);
+            let p = self.potential_value(t, model, &a.ws, &a.q, env);
+            if p <= p0 + ARMIJO_SIGMA * alpha * a.dt * slope {
+                return alpha;
+            }
+            alpha *= 0.5;
+        }
+        alpha
     }
 
     /// The (blended) potential's gradient over the inputs, Sᵀ∇P with the gain (n_mob values;
@@ -813,15 +926,8 @@ impl Core {
         }
     }
 
-    /// u₀ = −Nᵀ Sᵀ ∇P (gain in ∇P), c_red = N u₀, α_s, and c = c_op + α_s c_red.
-    fn redundancy(
-        &mut self,
-        ws: &Workspace,
-        u: &mut [f64],
-        scale: f64,
-        beta: f64,
-        active: Option<usize>,
-    ) -> Tick {
+    /// u₀ = −Nᵀ Sᵀ ∇P (gain in ∇P) and the redundancy direction c_red = N u₀.
+    fn null_direction(&mut self, ws: &Workspace) {
         let nmob = ws.jbar.ncols();
         self.project_gradient(ws);
         let n = &ws.null;
@@ -839,7 +945,19 @@ impl Core {
             }
             self.c_red[r] = s;
         }
-        let a = alpha(&u[..nmob], &self.c_red, &self.c_max[..nmob], self.alpha_max);
+    }
+
+    /// α_s within the bounds and at most `alpha_max`, and c = c_op + α_s c_red.
+    fn apply_alpha(
+        &mut self,
+        u: &mut [f64],
+        nmob: usize,
+        alpha_max: f64,
+        scale: f64,
+        beta: f64,
+    ) -> Tick {
+        let active = self.active;
+        let a = alpha(&u[..nmob], &self.c_red, &self.c_max[..nmob], alpha_max);
         let mut p_dot = 0.0;
         for ((uc, &red), &g) in u.iter_mut().zip(&self.c_red).zip(&self.g) {
             *uc += a * red;
@@ -1148,6 +1266,57 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// P over 200 ticks of a hold task whose only motion is the redundancy term, stepped by
+    /// Euler at the period (the line search's own model of the motion).
+    fn potential_history(alpha_max: &str) -> Vec<f64> {
+        let m = unicycle_2r();
+        let src = format!(
+            "mission \"m\" {{ robot \"r\" period 10 ms alpha_max {alpha_max}
+               constraint limits = joint_limits default {{ gain 3000 }} blend 0 s
+               task a {{ hold on elapsed > 10 s -> z }} final z }}"
+        );
+        let mut q = m.home.clone();
+        q[1] = 2.3;
+        let (mission, mut core, mut ws) = core_at(&src, &m, &q);
+        let task = first_task(&mission).clone();
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let mut history = Vec::new();
+        let joints: Vec<usize> = (0..m.n_arm()).collect();
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            ws.evaluate(&m, &q);
+            core.arbitrate(t, &task, &m, &ws, &q, &env);
+            let mut u = vec![0.0; m.ndof()];
+            core.command(t, &m, &ws, &q, &env, &mut u);
+            history.push(joint_limits(&m, &joints, &q, None).0);
+            let qd = &ws.s * nalgebra::DVector::from_column_slice(&u);
+            for (x, v) in q.iter_mut().zip(qd.iter()) {
+                *x += 0.01 * v;
+            }
+        }
+        history
+    }
+
+    #[test]
+    fn armijo_makes_the_potential_decrease_where_a_fixed_step_overshoots() {
+        let fixed = potential_history("1");
+        let armijo = potential_history("armijo");
+        // A gain this high overshoots the bowl's bottom with the full step: P goes up again.
+        assert!(
+            fixed.windows(2).any(|w| w[1] > w[0] + 1e-12),
+            "no overshoot"
+        );
+        // The line search only takes steps that decrease P.
+        for w in armijo.windows(2) {
+            assert!(w[1] <= w[0] + 1e-12, "{} -> {}", w[0], w[1]);
+        }
+        assert!(armijo[199] < 0.5 * armijo[0]);
     }
 
     #[test]

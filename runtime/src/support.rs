@@ -47,8 +47,8 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
     if m.operational != ir::Operational::Planar {
         return Some(format!("`operational {}`", m.operational.name()));
     }
-    if m.alpha_max == ir::AlphaMax::Armijo {
-        return Some("`alpha_max armijo`".into());
+    if m.alpha_max == ir::AlphaMax::Armijo && m.control == ir::Control::Torque {
+        return Some("`alpha_max armijo` under `control torque`".into());
     }
     for s in &m.states {
         let StateKind::Task(t) = &s.kind else {
