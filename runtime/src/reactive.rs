@@ -177,35 +177,53 @@ fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f64, Vector3<
     }
 }
 
-/// Indicator of the obstacle distance of the arm (its joint origins and tool point, to the
-/// obstacles' cylinders), m, and its gradient over q.
+/// Points sampled along each link of the arm (fractions of the segment between consecutive
+/// joint origins, from the arm's base to the tool).
+const LINK_SAMPLES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
+
+/// Indicator of the obstacle distance of the arm, m, and its gradient over q: the smallest
+/// distance from the obstacles' cylinders to points along its links (the chain of joint
+/// origins from its base to the tool, sampled at [`LINK_SAMPLES`], and the tool point).
 fn obstacle_arm(model: &Wmm, ws: &Workspace, env: &Env<'_>, grad: Option<&mut [f64]>) -> f64 {
     let nm = model.n_arm();
-    // Point j: joint j's origin (j < n_m) or the tool (j = n_m).
-    let point = |j: usize| ws.frames[2 + j].translation.vector;
-    let mut best = (f64::INFINITY, 0usize, Vector3::zeros());
+    // Chain node m: the arm's base (m = 0), joint m − 1's origin (1 ≤ m ≤ n_m), the tool
+    // (m = n_m + 1).
+    let node = |m: usize| ws.frames[1 + m].translation.vector;
+    let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
+    let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
     for &o in env.obstacles.iter_known() {
-        for j in 0..=nm {
-            let (d, dir) = cylinder_distance(&point(j), o);
-            if d < best.0 {
-                best = (d, j, dir);
+        for m in 0..=nm {
+            for &s in &LINK_SAMPLES {
+                let (d, dir) = cylinder_distance(&at(m, s), o);
+                if d < best.0 {
+                    best = (d, m, s, dir);
+                }
             }
+        }
+        let (d, dir) = cylinder_distance(&node(nm + 1), o);
+        if d < best.0 {
+            best = (d, nm, 1.0, dir);
         }
     }
     if let Some(g) = grad {
         g.fill(0.0);
-        let (d, j, dir) = best;
+        let (d, m, s, dir) = best;
         if d.is_finite() {
-            let p = point(j);
-            // ∂p/∂q: the joints before the point, and the platform.
-            for (i, joint) in model.arm.joints.iter().enumerate().take(j + 1) {
+            let p = at(m, s);
+            // ∂(node)/∂q_i: joint i moves node n when i < n − 1 (or i = n − 1 for a
+            // prismatic joint); the point's column blends its two nodes'.
+            let column = |n: usize, i: usize, joint: &crate::model::Joint| {
                 let f = &ws.frames[2 + i];
                 let z = f.rotation * joint.axis.into_inner();
-                let col = match joint.kind {
-                    JointKind::Revolute if i < j => z.cross(&(p - f.translation.vector)),
-                    JointKind::Prismatic if i <= j => z,
-                    _ => Vector3::zeros(),
-                };
+                let moved = i + 1 < n || (i + 1 == n && joint.kind == JointKind::Prismatic);
+                match joint.kind {
+                    _ if !moved => Vector3::zeros(),
+                    JointKind::Revolute => z.cross(&(node(n) - f.translation.vector)),
+                    JointKind::Prismatic => z,
+                }
+            };
+            for (i, joint) in model.arm.joints.iter().enumerate() {
+                let col = column(m, i, joint) * (1.0 - s) + column(m + 1, i, joint) * s;
                 g[i] = dir.dot(&col);
             }
             let k = model.platform_index();
