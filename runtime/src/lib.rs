@@ -18,6 +18,7 @@ pub mod reactive;
 pub mod robot;
 pub mod run;
 pub mod scene;
+pub mod sim;
 pub mod support;
 pub mod torque;
 pub mod trace;

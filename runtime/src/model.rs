@@ -250,6 +250,7 @@ pub struct Parts {
     pub footprint: Footprint,
     pub platform_limits: Option<PlatformLimits>,
     pub sensors: Sensors,
+    pub actuation: Actuation,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     pub home_platform: [f64; 3],
@@ -264,6 +265,24 @@ pub struct PlatformLimits {
     pub speed: f64,
     /// rad/s
     pub yaw_rate: f64,
+}
+
+/// The low-level drive of the actuators (the simulator's velocity loops).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    /// Bandwidth of each axis' velocity loop, 1/s: the gain is this times the axis' inertia.
+    pub bandwidth: f64,
+    /// Torque limit of the wheel motors, N·m.
+    pub wheel_effort: f64,
+}
+
+impl Default for Actuation {
+    fn default() -> Self {
+        Actuation {
+            bandwidth: 50.0,
+            wheel_effort: 50.0,
+        }
+    }
 }
 
 /// What the robot measures besides its joints and odometry.
@@ -330,6 +349,7 @@ pub struct Wmm {
     pub footprint: Footprint,
     pub platform_limits: Option<PlatformLimits>,
     pub sensors: Sensors,
+    pub actuation: Actuation,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     /// The configuration the robot starts in, full q.
@@ -491,6 +511,7 @@ impl Wmm {
             footprint: parts.footprint,
             platform_limits: parts.platform_limits,
             sensors: parts.sensors,
+            actuation: parts.actuation,
             wheels: parts.wheels,
             arm: parts.arm,
             home,

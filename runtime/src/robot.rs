@@ -20,6 +20,17 @@ pub struct RobotDesc {
     /// Optional: what the robot measures besides joints and odometry.
     #[serde(default)]
     pub sensors: SensorsDesc,
+    /// Optional: the actuators' low-level drive (the simulator's velocity loops).
+    #[serde(default)]
+    pub actuation: Option<ActuationDesc>,
+}
+
+/// `actuation: Actuation(bandwidth: 50.0, wheel_effort: 40.0)`: 1/s and N·m.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Actuation")]
+pub struct ActuationDesc {
+    pub bandwidth: f64,
+    pub wheel_effort: f64,
 }
 
 /// `sensors: Sensors(force: true, signals: ["gripper_closed"])`
@@ -538,6 +549,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the speed in m/s and the yaw rate in rad/s, both > 0",
         );
     }
+    if let Some(a) = &d.actuation
+        && !(a.bandwidth > 0.0
+            && a.bandwidth.is_finite()
+            && a.wheel_effort > 0.0
+            && a.wheel_effort.is_finite())
+    {
+        bad(
+            "the actuation's bandwidth and wheel effort must be positive".into(),
+            locate(src, "actuation:"),
+            "give the velocity loops' bandwidth in 1/s and the wheel motors' torque limit in N·m",
+        );
+    }
     for (k, s) in d.sensors.signals.iter().enumerate() {
         let valid = s
             .chars()
@@ -797,6 +820,14 @@ fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
             force: d.sensors.force,
             signals: d.sensors.signals.clone(),
         },
+        actuation: d
+            .actuation
+            .map_or_else(crate::model::Actuation::default, |a| {
+                crate::model::Actuation {
+                    bandwidth: a.bandwidth,
+                    wheel_effort: a.wheel_effort,
+                }
+            }),
         wheels,
         arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],

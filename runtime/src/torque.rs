@@ -273,7 +273,7 @@ impl TorqueWorkspace {
 
 /// Lower Cholesky factor in place (the upper triangle is left as it was); false if not
 /// positive definite.
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     for j in 0..n {
         let mut d = a[(j, j)];
@@ -297,7 +297,7 @@ fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves L Lᵀ x = b in place (b → x), L from [`cholesky_in_place`].
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+pub(crate) fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in 0..n {
         let mut s = b[i];

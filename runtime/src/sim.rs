@@ -1,0 +1,703 @@
+//! The dynamic simulator: the robot's reduced dynamics (paper eq. 27) with q̇ = S(q)u
+//! (constraint-consistent by construction), integrated by RK4 at a fixed step, with the
+//! end-effector's contact on the scene's boards and the sensors a robot has. Velocity commands
+//! go through a low-level velocity loop per actuated axis at the actuator period; torque
+//! commands are applied as they are. Deterministic for a given seed; allocation-free per step.
+//!
+//! Contact: a board pushes the tool point back along its normal with
+//! f_n = max(0, k p + c ṗ) (penetration p, within the board's extent), c from the board's
+//! damping, or when it gives none from its restitution e and the effective mass along the
+//! normal, m = 1/(nᵀR(q)n): c = 2ζ√(k m) with ζ such that this clamped spring-damper
+//! rebounds with e ([`damping_ratio`]). Coulomb friction μ f_n opposes the tangential velocity (regularised below
+//! 1 mm/s). The force enters as J̄ᵀf.
+
+use nalgebra::{DMatrix, Isometry3, Vector3};
+
+use crate::{
+    backend::{Backend, BackendError},
+    dynamics::{DynWorkspace, Tree, actuators},
+    model::Wmm,
+    scene::{Scene, Surface},
+    torque::{cholesky_in_place, cholesky_solve},
+};
+
+/// What the simulator is asked to do besides the robot and the scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// Integration step, s.
+    pub step_s: f64,
+    /// Period of the low-level velocity loops, s.
+    pub actuator_period_s: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Standard deviation of the force sensor's noise on each axis, N.
+    pub force_noise_n: f64,
+    /// Cut-off of the force sensor's first-order filter, Hz (`None`: unfiltered).
+    pub force_filter_hz: Option<f64>,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            step_s: 1e-3,
+            actuator_period_s: 5e-3,
+            seed: 1,
+            force_noise_n: 0.0,
+            force_filter_hz: None,
+        }
+    }
+}
+
+/// How the actuators are driven between two commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Drive {
+    /// Velocity loops tracking the commanded inputs.
+    Velocity,
+    /// The commanded torques, held.
+    Torque,
+}
+
+/// A small deterministic generator (xorshift64*) for the sensor noise.
+#[derive(Debug, Clone)]
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        ((x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// A standard normal sample (Box–Muller).
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.uniform(), self.uniform());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+/// The simulated robot.
+#[derive(Debug, Clone)]
+pub struct Sim<'m> {
+    model: &'m Wmm,
+    pub config: SimConfig,
+    tree: Tree,
+    dynamics: DynWorkspace,
+    /// State: configuration and input velocities.
+    q: Vec<f64>,
+    u: Vec<f64>,
+    time: f64,
+    drive: Drive,
+    /// The commanded inputs (velocity drive) or torques (torque drive).
+    command: Vec<f64>,
+    /// The torques the actuators apply now.
+    torque: Vec<f64>,
+    /// The q coordinate of each actuator, its effort limit and velocity-loop gain.
+    coord: Vec<usize>,
+    effort: Vec<f64>,
+    gain: Vec<f64>,
+    surfaces: Vec<Surface>,
+    /// Each board's damping ratio for its restitution ([`damping_ratio`]).
+    zeta: Vec<f64>,
+    /// The contact force on the tool (world) at the current state, its filtered measure.
+    contact: Vector3<f64>,
+    measured: Vector3<f64>,
+    sensor: bool,
+    noise: Noise,
+    // Buffers of one step.
+    k_q: [Vec<f64>; 4],
+    k_u: [Vec<f64>; 4],
+    q_t: Vec<f64>,
+    u_t: Vec<f64>,
+    s: DMatrix<f64>,
+    sigma: DMatrix<f64>,
+    frames: Vec<Isometry3<f64>>,
+    j3: DMatrix<f64>,
+    jbar3: DMatrix<f64>,
+    l: DMatrix<f64>,
+    rhs: Vec<f64>,
+    work: Vec<f64>,
+}
+
+impl<'m> Sim<'m> {
+    /// The robot at rest at home, among the scene's boards.
+    pub fn new(model: &'m Wmm, scene: Option<&Scene>, config: SimConfig) -> Self {
+        let tree = Tree::whole(model);
+        let dynamics = DynWorkspace::new(model, &tree);
+        let (n, ndof) = (model.n(), model.ndof());
+        let acts = actuators(model);
+        let coord: Vec<usize> = acts.iter().map(|a| a.coord).collect();
+        let effort = coord
+            .iter()
+            .map(|&c| {
+                if c < model.n_arm() {
+                    model.arm.joints[c].limits.effort
+                } else {
+                    model.actuation.wheel_effort
+                }
+            })
+            .collect();
+        // Each loop's gain: the bandwidth times the axis' own inertia at home (the diagonal of
+        // A in q), so that every axis answers in about 1/bandwidth.
+        let home_a = tree.inertia_q(&model.home);
+        let gain = coord
+            .iter()
+            .map(|&c| model.actuation.bandwidth * home_a[(c, c)].max(1e-6))
+            .collect();
+        let zeros = |k: usize| vec![0.0; k];
+        let mut sim = Sim {
+            model,
+            config,
+            tree,
+            dynamics,
+            q: model.home.clone(),
+            u: zeros(ndof),
+            time: 0.0,
+            drive: Drive::Velocity,
+            command: zeros(coord.len().max(ndof)),
+            torque: zeros(coord.len()),
+            coord,
+            effort,
+            gain,
+            surfaces: scene.map_or(Vec::new(), |s| s.surfaces.clone()),
+            zeta: scene.map_or(Vec::new(), |s| {
+                s.surfaces
+                    .iter()
+                    .map(|b| damping_ratio(b.restitution))
+                    .collect()
+            }),
+            contact: Vector3::zeros(),
+            measured: Vector3::zeros(),
+            sensor: model.sensors.force,
+            noise: Noise(config.seed.max(1)),
+            k_q: [zeros(n), zeros(n), zeros(n), zeros(n)],
+            k_u: [zeros(ndof), zeros(ndof), zeros(ndof), zeros(ndof)],
+            q_t: zeros(n),
+            u_t: zeros(ndof),
+            s: DMatrix::zeros(n, ndof),
+            sigma: DMatrix::zeros(3, model.delta_mob()),
+            frames: vec![Isometry3::identity(); model.n_arm() + 3],
+            j3: DMatrix::zeros(3, n),
+            jbar3: DMatrix::zeros(3, ndof),
+            l: DMatrix::zeros(ndof, ndof),
+            rhs: zeros(ndof),
+            work: zeros(ndof),
+        };
+        let (q, u) = (sim.q.clone(), sim.u.clone());
+        sim.dynamics.reduced(model, &sim.tree, &q, &u);
+        sim.contact = sim.contact_force(&q, &u);
+        sim.measured = sim.contact;
+        sim
+    }
+
+    /// Mission time inside the simulator, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Kinetic energy ½ uᵀĀu at the current state, J.
+    pub fn kinetic_energy(&mut self) -> f64 {
+        self.dynamics
+            .reduced(self.model, &self.tree, &self.q, &self.u);
+        let a = &self.dynamics.a_bar;
+        let n = self.u.len();
+        let mut e = 0.0;
+        for i in 0..n {
+            for k in 0..n {
+                e += self.u[i] * a[(i, k)] * self.u[k];
+            }
+        }
+        0.5 * e
+    }
+
+    /// Sets the state (for tests): configuration and input velocities.
+    pub fn set_state(&mut self, q: &[f64], u: &[f64]) {
+        self.q.copy_from_slice(q);
+        self.u.copy_from_slice(u);
+    }
+
+    /// The state's input velocities.
+    pub fn velocities(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Gravity on or off (for tests of energy conservation).
+    pub fn set_gravity(&mut self, on: bool) {
+        self.tree.gravity = if on {
+            Vector3::new(0.0, 0.0, -9.81)
+        } else {
+            Vector3::zeros()
+        };
+    }
+
+    /// The contact force of the boards on the tool at (q, u), world frame; the dynamics
+    /// workspace must hold Ā at q.
+    fn contact_force(&mut self, q: &[f64], u: &[f64]) -> Vector3<f64> {
+        if self.surfaces.is_empty() {
+            return Vector3::zeros();
+        }
+        self.model.frames(q, &mut self.frames);
+        self.model.sigma_into(q, &mut self.sigma);
+        self.model.s_into(q, &self.sigma, &mut self.s);
+        self.model
+            .jacobian_into(&self.frames, &[0, 1, 2], &mut self.j3);
+        self.j3.mul_to(&self.s, &mut self.jbar3);
+        let ndof = u.len();
+        let tool = self.frames[self.frames.len() - 1].translation.vector;
+        let mut v = Vector3::zeros();
+        for r in 0..3 {
+            v[r] = (0..ndof).map(|c| self.jbar3[(r, c)] * u[c]).sum();
+        }
+        let mut f = Vector3::zeros();
+        for k in 0..self.surfaces.len() {
+            let s = &self.surfaces[k];
+            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
+            let rel = tool - Vector3::new(s.point.0, s.point.1, s.point.2);
+            let t1 = {
+                let h = n.cross(&Vector3::z());
+                if h.norm() > 1e-9 {
+                    h.normalize()
+                } else {
+                    Vector3::x()
+                }
+            };
+            let t2 = n.cross(&t1);
+            let p = -rel.dot(&n);
+            if p <= 0.0 || rel.dot(&t1).abs() > s.width / 2.0 || rel.dot(&t2).abs() > s.height / 2.0
+            {
+                continue;
+            }
+            let p_dot = -v.dot(&n);
+            let (stiffness, friction, damping) = (s.stiffness, s.friction, s.damping);
+            let c = if damping > 0.0 {
+                damping
+            } else {
+                let m_eff = self.effective_mass(&n);
+                2.0 * self.zeta[k] * (stiffness * m_eff).sqrt()
+            };
+            let fn_ = (stiffness * p + c * p_dot).max(0.0);
+            let vt = v - n * v.dot(&n);
+            let speed = vt.norm();
+            let ft = if speed > 0.0 {
+                -vt * (friction * fn_ / speed.max(1e-3))
+            } else {
+                Vector3::zeros()
+            };
+            f += n * fn_ + ft;
+        }
+        f
+    }
+
+    /// m = 1/(nᵀ J̄ Ā⁻¹ J̄ᵀ n) (J̄ and Ā already evaluated at the configuration).
+    fn effective_mass(&mut self, n: &Vector3<f64>) -> f64 {
+        let ndof = self.work.len();
+        self.l.copy_from(&self.dynamics.a_bar);
+        if !cholesky_in_place(&mut self.l) {
+            return 0.0;
+        }
+        for c in 0..ndof {
+            self.work[c] = (0..3).map(|r| self.jbar3[(r, c)] * n[r]).sum();
+        }
+        let mut rho = 0.0;
+        // ρ = bᵀĀ⁻¹b = ‖L⁻¹b‖².
+        for i in 0..ndof {
+            let mut s = self.work[i];
+            for k in 0..i {
+                s -= self.l[(i, k)] * self.work[k];
+            }
+            self.work[i] = s / self.l[(i, i)];
+            rho += self.work[i] * self.work[i];
+        }
+        if rho > 0.0 { 1.0 / rho } else { 0.0 }
+    }
+
+    /// The velocity loops' torques from the commanded inputs, at the current state.
+    fn velocity_loops(&mut self) {
+        let ndof = self.u.len();
+        self.model.sigma_into(&self.q, &mut self.sigma);
+        self.model.s_into(&self.q, &self.sigma, &mut self.s);
+        // Each axis' reference and measured rate: (S u_ref)[coord] and (S u)[coord].
+        for (k, &c) in self.coord.iter().enumerate() {
+            let (mut reference, mut rate) = (0.0, 0.0);
+            for i in 0..ndof {
+                reference += self.s[(c, i)] * self.command[i];
+                rate += self.s[(c, i)] * self.u[i];
+            }
+            self.torque[k] =
+                (self.gain[k] * (reference - rate)).clamp(-self.effort[k], self.effort[k]);
+        }
+    }
+
+    /// (q̇, u̇) at (q_t, u_t) into slot `k` of the stage buffers.
+    fn derivative(&mut self, slot: usize) {
+        let (q, u) = (std::mem::take(&mut self.q_t), std::mem::take(&mut self.u_t));
+        self.dynamics.reduced(self.model, &self.tree, &q, &u);
+        let f = self.contact_force(&q, &u);
+        self.model.sigma_into(&q, &mut self.sigma);
+        self.model.s_into(&q, &self.sigma, &mut self.s);
+        let ndof = u.len();
+        // Γ̄ = Sᵀ M Γ + J̄ᵀ f − C̄u − ḡ.
+        for c in 0..ndof {
+            let mut g = 0.0;
+            for (k, &coord) in self.coord.iter().enumerate() {
+                g += self.s[(coord, c)] * self.torque[k];
+            }
+            if f != Vector3::zeros() {
+                g += (0..3).map(|r| self.jbar3[(r, c)] * f[r]).sum::<f64>();
+            }
+            self.rhs[c] = g - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
+        }
+        self.l.copy_from(&self.dynamics.a_bar);
+        let out_u = &mut self.k_u[slot];
+        if cholesky_in_place(&mut self.l) {
+            out_u.copy_from_slice(&self.rhs);
+            cholesky_solve(&self.l, out_u);
+        } else {
+            out_u.fill(0.0);
+        }
+        let out_q = &mut self.k_q[slot];
+        for (r, o) in out_q.iter_mut().enumerate() {
+            *o = (0..ndof).map(|c| self.s[(r, c)] * u[c]).sum();
+        }
+        self.q_t = q;
+        self.u_t = u;
+    }
+
+    /// One RK4 step of `h` seconds with the actuator torques held.
+    fn step(&mut self, h: f64) {
+        let weights = [0.0, 0.5, 0.5, 1.0];
+        for slot in 0..4 {
+            let w = weights[slot] * h;
+            for i in 0..self.q.len() {
+                self.q_t[i] = self.q[i]
+                    + if slot == 0 {
+                        0.0
+                    } else {
+                        w * self.k_q[slot - 1][i]
+                    };
+            }
+            for i in 0..self.u.len() {
+                self.u_t[i] = self.u[i]
+                    + if slot == 0 {
+                        0.0
+                    } else {
+                        w * self.k_u[slot - 1][i]
+                    };
+            }
+            self.derivative(slot);
+        }
+        for i in 0..self.q.len() {
+            self.q[i] += h / 6.0
+                * (self.k_q[0][i] + 2.0 * self.k_q[1][i] + 2.0 * self.k_q[2][i] + self.k_q[3][i]);
+        }
+        for i in 0..self.u.len() {
+            self.u[i] += h / 6.0
+                * (self.k_u[0][i] + 2.0 * self.k_u[1][i] + 2.0 * self.k_u[2][i] + self.k_u[3][i]);
+        }
+        self.time += h;
+    }
+
+    /// Advances by `dt`: velocity loops every actuator period, RK4 steps of at most `step_s`.
+    pub fn advance(&mut self, dt: f64) {
+        let period = match self.drive {
+            Drive::Velocity => self.config.actuator_period_s,
+            Drive::Torque => dt,
+        };
+        let loops = (dt / period).round().max(1.0) as usize;
+        let slice = dt / loops as f64;
+        let steps = (slice / self.config.step_s).ceil().max(1.0) as usize;
+        let h = slice / steps as f64;
+        for _ in 0..loops {
+            if self.drive == Drive::Velocity {
+                self.velocity_loops();
+            }
+            for _ in 0..steps {
+                self.step(h);
+            }
+        }
+        let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
+        if !self.surfaces.is_empty() {
+            self.dynamics.reduced(self.model, &self.tree, &q, &u);
+        }
+        self.contact = self.contact_force(&q, &u);
+        self.q = q;
+        self.u = u;
+        // The force sensor: noise, then a first-order filter over the period.
+        let mut f = self.contact;
+        if self.config.force_noise_n > 0.0 {
+            for r in 0..3 {
+                f[r] += self.config.force_noise_n * self.noise.normal();
+            }
+        }
+        self.measured = match self.config.force_filter_hz {
+            Some(hz) => {
+                let a = 1.0 - (-std::f64::consts::TAU * hz * dt).exp();
+                self.measured + (f - self.measured) * a
+            }
+            None => f,
+        };
+    }
+
+    /// The true contact force on the tool now (world, N).
+    pub fn contact(&self) -> [f64; 3] {
+        [self.contact.x, self.contact.y, self.contact.z]
+    }
+
+    /// The state's validity: every value finite.
+    fn check(&self) -> Result<(), BackendError> {
+        if self.q.iter().chain(&self.u).all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            Err(BackendError(format!(
+                "the simulation diverged at t = {:.3} s",
+                self.time
+            )))
+        }
+    }
+}
+
+/// The rebound of a unit-mass, unit-stiffness contact with damping ratio ζ whose force may not
+/// pull (it separates when k p + c ṗ reaches 0, before p does): the exit speed over the entry
+/// speed, integrated in dimensionless time.
+fn rebound(zeta: f64) -> f64 {
+    let (mut x, mut v) = (0.0f64, 1.0f64);
+    let h = 1e-4;
+    let f = |x: f64, v: f64| -(x + 2.0 * zeta * v).max(0.0);
+    for _ in 0..200_000 {
+        let (k1x, k1v) = (v, f(x, v));
+        let (k2x, k2v) = (v + 0.5 * h * k1v, f(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+        let (k3x, k3v) = (v + 0.5 * h * k2v, f(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+        let (k4x, k4v) = (v + h * k3v, f(x + h * k3x, v + h * k3v));
+        x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        if x <= 0.0 || (v < 0.0 && x + 2.0 * zeta * v <= 0.0) {
+            return -v;
+        }
+    }
+    0.0
+}
+
+/// The damping ratio whose clamped spring-damper contact rebounds with restitution `e`
+/// (bisection on [`rebound`], which falls from 1 at ζ = 0).
+pub fn damping_ratio(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while rebound(hi) > e.max(0.0) && hi < 64.0 {
+        hi *= 2.0;
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if rebound(mid) > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+impl Backend for Sim<'_> {
+    fn name(&self) -> String {
+        "sim".into()
+    }
+
+    fn observe(&mut self, q: &mut [f64]) -> Result<(), BackendError> {
+        q.copy_from_slice(&self.q);
+        Ok(())
+    }
+
+    fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
+        u.copy_from_slice(&self.u);
+        Ok(())
+    }
+
+    fn apply(&mut self, u: &[f64], dt: f64) -> Result<(), BackendError> {
+        if u.len() != self.u.len() {
+            return Err(BackendError(format!(
+                "{} control inputs given, the robot has {}",
+                u.len(),
+                self.u.len()
+            )));
+        }
+        self.drive = Drive::Velocity;
+        self.command[..u.len()].copy_from_slice(u);
+        self.advance(dt);
+        self.check()
+    }
+
+    fn apply_torque(&mut self, gamma: &[f64], dt: f64) -> Result<(), BackendError> {
+        if gamma.len() != self.torque.len() {
+            return Err(BackendError(format!(
+                "{} torques given, the robot has {} actuators",
+                gamma.len(),
+                self.torque.len()
+            )));
+        }
+        self.drive = Drive::Torque;
+        self.torque.copy_from_slice(gamma);
+        self.advance(dt);
+        self.check()
+    }
+
+    /// Zero velocity commands: the velocity loops brake the robot.
+    fn stop(&mut self) -> Result<(), BackendError> {
+        self.drive = Drive::Velocity;
+        self.command.fill(0.0);
+        Ok(())
+    }
+
+    fn force(&self) -> Option<[f64; 3]> {
+        self.sensor
+            .then_some([self.measured.x, self.measured.y, self.measured.z])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot(file: &str) -> Wmm {
+        let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
+        crate::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    }
+
+    fn board(restitution: f64) -> Scene {
+        crate::scene::load(&format!(
+            "Scene(surfaces: [Surface(name: \"board\", point: (1.2, 0.0, 0.3), \
+             normal: (-1.0, 0.0, 0.0), width: 4.0, height: 2.0, stiffness: 20000.0, \
+             restitution: {restitution})])"
+        ))
+        .expect("valid scene")
+    }
+
+    #[test]
+    fn energy_is_conserved_without_actuation_or_gravity() {
+        for file in [
+            "unicycle_2r.ron",
+            "unicycle_castor_6r.ron",
+            "car_like_2r.ron",
+        ] {
+            let m = robot(file);
+            let mut sim = Sim::new(&m, None, SimConfig::default());
+            sim.set_gravity(false);
+            let u: Vec<f64> = (0..m.ndof())
+                .map(|k| 0.4 * ((k as f64) * 1.3).sin() + 0.1)
+                .collect();
+            let q = m.home.clone();
+            sim.set_state(&q, &u);
+            let e0 = sim.kinetic_energy();
+            let gamma = vec![0.0; sim.torque.len()];
+            for _ in 0..1000 {
+                sim.apply_torque(&gamma, 0.01).expect("steps");
+            }
+            let e1 = sim.kinetic_energy();
+            assert!(((e1 - e0) / e0).abs() < 1e-7, "{file}: {e0} -> {e1}");
+            assert!((sim.time() - 10.0).abs() < 1e-9);
+        }
+    }
+
+    /// The tool's velocity along the board's normal at the simulator's state.
+    fn normal_speed(sim: &mut Sim<'_>, m: &Wmm) -> f64 {
+        let (q, u) = (sim.q.clone(), sim.u.clone());
+        let j = m.op_jbar(&q, crate::model::Operational::Position);
+        let v = &j * nalgebra::DVector::from_column_slice(&u[..j.ncols()]);
+        -v[0]
+    }
+
+    #[test]
+    fn an_impact_rebounds_with_the_restitution_of_the_board() {
+        let m = robot("unicycle_2r.ron");
+        for e in [0.2, 0.5, 0.8] {
+            let scene = board(e);
+            let mut sim = Sim::new(&m, Some(&scene), SimConfig::default());
+            sim.set_gravity(false);
+            // The tool moving at 0.2 m/s towards the board (+x), 5 cm before it.
+            let mut q = m.home.clone();
+            let tool = m.ee_pose(&q).translation.vector;
+            q[m.platform_index()] += 1.2 - 0.05 - tool.x;
+            let j = m.op_jbar(&q, crate::model::Operational::Position);
+            let pinv = j.clone().pseudo_inverse(1e-12).expect("pinv");
+            let mut u = vec![0.0; m.ndof()];
+            let du = &pinv * nalgebra::Vector3::new(0.2, 0.0, 0.0);
+            u[..du.len()].copy_from_slice(du.as_slice());
+            sim.set_state(&q, &u);
+            let before = -normal_speed(&mut sim, &m);
+            assert!((before - 0.2).abs() < 1e-9);
+            let gamma = vec![0.0; sim.torque.len()];
+            let mut touched = false;
+            for _ in 0..2000 {
+                sim.apply_torque(&gamma, 1e-3).expect("steps");
+                let f = sim.contact();
+                touched |= f[0] != 0.0;
+                if touched && f[0] == 0.0 {
+                    break;
+                }
+            }
+            assert!(touched, "the tool reached the board");
+            let after = normal_speed(&mut sim, &m);
+            let ratio = after / before;
+            assert!((ratio - e).abs() < 0.05, "e = {e}: rebound ratio {ratio}");
+        }
+    }
+
+    #[test]
+    fn pushing_at_rest_the_sensor_reads_the_applied_force() {
+        let m = robot("unicycle_2r.ron");
+        let scene = board(0.3);
+        let mut sim = Sim::new(&m, Some(&scene), SimConfig::default());
+        sim.set_gravity(false);
+        // The tool on the board's surface, at rest.
+        let mut q = m.home.clone();
+        let tool = m.ee_pose(&q).translation.vector;
+        q[m.platform_index()] += 1.2 - tool.x;
+        sim.set_state(&q, &vec![0.0; m.ndof()]);
+        // Each period, torques whose reduced force is −J̄ᵀ(F n) − d u: at rest they are
+        // balanced by a contact force F n only.
+        let push = 12.0;
+        let n = nalgebra::Vector3::new(-1.0, 0.0, 0.0);
+        let tree = Tree::whole(&m);
+        for _ in 0..1000 {
+            let (q, u) = (sim.q.clone(), sim.u.clone());
+            // Damping of every motion through the inertia (5 /s): stable at the 10 ms period.
+            let a_bar = crate::dynamics::reduced(&m, &tree, &q, &u).a_bar;
+            let gamma_bar = -crate::dynamics::contact_term(&m, &q, &(n * push))
+                - a_bar * nalgebra::DVector::from_column_slice(&u) * 5.0;
+            let gamma = crate::dynamics::mbar(&m, &q)
+                .lu()
+                .solve(&gamma_bar)
+                .expect("square");
+            sim.apply_torque(gamma.as_slice(), 0.01).expect("steps");
+        }
+        assert!(sim.u.iter().all(|x| x.abs() < 1e-6), "at rest: {:?}", sim.u);
+        let f = sim.force().expect("a force sensor");
+        assert!((f[0] - n.x * push).abs() < 1e-6 * push, "{f:?}");
+        assert!(f[1].abs() < 1e-3 && f[2].abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_force_sensor_noise_is_seeded() {
+        let m = robot("unicycle_2r.ron");
+        let scene = board(0.3);
+        let run = |seed: u64| {
+            let config = SimConfig {
+                seed,
+                force_noise_n: 0.5,
+                force_filter_hz: Some(20.0),
+                ..SimConfig::default()
+            };
+            let mut sim = Sim::new(&m, Some(&scene), config);
+            let mut out = Vec::new();
+            for _ in 0..50 {
+                sim.apply(&vec![0.0; m.ndof()], 0.01).expect("steps");
+                out.push(sim.force().expect("sensor"));
+            }
+            out
+        };
+        assert_eq!(run(7), run(7));
+        assert_ne!(run(7), run(8));
+    }
+}
