@@ -367,9 +367,8 @@ impl<'m> Sim<'m> {
 
     /// One RK4 step of `h` seconds with the actuator torques held.
     fn step(&mut self, h: f64) {
-        let weights = [0.0, 0.5, 0.5, 1.0];
-        for slot in 0..4 {
-            let w = weights[slot] * h;
+        for (slot, weight) in [0.0, 0.5, 0.5, 1.0].into_iter().enumerate() {
+            let w = weight * h;
             for i in 0..self.q.len() {
                 self.q_t[i] = self.q[i]
                     + if slot == 0 {
