@@ -4,7 +4,8 @@ use std::{collections::BTreeMap, fs::File, io::BufWriter, path::Path};
 
 use wmm_runtime::{
     RunConfig,
-    backend::{Backend, Dynamic, Kinematic},
+    backend::{Backend, Kinematic},
+    sim::{Sim, SimConfig},
     trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
 };
 
@@ -19,6 +20,9 @@ pub struct Limits {
     /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
     set: Vec<(String, String)>,
+    /// Seed of the simulator's sensor noise (same seed, same trace).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
 }
 
 pub fn parse_set(text: &str) -> Result<(String, String), String> {
@@ -39,11 +43,24 @@ fn config(limits: &Limits) -> RunConfig {
     }
 }
 
-/// The built-in robot a mission runs on: the dynamic model under `control torque`, the ideal
-/// kinematic robot (with the scene's compliant surfaces) otherwise.
-fn backend_for(l: &load::Loaded) -> Box<dyn Backend + '_> {
+/// The built-in dynamic simulator (`wmm run`): the mission's actuator period, the seed.
+fn simulator<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
+    Box::new(Sim::new(
+        &l.model,
+        l.scene.as_ref(),
+        SimConfig {
+            actuator_period_s: l.mission.actuator_period_s.unwrap_or(0.005),
+            seed: limits.seed,
+            ..SimConfig::default()
+        },
+    ))
+}
+
+/// The ideal robot of `wmm dry-run`: kinematic (with the scene's compliant surfaces); the
+/// simulator under `control torque` (an ideal robot takes no torques).
+fn ideal<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
     match l.mission.control {
-        wmm_lang::ir::Control::Torque => Box::new(Dynamic::new(&l.model)),
+        wmm_lang::ir::Control::Torque => simulator(l, limits),
         wmm_lang::ir::Control::Kinematic => {
             Box::new(Kinematic::in_scene(&l.model, l.scene.as_ref()))
         }
@@ -81,7 +98,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     if let Err(exit) = load::runnable(&l) {
         return exit;
     }
-    let mut backend = backend_for(&l);
+    let mut backend = ideal(&l, limits);
     match wmm_runtime::run_in(
         &l.mission,
         &l.model,
@@ -135,7 +152,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     };
     // The built-in simulator is, for now, the ideal kinematic robot; the dynamic simulator
     // replaces it here when it lands.
-    let mut backend = backend_for(&l);
+    let mut backend = simulator(&l, limits);
     let metadata = BTreeMap::from([
         ("mission".to_string(), l.mission.name.clone()),
         ("mission_file".to_string(), file.display().to_string()),
@@ -149,6 +166,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
                 .map_or(String::new(), |p| p.display().to_string()),
         ),
         ("backend".to_string(), backend.name()),
+        ("seed".to_string(), limits.seed.to_string()),
         (
             "wmm_version".to_string(),
             env!("CARGO_PKG_VERSION").to_string(),

@@ -98,6 +98,8 @@ pub struct Sim<'m> {
     coord: Vec<usize>,
     effort: Vec<f64>,
     gain: Vec<f64>,
+    /// Each velocity loop's integral of its error, rad.
+    integral: Vec<f64>,
     surfaces: Vec<Surface>,
     /// Each board's damping ratio for its restitution ([`damping_ratio`]).
     zeta: Vec<f64>,
@@ -139,13 +141,25 @@ impl<'m> Sim<'m> {
                 }
             })
             .collect();
-        // Each loop's gain: the bandwidth times the axis' own inertia at home (the diagonal of
-        // A in q), so that every axis answers in about 1/bandwidth.
-        let home_a = tree.inertia_q(&model.home);
-        let gain = coord
-            .iter()
-            .map(|&c| model.actuation.bandwidth * home_a[(c, c)].max(1e-6))
-            .collect();
+        // Each loop's gain: the bandwidth times the inertia its axis sees at home (the diagonal
+        // of the actuator-space inertia (M̄ᵀĀ⁻¹M̄)⁻¹, the platform's mass reflected on the
+        // wheels), so that every axis answers in about 1/bandwidth.
+        let gain = {
+            let zero = vec![0.0; ndof];
+            let a_bar = crate::dynamics::reduced(model, &tree, &model.home, &zero).a_bar;
+            let mbar = crate::dynamics::mbar(model, &model.home);
+            // Over-actuated platforms (Swedish wheels) make it singular: its pseudo-inverse.
+            let seen = a_bar
+                .cholesky()
+                .map(|c| mbar.transpose() * c.solve(&mbar))
+                .and_then(|m| m.pseudo_inverse(1e-9).ok());
+            (0..coord.len())
+                .map(|k| {
+                    let inertia = seen.as_ref().map_or(1.0, |s| s[(k, k)]);
+                    model.actuation.bandwidth * inertia.max(1e-6)
+                })
+                .collect()
+        };
         let zeros = |k: usize| vec![0.0; k];
         let mut sim = Sim {
             model,
@@ -158,6 +172,7 @@ impl<'m> Sim<'m> {
             drive: Drive::Velocity,
             command: zeros(coord.len().max(ndof)),
             torque: zeros(coord.len()),
+            integral: zeros(coord.len()),
             coord,
             effort,
             gain,
@@ -187,6 +202,8 @@ impl<'m> Sim<'m> {
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
         sim.dynamics.reduced(model, &sim.tree, &q, &u);
+        model.sigma_into(&q, &mut sim.sigma);
+        model.s_into(&q, &sim.sigma, &mut sim.s);
         sim.contact = sim.contact_force(&q, &u);
         sim.measured = sim.contact;
         sim
@@ -233,14 +250,12 @@ impl<'m> Sim<'m> {
     }
 
     /// The contact force of the boards on the tool at (q, u), world frame; the dynamics
-    /// workspace must hold Ā at q.
+    /// workspace must hold Ā at q, and `s` S(q).
     fn contact_force(&mut self, q: &[f64], u: &[f64]) -> Vector3<f64> {
         if self.surfaces.is_empty() {
             return Vector3::zeros();
         }
         self.model.frames(q, &mut self.frames);
-        self.model.sigma_into(q, &mut self.sigma);
-        self.model.s_into(q, &self.sigma, &mut self.s);
         self.model
             .jacobian_into(&self.frames, &[0, 1, 2], &mut self.j3);
         self.j3.mul_to(&self.s, &mut self.jbar3);
@@ -313,8 +328,12 @@ impl<'m> Sim<'m> {
         if rho > 0.0 { 1.0 / rho } else { 0.0 }
     }
 
-    /// The velocity loops' torques from the commanded inputs, at the current state.
+    /// The velocity loops' torques from the commanded inputs, at the current state: PI, the
+    /// integral at a quarter of the bandwidth, integrated only while the torque is within the
+    /// effort limit (no wind-up).
     fn velocity_loops(&mut self) {
+        let dt = self.config.actuator_period_s;
+        let ki = 0.25 * self.model.actuation.bandwidth;
         let ndof = self.u.len();
         self.model.sigma_into(&self.q, &mut self.sigma);
         self.model.s_into(&self.q, &self.sigma, &mut self.s);
@@ -325,8 +344,16 @@ impl<'m> Sim<'m> {
                 reference += self.s[(c, i)] * self.command[i];
                 rate += self.s[(c, i)] * self.u[i];
             }
-            self.torque[k] =
-                (self.gain[k] * (reference - rate)).clamp(-self.effort[k], self.effort[k]);
+            let e = reference - rate;
+            let trial = self.integral[k] + e * dt;
+            let t = self.gain[k] * (e + ki * trial);
+            if t.abs() <= self.effort[k] {
+                self.integral[k] = trial;
+                self.torque[k] = t;
+            } else {
+                self.torque[k] = (self.gain[k] * (e + ki * self.integral[k]))
+                    .clamp(-self.effort[k], self.effort[k]);
+            }
         }
     }
 
@@ -334,9 +361,9 @@ impl<'m> Sim<'m> {
     fn derivative(&mut self, slot: usize) {
         let (q, u) = (std::mem::take(&mut self.q_t), std::mem::take(&mut self.u_t));
         self.dynamics.reduced(self.model, &self.tree, &q, &u);
-        let f = self.contact_force(&q, &u);
         self.model.sigma_into(&q, &mut self.sigma);
         self.model.s_into(&q, &self.sigma, &mut self.s);
+        let f = self.contact_force(&q, &u);
         let ndof = u.len();
         // Γ̄ = Sᵀ M Γ + J̄ᵀ f − C̄u − ḡ.
         for c in 0..ndof {
@@ -419,6 +446,8 @@ impl<'m> Sim<'m> {
         let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
         if !self.surfaces.is_empty() {
             self.dynamics.reduced(self.model, &self.tree, &q, &u);
+            self.model.sigma_into(&q, &mut self.sigma);
+            self.model.s_into(&q, &self.sigma, &mut self.s);
         }
         self.contact = self.contact_force(&q, &u);
         self.q = q;

@@ -99,7 +99,12 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
     let mut backend: Box<dyn wmm_runtime::backend::Backend> = match mission.control {
-        wmm_lang::ir::Control::Torque => Box::new(wmm_runtime::backend::Dynamic::new(&model)),
+        // An ideal robot takes no torques: torque missions run on the simulator.
+        wmm_lang::ir::Control::Torque => Box::new(wmm_runtime::sim::Sim::new(
+            &model,
+            scene.as_ref(),
+            wmm_runtime::sim::SimConfig::default(),
+        )),
         wmm_lang::ir::Control::Kinematic => Box::new(Kinematic::in_scene(&model, scene.as_ref())),
     };
     let summary = wmm_runtime::run_in(
@@ -145,4 +150,38 @@ impl Lcg {
             .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
+}
+
+/// Runs a mission file on the dynamic simulator (what `wmm run` does), with `config`.
+pub fn run_sim(
+    path: &Path,
+    sink: &mut dyn TraceSink,
+    config: wmm_runtime::sim::SimConfig,
+) -> (wmm_lang::ir::Mission, RunSummary) {
+    let (_, compiled) = compile(path);
+    assert!(!compiled.has_errors(), "{}", diagnostics(path));
+    let mission = compiled.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission);
+    let inputs = inputs_for(path, &mission);
+    let config = wmm_runtime::sim::SimConfig {
+        actuator_period_s: mission
+            .actuator_period_s
+            .unwrap_or(config.actuator_period_s),
+        ..config
+    };
+    let mut sim = wmm_runtime::sim::Sim::new(&model, scene.as_ref(), config);
+    let summary = wmm_runtime::run_in(
+        &mission,
+        &model,
+        &wmm_runtime::World {
+            scene: scene.as_ref(),
+            inputs: &inputs,
+        },
+        &mut sim,
+        sink,
+        &RunConfig::default(),
+    )
+    .expect("run completes");
+    (mission, summary)
 }

@@ -236,7 +236,7 @@ fn torque_control_tracks_the_trajectory_on_the_dynamic_model() {
     let path = root().join("missions/torque_reach.wmm");
     let mut rec = Recorder::default();
     let (_, summary) = run(&path, &mut rec);
-    assert_eq!(summary.backend, "dynamic");
+    assert_eq!(summary.backend, "sim");
     assert_eq!(summary.final_state, "finish");
     let worst = rec
         .samples
