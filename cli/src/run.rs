@@ -51,7 +51,7 @@ fn simulator<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> 
         SimConfig {
             actuator_period_s: l.mission.actuator_period_s.unwrap_or(0.005),
             seed: limits.seed,
-            ..SimConfig::default()
+            ..SimConfig::for_robot(&l.model)
         },
     ))
 }

@@ -290,6 +290,10 @@ impl Default for Actuation {
 pub struct Sensors {
     /// An end-effector force sensor.
     pub force: bool,
+    /// Its noise: standard deviation on each axis, N (0: none).
+    pub force_noise: f64,
+    /// Its first-order filter's cut-off, Hz (`None`: unfiltered).
+    pub force_filter_hz: Option<f64>,
     /// Named signals its driver publishes (a gripper state, a button).
     pub signals: Vec<String>,
 }

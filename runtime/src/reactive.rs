@@ -1210,6 +1210,32 @@ mod tests {
         task a { hold on elapsed > 100 s -> z } final z }";
 
     #[test]
+    fn an_obstacle_is_reported_once_when_it_comes_in_range_or_in_time() {
+        let sc = crate::scene::load(
+            r#"Scene(obstacles: [
+                Obstacle(name: "near", position: (2.0, 0.0), radius: 0.1, detect: InRange(0.5)),
+                Obstacle(name: "late", position: (9.0, 9.0), detect: After(1.0)),
+                Obstacle(name: "known", position: (-5.0, 0.0)),
+            ])"#,
+        )
+        .expect("valid");
+        let mut obstacles = Obstacles::new(Some(&sc));
+        let mut reports = Vec::new();
+        // The platform (footprint 0.35 m) drives towards `near` at 1 m/s for 2 s.
+        for k in 0..=200 {
+            let t = k as f64 * 0.01;
+            obstacles.update(t, [t, 0.0], 0.35, |name, d| {
+                reports.push((name.to_string(), (t * 100.0).round() / 100.0, d))
+            });
+        }
+        let names: Vec<(&str, f64)> = reports.iter().map(|(n, t, _)| (n.as_str(), *t)).collect();
+        // `near` at 2.0 − 0.1 − 0.35 − 0.5 = 1.05 m driven.
+        assert_eq!(names, [("known", 0.0), ("late", 1.0), ("near", 1.05)]);
+        assert!(reports[2].2 <= 0.5 + 1e-12);
+        assert!(obstacles.known.iter().all(|&k| k));
+    }
+
+    #[test]
     fn hysteresis_does_not_chatter_between_the_thresholds() {
         let m = unicycle_2r();
         let (mission, mut core, mut ws) = core_at(LIMITS, &m, &m.home);

@@ -39,6 +39,12 @@ pub struct ActuationDesc {
 pub struct SensorsDesc {
     #[serde(default)]
     pub force: bool,
+    /// N, standard deviation per axis.
+    #[serde(default)]
+    pub force_noise: f64,
+    /// Hz.
+    #[serde(default)]
+    pub force_filter_hz: Option<f64>,
     #[serde(default)]
     pub signals: Vec<String>,
 }
@@ -549,6 +555,15 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the speed in m/s and the yaw rate in rad/s, both > 0",
         );
     }
+    if !(d.sensors.force_noise >= 0.0 && d.sensors.force_noise.is_finite())
+        || d.sensors.force_filter_hz.is_some_and(|f| !(f > 0.0 && f.is_finite()))
+    {
+        bad(
+            "the force sensor's noise must be ≥ 0 and its filter's cut-off > 0".into(),
+            locate(src, "sensors:"),
+            "give the noise's standard deviation in N and the cut-off in Hz",
+        );
+    }
     if let Some(a) = &d.actuation
         && !(a.bandwidth > 0.0
             && a.bandwidth.is_finite()
@@ -818,6 +833,8 @@ fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
         }),
         sensors: crate::model::Sensors {
             force: d.sensors.force,
+            force_noise: d.sensors.force_noise,
+            force_filter_hz: d.sensors.force_filter_hz,
             signals: d.sensors.signals.clone(),
         },
         actuation: d

@@ -36,6 +36,17 @@ pub struct SimConfig {
     pub force_filter_hz: Option<f64>,
 }
 
+impl SimConfig {
+    /// The defaults with the robot's force-sensor noise and filter (robot file `sensors`).
+    pub fn for_robot(model: &Wmm) -> Self {
+        SimConfig {
+            force_noise_n: model.sensors.force_noise,
+            force_filter_hz: model.sensors.force_filter_hz,
+            ..SimConfig::default()
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {

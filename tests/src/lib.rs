@@ -152,11 +152,12 @@ impl Lcg {
     }
 }
 
-/// Runs a mission file on the dynamic simulator (what `wmm run` does), with `config`.
+/// Runs a mission file on the dynamic simulator as `wmm run` does (the robot's sensors, the
+/// mission's actuator period), its configuration passed through `tweak`.
 pub fn run_sim(
     path: &Path,
     sink: &mut dyn TraceSink,
-    config: wmm_runtime::sim::SimConfig,
+    tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
 ) -> (wmm_lang::ir::Mission, RunSummary) {
     let (_, compiled) = compile(path);
     assert!(!compiled.has_errors(), "{}", diagnostics(path));
@@ -164,12 +165,11 @@ pub fn run_sim(
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
-    let config = wmm_runtime::sim::SimConfig {
-        actuator_period_s: mission
-            .actuator_period_s
-            .unwrap_or(config.actuator_period_s),
-        ..config
-    };
+    let base = wmm_runtime::sim::SimConfig::for_robot(&model);
+    let config = tweak(wmm_runtime::sim::SimConfig {
+        actuator_period_s: mission.actuator_period_s.unwrap_or(base.actuator_period_s),
+        ..base
+    });
     let mut sim = wmm_runtime::sim::Sim::new(&model, scene.as_ref(), config);
     let summary = wmm_runtime::run_in(
         &mission,

@@ -19,7 +19,7 @@ fn every_shipped_mission_succeeds_on_the_simulator() {
     paths.sort();
     assert!(paths.len() >= 8);
     for path in paths {
-        let (_, summary) = run_sim(&path, &mut NoTrace, SimConfig::default());
+        let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
         assert_eq!(summary.backend, "sim");
         assert_eq!(
             summary.outcome,
@@ -37,13 +37,11 @@ fn trace(seed: u64) -> Vec<u8> {
     let path = root().join("missions/push_slide.wmm");
     let mut buf = Cursor::new(Vec::new());
     let mut sink = McapTrace::new(&mut buf, Default::default()).expect("writer");
-    let config = SimConfig {
+    let (_, summary) = run_sim(&path, &mut sink, |c| SimConfig {
         seed,
-        force_noise_n: 0.05,
-        force_filter_hz: Some(30.0),
-        ..SimConfig::default()
-    };
-    let (_, summary) = run_sim(&path, &mut sink, config);
+        force_noise_n: c.force_noise_n.max(0.05),
+        ..c
+    });
     assert_eq!(summary.outcome, RunOutcome::Success);
     sink.finish().expect("finished");
     buf.into_inner()
