@@ -556,7 +556,9 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         );
     }
     if !(d.sensors.force_noise >= 0.0 && d.sensors.force_noise.is_finite())
-        || d.sensors.force_filter_hz.is_some_and(|f| !(f > 0.0 && f.is_finite()))
+        || d.sensors
+            .force_filter_hz
+            .is_some_and(|f| !(f > 0.0 && f.is_finite()))
     {
         bad(
             "the force sensor's noise must be ≥ 0 and its filter's cut-off > 0".into(),
