@@ -45,6 +45,9 @@ pub struct SensorsDesc {
     /// Hz.
     #[serde(default)]
     pub force_filter_hz: Option<f64>,
+    /// Counts per revolution of the joint and wheel encoders.
+    #[serde(default)]
+    pub encoder_counts: Option<u32>,
     #[serde(default)]
     pub signals: Vec<String>,
 }
@@ -555,6 +558,13 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the speed in m/s and the yaw rate in rad/s, both > 0",
         );
     }
+    if d.sensors.encoder_counts == Some(0) {
+        bad(
+            "encoders need at least one count per revolution".into(),
+            locate(src, "sensors:"),
+            "give `encoder_counts: 4096` (counts per revolution), or leave it out for exact readings",
+        );
+    }
     if !(d.sensors.force_noise >= 0.0 && d.sensors.force_noise.is_finite())
         || d.sensors
             .force_filter_hz
@@ -837,6 +847,7 @@ fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
             force: d.sensors.force,
             force_noise: d.sensors.force_noise,
             force_filter_hz: d.sensors.force_filter_hz,
+            encoder_counts: d.sensors.encoder_counts,
             signals: d.sensors.signals.clone(),
         },
         actuation: d

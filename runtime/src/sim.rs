@@ -119,6 +119,11 @@ pub struct Sim<'m> {
     measured: Vector3<f64>,
     sensor: bool,
     noise: Noise,
+    /// Encoder quantum, rad (`None`: exact), the quantised readings of the last odometry
+    /// update and the dead-reckoned platform pose.
+    quantum: Option<f64>,
+    last_read: Vec<f64>,
+    odometry: [f64; 3],
     // Buffers of one step.
     k_q: [Vec<f64>; 4],
     k_u: [Vec<f64>; 4],
@@ -198,6 +203,12 @@ impl<'m> Sim<'m> {
             measured: Vector3::zeros(),
             sensor: model.sensors.force,
             noise: Noise(config.seed.max(1)),
+            quantum: model
+                .sensors
+                .encoder_counts
+                .map(|c| std::f64::consts::TAU / f64::from(c)),
+            last_read: zeros(n),
+            odometry: [0.0; 3],
             k_q: [zeros(n), zeros(n), zeros(n), zeros(n)],
             k_u: [zeros(ndof), zeros(ndof), zeros(ndof), zeros(ndof)],
             q_t: zeros(n),
@@ -212,6 +223,7 @@ impl<'m> Sim<'m> {
             work: zeros(ndof),
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
+        sim.reset_odometry();
         sim.dynamics.reduced(model, &sim.tree, &q, &u);
         model.sigma_into(&q, &mut sim.sigma);
         model.s_into(&q, &sim.sigma, &mut sim.s);
@@ -240,10 +252,79 @@ impl<'m> Sim<'m> {
         0.5 * e
     }
 
-    /// Sets the state (for tests): configuration and input velocities.
+    /// Sets the state (for tests): configuration and input velocities (the odometry restarts
+    /// there).
     pub fn set_state(&mut self, q: &[f64], u: &[f64]) {
         self.q.copy_from_slice(q);
         self.u.copy_from_slice(u);
+        self.reset_odometry();
+    }
+
+    /// The encoder reading of an angle.
+    fn read(&self, x: f64) -> f64 {
+        match self.quantum {
+            Some(r) => (x / r).round() * r,
+            None => x,
+        }
+    }
+
+    fn reset_odometry(&mut self) {
+        let p = self.model.platform_index();
+        self.odometry = [self.q[p], self.q[p + 1], self.q[p + 2]];
+        for i in 0..self.q.len() {
+            self.last_read[i] = self.read(self.q[i]);
+        }
+    }
+
+    /// Dead reckoning from the wheel encoders: the mobility inputs η·dt that best explain the
+    /// wheels' measured turns (least squares over their rolling rows of S), mapped to the
+    /// platform's pose through R(ϑ̂)Σ at the estimated heading and the measured angles.
+    fn update_odometry(&mut self) {
+        if self.quantum.is_none() {
+            return;
+        }
+        let model = self.model;
+        let (nm, dm) = (model.n_arm(), model.delta_mob());
+        let (p, spin, nw) = (
+            model.platform_index(),
+            model.spin_index(),
+            model.wheels.len(),
+        );
+        // The estimated configuration: measured joints and wheel angles, estimated pose.
+        for i in 0..self.q.len() {
+            self.q_t[i] = self.read(self.q[i]);
+        }
+        self.q_t[p..p + 3].copy_from_slice(&self.odometry);
+        model.sigma_into(&self.q_t, &mut self.sigma);
+        model.s_into(&self.q_t, &self.sigma, &mut self.s);
+        // Normal equations (S_φᵀ S_φ) η = S_φᵀ Δφ, δ_mob ≤ 3.
+        let mut ata = [[0.0; 3]; 3];
+        let mut atb = [0.0; 3];
+        for w in 0..nw {
+            let d_phi = self.q_t[spin + w] - self.last_read[spin + w];
+            for a in 0..dm {
+                let sa = self.s[(spin + w, nm + a)];
+                atb[a] += sa * d_phi;
+                for b in 0..dm {
+                    ata[a][b] += sa * self.s[(spin + w, nm + b)];
+                }
+            }
+        }
+        let mut eta = [0.0; 3];
+        if solve_small(&mut ata, &mut atb, dm) {
+            eta[..dm].copy_from_slice(&atb[..dm]);
+        }
+        for r in 0..3 {
+            self.odometry[r] += (0..dm)
+                .map(|c| self.s[(p + r, nm + c)] * eta[c])
+                .sum::<f64>();
+        }
+        self.last_read.copy_from_slice(&self.q_t);
+    }
+
+    /// The platform pose the odometry estimates (x, y, ϑ).
+    pub fn odometry(&self) -> [f64; 3] {
+        self.odometry
     }
 
     /// The state's input velocities.
@@ -463,6 +544,7 @@ impl<'m> Sim<'m> {
         self.contact = self.contact_force(&q, &u);
         self.q = q;
         self.u = u;
+        self.update_odometry();
         // The force sensor: noise, then a first-order filter over the period.
         let mut f = self.contact;
         if self.config.force_noise_n > 0.0 {
@@ -495,6 +577,31 @@ impl<'m> Sim<'m> {
             )))
         }
     }
+}
+
+/// Solves the `n` × `n` (n ≤ 3) symmetric positive system in place (b → x) by Gaussian
+/// elimination; false if it is singular.
+fn solve_small(a: &mut [[f64; 3]; 3], b: &mut [f64; 3], n: usize) -> bool {
+    for k in 0..n {
+        if a[k][k].abs() < 1e-14 {
+            return false;
+        }
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            for j in k..n {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for j in i + 1..n {
+            s -= a[i][j] * b[j];
+        }
+        b[i] = s / a[i][i];
+    }
+    true
 }
 
 /// The rebound of a unit-mass, unit-stiffness contact with damping ratio ζ whose force may not
@@ -544,8 +651,15 @@ impl Backend for Sim<'_> {
         "sim".into()
     }
 
+    /// The encoders' readings; with encoders, the platform pose is the odometry's.
     fn observe(&mut self, q: &mut [f64]) -> Result<(), BackendError> {
-        q.copy_from_slice(&self.q);
+        for (o, &x) in q.iter_mut().zip(&self.q) {
+            *o = self.read(x);
+        }
+        if self.quantum.is_some() {
+            let p = self.model.platform_index();
+            q[p..p + 3].copy_from_slice(&self.odometry);
+        }
         Ok(())
     }
 
@@ -715,6 +829,41 @@ mod tests {
         let f = sim.force().expect("a force sensor");
         assert!((f[0] - n.x * push).abs() < 1e-6 * push, "{f:?}");
         assert!(f[1].abs() < 1e-3 && f[2].abs() < 1e-3);
+    }
+
+    #[test]
+    fn encoders_quantise_and_odometry_dead_reckons_from_the_wheels() {
+        let mut m = robot("unicycle_2r.ron");
+        m.sensors.encoder_counts = None;
+        let exact = {
+            let mut sim = Sim::new(&m, None, SimConfig::default());
+            let mut q = vec![0.0; m.n()];
+            sim.apply(&[0.2, -0.1, 0.3, 0.4], 0.01).expect("steps");
+            sim.observe(&mut q).expect("reads");
+            q == sim.q
+        };
+        assert!(exact, "without encoders the readings are exact");
+        m.sensors.encoder_counts = Some(4096);
+        let quantum = std::f64::consts::TAU / 4096.0;
+        let mut sim = Sim::new(&m, None, SimConfig::default());
+        let mut q = vec![0.0; m.n()];
+        // An arc: 0.3 m/s forward, 0.4 rad/s turning, arm moving, for 10 s.
+        for _ in 0..1000 {
+            sim.apply(&[0.2, -0.1, 0.3, 0.4], 0.01).expect("steps");
+        }
+        sim.observe(&mut q).expect("reads");
+        for j in 0..m.n_arm() {
+            assert!((q[j] - sim.q[j]).abs() <= quantum / 2.0 + 1e-12);
+        }
+        let p = m.platform_index();
+        let travelled = 3.0;
+        let drift = (q[p] - sim.q[p]).hypot(q[p + 1] - sim.q[p + 1]);
+        assert!(drift > 0.0, "dead reckoning is not the truth");
+        assert!(
+            drift < 1e-3 * travelled,
+            "odometry drift {drift} m over {travelled} m"
+        );
+        assert!((q[p + 2] - sim.q[p + 2]).abs() < 1e-3);
     }
 
     #[test]
