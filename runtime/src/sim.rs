@@ -302,11 +302,11 @@ impl<'m> Sim<'m> {
         let mut atb = [0.0; 3];
         for w in 0..nw {
             let d_phi = self.q_t[spin + w] - self.last_read[spin + w];
-            for a in 0..dm {
+            for (a, (row, rhs)) in ata.iter_mut().zip(&mut atb).enumerate().take(dm) {
                 let sa = self.s[(spin + w, nm + a)];
-                atb[a] += sa * d_phi;
-                for b in 0..dm {
-                    ata[a][b] += sa * self.s[(spin + w, nm + b)];
+                *rhs += sa * d_phi;
+                for (b, x) in row.iter_mut().enumerate().take(dm) {
+                    *x += sa * self.s[(spin + w, nm + b)];
                 }
             }
         }
@@ -588,8 +588,9 @@ fn solve_small(a: &mut [[f64; 3]; 3], b: &mut [f64; 3], n: usize) -> bool {
         }
         for i in k + 1..n {
             let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
+            let pivot = a[k];
+            for (x, p) in a[i].iter_mut().zip(pivot).skip(k).take(n - k) {
+                *x -= f * p;
             }
             b[i] -= f * b[k];
         }
@@ -852,8 +853,8 @@ mod tests {
             sim.apply(&[0.2, -0.1, 0.3, 0.4], 0.01).expect("steps");
         }
         sim.observe(&mut q).expect("reads");
-        for j in 0..m.n_arm() {
-            assert!((q[j] - sim.q[j]).abs() <= quantum / 2.0 + 1e-12);
+        for (read, truth) in q.iter().zip(&sim.q).take(m.n_arm()) {
+            assert!((read - truth).abs() <= quantum / 2.0 + 1e-12);
         }
         let p = m.platform_index();
         let travelled = 3.0;
