@@ -103,7 +103,7 @@ pub fn robot(path: &Path, src: &str) -> Result<Wmm, Exit> {
 
 /// A loaded mission this version can execute; otherwise says what it cannot, and exits 1.
 pub fn runnable(l: &Loaded) -> Result<(), Exit> {
-    match support::unsupported(&l.mission) {
+    match support::unsupported_on(&l.mission, &l.model) {
         None => Ok(()),
         Some(what) => {
             eprintln!(

@@ -67,6 +67,16 @@ fn ideal<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
     }
 }
 
+/// A run that could not go on: a mission this version does not execute is bad input (1); a
+/// backend or trace failure is an I/O failure (4).
+fn run_error(e: &wmm_runtime::run::RunError) -> Exit {
+    eprintln!("error: {e}");
+    match e {
+        wmm_runtime::run::RunError::Unsupported(_) => Exit::InvalidInput,
+        _ => Exit::Io,
+    }
+}
+
 fn exit_for(outcome: RunOutcome) -> Exit {
     match outcome {
         RunOutcome::Success => Exit::Success,
@@ -114,10 +124,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
             print!("{}", trace::timeline(&summary));
             exit_for(summary.outcome)
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            Exit::Io
-        }
+        Err(e) => run_error(&e),
     }
 }
 
@@ -195,10 +202,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     let finished = sink.finish();
     let summary = match result {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Exit::Io;
-        }
+        Err(e) => return run_error(&e),
     };
     if let Err(e) = finished {
         eprintln!("error: {e}");

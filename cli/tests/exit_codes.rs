@@ -374,3 +374,22 @@ fn the_trace_records_the_parameters() {
         "speed=0.1 m/s (--set), patience=20 s"
     );
 }
+
+#[test]
+fn a_mission_the_run_loop_does_not_execute_exits_1() {
+    // Torque control of a steered platform: checked clean, refused by the run.
+    let out = wmm(&["check", "tests/cases/torque.wmm"]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let trace = std::env::temp_dir().join(format!("wmm-cli-refused-{}.mcap", std::process::id()));
+    let trace = trace.to_str().expect("utf-8");
+    for args in [
+        vec!["dry-run", "tests/cases/torque.wmm"],
+        vec!["run", "tests/cases/torque.wmm", "--trace", trace],
+    ] {
+        let out = wmm(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {out:?}");
+        assert!(text(&out.stderr).contains("torque control of a platform with steerable wheels"));
+    }
+    // Refused before anything runs: no trace is written.
+    assert!(!std::path::Path::new(trace).exists());
+}

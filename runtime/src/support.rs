@@ -31,6 +31,17 @@ pub fn facts(model: &Wmm) -> RobotFacts {
     }
 }
 
+/// [`unsupported`], and what this robot cannot do of the mission (torque control needs a
+/// fully actuated platform without steering).
+pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
+    unsupported(m).or_else(|| {
+        (m.control == ir::Control::Torque)
+            .then(|| crate::torque::TorqueWorkspace::new(model, 2).err())
+            .flatten()
+            .map(|e| e.to_string())
+    })
+}
+
 /// The first construct of `m` this run loop does not execute, described for the user.
 pub fn unsupported(m: &ir::Mission) -> Option<String> {
     if m.control == ir::Control::Torque
