@@ -12,6 +12,7 @@ mod graph;
 mod load;
 mod robot;
 mod run;
+mod trace;
 
 use std::{path::PathBuf, process::ExitCode};
 
@@ -100,6 +101,11 @@ enum Command {
         #[arg(long)]
         dynamics: bool,
     },
+    /// Read back a trace `wmm run` wrote: its summary, its events, or its states as CSV.
+    Trace {
+        #[command(subcommand)]
+        what: TraceCommand,
+    },
     /// Run a mission on the built-in simulator, print its timeline and record an MCAP trace.
     Run {
         /// The mission file (`*.wmm`).
@@ -111,6 +117,46 @@ enum Command {
         #[command(flatten)]
         limits: run::Limits,
     },
+}
+
+#[derive(Debug, Subcommand)]
+enum TraceCommand {
+    /// The mission, robot, backend and seed, the messages, the events by kind, the result.
+    Summary {
+        /// The trace (`*.mcap`).
+        file: PathBuf,
+    },
+    /// Every event, one per line, as the timeline prints them.
+    Events {
+        /// The trace (`*.mcap`).
+        file: PathBuf,
+    },
+    /// The per-tick states.
+    Export {
+        /// The trace (`*.mcap`).
+        file: PathBuf,
+        /// As CSV (the only format): one row per tick.
+        #[arg(long, required = true)]
+        csv: bool,
+        /// Write to this file instead of standard output.
+        #[arg(long, value_name = "OUT.csv")]
+        out: Option<PathBuf>,
+    },
+}
+
+/// Writes `text` to standard output; a reader that went away (`| head`) is not an error, any
+/// other failure is an I/O one.
+pub fn write_stdout(text: &str) -> Exit {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Exit::Success,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Exit::Success,
+        Err(e) => {
+            eprintln!("error: cannot write to standard output: {e}");
+            Exit::Io
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -143,6 +189,11 @@ fn main() -> ExitCode {
             trace,
             limits,
         } => run::run(&file, trace.as_deref(), &limits),
+        Command::Trace { what } => match what {
+            TraceCommand::Summary { file } => trace::summary(&file),
+            TraceCommand::Events { file } => trace::events(&file),
+            TraceCommand::Export { file, csv: _, out } => trace::export_csv(&file, out.as_deref()),
+        },
     };
     ExitCode::from(exit as u8)
 }

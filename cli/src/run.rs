@@ -120,10 +120,10 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         &mut NoTrace,
         &config(limits),
     ) {
-        Ok(summary) => {
-            print!("{}", trace::timeline(&summary));
-            exit_for(summary.outcome)
-        }
+        Ok(summary) => match crate::write_stdout(&trace::timeline(&summary)) {
+            Exit::Success => exit_for(summary.outcome),
+            failed => failed,
+        },
         Err(e) => run_error(&e),
     }
 }
@@ -208,7 +208,10 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         eprintln!("error: {e}");
         return Exit::Io;
     }
-    print!("{}", trace::timeline(&summary));
+    let written = crate::write_stdout(&trace::timeline(&summary));
     eprintln!("trace: {}", trace_path.display());
-    exit_for(summary.outcome)
+    match written {
+        Exit::Success => exit_for(summary.outcome),
+        failed => failed,
+    }
 }

@@ -393,3 +393,57 @@ fn a_mission_the_run_loop_does_not_execute_exits_1() {
     // Refused before anything runs: no trace is written.
     assert!(!std::path::Path::new(trace).exists());
 }
+
+#[test]
+fn traces_read_back_summary_events_and_csv() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("push.mcap");
+    let trace_s = trace.to_str().expect("utf-8");
+    let out = wmm(&["run", "missions/push_slide.wmm", "--trace", trace_s]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let timeline = text(&out.stdout);
+    let summary = wmm(&["trace", "summary", trace_s]);
+    assert_eq!(summary.status.code(), Some(0));
+    let summary = text(&summary.stdout);
+    assert!(summary.contains("mission \"push and slide\" · robot unicycle_2r · backend sim"));
+    assert!(summary.contains("result: Success in `finish`"), "{summary}");
+    // The events are the timeline's lines.
+    let events = text(&wmm(&["trace", "events", trace_s]).stdout);
+    let lines: Vec<&str> = events.lines().collect();
+    assert!(lines.len() >= 5);
+    for line in &lines {
+        assert!(timeline.contains(line), "{line}");
+    }
+    // One CSV row per tick, every row as wide as the header.
+    let csv_path = dir.join("push.csv");
+    let out = wmm(&[
+        "trace",
+        "export",
+        trace_s,
+        "--csv",
+        "--out",
+        csv_path.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let csv = std::fs::read_to_string(&csv_path).expect("written");
+    let mut rows = csv.lines();
+    let header: Vec<&str> = rows.next().expect("a header").split(',').collect();
+    assert_eq!(&header[..3], ["t", "state", "q0"]);
+    let ticks = summary
+        .lines()
+        .find_map(|l| l.strip_prefix("/wmm/state: "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse::<usize>().ok())
+        .expect("a message count");
+    let rows: Vec<&str> = rows.collect();
+    assert_eq!(rows.len(), ticks);
+    assert!(rows.iter().all(|r| r.split(',').count() == header.len()));
+    // Not a trace: exit 1 with a reason.
+    let bad = dir.join("bad.mcap");
+    std::fs::write(&bad, "not mcap").expect("written");
+    let out = wmm(&["trace", "summary", bad.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("does not start with the MCAP magic"));
+    std::fs::remove_dir_all(&dir).ok();
+}

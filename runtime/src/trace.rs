@@ -5,19 +5,19 @@ pub mod mcap;
 
 use std::fmt::Write as _;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use wmm_lang::ir::Outcome;
 
 /// Something that happened, at mission time `t` (s).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub t: f64,
     #[serde(flatten)]
     pub kind: EventKind,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum EventKind {
     /// The executor entered a state (a task or a final state).
@@ -61,7 +61,7 @@ pub enum EventKind {
 }
 
 /// Why a state was entered, with the values that made it so.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "cause", rename_all = "snake_case")]
 pub enum Reason {
     Start,
@@ -72,7 +72,7 @@ pub enum Reason {
     },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunOutcome {
     Success,
@@ -91,7 +91,7 @@ impl From<Outcome> for RunOutcome {
 }
 
 /// The state of one control tick. The run loop reuses one value: no allocation per tick.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Mission time, s.
     pub t: f64,
@@ -176,85 +176,7 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
         out.push_str(" · weight inertia\n");
     }
     for e in &summary.events {
-        let _ = write!(out, "{:>9.3} s  ", e.t);
-        match &e.kind {
-            EventKind::Entered { state, reason, .. } => {
-                let _ = write!(out, "enter {state:<12}");
-                match reason {
-                    Reason::Start => out.push_str(" (start)"),
-                    Reason::Guard { guard, values } => {
-                        let _ = write!(out, " (on {guard}");
-                        for (name, v) in values {
-                            let _ = write!(out, "; {}", fmt_value(name, *v));
-                        }
-                        out.push(')');
-                    }
-                }
-            }
-            EventKind::Damping {
-                active,
-                lambda,
-                task,
-            } => {
-                let _ = write!(
-                    out,
-                    "{} damping in {task} (lambda {})",
-                    if *active { "start" } else { "stop" },
-                    fmt_num(*lambda, 4)
-                );
-            }
-            EventKind::Ended { outcome, state } => {
-                let _ = write!(out, "end   {state:<12} ({})", outcome_word(*outcome));
-            }
-            EventKind::Constraint {
-                from,
-                to,
-                indicator,
-                blend_s,
-                task,
-            } => {
-                let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
-                let _ = write!(
-                    out,
-                    "constraint {} -> {} in {task} (indicator {}, blend {} s)",
-                    name(from),
-                    name(to),
-                    fmt_num(*indicator, 4),
-                    fmt_num(*blend_s, 3)
-                );
-            }
-            EventKind::Saturation {
-                active,
-                scale,
-                task,
-            } => {
-                let _ = write!(
-                    out,
-                    "{} saturation in {task} (scale {})",
-                    if *active { "start" } else { "stop" },
-                    fmt_num(*scale, 3)
-                );
-            }
-            EventKind::SlowDown {
-                active,
-                alpha,
-                task,
-            } => {
-                let _ = write!(
-                    out,
-                    "{} slow-down in {task} (alpha {})",
-                    if *active { "start" } else { "stop" },
-                    fmt_num(*alpha, 3)
-                );
-            }
-            EventKind::Obstacle { name, distance } => {
-                let _ = write!(
-                    out,
-                    "obstacle {name} detected at {} m",
-                    fmt_num(*distance, 3)
-                );
-            }
-        }
+        out.push_str(&event_line(e));
         out.push('\n');
     }
     let _ = writeln!(
@@ -276,6 +198,91 @@ pub fn timeline(summary: &crate::RunSummary) -> String {
         );
     }
     out.push('\n');
+    out
+}
+
+/// One event as a timeline line (without its newline): the time, then what happened and why.
+pub fn event_line(e: &Event) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "{:>9.3} s  ", e.t);
+    match &e.kind {
+        EventKind::Entered { state, reason, .. } => {
+            let _ = write!(out, "enter {state:<12}");
+            match reason {
+                Reason::Start => out.push_str(" (start)"),
+                Reason::Guard { guard, values } => {
+                    let _ = write!(out, " (on {guard}");
+                    for (name, v) in values {
+                        let _ = write!(out, "; {}", fmt_value(name, *v));
+                    }
+                    out.push(')');
+                }
+            }
+        }
+        EventKind::Damping {
+            active,
+            lambda,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} damping in {task} (lambda {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*lambda, 4)
+            );
+        }
+        EventKind::Ended { outcome, state } => {
+            let _ = write!(out, "end   {state:<12} ({})", outcome_word(*outcome));
+        }
+        EventKind::Constraint {
+            from,
+            to,
+            indicator,
+            blend_s,
+            task,
+        } => {
+            let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
+            let _ = write!(
+                out,
+                "constraint {} -> {} in {task} (indicator {}, blend {} s)",
+                name(from),
+                name(to),
+                fmt_num(*indicator, 4),
+                fmt_num(*blend_s, 3)
+            );
+        }
+        EventKind::Saturation {
+            active,
+            scale,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} saturation in {task} (scale {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*scale, 3)
+            );
+        }
+        EventKind::SlowDown {
+            active,
+            alpha,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} slow-down in {task} (alpha {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*alpha, 3)
+            );
+        }
+        EventKind::Obstacle { name, distance } => {
+            let _ = write!(
+                out,
+                "obstacle {name} detected at {} m",
+                fmt_num(*distance, 3)
+            );
+        }
+    }
     out
 }
 

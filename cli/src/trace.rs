@@ -1,0 +1,243 @@
+//! `wmm trace summary|events|export FILE`: read back a trace `wmm run` wrote (MCAP), whole or
+//! cut short by an interruption.
+
+use std::{collections::BTreeMap, fmt::Write as _, path::Path};
+
+use wmm_runtime::trace::{Event, EventKind, Sample, event_line, mcap::EVENTS_TOPIC};
+
+use crate::Exit;
+
+/// What a trace file holds, read once.
+struct Trace {
+    metadata: BTreeMap<String, String>,
+    /// Messages per topic.
+    counts: BTreeMap<String, usize>,
+    samples: Vec<Sample>,
+    events: Vec<Event>,
+    /// The reading stopped at a broken record (a file cut short): why.
+    truncated: Option<String>,
+}
+
+fn read(path: &Path) -> Result<Trace, Exit> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        eprintln!("error: cannot read `{}`: {e}", path.display());
+        Exit::Io
+    })?;
+    let bad = |why: String| {
+        eprintln!(
+            "error: `{}` is not a wmm trace: {why}\n  help: give a file `wmm run --trace` wrote",
+            path.display()
+        );
+        Exit::InvalidInput
+    };
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(bad("it does not start with the MCAP magic bytes".into()));
+    }
+    let mut trace = Trace {
+        metadata: BTreeMap::new(),
+        counts: BTreeMap::new(),
+        samples: Vec::new(),
+        events: Vec::new(),
+        truncated: None,
+    };
+    // The metadata record (written first, outside the chunks).
+    let reader = mcap::read::LinearReader::new(&bytes).map_err(|e| bad(e.to_string()))?;
+    for record in reader {
+        match record {
+            Ok(mcap::records::Record::Metadata(m)) if m.name == "wmm.mission" => {
+                trace.metadata = m.metadata;
+                break;
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    // The messages, in file order, up to the end or to a broken record.
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(e.to_string()))?;
+    for message in stream {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => {
+                trace.truncated = Some(e.to_string());
+                break;
+            }
+        };
+        let topic = message.channel.topic.clone();
+        *trace.counts.entry(topic.clone()).or_default() += 1;
+        match topic.as_str() {
+            wmm_runtime::trace::mcap::STATE_TOPIC => {
+                let s: Sample = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("a state message is not valid: {e}")))?;
+                trace.samples.push(s);
+            }
+            EVENTS_TOPIC => {
+                let e: Event = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("an event message is not valid: {e}")))?;
+                trace.events.push(e);
+            }
+            _ => {}
+        }
+    }
+    if trace.samples.is_empty() && trace.events.is_empty() && trace.truncated.is_some() {
+        return Err(bad(trace.truncated.take().unwrap_or_default()));
+    }
+    if let Some(why) = &trace.truncated {
+        eprintln!(
+            "warning: `{}` ends early ({why}): an interrupted run? what it holds is shown",
+            path.display()
+        );
+    }
+    Ok(trace)
+}
+
+/// `wmm trace summary FILE`
+pub fn summary(path: &Path) -> Exit {
+    let trace = match read(path) {
+        Ok(t) => t,
+        Err(e) => return e,
+    };
+    let mut out = String::new();
+    let meta = |k: &str| trace.metadata.get(k).map_or("?", String::as_str);
+    let _ = writeln!(
+        out,
+        "mission \"{}\" · robot {} · backend {} · seed {} · wmm {}",
+        meta("mission"),
+        meta("robot"),
+        meta("backend"),
+        meta("seed"),
+        meta("wmm_version")
+    );
+    if let Some(p) = trace.metadata.get("parameters").filter(|p| !p.is_empty()) {
+        let _ = writeln!(out, "parameters: {p}");
+    }
+    for (topic, n) in &trace.counts {
+        let _ = writeln!(out, "{topic}: {n} messages");
+    }
+    if let (Some(first), Some(last)) = (trace.samples.first(), trace.samples.last()) {
+        let _ = writeln!(
+            out,
+            "{} ticks from {:.3} s to {:.3} s; end-effector at the end ({:.4} m, {:.4} m)",
+            trace.samples.len(),
+            first.t,
+            last.t,
+            last.xi[0],
+            last.xi[1]
+        );
+    }
+    let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+    for e in &trace.events {
+        let k = match &e.kind {
+            EventKind::Entered { .. } => "state changes",
+            EventKind::Damping { .. } => "damping changes",
+            EventKind::Ended { .. } => "ends",
+            EventKind::Constraint { .. } => "constraint switches",
+            EventKind::Saturation { .. } => "saturation changes",
+            EventKind::SlowDown { .. } => "slow-down changes",
+            EventKind::Obstacle { .. } => "obstacles detected",
+        };
+        *kinds.entry(k).or_default() += 1;
+    }
+    if !kinds.is_empty() {
+        let list: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        let _ = writeln!(out, "events: {}", list.join(", "));
+    }
+    match trace.events.iter().rev().find_map(|e| match &e.kind {
+        EventKind::Ended { outcome, state } => Some((e.t, *outcome, state.clone())),
+        _ => None,
+    }) {
+        Some((t, outcome, state)) => {
+            let _ = writeln!(out, "result: {outcome:?} in `{state}` at {t:.3} s");
+        }
+        None => {
+            let _ = writeln!(out, "result: none recorded (the run did not end)");
+        }
+    }
+    crate::write_stdout(&out)
+}
+
+/// `wmm trace events FILE`: one line per event, as the timeline prints them.
+pub fn events(path: &Path) -> Exit {
+    let trace = match read(path) {
+        Ok(t) => t,
+        Err(e) => return e,
+    };
+    let mut out = String::new();
+    for e in &trace.events {
+        out.push_str(&event_line(e));
+        out.push('\n');
+    }
+    crate::write_stdout(&out)
+}
+
+/// `wmm trace export FILE --csv [--out OUT.csv]`: one row per tick of `/wmm/state`.
+pub fn export_csv(path: &Path, out_path: Option<&Path>) -> Exit {
+    let trace = match read(path) {
+        Ok(t) => t,
+        Err(e) => return e,
+    };
+    let csv = to_csv(&trace.samples);
+    match out_path {
+        None => crate::write_stdout(&csv),
+        Some(p) => match std::fs::write(p, csv) {
+            Ok(()) => Exit::Success,
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", p.display());
+                Exit::Io
+            }
+        },
+    }
+}
+
+/// The samples as CSV: a header, then one row per tick (vectors spread over numbered
+/// columns).
+fn to_csv(samples: &[Sample]) -> String {
+    let mut out = String::new();
+    let Some(first) = samples.first() else {
+        out.push_str("t,state\n");
+        return out;
+    };
+    let (nq, nu, nt) = (first.q.len(), first.u.len(), first.torque.len());
+    let mut header = vec!["t".to_string(), "state".to_string()];
+    header.extend((0..nq).map(|k| format!("q{k}")));
+    header.extend((0..nu).map(|k| format!("u{k}")));
+    for v in ["xi", "xi_ref", "xi_dot_ref"] {
+        header.push(format!("{v}_x"));
+        header.push(format!("{v}_y"));
+    }
+    for v in [
+        "lambda",
+        "constraint",
+        "blend",
+        "alpha",
+        "scale",
+        "time_scale",
+    ] {
+        header.push(v.to_string());
+    }
+    header.extend(["force_x", "force_y", "force_z"].map(String::from));
+    header.extend((0..nt).map(|k| format!("torque{k}")));
+    out.push_str(&header.join(","));
+    out.push('\n');
+    for s in samples {
+        let mut row = vec![format!("{}", s.t), s.state.clone()];
+        fn pad(v: &[f64], n: usize) -> impl Iterator<Item = String> + '_ {
+            (0..n).map(move |k| v.get(k).map_or(String::new(), f64::to_string))
+        }
+        row.extend(pad(&s.q, nq));
+        row.extend(pad(&s.u, nu));
+        for v in [s.xi, s.xi_ref, s.xi_dot_ref] {
+            row.push(v[0].to_string());
+            row.push(v[1].to_string());
+        }
+        row.push(s.lambda.to_string());
+        row.push(s.constraint.clone());
+        for v in [s.blend, s.alpha, s.scale, s.time_scale] {
+            row.push(v.to_string());
+        }
+        row.extend(s.force.iter().map(f64::to_string));
+        row.extend(pad(&s.torque, nt));
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    out
+}
