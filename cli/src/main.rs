@@ -33,6 +33,8 @@ pub enum Exit {
     MissionFailed = 3,
     /// 4: a file could not be read or written, or the backend failed.
     Io = 4,
+    /// 130: the run was interrupted (Ctrl-C); the robot was stopped and the trace finished.
+    Interrupted = 130,
 }
 
 #[derive(Debug, Parser)]

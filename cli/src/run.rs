@@ -1,10 +1,17 @@
 //! `wmm dry-run FILE` and `wmm run FILE`: execute a mission, print its timeline, record a trace.
 
-use std::{collections::BTreeMap, fs::File, io::BufWriter, path::Path};
+use std::{
+    collections::BTreeMap,
+    fs::File,
+    io::{BufWriter, IsTerminal as _},
+    path::Path,
+    sync::atomic::{AtomicBool, Ordering},
+};
 
 use wmm_runtime::{
     RunConfig,
     backend::{Backend, Kinematic},
+    run::Progress,
     sim::{Sim, SimConfig},
     trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
 };
@@ -36,10 +43,42 @@ pub fn parse_set(text: &str) -> Result<(String, String), String> {
     }
 }
 
+/// Raised by Ctrl-C: the run loop stops the robot and ends the run, the trace is finished.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
 fn config(limits: &Limits) -> RunConfig {
+    // The first Ctrl-C asks the run to stop; a handler that cannot be installed (another one
+    // is) leaves the default behaviour.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     RunConfig {
         max_time_s: limits.max_time,
+        interrupt: Some(&INTERRUPTED),
+        progress: std::io::stderr()
+            .is_terminal()
+            .then_some(progress as fn(&Progress<'_>)),
         ..RunConfig::default()
+    }
+}
+
+/// The progress line on a terminal's standard error: mission time, the bar towards the time
+/// limit, the current state. Rewritten in place; cleared at the end.
+fn progress(p: &Progress<'_>) {
+    let frac = (p.t / p.max_time_s).clamp(0.0, 1.0);
+    let width = 30;
+    let done = (frac * width as f64).round() as usize;
+    eprint!(
+        "\r{:>9.2} s [{}{}] {:<20}",
+        p.t,
+        "=".repeat(done),
+        " ".repeat(width - done),
+        p.state
+    );
+}
+
+/// Clears the progress line, if one was drawn.
+fn clear_progress(config: &RunConfig) {
+    if config.progress.is_some() {
+        eprint!("\r{:width$}\r", "", width = 64);
     }
 }
 
@@ -81,6 +120,7 @@ fn exit_for(outcome: RunOutcome) -> Exit {
     match outcome {
         RunOutcome::Success => Exit::Success,
         RunOutcome::Failure | RunOutcome::TimedOut => Exit::MissionFailed,
+        RunOutcome::Interrupted => Exit::Interrupted,
     }
 }
 
@@ -109,7 +149,8 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         return exit;
     }
     let mut backend = ideal(&l, limits);
-    match wmm_runtime::run_in(
+    let run_config = config(limits);
+    let result = wmm_runtime::run_in(
         &l.mission,
         &l.model,
         &wmm_runtime::World {
@@ -118,8 +159,10 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         },
         backend.as_mut(),
         &mut NoTrace,
-        &config(limits),
-    ) {
+        &run_config,
+    );
+    clear_progress(&run_config);
+    match result {
         Ok(summary) => match crate::write_stdout(&trace::timeline(&summary)) {
             Exit::Success => exit_for(summary.outcome),
             failed => failed,
@@ -187,6 +230,7 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
             return Exit::Io;
         }
     };
+    let run_config = config(limits);
     let result = wmm_runtime::run_in(
         &l.mission,
         &l.model,
@@ -196,8 +240,9 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         },
         backend.as_mut(),
         &mut sink as &mut dyn TraceSink,
-        &config(limits),
+        &run_config,
     );
+    clear_progress(&run_config);
     // Finish the file whatever happened, so that what was recorded stays readable.
     let finished = sink.finish();
     let summary = match result {

@@ -447,3 +447,47 @@ fn traces_read_back_summary_events_and_csv() {
     assert!(text(&out.stderr).contains("does not start with the MCAP magic"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn ctrl_c_stops_the_run_and_finishes_the_trace() {
+    let trace = std::env::temp_dir().join(format!("wmm-cli-sigint-{}.mcap", std::process::id()));
+    let trace_s = trace.to_str().expect("utf-8");
+    let child = Command::new(env!("CARGO_BIN_EXE_wmm"))
+        .args([
+            "run",
+            "tests/cases/long_hold.wmm",
+            "--trace",
+            trace_s,
+            "--max-time",
+            "100000",
+        ])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("wmm starts");
+    // Two hours of mission time take tens of seconds: interrupt it well before.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(kill.success());
+    let out = child.wait_with_output().expect("wmm ends");
+    assert_eq!(out.status.code(), Some(130), "{out:?}");
+    assert!(text(&out.stdout).contains("result: interrupted in `wait`"));
+    let summary = wmm(&["trace", "summary", trace_s]);
+    assert_eq!(summary.status.code(), Some(0), "{summary:?}");
+    let summary = text(&summary.stdout);
+    assert!(
+        summary.contains("result: Interrupted in `wait`"),
+        "{summary}"
+    );
+    assert!(!text(&summary_stderr(trace_s)).contains("ends early"));
+    std::fs::remove_file(&trace).ok();
+}
+
+/// What `wmm trace summary` says on standard error (a warning for a file cut short).
+fn summary_stderr(trace: &str) -> Vec<u8> {
+    wmm(&["trace", "summary", trace]).stderr
+}

@@ -1,7 +1,10 @@
 //! The run loop: executor, controller and backend, ticked at the mission's period with
 //! mission time computed from the tick count (no clock, no drift).
 
-use std::collections::BTreeMap;
+use std::{
+    collections::BTreeMap,
+    sync::atomic::{AtomicBool, Ordering},
+};
 
 use wmm_lang::ir;
 
@@ -23,9 +26,22 @@ use crate::{
 /// one (and its end when the rate is back to 1): the per-tick `time_scale` shows every change.
 pub const SLOW_DOWN_REPORT: f64 = 0.9;
 
-/// How a run is bounded and tuned.
+/// Where a run is, for a progress display.
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress<'a> {
+    pub t: f64,
+    pub max_time_s: f64,
+    pub state: &'a str,
+}
+
+/// How a run is bounded and tuned.
+#[derive(Debug, Clone, Copy)]
 pub struct RunConfig {
+    /// Raised (by a signal handler) to stop the run: the robot is stopped and the run ends
+    /// as interrupted, its trace complete up to there.
+    pub interrupt: Option<&'static AtomicBool>,
+    /// Called about ten times a second of mission time.
+    pub progress: Option<fn(&Progress<'_>)>,
     /// The run stops, timed out, when mission time reaches this, s.
     pub max_time_s: f64,
     pub gains: Gains,
@@ -44,6 +60,8 @@ impl Default for RunConfig {
             damping: Damping::default(),
             contact_threshold_n: 1.0,
             torque_gains: TorqueGains::default(),
+            interrupt: None,
+            progress: None,
         }
     }
 }
@@ -276,6 +294,30 @@ pub fn run_in(
             }
             Step::Track(sp) => sp,
         };
+        if config.interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            sample.u.fill(0.0);
+            sink.sample(&sample)?;
+            backend.stop()?;
+            let e = Event {
+                t,
+                kind: EventKind::Ended {
+                    outcome: RunOutcome::Interrupted,
+                    state: exec.current().to_string(),
+                },
+            };
+            sink.event(&e)?;
+            all_events.push(e);
+            break RunOutcome::Interrupted;
+        }
+        if let Some(report) = config.progress
+            && tick % ((0.1 / period).round().max(1.0) as u64) == 0
+        {
+            report(&Progress {
+                t,
+                max_time_s: config.max_time_s,
+                state: exec.current(),
+            });
+        }
         if t >= config.max_time_s {
             sample.u.fill(0.0);
             sink.sample(&sample)?;

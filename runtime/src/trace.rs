@@ -79,6 +79,8 @@ pub enum RunOutcome {
     Failure,
     /// No final state was reached within the run's time limit.
     TimedOut,
+    /// The run was interrupted (Ctrl-C): the robot was stopped, the trace finished.
+    Interrupted,
 }
 
 impl From<Outcome> for RunOutcome {
@@ -291,6 +293,7 @@ fn outcome_word(o: RunOutcome) -> &'static str {
         RunOutcome::Success => "success",
         RunOutcome::Failure => "failure",
         RunOutcome::TimedOut => "timed out",
+        RunOutcome::Interrupted => "interrupted",
     }
 }
 

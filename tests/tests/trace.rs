@@ -72,3 +72,79 @@ fn the_same_mission_gives_a_byte_identical_trace() {
     assert!(a.len() > 10_000);
     assert!(a == b, "two runs differ");
 }
+
+/// Raised by the sink below once enough samples went through, as Ctrl-C would.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// An MCAP sink that raises [`STOP`] after `after` samples.
+struct Interrupting<'a, W: std::io::Write + std::io::Seek> {
+    inner: McapTrace<W>,
+    after: usize,
+    seen: &'a mut usize,
+}
+
+impl<W: std::io::Write + std::io::Seek> wmm_runtime::trace::TraceSink for Interrupting<'_, W> {
+    fn event(
+        &mut self,
+        e: &wmm_runtime::trace::Event,
+    ) -> Result<(), wmm_runtime::trace::TraceError> {
+        self.inner.event(e)
+    }
+    fn sample(
+        &mut self,
+        s: &wmm_runtime::trace::Sample,
+    ) -> Result<(), wmm_runtime::trace::TraceError> {
+        *self.seen += 1;
+        if *self.seen == self.after {
+            STOP.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        self.inner.sample(s)
+    }
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_readable_trace_with_every_sample() {
+    let path = root().join("tests/cases/long_hold.wmm");
+    let (_, compiled) = wmm_tests::compile(&path);
+    let mission = compiled.mission.expect("lowered");
+    let model = wmm_tests::robot_for(&path, &mission.robot);
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut seen = 0;
+        let mut sink = Interrupting {
+            inner: McapTrace::new(&mut buf, Default::default()).expect("trace starts"),
+            after: 300,
+            seen: &mut seen,
+        };
+        let mut backend = wmm_runtime::backend::Kinematic::new(&model);
+        let config = wmm_runtime::RunConfig {
+            interrupt: Some(&STOP),
+            ..wmm_runtime::RunConfig::default()
+        };
+        let summary = wmm_runtime::run(&mission, &model, &mut backend, &mut sink, &config)
+            .expect("the run ends");
+        assert_eq!(summary.outcome, wmm_runtime::trace::RunOutcome::Interrupted);
+        let Interrupting { inner, .. } = sink;
+        inner.finish().expect("trace finishes");
+    }
+    let bytes = buf.into_inner();
+    let mut times = Vec::new();
+    let mut last_event = None;
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("readable to the end");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+        if m.channel.topic == STATE_TOPIC {
+            times.push(v["t"].as_f64().expect("t"));
+        } else {
+            last_event = Some(v);
+        }
+    }
+    // Every tick up to the interruption (the one that saw it included), none missing.
+    assert_eq!(times.len(), 301);
+    for (k, t) in times.iter().enumerate() {
+        assert!((t - k as f64 * 0.01).abs() < 1e-9);
+    }
+    let last = last_event.expect("events");
+    assert_eq!(last["event"], "ended");
+    assert_eq!(last["outcome"], "interrupted");
+}
