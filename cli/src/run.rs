@@ -223,7 +223,9 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         ),
         ("parameters".to_string(), parameters(&l.mission)),
     ]);
-    let mut sink = match McapTrace::new(out, metadata) {
+    let mut sink = match McapTrace::new(out, metadata)
+        .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+    {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

@@ -154,7 +154,14 @@ fn run_writes_a_readable_trace_and_prints_the_timeline() {
         .expect("readable")
         .expect("summary");
     let stats = summary.stats.expect("statistics");
-    assert_eq!(summary.channels.len(), 2);
+    // The state, the events, and Foxglove's transforms and 3D scene.
+    let mut topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    topics.sort_unstable();
+    assert_eq!(topics, ["/scene", "/tf", "/wmm/events", "/wmm/state"]);
     assert!(stats.message_count > 900, "{}", stats.message_count);
 }
 

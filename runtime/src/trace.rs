@@ -1,6 +1,7 @@
 //! What a run records: events (with their causes) and per-tick samples, the [`TraceSink`] they
 //! go to, the MCAP writer, and the text timeline that snapshot tests compare.
 
+pub mod foxglove;
 pub mod mcap;
 
 use std::fmt::Write as _;

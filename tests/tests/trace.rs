@@ -148,3 +148,71 @@ fn an_interrupted_run_leaves_a_readable_trace_with_every_sample() {
     assert_eq!(last["event"], "ended");
     assert_eq!(last["outcome"], "interrupted");
 }
+
+#[test]
+fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
+    let path = root().join("missions/push_slide.wmm");
+    let (_, compiled) = wmm_tests::compile(&path);
+    let mission = compiled.mission.expect("lowered");
+    let model = wmm_tests::robot_for(&path, &mission.robot);
+    let scene = wmm_tests::scene_for(&path, &mission);
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut sink = McapTrace::new(&mut buf, BTreeMap::new())
+            .and_then(|t| t.with_robot(&model, scene.as_ref()))
+            .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("trace finishes");
+    }
+    let bytes = buf.into_inner();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("readable")
+        .expect("a summary");
+    let schema = |topic: &str| {
+        summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic)
+            .and_then(|c| {
+                c.schema
+                    .as_ref()
+                    .map(|s| (s.name.clone(), s.encoding.clone()))
+            })
+    };
+    assert_eq!(
+        schema("/tf"),
+        Some(("foxglove.FrameTransforms".into(), "jsonschema".into()))
+    );
+    assert_eq!(
+        schema("/scene"),
+        Some(("foxglove.SceneUpdate".into(), "jsonschema".into()))
+    );
+    let (mut tf, mut states, mut scenes) = (Vec::new(), Vec::new(), 0);
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+        match m.channel.topic.as_str() {
+            "/tf" => tf.push(v),
+            STATE_TOPIC => states.push(v),
+            "/scene" => scenes += 1,
+            _ => {}
+        }
+    }
+    assert_eq!(tf.len(), states.len(), "a transform message per tick");
+    assert_eq!(
+        scenes, 2,
+        "the scene and the robot, once: /tf animates them"
+    );
+    // The tool's transform is where the state says the end-effector is.
+    let last_tf = tf.last().expect("transforms");
+    let tool = last_tf["transforms"]
+        .as_array()
+        .and_then(|a| a.iter().find(|t| t["child_frame_id"] == "tool"))
+        .expect("a tool frame");
+    let xi = &states.last().expect("states")["xi"];
+    for (axis, k) in [("x", 0), ("y", 1)] {
+        let a = tool["translation"][axis].as_f64().expect("number");
+        let b = xi[k].as_f64().expect("number");
+        assert!((a - b).abs() < 1e-9, "{axis}: {a} vs {b}");
+    }
+}

@@ -9,7 +9,8 @@ use std::{
 
 use mcap::{Writer, records::MessageHeader};
 
-use super::{Event, Sample, TraceError, TraceSink};
+use super::{Event, Sample, TraceError, TraceSink, foxglove};
+use crate::{model::Wmm, scene::Scene};
 
 pub const STATE_TOPIC: &str = "/wmm/state";
 pub const EVENTS_TOPIC: &str = "/wmm/events";
@@ -55,6 +56,17 @@ pub struct McapTrace<W: Write + Seek> {
     state: u16,
     events: u16,
     sequence: u32,
+    /// Foxglove's channels, when the robot was given ([`McapTrace::with_robot`]).
+    foxglove: Option<Foxglove>,
+}
+
+/// What the Foxglove channels need: the robot (its frames at each sample's q) and the
+/// channel ids.
+struct Foxglove {
+    model: Wmm,
+    names: Vec<String>,
+    frames: Vec<nalgebra::Isometry3<f64>>,
+    tf: u16,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
@@ -98,7 +110,50 @@ impl<W: Write + Seek> McapTrace<W> {
             state,
             events,
             sequence: 0,
+            foxglove: None,
         })
+    }
+
+    /// Adds Foxglove's channels (`/tf`, `/scene`) for `model` among `scene`: the trace then
+    /// opens and animates in Foxglove's 3D panel.
+    pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
+        let no_metadata = BTreeMap::new();
+        let tf_schema = self
+            .writer
+            .add_schema(
+                "foxglove.FrameTransforms",
+                "jsonschema",
+                foxglove::FRAME_TRANSFORMS_SCHEMA.as_bytes(),
+            )
+            .map_err(err)?;
+        let tf = self
+            .writer
+            .add_channel(tf_schema, foxglove::TF_TOPIC, "json", &no_metadata)
+            .map_err(err)?;
+        let scene_schema = self
+            .writer
+            .add_schema(
+                "foxglove.SceneUpdate",
+                "jsonschema",
+                foxglove::SCENE_UPDATE_SCHEMA.as_bytes(),
+            )
+            .map_err(err)?;
+        let scene_channel = self
+            .writer
+            .add_channel(scene_schema, foxglove::SCENE_TOPIC, "json", &no_metadata)
+            .map_err(err)?;
+        let data = serde_json::to_vec(&foxglove::static_scene(scene)).map_err(err)?;
+        self.write(scene_channel, 0.0, &data)?;
+        let names = foxglove::frame_names(model);
+        let data = serde_json::to_vec(&foxglove::robot_scene(model, &names)).map_err(err)?;
+        self.write(scene_channel, 0.0, &data)?;
+        self.foxglove = Some(Foxglove {
+            names,
+            frames: vec![nalgebra::Isometry3::identity(); model.n_arm() + 3],
+            model: model.clone(),
+            tf,
+        });
+        Ok(self)
     }
 
     fn write(&mut self, channel_id: u16, t: f64, data: &[u8]) -> Result<(), TraceError> {
@@ -132,6 +187,18 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
 
     fn sample(&mut self, sample: &Sample) -> Result<(), TraceError> {
         let data = serde_json::to_vec(sample).map_err(err)?;
-        self.write(self.state, sample.t, &data)
+        self.write(self.state, sample.t, &data)?;
+        if let Some(fg) = &mut self.foxglove {
+            fg.model.frames(&sample.q, &mut fg.frames);
+            let tool_z = fg.frames[fg.frames.len() - 1].translation.vector.z;
+            let set_point = [sample.xi_ref[0], sample.xi_ref[1], tool_z];
+            let tf = serde_json::to_vec(&foxglove::frame_transforms(
+                &fg.names, &fg.frames, set_point, sample.t,
+            ))
+            .map_err(err)?;
+            let tf_id = fg.tf;
+            self.write(tf_id, sample.t, &tf)?;
+        }
+        Ok(())
     }
 }

@@ -1,0 +1,229 @@
+//! Foxglove's well-known schemas, JSON-encoded, so that a trace opens and animates in Foxglove:
+//! `foxglove.FrameTransforms` on `/tf` (the platform, the arm's base, each joint and the tool,
+//! children of `world`) and `foxglove.SceneUpdate` on `/scene` (published once: the scene's
+//! boards and obstacles, and the robot's footprint, wheels, links and set-point, each locked
+//! to its frame, so that `/tf` alone animates them).
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use serde_json::{Value, json};
+
+use crate::{model::Wmm, scene::Scene};
+
+pub const TF_TOPIC: &str = "/tf";
+pub const SCENE_TOPIC: &str = "/scene";
+
+/// JSON schemas of the two messages (the parts wmm writes; Foxglove knows them by name).
+pub const FRAME_TRANSFORMS_SCHEMA: &str = r#"{
+  "title": "foxglove.FrameTransforms",
+  "type": "object",
+  "properties": {
+    "transforms": {"type": "array", "items": {"type": "object", "properties": {
+      "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+      "parent_frame_id": {"type": "string"},
+      "child_frame_id": {"type": "string"},
+      "translation": {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}},
+      "rotation": {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}}
+    }}}
+  }
+}"#;
+
+pub const SCENE_UPDATE_SCHEMA: &str = r#"{
+  "title": "foxglove.SceneUpdate",
+  "type": "object",
+  "properties": {
+    "deletions": {"type": "array"},
+    "entities": {"type": "array", "items": {"type": "object", "properties": {
+      "timestamp": {"type": "object"}, "frame_id": {"type": "string"}, "id": {"type": "string"},
+      "lifetime": {"type": "object"}, "frame_locked": {"type": "boolean"},
+      "cubes": {"type": "array"}, "spheres": {"type": "array"}, "cylinders": {"type": "array"},
+      "lines": {"type": "array"}
+    }}}
+  }
+}"#;
+
+fn stamp(t: f64) -> Value {
+    let ns = (t.max(0.0) * 1e9).round() as u64;
+    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+}
+
+fn vec3(v: &Vector3<f64>) -> Value {
+    json!({"x": v.x, "y": v.y, "z": v.z})
+}
+
+fn quat(r: &UnitQuaternion<f64>) -> Value {
+    json!({"x": r.i, "y": r.j, "z": r.k, "w": r.w})
+}
+
+fn pose(iso: &Isometry3<f64>) -> Value {
+    json!({"position": vec3(&iso.translation.vector), "orientation": quat(&iso.rotation)})
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+    json!({"r": r, "g": g, "b": b, "a": a})
+}
+
+/// The names of the frames of [`Wmm::frames`], in order.
+pub fn frame_names(model: &Wmm) -> Vec<String> {
+    let mut names = vec!["platform".to_string(), "arm_base".to_string()];
+    names.extend(model.arm.joints.iter().map(|j| format!("joint_{}", j.name)));
+    names.push("tool".into());
+    names
+}
+
+/// `foxglove.FrameTransforms`: every frame, and the operational set-point, as children of
+/// `world`.
+pub fn frame_transforms(
+    names: &[String],
+    frames: &[Isometry3<f64>],
+    set_point: [f64; 3],
+    t: f64,
+) -> Value {
+    let mut transforms: Vec<Value> = names
+        .iter()
+        .zip(frames)
+        .map(|(name, f)| {
+            json!({
+                "timestamp": stamp(t),
+                "parent_frame_id": "world",
+                "child_frame_id": name,
+                "translation": vec3(&f.translation.vector),
+                "rotation": quat(&f.rotation),
+            })
+        })
+        .collect();
+    transforms.push(json!({
+        "timestamp": stamp(t),
+        "parent_frame_id": "world",
+        "child_frame_id": "set_point",
+        "translation": {"x": set_point[0], "y": set_point[1], "z": set_point[2]},
+        "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+    }));
+    json!({ "transforms": transforms })
+}
+
+fn entity(id: &str, frame: &str, t: f64, parts: Value) -> Value {
+    let mut e = json!({
+        "timestamp": stamp(t),
+        "frame_id": frame,
+        "id": id,
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": true,
+        "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+        "triangles": [], "texts": [], "models": []
+    });
+    if let (Some(obj), Some(parts)) = (e.as_object_mut(), parts.as_object()) {
+        for (k, v) in parts {
+            obj.insert(k.clone(), v.clone());
+        }
+    }
+    e
+}
+
+/// The scene's boards (thin boxes) and obstacles (cylinders), in `world`, forever.
+pub fn static_scene(scene: Option<&Scene>) -> Value {
+    let mut entities = Vec::new();
+    if let Some(scene) = scene {
+        for s in &scene.surfaces {
+            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
+            // The box's x along the normal, y along the horizontal tangent.
+            let rot = UnitQuaternion::rotation_between(&Vector3::x(), &n).unwrap_or_else(|| {
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+            });
+            let iso = Isometry3::from_parts(
+                (Vector3::new(s.point.0, s.point.1, s.point.2) - n * 0.01).into(),
+                rot,
+            );
+            entities.push(entity(
+                &format!("surface/{}", s.name),
+                "world",
+                0.0,
+                json!({"cubes": [{"pose": pose(&iso), "size": {"x": 0.02, "y": s.width, "z": s.height},
+                                  "color": color(0.6, 0.45, 0.3, 0.8)}]}),
+            ));
+        }
+        for o in &scene.obstacles {
+            let h = o.height.max(0.02);
+            let iso = Isometry3::translation(o.position.0, o.position.1, h / 2.0);
+            let d = (2.0 * o.radius).max(0.02);
+            entities.push(entity(
+                &format!("obstacle/{}", o.name),
+                "world",
+                0.0,
+                json!({"cylinders": [{"pose": pose(&iso), "size": {"x": d, "y": d, "z": h},
+                                      "bottom_scale": 1.0, "top_scale": 1.0,
+                                      "color": color(0.8, 0.2, 0.2, 0.7)}]}),
+            ));
+        }
+    }
+    json!({"deletions": [], "entities": entities})
+}
+
+/// The robot, published once: every entity is locked to a frame of `/tf` (the footprint and
+/// wheels to `platform`, each link to the frame it leaves from, the set-point sphere to
+/// `set_point`), so that the transforms alone animate it. A link runs from its frame's origin
+/// to the next frame's origin at zero joint value (exact for revolute joints).
+pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
+    let radius = model.footprint.radius();
+    let [cx, cy] = model.footprint.centre();
+    let footprint = Isometry3::translation(cx, cy, 0.1);
+    let wheels: Vec<Value> = model
+        .wheels
+        .iter()
+        .map(|w| {
+            let (s, c) = w.alpha.sin_cos();
+            // The cylinder's axis along the axle (cos(α+β), sin(α+β), 0).
+            let (sa, ca) = (w.alpha + w.beta).sin_cos();
+            let axle = UnitQuaternion::rotation_between(&Vector3::z(), &Vector3::new(ca, sa, 0.0))
+                .unwrap_or_else(UnitQuaternion::identity);
+            let iso =
+                Isometry3::from_parts(nalgebra::Translation3::new(w.l * c, w.l * s, w.r), axle);
+            json!({"pose": pose(&iso), "size": {"x": 2.0 * w.r, "y": 2.0 * w.r, "z": 0.04},
+                   "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.1, 0.1, 0.1, 1.0)})
+        })
+        .collect();
+    let mut entities = vec![
+        entity(
+            "robot/platform",
+            "platform",
+            0.0,
+            json!({
+                "cylinders": [{"pose": pose(&footprint), "size": {"x": 2.0 * radius, "y": 2.0 * radius, "z": 0.2},
+                               "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.4, 0.8, 0.6)}],
+            }),
+        ),
+        entity(
+            "robot/wheels",
+            "platform",
+            0.0,
+            json!({"cylinders": wheels}),
+        ),
+        entity(
+            "robot/set-point",
+            "set_point",
+            0.0,
+            json!({
+                "spheres": [{"pose": pose(&Isometry3::identity()), "size": {"x": 0.03, "y": 0.03, "z": 0.03},
+                             "color": color(0.1, 0.8, 0.2, 1.0)}],
+            }),
+        ),
+    ];
+    // Links: from the arm's base to joint 0, joint k to joint k + 1, the last joint to the tool.
+    let joints = &model.arm.joints;
+    for k in 0..=joints.len() {
+        let end = match joints.get(k) {
+            Some(j) => j.placement.translation.vector,
+            None => model.arm.tool.translation.vector,
+        };
+        let zero = Vector3::zeros();
+        entities.push(entity(
+            &format!("robot/link{k}"),
+            &names[1 + k],
+            0.0,
+            json!({"lines": [{"type": 0, "pose": pose(&Isometry3::identity()), "thickness": 0.03,
+                              "scale_invariant": false, "points": [vec3(&zero), vec3(&end)],
+                              "color": color(0.9, 0.6, 0.1, 1.0), "colors": [], "indices": []}]}),
+        ));
+    }
+    json!({"deletions": [], "entities": entities})
+}
