@@ -196,7 +196,12 @@ fn to_csv(samples: &[Sample]) -> String {
         out.push_str("t,state\n");
         return out;
     };
-    let (nq, nu, nt) = (first.q.len(), first.u.len(), first.torque.len());
+    let (nq, nu, nt, ni) = (
+        first.q.len(),
+        first.u.len(),
+        first.torque.len(),
+        first.indicators.len(),
+    );
     let mut header = vec!["t".to_string(), "state".to_string()];
     header.extend((0..nq).map(|k| format!("q{k}")));
     header.extend((0..nu).map(|k| format!("u{k}")));
@@ -216,6 +221,7 @@ fn to_csv(samples: &[Sample]) -> String {
     }
     header.extend(["force_x", "force_y", "force_z"].map(String::from));
     header.extend((0..nt).map(|k| format!("torque{k}")));
+    header.extend((0..ni).map(|k| format!("indicator{k}")));
     out.push_str(&header.join(","));
     out.push('\n');
     for s in samples {
@@ -236,6 +242,7 @@ fn to_csv(samples: &[Sample]) -> String {
         }
         row.extend(s.force.iter().map(f64::to_string));
         row.extend(pad(&s.torque, nt));
+        row.extend(pad(&s.indicators, ni));
         out.push_str(&row.join(","));
         out.push('\n');
     }

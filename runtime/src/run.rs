@@ -444,6 +444,8 @@ pub fn run_in(
             sample.constraint.push_str(core.name(k));
         }
         sample.blend = out.beta;
+        sample.indicators.clear();
+        sample.indicators.extend_from_slice(&core.indicators);
         sample.alpha = out.alpha;
         sample.scale = out.scale;
         sample.time_scale = time_scale;

@@ -40,6 +40,7 @@ pub enum EventKind {
     Constraint {
         from: Option<String>,
         to: Option<String>,
+        #[serde(deserialize_with = "nullable_f64")]
         indicator: f64,
         blend_s: f64,
         task: String,
@@ -128,6 +129,22 @@ pub struct Sample {
     /// Under `control torque`: the actuator torques commanded (N·m), `u` being the measured
     /// input velocities; empty otherwise.
     pub torque: Vec<f64>,
+    /// Each constraint's indicator this tick, in the mission's order (SI units; ∞ or NaN,
+    /// written as JSON `null`, where there is nothing to measure).
+    #[serde(deserialize_with = "nullable_vec")]
+    pub indicators: Vec<f64>,
+}
+
+/// JSON has no ∞ or NaN: serde_json writes them as `null`; read `null` back as NaN.
+fn nullable_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn nullable_vec<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|x| x.unwrap_or(f64::NAN))
+        .collect())
 }
 
 /// Where a run's trace goes. Implementations write a file, keep a summary, or both.

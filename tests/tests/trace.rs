@@ -216,3 +216,34 @@ fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
         assert!((a - b).abs() < 1e-9, "{axis}: {a} vs {b}");
     }
 }
+
+#[test]
+fn values_json_cannot_hold_are_read_back() {
+    // A constraint released to none has no indicator (NaN), and an unmeasured indicator is
+    // infinite: both are written as `null`.
+    let e = wmm_runtime::trace::Event {
+        t: 1.0,
+        kind: wmm_runtime::trace::EventKind::Constraint {
+            from: Some("avoid".into()),
+            to: None,
+            indicator: f64::NAN,
+            blend_s: 0.3,
+            task: "reach".into(),
+        },
+    };
+    let text = serde_json::to_string(&e).expect("json");
+    assert!(text.contains("\"indicator\":null"));
+    let back: wmm_runtime::trace::Event = serde_json::from_str(&text).expect("read back");
+    let wmm_runtime::trace::EventKind::Constraint { indicator, .. } = back.kind else {
+        panic!("a constraint event")
+    };
+    assert!(indicator.is_nan());
+    let s = wmm_runtime::trace::Sample {
+        indicators: vec![0.5, f64::INFINITY],
+        ..Default::default()
+    };
+    let back: wmm_runtime::trace::Sample =
+        serde_json::from_str(&serde_json::to_string(&s).expect("json")).expect("read back");
+    assert_eq!(back.indicators[0], 0.5);
+    assert!(back.indicators[1].is_nan());
+}

@@ -34,9 +34,10 @@ const STATE_SCHEMA: &str = r#"{
     "scale": {"type": "number", "description": "operational command scale for the actuator limits, 1 when none"},
     "time_scale": {"type": "number", "description": "rate of the trajectory's time, 1 as planned"},
     "force": {"type": "array", "items": {"type": "number"}, "description": "end-effector contact force, world frame, N"},
-    "torque": {"type": "array", "items": {"type": "number"}, "description": "actuator torques under torque control, N m (empty otherwise)"}
+    "torque": {"type": "array", "items": {"type": "number"}, "description": "actuator torques under torque control, N m (empty otherwise)"},
+    "indicators": {"type": "array", "items": {"type": ["number", "null"]}, "description": "each constraint's indicator, in the mission's order, SI units"}
   },
-  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque"]
+  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
 }"#;
 
 const EVENT_SCHEMA: &str = r#"{
