@@ -10,6 +10,7 @@ mod check;
 mod fmt;
 mod graph;
 mod load;
+mod plot;
 mod robot;
 mod run;
 mod trace;
@@ -103,6 +104,15 @@ enum Command {
         #[arg(long)]
         dynamics: bool,
     },
+    /// Draw a trace's figures as SVG: operational velocity (planned, adapted, real), the
+    /// constraints' indicators, the contact force, the planar paths among the obstacles.
+    Plot {
+        /// The trace (`*.mcap`).
+        file: PathBuf,
+        /// The folder to write them to [default: the trace's name with `.plots`].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Read back a trace `wmm run` wrote: its summary, its events, or its states as CSV.
     Trace {
         #[command(subcommand)]
@@ -191,6 +201,7 @@ fn main() -> ExitCode {
             trace,
             limits,
         } => run::run(&file, trace.as_deref(), &limits),
+        Command::Plot { file, out } => plot::plot(&file, out.as_deref()),
         Command::Trace { what } => match what {
             TraceCommand::Summary { file } => trace::summary(&file),
             TraceCommand::Events { file } => trace::events(&file),

@@ -210,6 +210,19 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
         ("robot".to_string(), l.model.name.clone()),
         ("robot_file".to_string(), l.robot_path.display().to_string()),
         (
+            "platform_index".to_string(),
+            l.model.platform_index().to_string(),
+        ),
+        (
+            "constraints".to_string(),
+            l.mission
+                .constraints
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        (
             "scene_file".to_string(),
             l.scene_path
                 .as_ref()

@@ -8,17 +8,19 @@ use wmm_runtime::trace::{Event, EventKind, Sample, event_line, mcap::EVENTS_TOPI
 use crate::Exit;
 
 /// What a trace file holds, read once.
-struct Trace {
-    metadata: BTreeMap<String, String>,
+pub struct Trace {
+    pub metadata: BTreeMap<String, String>,
     /// Messages per topic.
-    counts: BTreeMap<String, usize>,
-    samples: Vec<Sample>,
-    events: Vec<Event>,
+    pub counts: BTreeMap<String, usize>,
+    pub samples: Vec<Sample>,
+    pub events: Vec<Event>,
+    /// The obstacles of the Foxglove scene: (x, y, radius).
+    pub obstacles: Vec<(f64, f64, f64)>,
     /// The reading stopped at a broken record (a file cut short): why.
-    truncated: Option<String>,
+    pub truncated: Option<String>,
 }
 
-fn read(path: &Path) -> Result<Trace, Exit> {
+pub fn read(path: &Path) -> Result<Trace, Exit> {
     let bytes = std::fs::read(path).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
@@ -38,6 +40,7 @@ fn read(path: &Path) -> Result<Trace, Exit> {
         counts: BTreeMap::new(),
         samples: Vec::new(),
         events: Vec::new(),
+        obstacles: Vec::new(),
         truncated: None,
     };
     // The metadata record (written first, outside the chunks).
@@ -74,6 +77,26 @@ fn read(path: &Path) -> Result<Trace, Exit> {
                 let e: Event = serde_json::from_slice(&message.data)
                     .map_err(|e| bad(format!("an event message is not valid: {e}")))?;
                 trace.events.push(e);
+            }
+            wmm_runtime::trace::foxglove::SCENE_TOPIC => {
+                let v: serde_json::Value = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
+                for e in v["entities"].as_array().into_iter().flatten() {
+                    if !e["id"]
+                        .as_str()
+                        .is_some_and(|id| id.starts_with("obstacle/"))
+                    {
+                        continue;
+                    }
+                    for c in e["cylinders"].as_array().into_iter().flatten() {
+                        let p = &c["pose"]["position"];
+                        if let (Some(x), Some(y), Some(d)) =
+                            (p["x"].as_f64(), p["y"].as_f64(), c["size"]["x"].as_f64())
+                        {
+                            trace.obstacles.push((x, y, d / 2.0));
+                        }
+                    }
+                }
             }
             _ => {}
         }

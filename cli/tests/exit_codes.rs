@@ -498,3 +498,52 @@ fn ctrl_c_stops_the_run_and_finishes_the_trace() {
 fn summary_stderr(trace: &str) -> Vec<u8> {
     wmm(&["trace", "summary", trace]).stderr
 }
+
+#[test]
+fn plots_render_with_the_expected_series() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("push.mcap");
+    let trace_s = trace.to_str().expect("utf-8");
+    let out = wmm(&["run", "missions/push_slide.wmm", "--trace", trace_s]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let plots = dir.join("plots");
+    let out = wmm(&["plot", trace_s, "--out", plots.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let series = |file: &str| -> (Vec<(String, usize)>, usize) {
+        let svg = std::fs::read_to_string(plots.join(file)).expect("written");
+        let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+        let lines = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("polyline"))
+            .map(|n| {
+                let points = n
+                    .attribute("points")
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .count();
+                (n.attribute("data-name").unwrap_or("").to_string(), points)
+            })
+            .collect();
+        let circles = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("circle"))
+            .count();
+        (lines, circles)
+    };
+    let names = |v: &[(String, usize)]| v.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    let (velocity, _) = series("velocity.svg");
+    assert_eq!(names(&velocity), ["planned", "adapted", "real"]);
+    assert!(velocity[0].1 > 2000, "a point per tick: {}", velocity[0].1);
+    let (indicators, _) = series("indicators.svg");
+    assert_eq!(
+        names(&indicators),
+        ["soft", "soft (active)", "dexterity", "dexterity (active)"]
+    );
+    let (force, _) = series("force.svg");
+    assert_eq!(names(&force), ["|f|"]);
+    let (path, obstacles) = series("path.svg");
+    assert_eq!(names(&path), ["end-effector", "platform"]);
+    assert_eq!(obstacles, 2, "the board scene's two obstacles");
+    std::fs::remove_dir_all(&dir).ok();
+}
