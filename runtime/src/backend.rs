@@ -109,26 +109,11 @@ impl<'m> Kinematic<'m> {
         let tool = self.model.ee_pose(self.q.as_slice()).translation.vector;
         let mut f = Vector3::zeros();
         for (s, depth) in self.surfaces.iter().zip(&mut self.depth) {
-            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
-            let r = tool - Vector3::new(s.point.0, s.point.1, s.point.2);
-            // The board's extent: along the horizontal tangent n × z (x when horizontal) and
-            // the other tangent.
-            let t1 = {
-                let h = n.cross(&Vector3::z());
-                if h.norm() > 1e-9 {
-                    h.normalize()
-                } else {
-                    Vector3::x()
-                }
-            };
-            let t2 = n.cross(&t1);
-            let p = -r.dot(&n);
-            let inside = r.dot(&t1).abs() <= s.width / 2.0 && r.dot(&t2).abs() <= s.height / 2.0;
-            let p = if inside && p > 0.0 { p } else { 0.0 };
+            let p = s.penetration(&tool).unwrap_or(0.0);
             let rate = if dt > 0.0 { (p - *depth) / dt } else { 0.0 };
             *depth = p;
             if p > 0.0 {
-                f += n * (s.stiffness * p + s.damping * rate).max(0.0);
+                f += s.unit_normal() * (s.stiffness * p + s.damping * rate).max(0.0);
             }
         }
         self.force = [f.x, f.y, f.z];

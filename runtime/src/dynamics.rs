@@ -992,41 +992,14 @@ impl ImpactWorkspace {
         }
         // a = Ā⁻¹ b by Cholesky, in place.
         self.l.copy_from(&self.dynamics.a_bar);
-        for j in 0..ndof {
-            let mut d = self.l[(j, j)];
-            for k in 0..j {
-                d -= self.l[(j, k)] * self.l[(j, k)];
+        if !crate::linalg::cholesky_in_place(&mut self.l) {
+            if let Some(g) = grad {
+                g.fill(0.0);
             }
-            if d <= 0.0 {
-                if let Some(g) = grad {
-                    g.fill(0.0);
-                }
-                return 0.0;
-            }
-            let d = d.sqrt();
-            self.l[(j, j)] = d;
-            for i in j + 1..ndof {
-                let mut x = self.l[(i, j)];
-                for k in 0..j {
-                    x -= self.l[(i, k)] * self.l[(j, k)];
-                }
-                self.l[(i, j)] = x / d;
-            }
+            return 0.0;
         }
-        for i in 0..ndof {
-            let mut x = self.b[i];
-            for k in 0..i {
-                x -= self.l[(i, k)] * self.a[k];
-            }
-            self.a[i] = x / self.l[(i, i)];
-        }
-        for i in (0..ndof).rev() {
-            let mut x = self.a[i];
-            for k in i + 1..ndof {
-                x -= self.l[(k, i)] * self.a[k];
-            }
-            self.a[i] = x / self.l[(i, i)];
-        }
+        self.a.copy_from_slice(&self.b);
+        crate::linalg::cholesky_solve(&self.l, &mut self.a);
         let rho: f64 = self.a.iter().zip(&self.b).map(|(a, b)| a * b).sum();
         let Some(grad) = grad else {
             return rho;

@@ -39,8 +39,7 @@ pub struct ForceSetpoint {
 
 /// A surface's outward normal and horizontal tangent n × z in the plane (unit vectors).
 pub fn planar_frame(s: &Surface) -> ([f64; 2], [f64; 2]) {
-    let n = nalgebra::Vector3::new(s.normal.0, s.normal.1, s.normal.2);
-    let t = n.cross(&nalgebra::Vector3::z());
+    let (n, t) = (s.unit_normal(), s.tangent());
     let unit = |x: f64, y: f64| {
         let l = x.hypot(y);
         if l > 1e-12 {

@@ -8,6 +8,7 @@
 
 use nalgebra::{DMatrix, Isometry3};
 
+use crate::linalg::cholesky_in_place;
 use crate::model::{Operational, Wmm};
 
 /// The weighting W of the pseudo-inverse, over the mobility inputs [u_m ; η].
@@ -446,33 +447,6 @@ impl Workspace {
             null[s + s * nmob] += 1.0;
         }
     }
-}
-
-/// Cholesky A = L Lᵀ in place (L in the lower triangle); false if A is not positive definite
-/// (or holds NaN).
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    let a = a.as_mut_slice();
-    for j in 0..n {
-        let mut d = a[j + j * n];
-        for k in 0..j {
-            d -= a[j + k * n] * a[j + k * n];
-        }
-        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j + j * n] = d;
-        let inv = 1.0 / d;
-        for i in j + 1..n {
-            let mut s = a[i + j * n];
-            for k in 0..j {
-                s -= a[i + k * n] * a[j + k * n];
-            }
-            a[i + j * n] = s * inv;
-        }
-    }
-    true
 }
 
 /// The smallest eigenvalue of a symmetric matrix, by cyclic Jacobi rotations in place.

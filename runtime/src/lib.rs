@@ -11,6 +11,7 @@ pub mod dynamics;
 pub mod exec;
 pub mod input;
 pub mod kin;
+pub mod linalg;
 pub mod model;
 pub mod profile;
 pub mod project;

@@ -13,8 +13,9 @@ use wmm_lang::ir::{self, Cmp, Potential};
 use crate::{
     dynamics::ImpactWorkspace,
     kin::Workspace,
+    linalg::{cholesky_in_place, cholesky_solve},
     model::{JointKind, Wmm},
-    scene::{Detect, Scene},
+    scene::{Detect, Scene, Surface},
 };
 
 /// Distances below this (m) count as this, so that potentials 1/d stay finite on contact.
@@ -291,49 +292,21 @@ fn manipulability(
             b.l[(i, k)] = s;
         }
     }
-    // In-place Cholesky of the m × m (m ≤ 6) Gram matrix.
-    let mut w = 1.0;
-    for j in 0..m {
-        let mut d = b.l[(j, j)];
-        for k in 0..j {
-            d -= b.l[(j, k)] * b.l[(j, k)];
+    // Cholesky of the m × m Gram matrix: w = √det M = Π L_ii.
+    if !cholesky_in_place(&mut b.l) {
+        if let Some(g) = grad {
+            g.fill(0.0);
         }
-        if d <= 0.0 {
-            if let Some(g) = grad {
-                g.fill(0.0);
-            }
-            return 0.0;
-        }
-        let d = d.sqrt();
-        b.l[(j, j)] = d;
-        w *= d;
-        for i in j + 1..m {
-            let mut s = b.l[(i, j)];
-            for k in 0..j {
-                s -= b.l[(i, k)] * b.l[(j, k)];
-            }
-            b.l[(i, j)] = s / d;
-        }
+        return 0.0;
     }
+    let w: f64 = (0..m).map(|j| b.l[(j, j)]).product();
     let Some(grad) = grad else {
         return w;
     };
-    // G = M⁻¹ J̄, column by column: L y = J̄_c, Lᵀ g = y.
+    // G = M⁻¹ J̄, column by column (columns are contiguous).
+    b.g.copy_from(&ws.jbar);
     for c in 0..nmob {
-        for i in 0..m {
-            let mut s = ws.jbar[(i, c)];
-            for k in 0..i {
-                s -= b.l[(i, k)] * b.g[(k, c)];
-            }
-            b.g[(i, c)] = s / b.l[(i, i)];
-        }
-        for i in (0..m).rev() {
-            let mut s = b.g[(i, c)];
-            for k in i + 1..m {
-                s -= b.l[(k, i)] * b.g[(k, c)];
-            }
-            b.g[(i, c)] = s / b.l[(i, i)];
-        }
+        cholesky_solve(&b.l, &mut b.g.as_mut_slice()[c * m..(c + 1) * m]);
     }
     grad.fill(0.0);
     let rows = ws.op.rows();
@@ -365,13 +338,24 @@ pub fn surface_distance(ws: &Workspace, scene: Option<&Scene>, name: Option<&str
         if name.is_some_and(|n| n != s.name) {
             continue;
         }
-        let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
-        let d = (p - Vector3::new(s.point.0, s.point.1, s.point.2)).dot(&n);
+        let d = s.signed_distance(&p);
         if d.abs() < best.abs() {
             best = d;
         }
     }
     best
+}
+
+/// The unit normal an impact-reduction constraint reduces the impact along: a scene
+/// surface's, or the one written (already unit).
+fn impact_normal(direction: &ir::Direction, env: &Env<'_>) -> Vector3<f64> {
+    match direction {
+        ir::Direction::Surface(name) => env
+            .scene
+            .and_then(|s| s.surface(name))
+            .map_or(Vector3::x(), Surface::unit_normal),
+        ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
+    }
 }
 
 /// Per-input bounds |c_i| ≤ c_max,i of the kinematic command over [u_m; η; ζ]: the joints'
@@ -633,21 +617,14 @@ impl Core {
                 (w, g.map(|g| (g, 1.0)))
             }
             Kind::ImpactReduction(direction) => {
-                let (d, n) = match direction {
-                    ir::Direction::Surface(name) => {
-                        let n = env
-                            .scene
-                            .and_then(|s| s.surface(name))
-                            .map_or(Vector3::x(), |s| {
-                                Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize()
-                            });
-                        (surface_distance(ws, env.scene, Some(name)), n)
-                    }
-                    ir::Direction::Vector(v) => (
-                        surface_distance(ws, env.scene, None),
-                        Vector3::new(v[0], v[1], v[2]),
-                    ),
+                let name = match direction {
+                    ir::Direction::Surface(name) => Some(name.as_str()),
+                    ir::Direction::Vector(_) => None,
                 };
+                let (d, n) = (
+                    surface_distance(ws, env.scene, name),
+                    impact_normal(direction, env),
+                );
                 match (g, impact.as_deref_mut()) {
                     (Some(g), Some(iw)) => {
                         // P = −ln ρ: ∇P = −∇ρ / ρ (scale-free, like the manipulability's).
@@ -821,15 +798,7 @@ impl Core {
             Kind::JointLimits(joints) => joint_limits(model, joints, q, None).0,
             Kind::Manipulability => -manipulability(model, ws, q, &mut self.manip, None).ln(),
             Kind::ImpactReduction(direction) => {
-                let n = match direction {
-                    ir::Direction::Surface(name) => env
-                        .scene
-                        .and_then(|s| s.surface(name))
-                        .map_or(Vector3::x(), |s| {
-                            Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize()
-                        }),
-                    ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
-                };
+                let n = impact_normal(direction, env);
                 match self.impact.as_deref_mut() {
                     Some(iw) => -iw.evaluate(model, &ws.frames, &ws.s, q, &n, None).ln(),
                     None => 0.0,

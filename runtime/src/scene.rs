@@ -2,6 +2,7 @@
 //! ground, some unknown until the robot's sensors see them. Plain data as a user writes it, and
 //! its validation; bad files get located diagnostics. See `docs/scene-format.md`.
 
+use nalgebra::Vector3;
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
@@ -72,6 +73,45 @@ pub enum Detect {
 impl Scene {
     pub fn surface(&self, name: &str) -> Option<&Surface> {
         self.surfaces.iter().find(|s| s.name == name)
+    }
+}
+
+impl Surface {
+    /// The outward normal, unit.
+    pub fn unit_normal(&self) -> Vector3<f64> {
+        Vector3::new(self.normal.0, self.normal.1, self.normal.2).normalize()
+    }
+
+    /// The horizontal tangent n × z, unit (x when the board is horizontal): the direction of
+    /// its width.
+    pub fn tangent(&self) -> Vector3<f64> {
+        let h = self.unit_normal().cross(&Vector3::z());
+        if h.norm() > 1e-9 {
+            h.normalize()
+        } else {
+            Vector3::x()
+        }
+    }
+
+    /// The signed distance of `p` from the board's plane (positive on the normal's side).
+    pub fn signed_distance(&self, p: &Vector3<f64>) -> f64 {
+        (p - Vector3::new(self.point.0, self.point.1, self.point.2)).dot(&self.unit_normal())
+    }
+
+    /// How deep `p` is into the board (m), when it is behind the plane and within the
+    /// board's width and height.
+    pub fn penetration(&self, p: &Vector3<f64>) -> Option<f64> {
+        let n = self.unit_normal();
+        let (t1, rel) = (
+            self.tangent(),
+            p - Vector3::new(self.point.0, self.point.1, self.point.2),
+        );
+        let t2 = n.cross(&t1);
+        let depth = -rel.dot(&n);
+        (depth > 0.0
+            && rel.dot(&t1).abs() <= self.width / 2.0
+            && rel.dot(&t2).abs() <= self.height / 2.0)
+            .then_some(depth)
     }
 }
 

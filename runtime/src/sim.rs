@@ -16,9 +16,9 @@ use nalgebra::{DMatrix, Isometry3, Vector3};
 use crate::{
     backend::{Backend, BackendError},
     dynamics::{DynWorkspace, Tree, actuators},
+    linalg::{cholesky_in_place, cholesky_solve},
     model::Wmm,
     scene::{Scene, Surface},
-    torque::{cholesky_in_place, cholesky_solve},
 };
 
 /// What the simulator is asked to do besides the robot and the scene.
@@ -360,22 +360,10 @@ impl<'m> Sim<'m> {
         let mut f = Vector3::zeros();
         for k in 0..self.surfaces.len() {
             let s = &self.surfaces[k];
-            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
-            let rel = tool - Vector3::new(s.point.0, s.point.1, s.point.2);
-            let t1 = {
-                let h = n.cross(&Vector3::z());
-                if h.norm() > 1e-9 {
-                    h.normalize()
-                } else {
-                    Vector3::x()
-                }
-            };
-            let t2 = n.cross(&t1);
-            let p = -rel.dot(&n);
-            if p <= 0.0 || rel.dot(&t1).abs() > s.width / 2.0 || rel.dot(&t2).abs() > s.height / 2.0
-            {
+            let Some(p) = s.penetration(&tool) else {
                 continue;
-            }
+            };
+            let n = s.unit_normal();
             let p_dot = -v.dot(&n);
             let (stiffness, friction, damping) = (s.stiffness, s.friction, s.damping);
             let c = if damping > 0.0 {

@@ -14,6 +14,7 @@ use crate::{
     dynamics::{DynWorkspace, Tree, actuators},
     exec::Setpoint,
     kin::Workspace,
+    linalg::{cholesky_in_place, cholesky_solve},
     model::Wmm,
     reactive::{alpha, scale_into_limits},
 };
@@ -268,50 +269,6 @@ impl TorqueWorkspace {
             *g = op + al * red;
         }
         TorqueTick { alpha: al, scale }
-    }
-}
-
-/// Lower Cholesky factor in place (the upper triangle is left as it was); false if not
-/// positive definite.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    true
-}
-
-/// Solves L Lᵀ x = b in place (b → x), L from [`cholesky_in_place`].
-pub(crate) fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
     }
 }
 

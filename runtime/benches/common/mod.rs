@@ -86,11 +86,8 @@ impl ControlTick {
         }
     }
 
-    /// One torque-control tick at time `t` (the robot moving at `u_meas`): model, indicators
-    /// and arbitration, the potential's input gradient, the reduced dynamics, computed torque
-    /// with the dynamically consistent inverse, the torque null-space projection and α_s
-    /// against the effort limits. Returns α_s.
-    pub fn torque_tick(&mut self, t: f64) -> f64 {
+    /// The model at `q`, every indicator and the arbitration at time `t`.
+    fn evaluate_and_arbitrate(&mut self, t: f64) {
         let wmm_lang::ir::StateKind::Task(task) = &self.mission.states[0].kind else {
             unreachable!("the first state is a task")
         };
@@ -101,6 +98,18 @@ impl ControlTick {
         };
         self.core
             .arbitrate(t, task, &self.model, &self.ws, &self.q, &env);
+    }
+
+    /// One torque-control tick at time `t` (the robot moving at `u_meas`): model, indicators
+    /// and arbitration, the potential's input gradient, the reduced dynamics, computed torque
+    /// with the dynamically consistent inverse, the torque null-space projection and α_s
+    /// against the effort limits. Returns α_s.
+    pub fn torque_tick(&mut self, t: f64) -> f64 {
+        self.evaluate_and_arbitrate(t);
+        let env = wmm_runtime::reactive::Env {
+            obstacles: &self.obstacles,
+            scene: Some(&self.scene),
+        };
         self.grad.copy_from_slice(self.core.input_gradient(
             t,
             &self.model,
@@ -132,16 +141,11 @@ impl ControlTick {
 
     /// One tick at time `t`; returns α_s.
     pub fn tick(&mut self, t: f64) -> f64 {
-        let wmm_lang::ir::StateKind::Task(task) = &self.mission.states[0].kind else {
-            unreachable!("the first state is a task")
-        };
-        self.ws.evaluate(&self.model, &self.q);
+        self.evaluate_and_arbitrate(t);
         let env = wmm_runtime::reactive::Env {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
-        self.core
-            .arbitrate(t, task, &self.model, &self.ws, &self.q, &env);
         let xi = self.ws.tool_planar();
         let setpoint = wmm_runtime::exec::Setpoint {
             xi: [xi[0] + 0.01, xi[1]],

@@ -125,7 +125,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
     let mut entities = Vec::new();
     if let Some(scene) = scene {
         for s in &scene.surfaces {
-            let n = Vector3::new(s.normal.0, s.normal.1, s.normal.2).normalize();
+            let n = s.unit_normal();
             // The box's x along the normal, y along the horizontal tangent.
             let rot = UnitQuaternion::rotation_between(&Vector3::x(), &n).unwrap_or_else(|| {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)

@@ -1,0 +1,49 @@
+//! Small dense factorisations in place, for the per-tick code that must not allocate.
+
+use nalgebra::DMatrix;
+
+/// Cholesky A = L Lᵀ in place (L in the lower triangle, the upper one left as it was);
+/// false if A is not positive definite (or holds NaN or ∞). Over contiguous column slices.
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    let a = a.as_mut_slice();
+    for j in 0..n {
+        let mut d = a[j + j * n];
+        for k in 0..j {
+            d -= a[j + k * n] * a[j + k * n];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j + j * n] = d;
+        let inv = 1.0 / d;
+        for i in j + 1..n {
+            let mut s = a[i + j * n];
+            for k in 0..j {
+                s -= a[i + k * n] * a[j + k * n];
+            }
+            a[i + j * n] = s * inv;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place (b → x), L from [`cholesky_in_place`].
+pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
