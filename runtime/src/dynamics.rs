@@ -166,6 +166,9 @@ struct Scratch {
     vv: Vec<Vector3<f64>>,
     aw: Vec<Vector3<f64>>,
     av: Vec<Vector3<f64>>,
+    /// The gravity field in each node's frame (kept apart so that the RNEA's accelerations
+    /// survive [`Scratch::gravity_from_composites`]).
+    gav: Vec<Vector3<f64>>,
     fn_: Vec<Vector3<f64>>,
     ff: Vec<Vector3<f64>>,
     ic: Vec<Composite>,
@@ -185,6 +188,7 @@ impl Scratch {
             vv: vec![Vector3::zeros(); n],
             aw: vec![Vector3::zeros(); n],
             av: vec![Vector3::zeros(); n],
+            gav: vec![Vector3::zeros(); n],
             fn_: vec![Vector3::zeros(); n],
             ff: vec![Vector3::zeros(); n],
             ic: vec![
@@ -304,12 +308,12 @@ impl Scratch {
         let g0 = -tree.gravity;
         for (i, nd) in tree.nodes.iter().enumerate() {
             let pav = match nd.parent {
-                Some(p) => self.av[p],
+                Some(p) => self.gav[p],
                 None => g0,
             };
             // A pure linear acceleration field: the angular part stays zero.
-            self.av[i] = self.rot[i].tr_mul(&pav);
-            let (n, f) = self.ic[i].apply(&Vector3::zeros(), &self.av[i]);
+            self.gav[i] = self.rot[i].tr_mul(&pav);
+            let (n, f) = self.ic[i].apply(&Vector3::zeros(), &self.gav[i]);
             tau[i] = match nd.joint {
                 TreeJoint::Revolute { axis } => axis.dot(&n),
                 TreeJoint::Prismatic { axis } => axis.dot(&f),
@@ -702,6 +706,32 @@ impl DynWorkspace {
             self.c_bar_u[c1] += f * (self.tree_tau[k] - self.tau_g[k]);
             self.g_bar[c1] += f * self.tau_g[k];
         }
+    }
+}
+
+impl DynWorkspace {
+    /// The acceleration, in the world frame, of the point `point` (in node `node`'s frame) of
+    /// the last [`DynWorkspace::reduced`] pass with u̇ = 0: its RNEA ran at (q̇ = Su, q̈ = Ṡu),
+    /// so this is J̄̇u for that point, the bias acceleration of computed torque. The spatial
+    /// acceleration (α, a) at the node's origin gives the point's classical acceleration
+    /// a + α × r + ω × (v + ω × r); the RNEA's gravity offset (a base acceleration of −g) is
+    /// removed. Allocates nothing.
+    pub fn point_bias_acceleration(
+        &self,
+        tree: &Tree,
+        node: usize,
+        point: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let sc = &self.scratch;
+        let (w, v) = (sc.vw[node], sc.vv[node]);
+        let local = sc.av[node] + sc.aw[node].cross(point) + w.cross(&(v + w.cross(point)));
+        let mut rot = sc.rot[node];
+        let mut at = tree.nodes[node].parent;
+        while let Some(p) = at {
+            rot = sc.rot[p] * rot;
+            at = tree.nodes[p].parent;
+        }
+        rot * local + tree.gravity
     }
 }
 
@@ -1187,6 +1217,55 @@ mod tests {
                 }
             }
             assert!(worst < 1e-6, "{file}: {worst}");
+        }
+    }
+
+    #[test]
+    fn point_bias_acceleration_is_jbar_dot_u() {
+        // The tool point's acceleration at u̇ = 0 from the RNEA pass against the analytic
+        // Σ_k ∂J̄/∂q_k q̇_k u and against central differences of J̄(q) u along q̇ = S u.
+        let mut seed = 5;
+        for file in ROBOTS {
+            let m = robot(file);
+            let tree = Tree::whole(&m);
+            let mut dw = DynWorkspace::new(&m, &tree);
+            let node = tree.index_of(m.n_arm() - 1);
+            let point = m.arm.tool.translation.vector;
+            for _ in 0..10 {
+                let q: Vec<f64> = (0..m.n()).map(|_| lcg(&mut seed)).collect();
+                let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
+                dw.reduced(&m, &tree, &q, &u);
+                let got = dw.point_bias_acceleration(&tree, node, &point);
+                let s = m.s(&q);
+                let qd = &s * nalgebra::DVector::from_column_slice(&u);
+                // Steering inputs do not move the tool: J̄ has the mobility columns only.
+                let uv = nalgebra::DVector::from_column_slice(&u[..m.n_arm() + m.delta_mob()]);
+                let mut analytic = nalgebra::DVector::zeros(6);
+                for k in 0..m.n() {
+                    analytic += m.jbar_derivative(&q, k) * &uv * qd[k];
+                }
+                let h = 1e-6;
+                let at = |sign: f64| {
+                    let qh: Vec<f64> = q
+                        .iter()
+                        .zip(qd.iter())
+                        .map(|(a, d)| a + sign * h * d)
+                        .collect();
+                    m.op_jbar(&qh, crate::model::Operational::Position) * &uv
+                };
+                let numeric = (at(1.0) - at(-1.0)) / (2.0 * h);
+                let scale = numeric.rows(0, 3).norm().max(1e-3);
+                for i in 0..3 {
+                    assert!(
+                        (got[i] - analytic[i]).abs() <= 1e-10 * scale,
+                        "{file}: {got} vs analytic {analytic} numeric {numeric}"
+                    );
+                    assert!(
+                        (got[i] - numeric[i]).abs() <= 1e-6 * scale,
+                        "{file}: {got} vs differences {numeric}"
+                    );
+                }
+            }
         }
     }
 

@@ -8,7 +8,7 @@
 //! the self-motion) is projected by N_τ = I − B̄ᵀΛXᵀ; the actuator torques are Γ = M̄⁻¹Γ̄ (M̄ =
 //! SᵀM square: a fully actuated platform without steering). Allocation-free.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Vector3};
 
 use crate::{
     dynamics::{DynWorkspace, Tree, actuators},
@@ -81,13 +81,14 @@ pub struct TorqueWorkspace {
     actuated: Vec<usize>,
     /// Effort limits per actuator.
     pub effort: Vec<f64>,
+    /// The tree node carrying the tool, and the tool point in its frame.
+    tool_node: usize,
+    tool_point: Vector3<f64>,
     l: DMatrix<f64>,
     x: DMatrix<f64>,
     lam: DMatrix<f64>,
-    dj: DMatrix<f64>,
     mbar: DMatrix<f64>,
     perm: Vec<usize>,
-    qd: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
     udot: Vec<f64>,
@@ -123,7 +124,16 @@ impl TorqueWorkspace {
             .collect();
         let tree = Tree::whole(model);
         let dynamics = DynWorkspace::new(model, &tree);
+        let (tool_node, tool_point) = match model.n_arm() {
+            0 => (
+                tree.index_of(model.platform_index() + 2),
+                (model.arm.mount * model.arm.tool).translation.vector,
+            ),
+            nm => (tree.index_of(nm - 1), model.arm.tool.translation.vector),
+        };
         Ok(TorqueWorkspace {
+            tool_node,
+            tool_point,
             dynamics,
             tree,
             actuated: acts.iter().map(|a| a.coord).collect(),
@@ -131,10 +141,8 @@ impl TorqueWorkspace {
             l: DMatrix::zeros(ndof, ndof),
             x: DMatrix::zeros(ndof, m),
             lam: DMatrix::zeros(m, m),
-            dj: DMatrix::zeros(6, ndof),
             mbar: DMatrix::zeros(ndof, ndof),
             perm: vec![0; ndof],
-            qd: vec![0.0; model.n()],
             y: vec![0.0; m],
             z: vec![0.0; m],
             udot: vec![0.0; ndof],
@@ -167,22 +175,10 @@ impl TorqueWorkspace {
         let m = ws.jbar.nrows();
         let b = &ws.jbar;
         self.dynamics.reduced(model, &self.tree, q, u);
-        // ξ̇ = J̄u, J̄̇u = Σ_k ∂J̄/∂q_k q̇_k u (q̇ = S u).
-        for (r, out) in self.qd.iter_mut().enumerate() {
-            *out = (0..ndof).map(|c| ws.s[(r, c)] * u[c]).sum();
-        }
-        let rows = ws.op.rows();
-        let mut jdot_u = [0.0; 2];
-        let heading = model.platform_index() + 2;
-        for k in (0..model.n_arm()).chain([heading]) {
-            if self.qd[k] == 0.0 {
-                continue;
-            }
-            model.jbar_derivative_into(&ws.frames, &ws.s, q, k, &mut self.dj);
-            for (i, &r) in rows.iter().enumerate().take(2) {
-                jdot_u[i] += self.qd[k] * (0..ndof).map(|c| self.dj[(r, c)] * u[c]).sum::<f64>();
-            }
-        }
+        // J̄̇u: the tool point's acceleration at u̇ = 0, from the RNEA pass just made.
+        let jdot_u =
+            self.dynamics
+                .point_bias_acceleration(&self.tree, self.tool_node, &self.tool_point);
         let mut acc = [0.0; 2];
         for i in 0..m.min(2) {
             let v: f64 = (0..ndof).map(|c| b[(i, c)] * u[c]).sum();
