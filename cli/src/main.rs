@@ -104,7 +104,7 @@ enum Command {
         #[arg(long)]
         dynamics: bool,
     },
-    /// Draw a trace's figures as SVG: operational velocity (planned, adapted, real), the
+    /// Draw a trace's figures as SVG and PNG: operational velocity (planned, adapted, real), the
     /// constraints' indicators, the contact force, the planar paths among the obstacles.
     Plot {
         /// The trace (`*.mcap`).

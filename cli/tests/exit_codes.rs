@@ -513,16 +513,22 @@ fn plots_render_with_the_expected_series() {
     let series = |file: &str| -> (Vec<(String, usize)>, usize) {
         let svg = std::fs::read_to_string(plots.join(file)).expect("written");
         let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+        // A series is a group of polylines, one per run of finite points.
         let lines = doc
             .descendants()
-            .filter(|n| n.has_tag_name("polyline"))
-            .map(|n| {
-                let points = n
-                    .attribute("points")
-                    .unwrap_or("")
-                    .split_whitespace()
-                    .count();
-                (n.attribute("data-name").unwrap_or("").to_string(), points)
+            .filter(|n| n.has_tag_name("g") && n.attribute("class") == Some("series"))
+            .map(|g| {
+                let points = g
+                    .children()
+                    .filter(|n| n.has_tag_name("polyline"))
+                    .map(|n| {
+                        n.attribute("points")
+                            .unwrap_or("")
+                            .split_whitespace()
+                            .count()
+                    })
+                    .sum();
+                (g.attribute("data-name").unwrap_or("").to_string(), points)
             })
             .collect();
         let circles = doc
@@ -545,5 +551,58 @@ fn plots_render_with_the_expected_series() {
     let (path, obstacles) = series("path.svg");
     assert_eq!(names(&path), ["end-effector", "platform"]);
     assert_eq!(obstacles, 2, "the board scene's two obstacles");
+    // The active indicator is drawn only while its constraint is active: "soft" is active in
+    // one stretch (impact reduction before contact), so its bold series is one polyline.
+    let svg = std::fs::read_to_string(plots.join("indicators.svg")).expect("written");
+    let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+    let soft = doc
+        .descendants()
+        .find(|n| n.attribute("data-name") == Some("soft (active)"))
+        .expect("series");
+    assert_eq!(
+        soft.children()
+            .filter(|n| n.has_tag_name("polyline"))
+            .count(),
+        1
+    );
+    // The PNGs: twice the SVG's size, each series' colour inked (velocity: planned blue,
+    // adapted red, real green, on avoid_obstacle where the slow-down separates planned from
+    // adapted), the obstacles' translucent red in the path figure.
+    let png = |file: &str| tiny_skia::Pixmap::load_png(plots.join(file)).expect("a PNG");
+    let avoid = dir.join("avoid.mcap");
+    let avoid_s = avoid.to_str().expect("utf-8");
+    let out = wmm(&["run", "missions/avoid_obstacle.wmm", "--trace", avoid_s]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let avoid_plots = dir.join("avoid_plots");
+    let out = wmm(&[
+        "plot",
+        avoid_s,
+        "--out",
+        avoid_plots.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let count = |pix: &tiny_skia::Pixmap, f: &dyn Fn(u8, u8, u8) -> bool| {
+        pix.pixels()
+            .iter()
+            .filter(|p| f(p.red(), p.green(), p.blue()))
+            .count()
+    };
+    for name in ["velocity", "indicators", "force", "path"] {
+        let pix = png(&format!("{name}.png"));
+        assert_eq!((pix.width(), pix.height()), (1520, 840), "{name}");
+    }
+    let velocity = tiny_skia::Pixmap::load_png(avoid_plots.join("velocity.png")).expect("a PNG");
+    for (r, g, b) in [(0x1f, 0x77, 0xb4), (0xd6, 0x27, 0x28), (0x2c, 0xa0, 0x2c)] {
+        let n = count(&velocity, &|pr, pg, pb| (pr, pg, pb) == (r, g, b));
+        assert!(
+            n > 200,
+            "velocity.png: {n} pixels of #{r:02x}{g:02x}{b:02x}"
+        );
+    }
+    let path = png("path.png");
+    let tinted = count(&path, &|r, g, b| {
+        r > 230 && (180..215).contains(&g) && b < 215 && b > 180
+    });
+    assert!(tinted > 5000, "path.png: {tinted} obstacle pixels");
     std::fs::remove_dir_all(&dir).ok();
 }
