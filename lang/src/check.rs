@@ -420,7 +420,8 @@ fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         seen.insert(what, span);
         match st {
             ast::ConstraintStmt::Gain(q) => {
-                positive(q, Dim::NONE, "the gain", out);
+                // Zero switches the constraint off (e.g. `--set` on a parameter).
+                non_negative(q, Dim::NONE, "the gain", out);
             }
             ast::ConstraintStmt::Blend(q) => {
                 non_negative_time(q, "the blend time", out);

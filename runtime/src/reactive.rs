@@ -664,11 +664,13 @@ impl Core {
         for k in 0..self.constraints.len() {
             self.indicators[k] = self.evaluate(k, model, ws, q, env, None);
         }
+        // Off in this task: ignored, or switched off by a zero gain.
+        let off = |k: usize| task.ignores.contains(&k) || self.constraints[k].gain == 0.0;
         let mut best: Option<(usize, f64)> = None;
         for k in 0..self.constraints.len() {
             let c = &self.constraints[k];
             let v = self.indicators[k];
-            if task.ignores.contains(&k) {
+            if off(k) {
                 self.candidate[k] = false;
                 continue;
             }
@@ -699,8 +701,7 @@ impl Core {
             }
         }
         let chosen = best.map(|(k, _)| k).or_else(|| {
-            (0..self.constraints.len())
-                .find(|&k| self.constraints[k].default && !task.ignores.contains(&k))
+            (0..self.constraints.len()).find(|&k| self.constraints[k].default && !off(k))
         });
         if chosen == self.active {
             return None;

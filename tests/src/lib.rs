@@ -4,7 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use wmm_lang::Compiled;
-use wmm_runtime::{RunConfig, RunSummary, Wmm, backend::Kinematic, scene::Scene, trace::TraceSink};
+use wmm_runtime::{
+    RunConfig, RunSummary, Wmm,
+    backend::Kinematic,
+    scene::Scene,
+    trace::{Event, Sample, TraceError, TraceSink},
+};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -159,7 +164,22 @@ pub fn run_sim(
     sink: &mut dyn TraceSink,
     tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
 ) -> (wmm_lang::ir::Mission, RunSummary) {
-    let (_, compiled) = compile(path);
+    run_sim_with(path, &[], sink, tweak)
+}
+
+/// [`run_sim`] with parameter overrides, as `wmm run --set NAME=VALUE` gives them.
+pub fn run_sim_with(
+    path: &Path,
+    overrides: &[(&str, &str)],
+    sink: &mut dyn TraceSink,
+    tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
+) -> (wmm_lang::ir::Mission, RunSummary) {
+    let src = std::fs::read_to_string(path).expect("mission file readable");
+    let overrides: Vec<(String, String)> = overrides
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let compiled = wmm_lang::compile_with(&src, &overrides);
     assert!(!compiled.has_errors(), "{}", diagnostics(path));
     let mission = compiled.mission.expect("lowered");
     let model = robot_for(path, &mission.robot);
@@ -184,4 +204,58 @@ pub fn run_sim(
     )
     .expect("run completes");
     (mission, summary)
+}
+
+/// Keeps every sample and event.
+#[derive(Debug, Default)]
+pub struct Recorder {
+    pub samples: Vec<Sample>,
+    pub events: Vec<Event>,
+}
+
+impl TraceSink for Recorder {
+    fn event(&mut self, e: &Event) -> Result<(), TraceError> {
+        self.events.push(e.clone());
+        Ok(())
+    }
+    fn sample(&mut self, s: &Sample) -> Result<(), TraceError> {
+        self.samples.push(s.clone());
+        Ok(())
+    }
+}
+
+/// The smallest distance from the platform's footprint to a scene obstacle over a run.
+pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
+    let (_, c) = compile(path);
+    let mission = c.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission).expect("a scene");
+    let radius = model.footprint.radius();
+    let p = model.platform_index();
+    let fp = model.footprint;
+    samples
+        .iter()
+        .flat_map(|s| {
+            let (c, _) = fp.centre_in_world(s.q[p], s.q[p + 1], s.q[p + 2]);
+            scene
+                .obstacles
+                .iter()
+                .map(move |o| (c[0] - o.position.0).hypot(c[1] - o.position.1) - radius - o.radius)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// ρ = nᵀR(q)n of the board's normal at the first sample of state `state`.
+pub fn rho_entering(path: &Path, samples: &[Sample], state: &str) -> f64 {
+    let (_, c) = compile(path);
+    let mission = c.mission.expect("lowered");
+    let model = robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission).expect("a scene");
+    let board = scene.surface("board").expect("a board");
+    let n = nalgebra::Vector3::new(board.normal.0, board.normal.1, board.normal.2).normalize();
+    let s = samples.iter().find(|s| s.state == state).expect("entered");
+    let mut iw = wmm_runtime::dynamics::ImpactWorkspace::new(&model);
+    let mut frames = vec![nalgebra::Isometry3::identity(); model.n_arm() + 3];
+    model.frames(&s.q, &mut frames);
+    iw.evaluate(&model, &frames, &model.s(&s.q), &s.q, &n, None)
 }

@@ -1,8 +1,8 @@
-//! Every shipped mission: it checks clean, runs to its success state, and its timeline matches
-//! the snapshot.
+//! Every shipped mission: it checks clean, runs to its success state on the simulator (as
+//! `wmm run` does), and its timeline matches the snapshot.
 
 use wmm_runtime::trace::{NoTrace, RunOutcome, timeline};
-use wmm_tests::{compile, rel, root, run};
+use wmm_tests::{compile, rel, root, run, run_sim};
 
 /// The shipped missions, in name order.
 fn shipped() -> Vec<std::path::PathBuf> {
@@ -26,7 +26,7 @@ fn shipped_missions_timelines() {
             "{} is not clean",
             rel(&path)
         );
-        let (_, summary) = run(&path, &mut NoTrace);
+        let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
         assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
         let stem = path
             .file_stem()

@@ -8,48 +8,9 @@ use wmm_runtime::{
     kin::{Weighting, Workspace},
     model::Operational,
     reactive,
-    trace::{Event, EventKind, Sample, TraceError, TraceSink},
+    trace::{EventKind, Sample},
 };
-use wmm_tests::{compile, rel, robot_for, root, run, scene_for};
-
-/// Keeps every sample and event.
-#[derive(Default)]
-struct Recorder {
-    samples: Vec<Sample>,
-    events: Vec<Event>,
-}
-
-impl TraceSink for Recorder {
-    fn event(&mut self, e: &Event) -> Result<(), TraceError> {
-        self.events.push(e.clone());
-        Ok(())
-    }
-    fn sample(&mut self, s: &Sample) -> Result<(), TraceError> {
-        self.samples.push(s.clone());
-        Ok(())
-    }
-}
-
-/// The smallest distance from the platform's footprint to a scene obstacle over a run.
-fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
-    let (_, c) = compile(path);
-    let mission = c.mission.expect("lowered");
-    let model = robot_for(path, &mission.robot);
-    let scene = scene_for(path, &mission).expect("a scene");
-    let radius = model.footprint.radius();
-    let p = model.platform_index();
-    let fp = model.footprint;
-    samples
-        .iter()
-        .flat_map(|s| {
-            let (c, _) = fp.centre_in_world(s.q[p], s.q[p + 1], s.q[p + 2]);
-            scene
-                .obstacles
-                .iter()
-                .map(move |o| (c[0] - o.position.0).hypot(c[1] - o.position.1) - radius - o.radius)
-        })
-        .fold(f64::INFINITY, f64::min)
-}
+use wmm_tests::{Recorder, min_clearance, rel, rho_entering, robot_for, root, run};
 
 /// A copy of a shipped mission with `edit` applied, beside it (so relative paths hold).
 fn variant(path: &Path, name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
@@ -193,21 +154,6 @@ fn hybrid_control_holds_the_force_while_sliding() {
         .map(force)
         .fold(0.0, f64::max);
     assert!(approach_end < 2.0);
-}
-
-/// ρ = nᵀR(q)n of the board's normal at the first sample of state `state`.
-fn rho_entering(path: &Path, samples: &[Sample], state: &str) -> f64 {
-    let (_, c) = compile(path);
-    let mission = c.mission.expect("lowered");
-    let model = robot_for(path, &mission.robot);
-    let scene = scene_for(path, &mission).expect("a scene");
-    let board = scene.surface("board").expect("a board");
-    let n = nalgebra::Vector3::new(board.normal.0, board.normal.1, board.normal.2).normalize();
-    let s = samples.iter().find(|s| s.state == state).expect("entered");
-    let mut iw = wmm_runtime::dynamics::ImpactWorkspace::new(&model);
-    let mut frames = vec![nalgebra::Isometry3::identity(); model.n_arm() + 3];
-    model.frames(&s.q, &mut frames);
-    iw.evaluate(&model, &frames, &model.s(&s.q), &s.q, &n, None)
 }
 
 #[test]
