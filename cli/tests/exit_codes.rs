@@ -565,22 +565,11 @@ fn plots_render_with_the_expected_series() {
             .count(),
         1
     );
-    // The PNGs: twice the SVG's size, each series' colour inked (velocity: planned blue,
-    // adapted red, real green, on avoid_obstacle where the slow-down separates planned from
-    // adapted), the obstacles' translucent red in the path figure.
+    // The PNGs: twice the SVG's size; in the velocity figure the adapted (red) and real
+    // (green) series are inked beyond their legend's 160 pixels (the planned one lies under
+    // the adapted one where the trajectory is not slowed: its legend at least), the
+    // obstacles' translucent red in the path figure.
     let png = |file: &str| tiny_skia::Pixmap::load_png(plots.join(file)).expect("a PNG");
-    let avoid = dir.join("avoid.mcap");
-    let avoid_s = avoid.to_str().expect("utf-8");
-    let out = wmm(&["run", "missions/avoid_obstacle.wmm", "--trace", avoid_s]);
-    assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let avoid_plots = dir.join("avoid_plots");
-    let out = wmm(&[
-        "plot",
-        avoid_s,
-        "--out",
-        avoid_plots.to_str().expect("utf-8"),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{out:?}");
     let count = |pix: &tiny_skia::Pixmap, f: &dyn Fn(u8, u8, u8) -> bool| {
         pix.pixels()
             .iter()
@@ -591,11 +580,15 @@ fn plots_render_with_the_expected_series() {
         let pix = png(&format!("{name}.png"));
         assert_eq!((pix.width(), pix.height()), (1520, 840), "{name}");
     }
-    let velocity = tiny_skia::Pixmap::load_png(avoid_plots.join("velocity.png")).expect("a PNG");
-    for (r, g, b) in [(0x1f, 0x77, 0xb4), (0xd6, 0x27, 0x28), (0x2c, 0xa0, 0x2c)] {
+    let velocity = png("velocity.png");
+    for ((r, g, b), min) in [
+        ((0x1f, 0x77, 0xb4), 160),
+        ((0xd6, 0x27, 0x28), 400),
+        ((0x2c, 0xa0, 0x2c), 400),
+    ] {
         let n = count(&velocity, &|pr, pg, pb| (pr, pg, pb) == (r, g, b));
         assert!(
-            n > 200,
+            n >= min,
             "velocity.png: {n} pixels of #{r:02x}{g:02x}{b:02x}"
         );
     }

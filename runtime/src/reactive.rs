@@ -153,6 +153,43 @@ pub fn obstacle_platform(
     best.0
 }
 
+/// The platform's obstacle potential P = Σ_k 1/d_k over the known obstacles (d_k the
+/// footprint's distance to obstacle k, at least [`MIN_DISTANCE_M`]) and its gradient over q
+/// into `grad`. A sum rather than 1/min d: where two obstacles are about equally near, the
+/// nearest one changes from tick to tick and the gradient of 1/min d jumps between them (the
+/// redundancy term chatters); the sum is smooth, and near one obstacle it is its 1/d.
+pub fn obstacle_platform_potential(
+    model: &Wmm,
+    ws: &Workspace,
+    env: &Env<'_>,
+    grad: Option<&mut [f64]>,
+) -> f64 {
+    let k = model.platform_index();
+    let theta = ws.frames[0].rotation.euler_angles().2;
+    let p0 = ws.frames[0].translation.vector;
+    let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
+    let radius = model.footprint.radius();
+    let (mut value, mut g) = (0.0, [0.0; 3]);
+    for &[x, y, r, _] in env.obstacles.iter_known() {
+        let (dx, dy) = (p[0] - x, p[1] - y);
+        let rho = dx.hypot(dy);
+        let d = rho - radius - r;
+        value += 1.0 / d.max(MIN_DISTANCE_M);
+        if d > MIN_DISTANCE_M && rho > 0.0 {
+            // ∂(1/d) = −∂d / d², ∂d along the unit direction from the obstacle.
+            let (ux, uy, s) = (dx / rho, dy / rho, -1.0 / (d * d));
+            g[0] += s * ux;
+            g[1] += s * uy;
+            g[2] += s * (-ux * off[1] + uy * off[0]);
+        }
+    }
+    if let Some(out) = grad {
+        out.fill(0.0);
+        out[k..k + 3].copy_from_slice(&g);
+    }
+    value
+}
+
 /// The distance from a point to a vertical cylinder (radius r, height h, on the ground) and the
 /// unit direction from the cylinder to the point (negative inside).
 fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f64, Vector3<f64>) {
@@ -595,13 +632,18 @@ impl Core {
         let c = &self.constraints[k];
         let gain = c.gain;
         let (indicator, scale) = match &c.kind {
-            Kind::ObstaclePlatform | Kind::ObstacleArm => {
+            Kind::ObstaclePlatform => {
+                // Indicator: the nearest obstacle's distance; P = Σ 1/d_k.
+                let d = obstacle_platform(model, ws, env, None);
+                let g = g.map(|g| {
+                    obstacle_platform_potential(model, ws, env, Some(&mut *g));
+                    (g, 1.0)
+                });
+                (d, g)
+            }
+            Kind::ObstacleArm => {
                 let mut g = g;
-                let d = if c.kind == Kind::ObstaclePlatform {
-                    obstacle_platform(model, ws, env, g.as_deref_mut())
-                } else {
-                    obstacle_arm(model, ws, env, g.as_deref_mut())
-                };
+                let d = obstacle_arm(model, ws, env, g.as_deref_mut());
                 // P = 1/d: ∇P = −∇d / d².
                 let de = d.max(MIN_DISTANCE_M);
                 (d, g.map(|g| (g, -1.0 / (de * de))))
@@ -792,9 +834,7 @@ impl Core {
     fn value(&mut self, k: usize, model: &Wmm, ws: &Workspace, q: &[f64], env: &Env<'_>) -> f64 {
         let c = &self.constraints[k];
         let p = match &c.kind {
-            Kind::ObstaclePlatform => {
-                1.0 / obstacle_platform(model, ws, env, None).max(MIN_DISTANCE_M)
-            }
+            Kind::ObstaclePlatform => obstacle_platform_potential(model, ws, env, None),
             Kind::ObstacleArm => 1.0 / obstacle_arm(model, ws, env, None).max(MIN_DISTANCE_M),
             Kind::JointLimits(joints) => joint_limits(model, joints, q, None).0,
             Kind::Manipulability => -manipulability(model, ws, q, &mut self.manip, None).ln(),
@@ -1129,6 +1169,19 @@ mod tests {
                             assert!(close(&g, &num, 1e-6), "arm {arm}: {g:?} vs {num:?}");
                             checked += 1;
                         }
+                    }
+                    // The platform's potential Σ 1/d_k, smooth across a change of the nearest.
+                    let p = obstacle_platform_potential(&m, &ws, &env, Some(&mut g));
+                    let mut w2 = ws.clone();
+                    let num = fd(&m, &q, &mut |x| {
+                        w2.evaluate(&m, x);
+                        obstacle_platform_potential(&m, &w2, &env, None)
+                    });
+                    if obstacle_platform(&m, &ws, &env, None) > 1e-2 {
+                        assert!(
+                            close(&g, &num, 1e-6),
+                            "platform potential {p}: {g:?} vs {num:?}"
+                        );
                     }
                     joint_limits(&m, &joints, &q, Some(&mut g));
                     let num = fd(&m, &q, &mut |x| joint_limits(&m, &joints, x, None).0);
