@@ -89,9 +89,10 @@ fn contact_transition_impact_reduction_lowers_the_overshoot() {
         impact_peak(&without.samples, "press", 0.3),
     );
     let overshoot = |peak: f64| (peak - set_point) / set_point;
-    assert!(overshoot(off) > 0.2, "without: peak {off} N");
-    assert!(on < 0.7 * off, "peak {on} N with, {off} N without");
-    assert!(overshoot(on) < overshoot(off) - 0.3, "{on} N vs {off} N");
+    // (Measured: 10.4 N with, 21.2 N without: overshoots of 4 % and 112 %.)
+    assert!(overshoot(off) > 0.6, "without: peak {off} N");
+    assert!(on < 0.6 * off, "peak {on} N with, {off} N without");
+    assert!(overshoot(on) < 0.25, "with: peak {on} N");
     // The unknown obstacles were avoided through the redundancy, slowing the trajectory
     // while the avoidance was active.
     let slowed_while_avoiding = with.events.iter().any(|e| {
