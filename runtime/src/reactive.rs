@@ -115,7 +115,46 @@ struct Resolved {
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnknownJoint(pub String);
 
-/// Indicator of the obstacle distance of the platform's footprint, m, and its gradient over q.
+/// The footprint's clearance (m) to each thing the platform must not drive into, with the
+/// unit direction (x, y) from it to the footprint's centre: every known obstacle (a vertical
+/// cylinder) and every vertical board of the scene (a wall along its width; boards tilted more
+/// than 45° from the vertical are tables, not walls).
+fn platform_clearances<'a>(
+    centre: [f64; 2],
+    radius: f64,
+    env: &'a Env<'_>,
+) -> impl Iterator<Item = (f64, [f64; 2])> + 'a {
+    let unit = move |dx: f64, dy: f64| {
+        let rho = dx.hypot(dy);
+        let dir = if rho > 0.0 {
+            [dx / rho, dy / rho]
+        } else {
+            [1.0, 0.0]
+        };
+        (rho, dir)
+    };
+    let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
+        let (rho, dir) = unit(centre[0] - x, centre[1] - y);
+        (rho - radius - r, dir)
+    });
+    let walls = env
+        .scene
+        .map_or(&[][..], |s| &s.surfaces[..])
+        .iter()
+        .filter(|s| s.unit_normal().z.abs() < std::f64::consts::FRAC_1_SQRT_2)
+        .map(move |s| {
+            // The nearest point of the wall's segment on the ground.
+            let t = s.tangent();
+            let (dx, dy) = (centre[0] - s.point.0, centre[1] - s.point.1);
+            let along = (dx * t.x + dy * t.y).clamp(-s.width / 2.0, s.width / 2.0);
+            let (rho, dir) = unit(dx - along * t.x, dy - along * t.y);
+            (rho - radius, dir)
+        });
+    cylinders.chain(walls)
+}
+
+/// Indicator of the obstacle distance of the platform's footprint, m, and its gradient over q:
+/// the smallest of its [`platform_clearances`].
 pub fn obstacle_platform(
     model: &Wmm,
     ws: &Workspace,
@@ -127,20 +166,9 @@ pub fn obstacle_platform(
     let p0 = ws.frames[0].translation.vector;
     let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
     let radius = model.footprint.radius();
-    let mut best = (f64::INFINITY, [0.0, 0.0]);
-    for &[x, y, r, _] in env.obstacles.iter_known() {
-        let (dx, dy) = (p[0] - x, p[1] - y);
-        let rho = dx.hypot(dy);
-        let d = rho - radius - r;
-        if d < best.0 {
-            let dir = if rho > 0.0 {
-                [dx / rho, dy / rho]
-            } else {
-                [1.0, 0.0]
-            };
-            best = (d, dir);
-        }
-    }
+    let best = platform_clearances(p, radius, env).fold((f64::INFINITY, [0.0, 0.0]), |b, c| {
+        if c.0 < b.0 { c } else { b }
+    });
     if let Some(g) = grad {
         g.fill(0.0);
         if best.0.is_finite() {
@@ -153,11 +181,11 @@ pub fn obstacle_platform(
     best.0
 }
 
-/// The platform's obstacle potential P = Σ_k 1/d_k over the known obstacles (d_k the
-/// footprint's distance to obstacle k, at least [`MIN_DISTANCE_M`]) and its gradient over q
-/// into `grad`. A sum rather than 1/min d: where two obstacles are about equally near, the
-/// nearest one changes from tick to tick and the gradient of 1/min d jumps between them (the
-/// redundancy term chatters); the sum is smooth, and near one obstacle it is its 1/d.
+/// The platform's obstacle potential P = Σ_k 1/d_k over its [`platform_clearances`] (each at
+/// least [`MIN_DISTANCE_M`]) and its gradient over q into `grad`. A sum rather than 1/min d:
+/// where two obstacles are about equally near, the nearest one changes from tick to tick and
+/// the gradient of 1/min d jumps between them (the redundancy term chatters); the sum is
+/// smooth, and near one obstacle it is its 1/d.
 pub fn obstacle_platform_potential(
     model: &Wmm,
     ws: &Workspace,
@@ -170,14 +198,11 @@ pub fn obstacle_platform_potential(
     let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
     let radius = model.footprint.radius();
     let (mut value, mut g) = (0.0, [0.0; 3]);
-    for &[x, y, r, _] in env.obstacles.iter_known() {
-        let (dx, dy) = (p[0] - x, p[1] - y);
-        let rho = dx.hypot(dy);
-        let d = rho - radius - r;
+    for (d, [ux, uy]) in platform_clearances(p, radius, env) {
         value += 1.0 / d.max(MIN_DISTANCE_M);
-        if d > MIN_DISTANCE_M && rho > 0.0 {
+        if d > MIN_DISTANCE_M {
             // ∂(1/d) = −∂d / d², ∂d along the unit direction from the obstacle.
-            let (ux, uy, s) = (dx / rho, dy / rho, -1.0 / (d * d));
+            let s = -1.0 / (d * d);
             g[0] += s * ux;
             g[1] += s * uy;
             g[2] += s * (-ux * off[1] + uy * off[0]);
@@ -1062,10 +1087,17 @@ mod tests {
 
     fn scene() -> Scene {
         crate::scene::load(
-            r#"Scene(obstacles: [
-                Obstacle(name: "a", position: (0.9, 0.4), radius: 0.1, height: 0.2),
-                Obstacle(name: "b", position: (-0.6, -0.7), radius: 0.2, height: 0.5),
-            ])"#,
+            r#"Scene(
+                surfaces: [
+                    // A wall the platform must keep clear of (at an angle, so that both x and
+                    // y enter its distance).
+                    Surface(name: "wall", point: (1.2, -1.2, 0.5), normal: (-0.6, 0.8, 0.0),
+                            width: 1.5, height: 1.0, stiffness: 1000.0, restitution: 0.5),
+                ],
+                obstacles: [
+                    Obstacle(name: "a", position: (0.9, 0.4), radius: 0.1, height: 0.2),
+                    Obstacle(name: "b", position: (-0.6, -0.7), radius: 0.2, height: 0.5),
+                ])"#,
         )
         .expect("valid scene")
     }

@@ -224,7 +224,8 @@ impl TraceSink for Recorder {
     }
 }
 
-/// The smallest distance from the platform's footprint to a scene obstacle over a run.
+/// The smallest distance from the platform's footprint to a scene obstacle or a vertical board
+/// (a wall along its width) over a run.
 pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     let (_, c) = compile(path);
     let mission = c.mission.expect("lowered");
@@ -233,14 +234,30 @@ pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     let radius = model.footprint.radius();
     let p = model.platform_index();
     let fp = model.footprint;
+    let wall = |s: &wmm_runtime::scene::Surface, c: [f64; 2]| {
+        // The board's bottom edge on the ground: from point ± width/2 along n × z.
+        let n = s.unit_normal();
+        let t = [n.y, -n.x];
+        let norm = t[0].hypot(t[1]);
+        let t = [t[0] / norm, t[1] / norm];
+        let rel = [c[0] - s.point.0, c[1] - s.point.1];
+        let along = (rel[0] * t[0] + rel[1] * t[1]).clamp(-s.width / 2.0, s.width / 2.0);
+        (rel[0] - along * t[0]).hypot(rel[1] - along * t[1]) - radius
+    };
     samples
         .iter()
         .flat_map(|s| {
             let (c, _) = fp.centre_in_world(s.q[p], s.q[p + 1], s.q[p + 2]);
-            scene
+            let obstacles = scene
                 .obstacles
                 .iter()
-                .map(move |o| (c[0] - o.position.0).hypot(c[1] - o.position.1) - radius - o.radius)
+                .map(move |o| (c[0] - o.position.0).hypot(c[1] - o.position.1) - radius - o.radius);
+            let walls = scene
+                .surfaces
+                .iter()
+                .filter(|s| s.unit_normal().z.abs() < 0.7)
+                .map(move |s| wall(s, c));
+            obstacles.chain(walls).collect::<Vec<_>>()
         })
         .fold(f64::INFINITY, f64::min)
 }

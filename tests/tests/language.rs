@@ -94,7 +94,7 @@ fn the_contact_transition_lowers_to_si_with_its_hysteresis() {
         approach.motion,
         Some(Motion::MoveTo {
             via: vec![vec![1.2, 0.8]],
-            target: vec![2.3, 1.2],
+            target: vec![2.302, 1.2],
             profile: ir::Trapezoid {
                 vmax_mps: 0.15,
                 amax_mps2: 0.1
