@@ -114,7 +114,7 @@ fn contact_transition_impact_reduction_lowers_the_overshoot() {
             .iter()
             .any(|e| matches!(&e.kind, EventKind::Obstacle { name: n, .. } if n == name))
     };
-    assert!(detected("crate") && detected("person"));
+    assert!(detected("crate") && detected("cart"));
     // Impact reduction is the active constraint when the contact comes.
     let before = with
         .samples
