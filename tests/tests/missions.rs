@@ -38,6 +38,15 @@ fn shipped_missions_timelines() {
 }
 
 #[test]
+fn shipped_missions_succeed_on_the_ideal_robot_too() {
+    // `wmm dry-run`'s backend: the ideal kinematic robot (torque missions run on the simulator).
+    for path in shipped() {
+        let (_, summary) = run(&path, &mut NoTrace);
+        assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
+    }
+}
+
+#[test]
 fn hello_ends_within_a_millimetre_of_its_target() {
     let (_, summary) = run(&root().join("missions/hello.wmm"), &mut NoTrace);
     let [x, y] = summary.final_xi;
