@@ -13,6 +13,7 @@ mod load;
 mod plot;
 mod robot;
 mod run;
+mod sim;
 mod trace;
 
 use std::{path::PathBuf, process::ExitCode};
@@ -118,7 +119,8 @@ enum Command {
         #[command(subcommand)]
         what: TraceCommand,
     },
-    /// Run a mission on the built-in simulator, print its timeline and record an MCAP trace.
+    /// Run a mission on the built-in simulator (or a remote robot with `--backend`), print its
+    /// timeline and record an MCAP trace.
     Run {
         /// The mission file (`*.wmm`).
         file: PathBuf,
@@ -126,8 +128,20 @@ enum Command {
         /// directory].
         #[arg(long, value_name = "OUT.mcap")]
         trace: Option<PathBuf>,
+        /// Drive a robot over wmm's protocol instead of the built-in simulator:
+        /// `tcp://HOST:PORT` (docs/protocol.md; `wmm sim serve` is such a robot).
+        #[arg(long, value_name = "URL")]
+        backend: Option<String>,
+        /// With `--backend`: how long an observation may come after its cycle, ms.
+        #[arg(long, value_name = "MS", default_value_t = 250.0)]
+        timeout: f64,
         #[command(flatten)]
         limits: run::Limits,
+    },
+    /// The built-in simulator as a robot on the network.
+    Sim {
+        #[command(subcommand)]
+        what: SimCommand,
     },
 }
 
@@ -153,6 +167,31 @@ enum TraceCommand {
         /// Write to this file instead of standard output.
         #[arg(long, value_name = "OUT.csv")]
         out: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum SimCommand {
+    /// Serve the simulator of a mission's robot in its scene over wmm's protocol
+    /// (docs/protocol.md), on 127.0.0.1, for `wmm run MISSION --backend tcp://127.0.0.1:PORT`.
+    Serve {
+        /// The mission file (`*.wmm`): its robot, scene and actuator period.
+        file: PathBuf,
+        /// The port (0: any free one; the address is printed).
+        #[arg(long, default_value_t = 7447)]
+        port: u16,
+        /// Serve one client, then exit.
+        #[arg(long)]
+        once: bool,
+        /// Stop the robot when no command comes for this long, ms.
+        #[arg(long, value_name = "MS", default_value_t = 500.0)]
+        watchdog: f64,
+        /// Inject a fault at a command: `nan@N`, `stale@N`, `range@N`, `late@N` (500 ms) or
+        /// `drop@N` (repeatable), to try a client's fault handling.
+        #[arg(long, value_name = "KIND@N", value_parser = sim::parse_fault)]
+        fault: Vec<sim::Fault>,
+        #[command(flatten)]
+        limits: run::Limits,
     },
 }
 
@@ -199,8 +238,26 @@ fn main() -> ExitCode {
         Command::Run {
             file,
             trace,
+            backend,
+            timeout,
             limits,
-        } => run::run(&file, trace.as_deref(), &limits),
+        } => run::run(
+            &file,
+            trace.as_deref(),
+            backend.as_deref(),
+            timeout,
+            &limits,
+        ),
+        Command::Sim { what } => match what {
+            SimCommand::Serve {
+                file,
+                port,
+                once,
+                watchdog,
+                fault,
+                limits,
+            } => sim::serve(&file, port, once, watchdog, &fault, &limits),
+        },
         Command::Plot { file, out } => plot::plot(&file, out.as_deref()),
         Command::Trace { what } => match what {
             TraceCommand::Summary { file } => trace::summary(&file),

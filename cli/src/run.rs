@@ -23,13 +23,13 @@ use crate::{Exit, load};
 pub struct Limits {
     /// Stop the run, as timed out, after this much mission time (s).
     #[arg(long, value_name = "SECONDS", default_value_t = 3600.0)]
-    max_time: f64,
+    pub(crate) max_time: f64,
     /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
-    set: Vec<(String, String)>,
+    pub(crate) set: Vec<(String, String)>,
     /// Seed of the simulator's sensor noise (same seed, same trace).
     #[arg(long, value_name = "N", default_value_t = 1)]
-    seed: u64,
+    pub(crate) seed: u64,
 }
 
 pub fn parse_set(text: &str) -> Result<(String, String), String> {
@@ -83,7 +83,7 @@ fn clear_progress(config: &RunConfig) {
 }
 
 /// The built-in dynamic simulator (`wmm run`): the mission's actuator period, the seed.
-fn simulator<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
+pub(crate) fn simulator<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
     Box::new(Sim::new(
         &l.model,
         l.scene.as_ref(),
@@ -121,6 +121,8 @@ fn exit_for(outcome: RunOutcome) -> Exit {
         RunOutcome::Success => Exit::Success,
         RunOutcome::Failure | RunOutcome::TimedOut => Exit::MissionFailed,
         RunOutcome::Interrupted => Exit::Interrupted,
+        // The link or the robot failed: like any other backend failure.
+        RunOutcome::Fault => Exit::Io,
     }
 }
 
@@ -171,7 +173,35 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     }
 }
 
-pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
+/// A remote robot at `url` (`tcp://HOST:PORT`).
+fn remote(l: &load::Loaded, url: &str, timeout_ms: f64) -> Result<Box<dyn Backend>, Exit> {
+    let Some(address) = url.strip_prefix("tcp://") else {
+        eprintln!(
+            "error: `--backend {url}` is not a robot address\n  help: write `tcp://HOST:PORT`, e.g. `tcp://127.0.0.1:7447` for `wmm sim serve`"
+        );
+        return Err(Exit::Usage);
+    };
+    if !(timeout_ms > 0.0 && timeout_ms.is_finite()) {
+        eprintln!("error: `--timeout {timeout_ms}` must be a positive number of milliseconds");
+        return Err(Exit::Usage);
+    }
+    let timeout = std::time::Duration::from_secs_f64(timeout_ms / 1e3);
+    match wmm_runtime::remote::Remote::connect(address, &l.model, timeout) {
+        Ok(r) => Ok(Box::new(r)),
+        Err(e) => {
+            eprintln!("error: {}", e.0);
+            Err(Exit::Io)
+        }
+    }
+}
+
+pub fn run(
+    file: &Path,
+    trace_path: Option<&Path>,
+    backend_url: Option<&str>,
+    timeout_ms: f64,
+    limits: &Limits,
+) -> Exit {
     let l = match load::load(file, &limits.set) {
         Ok(l) => l,
         Err(exit) => return exit,
@@ -179,6 +209,14 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     if let Err(exit) = load::runnable(&l) {
         return exit;
     }
+    // Connect first: a robot that cannot be reached leaves no empty trace behind.
+    let mut backend = match backend_url {
+        None => simulator(&l, limits),
+        Some(url) => match remote(&l, url, timeout_ms) {
+            Ok(b) => b,
+            Err(exit) => return exit,
+        },
+    };
     let default_path;
     let trace_path = match trace_path {
         Some(p) => p,
@@ -200,9 +238,6 @@ pub fn run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
             return Exit::Io;
         }
     };
-    // The built-in simulator is, for now, the ideal kinematic robot; the dynamic simulator
-    // replaces it here when it lands.
-    let mut backend = simulator(&l, limits);
     let metadata = BTreeMap::from([
         ("mission".to_string(), l.mission.name.clone()),
         ("mission_file".to_string(), file.display().to_string()),

@@ -157,6 +157,7 @@ pub fn summary(path: &Path) -> Exit {
             EventKind::Saturation { .. } => "saturation changes",
             EventKind::SlowDown { .. } => "slow-down changes",
             EventKind::Obstacle { .. } => "obstacles detected",
+            EventKind::Fault { .. } => "faults",
         };
         *kinds.entry(k).or_default() += 1;
     }
@@ -245,6 +246,7 @@ fn to_csv(samples: &[Sample]) -> String {
     header.extend(["force_x", "force_y", "force_z"].map(String::from));
     header.extend((0..nt).map(|k| format!("torque{k}")));
     header.extend((0..ni).map(|k| format!("indicator{k}")));
+    header.extend(["latency_s", "cycle_s"].map(String::from));
     out.push_str(&header.join(","));
     out.push('\n');
     for s in samples {
@@ -266,6 +268,8 @@ fn to_csv(samples: &[Sample]) -> String {
         row.extend(s.force.iter().map(f64::to_string));
         row.extend(pad(&s.torque, nt));
         row.extend(pad(&s.indicators, ni));
+        row.push(s.latency_s.to_string());
+        row.push(s.cycle_s.to_string());
         out.push_str(&row.join(","));
         out.push('\n');
     }

@@ -599,3 +599,91 @@ fn plots_render_with_the_expected_series() {
     assert!(tinted > 5000, "path.png: {tinted} obstacle pixels");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `wmm sim serve MISSION --port 0 --once ARGS…` in the background; its address.
+fn sim_serve(mission: &str, args: &[&str]) -> (std::process::Child, String) {
+    use std::io::BufRead as _;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wmm"))
+        .args(["sim", "serve", mission, "--port", "0", "--once"])
+        .args(args)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("wmm sim serve starts");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("the address");
+    (child, line.trim().to_string())
+}
+
+#[test]
+fn a_mission_runs_end_to_end_over_loopback_and_a_fault_ends_it_with_a_readable_trace() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-remote-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // The whole path: `wmm sim serve` and `wmm run --backend`.
+    let (server, address) = sim_serve("missions/hello.wmm", &[]);
+    assert!(address.starts_with("tcp://127.0.0.1:"), "{address}");
+    let trace = dir.join("remote.mcap");
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--backend",
+        &address,
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(&format!("backend {address}")), "{text}");
+    assert!(text.contains("result: success in `finish` at 9.740 s after 974 ticks"));
+    let served = server.wait_with_output().expect("server exits");
+    assert_eq!(served.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&served.stderr).contains("974 cycles"));
+    // A NaN in an observation: exit 4 (the backend failed), the fault and its reason in the
+    // timeline, and a trace that reads back with every sample up to the fault.
+    let (server, address) = sim_serve("missions/hello.wmm", &["--fault", "nan@50"]);
+    let trace = dir.join("fault.mcap");
+    let trace_s = trace.to_str().expect("utf-8");
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--backend",
+        &address,
+        "--trace",
+        trace_s,
+    ]);
+    assert_eq!(out.status.code(), Some(4), "{out:?}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "0.500 s  fault in reach: bad observation 50: q[0] is not a finite number; robot stopped"
+        ),
+        "{text}"
+    );
+    server.wait_with_output().expect("server exits");
+    let summary = wmm(&["trace", "summary", trace_s]);
+    assert_eq!(summary.status.code(), Some(0), "{summary:?}");
+    let s = String::from_utf8_lossy(&summary.stdout);
+    assert!(s.contains("51 ticks from 0.000 s to 0.500 s"), "{s}");
+    assert!(s.contains("result: Fault in `reach` at 0.500 s"), "{s}");
+    // A robot that is not there: exit 4 with the address, no trace left behind.
+    let gone = dir.join("none.mcap");
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--backend",
+        "tcp://127.0.0.1:9",
+        "--trace",
+        gone.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(4), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("tcp://127.0.0.1:9: cannot connect"));
+    assert!(!gone.exists());
+    // Not a robot address: a usage error with the form to write.
+    let out = wmm(&["run", "missions/hello.wmm", "--backend", "127.0.0.1:9"]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("write `tcp://HOST:PORT`"));
+    std::fs::remove_dir_all(&dir).ok();
+}

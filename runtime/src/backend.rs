@@ -43,6 +43,19 @@ pub trait Backend {
             self.name()
         )))
     }
+    /// The link's timing over the last cycle, for a remote robot.
+    fn link_timing(&self) -> Option<LinkTiming> {
+        None
+    }
+}
+
+/// A remote link's timing over the last cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkTiming {
+    /// From sending the command to its observation's arrival, s.
+    pub latency_s: f64,
+    /// Between this observation's arrival and the previous one's, s (NaN for the first).
+    pub cycle_s: f64,
 }
 
 /// The backend failed; the run stops.

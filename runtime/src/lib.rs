@@ -16,6 +16,7 @@ pub mod model;
 pub mod profile;
 pub mod project;
 pub mod reactive;
+pub mod remote;
 pub mod robot;
 pub mod run;
 pub mod scene;

@@ -229,7 +229,39 @@ pub fn run_in(
         scale: 1.0,
         time_scale: 1.0,
         blend: 1.0,
+        latency_s: f64::NAN,
+        cycle_s: f64::NAN,
         ..Sample::default()
+    };
+    // A backend failure mid-run: stop the robot (if the link still allows it), record the
+    // fault and end the run, the trace complete.
+    let fault = |e: BackendError,
+                 t: f64,
+                 state: &str,
+                 sample: &mut Sample,
+                 backend: &mut dyn Backend,
+                 sink: &mut dyn TraceSink,
+                 all_events: &mut Vec<Event>|
+     -> Result<RunOutcome, RunError> {
+        let stopped = backend.stop().is_ok();
+        sample.u.fill(0.0);
+        sink.sample(sample)?;
+        for kind in [
+            EventKind::Fault {
+                reason: e.0,
+                task: state.to_string(),
+                stopped,
+            },
+            EventKind::Ended {
+                outcome: RunOutcome::Fault,
+                state: state.to_string(),
+            },
+        ] {
+            let ev = Event { t, kind };
+            sink.event(&ev)?;
+            all_events.push(ev);
+        }
+        Ok(RunOutcome::Fault)
     };
     backend.observe(&mut sample.q)?;
     evaluate(&mut ws, &sample.q)?;
@@ -380,7 +412,10 @@ pub fn run_in(
         let out = match &mut torque {
             None => core.command(t, model, &ws, &sample.q, &env, &mut sample.u),
             Some(tw) => {
-                backend.observe_velocity(&mut u_meas)?;
+                if let Err(e) = backend.observe_velocity(&mut u_meas) {
+                    let state = exec.current().to_string();
+                    break fault(e, t, &state, &mut sample, backend, sink, &mut all_events)?;
+                }
                 grad.copy_from_slice(core.input_gradient(t, model, &ws, &sample.q, &env));
                 sample.torque.resize(model.ndof(), 0.0);
                 let tick = tw.command(
@@ -450,13 +485,23 @@ pub fn run_in(
         sample.scale = out.scale;
         sample.time_scale = time_scale;
         sink.sample(&sample)?;
-        if torque.is_some() {
-            backend.apply_torque(&sample.torque, period)?;
+        let moved = if torque.is_some() {
+            backend.apply_torque(&sample.torque, period)
         } else {
-            backend.apply(&sample.u, period)?;
+            backend.apply(&sample.u, period)
         }
+        .and_then(|()| backend.observe(&mut sample.q));
         tick += 1;
-        backend.observe(&mut sample.q)?;
+        if let Err(e) = moved {
+            let state = exec.current().to_string();
+            let t = tick as f64 * period;
+            sample.t = t;
+            break fault(e, t, &state, &mut sample, backend, sink, &mut all_events)?;
+        }
+        if let Some(link) = backend.link_timing() {
+            sample.latency_s = link.latency_s;
+            sample.cycle_s = link.cycle_s;
+        }
         evaluate(&mut ws, &sample.q)?;
         xi = ws.tool_planar();
     };

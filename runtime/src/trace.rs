@@ -60,6 +60,15 @@ pub enum EventKind {
     },
     /// An obstacle became known to the controller, at this distance from the footprint (m).
     Obstacle { name: String, distance: f64 },
+    /// The robot's backend failed (a lost link, a stale, non-finite or out-of-range
+    /// observation, a late cycle): the robot was stopped.
+    Fault {
+        reason: String,
+        task: String,
+        /// Whether the robot confirmed the stop (a lost link cannot; the robot's watchdog
+        /// stops it then).
+        stopped: bool,
+    },
 }
 
 /// Why a state was entered, with the values that made it so.
@@ -83,6 +92,9 @@ pub enum RunOutcome {
     TimedOut,
     /// The run was interrupted (Ctrl-C): the robot was stopped, the trace finished.
     Interrupted,
+    /// The robot's link or its readings failed (see the `fault` event): the robot was
+    /// stopped, the trace finished.
+    Fault,
 }
 
 impl From<Outcome> for RunOutcome {
@@ -133,6 +145,17 @@ pub struct Sample {
     /// written as JSON `null`, where there is nothing to measure).
     #[serde(deserialize_with = "nullable_vec")]
     pub indicators: Vec<f64>,
+    /// A remote robot's link: from the command to its observation, s (NaN, written `null`,
+    /// on a local backend).
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub latency_s: f64,
+    /// A remote robot's cycle: between two observations' arrivals, s (NaN on a local backend).
+    #[serde(default = "nan", deserialize_with = "nullable_f64")]
+    pub cycle_s: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// JSON has no ∞ or NaN: serde_json writes them as `null`; read `null` back as NaN.
@@ -302,6 +325,21 @@ pub fn event_line(e: &Event) -> String {
                 fmt_num(*distance, 3)
             );
         }
+        EventKind::Fault {
+            reason,
+            task,
+            stopped,
+        } => {
+            let _ = write!(
+                out,
+                "fault in {task}: {reason}; {}",
+                if *stopped {
+                    "robot stopped"
+                } else {
+                    "stop not confirmed (the robot's watchdog stops it)"
+                }
+            );
+        }
     }
     out
 }
@@ -312,6 +350,7 @@ fn outcome_word(o: RunOutcome) -> &'static str {
         RunOutcome::Failure => "failure",
         RunOutcome::TimedOut => "timed out",
         RunOutcome::Interrupted => "interrupted",
+        RunOutcome::Fault => "fault",
     }
 }
 

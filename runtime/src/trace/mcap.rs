@@ -35,7 +35,9 @@ const STATE_SCHEMA: &str = r#"{
     "time_scale": {"type": "number", "description": "rate of the trajectory's time, 1 as planned"},
     "force": {"type": "array", "items": {"type": "number"}, "description": "end-effector contact force, world frame, N"},
     "torque": {"type": "array", "items": {"type": "number"}, "description": "actuator torques under torque control, N m (empty otherwise)"},
-    "indicators": {"type": "array", "items": {"type": ["number", "null"]}, "description": "each constraint's indicator, in the mission's order, SI units"}
+    "indicators": {"type": "array", "items": {"type": ["number", "null"]}, "description": "each constraint's indicator, in the mission's order, SI units"},
+    "latency_s": {"type": ["number", "null"], "description": "a remote robot's link: from the command to its observation, s (null on a local backend)"},
+    "cycle_s": {"type": ["number", "null"], "description": "a remote robot's cycle: between two observations' arrivals, s (null on a local backend)"}
   },
   "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
 }"#;

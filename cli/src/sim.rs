@@ -1,0 +1,131 @@
+//! `wmm sim serve MISSION`: the built-in simulator of a mission's robot, in its scene, behind
+//! wmm's robot protocol (docs/protocol.md), so that `wmm run --backend tcp://…` exercises the
+//! path a real robot takes.
+
+use std::{net::TcpListener, path::Path, time::Duration};
+
+use wmm_runtime::remote::{self, Faults, RobotInfo, ServeConfig};
+
+use crate::{Exit, load, run};
+
+/// A fault `--fault` injects.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    Nan(u64),
+    Stale(u64),
+    Range(u64),
+    Late(u64),
+    Drop(u64),
+}
+
+/// `KIND@N`.
+pub fn parse_fault(text: &str) -> Result<Fault, String> {
+    let hint = "write `nan@N`, `stale@N`, `range@N`, `late@N` or `drop@N`, N the command's number";
+    let (kind, at) = text
+        .split_once('@')
+        .ok_or_else(|| format!("`{text}` is not KIND@N: {hint}"))?;
+    let at: u64 = at
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{at}` in `{text}` is not a command number: {hint}"))?;
+    Ok(match kind.trim() {
+        "nan" => Fault::Nan(at),
+        "stale" => Fault::Stale(at),
+        "range" => Fault::Range(at),
+        "late" => Fault::Late(at),
+        "drop" => Fault::Drop(at),
+        other => return Err(format!("unknown fault `{other}`: {hint}")),
+    })
+}
+
+fn faults(list: &[Fault]) -> Faults {
+    let mut f = Faults::default();
+    for fault in list {
+        match *fault {
+            Fault::Nan(n) => f.nan_at = Some(n),
+            Fault::Stale(n) => f.stale_at = Some(n),
+            Fault::Range(n) => f.out_of_range_at = Some(n),
+            Fault::Late(n) => f.late_at = Some((n, Duration::from_millis(500))),
+            Fault::Drop(n) => f.drop_at = Some(n),
+        }
+    }
+    f
+}
+
+pub fn serve(
+    file: &Path,
+    port: u16,
+    once: bool,
+    watchdog_ms: f64,
+    fault: &[Fault],
+    limits: &run::Limits,
+) -> Exit {
+    let l = match load::load(file, &limits.set) {
+        Ok(l) => l,
+        Err(exit) => return exit,
+    };
+    if !(watchdog_ms > 0.0 && watchdog_ms.is_finite()) {
+        eprintln!("error: `--watchdog {watchdog_ms}` must be a positive number of milliseconds");
+        return Exit::Usage;
+    }
+    let listener = match TcpListener::bind(("127.0.0.1", port)) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!(
+                "error: cannot listen on 127.0.0.1:{port}: {e}\n  help: choose another `--port` (0 picks a free one)"
+            );
+            return Exit::Io;
+        }
+    };
+    let address = match listener.local_addr() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Io;
+        }
+    };
+    let config = ServeConfig {
+        watchdog_s: watchdog_ms / 1e3,
+        faults: faults(fault),
+    };
+    let info = RobotInfo::of(&l.model);
+    // The address on standard output, alone on its line, for scripts.
+    if crate::write_stdout(&format!("tcp://{address}\n")) != Exit::Success {
+        return Exit::Io;
+    }
+    eprintln!(
+        "serving `{}` ({}) on tcp://{address}; watchdog {watchdog_ms} ms",
+        l.model.name,
+        file.display()
+    );
+    for stream in listener.incoming() {
+        let stream = match stream {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("error: accepting a client: {e}");
+                continue;
+            }
+        };
+        let peer = stream
+            .peer_addr()
+            .map_or("?".to_string(), |a| a.to_string());
+        let _ = stream.set_nodelay(true);
+        // Every session starts from the robot's home, as `wmm run` does.
+        let mut robot = run::simulator(&l, limits);
+        let report = remote::serve(stream, robot.as_mut(), &info, &config);
+        eprintln!(
+            "{peer}: {} cycles; {}; robot {}",
+            report.cycles,
+            report.end,
+            if report.stopped {
+                "stopped"
+            } else {
+                "not stopped"
+            }
+        );
+        if once {
+            break;
+        }
+    }
+    Exit::Success
+}
