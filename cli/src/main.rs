@@ -190,6 +190,10 @@ enum SimCommand {
         /// `drop@N` (repeatable), to try a client's fault handling.
         #[arg(long, value_name = "KIND@N", value_parser = sim::parse_fault)]
         fault: Vec<sim::Fault>,
+        /// Script a signal the robot file declares: `NAME=VALUE@T` sets it to VALUE from T s
+        /// on (repeatable; a declared signal reads 0 until then).
+        #[arg(long, value_name = "NAME=VALUE@T", value_parser = sim::parse_signal)]
+        signal: Vec<wmm_runtime::remote::SignalStep>,
         #[command(flatten)]
         limits: run::Limits,
     },
@@ -255,8 +259,9 @@ fn main() -> ExitCode {
                 once,
                 watchdog,
                 fault,
+                signal,
                 limits,
-            } => sim::serve(&file, port, once, watchdog, &fault, &limits),
+            } => sim::serve(&file, port, once, watchdog, &fault, &signal, &limits),
         },
         Command::Plot { file, out } => plot::plot(&file, out.as_deref()),
         Command::Trace { what } => match what {

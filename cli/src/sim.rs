@@ -4,7 +4,7 @@
 
 use std::{net::TcpListener, path::Path, time::Duration};
 
-use wmm_runtime::remote::{self, Faults, RobotInfo, ServeConfig};
+use wmm_runtime::remote::{self, Faults, RobotInfo, ServeConfig, SignalStep};
 
 use crate::{Exit, load, run};
 
@@ -38,6 +38,30 @@ pub fn parse_fault(text: &str) -> Result<Fault, String> {
     })
 }
 
+/// `NAME=VALUE@T`: the signal takes the value from T s of the robot's clock on.
+pub fn parse_signal(text: &str) -> Result<SignalStep, String> {
+    let hint = "write NAME=VALUE@T, e.g. `--signal deadman=0@2.5` (0 from 2.5 s on)";
+    let (name, rest) = text
+        .split_once('=')
+        .ok_or_else(|| format!("`{text}` is not NAME=VALUE@T: {hint}"))?;
+    let (value, at) = rest.split_once('@').unwrap_or((rest, "0"));
+    let number = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{s}` in `{text}` is not a number: {hint}"))
+    };
+    if name.trim().is_empty() {
+        return Err(format!("`{text}` names no signal: {hint}"));
+    }
+    Ok(SignalStep {
+        name: name.trim().to_string(),
+        value: number(value)?,
+        from_s: number(at)?,
+    })
+}
+
 fn faults(list: &[Fault]) -> Faults {
     let mut f = Faults::default();
     for fault in list {
@@ -58,6 +82,7 @@ pub fn serve(
     once: bool,
     watchdog_ms: f64,
     fault: &[Fault],
+    signals: &[SignalStep],
     limits: &run::Limits,
 ) -> Exit {
     let l = match load::load(file, &limits.set) {
@@ -87,7 +112,24 @@ pub fn serve(
     let config = ServeConfig {
         watchdog_s: watchdog_ms / 1e3,
         faults: faults(fault),
+        signals: signals.to_vec(),
     };
+    if let Some(s) = signals
+        .iter()
+        .find(|s| !l.model.sensors.signals.contains(&s.name))
+    {
+        eprintln!(
+            "error: the robot `{}` has no signal `{}`\n  help: its robot file declares {}",
+            l.model.name,
+            s.name,
+            if l.model.sensors.signals.is_empty() {
+                "none (`sensors: Sensors(signals: [\"NAME\"])`)".to_string()
+            } else {
+                l.model.sensors.signals.join(", ")
+            }
+        );
+        return Exit::Usage;
+    }
     let info = RobotInfo::of(&l.model);
     // The address on standard output, alone on its line, for scripts.
     if crate::write_stdout(&format!("tcp://{address}\n")) != Exit::Success {

@@ -47,6 +47,11 @@ pub trait Backend {
     fn link_timing(&self) -> Option<LinkTiming> {
         None
     }
+    /// The latest value of the named signal, if the robot publishes it.
+    fn signal(&self, name: &str) -> Option<f64> {
+        let _ = name;
+        None
+    }
 }
 
 /// A remote link's timing over the last cycle.

@@ -53,7 +53,7 @@ pub fn planar_frame(s: &Surface) -> ([f64; 2], [f64; 2]) {
 
 /// Sensor values the executor reads besides time and position (from the control core or the
 /// backend).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Readings {
     /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
     pub manipulability: f64,
@@ -72,6 +72,9 @@ pub struct Readings {
     pub force: f64,
     /// The force exceeds the contact threshold.
     pub contact: bool,
+    /// The named signals the mission's guards read, with their latest values (NaN: not
+    /// published this tick); filled in place by the run loop.
+    pub signals: Vec<(String, f64)>,
 }
 
 impl Default for Readings {
@@ -85,6 +88,7 @@ impl Default for Readings {
             time_scale: 1.0,
             force: 0.0,
             contact: false,
+            signals: Vec::new(),
         }
     }
 }
@@ -340,6 +344,7 @@ impl<'m> Executor<'m> {
             None => false,
         };
         let values = Values {
+            signals: &readings.signals,
             done,
             elapsed: t_task,
             error,
@@ -497,7 +502,9 @@ impl<'m> Executor<'m> {
 
 /// What the guards of one tick read.
 #[derive(Debug, Clone, Copy)]
-struct Values {
+struct Values<'s> {
+    /// The named signals' latest values (NaN: not published).
+    signals: &'s [(String, f64)],
     done: bool,
     elapsed: f64,
     error: f64,
@@ -510,7 +517,7 @@ struct Values {
     contact: bool,
 }
 
-impl Values {
+impl Values<'_> {
     /// A sensor's value; NaN (no comparison holds) for what this executor does not measure,
     /// which `crate::support` refuses before a run.
     fn sensor(&self, s: Sensor) -> f64 {
@@ -526,12 +533,19 @@ impl Values {
         }
     }
 
+    fn signal(&self, name: &str) -> f64 {
+        self.signals
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(f64::NAN, |(_, v)| *v)
+    }
+
     /// Evaluates a guard (its depth is bounded by the language).
     fn holds(&self, g: &Guard) -> bool {
         match g {
             Guard::Done => self.done,
             Guard::Contact => self.contact,
-            Guard::Signal { .. } => false,
+            Guard::Signal { name, cmp, value } => cmp.holds(self.signal(name), *value),
             Guard::Compare { sensor, cmp, value } => cmp.holds(self.sensor(*sensor), *value),
             Guard::Not(inner) => !self.holds(inner),
             Guard::And(gs) => gs.iter().all(|g| self.holds(g)),
@@ -562,7 +576,7 @@ impl Values {
                 push(name.to_string(), self.sensor(*sensor));
             }
             Guard::Contact => push("force_n".into(), self.force),
-            Guard::Signal { name, .. } => push(format!("signal.{name}"), f64::NAN),
+            Guard::Signal { name, .. } => push(format!("signal.{name}"), self.signal(name)),
             Guard::Not(inner) => self.read(inner, out),
             Guard::And(gs) | Guard::Or(gs) => gs.iter().for_each(|g| self.read(g, out)),
         }

@@ -83,9 +83,9 @@ pub struct Observation {
     pub odometry: [Num; 3],
     /// End-effector wrench in the world frame (fx, fy, fz N; tx, ty, tz N·m), if measured.
     pub wrench: Option<[Num; 6]>,
-    /// Named binary signals.
+    /// Named signals (plain numbers: 0/1 for a binary one).
     #[serde(default)]
-    pub signals: BTreeMap<String, bool>,
+    pub signals: BTreeMap<String, Num>,
 }
 
 /// One protocol message.
@@ -217,12 +217,22 @@ pub struct Faults {
     pub drop_at: Option<u64>,
 }
 
+/// A signal's value from a time on (the simulator has no signals of its own: `wmm sim serve
+/// --signal NAME=VALUE@T` scripts them; a declared signal reads 0 until its first step).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalStep {
+    pub name: String,
+    pub value: f64,
+    pub from_s: f64,
+}
+
 /// How the server runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ServeConfig {
     /// No command for this long stops the robot (and ends the session), s.
     pub watchdog_s: f64,
     pub faults: Faults,
+    pub signals: Vec<SignalStep>,
 }
 
 impl Default for ServeConfig {
@@ -230,8 +240,18 @@ impl Default for ServeConfig {
         ServeConfig {
             watchdog_s: 0.5,
             faults: Faults::default(),
+            signals: Vec::new(),
         }
     }
+}
+
+/// The value of signal `name` at time `t` under `steps`.
+fn signal_at(steps: &[SignalStep], name: &str, t: f64) -> f64 {
+    steps
+        .iter()
+        .filter(|s| s.name == name && s.from_s <= t + 1e-9)
+        .max_by(|a, b| a.from_s.total_cmp(&b.from_s))
+        .map_or(0.0, |s| s.value)
 }
 
 /// What the robot the server drives is, for `welcome`.
@@ -454,7 +474,11 @@ pub fn serve(
                     Num(0.0),
                 ]
             }),
-            signals: info.signals.iter().map(|s| (s.clone(), false)).collect(),
+            signals: info
+                .signals
+                .iter()
+                .map(|s| (s.clone(), Num(signal_at(&config.signals, s, clock))))
+                .collect(),
         };
         if applied {
             if faults.nan_at == Some(seq) {
@@ -517,6 +541,8 @@ pub struct Remote {
     speed_max: Vec<f64>,
     timing: Option<LinkTiming>,
     cycle_start: Option<Instant>,
+    /// The signals the server publishes (its `welcome`).
+    published: Vec<String>,
 }
 
 /// Joints may read this far past their limits before an observation counts as out of range.
@@ -548,14 +574,17 @@ impl Remote {
         )
         .map_err(|e| err(e.to_string()))?;
         let wait = Some(timeout.max(Duration::from_secs(1)));
+        let published;
         match receive(&mut stream, wait).map_err(|e| err(e.to_string()))? {
             Message::Welcome {
                 protocol,
                 robot,
                 n,
                 ndof,
+                signals,
                 ..
             } => {
+                published = signals;
                 if protocol != PROTOCOL_VERSION {
                     return Err(err(format!(
                         "the server speaks protocol version {protocol}, this client {PROTOCOL_VERSION}"
@@ -611,6 +640,7 @@ impl Remote {
             speed_max: c_max,
             timing: None,
             cycle_start: None,
+            published,
         };
         remote.exchange(Message::Observe { seq: 0 }, Duration::ZERO)?;
         Ok(remote)
@@ -788,5 +818,12 @@ impl Backend for Remote {
 
     fn link_timing(&self) -> Option<LinkTiming> {
         self.timing
+    }
+
+    fn signal(&self, name: &str) -> Option<f64> {
+        self.published
+            .iter()
+            .any(|s| s == name)
+            .then(|| self.last.signals.get(name).map_or(f64::NAN, |v| v.0))
     }
 }

@@ -184,6 +184,17 @@ pub fn run_in(
     if let Some(what) = crate::support::unsupported(mission) {
         return Err(RunError::Unsupported(what));
     }
+    // The signals the guards read: each must be one the robot publishes.
+    let mut signals: Vec<(String, f64)> = Vec::new();
+    for name in crate::support::signal_names(mission) {
+        if backend.signal(&name).is_none() {
+            return Err(RunError::Unsupported(format!(
+                "the guard on `signal {name}`: the {} backend publishes no signal `{name}` (a robot over `--backend tcp://…` does)",
+                backend.name()
+            )));
+        }
+        signals.push((name, f64::NAN));
+    }
     let period = mission.period_s;
     let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
         .map_err(|e| RunError::Backend(BackendError(e.to_string())))?;
@@ -297,6 +308,11 @@ pub fn run_in(
             scene,
         };
         let mut read = readings(&ws, model, &sample.q, &env);
+        for (name, v) in &mut signals {
+            *v = backend.signal(name).unwrap_or(f64::NAN);
+        }
+        // Lent to the readings for the tick and taken back: no allocation.
+        read.signals = std::mem::take(&mut signals);
         read.alpha = alpha;
         read.time_scale = time_scale;
         let force = backend.force();
@@ -305,6 +321,7 @@ pub fn run_in(
         read.contact = read.force > config.contact_threshold_n;
         sample.force = f;
         let step = exec.step(t, xi, &read, &mut new_events);
+        signals = std::mem::take(&mut read.signals);
         for e in new_events.drain(..) {
             sink.event(&e)?;
             all_events.push(e);

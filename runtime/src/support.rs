@@ -5,9 +5,9 @@
 //! tasks (`move to` with via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
 //! under velocity-resolved control with the pseudo-inverse weighting, the secondary
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
-//! arbitration, α_s
-//! scaling and velocity adaptation, guarded on everything but named signals; `control torque`
-//! (computed torque, without `push`) on fully actuated platforms without steering.
+//! arbitration, α_s scaling and velocity adaptation, guarded on everything (named signals on a
+//! backend that publishes them: a robot over the protocol); `control torque` (computed torque,
+//! without `push`) on fully actuated platforms without steering.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -61,27 +61,27 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
     if m.alpha_max == ir::AlphaMax::Armijo && m.control == ir::Control::Torque {
         return Some("`alpha_max armijo` under `control torque`".into());
     }
+    None
+}
+
+/// The names of the signals the mission's guards read, each once, in order of appearance.
+pub fn signal_names(m: &ir::Mission) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
     for s in &m.states {
         let StateKind::Task(t) = &s.kind else {
             continue;
         };
-        let what = t.transitions.iter().find_map(|tr| {
+        for tr in &t.transitions {
             let mut stack = vec![&tr.guard];
             while let Some(g) = stack.pop() {
                 match g {
-                    Guard::Signal { name, .. } => {
-                        return Some(format!("the guard on `signal {name}`"));
-                    }
+                    Guard::Signal { name, .. } if !out.contains(name) => out.push(name.clone()),
                     Guard::Not(inner) => stack.push(inner),
                     Guard::And(v) | Guard::Or(v) => stack.extend(v),
                     _ => {}
                 }
             }
-            None
-        });
-        if let Some(what) = what {
-            return Some(format!("{what} in the task `{}`", s.name));
         }
     }
-    None
+    out
 }

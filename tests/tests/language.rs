@@ -144,7 +144,7 @@ fn the_run_loop_refuses_what_it_does_not_execute_yet() {
         ),
         (
             "tests/cases/signal_guard.wmm",
-            "the guard on `signal deadman` in the task `wait`",
+            "the guard on `signal deadman`: the kinematic backend publishes no signal `deadman`",
         ),
     ] {
         let path = root().join(path);

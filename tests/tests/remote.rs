@@ -141,6 +141,7 @@ fn faulted(faults: Faults, timeout: Duration, reason: &str) -> (bool, ServeRepor
         ServeConfig {
             watchdog_s: 2.0,
             faults,
+            ..ServeConfig::default()
         },
     );
     let (summary, rec, bytes) = run_remote(&path, &address, timeout);
@@ -279,7 +280,7 @@ fn the_watchdog_stops_the_robot_when_commands_stop() {
         &path,
         ServeConfig {
             watchdog_s: 0.1,
-            faults: Faults::default(),
+            ..ServeConfig::default()
         },
     );
     let mut s = raw(&address);
@@ -385,4 +386,40 @@ fn malformed_oversized_and_wrong_version_messages_are_rejected() {
         assert!(err.0.contains(want), "`{}` should say `{want}`", err.0);
         fake.join().expect("fake server");
     }
+}
+
+#[test]
+fn a_signal_the_robot_publishes_fires_its_guard() {
+    // deadman held (1) until 1.2 s of the robot's clock, then released (0): the mission's
+    // `on signal deadman < 0.5 -> finish` fires on the first observation after.
+    let path = root().join("tests/cases/signal_guard.wmm");
+    let steps = [(1.0, 0.0), (0.0, 1.2)].map(|(value, from_s)| remote::SignalStep {
+        name: "deadman".into(),
+        value,
+        from_s,
+    });
+    let (address, server) = serve(
+        &path,
+        ServeConfig {
+            signals: steps.to_vec(),
+            ..ServeConfig::default()
+        },
+    );
+    let (summary, _, _) = run_remote(&path, &address, Duration::from_secs(5));
+    server.join().expect("server");
+    assert_eq!(summary.outcome, RunOutcome::Success);
+    let fired = summary
+        .events
+        .iter()
+        .find_map(|e| match &e.kind {
+            EventKind::Entered {
+                reason: wmm_runtime::trace::Reason::Guard { guard, values },
+                ..
+            } => Some((e.t, guard.clone(), values.clone())),
+            _ => None,
+        })
+        .expect("a transition");
+    assert_eq!(fired.1, "signal deadman < 0.5");
+    assert!((fired.0 - 1.2).abs() < 0.011, "fired at {} s", fired.0);
+    assert_eq!(fired.2, vec![("signal.deadman".to_string(), 0.0)]);
 }
