@@ -181,6 +181,12 @@ fn remote(l: &load::Loaded, url: &str, timeout_ms: f64) -> Result<Box<dyn Backen
         );
         return Err(Exit::Usage);
     };
+    if std::net::ToSocketAddrs::to_socket_addrs(address).is_err() {
+        eprintln!(
+            "error: `{address}` in `--backend {url}` is not HOST:PORT\n  help: e.g. `tcp://127.0.0.1:7447` for `wmm sim serve`"
+        );
+        return Err(Exit::Usage);
+    }
     if !(timeout_ms > 0.0 && timeout_ms.is_finite()) {
         eprintln!("error: `--timeout {timeout_ms}` must be a positive number of milliseconds");
         return Err(Exit::Usage);

@@ -640,7 +640,13 @@ fn a_mission_runs_end_to_end_over_loopback_and_a_fault_ends_it_with_a_readable_t
     assert!(text.contains("result: success in `finish` at 9.740 s after 974 ticks"));
     let served = server.wait_with_output().expect("server exits");
     assert_eq!(served.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&served.stderr).contains("974 cycles"));
+    let log = String::from_utf8_lossy(&served.stderr).to_string();
+    assert!(
+        log.contains(
+            "974 cycles; the client stopped the robot and closed the session; robot stopped"
+        ),
+        "{log}"
+    );
     // A NaN in an observation: exit 4 (the backend failed), the fault and its reason in the
     // timeline, and a trace that reads back with every sample up to the fault.
     let (server, address) = sim_serve("missions/hello.wmm", &["--fault", "nan@50"]);
@@ -685,5 +691,8 @@ fn a_mission_runs_end_to_end_over_loopback_and_a_fault_ends_it_with_a_readable_t
     let out = wmm(&["run", "missions/hello.wmm", "--backend", "127.0.0.1:9"]);
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     assert!(String::from_utf8_lossy(&out.stderr).contains("write `tcp://HOST:PORT`"));
+    let out = wmm(&["run", "missions/hello.wmm", "--backend", "tcp://nowhere"]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is not HOST:PORT"));
     std::fs::remove_dir_all(&dir).ok();
 }

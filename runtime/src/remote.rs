@@ -361,6 +361,8 @@ pub fn serve(
     let mut faulted = false;
     let mut previous: Option<Observation> = None;
     let faults = config.faults;
+    // A client that stopped the robot and then closed ended the session normally.
+    let mut stopped_by_client = false;
     let stop = |robot: &mut dyn Backend, report: &mut ServeReport| {
         report.stopped = robot.stop().is_ok();
     };
@@ -380,7 +382,11 @@ pub fn serve(
             }
             Err(e @ ProtocolError::Closed(_)) => {
                 stop(robot, &mut report);
-                report.end = e.to_string();
+                report.end = if stopped_by_client {
+                    "the client stopped the robot and closed the session".into()
+                } else {
+                    e.to_string()
+                };
                 return report;
             }
             Err(e) => {
@@ -420,6 +426,7 @@ pub fn serve(
                     return report;
                 }
                 report.cycles += 1;
+                stopped_by_client = false;
                 if faulted {
                     report.cycles_after_fault += 1;
                 }
@@ -428,6 +435,7 @@ pub fn serve(
             }
             Message::Stop { seq } => {
                 stop(robot, &mut report);
+                stopped_by_client = true;
                 if send(&mut stream, &Message::Stopped { seq }).is_err() {
                     report.end = "connection lost after `stop`".into();
                     return report;
