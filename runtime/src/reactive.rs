@@ -3,8 +3,8 @@
 //! activation and release thresholds, a default, blended switches), the redundancy term
 //! u₀ = −K(∇PᵀS N)ᵀ, and the actuator-limit scaling c = c_op + α_s N u₀ with |c| ≤ c_max.
 //!
-//! Kinematic form: c = u over the mobility inputs [u_m; η] (the steering rates are held at 0 by
-//! the operational controller), E = B̄ restricted to them, I − E⋆E the null projector of
+//! Kinematic form: c = u over the mobility inputs [u_m; η] (the steering rates come from
+//! `control::steering_rates`: they do not move the end-effector), E = B̄ restricted to them, I − E⋆E the null projector of
 //! [`Workspace`]. Nothing here reads a clock or allocates per tick: buffers are sized once.
 
 use nalgebra::{DMatrix, Vector3};
@@ -422,7 +422,7 @@ fn impact_normal(direction: &ir::Direction, env: &Env<'_>) -> Vector3<f64> {
 
 /// Per-input bounds |c_i| ≤ c_max,i of the kinematic command over [u_m; η; ζ]: the joints'
 /// velocity limits; for η_k, the platform's speed and yaw-rate limits divided by what a unit
-/// η_k gives (its column of R(ϑ)Σ in S); ζ unbounded (held at 0). ∞ where the robot states no
+/// η_k gives (its column of R(ϑ)Σ in S); ζ unbounded here (the steering law bounds it). ∞ where the robot states no
 /// limit.
 pub fn input_limits(model: &Wmm, ws: &Workspace, c_max: &mut [f64]) {
     c_max.fill(f64::INFINITY);

@@ -427,7 +427,20 @@ pub fn run_in(
             }
         }
         let out = match &mut torque {
-            None => core.command(t, model, &ws, &sample.q, &env, &mut sample.u),
+            None => {
+                let tick = core.command(t, model, &ws, &sample.q, &env, &mut sample.u);
+                // Steerable wheels turn towards the set-point's direction of motion.
+                if model.delta_st() > 0 {
+                    let nmob = model.n_arm() + model.delta_mob();
+                    crate::control::steering_rates(
+                        model,
+                        &sample.q,
+                        setpoint.xi_dot,
+                        &mut sample.u[nmob..],
+                    );
+                }
+                tick
+            }
             Some(tw) => {
                 if let Err(e) = backend.observe_velocity(&mut u_meas) {
                     let state = exec.current().to_string();
