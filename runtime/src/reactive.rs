@@ -153,6 +153,24 @@ fn platform_clearances<'a>(
     cylinders.chain(walls)
 }
 
+/// The footprint's centre in the world and its offset R(ϑ)c from the platform's origin.
+fn footprint_centre(model: &Wmm, ws: &Workspace) -> ([f64; 2], [f64; 2]) {
+    let theta = ws.frames[0].rotation.euler_angles().2;
+    let p0 = ws.frames[0].translation.vector;
+    model.footprint.centre_in_world(p0.x, p0.y, theta)
+}
+
+/// Writes into `grad` (over q) the gradient of a function of the footprint's centre whose
+/// gradient over the centre is `g`: the centre moves with x, y, and about the origin with ϑ
+/// (∂c/∂ϑ = e_z × R(ϑ)c).
+fn centre_gradient(model: &Wmm, off: [f64; 2], g: [f64; 2], grad: &mut [f64]) {
+    let k = model.platform_index();
+    grad.fill(0.0);
+    grad[k] = g[0];
+    grad[k + 1] = g[1];
+    grad[k + 2] = -g[0] * off[1] + g[1] * off[0];
+}
+
 /// Indicator of the obstacle distance of the platform's footprint, m, and its gradient over q:
 /// the smallest of its [`platform_clearances`].
 pub fn obstacle_platform(
@@ -161,58 +179,50 @@ pub fn obstacle_platform(
     env: &Env<'_>,
     grad: Option<&mut [f64]>,
 ) -> f64 {
-    let k = model.platform_index();
-    let theta = ws.frames[0].rotation.euler_angles().2;
-    let p0 = ws.frames[0].translation.vector;
-    let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
-    let radius = model.footprint.radius();
-    let best = platform_clearances(p, radius, env).fold((f64::INFINITY, [0.0, 0.0]), |b, c| {
-        if c.0 < b.0 { c } else { b }
-    });
+    let (p, off) = footprint_centre(model, ws);
+    let best = platform_clearances(p, model.footprint.radius(), env).fold(
+        (f64::INFINITY, [0.0, 0.0]),
+        |b, c| if c.0 < b.0 { c } else { b },
+    );
     if let Some(g) = grad {
-        g.fill(0.0);
-        if best.0.is_finite() {
-            // The centre moves with x, y, and about the origin with ϑ: ∂c/∂ϑ = e_z × R(ϑ)c.
-            g[k] = best.1[0];
-            g[k + 1] = best.1[1];
-            g[k + 2] = -best.1[0] * off[1] + best.1[1] * off[0];
-        }
+        let dir = if best.0.is_finite() {
+            best.1
+        } else {
+            [0.0, 0.0]
+        };
+        centre_gradient(model, off, dir, g);
     }
     best.0
 }
 
 /// The platform's obstacle potential P = Σ_k 1/d_k over its [`platform_clearances`] (each at
-/// least [`MIN_DISTANCE_M`]) and its gradient over q into `grad`. A sum rather than 1/min d:
-/// where two obstacles are about equally near, the nearest one changes from tick to tick and
-/// the gradient of 1/min d jumps between them (the redundancy term chatters); the sum is
-/// smooth, and near one obstacle it is its 1/d.
+/// least [`MIN_DISTANCE_M`]) and its gradient over q into `grad`, with the smallest d_k (the
+/// indicator, as [`obstacle_platform`] gives it) from the same pass: `(P, min d)`. A sum
+/// rather than 1/min d: where two obstacles are about equally near, the nearest one changes
+/// from tick to tick and the gradient of 1/min d jumps between them (the redundancy term
+/// chatters); the sum is smooth, and near one obstacle it is its 1/d.
 pub fn obstacle_platform_potential(
     model: &Wmm,
     ws: &Workspace,
     env: &Env<'_>,
     grad: Option<&mut [f64]>,
-) -> f64 {
-    let k = model.platform_index();
-    let theta = ws.frames[0].rotation.euler_angles().2;
-    let p0 = ws.frames[0].translation.vector;
-    let (p, off) = model.footprint.centre_in_world(p0.x, p0.y, theta);
-    let radius = model.footprint.radius();
-    let (mut value, mut g) = (0.0, [0.0; 3]);
-    for (d, [ux, uy]) in platform_clearances(p, radius, env) {
+) -> (f64, f64) {
+    let (p, off) = footprint_centre(model, ws);
+    let (mut value, mut nearest, mut g) = (0.0, f64::INFINITY, [0.0; 2]);
+    for (d, [ux, uy]) in platform_clearances(p, model.footprint.radius(), env) {
         value += 1.0 / d.max(MIN_DISTANCE_M);
+        nearest = nearest.min(d);
         if d > MIN_DISTANCE_M {
             // ∂(1/d) = −∂d / d², ∂d along the unit direction from the obstacle.
             let s = -1.0 / (d * d);
             g[0] += s * ux;
             g[1] += s * uy;
-            g[2] += s * (-ux * off[1] + uy * off[0]);
         }
     }
     if let Some(out) = grad {
-        out.fill(0.0);
-        out[k..k + 3].copy_from_slice(&g);
+        centre_gradient(model, off, g, out);
     }
-    value
+    (value, nearest)
 }
 
 /// The distance from a point to a vertical cylinder (radius r, height h, on the ground) and the
@@ -659,12 +669,9 @@ impl Core {
         let (indicator, scale) = match &c.kind {
             Kind::ObstaclePlatform => {
                 // Indicator: the nearest obstacle's distance; P = Σ 1/d_k.
-                let d = obstacle_platform(model, ws, env, None);
-                let g = g.map(|g| {
-                    obstacle_platform_potential(model, ws, env, Some(&mut *g));
-                    (g, 1.0)
-                });
-                (d, g)
+                let mut g = g;
+                let (_, d) = obstacle_platform_potential(model, ws, env, g.as_deref_mut());
+                (d, g.map(|g| (g, 1.0)))
             }
             Kind::ObstacleArm => {
                 let mut g = g;
@@ -859,7 +866,7 @@ impl Core {
     fn value(&mut self, k: usize, model: &Wmm, ws: &Workspace, q: &[f64], env: &Env<'_>) -> f64 {
         let c = &self.constraints[k];
         let p = match &c.kind {
-            Kind::ObstaclePlatform => obstacle_platform_potential(model, ws, env, None),
+            Kind::ObstaclePlatform => obstacle_platform_potential(model, ws, env, None).0,
             Kind::ObstacleArm => 1.0 / obstacle_arm(model, ws, env, None).max(MIN_DISTANCE_M),
             Kind::JointLimits(joints) => joint_limits(model, joints, q, None).0,
             Kind::Manipulability => -manipulability(model, ws, q, &mut self.manip, None).ln(),
@@ -1203,13 +1210,14 @@ mod tests {
                         }
                     }
                     // The platform's potential Σ 1/d_k, smooth across a change of the nearest.
-                    let p = obstacle_platform_potential(&m, &ws, &env, Some(&mut g));
+                    let (p, nearest) = obstacle_platform_potential(&m, &ws, &env, Some(&mut g));
+                    assert_eq!(nearest, obstacle_platform(&m, &ws, &env, None));
                     let mut w2 = ws.clone();
                     let num = fd(&m, &q, &mut |x| {
                         w2.evaluate(&m, x);
-                        obstacle_platform_potential(&m, &w2, &env, None)
+                        obstacle_platform_potential(&m, &w2, &env, None).0
                     });
-                    if obstacle_platform(&m, &ws, &env, None) > 1e-2 {
+                    if nearest > 1e-2 {
                         assert!(
                             close(&g, &num, 1e-6),
                             "platform potential {p}: {g:?} vs {num:?}"
