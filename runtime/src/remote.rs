@@ -306,54 +306,62 @@ pub fn serve(
         cycles_after_fault: 0,
         end: String::new(),
     };
-    let watchdog = Duration::from_secs_f64(config.watchdog_s.max(1e-3));
-    let reject = |stream: &mut TcpStream, reason: String| {
-        let _ = send(
-            stream,
-            &Message::Error {
-                reason: reason.clone(),
-            },
-        );
-        reason
+    let ending = session(&mut stream, robot, info, config, &mut report);
+    // Whatever ended the session, the robot stops.
+    report.stopped = robot.stop().is_ok();
+    report.end = match ending {
+        Ending::Refused(reason) => {
+            let _ = send(
+                &mut stream,
+                &Message::Error {
+                    reason: reason.clone(),
+                },
+            );
+            reason
+        }
+        Ending::Closed(why) => why,
     };
-    // The handshake.
-    match receive(&mut stream, Some(watchdog.max(Duration::from_secs(5)))) {
+    report
+}
+
+/// How a session ended: refused with a reason the client is told (an `error`), or closed.
+enum Ending {
+    Refused(String),
+    Closed(String),
+}
+
+/// The handshake, then the cycles, until the session ends.
+fn session(
+    stream: &mut TcpStream,
+    robot: &mut dyn Backend,
+    info: &RobotInfo,
+    config: &ServeConfig,
+    report: &mut ServeReport,
+) -> Ending {
+    let watchdog = Duration::from_secs_f64(config.watchdog_s.max(1e-3));
+    match receive(stream, Some(watchdog.max(Duration::from_secs(5)))) {
         Ok(Message::Hello { protocol, .. }) if protocol == PROTOCOL_VERSION => {}
         Ok(Message::Hello { protocol, .. }) => {
-            report.end = reject(
-                &mut stream,
-                format!(
-                    "unsupported protocol version {protocol} (this server speaks {PROTOCOL_VERSION})"
-                ),
-            );
-            return report;
+            return Ending::Refused(format!(
+                "unsupported protocol version {protocol} (this server speaks {PROTOCOL_VERSION})"
+            ));
         }
         Ok(other) => {
-            report.end = reject(
-                &mut stream,
-                format!("expected `hello` first, got `{}`", kind(&other)),
-            );
-            return report;
+            return Ending::Refused(format!("expected `hello` first, got `{}`", kind(&other)));
         }
-        Err(e) => {
-            report.end = reject(&mut stream, e.to_string());
-            return report;
-        }
+        Err(e) => return Ending::Refused(e.to_string()),
     }
-    if let Err(e) = send(
-        &mut stream,
-        &Message::Welcome {
-            protocol: PROTOCOL_VERSION,
-            robot: info.name.clone(),
-            n: info.n,
-            ndof: info.ndof,
-            force_sensor: info.force_sensor,
-            signals: info.signals.clone(),
-            watchdog_s: config.watchdog_s,
-        },
-    ) {
-        report.end = e.to_string();
-        return report;
+    let welcome = Message::Welcome {
+        protocol: PROTOCOL_VERSION,
+        robot: info.name.clone(),
+        n: info.n,
+        ndof: info.ndof,
+        force_sensor: info.force_sensor,
+        signals: info.signals.clone(),
+        watchdog_s: config.watchdog_s,
+    };
+    if let Err(e) = send(stream, &welcome) {
+        return Ending::Closed(e.to_string());
     }
     let mut q = vec![0.0; info.n];
     let mut u = vec![0.0; info.ndof];
@@ -363,37 +371,22 @@ pub fn serve(
     let faults = config.faults;
     // A client that stopped the robot and then closed ended the session normally.
     let mut stopped_by_client = false;
-    let stop = |robot: &mut dyn Backend, report: &mut ServeReport| {
-        report.stopped = robot.stop().is_ok();
-    };
     loop {
-        let msg = match receive(&mut stream, Some(watchdog)) {
+        let msg = match receive(stream, Some(watchdog)) {
             Ok(m) => m,
             Err(ProtocolError::Timeout(_)) => {
-                stop(robot, &mut report);
-                report.end = reject(
-                    &mut stream,
-                    format!(
-                        "watchdog: no command for {:.0} ms; the robot is stopped",
-                        config.watchdog_s * 1e3
-                    ),
+                return Ending::Refused(format!(
+                    "watchdog: no command for {:.0} ms; the robot is stopped",
+                    config.watchdog_s * 1e3
+                ));
+            }
+            Err(ProtocolError::Closed(_)) if stopped_by_client => {
+                return Ending::Closed(
+                    "the client stopped the robot and closed the session".into(),
                 );
-                return report;
             }
-            Err(e @ ProtocolError::Closed(_)) => {
-                stop(robot, &mut report);
-                report.end = if stopped_by_client {
-                    "the client stopped the robot and closed the session".into()
-                } else {
-                    e.to_string()
-                };
-                return report;
-            }
-            Err(e) => {
-                stop(robot, &mut report);
-                report.end = reject(&mut stream, e.to_string());
-                return report;
-            }
+            Err(e @ ProtocolError::Closed(_)) => return Ending::Closed(e.to_string()),
+            Err(e) => return Ending::Refused(e.to_string()),
         };
         let (seq, applied) = match msg {
             Message::Observe { seq } => (seq, false),
@@ -404,26 +397,18 @@ pub fn serve(
                 dt_s,
             } => {
                 let values: Vec<f64> = values.iter().map(|v| v.0).collect();
-                let bad = if !(dt_s > 0.0 && dt_s <= 1.0) {
-                    Some(format!("`dt_s` {dt_s} is not in (0, 1] s"))
-                } else if values.iter().any(|v| !v.is_finite()) {
-                    Some("a command value is not a finite number".to_string())
-                } else {
-                    None
-                };
-                if let Some(why) = bad {
-                    stop(robot, &mut report);
-                    report.end = reject(&mut stream, why);
-                    return report;
+                if !(dt_s > 0.0 && dt_s <= 1.0) {
+                    return Ending::Refused(format!("`dt_s` {dt_s} is not in (0, 1] s"));
+                }
+                if values.iter().any(|v| !v.is_finite()) {
+                    return Ending::Refused("a command value is not a finite number".into());
                 }
                 let done = match mode {
                     Mode::Velocity => robot.apply(&values, dt_s),
                     Mode::Torque => robot.apply_torque(&values, dt_s),
                 };
                 if let Err(e) = done {
-                    stop(robot, &mut report);
-                    report.end = reject(&mut stream, e.0);
-                    return report;
+                    return Ending::Refused(e.0);
                 }
                 report.cycles += 1;
                 stopped_by_client = false;
@@ -434,35 +419,25 @@ pub fn serve(
                 (seq, true)
             }
             Message::Stop { seq } => {
-                stop(robot, &mut report);
+                report.stopped = robot.stop().is_ok();
                 stopped_by_client = true;
-                if send(&mut stream, &Message::Stopped { seq }).is_err() {
-                    report.end = "connection lost after `stop`".into();
-                    return report;
+                if send(stream, &Message::Stopped { seq }).is_err() {
+                    return Ending::Closed("connection lost after `stop`".into());
                 }
                 continue;
             }
             other => {
-                stop(robot, &mut report);
-                report.end = reject(
-                    &mut stream,
-                    format!("unexpected `{}` from a client", kind(&other)),
-                );
-                return report;
+                return Ending::Refused(format!("unexpected `{}` from a client", kind(&other)));
             }
         };
         if applied && faults.drop_at == Some(seq) {
-            stop(robot, &mut report);
-            report.end = format!("dropped the connection at cycle {seq} (injected)");
-            return report;
+            return Ending::Closed(format!("dropped the connection at cycle {seq} (injected)"));
         }
-        let read = robot
+        if let Err(e) = robot
             .observe(&mut q)
-            .and_then(|()| robot.observe_velocity(&mut u));
-        if let Err(e) = read {
-            stop(robot, &mut report);
-            report.end = reject(&mut stream, e.0);
-            return report;
+            .and_then(|()| robot.observe_velocity(&mut u))
+        {
+            return Ending::Refused(e.0);
         }
         let p = info.platform_index;
         let f = robot.force();
@@ -472,16 +447,7 @@ pub fn serve(
             q: nums(&q),
             u: nums(&u),
             odometry: [Num(q[p]), Num(q[p + 1]), Num(q[p + 2])],
-            wrench: f.map(|f| {
-                [
-                    Num(f[0]),
-                    Num(f[1]),
-                    Num(f[2]),
-                    Num(0.0),
-                    Num(0.0),
-                    Num(0.0),
-                ]
-            }),
+            wrench: f.map(|f| [f[0], f[1], f[2], 0.0, 0.0, 0.0].map(Num)),
             signals: info
                 .signals
                 .iter()
@@ -511,10 +477,8 @@ pub fn serve(
             }
         }
         previous = Some(obs.clone());
-        if let Err(e) = send(&mut stream, &Message::Observation(obs)) {
-            stop(robot, &mut report);
-            report.end = e.to_string();
-            return report;
+        if let Err(e) = send(stream, &Message::Observation(obs)) {
+            return Ending::Closed(e.to_string());
         }
     }
 }
