@@ -88,9 +88,8 @@ pub(crate) fn simulator<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Bac
         &l.model,
         l.scene.as_ref(),
         SimConfig {
-            actuator_period_s: l.mission.actuator_period_s.unwrap_or(0.005),
             seed: limits.seed,
-            ..SimConfig::for_robot(&l.model)
+            ..SimConfig::for_mission(&l.model, &l.mission)
         },
     ))
 }

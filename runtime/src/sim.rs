@@ -45,6 +45,16 @@ impl SimConfig {
             ..SimConfig::default()
         }
     }
+
+    /// [`SimConfig::for_robot`] with the mission's actuator period (`actuator period`), as
+    /// `wmm run` simulates it.
+    pub fn for_mission(model: &Wmm, mission: &wmm_lang::ir::Mission) -> Self {
+        let base = SimConfig::for_robot(model);
+        SimConfig {
+            actuator_period_s: mission.actuator_period_s.unwrap_or(base.actuator_period_s),
+            ..base
+        }
+    }
 }
 
 impl Default for SimConfig {

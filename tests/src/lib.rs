@@ -185,11 +185,7 @@ pub fn run_sim_with(
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
-    let base = wmm_runtime::sim::SimConfig::for_robot(&model);
-    let config = tweak(wmm_runtime::sim::SimConfig {
-        actuator_period_s: mission.actuator_period_s.unwrap_or(base.actuator_period_s),
-        ..base
-    });
+    let config = tweak(wmm_runtime::sim::SimConfig::for_mission(&model, &mission));
     let mut sim = wmm_runtime::sim::Sim::new(&model, scene.as_ref(), config);
     let summary = wmm_runtime::run_in(
         &mission,

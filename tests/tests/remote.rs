@@ -34,15 +34,7 @@ fn serve(mission: &Path, config: ServeConfig) -> (String, thread::JoinHandle<Ser
         let m = c.mission.expect("lowered");
         let model = robot_for(&mission, &m.robot);
         let scene = scene_for(&mission, &m);
-        let base = SimConfig::for_robot(&model);
-        let mut sim = Sim::new(
-            &model,
-            scene.as_ref(),
-            SimConfig {
-                actuator_period_s: m.actuator_period_s.unwrap_or(base.actuator_period_s),
-                ..base
-            },
-        );
+        let mut sim = Sim::new(&model, scene.as_ref(), SimConfig::for_mission(&model, &m));
         let (stream, _) = listener.accept().expect("a client");
         remote::serve(stream, &mut sim, &RobotInfo::of(&model), &config)
     });
