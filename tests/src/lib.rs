@@ -95,36 +95,112 @@ pub fn load_robot(path: &Path) -> Wmm {
         .unwrap_or_else(|e| panic!("{}: {:?}", path.display(), e.diagnostics()))
 }
 
-/// Runs a mission file on the kinematic backend, sending the trace to `sink`.
-pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, RunSummary) {
-    let (_, compiled) = compile(path);
+/// The `*.wmm` files of a folder of the repository, in name order.
+pub fn missions_in(folder: &str) -> Vec<PathBuf> {
+    let mut paths: Vec<_> = std::fs::read_dir(root().join(folder))
+        .unwrap_or_else(|e| panic!("{folder}/: {e}"))
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
+        .collect();
+    paths.sort();
+    paths
+}
+
+/// The shipped missions (`missions/`), in name order.
+pub fn shipped_missions() -> Vec<PathBuf> {
+    missions_in("missions")
+}
+
+/// A mission file compiled (with parameter overrides) and what it runs with: its robot, its
+/// scene and the recorded inputs of its `teleop` tasks.
+struct Loaded {
+    mission: wmm_lang::ir::Mission,
+    model: Wmm,
+    scene: Option<Scene>,
+    inputs: std::collections::BTreeMap<String, wmm_runtime::input::Input>,
+}
+
+fn load(path: &Path, overrides: &[(&str, &str)]) -> Loaded {
+    let src = std::fs::read_to_string(path).expect("mission file readable");
+    let overrides: Vec<(String, String)> = overrides
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let compiled = wmm_lang::compile_with(&src, &overrides);
     assert!(!compiled.has_errors(), "{}", diagnostics(path));
     let mission = compiled.mission.expect("lowered");
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission);
     let inputs = inputs_for(path, &mission);
-    let mut backend: Box<dyn wmm_runtime::backend::Backend> = match mission.control {
-        // An ideal robot takes no torques: torque missions run on the simulator.
-        wmm_lang::ir::Control::Torque => Box::new(wmm_runtime::sim::Sim::new(
-            &model,
-            scene.as_ref(),
-            wmm_runtime::sim::SimConfig::default(),
-        )),
-        wmm_lang::ir::Control::Kinematic => Box::new(Kinematic::in_scene(&model, scene.as_ref())),
-    };
-    let summary = wmm_runtime::run_in(
-        &mission,
-        &model,
+    Loaded {
+        mission,
+        model,
+        scene,
+        inputs,
+    }
+}
+
+/// Runs a loaded mission on `backend`, sending the trace to `sink`.
+fn run_on(
+    l: &Loaded,
+    backend: &mut dyn wmm_runtime::backend::Backend,
+    sink: &mut dyn TraceSink,
+) -> RunSummary {
+    wmm_runtime::run_in(
+        &l.mission,
+        &l.model,
         &wmm_runtime::World {
-            scene: scene.as_ref(),
-            inputs: &inputs,
+            scene: l.scene.as_ref(),
+            inputs: &l.inputs,
         },
-        backend.as_mut(),
+        backend,
         sink,
         &RunConfig::default(),
     )
-    .expect("run completes");
-    (mission, summary)
+    .expect("run completes")
+}
+
+/// Runs a mission file as `wmm dry-run` does: on the ideal kinematic robot (in its scene), or
+/// on the simulator under `control torque` (an ideal robot takes no torques), sending the
+/// trace to `sink`.
+pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, RunSummary) {
+    let l = load(path, &[]);
+    let summary = match l.mission.control {
+        wmm_lang::ir::Control::Torque => {
+            let config = wmm_runtime::sim::SimConfig::for_mission(&l.model, &l.mission);
+            let mut sim = wmm_runtime::sim::Sim::new(&l.model, l.scene.as_ref(), config);
+            run_on(&l, &mut sim, sink)
+        }
+        wmm_lang::ir::Control::Kinematic => {
+            let mut ideal = Kinematic::in_scene(&l.model, l.scene.as_ref());
+            run_on(&l, &mut ideal, sink)
+        }
+    };
+    (l.mission, summary)
+}
+
+/// Asserts |c_i| ≤ c_max,i (the actuator limits as the core computes them) for every
+/// kinematic command of a run of the mission at `path` on the robot `robot`.
+pub fn assert_within_input_limits(path: &Path, robot: &str, samples: &[Sample]) {
+    use wmm_runtime::{
+        kin::{Weighting, Workspace},
+        model::Operational,
+    };
+    let model = robot_for(path, robot);
+    let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
+    let mut c_max = vec![0.0; model.ndof()];
+    for s in samples {
+        ws.evaluate(&model, &s.q);
+        wmm_runtime::reactive::input_limits(&model, &ws, &mut c_max);
+        for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
+            assert!(
+                u.abs() <= max * (1.0 + 1e-9),
+                "{}: t = {} s, input {i}: |{u}| > {max}",
+                rel(path),
+                s.t
+            );
+        }
+    }
 }
 
 /// A small deterministic pseudo-random generator (LCG): the same cases on every run, no
@@ -174,32 +250,13 @@ pub fn run_sim_with(
     sink: &mut dyn TraceSink,
     tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
 ) -> (wmm_lang::ir::Mission, RunSummary) {
-    let src = std::fs::read_to_string(path).expect("mission file readable");
-    let overrides: Vec<(String, String)> = overrides
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    let compiled = wmm_lang::compile_with(&src, &overrides);
-    assert!(!compiled.has_errors(), "{}", diagnostics(path));
-    let mission = compiled.mission.expect("lowered");
-    let model = robot_for(path, &mission.robot);
-    let scene = scene_for(path, &mission);
-    let inputs = inputs_for(path, &mission);
-    let config = tweak(wmm_runtime::sim::SimConfig::for_mission(&model, &mission));
-    let mut sim = wmm_runtime::sim::Sim::new(&model, scene.as_ref(), config);
-    let summary = wmm_runtime::run_in(
-        &mission,
-        &model,
-        &wmm_runtime::World {
-            scene: scene.as_ref(),
-            inputs: &inputs,
-        },
-        &mut sim,
-        sink,
-        &RunConfig::default(),
-    )
-    .expect("run completes");
-    (mission, summary)
+    let l = load(path, overrides);
+    let config = tweak(wmm_runtime::sim::SimConfig::for_mission(
+        &l.model, &l.mission,
+    ));
+    let mut sim = wmm_runtime::sim::Sim::new(&l.model, l.scene.as_ref(), config);
+    let summary = run_on(&l, &mut sim, sink);
+    (l.mission, summary)
 }
 
 /// Keeps every sample and event.

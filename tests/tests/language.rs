@@ -14,13 +14,7 @@ use wmm_runtime::{
 use wmm_tests::{compile, diagnostics, rel, root};
 
 fn examples() -> Vec<PathBuf> {
-    let mut paths: Vec<_> = std::fs::read_dir(root().join("examples/language"))
-        .expect("examples/language/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
-        .collect();
-    paths.sort();
-    paths
+    wmm_tests::missions_in("examples/language")
 }
 
 fn lowered(path: &std::path::Path) -> ir::Mission {

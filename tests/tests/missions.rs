@@ -2,18 +2,7 @@
 //! `wmm run` does), and its timeline matches the snapshot.
 
 use wmm_runtime::trace::{NoTrace, RunOutcome, timeline};
-use wmm_tests::{compile, rel, root, run, run_sim};
-
-/// The shipped missions, in name order.
-fn shipped() -> Vec<std::path::PathBuf> {
-    let mut paths: Vec<_> = std::fs::read_dir(root().join("missions"))
-        .expect("missions/ exists")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
-        .collect();
-    paths.sort();
-    paths
-}
+use wmm_tests::{compile, rel, root, run, run_sim, shipped_missions as shipped};
 
 #[test]
 fn shipped_missions_timelines() {

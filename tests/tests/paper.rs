@@ -3,15 +3,10 @@
 //! final positioning error is within the paper's bound, and on every tick no actuator limit is
 //! exceeded and no obstacle is penetrated.
 
-use std::path::Path;
-
-use wmm_runtime::{
-    kin::{Weighting, Workspace},
-    model::Operational,
-    reactive,
-    trace::{EventKind, RunOutcome, Sample},
+use wmm_runtime::trace::{EventKind, RunOutcome, Sample};
+use wmm_tests::{
+    Recorder, assert_within_input_limits, min_clearance, rel, rho_entering, root, run_sim_with,
 };
-use wmm_tests::{Recorder, min_clearance, rel, rho_entering, robot_for, root, run_sim_with};
 
 /// Runs `mission` (under missions/) with `overrides` on the simulator; checks the end state,
 /// the actuator limits and the obstacles on every tick.
@@ -21,7 +16,7 @@ fn run_checked(mission: &str, overrides: &[(&str, &str)], end: &str) -> (Recorde
     let (m, summary) = run_sim_with(&path, overrides, &mut rec, |c| c);
     assert_eq!(summary.final_state, end, "{}", rel(&path));
     assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
-    within_limits(&path, &m.robot, &rec.samples);
+    assert_within_input_limits(&path, &m.robot, &rec.samples);
     if m.scene.is_some() {
         let clearance = min_clearance(&path, &rec.samples);
         assert!(
@@ -35,25 +30,6 @@ fn run_checked(mission: &str, overrides: &[(&str, &str)], end: &str) -> (Recorde
         None => f64::NAN,
     };
     (rec, error)
-}
-
-/// |c_i| ≤ c_max,i for every command of the run.
-fn within_limits(path: &Path, robot: &str, samples: &[Sample]) {
-    let model = robot_for(path, robot);
-    let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
-    let mut c_max = vec![0.0; model.ndof()];
-    for s in samples {
-        ws.evaluate(&model, &s.q);
-        reactive::input_limits(&model, &ws, &mut c_max);
-        for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
-            assert!(
-                u.abs() <= max * (1.0 + 1e-9),
-                "{}: t = {} s, input {i}: |{u}| > {max}",
-                rel(path),
-                s.t
-            );
-        }
-    }
 }
 
 /// The impact force's overshoot over the 10 N set-point of the shipped contact missions.

@@ -4,13 +4,11 @@
 
 use std::path::Path;
 
-use wmm_runtime::{
-    kin::{Weighting, Workspace},
-    model::Operational,
-    reactive,
-    trace::{EventKind, Sample},
+use wmm_runtime::trace::{EventKind, Sample};
+use wmm_tests::{
+    Recorder, assert_within_input_limits, min_clearance, rel, rho_entering, robot_for, root, run,
+    shipped_missions,
 };
-use wmm_tests::{Recorder, min_clearance, rel, rho_entering, robot_for, root, run};
 
 /// A copy of a shipped mission with `edit` applied, beside it (so relative paths hold).
 fn variant(path: &Path, name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
@@ -51,13 +49,7 @@ fn the_obstacle_potential_holds_the_platform_back() {
 
 #[test]
 fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
-    let mut paths: Vec<_> = std::fs::read_dir(root().join("missions"))
-        .expect("missions/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
-        .collect();
-    paths.sort();
-    for path in paths {
+    for path in shipped_missions() {
         let mut rec = Recorder::default();
         let (mission, _) = run(&path, &mut rec);
         let model = robot_for(&path, &mission.robot);
@@ -76,20 +68,7 @@ fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
             }
             continue;
         }
-        let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
-        let mut c_max = vec![0.0; model.ndof()];
-        for s in &rec.samples {
-            ws.evaluate(&model, &s.q);
-            reactive::input_limits(&model, &ws, &mut c_max);
-            for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
-                assert!(
-                    u.abs() <= max * (1.0 + 1e-9),
-                    "{}: t = {} s, input {i}: |{u}| > {max}",
-                    rel(&path),
-                    s.t
-                );
-            }
-        }
+        assert_within_input_limits(&path, &mission.robot, &rec.samples);
     }
 }
 

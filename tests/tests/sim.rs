@@ -7,16 +7,11 @@ use wmm_runtime::{
     sim::SimConfig,
     trace::{NoTrace, RunOutcome, mcap::McapTrace},
 };
-use wmm_tests::{rel, root, run_sim};
+use wmm_tests::{rel, root, run_sim, shipped_missions};
 
 #[test]
 fn every_shipped_mission_succeeds_on_the_simulator() {
-    let mut paths: Vec<_> = std::fs::read_dir(root().join("missions"))
-        .expect("missions/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "wmm"))
-        .collect();
-    paths.sort();
+    let paths = shipped_missions();
     assert!(paths.len() >= 8);
     for path in paths {
         let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
