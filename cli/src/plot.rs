@@ -256,6 +256,15 @@ fn rgb(color: &str) -> (u8, u8, u8) {
     (hex(1), hex(3), hex(5))
 }
 
+/// An anti-aliased paint of `#rrggbb` at `alpha`.
+fn paint(color: &str, alpha: u8) -> Paint<'static> {
+    let (r, g, b) = rgb(color);
+    let mut p = Paint::default();
+    p.set_color_rgba8(r, g, b, alpha);
+    p.anti_alias = true;
+    p
+}
+
 /// The 8 × 8 glyph of `c` (rows top down, bit 0 leftmost); `?` for what the font lacks.
 fn glyph(c: char) -> [u8; 8] {
     let code = c as usize;
@@ -372,13 +381,6 @@ impl Figure {
         let mut pix = Pixmap::new(pw, ph).ok_or_else(|| format!("no {pw} × {ph} image"))?;
         pix.fill(tiny_skia::Color::WHITE);
         let ts = Transform::from_scale(scale as f32, scale as f32);
-        let paint = |color: &str, alpha: u8| {
-            let (r, g, b) = rgb(color);
-            let mut p = Paint::default();
-            p.set_color_rgba8(r, g, b, alpha);
-            p.anti_alias = true;
-            p
-        };
         let stroke = |width: f64| Stroke {
             width: width as f32,
             line_join: tiny_skia::LineJoin::Round,
@@ -470,9 +472,6 @@ fn draw_text(
         Transform::identity()
     };
     let ts = ts.pre_translate(at.0 as f32, at.1 as f32).pre_concat(place);
-    let mut paint = Paint::default();
-    paint.set_color_rgba8(0, 0, 0, 255);
-    paint.anti_alias = true;
     let mut pb = PathBuilder::new();
     for (i, ch) in text.chars().enumerate() {
         let g = glyph(ch);
@@ -489,7 +488,7 @@ fn draw_text(
         }
     }
     if let Some(path) = pb.finish() {
-        pix.fill_path(&path, &paint, FillRule::Winding, ts, None);
+        pix.fill_path(&path, &paint("#000000", 255), FillRule::Winding, ts, None);
     }
 }
 

@@ -401,14 +401,26 @@ fn a_mission_the_run_loop_does_not_execute_exits_1() {
     assert!(!std::path::Path::new(trace).exists());
 }
 
-#[test]
-fn traces_read_back_summary_events_and_csv() {
-    let dir = std::env::temp_dir().join(format!("wmm-cli-trace-{}", std::process::id()));
+/// `wmm run missions/push_slide.wmm` into a fresh temporary folder (named after `tag`): the
+/// folder, the trace and the run's output (checked to have succeeded).
+fn push_slide_trace(tag: &str) -> (std::path::PathBuf, std::path::PathBuf, Output) {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let trace = dir.join("push.mcap");
-    let trace_s = trace.to_str().expect("utf-8");
-    let out = wmm(&["run", "missions/push_slide.wmm", "--trace", trace_s]);
+    let out = wmm(&[
+        "run",
+        "missions/push_slide.wmm",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
+    (dir, trace, out)
+}
+
+#[test]
+fn traces_read_back_summary_events_and_csv() {
+    let (dir, trace, out) = push_slide_trace("trace");
+    let trace_s = trace.to_str().expect("utf-8");
     let timeline = text(&out.stdout);
     let summary = wmm(&["trace", "summary", trace_s]);
     assert_eq!(summary.status.code(), Some(0));
@@ -501,12 +513,8 @@ fn summary_stderr(trace: &str) -> Vec<u8> {
 
 #[test]
 fn plots_render_with_the_expected_series() {
-    let dir = std::env::temp_dir().join(format!("wmm-cli-plot-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let trace = dir.join("push.mcap");
+    let (dir, trace, _) = push_slide_trace("plot");
     let trace_s = trace.to_str().expect("utf-8");
-    let out = wmm(&["run", "missions/push_slide.wmm", "--trace", trace_s]);
-    assert_eq!(out.status.code(), Some(0), "{out:?}");
     let plots = dir.join("plots");
     let out = wmm(&["plot", trace_s, "--out", plots.to_str().expect("utf-8")]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
