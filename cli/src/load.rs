@@ -8,10 +8,10 @@ use std::{
 use wmm_lang::ir;
 use wmm_runtime::{
     Wmm,
-    input::Input,
-    project::{self, FileReport},
-    scene::Scene,
-    support,
+    files::input::Input,
+    files::project::{self, FileReport},
+    files::scene::Scene,
+    run::support,
 };
 
 use crate::Exit;

@@ -193,7 +193,7 @@ enum SimCommand {
         /// Script a signal the robot file declares: `NAME=VALUE@T` sets it to VALUE from T s
         /// on (repeatable; a declared signal reads 0 until then).
         #[arg(long, value_name = "NAME=VALUE@T", value_parser = sim::parse_signal)]
-        signal: Vec<wmm_runtime::remote::SignalStep>,
+        signal: Vec<wmm_runtime::backend::remote::SignalStep>,
         #[command(flatten)]
         limits: run::Limits,
     },

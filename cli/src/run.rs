@@ -10,9 +10,9 @@ use std::{
 
 use wmm_runtime::{
     RunConfig,
+    backend::sim::{Sim, SimConfig},
     backend::{Backend, Kinematic},
     run::Progress,
-    sim::{Sim, SimConfig},
     trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
 };
 
@@ -191,7 +191,7 @@ fn remote(l: &load::Loaded, url: &str, timeout_ms: f64) -> Result<Box<dyn Backen
         return Err(Exit::Usage);
     }
     let timeout = std::time::Duration::from_secs_f64(timeout_ms / 1e3);
-    match wmm_runtime::remote::Remote::connect(address, &l.model, timeout) {
+    match wmm_runtime::backend::remote::Remote::connect(address, &l.model, timeout) {
         Ok(r) => Ok(Box::new(r)),
         Err(e) => {
             eprintln!("error: {}", e.0);

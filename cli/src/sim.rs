@@ -4,7 +4,7 @@
 
 use std::{net::TcpListener, path::Path, time::Duration};
 
-use wmm_runtime::remote::{self, Faults, RobotInfo, ServeConfig, SignalStep};
+use wmm_runtime::backend::remote::{self, Faults, RobotInfo, ServeConfig, SignalStep};
 
 use crate::{Exit, load, run};
 

@@ -8,8 +8,8 @@ mod common;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wmm_runtime::{
-    kin::{Weighting, Workspace},
     model::Operational,
+    model::kin::{Weighting, Workspace},
 };
 
 fn bench(c: &mut Criterion) {

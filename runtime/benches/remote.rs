@@ -12,8 +12,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wmm_runtime::{
     backend::Backend,
-    remote::{self, Message, Num, Observation, Remote, RobotInfo, ServeConfig},
-    sim::{Sim, SimConfig},
+    backend::remote::{self, Message, Num, Observation, Remote, RobotInfo, ServeConfig},
+    backend::sim::{Sim, SimConfig},
 };
 
 fn robot() -> wmm_runtime::Wmm {
@@ -21,7 +21,8 @@ fn robot() -> wmm_runtime::Wmm {
         "{}/../examples/robots/unicycle_2r.ron",
         env!("CARGO_MANIFEST_DIR")
     );
-    wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+        .expect("valid")
 }
 
 fn bench(c: &mut Criterion) {

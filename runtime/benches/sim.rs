@@ -9,7 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use wmm_runtime::{
     backend::Backend,
-    sim::{Sim, SimConfig},
+    backend::sim::{Sim, SimConfig},
 };
 
 fn robot() -> wmm_runtime::Wmm {
@@ -17,15 +17,17 @@ fn robot() -> wmm_runtime::Wmm {
         "{}/../examples/robots/unicycle_2r.ron",
         env!("CARGO_MANIFEST_DIR")
     );
-    wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+        .expect("valid")
 }
 
-fn scene() -> wmm_runtime::scene::Scene {
+fn scene() -> wmm_runtime::files::scene::Scene {
     let path = format!(
         "{}/../examples/scenes/board.ron",
         env!("CARGO_MANIFEST_DIR")
     );
-    wmm_runtime::scene::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    wmm_runtime::files::scene::load(&std::fs::read_to_string(path).expect("readable"))
+        .expect("valid")
 }
 
 /// A 30 s mission: approach the board, push 10 N on it, hold until 30 s have passed.

@@ -8,23 +8,13 @@
 pub mod backend;
 pub mod control;
 pub mod dynamics;
-pub mod exec;
-pub mod input;
-pub mod kin;
+pub mod files;
 pub mod linalg;
+pub mod mission;
 pub mod model;
-pub mod profile;
-pub mod project;
-pub mod reactive;
-pub mod remote;
-pub mod robot;
 pub mod run;
-pub mod scene;
-pub mod sim;
-pub mod support;
-pub mod torque;
 pub mod trace;
-pub mod urdf;
 
 pub use model::Wmm;
-pub use run::{RunConfig, RunSummary, World, run, run_in};
+pub use run::{RunConfig, World, run, run_in};
+pub use trace::RunSummary;

@@ -9,8 +9,8 @@ use std::{
 };
 
 use wmm_runtime::{
-    kin::{Weighting, Workspace},
     model::Operational,
+    model::kin::{Weighting, Workspace},
 };
 
 struct Counting;
@@ -86,8 +86,9 @@ fn evaluate_allocates_nothing() {
         "omni_mecanum_2r.ron",
     ] {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-        let model = wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable"))
-            .expect("valid");
+        let model =
+            wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+                .expect("valid");
         let nmob = model.n_arm() + model.delta_mob();
         for (op, weighting) in [
             (Operational::Pose, Weighting::Identity),
@@ -128,8 +129,9 @@ fn reduced_dynamics_allocate_nothing() {
         "two_steer_1_2_2r.ron",
     ] {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-        let model = wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable"))
-            .expect("valid");
+        let model =
+            wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+                .expect("valid");
         let tree = Tree::whole(&model);
         let mut ws = DynWorkspace::new(&model, &tree);
         let arm = Tree::arm(&model);

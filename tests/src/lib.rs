@@ -7,7 +7,7 @@ use wmm_lang::Compiled;
 use wmm_runtime::{
     RunConfig, RunSummary, Wmm,
     backend::Kinematic,
-    scene::Scene,
+    files::scene::Scene,
     trace::{Event, Sample, TraceError, TraceSink},
 };
 
@@ -40,7 +40,7 @@ pub fn diagnostics(path: &Path) -> String {
     let src = std::fs::read_to_string(path).expect("mission file readable");
     // Paths relative to the repository root, so that messages do not depend on where it is.
     let mut read = |p: &Path| std::fs::read_to_string(root().join(p)).map_err(|e| e.to_string());
-    let loaded = wmm_runtime::project::load(Path::new(&rel(path)), &src, &[], &mut read);
+    let loaded = wmm_runtime::files::project::load(Path::new(&rel(path)), &src, &[], &mut read);
     loaded
         .reports
         .iter()
@@ -59,14 +59,17 @@ pub fn scene_for(mission_path: &Path, mission: &wmm_lang::ir::Mission) -> Option
     let rel = mission.scene.as_ref()?;
     let path = mission_path.parent().expect("has a folder").join(rel);
     let src = std::fs::read_to_string(&path).expect("scene file readable");
-    Some(wmm_runtime::scene::load(&src).unwrap_or_else(|d| panic!("{}: {d:?}", path.display())))
+    Some(
+        wmm_runtime::files::scene::load(&src)
+            .unwrap_or_else(|d| panic!("{}: {d:?}", path.display())),
+    )
 }
 
 /// Loads the recorded inputs of a compiled mission's `teleop` tasks, relative to the mission.
 pub fn inputs_for(
     mission_path: &Path,
     mission: &wmm_lang::ir::Mission,
-) -> std::collections::BTreeMap<String, wmm_runtime::input::Input> {
+) -> std::collections::BTreeMap<String, wmm_runtime::files::input::Input> {
     let dir = mission_path.parent().expect("has a folder");
     mission
         .states
@@ -80,7 +83,7 @@ pub fn inputs_for(
         })
         .map(|source| {
             let src = std::fs::read_to_string(dir.join(&source)).expect("input readable");
-            let input = wmm_runtime::input::load(&src).expect("valid input");
+            let input = wmm_runtime::files::input::load(&src).expect("valid input");
             (source, input)
         })
         .collect()
@@ -91,7 +94,7 @@ pub fn load_robot(path: &Path) -> Wmm {
     let src = std::fs::read_to_string(path).expect("robot file readable");
     let dir = path.parent().expect("has a folder").to_path_buf();
     let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
-    wmm_runtime::robot::load_with(&src, &mut read)
+    wmm_runtime::files::robot::load_with(&src, &mut read)
         .unwrap_or_else(|e| panic!("{}: {:?}", path.display(), e.diagnostics()))
 }
 
@@ -117,7 +120,7 @@ struct Loaded {
     mission: wmm_lang::ir::Mission,
     model: Wmm,
     scene: Option<Scene>,
-    inputs: std::collections::BTreeMap<String, wmm_runtime::input::Input>,
+    inputs: std::collections::BTreeMap<String, wmm_runtime::files::input::Input>,
 }
 
 fn load(path: &Path, overrides: &[(&str, &str)]) -> Loaded {
@@ -167,8 +170,8 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
     let l = load(path, &[]);
     let summary = match l.mission.control {
         wmm_lang::ir::Control::Torque => {
-            let config = wmm_runtime::sim::SimConfig::for_mission(&l.model, &l.mission);
-            let mut sim = wmm_runtime::sim::Sim::new(&l.model, l.scene.as_ref(), config);
+            let config = wmm_runtime::backend::sim::SimConfig::for_mission(&l.model, &l.mission);
+            let mut sim = wmm_runtime::backend::sim::Sim::new(&l.model, l.scene.as_ref(), config);
             run_on(&l, &mut sim, sink)
         }
         wmm_lang::ir::Control::Kinematic => {
@@ -183,15 +186,15 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
 /// kinematic command of a run of the mission at `path` on the robot `robot`.
 pub fn assert_within_input_limits(path: &Path, robot: &str, samples: &[Sample]) {
     use wmm_runtime::{
-        kin::{Weighting, Workspace},
         model::Operational,
+        model::kin::{Weighting, Workspace},
     };
     let model = robot_for(path, robot);
     let mut ws = Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
     let mut c_max = vec![0.0; model.ndof()];
     for s in samples {
         ws.evaluate(&model, &s.q);
-        wmm_runtime::reactive::input_limits(&model, &ws, &mut c_max);
+        wmm_runtime::control::limits::input_limits(&model, &ws, &mut c_max);
         for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
             assert!(
                 u.abs() <= max * (1.0 + 1e-9),
@@ -238,7 +241,7 @@ impl Lcg {
 pub fn run_sim(
     path: &Path,
     sink: &mut dyn TraceSink,
-    tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
+    tweak: impl Fn(wmm_runtime::backend::sim::SimConfig) -> wmm_runtime::backend::sim::SimConfig,
 ) -> (wmm_lang::ir::Mission, RunSummary) {
     run_sim_with(path, &[], sink, tweak)
 }
@@ -248,13 +251,13 @@ pub fn run_sim_with(
     path: &Path,
     overrides: &[(&str, &str)],
     sink: &mut dyn TraceSink,
-    tweak: impl Fn(wmm_runtime::sim::SimConfig) -> wmm_runtime::sim::SimConfig,
+    tweak: impl Fn(wmm_runtime::backend::sim::SimConfig) -> wmm_runtime::backend::sim::SimConfig,
 ) -> (wmm_lang::ir::Mission, RunSummary) {
     let l = load(path, overrides);
-    let config = tweak(wmm_runtime::sim::SimConfig::for_mission(
+    let config = tweak(wmm_runtime::backend::sim::SimConfig::for_mission(
         &l.model, &l.mission,
     ));
-    let mut sim = wmm_runtime::sim::Sim::new(&l.model, l.scene.as_ref(), config);
+    let mut sim = wmm_runtime::backend::sim::Sim::new(&l.model, l.scene.as_ref(), config);
     let summary = run_on(&l, &mut sim, sink);
     (l.mission, summary)
 }
@@ -287,7 +290,7 @@ pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     let radius = model.footprint.radius();
     let p = model.platform_index();
     let fp = model.footprint;
-    let wall = |s: &wmm_runtime::scene::Surface, c: [f64; 2]| {
+    let wall = |s: &wmm_runtime::files::scene::Surface, c: [f64; 2]| {
         // The board's bottom edge on the ground: from point ± width/2 along n × z.
         let n = s.unit_normal();
         let t = [n.y, -n.x];

@@ -25,7 +25,7 @@ fn bad_missions() {
 fn bad_robots() {
     insta::glob!("../bad_robots", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
-        let diags = match wmm_runtime::robot::load(&src) {
+        let diags = match wmm_runtime::files::robot::load(&src) {
             Ok(_) => panic!("{} loads", rel(path)),
             Err(d) => d,
         };
@@ -38,7 +38,7 @@ fn bad_robots() {
 fn bad_scenes() {
     insta::glob!("../bad_scenes", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
-        let diags = match wmm_runtime::scene::load(&src) {
+        let diags = match wmm_runtime::files::scene::load(&src) {
             Ok(_) => panic!("{} loads", rel(path)),
             Err(d) => d,
         };
@@ -75,8 +75,8 @@ fn bad_urdf_arm() {
     let src = std::fs::read_to_string(&path).expect("readable");
     let dir = path.parent().expect("folder").to_path_buf();
     let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
-    match wmm_runtime::robot::load_with(&src, &mut read) {
-        Err(wmm_runtime::robot::LoadError::Urdf {
+    match wmm_runtime::files::robot::load_with(&src, &mut read) {
+        Err(wmm_runtime::files::robot::LoadError::Urdf {
             path,
             src,
             diagnostics,

@@ -17,7 +17,7 @@ fn arm_fk_and_jacobian_match_pinocchio() {
     for (name, robot) in robots {
         let src = std::fs::read_to_string(root().join(format!("examples/robots/{name}.ron")))
             .expect("robot file");
-        let m = wmm_runtime::robot::load(&src).expect("valid");
+        let m = wmm_runtime::files::robot::load(&src).expect("valid");
         let cases = robot["cases"].as_array().expect("cases");
         assert!(cases.len() >= 20);
         let mut worst = 0.0f64;
@@ -100,7 +100,7 @@ fn fixed_base_arm_dynamics_match_pinocchio() {
     for (name, robot) in fixtures["robots"].as_object().expect("robots") {
         let src = std::fs::read_to_string(root().join(format!("examples/robots/{name}.ron")))
             .expect("robot file");
-        let m = wmm_runtime::robot::load(&src).expect("valid");
+        let m = wmm_runtime::files::robot::load(&src).expect("valid");
         let tree = Tree::arm(&m);
         let mut worst = 0.0f64;
         for case in robot["cases"].as_array().expect("cases") {

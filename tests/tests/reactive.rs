@@ -55,7 +55,7 @@ fn every_command_of_every_shipped_mission_is_within_the_actuator_limits() {
         let model = robot_for(&path, &mission.robot);
         if mission.control == wmm_lang::ir::Control::Torque {
             // The commands are actuator torques: within the effort limits.
-            let tw = wmm_runtime::torque::TorqueWorkspace::new(&model, 2).expect("torque");
+            let tw = wmm_runtime::control::torque::TorqueWorkspace::new(&model, 2).expect("torque");
             for s in &rec.samples {
                 for (i, (g, max)) in s.torque.iter().zip(&tw.effort).enumerate() {
                     assert!(

@@ -15,10 +15,10 @@ use std::{
 use wmm_runtime::{
     RunConfig, World,
     backend::Backend,
-    remote::{
+    backend::remote::{
         self, Faults, Message, PROTOCOL_VERSION, Remote, RobotInfo, ServeConfig, ServeReport,
     },
-    sim::{Sim, SimConfig},
+    backend::sim::{Sim, SimConfig},
     trace::{EventKind, RunOutcome, mcap::McapTrace, timeline},
 };
 use wmm_tests::{Recorder, compile, inputs_for, robot_for, root, run_sim, scene_for};

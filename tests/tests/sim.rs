@@ -4,7 +4,7 @@
 use std::io::Cursor;
 
 use wmm_runtime::{
-    sim::SimConfig,
+    backend::sim::SimConfig,
     trace::{NoTrace, RunOutcome, mcap::McapTrace},
 };
 use wmm_tests::{rel, root, run_sim, shipped_missions};

@@ -8,8 +8,8 @@ pub fn robot_6r() -> (Wmm, Vec<f64>) {
         "{}/../examples/robots/unicycle_castor_6r.ron",
         env!("CARGO_MANIFEST_DIR")
     );
-    let model =
-        wmm_runtime::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid");
+    let model = wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+        .expect("valid");
     let mut q = model.home.clone();
     q[model.platform_index() + 2] = 0.4;
     q[model.castor_index()] = 0.3;
@@ -24,12 +24,12 @@ pub struct ControlTick {
     pub model: Wmm,
     pub q: Vec<f64>,
     pub mission: wmm_lang::ir::Mission,
-    pub ws: wmm_runtime::kin::Workspace,
-    pub core: wmm_runtime::reactive::Core,
-    pub obstacles: wmm_runtime::reactive::Obstacles,
-    pub scene: wmm_runtime::scene::Scene,
+    pub ws: wmm_runtime::model::kin::Workspace,
+    pub core: wmm_runtime::control::reactive::Core,
+    pub obstacles: wmm_runtime::control::reactive::Obstacles,
+    pub scene: wmm_runtime::files::scene::Scene,
     pub u: Vec<f64>,
-    pub torque: wmm_runtime::torque::TorqueWorkspace,
+    pub torque: wmm_runtime::control::torque::TorqueWorkspace,
     pub gamma: Vec<f64>,
     pub grad: Vec<f64>,
     pub u_meas: Vec<f64>,
@@ -54,21 +54,23 @@ impl ControlTick {
                final z }",
         );
         let mission = c.mission.expect("the bench mission compiles");
-        let scene = wmm_runtime::scene::load(
+        let scene = wmm_runtime::files::scene::load(
             "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
         )
         .expect("valid scene");
-        let mut obstacles = wmm_runtime::reactive::Obstacles::new(Some(&scene));
+        let mut obstacles = wmm_runtime::control::reactive::Obstacles::new(Some(&scene));
         obstacles.known.fill(true);
-        let ws = wmm_runtime::kin::Workspace::new(
+        let ws = wmm_runtime::model::kin::Workspace::new(
             &model,
             wmm_runtime::model::Operational::Planar,
-            wmm_runtime::kin::Weighting::Identity,
+            wmm_runtime::model::kin::Weighting::Identity,
         )
         .expect("weights");
-        let core = wmm_runtime::reactive::Core::new(&mission, &model, &ws).expect("joints");
+        let core =
+            wmm_runtime::control::reactive::Core::new(&mission, &model, &ws).expect("joints");
         let u = vec![0.0; model.ndof()];
-        let torque = wmm_runtime::torque::TorqueWorkspace::new(&model, 2).expect("actuated");
+        let torque =
+            wmm_runtime::control::torque::TorqueWorkspace::new(&model, 2).expect("actuated");
         let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
         ControlTick {
             torque,
@@ -92,7 +94,7 @@ impl ControlTick {
             unreachable!("the first state is a task")
         };
         self.ws.evaluate(&self.model, &self.q);
-        let env = wmm_runtime::reactive::Env {
+        let env = wmm_runtime::control::reactive::Env {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
@@ -106,7 +108,7 @@ impl ControlTick {
     /// against the effort limits. Returns α_s.
     pub fn torque_tick(&mut self, t: f64) -> f64 {
         self.evaluate_and_arbitrate(t);
-        let env = wmm_runtime::reactive::Env {
+        let env = wmm_runtime::control::reactive::Env {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
@@ -118,7 +120,7 @@ impl ControlTick {
             &env,
         ));
         let xi = self.ws.tool_planar();
-        let setpoint = wmm_runtime::exec::Setpoint {
+        let setpoint = wmm_runtime::control::setpoint::Setpoint {
             xi: [xi[0] + 0.01, xi[1]],
             xi_dot: [0.2, 0.05],
             xi_ddot: [0.1, 0.0],
@@ -131,7 +133,7 @@ impl ControlTick {
                 &self.u_meas,
                 &setpoint,
                 xi,
-                &wmm_runtime::torque::TorqueGains::default(),
+                &wmm_runtime::control::torque::TorqueGains::default(),
                 &self.grad,
                 1.0,
                 &mut self.gamma,
@@ -142,19 +144,19 @@ impl ControlTick {
     /// One tick at time `t`; returns α_s.
     pub fn tick(&mut self, t: f64) -> f64 {
         self.evaluate_and_arbitrate(t);
-        let env = wmm_runtime::reactive::Env {
+        let env = wmm_runtime::control::reactive::Env {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
         let xi = self.ws.tool_planar();
-        let setpoint = wmm_runtime::exec::Setpoint {
+        let setpoint = wmm_runtime::control::setpoint::Setpoint {
             xi: [xi[0] + 0.01, xi[1]],
             xi_dot: [0.2, 0.05],
             xi_ddot: [0.0, 0.0],
         };
-        wmm_runtime::control::kinematic_command(
+        wmm_runtime::control::kinematic::kinematic_command(
             &self.ws,
-            &wmm_runtime::control::Gains::default(),
+            &wmm_runtime::control::kinematic::Gains::default(),
             &setpoint,
             xi,
             &mut self.u,

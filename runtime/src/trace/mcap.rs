@@ -10,7 +10,7 @@ use std::{
 use mcap::{Writer, records::MessageHeader};
 
 use super::{Event, Sample, TraceError, TraceSink, foxglove};
-use crate::{model::Wmm, scene::Scene};
+use crate::{files::scene::Scene, model::Wmm};
 
 pub const STATE_TOPIC: &str = "/wmm/state";
 pub const EVENTS_TOPIC: &str = "/wmm/events";

@@ -1146,15 +1146,15 @@ mod tests {
     use super::*;
 
     fn arm() -> (Wmm, Tree) {
-        let src = include_str!("../../examples/robots/unicycle_castor_6r.ron");
-        let m = crate::robot::load(src).expect("valid");
+        let src = include_str!("../../../examples/robots/unicycle_castor_6r.ron");
+        let m = crate::files::robot::load(src).expect("valid");
         let t = Tree::arm(&m);
         (m, t)
     }
 
     fn robot(file: &str) -> Wmm {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-        crate::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+        crate::files::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
     }
 
     const ROBOTS: [&str; 6] = [

@@ -1,6 +1,8 @@
 //! The run loop: executor, controller and backend, ticked at the mission's period with
 //! mission time computed from the tick count (no clock, no drift).
 
+pub mod support;
+
 use std::{
     collections::BTreeMap,
     sync::atomic::{AtomicBool, Ordering},
@@ -10,16 +12,19 @@ use wmm_lang::ir;
 
 use crate::{
     backend::{Backend, BackendError},
-    control::{ForceLoop, Gains, hybrid_command, kinematic_command},
+    control::{
+        kinematic::{ForceLoop, Gains, hybrid_command, kinematic_command},
+        reactive::{self, Core, Env, Obstacles},
+        torque::{TorqueGains, TorqueWorkspace},
+    },
     dynamics::{DynWorkspace, Tree},
-    exec::{Executor, Readings, Step},
-    input::Input,
-    kin::{Damping, Weighting, Workspace},
-    model::{Operational, Wmm},
-    reactive::{self, Core, Env, Obstacles},
-    scene::Scene,
-    torque::{TorqueGains, TorqueWorkspace},
-    trace::{Event, EventKind, RunOutcome, Sample, TraceError, TraceSink},
+    files::{input::Input, scene::Scene},
+    mission::exec::{Executor, Readings, Step},
+    model::{
+        Operational, Wmm,
+        kin::{Damping, Weighting, Workspace},
+    },
+    trace::{Event, EventKind, RunOutcome, RunSummary, Sample, TraceError, TraceSink},
 };
 
 /// A slow-down is reported when the trajectory's rate falls below this fraction of the planned
@@ -64,28 +69,6 @@ impl Default for RunConfig {
             progress: None,
         }
     }
-}
-
-/// What a finished run reports: enough for the timeline and for tests.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunSummary {
-    pub mission: String,
-    pub weight: ir::Weight,
-    pub robot: String,
-    pub backend: String,
-    pub period_s: f64,
-    pub events: Vec<Event>,
-    pub outcome: RunOutcome,
-    pub final_state: String,
-    /// Mission time at the end, s.
-    pub t_end: f64,
-    pub ticks: u64,
-    /// End-effector position at the end, m.
-    pub final_xi: [f64; 2],
-    /// Target of the last motion the mission ran, m.
-    pub last_target: Option<[f64; 2]>,
-    /// Configuration at the end.
-    pub final_q: Vec<f64>,
 }
 
 #[derive(Debug)]
@@ -155,7 +138,7 @@ impl Default for World<'_> {
     fn default() -> Self {
         World {
             scene: None,
-            inputs: &crate::exec::NO_INPUTS,
+            inputs: &crate::mission::exec::NO_INPUTS,
         }
     }
 }
@@ -181,12 +164,12 @@ pub fn run_in(
     sink: &mut dyn TraceSink,
     config: &RunConfig,
 ) -> Result<RunSummary, RunError> {
-    if let Some(what) = crate::support::unsupported(mission) {
+    if let Some(what) = crate::run::support::unsupported(mission) {
         return Err(RunError::Unsupported(what));
     }
     // The signals the guards read: each must be one the robot publishes.
     let mut signals: Vec<(String, f64)> = Vec::new();
-    for name in crate::support::signal_names(mission) {
+    for name in crate::run::support::signal_names(mission) {
         if backend.signal(&name).is_none() {
             return Err(RunError::Unsupported(format!(
                 "the guard on `signal {name}`: the {} backend publishes no signal `{name}` (a robot over `--backend tcp://…` does)",
@@ -432,7 +415,7 @@ pub fn run_in(
                 // Steerable wheels turn towards the set-point's direction of motion.
                 if model.delta_st() > 0 {
                     let nmob = model.n_arm() + model.delta_mob();
-                    crate::control::steering_rates(
+                    crate::control::kinematic::steering_rates(
                         model,
                         &sample.q,
                         setpoint.xi_dot,

@@ -11,11 +11,11 @@ use nalgebra::{DMatrix, Vector3};
 use wmm_lang::ir::{self, Cmp, Potential};
 
 use crate::{
+    control::limits::{alpha, input_limits, scale_into_limits},
     dynamics::ImpactWorkspace,
-    kin::Workspace,
+    files::scene::{Detect, Scene, Surface},
     linalg::{cholesky_in_place, cholesky_solve},
-    model::{JointKind, Wmm},
-    scene::{Detect, Scene, Surface},
+    model::{JointKind, Wmm, kin::Workspace},
 };
 
 /// Distances below this (m) count as this, so that potentials 1/d stay finite on contact.
@@ -428,66 +428,6 @@ fn impact_normal(direction: &ir::Direction, env: &Env<'_>) -> Vector3<f64> {
             .map_or(Vector3::x(), Surface::unit_normal),
         ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
     }
-}
-
-/// Per-input bounds |c_i| ≤ c_max,i of the kinematic command over [u_m; η; ζ]: the joints'
-/// velocity limits; for η_k, the platform's speed and yaw-rate limits divided by what a unit
-/// η_k gives (its column of R(ϑ)Σ in S); ζ unbounded here (the steering law bounds it). ∞ where the robot states no
-/// limit.
-pub fn input_limits(model: &Wmm, ws: &Workspace, c_max: &mut [f64]) {
-    c_max.fill(f64::INFINITY);
-    let nm = model.n_arm();
-    for (c, j) in c_max.iter_mut().zip(&model.arm.joints) {
-        *c = j.limits.velocity;
-    }
-    if let Some(l) = model.platform_limits {
-        let p = model.platform_index();
-        for k in 0..model.delta_mob() {
-            let (rx, ry, e) = (
-                ws.s[(p, nm + k)],
-                ws.s[(p + 1, nm + k)],
-                ws.s[(p + 2, nm + k)],
-            );
-            let v = rx.hypot(ry);
-            let mut lim = f64::INFINITY;
-            if v > 1e-12 {
-                lim = lim.min(l.speed / v);
-            }
-            if e.abs() > 1e-12 {
-                lim = lim.min(l.yaw_rate / e.abs());
-            }
-            c_max[nm + k] = lim;
-        }
-    }
-}
-
-/// The scale α_s of the redundancy term so that c_op + α_s c_red stays within the bounds
-/// (DESIGN.md §5), at most `alpha_max`; components with c_red,i = 0 are excluded. `c_op` must
-/// already be within its bounds.
-pub fn alpha(c_op: &[f64], c_red: &[f64], c_max: &[f64], alpha_max: f64) -> f64 {
-    let mut a = alpha_max;
-    for ((&op, &red), &max) in c_op.iter().zip(c_red).zip(c_max) {
-        if red != 0.0 && max.is_finite() {
-            a = a.min((max * red.signum() - op).abs() / red.abs());
-        }
-    }
-    a.max(0.0)
-}
-
-/// Scales `c_op` into its bounds; returns the factor (1: within them already).
-pub fn scale_into_limits(c_op: &mut [f64], c_max: &[f64]) -> f64 {
-    let mut s: f64 = 1.0;
-    for (&c, &max) in c_op.iter().zip(c_max) {
-        if c.abs() > max {
-            s = s.min(max / c.abs());
-        }
-    }
-    if s < 1.0 {
-        for c in c_op.iter_mut() {
-            *c *= s;
-        }
-    }
-    s
 }
 
 /// A switch of the active constraint.
@@ -1072,18 +1012,20 @@ pub const TIME_SCALE_RATE: f64 = 2.0;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{kin::Weighting, model::Operational};
+    use crate::model::{Operational, kin::Weighting};
 
     fn robot(src: &str) -> Wmm {
-        crate::robot::load(src).expect("valid robot")
+        crate::files::robot::load(src).expect("valid robot")
     }
 
     fn unicycle_2r() -> Wmm {
-        robot(include_str!("../../examples/robots/unicycle_2r.ron"))
+        robot(include_str!("../../../../examples/robots/unicycle_2r.ron"))
     }
 
     fn six_r() -> Wmm {
-        robot(include_str!("../../examples/robots/unicycle_castor_6r.ron"))
+        robot(include_str!(
+            "../../../../examples/robots/unicycle_castor_6r.ron"
+        ))
     }
 
     fn mission(src: &str) -> ir::Mission {
@@ -1093,7 +1035,7 @@ mod tests {
     }
 
     fn scene() -> Scene {
-        crate::scene::load(
+        crate::files::scene::load(
             r#"Scene(
                 surfaces: [
                     // A wall the platform must keep clear of (at an angle, so that both x and
@@ -1162,7 +1104,7 @@ mod tests {
         let mut rng = Lcg(7);
         for mut m in [unicycle_2r(), six_r()] {
             // A footprint centred off the platform's origin, so that the heading matters.
-            m.footprint = crate::robot::Footprint::Circle {
+            m.footprint = crate::model::Footprint::Circle {
                 radius: 0.3,
                 centre: (0.15, -0.05),
             };
@@ -1274,7 +1216,7 @@ mod tests {
 
     #[test]
     fn an_obstacle_is_reported_once_when_it_comes_in_range_or_in_time() {
-        let sc = crate::scene::load(
+        let sc = crate::files::scene::load(
             r#"Scene(obstacles: [
                 Obstacle(name: "near", position: (2.0, 0.0), radius: 0.1, detect: InRange(0.5)),
                 Obstacle(name: "late", position: (9.0, 9.0), detect: After(1.0)),

@@ -14,12 +14,12 @@ use wmm_lang::{
     ir,
 };
 
-use crate::{
-    Wmm,
+use super::{
     input::{self, Input},
     robot::{self, LoadError},
     scene::{self, Scene},
 };
+use crate::Wmm;
 
 /// The diagnostics about one file, with its text to render them.
 #[derive(Debug, Clone)]
@@ -153,7 +153,7 @@ pub fn load(
     }
     let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
     let mut facts = Facts {
-        robot: model.as_ref().map(crate::support::facts),
+        robot: model.as_ref().map(crate::run::support::facts),
         scene: scene.as_ref().map(|s: &Scene| SceneFacts {
             surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
         }),

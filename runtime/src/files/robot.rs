@@ -6,7 +6,8 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
-use crate::model::{Arm, Body, Joint, JointKind, Limits, Wheel, WheelKind, Wmm};
+use super::ron::{locate, ron_diagnostic, ron_options};
+use crate::model::{Arm, Body, Footprint, Joint, JointKind, Limits, Wheel, WheelKind, Wmm};
 
 /// A robot file as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -69,7 +70,7 @@ pub struct PlatformDesc {
     pub com: (f64, f64, f64),
     /// About the centre of mass, kg·m².
     pub inertia: InertiaDesc,
-    pub footprint: Footprint,
+    pub footprint: FootprintDesc,
     /// Optional: the platform's velocity limits.
     #[serde(default)]
     pub limits: Option<PlatformLimitsDesc>,
@@ -90,10 +91,10 @@ pub struct InertiaDesc {
     pub iyz: f64,
 }
 
-/// The platform's outline on the ground, in its frame, for obstacle distances.
+/// The platform's outline on the ground as written (see [`Footprint`]).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum Footprint {
+#[serde(deny_unknown_fields, rename = "Footprint")]
+pub enum FootprintDesc {
     /// A circle of `radius` (m) centred at `centre` (m, in the platform frame; optional,
     /// default the origin: a differential drive's body is often centred ahead of its axle).
     Circle {
@@ -103,24 +104,10 @@ pub enum Footprint {
     },
 }
 
-impl Footprint {
-    pub fn radius(&self) -> f64 {
-        let Footprint::Circle { radius, .. } = *self;
-        radius
-    }
-
-    /// The centre in the platform frame.
-    pub fn centre(&self) -> [f64; 2] {
-        let Footprint::Circle { centre, .. } = *self;
-        [centre.0, centre.1]
-    }
-
-    /// The centre in the world for the platform at (x, y, ϑ), and its rotated offset R(ϑ)c.
-    pub fn centre_in_world(&self, x: f64, y: f64, theta: f64) -> ([f64; 2], [f64; 2]) {
-        let [cx, cy] = self.centre();
-        let (s, c) = theta.sin_cos();
-        let off = [c * cx - s * cy, s * cx + c * cy];
-        ([x + off[0], y + off[1]], off)
+impl FootprintDesc {
+    pub fn to_model(self) -> Footprint {
+        let FootprintDesc::Circle { radius, centre } = self;
+        Footprint::Circle { radius, centre }
     }
 }
 
@@ -431,13 +418,14 @@ fn resolve_arm(
                     .help("the path is relative to the robot file's folder"),
                 ])
             })?;
-            let chain = crate::urdf::chain(&text, base_link, tip_link).map_err(|diagnostics| {
-                LoadError::Urdf {
-                    path: file.clone(),
-                    src: text.clone(),
-                    diagnostics,
-                }
-            })?;
+            let chain =
+                crate::files::urdf::chain(&text, base_link, tip_link).map_err(|diagnostics| {
+                    LoadError::Urdf {
+                        path: file.clone(),
+                        src: text.clone(),
+                        diagnostics,
+                    }
+                })?;
             Ok(Arm {
                 mount: pose(mount),
                 joints: chain.joints,
@@ -447,86 +435,8 @@ fn resolve_arm(
     }
 }
 
-/// RON as robot and scene files are read: optional fields written without `Some(...)`.
-pub(crate) fn ron_options() -> ron::Options {
-    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-}
-
 fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
     ron_diagnostic(src, e, "wmm::robot::syntax", "docs/robot-format.md")
-}
-
-/// A RON syntax or shape error as a located diagnostic with `code`, pointing at `doc`.
-pub(crate) fn ron_diagnostic(
-    src: &str,
-    e: &ron::error::SpannedError,
-    code: &'static str,
-    doc: &str,
-) -> Diagnostic {
-    let start = offset_of(src, e.span.start.line, e.span.start.col);
-    let end = offset_of(src, e.span.end.line, e.span.end.col).max(start);
-    let message = e.code.to_string();
-    let help = match &e.code {
-        ron::Error::NoSuchStructField { expected, .. } => format!(
-            "the fields allowed here are: {}",
-            expected
-                .iter()
-                .map(|f| format!("`{f}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        ron::Error::MissingStructField { field, .. } => format!("add `{field}: ...`"),
-        ron::Error::NoSuchEnumVariant { expected, .. } => format!(
-            "write one of: {}",
-            expected
-                .iter()
-                .map(|f| format!("`{f}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        _ => format!("see {doc} for the file format"),
-    };
-    Diagnostic::error(code, first_lower(&message))
-        .label(
-            Span::new(start, end.max(start + 1).min(src.len().max(start))),
-            "here",
-        )
-        .help(help)
-}
-
-fn first_lower(s: &str) -> String {
-    let mut c = s.chars();
-    match c.next() {
-        Some(f) => f
-            .to_lowercase()
-            .chain(c)
-            .collect::<String>()
-            .trim_end_matches('.')
-            .to_string(),
-        None => String::new(),
-    }
-}
-
-/// Byte offset of a 1-based line and column (in characters).
-pub(crate) fn offset_of(src: &str, line: usize, col: usize) -> usize {
-    let mut offset = 0;
-    for (k, l) in src.split_inclusive('\n').enumerate() {
-        if k + 1 == line {
-            return offset
-                + l.char_indices()
-                    .nth(col.saturating_sub(1))
-                    .map_or(l.len(), |(b, _)| b);
-        }
-        offset += l.len();
-    }
-    src.len()
-}
-
-/// The span of the first `needle` in the file, or of its start: serde gives no spans for
-/// values, so value checks point at the entry they concern by its name.
-pub(crate) fn locate(src: &str, needle: &str) -> Span {
-    src.find(needle)
-        .map_or(Span::new(0, 0), |k| Span::new(k, k + needle.len()))
 }
 
 fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
@@ -602,7 +512,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    let Footprint::Circle { radius, centre } = p.footprint;
+    let FootprintDesc::Circle { radius, centre } = p.footprint;
     if !(centre.0.is_finite() && centre.1.is_finite()) {
         bad(
             "the footprint's centre must be finite".into(),
@@ -838,7 +748,7 @@ fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
             com: v3(d.platform.com),
             inertia: inertia(&d.platform.inertia),
         },
-        footprint: d.platform.footprint,
+        footprint: d.platform.footprint.to_model(),
         platform_limits: d.platform.limits.map(|l| crate::model::PlatformLimits {
             speed: l.speed,
             yaw_rate: l.yaw_rate,

@@ -177,7 +177,7 @@ fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
 pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>> {
     let doc = Document::parse(src).map_err(|e| {
         let pos = e.pos();
-        let offset = crate::robot::offset_of(src, pos.row as usize, pos.col as usize);
+        let offset = super::ron::offset_of(src, pos.row as usize, pos.col as usize);
         vec![
             Diagnostic::error("wmm::urdf::syntax", format!("not well-formed XML: {e}"))
                 .label(Span::new(offset, (offset + 1).min(src.len())), "here")

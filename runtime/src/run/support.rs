@@ -36,7 +36,7 @@ pub fn facts(model: &Wmm) -> RobotFacts {
 pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
     unsupported(m).or_else(|| {
         (m.control == ir::Control::Torque)
-            .then(|| crate::torque::TorqueWorkspace::new(model, 2).err())
+            .then(|| crate::control::torque::TorqueWorkspace::new(model, 2).err())
             .flatten()
             .map(|e| e.to_string())
     })

@@ -496,7 +496,7 @@ mod tests {
     fn robot(file: &str) -> Wmm {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
         let src = std::fs::read_to_string(path).expect("example exists");
-        crate::robot::load(&src).expect("valid")
+        crate::files::robot::load(&src).expect("valid")
     }
 
     #[test]

@@ -14,7 +14,36 @@ use std::fmt;
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
-pub use crate::robot::Footprint;
+pub mod kin;
+
+/// The platform's outline on the ground, in its frame, for obstacle distances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Footprint {
+    /// A circle of `radius` (m) centred at `centre` (m, in the platform frame; optional,
+    /// default the origin: a differential drive's body is often centred ahead of its axle).
+    Circle { radius: f64, centre: (f64, f64) },
+}
+
+impl Footprint {
+    pub fn radius(&self) -> f64 {
+        let Footprint::Circle { radius, .. } = *self;
+        radius
+    }
+
+    /// The centre in the platform frame.
+    pub fn centre(&self) -> [f64; 2] {
+        let Footprint::Circle { centre, .. } = *self;
+        [centre.0, centre.1]
+    }
+
+    /// The centre in the world for the platform at (x, y, ϑ), and its rotated offset R(ϑ)c.
+    pub fn centre_in_world(&self, x: f64, y: f64, theta: f64) -> ([f64; 2], [f64; 2]) {
+        let [cx, cy] = self.centre();
+        let (s, c) = theta.sin_cos();
+        let off = [c * cx - s * cy, s * cx + c * cy];
+        ([x + off[0], y + off[1]], off)
+    }
+}
 
 /// Rigid-body inertial parameters, SI units, about the centre of mass. Plain data.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,7 +271,7 @@ enum SigmaRule {
     Cross { a: usize, b: usize },
 }
 
-/// What a model is assembled from (see [`crate::robot::load`]).
+/// What a model is assembled from (see [`crate::files::robot::load`]).
 #[derive(Debug, Clone)]
 pub struct Parts {
     pub name: String,
@@ -1192,8 +1221,8 @@ mod tests {
     use super::*;
 
     fn unicycle() -> Wmm {
-        let src = include_str!("../../examples/robots/unicycle_2r.ron");
-        crate::robot::load(src).expect("the example robot loads")
+        let src = include_str!("../../../examples/robots/unicycle_2r.ron");
+        crate::files::robot::load(src).expect("the example robot loads")
     }
 
     /// A deterministic pseudo-random sequence (no dependency, reproducible).

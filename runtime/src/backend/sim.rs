@@ -16,9 +16,9 @@ use nalgebra::{DMatrix, Isometry3, Vector3};
 use crate::{
     backend::{Backend, BackendError},
     dynamics::{DynWorkspace, Tree, actuators},
+    files::scene::{Scene, Surface},
     linalg::{cholesky_in_place, cholesky_solve},
     model::Wmm,
-    scene::{Scene, Surface},
 };
 
 /// What the simulator is asked to do besides the robot and the scene.
@@ -714,11 +714,11 @@ mod tests {
 
     fn robot(file: &str) -> Wmm {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-        crate::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+        crate::files::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
     }
 
     fn board(restitution: f64) -> Scene {
-        crate::scene::load(&format!(
+        crate::files::scene::load(&format!(
             "Scene(surfaces: [Surface(name: \"board\", point: (1.2, 0.0, 0.3), \
              normal: (-1.0, 0.0, 0.0), width: 4.0, height: 2.0, stiffness: 20000.0, \
              restitution: {restitution})])"

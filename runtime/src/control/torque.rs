@@ -11,12 +11,13 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::{
+    control::{
+        limits::{alpha, scale_into_limits},
+        setpoint::Setpoint,
+    },
     dynamics::{DynWorkspace, Tree, actuators},
-    exec::Setpoint,
-    kin::Workspace,
     linalg::{cholesky_in_place, cholesky_solve},
-    model::Wmm,
-    reactive::{alpha, scale_into_limits},
+    model::{Wmm, kin::Workspace},
 };
 
 /// Gains of the torque controller.

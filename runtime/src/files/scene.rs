@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
-use crate::robot::{locate, ron_diagnostic, ron_options};
+use super::ron::{locate, ron_diagnostic, ron_options};
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Scene")]

@@ -2,9 +2,8 @@
 //! quantities of a [`Workspace`]. Reads no clock, opens no file, allocates nothing.
 
 use crate::{
-    exec::{ForceSetpoint, Setpoint},
-    kin::Workspace,
-    model::Wmm,
+    control::setpoint::{ForceSetpoint, Setpoint},
+    model::{Wmm, kin::Workspace},
 };
 
 /// Gain of the steering law, 1/s: the wheels turn towards their target angle at this rate.
@@ -144,7 +143,7 @@ pub fn steering_rates(model: &Wmm, q: &[f64], xi_dot: [f64; 2], zeta: &mut [f64]
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{kin::Weighting, model::Operational};
+    use crate::model::{Operational, kin::Weighting};
 
     #[test]
     fn the_force_loop_is_bounded_and_does_not_wind_up() {
@@ -173,8 +172,8 @@ mod tests {
 
     #[test]
     fn the_command_realises_the_operational_velocity() {
-        let src = include_str!("../../examples/robots/unicycle_2r.ron");
-        let m = crate::robot::load(src).expect("valid");
+        let src = include_str!("../../../examples/robots/unicycle_2r.ron");
+        let m = crate::files::robot::load(src).expect("valid");
         let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("weights");
         ws.evaluate(&m, &m.home);
         let xi = m.ee_planar(&m.home);
@@ -197,7 +196,7 @@ mod tests {
             "two_steer_1_2_2r.ron",
         ] {
             let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-            let m = crate::robot::load(&std::fs::read_to_string(path).expect("readable"))
+            let m = crate::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
                 .expect("valid");
             let ds = m.delta_st();
             assert!(ds > 0, "{file}");

@@ -1,0 +1,212 @@
+//! What a finished run reports ([`RunSummary`]) and its text timeline: one line per event,
+//! then a result block, as `wmm run` prints it and the snapshots compare it.
+
+use std::fmt::Write as _;
+
+use wmm_lang::ir;
+
+use super::{Event, EventKind, Reason, RunOutcome};
+
+/// What a finished run reports: enough for the timeline and for tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub mission: String,
+    pub weight: ir::Weight,
+    pub robot: String,
+    pub backend: String,
+    pub period_s: f64,
+    pub events: Vec<Event>,
+    pub outcome: RunOutcome,
+    pub final_state: String,
+    /// Mission time at the end, s.
+    pub t_end: f64,
+    pub ticks: u64,
+    /// End-effector position at the end, m.
+    pub final_xi: [f64; 2],
+    /// Target of the last motion the mission ran, m.
+    pub last_target: Option<[f64; 2]>,
+    /// Configuration at the end.
+    pub final_q: Vec<f64>,
+}
+
+/// The text timeline of a run: one line per event, then a result block. Deterministic and
+/// rounded (times to the millisecond, lengths to a tenth of a millimetre) so that snapshots
+/// compare what matters.
+pub fn timeline(summary: &RunSummary) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "mission \"{}\" · robot {} · period {} ms · backend {}",
+        summary.mission,
+        summary.robot,
+        (summary.period_s * 1e6).round() / 1e3,
+        summary.backend
+    );
+    if summary.weight == wmm_lang::ir::Weight::Inertia {
+        out.pop();
+        out.push_str(" · weight inertia\n");
+    }
+    for e in &summary.events {
+        out.push_str(&event_line(e));
+        out.push('\n');
+    }
+    let _ = writeln!(
+        out,
+        "result: {} in `{}` at {:.3} s after {} ticks",
+        outcome_word(summary.outcome),
+        summary.final_state,
+        summary.t_end,
+        summary.ticks
+    );
+    let [x, y] = summary.final_xi;
+    let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
+    if let Some([tx, ty]) = summary.last_target {
+        let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
+        let _ = write!(
+            out,
+            ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
+            fmt_num(err * 1e3, 1)
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// One event as a timeline line (without its newline): the time, then what happened and why.
+pub fn event_line(e: &Event) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "{:>9.3} s  ", e.t);
+    match &e.kind {
+        EventKind::Entered { state, reason, .. } => {
+            let _ = write!(out, "enter {state:<12}");
+            match reason {
+                Reason::Start => out.push_str(" (start)"),
+                Reason::Guard { guard, values } => {
+                    let _ = write!(out, " (on {guard}");
+                    for (name, v) in values {
+                        let _ = write!(out, "; {}", fmt_value(name, *v));
+                    }
+                    out.push(')');
+                }
+            }
+        }
+        EventKind::Damping {
+            active,
+            lambda,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} damping in {task} (lambda {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*lambda, 4)
+            );
+        }
+        EventKind::Ended { outcome, state } => {
+            let _ = write!(out, "end   {state:<12} ({})", outcome_word(*outcome));
+        }
+        EventKind::Constraint {
+            from,
+            to,
+            indicator,
+            blend_s,
+            task,
+        } => {
+            let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
+            let _ = write!(
+                out,
+                "constraint {} -> {} in {task} (indicator {}, blend {} s)",
+                name(from),
+                name(to),
+                fmt_num(*indicator, 4),
+                fmt_num(*blend_s, 3)
+            );
+        }
+        EventKind::Saturation {
+            active,
+            scale,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} saturation in {task} (scale {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*scale, 3)
+            );
+        }
+        EventKind::SlowDown {
+            active,
+            alpha,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "{} slow-down in {task} (alpha {})",
+                if *active { "start" } else { "stop" },
+                fmt_num(*alpha, 3)
+            );
+        }
+        EventKind::Obstacle { name, distance } => {
+            let _ = write!(
+                out,
+                "obstacle {name} detected at {} m",
+                fmt_num(*distance, 3)
+            );
+        }
+        EventKind::Fault {
+            reason,
+            task,
+            stopped,
+        } => {
+            let _ = write!(
+                out,
+                "fault in {task}: {reason}; {}",
+                if *stopped {
+                    "robot stopped"
+                } else {
+                    "stop not confirmed (the robot's watchdog stops it)"
+                }
+            );
+        }
+    }
+    out
+}
+
+fn outcome_word(o: RunOutcome) -> &'static str {
+    match o {
+        RunOutcome::Success => "success",
+        RunOutcome::Failure => "failure",
+        RunOutcome::TimedOut => "timed out",
+        RunOutcome::Interrupted => "interrupted",
+        RunOutcome::Fault => "fault",
+    }
+}
+
+/// A guard value with its unit, by the value's name.
+fn fmt_value(name: &str, v: f64) -> String {
+    match name {
+        "error_m" => format!("error {} mm", fmt_num(v * 1e3, 1)),
+        "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
+        "held_s" => format!("held {} s", fmt_num(v, 3)),
+        "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
+        "margin_rad" => format!("margin {} deg", fmt_num(v.to_degrees(), 2)),
+        "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
+        "surface_distance_m" => format!("surface distance {} mm", fmt_num(v * 1e3, 1)),
+        "alpha" => format!("alpha {}", fmt_num(v, 3)),
+        "force_n" => format!("force {} N", fmt_num(v, 2)),
+        _ => fmt_num(v, 4),
+    }
+}
+
+/// `v` with `digits` decimals, never "-0".
+fn fmt_num(v: f64, digits: usize) -> String {
+    let s = format!("{v:.digits$}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}
