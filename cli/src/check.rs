@@ -4,7 +4,7 @@ use std::path::Path;
 
 use wmm_lang::ir::StateKind;
 
-use crate::{Exit, load};
+use crate::{exit::Exit, load};
 
 pub fn check(file: &Path, overrides: &[(String, String)]) -> Exit {
     match load::load(file, overrides) {

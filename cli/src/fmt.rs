@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use crate::{Exit, load};
+use crate::{exit::Exit, load};
 
 pub fn fmt(files: &[PathBuf], check: bool) -> Exit {
     let mut exit = Exit::Success;

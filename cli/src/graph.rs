@@ -5,7 +5,7 @@ use std::{fmt::Write as _, path::Path};
 
 use wmm_lang::ir::{Mission, Outcome, StateKind};
 
-use crate::{Exit, load};
+use crate::{exit::Exit, load};
 
 /// DOT or Mermaid text of the mission's states and transitions.
 pub fn render(m: &Mission, mermaid: bool) -> String {

@@ -14,7 +14,7 @@ use wmm_runtime::{
     run::support,
 };
 
-use crate::Exit;
+use crate::exit::Exit;
 
 /// A mission that compiled and checked against its robot and scene.
 pub struct Loaded {

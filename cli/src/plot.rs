@@ -11,7 +11,7 @@ use std::{fmt::Write as _, path::Path};
 
 use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
 
-use crate::{Exit, trace};
+use crate::{exit::Exit, trace};
 
 /// One series of a chart: its name, colour and points (non-finite points break the line).
 struct Series {

@@ -12,7 +12,7 @@ use wmm_runtime::{
     model::{JointKind, Operational, WheelKind},
 };
 
-use crate::{Exit, load};
+use crate::{exit::Exit, load};
 
 /// Operational coordinates for `--at`, as the CLI spells them.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]

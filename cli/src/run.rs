@@ -16,7 +16,7 @@ use wmm_runtime::{
     trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
 };
 
-use crate::{Exit, load};
+use crate::{exit::Exit, load};
 
 /// Bounds and parameters every run takes.
 #[derive(Debug, Clone, clap::Args)]
@@ -164,7 +164,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     );
     clear_progress(&run_config);
     match result {
-        Ok(summary) => match crate::write_stdout(&trace::timeline(&summary)) {
+        Ok(summary) => match crate::exit::write_stdout(&trace::timeline(&summary)) {
             Exit::Success => exit_for(summary.outcome),
             failed => failed,
         },
@@ -308,7 +308,7 @@ pub fn run(
         eprintln!("error: {e}");
         return Exit::Io;
     }
-    let written = crate::write_stdout(&trace::timeline(&summary));
+    let written = crate::exit::write_stdout(&trace::timeline(&summary));
     eprintln!("trace: {}", trace_path.display());
     match written {
         Exit::Success => exit_for(summary.outcome),

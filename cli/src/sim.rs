@@ -6,7 +6,7 @@ use std::{net::TcpListener, path::Path, time::Duration};
 
 use wmm_runtime::backend::remote::{self, Faults, RobotInfo, ServeConfig, SignalStep};
 
-use crate::{Exit, load, run};
+use crate::{exit::Exit, load, run};
 
 /// A fault `--fault` injects.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,7 +132,7 @@ pub fn serve(
     }
     let info = RobotInfo::of(&l.model);
     // The address on standard output, alone on its line, for scripts.
-    if crate::write_stdout(&format!("tcp://{address}\n")) != Exit::Success {
+    if crate::exit::write_stdout(&format!("tcp://{address}\n")) != Exit::Success {
         return Exit::Io;
     }
     eprintln!(

@@ -5,7 +5,7 @@ use std::{collections::BTreeMap, fmt::Write as _, path::Path};
 
 use wmm_runtime::trace::{Event, EventKind, Sample, event_line, mcap::EVENTS_TOPIC};
 
-use crate::Exit;
+use crate::exit::Exit;
 
 /// What a trace file holds, read once.
 pub struct Trace {
@@ -176,7 +176,7 @@ pub fn summary(path: &Path) -> Exit {
             let _ = writeln!(out, "result: none recorded (the run did not end)");
         }
     }
-    crate::write_stdout(&out)
+    crate::exit::write_stdout(&out)
 }
 
 /// `wmm trace events FILE`: one line per event, as the timeline prints them.
@@ -190,7 +190,7 @@ pub fn events(path: &Path) -> Exit {
         out.push_str(&event_line(e));
         out.push('\n');
     }
-    crate::write_stdout(&out)
+    crate::exit::write_stdout(&out)
 }
 
 /// `wmm trace export FILE --csv [--out OUT.csv]`: one row per tick of `/wmm/state`.
@@ -201,7 +201,7 @@ pub fn export_csv(path: &Path, out_path: Option<&Path>) -> Exit {
     };
     let csv = to_csv(&trace.samples);
     match out_path {
-        None => crate::write_stdout(&csv),
+        None => crate::exit::write_stdout(&csv),
         Some(p) => match std::fs::write(p, csv) {
             Ok(()) => Exit::Success,
             Err(e) => {

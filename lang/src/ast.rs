@@ -416,6 +416,21 @@ pub struct Quantity {
 }
 
 impl Mission {
+    /// The operational space the mission declares (planar when absent or unknown: reported by
+    /// `check`'s `choice`).
+    pub fn operational(&self) -> crate::ir::Operational {
+        self.items
+            .iter()
+            .find_map(|i| match i {
+                Item::Operational(n) => crate::ir::Operational::ALL
+                    .iter()
+                    .find(|o| o.name() == n.node)
+                    .copied(),
+                _ => None,
+            })
+            .unwrap_or_default()
+    }
+
     pub fn tasks(&self) -> impl Iterator<Item = &Task> {
         self.items.iter().filter_map(|i| match i {
             Item::Task(t) => Some(t),

@@ -4,9 +4,10 @@
 
 use crate::{
     ast::{self, Arg, Direction, Guard, Item, Path, Statement},
-    check::{closest, si_value},
     diag::Diagnostic,
     span::Span,
+    suggest::closest,
+    units::si_value,
 };
 
 /// What the checks need to know of the robot a mission names.
@@ -51,10 +52,10 @@ impl std::fmt::Debug for Facts<'_> {
     }
 }
 
-/// Every problem of `file` against `facts`, in source order.
-pub fn check(file: &ast::File, facts: &mut Facts<'_>) -> Vec<Diagnostic> {
+/// Every problem of the compiled mission against `facts`, in source order.
+pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    let Some(m) = &file.mission else {
+    let Some(m) = &compiled.ast.mission else {
         return out;
     };
     if let Some(r) = &facts.robot {
@@ -137,7 +138,7 @@ fn surfaces(m: &ast::Mission) -> Vec<&ast::Ident> {
 }
 
 fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
-    let op = crate::check::operational(m);
+    let op = m.operational();
     let op_span = m
         .items
         .iter()

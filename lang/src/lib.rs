@@ -4,33 +4,85 @@
 //! `lang` knows nothing of the runtime. Parsing never fails: it returns what it could build plus
 //! every problem it found. Checks never stop at the first problem either.
 
-pub mod ast;
-pub mod check;
+mod ast;
+mod check;
 pub mod diag;
 pub mod facts;
 pub mod fmt;
 pub mod ir;
-pub mod lower;
-pub mod params;
-pub mod parse;
+mod lower;
+mod params;
+mod parse;
 pub mod span;
-pub mod units;
+mod suggest;
+mod text;
+mod units;
 
 pub use diag::{Diagnostic, Label, Severity, render};
 pub use span::Span;
 
-/// Everything a compilation produced: the AST, every diagnostic, and the lowered mission when
-/// there was no error.
+/// Everything a compilation produced: every diagnostic, the files the mission refers to, and
+/// the lowered mission when there was no error. The syntax tree stays inside the crate: the
+/// checks against the robot and the scene take the whole `Compiled` ([`facts::check`]).
 #[derive(Debug, Clone)]
 pub struct Compiled {
-    pub ast: ast::File,
+    ast: ast::File,
     pub diagnostics: Vec<Diagnostic>,
+    pub references: References,
     pub mission: Option<ir::Mission>,
 }
 
 impl Compiled {
     pub fn has_errors(&self) -> bool {
         diag::has_errors(&self.diagnostics)
+    }
+}
+
+/// A file a mission names, as written (relative to the mission's folder), and where.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileRef {
+    pub path: String,
+    pub span: Span,
+}
+
+/// The files a mission refers to: its robot, its scene, the recorded inputs of its `teleop`
+/// tasks (each use, in the order written). A path written empty is left out.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct References {
+    pub robot: Option<FileRef>,
+    pub scene: Option<FileRef>,
+    pub inputs: Vec<FileRef>,
+}
+
+impl References {
+    fn of(file: &ast::File) -> Self {
+        let mut refs = References::default();
+        let named = |s: &span::Spanned<String>| {
+            (!s.node.trim().is_empty()).then(|| FileRef {
+                path: s.node.clone(),
+                span: s.span,
+            })
+        };
+        if let Some(m) = &file.mission {
+            // The first of each is the one that counts (a second is a diagnostic of its own).
+            let first = |robot: bool| {
+                m.items.iter().find_map(|i| match i {
+                    ast::Item::Robot(r) if robot => Some(r),
+                    ast::Item::Scene(s) if !robot => Some(s),
+                    _ => None,
+                })
+            };
+            refs.robot = first(true).and_then(named);
+            refs.scene = first(false).and_then(named);
+            for t in m.tasks() {
+                for st in &t.body {
+                    if let ast::Statement::Teleop(tp) = st {
+                        refs.inputs.extend(named(&tp.source));
+                    }
+                }
+            }
+        }
+        refs
     }
 }
 
@@ -54,6 +106,7 @@ pub fn compile_with(src: &str, overrides: &[(String, String)]) -> Compiled {
         Some(m)
     };
     Compiled {
+        references: References::of(&ast),
         ast,
         diagnostics,
         mission,

@@ -6,11 +6,12 @@ use std::collections::BTreeMap;
 
 use crate::{
     ast::{self, Item, Quantity},
-    check::{closest, si_value},
     diag::Diagnostic,
     ir,
     parse::parse_quantity,
     span::Span,
+    suggest::closest,
+    units::si_value,
 };
 
 /// Applies `overrides` (name, value as written) to the parameters' defaults and substitutes

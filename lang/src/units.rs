@@ -3,6 +3,8 @@
 
 use std::fmt;
 
+use crate::{ast::Quantity, ir::Sensor};
+
 /// A physical dimension as exponents of length, mass, time and plane angle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Dim {
@@ -105,7 +107,26 @@ pub fn lookup(name: &str) -> Option<Unit> {
 
 /// The known unit closest to `name` in edit distance, for "did you mean" hints.
 pub fn closest(name: &str) -> Option<&'static str> {
-    crate::check::closest(name, UNITS.iter().map(|u| u.name))
+    crate::suggest::closest(name, UNITS.iter().map(|u| u.name))
+}
+
+/// The value in SI units and its dimension; `None` if the unit is unknown.
+pub fn si_value(q: &Quantity) -> Option<(f64, Dim)> {
+    match &q.unit {
+        None => Some((q.value, Dim::NONE)),
+        Some(u) => lookup(&u.node).map(|u| (q.value * u.to_si, u.dim)),
+    }
+}
+
+/// The dimension of a sensor's values.
+pub fn sensor_dim(s: Sensor) -> Dim {
+    match s {
+        Sensor::Elapsed => Dim::TIME,
+        Sensor::Error | Sensor::Distance | Sensor::SurfaceDistance => Dim::LENGTH,
+        Sensor::Manipulability | Sensor::Alpha => Dim::NONE,
+        Sensor::Force => Dim::FORCE,
+        Sensor::Margin => Dim::ANGLE,
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,8 @@
 //! Helpers for wmm's end-to-end and snapshot tests: load a mission from disk the way the CLI
 //! does, run it, render what a user would see.
 
+pub mod modgraph;
+
 use std::path::{Path, PathBuf};
 
 use wmm_lang::Compiled;

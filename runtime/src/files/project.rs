@@ -9,8 +9,7 @@ use std::{
 
 use wmm_lang::{
     Diagnostic, Span,
-    ast::{Item, Statement},
-    facts::{Facts, SceneFacts},
+    facts::{Facts, RobotFacts, SceneFacts},
     ir,
 };
 
@@ -80,26 +79,14 @@ pub fn load(
     read: &mut Reader<'_>,
 ) -> Loaded {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let compiled = wmm_lang::compile_with(src, overrides);
-    let mut mission_diags = compiled.diagnostics;
+    let mut compiled = wmm_lang::compile_with(src, overrides);
+    let mut mission_diags = std::mem::take(&mut compiled.diagnostics);
     let mut reports = Vec::new();
-    let file_item = |want_scene: bool| {
-        compiled
-            .ast
-            .mission
-            .iter()
-            .flat_map(|m| &m.items)
-            .find_map(|i| match i {
-                Item::Robot(r) if !want_scene => Some(r.clone()),
-                Item::Scene(s) if want_scene => Some(s.clone()),
-                _ => None,
-            })
-            .filter(|f| !f.node.trim().is_empty())
-    };
     let mut model = None;
     let mut robot_path = PathBuf::new();
-    if let Some(r) = file_item(false) {
-        robot_path = dir.join(&r.node);
+    let refs = &compiled.references;
+    if let Some(r) = &refs.robot {
+        robot_path = dir.join(&r.path);
         match read(&robot_path) {
             Err(e) => mission_diags.push(not_found("robot", &robot_path, &e, r.span)),
             Ok(text) => match load_robot(&robot_path, &text, read) {
@@ -110,8 +97,8 @@ pub fn load(
     }
     let mut scene = None;
     let mut scene_path = None;
-    if let Some(s) = file_item(true) {
-        let p = dir.join(&s.node);
+    if let Some(s) = &refs.scene {
+        let p = dir.join(&s.path);
         match read(&p) {
             Err(e) => mission_diags.push(not_found("scene", &p, &e, s.span)),
             Ok(text) => match scene::load(&text) {
@@ -126,40 +113,35 @@ pub fn load(
         scene_path = Some(p);
     }
     let mut inputs = BTreeMap::new();
-    for t in compiled.ast.mission.iter().flat_map(|m| m.tasks()) {
-        for st in &t.body {
-            let Statement::Teleop(tp) = st else {
-                continue;
-            };
-            let rel = tp.source.node.as_str();
-            if rel.trim().is_empty() || inputs.contains_key(rel) {
-                continue;
-            }
-            let p = dir.join(rel);
-            // A file that cannot be read is reported by the checks (`input_not_found`).
-            if let Ok(text) = read(&p) {
-                match input::load(&text) {
-                    Ok(i) => {
-                        inputs.insert(rel.to_string(), i);
-                    }
-                    Err(diagnostics) => reports.push(FileReport {
-                        name: p.display().to_string(),
-                        src: text,
-                        diagnostics,
-                    }),
+    for r in &refs.inputs {
+        let rel = r.path.as_str();
+        if inputs.contains_key(rel) {
+            continue;
+        }
+        let p = dir.join(rel);
+        // A file that cannot be read is reported by the checks (`input_not_found`).
+        if let Ok(text) = read(&p) {
+            match input::load(&text) {
+                Ok(i) => {
+                    inputs.insert(rel.to_string(), i);
                 }
+                Err(diagnostics) => reports.push(FileReport {
+                    name: p.display().to_string(),
+                    src: text,
+                    diagnostics,
+                }),
             }
         }
     }
     let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
     let mut facts = Facts {
-        robot: model.as_ref().map(crate::run::support::facts),
+        robot: model.as_ref().map(robot_facts),
         scene: scene.as_ref().map(|s: &Scene| SceneFacts {
             surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
         }),
         exists: &mut exists,
     };
-    mission_diags.extend(wmm_lang::facts::check(&compiled.ast, &mut facts));
+    mission_diags.extend(wmm_lang::facts::check(&compiled, &mut facts));
     mission_diags.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     let ok = !wmm_lang::diag::has_errors(&mission_diags) && reports.is_empty();
     // The checks against the robot may have found errors the compilation did not.
@@ -219,4 +201,17 @@ pub fn load_robot(path: &Path, src: &str, read: &mut Reader<'_>) -> Result<Wmm, 
             diagnostics,
         },
     })
+}
+
+/// The facts of `model` the mission checks use.
+pub fn robot_facts(model: &Wmm) -> RobotFacts {
+    RobotFacts {
+        name: model.name.clone(),
+        joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
+        inputs: model.ndof(),
+        delta_mob: model.delta_mob(),
+        max_tool_speed: model.max_tool_speed(),
+        force_sensor: model.sensors.force,
+        signals: model.sensors.signals.clone(),
+    }
 }

@@ -1,5 +1,4 @@
-//! What this version of the run loop executes, and the facts the language's robot-aware checks
-//! need from a model.
+//! What this version of the run loop executes.
 //!
 //! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
 //! tasks (`move to` with via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
@@ -11,25 +10,9 @@
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
-use wmm_lang::{
-    facts::RobotFacts,
-    ir::{self, Guard, StateKind},
-};
+use wmm_lang::ir::{self, Guard, StateKind};
 
 use crate::Wmm;
-
-/// The facts of `model` the mission checks use.
-pub fn facts(model: &Wmm) -> RobotFacts {
-    RobotFacts {
-        name: model.name.clone(),
-        joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
-        inputs: model.ndof(),
-        delta_mob: model.delta_mob(),
-        max_tool_speed: model.max_tool_speed(),
-        force_sensor: model.sensors.force,
-        signals: model.sensors.signals.clone(),
-    }
-}
 
 /// [`unsupported`], and what this robot cannot do of the mission (torque control needs a
 /// fully actuated platform without steering).

@@ -1,0 +1,19 @@
+//! What the checks of one task need to know of the mission.
+
+use std::collections::BTreeMap;
+
+use crate::{
+    ast::Constraint,
+    ir::{self},
+    span::Span,
+};
+
+/// What the checks of one task need to know of the mission.
+pub(crate) struct Ctx<'m> {
+    pub(crate) states: BTreeMap<&'m str, Span>,
+    pub(crate) constraints: BTreeMap<&'m str, &'m Constraint>,
+    pub(crate) operational: ir::Operational,
+    pub(crate) scene: bool,
+    /// The mission's `blend`, s, and where it is written.
+    pub(crate) blend: Option<(f64, Span)>,
+}

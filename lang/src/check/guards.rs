@@ -1,0 +1,158 @@
+//! Guards: comparisons of the right dimension, and transitions shadowed by an earlier one
+//! (implication between guards).
+
+use super::{ctx::Ctx, quantities::expect_dim};
+
+use crate::{
+    ast::{self, Cmp, Guard},
+    diag::Diagnostic,
+    ir::Sensor,
+    suggest::closest,
+    units::{Dim, sensor_dim, si_value},
+};
+
+/// Pairs of atoms beyond which [`shadows`] only recognises identical guards.
+pub(crate) const IMPLIES_LIMIT: usize = 1024;
+
+/// Whether the later transition can never fire because the earlier one always fires first:
+/// its guard implies the earlier one's and it waits at least as long.
+pub(crate) fn shadows(earlier: &ast::Transition, later: &ast::Transition) -> bool {
+    let hold = |t: &ast::Transition| t.hold.as_ref().and_then(si_value).map_or(0.0, |h| h.0);
+    if hold(later) < hold(earlier) {
+        return false;
+    }
+    // The structural test compares sub-guards pairwise: keep it to guards of a sensible size
+    // (beyond, only identical guards are recognised), so that no input makes it quadratic.
+    if later.guard.atoms().len() * earlier.guard.atoms().len() > IMPLIES_LIMIT {
+        return guard_key(&later.guard) == guard_key(&earlier.guard);
+    }
+    implies(&later.guard, &earlier.guard)
+}
+
+/// A sufficient test that `a` implies `b` (whenever `a` holds, `b` does), by structure: an
+/// atom implies itself or a wider comparison of the same sensor; `not x` implies `not y` when
+/// `y` implies `x`. Depth is bounded by the parser's nesting limit.
+pub(crate) fn implies(a: &Guard, b: &Guard) -> bool {
+    match (a, b) {
+        (_, Guard::Or(v)) if v.iter().any(|x| implies(a, x)) => true,
+        (Guard::And(v), _) if v.iter().any(|x| implies(x, b)) => true,
+        (_, Guard::And(v)) => v.iter().all(|x| implies(a, x)),
+        (Guard::Or(v), _) => v.iter().all(|x| implies(x, b)),
+        (Guard::Not(x, _), Guard::Not(y, _)) => implies(y, x),
+        (Guard::Done(_), Guard::Done(_)) | (Guard::Contact(_), Guard::Contact(_)) => true,
+        (Guard::Compare(x), Guard::Compare(y)) | (Guard::Signal(x), Guard::Signal(y))
+            if x.sensor.node == y.sensor.node =>
+        {
+            let (Some((xv, _)), Some((yv, _))) = (si_value(&x.value), si_value(&y.value)) else {
+                return false;
+            };
+            // x's set within y's set.
+            match (x.cmp.node, y.cmp.node) {
+                (Cmp::Gt, Cmp::Gt) | (Cmp::Ge, Cmp::Ge) | (Cmp::Gt, Cmp::Ge) => xv >= yv,
+                (Cmp::Ge, Cmp::Gt) => xv > yv,
+                (Cmp::Lt, Cmp::Lt) | (Cmp::Le, Cmp::Le) | (Cmp::Lt, Cmp::Le) => xv <= yv,
+                (Cmp::Le, Cmp::Lt) => xv < yv,
+                _ => false,
+            }
+        }
+        _ => false,
+    }
+}
+
+/// A comparison's sensor exists and its value has the sensor's dimension.
+pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
+    let (sensor, value) = (&c.sensor, &c.value);
+    let Some(s) = Sensor::ALL.iter().find(|s| s.name() == sensor.node) else {
+        let names = Sensor::ALL.iter().map(|s| s.name());
+        let d = Diagnostic::error(
+            "wmm::check::unknown_sensor",
+            format!("unknown sensor `{}`", sensor.node),
+        )
+        .label(sensor.span, "no such sensor");
+        out.push(match closest(&sensor.node, names.clone()) {
+            Some(near) => d.help(format!("did you mean `{near}`?")),
+            None => d.help(format!(
+                "guards read: {}, `done`, `contact` and `signal NAME`",
+                names
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+        });
+        return;
+    };
+    if matches!(s, Sensor::Distance | Sensor::SurfaceDistance) && !ctx.scene {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::no_scene",
+                format!(
+                    "`{}` is measured in a scene, and the mission has none",
+                    s.name()
+                ),
+            )
+            .label(sensor.span, "nothing to measure")
+            .help("add `scene \"FILE\"` to the mission's header"),
+        );
+    }
+    let dim = sensor_dim(*s);
+    if dim == Dim::NONE && value.unit.is_none() {
+        return;
+    }
+    let what = format!("`{}`", s.name());
+    if let Some(v) = expect_dim(value, dim, &what, out)
+        && *s == Sensor::Elapsed
+        && v < 0.0
+    {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::negative_time",
+                "elapsed time is never negative",
+            )
+            .label(value.span, "a negative duration")
+            .help("compare against a duration of zero or more"),
+        );
+    }
+}
+
+/// The guard in canonical text (single spaces, values in SI), to compare guards.
+pub(crate) fn guard_key(g: &Guard) -> String {
+    crate::text::guard_text(g, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The guard of the `k`-th transition of the first task of a one-task mission.
+    fn guards(lines: &str) -> Vec<Guard> {
+        let src = format!("mission \"m\" {{ task a {{ {lines} }} final z }}");
+        let (file, diags) = crate::parse::parse(&src);
+        assert!(diags.is_empty(), "{diags:?}");
+        let m = file.mission.expect("parsed");
+        let t = m.tasks().next().expect("a task");
+        t.body
+            .iter()
+            .filter_map(|s| match s {
+                crate::ast::Statement::Transition(tr) => Some(tr.guard.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn implication_between_guards() {
+        let g = guards(
+            "on force > 2 N -> z on force > 5 N -> z on force >= 2 N -> z on force > 2 N and done -> z \
+             on not force > 5 N -> z on not force > 2 N -> z on error < 2 mm or done -> z \
+             on error < 1 mm -> z on signal s > 1 -> z on signal t > 2 -> z",
+        );
+        let yes = [(1, 0), (0, 2), (3, 0), (5, 4), (7, 6), (3, 3)];
+        for (a, b) in yes {
+            assert!(implies(&g[a], &g[b]), "{a} ⇒ {b}");
+        }
+        let no = [(0, 1), (2, 0), (4, 5), (6, 7), (9, 8), (0, 4)];
+        for (a, b) in no {
+            assert!(!implies(&g[a], &g[b]), "not {a} ⇒ {b}");
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! Semantic checks on a parsed mission: required header items, name resolution,
+//! reachability, units. One file per thing checked: the header, the constraints, the states,
+//! the tasks, the guards, the quantities.
+//!
+//! Checks never stop at the first problem; each pushes into the diagnostics list, in source
+//! order of the first label.
+
+mod constraints;
+mod ctx;
+mod guards;
+mod header;
+mod quantities;
+mod states;
+mod tasks;
+
+use crate::{
+    ast::{Item, Mission},
+    diag::Diagnostic,
+    units::si_value,
+};
+use constraints::{constraint, constraints, unused_constraints};
+use ctx::Ctx;
+use header::header;
+use states::{reachability, state_names};
+use tasks::task;
+
+/// Every diagnostic for `file` (none when the mission did not parse: the parser said why).
+pub fn check(file: &crate::ast::File) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    if let Some(m) = &file.mission {
+        check_mission(m, &mut out);
+    }
+    out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
+    out
+}
+
+fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
+    header(m, out);
+    let states = state_names(m, out);
+    if m.tasks().next().is_none() && !m.recovered {
+        out.push(
+            Diagnostic::error("wmm::check::no_task", "the mission has no task")
+                .label(m.name.span, "this mission")
+                .help("add `task NAME { ... }`; the first task is where the mission starts"),
+        );
+    }
+    if m.finals().next().is_none() {
+        out.push(
+            Diagnostic::error(
+                "wmm::check::no_final_state",
+                "the mission has no final state",
+            )
+            .label(m.name.span, "this mission never ends")
+            .help("add `final finish` (success) or `final abort failure`, and transitions to it"),
+        );
+    }
+    let ctx = Ctx {
+        states,
+        constraints: constraints(m, out),
+        operational: m.operational(),
+        scene: m.items.iter().any(|i| matches!(i, Item::Scene(_))),
+        blend: m.items.iter().find_map(|i| match i {
+            Item::Blend(q) => si_value(q).map(|(v, _)| (v, q.span)),
+            _ => None,
+        }),
+    };
+    for c in m.constraints() {
+        constraint(c, &ctx, out);
+    }
+    for t in m.tasks() {
+        task(t, &ctx, out);
+    }
+    unused_constraints(m, out);
+    // After a syntax error, a missing transition would make every state after it unreachable:
+    // report reachability only for a mission that parsed whole.
+    if !m.recovered {
+        reachability(m, out);
+    }
+}
