@@ -110,7 +110,10 @@ fn ideal<'l>(l: &'l load::Loaded, limits: &Limits) -> Box<dyn Backend + 'l> {
 fn run_error(e: &wmm_runtime::run::RunError) -> Exit {
     eprintln!("error: {e}");
     match e {
-        wmm_runtime::run::RunError::Unsupported(_) => Exit::InvalidInput,
+        // What the mission asks of its robot: a problem of the input files.
+        wmm_runtime::run::RunError::Unsupported(_) | wmm_runtime::run::RunError::Config(_) => {
+            Exit::InvalidInput
+        }
         _ => Exit::Io,
     }
 }

@@ -98,8 +98,16 @@ impl ControlTick {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
-        self.core
-            .arbitrate(t, task, &self.model, &self.ws, &self.q, &env);
+        self.core.arbitrate(
+            &wmm_runtime::control::reactive::Now {
+                t,
+                model: &self.model,
+                ws: &self.ws,
+                q: &self.q,
+                env: &env,
+            },
+            task,
+        );
     }
 
     /// One torque-control tick at time `t` (the robot moving at `u_meas`): model, indicators
@@ -112,13 +120,16 @@ impl ControlTick {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
-        self.grad.copy_from_slice(self.core.input_gradient(
-            t,
-            &self.model,
-            &self.ws,
-            &self.q,
-            &env,
-        ));
+        self.grad.copy_from_slice(
+            self.core
+                .input_gradient(&wmm_runtime::control::reactive::Now {
+                    t,
+                    model: &self.model,
+                    ws: &self.ws,
+                    q: &self.q,
+                    env: &env,
+                }),
+        );
         let xi = self.ws.tool_planar();
         let setpoint = wmm_runtime::control::setpoint::Setpoint {
             xi: [xi[0] + 0.01, xi[1]],
@@ -138,6 +149,7 @@ impl ControlTick {
                 1.0,
                 &mut self.gamma,
             )
+            .expect("a regular configuration")
             .alpha
     }
 
@@ -162,7 +174,16 @@ impl ControlTick {
             &mut self.u,
         );
         self.core
-            .command(t, &self.model, &self.ws, &self.q, &env, &mut self.u)
+            .command(
+                &wmm_runtime::control::reactive::Now {
+                    t,
+                    model: &self.model,
+                    ws: &self.ws,
+                    q: &self.q,
+                    env: &env,
+                },
+                &mut self.u,
+            )
             .alpha
     }
 }

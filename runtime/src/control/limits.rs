@@ -3,6 +3,8 @@
 //! command that alone exceeds them. One place for the limit rules that both the kinematic and
 //! the torque controllers apply.
 
+use wmm_lang::ir;
+
 use crate::model::{Wmm, kin::Workspace};
 
 /// Per-input bounds |c_i| ≤ c_max,i of the kinematic command over [u_m; η; ζ]: the joints'
@@ -63,4 +65,13 @@ pub fn scale_into_limits(c_op: &mut [f64], c_max: &[f64]) -> f64 {
         }
     }
     s
+}
+
+/// The bound α_s,max of the redundancy scale a mission sets: its value, or 1 as the first step
+/// of Armijo's rule (`alpha_max armijo`).
+pub fn alpha_max(a: ir::AlphaMax) -> f64 {
+    match a {
+        ir::AlphaMax::Value(a) => a,
+        ir::AlphaMax::Armijo => 1.0,
+    }
 }

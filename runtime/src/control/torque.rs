@@ -66,6 +66,32 @@ impl std::fmt::Display for NotTorqueControllable {
     }
 }
 
+/// Why no torque command could be computed this tick: the robot must be stopped, not sent zero
+/// torques (an arm left without torque sags under gravity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TorqueFault {
+    /// Ā is not positive definite, or not finite: the dynamically consistent inverse is not
+    /// defined (a link without mass or inertia, a model gone non-finite).
+    SingularInertia,
+    /// M̄ = SᵀM is singular: the actuators do not reach every input at this configuration.
+    SingularActuation,
+}
+
+impl std::fmt::Display for TorqueFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TorqueFault::SingularInertia => {
+                "computed torque: the reduced inertia matrix is not positive definite or not finite"
+            }
+            TorqueFault::SingularActuation => {
+                "computed torque: the actuation matrix is singular at this configuration"
+            }
+        })
+    }
+}
+
+impl std::error::Error for TorqueFault {}
+
 /// What one torque command did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueTick {
@@ -158,6 +184,8 @@ impl TorqueWorkspace {
     /// `xi`; `grad` is Sᵀ∇P on the inputs (the gain included; zeros without a constraint).
     /// `ws` is the kinematic workspace evaluated at q (identity weighting: only J̄, S, frames
     /// are used).
+    /// A configuration where the inertia or the actuation matrix cannot be inverted gives a
+    /// [`TorqueFault`] (and zero torques in `gamma`): the run loop stops the robot.
     #[allow(clippy::too_many_arguments)] // the controller's inputs, each named
     pub fn command(
         &mut self,
@@ -171,7 +199,7 @@ impl TorqueWorkspace {
         grad: &[f64],
         alpha_max: f64,
         gamma: &mut [f64],
-    ) -> TorqueTick {
+    ) -> Result<TorqueTick, TorqueFault> {
         let ndof = model.ndof();
         let m = ws.jbar.nrows();
         let b = &ws.jbar;
@@ -192,10 +220,7 @@ impl TorqueWorkspace {
         self.l.copy_from(&self.dynamics.a_bar);
         if !cholesky_in_place(&mut self.l) {
             gamma.fill(0.0);
-            return TorqueTick {
-                alpha: 0.0,
-                scale: 0.0,
-            };
+            return Err(TorqueFault::SingularInertia);
         }
         for i in 0..m {
             for c in 0..ndof {
@@ -251,10 +276,7 @@ impl TorqueWorkspace {
         }
         if !lu_in_place(&mut self.mbar, &mut self.perm) {
             gamma.fill(0.0);
-            return TorqueTick {
-                alpha: 0.0,
-                scale: 0.0,
-            };
+            return Err(TorqueFault::SingularActuation);
         }
         self.c_op.copy_from_slice(&self.g_op);
         lu_solve(&self.mbar, &self.perm, &mut self.c_op, &mut self.udot);
@@ -265,7 +287,7 @@ impl TorqueWorkspace {
         for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
             *g = op + al * red;
         }
-        TorqueTick { alpha: al, scale }
+        Ok(TorqueTick { alpha: al, scale })
     }
 }
 

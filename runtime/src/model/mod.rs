@@ -615,6 +615,38 @@ impl Wmm {
         self.n_arm()
     }
 
+    /// The platform's pose (x, y, ϑ) in the world, from a configuration.
+    pub fn planar_pose(&self, q: &[f64]) -> [f64; 3] {
+        let p = self.platform_index();
+        [q[p], q[p + 1], q[p + 2]]
+    }
+
+    /// Writes the platform's pose (x, y, ϑ) into a configuration.
+    pub fn set_planar_pose(&self, q: &mut [f64], pose: [f64; 3]) {
+        let p = self.platform_index();
+        q[p..p + 3].copy_from_slice(&pose);
+    }
+
+    /// The arm's joint values q_m of a configuration.
+    pub fn arm_joints<'q>(&self, q: &'q [f64]) -> &'q [f64] {
+        &q[..self.n_arm()]
+    }
+
+    /// The wheels' spin angles φ of a configuration (one per wheel, in the robot file's order).
+    pub fn wheel_angles<'q>(&self, q: &'q [f64]) -> &'q [f64] {
+        &q[self.spin_index()..self.castor_index()]
+    }
+
+    /// The castors' orientation angles β_oc of a configuration.
+    pub fn castor_angles<'q>(&self, q: &'q [f64]) -> &'q [f64] {
+        &q[self.castor_index()..self.steer_index()]
+    }
+
+    /// The steerable wheels' steering angles β_c of a configuration.
+    pub fn steering_angles<'q>(&self, q: &'q [f64]) -> &'q [f64] {
+        &q[self.steer_index()..self.n()]
+    }
+
     /// Index of the first wheel spin angle in q.
     pub fn spin_index(&self) -> usize {
         self.n_arm() + 3

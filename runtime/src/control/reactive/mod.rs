@@ -11,11 +11,14 @@ use nalgebra::{DMatrix, Vector3};
 use wmm_lang::ir::{self, Cmp, Potential};
 
 use crate::{
-    control::limits::{alpha, input_limits, scale_into_limits},
+    control::limits::{alpha, alpha_max, input_limits, scale_into_limits},
     dynamics::ImpactWorkspace,
     files::scene::{Detect, Scene, Surface},
-    linalg::{cholesky_in_place, cholesky_solve},
-    model::{JointKind, Wmm, kin::Workspace},
+    linalg::cholesky_solve,
+    model::{
+        JointKind, Wmm,
+        kin::{Workspace, manipulability_into},
+    },
 };
 
 /// Distances below this (m) count as this, so that potentials 1/d stay finite on contact.
@@ -79,6 +82,17 @@ impl Obstacles {
             .zip(&self.known)
             .filter_map(|(o, &k)| k.then_some(o))
     }
+}
+
+/// What the core reads this tick: the time, the model, the kinematic workspace evaluated at
+/// the configuration q, and the environment. Built once per tick by the run loop.
+#[derive(Debug, Clone, Copy)]
+pub struct Now<'a> {
+    pub t: f64,
+    pub model: &'a Wmm,
+    pub ws: &'a Workspace,
+    pub q: &'a [f64],
+    pub env: &'a Env<'a>,
 }
 
 /// What a potential needs besides the model and the workspace.
@@ -355,23 +369,14 @@ fn manipulability(
     grad: Option<&mut [f64]>,
 ) -> f64 {
     let (m, nmob) = (ws.jbar.nrows(), ws.jbar.ncols());
-    for i in 0..m {
-        for k in 0..m {
-            let mut s = 0.0;
-            for c in 0..nmob {
-                s += ws.jbar[(i, c)] * ws.jbar[(k, c)];
-            }
-            b.l[(i, k)] = s;
-        }
-    }
-    // Cholesky of the m × m Gram matrix: w = √det M = Π L_ii.
-    if !cholesky_in_place(&mut b.l) {
+    // w = √det M = Π L_ii of the Cholesky factor L of M = J̄J̄ᵀ, left in `b.l`.
+    let w = manipulability_into(&ws.jbar, &mut b.l);
+    if w == 0.0 {
         if let Some(g) = grad {
             g.fill(0.0);
         }
         return 0.0;
     }
-    let w: f64 = (0..m).map(|j| b.l[(j, j)]).product();
     let Some(grad) = grad else {
         return w;
     };
@@ -549,10 +554,7 @@ impl Core {
             names: mission.constraints.iter().map(|c| c.name.clone()).collect(),
             constraints,
             mission_blend_s: mission.blend_s,
-            alpha_max: match mission.alpha_max {
-                ir::AlphaMax::Value(a) => a,
-                ir::AlphaMax::Armijo => 1.0,
-            },
+            alpha_max: alpha_max(mission.alpha_max),
             armijo: (mission.alpha_max == ir::AlphaMax::Armijo).then(|| Armijo {
                 dt: mission.period_s,
                 ws: Box::new(ws.clone()),
@@ -582,20 +584,20 @@ impl Core {
         &self.names[k]
     }
 
+    /// The bound α_s,max of the redundancy scale (Armijo's first step under `alpha_max armijo`).
+    pub fn alpha_max(&self) -> f64 {
+        self.alpha_max
+    }
+
     pub fn active(&self) -> Option<usize> {
         self.active
     }
 
     /// A constraint's potential (with its gain) into `grad` when given, and its indicator.
-    fn evaluate(
-        &mut self,
-        k: usize,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-        which: Option<bool>,
-    ) -> f64 {
+    fn evaluate(&mut self, k: usize, now: &Now<'_>, which: Option<bool>) -> f64 {
+        let Now {
+            model, ws, q, env, ..
+        } = *now;
         // `which`: Some(false) → self.grad, Some(true) → self.grad_old, None → no gradient.
         let (grad, grad_old, manip) = (&mut self.grad, &mut self.grad_old, &mut self.manip);
         let impact = &mut self.impact;
@@ -664,19 +666,12 @@ impl Core {
         indicator
     }
 
-    /// Evaluates every indicator, runs the arbitration for `task` at time `t`, and returns the
-    /// switch it made, if any.
-    pub fn arbitrate(
-        &mut self,
-        t: f64,
-        task: &ir::Task,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-    ) -> Option<Switch> {
+    /// Evaluates every indicator, runs the arbitration for `task` now, and returns the switch it
+    /// made, if any.
+    pub fn arbitrate(&mut self, now: &Now<'_>, task: &ir::Task) -> Option<Switch> {
+        let Now { t, ws, env, .. } = *now;
         for k in 0..self.constraints.len() {
-            self.indicators[k] = self.evaluate(k, model, ws, q, env, None);
+            self.indicators[k] = self.evaluate(k, now, None);
         }
         // Off in this task: ignored, or switched off by a zero gain.
         let off = |k: usize| task.ignores.contains(&k) || self.constraints[k].gain == 0.0;
@@ -746,20 +741,13 @@ impl Core {
 
     /// The redundancy command for this tick into `c_red` (after [`Core::arbitrate`]), and the
     /// total command: `u[..n_mob]` holds c_op on entry and c = s c_op + α_s c_red on return.
-    pub fn command(
-        &mut self,
-        t: f64,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-        u: &mut [f64],
-    ) -> Tick {
+    pub fn command(&mut self, now: &Now<'_>, u: &mut [f64]) -> Tick {
+        let Now { t, model, ws, .. } = *now;
         let nmob = ws.jbar.ncols();
         input_limits(model, ws, &mut self.c_max);
         let scale = scale_into_limits(&mut u[..nmob], &self.c_max[..nmob]);
         let beta = self.beta(t);
-        if !self.blended_gradient(t, model, ws, q, env) {
+        if !self.blended_gradient(now) {
             self.c_red.fill(0.0);
             return Tick {
                 active: None,
@@ -772,7 +760,7 @@ impl Core {
         self.null_direction(ws);
         let alpha_max = match self.armijo.take() {
             Some(mut a) => {
-                let max = self.armijo_alpha_max(t, model, ws, q, env, &mut a);
+                let max = self.armijo_alpha_max(now, &mut a);
                 self.armijo = Some(a);
                 max
             }
@@ -782,28 +770,25 @@ impl Core {
     }
 
     /// The potential's value (blended, with the gains) at the configuration of `ws`.
-    fn potential_value(
-        &mut self,
-        t: f64,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-    ) -> f64 {
+    fn potential_value(&mut self, now: &Now<'_>) -> f64 {
+        let Now { t, .. } = *now;
         let beta = self.beta(t);
         let b2 = beta * beta;
         let mut p = 0.0;
         if let Some(k) = self.active {
-            p += if beta < 1.0 { b2 } else { 1.0 } * self.value(k, model, ws, q, env);
+            p += if beta < 1.0 { b2 } else { 1.0 } * self.value(k, now);
         }
         if let Some(old) = self.blend_from.filter(|_| beta < 1.0) {
-            p += (1.0 - b2) * self.value(old, model, ws, q, env);
+            p += (1.0 - b2) * self.value(old, now);
         }
         p
     }
 
     /// One constraint's potential P (with its gain).
-    fn value(&mut self, k: usize, model: &Wmm, ws: &Workspace, q: &[f64], env: &Env<'_>) -> f64 {
+    fn value(&mut self, k: usize, now: &Now<'_>) -> f64 {
+        let Now {
+            model, ws, q, env, ..
+        } = *now;
         let c = &self.constraints[k];
         let p = match &c.kind {
             Kind::ObstaclePlatform => obstacle_platform_potential(model, ws, env, None).0,
@@ -822,21 +807,14 @@ impl Core {
     }
 
     /// Armijo's rule along the redundancy direction `c_red` (see [`Armijo`]).
-    fn armijo_alpha_max(
-        &mut self,
-        t: f64,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-        a: &mut Armijo,
-    ) -> f64 {
+    fn armijo_alpha_max(&mut self, now: &Now<'_>, a: &mut Armijo) -> f64 {
+        let Now { model, ws, q, .. } = *now;
         let nmob = ws.jbar.ncols();
         let slope: f64 = self.g.iter().zip(&self.c_red).map(|(g, c)| g * c).sum();
         if slope >= 0.0 {
             return self.alpha_max;
         }
-        let p0 = self.potential_value(t, model, ws, q, env);
+        let p0 = self.potential_value(now);
         let mut alpha = self.alpha_max;
         for _ in 0..ARMIJO_HALVINGS {
             for (r, out) in a.q.iter_mut().enumerate() {
@@ -844,7 +822,11 @@ impl Core {
                 *out = q[r] + a.dt * alpha * qd;
             }
             a.ws.evaluate(model, &a.q);
-            let p = self.potential_value(t, model, &a.ws, &a.q, env);
+            let p = self.potential_value(&Now {
+                ws: &a.ws,
+                q: &a.q,
+                ..*now
+            });
             if p <= p0 + ARMIJO_SIGMA * alpha * a.dt * slope {
                 return alpha;
             }
@@ -855,15 +837,9 @@ impl Core {
 
     /// The (blended) potential's gradient over the inputs, Sᵀ∇P with the gain (n_mob values;
     /// zeros when no constraint acts), for torque control: after [`Core::arbitrate`].
-    pub fn input_gradient(
-        &mut self,
-        t: f64,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-    ) -> &[f64] {
-        if self.blended_gradient(t, model, ws, q, env) {
+    pub fn input_gradient(&mut self, now: &Now<'_>) -> &[f64] {
+        let Now { ws, .. } = *now;
+        if self.blended_gradient(now) {
             self.project_gradient(ws);
         } else {
             self.g.fill(0.0);
@@ -873,33 +849,27 @@ impl Core {
 
     /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
     /// (P = P_new β² + P_old (1 − β²)); false when none acts.
-    fn blended_gradient(
-        &mut self,
-        t: f64,
-        model: &Wmm,
-        ws: &Workspace,
-        q: &[f64],
-        env: &Env<'_>,
-    ) -> bool {
+    fn blended_gradient(&mut self, now: &Now<'_>) -> bool {
+        let Now { t, .. } = *now;
         let beta = self.beta(t);
         let Some(k) = self.active else {
             // Blending out to no constraint: P = P_old (1 − β²).
             let Some(old) = self.blend_from.filter(|_| beta < 1.0) else {
                 return false;
             };
-            self.evaluate(old, model, ws, q, env, Some(false));
+            self.evaluate(old, now, Some(false));
             let w = 1.0 - beta * beta;
             for x in self.grad.iter_mut() {
                 *x *= w;
             }
             return true;
         };
-        self.evaluate(k, model, ws, q, env, Some(false));
+        self.evaluate(k, now, Some(false));
         if beta < 1.0 {
             let b2 = beta * beta;
             match self.blend_from {
                 Some(old) => {
-                    self.evaluate(old, model, ws, q, env, Some(true));
+                    self.evaluate(old, now, Some(true));
                     for (g, o) in self.grad.iter_mut().zip(&self.grad_old) {
                         *g = b2 * *g + (1.0 - b2) * o;
                     }
@@ -1263,7 +1233,16 @@ mod tests {
         for (tick, deg) in margins.iter().enumerate() {
             q[1] = upper - f64::to_radians(*deg);
             ws.evaluate(&m, &q);
-            if let Some(s) = core.arbitrate(tick as f64 * 0.01, task, &m, &ws, &q, &env) {
+            if let Some(s) = core.arbitrate(
+                &Now {
+                    t: tick as f64 * 0.01,
+                    model: &m,
+                    ws: &ws,
+                    q: &q,
+                    env: &env,
+                },
+                task,
+            ) {
                 switches.push((tick, s.to.map(|k| core.name(k).to_string())));
             }
         }
@@ -1293,9 +1272,27 @@ mod tests {
             for _ in 0..50 {
                 let q = random_q(&m, &mut rng);
                 ws.evaluate(&m, &q);
-                core.arbitrate(1.0, task, &m, &ws, &q, &env);
+                core.arbitrate(
+                    &Now {
+                        t: 1.0,
+                        model: &m,
+                        ws: &ws,
+                        q: &q,
+                        env: &env,
+                    },
+                    task,
+                );
                 let mut u = vec![0.0; m.ndof()];
-                let tick = core.command(1.0, &m, &ws, &q, &env, &mut u);
+                let tick = core.command(
+                    &Now {
+                        t: 1.0,
+                        model: &m,
+                        ws: &ws,
+                        q: &q,
+                        env: &env,
+                    },
+                    &mut u,
+                );
                 assert_eq!(tick.active.map(|k| core.name(k)), Some("dex"));
                 let nmob = ws.jbar.ncols();
                 let red = nalgebra::DVector::from_column_slice(&core.c_red);
@@ -1340,9 +1337,27 @@ mod tests {
         for k in 0..200 {
             let t = k as f64 * 0.01;
             ws.evaluate(&m, &q);
-            core.arbitrate(t, &task, &m, &ws, &q, &env);
+            core.arbitrate(
+                &Now {
+                    t,
+                    model: &m,
+                    ws: &ws,
+                    q: &q,
+                    env: &env,
+                },
+                &task,
+            );
             let mut u = vec![0.0; m.ndof()];
-            core.command(t, &m, &ws, &q, &env, &mut u);
+            core.command(
+                &Now {
+                    t,
+                    model: &m,
+                    ws: &ws,
+                    q: &q,
+                    env: &env,
+                },
+                &mut u,
+            );
             history.push(joint_limits(&m, &joints, &q, None).0);
             let qd = &ws.s * nalgebra::DVector::from_column_slice(&u);
             for (x, v) in q.iter_mut().zip(qd.iter()) {
@@ -1390,23 +1405,59 @@ mod tests {
         };
         let command = |core: &mut Core, t: f64| {
             let mut u = vec![0.0; m.ndof()];
-            core.command(t, &m, &ws, &q, &env, &mut u);
+            core.command(
+                &Now {
+                    t,
+                    model: &m,
+                    ws: &ws,
+                    q: &q,
+                    env: &env,
+                },
+                &mut u,
+            );
             core.c_red.clone()
         };
         // The default first (margin 0.9 rad > 40 deg? no: 51.6 deg, clear).
-        core.arbitrate(0.0, task, &m, &ws, &q, &env);
+        core.arbitrate(
+            &Now {
+                t: 0.0,
+                model: &m,
+                ws: &ws,
+                q: &q,
+                env: &env,
+            },
+            task,
+        );
         let dex = command(&mut core, 0.0);
         // The elbow moves close to its limit: `limits` takes over at t = 1 s.
         q[1] = m.arm.joints[1].limits.upper - 0.3;
         let mut ws2 = ws.clone();
         ws2.evaluate(&m, &q);
         let sw = core
-            .arbitrate(1.0, task, &m, &ws2, &q, &env)
+            .arbitrate(
+                &Now {
+                    t: 1.0,
+                    model: &m,
+                    ws: &ws2,
+                    q: &q,
+                    env: &env,
+                },
+                task,
+            )
             .expect("a switch");
         assert_eq!(sw.blend_s, 0.5);
         let at = |core: &mut Core, t: f64| {
             let mut u = vec![0.0; m.ndof()];
-            core.command(t, &m, &ws2, &q, &env, &mut u);
+            core.command(
+                &Now {
+                    t,
+                    model: &m,
+                    ws: &ws2,
+                    q: &q,
+                    env: &env,
+                },
+                &mut u,
+            );
             nalgebra::DVector::from_column_slice(&core.c_red)
         };
         let start = at(&mut core, 1.0);
@@ -1417,9 +1468,27 @@ mod tests {
             constraint dex = manipulability default
             task a { hold on elapsed > 100 s -> z } final z }";
         let (dex_mission, mut old_core, _) = core_at(dex_only, &m, &q);
-        old_core.arbitrate(0.0, first_task(&dex_mission), &m, &ws2, &q, &env);
+        old_core.arbitrate(
+            &Now {
+                t: 0.0,
+                model: &m,
+                ws: &ws2,
+                q: &q,
+                env: &env,
+            },
+            first_task(&dex_mission),
+        );
         let mut u = vec![0.0; m.ndof()];
-        old_core.command(10.0, &m, &ws2, &q, &env, &mut u);
+        old_core.command(
+            &Now {
+                t: 10.0,
+                model: &m,
+                ws: &ws2,
+                q: &q,
+                env: &env,
+            },
+            &mut u,
+        );
         assert!(dex.iter().all(|x| x.is_finite()));
         let old = nalgebra::DVector::from_column_slice(&old_core.c_red);
         assert!((&start - &old).norm() <= 1e-12 * old.norm().max(1.0));

@@ -1,0 +1,608 @@
+//! One run, tick by tick: sense (obstacles, readings, force, signals), decide (the executor's
+//! transitions and set-point, interruption, time limit), command (the arbitration, the
+//! kinematic or torque command and the redundancy term), record (events on edges, the trace
+//! sample), act (send the command, observe the robot, evaluate the kinematics). Every run ends
+//! in [`Run::finish`], the same way whatever ended it.
+
+use std::sync::atomic::Ordering;
+
+use wmm_lang::ir;
+
+use super::{
+    config::{Progress, RunConfig, SLOW_DOWN_REPORT, World},
+    edge::Edge,
+    error::{ConfigError, RunError},
+    support,
+};
+use crate::{
+    backend::{Backend, BackendError},
+    control::{
+        kinematic::{ForceLoop, hybrid_command, kinematic_command, steering_rates},
+        reactive::{self, Core, Env, Now, Obstacles},
+        setpoint::Setpoint,
+        torque::TorqueWorkspace,
+    },
+    dynamics::{DynWorkspace, Tree},
+    mission::exec::{Executor, Readings, Step},
+    model::{
+        Operational, Wmm,
+        kin::{WeightError, Weighting, Workspace, manipulability_into},
+    },
+    trace::{Event, EventKind, RunOutcome, RunSummary, Sample, TraceSink},
+};
+
+/// `weight inertia`: W = Ā(q), evaluated every tick (the velocity terms are not needed).
+#[derive(Debug)]
+struct InertiaWeight {
+    tree: Tree,
+    dynamics: DynWorkspace,
+    zero: Vec<f64>,
+}
+
+/// What ended a run.
+#[derive(Debug)]
+enum Ending {
+    /// The mission reached a final state (the executor has reported it).
+    Reached(RunOutcome),
+    Interrupted,
+    TimedOut,
+    /// The robot or the control failed: stop it and report why.
+    Fault(BackendError),
+}
+
+/// The loop's own state, apart from the trace record.
+#[derive(Debug)]
+struct LoopState {
+    tick: u64,
+    /// The end-effector's planar position at q.
+    xi: [f64; 2],
+    /// The commanded inputs (kinematic) or the measured ones (torque).
+    u: Vec<f64>,
+    /// The actuator torques under `control torque`.
+    torque: Vec<f64>,
+    /// α_s and the trajectory's time scale of the last command (read by the guards).
+    alpha: f64,
+    time_scale: f64,
+    last_target: Option<[f64; 2]>,
+    /// The named signals the guards read, with their latest values.
+    signals: Vec<(String, f64)>,
+    /// The hybrid force loop, and the task it belongs to.
+    force_loop: ForceLoop,
+    force_state: String,
+    damping: Edge,
+    saturated: Edge,
+    slowed: Edge,
+}
+
+/// A run in progress: the mission, the robot and its backend, the control core's buffers, the
+/// loop's state, and where the trace goes.
+pub(super) struct Run<'a> {
+    mission: &'a ir::Mission,
+    model: &'a Wmm,
+    world: World<'a>,
+    config: &'a RunConfig,
+    backend: &'a mut dyn Backend,
+    sink: &'a mut dyn TraceSink,
+    /// The configuration last observed, and the kinematics evaluated there.
+    q: Vec<f64>,
+    ws: Workspace,
+    inertia: Option<InertiaWeight>,
+    core: Core,
+    torque: Option<TorqueWorkspace>,
+    obstacles: Obstacles,
+    exec: Executor<'a>,
+    state: LoopState,
+    /// The trace record of this tick (written by [`Run::record`] and [`Run::finish`]).
+    sample: Sample,
+    /// Events of this tick not yet written, and every event so far (for the summary).
+    new_events: Vec<Event>,
+    events: Vec<Event>,
+    /// Sᵀ∇P for the torque command, and the Gram matrix of the manipulability reading.
+    grad: Vec<f64>,
+    gram: nalgebra::DMatrix<f64>,
+}
+
+impl std::fmt::Debug for Run<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Run")
+            .field("mission", &self.mission.name)
+            .field("tick", &self.state.tick)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a> Run<'a> {
+    /// Sets the run up: what it cannot execute is refused, the robot is observed once and the
+    /// executor enters the first task.
+    pub(super) fn new(
+        mission: &'a ir::Mission,
+        model: &'a Wmm,
+        world: &World<'a>,
+        backend: &'a mut dyn Backend,
+        sink: &'a mut dyn TraceSink,
+        config: &'a RunConfig,
+    ) -> Result<Self, RunError> {
+        if let Some(what) = support::unsupported(mission) {
+            return Err(RunError::Unsupported(what));
+        }
+        // The signals the guards read: each must be one the robot publishes.
+        let mut signals = Vec::new();
+        for name in support::signal_names(mission) {
+            if backend.signal(&name).is_none() {
+                return Err(RunError::Unsupported(format!(
+                    "the guard on `signal {name}`: the {} backend publishes no signal `{name}` (a robot over `--backend tcp://…` does)",
+                    backend.name()
+                )));
+            }
+            signals.push((name, f64::NAN));
+        }
+        let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
+            .map_err(ConfigError::Weighting)?;
+        ws.damping = config.damping;
+        let inertia = (mission.weight == ir::Weight::Inertia).then(|| {
+            let tree = Tree::whole(model);
+            InertiaWeight {
+                dynamics: DynWorkspace::new(model, &tree),
+                tree,
+                zero: vec![0.0; model.ndof()],
+            }
+        });
+        let core = Core::new(mission, model, &ws).map_err(|e| ConfigError::UnknownJoint(e.0))?;
+        let torque = match mission.control {
+            ir::Control::Kinematic => None,
+            ir::Control::Torque => Some(
+                TorqueWorkspace::new(model, ws.jbar.nrows())
+                    .map_err(|e| RunError::Unsupported(e.to_string()))?,
+            ),
+        };
+        let mut q = vec![0.0; model.n()];
+        backend.observe(&mut q)?;
+        let mut inertia = inertia;
+        evaluate(model, &mut ws, inertia.as_mut(), &q).map_err(ConfigError::Weighting)?;
+        let xi = ws.tool_planar();
+        let mut new_events = Vec::new();
+        let exec =
+            Executor::start_with(mission, world.inputs, world.scene, 0.0, xi, &mut new_events);
+        Ok(Run {
+            gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
+            grad: vec![0.0; ws.jbar.ncols()],
+            ws,
+            inertia,
+            core,
+            torque,
+            obstacles: Obstacles::new(world.scene),
+            q,
+            state: LoopState {
+                tick: 0,
+                xi,
+                u: vec![0.0; model.ndof()],
+                torque: Vec::new(),
+                alpha: 0.0,
+                time_scale: 1.0,
+                last_target: exec.target(),
+                signals,
+                force_loop: ForceLoop::default(),
+                force_state: String::new(),
+                damping: Edge::default(),
+                saturated: Edge::default(),
+                slowed: Edge::default(),
+            },
+            exec,
+            sample: Sample {
+                q: vec![0.0; model.n()],
+                u: vec![0.0; model.ndof()],
+                alpha: 0.0,
+                scale: 1.0,
+                time_scale: 1.0,
+                blend: 1.0,
+                latency_s: f64::NAN,
+                cycle_s: f64::NAN,
+                ..Sample::default()
+            },
+            new_events,
+            events: Vec::new(),
+            mission,
+            model,
+            world: *world,
+            config,
+            backend,
+            sink,
+        })
+    }
+
+    /// Mission time of the current tick, s.
+    fn t(&self) -> f64 {
+        self.state.tick as f64 * self.mission.period_s
+    }
+
+    /// Ticks until the mission ends, then finishes the run.
+    pub(super) fn execute(mut self) -> Result<RunSummary, RunError> {
+        let outcome = loop {
+            let t = self.t();
+            let readings = self.sense(t);
+            let setpoint = match self.decide(t, readings)? {
+                Ok(sp) => sp,
+                Err(ending) => break self.finish(ending)?,
+            };
+            let tick = match self.command(t, &setpoint) {
+                Ok(tick) => tick,
+                Err(fault) => break self.finish(Ending::Fault(fault))?,
+            };
+            self.record(t, &setpoint, &tick)?;
+            if let Err(fault) = self.act() {
+                break self.finish(Ending::Fault(fault))?;
+            }
+        };
+        Ok(self.summary(outcome))
+    }
+
+    /// Sense: the obstacles the robot has detected, what the guards read (from the control
+    /// core at q, and the backend's force and signals).
+    fn sense(&mut self, t: f64) -> Readings {
+        let (model, q) = (self.model, &self.q);
+        let [x, y, theta] = model.planar_pose(q);
+        let (centre, _) = model.footprint.centre_in_world(x, y, theta);
+        let new_events = &mut self.new_events;
+        self.obstacles
+            .update(t, centre, model.footprint.radius(), |name, distance| {
+                new_events.push(Event {
+                    t,
+                    kind: EventKind::Obstacle {
+                        name: name.to_string(),
+                        distance,
+                    },
+                })
+            });
+        let env = Env {
+            obstacles: &self.obstacles,
+            scene: self.world.scene,
+        };
+        let mut read = Readings {
+            manipulability: manipulability_into(&self.ws.jbar, &mut self.gram),
+            margin: model.joint_margin(q),
+            distance: reactive::obstacle_platform(model, &self.ws, &env, None),
+            surface_distance: reactive::surface_distance(&self.ws, env.scene, None),
+            ..Readings::default()
+        };
+        for (name, v) in &mut self.state.signals {
+            *v = self.backend.signal(name).unwrap_or(f64::NAN);
+        }
+        // Lent to the readings for the tick and taken back in `decide`: no allocation.
+        read.signals = std::mem::take(&mut self.state.signals);
+        read.alpha = self.state.alpha;
+        read.time_scale = self.state.time_scale;
+        let f = self.backend.force().unwrap_or([0.0; 3]);
+        read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        read.contact = read.force > self.config.contact_threshold_n;
+        self.sample.force = f;
+        read
+    }
+
+    /// Decide: the executor's step (its events written), then whether the run goes on — the
+    /// set-point to track, or what ended it.
+    fn decide(&mut self, t: f64, mut read: Readings) -> Result<Result<Setpoint, Ending>, RunError> {
+        let step = self
+            .exec
+            .step(t, self.state.xi, &read, &mut self.new_events);
+        self.state.signals = std::mem::take(&mut read.signals);
+        self.flush_events()?;
+        self.state.last_target = self.exec.target().or(self.state.last_target);
+        self.sample.t = t;
+        self.sample.state.clear();
+        self.sample.state.push_str(self.exec.current());
+        self.sample.xi = self.state.xi;
+        let setpoint = match step {
+            Step::Ended(outcome) => return Ok(Err(Ending::Reached(outcome))),
+            Step::Track(sp) => sp,
+        };
+        if self
+            .config
+            .interrupt
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
+            return Ok(Err(Ending::Interrupted));
+        }
+        if let Some(report) = self.config.progress
+            && self.state.tick % ((0.1 / self.mission.period_s).round().max(1.0) as u64) == 0
+        {
+            report(&Progress {
+                t,
+                max_time_s: self.config.max_time_s,
+                state: self.exec.current(),
+            });
+        }
+        if t >= self.config.max_time_s {
+            return Ok(Err(Ending::TimedOut));
+        }
+        Ok(Ok(setpoint))
+    }
+
+    /// Command: the arbitration of the constraints, then the operational command (hybrid when
+    /// the task pushes) with the redundancy term, as velocities or as torques.
+    fn command(&mut self, t: f64, setpoint: &Setpoint) -> Result<reactive::Tick, BackendError> {
+        let (model, config) = (self.model, self.config);
+        let env = Env {
+            obstacles: &self.obstacles,
+            scene: self.world.scene,
+        };
+        let now = Now {
+            t,
+            model,
+            ws: &self.ws,
+            q: &self.q,
+            env: &env,
+        };
+        if let Some(task) = self.exec.task()
+            && let Some(sw) = self.core.arbitrate(&now, task)
+        {
+            let kind = EventKind::Constraint {
+                from: sw.from.map(|k| self.core.name(k).to_string()),
+                to: sw.to.map(|k| self.core.name(k).to_string()),
+                indicator: sw.indicator,
+                blend_s: sw.blend_s,
+                task: self.exec.current().to_string(),
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        let xi = self.state.xi;
+        match self.exec.force_setpoint().filter(|_| self.torque.is_none()) {
+            Some(fs) => {
+                let st = &mut self.state;
+                if st.force_state != self.exec.current() {
+                    st.force_loop = ForceLoop::default();
+                    st.force_state.clear();
+                    st.force_state.push_str(self.exec.current());
+                }
+                // The surface pushes along its outward normal: that component is the contact
+                // force the loop regulates.
+                let f = self.sample.force;
+                let f_n = f[0] * fs.normal[0] + f[1] * fs.normal[1];
+                hybrid_command(
+                    now.ws,
+                    &config.gains,
+                    setpoint,
+                    xi,
+                    &fs,
+                    &mut st.force_loop,
+                    f_n,
+                    self.mission.period_s,
+                    &mut st.u,
+                );
+            }
+            None => {
+                self.state.force_state.clear();
+                kinematic_command(now.ws, &config.gains, setpoint, xi, &mut self.state.u);
+            }
+        }
+        match &mut self.torque {
+            None => {
+                let tick = self.core.command(&now, &mut self.state.u);
+                // Steerable wheels turn towards the set-point's direction of motion.
+                if model.delta_st() > 0 {
+                    let nmob = model.n_arm() + model.delta_mob();
+                    steering_rates(model, &self.q, setpoint.xi_dot, &mut self.state.u[nmob..]);
+                }
+                Ok(tick)
+            }
+            Some(tw) => {
+                // Torque control reads the measured input velocities.
+                self.backend.observe_velocity(&mut self.state.u)?;
+                self.grad.copy_from_slice(self.core.input_gradient(&now));
+                self.state.torque.resize(model.ndof(), 0.0);
+                let tick = tw
+                    .command(
+                        model,
+                        now.ws,
+                        now.q,
+                        &self.state.u,
+                        setpoint,
+                        xi,
+                        &config.torque_gains,
+                        &self.grad,
+                        self.core.alpha_max(),
+                        &mut self.state.torque,
+                    )
+                    .map_err(|e| BackendError(e.to_string()))?;
+                Ok(reactive::Tick {
+                    active: self.core.active(),
+                    beta: self.core.beta(t),
+                    alpha: tick.alpha,
+                    scale: tick.scale,
+                    p_dot: 0.0,
+                })
+            }
+        }
+    }
+
+    /// Record: the on/off events (saturation, slow-down, damping), the velocity adaptation,
+    /// and this tick's sample.
+    fn record(
+        &mut self,
+        t: f64,
+        setpoint: &Setpoint,
+        out: &reactive::Tick,
+    ) -> Result<(), RunError> {
+        let task = self.exec.current();
+        let st = &mut self.state;
+        st.alpha = out.alpha;
+        if let Some(active) = st.saturated.update(out.scale < 1.0) {
+            let kind = EventKind::Saturation {
+                active,
+                scale: out.scale,
+                task: task.to_string(),
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        if let Some(threshold) = self.mission.slow_down_alpha {
+            st.time_scale = reactive::time_scale(
+                st.time_scale,
+                st.alpha,
+                threshold,
+                out.active.is_some(),
+                self.mission.period_s,
+            );
+            // Reported with hysteresis: from below 90 % of the planned rate back to 100 %.
+            if let Some(active) = st
+                .slowed
+                .update_between(st.time_scale < SLOW_DOWN_REPORT, st.time_scale >= 1.0)
+            {
+                let kind = EventKind::SlowDown {
+                    active,
+                    alpha: st.alpha,
+                    task: task.to_string(),
+                };
+                self.new_events.push(Event { t, kind });
+            }
+        }
+        let lambda = self.ws.lambda;
+        if let Some(active) = st.damping.update(lambda > 0.0) {
+            let kind = EventKind::Damping {
+                active,
+                lambda,
+                task: task.to_string(),
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        self.flush_events()?;
+        let s = &mut self.sample;
+        s.q.copy_from_slice(&self.q);
+        s.u.copy_from_slice(&self.state.u);
+        if self.torque.is_some() {
+            s.torque.clone_from(&self.state.torque);
+        }
+        s.xi_ref = setpoint.xi;
+        s.xi_dot_ref = setpoint.xi_dot;
+        s.lambda = lambda;
+        s.constraint.clear();
+        if let Some(k) = out.active {
+            s.constraint.push_str(self.core.name(k));
+        }
+        s.blend = out.beta;
+        s.indicators.clear();
+        s.indicators.extend_from_slice(&self.core.indicators);
+        s.alpha = out.alpha;
+        s.scale = out.scale;
+        s.time_scale = self.state.time_scale;
+        self.sink.sample(s)?;
+        Ok(())
+    }
+
+    /// Act: the command to the robot for one period, its new configuration, the kinematics
+    /// there.
+    fn act(&mut self) -> Result<(), BackendError> {
+        let period = self.mission.period_s;
+        let moved = if self.torque.is_some() {
+            self.backend.apply_torque(&self.state.torque, period)
+        } else {
+            self.backend.apply(&self.state.u, period)
+        }
+        .and_then(|()| self.backend.observe(&mut self.q));
+        self.state.tick += 1;
+        moved?;
+        if let Some(link) = self.backend.link_timing() {
+            self.sample.latency_s = link.latency_s;
+            self.sample.cycle_s = link.cycle_s;
+        }
+        evaluate(self.model, &mut self.ws, self.inertia.as_mut(), &self.q)
+            .map_err(|e| BackendError(format!("inertia weighting: {e}")))?;
+        self.state.xi = self.ws.tool_planar();
+        Ok(())
+    }
+
+    /// Writes this tick's events.
+    fn flush_events(&mut self) -> Result<(), RunError> {
+        for e in self.new_events.drain(..) {
+            self.sink.event(&e)?;
+            self.events.push(e);
+        }
+        Ok(())
+    }
+
+    /// Ends the run, the same way whatever ended it: the robot stopped, a last sample with no
+    /// command, and the events that say why (the executor has reported a final state itself).
+    fn finish(&mut self, ending: Ending) -> Result<RunOutcome, RunError> {
+        // What this tick found before it ended comes first.
+        self.flush_events()?;
+        let stopped = self.backend.stop();
+        let t = self.t();
+        let s = &mut self.sample;
+        // A fault once the command was sent is recorded at the time the robot was left in.
+        s.t = t;
+        s.q.copy_from_slice(&self.q);
+        s.u.fill(0.0);
+        if let Ending::Reached(_) = ending {
+            s.xi_ref = self.state.xi;
+            s.xi_dot_ref = [0.0, 0.0];
+            s.lambda = 0.0;
+        }
+        self.sink.sample(s)?;
+        let state = self.exec.current().to_string();
+        let outcome = match ending {
+            Ending::Reached(outcome) => {
+                stopped?;
+                return Ok(outcome);
+            }
+            Ending::Interrupted => {
+                stopped?;
+                RunOutcome::Interrupted
+            }
+            Ending::TimedOut => {
+                stopped?;
+                RunOutcome::TimedOut
+            }
+            Ending::Fault(e) => {
+                let t = self.t();
+                self.new_events.push(Event {
+                    t,
+                    kind: EventKind::Fault {
+                        reason: e.0,
+                        task: state.clone(),
+                        stopped: stopped.is_ok(),
+                    },
+                });
+                RunOutcome::Fault
+            }
+        };
+        let t = self.t();
+        self.new_events.push(Event {
+            t,
+            kind: EventKind::Ended { outcome, state },
+        });
+        self.flush_events()?;
+        Ok(outcome)
+    }
+
+    fn summary(self, outcome: RunOutcome) -> RunSummary {
+        let period = self.mission.period_s;
+        RunSummary {
+            mission: self.mission.name.clone(),
+            weight: self.mission.weight,
+            robot: self.model.name.clone(),
+            backend: self.backend.name(),
+            period_s: period,
+            events: self.events,
+            outcome,
+            final_state: self.exec.current().to_string(),
+            t_end: self.state.tick as f64 * period,
+            ticks: self.state.tick,
+            final_xi: self.state.xi,
+            last_target: self.state.last_target,
+            final_q: self.q,
+        }
+    }
+}
+
+/// The kinematics at q (with W = Ā(q) under `weight inertia`).
+fn evaluate(
+    model: &Wmm,
+    ws: &mut Workspace,
+    inertia: Option<&mut InertiaWeight>,
+    q: &[f64],
+) -> Result<(), WeightError> {
+    if let Some(w) = inertia {
+        w.dynamics.reduced(model, &w.tree, q, &w.zero);
+        ws.set_weight_matrix(&w.dynamics.a_bar)?;
+    }
+    ws.evaluate(model, q);
+    Ok(())
+}
