@@ -493,7 +493,7 @@ fn draw_text(
 }
 
 /// The four figures of a trace, by file stem.
-pub fn figures(t: &trace::Trace) -> Vec<(&'static str, Figure)> {
+pub fn figures(t: &wmm_runtime::trace::read::Trace) -> Vec<(&'static str, Figure)> {
     let s = &t.samples;
     let speed = |v: [f64; 2]| v[0].hypot(v[1]);
     let adapted: Vec<(f64, f64)> = s.iter().map(|x| (x.t, speed(x.xi_dot_ref))).collect();
@@ -538,12 +538,7 @@ pub fn figures(t: &trace::Trace) -> Vec<(&'static str, Figure)> {
         &[],
         false,
     );
-    let names: Vec<String> = t
-        .metadata
-        .get("constraints")
-        .filter(|c| !c.is_empty())
-        .map(|c| c.split(',').map(String::from).collect())
-        .unwrap_or_default();
+    let names = &t.metadata.constraints;
     let n_ind = s.first().map_or(0, |x| x.indicators.len());
     let mut ind_series = Vec::new();
     for k in 0..n_ind {
@@ -600,11 +595,7 @@ pub fn figures(t: &trace::Trace) -> Vec<(&'static str, Figure)> {
         &[],
         false,
     );
-    let p: usize = t
-        .metadata
-        .get("platform_index")
-        .and_then(|p| p.parse().ok())
-        .unwrap_or(0);
+    let p = t.metadata.platform_index.unwrap_or(0);
     let platform: Vec<(f64, f64)> = s
         .iter()
         .filter(|x| x.q.len() > p + 1)

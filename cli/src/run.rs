@@ -1,7 +1,6 @@
 //! `wmm dry-run FILE` and `wmm run FILE`: execute a mission, print its timeline, record a trace.
 
 use std::{
-    collections::BTreeMap,
     fs::File,
     io::{BufWriter, IsTerminal as _},
     path::Path,
@@ -13,7 +12,7 @@ use wmm_runtime::{
     backend::sim::{Sim, SimConfig},
     backend::{Backend, Kinematic},
     run::Progress,
-    trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace},
+    trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace, metadata::Metadata},
 };
 
 use crate::{exit::Exit, load};
@@ -246,40 +245,29 @@ pub fn run(
             return Exit::Io;
         }
     };
-    let metadata = BTreeMap::from([
-        ("mission".to_string(), l.mission.name.clone()),
-        ("mission_file".to_string(), file.display().to_string()),
-        ("mission_source".to_string(), l.source.clone()),
-        ("robot".to_string(), l.model.name.clone()),
-        ("robot_file".to_string(), l.robot_path.display().to_string()),
-        (
-            "platform_index".to_string(),
-            l.model.platform_index().to_string(),
-        ),
-        (
-            "constraints".to_string(),
-            l.mission
-                .constraints
-                .iter()
-                .map(|c| c.name.as_str())
-                .collect::<Vec<_>>()
-                .join(","),
-        ),
-        (
-            "scene_file".to_string(),
-            l.scene_path
-                .as_ref()
-                .map_or(String::new(), |p| p.display().to_string()),
-        ),
-        ("backend".to_string(), backend.name()),
-        ("seed".to_string(), limits.seed.to_string()),
-        (
-            "wmm_version".to_string(),
-            env!("CARGO_PKG_VERSION").to_string(),
-        ),
-        ("parameters".to_string(), parameters(&l.mission)),
-    ]);
-    let mut sink = match McapTrace::new(out, metadata)
+    let metadata = Metadata {
+        mission: l.mission.name.clone(),
+        mission_file: file.display().to_string(),
+        mission_source: l.source.clone(),
+        robot: l.model.name.clone(),
+        robot_file: l.robot_path.display().to_string(),
+        platform_index: Some(l.model.platform_index()),
+        constraints: l
+            .mission
+            .constraints
+            .iter()
+            .map(|c| c.name.clone())
+            .collect(),
+        scene_file: l
+            .scene_path
+            .as_ref()
+            .map_or(String::new(), |p| p.display().to_string()),
+        backend: backend.name(),
+        seed: Some(limits.seed),
+        wmm_version: env!("CARGO_PKG_VERSION").to_string(),
+        parameters: parameters(&l.mission),
+    };
+    let mut sink = match McapTrace::new(out, &metadata)
         .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
     {
         Ok(s) => s,

@@ -3,107 +3,23 @@
 
 use std::{collections::BTreeMap, fmt::Write as _, path::Path};
 
-use wmm_runtime::trace::{Event, EventKind, Sample, event_line, mcap::EVENTS_TOPIC};
+use wmm_runtime::trace::{EventKind, Sample, event_line, read::Trace};
 
 use crate::exit::Exit;
 
-/// What a trace file holds, read once.
-pub struct Trace {
-    pub metadata: BTreeMap<String, String>,
-    /// Messages per topic.
-    pub counts: BTreeMap<String, usize>,
-    pub samples: Vec<Sample>,
-    pub events: Vec<Event>,
-    /// The obstacles of the Foxglove scene: (x, y, radius).
-    pub obstacles: Vec<(f64, f64, f64)>,
-    /// The reading stopped at a broken record (a file cut short): why.
-    pub truncated: Option<String>,
-}
-
+/// Reads the trace at `path`: a problem is printed, and its exit code returned.
 pub fn read(path: &Path) -> Result<Trace, Exit> {
     let bytes = std::fs::read(path).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
     })?;
-    let bad = |why: String| {
+    let trace = wmm_runtime::trace::read::read(&bytes).map_err(|why| {
         eprintln!(
             "error: `{}` is not a wmm trace: {why}\n  help: give a file `wmm run --trace` wrote",
             path.display()
         );
         Exit::InvalidInput
-    };
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(bad("it does not start with the MCAP magic bytes".into()));
-    }
-    let mut trace = Trace {
-        metadata: BTreeMap::new(),
-        counts: BTreeMap::new(),
-        samples: Vec::new(),
-        events: Vec::new(),
-        obstacles: Vec::new(),
-        truncated: None,
-    };
-    // The metadata record (written first, outside the chunks).
-    let reader = mcap::read::LinearReader::new(&bytes).map_err(|e| bad(e.to_string()))?;
-    for record in reader {
-        match record {
-            Ok(mcap::records::Record::Metadata(m)) if m.name == "wmm.mission" => {
-                trace.metadata = m.metadata;
-                break;
-            }
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    // The messages, in file order, up to the end or to a broken record.
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(e.to_string()))?;
-    for message in stream {
-        let message = match message {
-            Ok(m) => m,
-            Err(e) => {
-                trace.truncated = Some(e.to_string());
-                break;
-            }
-        };
-        let topic = message.channel.topic.clone();
-        *trace.counts.entry(topic.clone()).or_default() += 1;
-        match topic.as_str() {
-            wmm_runtime::trace::mcap::STATE_TOPIC => {
-                let s: Sample = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(format!("a state message is not valid: {e}")))?;
-                trace.samples.push(s);
-            }
-            EVENTS_TOPIC => {
-                let e: Event = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(format!("an event message is not valid: {e}")))?;
-                trace.events.push(e);
-            }
-            wmm_runtime::trace::foxglove::SCENE_TOPIC => {
-                let v: serde_json::Value = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
-                for e in v["entities"].as_array().into_iter().flatten() {
-                    if !e["id"]
-                        .as_str()
-                        .is_some_and(|id| id.starts_with("obstacle/"))
-                    {
-                        continue;
-                    }
-                    for c in e["cylinders"].as_array().into_iter().flatten() {
-                        let p = &c["pose"]["position"];
-                        if let (Some(x), Some(y), Some(d)) =
-                            (p["x"].as_f64(), p["y"].as_f64(), c["size"]["x"].as_f64())
-                        {
-                            trace.obstacles.push((x, y, d / 2.0));
-                        }
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    if trace.samples.is_empty() && trace.events.is_empty() && trace.truncated.is_some() {
-        return Err(bad(trace.truncated.take().unwrap_or_default()));
-    }
+    })?;
     if let Some(why) = &trace.truncated {
         eprintln!(
             "warning: `{}` ends early ({why}): an interrupted run? what it holds is shown",
@@ -120,18 +36,25 @@ pub fn summary(path: &Path) -> Exit {
         Err(e) => return e,
     };
     let mut out = String::new();
-    let meta = |k: &str| trace.metadata.get(k).map_or("?", String::as_str);
+    let m = &trace.metadata;
+    let known = |s: &str| {
+        if s.is_empty() {
+            "?".to_string()
+        } else {
+            s.to_string()
+        }
+    };
     let _ = writeln!(
         out,
         "mission \"{}\" · robot {} · backend {} · seed {} · wmm {}",
-        meta("mission"),
-        meta("robot"),
-        meta("backend"),
-        meta("seed"),
-        meta("wmm_version")
+        known(&m.mission),
+        known(&m.robot),
+        known(&m.backend),
+        m.seed.map_or("?".to_string(), |s| s.to_string()),
+        known(&m.wmm_version)
     );
-    if let Some(p) = trace.metadata.get("parameters").filter(|p| !p.is_empty()) {
-        let _ = writeln!(out, "parameters: {p}");
+    if !m.parameters.is_empty() {
+        let _ = writeln!(out, "parameters: {}", m.parameters);
     }
     for (topic, n) in &trace.counts {
         let _ = writeln!(out, "{topic}: {n} messages");

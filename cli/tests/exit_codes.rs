@@ -369,15 +369,9 @@ fn the_trace_records_the_parameters() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let bytes = std::fs::read(&trace).expect("trace written");
     std::fs::remove_file(&trace).ok();
-    let metadata: Vec<_> = mcap::read::LinearReader::new(&bytes)
-        .expect("reader")
-        .filter_map(|r| match r.expect("record") {
-            mcap::records::Record::Metadata(m) => Some(m),
-            _ => None,
-        })
-        .collect();
+    let back = wmm_runtime::trace::read::read(&bytes).expect("a trace");
     assert_eq!(
-        metadata[0].metadata["parameters"],
+        back.metadata.parameters,
         "speed=0.1 m/s (--set), patience=20 s"
     );
 }

@@ -4,7 +4,6 @@
 //! commands stop; malformed, oversized and wrong-version messages are rejected by name.
 
 use std::{
-    collections::BTreeMap,
     io::{Cursor, Read, Write},
     net::{TcpListener, TcpStream},
     path::{Path, PathBuf},
@@ -55,7 +54,7 @@ fn run_remote(
     let mut backend = Remote::connect(address, &model, timeout).expect("connects");
     let mut rec = Recorder::default();
     let mut buf = Cursor::new(Vec::new());
-    let mut mcap = McapTrace::new(&mut buf, BTreeMap::new()).expect("trace starts");
+    let mut mcap = McapTrace::new(&mut buf, &Default::default()).expect("trace starts");
     let mut both = Both(&mut rec, &mut mcap);
     let summary = wmm_runtime::run_in(
         &m,
@@ -170,14 +169,12 @@ fn faulted(faults: Faults, timeout: Duration, reason: &str) -> (bool, ServeRepor
             .all(|&u| u == 0.0)
     );
     // The trace reads back whole: every sample and event, ending in the fault.
-    let states = mcap::MessageStream::new(&bytes)
-        .expect("stream")
-        .filter(|m| {
-            m.as_ref()
-                .is_ok_and(|m| m.channel.topic == wmm_runtime::trace::mcap::STATE_TOPIC)
-        })
-        .count();
-    assert_eq!(states, rec.samples.len());
+    let back = wmm_runtime::trace::read::read(&bytes).expect("a trace");
+    // As JSON: a NaN (no measure) reads back as NaN, which is equal to nothing.
+    let json = |s: &[wmm_runtime::trace::Sample]| serde_json::to_string(s).expect("JSON");
+    assert_eq!(json(&back.samples), json(&rec.samples));
+    assert_eq!(back.events, rec.events);
+    assert!(back.truncated.is_none());
     // No command was applied after the bad observation: the robot stopped within the cycle.
     assert_eq!(report.cycles_after_fault, 0, "{reason}");
     assert!(report.stopped, "{reason}: the server stopped the robot");

@@ -31,7 +31,7 @@ fn every_shipped_mission_succeeds_on_the_simulator() {
 fn trace(seed: u64) -> Vec<u8> {
     let path = root().join("missions/push_slide.wmm");
     let mut buf = Cursor::new(Vec::new());
-    let mut sink = McapTrace::new(&mut buf, Default::default()).expect("writer");
+    let mut sink = McapTrace::new(&mut buf, &Default::default()).expect("writer");
     let (_, summary) = run_sim(&path, &mut sink, |c| SimConfig {
         seed,
         force_noise_n: c.force_noise_n.max(0.05),

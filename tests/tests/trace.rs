@@ -1,15 +1,21 @@
 //! The MCAP trace of a run, written to memory and read back with the mcap crate.
 
-use std::{collections::BTreeMap, io::Cursor};
+use std::io::Cursor;
 
-use wmm_runtime::trace::mcap::{EVENTS_TOPIC, McapTrace, STATE_TOPIC};
+use wmm_runtime::trace::{
+    mcap::{EVENTS_TOPIC, McapTrace, STATE_TOPIC},
+    metadata::Metadata,
+};
 use wmm_tests::{root, run};
 
 #[test]
 fn mcap_round_trip_in_memory() {
     let mut buf = Cursor::new(Vec::new());
-    let meta = BTreeMap::from([("mission".to_string(), "hello".to_string())]);
-    let mut sink = McapTrace::new(&mut buf, meta).expect("trace starts");
+    let meta = Metadata {
+        mission: "hello".into(),
+        ..Metadata::default()
+    };
+    let mut sink = McapTrace::new(&mut buf, &meta).expect("trace starts");
     let (_, summary) = run(&root().join("missions/hello.wmm"), &mut sink);
     sink.finish().expect("trace finishes");
     let bytes = buf.into_inner();
@@ -62,8 +68,11 @@ fn mcap_round_trip_in_memory() {
 fn the_same_mission_gives_a_byte_identical_trace() {
     let trace = || {
         let mut buf = Cursor::new(Vec::new());
-        let meta = BTreeMap::from([("mission".to_string(), "hello".to_string())]);
-        let mut sink = McapTrace::new(&mut buf, meta).expect("trace starts");
+        let meta = Metadata {
+            mission: "hello".into(),
+            ..Metadata::default()
+        };
+        let mut sink = McapTrace::new(&mut buf, &meta).expect("trace starts");
         run(&root().join("missions/hello.wmm"), &mut sink);
         sink.finish().expect("trace finishes");
         buf.into_inner()
@@ -112,7 +121,7 @@ fn an_interrupted_run_leaves_a_readable_trace_with_every_sample() {
     {
         let mut seen = 0;
         let mut sink = Interrupting {
-            inner: McapTrace::new(&mut buf, Default::default()).expect("trace starts"),
+            inner: McapTrace::new(&mut buf, &Default::default()).expect("trace starts"),
             after: 300,
             seen: &mut seen,
         };
@@ -158,7 +167,7 @@ fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
     let scene = wmm_tests::scene_for(&path, &mission);
     let mut buf = Cursor::new(Vec::new());
     {
-        let mut sink = McapTrace::new(&mut buf, BTreeMap::new())
+        let mut sink = McapTrace::new(&mut buf, &Default::default())
             .and_then(|t| t.with_robot(&model, scene.as_ref()))
             .expect("trace starts");
         run(&path, &mut sink);
@@ -246,4 +255,49 @@ fn values_json_cannot_hold_are_read_back() {
         serde_json::from_str(&serde_json::to_string(&s).expect("json")).expect("read back");
     assert_eq!(back.indicators[0], 0.5);
     assert!(back.indicators[1].is_nan());
+}
+
+/// The runtime's reader gives back what the run recorded: the metadata as written, every
+/// sample and event, the scene's obstacles; a trace cut short is read up to the break.
+#[test]
+fn the_reader_gives_back_what_was_recorded() {
+    let path = root().join("missions/avoid_obstacle.wmm");
+    let mut buf = Cursor::new(Vec::new());
+    let meta = Metadata {
+        mission: "avoid".into(),
+        platform_index: Some(2),
+        constraints: vec!["a".into(), "b".into()],
+        seed: Some(3),
+        ..Metadata::default()
+    };
+    let (l, rec) = {
+        let mut rec = wmm_tests::Recorder::default();
+        let (mission, _) = run(&path, &mut rec);
+        (mission, rec)
+    };
+    let model = wmm_tests::robot_for(&path, &l.robot);
+    let scene = wmm_tests::scene_for(&path, &l);
+    let mut sink = McapTrace::new(&mut buf, &meta)
+        .and_then(|t| t.with_robot(&model, scene.as_ref()))
+        .expect("trace starts");
+    let (_, summary) = run(&path, &mut sink);
+    sink.finish().expect("trace finishes");
+    let bytes = buf.into_inner();
+    let back = wmm_runtime::trace::read::read(&bytes).expect("a trace");
+    assert_eq!(back.metadata, meta);
+    // As JSON: a NaN (no measure) reads back as NaN, which is equal to nothing.
+    let json = |s: &[wmm_runtime::trace::Sample]| serde_json::to_string(s).expect("JSON");
+    assert_eq!(json(&back.samples), json(&rec.samples));
+    assert_eq!(back.events, rec.events);
+    assert_eq!(back.events.len(), summary.events.len());
+    let obstacles = scene.map_or(0, |s| s.obstacles.len());
+    assert!(obstacles > 0 && back.obstacles.len() == obstacles);
+    assert!(back.truncated.is_none());
+    // Cut short: what is before the break is read, and the break is said.
+    let cut = wmm_runtime::trace::read::read(&bytes[..bytes.len() / 2]).expect("readable part");
+    assert!(cut.truncated.is_some());
+    assert!(!cut.samples.is_empty() && cut.samples.len() < back.samples.len());
+    assert_eq!(json(&cut.samples), json(&back.samples[..cut.samples.len()]));
+    // Not a trace at all.
+    assert!(wmm_runtime::trace::read::read(b"not an mcap file").is_err());
 }

@@ -9,7 +9,7 @@ use std::{
 
 use mcap::{Writer, records::MessageHeader};
 
-use super::{Event, Sample, TraceError, TraceSink, foxglove};
+use super::{Event, Sample, TraceError, TraceSink, foxglove, metadata::Metadata};
 use crate::{files::scene::Scene, model::Wmm};
 
 pub const STATE_TOPIC: &str = "/wmm/state";
@@ -85,9 +85,9 @@ fn err(e: impl std::fmt::Display) -> TraceError {
 }
 
 impl<W: Write + Seek> McapTrace<W> {
-    /// Starts a trace; `metadata` (mission name, robot, tool version, ...) goes into a
-    /// `wmm.mission` metadata record.
-    pub fn new(out: W, metadata: BTreeMap<String, String>) -> Result<Self, TraceError> {
+    /// Starts a trace; `metadata` (mission, robot, backend, seed, tool version, ...) goes into
+    /// the `wmm.mission` metadata record.
+    pub fn new(out: W, metadata: &Metadata) -> Result<Self, TraceError> {
         let mut writer = Writer::new(out).map_err(err)?;
         let no_metadata = BTreeMap::new();
         let state_schema = writer
@@ -104,8 +104,8 @@ impl<W: Write + Seek> McapTrace<W> {
             .map_err(err)?;
         writer
             .write_metadata(&mcap::records::Metadata {
-                name: "wmm.mission".into(),
-                metadata,
+                name: super::metadata::RECORD.into(),
+                metadata: metadata.to_map(),
             })
             .map_err(err)?;
         Ok(McapTrace {

@@ -2,6 +2,8 @@
 //! go to, the MCAP writer, and the text timeline that snapshot tests compare.
 
 pub mod foxglove;
+pub mod metadata;
+pub mod read;
 pub mod timeline;
 
 pub use timeline::{RunSummary, event_line, timeline};

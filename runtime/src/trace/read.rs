@@ -1,0 +1,113 @@
+//! Reading a trace back: the metadata, the samples and events, the obstacles of the Foxglove
+//! scene, from the bytes of an MCAP file `wmm run` wrote, whole or cut short. The one reader
+//! of the CLI's `trace` and `plot` and of the tests.
+
+use std::collections::BTreeMap;
+
+use super::{
+    Event, Sample, foxglove,
+    mcap::{EVENTS_TOPIC, STATE_TOPIC},
+    metadata::{self, Metadata},
+};
+
+/// What a trace file holds, read once.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    pub metadata: Metadata,
+    /// Messages per topic.
+    pub counts: BTreeMap<String, usize>,
+    pub samples: Vec<Sample>,
+    pub events: Vec<Event>,
+    /// The obstacles of the Foxglove scene: (x, y, radius), m.
+    pub obstacles: Vec<(f64, f64, f64)>,
+    /// The reading stopped at a broken record (a file cut short): why.
+    pub truncated: Option<String>,
+}
+
+/// Why bytes are not a wmm trace.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NotATrace(pub String);
+
+impl std::fmt::Display for NotATrace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for NotATrace {}
+
+/// Reads a trace from the bytes of its file. A file cut short (an interrupted run) is read up
+/// to its first broken record, which [`Trace::truncated`] describes; a file with nothing
+/// readable, or a message that is not what its topic holds, is [`NotATrace`].
+pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
+    let bad = |why: String| NotATrace(why);
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(bad("it does not start with the MCAP magic bytes".into()));
+    }
+    let mut trace = Trace::default();
+    // The metadata record (written first, outside the chunks).
+    let reader = mcap::read::LinearReader::new(bytes).map_err(|e| bad(e.to_string()))?;
+    for record in reader {
+        match record {
+            Ok(mcap::records::Record::Metadata(m)) if m.name == metadata::RECORD => {
+                trace.metadata = Metadata::from_map(&m.metadata).map_err(|e| bad(e.to_string()))?;
+                break;
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    // The messages, in file order, up to the end or to a broken record.
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
+    for message in stream {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => {
+                trace.truncated = Some(e.to_string());
+                break;
+            }
+        };
+        let topic = message.channel.topic.clone();
+        *trace.counts.entry(topic.clone()).or_default() += 1;
+        match topic.as_str() {
+            STATE_TOPIC => {
+                let s: Sample = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("a state message is not valid: {e}")))?;
+                trace.samples.push(s);
+            }
+            EVENTS_TOPIC => {
+                let e: Event = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("an event message is not valid: {e}")))?;
+                trace.events.push(e);
+            }
+            foxglove::SCENE_TOPIC => {
+                let v: serde_json::Value = serde_json::from_slice(&message.data)
+                    .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
+                for e in v["entities"].as_array().into_iter().flatten() {
+                    if !e["id"]
+                        .as_str()
+                        .is_some_and(|id| id.starts_with("obstacle/"))
+                    {
+                        continue;
+                    }
+                    for c in e["cylinders"].as_array().into_iter().flatten() {
+                        let p = &c["pose"]["position"];
+                        if let (Some(x), Some(y), Some(d)) =
+                            (p["x"].as_f64(), p["y"].as_f64(), c["size"]["x"].as_f64())
+                        {
+                            trace.obstacles.push((x, y, d / 2.0));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    if trace.samples.is_empty()
+        && trace.events.is_empty()
+        && let Some(why) = trace.truncated.take()
+    {
+        return Err(bad(why));
+    }
+    Ok(trace)
+}
