@@ -21,33 +21,6 @@ enum Tok<'s> {
     Breaks(usize),
 }
 
-const STATEMENT_STARTS: &[&str] = &[
-    "robot",
-    "scene",
-    "period",
-    "actuator",
-    "control",
-    "operational",
-    "weight",
-    "blend",
-    "slow_down",
-    "alpha_max",
-    "constraint",
-    "gain",
-    "activate",
-    "release",
-    "param",
-    "task",
-    "final",
-    "move",
-    "hold",
-    "push",
-    "teleop",
-    "use",
-    "ignore",
-    "on",
-];
-
 /// Words after which `(` is spaced: `move to (1 m, 2 m)`, `on (a or b)`; after any other word
 /// it is tight: `trapezoid(`, `normal(`, `joint_limits(`.
 const SPACED_BEFORE_PAREN: &[&str] = &["to", "via", "on", "not", "and", "or", "when"];
@@ -164,7 +137,7 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
         }
         let closes = matches!(tok, Tok::Punct("}"));
         let starts_statement = parens == 0
-            && matches!(tok, Tok::Word(w) if STATEMENT_STARTS.contains(w))
+            && matches!(tok, Tok::Word(w) if crate::keywords::starts_line(w))
             && !matches!(prev, Some(Tok::Word("actuator")));
         let own_line_comment =
             matches!(tok, Tok::Comment(_)) && (pending_breaks > 0 || prev.is_none());

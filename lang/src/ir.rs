@@ -85,6 +85,17 @@ impl Operational {
         }
     }
 
+    /// The rows of the 6-row twist (linear velocity, then angular velocity of the tool, world
+    /// frame) that these coordinates keep: the rows of the geometric Jacobian they use.
+    pub fn rows(self) -> &'static [usize] {
+        match self {
+            Operational::Planar => &[0, 1],
+            Operational::Position => &[0, 1, 2],
+            Operational::PositionYaw => &[0, 1, 2, 5],
+            Operational::Pose => &[0, 1, 2, 3, 4, 5],
+        }
+    }
+
     /// The number of coordinates m.
     pub fn dim(self) -> usize {
         match self {

@@ -10,6 +10,7 @@ pub mod diag;
 pub mod facts;
 pub mod fmt;
 pub mod ir;
+mod keywords;
 mod lower;
 mod params;
 mod parse;

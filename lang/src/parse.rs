@@ -15,6 +15,7 @@ use nom::{
 };
 use nom_locate::LocatedSpan;
 
+use crate::keywords::{is_item_word, is_keyword, is_reserved};
 use crate::{
     ast::{self, Cmp, Guard, Item, Statement},
     diag::Diagnostic,
@@ -83,27 +84,6 @@ const STATEMENT_HELP: &str = "a task holds one motion (`move to ...`, `move alon
                               normal(S)`, `use C`, `ignore C` and `on GUARD -> STATE` lines";
 const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when INDICATOR < X`, \
                                `release when INDICATOR > Y` and `blend DURATION`";
-
-/// The words that start a mission item.
-fn is_item_word(word: &str) -> bool {
-    matches!(
-        word,
-        "robot"
-            | "scene"
-            | "period"
-            | "actuator"
-            | "control"
-            | "operational"
-            | "weight"
-            | "blend"
-            | "slow_down"
-            | "alpha_max"
-            | "constraint"
-            | "param"
-            | "task"
-            | "final"
-    )
-}
 
 /// `file := mission EOF`
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
@@ -969,110 +949,6 @@ fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
             param: None,
         },
     ))
-}
-
-/// The language's keywords: never a unit, whatever follows a number.
-pub fn is_keyword(word: &str) -> bool {
-    matches!(
-        word,
-        "mission"
-            | "robot"
-            | "scene"
-            | "period"
-            | "actuator"
-            | "control"
-            | "operational"
-            | "weight"
-            | "blend"
-            | "slow_down"
-            | "alpha_max"
-            | "armijo"
-            | "constraint"
-            | "default"
-            | "gain"
-            | "activate"
-            | "release"
-            | "when"
-            | "param"
-            | "task"
-            | "final"
-            | "success"
-            | "failure"
-            | "move"
-            | "to"
-            | "via"
-            | "along"
-            | "tangent"
-            | "normal"
-            | "by"
-            | "trapezoid"
-            | "limits"
-            | "vmax"
-            | "amax"
-            | "hold"
-            | "push"
-            | "gains"
-            | "kp"
-            | "ki"
-            | "teleop"
-            | "use"
-            | "ignore"
-            | "within"
-            | "of"
-            | "on"
-            | "for"
-            | "done"
-            | "contact"
-            | "signal"
-            | "and"
-            | "or"
-            | "not"
-    )
-}
-
-/// The words that start an item or a statement, and the operators of guards: never a name (of a
-/// state, a constraint, a parameter), so that a missing value or name is reported where it is
-/// missing. The other keywords only mean something in their place (`limits`, `normal`, ...).
-pub fn is_reserved(word: &str) -> bool {
-    matches!(
-        word,
-        "mission"
-            | "robot"
-            | "scene"
-            | "period"
-            | "actuator"
-            | "control"
-            | "operational"
-            | "weight"
-            | "blend"
-            | "slow_down"
-            | "alpha_max"
-            | "constraint"
-            | "gain"
-            | "activate"
-            | "release"
-            | "param"
-            | "task"
-            | "final"
-            | "move"
-            | "hold"
-            | "push"
-            | "teleop"
-            | "use"
-            | "ignore"
-            | "on"
-            | "for"
-            | "done"
-            | "contact"
-            | "signal"
-            | "and"
-            | "or"
-            | "not"
-            | "within"
-            | "when"
-            | "via"
-            | "to"
-    )
 }
 
 /// The length of the unit spelling at the start of `s`: a letter, then letters, digits and

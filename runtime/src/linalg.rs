@@ -47,3 +47,24 @@ pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
         b[i] = s / l[(i, i)];
     }
 }
+
+/// The manipulability w = √det(J̄J̄ᵀ) of the rows of `jbar`: the product of the diagonal of
+/// the Cholesky factor of the Gram matrix J̄J̄ᵀ, which is left in `gram` (m × m, lower
+/// triangle) for a caller that needs it; 0 where J̄ loses rank. The one definition that the
+/// guards' reading, the manipulability potential and `Wmm::manipulability` share.
+pub fn manipulability(jbar: &DMatrix<f64>, gram: &mut DMatrix<f64>) -> f64 {
+    let (m, nmob) = (jbar.nrows(), jbar.ncols());
+    for i in 0..m {
+        for k in 0..m {
+            let mut s = 0.0;
+            for c in 0..nmob {
+                s += jbar[(i, c)] * jbar[(k, c)];
+            }
+            gram[(i, k)] = s;
+        }
+    }
+    if !cholesky_in_place(gram) {
+        return 0.0;
+    }
+    (0..m).map(|j| gram[(j, j)]).product()
+}

@@ -9,6 +9,7 @@ use wmm_lang::Compiled;
 use wmm_runtime::{
     RunConfig, RunSummary, Wmm,
     backend::Kinematic,
+    files::project::Project,
     files::scene::Scene,
     trace::{Event, Sample, TraceError, TraceSink},
 };
@@ -116,38 +117,25 @@ pub fn shipped_missions() -> Vec<PathBuf> {
     missions_in("missions")
 }
 
-/// A mission file compiled (with parameter overrides) and what it runs with: its robot, its
-/// scene and the recorded inputs of its `teleop` tasks.
-struct Loaded {
-    mission: wmm_lang::ir::Mission,
-    model: Wmm,
-    scene: Option<Scene>,
-    inputs: std::collections::BTreeMap<String, wmm_runtime::files::input::Input>,
-}
-
-fn load(path: &Path, overrides: &[(&str, &str)]) -> Loaded {
+/// Loads a mission file as `wmm check` and `wmm run` do (the runtime's one loader): compiled
+/// with `overrides`, its robot, scene and recorded inputs read and checked against.
+fn load(path: &Path, overrides: &[(&str, &str)]) -> Project {
     let src = std::fs::read_to_string(path).expect("mission file readable");
     let overrides: Vec<(String, String)> = overrides
         .iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
-    let compiled = wmm_lang::compile_with(&src, &overrides);
-    assert!(!compiled.has_errors(), "{}", diagnostics(path));
-    let mission = compiled.mission.expect("lowered");
-    let model = robot_for(path, &mission.robot);
-    let scene = scene_for(path, &mission);
-    let inputs = inputs_for(path, &mission);
-    Loaded {
-        mission,
-        model,
-        scene,
-        inputs,
+    let mut read = |p: &Path| std::fs::read_to_string(p).map_err(|e| e.to_string());
+    let loaded = wmm_runtime::files::project::load(path, &src, &overrides, &mut read);
+    match loaded.project {
+        Some(project) => project,
+        None => panic!("{}", diagnostics(path)),
     }
 }
 
 /// Runs a loaded mission on `backend`, sending the trace to `sink`.
 fn run_on(
-    l: &Loaded,
+    l: &Project,
     backend: &mut dyn wmm_runtime::backend::Backend,
     sink: &mut dyn TraceSink,
 ) -> RunSummary {

@@ -449,27 +449,6 @@ impl Workspace {
     }
 }
 
-/// The manipulability w = √det(J̄J̄ᵀ) of the rows of `jbar`: the product of the diagonal of
-/// the Cholesky factor of the Gram matrix J̄J̄ᵀ, which is left in `gram` (m × m, lower
-/// triangle) for a caller that needs it; 0 where J̄ loses rank. The one definition that the
-/// guards' reading, the manipulability potential and [`Wmm::manipulability`] share.
-pub fn manipulability_into(jbar: &DMatrix<f64>, gram: &mut DMatrix<f64>) -> f64 {
-    let (m, nmob) = (jbar.nrows(), jbar.ncols());
-    for i in 0..m {
-        for k in 0..m {
-            let mut s = 0.0;
-            for c in 0..nmob {
-                s += jbar[(i, c)] * jbar[(k, c)];
-            }
-            gram[(i, k)] = s;
-        }
-    }
-    if !cholesky_in_place(gram) {
-        return 0.0;
-    }
-    (0..m).map(|j| gram[(j, j)]).product()
-}
-
 /// The smallest eigenvalue of a symmetric matrix, by cyclic Jacobi rotations in place.
 fn min_eigenvalue_in_place(a: &mut DMatrix<f64>) -> f64 {
     let n = a.nrows();

@@ -16,6 +16,10 @@ use nalgebra::{DMatrix, Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, 
 
 pub mod kin;
 
+/// The operational coordinates a mission controls: the language's own type, whose
+/// [`Operational::rows`] pick the rows of the 6 × n Jacobian.
+pub use wmm_lang::ir::Operational;
+
 /// The platform's outline on the ground, in its frame, for obstacle distances.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Footprint {
@@ -1028,7 +1032,8 @@ impl Wmm {
     /// Manipulability √det(J̄ J̄ᵀ) of the operational coordinates `op`.
     pub fn manipulability(&self, q: &[f64], op: Operational) -> f64 {
         let jbar = self.op_jbar(q, op);
-        (&jbar * jbar.transpose()).determinant().max(0.0).sqrt()
+        let m = jbar.nrows();
+        crate::linalg::manipulability(&jbar, &mut DMatrix::zeros(m, m))
     }
 
     /// The analytic gradient ∂w/∂q (n values) of the manipulability w = √det(J̄J̄ᵀ):
@@ -1037,7 +1042,7 @@ impl Wmm {
     pub fn manipulability_gradient(&self, q: &[f64], op: Operational) -> Vec<f64> {
         let jbar = self.op_jbar(q, op);
         let mm = &jbar * jbar.transpose();
-        let w = mm.determinant().max(0.0).sqrt();
+        let w = crate::linalg::manipulability(&jbar, &mut DMatrix::zeros(mm.nrows(), mm.nrows()));
         let Some(minv) = mm.cholesky().map(|c| c.inverse()) else {
             return vec![0.0; self.n()];
         };
@@ -1204,47 +1209,6 @@ fn add_twist(d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64
     for a in 0..3 {
         d[(a, c)] += lin[a];
         d[(3 + a, c)] += ang[a];
-    }
-}
-
-/// The operational coordinates a mission controls.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Operational {
-    /// End-effector x, y in the world (m = 2).
-    Planar,
-    /// x, y, z (m = 3).
-    Position,
-    /// x, y, z and the angular velocity about the world z (m = 4).
-    PositionYaw,
-    /// Linear and angular velocity (m = 6).
-    Pose,
-}
-
-impl Operational {
-    pub const ALL: [Operational; 4] = [
-        Operational::Planar,
-        Operational::Position,
-        Operational::PositionYaw,
-        Operational::Pose,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Operational::Planar => "planar",
-            Operational::Position => "position",
-            Operational::PositionYaw => "position-yaw",
-            Operational::Pose => "pose",
-        }
-    }
-
-    /// Rows of the 6 × n geometric Jacobian that these coordinates keep.
-    pub fn rows(self) -> &'static [usize] {
-        match self {
-            Operational::Planar => &[0, 1],
-            Operational::Position => &[0, 1, 2],
-            Operational::PositionYaw => &[0, 1, 2, 5],
-            Operational::Pose => &[0, 1, 2, 3, 4, 5],
-        }
     }
 }
 

@@ -26,7 +26,7 @@ use crate::{
     mission::exec::{Executor, Readings, Step},
     model::{
         Operational, Wmm,
-        kin::{WeightError, Weighting, Workspace, manipulability_into},
+        kin::{WeightError, Weighting, Workspace},
     },
     trace::{Event, EventKind, RunOutcome, RunSummary, Sample, TraceSink},
 };
@@ -258,7 +258,7 @@ impl<'a> Run<'a> {
             scene: self.world.scene,
         };
         let mut read = Readings {
-            manipulability: manipulability_into(&self.ws.jbar, &mut self.gram),
+            manipulability: crate::linalg::manipulability(&self.ws.jbar, &mut self.gram),
             margin: model.joint_margin(q),
             distance: reactive::obstacle_platform(model, &self.ws, &env, None),
             surface_distance: reactive::surface_distance(&self.ws, env.scene, None),

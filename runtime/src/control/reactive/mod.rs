@@ -15,10 +15,7 @@ use crate::{
     dynamics::ImpactWorkspace,
     files::scene::{Detect, Scene, Surface},
     linalg::cholesky_solve,
-    model::{
-        JointKind, Wmm,
-        kin::{Workspace, manipulability_into},
-    },
+    model::{JointKind, Wmm, kin::Workspace},
 };
 
 /// Distances below this (m) count as this, so that potentials 1/d stay finite on contact.
@@ -370,7 +367,7 @@ fn manipulability(
 ) -> f64 {
     let (m, nmob) = (ws.jbar.nrows(), ws.jbar.ncols());
     // w = √det M = Π L_ii of the Cholesky factor L of M = J̄J̄ᵀ, left in `b.l`.
-    let w = manipulability_into(&ws.jbar, &mut b.l);
+    let w = crate::linalg::manipulability(&ws.jbar, &mut b.l);
     if w == 0.0 {
         if let Some(g) = grad {
             g.fill(0.0);
@@ -739,6 +736,19 @@ impl Core {
         }
     }
 
+    /// The blend rule, P = P_new β² + P_old (1 − β²) while a blend is in progress (β < 1):
+    /// the weights of the new constraint and, during a blend, of the previous one. The one
+    /// definition that the potential's value and its gradient share.
+    fn blend_weights(&self, t: f64) -> (f64, Option<f64>) {
+        let beta = self.beta(t);
+        if beta < 1.0 {
+            let b2 = beta * beta;
+            (b2, Some(1.0 - b2))
+        } else {
+            (1.0, None)
+        }
+    }
+
     /// The redundancy command for this tick into `c_red` (after [`Core::arbitrate`]), and the
     /// total command: `u[..n_mob]` holds c_op on entry and c = s c_op + α_s c_red on return.
     pub fn command(&mut self, now: &Now<'_>, u: &mut [f64]) -> Tick {
@@ -771,15 +781,13 @@ impl Core {
 
     /// The potential's value (blended, with the gains) at the configuration of `ws`.
     fn potential_value(&mut self, now: &Now<'_>) -> f64 {
-        let Now { t, .. } = *now;
-        let beta = self.beta(t);
-        let b2 = beta * beta;
+        let (w_new, w_old) = self.blend_weights(now.t);
         let mut p = 0.0;
         if let Some(k) = self.active {
-            p += if beta < 1.0 { b2 } else { 1.0 } * self.value(k, now);
+            p += w_new * self.value(k, now);
         }
-        if let Some(old) = self.blend_from.filter(|_| beta < 1.0) {
-            p += (1.0 - b2) * self.value(old, now);
+        if let (Some(old), Some(w)) = (self.blend_from, w_old) {
+            p += w * self.value(old, now);
         }
         p
     }
@@ -850,33 +858,30 @@ impl Core {
     /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
     /// (P = P_new β² + P_old (1 − β²)); false when none acts.
     fn blended_gradient(&mut self, now: &Now<'_>) -> bool {
-        let Now { t, .. } = *now;
-        let beta = self.beta(t);
+        let (w_new, w_old) = self.blend_weights(now.t);
         let Some(k) = self.active else {
             // Blending out to no constraint: P = P_old (1 − β²).
-            let Some(old) = self.blend_from.filter(|_| beta < 1.0) else {
+            let (Some(old), Some(w)) = (self.blend_from, w_old) else {
                 return false;
             };
             self.evaluate(old, now, Some(false));
-            let w = 1.0 - beta * beta;
             for x in self.grad.iter_mut() {
                 *x *= w;
             }
             return true;
         };
         self.evaluate(k, now, Some(false));
-        if beta < 1.0 {
-            let b2 = beta * beta;
+        if let Some(w) = w_old {
             match self.blend_from {
                 Some(old) => {
                     self.evaluate(old, now, Some(true));
                     for (g, o) in self.grad.iter_mut().zip(&self.grad_old) {
-                        *g = b2 * *g + (1.0 - b2) * o;
+                        *g = w_new * *g + w * o;
                     }
                 }
                 None => {
                     for g in self.grad.iter_mut() {
-                        *g *= b2;
+                        *g *= w_new;
                     }
                 }
             }
