@@ -278,7 +278,6 @@ pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     let model = robot_for(path, &mission.robot);
     let scene = scene_for(path, &mission).expect("a scene");
     let radius = model.footprint.radius();
-    let p = model.platform_index();
     let fp = model.footprint;
     let wall = |s: &wmm_runtime::files::scene::Surface, c: [f64; 2]| {
         // The board's bottom edge on the ground: from point ± width/2 along n × z.
@@ -293,7 +292,8 @@ pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     samples
         .iter()
         .flat_map(|s| {
-            let (c, _) = fp.centre_in_world(s.q[p], s.q[p + 1], s.q[p + 2]);
+            let [x, y, theta] = model.planar_pose(&s.q);
+            let (c, _) = fp.centre_in_world(x, y, theta);
             let obstacles = scene
                 .obstacles
                 .iter()

@@ -25,7 +25,7 @@ fn arm_fk_and_jacobian_match_pinocchio() {
             let qm: Vec<f64> = case["q"].as_array().expect("q").iter().map(num).collect();
             let mut q = m.home.clone();
             q[..qm.len()].copy_from_slice(&qm);
-            q[m.platform_index()..m.platform_index() + 3].fill(0.0);
+            m.set_planar_pose(&mut q, [0.0; 3]);
             let fk = m.ee_pose(&q).to_homogeneous();
             let j = m.op_jacobian(&q, Operational::Pose);
             for r in 0..4 {
@@ -60,7 +60,7 @@ fn an_arm_imported_from_urdf_matches_pinocchio_and_its_dh_twin() {
         let qm: Vec<f64> = case["q"].as_array().expect("q").iter().map(num).collect();
         let mut q = urdf.home.clone();
         q[..qm.len()].copy_from_slice(&qm);
-        q[urdf.platform_index()..urdf.platform_index() + 3].fill(0.0);
+        urdf.set_planar_pose(&mut q, [0.0; 3]);
         // Pinocchio's world is the URDF base; ours puts the base at the mount (a translation).
         let fk = urdf.ee_pose(&q).to_homogeneous();
         for r in 0..3 {

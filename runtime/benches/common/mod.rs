@@ -11,7 +11,7 @@ pub fn robot_6r() -> (Wmm, Vec<f64>) {
     let model = wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
         .expect("valid");
     let mut q = model.home.clone();
-    q[model.platform_index() + 2] = 0.4;
+    q[model.heading_index()] = 0.4;
     q[model.castor_index()] = 0.3;
     (model, q)
 }

@@ -279,8 +279,7 @@ impl<'m> Sim<'m> {
     }
 
     fn reset_odometry(&mut self) {
-        let p = self.model.platform_index();
-        self.odometry = [self.q[p], self.q[p + 1], self.q[p + 2]];
+        self.odometry = self.model.planar_pose(&self.q);
         for i in 0..self.q.len() {
             self.last_read[i] = self.read(self.q[i]);
         }
@@ -656,8 +655,7 @@ impl Backend for Sim<'_> {
             *o = self.read(x);
         }
         if self.quantum.is_some() {
-            let p = self.model.platform_index();
-            q[p..p + 3].copy_from_slice(&self.odometry);
+            self.model.set_planar_pose(q, self.odometry);
         }
         Ok(())
     }

@@ -118,7 +118,7 @@ pub fn steering_rates(model: &Wmm, q: &[f64], xi_dot: [f64; 2], zeta: &mut [f64]
         return;
     }
     // The velocity in the platform's frame: R(ϑ)ᵀ ξ̇*.
-    let theta = q[model.platform_index() + 2];
+    let theta = model.planar_pose(q)[2];
     let (s, c) = theta.sin_cos();
     let (vx, vy) = (
         c * xi_dot[0] + s * xi_dot[1],
@@ -128,7 +128,7 @@ pub fn steering_rates(model: &Wmm, q: &[f64], xi_dot: [f64; 2], zeta: &mut [f64]
     for (k, (z, &wheel)) in zeta.iter_mut().zip(model.steerable()).enumerate() {
         // The wheel's axle (cos(α + β), sin(α + β)) must be across the velocity.
         let alpha = model.wheels[wheel].alpha;
-        let beta = q[model.steer_index() + k];
+        let beta = model.steering_angles(q)[k];
         let target = heading + std::f64::consts::FRAC_PI_2 - alpha;
         let d = (target - beta).rem_euclid(std::f64::consts::PI);
         let d = if d > std::f64::consts::FRAC_PI_2 {

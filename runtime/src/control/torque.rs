@@ -153,7 +153,7 @@ impl TorqueWorkspace {
         let dynamics = DynWorkspace::new(model, &tree);
         let (tool_node, tool_point) = match model.n_arm() {
             0 => (
-                tree.index_of(model.platform_index() + 2),
+                tree.index_of(model.heading_index()),
                 (model.arm.mount * model.arm.tool).translation.vector,
             ),
             nm => (tree.index_of(nm - 1), model.arm.tool.translation.vector),

@@ -608,7 +608,8 @@ impl DynWorkspace {
         let (n, ndof) = (model.n(), model.ndof());
         let (nm, dm) = (model.n_arm(), model.delta_mob());
         let mut s_nz: Vec<(usize, usize)> = (0..nm).map(|j| (j, j)).collect();
-        let mobile_rows = (model.platform_index()..model.platform_index() + 3)
+        let mobile_rows = model
+            .platform_range()
             .chain(model.spin_index()..model.steer_index());
         for r in mobile_rows {
             s_nz.extend((0..dm).map(|c| (r, nm + c)));
@@ -1062,7 +1063,7 @@ impl ImpactWorkspace {
             grad[c] -= vav;
         }
         // 2 (∂S_k a)·(A v) where S depends on q_k: the heading, castor and steering angles.
-        let heading = model.platform_index() + 2;
+        let heading = model.heading_index();
         for k in std::iter::once(heading).chain(model.castor_index()..model.n()) {
             self.unit.fill(0.0);
             self.unit[k] = 1.0;

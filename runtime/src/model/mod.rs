@@ -619,6 +619,16 @@ impl Wmm {
         self.n_arm()
     }
 
+    /// Index of the heading ϑ in q (and of its row or column in the model's matrices).
+    pub fn heading_index(&self) -> usize {
+        self.platform_index() + 2
+    }
+
+    /// The indices of x, y, ϑ in q.
+    pub fn platform_range(&self) -> std::ops::Range<usize> {
+        self.platform_index()..self.platform_index() + 3
+    }
+
     /// The platform's pose (x, y, ϑ) in the world, from a configuration.
     pub fn planar_pose(&self, q: &[f64]) -> [f64; 3] {
         let p = self.platform_index();
@@ -760,8 +770,8 @@ impl Wmm {
 
     /// Platform frame in the world at q.
     pub fn platform_pose(&self, q: &[f64]) -> Isometry3<f64> {
-        let p = self.platform_index();
-        Isometry3::new(Vector3::new(q[p], q[p + 1], 0.0), Vector3::z() * q[p + 2])
+        let [x, y, theta] = self.planar_pose(q);
+        Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * theta)
     }
 
     /// World frames at q: `out[0]` the platform, `out[1]` the arm base, `out[1 + j]` joint j
@@ -924,13 +934,12 @@ impl Wmm {
                 vdot[a] += sigma_dot[(a, c)] * u[nm + c];
             }
         }
-        let p = self.platform_index();
-        let th = q[p + 2];
+        let th = self.planar_pose(q)[2];
         let (s, c) = th.sin_cos();
-        let r_dot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0) * qd[p + 2];
+        let r_dot = Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0) * self.planar_pose(qd)[2];
         out.fill(0.0);
         let plat = r_dot * v + rot_z(th) * vdot;
-        out[p..p + 3].copy_from_slice(plat.as_slice());
+        out[self.platform_range()].copy_from_slice(plat.as_slice());
         let dot3 = |a: [f64; 3], b: &Vector3<f64>| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let mut k_oc = 0;
         for (i, w) in self.wheels.iter().enumerate() {
@@ -964,7 +973,7 @@ impl Wmm {
     pub fn d(&self, q: &[f64]) -> DMatrix<f64> {
         let nw = self.wheels.len();
         let k = self.platform_index();
-        let r = rot_z(q[k + 2]);
+        let r = rot_z(self.planar_pose(q)[2]);
         let no_skid: Vec<usize> = (0..nw)
             .filter(|&i| !matches!(self.wheels[i].kind, WheelKind::Swedish { .. }))
             .collect();
@@ -1231,6 +1240,36 @@ mod tests {
 
     fn random_q(m: &Wmm, seed: &mut u64) -> Vec<f64> {
         (0..m.n()).map(|_| 3.0 * lcg(seed)).collect()
+    }
+
+    #[test]
+    fn the_configuration_layout_has_named_parts() {
+        for src in [
+            include_str!("../../../examples/robots/unicycle_castor_6r.ron"),
+            include_str!("../../../examples/robots/two_steer_1_2_2r.ron"),
+        ] {
+            let m = crate::files::robot::load(src).expect("loads");
+            let q: Vec<f64> = (0..m.n()).map(|k| k as f64).collect();
+            // q = [q_m; x, y, ϑ; φ; β_oc; β_c], each part where the accessors say.
+            let (nm, nw) = (m.n_arm(), m.wheels.len());
+            assert_eq!(m.arm_joints(&q), &q[..nm]);
+            assert_eq!(
+                m.planar_pose(&q),
+                [nm as f64, nm as f64 + 1.0, nm as f64 + 2.0]
+            );
+            assert_eq!(q[m.heading_index()], m.planar_pose(&q)[2]);
+            assert_eq!(m.wheel_angles(&q), &q[nm + 3..nm + 3 + nw]);
+            assert_eq!(m.castor_angles(&q).len(), m.castors.len());
+            assert_eq!(m.steering_angles(&q).len(), m.steerable.len());
+            let parts = nm + 3 + nw + m.castors.len() + m.steerable.len();
+            assert_eq!(parts, m.n());
+            let mut r = q.clone();
+            m.set_planar_pose(&mut r, [-1.0, -2.0, -3.0]);
+            assert_eq!(m.planar_pose(&r), [-1.0, -2.0, -3.0]);
+            assert_eq!(r[m.platform_range()], [-1.0, -2.0, -3.0]);
+            assert_eq!(r[..nm], q[..nm]);
+            assert_eq!(r[nm + 3..], q[nm + 3..]);
+        }
     }
 
     #[test]

@@ -385,7 +385,7 @@ fn manipulability(
     grad.fill(0.0);
     let rows = ws.op.rows();
     let nm = model.n_arm();
-    let heading = model.platform_index() + 2;
+    let heading = model.heading_index();
     let steer = model.steer_index()..model.n();
     for k in (0..nm).chain([heading]).chain(steer) {
         model.jbar_derivative_into(&ws.frames, &ws.s, q, k, &mut b.dj);
