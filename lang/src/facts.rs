@@ -64,11 +64,7 @@ pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnosti
     if let Some(s) = &facts.scene {
         for surface in surfaces(m) {
             if !s.surfaces.contains(&surface.node) {
-                let d = Diagnostic::error(
-                    "wmm::check::unknown_surface",
-                    format!("the scene has no surface `{}`", surface.node),
-                )
-                .label(surface.span, "not in the scene");
+                let d = crate::codes::check::unknown_surface(&surface.node, surface.span);
                 out.push(
                     match closest(&surface.node, s.surfaces.iter().map(String::as_str)) {
                         Some(near) => d.help(format!("did you mean `{near}`?")),
@@ -85,14 +81,10 @@ pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnosti
                 && !tp.source.node.trim().is_empty()
                 && !(facts.exists)(&tp.source.node)
             {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::input_not_found",
-                        format!("cannot read the input file `{}`", tp.source.node),
-                    )
-                    .label(tp.source.span, "this file")
-                    .help("the path is relative to the mission file's folder"),
-                );
+                out.push(crate::codes::check::input_not_found(
+                    &tp.source.node,
+                    tp.source.span,
+                ));
             }
         }
     }
@@ -148,42 +140,25 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
         })
         .unwrap_or(m.name.span);
     if op.dim() > r.inputs {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::operational_too_large",
-                format!(
-                    "the robot `{}` has {} control inputs and cannot control {} operational coordinates",
-                    r.name,
-                    r.inputs,
-                    op.dim()
-                ),
-            )
-            .label(op_span, format!("`{}`: {} coordinates", op.name(), op.dim()))
-            .help(format!(
-                "its platform has a degree of mobility of {} and its arm {} joints: choose an \
-                 operational space of at most {} coordinates",
-                r.delta_mob,
-                r.joints.len(),
-                r.inputs
-            )),
-        );
+        out.push(crate::codes::check::operational_too_large(
+            &r.name,
+            &r.inputs,
+            &op.dim(),
+            op_span,
+            &op.name(),
+            &r.delta_mob,
+            &r.joints.len(),
+        ));
     } else if op.dim() == r.inputs
         && let Some(c) = m.constraints().next()
     {
-        out.push(
-            Diagnostic::warning(
-                "wmm::check::no_redundancy",
-                format!(
-                    "the robot `{}` has exactly {} control inputs for {} coordinates: no redundancy is left for constraints",
-                    r.name,
-                    r.inputs,
-                    op.dim()
-                ),
-            )
-            .label(c.name.span, "this constraint can never act")
-            .label(op_span, "operational space")
-            .help("a constraint acts in the null space of the operational task: use fewer operational coordinates"),
-        );
+        out.push(crate::codes::check::no_redundancy(
+            &r.name,
+            &r.inputs,
+            &op.dim(),
+            c.name.span,
+            op_span,
+        ));
     }
     for c in m.constraints() {
         if c.potential.kind.node != "joint_limits" {
@@ -193,11 +168,7 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             if let Arg::Name(j) = a
                 && !r.joints.contains(&j.node)
             {
-                let d = Diagnostic::error(
-                    "wmm::check::unknown_joint",
-                    format!("the robot `{}` has no joint `{}`", r.name, j.node),
-                )
-                .label(j.span, "no such joint");
+                let d = crate::codes::check::unknown_joint(&r.name, &j.node, j.span);
                 out.push(
                     match closest(&j.node, r.joints.iter().map(String::as_str)) {
                         Some(near) => d.help(format!("did you mean `{near}`?")),
@@ -218,21 +189,12 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
                 && let Some((v, _)) = si_value(q)
                 && v > r.max_tool_speed
             {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::beyond_limits",
-                        format!(
-                            "{v} m/s is beyond what the robot `{}` can reach ({:.3} m/s at most)",
-                            r.name, r.max_tool_speed
-                        ),
-                    )
-                    .label(q.span, "too fast for this robot")
-                    .help(format!(
-                        "the velocity limits of its platform and joints bound the end-effector's \
-                         speed by {:.3} m/s: ask for less",
-                        r.max_tool_speed
-                    )),
-                );
+                out.push(crate::codes::check::beyond_limits(
+                    &v,
+                    &r.name,
+                    &r.max_tool_speed,
+                    q.span,
+                ));
             }
             if let Statement::Push(p) = st
                 && !r.force_sensor
@@ -249,14 +211,11 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
                     Guard::Signal(c) if !r.signals.contains(&c.sensor.node) => {
-                        let d = Diagnostic::error(
-                            "wmm::check::unknown_signal",
-                            format!(
-                                "the robot `{}` provides no signal `{}`",
-                                r.name, c.sensor.node
-                            ),
-                        )
-                        .label(c.sensor.span, "not provided");
+                        let d = crate::codes::check::unknown_signal(
+                            &r.name,
+                            &c.sensor.node,
+                            c.sensor.span,
+                        );
                         out.push(
                             match closest(&c.sensor.node, r.signals.iter().map(String::as_str)) {
                                 Some(near) => d.help(format!("did you mean `{near}`?")),
@@ -275,10 +234,5 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
 }
 
 fn no_force_sensor(r: &RobotFacts, span: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::no_force_sensor",
-        format!("the robot `{}` has no force sensor", r.name),
-    )
-    .label(span, "needs the end-effector force")
-    .help("declare it in the robot file (`sensors: Sensors(force: true)`), or guard on something the robot measures")
+    crate::codes::check::no_force_sensor(&r.name, span)
 }

@@ -107,10 +107,7 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
         return Err(diags);
     }
     let Some(toks) = lex(src) else {
-        return Err(vec![Diagnostic::error(
-            "wmm::fmt::token",
-            "the file holds text the formatter cannot place",
-        )]);
+        return Err(vec![crate::codes::fmt::token()]);
     };
     let mut out = String::new();
     let mut depth = 0usize;

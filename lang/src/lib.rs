@@ -6,6 +6,7 @@
 
 mod ast;
 mod check;
+mod codes;
 pub mod diag;
 pub mod facts;
 pub mod fmt;

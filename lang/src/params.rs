@@ -29,15 +29,11 @@ pub fn resolve(
     for item in &m.items {
         if let Item::Param(p) = item {
             if let Some((_, first, _)) = params.get(&p.name.node) {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::duplicate_param",
-                        format!("the parameter `{}` is defined twice", p.name.node),
-                    )
-                    .label(p.name.span, "defined again here")
-                    .label(*first, "first defined here")
-                    .help("keep one `param` line per name"),
-                );
+                out.push(crate::codes::check::duplicate_param(
+                    &p.name.node,
+                    p.name.span,
+                    *first,
+                ));
                 continue;
             }
             params.insert(p.name.node.clone(), (p.default.clone(), p.name.span, false));
@@ -46,11 +42,7 @@ pub fn resolve(
     }
     for (name, text) in overrides {
         let Some((value, decl, overridden)) = params.get_mut(name) else {
-            let d = Diagnostic::error(
-                "wmm::check::unknown_override",
-                format!("`--set {name}=...`: the mission has no parameter `{name}`"),
-            )
-            .label(m.name.span, "this mission");
+            let d = crate::codes::check::unknown_override(&name, m.name.span);
             out.push(match closest(name, order.iter().map(String::as_str)) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None if order.is_empty() => d.help("this mission declares no `param`"),
@@ -66,28 +58,27 @@ pub fn resolve(
             continue;
         };
         let Some(mut q) = parse_quantity(text) else {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::bad_override",
-                    format!("`--set {name}={text}`: `{text}` is not a quantity"),
-                )
-                .label(*decl, "the parameter")
-                .help("give a number and its unit, e.g. `--set speed=0.2m/s`"),
-            );
+            out.push(crate::codes::check::bad_override(
+                crate::codes::check::BadOverride::NotAQuantity,
+                name,
+                text,
+                *decl,
+            ));
             continue;
         };
         let (new_dim, old_dim) = (si_value(&q).map(|x| x.1), si_value(value).map(|x| x.1));
         if let (Some(a), Some(b)) = (new_dim, old_dim)
             && a != b
         {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::bad_override",
-                    format!("`--set {name}={text}` is {a}, the parameter is {b}"),
-                )
-                .label(*decl, "declared here")
-                .help("give the override in a unit of the parameter's dimension"),
-            );
+            out.push(crate::codes::check::bad_override(
+                crate::codes::check::BadOverride::Dimension {
+                    given: &a.to_string(),
+                    declared: &b.to_string(),
+                },
+                name,
+                text,
+                *decl,
+            ));
             continue;
         }
         // Labels of the value point at the declaration.
@@ -139,11 +130,7 @@ fn substitute(
             });
         }
         None => {
-            let d = Diagnostic::error(
-                "wmm::check::unknown_param",
-                format!("unknown parameter `{}`", name.node),
-            )
-            .label(name.span, "not a parameter of this mission");
+            let d = crate::codes::check::unknown_param(&name.node, name.span);
             out.push(
                 match closest(&name.node, order.iter().map(String::as_str)) {
                     Some(near) => d.help(format!("did you mean `{near}`?")),

@@ -108,17 +108,10 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
             .any(|it| matches!(it, Item::Task(t) if t.errors > 0));
     let i = skip_ws(i);
     if !i.fragment().is_empty() {
-        diags.push(
-            Diagnostic::error(
-                "wmm::parse::trailing",
-                "unexpected text after the mission block",
-            )
-            .label(
-                Span::new(i.location_offset(), src.len()),
-                "outside the mission",
-            )
-            .help("a file holds one mission; move this inside its braces or delete it"),
-        );
+        diags.push(crate::codes::parse::trailing(Span::new(
+            i.location_offset(),
+            src.len(),
+        )));
     }
     Some(ast::Mission {
         name,
@@ -1199,13 +1192,7 @@ fn span_at(i: Input<'_>) -> Span {
 fn unclosed(what: &str, open: Span, at: Input<'_>, src: &str) -> Diagnostic {
     // At the end of the file, point just after the last text rather than past a final newline.
     let at = at.location_offset().min(src.trim_end().len());
-    Diagnostic::error(
-        "wmm::parse::unclosed",
-        format!("the {what} block is not closed"),
-    )
-    .label(Span::new(at, at), "expected `}` here")
-    .label(open, "block opened here")
-    .help("add the missing `}`")
+    crate::codes::parse::unclosed(&what, Span::new(at, at), open)
 }
 
 /// The syntax diagnostic for a parse error: what was expected, what was found.
@@ -1226,11 +1213,7 @@ fn syntax_error(e: &PError, src: &str) -> Diagnostic {
         };
         (shown, c.len_utf8())
     };
-    let d = Diagnostic::error(
-        "wmm::parse::syntax",
-        format!("expected {}, found {found}", e.expected),
-    )
-    .label(Span::new(at, at + len), format!("expected {}", e.expected));
+    let d = crate::codes::parse::syntax(&found, &e.expected, Span::new(at, at + len));
     match e.help {
         Some(h) => d.help(h),
         None => d,

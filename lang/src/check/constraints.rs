@@ -25,29 +25,18 @@ pub(crate) fn constraints<'m>(
     let mut default: Option<Span> = None;
     for c in m.constraints() {
         if let Some(first) = seen.get(c.name.node.as_str()) {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::duplicate_name",
-                    format!("the constraint `{}` is defined twice", c.name.node),
-                )
-                .label(c.name.span, "defined again here")
-                .label(first.name.span, "first defined here")
-                .help("rename one of them"),
-            );
+            out.push(crate::codes::check::duplicate_name(
+                crate::codes::check::Defined::Constraint,
+                &c.name.node,
+                c.name.span,
+                first.name.span,
+            ));
         } else {
             seen.insert(&c.name.node, c);
         }
         if let Some(d) = c.default {
             match default {
-                Some(first) => out.push(
-                    Diagnostic::error(
-                        "wmm::check::duplicate_default",
-                        "two constraints are marked `default`",
-                    )
-                    .label(d, "second default")
-                    .label(first, "first default")
-                    .help("one constraint is active when none is critical: keep one `default`"),
-                ),
+                Some(first) => out.push(crate::codes::check::duplicate_default(d, first)),
                 None => default = Some(d),
             }
         }
@@ -67,9 +56,7 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
     let p = &c.potential;
     let kind = p.kind.node.as_str();
     let bad_arg = |span: Span, msg: String, help: &str| {
-        Diagnostic::error("wmm::check::bad_argument", msg)
-            .label(span, "here")
-            .help(help.to_string())
+        crate::codes::check::bad_argument(msg, span, help.to_string())
     };
     let indicator = match kind {
         "obstacle_distance" => {
@@ -83,14 +70,10 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                 )),
             }
             if !ctx.scene {
-                out.push(
-                    Diagnostic::warning(
-                        "wmm::check::no_scene",
-                        "obstacle avoidance without a scene: there are no obstacles to avoid",
-                    )
-                    .label(p.span, "never critical")
-                    .help("add `scene \"FILE\"` naming the obstacles"),
-                );
+                out.push(crate::codes::check::no_scene(
+                    crate::codes::check::NeedsScene::Avoidance,
+                    p.span,
+                ));
             }
             Sensor::Distance
         }
@@ -128,11 +111,7 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             Sensor::SurfaceDistance
         }
         _ => {
-            let d = Diagnostic::error(
-                "wmm::check::unknown_potential",
-                format!("unknown potential `{kind}`"),
-            )
-            .label(p.kind.span, "not a potential wmm knows");
+            let d = crate::codes::check::unknown_potential(&kind, p.kind.span);
             out.push(match closest(kind, POTENTIALS.iter().copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!(
@@ -158,18 +137,14 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             ast::ConstraintStmt::Release(t) => ("release", t.span),
         };
         if let Some(&first) = seen.get(what) {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::duplicate_item",
-                    format!(
-                        "`{what}` is given twice in the constraint `{}`",
-                        c.name.node
-                    ),
-                )
-                .label(span, "given again here")
-                .label(first, "first given here")
-                .help(format!("keep one `{what}` line")),
-            );
+            out.push(crate::codes::check::duplicate_item(
+                crate::codes::check::Twice::InConstraint {
+                    what,
+                    constraint: &c.name.node,
+                },
+                span,
+                first,
+            ));
             continue;
         }
         seen.insert(what, span);
@@ -192,55 +167,29 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
         }
     }
     match (activate, release) {
-        (Some((a, _)), None) => out.push(
-            Diagnostic::error(
-                "wmm::check::missing_release",
-                format!(
-                    "the constraint `{}` activates but never releases",
-                    c.name.node
-                ),
-            )
-            .label(a.span, "activation threshold")
-            .help(format!(
-                "add a release threshold on the other side, e.g. `release when {} {} ...`: the \
-                 gap between the two (hysteresis) keeps the arbitration from chattering",
-                a.sensor.node,
-                opposite(a.cmp.node).as_str()
-            )),
-        ),
-        (None, Some((r, _))) => out.push(
-            Diagnostic::error(
-                "wmm::check::missing_activate",
-                format!(
-                    "the constraint `{}` releases but never activates",
-                    c.name.node
-                ),
-            )
-            .label(r.span, "release threshold")
-            .help("add `activate when ...` on the critical side of the release threshold"),
-        ),
+        (Some((a, _)), None) => out.push(crate::codes::check::missing_release(
+            &c.name.node,
+            a.span,
+            &a.sensor.node,
+            &opposite(a.cmp.node).as_str(),
+        )),
+        (None, Some((r, _))) => {
+            out.push(crate::codes::check::missing_activate(&c.name.node, r.span))
+        }
         (Some((a, Some(av))), Some((r, Some(rv)))) => {
             let a_below = matches!(a.cmp.node, Cmp::Lt | Cmp::Le);
             let r_above = matches!(r.cmp.node, Cmp::Gt | Cmp::Ge);
             if a_below != r_above || (a_below && rv <= av) || (!a_below && rv >= av) {
                 let side = if a_below { "above" } else { "below" };
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::release_wrong_side",
-                        "the release threshold is on the wrong side of the activation threshold",
-                    )
-                    .label(r.span, format!("must release {side} the activation value"))
-                    .label(a.span, "activation")
-                    .help(format!(
-                        "activating when `{} {} X` needs `release when {} {} Y` with Y {} X \
-                         (hysteresis)",
-                        a.sensor.node,
-                        a.cmp.node.as_str(),
-                        a.sensor.node,
-                        opposite(a.cmp.node).as_str(),
-                        if a_below { ">" } else { "<" }
-                    )),
-                );
+                out.push(crate::codes::check::release_wrong_side(
+                    r.span,
+                    &side,
+                    a.span,
+                    &a.sensor.node,
+                    &a.cmp.node.as_str(),
+                    &opposite(a.cmp.node).as_str(),
+                    &if a_below { ">" } else { "<" },
+                ));
             }
         }
         _ => {}
@@ -269,18 +218,14 @@ pub(crate) fn threshold(
     out: &mut Vec<Diagnostic>,
 ) -> Option<f64> {
     if t.sensor.node != indicator.name() {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::wrong_indicator",
-                format!(
-                    "`{kind}` is measured by `{}`, not `{}`",
-                    indicator.name(),
-                    t.sensor.node
-                ),
-            )
-            .label(t.sensor.span, "not this potential's indicator")
-            .help(format!("compare `{}`", indicator.name())),
-        );
+        out.push(crate::codes::check::wrong_indicator(
+            crate::codes::check::Indicator::Threshold {
+                kind,
+                indicator: indicator.name(),
+                sensor: &t.sensor.node,
+            },
+            t.sensor.span,
+        ));
         return None;
     }
     let dim = sensor_dim(indicator);
@@ -297,14 +242,10 @@ pub(crate) fn direction(d: &ast::Direction, ctx: &Ctx<'_>, out: &mut Vec<Diagnos
         ast::Direction::Surface(s) => surface_needs_scene(s, ctx, out),
         ast::Direction::Vector(v, span) => {
             if !(2..=3).contains(&v.len()) {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::wrong_arity",
-                        format!("a normal has 2 or 3 components, not {}", v.len()),
-                    )
-                    .label(*span, "here")
-                    .help("write `normal(1, 0)` or `normal(1, 0, 0)`"),
-                );
+                out.push(crate::codes::check::wrong_arity(
+                    crate::codes::check::Arity::Normal { given: v.len() },
+                    *span,
+                ));
                 return;
             }
             let mut norm = 0.0;
@@ -314,11 +255,7 @@ pub(crate) fn direction(d: &ast::Direction, ctx: &Ctx<'_>, out: &mut Vec<Diagnos
                 }
             }
             if norm == 0.0 {
-                out.push(
-                    Diagnostic::error("wmm::check::zero_normal", "the normal is zero")
-                        .label(*span, "no direction")
-                        .help("give a non-zero direction; it is normalised"),
-                );
+                out.push(crate::codes::check::zero_normal(*span));
             }
         }
     }
@@ -326,14 +263,10 @@ pub(crate) fn direction(d: &ast::Direction, ctx: &Ctx<'_>, out: &mut Vec<Diagnos
 
 pub(crate) fn surface_needs_scene(s: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     if !ctx.scene {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::no_scene",
-                format!("the surface `{}` needs a scene", s.node),
-            )
-            .label(s.span, "surfaces are defined in the scene file")
-            .help("add `scene \"../examples/scenes/board.ron\"` to the mission's header"),
-        );
+        out.push(crate::codes::check::no_scene(
+            crate::codes::check::NeedsScene::Surface(&s.node),
+            s.span,
+        ));
     }
 }
 
@@ -351,14 +284,10 @@ pub(crate) fn unused_constraints(m: &Mission, out: &mut Vec<Diagnostic>) {
                 .any(|s| matches!(s, Statement::Use(u) if u.constraint.node == c.name.node))
         });
         if !activates && c.default.is_none() && !used {
-            out.push(
-                Diagnostic::warning(
-                    "wmm::check::unused_constraint",
-                    format!("the constraint `{}` can never be active", c.name.node),
-                )
-                .label(c.name.span, "no activation threshold, not the default, used by no task")
-                .help("add `activate when ...`/`release when ...`, mark it `default`, or `use` it in a task"),
-            );
+            out.push(crate::codes::check::unused_constraint(
+                &c.name.node,
+                c.name.span,
+            ));
         }
     }
 }

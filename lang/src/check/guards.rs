@@ -64,11 +64,7 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
     let (sensor, value) = (&c.sensor, &c.value);
     let Some(s) = Sensor::ALL.iter().find(|s| s.name() == sensor.node) else {
         let names = Sensor::ALL.iter().map(|s| s.name());
-        let d = Diagnostic::error(
-            "wmm::check::unknown_sensor",
-            format!("unknown sensor `{}`", sensor.node),
-        )
-        .label(sensor.span, "no such sensor");
+        let d = crate::codes::check::unknown_sensor(&sensor.node, sensor.span);
         out.push(match closest(&sensor.node, names.clone()) {
             Some(near) => d.help(format!("did you mean `{near}`?")),
             None => d.help(format!(
@@ -82,17 +78,10 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
         return;
     };
     if matches!(s, Sensor::Distance | Sensor::SurfaceDistance) && !ctx.scene {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::no_scene",
-                format!(
-                    "`{}` is measured in a scene, and the mission has none",
-                    s.name()
-                ),
-            )
-            .label(sensor.span, "nothing to measure")
-            .help("add `scene \"FILE\"` to the mission's header"),
-        );
+        out.push(crate::codes::check::no_scene(
+            crate::codes::check::NeedsScene::Sensor(s.name()),
+            sensor.span,
+        ));
     }
     let dim = sensor_dim(*s);
     if dim == Dim::NONE && value.unit.is_none() {
@@ -103,14 +92,7 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
         && *s == Sensor::Elapsed
         && v < 0.0
     {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::negative_time",
-                "elapsed time is never negative",
-            )
-            .label(value.span, "a negative duration")
-            .help("compare against a duration of zero or more"),
-        );
+        out.push(crate::codes::check::negative_time(None, value.span));
     }
 }
 

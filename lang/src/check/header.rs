@@ -31,15 +31,11 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             _ => continue,
         };
         match seen.get(what) {
-            Some(&first) => out.push(
-                Diagnostic::error(
-                    "wmm::check::duplicate_item",
-                    format!("`{what}` is given twice"),
-                )
-                .label(item.span(), "given again here")
-                .label(first, "first given here")
-                .help(format!("keep one `{what}` line")),
-            ),
+            Some(&first) => out.push(crate::codes::check::duplicate_item(
+                crate::codes::check::Twice::Item { what },
+                item.span(),
+                first,
+            )),
             None => {
                 seen.insert(what, item.span());
             }
@@ -48,21 +44,13 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
     // A line that failed to parse may have been the `robot` or `period` line: say nothing of
     // them missing until the file parses.
     if !seen.contains_key("robot") && !m.recovered {
-        out.push(
-            Diagnostic::error("wmm::check::missing_robot", "the mission names no robot")
-                .label(m.name.span, "which robot runs this mission?")
-                .help("add `robot \"../examples/robots/unicycle_2r.ron\"` (a path relative to the mission file)"),
-        );
+        out.push(crate::codes::check::missing_robot(m.name.span));
     }
     for item in &m.items {
         if let Item::Robot(f) | Item::Scene(f) = item
             && f.node.trim().is_empty()
         {
-            out.push(
-                Diagnostic::error("wmm::check::empty_path", "the file's path is empty")
-                    .label(f.span, "no file named")
-                    .help("write the path of the file, relative to the mission file"),
-            );
+            out.push(crate::codes::check::empty_path(false, f.span));
         }
     }
     choice(m, "control", &["kinematic", "torque"], &[], out);
@@ -81,14 +69,7 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
     let period_s = match period {
         None if m.recovered => None,
         None => {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::missing_period",
-                    "the mission has no operational period",
-                )
-                .label(m.name.span, "how often does the controller run?")
-                .help("add `period 10 ms` (the paper's operational loop runs every 10 to 20 ms)"),
-            );
+            out.push(crate::codes::check::missing_period(m.name.span));
             None
         }
         Some(q) => positive(q, Dim::TIME, "the operational period", out),
@@ -98,27 +79,11 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
         && let (Some(p_s), Some(p)) = (period_s, period)
     {
         if a_s > p_s {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::actuator_slower",
-                    "the actuator loop is slower than the operational loop",
-                )
-                .label(a.span, "actuator period")
-                .label(p.span, "operational period")
-                .help("the low-level velocity loop runs faster: e.g. `actuator period 5 ms` under `period 10 ms`"),
-            );
+            out.push(crate::codes::check::actuator_slower(a.span, p.span));
         } else {
             let ratio = p_s / a_s;
             if (ratio - ratio.round()).abs() > 1e-6 {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::period_ratio",
-                        "the operational period is not a whole number of actuator periods",
-                    )
-                    .label(p.span, format!("{ratio:.3} actuator periods"))
-                    .label(a.span, "actuator period")
-                    .help("choose periods whose ratio is a whole number, e.g. 10 ms and 5 ms"),
-                );
+                out.push(crate::codes::check::period_ratio(p.span, &ratio, a.span));
             }
         }
     }
@@ -132,14 +97,10 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
                 if let Some(v) = positive(q, Dim::NONE, "`alpha_max`", out)
                     && v > 1.0
                 {
-                    out.push(
-                        Diagnostic::warning(
-                            "wmm::check::out_of_range",
-                            "`alpha_max` above 1 amplifies the redundancy term",
-                        )
-                        .label(q.span, "greater than 1")
-                        .help("α_s scales the redundancy term; 1 applies it in full"),
-                    );
+                    out.push(crate::codes::check::out_of_range(
+                        crate::codes::check::Range::AlphaMax,
+                        q.span,
+                    ));
                 }
             }
             _ => {}
@@ -150,37 +111,24 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
 /// `slow_down when alpha < A`: the indicator is α_s, the threshold in (0, 1].
 pub(crate) fn slow_down(c: &ast::Comparison, out: &mut Vec<Diagnostic>) {
     if c.sensor.node != "alpha" {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::wrong_indicator",
-                format!("`slow_down` is decided by `alpha`, not `{}`", c.sensor.node),
-            )
-            .label(c.sensor.span, "not the redundancy scale")
-            .help("write `slow_down when alpha < 0.2`"),
-        );
+        out.push(crate::codes::check::wrong_indicator(
+            crate::codes::check::Indicator::SlowDown {
+                sensor: &c.sensor.node,
+            },
+            c.sensor.span,
+        ));
         return;
     }
     if matches!(c.cmp.node, Cmp::Gt | Cmp::Ge) {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::wrong_direction",
-                "the trajectory slows down when `alpha` is small, not large",
-            )
-            .label(c.cmp.span, "compare with `<`")
-            .help("write `slow_down when alpha < 0.2`"),
-        );
+        out.push(crate::codes::check::wrong_direction(c.cmp.span));
     }
     if let Some(v) = expect_dim(&c.value, Dim::NONE, "`alpha`", out)
         && !(v > 0.0 && v <= 1.0)
     {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::out_of_range",
-                "the `alpha` threshold must be in (0, 1]",
-            )
-            .label(c.value.span, "out of range")
-            .help("α_s lies in [0, α_s,max]; a threshold such as 0.2 is usual"),
-        );
+        out.push(crate::codes::check::out_of_range(
+            crate::codes::check::Range::AlphaThreshold,
+            c.value.span,
+        ));
     }
 }
 
@@ -210,18 +158,9 @@ pub(crate) fn choice(
             continue;
         }
         let d = if planned.contains(&name) {
-            Diagnostic::error(
-                "wmm::check::unsupported",
-                format!("`{what} {name}` is not available in this version of wmm"),
-            )
-            .label(n.span, "not available yet")
-            .help(format!("use {options}"))
+            crate::codes::check::unsupported(&what, &name, n.span, &options)
         } else {
-            let d = Diagnostic::error(
-                "wmm::check::unknown_choice",
-                format!("unknown {what} `{name}`"),
-            )
-            .label(n.span, format!("not a {what}"));
+            let d = crate::codes::check::unknown_choice(&what, &name, n.span);
             match closest(name, allowed.iter().chain(planned).copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!("write one of {options}")),

@@ -38,21 +38,10 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     header(m, out);
     let states = state_names(m, out);
     if m.tasks().next().is_none() && !m.recovered {
-        out.push(
-            Diagnostic::error("wmm::check::no_task", "the mission has no task")
-                .label(m.name.span, "this mission")
-                .help("add `task NAME { ... }`; the first task is where the mission starts"),
-        );
+        out.push(crate::codes::check::no_task(m.name.span));
     }
     if m.finals().next().is_none() {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::no_final_state",
-                "the mission has no final state",
-            )
-            .label(m.name.span, "this mission never ends")
-            .help("add `final finish` (success) or `final abort failure`, and transitions to it"),
-        );
+        out.push(crate::codes::check::no_final_state(m.name.span));
     }
     let ctx = Ctx {
         states,

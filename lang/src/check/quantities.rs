@@ -21,23 +21,14 @@ pub(crate) fn expect_dim(
     match &q.unit {
         None if dim == Dim::NONE => Some(q.value),
         None => {
-            out.push(
-                Diagnostic::error("wmm::check::missing_unit", format!("{what} needs a unit"))
-                    .label(q.span, format!("{dim} without a unit"))
-                    .help(format!(
-                        "write it with a unit, e.g. `{} {example}`",
-                        q.value
-                    )),
-            );
+            out.push(crate::codes::check::missing_unit(
+                &what, q.span, &dim, &example, &q.value,
+            ));
             None
         }
         Some(u) => match units::lookup(&u.node) {
             None => {
-                let d = Diagnostic::error(
-                    "wmm::check::unknown_unit",
-                    format!("unknown unit `{}`", u.node),
-                )
-                .label(u.span, "not a unit wmm knows");
+                let d = crate::codes::check::unknown_unit(&u.node, u.span);
                 out.push(match units::closest(&u.node) {
                     Some(near) => d.help(format!("did you mean `{near}`?")),
                     None => d.help(format!("{what} is {dim}, e.g. `{example}`")),
@@ -45,14 +36,9 @@ pub(crate) fn expect_dim(
                 None
             }
             Some(unit) if unit.dim != dim => {
-                out.push(
-                    Diagnostic::error(
-                        "wmm::check::unit_mismatch",
-                        format!("{what} must be {dim}, not {}", unit.dim),
-                    )
-                    .label(u.span, format!("`{}` is {}", unit.name, unit.dim))
-                    .help(format!("use a unit of {dim}, e.g. `{example}`")),
-                );
+                out.push(crate::codes::check::unit_mismatch(
+                    &what, &dim, &unit.dim, u.span, &unit.name, &example,
+                ));
                 None
             }
             Some(unit) => Some(q.value * unit.to_si),
@@ -68,11 +54,7 @@ pub(crate) fn non_negative_time(
 ) -> Option<f64> {
     let v = expect_dim(q, Dim::TIME, what, out)?;
     if v < 0.0 {
-        out.push(
-            Diagnostic::error("wmm::check::negative_time", format!("{what} is negative"))
-                .label(q.span, "a negative duration")
-                .help("give a duration of zero or more"),
-        );
+        out.push(crate::codes::check::negative_time(Some(what), q.span));
         return None;
     }
     Some(v)
@@ -87,11 +69,7 @@ pub(crate) fn non_negative(
 ) -> Option<f64> {
     let v = expect_dim(q, dim, what, out)?;
     if v < 0.0 {
-        out.push(
-            Diagnostic::error("wmm::check::negative", format!("{what} is negative"))
-                .label(q.span, "below zero")
-                .help(format!("give {what} a value of zero or more")),
-        );
+        out.push(crate::codes::check::negative(&what, q.span));
         return None;
     }
     Some(v)
@@ -108,14 +86,7 @@ pub(crate) fn positive(
     if v > 0.0 {
         Some(v)
     } else {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::not_positive",
-                format!("{what} must be positive"),
-            )
-            .label(q.span, "zero or negative")
-            .help(format!("give {what} a value greater than zero")),
-        );
+        out.push(crate::codes::check::not_positive(Some(what), q.span));
         None
     }
 }

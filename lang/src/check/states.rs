@@ -21,15 +21,12 @@ pub(crate) fn state_names<'m>(
     });
     for name in names {
         if let Some(&first) = seen.get(name.node.as_str()) {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::duplicate_name",
-                    format!("the state `{}` is defined twice", name.node),
-                )
-                .label(name.span, "defined again here")
-                .label(first, "first defined here")
-                .help("rename one of them; transitions name states, so names must be unique"),
-            );
+            out.push(crate::codes::check::duplicate_name(
+                crate::codes::check::Defined::State,
+                &name.node,
+                name.span,
+                first,
+            ));
         } else {
             seen.insert(&name.node, name.span);
         }
@@ -64,17 +61,11 @@ pub(crate) fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
     let mut reported = HashSet::new();
     for name in all {
         if !reached.contains(name.node.as_str()) && reported.insert(name.node.as_str()) {
-            out.push(
-                Diagnostic::warning(
-                    "wmm::check::unreachable",
-                    format!("the state `{}` is never reached", name.node),
-                )
-                .label(name.span, "no transition leads here")
-                .help(format!(
-                    "the mission starts at `{}`; add a transition `-> {}` or remove this state",
-                    first.name.node, name.node
-                )),
-            );
+            out.push(crate::codes::check::unreachable(
+                &name.node,
+                name.span,
+                &first.name.node,
+            ));
         }
     }
 }

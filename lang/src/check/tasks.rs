@@ -21,12 +21,10 @@ use crate::{
 pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     let motions: Vec<&Statement> = t.body.iter().filter(|s| s.is_motion()).collect();
     for again in motions.iter().skip(1) {
-        out.push(
-            Diagnostic::error("wmm::check::duplicate_motion", "a task has one motion")
-                .label(again.span(), "second motion")
-                .label(motions[0].span(), "first motion")
-                .help("split the motions into tasks chained by `on done -> NEXT`"),
-        );
+        out.push(crate::codes::check::duplicate_motion(
+            again.span(),
+            motions[0].span(),
+        ));
     }
     let motion = motions.first().copied();
     let mut pushes = Vec::new();
@@ -37,11 +35,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             Statement::Move(mv) => move_stmt(mv, ctx, out),
             Statement::Teleop(tp) => {
                 if tp.source.node.trim().is_empty() {
-                    out.push(
-                        Diagnostic::error("wmm::check::empty_path", "the input's path is empty")
-                            .label(tp.source.span, "no file named")
-                            .help("name the recorded input, relative to the mission file"),
-                    );
+                    out.push(crate::codes::check::empty_path(true, tp.source.span));
                 }
                 positive(&tp.limits.vmax, Dim::VELOCITY, "`vmax`", out);
                 positive(&tp.limits.amax, Dim::ACCELERATION, "`amax`", out);
@@ -72,27 +66,14 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     }
     for (name, &span) in &ignored {
         if let Some(&u) = used.get(name) {
-            out.push(
-                Diagnostic::error(
-                    "wmm::check::use_and_ignore",
-                    format!("the constraint `{name}` is both used and ignored"),
-                )
-                .label(span, "ignored here")
-                .label(u, "used here")
-                .help("keep one of the two lines"),
-            );
+            out.push(crate::codes::check::use_and_ignore(&name, span, u));
         }
     }
     for again in pushes.iter().skip(1) {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::duplicate_push",
-                "a task has one force set-point",
-            )
-            .label(again.span, "second `push`")
-            .label(pushes[0].span, "first `push`")
-            .help("keep one `push` line"),
-        );
+        out.push(crate::codes::check::duplicate_push(
+            again.span,
+            pushes[0].span,
+        ));
     }
     if let Some(p) = pushes.first() {
         match motion {
@@ -100,13 +81,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                 path: ast::Path::Tangent { surface, .. },
                 ..
             })) if surface.node != p.surface.node => out.push(
-                Diagnostic::error(
-                    "wmm::check::surface_mismatch",
-                    "the force and the tangential motion are on different surfaces",
-                )
-                .label(surface.span, "moves along this surface")
-                .label(p.surface.span, "pushes on this one")
-                .help("hybrid force/velocity control pushes on the surface it slides along"),
+                crate::codes::check::surface_mismatch(surface.span, p.surface.span),
             ),
             Some(Statement::Move(ast::Move {
                 path: ast::Path::Tangent { .. },
@@ -114,18 +89,10 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             }))
             | Some(Statement::Hold(_))
             | None => {}
-            Some(other) => out.push(
-                Diagnostic::error(
-                    "wmm::check::push_with_free_motion",
-                    "a `push` combines with a motion along the surface only",
-                )
-                .label(
-                    other.span(),
-                    "this motion would fight the force along the normal",
-                )
-                .label(p.span, "the force set-point")
-                .help("write `move along tangent(SURFACE) by DISTANCE trapezoid(...)`, or `hold`"),
-            ),
+            Some(other) => out.push(crate::codes::check::push_with_free_motion(
+                other.span(),
+                p.span,
+            )),
         }
     }
     let has_done_motion = matches!(motion, Some(Statement::Move(_) | Statement::Teleop(_)));
@@ -142,15 +109,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             match atom {
                 // After a line of the task failed to parse, its motion may be the lost line.
                 Guard::Done(span) if !has_done_motion && t.errors == 0 => out.push(
-                    Diagnostic::error(
-                        "wmm::check::done_without_motion",
-                        format!(
-                            "`done` in the task `{}`, which has no motion to finish",
-                            t.name.node
-                        ),
-                    )
-                    .label(*span, "never becomes true")
-                    .help("add a `move to ...` line, or use `on elapsed > DURATION`"),
+                    crate::codes::check::done_without_motion(&t.name.node, *span),
                 ),
                 Guard::Contact(span) => {
                     waits_for_force.get_or_insert(*span);
@@ -175,24 +134,15 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             positive(hold, Dim::TIME, "the `for` duration", out);
         }
         if let Some(first) = earlier.iter().find(|e| shadows(e, tr)) {
-            out.push(
-                Diagnostic::warning(
-                    "wmm::check::shadowed_guard",
-                    "this transition can never fire",
-                )
-                .label(tr.guard.span(), "whenever this holds, the earlier guard holds")
-                .label(first.guard.span(), "this one is tried first")
-                .help("transitions are tried in the order written; put the narrower one first, or remove one"),
-            );
+            out.push(crate::codes::check::shadowed_guard(
+                tr.guard.span(),
+                first.guard.span(),
+            ));
         }
         earlier.push(tr);
         let target = tr.target.node.as_str();
         if !ctx.states.contains_key(target) {
-            let mut d = Diagnostic::error(
-                "wmm::check::unknown_task",
-                format!("transition to an unknown state `{target}`"),
-            )
-            .label(tr.target.span, "no task or final state has this name");
+            let mut d = crate::codes::check::unknown_task(&target, tr.target.span);
             d = match closest(target, ctx.states.keys().copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!(
@@ -210,30 +160,16 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     if let Some(span) = waits_for_force
         && !has_timeout
     {
-        out.push(
-            Diagnostic::warning(
-                "wmm::check::force_wait_without_timeout",
-                format!("the task `{}` waits for a force with no timeout", t.name.node),
-            )
-            .label(span, "if the contact never comes, the mission waits forever")
-            .help("add `on elapsed > DURATION -> STATE` to leave the task if the contact does not come"),
-        );
+        out.push(crate::codes::check::force_wait_without_timeout(
+            &t.name.node,
+            span,
+        ));
     }
     blend_fits(t, ctx, &used, out);
     // A task whose lines did not all parse may have lost its transitions: the syntax error says
     // enough.
     if transitions == 0 && t.errors == 0 {
-        out.push(
-            Diagnostic::error(
-                "wmm::check::no_way_out",
-                format!(
-                    "the task `{}` has no transition: the mission would stay in it forever",
-                    t.name.node
-                ),
-            )
-            .label(t.name.span, "no way out of this task")
-            .help("add `on done -> NEXT` or `on elapsed > DURATION -> NEXT`"),
-        );
+        out.push(crate::codes::check::no_way_out(&t.name.node, t.name.span));
     }
 }
 
@@ -248,11 +184,7 @@ pub(crate) fn move_stmt(mv: &ast::Move, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>
         ast::Path::Tangent { surface, distance } => {
             surface_needs_scene(surface, ctx, out);
             if let Some(0.0) = expect_dim(distance, Dim::LENGTH, "the distance", out) {
-                out.push(
-                    Diagnostic::error("wmm::check::not_positive", "the distance is zero")
-                        .label(distance.span, "no motion")
-                        .help("give a distance (negative to go the other way), or write `hold`"),
-                );
+                out.push(crate::codes::check::not_positive(None, distance.span));
             }
         }
     }
@@ -269,21 +201,15 @@ pub(crate) fn point(p: &ast::Point, op: ir::Operational, out: &mut Vec<Diagnosti
             ir::Operational::PositionYaw => "(X, Y, Z, YAW)",
             ir::Operational::Pose => "(X, Y, Z, ROLL, PITCH, YAW)",
         };
-        out.push(
-            Diagnostic::error(
-                "wmm::check::wrong_arity",
-                format!(
-                    "a point has {} coordinates in the `{}` operational space, not {}",
-                    op.dim(),
-                    op.name(),
-                    p.coords.len()
-                ),
-            )
-            .label(p.span, format!("{} coordinates", p.coords.len()))
-            .help(format!(
-                "write {example}, or change `operational` in the mission's header"
-            )),
-        );
+        out.push(crate::codes::check::wrong_arity(
+            crate::codes::check::Arity::Point {
+                space: op.name(),
+                dim: op.dim(),
+                given: p.coords.len(),
+                example,
+            },
+            p.span,
+        ));
         return;
     }
     for (k, q) in p.coords.iter().enumerate() {
@@ -299,11 +225,7 @@ pub(crate) fn known_constraint(c: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<Diag
     if ctx.constraints.contains_key(c.node.as_str()) {
         return;
     }
-    let d = Diagnostic::error(
-        "wmm::check::unknown_constraint",
-        format!("unknown constraint `{}`", c.node),
-    )
-    .label(c.span, "no constraint has this name");
+    let d = crate::codes::check::unknown_constraint(&c.node, c.span);
     out.push(match closest(&c.node, ctx.constraints.keys().copied()) {
         Some(near) => d.help(format!("did you mean `{near}`?")),
         None => d.help(format!(
@@ -320,15 +242,14 @@ pub(crate) fn duplicate_in_task<'t>(
     out: &mut Vec<Diagnostic>,
 ) {
     if let Some(&first) = seen.get(c.node.as_str()) {
-        out.push(
-            Diagnostic::warning(
-                "wmm::check::duplicate_item",
-                format!("the constraint `{}` is {what} twice", c.node),
-            )
-            .label(c.span, "again here")
-            .label(first, "first here")
-            .help("keep one line"),
-        );
+        out.push(crate::codes::check::duplicate_item(
+            crate::codes::check::Twice::InTask {
+                what,
+                constraint: &c.node,
+            },
+            c.span,
+            first,
+        ));
     } else {
         seen.insert(&c.node, c.span);
     }
@@ -403,17 +324,12 @@ pub(crate) fn blend_fits(
         .filter(|(b, _)| *b > bound)
         .max_by(|a, b| a.0.total_cmp(&b.0))
     {
-        out.push(
-            Diagnostic::warning(
-                "wmm::check::blend_too_long",
-                format!(
-                    "a {b} s blend is longer than the task `{}` can last ({bound} s)",
-                    t.name.node
-                ),
-            )
-            .label(span, "blend time")
-            .label(bound_span, "the task ends by this timeout")
-            .help("shorten the blend, or give the task more time: a switch would never finish blending"),
-        );
+        out.push(crate::codes::check::blend_too_long(
+            &b,
+            &bound,
+            &t.name.node,
+            span,
+            bound_span,
+        ));
     }
 }

@@ -1,0 +1,786 @@
+//! The diagnostics of the checks: of the mission alone (`check`), of its parameters and overrides (`params`), and against its robot, scene and files (`facts`): one constructor per code.
+
+use crate::{diag::Diagnostic, span::Span};
+
+/// `wmm::check::actuator_slower`
+pub fn actuator_slower(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::actuator_slower",
+        "the actuator loop is slower than the operational loop",
+    )
+    .label(at, "actuator period")
+    .label(at2, "operational period")
+    .help(
+        "the low-level velocity loop runs faster: e.g. `actuator period 5 ms` under `period 10 ms`",
+    )
+}
+
+/// `wmm::check::bad_argument`
+pub fn bad_argument(message: impl Into<String>, at: Span, help: impl Into<String>) -> Diagnostic {
+    Diagnostic::error("wmm::check::bad_argument", message)
+        .label(at, "here")
+        .help(help)
+}
+
+/// `wmm::check::beyond_limits`
+pub fn beyond_limits(
+    v: impl std::fmt::Display,
+    r_name: impl std::fmt::Display,
+    r_max_tool_speed: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::beyond_limits", format!("{v} m/s is beyond what the robot `{r_name}` can reach ({r_max_tool_speed:.3} m/s at most)"))
+        .label(at, "too fast for this robot")
+        .help(format!("the velocity limits of its platform and joints bound the end-effector's \
+                         speed by {r_max_tool_speed:.3} m/s: ask for less"))
+}
+
+/// `wmm::check::blend_too_long`
+pub fn blend_too_long(
+    b: impl std::fmt::Display,
+    bound: impl std::fmt::Display,
+    t_name: impl std::fmt::Display,
+    at: Span,
+    at2: Span,
+) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::blend_too_long",
+        format!("a {b} s blend is longer than the task `{t_name}` can last ({bound} s)"),
+    )
+    .label(at, "blend time")
+    .label(at2, "the task ends by this timeout")
+    .help("shorten the blend, or give the task more time: a switch would never finish blending")
+}
+
+/// `wmm::check::done_without_motion`
+pub fn done_without_motion(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::done_without_motion",
+        format!("`done` in the task `{t_name}`, which has no motion to finish"),
+    )
+    .label(at, "never becomes true")
+    .help("add a `move to ...` line, or use `on elapsed > DURATION`")
+}
+
+/// `wmm::check::duplicate_default`
+pub fn duplicate_default(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::duplicate_default",
+        "two constraints are marked `default`",
+    )
+    .label(at, "second default")
+    .label(at2, "first default")
+    .help("one constraint is active when none is critical: keep one `default`")
+}
+
+/// `wmm::check::duplicate_motion`
+pub fn duplicate_motion(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::duplicate_motion", "a task has one motion")
+        .label(at, "second motion")
+        .label(at2, "first motion")
+        .help("split the motions into tasks chained by `on done -> NEXT`")
+}
+
+/// `wmm::check::duplicate_param`
+pub fn duplicate_param(p_name: impl std::fmt::Display, at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::duplicate_param",
+        format!("the parameter `{p_name}` is defined twice"),
+    )
+    .label(at, "defined again here")
+    .label(at2, "first defined here")
+    .help("keep one `param` line per name")
+}
+
+/// `wmm::check::duplicate_push`
+pub fn duplicate_push(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::duplicate_push",
+        "a task has one force set-point",
+    )
+    .label(at, "second `push`")
+    .label(at2, "first `push`")
+    .help("keep one `push` line")
+}
+
+/// `wmm::check::empty_path`: `input` for a `teleop` task's recorded input, else the robot or
+/// scene file of the header.
+pub fn empty_path(input: bool, at: Span) -> Diagnostic {
+    let (message, help) = if input {
+        (
+            "the input's path is empty",
+            "name the recorded input, relative to the mission file",
+        )
+    } else {
+        (
+            "the file's path is empty",
+            "write the path of the file, relative to the mission file",
+        )
+    };
+    Diagnostic::error("wmm::check::empty_path", message)
+        .label(at, "no file named")
+        .help(help)
+}
+
+/// `wmm::check::force_wait_without_timeout`
+pub fn force_wait_without_timeout(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::force_wait_without_timeout",
+        format!("the task `{t_name}` waits for a force with no timeout"),
+    )
+    .label(at, "if the contact never comes, the mission waits forever")
+    .help("add `on elapsed > DURATION -> STATE` to leave the task if the contact does not come")
+}
+
+/// `wmm::check::input_not_found`
+pub fn input_not_found(tp_source: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::input_not_found",
+        format!("cannot read the input file `{tp_source}`"),
+    )
+    .label(at, "this file")
+    .help("the path is relative to the mission file's folder")
+}
+
+/// `wmm::check::missing_activate`
+pub fn missing_activate(c_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::missing_activate",
+        format!("the constraint `{c_name}` releases but never activates"),
+    )
+    .label(at, "release threshold")
+    .help("add `activate when ...` on the critical side of the release threshold")
+}
+
+/// `wmm::check::missing_period`
+pub fn missing_period(at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::missing_period",
+        "the mission has no operational period",
+    )
+    .label(at, "how often does the controller run?")
+    .help("add `period 10 ms` (the paper's operational loop runs every 10 to 20 ms)")
+}
+
+/// `wmm::check::missing_release`
+pub fn missing_release(
+    c_name: impl std::fmt::Display,
+    at: Span,
+    a_sensor: impl std::fmt::Display,
+    opposite: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::missing_release", format!("the constraint `{c_name}` activates but never releases"))
+        .label(at, "activation threshold")
+        .help(format!("add a release threshold on the other side, e.g. `release when {a_sensor} {opposite} ...`: the \
+                 gap between the two (hysteresis) keeps the arbitration from chattering"))
+}
+
+/// `wmm::check::missing_robot`
+pub fn missing_robot(at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::missing_robot", "the mission names no robot")
+        .label(at, "which robot runs this mission?")
+        .help("add `robot \"../examples/robots/unicycle_2r.ron\"` (a path relative to the mission file)")
+}
+
+/// `wmm::check::missing_unit`
+pub fn missing_unit(
+    what: impl std::fmt::Display,
+    at: Span,
+    dim: impl std::fmt::Display,
+    example: impl std::fmt::Display,
+    q_value: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::missing_unit", format!("{what} needs a unit"))
+        .label(at, format!("{dim} without a unit"))
+        .help(format!("write it with a unit, e.g. `{q_value} {example}`"))
+}
+
+/// `wmm::check::negative`
+pub fn negative(what: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::negative", format!("{what} is negative"))
+        .label(at, "below zero")
+        .help(format!("give {what} a value of zero or more"))
+}
+
+/// `wmm::check::no_final_state`
+pub fn no_final_state(at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::no_final_state",
+        "the mission has no final state",
+    )
+    .label(at, "this mission never ends")
+    .help("add `final finish` (success) or `final abort failure`, and transitions to it")
+}
+
+/// `wmm::check::no_force_sensor`
+pub fn no_force_sensor(r_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::no_force_sensor", format!("the robot `{r_name}` has no force sensor"))
+        .label(at, "needs the end-effector force")
+        .help("declare it in the robot file (`sensors: Sensors(force: true)`), or guard on something the robot measures")
+}
+
+/// `wmm::check::no_redundancy`
+pub fn no_redundancy(
+    r_name: impl std::fmt::Display,
+    r_inputs: impl std::fmt::Display,
+    op_dim: impl std::fmt::Display,
+    at: Span,
+    at2: Span,
+) -> Diagnostic {
+    Diagnostic::warning("wmm::check::no_redundancy", format!("the robot `{r_name}` has exactly {r_inputs} control inputs for {op_dim} coordinates: no redundancy is left for constraints"))
+        .label(at, "this constraint can never act")
+        .label(at2, "operational space")
+        .help("a constraint acts in the null space of the operational task: use fewer operational coordinates")
+}
+
+/// `wmm::check::no_task`
+pub fn no_task(at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::no_task", "the mission has no task")
+        .label(at, "this mission")
+        .help("add `task NAME { ... }`; the first task is where the mission starts")
+}
+
+/// `wmm::check::no_way_out`
+pub fn no_way_out(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::no_way_out",
+        format!("the task `{t_name}` has no transition: the mission would stay in it forever"),
+    )
+    .label(at, "no way out of this task")
+    .help("add `on done -> NEXT` or `on elapsed > DURATION -> NEXT`")
+}
+
+/// `wmm::check::operational_too_large`
+pub fn operational_too_large(
+    r_name: impl std::fmt::Display,
+    r_inputs: impl std::fmt::Display,
+    op_dim: impl std::fmt::Display,
+    at: Span,
+    op_name: impl std::fmt::Display,
+    r_delta_mob: impl std::fmt::Display,
+    r_joints: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::operational_too_large", format!("the robot `{r_name}` has {r_inputs} control inputs and cannot control {op_dim} operational coordinates"))
+        .label(at, format!("`{op_name}`: {op_dim} coordinates"))
+        .help(format!("its platform has a degree of mobility of {r_delta_mob} and its arm {r_joints} joints: choose an \
+                 operational space of at most {r_inputs} coordinates"))
+}
+
+/// `wmm::check::period_ratio`
+pub fn period_ratio(at: Span, ratio: impl std::fmt::Display, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::period_ratio",
+        "the operational period is not a whole number of actuator periods",
+    )
+    .label(at, format!("{ratio:.3} actuator periods"))
+    .label(at2, "actuator period")
+    .help("choose periods whose ratio is a whole number, e.g. 10 ms and 5 ms")
+}
+
+/// `wmm::check::push_with_free_motion`
+pub fn push_with_free_motion(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::push_with_free_motion",
+        "a `push` combines with a motion along the surface only",
+    )
+    .label(at, "this motion would fight the force along the normal")
+    .label(at2, "the force set-point")
+    .help("write `move along tangent(SURFACE) by DISTANCE trapezoid(...)`, or `hold`")
+}
+
+/// `wmm::check::release_wrong_side`
+pub fn release_wrong_side(
+    at: Span,
+    side: impl std::fmt::Display,
+    at2: Span,
+    a_sensor: impl std::fmt::Display,
+    a_cmp: impl std::fmt::Display,
+    opposite: impl std::fmt::Display,
+    a_below: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::release_wrong_side", "the release threshold is on the wrong side of the activation threshold")
+        .label(at, format!("must release {side} the activation value"))
+        .label(at2, "activation")
+        .help(format!("activating when `{a_sensor} {a_cmp} X` needs `release when {a_sensor} {opposite} Y` with Y {a_below} X \
+                         (hysteresis)"))
+}
+
+/// `wmm::check::shadowed_guard`
+pub fn shadowed_guard(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::shadowed_guard",
+        "this transition can never fire",
+    )
+    .label(at, "whenever this holds, the earlier guard holds")
+    .label(at2, "this one is tried first")
+    .help("transitions are tried in the order written; put the narrower one first, or remove one")
+}
+
+/// `wmm::check::surface_mismatch`
+pub fn surface_mismatch(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::surface_mismatch",
+        "the force and the tangential motion are on different surfaces",
+    )
+    .label(at, "moves along this surface")
+    .label(at2, "pushes on this one")
+    .help("hybrid force/velocity control pushes on the surface it slides along")
+}
+
+/// `wmm::check::unit_mismatch`
+pub fn unit_mismatch(
+    what: impl std::fmt::Display,
+    dim: impl std::fmt::Display,
+    unit_dim: impl std::fmt::Display,
+    at: Span,
+    unit_name: impl std::fmt::Display,
+    example: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unit_mismatch",
+        format!("{what} must be {dim}, not {unit_dim}"),
+    )
+    .label(at, format!("`{unit_name}` is {unit_dim}"))
+    .help(format!("use a unit of {dim}, e.g. `{example}`"))
+}
+
+/// `wmm::check::unknown_choice`
+pub fn unknown_choice(
+    what: impl std::fmt::Display,
+    name: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_choice",
+        format!("unknown {what} `{name}`"),
+    )
+    .label(at, format!("not a {what}"))
+}
+
+/// `wmm::check::unknown_constraint`
+pub fn unknown_constraint(c: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_constraint",
+        format!("unknown constraint `{c}`"),
+    )
+    .label(at, "no constraint has this name")
+}
+
+/// `wmm::check::unknown_joint`
+pub fn unknown_joint(
+    r_name: impl std::fmt::Display,
+    j: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_joint",
+        format!("the robot `{r_name}` has no joint `{j}`"),
+    )
+    .label(at, "no such joint")
+}
+
+/// `wmm::check::unknown_override`
+pub fn unknown_override(name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_override",
+        format!("`--set {name}=...`: the mission has no parameter `{name}`"),
+    )
+    .label(at, "this mission")
+}
+
+/// `wmm::check::unknown_param`
+pub fn unknown_param(name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_param",
+        format!("unknown parameter `{name}`"),
+    )
+    .label(at, "not a parameter of this mission")
+}
+
+/// `wmm::check::unknown_potential`
+pub fn unknown_potential(kind: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_potential",
+        format!("unknown potential `{kind}`"),
+    )
+    .label(at, "not a potential wmm knows")
+}
+
+/// `wmm::check::unknown_sensor`
+pub fn unknown_sensor(sensor: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_sensor",
+        format!("unknown sensor `{sensor}`"),
+    )
+    .label(at, "no such sensor")
+}
+
+/// `wmm::check::unknown_signal`
+pub fn unknown_signal(
+    r_name: impl std::fmt::Display,
+    c_sensor: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_signal",
+        format!("the robot `{r_name}` provides no signal `{c_sensor}`"),
+    )
+    .label(at, "not provided")
+}
+
+/// `wmm::check::unknown_surface`
+pub fn unknown_surface(surface: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_surface",
+        format!("the scene has no surface `{surface}`"),
+    )
+    .label(at, "not in the scene")
+}
+
+/// `wmm::check::unknown_task`
+pub fn unknown_task(target: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_task",
+        format!("transition to an unknown state `{target}`"),
+    )
+    .label(at, "no task or final state has this name")
+}
+
+/// `wmm::check::unknown_unit`
+pub fn unknown_unit(u: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::unknown_unit", format!("unknown unit `{u}`"))
+        .label(at, "not a unit wmm knows")
+}
+
+/// `wmm::check::unreachable`
+pub fn unreachable(
+    name: impl std::fmt::Display,
+    at: Span,
+    name2: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::unreachable",
+        format!("the state `{name}` is never reached"),
+    )
+    .label(at, "no transition leads here")
+    .help(format!(
+        "the mission starts at `{name2}`; add a transition `-> {name}` or remove this state"
+    ))
+}
+
+/// `wmm::check::unsupported`
+pub fn unsupported(
+    what: impl std::fmt::Display,
+    name: impl std::fmt::Display,
+    at: Span,
+    options: impl std::fmt::Display,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unsupported",
+        format!("`{what} {name}` is not available in this version of wmm"),
+    )
+    .label(at, "not available yet")
+    .help(format!("use {options}"))
+}
+
+/// `wmm::check::unused_constraint`
+pub fn unused_constraint(c_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::unused_constraint",
+        format!("the constraint `{c_name}` can never be active"),
+    )
+    .label(
+        at,
+        "no activation threshold, not the default, used by no task",
+    )
+    .help("add `activate when ...`/`release when ...`, mark it `default`, or `use` it in a task")
+}
+
+/// `wmm::check::use_and_ignore`
+pub fn use_and_ignore(name: impl std::fmt::Display, at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::use_and_ignore",
+        format!("the constraint `{name}` is both used and ignored"),
+    )
+    .label(at, "ignored here")
+    .label(at2, "used here")
+    .help("keep one of the two lines")
+}
+
+/// `wmm::check::wrong_direction`
+pub fn wrong_direction(at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::wrong_direction",
+        "the trajectory slows down when `alpha` is small, not large",
+    )
+    .label(at, "compare with `<`")
+    .help("write `slow_down when alpha < 0.2`")
+}
+
+/// `wmm::check::zero_normal`
+pub fn zero_normal(at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::zero_normal", "the normal is zero")
+        .label(at, "no direction")
+        .help("give a non-zero direction; it is normalised")
+}
+
+/// What was given twice (`wmm::check::duplicate_item`).
+#[derive(Debug, Clone, Copy)]
+pub enum Twice<'a> {
+    /// A header item (`robot`, `period`, ...).
+    Item { what: &'a str },
+    /// A statement of a constraint block (`gain`, `blend`, ...).
+    InConstraint { what: &'a str, constraint: &'a str },
+    /// A constraint named twice by a task's `use` or `ignore` lines (a warning).
+    InTask { what: &'a str, constraint: &'a str },
+}
+
+/// `wmm::check::duplicate_item`
+pub fn duplicate_item(twice: Twice<'_>, again: Span, first: Span) -> Diagnostic {
+    match twice {
+        Twice::Item { what } => Diagnostic::error(
+            "wmm::check::duplicate_item",
+            format!("`{what}` is given twice"),
+        )
+        .label(again, "given again here")
+        .label(first, "first given here")
+        .help(format!("keep one `{what}` line")),
+        Twice::InConstraint { what, constraint } => Diagnostic::error(
+            "wmm::check::duplicate_item",
+            format!("`{what}` is given twice in the constraint `{constraint}`"),
+        )
+        .label(again, "given again here")
+        .label(first, "first given here")
+        .help(format!("keep one `{what}` line")),
+        Twice::InTask { what, constraint } => Diagnostic::warning(
+            "wmm::check::duplicate_item",
+            format!("the constraint `{constraint}` is {what} twice"),
+        )
+        .label(again, "again here")
+        .label(first, "first here")
+        .help("keep one line"),
+    }
+}
+
+/// What a name was defined as twice (`wmm::check::duplicate_name`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Defined {
+    Constraint,
+    State,
+}
+
+/// `wmm::check::duplicate_name`
+pub fn duplicate_name(kind: Defined, name: &str, again: Span, first: Span) -> Diagnostic {
+    let (what, help) = match kind {
+        Defined::Constraint => ("constraint", "rename one of them"),
+        Defined::State => (
+            "state",
+            "rename one of them; transitions name states, so names must be unique",
+        ),
+    };
+    Diagnostic::error(
+        "wmm::check::duplicate_name",
+        format!("the {what} `{name}` is defined twice"),
+    )
+    .label(again, "defined again here")
+    .label(first, "first defined here")
+    .help(help)
+}
+
+/// Why an override is not a value of its parameter (`wmm::check::bad_override`).
+#[derive(Debug, Clone, Copy)]
+pub enum BadOverride<'a> {
+    NotAQuantity,
+    /// The override's dimension, and the parameter's.
+    Dimension {
+        given: &'a str,
+        declared: &'a str,
+    },
+}
+
+/// `wmm::check::bad_override`
+pub fn bad_override(why: BadOverride<'_>, name: &str, text: &str, decl: Span) -> Diagnostic {
+    match why {
+        BadOverride::NotAQuantity => Diagnostic::error(
+            "wmm::check::bad_override",
+            format!("`--set {name}={text}`: `{text}` is not a quantity"),
+        )
+        .label(decl, "the parameter")
+        .help("give a number and its unit, e.g. `--set speed=0.2m/s`"),
+        BadOverride::Dimension { given, declared } => Diagnostic::error(
+            "wmm::check::bad_override",
+            format!("`--set {name}={text}` is {given}, the parameter is {declared}"),
+        )
+        .label(decl, "declared here")
+        .help("give the override in a unit of the parameter's dimension"),
+    }
+}
+
+/// `wmm::check::negative_time`: `what` is `None` for an `elapsed` guard's value.
+pub fn negative_time(what: Option<&str>, at: Span) -> Diagnostic {
+    match what {
+        None => Diagnostic::error(
+            "wmm::check::negative_time",
+            "elapsed time is never negative",
+        )
+        .label(at, "a negative duration")
+        .help("compare against a duration of zero or more"),
+        Some(what) => Diagnostic::error("wmm::check::negative_time", format!("{what} is negative"))
+            .label(at, "a negative duration")
+            .help("give a duration of zero or more"),
+    }
+}
+
+/// What needs the scene the mission does not name (`wmm::check::no_scene`).
+#[derive(Debug, Clone, Copy)]
+pub enum NeedsScene<'a> {
+    /// Obstacle avoidance: never critical without obstacles (a warning).
+    Avoidance,
+    /// A surface named by a constraint or a motion.
+    Surface(&'a str),
+    /// A guard on a distance measured in the scene.
+    Sensor(&'a str),
+}
+
+/// `wmm::check::no_scene`
+pub fn no_scene(needs: NeedsScene<'_>, at: Span) -> Diagnostic {
+    match needs {
+        NeedsScene::Avoidance => Diagnostic::warning(
+            "wmm::check::no_scene",
+            "obstacle avoidance without a scene: there are no obstacles to avoid",
+        )
+        .label(at, "never critical")
+        .help("add `scene \"FILE\"` naming the obstacles"),
+        NeedsScene::Surface(name) => Diagnostic::error(
+            "wmm::check::no_scene",
+            format!("the surface `{name}` needs a scene"),
+        )
+        .label(at, "surfaces are defined in the scene file")
+        .help("add `scene \"../examples/scenes/board.ron\"` to the mission's header"),
+        NeedsScene::Sensor(sensor) => Diagnostic::error(
+            "wmm::check::no_scene",
+            format!("`{sensor}` is measured in a scene, and the mission has none"),
+        )
+        .label(at, "nothing to measure")
+        .help("add `scene \"FILE\"` to the mission's header"),
+    }
+}
+
+/// `wmm::check::not_positive`: `what` is `None` for the distance of a tangent motion.
+pub fn not_positive(what: Option<&str>, at: Span) -> Diagnostic {
+    match what {
+        None => Diagnostic::error("wmm::check::not_positive", "the distance is zero")
+            .label(at, "no motion")
+            .help("give a distance (negative to go the other way), or write `hold`"),
+        Some(what) => Diagnostic::error(
+            "wmm::check::not_positive",
+            format!("{what} must be positive"),
+        )
+        .label(at, "zero or negative")
+        .help(format!("give {what} a value greater than zero")),
+    }
+}
+
+/// What is out of its range (`wmm::check::out_of_range`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Range {
+    /// `alpha_max` above 1 (a warning).
+    AlphaMax,
+    /// A `slow_down` threshold on α_s outside (0, 1].
+    AlphaThreshold,
+}
+
+/// `wmm::check::out_of_range`
+pub fn out_of_range(what: Range, at: Span) -> Diagnostic {
+    match what {
+        Range::AlphaMax => Diagnostic::warning(
+            "wmm::check::out_of_range",
+            "`alpha_max` above 1 amplifies the redundancy term",
+        )
+        .label(at, "greater than 1")
+        .help("α_s scales the redundancy term; 1 applies it in full"),
+        Range::AlphaThreshold => Diagnostic::error(
+            "wmm::check::out_of_range",
+            "the `alpha` threshold must be in (0, 1]",
+        )
+        .label(at, "out of range")
+        .help("α_s lies in [0, α_s,max]; a threshold such as 0.2 is usual"),
+    }
+}
+
+/// What has the wrong number of coordinates (`wmm::check::wrong_arity`).
+#[derive(Debug, Clone, Copy)]
+pub enum Arity<'a> {
+    /// A written normal and its number of components.
+    Normal { given: usize },
+    /// A point in an operational space.
+    Point {
+        space: &'a str,
+        dim: usize,
+        given: usize,
+        /// A point of that space, as written.
+        example: &'a str,
+    },
+}
+
+/// `wmm::check::wrong_arity`
+pub fn wrong_arity(what: Arity<'_>, at: Span) -> Diagnostic {
+    match what {
+        Arity::Normal { given } => Diagnostic::error(
+            "wmm::check::wrong_arity",
+            format!("a normal has 2 or 3 components, not {given}"),
+        )
+        .label(at, "here")
+        .help("write `normal(1, 0)` or `normal(1, 0, 0)`"),
+        Arity::Point {
+            space,
+            dim,
+            given,
+            example,
+        } => Diagnostic::error(
+            "wmm::check::wrong_arity",
+            format!(
+                "a point has {dim} coordinates in the `{space}` operational space, not {given}"
+            ),
+        )
+        .label(at, format!("{given} coordinates"))
+        .help(format!(
+            "write {example}, or change `operational` in the mission's header"
+        )),
+    }
+}
+
+/// Where an indicator is compared that is not the one asked (`wmm::check::wrong_indicator`).
+#[derive(Debug, Clone, Copy)]
+pub enum Indicator<'a> {
+    /// A constraint's threshold on another potential's indicator.
+    Threshold {
+        kind: &'a str,
+        indicator: &'a str,
+        sensor: &'a str,
+    },
+    /// `slow_down` on something else than α_s.
+    SlowDown { sensor: &'a str },
+}
+
+/// `wmm::check::wrong_indicator`
+pub fn wrong_indicator(what: Indicator<'_>, at: Span) -> Diagnostic {
+    match what {
+        Indicator::Threshold {
+            kind,
+            indicator,
+            sensor,
+        } => Diagnostic::error(
+            "wmm::check::wrong_indicator",
+            format!("`{kind}` is measured by `{indicator}`, not `{sensor}`"),
+        )
+        .label(at, "not this potential's indicator")
+        .help(format!("compare `{indicator}`")),
+        Indicator::SlowDown { sensor } => Diagnostic::error(
+            "wmm::check::wrong_indicator",
+            format!("`slow_down` is decided by `alpha`, not `{sensor}`"),
+        )
+        .label(at, "not the redundancy scale")
+        .help("write `slow_down when alpha < 0.2`"),
+    }
+}
