@@ -142,20 +142,20 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
     if op.dim() > r.inputs {
         out.push(crate::codes::check::operational_too_large(
             &r.name,
-            &r.inputs,
-            &op.dim(),
+            r.inputs,
+            op.dim(),
             op_span,
-            &op.name(),
-            &r.delta_mob,
-            &r.joints.len(),
+            op.name(),
+            r.delta_mob,
+            r.joints.len(),
         ));
     } else if op.dim() == r.inputs
         && let Some(c) = m.constraints().next()
     {
         out.push(crate::codes::check::no_redundancy(
             &r.name,
-            &r.inputs,
-            &op.dim(),
+            r.inputs,
+            op.dim(),
             c.name.span,
             op_span,
         ));
@@ -190,9 +190,9 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
                 && v > r.max_tool_speed
             {
                 out.push(crate::codes::check::beyond_limits(
-                    &v,
+                    v,
                     &r.name,
-                    &r.max_tool_speed,
+                    r.max_tool_speed,
                     q.span,
                 ));
             }

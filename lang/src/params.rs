@@ -42,7 +42,7 @@ pub fn resolve(
     }
     for (name, text) in overrides {
         let Some((value, decl, overridden)) = params.get_mut(name) else {
-            let d = crate::codes::check::unknown_override(&name, m.name.span);
+            let d = crate::codes::check::unknown_override(name, m.name.span);
             out.push(match closest(name, order.iter().map(String::as_str)) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None if order.is_empty() => d.help("this mission declares no `param`"),

@@ -1192,7 +1192,7 @@ fn span_at(i: Input<'_>) -> Span {
 fn unclosed(what: &str, open: Span, at: Input<'_>, src: &str) -> Diagnostic {
     // At the end of the file, point just after the last text rather than past a final newline.
     let at = at.location_offset().min(src.trim_end().len());
-    crate::codes::parse::unclosed(&what, Span::new(at, at), open)
+    crate::codes::parse::unclosed(what, Span::new(at, at), open)
 }
 
 /// The syntax diagnostic for a parse error: what was expected, what was found.

@@ -111,7 +111,7 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             Sensor::SurfaceDistance
         }
         _ => {
-            let d = crate::codes::check::unknown_potential(&kind, p.kind.span);
+            let d = crate::codes::check::unknown_potential(kind, p.kind.span);
             out.push(match closest(kind, POTENTIALS.iter().copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!(
@@ -171,7 +171,7 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             &c.name.node,
             a.span,
             &a.sensor.node,
-            &opposite(a.cmp.node).as_str(),
+            opposite(a.cmp.node).as_str(),
         )),
         (None, Some((r, _))) => {
             out.push(crate::codes::check::missing_activate(&c.name.node, r.span))
@@ -183,12 +183,12 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                 let side = if a_below { "above" } else { "below" };
                 out.push(crate::codes::check::release_wrong_side(
                     r.span,
-                    &side,
+                    side,
                     a.span,
                     &a.sensor.node,
-                    &a.cmp.node.as_str(),
-                    &opposite(a.cmp.node).as_str(),
-                    &if a_below { ">" } else { "<" },
+                    a.cmp.node.as_str(),
+                    opposite(a.cmp.node).as_str(),
+                    if a_below { ">" } else { "<" },
                 ));
             }
         }

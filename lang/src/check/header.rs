@@ -83,7 +83,7 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
         } else {
             let ratio = p_s / a_s;
             if (ratio - ratio.round()).abs() > 1e-6 {
-                out.push(crate::codes::check::period_ratio(p.span, &ratio, a.span));
+                out.push(crate::codes::check::period_ratio(p.span, ratio, a.span));
             }
         }
     }
@@ -158,9 +158,9 @@ pub(crate) fn choice(
             continue;
         }
         let d = if planned.contains(&name) {
-            crate::codes::check::unsupported(&what, &name, n.span, &options)
+            crate::codes::check::unsupported(what, name, n.span, &options)
         } else {
-            let d = crate::codes::check::unknown_choice(&what, &name, n.span);
+            let d = crate::codes::check::unknown_choice(what, name, n.span);
             match closest(name, allowed.iter().chain(planned).copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!("write one of {options}")),

@@ -22,7 +22,7 @@ pub(crate) fn expect_dim(
         None if dim == Dim::NONE => Some(q.value),
         None => {
             out.push(crate::codes::check::missing_unit(
-                &what, q.span, &dim, &example, &q.value,
+                what, q.span, dim, example, q.value,
             ));
             None
         }
@@ -37,7 +37,7 @@ pub(crate) fn expect_dim(
             }
             Some(unit) if unit.dim != dim => {
                 out.push(crate::codes::check::unit_mismatch(
-                    &what, &dim, &unit.dim, u.span, &unit.name, &example,
+                    what, dim, unit.dim, u.span, unit.name, example,
                 ));
                 None
             }
@@ -69,7 +69,7 @@ pub(crate) fn non_negative(
 ) -> Option<f64> {
     let v = expect_dim(q, dim, what, out)?;
     if v < 0.0 {
-        out.push(crate::codes::check::negative(&what, q.span));
+        out.push(crate::codes::check::negative(what, q.span));
         return None;
     }
     Some(v)

@@ -66,7 +66,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     }
     for (name, &span) in &ignored {
         if let Some(&u) = used.get(name) {
-            out.push(crate::codes::check::use_and_ignore(&name, span, u));
+            out.push(crate::codes::check::use_and_ignore(name, span, u));
         }
     }
     for again in pushes.iter().skip(1) {
@@ -142,7 +142,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         earlier.push(tr);
         let target = tr.target.node.as_str();
         if !ctx.states.contains_key(target) {
-            let mut d = crate::codes::check::unknown_task(&target, tr.target.span);
+            let mut d = crate::codes::check::unknown_task(target, tr.target.span);
             d = match closest(target, ctx.states.keys().copied()) {
                 Some(near) => d.help(format!("did you mean `{near}`?")),
                 None => d.help(format!(
@@ -325,8 +325,8 @@ pub(crate) fn blend_fits(
         .max_by(|a, b| a.0.total_cmp(&b.0))
     {
         out.push(crate::codes::check::blend_too_long(
-            &b,
-            &bound,
+            b,
+            bound,
             &t.name.node,
             span,
             bound_span,
