@@ -25,8 +25,8 @@ enum Tok<'s> {
 /// it is tight: `trapezoid(`, `normal(`, `joint_limits(`.
 const SPACED_BEFORE_PAREN: &[&str] = &["to", "via", "on", "not", "and", "or", "when"];
 
-/// Splits a source into tokens; `None` if something is not a token of the language.
-fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
+/// Splits a source into tokens; `Err(offset)` where something is not a token of the language.
+fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
     let b = src.as_bytes();
     let mut out = Vec::new();
     let mut k = 0;
@@ -53,7 +53,7 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
             continue;
         }
         if c == b'"' {
-            let end = rest[1..].find('"')? + 2;
+            let end = rest[1..].find('"').ok_or(k)? + 2;
             out.push(Tok::Str(&rest[..end]));
             k += end;
             continue;
@@ -95,9 +95,9 @@ fn lex(src: &str) -> Option<Vec<Tok<'_>>> {
             k += n;
             continue;
         }
-        return None;
+        return Err(k);
     }
-    Some(out)
+    Ok(out)
 }
 
 /// The canonical layout of `src`, or the syntax diagnostics that prevent it.
@@ -106,8 +106,15 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
     if !diags.is_empty() {
         return Err(diags);
     }
-    let Some(toks) = lex(src) else {
-        return Err(vec![crate::codes::fmt::token()]);
+    let toks = match lex(src) {
+        Ok(toks) => toks,
+        Err(at) => {
+            let len = src[at..].chars().next().map_or(0, char::len_utf8);
+            return Err(vec![crate::codes::fmt::token(crate::span::Span::new(
+                at,
+                at + len,
+            ))]);
+        }
     };
     let mut out = String::new();
     let mut depth = 0usize;

@@ -25,7 +25,13 @@ fn bad_missions() {
 fn bad_robots() {
     insta::glob!("../bad_robots", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
-        let diags = match wmm_runtime::files::robot::load(&src) {
+        // The files it refers to are read beside it, as `wmm check` does.
+        let dir = path.parent().expect("folder").to_path_buf();
+        let mut read =
+            |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+        let diags = match wmm_runtime::files::robot::load_with(&src, &mut read)
+            .map_err(|e| e.diagnostics().to_vec())
+        {
             Ok(_) => panic!("{} loads", rel(path)),
             Err(d) => d,
         };
@@ -91,4 +97,71 @@ fn bad_urdf_arm() {
         }
         other => panic!("expected URDF diagnostics, got {other:?}"),
     }
+}
+
+#[test]
+fn bad_urdf_files() {
+    // A robot file in `tests/bad_urdf/` with the URDF it names; `robot.ron` has its own test.
+    insta::glob!("../bad_urdf", "malformed*.ron", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let dir = path.parent().expect("folder").to_path_buf();
+        let mut read =
+            |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+        match wmm_runtime::files::robot::load_with(&src, &mut read) {
+            Err(wmm_runtime::files::robot::LoadError::Urdf {
+                path: urdf,
+                src,
+                diagnostics,
+            }) => insta::assert_snapshot!(wmm_lang::render(
+                &diagnostics,
+                &format!("tests/bad_urdf/{urdf}"),
+                &src
+            )),
+            other => panic!("{}: expected URDF diagnostics, got {other:?}", rel(path)),
+        }
+    });
+}
+
+#[test]
+fn bad_inputs() {
+    insta::glob!("../bad_inputs", "*.csv", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let diags = match wmm_runtime::files::input::load(&src) {
+            Ok(_) => panic!("{} loads", rel(path)),
+            Err(d) => d,
+        };
+        assert!(!diags.is_empty());
+        insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
+    });
+}
+
+/// Missions that check clean but that `wmm fmt` cannot lay out.
+#[test]
+fn bad_to_format() {
+    insta::glob!("../bad_fmt", "*.wmm", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let diags = match wmm_lang::fmt::format(&src) {
+            Ok(_) => panic!("{} formats", rel(path)),
+            Err(d) => d,
+        };
+        insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
+    });
+}
+
+/// Missions compiled with the overrides their first line gives (`// set: NAME=VALUE`), as
+/// `wmm check --set NAME=VALUE` does.
+#[test]
+fn bad_overrides() {
+    insta::glob!("../bad_overrides", "*.wmm", |path: &Path| {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let set = src
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("// set: "))
+            .expect("a first line `// set: NAME=VALUE`");
+        let (name, value) = set.split_once('=').expect("NAME=VALUE");
+        let compiled = wmm_lang::compile_with(&src, &[(name.to_string(), value.to_string())]);
+        assert!(compiled.has_errors(), "{}", rel(path));
+        insta::assert_snapshot!(wmm_lang::render(&compiled.diagnostics, &rel(path), &src));
+    });
 }

@@ -53,10 +53,10 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             out.push(crate::codes::check::empty_path(false, f.span));
         }
     }
-    choice(m, "control", &["kinematic", "torque"], &[], out);
-    choice(m, "weight", &["identity", "inertia"], &[], out);
+    choice(m, "control", &["kinematic", "torque"], out);
+    choice(m, "weight", &["identity", "inertia"], out);
     let spaces: Vec<&str> = ir::Operational::ALL.iter().map(|o| o.name()).collect();
-    choice(m, "operational", &spaces, &[], out);
+    choice(m, "operational", &spaces, out);
     let first = |f: fn(&Item) -> Option<&Quantity>| m.items.iter().find_map(f);
     let period = first(|i| match i {
         Item::Period(q) => Some(q),
@@ -132,15 +132,8 @@ pub(crate) fn slow_down(c: &ast::Comparison, out: &mut Vec<Diagnostic>) {
     }
 }
 
-/// A header item that names one of `allowed` (at most once); `planned` names are known to the
-/// design but not available yet.
-pub(crate) fn choice(
-    m: &Mission,
-    what: &str,
-    allowed: &[&str],
-    planned: &[&str],
-    out: &mut Vec<Diagnostic>,
-) {
+/// A header item that names one of `allowed` (at most once).
+pub(crate) fn choice(m: &Mission, what: &str, allowed: &[&str], out: &mut Vec<Diagnostic>) {
     let given = m.items.iter().filter_map(|i| match (i, what) {
         (Item::Control(n), "control")
         | (Item::Weight(n), "weight")
@@ -157,15 +150,10 @@ pub(crate) fn choice(
         if allowed.contains(&name) {
             continue;
         }
-        let d = if planned.contains(&name) {
-            crate::codes::check::unsupported(what, name, n.span, &options)
-        } else {
-            let d = crate::codes::check::unknown_choice(what, name, n.span);
-            match closest(name, allowed.iter().chain(planned).copied()) {
-                Some(near) => d.help(format!("did you mean `{near}`?")),
-                None => d.help(format!("write one of {options}")),
-            }
-        };
-        out.push(d);
+        let d = crate::codes::check::unknown_choice(what, name, n.span);
+        out.push(match closest(name, allowed.iter().copied()) {
+            Some(near) => d.help(format!("did you mean `{near}`?")),
+            None => d.help(format!("write one of {options}")),
+        });
     }
 }

@@ -468,21 +468,6 @@ pub fn unreachable(
     ))
 }
 
-/// `wmm::check::unsupported`
-pub fn unsupported(
-    what: impl std::fmt::Display,
-    name: impl std::fmt::Display,
-    at: Span,
-    options: impl std::fmt::Display,
-) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unsupported",
-        format!("`{what} {name}` is not available in this version of wmm"),
-    )
-    .label(at, "not available yet")
-    .help(format!("use {options}"))
-}
-
 /// `wmm::check::unused_constraint`
 pub fn unused_constraint(c_name: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::warning(

@@ -48,9 +48,7 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
         let span = Span::new(start, start + text.len());
         let fields: Vec<&str> = text.split(',').map(str::trim).collect();
         let bad = |msg: String, help: &str| {
-            Diagnostic::error("wmm::input::value", msg)
-                .label(span, format!("line {}", n + 1))
-                .help(help.to_string())
+            crate::files::codes::input::value(msg, span, &n + 1, help.to_string())
         };
         if !(3..=4).contains(&fields.len()) {
             out.push(bad(
@@ -82,11 +80,10 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
         input.v.push([nums[1], nums[2]]);
     }
     if out.is_empty() && input.t.is_empty() {
-        out.push(
-            Diagnostic::error("wmm::input::empty", "the input file holds no sample")
-                .label(Span::new(0, src.len().min(1)), "no `t, vx, vy` line")
-                .help("record at least one sample: `0.0, 0.1, 0.0`"),
-        );
+        out.push(crate::files::codes::input::empty(Span::new(
+            0,
+            src.len().min(1),
+        )));
     }
     if out.is_empty() { Ok(input) } else { Err(out) }
 }

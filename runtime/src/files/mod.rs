@@ -2,6 +2,7 @@
 //! recorded tele-operation inputs, and the loader of a mission with all it refers to. Each
 //! becomes plain data or a model; every problem comes back as a diagnostic in its own file.
 
+pub mod codes;
 pub mod input;
 pub mod project;
 pub mod robot;

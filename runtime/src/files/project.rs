@@ -8,12 +8,13 @@ use std::{
 };
 
 use wmm_lang::{
-    Diagnostic, Span,
+    Diagnostic,
     facts::{Facts, RobotFacts, SceneFacts},
     ir,
 };
 
 use super::{
+    codes,
     input::{self, Input},
     robot::{self, LoadError},
     scene::{self, Scene},
@@ -88,7 +89,7 @@ pub fn load(
     if let Some(r) = &refs.robot {
         robot_path = dir.join(&r.path);
         match read(&robot_path) {
-            Err(e) => mission_diags.push(not_found("robot", &robot_path, &e, r.span)),
+            Err(e) => mission_diags.push(codes::check::robot_not_found(&robot_path, &e, r.span)),
             Ok(text) => match load_robot(&robot_path, &text, read) {
                 Ok(m) => model = Some(m),
                 Err(report) => reports.push(report),
@@ -100,7 +101,7 @@ pub fn load(
     if let Some(s) = &refs.scene {
         let p = dir.join(&s.path);
         match read(&p) {
-            Err(e) => mission_diags.push(not_found("scene", &p, &e, s.span)),
+            Err(e) => mission_diags.push(codes::check::scene_not_found(&p, &e, s.span)),
             Ok(text) => match scene::load(&text) {
                 Ok(sc) => scene = Some(sc),
                 Err(diagnostics) => reports.push(FileReport {
@@ -165,19 +166,6 @@ pub fn load(
         },
     );
     Loaded { project, reports }
-}
-
-fn not_found(what: &str, path: &Path, e: &str, span: Span) -> Diagnostic {
-    Diagnostic::error(
-        if what == "robot" {
-            "wmm::check::robot_not_found"
-        } else {
-            "wmm::check::scene_not_found"
-        },
-        format!("cannot read the {what} file `{}`: {e}", path.display()),
-    )
-    .label(span, "this file")
-    .help("the path is relative to the mission file's folder")
 }
 
 /// Loads a robot file, reading the files it refers to relative to its folder; a bad one gives

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
-use super::ron::{locate, ron_diagnostic, ron_options};
+use super::ron::{locate, ron_options};
 use crate::model::{Arm, Body, Footprint, Joint, JointKind, Limits, Wheel, WheelKind, Wmm};
 
 /// A robot file as written.
@@ -363,7 +363,7 @@ pub fn load_with(
 ) -> Result<Wmm, LoadError> {
     let desc: RobotDesc = ron_options()
         .from_str(src)
-        .map_err(|e| LoadError::Robot(vec![ron_error(src, &e)]))?;
+        .map_err(|e| LoadError::Robot(vec![crate::files::codes::robot::syntax(src, &e)]))?;
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
     // Resolve the arm even after problems above, so that its own checks are reported too.
@@ -377,11 +377,10 @@ pub fn load_with(
         return Err(LoadError::Robot(diags));
     }
     Wmm::new(build(&desc, arm)).map_err(|e| {
-        LoadError::Robot(vec![
-            Diagnostic::error("wmm::robot::wheels", e.to_string())
-                .label(locate(src, "wheels:"), "these wheels")
-                .help("a platform needs wheels that let it move: check each wheel's beta"),
-        ])
+        LoadError::Robot(vec![crate::files::codes::robot::wheels(
+            e.to_string(),
+            locate(src, "wheels:"),
+        )])
     })
 }
 
@@ -409,14 +408,10 @@ fn resolve_arm(
             tool,
         } => {
             let text = read(file).map_err(|e| {
-                LoadError::Robot(vec![
-                    Diagnostic::error(
-                        "wmm::robot::urdf_not_found",
-                        format!("cannot read the URDF file: {e}"),
-                    )
-                    .label(locate(src, &format!("\"{file}\"")), "this file")
-                    .help("the path is relative to the robot file's folder"),
-                ])
+                LoadError::Robot(vec![crate::files::codes::robot::urdf_not_found(
+                    &e,
+                    locate(src, &format!("\"{file}\"")),
+                )])
             })?;
             let chain =
                 crate::files::urdf::chain(&text, base_link, tip_link).map_err(|diagnostics| {
@@ -435,17 +430,13 @@ fn resolve_arm(
     }
 }
 
-fn ron_error(src: &str, e: &ron::error::SpannedError) -> Diagnostic {
-    ron_diagnostic(src, e, "wmm::robot::syntax", "docs/robot-format.md")
-}
-
 fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     let mut bad = |what: String, at: Span, help: &str| {
-        out.push(
-            Diagnostic::error("wmm::robot::value", what)
-                .label(at, "in this entry")
-                .help(help.to_string()),
-        );
+        out.push(crate::files::codes::robot::value(
+            what,
+            at,
+            help.to_string(),
+        ));
     };
     let all_finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     let p = &d.platform;
@@ -653,11 +644,11 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
 /// Checks that need the resolved arm: unique names, home values.
 fn check_arm(d: &RobotDesc, arm: &Arm, src: &str, out: &mut Vec<Diagnostic>) {
     let mut bad = |what: String, at: Span, help: &str| {
-        out.push(
-            Diagnostic::error("wmm::robot::value", what)
-                .label(at, "in this entry")
-                .help(help.to_string()),
-        );
+        out.push(crate::files::codes::robot::value(
+            what,
+            at,
+            help.to_string(),
+        ));
     };
     let mut names: Vec<&str> = arm.joints.iter().map(|j| j.name.as_str()).collect();
     let wheel_names: Vec<String> = d.wheels.iter().map(|w| w.to_wheel().name).collect();

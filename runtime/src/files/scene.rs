@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
 
-use super::ron::{locate, ron_diagnostic, ron_options};
+use super::ron::{locate, ron_options};
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Scene")]
@@ -117,21 +117,16 @@ impl Surface {
 
 /// Reads and validates a scene file's text; every problem is returned.
 pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
-    let scene: Scene = ron_options().from_str(src).map_err(|e| {
-        vec![ron_diagnostic(
-            src,
-            &e,
-            "wmm::scene::syntax",
-            "docs/scene-format.md",
-        )]
-    })?;
+    let scene: Scene = ron_options()
+        .from_str(src)
+        .map_err(|e| vec![crate::files::codes::scene::syntax(src, &e)])?;
     let mut out = Vec::new();
     let mut bad = |what: String, at: Span, help: &str| {
-        out.push(
-            Diagnostic::error("wmm::scene::value", what)
-                .label(at, "in this entry")
-                .help(help.to_string()),
-        );
+        out.push(crate::files::codes::scene::value(
+            what,
+            at,
+            help.to_string(),
+        ));
     };
     let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     let mut names: Vec<&str> = Vec::new();

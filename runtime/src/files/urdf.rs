@@ -41,9 +41,7 @@ fn span(node: Node<'_, '_>) -> Span {
 }
 
 fn err(node: Node<'_, '_>, message: String, help: &str) -> Diagnostic {
-    Diagnostic::error("wmm::urdf::value", message)
-        .label(span(node), "here")
-        .help(help.to_string())
+    crate::files::codes::urdf::value(message, span(node), help.to_string())
 }
 
 /// Parses "x y z" (three finite numbers).
@@ -178,11 +176,10 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     let doc = Document::parse(src).map_err(|e| {
         let pos = e.pos();
         let offset = super::ron::offset_of(src, pos.row as usize, pos.col as usize);
-        vec![
-            Diagnostic::error("wmm::urdf::syntax", format!("not well-formed XML: {e}"))
-                .label(Span::new(offset, (offset + 1).min(src.len())), "here")
-                .help("a URDF file is XML: <robot> with <link> and <joint> elements"),
-        ]
+        vec![crate::files::codes::urdf::syntax(
+            &e,
+            Span::new(offset, (offset + 1).min(src.len())),
+        )]
     })?;
     let root = doc.root_element();
     if !root.has_tag_name("robot") {
