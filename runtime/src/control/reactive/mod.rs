@@ -7,79 +7,24 @@
 //! `control::steering_rates`: they do not move the end-effector), E = B̄ restricted to them, I − E⋆E the null projector of
 //! [`Workspace`]. Nothing here reads a clock or allocates per tick: buffers are sized once.
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::DMatrix;
 use wmm_lang::ir::{self, Cmp, Potential};
+
+mod adaptation;
+mod potentials;
+
+pub use adaptation::{MIN_TIME_SCALE, TIME_SCALE_RATE, time_scale};
+pub use potentials::{
+    Env, MIN_DISTANCE_M, Obstacles, obstacle_platform, obstacle_platform_potential,
+    surface_distance,
+};
 
 use crate::{
     control::limits::{alpha, alpha_max, input_limits, scale_into_limits},
     dynamics::ImpactWorkspace,
-    files::scene::{Detect, Scene, Surface},
-    linalg::cholesky_solve,
-    model::{JointKind, Wmm, kin::Workspace},
+    model::{Wmm, kin::Workspace},
 };
-
-/// Distances below this (m) count as this, so that potentials 1/d stay finite on contact.
-pub const MIN_DISTANCE_M: f64 = 1e-3;
-
-/// The obstacles the controller knows of, and when it learnt of each.
-#[derive(Debug, Clone, Default)]
-pub struct Obstacles {
-    /// (x, y, radius, height) of each scene obstacle, in scene order.
-    all: Vec<[f64; 4]>,
-    detect: Vec<Detect>,
-    names: Vec<String>,
-    /// Known so far (detection is never undone).
-    pub known: Vec<bool>,
-}
-
-impl Obstacles {
-    pub fn new(scene: Option<&Scene>) -> Self {
-        let obs = scene.map_or(&[][..], |s| &s.obstacles[..]);
-        Obstacles {
-            all: obs
-                .iter()
-                .map(|o| [o.position.0, o.position.1, o.radius, o.height])
-                .collect(),
-            detect: obs.iter().map(|o| o.detect).collect(),
-            names: obs.iter().map(|o| o.name.clone()).collect(),
-            known: vec![false; obs.len()],
-        }
-    }
-
-    /// Updates detection at time `t` with the platform at `platform` (x, y) and its footprint
-    /// radius; calls `found` with the name and distance of each obstacle detected now.
-    pub fn update(
-        &mut self,
-        t: f64,
-        platform: [f64; 2],
-        footprint: f64,
-        mut found: impl FnMut(&str, f64),
-    ) {
-        for k in 0..self.all.len() {
-            if self.known[k] {
-                continue;
-            }
-            let [x, y, r, _] = self.all[k];
-            let d = (platform[0] - x).hypot(platform[1] - y) - footprint - r;
-            let now = match self.detect[k] {
-                Detect::Always => true,
-                Detect::InRange(range) => d <= range,
-                Detect::After(t0) => t >= t0,
-            };
-            if now {
-                self.known[k] = true;
-                found(&self.names[k], d);
-            }
-        }
-    }
-
-    fn iter_known(&self) -> impl Iterator<Item = &[f64; 4]> {
-        self.all
-            .iter()
-            .zip(&self.known)
-            .filter_map(|(o, &k)| k.then_some(o))
-    }
-}
+use potentials::{ManipBuffers, impact_normal, joint_limits, manipulability, obstacle_arm};
 
 /// What the core reads this tick: the time, the model, the kinematic workspace evaluated at
 /// the configuration q, and the environment. Built once per tick by the run loop.
@@ -90,13 +35,6 @@ pub struct Now<'a> {
     pub ws: &'a Workspace,
     pub q: &'a [f64],
     pub env: &'a Env<'a>,
-}
-
-/// What a potential needs besides the model and the workspace.
-#[derive(Debug, Clone, Copy)]
-pub struct Env<'a> {
-    pub obstacles: &'a Obstacles,
-    pub scene: Option<&'a Scene>,
 }
 
 /// A constraint resolved against the model: joint names to indices.
@@ -125,312 +63,6 @@ struct Resolved {
 /// A constraint's joint name the robot does not have.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnknownJoint(pub String);
-
-/// The footprint's clearance (m) to each thing the platform must not drive into, with the
-/// unit direction (x, y) from it to the footprint's centre: every known obstacle (a vertical
-/// cylinder) and every vertical board of the scene (a wall along its width; boards tilted more
-/// than 45° from the vertical are tables, not walls).
-fn platform_clearances<'a>(
-    centre: [f64; 2],
-    radius: f64,
-    env: &'a Env<'_>,
-) -> impl Iterator<Item = (f64, [f64; 2])> + 'a {
-    let unit = move |dx: f64, dy: f64| {
-        let rho = dx.hypot(dy);
-        let dir = if rho > 0.0 {
-            [dx / rho, dy / rho]
-        } else {
-            [1.0, 0.0]
-        };
-        (rho, dir)
-    };
-    let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
-        let (rho, dir) = unit(centre[0] - x, centre[1] - y);
-        (rho - radius - r, dir)
-    });
-    let walls = env
-        .scene
-        .map_or(&[][..], |s| &s.surfaces[..])
-        .iter()
-        .filter(|s| s.unit_normal().z.abs() < std::f64::consts::FRAC_1_SQRT_2)
-        .map(move |s| {
-            // The nearest point of the wall's segment on the ground.
-            let t = s.tangent();
-            let (dx, dy) = (centre[0] - s.point.0, centre[1] - s.point.1);
-            let along = (dx * t.x + dy * t.y).clamp(-s.width / 2.0, s.width / 2.0);
-            let (rho, dir) = unit(dx - along * t.x, dy - along * t.y);
-            (rho - radius, dir)
-        });
-    cylinders.chain(walls)
-}
-
-/// The footprint's centre in the world and its offset R(ϑ)c from the platform's origin.
-fn footprint_centre(model: &Wmm, ws: &Workspace) -> ([f64; 2], [f64; 2]) {
-    let theta = ws.frames[0].rotation.euler_angles().2;
-    let p0 = ws.frames[0].translation.vector;
-    model.footprint.centre_in_world(p0.x, p0.y, theta)
-}
-
-/// Writes into `grad` (over q) the gradient of a function of the footprint's centre whose
-/// gradient over the centre is `g`: the centre moves with x, y, and about the origin with ϑ
-/// (∂c/∂ϑ = e_z × R(ϑ)c).
-fn centre_gradient(model: &Wmm, off: [f64; 2], g: [f64; 2], grad: &mut [f64]) {
-    let k = model.platform_index();
-    grad.fill(0.0);
-    grad[k] = g[0];
-    grad[k + 1] = g[1];
-    grad[k + 2] = -g[0] * off[1] + g[1] * off[0];
-}
-
-/// Indicator of the obstacle distance of the platform's footprint, m, and its gradient over q:
-/// the smallest of its [`platform_clearances`].
-pub fn obstacle_platform(
-    model: &Wmm,
-    ws: &Workspace,
-    env: &Env<'_>,
-    grad: Option<&mut [f64]>,
-) -> f64 {
-    let (p, off) = footprint_centre(model, ws);
-    let best = platform_clearances(p, model.footprint.radius(), env).fold(
-        (f64::INFINITY, [0.0, 0.0]),
-        |b, c| if c.0 < b.0 { c } else { b },
-    );
-    if let Some(g) = grad {
-        let dir = if best.0.is_finite() {
-            best.1
-        } else {
-            [0.0, 0.0]
-        };
-        centre_gradient(model, off, dir, g);
-    }
-    best.0
-}
-
-/// The platform's obstacle potential P = Σ_k 1/d_k over its [`platform_clearances`] (each at
-/// least [`MIN_DISTANCE_M`]) and its gradient over q into `grad`, with the smallest d_k (the
-/// indicator, as [`obstacle_platform`] gives it) from the same pass: `(P, min d)`. A sum
-/// rather than 1/min d: where two obstacles are about equally near, the nearest one changes
-/// from tick to tick and the gradient of 1/min d jumps between them (the redundancy term
-/// chatters); the sum is smooth, and near one obstacle it is its 1/d.
-pub fn obstacle_platform_potential(
-    model: &Wmm,
-    ws: &Workspace,
-    env: &Env<'_>,
-    grad: Option<&mut [f64]>,
-) -> (f64, f64) {
-    let (p, off) = footprint_centre(model, ws);
-    let (mut value, mut nearest, mut g) = (0.0, f64::INFINITY, [0.0; 2]);
-    for (d, [ux, uy]) in platform_clearances(p, model.footprint.radius(), env) {
-        value += 1.0 / d.max(MIN_DISTANCE_M);
-        nearest = nearest.min(d);
-        if d > MIN_DISTANCE_M {
-            // ∂(1/d) = −∂d / d², ∂d along the unit direction from the obstacle.
-            let s = -1.0 / (d * d);
-            g[0] += s * ux;
-            g[1] += s * uy;
-        }
-    }
-    if let Some(out) = grad {
-        centre_gradient(model, off, g, out);
-    }
-    (value, nearest)
-}
-
-/// The distance from a point to a vertical cylinder (radius r, height h, on the ground) and the
-/// unit direction from the cylinder to the point (negative inside).
-fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f64, Vector3<f64>) {
-    let (dx, dy) = (p.x - x, p.y - y);
-    let rho = dx.hypot(dy);
-    let radial = if rho > 0.0 {
-        Vector3::new(dx / rho, dy / rho, 0.0)
-    } else {
-        Vector3::x()
-    };
-    let (dr, dz) = (rho - r, p.z - h);
-    if dr > 0.0 && dz > 0.0 {
-        let d = dr.hypot(dz);
-        (d, (radial * dr + Vector3::z() * dz) / d)
-    } else if dr > 0.0 {
-        (dr, radial)
-    } else if dz > 0.0 {
-        (dz, Vector3::z())
-    } else if dr > dz {
-        (dr, radial)
-    } else {
-        (dz, Vector3::z())
-    }
-}
-
-/// Points sampled along each link of the arm (fractions of the segment between consecutive
-/// joint origins, from the arm's base to the tool).
-const LINK_SAMPLES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
-
-/// Indicator of the obstacle distance of the arm, m, and its gradient over q: the smallest
-/// distance from the obstacles' cylinders to points along its links (the chain of joint
-/// origins from its base to the tool, sampled at [`LINK_SAMPLES`], and the tool point).
-fn obstacle_arm(model: &Wmm, ws: &Workspace, env: &Env<'_>, grad: Option<&mut [f64]>) -> f64 {
-    let nm = model.n_arm();
-    // Chain node m: the arm's base (m = 0), joint m − 1's origin (1 ≤ m ≤ n_m), the tool
-    // (m = n_m + 1).
-    let node = |m: usize| ws.frames[1 + m].translation.vector;
-    let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
-    let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
-    for &o in env.obstacles.iter_known() {
-        for m in 0..=nm {
-            for &s in &LINK_SAMPLES {
-                let (d, dir) = cylinder_distance(&at(m, s), o);
-                if d < best.0 {
-                    best = (d, m, s, dir);
-                }
-            }
-        }
-        let (d, dir) = cylinder_distance(&node(nm + 1), o);
-        if d < best.0 {
-            best = (d, nm, 1.0, dir);
-        }
-    }
-    if let Some(g) = grad {
-        g.fill(0.0);
-        let (d, m, s, dir) = best;
-        if d.is_finite() {
-            let p = at(m, s);
-            // ∂(node)/∂q_i: joint i moves node n when i < n − 1 (or i = n − 1 for a
-            // prismatic joint); the point's column blends its two nodes'.
-            let column = |n: usize, i: usize, joint: &crate::model::Joint| {
-                let f = &ws.frames[2 + i];
-                let z = f.rotation * joint.axis.into_inner();
-                let moved = i + 1 < n || (i + 1 == n && joint.kind == JointKind::Prismatic);
-                match joint.kind {
-                    _ if !moved => Vector3::zeros(),
-                    JointKind::Revolute => z.cross(&(node(n) - f.translation.vector)),
-                    JointKind::Prismatic => z,
-                }
-            };
-            for (i, joint) in model.arm.joints.iter().enumerate() {
-                let col = column(m, i, joint) * (1.0 - s) + column(m + 1, i, joint) * s;
-                g[i] = dir.dot(&col);
-            }
-            let k = model.platform_index();
-            let r = p - ws.frames[0].translation.vector;
-            g[k] = dir.x;
-            g[k + 1] = dir.y;
-            g[k + 2] = dir.dot(&Vector3::new(-r.y, r.x, 0.0));
-        }
-    }
-    best.0
-}
-
-/// The joint-limit potential Σ ((2q − q⁺ − q⁻)/(q⁺ − q⁻))² (0 mid-range, 1 at a limit) with its
-/// gradient; returns (P, margin) where the margin is the smallest distance of a listed revolute
-/// joint to a limit, rad.
-fn joint_limits(model: &Wmm, joints: &[usize], q: &[f64], grad: Option<&mut [f64]>) -> (f64, f64) {
-    let mut p = 0.0;
-    let mut margin = f64::INFINITY;
-    let mut g = grad;
-    if let Some(g) = g.as_deref_mut() {
-        g.fill(0.0);
-    }
-    for &j in joints {
-        let l = &model.arm.joints[j].limits;
-        let range = l.upper - l.lower;
-        let x = (2.0 * q[j] - l.upper - l.lower) / range;
-        p += x * x;
-        if let Some(g) = g.as_deref_mut() {
-            g[j] = 4.0 * x / range;
-        }
-        if model.arm.joints[j].kind == JointKind::Revolute {
-            margin = margin.min((q[j] - l.lower).min(l.upper - q[j]));
-        }
-    }
-    (p, margin)
-}
-
-/// Scratch space of the manipulability gradient, sized once.
-#[derive(Debug, Clone)]
-struct ManipBuffers {
-    /// ∂J̄/∂q_k, 6 × n_mob.
-    dj: DMatrix<f64>,
-    /// M = J̄J̄ᵀ, then its Cholesky factor (lower).
-    l: DMatrix<f64>,
-    /// G = M⁻¹J̄, m × n_mob.
-    g: DMatrix<f64>,
-}
-
-/// The manipulability w = √det(J̄J̄ᵀ) and, with `grad`, the gradient of P = −ln w:
-/// ∂P/∂q_k = −Σ_ic (M⁻¹J̄)_ic ∂J̄_ic/∂q_k (analytic ∂J̄, [`Wmm::jbar_derivative_into`]).
-fn manipulability(
-    model: &Wmm,
-    ws: &Workspace,
-    q: &[f64],
-    b: &mut ManipBuffers,
-    grad: Option<&mut [f64]>,
-) -> f64 {
-    let (m, nmob) = (ws.jbar.nrows(), ws.jbar.ncols());
-    // w = √det M = Π L_ii of the Cholesky factor L of M = J̄J̄ᵀ, left in `b.l`.
-    let w = crate::linalg::manipulability(&ws.jbar, &mut b.l);
-    if w == 0.0 {
-        if let Some(g) = grad {
-            g.fill(0.0);
-        }
-        return 0.0;
-    }
-    let Some(grad) = grad else {
-        return w;
-    };
-    // G = M⁻¹ J̄, column by column (columns are contiguous).
-    b.g.copy_from(&ws.jbar);
-    for c in 0..nmob {
-        cholesky_solve(&b.l, &mut b.g.as_mut_slice()[c * m..(c + 1) * m]);
-    }
-    grad.fill(0.0);
-    let rows = ws.op.rows();
-    let nm = model.n_arm();
-    let heading = model.heading_index();
-    let steer = model.steer_index()..model.n();
-    for k in (0..nm).chain([heading]).chain(steer) {
-        model.jbar_derivative_into(&ws.frames, &ws.s, q, k, &mut b.dj);
-        let mut dot = 0.0;
-        for (i, &r) in rows.iter().enumerate() {
-            for c in 0..nmob {
-                dot += b.g[(i, c)] * b.dj[(r, c)];
-            }
-        }
-        grad[k] = -dot;
-    }
-    w
-}
-
-/// Signed distance from the tool to a scene surface's plane, m (positive on the normal's side);
-/// the nearest surface when `name` is `None`. ∞ without a scene or surface.
-pub fn surface_distance(ws: &Workspace, scene: Option<&Scene>, name: Option<&str>) -> f64 {
-    let Some(scene) = scene else {
-        return f64::INFINITY;
-    };
-    let p = ws.frames[ws.frames.len() - 1].translation.vector;
-    let mut best = f64::INFINITY;
-    for s in &scene.surfaces {
-        if name.is_some_and(|n| n != s.name) {
-            continue;
-        }
-        let d = s.signed_distance(&p);
-        if d.abs() < best.abs() {
-            best = d;
-        }
-    }
-    best
-}
-
-/// The unit normal an impact-reduction constraint reduces the impact along: a scene
-/// surface's, or the one written (already unit).
-fn impact_normal(direction: &ir::Direction, env: &Env<'_>) -> Vector3<f64> {
-    match direction {
-        ir::Direction::Surface(name) => env
-            .scene
-            .and_then(|s| s.surface(name))
-            .map_or(Vector3::x(), Surface::unit_normal),
-        ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
-    }
-}
 
 /// A switch of the active constraint.
 #[derive(Debug, Clone, PartialEq)]
@@ -965,29 +597,14 @@ fn criticality(c: &Resolved, v: f64) -> f64 {
     }
 }
 
-/// The velocity-adaptation rule: the rate at which a pre-planned trajectory's time advances,
-/// from α_s and the `slow_down` threshold. Below the threshold the rate falls with α_s/A (down
-/// to `MIN_TIME_SCALE`); it moves towards its target at most `TIME_SCALE_RATE` per second, so
-/// the set-point's velocity changes smoothly.
-pub fn time_scale(previous: f64, alpha: f64, threshold: f64, active: bool, dt: f64) -> f64 {
-    let target = if active && alpha < threshold {
-        (alpha / threshold).clamp(MIN_TIME_SCALE, 1.0)
-    } else {
-        1.0
-    };
-    let step = TIME_SCALE_RATE * dt;
-    previous + (target - previous).clamp(-step, step)
-}
-
-/// The slowest a trajectory is slowed to (a fraction of its planned rate).
-pub const MIN_TIME_SCALE: f64 = 0.05;
-/// How fast the time scale may change, 1/s.
-pub const TIME_SCALE_RATE: f64 = 2.0;
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Operational, kin::Weighting};
+    use crate::{
+        files::scene::Scene,
+        model::{Operational, kin::Weighting},
+    };
+    use potentials::*;
 
     fn robot(src: &str) -> Wmm {
         crate::files::robot::load(src).expect("valid robot")
