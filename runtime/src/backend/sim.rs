@@ -624,7 +624,7 @@ fn rebound(zeta: f64) -> f64 {
 }
 
 /// The damping ratio whose clamped spring-damper contact rebounds with restitution `e`
-/// (bisection on [`rebound`], which falls from 1 at ζ = 0).
+/// (bisection on `rebound`, which falls from 1 at ζ = 0).
 pub fn damping_ratio(e: f64) -> f64 {
     if e >= 1.0 {
         return 0.0;

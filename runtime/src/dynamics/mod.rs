@@ -3,7 +3,7 @@
 //! composite-rigid-body algorithm (the joint-space inertia A(q)).
 //!
 //! Spatial vectors are [angular ; linear], 6 × 1; a motion transform from a parent frame to a
-//! child frame is X = [Eᵀ 0 ; −Eᵀ[p]× Eᵀ], E the child's orientation and p its origin in the
+//! child frame is X = [Eᵀ 0 ; −Eᵀ\[p\]× Eᵀ], E the child's orientation and p its origin in the
 //! parent; forces go back with Xᵀ.
 //!
 //! [`Tree::arm`] is the fixed-base arm; [`Tree::whole`] the whole robot: the platform carried

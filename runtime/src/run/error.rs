@@ -4,7 +4,7 @@
 use crate::{backend::BackendError, model::kin::WeightError, trace::TraceError};
 
 /// Why a run could not be made or carried on. A backend failure or a control fault once the
-/// robot moves is not an error but the outcome [`RunOutcome::Fault`], the robot stopped and the
+/// robot moves is not an error but the outcome [`RunOutcome::Fault`](crate::trace::RunOutcome::Fault), the robot stopped and the
 /// trace complete; these are what ends a run without that outcome.
 #[derive(Debug)]
 pub enum RunError {

@@ -139,7 +139,7 @@ pub(crate) fn centre_gradient(model: &Wmm, off: [f64; 2], g: [f64; 2], grad: &mu
 }
 
 /// Indicator of the obstacle distance of the platform's footprint, m, and its gradient over q:
-/// the smallest of its [`platform_clearances`].
+/// the smallest of its `platform_clearances`.
 pub fn obstacle_platform(
     model: &Wmm,
     ws: &Workspace,
@@ -162,7 +162,7 @@ pub fn obstacle_platform(
     best.0
 }
 
-/// The platform's obstacle potential P = Σ_k 1/d_k over its [`platform_clearances`] (each at
+/// The platform's obstacle potential P = Σ_k 1/d_k over its `platform_clearances` (each at
 /// least [`MIN_DISTANCE_M`]) and its gradient over q into `grad`, with the smallest d_k (the
 /// indicator, as [`obstacle_platform`] gives it) from the same pass: `(P, min d)`. A sum
 /// rather than 1/min d: where two obstacles are about equally near, the nearest one changes

@@ -1,0 +1,322 @@
+//! The client: [`Remote`], the backend the run loop drives over the protocol, checking every
+//! observation and timing every cycle.
+
+use std::{
+    collections::BTreeMap,
+    net::TcpStream,
+    time::{Duration, Instant},
+};
+
+use super::protocol::{
+    Message, Mode, Num, Observation, PROTOCOL_VERSION, ProtocolError, kind, nums, receive, send,
+};
+use crate::{
+    backend::{Backend, BackendError, LinkTiming},
+    model::Wmm,
+};
+
+/// A robot driver over TCP: the runtime's side of the protocol.
+#[derive(Debug)]
+pub struct Remote {
+    stream: TcpStream,
+    address: String,
+    /// The longest a cycle's observation may take, beyond the cycle itself.
+    timeout: Duration,
+    seq: u64,
+    last: Observation,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    force: Option<[f64; 3]>,
+    /// Per arm joint: (lower, upper) allowed positions; per input: the largest credible speed.
+    joint_range: Vec<(f64, f64)>,
+    speed_max: Vec<f64>,
+    timing: Option<LinkTiming>,
+    cycle_start: Option<Instant>,
+    /// The signals the server publishes (its `welcome`).
+    published: Vec<String>,
+}
+
+/// Joints may read this far past their limits before an observation counts as out of range.
+const RANGE_MARGIN_RAD: f64 = 0.2;
+
+/// An input may read this many times its velocity limit before it counts as out of range.
+const SPEED_FACTOR: f64 = 10.0;
+
+/// The largest credible contact force, N.
+const FORCE_MAX_N: f64 = 1e4;
+
+impl Remote {
+    /// Connects to `address` (`host:port`), checks that the server drives a robot like `model`
+    /// (same name, n and ndof) and reads its first observation. `timeout` bounds the wait for
+    /// every answer beyond the cycle's own length.
+    pub fn connect(address: &str, model: &Wmm, timeout: Duration) -> Result<Self, BackendError> {
+        let err = |what: String| BackendError(format!("tcp://{address}: {what}"));
+        let addr = std::net::ToSocketAddrs::to_socket_addrs(address)
+            .map_err(|e| err(format!("not an address: {e}")))?
+            .next()
+            .ok_or_else(|| err("not an address".into()))?;
+        let mut stream = TcpStream::connect_timeout(&addr, timeout.max(Duration::from_secs(1)))
+            .map_err(|e| err(format!("cannot connect: {e}")))?;
+        stream.set_nodelay(true).map_err(|e| err(e.to_string()))?;
+        send(
+            &mut stream,
+            &Message::Hello {
+                protocol: PROTOCOL_VERSION,
+                client: format!("wmm {}", env!("CARGO_PKG_VERSION")),
+            },
+        )
+        .map_err(|e| err(e.to_string()))?;
+        let wait = Some(timeout.max(Duration::from_secs(1)));
+        let published;
+        match receive(&mut stream, wait).map_err(|e| err(e.to_string()))? {
+            Message::Welcome {
+                protocol,
+                robot,
+                n,
+                ndof,
+                signals,
+                ..
+            } => {
+                published = signals;
+                if protocol != PROTOCOL_VERSION {
+                    return Err(err(format!(
+                        "the server speaks protocol version {protocol}, this client {PROTOCOL_VERSION}"
+                    )));
+                }
+                if robot != model.name || n != model.n() || ndof != model.ndof() {
+                    return Err(err(format!(
+                        "the server drives `{robot}` (n {n}, ndof {ndof}), the mission `{}` (n {}, ndof {})",
+                        model.name,
+                        model.n(),
+                        model.ndof()
+                    )));
+                }
+            }
+            Message::Error { reason } => return Err(err(format!("refused: {reason}"))),
+            other => {
+                return Err(err(format!("expected `welcome`, got `{}`", kind(&other))));
+            }
+        }
+        let joint_range = model
+            .arm
+            .joints
+            .iter()
+            .map(|j| {
+                (
+                    j.limits.lower - RANGE_MARGIN_RAD,
+                    j.limits.upper + RANGE_MARGIN_RAD,
+                )
+            })
+            .collect();
+        let mut c_max = vec![f64::INFINITY; model.ndof()];
+        for (c, j) in c_max.iter_mut().zip(&model.arm.joints) {
+            *c = SPEED_FACTOR * j.limits.velocity + 1.0;
+        }
+        let mut remote = Remote {
+            stream,
+            address: address.to_string(),
+            timeout,
+            seq: 0,
+            last: Observation {
+                seq: 0,
+                stamp_s: Num(f64::NEG_INFINITY),
+                q: Vec::new(),
+                u: Vec::new(),
+                odometry: [Num(0.0); 3],
+                wrench: None,
+                signals: BTreeMap::new(),
+            },
+            q: vec![0.0; model.n()],
+            u: vec![0.0; model.ndof()],
+            force: None,
+            joint_range,
+            speed_max: c_max,
+            timing: None,
+            cycle_start: None,
+            published,
+        };
+        remote.exchange(Message::Observe { seq: 0 }, Duration::ZERO)?;
+        Ok(remote)
+    }
+
+    /// Sends `msg`, reads its observation within `dt` plus the timeout, checks it.
+    fn exchange(&mut self, msg: Message, dt: Duration) -> Result<(), BackendError> {
+        let err = |what: String| BackendError(what);
+        let seq = match &msg {
+            Message::Observe { seq } | Message::Command { seq, .. } => *seq,
+            _ => self.seq,
+        };
+        let sent = Instant::now();
+        send(&mut self.stream, &msg).map_err(|e| err(e.to_string()))?;
+        let wait = dt + self.timeout;
+        let obs = match receive(&mut self.stream, Some(wait)) {
+            Ok(Message::Observation(o)) => o,
+            Ok(Message::Error { reason }) => {
+                return Err(err(format!("the robot reports: {reason}")));
+            }
+            Ok(other) => {
+                return Err(err(format!(
+                    "expected an observation, got `{}`",
+                    kind(&other)
+                )));
+            }
+            Err(ProtocolError::Timeout(_)) => {
+                return Err(err(format!(
+                    "late cycle: no observation within {:.0} ms of command {seq}",
+                    wait.as_secs_f64() * 1e3
+                )));
+            }
+            Err(e) => return Err(err(e.to_string())),
+        };
+        let latency = sent.elapsed().as_secs_f64();
+        self.check(&obs, seq)?;
+        let now = Instant::now();
+        let cycle = self
+            .cycle_start
+            .map_or(f64::NAN, |t| now.duration_since(t).as_secs_f64());
+        self.cycle_start = Some(now);
+        self.timing = Some(LinkTiming {
+            latency_s: latency,
+            cycle_s: cycle,
+        });
+        for (o, v) in self.q.iter_mut().zip(&obs.q) {
+            *o = v.0;
+        }
+        for (o, v) in self.u.iter_mut().zip(&obs.u) {
+            *o = v.0;
+        }
+        self.force = obs.wrench.map(|w| [w[0].0, w[1].0, w[2].0]);
+        self.last = obs;
+        Ok(())
+    }
+
+    /// An observation is fresh (answers `seq`, later than the previous one), complete, finite
+    /// and in range.
+    fn check(&self, obs: &Observation, seq: u64) -> Result<(), BackendError> {
+        let bad = |what: String| Err(BackendError(format!("bad observation {}: {what}", obs.seq)));
+        if obs.seq != seq || obs.stamp_s.0 <= self.last.stamp_s.0 {
+            return Err(BackendError(format!(
+                "stale observation: seq {} at {:.3} s for command {seq} (the previous one was at {:.3} s)",
+                obs.seq, obs.stamp_s.0, self.last.stamp_s.0
+            )));
+        }
+        if obs.q.len() != self.q.len() || obs.u.len() != self.u.len() {
+            return bad(format!(
+                "{} positions and {} velocities, the robot has n {} and ndof {}",
+                obs.q.len(),
+                obs.u.len(),
+                self.q.len(),
+                self.u.len()
+            ));
+        }
+        let wrench = obs.wrench.iter().flatten();
+        let fields = [("q", &obs.q[..]), ("u", &obs.u[..])];
+        for (name, values) in fields {
+            if let Some(i) = values.iter().position(|v| !v.0.is_finite()) {
+                return bad(format!("{name}[{i}] is not a finite number"));
+            }
+        }
+        if !obs.stamp_s.0.is_finite() || wrench.clone().any(|v| !v.0.is_finite()) {
+            return bad("its time or wrench is not a finite number".into());
+        }
+        for (i, (&(lo, hi), v)) in self.joint_range.iter().zip(&obs.q).enumerate() {
+            if v.0 < lo || v.0 > hi {
+                return bad(format!(
+                    "q[{i}] = {:.3} rad is out of range [{lo:.3}, {hi:.3}]",
+                    v.0
+                ));
+            }
+        }
+        for (i, (&max, v)) in self.speed_max.iter().zip(&obs.u).enumerate() {
+            if v.0.abs() > max {
+                return bad(format!(
+                    "u[{i}] = {:.3} is out of range (|u| ≤ {max:.3})",
+                    v.0
+                ));
+            }
+        }
+        if let Some(w) = &obs.wrench {
+            let f = (w[0].0 * w[0].0 + w[1].0 * w[1].0 + w[2].0 * w[2].0).sqrt();
+            if f > FORCE_MAX_N {
+                return bad(format!("a force of {f:.0} N is out of range"));
+            }
+        }
+        Ok(())
+    }
+
+    fn command(&mut self, mode: Mode, values: &[f64], dt: f64) -> Result<(), BackendError> {
+        self.seq += 1;
+        let msg = Message::Command {
+            seq: self.seq,
+            mode,
+            values: nums(values),
+            dt_s: dt,
+        };
+        self.exchange(msg, Duration::from_secs_f64(dt.max(0.0)))
+    }
+}
+
+impl Backend for Remote {
+    fn name(&self) -> String {
+        format!("tcp://{}", self.address)
+    }
+
+    fn observe(&mut self, q: &mut [f64]) -> Result<(), BackendError> {
+        q.copy_from_slice(&self.q);
+        Ok(())
+    }
+
+    fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
+        u.copy_from_slice(&self.u);
+        Ok(())
+    }
+
+    fn apply(&mut self, u: &[f64], dt: f64) -> Result<(), BackendError> {
+        self.command(Mode::Velocity, u, dt)
+    }
+
+    fn apply_torque(&mut self, gamma: &[f64], dt: f64) -> Result<(), BackendError> {
+        self.command(Mode::Torque, gamma, dt)
+    }
+
+    /// Sends `stop` and waits for `stopped` (at least a second: a late observation may come
+    /// first).
+    fn stop(&mut self) -> Result<(), BackendError> {
+        self.seq += 1;
+        let seq = self.seq;
+        send(&mut self.stream, &Message::Stop { seq }).map_err(|e| BackendError(e.to_string()))?;
+        let wait = self.timeout.max(Duration::from_secs(1));
+        loop {
+            match receive(&mut self.stream, Some(wait)) {
+                Ok(Message::Stopped { seq: s }) if s == seq => return Ok(()),
+                // A late observation of an earlier cycle may still be on its way.
+                Ok(Message::Observation(_)) => continue,
+                Ok(Message::Error { reason }) => {
+                    return Err(BackendError(format!("the robot reports: {reason}")));
+                }
+                Ok(other) => {
+                    return Err(BackendError(format!(
+                        "expected `stopped`, got `{}`",
+                        kind(&other)
+                    )));
+                }
+                Err(e) => return Err(BackendError(format!("stop not confirmed: {e}"))),
+            }
+        }
+    }
+
+    fn force(&self) -> Option<[f64; 3]> {
+        self.force
+    }
+
+    fn link_timing(&self) -> Option<LinkTiming> {
+        self.timing
+    }
+
+    fn signal(&self, name: &str) -> Option<f64> {
+        self.published
+            .iter()
+            .any(|s| s == name)
+            .then(|| self.last.signals.get(name).map_or(f64::NAN, |v| v.0))
+    }
+}
