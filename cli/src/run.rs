@@ -143,6 +143,29 @@ fn parameters(m: &wmm_lang::ir::Mission) -> String {
         .join(", ")
 }
 
+/// Runs the loaded mission on `backend` into `sink`, with the progress line while it runs.
+fn execute(
+    l: &load::Loaded,
+    backend: &mut dyn Backend,
+    sink: &mut dyn TraceSink,
+    limits: &Limits,
+) -> Result<wmm_runtime::RunSummary, wmm_runtime::run::RunError> {
+    let run_config = config(limits);
+    let result = wmm_runtime::run_in(
+        &l.mission,
+        &l.model,
+        &wmm_runtime::World {
+            scene: l.scene.as_ref(),
+            inputs: &l.inputs,
+        },
+        backend,
+        sink,
+        &run_config,
+    );
+    clear_progress(&run_config);
+    result
+}
+
 pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
     let l = match load::load(file, &limits.set) {
         Ok(l) => l,
@@ -152,20 +175,7 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         return exit;
     }
     let mut backend = ideal(&l, limits);
-    let run_config = config(limits);
-    let result = wmm_runtime::run_in(
-        &l.mission,
-        &l.model,
-        &wmm_runtime::World {
-            scene: l.scene.as_ref(),
-            inputs: &l.inputs,
-        },
-        backend.as_mut(),
-        &mut NoTrace,
-        &run_config,
-    );
-    clear_progress(&run_config);
-    match result {
+    match execute(&l, backend.as_mut(), &mut NoTrace, limits) {
         Ok(summary) => match crate::exit::write_stdout(&trace::timeline(&summary)) {
             Exit::Success => exit_for(summary.outcome),
             failed => failed,
@@ -276,19 +286,7 @@ pub fn run(
             return Exit::Io;
         }
     };
-    let run_config = config(limits);
-    let result = wmm_runtime::run_in(
-        &l.mission,
-        &l.model,
-        &wmm_runtime::World {
-            scene: l.scene.as_ref(),
-            inputs: &l.inputs,
-        },
-        backend.as_mut(),
-        &mut sink as &mut dyn TraceSink,
-        &run_config,
-    );
-    clear_progress(&run_config);
+    let result = execute(&l, backend.as_mut(), &mut sink, limits);
     // Finish the file whatever happened, so that what was recorded stays readable.
     let finished = sink.finish();
     let summary = match result {

@@ -322,3 +322,31 @@ pub fn rho_entering(path: &Path, samples: &[Sample], state: &str) -> f64 {
     model.frames(&s.q, &mut frames);
     iw.evaluate(&model, &frames, &model.s(&s.q), &s.q, &n, None)
 }
+
+/// Every `.rs` file below `dir`, sorted.
+pub fn rust_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("readable folder").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The first fault event of a run: its reason, and whether the robot was stopped.
+pub fn fault_of(events: &[Event]) -> Option<(String, bool)> {
+    events.iter().find_map(|e| match &e.kind {
+        wmm_runtime::trace::EventKind::Fault {
+            reason, stopped, ..
+        } => Some((reason.clone(), *stopped)),
+        _ => None,
+    })
+}

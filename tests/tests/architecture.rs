@@ -12,21 +12,13 @@ fn crate_src(name: &str) -> PathBuf {
 
 /// Every `.rs` file below `dir`, with its text.
 fn rust_files(dir: &Path) -> Vec<(PathBuf, String)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).expect("readable folder").flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "rs") {
-                let text = std::fs::read_to_string(&p).expect("readable source");
-                out.push((p, text));
-            }
-        }
-    }
-    out.sort();
-    out
+    wmm_tests::rust_files(dir)
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).expect("readable source");
+            (p, text)
+        })
+        .collect()
 }
 
 #[test]

@@ -2,32 +2,12 @@
 //! built by one constructor there and nowhere else, and every code has a fixture in the
 //! bad-input corpora whose rendering shows a label and a help.
 
-use std::{
-    collections::{BTreeMap, BTreeSet},
-    path::{Path, PathBuf},
-};
+use std::collections::{BTreeMap, BTreeSet};
 
-use wmm_tests::{modgraph::code_only, root};
+use wmm_tests::{modgraph::code_only, root, rust_files};
 
 const CATALOGUES: &[&str] = &["lang/src/codes", "runtime/src/files/codes"];
 const SOURCES: &[&str] = &["lang/src", "runtime/src", "cli/src"];
-
-fn rust_files(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).expect("readable folder").flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "rs") {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    out
-}
 
 /// The `wmm::AREA::NAME` strings of a text.
 fn codes_in(text: &str) -> Vec<String> {

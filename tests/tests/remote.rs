@@ -139,16 +139,7 @@ fn faulted(faults: Faults, timeout: Duration, reason: &str) -> (bool, ServeRepor
     let report = server.join().expect("server thread");
     assert_eq!(summary.outcome, RunOutcome::Fault, "{reason}");
     assert_eq!(summary.final_state, "reach");
-    let (why, stopped) = rec
-        .events
-        .iter()
-        .find_map(|e| match &e.kind {
-            EventKind::Fault {
-                reason, stopped, ..
-            } => Some((reason.clone(), *stopped)),
-            _ => None,
-        })
-        .expect("a fault event");
+    let (why, stopped) = wmm_tests::fault_of(&rec.events).expect("a fault event");
     assert!(why.contains(reason), "`{why}` should say `{reason}`");
     assert!(matches!(
         rec.events.last().expect("events").kind,

@@ -78,16 +78,7 @@ fn assert_faults_stopped(
     assert_eq!(summary.outcome, RunOutcome::Fault, "{:?}", summary.events);
     assert!(stopped, "the robot was not stopped");
     assert!(torques.is_empty(), "torques were sent: {torques:?}");
-    let fault = rec
-        .events
-        .iter()
-        .find_map(|e| match &e.kind {
-            EventKind::Fault {
-                reason, stopped, ..
-            } => Some((reason.clone(), *stopped)),
-            _ => None,
-        })
-        .expect("a fault event");
+    let fault = wmm_tests::fault_of(&rec.events).expect("a fault event");
     assert!(fault.0.contains(why), "{}", fault.0);
     assert!(fault.1, "the fault event says the robot was not stopped");
     assert!(matches!(
