@@ -6,7 +6,6 @@ use crate::{
     ast::{self, Arg, Direction, Guard, Item, Path, Statement},
     diag::Diagnostic,
     span::Span,
-    suggest::closest,
     units::si_value,
 };
 
@@ -64,14 +63,11 @@ pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnosti
     if let Some(s) = &facts.scene {
         for surface in surfaces(m) {
             if !s.surfaces.contains(&surface.node) {
-                let d = crate::codes::check::unknown_surface(&surface.node, surface.span);
-                out.push(
-                    match closest(&surface.node, s.surfaces.iter().map(String::as_str)) {
-                        Some(near) => d.help(format!("did you mean `{near}`?")),
-                        None if s.surfaces.is_empty() => d.help("the scene defines no surface"),
-                        None => d.help(format!("the scene's surfaces: {}", list(&s.surfaces))),
-                    },
-                );
+                out.push(crate::codes::check::unknown_surface(
+                    &surface.node,
+                    &s.surfaces,
+                    surface.span,
+                ));
             }
         }
     }
@@ -90,14 +86,6 @@ pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnosti
     }
     out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     out
-}
-
-fn list(names: &[String]) -> String {
-    names
-        .iter()
-        .map(|n| format!("`{n}`"))
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// Every surface name the mission uses.
@@ -168,13 +156,9 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             if let Arg::Name(j) = a
                 && !r.joints.contains(&j.node)
             {
-                let d = crate::codes::check::unknown_joint(&r.name, &j.node, j.span);
-                out.push(
-                    match closest(&j.node, r.joints.iter().map(String::as_str)) {
-                        Some(near) => d.help(format!("did you mean `{near}`?")),
-                        None => d.help(format!("its joints: {}", list(&r.joints))),
-                    },
-                );
+                out.push(crate::codes::check::unknown_joint(
+                    &r.name, &j.node, &r.joints, j.span,
+                ));
             }
         }
     }
@@ -211,20 +195,12 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
                     Guard::Signal(c) if !r.signals.contains(&c.sensor.node) => {
-                        let d = crate::codes::check::unknown_signal(
+                        out.push(crate::codes::check::unknown_signal(
                             &r.name,
                             &c.sensor.node,
+                            &r.signals,
                             c.sensor.span,
-                        );
-                        out.push(
-                            match closest(&c.sensor.node, r.signals.iter().map(String::as_str)) {
-                                Some(near) => d.help(format!("did you mean `{near}`?")),
-                                None if r.signals.is_empty() => d.help(
-                                    "the robot file lists no signals: add them under `sensors: Sensors(signals: [...])`",
-                                ),
-                                None => d.help(format!("its signals: {}", list(&r.signals))),
-                            },
-                        );
+                        ));
                     }
                     _ => {}
                 }

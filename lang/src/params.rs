@@ -10,7 +10,6 @@ use crate::{
     ir,
     parse::parse_quantity,
     span::Span,
-    suggest::closest,
     units::si_value,
 };
 
@@ -42,19 +41,11 @@ pub fn resolve(
     }
     for (name, text) in overrides {
         let Some((value, decl, overridden)) = params.get_mut(name) else {
-            let d = crate::codes::check::unknown_override(name, m.name.span);
-            out.push(match closest(name, order.iter().map(String::as_str)) {
-                Some(near) => d.help(format!("did you mean `{near}`?")),
-                None if order.is_empty() => d.help("this mission declares no `param`"),
-                None => d.help(format!(
-                    "its parameters are: {}",
-                    order
-                        .iter()
-                        .map(|n| format!("`{n}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )),
-            });
+            out.push(crate::codes::check::unknown_override(
+                name,
+                &order,
+                m.name.span,
+            ));
             continue;
         };
         let Some(mut q) = parse_quantity(text) else {
@@ -130,16 +121,9 @@ fn substitute(
             });
         }
         None => {
-            let d = crate::codes::check::unknown_param(&name.node, name.span);
-            out.push(
-                match closest(&name.node, order.iter().map(String::as_str)) {
-                    Some(near) => d.help(format!("did you mean `{near}`?")),
-                    None => d.help(format!(
-                        "write a value with its unit, or declare `param {} = VALUE`",
-                        name.node
-                    )),
-                },
-            );
+            out.push(crate::codes::check::unknown_param(
+                &name.node, order, name.span,
+            ));
             // Unresolved: the checks skip it (see `check::expect_dim`).
             q.value = f64::NAN;
             q.unit = None;

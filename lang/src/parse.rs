@@ -1213,11 +1213,7 @@ fn syntax_error(e: &PError, src: &str) -> Diagnostic {
         };
         (shown, c.len_utf8())
     };
-    let d = crate::codes::parse::syntax(&found, &e.expected, Span::new(at, at + len));
-    match e.help {
-        Some(h) => d.help(h),
-        None => d,
-    }
+    crate::codes::parse::syntax(&found, &e.expected, e.help, Span::new(at, at + len))
 }
 
 #[cfg(test)]

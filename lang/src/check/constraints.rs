@@ -12,7 +12,6 @@ use crate::{
     diag::Diagnostic,
     ir::Sensor,
     span::Span,
-    suggest::closest,
     units::{Dim, sensor_dim},
 };
 
@@ -111,18 +110,11 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             Sensor::SurfaceDistance
         }
         _ => {
-            let d = crate::codes::check::unknown_potential(kind, p.kind.span);
-            out.push(match closest(kind, POTENTIALS.iter().copied()) {
-                Some(near) => d.help(format!("did you mean `{near}`?")),
-                None => d.help(format!(
-                    "the potentials are {}",
-                    POTENTIALS
-                        .iter()
-                        .map(|p| format!("`{p}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )),
-            });
+            out.push(crate::codes::check::unknown_potential(
+                kind,
+                &POTENTIALS,
+                p.kind.span,
+            ));
             return;
         }
     };

@@ -7,7 +7,6 @@ use crate::{
     ast::{self, Cmp, Guard},
     diag::Diagnostic,
     ir::Sensor,
-    suggest::closest,
     units::{Dim, sensor_dim, si_value},
 };
 
@@ -63,18 +62,12 @@ pub(crate) fn implies(a: &Guard, b: &Guard) -> bool {
 pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     let (sensor, value) = (&c.sensor, &c.value);
     let Some(s) = Sensor::ALL.iter().find(|s| s.name() == sensor.node) else {
-        let names = Sensor::ALL.iter().map(|s| s.name());
-        let d = crate::codes::check::unknown_sensor(&sensor.node, sensor.span);
-        out.push(match closest(&sensor.node, names.clone()) {
-            Some(near) => d.help(format!("did you mean `{near}`?")),
-            None => d.help(format!(
-                "guards read: {}, `done`, `contact` and `signal NAME`",
-                names
-                    .map(|n| format!("`{n}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )),
-        });
+        let names: Vec<&str> = Sensor::ALL.iter().map(|s| s.name()).collect();
+        out.push(crate::codes::check::unknown_sensor(
+            &sensor.node,
+            &names,
+            sensor.span,
+        ));
         return;
     };
     if matches!(s, Sensor::Distance | Sensor::SurfaceDistance) && !ctx.scene {

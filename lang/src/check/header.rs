@@ -9,7 +9,6 @@ use crate::{
     diag::Diagnostic,
     ir::{self},
     span::Span,
-    suggest::closest,
     units::Dim,
 };
 
@@ -140,7 +139,7 @@ pub(crate) fn choice(m: &Mission, what: &str, allowed: &[&str], out: &mut Vec<Di
         | (Item::Operational(n), "operational") => Some(n),
         _ => None,
     });
-    let options = allowed
+    let _options = allowed
         .iter()
         .map(|a| format!("`{a}`"))
         .collect::<Vec<_>>()
@@ -150,10 +149,8 @@ pub(crate) fn choice(m: &Mission, what: &str, allowed: &[&str], out: &mut Vec<Di
         if allowed.contains(&name) {
             continue;
         }
-        let d = crate::codes::check::unknown_choice(what, name, n.span);
-        out.push(match closest(name, allowed.iter().copied()) {
-            Some(near) => d.help(format!("did you mean `{near}`?")),
-            None => d.help(format!("write one of {options}")),
-        });
+        out.push(crate::codes::check::unknown_choice(
+            what, name, allowed, n.span,
+        ));
     }
 }

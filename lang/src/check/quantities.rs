@@ -28,11 +28,9 @@ pub(crate) fn expect_dim(
         }
         Some(u) => match units::lookup(&u.node) {
             None => {
-                let d = crate::codes::check::unknown_unit(&u.node, u.span);
-                out.push(match units::closest(&u.node) {
-                    Some(near) => d.help(format!("did you mean `{near}`?")),
-                    None => d.help(format!("{what} is {dim}, e.g. `{example}`")),
-                });
+                out.push(crate::codes::check::unknown_unit(
+                    &u.node, what, dim, example, u.span,
+                ));
                 None
             }
             Some(unit) if unit.dim != dim => {

@@ -14,7 +14,6 @@ use crate::{
     diag::Diagnostic,
     ir::{self},
     span::Span,
-    suggest::closest,
     units::{Dim, si_value},
 };
 
@@ -142,19 +141,12 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         earlier.push(tr);
         let target = tr.target.node.as_str();
         if !ctx.states.contains_key(target) {
-            let mut d = crate::codes::check::unknown_task(target, tr.target.span);
-            d = match closest(target, ctx.states.keys().copied()) {
-                Some(near) => d.help(format!("did you mean `{near}`?")),
-                None => d.help(format!(
-                    "define `task {target} {{ ... }}` or `final {target}`, or name one of: {}",
-                    ctx.states
-                        .keys()
-                        .map(|k| format!("`{k}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )),
-            };
-            out.push(d);
+            let states: Vec<&str> = ctx.states.keys().copied().collect();
+            out.push(crate::codes::check::unknown_task(
+                target,
+                &states,
+                tr.target.span,
+            ));
         }
     }
     if let Some(span) = waits_for_force
@@ -225,14 +217,10 @@ pub(crate) fn known_constraint(c: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<Diag
     if ctx.constraints.contains_key(c.node.as_str()) {
         return;
     }
-    let d = crate::codes::check::unknown_constraint(&c.node, c.span);
-    out.push(match closest(&c.node, ctx.constraints.keys().copied()) {
-        Some(near) => d.help(format!("did you mean `{near}`?")),
-        None => d.help(format!(
-            "declare it in the header: `constraint {} = manipulability`",
-            c.node
-        )),
-    });
+    let names: Vec<&str> = ctx.constraints.keys().copied().collect();
+    out.push(crate::codes::check::unknown_constraint(
+        &c.node, &names, c.span,
+    ));
 }
 
 pub(crate) fn duplicate_in_task<'t>(

@@ -344,114 +344,6 @@ pub fn unit_mismatch(
     .help(format!("use a unit of {dim}, e.g. `{example}`"))
 }
 
-/// `wmm::check::unknown_choice`
-pub fn unknown_choice(
-    what: impl std::fmt::Display,
-    name: impl std::fmt::Display,
-    at: Span,
-) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_choice",
-        format!("unknown {what} `{name}`"),
-    )
-    .label(at, format!("not a {what}"))
-}
-
-/// `wmm::check::unknown_constraint`
-pub fn unknown_constraint(c: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_constraint",
-        format!("unknown constraint `{c}`"),
-    )
-    .label(at, "no constraint has this name")
-}
-
-/// `wmm::check::unknown_joint`
-pub fn unknown_joint(
-    r_name: impl std::fmt::Display,
-    j: impl std::fmt::Display,
-    at: Span,
-) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_joint",
-        format!("the robot `{r_name}` has no joint `{j}`"),
-    )
-    .label(at, "no such joint")
-}
-
-/// `wmm::check::unknown_override`
-pub fn unknown_override(name: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_override",
-        format!("`--set {name}=...`: the mission has no parameter `{name}`"),
-    )
-    .label(at, "this mission")
-}
-
-/// `wmm::check::unknown_param`
-pub fn unknown_param(name: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_param",
-        format!("unknown parameter `{name}`"),
-    )
-    .label(at, "not a parameter of this mission")
-}
-
-/// `wmm::check::unknown_potential`
-pub fn unknown_potential(kind: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_potential",
-        format!("unknown potential `{kind}`"),
-    )
-    .label(at, "not a potential wmm knows")
-}
-
-/// `wmm::check::unknown_sensor`
-pub fn unknown_sensor(sensor: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_sensor",
-        format!("unknown sensor `{sensor}`"),
-    )
-    .label(at, "no such sensor")
-}
-
-/// `wmm::check::unknown_signal`
-pub fn unknown_signal(
-    r_name: impl std::fmt::Display,
-    c_sensor: impl std::fmt::Display,
-    at: Span,
-) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_signal",
-        format!("the robot `{r_name}` provides no signal `{c_sensor}`"),
-    )
-    .label(at, "not provided")
-}
-
-/// `wmm::check::unknown_surface`
-pub fn unknown_surface(surface: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_surface",
-        format!("the scene has no surface `{surface}`"),
-    )
-    .label(at, "not in the scene")
-}
-
-/// `wmm::check::unknown_task`
-pub fn unknown_task(target: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::unknown_task",
-        format!("transition to an unknown state `{target}`"),
-    )
-    .label(at, "no task or final state has this name")
-}
-
-/// `wmm::check::unknown_unit`
-pub fn unknown_unit(u: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error("wmm::check::unknown_unit", format!("unknown unit `{u}`"))
-        .label(at, "not a unit wmm knows")
-}
-
 /// `wmm::check::unreachable`
 pub fn unreachable(
     name: impl std::fmt::Display,
@@ -768,4 +660,185 @@ pub fn wrong_indicator(what: Indicator<'_>, at: Span) -> Diagnostic {
         .label(at, "not the redundancy scale")
         .help("write `slow_down when alpha < 0.2`"),
     }
+}
+
+/// The help of a name that is not one of `candidates`: "did you mean" the nearest when one is
+/// near enough to be a typo, else `otherwise`.
+fn near_or<'c>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'c str>,
+    otherwise: impl FnOnce() -> String,
+) -> String {
+    match crate::suggest::closest(name, candidates.into_iter()) {
+        Some(near) => format!("did you mean `{near}`?"),
+        None => otherwise(),
+    }
+}
+
+/// Names as `` `a`, `b` ``.
+fn quoted<'c>(names: impl IntoIterator<Item = &'c str>) -> String {
+    names
+        .into_iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `wmm::check::unknown_surface`
+pub fn unknown_surface(surface: &str, surfaces: &[String], at: Span) -> Diagnostic {
+    let names = || surfaces.iter().map(String::as_str);
+    Diagnostic::error(
+        "wmm::check::unknown_surface",
+        format!("the scene has no surface `{surface}`"),
+    )
+    .label(at, "not in the scene")
+    .help(near_or(surface, names(), || {
+        if surfaces.is_empty() {
+            "the scene defines no surface".into()
+        } else {
+            format!("the scene's surfaces: {}", quoted(names()))
+        }
+    }))
+}
+
+/// `wmm::check::unknown_joint`
+pub fn unknown_joint(robot: &str, joint: &str, joints: &[String], at: Span) -> Diagnostic {
+    let names = || joints.iter().map(String::as_str);
+    Diagnostic::error(
+        "wmm::check::unknown_joint",
+        format!("the robot `{robot}` has no joint `{joint}`"),
+    )
+    .label(at, "no such joint")
+    .help(near_or(joint, names(), || {
+        format!("its joints: {}", quoted(names()))
+    }))
+}
+
+/// `wmm::check::unknown_signal`
+pub fn unknown_signal(robot: &str, signal: &str, signals: &[String], at: Span) -> Diagnostic {
+    let names = || signals.iter().map(String::as_str);
+    Diagnostic::error(
+        "wmm::check::unknown_signal",
+        format!("the robot `{robot}` provides no signal `{signal}`"),
+    )
+    .label(at, "not provided")
+    .help(near_or(signal, names(), || {
+        if signals.is_empty() {
+            "the robot file lists no signals: add them under `sensors: Sensors(signals: [...])`"
+                .into()
+        } else {
+            format!("its signals: {}", quoted(names()))
+        }
+    }))
+}
+
+/// `wmm::check::unknown_potential`
+pub fn unknown_potential(kind: &str, potentials: &[&str], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_potential",
+        format!("unknown potential `{kind}`"),
+    )
+    .label(at, "not a potential wmm knows")
+    .help(near_or(kind, potentials.iter().copied(), || {
+        format!("the potentials are {}", quoted(potentials.iter().copied()))
+    }))
+}
+
+/// `wmm::check::unknown_sensor`
+pub fn unknown_sensor(sensor: &str, sensors: &[&str], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_sensor",
+        format!("unknown sensor `{sensor}`"),
+    )
+    .label(at, "no such sensor")
+    .help(near_or(sensor, sensors.iter().copied(), || {
+        format!(
+            "guards read: {}, `done`, `contact` and `signal NAME`",
+            quoted(sensors.iter().copied())
+        )
+    }))
+}
+
+/// `wmm::check::unknown_choice`: `what` is the header item (`control`, `weight`, ...).
+pub fn unknown_choice(what: &str, name: &str, allowed: &[&str], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_choice",
+        format!("unknown {what} `{name}`"),
+    )
+    .label(at, format!("not a {what}"))
+    .help(near_or(name, allowed.iter().copied(), || {
+        format!("write one of {}", quoted(allowed.iter().copied()))
+    }))
+}
+
+/// `wmm::check::unknown_task`
+pub fn unknown_task(target: &str, states: &[&str], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_task",
+        format!("transition to an unknown state `{target}`"),
+    )
+    .label(at, "no task or final state has this name")
+    .help(near_or(target, states.iter().copied(), || {
+        format!(
+            "define `task {target} {{ ... }}` or `final {target}`, or name one of: {}",
+            quoted(states.iter().copied())
+        )
+    }))
+}
+
+/// `wmm::check::unknown_constraint`
+pub fn unknown_constraint(name: &str, constraints: &[&str], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_constraint",
+        format!("unknown constraint `{name}`"),
+    )
+    .label(at, "no constraint has this name")
+    .help(near_or(name, constraints.iter().copied(), || {
+        format!("declare it in the header: `constraint {name} = manipulability`")
+    }))
+}
+
+/// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`.
+pub fn unknown_unit(
+    unit: &str,
+    what: impl std::fmt::Display,
+    dim: impl std::fmt::Display,
+    example: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error("wmm::check::unknown_unit", format!("unknown unit `{unit}`"))
+        .label(at, "not a unit wmm knows")
+        .help(match crate::units::closest(unit) {
+            Some(near) => format!("did you mean `{near}`?"),
+            None => format!("{what} is {dim}, e.g. `{example}`"),
+        })
+}
+
+/// `wmm::check::unknown_override`
+pub fn unknown_override(name: &str, params: &[String], at: Span) -> Diagnostic {
+    let names = || params.iter().map(String::as_str);
+    Diagnostic::error(
+        "wmm::check::unknown_override",
+        format!("`--set {name}=...`: the mission has no parameter `{name}`"),
+    )
+    .label(at, "this mission")
+    .help(near_or(name, names(), || {
+        if params.is_empty() {
+            "this mission declares no `param`".into()
+        } else {
+            format!("its parameters are: {}", quoted(names()))
+        }
+    }))
+}
+
+/// `wmm::check::unknown_param`
+pub fn unknown_param(name: &str, params: &[String], at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::unknown_param",
+        format!("unknown parameter `{name}`"),
+    )
+    .label(at, "not a parameter of this mission")
+    .help(near_or(name, params.iter().map(String::as_str), || {
+        format!("write a value with its unit, or declare `param {name} = VALUE`")
+    }))
 }

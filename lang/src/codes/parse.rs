@@ -3,16 +3,22 @@
 use crate::{diag::Diagnostic, span::Span};
 
 /// `wmm::parse::syntax`
+/// The production that failed may say how to write it (`help`).
 pub fn syntax(
     found: impl std::fmt::Display,
-    e_expected: impl std::fmt::Display,
+    expected: impl std::fmt::Display,
+    help: Option<&str>,
     at: Span,
 ) -> Diagnostic {
-    Diagnostic::error(
+    let d = Diagnostic::error(
         "wmm::parse::syntax",
-        format!("expected {e_expected}, found {found}"),
+        format!("expected {expected}, found {found}"),
     )
-    .label(at, format!("expected {e_expected}"))
+    .label(at, format!("expected {expected}"));
+    match help {
+        Some(h) => d.help(h),
+        None => d,
+    }
 }
 
 /// `wmm::parse::trailing`
