@@ -350,3 +350,10 @@ pub fn fault_of(events: &[Event]) -> Option<(String, bool)> {
         _ => None,
     })
 }
+
+/// A reader of the files a robot file refers to, relative to its folder (as `wmm check` reads
+/// them).
+pub fn read_beside(path: &Path) -> impl FnMut(&str) -> Result<String, String> + use<> {
+    let dir = path.parent().expect("a folder").to_path_buf();
+    move |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string())
+}

@@ -26,9 +26,7 @@ fn bad_robots() {
     insta::glob!("../bad_robots", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
         // The files it refers to are read beside it, as `wmm check` does.
-        let dir = path.parent().expect("folder").to_path_buf();
-        let mut read =
-            |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+        let mut read = wmm_tests::read_beside(path.as_ref());
         let diags = match wmm_runtime::files::robot::load_with(&src, &mut read)
             .map_err(|e| e.diagnostics().to_vec())
         {
@@ -79,8 +77,7 @@ fn unknown_task_has_code_span_and_hint() {
 fn bad_urdf_arm() {
     let path = wmm_tests::root().join("tests/bad_urdf/robot.ron");
     let src = std::fs::read_to_string(&path).expect("readable");
-    let dir = path.parent().expect("folder").to_path_buf();
-    let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+    let mut read = wmm_tests::read_beside(path.as_ref());
     match wmm_runtime::files::robot::load_with(&src, &mut read) {
         Err(wmm_runtime::files::robot::LoadError::Urdf {
             path,
@@ -104,9 +101,7 @@ fn bad_urdf_files() {
     // A robot file in `tests/bad_urdf/` with the URDF it names; `robot.ron` has its own test.
     insta::glob!("../bad_urdf", "malformed*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
-        let dir = path.parent().expect("folder").to_path_buf();
-        let mut read =
-            |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+        let mut read = wmm_tests::read_beside(path.as_ref());
         match wmm_runtime::files::robot::load_with(&src, &mut read) {
             Err(wmm_runtime::files::robot::LoadError::Urdf {
                 path: urdf,

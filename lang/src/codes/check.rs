@@ -25,27 +25,34 @@ pub fn bad_argument(message: impl Into<String>, at: Span, help: impl Into<String
 /// `wmm::check::beyond_limits`
 pub fn beyond_limits(
     v: impl std::fmt::Display,
-    r_name: impl std::fmt::Display,
-    r_max_tool_speed: impl std::fmt::Display,
+    robot: impl std::fmt::Display,
+    max_tool_speed: impl std::fmt::Display,
     at: Span,
 ) -> Diagnostic {
-    Diagnostic::error("wmm::check::beyond_limits", format!("{v} m/s is beyond what the robot `{r_name}` can reach ({r_max_tool_speed:.3} m/s at most)"))
-        .label(at, "too fast for this robot")
-        .help(format!("the velocity limits of its platform and joints bound the end-effector's \
-                         speed by {r_max_tool_speed:.3} m/s: ask for less"))
+    Diagnostic::error(
+        "wmm::check::beyond_limits",
+        format!(
+            "{v} m/s is beyond what the robot `{robot}` can reach ({max_tool_speed:.3} m/s at most)"
+        ),
+    )
+    .label(at, "too fast for this robot")
+    .help(format!(
+        "the velocity limits of its platform and joints bound the end-effector's \
+                         speed by {max_tool_speed:.3} m/s: ask for less"
+    ))
 }
 
 /// `wmm::check::blend_too_long`
 pub fn blend_too_long(
     b: impl std::fmt::Display,
     bound: impl std::fmt::Display,
-    t_name: impl std::fmt::Display,
+    task: impl std::fmt::Display,
     at: Span,
     at2: Span,
 ) -> Diagnostic {
     Diagnostic::warning(
         "wmm::check::blend_too_long",
-        format!("a {b} s blend is longer than the task `{t_name}` can last ({bound} s)"),
+        format!("a {b} s blend is longer than the task `{task}` can last ({bound} s)"),
     )
     .label(at, "blend time")
     .label(at2, "the task ends by this timeout")
@@ -53,10 +60,10 @@ pub fn blend_too_long(
 }
 
 /// `wmm::check::done_without_motion`
-pub fn done_without_motion(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn done_without_motion(task: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::done_without_motion",
-        format!("`done` in the task `{t_name}`, which has no motion to finish"),
+        format!("`done` in the task `{task}`, which has no motion to finish"),
     )
     .label(at, "never becomes true")
     .help("add a `move to ...` line, or use `on elapsed > DURATION`")
@@ -82,10 +89,10 @@ pub fn duplicate_motion(at: Span, at2: Span) -> Diagnostic {
 }
 
 /// `wmm::check::duplicate_param`
-pub fn duplicate_param(p_name: impl std::fmt::Display, at: Span, at2: Span) -> Diagnostic {
+pub fn duplicate_param(param: impl std::fmt::Display, at: Span, at2: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::duplicate_param",
-        format!("the parameter `{p_name}` is defined twice"),
+        format!("the parameter `{param}` is defined twice"),
     )
     .label(at, "defined again here")
     .label(at2, "first defined here")
@@ -123,30 +130,30 @@ pub fn empty_path(input: bool, at: Span) -> Diagnostic {
 }
 
 /// `wmm::check::force_wait_without_timeout`
-pub fn force_wait_without_timeout(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn force_wait_without_timeout(task: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::warning(
         "wmm::check::force_wait_without_timeout",
-        format!("the task `{t_name}` waits for a force with no timeout"),
+        format!("the task `{task}` waits for a force with no timeout"),
     )
     .label(at, "if the contact never comes, the mission waits forever")
     .help("add `on elapsed > DURATION -> STATE` to leave the task if the contact does not come")
 }
 
 /// `wmm::check::input_not_found`
-pub fn input_not_found(tp_source: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn input_not_found(input: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::input_not_found",
-        format!("cannot read the input file `{tp_source}`"),
+        format!("cannot read the input file `{input}`"),
     )
     .label(at, "this file")
     .help("the path is relative to the mission file's folder")
 }
 
 /// `wmm::check::missing_activate`
-pub fn missing_activate(c_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn missing_activate(constraint: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::missing_activate",
-        format!("the constraint `{c_name}` releases but never activates"),
+        format!("the constraint `{constraint}` releases but never activates"),
     )
     .label(at, "release threshold")
     .help("add `activate when ...` on the critical side of the release threshold")
@@ -164,12 +171,12 @@ pub fn missing_period(at: Span) -> Diagnostic {
 
 /// `wmm::check::missing_release`
 pub fn missing_release(
-    c_name: impl std::fmt::Display,
+    constraint: impl std::fmt::Display,
     at: Span,
     a_sensor: impl std::fmt::Display,
     opposite: impl std::fmt::Display,
 ) -> Diagnostic {
-    Diagnostic::error("wmm::check::missing_release", format!("the constraint `{c_name}` activates but never releases"))
+    Diagnostic::error("wmm::check::missing_release", format!("the constraint `{constraint}` activates but never releases"))
         .label(at, "activation threshold")
         .help(format!("add a release threshold on the other side, e.g. `release when {a_sensor} {opposite} ...`: the \
                  gap between the two (hysteresis) keeps the arbitration from chattering"))
@@ -188,11 +195,11 @@ pub fn missing_unit(
     at: Span,
     dim: impl std::fmt::Display,
     example: impl std::fmt::Display,
-    q_value: impl std::fmt::Display,
+    value: impl std::fmt::Display,
 ) -> Diagnostic {
     Diagnostic::error("wmm::check::missing_unit", format!("{what} needs a unit"))
         .label(at, format!("{dim} without a unit"))
-        .help(format!("write it with a unit, e.g. `{q_value} {example}`"))
+        .help(format!("write it with a unit, e.g. `{value} {example}`"))
 }
 
 /// `wmm::check::negative`
@@ -213,21 +220,21 @@ pub fn no_final_state(at: Span) -> Diagnostic {
 }
 
 /// `wmm::check::no_force_sensor`
-pub fn no_force_sensor(r_name: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error("wmm::check::no_force_sensor", format!("the robot `{r_name}` has no force sensor"))
+pub fn no_force_sensor(robot: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error("wmm::check::no_force_sensor", format!("the robot `{robot}` has no force sensor"))
         .label(at, "needs the end-effector force")
         .help("declare it in the robot file (`sensors: Sensors(force: true)`), or guard on something the robot measures")
 }
 
 /// `wmm::check::no_redundancy`
 pub fn no_redundancy(
-    r_name: impl std::fmt::Display,
-    r_inputs: impl std::fmt::Display,
+    robot: impl std::fmt::Display,
+    inputs: impl std::fmt::Display,
     op_dim: impl std::fmt::Display,
     at: Span,
     at2: Span,
 ) -> Diagnostic {
-    Diagnostic::warning("wmm::check::no_redundancy", format!("the robot `{r_name}` has exactly {r_inputs} control inputs for {op_dim} coordinates: no redundancy is left for constraints"))
+    Diagnostic::warning("wmm::check::no_redundancy", format!("the robot `{robot}` has exactly {inputs} control inputs for {op_dim} coordinates: no redundancy is left for constraints"))
         .label(at, "this constraint can never act")
         .label(at2, "operational space")
         .help("a constraint acts in the null space of the operational task: use fewer operational coordinates")
@@ -241,10 +248,10 @@ pub fn no_task(at: Span) -> Diagnostic {
 }
 
 /// `wmm::check::no_way_out`
-pub fn no_way_out(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn no_way_out(task: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::no_way_out",
-        format!("the task `{t_name}` has no transition: the mission would stay in it forever"),
+        format!("the task `{task}` has no transition: the mission would stay in it forever"),
     )
     .label(at, "no way out of this task")
     .help("add `on done -> NEXT` or `on elapsed > DURATION -> NEXT`")
@@ -252,18 +259,18 @@ pub fn no_way_out(t_name: impl std::fmt::Display, at: Span) -> Diagnostic {
 
 /// `wmm::check::operational_too_large`
 pub fn operational_too_large(
-    r_name: impl std::fmt::Display,
-    r_inputs: impl std::fmt::Display,
+    robot: impl std::fmt::Display,
+    inputs: impl std::fmt::Display,
     op_dim: impl std::fmt::Display,
     at: Span,
     op_name: impl std::fmt::Display,
-    r_delta_mob: impl std::fmt::Display,
-    r_joints: impl std::fmt::Display,
+    delta_mob: impl std::fmt::Display,
+    joints: impl std::fmt::Display,
 ) -> Diagnostic {
-    Diagnostic::error("wmm::check::operational_too_large", format!("the robot `{r_name}` has {r_inputs} control inputs and cannot control {op_dim} operational coordinates"))
+    Diagnostic::error("wmm::check::operational_too_large", format!("the robot `{robot}` has {inputs} control inputs and cannot control {op_dim} operational coordinates"))
         .label(at, format!("`{op_name}`: {op_dim} coordinates"))
-        .help(format!("its platform has a degree of mobility of {r_delta_mob} and its arm {r_joints} joints: choose an \
-                 operational space of at most {r_inputs} coordinates"))
+        .help(format!("its platform has a degree of mobility of {delta_mob} and its arm {joints} joints: choose an \
+                 operational space of at most {inputs} coordinates"))
 }
 
 /// `wmm::check::period_ratio`
@@ -361,10 +368,10 @@ pub fn unreachable(
 }
 
 /// `wmm::check::unused_constraint`
-pub fn unused_constraint(c_name: impl std::fmt::Display, at: Span) -> Diagnostic {
+pub fn unused_constraint(constraint: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::warning(
         "wmm::check::unused_constraint",
-        format!("the constraint `{c_name}` can never be active"),
+        format!("the constraint `{constraint}` can never be active"),
     )
     .label(
         at,
