@@ -26,7 +26,7 @@ fn bad_robots() {
     insta::glob!("../bad_robots", "*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
         // The files it refers to are read beside it, as `wmm check` does.
-        let mut read = wmm_tests::read_beside(path.as_ref());
+        let mut read = wmm_tests::read_beside(path);
         let diags = match wmm_runtime::files::robot::load_with(&src, &mut read)
             .map_err(|e| e.diagnostics().to_vec())
         {
@@ -101,7 +101,7 @@ fn bad_urdf_files() {
     // A robot file in `tests/bad_urdf/` with the URDF it names; `robot.ron` has its own test.
     insta::glob!("../bad_urdf", "malformed*.ron", |path: &Path| {
         let src = std::fs::read_to_string(path).expect("readable");
-        let mut read = wmm_tests::read_beside(path.as_ref());
+        let mut read = wmm_tests::read_beside(path);
         match wmm_runtime::files::robot::load_with(&src, &mut read) {
             Err(wmm_runtime::files::robot::LoadError::Urdf {
                 path: urdf,
