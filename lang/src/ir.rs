@@ -68,6 +68,10 @@ pub enum Operational {
     Pose,
 }
 
+/// The row of `position_yaw`'s yaw ψ = atan2(R₁₀, R₀₀): not a row of the twist but its rate
+/// ψ̇ = c(R) · ω, the tool's angular velocity converted (`runtime::model::orientation`).
+pub const YAW_RATE_ROW: usize = 6;
+
 impl Operational {
     pub const ALL: [Operational; 4] = [
         Operational::Planar,
@@ -86,12 +90,13 @@ impl Operational {
     }
 
     /// The rows of the 6-row twist (linear velocity, then angular velocity of the tool, world
-    /// frame) that these coordinates keep: the rows of the geometric Jacobian they use.
+    /// frame) that these coordinates keep: the rows of the geometric Jacobian they use;
+    /// [`YAW_RATE_ROW`] is the yaw's rate, a combination of the angular rows.
     pub fn rows(self) -> &'static [usize] {
         match self {
             Operational::Planar => &[0, 1],
             Operational::Position => &[0, 1, 2],
-            Operational::PositionYaw => &[0, 1, 2, 5],
+            Operational::PositionYaw => &[0, 1, 2, YAW_RATE_ROW],
             Operational::Pose => &[0, 1, 2, 3, 4, 5],
         }
     }
@@ -104,6 +109,11 @@ impl Operational {
             Operational::PositionYaw => 4,
             Operational::Pose => 6,
         }
+    }
+
+    /// Whether the orientation (or its yaw) is controlled.
+    pub fn has_orientation(self) -> bool {
+        self.dim() > self.lengths()
     }
 
     /// How many of the coordinates are lengths (the rest are angles).

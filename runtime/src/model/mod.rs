@@ -15,10 +15,11 @@ use std::fmt;
 use nalgebra::{DMatrix, Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 pub mod kin;
+pub mod orientation;
 
 /// The operational coordinates a mission controls: the language's own type, whose
 /// [`Operational::rows`] pick the rows of the 6 × n Jacobian.
-pub use wmm_lang::ir::Operational;
+pub use wmm_lang::ir::{Operational, YAW_RATE_ROW};
 
 /// The platform's outline on the ground, in its frame, for obstacle distances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -816,11 +817,21 @@ impl Wmm {
     pub fn jacobian_into(&self, frames: &[Isometry3<f64>], rows: &[usize], j: &mut DMatrix<f64>) {
         let m = rows.len();
         let tool = frames[frames.len() - 1].translation.vector;
+        let yaw = if rows.contains(&YAW_RATE_ROW) {
+            let r = frames[frames.len() - 1].rotation.to_rotation_matrix();
+            orientation::yaw_rate_row(r.matrix())
+        } else {
+            Vector3::z()
+        };
         let j = j.as_mut_slice();
         let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
             let out = &mut j[col * m..(col + 1) * m];
             for (o, &r) in out.iter_mut().zip(rows) {
-                *o = if r < 3 { lin[r] } else { ang[r - 3] };
+                *o = match r {
+                    0..3 => lin[r],
+                    YAW_RATE_ROW => yaw.dot(ang),
+                    _ => ang[r - 3],
+                };
             }
         };
         for (k, joint) in self.arm.joints.iter().enumerate() {
@@ -1057,9 +1068,13 @@ impl Wmm {
         };
         let g = minv * &jbar;
         let rows = op.rows();
+        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        self.frames(q, &mut frames);
+        let s = self.s(q);
+        let mut d = DMatrix::zeros(YAW_RATE_ROW + 1, jbar.ncols());
         (0..self.n())
             .map(|k| {
-                let d = self.jbar_derivative(q, k);
+                self.jbar_derivative_into(&frames, &s, q, k, &mut d);
                 let mut dot = 0.0;
                 for (i, &r) in rows.iter().enumerate() {
                     for c in 0..jbar.ncols() {
@@ -1086,7 +1101,8 @@ impl Wmm {
     }
 
     /// [`Wmm::jbar_derivative`] from the frames and S(q) already computed at `q`, into `d`
-    /// (6 × (n_m + δ_mob), overwritten). Allocates nothing.
+    /// (6 × (n_m + δ_mob), overwritten; with a 7th row, that of [`YAW_RATE_ROW`] too).
+    /// Allocates nothing.
     pub fn jbar_derivative_into(
         &self,
         frames: &[Isometry3<f64>],
@@ -1172,6 +1188,32 @@ impl Wmm {
                     + Vector3::y() * dsigma[(1, col)]
                     + jp_theta * dsigma[(2, col)];
                 set(d, nm + col, lin, ez * dsigma[(2, col)]);
+            }
+        }
+        if d.nrows() > YAW_RATE_ROW {
+            // ψ̇ = c(R)·ω: ∂(c·ω_col)/∂q_k = c·∂ω_col + ∂c·ω_col, the tool's x axis turning
+            // about the axis of q_k (a revolute joint's, or e_z for the heading).
+            let r = frames[nm + 2].rotation.to_rotation_matrix();
+            let r = r.matrix();
+            let c = orientation::yaw_rate_row(r);
+            let turn = if k < nm && self.arm.joints[k].kind == JointKind::Revolute {
+                axis(k)
+            } else if k == pk + 2 {
+                ez
+            } else {
+                Vector3::zeros()
+            };
+            let dc = orientation::yaw_rate_row_derivative(r, &turn.cross(&r.column(0)));
+            for col in 0..nm + dm {
+                let ang = if col >= nm {
+                    ez * rsigma(2, col - nm)
+                } else if self.arm.joints[col].kind == JointKind::Revolute {
+                    axis(col)
+                } else {
+                    Vector3::zeros()
+                };
+                let dang = Vector3::new(d[(3, col)], d[(4, col)], d[(5, col)]);
+                d[(YAW_RATE_ROW, col)] = c.dot(&dang) + dc.dot(&ang);
             }
         }
     }
@@ -1336,6 +1378,63 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn every_operational_row_matches_finite_differences_of_the_tool_frame() {
+        // The 6R robot on a castor platform (the paper's): position rows against the tool
+        // point, angular rows against the log map of the tool's rotation, the yaw row against
+        // the yaw; along admissible motions q̇ = S u, at random configurations, including ones
+        // where the tool is turned by nearly a half turn from where it starts.
+        let src = include_str!("../../../examples/robots/unicycle_castor_6r.ron");
+        let m = crate::files::robot::load(src).expect("the example robot loads");
+        let mut seed = 5;
+        let mut yaw_checked = 0;
+        for _ in 0..40 {
+            let q = random_q(&m, &mut seed);
+            let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
+            let qd = m.s(&q) * nalgebra::DVector::from_vec(u.clone());
+            let h = 1e-6;
+            let at = |sign: f64| {
+                let qq: Vec<f64> = q
+                    .iter()
+                    .zip(qd.iter())
+                    .map(|(a, b)| a + sign * h * b)
+                    .collect();
+                m.ee_pose(&qq)
+            };
+            let (p, n) = (at(1.0), at(-1.0));
+            let v = (p.translation.vector - n.translation.vector) / (2.0 * h);
+            let w = orientation::rotation_error(&p.rotation, &n.rotation) / (2.0 * h);
+            let yaw_rate =
+                orientation::wrap(orientation::yaw(&p.rotation) - orientation::yaw(&n.rotation))
+                    / (2.0 * h);
+            let u = nalgebra::DVector::from_vec(u);
+            for op in Operational::ALL {
+                let an = m.op_jbar(&q, op) * &u;
+                for (i, &r) in op.rows().iter().enumerate() {
+                    let fd = match r {
+                        0..3 => v[r],
+                        YAW_RATE_ROW => yaw_rate,
+                        _ => w[r - 3],
+                    };
+                    let x = m.ee_pose(&q).rotation.to_rotation_matrix();
+                    // ψ is not differentiable where the tool's x axis is vertical.
+                    if r == YAW_RATE_ROW && x.matrix()[(0, 0)].hypot(x.matrix()[(1, 0)]) < 0.2 {
+                        continue;
+                    }
+                    yaw_checked += usize::from(r == YAW_RATE_ROW);
+                    let scale = an[i].abs().max(1.0);
+                    assert!(
+                        (fd - an[i]).abs() / scale < 1e-6,
+                        "{} row {r}: fd {fd} vs {}",
+                        op.name(),
+                        an[i]
+                    );
+                }
+            }
+        }
+        assert!(yaw_checked > 20, "{yaw_checked}");
     }
 
     #[test]

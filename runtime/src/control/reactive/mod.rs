@@ -202,7 +202,7 @@ impl Core {
             u0: vec![0.0; nmob],
             c_max: vec![f64::INFINITY; model.ndof()],
             manip: ManipBuffers {
-                dj: DMatrix::zeros(6, nmob),
+                dj: DMatrix::zeros(crate::model::YAW_RATE_ROW + 1, nmob),
                 l: DMatrix::zeros(m, m),
                 g: DMatrix::zeros(m, nmob),
             },
@@ -700,12 +700,12 @@ mod tests {
                 radius: 0.3,
                 centre: (0.15, -0.05),
             };
-            for op in [Operational::Planar, Operational::Position] {
+            for op in Operational::ALL {
                 let mut ws = Workspace::new(&m, op, Weighting::Identity).expect("weights");
                 let nmob = ws.jbar.ncols();
                 let mk = ws.jbar.nrows();
                 let mut buf = ManipBuffers {
-                    dj: DMatrix::zeros(6, nmob),
+                    dj: DMatrix::zeros(crate::model::YAW_RATE_ROW + 1, nmob),
                     l: DMatrix::zeros(mk, mk),
                     g: DMatrix::zeros(mk, nmob),
                 };

@@ -314,7 +314,7 @@ pub(crate) fn joint_limits(
 /// Scratch space of the manipulability gradient, sized once.
 #[derive(Debug, Clone)]
 pub(crate) struct ManipBuffers {
-    /// ∂J̄/∂q_k, 6 × n_mob.
+    /// ∂J̄/∂q_k, 7 × n_mob (the twist's rows, then the yaw rate's).
     pub(crate) dj: DMatrix<f64>,
     /// M = J̄J̄ᵀ, then its Cholesky factor (lower).
     pub(crate) l: DMatrix<f64>,
