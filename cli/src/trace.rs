@@ -152,10 +152,25 @@ fn to_csv(samples: &[Sample]) -> String {
     let mut header = vec!["t".to_string(), "state".to_string()];
     header.extend((0..nq).map(|k| format!("q{k}")));
     header.extend((0..nu).map(|k| format!("u{k}")));
-    for v in ["xi", "xi_ref", "xi_dot_ref"] {
-        header.push(format!("{v}_x"));
-        header.push(format!("{v}_y"));
+    // The operational coordinates' names, and their rates' (ω under `pose`).
+    let (coords, rates): (&[&str], &[&str]) = match first.xi.len() {
+        2 => (&["x", "y"], &["x", "y"]),
+        3 => (&["x", "y", "z"], &["x", "y", "z"]),
+        4 => (&["x", "y", "z", "yaw"], &["x", "y", "z", "yaw"]),
+        _ => (
+            &["x", "y", "z", "roll", "pitch", "yaw"],
+            &["x", "y", "z", "wx", "wy", "wz"],
+        ),
+    };
+    for (v, names) in [
+        ("xi", coords),
+        ("xi_ref", coords),
+        ("xi_dot_ref", rates),
+        ("error", rates),
+    ] {
+        header.extend(names.iter().map(|c| format!("{v}_{c}")));
     }
+    let m = coords.len();
     for v in [
         "lambda",
         "constraint",
@@ -179,9 +194,8 @@ fn to_csv(samples: &[Sample]) -> String {
         }
         row.extend(pad(&s.q, nq));
         row.extend(pad(&s.u, nu));
-        for v in [s.xi, s.xi_ref, s.xi_dot_ref] {
-            row.push(v[0].to_string());
-            row.push(v[1].to_string());
+        for v in [&s.xi, &s.xi_ref, &s.xi_dot_ref, &s.error] {
+            row.extend(pad(v, m));
         }
         row.push(s.lambda.to_string());
         row.push(s.constraint.clone());

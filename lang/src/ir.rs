@@ -345,8 +345,11 @@ pub enum Sensor {
     /// Time since the task was entered, s.
     Elapsed,
     /// Distance from the end-effector to the current motion's target (or to where the task
-    /// began, for a task without motion), m.
+    /// began, for a task without motion), m: the position part of the operational error.
     Error,
+    /// The angle between the tool's orientation and its set-point's (the rotation vector's
+    /// norm under `pose`, the yaw's difference under `position_yaw`), rad.
+    OrientationError,
     /// Manipulability √det(J̄J̄ᵀ) of the operational coordinates.
     Manipulability,
     /// Magnitude of the end-effector force, N.
@@ -368,6 +371,7 @@ impl Sensor {
         match self {
             Sensor::Elapsed => "elapsed",
             Sensor::Error => "error",
+            Sensor::OrientationError => "orientation_error",
             Sensor::Manipulability => "manipulability",
             Sensor::Force => "force",
             Sensor::Distance => "distance",
@@ -378,9 +382,10 @@ impl Sensor {
     }
 
     /// What guards can read.
-    pub const ALL: [Sensor; 8] = [
+    pub const ALL: [Sensor; 9] = [
         Sensor::Elapsed,
         Sensor::Error,
+        Sensor::OrientationError,
         Sensor::Manipulability,
         Sensor::Force,
         Sensor::Distance,

@@ -125,7 +125,7 @@ pub fn sensor_dim(s: Sensor) -> Dim {
         Sensor::Error | Sensor::Distance | Sensor::SurfaceDistance => Dim::LENGTH,
         Sensor::Manipulability | Sensor::Alpha => Dim::NONE,
         Sensor::Force => Dim::FORCE,
-        Sensor::Margin => Dim::ANGLE,
+        Sensor::Margin | Sensor::OrientationError => Dim::ANGLE,
     }
 }
 

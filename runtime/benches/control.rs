@@ -1,5 +1,5 @@
 //! One full kinematic control tick of the 6R example (`unicycle_castor_6r`, n = 13,
-//! ndof = 8, planar operational coordinates): model, three constraints' indicators and their
+//! ndof = 8, planar operational coordinates, and the full pose and position + yaw): model, three constraints' indicators and their
 //! arbitration, the active potential's analytic gradient, the redundancy term and the
 //! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs). The
 //! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs.
@@ -32,11 +32,30 @@ fn bench(c: &mut Criterion) {
     c.bench_function("control/6r_kinematic_tick_manipulability", |b| {
         b.iter(|| black_box(manip.tick(black_box(10.0))))
     });
+    // The same tick with the full pose (6 operational coordinates) and with position + yaw.
+    for op in [
+        wmm_runtime::model::Operational::Pose,
+        wmm_runtime::model::Operational::PositionYaw,
+    ] {
+        let mut f = common::ControlTick::in_space(op);
+        f.tick(0.0);
+        assert!(f.u.iter().all(|u| u.is_finite()));
+        c.bench_function(
+            &format!("control/6r_kinematic_tick_obstacle_{}", op.name()),
+            |b| b.iter(|| black_box(f.tick(black_box(10.0)))),
+        );
+    }
     let mut torque = common::ControlTick::new();
     torque.torque_tick(0.0);
     assert!(torque.gamma.iter().all(|g| g.is_finite()));
     c.bench_function("control/6r_torque_tick_obstacle", |b| {
         b.iter(|| black_box(torque.torque_tick(black_box(10.0))))
+    });
+    let mut torque_pose = common::ControlTick::in_space(wmm_runtime::model::Operational::Pose);
+    torque_pose.torque_tick(0.0);
+    assert!(torque_pose.gamma.iter().all(|g| g.is_finite()));
+    c.bench_function("control/6r_torque_tick_obstacle_pose", |b| {
+        b.iter(|| black_box(torque_pose.torque_tick(black_box(10.0))))
     });
 }
 

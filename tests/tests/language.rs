@@ -164,12 +164,18 @@ type Tick = (f64, [f64; 2], [f64; 2], [f64; 2]);
 #[derive(Default)]
 struct Samples(Vec<Tick>);
 
+/// The plane's two coordinates of a sample's vector.
+fn xy(v: &[f64]) -> [f64; 2] {
+    [v[0], v[1]]
+}
+
 impl TraceSink for Samples {
     fn event(&mut self, _: &Event) -> Result<(), TraceError> {
         Ok(())
     }
     fn sample(&mut self, s: &Sample) -> Result<(), TraceError> {
-        self.0.push((s.t, s.xi, s.xi_ref, s.xi_dot_ref));
+        self.0
+            .push((s.t, xy(&s.xi), xy(&s.xi_ref), xy(&s.xi_dot_ref)));
         Ok(())
     }
 }

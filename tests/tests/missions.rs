@@ -38,10 +38,12 @@ fn shipped_missions_succeed_on_the_ideal_robot_too() {
 #[test]
 fn hello_ends_within_a_millimetre_of_its_target() {
     let (_, summary) = run(&root().join("missions/hello.wmm"), &mut NoTrace);
-    let [x, y] = summary.final_xi;
+    let [x, y] = summary.final_xi[..] else {
+        panic!("planar coordinates: {:?}", summary.final_xi)
+    };
     let err = ((x - 1.2).powi(2) + (y - 0.8).powi(2)).sqrt();
     assert!(err < 1e-3, "final error {err} m");
-    assert_eq!(summary.last_target, Some([1.2, 0.8]));
+    assert_eq!(summary.last_target, Some(vec![1.2, 0.8]));
     assert_eq!(summary.final_state, "finish");
 }
 

@@ -25,9 +25,9 @@ fn run_checked(mission: &str, overrides: &[(&str, &str)], end: &str) -> (Recorde
             rel(&path)
         );
     }
-    let error = match summary.last_target {
+    let error = match summary.last_target.as_deref() {
         Some([x, y]) => (summary.final_xi[0] - x).hypot(summary.final_xi[1] - y),
-        None => f64::NAN,
+        _ => f64::NAN,
     };
     (rec, error)
 }

@@ -170,7 +170,9 @@ fn torque_control_tracks_the_trajectory_on_the_dynamic_model() {
         .map(|s| (s.xi[0] - s.xi_ref[0]).hypot(s.xi[1] - s.xi_ref[1]))
         .fold(0.0, f64::max);
     assert!(worst < 1e-3, "tracking error up to {worst} m");
-    let [x, y] = summary.final_xi;
+    let [x, y] = summary.final_xi[..] else {
+        panic!("planar coordinates: {:?}", summary.final_xi)
+    };
     assert!((x - 1.3).hypot(y - 0.6) < 1e-4);
     assert!(rec.samples.iter().all(|s| s.torque.len() == 4));
 }

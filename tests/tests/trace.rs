@@ -51,7 +51,7 @@ fn mcap_round_trip_in_memory() {
     assert_eq!(events.last().expect("events")["outcome"], "success");
     let last = states.last().expect("samples");
     let xi: Vec<f64> = serde_json::from_value(last["xi"].clone()).expect("xi");
-    assert_eq!(xi, summary.final_xi.to_vec());
+    assert_eq!(xi, summary.final_xi);
     assert_eq!(last["q"].as_array().expect("q").len(), 7);
     let metadata = mcap::read::LinearReader::new(&bytes)
         .expect("linear reader")

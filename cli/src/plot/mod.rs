@@ -1,7 +1,8 @@
 //! `wmm plot FILE [--out DIR]`: the figures of a trace, as SVG and PNG, like the paper's: the
 //! operational velocity (planned, adapted, real), the constraints' indicators (bold while
 //! active), the contact force, and the planar paths of the end-effector and the platform among
-//! the obstacles.
+//! the obstacles; for a 3D operational space also the tool's height and its orientation error
+//! against time.
 //!
 //! A chart is laid out once as a list of marks in pixels ([`Figure`]); [`Figure::svg`] writes
 //! them as SVG, [`Figure::png`] rasterises them (tiny-skia, anti-aliased, at twice the size)
@@ -20,15 +21,22 @@ use crate::{exit::Exit, trace};
 /// The four figures of a trace, by file stem.
 pub fn figures(t: &wmm_runtime::trace::read::Trace) -> Vec<(&'static str, Figure)> {
     let s = &t.samples;
-    let speed = |v: [f64; 2]| v[0].hypot(v[1]);
-    let adapted: Vec<(f64, f64)> = s.iter().map(|x| (x.t, speed(x.xi_dot_ref))).collect();
+    // The linear speed: the first two rates in the plane, three in 3D.
+    let lengths = if s.first().is_some_and(|x| x.xi.len() > 2) {
+        3
+    } else {
+        2
+    };
+    let norm = |v: &[f64]| v.iter().take(lengths).fold(0.0f64, |acc, c| acc.hypot(*c));
+    let speed = |v: &Vec<f64>| norm(v);
+    let adapted: Vec<(f64, f64)> = s.iter().map(|x| (x.t, speed(&x.xi_dot_ref))).collect();
     let planned: Vec<(f64, f64)> = s
         .iter()
         .map(|x| {
             (
                 x.t,
                 if x.time_scale > 0.0 {
-                    speed(x.xi_dot_ref) / x.time_scale
+                    speed(&x.xi_dot_ref) / x.time_scale
                 } else {
                     0.0
                 },
@@ -41,7 +49,11 @@ pub fn figures(t: &wmm_runtime::trace::read::Trace) -> Vec<(&'static str, Figure
             let dt = (w[1].t - w[0].t).max(1e-12);
             (
                 w[1].t,
-                (w[1].xi[0] - w[0].xi[0]).hypot(w[1].xi[1] - w[0].xi[1]) / dt,
+                norm(&[
+                    w[1].xi[0] - w[0].xi[0],
+                    w[1].xi[1] - w[0].xi[1],
+                    w[1].xi.get(2).copied().unwrap_or(0.0) - w[0].xi.get(2).copied().unwrap_or(0.0),
+                ]) / dt,
             )
         })
         .collect();
@@ -141,12 +153,57 @@ pub fn figures(t: &wmm_runtime::trace::read::Trace) -> Vec<(&'static str, Figure
         &t.obstacles,
         true,
     );
-    vec![
+    let mut out = vec![
         ("velocity", velocity),
         ("indicators", indicators),
         ("force", force),
         ("path", path),
-    ]
+    ];
+    if lengths == 3 {
+        let z = |v: &Vec<f64>| v.get(2).copied().unwrap_or(f64::NAN);
+        out.push((
+            "height",
+            chart(
+                "Tool height",
+                "t (s)",
+                "z (m)",
+                &[
+                    series(
+                        "set-point",
+                        1,
+                        s.iter().map(|x| (x.t, z(&x.xi_ref))).collect(),
+                    ),
+                    series("tool", 0, s.iter().map(|x| (x.t, z(&x.xi))).collect()),
+                ],
+                &[],
+                false,
+            ),
+        ));
+    }
+    if s.first().is_some_and(|x| x.error.len() > 3) {
+        let angle = |e: &Vec<f64>| {
+            e.iter()
+                .skip(3)
+                .fold(0.0f64, |acc, c| acc.hypot(*c))
+                .to_degrees()
+        };
+        out.push((
+            "orientation",
+            chart(
+                "Orientation error",
+                "t (s)",
+                "deg",
+                &[series(
+                    "|rotation error|",
+                    2,
+                    s.iter().map(|x| (x.t, angle(&x.error))).collect(),
+                )],
+                &[],
+                false,
+            ),
+        ));
+    }
+    out
 }
 
 /// `wmm plot FILE [--out DIR]`

@@ -76,6 +76,12 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
             sensor.span,
         ));
     }
+    if *s == Sensor::OrientationError && !ctx.operational.has_orientation() {
+        out.push(crate::codes::check::no_orientation(
+            ctx.operational.name(),
+            sensor.span,
+        ));
+    }
     let dim = sensor_dim(*s);
     if dim == Dim::NONE && value.unit.is_none() {
         return;

@@ -273,6 +273,16 @@ pub fn operational_too_large(
                  operational space of at most {inputs} coordinates"))
 }
 
+/// `wmm::check::no_orientation`
+pub fn no_orientation(space: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::no_orientation",
+        format!("`orientation_error` reads an orientation that `operational {space}` does not control"),
+    )
+    .label(at, "no orientation set-point to compare with")
+    .help("control the orientation with `operational pose` (or its yaw with `position_yaw`), or guard on `error`")
+}
+
 /// `wmm::check::period_ratio`
 pub fn period_ratio(at: Span, ratio: impl std::fmt::Display, at2: Span) -> Diagnostic {
     Diagnostic::error(

@@ -40,19 +40,31 @@ impl ControlTick {
     /// Three constraints (an obstacle near the platform, the joint limits, the manipulability
     /// as default), planar operational coordinates, the obstacle known.
     pub fn new() -> Self {
+        Self::in_space(wmm_runtime::model::Operational::Planar)
+    }
+
+    /// [`ControlTick::new`] in the operational space `op`.
+    pub fn in_space(op: wmm_runtime::model::Operational) -> Self {
         let (model, q) = robot_6r();
-        let c = wmm_lang::compile(
-            "mission \"bench\" { robot \"r\" scene \"s\" period 10 ms
-               constraint avoid = obstacle_distance(platform) {
-                   activate when distance < 0.6 m release when distance > 0.8 m }
-               constraint limits = joint_limits {
-                   activate when margin < 10 deg release when margin > 20 deg }
+        let target = match op.dim() {
+            2 => "(1 m, 0.5 m)",
+            3 => "(1 m, 0.5 m, 0.6 m)",
+            4 => "(1 m, 0.5 m, 0.6 m, 30 deg)",
+            _ => "(1 m, 0.5 m, 0.6 m, 180 deg, 0 deg, 30 deg)",
+        };
+        let c = wmm_lang::compile(&format!(
+            "mission \"bench\" {{ robot \"r\" scene \"s\" period 10 ms operational {}
+               constraint avoid = obstacle_distance(platform) {{
+                   activate when distance < 0.6 m release when distance > 0.8 m }}
+               constraint limits = joint_limits {{
+                   activate when margin < 10 deg release when margin > 20 deg }}
                constraint dexterity = manipulability default
                blend 0.4 s
-               task a { move to (1 m, 0.5 m) trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
-                        on done -> z }
-               final z }",
-        );
+               task a {{ move to {target} trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
+                        on done -> z }}
+               final z }}",
+            op.name()
+        ));
         let mission = c.mission.expect("the bench mission compiles");
         let scene = wmm_runtime::files::scene::load(
             "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
@@ -62,7 +74,7 @@ impl ControlTick {
         obstacles.known.fill(true);
         let ws = wmm_runtime::model::kin::Workspace::new(
             &model,
-            wmm_runtime::model::Operational::Planar,
+            op,
             wmm_runtime::model::kin::Weighting::Identity,
         )
         .expect("weights");
@@ -70,7 +82,7 @@ impl ControlTick {
             wmm_runtime::control::reactive::Core::new(&mission, &model, &ws).expect("joints");
         let u = vec![0.0; model.ndof()];
         let torque =
-            wmm_runtime::control::torque::TorqueWorkspace::new(&model, 2).expect("actuated");
+            wmm_runtime::control::torque::TorqueWorkspace::new(&model, op.dim()).expect("actuated");
         let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
         ControlTick {
             torque,
@@ -86,6 +98,21 @@ impl ControlTick {
             scene,
             u,
         }
+    }
+
+    /// A set-point 1 cm ahead of the tool and turned by 0.01 rad about z, moving at
+    /// (0.2, 0.05) m/s and 0.1 rad/s about z, accelerating at `a` (m/s², in the plane).
+    fn setpoint(
+        &self,
+        tool: &nalgebra::Isometry3<f64>,
+        a: [f64; 2],
+    ) -> wmm_runtime::control::setpoint::Setpoint {
+        let mut sp = wmm_runtime::control::setpoint::Setpoint::at_rest(tool);
+        sp.p[0] += 0.01;
+        sp.r = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), 0.01) * sp.r;
+        sp.v = [0.2, 0.05, 0.0, 0.0, 0.0, 0.1];
+        sp.a[..2].copy_from_slice(&a);
+        sp
     }
 
     /// The model at `q`, every indicator and the arbitration at time `t`.
@@ -130,12 +157,8 @@ impl ControlTick {
                     env: &env,
                 }),
         );
-        let xi = self.ws.tool_planar();
-        let setpoint = wmm_runtime::control::setpoint::Setpoint {
-            xi: [xi[0] + 0.01, xi[1]],
-            xi_dot: [0.2, 0.05],
-            xi_ddot: [0.1, 0.0],
-        };
+        let tool = self.ws.tool();
+        let setpoint = self.setpoint(&tool, [0.1, 0.0]);
         self.torque
             .command(
                 &self.model,
@@ -143,7 +166,7 @@ impl ControlTick {
                 &self.q,
                 &self.u_meas,
                 &setpoint,
-                xi,
+                &tool,
                 &wmm_runtime::control::torque::TorqueGains::default(),
                 &self.grad,
                 1.0,
@@ -160,17 +183,13 @@ impl ControlTick {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
-        let xi = self.ws.tool_planar();
-        let setpoint = wmm_runtime::control::setpoint::Setpoint {
-            xi: [xi[0] + 0.01, xi[1]],
-            xi_dot: [0.2, 0.05],
-            xi_ddot: [0.0, 0.0],
-        };
+        let tool = self.ws.tool();
+        let setpoint = self.setpoint(&tool, [0.0, 0.0]);
         wmm_runtime::control::kinematic::kinematic_command(
             &self.ws,
             &wmm_runtime::control::kinematic::Gains::default(),
             &setpoint,
-            xi,
+            &tool,
             &mut self.u,
         );
         self.core

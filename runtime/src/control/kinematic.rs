@@ -1,8 +1,11 @@
-//! The kinematic control core: the command u = J̄⋆ ż with ż = ξ̇* + kp (ξ* − ξ), from the
-//! quantities of a [`Workspace`]. Reads no clock, opens no file, allocates nothing.
+//! The kinematic control core: the command u = J̄⋆ ż with ż = ξ̇* + kp e, e the operational
+//! error of the workspace's space (position, then orientation: `control::setpoint::op_error`),
+//! from the quantities of a [`Workspace`]. Reads no clock, opens no file, allocates nothing.
+
+use nalgebra::Isometry3;
 
 use crate::{
-    control::setpoint::{ForceSetpoint, Setpoint},
+    control::setpoint::{ForceSetpoint, Setpoint, op_error, op_rates},
     model::{Wmm, kin::Workspace},
 };
 
@@ -27,21 +30,35 @@ impl Default for Gains {
 }
 
 /// Writes the mobility inputs [u_m ; η] into `u[..n_m + δ_mob]` and zero steering rates after
-/// them. `ws` must have been evaluated at the configuration where the end-effector is `xi`.
+/// them. `ws` must have been evaluated at the configuration where the tool frame is `tool`.
 pub fn kinematic_command(
     ws: &Workspace,
     gains: &Gains,
     setpoint: &Setpoint,
-    xi: [f64; 2],
+    tool: &Isometry3<f64>,
     u: &mut [f64],
 ) {
-    let zdot = [
-        setpoint.xi_dot[0] + gains.kp * (setpoint.xi[0] - xi[0]),
-        setpoint.xi_dot[1] + gains.kp * (setpoint.xi[1] - xi[1]),
-    ];
+    let (e, rate) = (
+        op_error(ws.op, setpoint, tool),
+        op_rates(ws.op, &setpoint.v),
+    );
+    let mut zdot = [0.0; 6];
+    for ((z, r), e) in zdot.iter_mut().zip(rate).zip(e) {
+        *z = r + gains.kp * e;
+    }
+    apply_pinv(ws, &zdot, u);
+}
+
+/// u = J̄⋆ ż on the mobility inputs, zero after them.
+fn apply_pinv(ws: &Workspace, zdot: &[f64; 6], u: &mut [f64]) {
+    let m = ws.pinv.ncols();
     u.fill(0.0);
     for (r, out) in u.iter_mut().take(ws.pinv.nrows()).enumerate() {
-        *out = ws.pinv[(r, 0)] * zdot[0] + ws.pinv[(r, 1)] * zdot[1];
+        let mut acc = 0.0;
+        for (i, z) in zdot.iter().enumerate().take(m) {
+            acc += ws.pinv[(r, i)] * z;
+        }
+        *out = acc;
     }
 }
 
@@ -71,14 +88,15 @@ impl ForceLoop {
 }
 
 /// Hybrid force/velocity: the position loop and the set-point velocity act in the tangent
-/// direction only; along the normal n the end-effector moves into the surface at the force
-/// loop's velocity. `f_n` is the measured normal contact force (≥ 0).
+/// plane only (the orientation, where the space has one, as set); along the normal n the
+/// tool moves into the surface at the force loop's velocity. `f_n` is the measured normal
+/// contact force (≥ 0).
 #[allow(clippy::too_many_arguments)] // the controller's inputs, each named
 pub fn hybrid_command(
     ws: &Workspace,
     gains: &Gains,
     setpoint: &Setpoint,
-    xi: [f64; 2],
+    tool: &Isometry3<f64>,
     force: &ForceSetpoint,
     lp: &mut ForceLoop,
     f_n: f64,
@@ -86,22 +104,25 @@ pub fn hybrid_command(
     u: &mut [f64],
 ) {
     let n = force.normal;
-    let along = |v: [f64; 2]| v[0] * n[0] + v[1] * n[1];
-    let tangential = |v: [f64; 2]| {
-        let a = along(v);
-        [v[0] - a * n[0], v[1] - a * n[1]]
+    let k = ws.op.lengths();
+    let (mut e, mut v) = (
+        op_error(ws.op, setpoint, tool),
+        op_rates(ws.op, &setpoint.v),
+    );
+    let tangential = |x: &mut [f64; 6]| {
+        let a: f64 = (0..k).map(|i| x[i] * n[i]).sum();
+        for i in 0..k {
+            x[i] -= a * n[i];
+        }
     };
-    let e = tangential([setpoint.xi[0] - xi[0], setpoint.xi[1] - xi[1]]);
-    let v = tangential(setpoint.xi_dot);
+    tangential(&mut e);
+    tangential(&mut v);
     let into = lp.step(force.kp, force.ki, force.force_n - f_n, dt);
-    let zdot = [
-        v[0] + gains.kp * e[0] - into * n[0],
-        v[1] + gains.kp * e[1] - into * n[1],
-    ];
-    u.fill(0.0);
-    for (r, out) in u.iter_mut().take(ws.pinv.nrows()).enumerate() {
-        *out = ws.pinv[(r, 0)] * zdot[0] + ws.pinv[(r, 1)] * zdot[1];
+    let mut zdot = [0.0; 6];
+    for (i, z) in zdot.iter_mut().enumerate() {
+        *z = v[i] + gains.kp * e[i] - if i < k { into * n[i] } else { 0.0 };
     }
+    apply_pinv(ws, &zdot, u);
 }
 
 /// The steering rates ζ (δ_st values, into `zeta`) of a platform with steerable wheels: each
@@ -176,14 +197,12 @@ mod tests {
         let m = crate::files::robot::load(src).expect("valid");
         let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("weights");
         ws.evaluate(&m, &m.home);
-        let xi = m.ee_planar(&m.home);
-        let sp = Setpoint {
-            xi: [xi[0] + 0.01, xi[1]],
-            xi_dot: [0.2, -0.1],
-            xi_ddot: [0.0, 0.0],
-        };
+        let tool = m.ee_pose(&m.home);
+        let mut sp = Setpoint::at_rest(&tool);
+        sp.p[0] += 0.01;
+        sp.v[..2].copy_from_slice(&[0.2, -0.1]);
         let mut u = vec![0.0; m.ndof()];
-        kinematic_command(&ws, &Gains { kp: 3.0 }, &sp, xi, &mut u);
+        kinematic_command(&ws, &Gains { kp: 3.0 }, &sp, &tool, &mut u);
         let v = &ws.jbar * nalgebra::DVector::from_column_slice(&u);
         assert!((v[0] - (0.2 + 0.03)).abs() < 1e-12 && (v[1] + 0.1).abs() < 1e-12);
     }

@@ -8,16 +8,16 @@
 //! the self-motion) is projected by N_τ = I − B̄ᵀΛXᵀ; the actuator torques are Γ = M̄⁻¹Γ̄ (M̄ =
 //! SᵀM square: a fully actuated platform without steering). Allocation-free.
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{DMatrix, Isometry3, Vector3};
 
 use crate::{
     control::{
         limits::{alpha, scale_into_limits},
-        setpoint::Setpoint,
+        setpoint::{Setpoint, op_error, op_rates},
     },
     dynamics::{DynWorkspace, Tree, actuators},
     linalg::{cholesky_in_place, cholesky_solve},
-    model::{Wmm, kin::Workspace},
+    model::{Wmm, YAW_RATE_ROW, kin::Workspace, orientation},
 };
 
 /// Gains of the torque controller.
@@ -180,8 +180,8 @@ impl TorqueWorkspace {
         })
     }
 
-    /// The actuator torques into `gamma` for the set-point, at (q, u) with the end-effector at
-    /// `xi`; `grad` is Sᵀ∇P on the inputs (the gain included; zeros without a constraint).
+    /// The actuator torques into `gamma` for the set-point, at (q, u) with the tool frame at
+    /// `tool`; `grad` is Sᵀ∇P on the inputs (the gain included; zeros without a constraint).
     /// `ws` is the kinematic workspace evaluated at q (identity weighting: only J̄, S, frames
     /// are used).
     /// A configuration where the inertia or the actuation matrix cannot be inverted gives a
@@ -194,7 +194,7 @@ impl TorqueWorkspace {
         q: &[f64],
         u: &[f64],
         setpoint: &Setpoint,
-        xi: [f64; 2],
+        tool: &Isometry3<f64>,
         gains: &TorqueGains,
         grad: &[f64],
         alpha_max: f64,
@@ -208,13 +208,28 @@ impl TorqueWorkspace {
         let jdot_u =
             self.dynamics
                 .point_bias_acceleration(&self.tree, self.tool_node, &self.tool_point);
-        let mut acc = [0.0; 2];
-        for i in 0..m.min(2) {
+        let (omega, omega_dot) = self.dynamics.body_bias_rotation(&self.tree, self.tool_node);
+        let (e, rate) = (
+            op_error(ws.op, setpoint, tool),
+            op_rates(ws.op, &setpoint.v),
+        );
+        let accel = op_rates(ws.op, &setpoint.a);
+        let mut acc = [0.0; 6];
+        for (i, &row) in ws.op.rows().iter().enumerate() {
             let v: f64 = (0..ndof).map(|c| b[(i, c)] * u[c]).sum();
-            acc[i] = setpoint.xi_ddot[i]
-                + gains.kd * (setpoint.xi_dot[i] - v)
-                + gains.kp * (setpoint.xi[i] - xi[i])
-                - jdot_u[i];
+            let bias = match row {
+                0..3 => jdot_u[row],
+                YAW_RATE_ROW => {
+                    // ψ̈ at u̇ = 0: d/dt (c(R) · ω) = c · ω̇ + ċ · ω, ẋ = ω × x.
+                    let r = tool.rotation.to_rotation_matrix();
+                    let r = r.matrix();
+                    let c = orientation::yaw_rate_row(r);
+                    let dc = orientation::yaw_rate_row_derivative(r, &omega.cross(&r.column(0)));
+                    c.dot(&omega_dot) + dc.dot(&omega)
+                }
+                _ => omega_dot[row - 3],
+            };
+            acc[i] = accel[i] + gains.kd * (rate[i] - v) + gains.kp * e[i] - bias;
         }
         // Cholesky of Ā, X = Ā⁻¹B̄ᵀ, Λ⁻¹ = B̄X and its Cholesky.
         self.l.copy_from(&self.dynamics.a_bar);

@@ -734,6 +734,19 @@ impl DynWorkspace {
         }
         rot * local + tree.gravity
     }
+
+    /// The angular velocity of `node` and its angular acceleration at u̇ = 0 (J̄̇_ω u), world
+    /// frame, from the last [`DynWorkspace::reduced`] pass. Allocates nothing.
+    pub fn body_bias_rotation(&self, tree: &Tree, node: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let sc = &self.scratch;
+        let mut rot = sc.rot[node];
+        let mut at = tree.nodes[node].parent;
+        while let Some(p) = at {
+            rot = sc.rot[p] * rot;
+            at = tree.nodes[p].parent;
+        }
+        (rot * sc.vw[node], rot * sc.aw[node])
+    }
 }
 
 impl Reduced {

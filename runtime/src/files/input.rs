@@ -2,27 +2,29 @@
 //! velocity set-point over time, and the on-line filter that turns it into a set-point within
 //! velocity and acceleration bounds (DESIGN.md §5: F(s) = K_f / (1 + τ s), K_f and τ varying).
 //!
-//! Format: one sample per line, `t_s, vx_mps, vy_mps` (a fourth column `vz_mps` is allowed and
-//! ignored by planar missions); `#` starts a comment; times strictly increase from ≥ 0. Between
+//! Format: one sample per line, `t_s, vx_mps, vy_mps`, optionally `, vz_mps`, optionally then
+//! `, wx_radps, wy_radps, wz_radps` (the tool's angular velocity, world frame): 3, 4 or 7
+//! numbers. An operational space reads what it controls (planar missions ignore vz, `position`
+//! the angular rates, `position_yaw` all but wz); `#` starts a comment; times strictly increase from ≥ 0. Between
 //! samples the velocity is held (a joystick is sampled, not interpolated); after the last one
 //! it is zero.
 
 use wmm_lang::{Diagnostic, Span};
 
-/// A recorded input: sample times and planar velocities.
+/// A recorded input: sample times and twists (linear velocity, m/s, then angular, rad/s).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Input {
     pub t: Vec<f64>,
-    pub v: Vec<[f64; 2]>,
+    pub v: Vec<[f64; 6]>,
 }
 
 impl Input {
     /// The velocity the operator asks for at time `t` (held between samples; zero before the
     /// first and after the last).
-    pub fn at(&self, t: f64) -> [f64; 2] {
+    pub fn at(&self, t: f64) -> [f64; 6] {
         match self.t.partition_point(|&s| s <= t) {
-            0 => [0.0, 0.0],
-            k if k == self.t.len() && t > self.t[k - 1] => [0.0, 0.0],
+            0 => [0.0; 6],
+            k if k == self.t.len() && t > self.t[k - 1] => [0.0; 6],
             k => self.v[k - 1],
         }
     }
@@ -50,10 +52,10 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
         let bad = |msg: String, help: &str| {
             crate::files::codes::input::value(msg, span, &n + 1, help.to_string())
         };
-        if !(3..=4).contains(&fields.len()) {
+        if ![3, 4, 7].contains(&fields.len()) {
             out.push(bad(
-                format!("expected 3 or 4 numbers, found {}", fields.len()),
-                "write `t_s, vx_mps, vy_mps` (and optionally `vz_mps`)",
+                format!("expected 3, 4 or 7 numbers, found {}", fields.len()),
+                "write `t_s, vx_mps, vy_mps` (optionally `, vz_mps`, then `, wx_radps, wy_radps, wz_radps`)",
             ));
             continue;
         }
@@ -77,7 +79,9 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
             continue;
         }
         input.t.push(t);
-        input.v.push([nums[1], nums[2]]);
+        let mut v = [0.0; 6];
+        v[..nums.len() - 1].copy_from_slice(&nums[1..]);
+        input.v.push(v);
     }
     if out.is_empty() && input.t.is_empty() {
         out.push(crate::files::codes::input::empty(Span::new(
@@ -97,10 +101,13 @@ mod tests {
         let i = load("# t, vx, vy\n0.0, 0.1, 0.0\n0.5, 0.2, -0.1, 0.0 # with vz\n\n1.0,0,0\n")
             .expect("valid");
         assert_eq!(i.t, [0.0, 0.5, 1.0]);
-        assert_eq!(i.at(0.25), [0.1, 0.0]);
-        assert_eq!(i.at(0.5), [0.2, -0.1]);
-        assert_eq!(i.at(3.0), [0.0, 0.0]);
+        assert_eq!(i.at(0.25), [0.1, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(i.at(0.5), [0.2, -0.1, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(i.at(3.0), [0.0; 6]);
         assert_eq!(i.end(), 1.0);
+        let i = load("0, 0.1, 0, 0.05, 0, 0, -0.2\n").expect("valid with angular rates");
+        assert_eq!(i.at(0.0), [0.1, 0.0, 0.05, 0.0, 0.0, -0.2]);
+        assert!(load("0, 0.1, 0, 0.05, 0.3\n").is_err(), "5 numbers");
     }
 
     #[test]

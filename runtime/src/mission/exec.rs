@@ -1,21 +1,36 @@
 //! The state-machine executor: runs a lowered mission, one tick at a time, with time injected
 //! by the caller. Each tick it evaluates the current task's transitions in order (the first that
 //! holds fires, at most one per tick) and gives the operational set-point to track.
+//!
+//! Motions are planned on the whole tool frame and read in the mission's operational space
+//! (`control::setpoint`): straight lines in position and the geodesic (slerp) in orientation,
+//! under one trapezoidal time law so that both end together.
 
-use wmm_lang::ir::{self, Guard, Motion, Sensor, StateId, StateKind};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use wmm_lang::ir::{self, Guard, Motion, Operational, Sensor, StateId, StateKind};
 
 use std::collections::BTreeMap;
 
 use super::{filter::Filter, profile::Trapezoid};
 use crate::{
-    control::setpoint::{ForceSetpoint, Setpoint, planar_frame},
+    control::setpoint::{
+        self, ForceSetpoint, Setpoint, op_error, orientation_norm, position_norm, surface_frame,
+    },
     files::{input::Input, scene::Scene},
+    model::orientation,
     trace::{Event, EventKind, Reason, RunOutcome},
 };
 
 /// `done` holds once the motion's time law has ended and the end-effector is this close to
 /// its target.
 pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
+/// ... and, where the orientation is controlled, turned this close to it, rad (0.03°).
+pub const DONE_TOLERANCE_RAD: f64 = 0.5e-3;
+
+/// The tool's angular speed and acceleration bounds of a motion that turns it (the
+/// trapezoid's `vmax` and `amax` bound its position), rad/s and rad/s².
+pub const ANGULAR_VMAX: f64 = 0.5;
+pub const ANGULAR_AMAX: f64 = 1.0;
 
 /// Sensor values the executor reads besides time and position (from the control core or the
 /// backend).
@@ -68,6 +83,26 @@ pub enum Step {
     Ended(RunOutcome),
 }
 
+/// The bounds of a motion's time law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Bounds {
+    vmax: f64,
+    amax: f64,
+    wmax: f64,
+    wamax: f64,
+}
+
+impl Bounds {
+    fn of(t: &ir::Trapezoid) -> Self {
+        Bounds {
+            vmax: t.vmax_mps,
+            amax: t.amax_mps2,
+            wmax: ANGULAR_VMAX,
+            wamax: ANGULAR_AMAX,
+        }
+    }
+}
+
 /// A motion in progress: straight segments through the via-points to the target, each a
 /// rest-to-rest trapezoidal time law, one after the other.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,26 +112,20 @@ struct Active {
 
 impl Active {
     /// From `start` through `points` (the last is the target).
-    fn new(start: [f64; 2], points: &[[f64; 2]], vmax: f64, amax: f64) -> Self {
+    fn new(start: &Isometry3<f64>, points: &[Isometry3<f64>], bounds: Bounds) -> Self {
         let mut segments = Vec::with_capacity(points.len());
-        let (mut from, mut t0) = (start, 0.0);
-        for &to in points {
-            let len = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
-            let profile = Trapezoid::new(len, vmax, amax);
-            segments.push(Segment {
-                start: from,
-                target: to,
-                profile,
-                t0,
-            });
-            t0 += profile.duration();
-            from = to;
+        let (mut from, mut t0) = (*start, 0.0);
+        for to in points {
+            let seg = Segment::new(&from, to, bounds, t0);
+            t0 += seg.profile.duration();
+            segments.push(seg);
+            from = *to;
         }
         Active { segments }
     }
 
-    fn target(&self) -> [f64; 2] {
-        self.segments.last().map_or([0.0, 0.0], |s| s.target)
+    fn target(&self) -> Option<&Isometry3<f64>> {
+        self.segments.last().map(|s| &s.target)
     }
 
     fn duration(&self) -> f64 {
@@ -105,52 +134,85 @@ impl Active {
             .map_or(0.0, |s| s.t0 + s.profile.duration())
     }
 
-    /// The set-point `t` after the motion began.
-    fn setpoint(&self, t: f64) -> Setpoint {
+    /// The set-point `t` after the motion began (`None` for a motion without segments).
+    fn setpoint(&self, t: f64) -> Option<Setpoint> {
         let seg = self
             .segments
             .iter()
             .rev()
             .find(|s| t >= s.t0)
-            .or(self.segments.first());
-        match seg {
-            Some(s) => s.setpoint(t - s.t0),
-            None => Setpoint {
-                xi: [0.0, 0.0],
-                xi_dot: [0.0, 0.0],
-                xi_ddot: [0.0, 0.0],
-            },
-        }
+            .or(self.segments.first())?;
+        Some(seg.setpoint(t - seg.t0))
     }
 }
 
-/// One straight segment of a motion, starting `t0` after the motion began.
+/// One segment of a motion, starting `t0` after the motion began: the position along a
+/// straight line and the orientation along the geodesic, both functions of one abscissa s
+/// ∈ [0, Λ] under one trapezoid. Λ is the length when the orientation does not change, the
+/// angle when only it changes, 1 when both do — then the trapezoid's bounds are the tightest
+/// of the two (vmax / L and ω_max / θ, likewise the accelerations), so that neither exceeds its
+/// bounds and both end together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Segment {
-    start: [f64; 2],
-    target: [f64; 2],
+    start: Isometry3<f64>,
+    target: Isometry3<f64>,
     profile: Trapezoid,
     t0: f64,
+    /// Position per unit of abscissa.
+    dir: Vector3<f64>,
+    /// Rotation vector (world) per unit of abscissa.
+    turn: Vector3<f64>,
 }
 
 impl Segment {
-    fn setpoint(&self, t: f64) -> Setpoint {
-        let d = [
-            self.target[0] - self.start[0],
-            self.target[1] - self.start[1],
-        ];
-        let len = self.profile.length;
-        let dir = if len > 0.0 {
-            [d[0] / len, d[1] / len]
+    fn new(from: &Isometry3<f64>, to: &Isometry3<f64>, b: Bounds, t0: f64) -> Self {
+        let d = to.translation.vector - from.translation.vector;
+        let len = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
+        let e = orientation::rotation_error(&to.rotation, &from.rotation);
+        let angle = e.norm();
+        let profile = if angle <= 1e-12 {
+            Trapezoid::new(len, b.vmax, b.amax)
+        } else if len <= 1e-12 {
+            Trapezoid::new(angle, b.wmax, b.wamax)
         } else {
-            [0.0, 0.0]
+            Trapezoid::new(
+                1.0,
+                (b.vmax / len).min(b.wmax / angle),
+                (b.amax / len).min(b.wamax / angle),
+            )
         };
+        let span = profile.length;
+        let per = |v: Vector3<f64>, size: f64| {
+            if size > 1e-12 && span > 0.0 {
+                v / span
+            } else {
+                Vector3::zeros()
+            }
+        };
+        Segment {
+            start: *from,
+            target: *to,
+            profile,
+            t0,
+            dir: per(d, len),
+            turn: per(e, angle),
+        }
+    }
+
+    fn setpoint(&self, t: f64) -> Setpoint {
+        if t >= self.profile.duration() {
+            // At the end of the time law, exactly the target.
+            return Setpoint::at_rest(&self.target);
+        }
         let (s, v) = self.profile.at(t);
         let a = self.profile.accel(t);
+        let p0 = self.start.translation.vector;
+        let (d, w) = (self.dir, self.turn);
         Setpoint {
-            xi: [self.start[0] + s * dir[0], self.start[1] + s * dir[1]],
-            xi_dot: [v * dir[0], v * dir[1]],
-            xi_ddot: [a * dir[0], a * dir[1]],
+            p: [p0.x + s * d.x, p0.y + s * d.y, p0.z + s * d.z],
+            r: orientation::exp(&(w * s)) * self.start.rotation,
+            v: [v * d.x, v * d.y, v * d.z, v * w.x, v * w.y, v * w.z],
+            a: [a * d.x, a * d.y, a * d.z, a * w.x, a * w.y, a * w.z],
         }
     }
 }
@@ -176,10 +238,23 @@ pub const TELEOP_REST_MPS: f64 = 1e-3;
 /// No recorded inputs.
 pub static NO_INPUTS: BTreeMap<String, Input> = BTreeMap::new();
 
+/// The tool frame as the space `op` sees it: under `position_yaw` the orientation is the
+/// rotation about z by the yaw (roll and pitch are free), otherwise the tool's.
+pub fn controlled_frame(op: Operational, tool: &Isometry3<f64>) -> Isometry3<f64> {
+    match op {
+        Operational::PositionYaw => Isometry3::from_parts(
+            tool.translation,
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), orientation::yaw(&tool.rotation)),
+        ),
+        _ => *tool,
+    }
+}
+
 /// The executor's memory; the mission is configuration.
 #[derive(Debug, Clone)]
 pub struct Executor<'m> {
     mission: &'m ir::Mission,
+    op: Operational,
     /// Recorded inputs of the `teleop` tasks, by the file name as the mission writes it.
     inputs: &'m BTreeMap<String, Input>,
     /// The scene's surfaces (tangent motions, force set-points).
@@ -187,8 +262,8 @@ pub struct Executor<'m> {
     push: Option<ForceSetpoint>,
     current: StateId,
     entered_at: f64,
-    /// Where the end-effector was when the current state was entered.
-    entry_xi: [f64; 2],
+    /// Where the tool was when the current state was entered (as the space sees it).
+    entry: Isometry3<f64>,
     motion: Option<Running<'m>>,
     ended: Option<RunOutcome>,
     /// For each transition of the current task: since when its guard has held without a break.
@@ -200,14 +275,14 @@ pub struct Executor<'m> {
 }
 
 impl<'m> Executor<'m> {
-    /// Enters the mission's initial state at `now`, the end-effector at `xi`.
+    /// Enters the mission's initial state at `now`, the tool at `tool`.
     pub fn start(
         mission: &'m ir::Mission,
         now: f64,
-        xi: [f64; 2],
+        tool: &Isometry3<f64>,
         events: &mut Vec<Event>,
     ) -> Self {
-        Self::start_with(mission, &NO_INPUTS, None, now, xi, events)
+        Self::start_with(mission, &NO_INPUTS, None, now, tool, events)
     }
 
     /// [`Executor::start`] with the recorded inputs of the mission's `teleop` tasks (every one
@@ -217,24 +292,26 @@ impl<'m> Executor<'m> {
         inputs: &'m BTreeMap<String, Input>,
         scene: Option<&'m Scene>,
         now: f64,
-        xi: [f64; 2],
+        tool: &Isometry3<f64>,
         events: &mut Vec<Event>,
     ) -> Self {
+        let op = mission.operational;
         let mut exec = Executor {
             mission,
+            op,
             inputs,
             scene,
             push: None,
             current: mission.initial,
             entered_at: now,
-            entry_xi: xi,
+            entry: controlled_frame(op, tool),
             motion: None,
             ended: None,
             since: Vec::new(),
             tau: 0.0,
             last_now: now,
         };
-        exec.enter(mission.initial, None, now, xi, Reason::Start, events);
+        exec.enter(mission.initial, None, now, tool, Reason::Start, events);
         exec
     }
 
@@ -243,10 +320,10 @@ impl<'m> Executor<'m> {
     }
 
     /// The target of the current motion, if any (a tele-operation's: its current set-point).
-    pub fn target(&self) -> Option<[f64; 2]> {
-        self.motion.as_ref().map(|m| match m {
-            Running::Path(p) => p.target(),
-            Running::Teleop(t) => t.filter.xi,
+    pub fn target(&self) -> Option<Isometry3<f64>> {
+        self.motion.as_ref().and_then(|m| match m {
+            Running::Path(p) => p.target().copied(),
+            Running::Teleop(t) => Some(t.filter.frame()),
         })
     }
 
@@ -267,11 +344,11 @@ impl<'m> Executor<'m> {
         }
     }
 
-    /// One tick at `now` with the end-effector at `xi`.
+    /// One tick at `now` with the tool at `tool`.
     pub fn step(
         &mut self,
         now: f64,
-        xi: [f64; 2],
+        tool: &Isometry3<f64>,
         readings: &Readings,
         events: &mut Vec<Event>,
     ) -> Step {
@@ -289,19 +366,28 @@ impl<'m> Executor<'m> {
         if let Some(Running::Teleop(tp)) = &mut self.motion
             && dt > 0.0
         {
-            tp.filter.step(tp.input.at(t_task), readings.time_scale, dt);
+            tp.filter
+                .step(&tp.input.at(t_task), readings.time_scale, dt);
         }
-        let goal = self.target().unwrap_or(self.entry_xi);
-        let mut diff = [xi[0] - goal[0], xi[1] - goal[1]];
+        let goal = Setpoint::at_rest(&self.target().unwrap_or(self.entry));
+        let mut diff = op_error(self.op, &goal, tool);
         // Under hybrid control the normal direction is force-controlled: the error is the
         // tangential one.
         if let Some(p) = &self.push {
-            let a = diff[0] * p.normal[0] + diff[1] * p.normal[1];
-            diff = [diff[0] - a * p.normal[0], diff[1] - a * p.normal[1]];
+            let n = p.normal;
+            let a = diff[0] * n[0] + diff[1] * n[1] + diff[2] * n[2];
+            for (d, n) in diff.iter_mut().zip(n) {
+                *d -= a * n;
+            }
         }
-        let error = diff[0].hypot(diff[1]);
+        let error = position_norm(self.op, &diff);
+        let orientation_error = orientation_norm(self.op, &diff);
         let done = match &self.motion {
-            Some(Running::Path(m)) => self.tau >= m.duration() && error <= DONE_TOLERANCE_M,
+            Some(Running::Path(m)) => {
+                self.tau >= m.duration()
+                    && error <= DONE_TOLERANCE_M
+                    && orientation_error <= DONE_TOLERANCE_RAD
+            }
             // The operator's set-point has no target to reach: `done` when the recording is
             // over and the filtered set-point has come to rest (guard on `error` for more).
             Some(Running::Teleop(tp)) => {
@@ -314,6 +400,7 @@ impl<'m> Executor<'m> {
             done,
             elapsed: t_task,
             error,
+            orientation_error,
             manipulability: readings.manipulability,
             margin: readings.margin,
             distance: readings.distance,
@@ -342,7 +429,7 @@ impl<'m> Executor<'m> {
                 guard: tr.text.clone(),
                 values: read,
             };
-            self.enter(tr.target, Some(self.current), now, xi, reason, events);
+            self.enter(tr.target, Some(self.current), now, tool, reason, events);
             break;
         }
         match self.ended {
@@ -356,23 +443,19 @@ impl<'m> Executor<'m> {
     fn setpoint(&self, time_scale: f64) -> Setpoint {
         match &self.motion {
             Some(Running::Path(m)) => {
-                let mut sp = m.setpoint(self.tau);
+                let Some(mut sp) = m.setpoint(self.tau) else {
+                    return Setpoint::at_rest(&self.entry);
+                };
                 let r2 = time_scale * time_scale;
-                sp.xi_dot = [sp.xi_dot[0] * time_scale, sp.xi_dot[1] * time_scale];
-                sp.xi_ddot = [sp.xi_ddot[0] * r2, sp.xi_ddot[1] * r2];
+                for (v, a) in sp.v.iter_mut().zip(&mut sp.a) {
+                    *v *= time_scale;
+                    *a *= r2;
+                }
                 sp
             }
             // The filter already applied the time scale (through K_f).
-            Some(Running::Teleop(tp)) => Setpoint {
-                xi: tp.filter.xi,
-                xi_dot: tp.filter.v,
-                xi_ddot: tp.filter.a,
-            },
-            None => Setpoint {
-                xi: self.entry_xi,
-                xi_dot: [0.0, 0.0],
-                xi_ddot: [0.0, 0.0],
-            },
+            Some(Running::Teleop(tp)) => tp.filter.setpoint(),
+            None => Setpoint::at_rest(&self.entry),
         }
     }
 
@@ -381,14 +464,16 @@ impl<'m> Executor<'m> {
         id: StateId,
         from: Option<StateId>,
         now: f64,
-        xi: [f64; 2],
+        tool: &Isometry3<f64>,
         reason: Reason,
         events: &mut Vec<Event>,
     ) {
         let state = &self.mission.states[id];
+        let op = self.op;
+        let here = controlled_frame(op, tool);
         self.current = id;
         self.entered_at = now;
-        self.entry_xi = xi;
+        self.entry = here;
         self.tau = 0.0;
         self.last_now = now;
         self.since.clear();
@@ -412,14 +497,15 @@ impl<'m> Executor<'m> {
                         target,
                         profile,
                     }) => {
-                        let planar = |p: &Vec<f64>| [p[0], p[1]];
-                        let points: Vec<[f64; 2]> =
-                            via.iter().chain([target]).map(planar).collect();
+                        let points: Vec<Isometry3<f64>> = via
+                            .iter()
+                            .chain([target])
+                            .map(|p| setpoint::frame_of(op, p, &here))
+                            .collect();
                         Some(Running::Path(Active::new(
-                            xi,
+                            &here,
                             &points,
-                            profile.vmax_mps,
-                            profile.amax_mps2,
+                            Bounds::of(profile),
                         )))
                     }
                     Some(Motion::Tangent {
@@ -427,15 +513,17 @@ impl<'m> Executor<'m> {
                         distance_m,
                         profile,
                     }) => self.scene.and_then(|s| s.surface(surface)).map(|s| {
-                        let (_, t) = planar_frame(s);
-                        let end = [xi[0] + distance_m * t[0], xi[1] + distance_m * t[1]];
-                        Running::Path(Active::new(xi, &[end], profile.vmax_mps, profile.amax_mps2))
+                        let (_, t) = surface_frame(s, op);
+                        let mut end = here;
+                        end.translation.vector += Vector3::from(t) * *distance_m;
+                        Running::Path(Active::new(&here, &[end], Bounds::of(profile)))
                     }),
                     Some(Motion::Teleop { source, limits }) => {
                         self.inputs.get(source).map(|input| {
+                            let b = Bounds::of(limits);
                             Running::Teleop(Teleop {
                                 input,
-                                filter: Filter::new(limits.vmax_mps, limits.amax_mps2, xi),
+                                filter: Filter::new(op, [b.vmax, b.amax, b.wmax, b.wamax], &here),
                             })
                         })
                     }
@@ -444,7 +532,7 @@ impl<'m> Executor<'m> {
                 self.push = task.push.as_ref().and_then(|p| {
                     let s = self.scene.and_then(|sc| sc.surface(&p.surface))?;
                     Some(ForceSetpoint {
-                        normal: planar_frame(s).0,
+                        normal: surface_frame(s, op).0,
                         force_n: p.force_n,
                         kp: p.kp,
                         ki: p.ki,
@@ -474,6 +562,7 @@ struct Values<'s> {
     done: bool,
     elapsed: f64,
     error: f64,
+    orientation_error: f64,
     manipulability: f64,
     margin: f64,
     distance: f64,
@@ -490,6 +579,7 @@ impl Values<'_> {
         match s {
             Sensor::Elapsed => self.elapsed,
             Sensor::Error => self.error,
+            Sensor::OrientationError => self.orientation_error,
             Sensor::Manipulability => self.manipulability,
             Sensor::Margin => self.margin,
             Sensor::Distance => self.distance,
@@ -532,6 +622,7 @@ impl Values<'_> {
                 let name = match sensor {
                     Sensor::Elapsed => "elapsed_s",
                     Sensor::Error => "error_m",
+                    Sensor::OrientationError => "orientation_error_rad",
                     Sensor::Manipulability => "manipulability",
                     Sensor::Margin => "margin_rad",
                     Sensor::Force => "force_n",
@@ -553,6 +644,11 @@ impl Values<'_> {
 mod tests {
     use super::*;
 
+    /// The tool at (x, y), 0.3 m up, unrotated.
+    fn at(x: f64, y: f64) -> Isometry3<f64> {
+        Isometry3::translation(x, y, 0.3)
+    }
+
     fn mission(src: &str) -> ir::Mission {
         let c = wmm_lang::compile(src);
         assert!(!c.has_errors(), "{:?}", c.diagnostics);
@@ -569,13 +665,13 @@ mod tests {
                final end }",
         );
         let mut events = Vec::new();
-        let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+        let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
         assert_eq!(exec.current(), "a");
-        exec.step(0.4, [0.0, 0.0], &Readings::default(), &mut events);
+        exec.step(0.4, &at(0.0, 0.0), &Readings::default(), &mut events);
         assert_eq!(exec.current(), "a");
-        exec.step(0.6, [0.0, 0.0], &Readings::default(), &mut events);
+        exec.step(0.6, &at(0.0, 0.0), &Readings::default(), &mut events);
         assert_eq!(exec.current(), "c", "the second transition held first");
-        exec.step(1.7, [0.0, 0.0], &Readings::default(), &mut events);
+        exec.step(1.7, &at(0.0, 0.0), &Readings::default(), &mut events);
         assert_eq!(exec.ended(), Some(RunOutcome::Success));
         let names: Vec<_> = events
             .iter()
@@ -596,17 +692,18 @@ mod tests {
                final end failure }",
         );
         let mut events = Vec::new();
-        let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+        let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
         // The profile lasts 2 s (triangular: 1 s up, 1 s down).
-        let Step::Track(sp) = exec.step(1.0, [0.5, 0.0], &Readings::default(), &mut events) else {
+        let Step::Track(sp) = exec.step(1.0, &at(0.5, 0.0), &Readings::default(), &mut events)
+        else {
             panic!("still running")
         };
-        assert!((sp.xi[0] - 0.5).abs() < 1e-12 && (sp.xi_dot[0] - 1.0).abs() < 1e-12);
+        assert!((sp.p[0] - 0.5).abs() < 1e-12 && (sp.v[0] - 1.0).abs() < 1e-12);
         // Time is up but the end-effector lags by 1 mm: not done.
-        exec.step(2.5, [0.999, 0.0], &Readings::default(), &mut events);
+        exec.step(2.5, &at(0.999, 0.0), &Readings::default(), &mut events);
         assert_eq!(exec.ended(), None);
         assert_eq!(
-            exec.step(2.6, [1.0, 0.0002], &Readings::default(), &mut events),
+            exec.step(2.6, &at(1.0, 0.0002), &Readings::default(), &mut events),
             Step::Ended(RunOutcome::Failure)
         );
     }
@@ -621,7 +718,7 @@ mod tests {
         );
         let run = |scale: &dyn Fn(usize) -> f64| {
             let mut events = Vec::new();
-            let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+            let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
             let mut points = Vec::new();
             for k in 1..20_000 {
                 let r = Readings {
@@ -630,8 +727,10 @@ mod tests {
                 };
                 let t = k as f64 * 0.01;
                 // The end-effector follows its set-point exactly.
-                let xi = points.last().map_or([0.0, 0.0], |p: &Setpoint| p.xi);
-                match exec.step(t, xi, &r, &mut events) {
+                let xi = points
+                    .last()
+                    .map_or(at(0.0, 0.0), |p: &Setpoint| at(p.p[0], p.p[1]));
+                match exec.step(t, &xi, &r, &mut events) {
                     Step::Track(sp) => points.push(sp),
                     Step::Ended(_) => return (points, t),
                 }
@@ -662,19 +761,16 @@ mod tests {
         };
         let mut last = 0.0;
         for sp in &slowed {
-            assert!(on_path(sp.xi) < 1e-12, "{:?} off the path", sp.xi);
-            let s = arc(sp.xi);
+            let xy = [sp.p[0], sp.p[1]];
+            assert!(on_path(xy) < 1e-12, "{xy:?} off the path");
+            let s = arc(xy);
             assert!(s >= last - 1e-12, "backwards along the path");
             last = s;
         }
-        let peak = |v: &[Setpoint]| {
-            v.iter()
-                .map(|p| p.xi_dot[0].hypot(p.xi_dot[1]))
-                .fold(0.0, f64::max)
-        };
+        let peak = |v: &[Setpoint]| v.iter().map(|p| p.v[0].hypot(p.v[1])).fold(0.0, f64::max);
         assert!(peak(&slowed) <= peak(&planned) + 1e-12);
         for run in [&planned, &slowed] {
-            let end = run.last().expect("set-points").xi;
+            let end = run.last().expect("set-points").p;
             assert!((end[0] - 1.0).hypot(end[1]) <= DONE_TOLERANCE_M, "{end:?}");
         }
     }
@@ -691,7 +787,7 @@ mod tests {
                final end }",
         );
         let mut events = Vec::new();
-        let mut exec = Executor::start(&m, 0.0, [0.0, 0.0], &mut events);
+        let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
         let good = Readings {
             manipulability: 0.8,
             ..Readings::default()
@@ -701,16 +797,16 @@ mod tests {
             ..Readings::default()
         };
         // Before 1 s the guard is false; from 1 s it holds, but must hold 0.3 s.
-        exec.step(0.5, [0.0, 0.0], &good, &mut events);
-        exec.step(1.1, [0.0, 0.0], &good, &mut events);
-        exec.step(1.3, [0.0, 0.0], &good, &mut events);
+        exec.step(0.5, &at(0.0, 0.0), &good, &mut events);
+        exec.step(1.1, &at(0.0, 0.0), &good, &mut events);
+        exec.step(1.3, &at(0.0, 0.0), &good, &mut events);
         assert_eq!(exec.current(), "a");
         // A break (manipulability drops) restarts the wait.
-        exec.step(1.35, [0.0, 0.0], &poor, &mut events);
-        exec.step(1.5, [0.0, 0.0], &good, &mut events);
-        exec.step(1.7, [0.0, 0.0], &good, &mut events);
+        exec.step(1.35, &at(0.0, 0.0), &poor, &mut events);
+        exec.step(1.5, &at(0.0, 0.0), &good, &mut events);
+        exec.step(1.7, &at(0.0, 0.0), &good, &mut events);
         assert_eq!(exec.current(), "a");
-        exec.step(1.8, [0.0, 0.0], &good, &mut events);
+        exec.step(1.8, &at(0.0, 0.0), &good, &mut events);
         assert_eq!(exec.current(), "b");
         let EventKind::Entered {
             reason: Reason::Guard { guard, values },

@@ -1,61 +1,125 @@
 //! The on-line trajectory of `teleop` tasks: the operator's velocity filtered into a set-point
 //! that keeps the task's speed and acceleration bounds.
 
+use nalgebra::{Isometry3, Vector3};
+
+use crate::{
+    control::setpoint::Setpoint,
+    model::{Operational, orientation},
+};
+
 /// The on-line set-point filter: the operator's velocity v* becomes the filtered velocity v_f
 /// of τ v̇_f + v_f = K_f v*, with K_f = r · min(1, v_max / |v*|) (r ≤ 1: the velocity
 /// adaptation's time scale) so that |K_f v*| ≤ v_max, and τ = max(dt, |K_f v* − v_f| / a_max)
-/// so that |v̇_f| ≤ a_max. The set-point ξ*_f integrates v_f.
+/// so that |v̇_f| ≤ a_max: the direction of the velocity is kept. The linear and the angular
+/// velocity are filtered so, each within its own bounds, and only in the coordinates the
+/// operational space controls (the plane's x, y under `planar`; ω_z under `position_yaw`).
+/// The set-point integrates them: ξ*_f += v_f dt, R*_f ← exp([ω_f]× dt) R*_f.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Filter {
+    op: Operational,
     pub vmax: f64,
     pub amax: f64,
+    /// Bounds of the angular velocity and acceleration, rad/s and rad/s².
+    pub wmax: f64,
+    pub wamax: f64,
     /// Filtered velocity, m/s.
-    pub v: [f64; 2],
+    pub v: [f64; 3],
     /// Its rate over the last step, m/s².
-    pub a: [f64; 2],
+    pub a: [f64; 3],
     /// Filtered position set-point, m.
-    pub xi: [f64; 2],
+    pub xi: [f64; 3],
+    /// Filtered angular velocity (world), rad/s, and its rate.
+    pub w: [f64; 3],
+    pub wa: [f64; 3],
+    /// Filtered orientation set-point.
+    pub r: nalgebra::UnitQuaternion<f64>,
+}
+
+/// One bounded first-order step of `v` towards `goal` (the same direction kept): returns the
+/// new rate, updates `v` and integrates it into `x`.
+fn bounded_step(
+    v: &mut [f64; 3],
+    a: &mut [f64; 3],
+    target: [f64; 3],
+    vmax: f64,
+    amax: f64,
+    r: f64,
+    dt: f64,
+) {
+    let speed = target[0].hypot(target[1]).hypot(target[2]);
+    let kf = r.clamp(0.0, 1.0) * if speed > vmax { vmax / speed } else { 1.0 };
+    let goal = [kf * target[0], kf * target[1], kf * target[2]];
+    let gap = (goal[0] - v[0]).hypot(goal[1] - v[1]).hypot(goal[2] - v[2]);
+    let tau = (gap / amax).max(dt);
+    let k = dt / tau;
+    for ((v, a), g) in v.iter_mut().zip(a.iter_mut()).zip(goal) {
+        *a = k * (g - *v) / dt;
+        *v += k * (g - *v);
+    }
 }
 
 impl Filter {
-    pub fn new(vmax: f64, amax: f64, xi: [f64; 2]) -> Self {
+    /// At rest at `frame`, with bounds [v_max, a_max, ω_max, ω̇_max].
+    pub fn new(op: Operational, bounds: [f64; 4], frame: &Isometry3<f64>) -> Self {
+        let p = frame.translation.vector;
         Filter {
-            vmax,
-            amax,
-            v: [0.0, 0.0],
-            a: [0.0, 0.0],
-            xi,
+            op,
+            vmax: bounds[0],
+            amax: bounds[1],
+            wmax: bounds[2],
+            wamax: bounds[3],
+            v: [0.0; 3],
+            a: [0.0; 3],
+            xi: [p.x, p.y, p.z],
+            w: [0.0; 3],
+            wa: [0.0; 3],
+            r: frame.rotation,
         }
     }
 
-    /// Advances by `dt` towards the operator's `target` velocity, at time scale `r`.
-    pub fn step(&mut self, target: [f64; 2], r: f64, dt: f64) {
-        let speed = target[0].hypot(target[1]);
-        let kf = r.clamp(0.0, 1.0)
-            * if speed > self.vmax {
-                self.vmax / speed
-            } else {
-                1.0
-            };
-        let goal = [kf * target[0], kf * target[1]];
-        let gap = (goal[0] - self.v[0]).hypot(goal[1] - self.v[1]);
-        let tau = (gap / self.amax).max(dt);
-        let k = dt / tau;
-        for (((v, x), a), g) in self
-            .v
-            .iter_mut()
-            .zip(&mut self.xi)
-            .zip(&mut self.a)
-            .zip(goal)
-        {
-            *a = k * (g - *v) / dt;
-            *v += k * (g - *v);
-            *x += *v * dt;
+    /// Advances by `dt` towards the operator's `target` twist (linear, then angular velocity),
+    /// at time scale `r`.
+    pub fn step(&mut self, target: &[f64; 6], r: f64, dt: f64) {
+        let (lin, ang) = match self.op {
+            Operational::Planar => ([target[0], target[1], 0.0], [0.0; 3]),
+            Operational::Position => ([target[0], target[1], target[2]], [0.0; 3]),
+            Operational::PositionYaw => ([target[0], target[1], target[2]], [0.0, 0.0, target[5]]),
+            Operational::Pose => (
+                [target[0], target[1], target[2]],
+                [target[3], target[4], target[5]],
+            ),
+        };
+        bounded_step(&mut self.v, &mut self.a, lin, self.vmax, self.amax, r, dt);
+        for (x, v) in self.xi.iter_mut().zip(self.v) {
+            *x += v * dt;
+        }
+        if self.op.has_orientation() {
+            bounded_step(&mut self.w, &mut self.wa, ang, self.wmax, self.wamax, r, dt);
+            self.r = orientation::exp(&(Vector3::from(self.w) * dt)) * self.r;
         }
     }
 
+    /// The filtered speed, m/s (and the angular one, rad/s, whichever is larger).
     pub fn speed(&self) -> f64 {
-        self.v[0].hypot(self.v[1])
+        let w = self.w[0].hypot(self.w[1]).hypot(self.w[2]);
+        self.v[0].hypot(self.v[1]).hypot(self.v[2]).max(w)
+    }
+
+    /// The filtered set-point as a tool frame.
+    pub fn frame(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(Vector3::from(self.xi).into(), self.r)
+    }
+
+    /// The filtered set-point with its velocity and acceleration.
+    pub fn setpoint(&self) -> Setpoint {
+        let (v, a, w, wa) = (self.v, self.a, self.w, self.wa);
+        Setpoint {
+            p: self.xi,
+            r: self.r,
+            v: [v[0], v[1], v[2], w[0], w[1], w[2]],
+            a: [a[0], a[1], a[2], wa[0], wa[1], wa[2]],
+        }
     }
 }
 
@@ -66,7 +130,11 @@ mod tests {
     #[test]
     fn the_filter_keeps_its_bounds_and_follows_a_feasible_input() {
         let (vmax, amax, dt) = (0.2, 0.4, 0.01);
-        let mut f = Filter::new(vmax, amax, [0.0, 0.0]);
+        let mut f = Filter::new(
+            Operational::Planar,
+            [vmax, amax, 1.0, 1.0],
+            &Isometry3::identity(),
+        );
         // A rough joystick: steps, reversals, values beyond the velocity bound.
         let mut seed = 9u64;
         let mut target = [0.0, 0.0];
@@ -78,19 +146,19 @@ mod tests {
                 target = [0.8 * (a - 0.5), 0.8 * (b - 0.5)];
             }
             let before = f.v;
-            f.step(target, 1.0, dt);
+            f.step(&[target[0], target[1], 0.0, 0.0, 0.0, 0.0], 1.0, dt);
             let acc = (f.v[0] - before[0]).hypot(f.v[1] - before[1]) / dt;
             assert!(f.speed() <= vmax * (1.0 + 1e-12), "speed {}", f.speed());
             assert!(acc <= amax * (1.0 + 1e-9), "acceleration {acc}");
         }
         // A feasible constant input is reached exactly.
         for _ in 0..200 {
-            f.step([0.1, -0.05], 1.0, dt);
+            f.step(&[0.1, -0.05, 0.0, 0.0, 0.0, 0.0], 1.0, dt);
         }
         assert!((f.v[0] - 0.1).abs() < 1e-12 && (f.v[1] + 0.05).abs() < 1e-12);
         // Slowed by the velocity adaptation: K_f scales with r.
         for _ in 0..200 {
-            f.step([0.1, -0.05], 0.5, dt);
+            f.step(&[0.1, -0.05, 0.0, 0.0, 0.0, 0.0], 0.5, dt);
         }
         assert!((f.v[0] - 0.05).abs() < 1e-12);
     }

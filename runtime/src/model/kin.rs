@@ -220,6 +220,11 @@ impl Workspace {
         [p.x, p.y]
     }
 
+    /// The tool frame from the last evaluation (what [`Wmm::ee_pose`] computes).
+    pub fn tool(&self) -> Isometry3<f64> {
+        self.frames[self.frames.len() - 1]
+    }
+
     /// Evaluates everything at q. Allocates nothing.
     pub fn evaluate(&mut self, model: &Wmm, q: &[f64]) {
         model.frames(q, &mut self.frames);

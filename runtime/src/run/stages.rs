@@ -6,6 +6,7 @@
 
 use std::sync::atomic::Ordering;
 
+use nalgebra::{Isometry3, Vector3};
 use wmm_lang::ir;
 
 use super::{
@@ -19,13 +20,13 @@ use crate::{
     control::{
         kinematic::{ForceLoop, hybrid_command, kinematic_command, steering_rates},
         reactive::{self, Core, Env, Now, Obstacles},
-        setpoint::Setpoint,
+        setpoint::{Setpoint, coordinates, op_error, op_rates},
         torque::TorqueWorkspace,
     },
     dynamics::{DynWorkspace, Tree},
     mission::exec::{Executor, Readings, Step},
     model::{
-        Operational, Wmm,
+        Wmm,
         kin::{WeightError, Weighting, Workspace},
     },
     trace::{Event, EventKind, RunOutcome, RunSummary, Sample, TraceSink},
@@ -54,8 +55,8 @@ enum Ending {
 #[derive(Debug)]
 struct LoopState {
     tick: u64,
-    /// The end-effector's planar position at q.
-    xi: [f64; 2],
+    /// The tool frame at q.
+    tool: Isometry3<f64>,
     /// The commanded inputs (kinematic) or the measured ones (torque).
     u: Vec<f64>,
     /// The actuator torques under `control torque`.
@@ -63,7 +64,7 @@ struct LoopState {
     /// α_s and the trajectory's time scale of the last command (read by the guards).
     alpha: f64,
     time_scale: f64,
-    last_target: Option<[f64; 2]>,
+    last_target: Option<Isometry3<f64>>,
     /// The named signals the guards read, with their latest values.
     signals: Vec<(String, f64)>,
     /// The hybrid force loop, and the task it belongs to.
@@ -136,7 +137,7 @@ impl<'a> Run<'a> {
             }
             signals.push((name, f64::NAN));
         }
-        let mut ws = Workspace::new(model, Operational::Planar, Weighting::Identity)
+        let mut ws = Workspace::new(model, mission.operational, Weighting::Identity)
             .map_err(ConfigError::Weighting)?;
         ws.damping = config.damping;
         let inertia = (mission.weight == ir::Weight::Inertia).then(|| {
@@ -159,10 +160,16 @@ impl<'a> Run<'a> {
         backend.observe(&mut q)?;
         let mut inertia = inertia;
         evaluate(model, &mut ws, inertia.as_mut(), &q).map_err(ConfigError::Weighting)?;
-        let xi = ws.tool_planar();
+        let tool = ws.tool();
         let mut new_events = Vec::new();
-        let exec =
-            Executor::start_with(mission, world.inputs, world.scene, 0.0, xi, &mut new_events);
+        let exec = Executor::start_with(
+            mission,
+            world.inputs,
+            world.scene,
+            0.0,
+            &tool,
+            &mut new_events,
+        );
         Ok(Run {
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
             grad: vec![0.0; ws.jbar.ncols()],
@@ -174,7 +181,7 @@ impl<'a> Run<'a> {
             q,
             state: LoopState {
                 tick: 0,
-                xi,
+                tool,
                 u: vec![0.0; model.ndof()],
                 torque: Vec::new(),
                 alpha: 0.0,
@@ -283,14 +290,18 @@ impl<'a> Run<'a> {
     fn decide(&mut self, t: f64, mut read: Readings) -> Result<Result<Setpoint, Ending>, RunError> {
         let step = self
             .exec
-            .step(t, self.state.xi, &read, &mut self.new_events);
+            .step(t, &self.state.tool, &read, &mut self.new_events);
         self.state.signals = std::mem::take(&mut read.signals);
         self.flush_events()?;
         self.state.last_target = self.exec.target().or(self.state.last_target);
         self.sample.t = t;
         self.sample.state.clear();
         self.sample.state.push_str(self.exec.current());
-        self.sample.xi = self.state.xi;
+        coordinates(
+            self.mission.operational,
+            &self.state.tool,
+            &mut self.sample.xi,
+        );
         let setpoint = match step {
             Step::Ended(outcome) => return Ok(Err(Ending::Reached(outcome))),
             Step::Track(sp) => sp,
@@ -344,7 +355,7 @@ impl<'a> Run<'a> {
             };
             self.new_events.push(Event { t, kind });
         }
-        let xi = self.state.xi;
+        let tool = self.state.tool;
         match self.exec.force_setpoint().filter(|_| self.torque.is_none()) {
             Some(fs) => {
                 let st = &mut self.state;
@@ -356,12 +367,13 @@ impl<'a> Run<'a> {
                 // The surface pushes along its outward normal: that component is the contact
                 // force the loop regulates.
                 let f = self.sample.force;
-                let f_n = f[0] * fs.normal[0] + f[1] * fs.normal[1];
+                let n = fs.normal;
+                let f_n = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
                 hybrid_command(
                     now.ws,
                     &config.gains,
                     setpoint,
-                    xi,
+                    &tool,
                     &fs,
                     &mut st.force_loop,
                     f_n,
@@ -371,7 +383,7 @@ impl<'a> Run<'a> {
             }
             None => {
                 self.state.force_state.clear();
-                kinematic_command(now.ws, &config.gains, setpoint, xi, &mut self.state.u);
+                kinematic_command(now.ws, &config.gains, setpoint, &tool, &mut self.state.u);
             }
         }
         match &mut self.torque {
@@ -380,7 +392,8 @@ impl<'a> Run<'a> {
                 // Steerable wheels turn towards the set-point's direction of motion.
                 if model.delta_st() > 0 {
                     let nmob = model.n_arm() + model.delta_mob();
-                    steering_rates(model, &self.q, setpoint.xi_dot, &mut self.state.u[nmob..]);
+                    let v = [setpoint.v[0], setpoint.v[1]];
+                    steering_rates(model, &self.q, v, &mut self.state.u[nmob..]);
                 }
                 Ok(tick)
             }
@@ -396,7 +409,7 @@ impl<'a> Run<'a> {
                         now.q,
                         &self.state.u,
                         setpoint,
-                        xi,
+                        &tool,
                         &config.torque_gains,
                         &self.grad,
                         self.core.alpha_max(),
@@ -470,8 +483,16 @@ impl<'a> Run<'a> {
         if self.torque.is_some() {
             s.torque.clone_from(&self.state.torque);
         }
-        s.xi_ref = setpoint.xi;
-        s.xi_dot_ref = setpoint.xi_dot;
+        let op = self.mission.operational;
+        let m = op.dim();
+        let frame = Isometry3::from_parts(Vector3::from(setpoint.p).into(), setpoint.r);
+        coordinates(op, &frame, &mut s.xi_ref);
+        s.xi_dot_ref.clear();
+        s.xi_dot_ref
+            .extend_from_slice(&op_rates(op, &setpoint.v)[..m]);
+        s.error.clear();
+        s.error
+            .extend_from_slice(&op_error(op, setpoint, &self.state.tool)[..m]);
         s.lambda = lambda;
         s.constraint.clear();
         if let Some(k) = out.active {
@@ -505,7 +526,7 @@ impl<'a> Run<'a> {
         }
         evaluate(self.model, &mut self.ws, self.inertia.as_mut(), &self.q)
             .map_err(|e| BackendError(format!("inertia weighting: {e}")))?;
-        self.state.xi = self.ws.tool_planar();
+        self.state.tool = self.ws.tool();
         Ok(())
     }
 
@@ -531,8 +552,11 @@ impl<'a> Run<'a> {
         s.q.copy_from_slice(&self.q);
         s.u.fill(0.0);
         if let Ending::Reached(_) = ending {
-            s.xi_ref = self.state.xi;
-            s.xi_dot_ref = [0.0, 0.0];
+            let op = self.mission.operational;
+            coordinates(op, &self.state.tool, &mut s.xi);
+            s.xi_ref.clone_from(&s.xi);
+            s.xi_dot_ref.fill(0.0);
+            s.error.fill(0.0);
             s.lambda = 0.0;
         }
         self.sink.sample(s)?;
@@ -574,6 +598,12 @@ impl<'a> Run<'a> {
 
     fn summary(self, outcome: RunOutcome) -> RunSummary {
         let period = self.mission.period_s;
+        let op = self.mission.operational;
+        let xi_of = |frame: &Isometry3<f64>| {
+            let mut v = Vec::new();
+            coordinates(op, frame, &mut v);
+            v
+        };
         RunSummary {
             mission: self.mission.name.clone(),
             weight: self.mission.weight,
@@ -585,8 +615,9 @@ impl<'a> Run<'a> {
             final_state: self.exec.current().to_string(),
             t_end: self.state.tick as f64 * period,
             ticks: self.state.tick,
-            final_xi: self.state.xi,
-            last_target: self.state.last_target,
+            operational: op,
+            final_xi: xi_of(&self.state.tool),
+            last_target: self.state.last_target.as_ref().map(xi_of),
             final_q: self.q,
         }
     }

@@ -1,7 +1,8 @@
 //! What this version of the run loop executes.
 //!
-//! The language expresses the whole of DESIGN.md §6; the run loop executes planar operational
-//! tasks (`move to` with via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
+//! The language expresses the whole of DESIGN.md §6; the run loop executes operational tasks
+//! in every operational space (`planar`, `position`, `position_yaw`, `pose`: `move to` with
+//! via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
 //! under velocity-resolved control with the pseudo-inverse weighting, the secondary
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
 //! arbitration, α_s scaling and velocity adaptation, guarded on everything (named signals on a
@@ -37,9 +38,6 @@ pub fn unsupported(m: &ir::Mission) -> Option<String> {
             "`push` under `control torque` in the task `{}`",
             s.name
         ));
-    }
-    if m.operational != ir::Operational::Planar {
-        return Some(format!("`operational {}`", m.operational.name()));
     }
     if m.alpha_max == ir::AlphaMax::Armijo && m.control == ir::Control::Torque {
         return Some("`alpha_max armijo` under `control torque`".into());

@@ -24,9 +24,10 @@ const STATE_SCHEMA: &str = r#"{
     "state": {"type": "string", "description": "current state of the mission"},
     "q": {"type": "array", "items": {"type": "number"}, "description": "configuration [q_m, x, y, theta, phi]"},
     "u": {"type": "array", "items": {"type": "number"}, "description": "control inputs [u_m, eta]"},
-    "xi": {"type": "array", "items": {"type": "number"}, "description": "end-effector planar position, m"},
-    "xi_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point, m"},
-    "xi_dot_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point velocity, m/s"},
+    "xi": {"type": "array", "items": {"type": "number"}, "description": "tool's operational coordinates: x, y (, z (, yaw | , roll, pitch, yaw)), m and rad"},
+    "xi_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point in the same coordinates"},
+    "xi_dot_ref": {"type": "array", "items": {"type": "number"}, "description": "set-point rates: velocity, m/s, then angular velocity (world, rad/s) or yaw rate"},
+    "error": {"type": "array", "items": {"type": "number"}, "description": "operational error: position, m, then the orientation's rotation vector (world) or the yaw's, rad"},
     "lambda": {"type": "number", "description": "pseudo-inverse damping"},
     "constraint": {"type": "string", "description": "active constraint, empty for none"},
     "blend": {"type": "number", "description": "blend factor beta of a constraint switch, 1 when none"},
@@ -39,7 +40,7 @@ const STATE_SCHEMA: &str = r#"{
     "latency_s": {"type": ["number", "null"], "description": "a remote robot's link: from the command to its observation, s (null on a local backend)"},
     "cycle_s": {"type": ["number", "null"], "description": "a remote robot's cycle: between two observations' arrivals, s (null on a local backend)"}
   },
-  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
+  "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "error", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
 }"#;
 
 const EVENT_SCHEMA: &str = r#"{
@@ -194,7 +195,12 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         if let Some(fg) = &mut self.foxglove {
             fg.model.frames(&sample.q, &mut fg.frames);
             let tool_z = fg.frames[fg.frames.len() - 1].translation.vector.z;
-            let set_point = [sample.xi_ref[0], sample.xi_ref[1], tool_z];
+            let r = &sample.xi_ref;
+            let set_point = [
+                r.first().copied().unwrap_or(f64::NAN),
+                r.get(1).copied().unwrap_or(f64::NAN),
+                r.get(2).copied().unwrap_or(tool_z),
+            ];
             let tf = serde_json::to_vec(&foxglove::frame_transforms(
                 &fg.names, &fg.frames, set_point, sample.t,
             ))

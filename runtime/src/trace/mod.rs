@@ -120,12 +120,18 @@ pub struct Sample {
     pub q: Vec<f64>,
     /// Control inputs [u_m, η] commanded this tick.
     pub u: Vec<f64>,
-    /// Operational position (planar end-effector), m.
-    pub xi: [f64; 2],
-    /// Operational set-point, m.
-    pub xi_ref: [f64; 2],
-    /// Set-point velocity, m/s.
-    pub xi_dot_ref: [f64; 2],
+    /// The tool's operational coordinates, as the mission writes them: x, y (, z (, yaw | ,
+    /// roll, pitch, yaw)), m and rad.
+    pub xi: Vec<f64>,
+    /// The set-point in the same coordinates.
+    pub xi_ref: Vec<f64>,
+    /// The set-point's operational rates: velocity, m/s, then angular velocity (world frame,
+    /// rad/s) under `pose` or the yaw rate under `position_yaw`.
+    pub xi_dot_ref: Vec<f64>,
+    /// The operational error the controller acts on: position (m), then the orientation's
+    /// rotation vector (world frame, rad) or the yaw's (wrapped).
+    #[serde(default)]
+    pub error: Vec<f64>,
     /// Damping of the pseudo-inverse (0: exact).
     pub lambda: f64,
     /// The active constraint ("" for none).

@@ -21,10 +21,12 @@ pub struct RunSummary {
     /// Mission time at the end, s.
     pub t_end: f64,
     pub ticks: u64,
-    /// End-effector position at the end, m.
-    pub final_xi: [f64; 2],
-    /// Target of the last motion the mission ran, m.
-    pub last_target: Option<[f64; 2]>,
+    /// The operational space the mission controlled.
+    pub operational: ir::Operational,
+    /// The tool's operational coordinates at the end (as [`super::Sample::xi`]).
+    pub final_xi: Vec<f64>,
+    /// Target of the last motion the mission ran, in the same coordinates.
+    pub last_target: Option<Vec<f64>>,
     /// Configuration at the end.
     pub final_q: Vec<f64>,
 }
@@ -58,18 +60,74 @@ pub fn timeline(summary: &RunSummary) -> String {
         summary.t_end,
         summary.ticks
     );
-    let [x, y] = summary.final_xi;
-    let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
-    if let Some([tx, ty]) = summary.last_target {
-        let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
+    end_block(summary, &mut out);
+    out
+}
+
+/// The result block's last line: where the tool ended, and how far from the last target.
+fn end_block(summary: &RunSummary, out: &mut String) {
+    let (xi, op) = (&summary.final_xi, summary.operational);
+    if let (ir::Operational::Planar, [x, y]) = (op, xi.as_slice()) {
+        let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
+        if let Some([tx, ty]) = summary.last_target.as_deref() {
+            let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
+            let _ = write!(
+                out,
+                ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
+                fmt_num(err * 1e3, 1)
+            );
+        }
+        out.push('\n');
+        return;
+    }
+    let _ = write!(out, "  end-effector {}", coordinates_text(xi));
+    if let Some(target) = summary.last_target.as_deref()
+        && target.len() == xi.len()
+        && xi.len() >= 3
+    {
+        let err = (0..3)
+            .map(|k| (xi[k] - target[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         let _ = write!(
             out,
-            ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
-            fmt_num(err * 1e3, 1)
+            ", {} mm from the last target {}",
+            fmt_num(err * 1e3, 1),
+            coordinates_text(target)
         );
+        let turn = match xi.len() {
+            4 => Some(crate::model::orientation::wrap(xi[3] - target[3]).abs()),
+            6 => {
+                let r = |c: &[f64]| crate::model::orientation::from_rpy(c[3], c[4], c[5]);
+                Some(crate::model::orientation::angle_between(&r(target), &r(xi)))
+            }
+            _ => None,
+        };
+        if let Some(turn) = turn {
+            let _ = write!(
+                out,
+                " and {} deg from its orientation",
+                fmt_num(turn.to_degrees(), 2)
+            );
+        }
     }
     out.push('\n');
-    out
+}
+
+/// Operational coordinates as text: lengths in m, angles in degrees.
+fn coordinates_text(c: &[f64]) -> String {
+    let parts: Vec<String> = c
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            if k < 3 {
+                format!("{v:.4} m")
+            } else {
+                format!("{} deg", fmt_num(v.to_degrees(), 2))
+            }
+        })
+        .collect();
+    format!("({})", parts.join(", "))
 }
 
 /// One event as a timeline line (without its newline): the time, then what happened and why.
@@ -190,6 +248,7 @@ fn fmt_value(name: &str, v: f64) -> String {
         "held_s" => format!("held {} s", fmt_num(v, 3)),
         "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
         "margin_rad" => format!("margin {} deg", fmt_num(v.to_degrees(), 2)),
+        "orientation_error_rad" => format!("orientation error {} deg", fmt_num(v.to_degrees(), 2)),
         "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
         "surface_distance_m" => format!("surface distance {} mm", fmt_num(v * 1e3, 1)),
         "alpha" => format!("alpha {}", fmt_num(v, 3)),
