@@ -262,6 +262,34 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
         m.delta_man()
     );
     println!("  control inputs: {}", inputs(&m).join(", "));
+    let home = m.ee_pose(&m.home);
+    let (p, (r, pi, y)) = (home.translation.vector, home.rotation.euler_angles());
+    println!(
+        "  tool at home: ({:.4} m, {:.4} m, {:.4} m), roll {:.2} deg, pitch {:.2} deg, yaw {:.2} deg",
+        p.x,
+        p.y,
+        p.z,
+        r.to_degrees(),
+        pi.to_degrees(),
+        y.to_degrees()
+    );
+    let spaces: Vec<String> = Operational::ALL
+        .iter()
+        .map(|&o| {
+            let rank = m.operational_rank(o);
+            let mark = if rank >= o.dim() {
+                ""
+            } else {
+                " (cannot: rank "
+            };
+            if mark.is_empty() {
+                o.name().to_string()
+            } else {
+                format!("{}{mark}{rank} < {})", o.name(), o.dim())
+            }
+        })
+        .collect();
+    println!("  operational spaces: {}", spaces.join(", "));
     if let Some((q, u)) = &state {
         let p = m.ee_pose(q).translation.vector;
         println!("  at the given q ({} coordinates):", op.name());

@@ -18,6 +18,10 @@ pub struct RobotFacts {
     /// The number of control inputs: columns of J̄ (δ_mob + δ_st + n_m).
     pub inputs: usize,
     pub delta_mob: usize,
+    /// For each operational space (in [`crate::ir::Operational::ALL`]'s order), the largest rank of
+    /// J̄ found over the robot's configurations: how many of its coordinates the robot can
+    /// move independently (its degree of manipulability in that space).
+    pub ranks: [usize; 4],
     /// An upper bound of the end-effector's speed over every configuration, m/s, from the
     /// velocity limits (∞ when some input has none).
     pub max_tool_speed: f64,
@@ -136,6 +140,26 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             op.name(),
             r.delta_mob,
             r.joints.len(),
+        ));
+    } else if let Some(rank) = crate::ir::Operational::ALL
+        .iter()
+        .position(|&o| o == op)
+        .map(|k| r.ranks[k])
+        .filter(|&rank| rank < op.dim())
+    {
+        let fits: Vec<&str> = crate::ir::Operational::ALL
+            .iter()
+            .zip(r.ranks)
+            .filter(|(o, rank)| *rank >= o.dim())
+            .map(|(o, _)| o.name())
+            .collect();
+        out.push(crate::codes::check::operational_rank(
+            &r.name,
+            rank,
+            op.dim(),
+            op.name(),
+            &fits,
+            op_span,
         ));
     } else if op.dim() == r.inputs
         && let Some(c) = m.constraints().next()

@@ -273,6 +273,34 @@ pub fn operational_too_large(
                  operational space of at most {inputs} coordinates"))
 }
 
+/// `wmm::check::operational_rank`
+pub fn operational_rank(
+    robot: impl std::fmt::Display,
+    rank: usize,
+    dim: usize,
+    space: &str,
+    fits: &[&str],
+    at: Span,
+) -> Diagnostic {
+    let choose = if fits.is_empty() {
+        String::new()
+    } else {
+        format!(
+            ": choose {}",
+            fits.iter()
+                .map(|f| format!("`operational {f}`"))
+                .collect::<Vec<_>>()
+                .join(" or ")
+        )
+    };
+    Diagnostic::error(
+        "wmm::check::operational_rank",
+        format!("the robot `{robot}` can move its tool in only {rank} of the {dim} coordinates of `operational {space}`"),
+    )
+    .label(at, format!("`{space}`: {dim} coordinates, the rank of J̄ is {rank} at most"))
+    .help(format!("its degree of manipulability in this space (the rank of J̄ = J S over its configurations) is {rank} < {dim}: its arm cannot raise or turn the tool that way{choose}"))
+}
+
 /// `wmm::check::no_orientation`
 pub fn no_orientation(space: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(

@@ -198,6 +198,7 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
         joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
         inputs: model.ndof(),
         delta_mob: model.delta_mob(),
+        ranks: wmm_lang::ir::Operational::ALL.map(|op| model.operational_rank(op)),
         max_tool_speed: model.max_tool_speed(),
         force_sensor: model.sensors.force,
         signals: model.sensors.signals.clone(),

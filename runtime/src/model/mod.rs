@@ -1049,6 +1049,40 @@ impl Wmm {
         b
     }
 
+    /// The largest rank of J̄ of `op` over the home configuration and 16 others drawn
+    /// deterministically within the joint limits (heading and steering angles over a turn):
+    /// the number of operational coordinates the robot can move independently. A singular
+    /// value counts when it is above 10⁻⁶ of the largest.
+    pub fn operational_rank(&self, op: Operational) -> usize {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut best = 0;
+        for k in 0..17 {
+            let mut q = self.home.clone();
+            if k > 0 {
+                for (j, joint) in self.arm.joints.iter().enumerate() {
+                    let l = &joint.limits;
+                    let (lo, hi) = (l.lower.max(-3.0), l.upper.min(3.0));
+                    q[j] = lo + (hi - lo) * next();
+                }
+                q[self.heading_index()] = std::f64::consts::TAU * next();
+                for k in self.steer_index()..self.n() {
+                    q[k] = std::f64::consts::TAU * next();
+                }
+            }
+            let sv = self.op_jbar(&q, op).singular_values();
+            let top = sv.max();
+            let rank = sv.iter().filter(|&&s| s > 1e-6 * top && top > 0.0).count();
+            best = best.max(rank);
+        }
+        best
+    }
+
     /// Manipulability √det(J̄ J̄ᵀ) of the operational coordinates `op`.
     pub fn manipulability(&self, q: &[f64], op: Operational) -> f64 {
         let jbar = self.op_jbar(q, op);
