@@ -141,11 +141,12 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             r.delta_mob,
             r.joints.len(),
         ));
-    } else if let Some(rank) = crate::ir::Operational::ALL
+    }
+    if let Some(rank) = crate::ir::Operational::ALL
         .iter()
         .position(|&o| o == op)
         .map(|k| r.ranks[k])
-        .filter(|&rank| rank < op.dim())
+        .filter(|&rank| rank < op.dim() && op.dim() <= r.inputs)
     {
         let fits: Vec<&str> = crate::ir::Operational::ALL
             .iter()
@@ -161,7 +162,8 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             &fits,
             op_span,
         ));
-    } else if op.dim() == r.inputs
+    }
+    if op.dim() == r.inputs
         && let Some(c) = m.constraints().next()
     {
         out.push(crate::codes::check::no_redundancy(

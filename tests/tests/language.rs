@@ -131,7 +131,6 @@ fn the_contact_transition_runs_to_its_success_state() {
 #[test]
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     for (path, what) in [
-        ("examples/language/teleop.wmm", "`operational position`"),
         (
             "tests/cases/torque.wmm",
             "torque control of a platform with steerable wheels",

@@ -98,12 +98,22 @@ fn jbar_matches_finite_differences_of_forward_kinematics_along_admissible_motion
                 dr[(0, 2)] - dr[(2, 0)],
                 dr[(1, 0)] - dr[(0, 1)],
             ) / (4.0 * h);
-            let twist = [v.x, v.y, v.z, w.x, w.y, w.z];
+            // The yaw ψ = atan2(R₁₀, R₀₀) of `position_yaw`, where it is defined (the tool's x
+            // axis not vertical).
+            let yaw = |r: &nalgebra::Rotation3<f64>| r[(1, 0)].atan2(r[(0, 0)]);
+            let yaw_rate = (yaw(&r1) - yaw(&r0) + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let level = r0[(0, 0)].hypot(r0[(1, 0)]) > 0.2;
+            let twist = [v.x, v.y, v.z, w.x, w.y, w.z, yaw_rate / (2.0 * h)];
             for op in ops {
                 let jbar = m.op_jbar(&q, op);
                 assert_eq!(jbar.ncols(), nmob);
                 let an = &jbar * u.rows(0, nmob);
                 for (k, &row) in op.rows().iter().enumerate() {
+                    if row == wmm_runtime::model::YAW_RATE_ROW && !level {
+                        continue;
+                    }
                     let scale = an[k].abs().max(1.0);
                     let err = (twist[row] - an[k]).abs() / scale;
                     assert!(

@@ -207,8 +207,21 @@ pub(crate) fn point(p: &ast::Point, op: ir::Operational, out: &mut Vec<Diagnosti
     for (k, q) in p.coords.iter().enumerate() {
         if k < op.lengths() {
             expect_dim(q, Dim::LENGTH, "a position coordinate", out);
-        } else {
-            expect_dim(q, Dim::ANGLE, "an orientation coordinate", out);
+            continue;
+        }
+        let Some(v) = expect_dim(q, Dim::ANGLE, "an orientation coordinate", out) else {
+            continue;
+        };
+        let (name, limit_deg) = match (op, k) {
+            (ir::Operational::Pose, 3) => ("roll", 180.0),
+            (ir::Operational::Pose, 4) => ("pitch", 90.0),
+            _ => ("yaw", 180.0),
+        };
+        if v.abs() > f64::to_radians(limit_deg) + 1e-9 {
+            out.push(crate::codes::check::out_of_range(
+                crate::codes::check::Range::Angle { name, limit_deg },
+                q.span,
+            ));
         }
     }
 }

@@ -604,12 +604,15 @@ pub fn not_positive(what: Option<&str>, at: Span) -> Diagnostic {
 }
 
 /// What is out of its range (`wmm::check::out_of_range`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
     /// `alpha_max` above 1 (a warning).
     AlphaMax,
     /// A `slow_down` threshold on α_s outside (0, 1].
     AlphaThreshold,
+    /// An orientation angle of a point outside its range (roll and yaw within ±180°, pitch
+    /// within ±90°).
+    Angle { name: &'static str, limit_deg: f64 },
 }
 
 /// `wmm::check::out_of_range`
@@ -627,6 +630,16 @@ pub fn out_of_range(what: Range, at: Span) -> Diagnostic {
         )
         .label(at, "out of range")
         .help("α_s lies in [0, α_s,max]; a threshold such as 0.2 is usual"),
+        Range::Angle { name, limit_deg } => Diagnostic::error(
+            "wmm::check::out_of_range",
+            format!("the {name} of a point must be within ±{limit_deg}°"),
+        )
+        .label(at, format!("beyond ±{limit_deg} deg"))
+        .help(if name == "pitch" {
+            "write the orientation as roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) with pitch in [-90, 90] deg: a pitch p beyond 90 deg is the rotation of pitch 180 deg - p with roll and yaw each turned by 180 deg".to_string()
+        } else {
+            format!("write the orientation as roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) with the {name} in [-180, 180] deg: adding or removing 360 deg gives the same rotation")
+        }),
     }
 }
 
