@@ -103,7 +103,13 @@ fn body(timeline: &str) -> String {
 
 #[test]
 fn a_mission_over_loopback_gives_the_simulators_timeline() {
-    for name in ["hello.wmm", "push_slide.wmm"] {
+    // Planar, and the full pose with contact and hybrid control in 3D.
+    for name in [
+        "hello.wmm",
+        "push_slide.wmm",
+        "shelf_reach.wmm",
+        "experimental_contact_3d.wmm",
+    ] {
         let path = mission(name);
         let (address, server) = serve(&path, ServeConfig::default());
         let (remote, rec, _) = run_remote(&path, &address, Duration::from_secs(5));

@@ -709,6 +709,56 @@ mod tests {
     }
 
     #[test]
+    fn line_and_slerp_end_together_exactly_at_the_target() {
+        let b = Bounds {
+            vmax: 0.2,
+            amax: 0.3,
+            wmax: ANGULAR_VMAX,
+            wamax: ANGULAR_AMAX,
+        };
+        let start = Isometry3::from_parts(
+            Vector3::new(0.2, -0.1, 0.5).into(),
+            orientation::from_rpy(0.3, -0.2, 1.0),
+        );
+        // A long line with a small turn, a short line with a near half turn, a pure turn.
+        for (dp, turn) in [
+            ([0.8, 0.3, 0.2], [0.0, 0.0, 0.2]),
+            ([0.05, 0.0, 0.0], [0.0, 3.1, 0.0]),
+            ([0.0, 0.0, 0.0], [1.0, -1.0, 0.5]),
+        ] {
+            let target = Isometry3::from_parts(
+                (start.translation.vector + Vector3::from(dp)).into(),
+                orientation::exp(&Vector3::from(turn)) * start.rotation,
+            );
+            let seg = Segment::new(&start, &target, b, 0.0);
+            let t_end = seg.profile.duration();
+            let end = seg.setpoint(t_end);
+            let p = target.translation.vector;
+            assert_eq!(end.p, [p.x, p.y, p.z], "exactly at the target");
+            assert_eq!(end.r, target.rotation);
+            assert_eq!(end.v, [0.0; 6]);
+            let (len, angle) = (Vector3::from(dp).norm(), Vector3::from(turn).norm());
+            for k in 1..200 {
+                let t = t_end * k as f64 / 200.0;
+                let sp = seg.setpoint(t);
+                // Both on their paths at the same fraction of the way.
+                let moved = (Vector3::from(sp.p) - start.translation.vector).norm();
+                let turned = orientation::angle_between(&sp.r, &start.rotation);
+                if len > 0.0 && angle > 0.0 {
+                    assert!((moved / len - turned / angle).abs() < 1e-9, "t = {t}");
+                }
+                let speed = sp.v[0].hypot(sp.v[1]).hypot(sp.v[2]);
+                let w = sp.v[3].hypot(sp.v[4]).hypot(sp.v[5]);
+                assert!(speed <= b.vmax * (1.0 + 1e-12) && w <= b.wmax * (1.0 + 1e-12));
+                // The orientation's rate is the rate of its geodesic.
+                let ahead = seg.setpoint(t + 1e-6);
+                let fd = orientation::rotation_error(&ahead.r, &sp.r) / 1e-6;
+                assert!((fd - Vector3::new(sp.v[3], sp.v[4], sp.v[5])).norm() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
     fn time_scaling_keeps_the_path() {
         let m = mission(
             "mission \"m\" { robot \"r\" period 10 ms

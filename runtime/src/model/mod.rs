@@ -1071,8 +1071,9 @@ impl Wmm {
                     q[j] = lo + (hi - lo) * next();
                 }
                 q[self.heading_index()] = std::f64::consts::TAU * next();
-                for k in self.steer_index()..self.n() {
-                    q[k] = std::f64::consts::TAU * next();
+                let steer = self.steer_index();
+                for b in &mut q[steer..] {
+                    *b = std::f64::consts::TAU * next();
                 }
             }
             let sv = self.op_jbar(&q, op).singular_values();
