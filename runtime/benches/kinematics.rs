@@ -22,7 +22,7 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("kinematics/{name}"), |b| {
             b.iter(|| {
                 ws.evaluate(&model, black_box(&q));
-                black_box(ws.null[(0, 0)])
+                black_box(ws.pinv[(0, 0)])
             })
         });
     }

@@ -54,13 +54,16 @@ pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
 /// guards' reading, the manipulability potential and `Wmm::manipulability` share.
 pub fn manipulability(jbar: &DMatrix<f64>, gram: &mut DMatrix<f64>) -> f64 {
     let (m, nmob) = (jbar.nrows(), jbar.ncols());
-    for i in 0..m {
-        for k in 0..m {
-            let mut s = 0.0;
-            for c in 0..nmob {
-                s += jbar[(i, c)] * jbar[(k, c)];
+    // The lower triangle (all the factorisation reads), by whole columns of J̄: column c adds
+    // J̄_ic J̄_kc to entry (i, k), i ≥ k.
+    let j = jbar.as_slice();
+    let g = gram.as_mut_slice();
+    g.fill(0.0);
+    for col in j.chunks_exact(m).take(nmob) {
+        for (k, &jk) in col.iter().enumerate() {
+            for (o, &ji) in g[k * m + k..(k + 1) * m].iter_mut().zip(&col[k..]) {
+                *o += ji * jk;
             }
-            gram[(i, k)] = s;
         }
     }
     if !cholesky_in_place(gram) {

@@ -116,7 +116,7 @@ impl ControlTick {
     }
 
     /// The model at `q`, every indicator and the arbitration at time `t`.
-    fn evaluate_and_arbitrate(&mut self, t: f64) {
+    pub fn evaluate_and_arbitrate(&mut self, t: f64) {
         let wmm_lang::ir::StateKind::Task(task) = &self.mission.states[0].kind else {
             unreachable!("the first state is a task")
         };

@@ -1,6 +1,7 @@
 //! The kinematic quantities of one control tick, evaluated into preallocated buffers: forward
 //! kinematics, J, S, J̄ = J S, the weighted pseudo-inverse J̄⋆ = W⁻¹J̄ᵀ(J̄W⁻¹J̄ᵀ)⁻¹ (Cholesky;
-//! damped least squares near singularities, reported) and the null-space projector I − J̄⋆J̄.
+//! damped least squares near singularities, reported) and the null-space projection I − J̄⋆J̄
+//! (applied to a vector in O(m n_mob), [`Workspace::null_times`]; the matrix on demand).
 //!
 //! [`Workspace::evaluate`] allocates nothing: every matrix is sized once, in
 //! [`Workspace::new`]. The model's convenience functions (`Wmm::s`, `Wmm::op_jbar`, ...)
@@ -82,7 +83,8 @@ pub struct Workspace {
     pub jbar: DMatrix<f64>,
     /// J̄⋆, (n_m + δ_mob) × m.
     pub pinv: DMatrix<f64>,
-    /// I − J̄⋆ J̄, (n_m + δ_mob) × (n_m + δ_mob).
+    /// I − J̄⋆ J̄, (n_m + δ_mob) × (n_m + δ_mob): filled by [`Workspace::null_projector`] only
+    /// (the control core projects vectors with [`Workspace::null_times`]).
     pub null: DMatrix<f64>,
     /// Damping used by the last evaluation (0: exact inverse).
     pub lambda: f64,
@@ -92,6 +94,8 @@ pub struct Workspace {
     /// W⁻¹ (diagonal kept as a matrix too: the product is one loop either way).
     w_inv: DMatrix<f64>,
     w_inv_diag: Option<Vec<f64>>,
+    /// W = I: M = J̄J̄ᵀ, whose factor is then the manipulability's too.
+    identity: bool,
     /// Cholesky factor of a weight set per tick ([`Workspace::set_weight_matrix`]).
     w_chol: DMatrix<f64>,
     /// J̄ W⁻¹ (m × nmob): the transpose of W⁻¹ J̄ᵀ.
@@ -111,6 +115,7 @@ impl Workspace {
         let m = op.rows().len();
         let n = model.n();
         let nmob = model.n_arm() + model.delta_mob();
+        let identity = weighting == Weighting::Identity;
         let (w_inv, w_inv_diag) = match weighting {
             Weighting::Identity => (DMatrix::identity(nmob, nmob), Some(vec![1.0; nmob])),
             Weighting::Diagonal(d) => {
@@ -158,6 +163,7 @@ impl Workspace {
             sigma_min: 0.0,
             w_inv,
             w_inv_diag,
+            identity,
             w_chol: DMatrix::zeros(nmob, nmob),
             wj: DMatrix::zeros(m, nmob),
 
@@ -210,6 +216,7 @@ impl Workspace {
             }
         }
         self.w_inv_diag = None;
+        self.identity = false;
         Ok(())
     }
 
@@ -218,6 +225,25 @@ impl Workspace {
     pub fn tool_planar(&self) -> [f64; 2] {
         let p = self.frames[self.frames.len() - 1].translation.vector;
         [p.x, p.y]
+    }
+
+    /// The manipulability √det(J̄J̄ᵀ) at the last evaluation, with the Cholesky factor of J̄J̄ᵀ
+    /// left in `gram`'s lower triangle ([`crate::linalg::manipulability`]). Under the identity
+    /// weighting an undamped evaluation has factored J̄J̄ᵀ already: it is copied, not
+    /// recomputed (the same sums in the same order: the same bits).
+    pub fn manipulability(&self, gram: &mut DMatrix<f64>) -> f64 {
+        if !(self.identity && self.lambda == 0.0) {
+            return crate::linalg::manipulability(&self.jbar, gram);
+        }
+        let m = self.mmat.nrows();
+        let (l, g) = (self.mmat.as_slice(), gram.as_mut_slice());
+        g.fill(0.0);
+        let mut w = 1.0;
+        for c in 0..m {
+            g[c * m + c..(c + 1) * m].copy_from_slice(&l[c * m + c..(c + 1) * m]);
+            w *= l[c * m + c];
+        }
+        w
     }
 
     /// The tool frame from the last evaluation (what [`Wmm::ee_pose`] computes).
@@ -315,7 +341,44 @@ impl Workspace {
                 self.factor_and_solve();
             }
         }
-        self.null_projector();
+    }
+
+    /// N x = x − J̄⋆(J̄ x) for the last evaluation, into `out` (n_mob values). Allocates
+    /// nothing.
+    pub fn null_times(&self, x: &[f64], out: &mut [f64]) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        let (jbar, pinv) = (self.jbar.as_slice(), self.pinv.as_slice());
+        let mut y = [0.0; 6];
+        for (c, &xc) in x.iter().enumerate().take(nmob) {
+            for (yi, &j) in y.iter_mut().zip(&jbar[c * m..(c + 1) * m]) {
+                *yi += j * xc;
+            }
+        }
+        out[..nmob].copy_from_slice(&x[..nmob]);
+        for (i, &yi) in y.iter().enumerate().take(m) {
+            for (o, &p) in out.iter_mut().zip(&pinv[i * nmob..(i + 1) * nmob]) {
+                *o -= p * yi;
+            }
+        }
+    }
+
+    /// Nᵀ x = x − J̄ᵀ(J̄⋆ᵀ x) for the last evaluation, into `out` (n_mob values). Allocates
+    /// nothing.
+    pub fn null_transpose_times(&self, x: &[f64], out: &mut [f64]) {
+        let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
+        let (jbar, pinv) = (self.jbar.as_slice(), self.pinv.as_slice());
+        let mut y = [0.0; 6];
+        for (i, yi) in y.iter_mut().enumerate().take(m) {
+            *yi = pinv[i * nmob..(i + 1) * nmob]
+                .iter()
+                .zip(x)
+                .map(|(p, x)| p * x)
+                .sum();
+        }
+        for (c, o) in out.iter_mut().enumerate().take(nmob) {
+            let col = &jbar[c * m..(c + 1) * m];
+            *o = x[c] - col.iter().zip(&y).map(|(j, y)| j * y).sum::<f64>();
+        }
     }
 
     /// `wj` = J̄ W⁻¹ (m × nmob), the transpose of W⁻¹ J̄ᵀ: column k is Σ_l W⁻¹_kl J̄_col_l.
@@ -422,10 +485,10 @@ impl Workspace {
         true
     }
 
-    /// N = I − J̄⋆ J̄, column s = e_s − Σ_j J̄⋆_col_j J̄_js. With a diagonal W⁻¹ = D,
-    /// J̄⋆J̄ = D K with K = J̄ᵀM⁻¹J̄ symmetric, so (J̄⋆J̄)_sr = (d_s / d_r) (J̄⋆J̄)_rs: only the
-    /// lower triangle is computed.
-    fn null_projector(&mut self) {
+    /// Fills [`Workspace::null`] with N = I − J̄⋆ J̄ of the last evaluation: column s = e_s −
+    /// Σ_j J̄⋆_col_j J̄_js. With a diagonal W⁻¹ = D, J̄⋆J̄ = D K with K = J̄ᵀM⁻¹J̄ symmetric, so
+    /// (J̄⋆J̄)_sr = (d_s / d_r) (J̄⋆J̄)_rs: only the lower triangle is computed.
+    pub fn null_projector(&mut self) -> &DMatrix<f64> {
         let (m, nmob) = (self.jbar.nrows(), self.jbar.ncols());
         let (jbar, pinv) = (self.jbar.as_slice(), self.pinv.as_slice());
         let null = self.null.as_mut_slice();
@@ -451,6 +514,7 @@ impl Workspace {
         for s in 0..nmob {
             null[s + s * nmob] += 1.0;
         }
+        &self.null
     }
 }
 
@@ -516,6 +580,17 @@ mod tests {
             assert!((&ws.j - m.op_jacobian(&q, op)).amax() < 1e-15);
             assert!((&ws.s - m.s(&q)).amax() < 1e-15);
             assert!((&ws.jbar - m.op_jbar(&q, op)).amax() < 1e-14);
+            // The manipulability from the evaluation's own factor, bit for bit the one
+            // computed afresh (and with a weighting, computed afresh).
+            let k = ws.jbar.nrows();
+            let (mut a, mut b) = (DMatrix::zeros(k, k), DMatrix::zeros(k, k));
+            let w = ws.manipulability(&mut a);
+            assert_eq!(w, crate::linalg::manipulability(&ws.jbar, &mut b), "{op:?}");
+            assert_eq!(a.lower_triangle(), b.lower_triangle());
+            let d = vec![2.0; ws.jbar.ncols()];
+            let mut weighted = Workspace::new(&m, op, Weighting::Diagonal(d)).expect("weights");
+            weighted.evaluate(&m, &q);
+            assert_eq!(weighted.manipulability(&mut a), w);
         }
     }
 
@@ -554,8 +629,19 @@ mod tests {
                     .expect("full rank");
             assert!((&ws.pinv - reference).amax() < 1e-10);
             // N projects onto ker J̄ and is idempotent.
-            assert!((&ws.jbar * &ws.null).amax() < 1e-12);
-            assert!((&ws.null * &ws.null - &ws.null).amax() < 1e-12);
+            let n = ws.null_projector().clone();
+            assert!((&ws.jbar * &n).amax() < 1e-12);
+            assert!((&n * &n - &n).amax() < 1e-12);
+            // The projections of a vector agree with the matrix.
+            let x: Vec<f64> = (0..n.ncols()).map(|k| (k as f64 * 0.7).sin()).collect();
+            let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            ws.null_times(&x, &mut a);
+            ws.null_transpose_times(&x, &mut b);
+            let xv = nalgebra::DVector::from_column_slice(&x);
+            let (na, nb) = (&n * &xv, n.transpose() * &xv);
+            for k in 0..x.len() {
+                assert!((a[k] - na[k]).abs() < 1e-12 && (b[k] - nb[k]).abs() < 1e-12);
+            }
         }
         assert_eq!(
             Workspace::new(&m, Operational::Planar, Weighting::Diagonal(vec![1.0; 3])).map(|_| ()),
@@ -671,7 +757,8 @@ mod tests {
         fixed.evaluate(&m, &q);
         per_tick.evaluate(&m, &q);
         assert!((&fixed.pinv - &per_tick.pinv).amax() < 1e-12);
-        assert!((&fixed.null - &per_tick.null).amax() < 1e-12);
+        let fixed_null = fixed.null_projector().clone();
+        assert!((&fixed_null - per_tick.null_projector()).amax() < 1e-12);
         let bad = -DMatrix::<f64>::identity(nmob, nmob);
         assert_eq!(
             per_tick.set_weight_matrix(&bad),

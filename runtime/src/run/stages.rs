@@ -265,7 +265,7 @@ impl<'a> Run<'a> {
             scene: self.world.scene,
         };
         let mut read = Readings {
-            manipulability: crate::linalg::manipulability(&self.ws.jbar, &mut self.gram),
+            manipulability: self.ws.manipulability(&mut self.gram),
             margin: model.joint_margin(q),
             distance: reactive::obstacle_platform(model, &self.ws, &env, None),
             surface_distance: reactive::surface_distance(&self.ws, env.scene, None),

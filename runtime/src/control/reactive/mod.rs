@@ -7,7 +7,6 @@
 //! `control::steering_rates`: they do not move the end-effector), E = B̄ restricted to them, I − E⋆E the null projector of
 //! [`Workspace`]. Nothing here reads a clock or allocates per tick: buffers are sized once.
 
-use nalgebra::DMatrix;
 use wmm_lang::ir::{self, Cmp, Potential};
 
 mod adaptation;
@@ -172,7 +171,7 @@ impl Core {
                 default: c.default,
             });
         }
-        let (m, nmob, n) = (ws.jbar.nrows(), ws.jbar.ncols(), model.n());
+        let (nmob, n) = (ws.jbar.ncols(), model.n());
         let k = constraints.len();
         let impact = constraints
             .iter()
@@ -201,11 +200,7 @@ impl Core {
             c_red: vec![0.0; nmob],
             u0: vec![0.0; nmob],
             c_max: vec![f64::INFINITY; model.ndof()],
-            manip: ManipBuffers {
-                dj: DMatrix::zeros(crate::model::YAW_RATE_ROW + 1, nmob),
-                l: DMatrix::zeros(m, m),
-                g: DMatrix::zeros(m, nmob),
-            },
+            manip: ManipBuffers::new(ws),
         })
     }
 
@@ -537,21 +532,12 @@ impl Core {
     fn null_direction(&mut self, ws: &Workspace) {
         let nmob = ws.jbar.ncols();
         self.project_gradient(ws);
-        let n = &ws.null;
-        for c in 0..nmob {
-            let mut s = 0.0;
-            for r in 0..nmob {
-                s += n[(r, c)] * self.g[r];
-            }
-            self.u0[c] = -s;
+        // u₀ = −Nᵀ g, c_red = N u₀ (N applied to vectors: O(m n_mob) each).
+        ws.null_transpose_times(&self.g, &mut self.u0);
+        for u in &mut self.u0[..nmob] {
+            *u = -*u;
         }
-        for r in 0..nmob {
-            let mut s = 0.0;
-            for c in 0..nmob {
-                s += n[(r, c)] * self.u0[c];
-            }
-            self.c_red[r] = s;
-        }
+        ws.null_times(&self.u0, &mut self.c_red);
     }
 
     /// α_s within the bounds and at most `alpha_max`, and c = c_op + α_s c_red.
@@ -702,13 +688,7 @@ mod tests {
             };
             for op in Operational::ALL {
                 let mut ws = Workspace::new(&m, op, Weighting::Identity).expect("weights");
-                let nmob = ws.jbar.ncols();
-                let mk = ws.jbar.nrows();
-                let mut buf = ManipBuffers {
-                    dj: DMatrix::zeros(crate::model::YAW_RATE_ROW + 1, nmob),
-                    l: DMatrix::zeros(mk, mk),
-                    g: DMatrix::zeros(mk, nmob),
-                };
+                let mut buf = ManipBuffers::new(&ws);
                 let env = Env {
                     obstacles: &obstacles,
                     scene: Some(&sc),

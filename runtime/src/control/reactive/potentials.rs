@@ -314,12 +314,29 @@ pub(crate) fn joint_limits(
 /// Scratch space of the manipulability gradient, sized once.
 #[derive(Debug, Clone)]
 pub(crate) struct ManipBuffers {
-    /// ∂J̄/∂q_k, 7 × n_mob (the twist's rows, then the yaw rate's).
+    /// ∂J̄/∂q_k, 6 × n_mob (the twist's rows), 7 under `position_yaw` (then the yaw rate's).
     pub(crate) dj: DMatrix<f64>,
     /// M = J̄J̄ᵀ, then its Cholesky factor (lower).
     pub(crate) l: DMatrix<f64>,
     /// G = M⁻¹J̄, m × n_mob.
     pub(crate) g: DMatrix<f64>,
+}
+
+impl ManipBuffers {
+    /// For the operational rows of `ws`.
+    pub(crate) fn new(ws: &Workspace) -> Self {
+        let (m, nmob) = (ws.jbar.nrows(), ws.jbar.ncols());
+        let rows = if ws.op.rows().contains(&crate::model::YAW_RATE_ROW) {
+            crate::model::YAW_RATE_ROW + 1
+        } else {
+            6
+        };
+        ManipBuffers {
+            dj: DMatrix::zeros(rows, nmob),
+            l: DMatrix::zeros(m, m),
+            g: DMatrix::zeros(m, nmob),
+        }
+    }
 }
 
 /// The manipulability w = √det(J̄J̄ᵀ) and, with `grad`, the gradient of P = −ln w:
@@ -333,7 +350,7 @@ pub(crate) fn manipulability(
 ) -> f64 {
     let (m, nmob) = (ws.jbar.nrows(), ws.jbar.ncols());
     // w = √det M = Π L_ii of the Cholesky factor L of M = J̄J̄ᵀ, left in `b.l`.
-    let w = crate::linalg::manipulability(&ws.jbar, &mut b.l);
+    let w = ws.manipulability(&mut b.l);
     if w == 0.0 {
         if let Some(g) = grad {
             g.fill(0.0);
