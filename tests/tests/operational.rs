@@ -389,3 +389,83 @@ fn the_3d_missions_trace_their_coordinates_error_and_rates() {
         .collect();
     assert_eq!(entered, ["reach", "place", "finish"]);
 }
+
+#[test]
+fn a_teleop_in_pose_follows_linear_and_angular_rates_within_their_bounds() {
+    // A recorded joystick with z and angular rates (7 columns): 2 s forward and up while
+    // turning about z, 2 s sideways while tilting about x, then nothing.
+    let dir = scratch("teleop");
+    let mut csv = String::from("# t_s, vx, vy, vz, wx, wy, wz\n");
+    for k in 0..40 {
+        let t = k as f64 * 0.1;
+        let row = if t < 2.0 {
+            [0.08, 0.0, 0.04, 0.0, 0.0, 0.3]
+        } else {
+            [0.0, 0.1, 0.0, 0.2, 0.0, 0.0]
+        };
+        csv.push_str(&format!(
+            "{t:.1}, {}, {}, {}, {}, {}, {}\n",
+            row[0], row[1], row[2], row[3], row[4], row[5]
+        ));
+    }
+    csv.push_str("4.0, 0, 0, 0, 0, 0, 0\n");
+    write(&dir, "joystick.csv", &csv);
+    let robot = robot_path("omni_mecanum_6r.ron");
+    let src = format!(
+        "mission \"teleop pose\" {{
+    robot \"{}\"
+    operational pose
+    period 10 ms
+    constraint limits = joint_limits {{
+        activate when margin < 15 deg
+        release when margin > 25 deg
+    }}
+    task drive {{
+        teleop \"joystick.csv\" limits(vmax 0.15 m/s, amax 0.3 m/s2)
+        on done -> finish
+        on elapsed > 30 s -> abort
+    }}
+    final finish
+    final abort failure
+}}
+",
+        robot.display()
+    );
+    let path = write(&dir, "teleop.wmm", &src);
+    let mut rec = Recorder::default();
+    let (_, s) = run(&path, &mut rec);
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    let first = &rec.samples[0];
+    let last = rec.samples.last().expect("samples");
+    // Within the bounds all along: |v| ≤ 0.15 m/s, |ω| ≤ ANGULAR_VMAX.
+    for x in &rec.samples {
+        let v = x.xi_dot_ref[0]
+            .hypot(x.xi_dot_ref[1])
+            .hypot(x.xi_dot_ref[2]);
+        let w = x.xi_dot_ref[3]
+            .hypot(x.xi_dot_ref[4])
+            .hypot(x.xi_dot_ref[5]);
+        assert!(v <= 0.15 + 1e-12 && w <= wmm_runtime::mission::exec::ANGULAR_VMAX + 1e-12);
+    }
+    // The inputs are feasible: the set-point moved by their integral (0.16 m forward, 0.08 m
+    // up, 0.2 m sideways), up to the acceleration ramps (a few mm), and the tool with it.
+    let moved = |k: usize| last.xi_ref[k] - first.xi[k];
+    assert!((moved(0) - 0.16).abs() < 0.01, "x {}", moved(0));
+    assert!((moved(1) - 0.2).abs() < 0.01, "y {}", moved(1));
+    assert!((moved(2) - 0.08).abs() < 0.01, "z {}", moved(2));
+    // Turned by exp(0.4 x) exp(0.6 z) (world-frame rates applied in turn), within 1°.
+    let r = |c: &[f64]| orientation::from_rpy(c[3], c[4], c[5]);
+    let expected = orientation::exp(&Vector3::new(0.4, 0.0, 0.0))
+        * orientation::exp(&Vector3::new(0.0, 0.0, 0.6))
+        * r(&first.xi);
+    let off = orientation::angle_between(&r(&last.xi_ref), &expected);
+    assert!(off < 1f64.to_radians(), "{} deg off", off.to_degrees());
+    let (dp, dr) = pose_errors(&last.xi, &{
+        let c = &last.xi_ref;
+        [c[0], c[1], c[2], c[3], c[4], c[5]]
+    });
+    assert!(
+        dp < 2e-3 && dr < 0.5f64.to_radians(),
+        "tool {dp} m, {dr} rad from the set-point"
+    );
+}

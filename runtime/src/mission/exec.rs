@@ -24,8 +24,9 @@ use crate::{
 /// `done` holds once the motion's time law has ended and the end-effector is this close to
 /// its target.
 pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
-/// ... and, where the orientation is controlled, turned this close to it, rad (0.03°).
-pub const DONE_TOLERANCE_RAD: f64 = 0.5e-3;
+/// ... and, where the orientation is controlled, turned this close to it, rad (0.06°: 0.1 mm
+/// at the end of a 10 cm tool).
+pub const DONE_TOLERANCE_RAD: f64 = 1e-3;
 
 /// The tool's angular speed and acceleration bounds of a motion that turns it (the
 /// trapezoid's `vmax` and `amax` bound its position), rad/s and rad/s².

@@ -151,6 +151,17 @@ mod tests {
             let rate = (rotation_error(&a, &moved).norm() - e.norm()) / dt;
             assert!((rate + e.norm()).abs() < 1e-5, "{rate} vs {}", -e.norm());
         }
+        // Near a half turn too: the error's axis is kept and its angle shrinks at |ω|.
+        for angle in [3.0, 3.1, 3.14] {
+            let b = random_rotation(&mut seed);
+            let axis = Vector3::new(-0.2, 0.9, 0.4).normalize();
+            let a = exp(&(axis * angle)) * b;
+            let e = rotation_error(&a, &b);
+            assert!((e - axis * angle).norm() < 1e-9, "{e} vs {}", axis * angle);
+            let moved = exp(&(axis * 1e-6)) * b;
+            let rate = (rotation_error(&a, &moved).norm() - angle) / 1e-6;
+            assert!((rate + 1.0).abs() < 1e-4, "{rate}");
+        }
     }
 
     #[test]
