@@ -152,7 +152,7 @@ mod tests {
             assert!((rate + e.norm()).abs() < 1e-5, "{rate} vs {}", -e.norm());
         }
         // Near a half turn too: the error's axis is kept and its angle shrinks at |ω|.
-        for angle in [3.0, 3.1, 3.14] {
+        for angle in [3.0, 3.1, std::f64::consts::PI - 1e-3] {
             let b = random_rotation(&mut seed);
             let axis = Vector3::new(-0.2, 0.9, 0.4).normalize();
             let a = exp(&(axis * angle)) * b;
