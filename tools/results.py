@@ -40,6 +40,12 @@ RUNS = [
     ("teleop", "missions/teleop.wmm", [], ["velocity", "indicators", "path"]),
     ("via_points", "missions/via_points.wmm", [], ["path"]),
     ("car_like", "missions/car_like.wmm", [], ["path"]),
+    # In 3D (operational pose): the contact transition with the board at 0.8 m, a reach into
+    # a shelf, a pose task with a near half turn on the omnidirectional platform.
+    ("experimental_3d", "missions/experimental_contact_3d.wmm", [], ["force", "height", "orientation"]),
+    ("experimental_3d_no_ir", "missions/experimental_contact_3d.wmm", ["impact_gain=0"], ["force"]),
+    ("shelf_reach", "missions/shelf_reach.wmm", [], ["height", "orientation"]),
+    ("omni_pose", "missions/omni_pose.wmm", [], ["orientation", "path"]),
 ]
 
 
@@ -105,6 +111,9 @@ def main():
         # `wmm run` reports the distance from the last target it was sent to.
         line = next(l for l in run.stdout.splitlines() if "from the last target" in l)
         table[name]["final_error_mm"] = float(line.split(" mm from")[0].split(",")[-1].split()[-1])
+        if "deg from its orientation" in line:
+            turned = line.split(" deg from its orientation")[0].split()[-1]
+            table[name]["final_orientation_error_deg"] = float(turned)
         print(name, json.dumps(table[name]), file=sys.stderr)
     json.dump(table, sys.stdout, indent=1)
     print()
