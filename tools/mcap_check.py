@@ -19,7 +19,13 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("trace")
     ap.add_argument("--expect-end", choices=["success", "failure", "timed_out"])
-    ap.add_argument("--target", nargs=2, type=float, metavar=("X", "Y"))
+    ap.add_argument(
+        "--target",
+        nargs="+",
+        type=float,
+        metavar="C",
+        help="the position the run must end at: X Y (planar) or X Y Z (3D spaces)",
+    )
     ap.add_argument("--tol", type=float, default=1e-3, help="metres")
     args = ap.parse_args()
 
@@ -61,7 +67,10 @@ def main() -> int:
         if end.get("event") != "ended" or end.get("outcome") != args.expect_end:
             failures.append(f"last event is {end}, expected ended/{args.expect_end}")
     if args.target and last_state is not None:
-        err = math.dist(last_state["xi"], args.target)
+        if len(args.target) not in (2, 3) or len(last_state["xi"]) < len(args.target):
+            print(f"  --target takes 2 or 3 coordinates of the trace's {len(last_state['xi'])}")
+            return 1
+        err = math.dist(last_state["xi"][: len(args.target)], args.target)
         print(f"  final end-effector {last_state['xi']}, {err * 1e3:.3f} mm from the target")
         if err > args.tol:
             failures.append(f"final error {err} m above {args.tol} m")

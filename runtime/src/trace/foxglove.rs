@@ -75,7 +75,7 @@ pub fn frame_names(model: &Wmm) -> Vec<String> {
 pub fn frame_transforms(
     names: &[String],
     frames: &[Isometry3<f64>],
-    set_point: [f64; 3],
+    set_point: &Isometry3<f64>,
     t: f64,
 ) -> Value {
     let mut transforms: Vec<Value> = names
@@ -95,8 +95,17 @@ pub fn frame_transforms(
         "timestamp": stamp(t),
         "parent_frame_id": "world",
         "child_frame_id": "set_point",
-        "translation": {"x": set_point[0], "y": set_point[1], "z": set_point[2]},
-        "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+        "translation": {
+            "x": set_point.translation.x,
+            "y": set_point.translation.y,
+            "z": set_point.translation.z
+        },
+        "rotation": {
+            "x": set_point.rotation.i,
+            "y": set_point.rotation.j,
+            "z": set_point.rotation.k,
+            "w": set_point.rotation.w
+        },
     }));
     json!({ "transforms": transforms })
 }

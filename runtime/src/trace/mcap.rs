@@ -194,15 +194,12 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         self.write(self.state, sample.t, &data)?;
         if let Some(fg) = &mut self.foxglove {
             fg.model.frames(&sample.q, &mut fg.frames);
-            let tool_z = fg.frames[fg.frames.len() - 1].translation.vector.z;
-            let r = &sample.xi_ref;
-            let set_point = [
-                r.first().copied().unwrap_or(f64::NAN),
-                r.get(1).copied().unwrap_or(f64::NAN),
-                r.get(2).copied().unwrap_or(tool_z),
-            ];
+            // The set-point frame: its coordinates as the space has them (the tool's height
+            // in the plane; its orientation where the space controls none).
+            let tool = fg.frames[fg.frames.len() - 1];
+            let set_point = set_point_frame(&sample.xi_ref, &tool);
             let tf = serde_json::to_vec(&foxglove::frame_transforms(
-                &fg.names, &fg.frames, set_point, sample.t,
+                &fg.names, &fg.frames, &set_point, sample.t,
             ))
             .map_err(err)?;
             let tf_id = fg.tf;
@@ -210,4 +207,19 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         }
         Ok(())
     }
+}
+
+/// The tool frame a trace's set-point coordinates (x, y (, z (, yaw | , roll, pitch, yaw)))
+/// stand for, what they leave out taken from the tool.
+fn set_point_frame(c: &[f64], tool: &nalgebra::Isometry3<f64>) -> nalgebra::Isometry3<f64> {
+    let mut p = tool.translation.vector;
+    for (k, v) in c.iter().take(3).enumerate() {
+        p[k] = *v;
+    }
+    let r = match c.len() {
+        4 => nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), c[3]),
+        6 => crate::model::orientation::from_rpy(c[3], c[4], c[5]),
+        _ => tool.rotation,
+    };
+    nalgebra::Isometry3::from_parts(p.into(), r)
 }
