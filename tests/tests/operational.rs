@@ -469,3 +469,81 @@ fn a_teleop_in_pose_follows_linear_and_angular_rates_within_their_bounds() {
         "tool {dp} m, {dr} rad from the set-point"
     );
 }
+
+#[test]
+fn a_tangent_motion_follows_a_slanted_board_in_3d() {
+    // A wall leaning back by 30°: its horizontal tangent n × z is along y; 5 cm off it, the
+    // tool moves 0.3 m along it and stays 5 cm off.
+    let dir = scratch("tangent");
+    let n = Vector3::new(-30f64.to_radians().cos(), 0.0, 30f64.to_radians().sin());
+    write(
+        &dir,
+        "wall.ron",
+        &format!(
+            "Scene(surfaces: [Surface(name: \"wall\", point: (1.4, 0.0, 0.8), normal: ({}, {}, {}),
+                width: 2.0, height: 1.5, stiffness: 5000.0, damping: 20.0, restitution: 0.3,
+                friction: 0.2)], obstacles: [])",
+            n.x, n.y, n.z
+        ),
+    );
+    let start = Vector3::new(1.4, -0.15, 0.8) + n * 0.05;
+    let robot = robot_path("unicycle_castor_6r.ron");
+    for op in ["position", "pose"] {
+        let target = match op {
+            "pose" => format!(
+                "({} m, {} m, {} m, 0 deg, 90 deg, 0 deg)",
+                start.x, start.y, start.z
+            ),
+            _ => format!("({} m, {} m, {} m)", start.x, start.y, start.z),
+        };
+        let src = format!(
+            "mission \"slide\" {{
+    robot \"{}\"
+    scene \"wall.ron\"
+    operational {op}
+    period 10 ms
+    task approach {{
+        move to {target} trapezoid(vmax 0.2 m/s, amax 0.3 m/s2)
+        on done -> slide
+        on elapsed > 30 s -> abort
+    }}
+    task slide {{
+        move along tangent(wall) by 0.3 m trapezoid(vmax 0.1 m/s, amax 0.2 m/s2)
+        on done -> finish
+        on elapsed > 30 s -> abort
+    }}
+    final finish
+    final abort failure
+}}
+",
+            robot.display()
+        );
+        let path = write(&dir, &format!("slide-{op}.wmm"), &src);
+        let mut rec = Recorder::default();
+        let (_, s) = run(&path, &mut rec);
+        assert_eq!(s.outcome, RunOutcome::Success, "{op}: {}", s.final_state);
+        let xi = &s.final_xi;
+        let end = Vector3::new(xi[0], xi[1], xi[2]);
+        let expected = start + Vector3::new(0.0, 0.3, 0.0) * n.cross(&Vector3::z()).y.signum();
+        assert!(
+            (end - expected).norm() < 1e-3,
+            "{op}: ended at {end}, not {expected}"
+        );
+        // All along the slide, 5 cm off the wall: the set-point exactly at the distance the
+        // slide began at, the tool within 1 mm.
+        let off_wall =
+            |c: &[f64]| (Vector3::new(c[0], c[1], c[2]) - Vector3::new(1.4, 0.0, 0.8)).dot(&n);
+        let slide: Vec<_> = rec.samples.iter().filter(|x| x.state == "slide").collect();
+        let begun = off_wall(&slide[0].xi_ref);
+        for x in slide {
+            let off = off_wall(&x.xi_ref);
+            assert!(
+                (off - begun).abs() < 1e-9,
+                "{op}: the set-point left the wall's parallel"
+            );
+            let t = Vector3::new(x.xi[0], x.xi[1], x.xi[2]);
+            let off = (t - Vector3::new(1.4, 0.0, 0.8)).dot(&n);
+            assert!((off - 0.05).abs() < 1e-3, "{op}: {off} m off the wall");
+        }
+    }
+}

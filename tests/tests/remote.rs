@@ -103,12 +103,13 @@ fn body(timeline: &str) -> String {
 
 #[test]
 fn a_mission_over_loopback_gives_the_simulators_timeline() {
-    // Planar, and the full pose with contact and hybrid control in 3D.
+    // Planar, and the full pose with contact and hybrid control in 3D, and under torque.
     for name in [
         "hello.wmm",
         "push_slide.wmm",
         "shelf_reach.wmm",
         "experimental_contact_3d.wmm",
+        "torque_pose.wmm",
     ] {
         let path = mission(name);
         let (address, server) = serve(&path, ServeConfig::default());
