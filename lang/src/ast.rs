@@ -236,6 +236,10 @@ impl Statement {
                 }
                 out.push(&mut mv.profile.vmax);
                 out.push(&mut mv.profile.amax);
+                if let Some((w, a)) = &mut mv.profile.angular {
+                    out.push(w);
+                    out.push(a);
+                }
             }
             Statement::Push(p) => {
                 out.push(&mut p.force);
@@ -247,6 +251,10 @@ impl Statement {
             Statement::Teleop(t) => {
                 out.push(&mut t.limits.vmax);
                 out.push(&mut t.limits.amax);
+                if let Some((w, a)) = &mut t.limits.angular {
+                    out.push(w);
+                    out.push(a);
+                }
             }
             Statement::Use(u) => {
                 if let Some((q, _)) = &mut u.within {
@@ -297,11 +305,13 @@ pub struct Point {
     pub span: Span,
 }
 
-/// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ")"`
+/// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ["," "wmax" quantity "," "wamax" quantity] ")"`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trapezoid {
     pub vmax: Quantity,
     pub amax: Quantity,
+    /// `, wmax W, wamax B`: the tool's angular speed and acceleration bounds.
+    pub angular: Option<(Quantity, Quantity)>,
     pub span: Span,
 }
 
@@ -322,7 +332,7 @@ pub struct PiGains {
     pub span: Span,
 }
 
-/// `teleop := "teleop" string "limits" "(" "vmax" q "," "amax" q ")"`
+/// `teleop := "teleop" string "limits" "(" "vmax" q "," "amax" q ["," "wmax" q "," "wamax" q] ")"`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Teleop {
     pub source: Spanned<String>,

@@ -235,6 +235,8 @@ pub struct State {
     pub kind: StateKind,
 }
 
+// A mission has a handful of states, lowered once: a boxed task would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum StateKind {
     Task(Task),
@@ -304,6 +306,9 @@ pub struct Use {
 pub struct Trapezoid {
     pub vmax_mps: f64,
     pub amax_mps2: f64,
+    /// The tool's angular speed and acceleration bounds, rad/s and rad/s² (`None`: the
+    /// runtime's defaults).
+    pub angular: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -54,6 +54,8 @@ pub const KEYWORDS: &[(&str, Kind)] = &[
     ("limits", Kind::InPlace),
     ("vmax", Kind::InPlace),
     ("amax", Kind::InPlace),
+    ("wmax", Kind::InPlace),
+    ("wamax", Kind::InPlace),
     ("hold", Kind::Statement),
     ("push", Kind::Statement),
     ("gains", Kind::InPlace),

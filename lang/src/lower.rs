@@ -176,6 +176,7 @@ fn trapezoid(t: &ast::Trapezoid) -> ir::Trapezoid {
     ir::Trapezoid {
         vmax_mps: si(&t.vmax),
         amax_mps2: si(&t.amax),
+        angular: t.angular.as_ref().map(|(w, a)| (si(w), si(a))),
     }
 }
 

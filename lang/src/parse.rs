@@ -675,12 +675,13 @@ fn use_stmt(i: Input<'_>) -> PResult<'_, ast::Use> {
     ))
 }
 
-/// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ")"`
+/// `profile := "trapezoid" "(" "vmax" quantity "," "amax" quantity ["," "wmax" quantity ","
+/// "wamax" quantity] ")"`
 fn trapezoid(i: Input<'_>) -> PResult<'_, ast::Trapezoid> {
     bounds(i, "trapezoid")
 }
 
-/// `WORD "(" "vmax" quantity "," "amax" quantity ")"`
+/// `WORD "(" "vmax" quantity "," "amax" quantity ["," "wmax" quantity "," "wamax" quantity] ")"`
 fn bounds<'a>(i: Input<'a>, word: &'static str) -> PResult<'a, ast::Trapezoid> {
     let (i, start) = kw(word).parse(i)?;
     let (i, _) = cut(sym("(")).parse(i)?;
@@ -689,12 +690,23 @@ fn bounds<'a>(i: Input<'a>, word: &'static str) -> PResult<'a, ast::Trapezoid> {
     let (i, _) = cut(sym(",")).parse(i)?;
     let (i, _) = cut(kw("amax")).parse(i)?;
     let (i, amax) = cut(quantity).parse(i)?;
+    let (i, angular) = opt(|i| {
+        let (i, _) = sym(",").parse(i)?;
+        let (i, _) = cut(kw("wmax")).parse(i)?;
+        let (i, wmax) = cut(quantity).parse(i)?;
+        let (i, _) = cut(sym(",")).parse(i)?;
+        let (i, _) = cut(kw("wamax")).parse(i)?;
+        let (i, wamax) = cut(quantity).parse(i)?;
+        Ok((i, (wmax, wamax)))
+    })
+    .parse(i)?;
     let (i, close) = cut(sym(")")).parse(i)?;
     Ok((
         i,
         ast::Trapezoid {
             vmax,
             amax,
+            angular,
             span: start.to(close),
         },
     ))

@@ -22,6 +22,7 @@ impl Dim {
     pub const ACCELERATION: Dim = Dim::new(1, 0, -2, 0);
     pub const ANGLE: Dim = Dim::new(0, 0, 0, 1);
     pub const ANGULAR_VELOCITY: Dim = Dim::new(0, 0, -1, 1);
+    pub const ANGULAR_ACCELERATION: Dim = Dim::new(0, 0, -2, 1);
     pub const FORCE: Dim = Dim::new(1, 1, -2, 0);
     pub const TORQUE: Dim = Dim::new(2, 1, -2, 0);
 
@@ -50,6 +51,7 @@ impl fmt::Display for Dim {
             (Dim::ACCELERATION, "an acceleration"),
             (Dim::ANGLE, "an angle"),
             (Dim::ANGULAR_VELOCITY, "an angular velocity"),
+            (Dim::ANGULAR_ACCELERATION, "an angular acceleration"),
             (Dim::FORCE, "a force"),
             (Dim::TORQUE, "a torque"),
         ];
@@ -95,6 +97,8 @@ pub const UNITS: &[Unit] = &[
     unit("deg", Dim::ANGLE, DEG),
     unit("rad/s", Dim::ANGULAR_VELOCITY, 1.0),
     unit("deg/s", Dim::ANGULAR_VELOCITY, DEG),
+    unit("rad/s2", Dim::ANGULAR_ACCELERATION, 1.0),
+    unit("deg/s2", Dim::ANGULAR_ACCELERATION, DEG),
     unit("N", Dim::FORCE, 1.0),
     unit("N·m", Dim::TORQUE, 1.0),
     unit("N*m", Dim::TORQUE, 1.0),

@@ -91,7 +91,8 @@ fn the_contact_transition_lowers_to_si_with_its_hysteresis() {
             target: vec![2.302, 1.2],
             profile: ir::Trapezoid {
                 vmax_mps: 0.15,
-                amax_mps2: 0.1
+                amax_mps2: 0.1,
+                angular: None
             }
         })
     );

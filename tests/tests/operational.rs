@@ -388,6 +388,25 @@ fn the_3d_missions_trace_their_coordinates_error_and_rates() {
         })
         .collect();
     assert_eq!(entered, ["reach", "place", "finish"]);
+    // A profile's own angular bound: the omnidirectional pose turns at most 40°/s, and at it.
+    let mut rec = Recorder::default();
+    let (_, summary) = run(&root().join("missions/omni_pose.wmm"), &mut rec);
+    assert_eq!(summary.outcome, RunOutcome::Success);
+    let peak = rec
+        .samples
+        .iter()
+        .filter(|s| s.state == "turn")
+        .map(|s| {
+            s.xi_dot_ref[3]
+                .hypot(s.xi_dot_ref[4])
+                .hypot(s.xi_dot_ref[5])
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        (peak - 40f64.to_radians()).abs() < 1e-9,
+        "{} deg/s",
+        peak.to_degrees()
+    );
 }
 
 #[test]

@@ -78,6 +78,7 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
     }
     if *s == Sensor::OrientationError && !ctx.operational.has_orientation() {
         out.push(crate::codes::check::no_orientation(
+            crate::codes::check::Orientation::Guard,
             ctx.operational.name(),
             sensor.span,
         ));

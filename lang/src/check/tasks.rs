@@ -38,6 +38,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                 }
                 positive(&tp.limits.vmax, Dim::VELOCITY, "`vmax`", out);
                 positive(&tp.limits.amax, Dim::ACCELERATION, "`amax`", out);
+                angular(&tp.limits, ctx, out);
             }
             Statement::Push(p) => {
                 pushes.push(p);
@@ -182,6 +183,23 @@ pub(crate) fn move_stmt(mv: &ast::Move, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>
     }
     positive(&mv.profile.vmax, Dim::VELOCITY, "`vmax`", out);
     positive(&mv.profile.amax, Dim::ACCELERATION, "`amax`", out);
+    angular(&mv.profile, ctx, out);
+}
+
+/// The angular bounds of a profile: positive angular rates, in a space with an orientation.
+fn angular(t: &ast::Trapezoid, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
+    let Some((wmax, wamax)) = &t.angular else {
+        return;
+    };
+    if !ctx.operational.has_orientation() {
+        out.push(crate::codes::check::no_orientation(
+            crate::codes::check::Orientation::Bound,
+            ctx.operational.name(),
+            wmax.span.to(wamax.span),
+        ));
+    }
+    positive(wmax, Dim::ANGULAR_VELOCITY, "`wmax`", out);
+    positive(wamax, Dim::ANGULAR_ACCELERATION, "`wamax`", out);
 }
 
 /// A point of the operational space: its lengths, then its angles.

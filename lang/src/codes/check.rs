@@ -301,14 +301,31 @@ pub fn operational_rank(
     .help(format!("its degree of manipulability in this space (the rank of J̄ = J S over its configurations) is {rank} < {dim}: its arm cannot raise or turn the tool that way{choose}"))
 }
 
+/// What needs an orientation the space does not control (`wmm::check::no_orientation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Orientation {
+    /// A guard on `orientation_error`.
+    Guard,
+    /// A profile's `wmax`, `wamax`.
+    Bound,
+}
+
 /// `wmm::check::no_orientation`
-pub fn no_orientation(space: impl std::fmt::Display, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::check::no_orientation",
-        format!("`orientation_error` reads an orientation that `operational {space}` does not control"),
-    )
-    .label(at, "no orientation set-point to compare with")
-    .help("control the orientation with `operational pose` (or its yaw with `position_yaw`), or guard on `error`")
+pub fn no_orientation(what: Orientation, space: impl std::fmt::Display, at: Span) -> Diagnostic {
+    match what {
+        Orientation::Guard => Diagnostic::error(
+            "wmm::check::no_orientation",
+            format!("`orientation_error` reads an orientation that `operational {space}` does not control"),
+        )
+        .label(at, "no orientation set-point to compare with")
+        .help("control the orientation with `operational pose` (or its yaw with `position_yaw`), or guard on `error`"),
+        Orientation::Bound => Diagnostic::error(
+            "wmm::check::no_orientation",
+            format!("`wmax` and `wamax` bound a rotation that `operational {space}` does not control"),
+        )
+        .label(at, "no orientation to move")
+        .help("remove them, or control the orientation with `operational pose` (or its yaw with `position_yaw`)"),
+    }
 }
 
 /// `wmm::check::period_ratio`

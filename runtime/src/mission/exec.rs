@@ -28,8 +28,9 @@ pub const DONE_TOLERANCE_M: f64 = 0.5e-3;
 /// at the end of a 10 cm tool).
 pub const DONE_TOLERANCE_RAD: f64 = 1e-3;
 
-/// The tool's angular speed and acceleration bounds of a motion that turns it (the
-/// trapezoid's `vmax` and `amax` bound its position), rad/s and rad/s².
+/// The tool's angular speed and acceleration bounds of a motion that turns it when the
+/// profile gives none (`wmax`, `wamax`; `vmax` and `amax` bound its position), rad/s and
+/// rad/s².
 pub const ANGULAR_VMAX: f64 = 0.5;
 pub const ANGULAR_AMAX: f64 = 1.0;
 
@@ -98,8 +99,8 @@ impl Bounds {
         Bounds {
             vmax: t.vmax_mps,
             amax: t.amax_mps2,
-            wmax: ANGULAR_VMAX,
-            wamax: ANGULAR_AMAX,
+            wmax: t.angular.map_or(ANGULAR_VMAX, |a| a.0),
+            wamax: t.angular.map_or(ANGULAR_AMAX, |a| a.1),
         }
     }
 }
