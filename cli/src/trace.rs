@@ -60,26 +60,13 @@ pub fn summary(path: &Path) -> Exit {
         let _ = writeln!(out, "{topic}: {n} messages");
     }
     if let (Some(first), Some(last)) = (trace.samples.first(), trace.samples.last()) {
-        // Lengths in m, then angles (under position_yaw and pose) in degrees.
-        let coords: Vec<String> = last
-            .xi
-            .iter()
-            .enumerate()
-            .map(|(k, v)| {
-                if k < 3 {
-                    format!("{v:.4} m")
-                } else {
-                    format!("{:.2} deg", v.to_degrees())
-                }
-            })
-            .collect();
         let _ = writeln!(
             out,
-            "{} ticks from {:.3} s to {:.3} s; end-effector at the end ({})",
+            "{} ticks from {:.3} s to {:.3} s; end-effector at the end {}",
             trace.samples.len(),
             first.t,
             last.t,
-            coords.join(", ")
+            wmm_runtime::trace::timeline::coordinates_text(&last.xi)
         );
     }
     let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();

@@ -353,6 +353,19 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
     }
 }
 
+/// The largest angular speed of the set-point in the task `state`, rad/s.
+fn peak_angular_speed(samples: &[Sample], state: &str) -> f64 {
+    samples
+        .iter()
+        .filter(|s| s.state == state)
+        .map(|s| {
+            s.xi_dot_ref[3]
+                .hypot(s.xi_dot_ref[4])
+                .hypot(s.xi_dot_ref[5])
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn the_3d_missions_trace_their_coordinates_error_and_rates() {
     let path = root().join("missions/shelf_reach.wmm");
@@ -366,15 +379,7 @@ fn the_3d_missions_trace_their_coordinates_error_and_rates() {
         assert_eq!(s.error.len(), 6);
     }
     // The set-point's angular speed stays within its bound and the motion ends at rest.
-    let peak = rec
-        .samples
-        .iter()
-        .map(|s| {
-            s.xi_dot_ref[3]
-                .hypot(s.xi_dot_ref[4])
-                .hypot(s.xi_dot_ref[5])
-        })
-        .fold(0.0, f64::max);
+    let peak = peak_angular_speed(&rec.samples, "reach");
     assert!(
         peak > 0.01 && peak <= wmm_runtime::mission::exec::ANGULAR_VMAX + 1e-12,
         "{peak}"
@@ -392,16 +397,7 @@ fn the_3d_missions_trace_their_coordinates_error_and_rates() {
     let mut rec = Recorder::default();
     let (_, summary) = run(&root().join("missions/omni_pose.wmm"), &mut rec);
     assert_eq!(summary.outcome, RunOutcome::Success);
-    let peak = rec
-        .samples
-        .iter()
-        .filter(|s| s.state == "turn")
-        .map(|s| {
-            s.xi_dot_ref[3]
-                .hypot(s.xi_dot_ref[4])
-                .hypot(s.xi_dot_ref[5])
-        })
-        .fold(0.0, f64::max);
+    let peak = peak_angular_speed(&rec.samples, "turn");
     assert!(
         (peak - 40f64.to_radians()).abs() < 1e-9,
         "{} deg/s",

@@ -1319,6 +1319,12 @@ mod tests {
         (0..m.n()).map(|_| 3.0 * lcg(seed)).collect()
     }
 
+    /// The tool frame at q + step q̇.
+    fn tool_along(m: &Wmm, q: &[f64], qd: &nalgebra::DVector<f64>, step: f64) -> Isometry3<f64> {
+        let moved: Vec<f64> = q.iter().zip(qd.iter()).map(|(a, b)| a + step * b).collect();
+        m.ee_pose(&moved)
+    }
+
     #[test]
     fn the_configuration_layout_has_named_parts() {
         for src in [
@@ -1392,15 +1398,10 @@ mod tests {
             let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
             let qd = m.s(&q) * nalgebra::DVector::from_vec(u.clone());
             let h = 1e-6;
-            let at = |sign: f64| {
-                let qq: Vec<f64> = q
-                    .iter()
-                    .zip(qd.iter())
-                    .map(|(a, b)| a + sign * h * b)
-                    .collect();
-                m.ee_planar(&qq)
-            };
-            let (p, n) = (at(1.0), at(-1.0));
+            let (p, n) = (
+                tool_along(&m, &q, &qd, h).translation.vector,
+                tool_along(&m, &q, &qd, -h).translation.vector,
+            );
             let fd = [(p[0] - n[0]) / (2.0 * h), (p[1] - n[1]) / (2.0 * h)];
             let an = m.jbar(&q) * nalgebra::DVector::from_vec(u);
             for k in 0..2 {
@@ -1430,15 +1431,7 @@ mod tests {
             let u: Vec<f64> = (0..m.ndof()).map(|_| lcg(&mut seed)).collect();
             let qd = m.s(&q) * nalgebra::DVector::from_vec(u.clone());
             let h = 1e-6;
-            let at = |sign: f64| {
-                let qq: Vec<f64> = q
-                    .iter()
-                    .zip(qd.iter())
-                    .map(|(a, b)| a + sign * h * b)
-                    .collect();
-                m.ee_pose(&qq)
-            };
-            let (p, n) = (at(1.0), at(-1.0));
+            let (p, n) = (tool_along(&m, &q, &qd, h), tool_along(&m, &q, &qd, -h));
             let v = (p.translation.vector - n.translation.vector) / (2.0 * h);
             let w = orientation::rotation_error(&p.rotation, &n.rotation) / (2.0 * h);
             let yaw_rate =

@@ -115,7 +115,7 @@ fn end_block(summary: &RunSummary, out: &mut String) {
 }
 
 /// Operational coordinates as text: lengths in m, angles in degrees.
-fn coordinates_text(c: &[f64]) -> String {
+pub fn coordinates_text(c: &[f64]) -> String {
     let parts: Vec<String> = c
         .iter()
         .enumerate()
