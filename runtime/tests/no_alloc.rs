@@ -54,8 +54,12 @@ mod common;
 
 #[test]
 fn a_full_control_tick_allocates_nothing() {
-    for forget_obstacle in [false, true] {
-        let mut fixture = common::ControlTick::new();
+    // In every operational space, with the obstacle the active constraint and without.
+    for (op, forget_obstacle) in Operational::ALL
+        .into_iter()
+        .flat_map(|op| [(op, false), (op, true)])
+    {
+        let mut fixture = common::ControlTick::in_space(op);
         if forget_obstacle {
             fixture.obstacles.known.fill(false);
         }
@@ -66,7 +70,7 @@ fn a_full_control_tick_allocates_nothing() {
             fixture.q[0] = 0.001 * k as f64;
             fixture.tick(0.01 * k as f64);
         }
-        assert_eq!(allocations() - before, 0);
+        assert_eq!(allocations() - before, 0, "{op:?}");
         assert!(fixture.core.active().is_some());
         fixture.torque_tick(1.0);
         let before = allocations();
@@ -74,7 +78,7 @@ fn a_full_control_tick_allocates_nothing() {
             fixture.q[0] = 0.001 * k as f64;
             fixture.torque_tick(1.0 + 0.01 * k as f64);
         }
-        assert_eq!(allocations() - before, 0, "torque tick");
+        assert_eq!(allocations() - before, 0, "torque tick, {op:?}");
     }
 }
 
