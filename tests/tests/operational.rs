@@ -562,3 +562,59 @@ fn a_tangent_motion_follows_a_slanted_board_in_3d() {
         }
     }
 }
+
+#[test]
+fn velocity_adaptation_slows_a_pose_motion_along_the_same_path() {
+    // The shelf reach with a slow-down threshold high enough to act: the trajectory's clock
+    // slows, the set-point stays on the planned line and geodesic, and the reach still ends at
+    // its target.
+    let dir = scratch("slow");
+    let robot = robot_path("unicycle_castor_6r.ron");
+    let (target, text) = pose_target(&robot, [0.4, 0.2, 0.3], [0.0, 1.2, 0.3]);
+    // A strong manipulability potential, so that α_s must scale it into the joints' limits.
+    let src = reach_mission(&robot, "pose", "kinematic", 10, &text)
+        .replace(
+            "constraint dexterity = manipulability default",
+            "constraint dexterity = manipulability default { gain 100 }",
+        )
+        .replace(
+            "    task reach {",
+            "    slow_down when alpha < 0.5\n    task reach {",
+        );
+    let path = write(&dir, "slow.wmm", &src);
+    let mut rec = Recorder::default();
+    let (_, s) = run(&path, &mut rec);
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    let reach: Vec<&Sample> = rec.samples.iter().filter(|x| x.state == "reach").collect();
+    assert!(
+        reach.iter().any(|x| x.time_scale < 0.9),
+        "the clock never slowed"
+    );
+    let (p0, r0) = (
+        Vector3::new(reach[0].xi_ref[0], reach[0].xi_ref[1], reach[0].xi_ref[2]),
+        orientation::from_rpy(reach[0].xi_ref[3], reach[0].xi_ref[4], reach[0].xi_ref[5]),
+    );
+    let (p1, r1) = (
+        Vector3::new(target[0], target[1], target[2]),
+        orientation::from_rpy(target[3], target[4], target[5]),
+    );
+    let (line, turn) = (p1 - p0, orientation::rotation_error(&r1, &r0));
+    let mut last = 0.0;
+    for x in &reach {
+        let p = Vector3::new(x.xi_ref[0], x.xi_ref[1], x.xi_ref[2]);
+        let r = orientation::from_rpy(x.xi_ref[3], x.xi_ref[4], x.xi_ref[5]);
+        // The fraction of the way along the line; the orientation at the same fraction of the
+        // geodesic; never backwards.
+        let f = (p - p0).dot(&line) / line.norm_squared();
+        assert!(((p0 + line * f) - p).norm() < 1e-9, "off the line");
+        let on = orientation::exp(&(turn * f)) * r0;
+        assert!(
+            orientation::angle_between(&on, &r) < 1e-6,
+            "off the geodesic at {f}"
+        );
+        assert!(f >= last - 1e-12, "backwards");
+        last = f;
+    }
+    let (dp, dr) = pose_errors(&s.final_xi, &target);
+    assert!(dp < 1e-3 && dr < 0.5f64.to_radians(), "{dp} m, {dr} rad");
+}
