@@ -618,3 +618,48 @@ fn velocity_adaptation_slows_a_pose_motion_along_the_same_path() {
     let (dp, dr) = pose_errors(&s.final_xi, &target);
     assert!(dp < 1e-3 && dr < 0.5f64.to_radians(), "{dp} m, {dr} rad");
 }
+
+#[test]
+fn pose_reaches_to_random_targets_converge_on_both_backends() {
+    // 12 targets per 6-dof robot, drawn (seeded) up to 0.4 m and 0.25 m up or down from the
+    // home tool pose and turned by up to about 150°: each reach must be `done` (the profile
+    // over, within 0.5 mm and 1 mrad) on the ideal robot and on the simulator. (Holding the
+    // pose afterwards is tested above; in 1 of these 36 on the simulator the default
+    // manipulability and the joint limits then take turns and the tool drifts to 1.4 mm.)
+    let dir = scratch("sweep");
+    let mut rng = wmm_tests::Lcg(42);
+    for file in SIX_DOF {
+        let robot = robot_path(file);
+        for k in 0..12 {
+            let offset = [
+                0.4 * rng.uniform(),
+                0.4 * rng.uniform(),
+                0.25 * rng.uniform(),
+            ];
+            let turn = [
+                1.2 * rng.uniform(),
+                1.2 * rng.uniform(),
+                2.5 * rng.uniform(),
+            ];
+            let (target, text) = pose_target(&robot, offset, turn);
+            let src = reach_mission(&robot, "pose", "kinematic", 10, &text)
+                .replace("on done -> settle", "on done -> finish");
+            let path = write(&dir, &format!("{file}-{k}.wmm"), &src);
+            let (_, ideal) = run(&path, &mut wmm_runtime::trace::NoTrace);
+            let (_, sim) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
+            for (backend, s) in [("ideal", &ideal), ("sim", &sim)] {
+                let (dp, dr) = pose_errors(&s.final_xi, &target);
+                assert_eq!(
+                    s.outcome,
+                    RunOutcome::Success,
+                    "{file} #{k} {offset:?} {turn:?} on {backend}: {} at {dp} m, {dr} rad",
+                    s.final_state
+                );
+                assert!(
+                    dp < 1e-3 && dr < 0.5f64.to_radians(),
+                    "{file} #{k} {backend}"
+                );
+            }
+        }
+    }
+}
