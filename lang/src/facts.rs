@@ -22,6 +22,9 @@ pub struct RobotFacts {
     /// J̄ found over the robot's configurations: how many of its coordinates the robot can
     /// move independently (its degree of manipulability in that space).
     pub ranks: [usize; 4],
+    /// How far the tool's x axis is from the horizontal at the home configuration, degrees
+    /// (the yaw of `position_yaw` is its heading: undefined at 90°).
+    pub tool_x_elevation_deg: f64,
     /// An upper bound of the end-effector's speed over every configuration, m/s, from the
     /// velocity limits (∞ when some input has none).
     pub max_tool_speed: f64,
@@ -121,6 +124,10 @@ fn surfaces(m: &ast::Mission) -> Vec<&ast::Ident> {
     out
 }
 
+/// Beyond this elevation of the tool's x axis the yaw's rate row is more than twice as
+/// sensitive to tilting as to turning about z (|c_xy| = tan(elevation)).
+const YAW_ELEVATION_DEG: f64 = 60.0;
+
 fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
     let op = m.operational();
     let op_span = m
@@ -160,6 +167,13 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             op.dim(),
             op.name(),
             &fits,
+            op_span,
+        ));
+    }
+    if op == crate::ir::Operational::PositionYaw && r.tool_x_elevation_deg > YAW_ELEVATION_DEG {
+        out.push(crate::codes::check::yaw_ill_defined(
+            &r.name,
+            r.tool_x_elevation_deg,
             op_span,
         ));
     }

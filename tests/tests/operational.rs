@@ -663,3 +663,75 @@ fn pose_reaches_to_random_targets_converge_on_both_backends() {
         }
     }
 }
+
+#[test]
+fn position_and_yaw_reaches_to_random_targets_converge() {
+    // 8 targets per robot (seeded, up to 0.4 m and 0.25 m up or down from home, yaw up to
+    // ±170°) in `position` and `position_yaw`, kinematic on the ideal robot and the simulator,
+    // torque on the simulator where the platform takes it. The shipped 6R arms' tool x axis is
+    // near vertical at home, where the yaw is ill-defined (`wmm check` warns): here the robots
+    // carry the same tool turned by 90° about its y axis, its x axis horizontal.
+    let dir = scratch("sweep-yaw");
+    let mut rng = wmm_tests::Lcg(7);
+    for file in ["unicycle_castor_6r.ron", "omni_mecanum_6r.ron"] {
+        let text = std::fs::read_to_string(robot_path(file))
+            .expect("readable")
+            .replace(
+                "tool: Pose(xyz: (0.0, 0.0, 0.12), rpy: (0.0, 0.0, 0.0))",
+                "tool: Pose(xyz: (0.0, 0.0, 0.12), rpy: (0.0, 1.5707963267948966, 0.0))",
+            );
+        let robot = write(&dir, file, &text);
+        let m = load_robot(&robot);
+        let home = m.ee_pose(&m.home);
+        assert!(
+            (home.rotation * Vector3::x()).z.abs() < 0.2,
+            "{file}: x axis not level"
+        );
+        let h = home.translation.vector;
+        let torque = !file.contains("omni");
+        for k in 0..8 {
+            let x = h.x + 0.4 * rng.uniform();
+            let y = h.y + 0.4 * rng.uniform();
+            let z = h.z + 0.25 * rng.uniform();
+            let yaw = 170.0 * rng.uniform();
+            for (op, target) in [
+                ("position", format!("({x} m, {y} m, {z} m)")),
+                ("position_yaw", format!("({x} m, {y} m, {z} m, {yaw} deg)")),
+            ] {
+                for control in ["kinematic", "torque"]
+                    .into_iter()
+                    .filter(|c| torque || *c == "kinematic")
+                {
+                    let src = reach_mission(&robot, op, control, 10, &target)
+                        .replace("on done -> settle", "on done -> finish");
+                    let path = write(&dir, &format!("{file}-{k}-{op}-{control}.wmm"), &src);
+                    let (_, sim) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
+                    let mut runs = vec![("sim", sim)];
+                    if control == "kinematic" {
+                        runs.push(("ideal", run(&path, &mut wmm_runtime::trace::NoTrace).1));
+                    }
+                    for (backend, s) in runs {
+                        assert_eq!(
+                            s.outcome,
+                            RunOutcome::Success,
+                            "{file} #{k} {op} {control} on {backend}: {} at {:?}",
+                            s.final_state,
+                            s.final_xi
+                        );
+                        let xi = &s.final_xi;
+                        let dp = ((xi[0] - x).powi(2) + (xi[1] - y).powi(2) + (xi[2] - z).powi(2))
+                            .sqrt();
+                        assert!(dp < 1e-3, "{file} #{k} {op} {control} {backend}: {dp} m");
+                        if op == "position_yaw" {
+                            let e = orientation::wrap(xi[3] - yaw.to_radians()).abs();
+                            assert!(
+                                e < 0.5f64.to_radians(),
+                                "{file} #{k} {control} {backend}: yaw {e}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -310,6 +310,16 @@ pub enum Orientation {
     Bound,
 }
 
+/// `wmm::check::yaw_ill_defined`
+pub fn yaw_ill_defined(robot: impl std::fmt::Display, elevation_deg: f64, at: Span) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::yaw_ill_defined",
+        format!("the yaw of `position_yaw` is ill-defined for the robot `{robot}` at home: its tool's x axis is {elevation_deg:.0}° from the horizontal"),
+    )
+    .label(at, "the yaw is the heading of the tool's x axis")
+    .help("near the vertical a small tilt turns the heading a lot and the control of the yaw degrades: use `operational pose`, or a tool frame whose x axis is horizontal (the robot file's `tool: Pose(rpy: ...)`)")
+}
+
 /// `wmm::check::no_orientation`
 pub fn no_orientation(what: Orientation, space: impl std::fmt::Display, at: Span) -> Diagnostic {
     match what {

@@ -199,6 +199,10 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
         inputs: model.ndof(),
         delta_mob: model.delta_mob(),
         ranks: wmm_lang::ir::Operational::ALL.map(|op| model.operational_rank(op)),
+        tool_x_elevation_deg: {
+            let x = model.ee_pose(&model.home).rotation * nalgebra::Vector3::x();
+            x.z.clamp(-1.0, 1.0).asin().abs().to_degrees()
+        },
         max_tool_speed: model.max_tool_speed(),
         force_sensor: model.sensors.force,
         signals: model.sensors.signals.clone(),
