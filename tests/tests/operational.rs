@@ -735,3 +735,52 @@ fn position_and_yaw_reaches_to_random_targets_converge() {
         }
     }
 }
+
+#[test]
+fn a_pose_motion_through_via_points_stops_at_each_of_them() {
+    // Two via poses, then the target: each segment a line and a geodesic under its own
+    // trapezoid, at rest at every point.
+    let dir = scratch("via");
+    let robot = robot_path("omni_mecanum_6r.ron");
+    let (a, ta) = pose_target(&robot, [0.3, 0.0, 0.1], [0.0, 0.5, 0.0]);
+    let (b, tb) = pose_target(&robot, [0.3, 0.3, 0.0], [0.0, 0.5, 1.0]);
+    let (c, tc) = pose_target(&robot, [0.0, 0.3, 0.15], [0.4, 0.0, 1.5]);
+    let src = reach_mission(
+        &robot,
+        "pose",
+        "kinematic",
+        10,
+        &format!("{tc} via {ta}, {tb}"),
+    );
+    let path = write(&dir, "via.wmm", &src);
+    let mut rec = Recorder::default();
+    let (_, s) = run(&path, &mut rec);
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    for (name, point) in [("first via", a), ("second via", b)] {
+        // The set-point passes through the via pose, at rest there: within what one tick of
+        // the deceleration leaves (a dt²/2, a dt at 0.3 m/s², 1 rad/s² and 10 ms).
+        let closest = rec
+            .samples
+            .iter()
+            .filter(|x| x.state == "reach")
+            .map(|x| {
+                let c: [f64; 6] = x.xi_ref[..6].try_into().expect("six coordinates");
+                let (dp, dr) = pose_errors(&c, &point);
+                (dp + dr, x)
+            })
+            .min_by(|l, r| l.0.total_cmp(&r.0))
+            .expect("samples");
+        assert!(
+            closest.0 < 1e-4,
+            "{name}: the set-point missed it by {}",
+            closest.0
+        );
+        let v = &closest.1.xi_dot_ref;
+        assert!(
+            v.iter().all(|c| c.abs() < 0.011),
+            "{name}: not at rest: {v:?}"
+        );
+    }
+    let (dp, dr) = pose_errors(&s.final_xi, &c);
+    assert!(dp < 1e-3 && dr < 0.5f64.to_radians(), "{dp} m, {dr} rad");
+}
