@@ -57,19 +57,7 @@ fn wheel_kind(k: WheelKind) -> &'static str {
 
 /// Names of the control inputs, in u order.
 fn inputs(m: &Wmm) -> Vec<String> {
-    let mut names: Vec<String> = m
-        .arm
-        .joints
-        .iter()
-        .map(|j| format!("{} rate", j.name))
-        .collect();
-    names.extend((0..m.delta_mob()).map(|k| format!("eta{} (platform mobility)", k + 1)));
-    names.extend(
-        m.steerable()
-            .iter()
-            .map(|&i| format!("{} steering rate", m.wheels[i].name)),
-    );
-    names
+    (0..m.ndof()).map(|k| m.input_name(k)).collect()
 }
 
 fn model_json(m: &Wmm) -> Value {

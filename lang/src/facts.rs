@@ -15,6 +15,8 @@ pub struct RobotFacts {
     pub name: String,
     /// The arm joints, in order.
     pub joints: Vec<String>,
+    /// The arm joints without position limits (continuous).
+    pub unlimited: Vec<String>,
     /// The number of control inputs: columns of J̄ (δ_mob + δ_st + n_m).
     pub inputs: usize,
     pub delta_mob: usize,
@@ -193,12 +195,16 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             continue;
         }
         for a in &c.potential.args {
-            if let Arg::Name(j) = a
-                && !r.joints.contains(&j.node)
-            {
-                out.push(crate::codes::check::unknown_joint(
-                    &r.name, &j.node, &r.joints, j.span,
-                ));
+            if let Arg::Name(j) = a {
+                if !r.joints.contains(&j.node) {
+                    out.push(crate::codes::check::unknown_joint(
+                        &r.name, &j.node, &r.joints, j.span,
+                    ));
+                } else if r.unlimited.contains(&j.node) {
+                    out.push(crate::codes::check::unlimited_joint(
+                        &r.name, &j.node, j.span,
+                    ));
+                }
             }
         }
     }

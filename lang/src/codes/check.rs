@@ -310,6 +310,20 @@ pub enum Orientation {
     Bound,
 }
 
+/// `wmm::check::unlimited_joint`
+pub fn unlimited_joint(
+    robot: impl std::fmt::Display,
+    joint: impl std::fmt::Display,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::unlimited_joint",
+        format!("the joint `{joint}` of the robot `{robot}` is continuous: it has no limits to keep away from"),
+    )
+    .label(at, "no position limit")
+    .help("the joint-limit potential leaves it out; remove it from the list")
+}
+
 /// `wmm::check::yaw_ill_defined`
 pub fn yaw_ill_defined(robot: impl std::fmt::Display, elevation_deg: f64, at: Span) -> Diagnostic {
     Diagnostic::warning(

@@ -196,6 +196,13 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
     RobotFacts {
         name: model.name.clone(),
         joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
+        unlimited: model
+            .arm
+            .joints
+            .iter()
+            .filter(|j| !(j.limits.upper - j.limits.lower).is_finite())
+            .map(|j| j.name.clone())
+            .collect(),
         inputs: model.ndof(),
         delta_mob: model.delta_mob(),
         ranks: wmm_lang::ir::Operational::ALL.map(|op| model.operational_rank(op)),

@@ -610,6 +610,46 @@ impl Wmm {
         p.speed + p.yaw_rate * r0 + arm
     }
 
+    /// What coordinate k of q is, for a person: `j2`, `x`, `heading`, `spin of left`, ...
+    pub fn coordinate_name(&self, k: usize) -> String {
+        let (p, spin, oc, st) = (
+            self.platform_index(),
+            self.spin_index(),
+            self.castor_index(),
+            self.steer_index(),
+        );
+        match k {
+            _ if k < p => self.arm.joints[k].name.clone(),
+            _ if k < spin => ["x", "y", "heading"][k - p].to_string(),
+            _ if k < oc => format!("spin of {}", self.wheels[k - spin].name),
+            _ if k < st => format!("castor angle of {}", self.wheels[self.castors[k - oc]].name),
+            _ if k < self.n() => {
+                format!(
+                    "steering angle of {}",
+                    self.wheels[self.steerable[k - st]].name
+                )
+            }
+            _ => format!("coordinate {k}"),
+        }
+    }
+
+    /// What control input k of u is, for a person: `j2 rate`, `eta1 (platform mobility)`,
+    /// `front steering rate`.
+    pub fn input_name(&self, k: usize) -> String {
+        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        match k {
+            _ if k < nm => format!("{} rate", self.arm.joints[k].name),
+            _ if k < nm + dm => format!("eta{} (platform mobility)", k - nm + 1),
+            _ if k < self.ndof() => {
+                format!(
+                    "{} steering rate",
+                    self.wheels[self.steerable[k - nm - dm]].name
+                )
+            }
+            _ => format!("input {k}"),
+        }
+    }
+
     /// n_m: number of arm joints.
     pub fn n_arm(&self) -> usize {
         self.arm.joints.len()

@@ -328,9 +328,37 @@ impl<'a> Run<'a> {
         Ok(Ok(setpoint))
     }
 
-    /// Command: the arbitration of the constraints, then the operational command (hybrid when
-    /// the task pushes) with the redundancy term, as velocities or as torques.
+    /// Command: [`Run::compute`], then a command that is not finite is a fault, named by its
+    /// first non-finite value: it is neither recorded nor sent.
     fn command(&mut self, t: f64, setpoint: &Setpoint) -> Result<reactive::Tick, BackendError> {
+        let tick = self.compute(t, setpoint)?;
+        let model = self.model;
+        if let Some(k) = first_non_finite(&self.state.u) {
+            let bad = self.state.u[k];
+            self.state.u.fill(0.0);
+            // Under torque control `u` holds the measured input velocities.
+            let what = if self.torque.is_some() {
+                "the measured input velocity"
+            } else {
+                "the command"
+            };
+            return Err(BackendError(format!(
+                "{what} is not finite: {} = {bad}",
+                model.input_name(k)
+            )));
+        }
+        if let Some(k) = first_non_finite(&self.state.torque) {
+            return Err(BackendError(format!(
+                "the torque command is not finite: actuator {k} = {}",
+                self.state.torque[k]
+            )));
+        }
+        Ok(tick)
+    }
+
+    /// The arbitration of the constraints, then the operational command (hybrid when the task
+    /// pushes) with the redundancy term, as velocities or as torques.
+    fn compute(&mut self, t: f64, setpoint: &Setpoint) -> Result<reactive::Tick, BackendError> {
         let (model, config) = (self.model, self.config);
         let env = Env {
             obstacles: &self.obstacles,
@@ -512,6 +540,7 @@ impl<'a> Run<'a> {
     /// there.
     fn act(&mut self) -> Result<(), BackendError> {
         let period = self.mission.period_s;
+        let model = self.model;
         let moved = if self.torque.is_some() {
             self.backend.apply_torque(&self.state.torque, period)
         } else {
@@ -520,6 +549,16 @@ impl<'a> Run<'a> {
         .and_then(|()| self.backend.observe(&mut self.q));
         self.state.tick += 1;
         moved?;
+        // A non-finite observation is never used nor recorded: the robot is stopped, the trace
+        // keeps the last finite configuration.
+        if let Some(k) = first_non_finite(&self.q) {
+            let bad = self.q[k];
+            self.q.copy_from_slice(&self.sample.q);
+            return Err(BackendError(format!(
+                "the robot's configuration is not finite: {} = {bad}",
+                model.coordinate_name(k),
+            )));
+        }
         if let Some(link) = self.backend.link_timing() {
             self.sample.latency_s = link.latency_s;
             self.sample.cycle_s = link.cycle_s;
@@ -621,6 +660,11 @@ impl<'a> Run<'a> {
             final_q: self.q,
         }
     }
+}
+
+/// The index of the first value that is NaN or infinite.
+fn first_non_finite(v: &[f64]) -> Option<usize> {
+    v.iter().position(|x| !x.is_finite())
 }
 
 /// The kinematics at q (with W = Ā(q) under `weight inertia`).

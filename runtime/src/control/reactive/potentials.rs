@@ -283,7 +283,7 @@ pub(crate) fn obstacle_arm(
 
 /// The joint-limit potential Σ ((2q − q⁺ − q⁻)/(q⁺ − q⁻))² (0 mid-range, 1 at a limit) with its
 /// gradient; returns (P, margin) where the margin is the smallest distance of a listed revolute
-/// joint to a limit, rad.
+/// joint to a limit, rad. Continuous joints (no finite limits) do not count.
 pub(crate) fn joint_limits(
     model: &Wmm,
     joints: &[usize],
@@ -299,6 +299,10 @@ pub(crate) fn joint_limits(
     for &j in joints {
         let l = &model.arm.joints[j].limits;
         let range = l.upper - l.lower;
+        // A continuous joint has no position limit: nothing to keep it from.
+        if !range.is_finite() {
+            continue;
+        }
         let x = (2.0 * q[j] - l.upper - l.lower) / range;
         p += x * x;
         if let Some(g) = g.as_deref_mut() {
