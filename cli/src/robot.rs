@@ -2,7 +2,7 @@
 //! wheels by type, dimensions, degrees of mobility and steerability, Campion's type, control
 //! inputs; with `--at`, the kinematic quantities at a state.
 
-use std::path::Path;
+use std::{fmt::Write as _, path::Path};
 
 use nalgebra::{DMatrix, Isometry3};
 use serde_json::{Value, json};
@@ -214,13 +214,18 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
                 }
             }
         }
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-        return Exit::Success;
+        return crate::exit::write_stdout(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ));
     }
-    println!("robot {} ({})", m.name, m.campion.name());
-    println!("  wheels:");
+    // Written whole at the end: a closed pipe is not an error (exit::write_stdout).
+    let mut out = String::new();
+    let _ = writeln!(out, "robot {} ({})", m.name, m.campion.name());
+    let _ = writeln!(out, "  wheels:");
     for w in &m.wheels {
-        println!(
+        let _ = writeln!(
+            out,
             "    {:<12} {:<9} l {:.3} m, alpha {:.4} rad, beta {:.4} rad, r {:.3} m{}",
             w.name,
             wheel_kind(w.kind),
@@ -231,7 +236,8 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
             if w.actuated { ", driven" } else { "" }
         );
     }
-    println!(
+    let _ = writeln!(
+        out,
         "  arm: {} joints ({})",
         m.n_arm(),
         m.arm
@@ -241,7 +247,21 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!(
+    if !m.arm.locked.is_empty() {
+        let locked: Vec<String> = m
+            .arm
+            .locked
+            .iter()
+            .map(|l| format!("{} ({:.3} kg below)", l.name, l.mass))
+            .collect();
+        let _ = writeln!(
+            out,
+            "  locked at zero, off the chain (their links' mass carried by it): {}",
+            locked.join(", ")
+        );
+    }
+    let _ = writeln!(
+        out,
         "  n {}  ndof {}  delta_mob {}  delta_st {}  delta_man {}",
         m.n(),
         m.ndof(),
@@ -249,10 +269,11 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
         m.delta_st(),
         m.delta_man()
     );
-    println!("  control inputs: {}", inputs(&m).join(", "));
+    let _ = writeln!(out, "  control inputs: {}", inputs(&m).join(", "));
     let home = m.ee_pose(&m.home);
     let (p, (r, pi, y)) = (home.translation.vector, home.rotation.euler_angles());
-    println!(
+    let _ = writeln!(
+        out,
         "  tool at home: ({:.4} m, {:.4} m, {:.4} m), roll {:.2} deg, pitch {:.2} deg, yaw {:.2} deg",
         p.x,
         p.y,
@@ -277,25 +298,30 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
             }
         })
         .collect();
-    println!("  operational spaces: {}", spaces.join(", "));
+    let _ = writeln!(out, "  operational spaces: {}", spaces.join(", "));
     if let Some((q, u)) = &state {
         let p = m.ee_pose(q).translation.vector;
-        println!("  at the given q ({} coordinates):", op.name());
-        println!("    end-effector at ({:.4}, {:.4}, {:.4}) m", p.x, p.y, p.z);
-        println!("    manipulability {:.6}", m.manipulability(q, op));
-        println!("    B_bar ={}", m.bbar(q, op));
+        let _ = writeln!(out, "  at the given q ({} coordinates):", op.name());
+        let _ = writeln!(
+            out,
+            "    end-effector at ({:.4}, {:.4}, {:.4}) m",
+            p.x, p.y, p.z
+        );
+        let _ = writeln!(out, "    manipulability {:.6}", m.manipulability(q, op));
+        let _ = writeln!(out, "    B_bar ={}", m.bbar(q, op));
         if dynamics {
             let tree = Tree::whole(&m);
             let r = reduced(&m, &tree, q, u);
-            println!("    A (n × n) ={}", r.a);
-            println!("    A_bar (ndof × ndof) ={}", r.a_bar);
-            println!("    C_bar_u ={}", r.c_bar_u.transpose());
-            println!("    g_bar ={}", r.g_bar.transpose());
-            println!(
+            let _ = writeln!(out, "    A (n × n) ={}", r.a);
+            let _ = writeln!(out, "    A_bar (ndof × ndof) ={}", r.a_bar);
+            let _ = writeln!(out, "    C_bar_u ={}", r.c_bar_u.transpose());
+            let _ = writeln!(out, "    g_bar ={}", r.g_bar.transpose());
+            let _ = writeln!(
+                out,
                 "    R (operational inverse inertia) ={}",
                 operational_inverse_inertia(&m, q, &r.a_bar)
             );
         }
     }
-    Exit::Success
+    crate::exit::write_stdout(&out)
 }

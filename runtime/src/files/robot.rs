@@ -367,7 +367,7 @@ pub fn load_with(
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
     // Resolve the arm even after problems above, so that its own checks are reported too.
-    let arm = match resolve_arm(&desc.arm, src, read) {
+    let (arm, base_body) = match resolve_arm(&desc.arm, src, read) {
         Ok(arm) => arm,
         Err(_) if !diags.is_empty() => return Err(LoadError::Robot(diags)),
         Err(e) => return Err(e),
@@ -376,7 +376,7 @@ pub fn load_with(
     if !diags.is_empty() {
         return Err(LoadError::Robot(diags));
     }
-    Wmm::new(build(&desc, arm)).map_err(|e| {
+    Wmm::new(build(&desc, arm, base_body.as_ref())).map_err(|e| {
         LoadError::Robot(vec![crate::files::codes::robot::wheels(
             e.to_string(),
             locate(src, "wheels:"),
@@ -384,22 +384,27 @@ pub fn load_with(
     })
 }
 
-/// The model's arm: from DH parameters, or from the URDF chain.
+/// The model's arm: from DH parameters, or from the URDF chain (then with the body its base
+/// link carries, in the arm base's frame, for the platform).
 fn resolve_arm(
     arm: &ArmDesc,
     src: &str,
     read: &mut dyn FnMut(&str) -> Result<String, String>,
-) -> Result<Arm, LoadError> {
+) -> Result<(Arm, Option<Body>), LoadError> {
     match arm {
         ArmDesc::Arm {
             mount,
             joints,
             tool,
-        } => Ok(Arm {
-            mount: pose(mount),
-            joints: joints.iter().map(dh_joint).collect(),
-            tool: pose(tool),
-        }),
+        } => Ok((
+            Arm {
+                mount: pose(mount),
+                joints: joints.iter().map(dh_joint).collect(),
+                tool: pose(tool),
+                locked: Vec::new(),
+            },
+            None,
+        )),
         ArmDesc::Urdf {
             file,
             base_link,
@@ -425,7 +430,9 @@ fn resolve_arm(
                 mount: pose(mount),
                 joints: chain.joints,
                 tool: chain.tip * pose(tool),
+                locked: chain.locked,
             })
+            .map(|arm| (arm, Some(chain.base_body)))
         }
     }
 }
@@ -729,16 +736,22 @@ fn dh_joint(j: &JointDesc) -> Joint {
     }
 }
 
-/// The model's parts from a validated description and its resolved arm.
-fn build(d: &RobotDesc, arm: Arm) -> crate::model::Parts {
+/// The model's parts from a validated description and its resolved arm; what the arm's base
+/// link carries (a URDF's base link, what is fixed to it) joins the platform's body.
+fn build(d: &RobotDesc, arm: Arm, base_body: Option<&Body>) -> crate::model::Parts {
     let wheels = d.wheels.iter().map(WheelDesc::to_wheel).collect();
+    let platform = Body {
+        mass: d.platform.mass,
+        com: v3(d.platform.com),
+        inertia: inertia(&d.platform.inertia),
+    };
+    let platform = match base_body {
+        Some(b) if b.mass > 0.0 => crate::files::urdf::merge(&platform, b, &arm.mount),
+        _ => platform,
+    };
     crate::model::Parts {
         name: d.name.clone(),
-        platform: Body {
-            mass: d.platform.mass,
-            com: v3(d.platform.com),
-            inertia: inertia(&d.platform.inertia),
-        },
+        platform,
         footprint: d.platform.footprint.to_model(),
         platform_limits: d.platform.limits.map(|l| crate::model::PlatformLimits {
             speed: l.speed,

@@ -14,13 +14,19 @@ use wmm_lang::{Diagnostic, Span};
 
 use crate::model::{Body, Joint, JointKind, Limits};
 
-/// The chain read from a URDF.
+/// The chain read from a URDF, with the mass of the rest of the tree.
 #[derive(Debug, Clone)]
 pub struct Chain {
-    /// The moving joints from base to tip.
+    /// The moving joints from base to tip, each link carrying what hangs from it off the
+    /// chain (fixed links, and branches locked at the URDF's zero configuration).
     pub joints: Vec<Joint>,
     /// The fixed transform from the last moving joint's frame to the tip link.
     pub tip: Isometry3<f64>,
+    /// The base link and all that hangs from it rigidly before the first moving joint (and the
+    /// branches off the chain rooted there), in the base link's frame: the platform carries it.
+    pub base_body: Body,
+    /// The moving joints off the chain, locked at zero, with the mass below each.
+    pub locked: Vec<crate::model::LockedJoint>,
 }
 
 #[derive(Debug, Clone)]
@@ -31,7 +37,8 @@ struct UJoint<'a> {
     child: &'a str,
     origin: Isometry3<f64>,
     axis: Vector3<f64>,
-    limits: Option<Limits>,
+    /// The `<limit>` element, read (and validated) only for the chain's moving joints.
+    limit: Option<Node<'a, 'a>>,
     node: Node<'a, 'a>,
 }
 
@@ -155,7 +162,7 @@ fn inertial(link: Node<'_, '_>) -> Result<Body, Diagnostic> {
 }
 
 /// `b` expressed in a frame where `b`'s frame is at `t`, added to `a` (same frame as `a`).
-fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
+pub(crate) fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
     let rot = t.rotation.to_rotation_matrix();
     let b_com = t * nalgebra::Point3::from(b.com);
     let b_inertia = rot * b.inertia * rot.transpose();
@@ -206,21 +213,43 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     let mut joints: Vec<UJoint<'_>> = Vec::new();
     let mut problems = Vec::new();
     for j in root.children().filter(|c| c.has_tag_name("joint")) {
-        match joint(j) {
+        match joint(j, &mut problems) {
             Ok(uj) => joints.push(uj),
             Err(d) => problems.push(d),
         }
     }
-    if !problems.is_empty() {
-        return Err(problems);
-    }
+    // Problems of a joint's own elements are reported with the chain's limits below, all at
+    // once; a chain that cannot be followed is then explained by them.
+    let fail = |mut problems: Vec<Diagnostic>, more: Diagnostic| {
+        if problems.is_empty() {
+            problems.push(more);
+        }
+        problems
+    };
     for (name, what) in [(base, "base"), (tip, "tip")] {
         if !links.contains_key(name) {
             let known: Vec<String> = links.keys().map(|k| format!("`{k}`")).collect();
+            return Err(fail(
+                problems,
+                err(
+                    root,
+                    format!("no link named `{name}` (the chain's {what})"),
+                    &format!("the links are: {}", known.join(", ")),
+                ),
+            ));
+        }
+    }
+    // Each link has at most one parent joint: the URDF is a tree.
+    let mut parent_of: BTreeMap<&str, &UJoint<'_>> = BTreeMap::new();
+    for j in &joints {
+        if let Some(first) = parent_of.insert(j.child, j) {
             return Err(vec![err(
-                root,
-                format!("no link named `{name}` (the chain's {what})"),
-                &format!("the links are: {}", known.join(", ")),
+                j.node,
+                format!(
+                    "the link `{}` has two parent joints, `{}` and `{}`",
+                    j.child, first.name, j.name
+                ),
+                "a URDF is a tree: each link has at most one parent joint",
             )]);
         }
     }
@@ -228,14 +257,17 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     let mut path = Vec::new();
     let mut at = tip;
     while at != base {
-        let Some(j) = joints.iter().find(|j| j.child == at) else {
-            return Err(vec![err(
-                links[at],
-                format!(
-                    "no chain of joints leads from `{base}` to `{tip}`: `{at}` has no parent joint"
+        let Some(&j) = parent_of.get(at) else {
+            return Err(fail(
+                problems,
+                err(
+                    links[at],
+                    format!(
+                        "no chain of joints leads from `{base}` to `{tip}`: `{at}` has no parent joint"
+                    ),
+                    "check base_link and tip_link: the tip must hang below the base",
                 ),
-                "check base_link and tip_link: the tip must hang below the base",
-            )]);
+            ));
         };
         if path.len() > joints.len() {
             return Err(vec![err(
@@ -244,11 +276,33 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
                 "a URDF is a tree: each link has at most one parent joint",
             )]);
         }
-        path.push(j.clone());
+        path.push(j);
         at = j.parent;
     }
     path.reverse();
-    let mut out = Vec::new();
+    // The limits of the chain's moving joints (only theirs are used), with the joints' own
+    // problems, in the file's order.
+    let mut limits = Vec::new();
+    for j in path
+        .iter()
+        .filter(|j| matches!(j.kind, "revolute" | "continuous" | "prismatic"))
+    {
+        match chain_limits(j) {
+            Ok(l) => limits.push(l),
+            Err(d) => problems.push(d),
+        }
+    }
+    if !problems.is_empty() {
+        problems.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
+        return Err(problems);
+    }
+    let mut limits = limits.into_iter();
+    // The chain's links: which body carries each (None: the base's, Some(k): moving joint
+    // k's) and the link's frame in that body's frame.
+    let mut owner: BTreeMap<&str, (Option<usize>, Isometry3<f64>)> = BTreeMap::new();
+    owner.insert(base, (None, Isometry3::identity()));
+    let mut base_body = inertial(links[base]).map_err(|d| vec![d])?;
+    let mut out: Vec<Joint> = Vec::new();
     let mut pending = Isometry3::identity();
     for j in &path {
         let t = pending * j.origin;
@@ -256,19 +310,15 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         match j.kind {
             "fixed" => {
                 // The child hangs rigidly from the last moving link (or from the base).
-                if let Some(last) = out.last_mut() {
-                    let last: &mut Joint = last;
-                    last.link = merge(&last.link, &body, &t);
+                match out.last_mut() {
+                    Some(last) => last.link = merge(&last.link, &body, &t),
+                    None => base_body = merge(&base_body, &body, &t),
                 }
+                owner.insert(j.child, (out.len().checked_sub(1), t));
                 pending = t;
             }
             "revolute" | "continuous" | "prismatic" => {
-                let limits = j.limits.unwrap_or(Limits {
-                    lower: f64::NEG_INFINITY,
-                    upper: f64::INFINITY,
-                    velocity: f64::INFINITY,
-                    effort: f64::INFINITY,
-                });
+                let limits = limits.next().expect("one per moving joint of the chain");
                 out.push(Joint {
                     name: j.name.to_string(),
                     kind: if j.kind == "prismatic" {
@@ -281,6 +331,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
                     limits,
                     link: body,
                 });
+                owner.insert(j.child, (Some(out.len() - 1), Isometry3::identity()));
                 pending = Isometry3::identity();
             }
             other => {
@@ -299,13 +350,123 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             "choose base_link and tip_link around the arm's joints",
         )]);
     }
+    // Every other link is carried, at the URDF's zero configuration, by the chain link it hangs
+    // from: its inertial merged there, the moving joints on the way locked.
+    let mut locked: Vec<crate::model::LockedJoint> = Vec::new();
+    for (&name, &node) in &links {
+        if owner.contains_key(name) {
+            continue;
+        }
+        let mut t = Isometry3::identity();
+        let mut via: Vec<&str> = Vec::new();
+        let mut up = name;
+        let carrier = loop {
+            if let Some(&(o, frame)) = owner.get(up) {
+                break Some((o, frame * t));
+            }
+            let Some(&j) = parent_of.get(up) else {
+                // A link outside the base's subtree (above it, or in another tree): not part of
+                // this arm.
+                break None;
+            };
+            if via.len() > joints.len() {
+                return Err(vec![err(
+                    j.node,
+                    "the joints form a cycle".into(),
+                    "a URDF is a tree: each link has at most one parent joint",
+                )]);
+            }
+            t = j.origin * t;
+            if j.kind != "fixed" {
+                via.push(j.name);
+            }
+            up = j.parent;
+        };
+        let Some((o, t)) = carrier else {
+            continue;
+        };
+        let body = inertial(node).map_err(|d| vec![d])?;
+        match o {
+            Some(k) => out[k].link = merge(&out[k].link, &body, &t),
+            None => base_body = merge(&base_body, &body, &t),
+        }
+        for v in via {
+            match locked.iter_mut().find(|l| l.name == v) {
+                Some(l) => l.mass += body.mass,
+                None => locked.push(crate::model::LockedJoint {
+                    name: v.to_string(),
+                    mass: body.mass,
+                }),
+            }
+        }
+    }
     Ok(Chain {
         joints: out,
         tip: pending,
+        base_body,
+        locked,
     })
 }
 
-fn joint<'a>(j: Node<'a, 'a>) -> Result<UJoint<'a>, Diagnostic> {
+/// The limits of a moving joint of the chain: `<limit>` required on revolute and prismatic
+/// joints, lower below upper (continuous joints have none), positive velocity and effort.
+fn chain_limits(j: &UJoint<'_>) -> Result<Limits, Diagnostic> {
+    let Some(l) = j.limit else {
+        if j.kind == "continuous" {
+            return Ok(Limits {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                velocity: f64::INFINITY,
+                effort: f64::INFINITY,
+            });
+        }
+        return Err(err(
+            j.node,
+            format!("the {} joint `{}` has no `<limit>`", j.kind, j.name),
+            "URDF requires <limit lower upper effort velocity> for revolute and prismatic joints",
+        ));
+    };
+    let name = j.name;
+    let get = |a: &str, default: f64| number(l, a).map(|v| v.unwrap_or(default));
+    let continuous = j.kind == "continuous";
+    let lower = if continuous {
+        f64::NEG_INFINITY
+    } else {
+        get("lower", 0.0)?
+    };
+    let upper = if continuous {
+        f64::INFINITY
+    } else {
+        get("upper", 0.0)?
+    };
+    let (velocity, effort) = (
+        get("velocity", f64::INFINITY)?,
+        get("effort", f64::INFINITY)?,
+    );
+    if lower >= upper {
+        return Err(err(
+            l,
+            format!("the joint `{name}` has lower limit {lower} not below upper {upper}"),
+            "swap `lower` and `upper`, or widen the range",
+        ));
+    }
+    if velocity <= 0.0 || effort <= 0.0 {
+        return Err(err(
+            l,
+            format!("the joint `{name}` has a velocity or effort limit that is not positive"),
+            "limits are magnitudes: give positive `velocity` and `effort`",
+        ));
+    }
+    Ok(Limits {
+        lower,
+        upper,
+        velocity,
+        effort,
+    })
+}
+
+/// A joint's structure; what is wrong with its axis or origin goes to `problems`.
+fn joint<'a>(j: Node<'a, 'a>, problems: &mut Vec<Diagnostic>) -> Result<UJoint<'a>, Diagnostic> {
     let name = j
         .attribute("name")
         .ok_or_else(|| err(j, "a `<joint>` without a name".into(), "add name=\"...\""))?;
@@ -328,75 +489,39 @@ fn joint<'a>(j: Node<'a, 'a>) -> Result<UJoint<'a>, Diagnostic> {
             })
     };
     let (parent, child_link) = (link_of("parent")?, link_of("child")?);
-    let axis = match child(j, "axis") {
-        Some(a) => Vector3::from(triple(a, "xyz", [1.0, 0.0, 0.0])?),
+    // A bad axis or origin is reported and replaced by a default, so that the tree can still be
+    // followed and its other problems found.
+    let axis = match child(j, "axis").map(|a| triple(a, "xyz", [1.0, 0.0, 0.0])) {
+        Some(Ok(a)) => Vector3::from(a),
+        Some(Err(d)) => {
+            problems.push(d);
+            Vector3::z()
+        }
         None => Vector3::x(),
     };
     if kind != "fixed" && axis.norm() < 1e-9 {
-        return Err(err(
+        problems.push(err(
             j,
             format!("the joint `{name}` has a zero axis"),
             "give <axis xyz=\"0 0 1\"/> a non-zero direction",
         ));
     }
-    let limits = match (kind, child(j, "limit")) {
-        ("revolute" | "prismatic", None) => {
-            return Err(err(
-                j,
-                format!("the {kind} joint `{name}` has no `<limit>`"),
-                "URDF requires <limit lower upper effort velocity> for revolute and prismatic joints",
-            ));
-        }
-        (_, None) => None,
-        (_, Some(l)) => {
-            let get = |a: &str, default: f64| number(l, a).map(|v| v.unwrap_or(default));
-            let continuous = kind == "continuous";
-            let lower = if continuous {
-                f64::NEG_INFINITY
-            } else {
-                get("lower", 0.0)?
-            };
-            let upper = if continuous {
-                f64::INFINITY
-            } else {
-                get("upper", 0.0)?
-            };
-            let (velocity, effort) = (
-                get("velocity", f64::INFINITY)?,
-                get("effort", f64::INFINITY)?,
-            );
-            if lower >= upper {
-                return Err(err(
-                    l,
-                    format!("the joint `{name}` has lower limit {lower} not below upper {upper}"),
-                    "swap `lower` and `upper`, or widen the range",
-                ));
-            }
-            if velocity <= 0.0 || effort <= 0.0 {
-                return Err(err(
-                    l,
-                    format!(
-                        "the joint `{name}` has a velocity or effort limit that is not positive"
-                    ),
-                    "limits are magnitudes: give positive `velocity` and `effort`",
-                ));
-            }
-            Some(Limits {
-                lower,
-                upper,
-                velocity,
-                effort,
-            })
-        }
-    };
+    let origin = origin(j).unwrap_or_else(|d| {
+        problems.push(d);
+        Isometry3::identity()
+    });
     Ok(UJoint {
         name,
         kind,
         parent,
         child: child_link,
-        origin: origin(j)?,
-        axis,
-        limits,
+        origin,
+        axis: if axis.norm() < 1e-9 {
+            Vector3::z()
+        } else {
+            axis
+        },
+        limit: child(j, "limit"),
         node: j,
     })
 }

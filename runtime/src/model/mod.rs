@@ -127,6 +127,16 @@ pub struct Arm {
     pub joints: Vec<Joint>,
     /// Tool frame in the last joint's frame.
     pub tool: Isometry3<f64>,
+    /// Joints of the arm's description that are not in the chain (a URDF's head, gripper,
+    /// rockers): locked at zero, their links' mass carried by the chain's.
+    pub locked: Vec<LockedJoint>,
+}
+
+/// A joint off the arm's chain, locked, and the mass that hangs below it (kg).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LockedJoint {
+    pub name: String,
+    pub mass: f64,
 }
 
 /// The four wheel types of Campion, Bastin & d'Andréa-Novel (1996).
