@@ -22,6 +22,7 @@ mod units;
 
 pub use diag::{Diagnostic, Label, Severity, render};
 pub use span::Span;
+pub use suggest::closest;
 
 /// Everything a compilation produced: every diagnostic, the files the mission refers to, and
 /// the lowered mission when there was no error. The syntax tree stays inside the crate: the

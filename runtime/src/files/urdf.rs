@@ -42,9 +42,19 @@ struct UJoint<'a> {
     node: Node<'a, 'a>,
 }
 
+/// Where a diagnostic about `node` points: an element's start tag (never its whole content:
+/// a link with its meshes can run over pages), an attribute's text as it is.
 fn span(node: Node<'_, '_>) -> Span {
     let r = node.range();
-    Span::new(r.start, r.end)
+    let text = node.document().input_text();
+    let end = if node.is_element() {
+        text[r.start..r.end]
+            .find('>')
+            .map_or(r.end, |k| r.start + k + 1)
+    } else {
+        r.end
+    };
+    Span::new(r.start, end)
 }
 
 fn err(node: Node<'_, '_>, message: String, help: &str) -> Diagnostic {
@@ -180,6 +190,11 @@ pub(crate) fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
 
 /// Reads the chain from `base` to `tip` in the URDF text `src`.
 pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>> {
+    // xacro's macros (`xmlns:xacro`, `<xacro:...>`, `${...}`) must be expanded first.
+    if let Some(k) = src.find("xmlns:xacro").or_else(|| src.find("<xacro:")) {
+        let end = src[k..].find('>').map_or(src.len(), |e| k + e + 1);
+        return Err(vec![crate::files::codes::urdf::xacro(Span::new(k, end))]);
+    }
     let doc = Document::parse(src).map_err(|e| {
         let pos = e.pos();
         let offset = super::ron::offset_of(src, pos.row as usize, pos.col as usize);
@@ -228,16 +243,21 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     };
     for (name, what) in [(base, "base"), (tip, "tip")] {
         if !links.contains_key(name) {
-            let known: Vec<String> = links.keys().map(|k| format!("`{k}`")).collect();
+            let names: Vec<&str> = links.keys().copied().collect();
             return Err(fail(
                 problems,
-                err(
-                    root,
-                    format!("no link named `{name}` (the chain's {what})"),
-                    &format!("the links are: {}", known.join(", ")),
-                ),
+                crate::files::codes::urdf::unknown_link(name, what, &names, span(root)),
             ));
         }
+    }
+    // A chain from `world` (or `odom`, `map`), or through a floating or planar joint, models
+    // the platform's motion as joints: the robot file's wheels do that.
+    if let Some(v) = ["world", "odom", "map"].iter().find(|w| **w == base) {
+        return Err(vec![crate::files::codes::urdf::virtual_base(
+            format!("the chain starts at `{v}`"),
+            "the world, not the robot",
+            span(links[base]),
+        )]);
     }
     // Each link has at most one parent joint: the URDF is a tree.
     let mut parent_of: BTreeMap<&str, &UJoint<'_>> = BTreeMap::new();
@@ -280,6 +300,16 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         at = j.parent;
     }
     path.reverse();
+    if let Some(j) = path
+        .iter()
+        .find(|j| matches!(j.kind, "floating" | "planar"))
+    {
+        return Err(vec![crate::files::codes::urdf::virtual_base(
+            format!("the chain passes through the {} joint `{}`", j.kind, j.name),
+            "a virtual joint of the platform",
+            span(j.node),
+        )]);
+    }
     // The limits of the chain's moving joints (only theirs are used), with the joints' own
     // problems, in the file's order.
     let mut limits = Vec::new();
@@ -506,6 +536,13 @@ fn joint<'a>(j: Node<'a, 'a>, problems: &mut Vec<Diagnostic>) -> Result<UJoint<'
             "give <axis xyz=\"0 0 1\"/> a non-zero direction",
         ));
     }
+    if let Some(second) = j.children().filter(|c| c.has_tag_name("limit")).nth(1) {
+        problems.push(err(
+            second,
+            format!("the joint `{name}` has a second `<limit>`"),
+            "keep one <limit> per joint: which one holds would be a guess",
+        ));
+    }
     let origin = origin(j).unwrap_or_else(|d| {
         problems.push(d);
         Isometry3::identity()
@@ -568,5 +605,31 @@ mod tests {
         )
         .expect_err("no link c");
         assert!(d[0].message.contains("no link named `c`"));
+    }
+
+    #[test]
+    fn virtual_platform_joints_and_second_limits_are_explained() {
+        let lim = "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/>";
+        let src = format!(
+            "<robot name=\"r\"><link name=\"odom\"/><link name=\"base\"/><link name=\"l1\"/>
+             <joint name=\"float\" type=\"floating\"><parent link=\"odom\"/><child link=\"base\"/></joint>
+             <joint name=\"j1\" type=\"revolute\"><parent link=\"base\"/><child link=\"l1\"/>{lim}{lim}</joint>
+             </robot>"
+        );
+        let d = chain(&src, "odom", "l1").expect_err("from odom");
+        assert_eq!(d[0].code, "wmm::urdf::virtual_base", "{d:?}");
+        let renamed = src.replace("\"odom\"", "\"root\"");
+        let d = chain(&renamed, "root", "l1").expect_err("through a floating joint");
+        assert!(
+            d.iter()
+                .any(|d| d.message.contains("floating joint `float`")),
+            "{d:?}"
+        );
+        // From the base, the floating joint is off the chain; the second <limit> is reported,
+        // at the second element, without echoing the joint.
+        let d = chain(&renamed, "base", "l1").expect_err("two limits");
+        assert!(d[0].message.contains("second `<limit>`"), "{d:?}");
+        let at = d[0].labels[0].span;
+        assert_eq!(&renamed[at.start..at.end], lim);
     }
 }
