@@ -348,23 +348,24 @@ pub struct Sensors {
 /// A wheel set the model cannot use, with what makes it so.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelError {
-    /// rank C1fc = 3: the no-skid constraints forbid every platform motion.
-    Immobile { rank: usize },
+    /// rank C1fc = 3: the no-skid constraints forbid every platform motion; `why` names the
+    /// wheels and the cause.
+    Immobile { rank: usize, why: String },
     /// (δ_mob, δ_st) is not one of Campion's five types.
     NotCampion {
         delta_mob: usize,
         delta_st: usize,
-        why: &'static str,
+        why: String,
     },
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ModelError::Immobile { rank } => write!(
+            ModelError::Immobile { rank, why } => write!(
                 f,
                 "the no-skid constraints of the fixed and steerable wheels have rank {rank}: the \
-                 platform cannot move"
+                 platform cannot move: {why}"
             ),
             ModelError::NotCampion {
                 delta_mob,
@@ -478,21 +479,44 @@ fn classify(wheels: &[Wheel]) -> Result<(Campion, SigmaRule), ModelError> {
     let rank = generic_rank(|t| rows(&all, t));
     let rank_f = generic_rank(|t| rows(&fixed, t));
     let rank_c = generic_rank(|t| rows(&steer, t));
+    let names = |ids: &[usize]| {
+        ids.iter()
+            .map(|&i| format!("`{}`", wheels[i].name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (n_f, n_s) = (names(&fixed), names(&steer));
     if rank == 3 {
-        return Err(ModelError::Immobile { rank });
+        let why = if steer.len() > 2 && rank_c >= 3 {
+            format!(
+                "{} steerable wheels ({n_s}) steer independently, and a platform takes at most \
+                 two: model the others as castors (`Castor`), or coordinated steering as one \
+                 steerable wheel",
+                steer.len()
+            )
+        } else if rank_f == 3 {
+            format!("the fixed wheels' axles ({n_f}) do not all pass through one point")
+        } else {
+            format!(
+                "the axles of the fixed wheels ({n_f}; rank {rank_f}) and of the steerable ones \
+                 ({n_s}; rank {rank_c}) leave no common centre of rotation; check each wheel's \
+                 `alpha` and `beta`"
+            )
+        };
+        return Err(ModelError::Immobile { rank, why });
     }
     let delta_mob = 3 - rank;
     let delta_st = steer.len();
-    let not = |why| ModelError::NotCampion {
+    let not = |why: String| ModelError::NotCampion {
         delta_mob,
         delta_st,
         why,
     };
     if rank_c < steer.len() {
-        return Err(not(
-            "the steerable wheels are not independent; coordinated steering (e.g. Ackermann) is \
-             modelled as one steerable wheel",
-        ));
+        return Err(not(format!(
+            "the steerable wheels ({n_s}) are not independent; coordinated steering (e.g. \
+             Ackermann) is modelled as one steerable wheel"
+        )));
     }
     match (fixed.len(), rank_f, steer.len()) {
         (0, _, 0) => Ok((Campion::Omnidirectional, SigmaRule::Identity)),
@@ -512,12 +536,18 @@ fn classify(wheels: &[Wheel]) -> Result<(Campion, SigmaRule), ModelError> {
                 b: steer[1],
             },
         )),
-        (_, 2, 0) => Err(not(
-            "the fixed wheels' axles meet in one point: the platform could only turn about it",
-        )),
-        _ => Err(not(
-            "more steerable wheels than the platform's mobility allows",
-        )),
+        (_, 2, 0) => Err(not(format!(
+            "the fixed wheels' axles ({n_f}) are not all on one line: the platform could only \
+             turn about the point where they meet, or, if they are parallel, only roll along them"
+        ))),
+        (_, 2, _) => Err(not(format!(
+            "the fixed wheels' axles ({n_f}) already leave one motion, and the steerable wheels \
+             ({n_s}) take more than it allows"
+        ))),
+        _ => Err(not(format!(
+            "the steerable wheels ({n_s}) are more than the mobility of the fixed ones ({n_f}) \
+             allows: at most two without fixed wheels, one with a fixed axle"
+        ))),
     }
 }
 
@@ -1594,7 +1624,10 @@ mod tests {
         let mut immobile = axle.to_vec();
         immobile.push(wheel(WheelKind::Fixed, 0.3, 0.0, 0.0));
         immobile.push(wheel(WheelKind::Fixed, 0.3, PI, FRAC_PI_2));
-        assert_eq!(classify(&immobile), Err(ModelError::Immobile { rank: 3 }));
+        assert!(matches!(
+            classify(&immobile),
+            Err(ModelError::Immobile { rank: 3, ref why }) if why.contains("do not all pass through one point")
+        ));
         // A sideways fixed wheel at the front: the platform can only spin about its centre.
         let mut pivot = axle.to_vec();
         pivot.push(wheel(WheelKind::Fixed, 0.3, 0.0, 0.0));
@@ -1611,6 +1644,40 @@ mod tests {
         two.push(wheel(WheelKind::Steerable, 0.5, 0.3, FRAC_PI_2));
         two.push(wheel(WheelKind::Steerable, 0.5, -0.3, FRAC_PI_2));
         assert!(classify(&two).is_err());
+        // Four independently steered wheels at the corners: the cause, by name.
+        let corners: Vec<Wheel> = [0.7f64, -0.7, 2.4, -2.4]
+            .iter()
+            .enumerate()
+            .map(|(k, &alpha)| {
+                let mut w = wheel(WheelKind::Steerable, 0.4, alpha, 0.3 * k as f64);
+                w.name = format!("w{k}");
+                w
+            })
+            .collect();
+        let e = classify(&corners).expect_err("four steered wheels");
+        let text = e.to_string();
+        assert!(
+            text.contains("4 steerable wheels (`w0`, `w1`, `w2`, `w3`)")
+                && text.contains("at most two"),
+            "{text}"
+        );
+        // Two parallel fixed axles, one behind the other: not 'meeting in one point'.
+        let parallel = [
+            wheel(WheelKind::Fixed, 0.25, FRAC_PI_2, 0.0),
+            wheel(WheelKind::Fixed, 0.25, -FRAC_PI_2, PI),
+            {
+                // 0.4 m behind: a wheel at (−0.4, 0.25) rolling along x.
+                let (x, y) = (-0.4f64, 0.25f64);
+                wheel(
+                    WheelKind::Fixed,
+                    x.hypot(y),
+                    y.atan2(x),
+                    FRAC_PI_2 - y.atan2(x),
+                )
+            },
+        ];
+        let text = classify(&parallel).expect_err("two axles").to_string();
+        assert!(text.contains("if they are parallel"), "{text}");
         // Castors and Swedish wheels alone: omnidirectional.
         let omni = [
             wheel(WheelKind::Castor { d: 0.05 }, 0.3, 0.0, 0.0),
