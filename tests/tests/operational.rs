@@ -784,3 +784,63 @@ fn a_pose_motion_through_via_points_stops_at_each_of_them() {
     let (dp, dr) = pose_errors(&s.final_xi, &c);
     assert!(dp < 1e-3 && dr < 0.5f64.to_radians(), "{dp} m, {dr} rad");
 }
+
+#[test]
+fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
+    // 0.3 m forward and 0.2 m left of the tool at home (in the plane; and 0.1 m up too, in
+    // `position`, on the robots whose arm reaches in 3D), on the simulator: `done` (the profile
+    // over, within 0.5 mm) in at most 1.5 times the profile's duration.
+    let dir = scratch("reach-all");
+    let mut robots: Vec<PathBuf> = std::fs::read_dir(root().join("examples/robots"))
+        .expect("examples/robots")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    robots.sort();
+    assert!(robots.len() >= 8);
+    for p in robots {
+        let m = load_robot(&p);
+        let h = m.ee_pose(&m.home).translation.vector;
+        let stem = p
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("robot")
+            .to_string();
+        let mut spaces = vec![(
+            "planar",
+            format!("({} m, {} m)", h.x + 0.3, h.y + 0.2),
+            0.3f64.hypot(0.2),
+        )];
+        if m.operational_rank(wmm_runtime::model::Operational::Position) == 3 {
+            spaces.push((
+                "position",
+                format!("({} m, {} m, {} m)", h.x + 0.3, h.y + 0.2, h.z + 0.1),
+                0.3f64.hypot(0.2).hypot(0.1),
+            ));
+        }
+        for (op, target, length) in spaces {
+            let src = format!(
+                "mission \"reach\" {{ robot \"{}\" operational {op} period 10 ms
+                   task reach {{ move to {target} trapezoid(vmax 0.2 m/s, amax 0.3 m/s2)
+                     on done -> finish on elapsed > 30 s -> abort }}
+                   final finish final abort failure }}",
+                p.display()
+            );
+            let path = write(&dir, &format!("{stem}-{op}.wmm"), &src);
+            let (_, s) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
+            let profile =
+                wmm_runtime::mission::profile::Trapezoid::new(length, 0.2, 0.3).duration();
+            assert_eq!(
+                s.outcome,
+                RunOutcome::Success,
+                "{stem} {op}: {}",
+                s.final_state
+            );
+            assert!(
+                s.t_end <= 1.5 * profile,
+                "{stem} {op}: done at {} s, the profile lasts {profile} s",
+                s.t_end
+            );
+        }
+    }
+}
