@@ -145,3 +145,14 @@ fn inertia_weighting_moves_the_heavy_platform_less() {
         travel(&identity)
     );
 }
+
+#[test]
+fn the_readmes_main_job_prints_what_the_readme_shows() {
+    // The README's first `text` block is the timeline of its main command, `wmm run
+    // missions/hello.wmm` on the built-in simulator.
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let start = readme.find("```text\n").expect("a text block") + "```text\n".len();
+    let shown = &readme[start..start + readme[start..].find("```").expect("closed")];
+    let (_, summary) = run_sim(&root().join("missions/hello.wmm"), &mut NoTrace, |c| c);
+    assert_eq!(shown, timeline(&summary));
+}
