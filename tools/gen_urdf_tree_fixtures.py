@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Pinocchio's reference for a whole URDF tree imported as one arm chain
-(tests/fixtures/tree_arm.urdf, for tests/tests/urdf_tree.rs): the total mass of every link,
+"""Pinocchio's reference for whole URDF trees imported as one arm chain
+(tests/fixtures/tree_arm.urdf and tests/fixtures/torso_7dof.urdf, for
+tests/tests/urdf_tree.rs): the total mass of every link,
 and the joint-space inertia (CRBA) of the chain base_link -> tool0 at the zero configuration
 with every joint off the chain locked at zero — what wmm's import must reproduce by merging
 the off-chain links into the chain's. Not needed by `cargo test`: the output is committed.
@@ -15,11 +16,20 @@ import numpy as np
 import pinocchio as pin
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-URDF = ROOT / "tests" / "fixtures" / "tree_arm.urdf"
-CHAIN = ["torso_lift", "j1", "j2", "j3", "j4"]
+CASES = [
+    (ROOT / "tests" / "fixtures" / "tree_arm.urdf", ["torso_lift", "j1", "j2", "j3", "j4"],
+     "tree_arm_pinocchio.json"),
+    (ROOT / "tests" / "fixtures" / "torso_7dof.urdf",
+     ["torso_lift"] + [f"arm_joint{k}" for k in range(1, 8)], "torso_7dof_pinocchio.json"),
+]
 
 
 def main():
+    for urdf, chain, out in CASES:
+        fixture(urdf, chain, out)
+
+
+def fixture(URDF, CHAIN, name):
     model = pin.buildModelFromUrdf(str(URDF))
     total = pin.computeTotalMass(model)
     locked = [model.getJointId(n) for n in model.names[1:] if n not in CHAIN]
@@ -44,7 +54,7 @@ def main():
         "base_inertia_about_com": base.inertia.tolist(),
         "crba": m.tolist(),
     }
-    path = ROOT / "tests" / "fixtures" / "tree_arm_pinocchio.json"
+    path = ROOT / "tests" / "fixtures" / name
     path.write_text(json.dumps(out, indent=1) + "\n")
     print(f"{path}: moving {total} kg, chain {chain_mass} kg, base {base.mass} kg")
 

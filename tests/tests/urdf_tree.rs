@@ -9,9 +9,30 @@ use wmm_runtime::dynamics::{Tree, reduced};
 use wmm_tests::{load_robot, root};
 
 fn fixture() -> serde_json::Value {
-    let text = std::fs::read_to_string(root().join("tests/fixtures/tree_arm_pinocchio.json"))
+    fixture_of("tree_arm_pinocchio.json")
+}
+
+fn fixture_of(name: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(root().join("tests/fixtures").join(name))
         .expect("the Pinocchio fixture");
     serde_json::from_str(&text).expect("JSON")
+}
+
+/// The worst difference between the arm block of the robot's inertia at the zero
+/// configuration and Pinocchio's CRBA of the chain with its branches locked.
+fn crba_difference(m: &wmm_runtime::Wmm, f: &serde_json::Value) -> f64 {
+    let crba: Vec<Vec<f64>> = serde_json::from_value(f["crba"].clone()).expect("CRBA");
+    let q = vec![0.0; m.n()];
+    let u = vec![0.0; m.ndof()];
+    let a_m = reduced(m, &Tree::whole(m), &q, &u).a_m(m);
+    assert_eq!(crba.len(), m.n_arm());
+    let mut worst = 0.0f64;
+    for (i, row) in crba.iter().enumerate() {
+        for (j, c) in row.iter().enumerate() {
+            worst = worst.max((a_m[(i, j)] - c).abs());
+        }
+    }
+    worst
 }
 
 #[test]
@@ -56,27 +77,24 @@ fn the_whole_tree_loads_and_its_off_chain_mass_is_carried() {
 
 #[test]
 fn the_chains_inertia_matches_pinocchio_with_the_branches_locked() {
-    let m = load_robot(&root().join("tests/fixtures/tree_arm_robot.ron"));
-    let f = fixture();
-    let crba: Vec<Vec<f64>> = serde_json::from_value(f["crba"].clone()).expect("CRBA");
     // The arm block of the whole robot's inertia at the zero configuration is the fixed-base
-    // chain's joint-space inertia.
-    let q = vec![0.0; m.n()];
-    let u = vec![0.0; m.ndof()];
-    let r = reduced(&m, &Tree::whole(&m), &q, &u);
-    let a_m = r.a_m(&m);
-    let n = m.n_arm();
-    assert_eq!(crba.len(), n);
-    let mut worst = 0.0f64;
-    for i in 0..n {
-        for j in 0..n {
-            worst = worst.max((a_m[(i, j)] - crba[i][j]).abs());
-        }
-    }
+    // chain's joint-space inertia: the fixture tree, and a torso + 7-dof robot's.
+    let m = load_robot(&root().join("tests/fixtures/tree_arm_robot.ron"));
+    let worst = crba_difference(&m, &fixture());
     assert!(
         worst < 1e-10,
         "A_m differs from Pinocchio's CRBA by {worst}"
     );
+    let m = load_robot(&root().join("tests/fixtures/torso_7dof_robot.ron"));
+    let f = fixture_of("torso_7dof_pinocchio.json");
+    let worst = crba_difference(&m, &f);
+    assert!(
+        worst < 1e-10,
+        "torso_7dof: A_m differs from Pinocchio's CRBA by {worst}"
+    );
+    let arm_mass: f64 = m.arm.joints.iter().map(|j| j.link.mass).sum();
+    assert!((arm_mass - f["chain_mass"].as_f64().expect("mass")).abs() < 1e-10);
+    assert!((m.platform.mass - 40.0 - f["base_mass"].as_f64().expect("mass")).abs() < 1e-10);
 }
 
 #[test]
