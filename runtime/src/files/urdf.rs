@@ -317,6 +317,14 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         .iter()
         .filter(|j| matches!(j.kind, "revolute" | "continuous" | "prismatic"))
     {
+        // A mimic joint on the chain would silently become an independent degree of freedom.
+        if let Some(m) = child(j.node, "mimic") {
+            problems.push(crate::files::codes::urdf::mimic(
+                j.name,
+                m.attribute("joint").unwrap_or("?"),
+                span(m),
+            ));
+        }
         match chain_limits(j) {
             Ok(l) => limits.push(l),
             Err(d) => problems.push(d),

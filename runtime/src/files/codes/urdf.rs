@@ -42,6 +42,16 @@ pub fn virtual_base(what: impl std::fmt::Display, label: &str, at: Span) -> Diag
     .help("wmm models the platform from the robot file's wheels: start the chain at the link the arm is mounted on (`base_link`), and place it with `mount`")
 }
 
+/// `wmm::urdf::mimic`
+pub fn mimic(joint: &str, of: &str, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::urdf::mimic",
+        format!("the joint `{joint}` on the arm's chain mimics `{of}`: coupled joints are not supported on the chain yet"),
+    )
+    .label(at, "a coupled joint")
+    .help("end the chain before it (`tip_link`), or give the arm one joint for the coupled pair; mimic joints off the chain are locked like the others")
+}
+
 /// `wmm::urdf::xacro`
 pub fn xacro(at: Span) -> Diagnostic {
     Diagnostic::error(
