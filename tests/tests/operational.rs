@@ -155,8 +155,18 @@ fn a_pose_reach_converges_on_every_six_dof_robot_ideal_and_simulated() {
 #[test]
 fn a_pose_reach_under_torque_control_converges_on_the_simulator() {
     let dir = scratch("torque");
-    // The robots torque control takes (fully actuated, no steering; the omnidirectional
-    // platform's four wheels over-actuate its three inputs: refused, see run_loop.rs).
+    // The robots torque control takes (fully actuated, no steering); the omnidirectional
+    // platform's four wheels over-actuate its three inputs: refused.
+    let omni = load_robot(&robot_path("omni_mecanum_6r.ron"));
+    assert!(matches!(
+        wmm_runtime::control::torque::TorqueWorkspace::new(&omni, 6),
+        Err(
+            wmm_runtime::control::torque::NotTorqueControllable::Actuation {
+                actuators: 10,
+                ndof: 9
+            }
+        )
+    ));
     for file in ["unicycle_castor_6r.ron", "unicycle_castor_urdf6r.ron"] {
         let robot = robot_path(file);
         let (target, text) = pose_target(&robot, [0.3, -0.2, 0.15], [0.2, 0.5, -0.6]);

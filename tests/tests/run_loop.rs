@@ -181,13 +181,13 @@ fn broken_run(
     mission: &str,
     coord: usize,
     velocity: bool,
-) -> (wmm_runtime::RunSummary, Recorder, Breaks<'static>) {
+) -> (wmm_runtime::RunSummary, Recorder, Sent) {
     let path = root().join("missions").join(mission);
     let (_, c) = compile(&path);
     let mission = c.mission.expect("lowered");
-    let model: &'static wmm_runtime::Wmm = Box::leak(Box::new(robot_for(&path, &mission.robot)));
+    let model = robot_for(&path, &mission.robot);
     let mut backend = Breaks {
-        inner: Kinematic::new(model),
+        inner: Kinematic::new(&model),
         ticks: 0,
         after: 5,
         coord,
@@ -198,14 +198,24 @@ fn broken_run(
     let mut rec = Recorder::default();
     let summary = wmm_runtime::run_in(
         &mission,
-        model,
+        &model,
         &World::default(),
         &mut backend,
         &mut rec,
         &RunConfig::default(),
     )
     .expect("the run ends with an outcome");
-    (summary, rec, backend)
+    let sent = Sent {
+        commands: backend.commands,
+        stopped: backend.stopped,
+    };
+    (summary, rec, sent)
+}
+
+/// What a [`Breaks`] robot was sent: how many commands, and whether it was stopped.
+struct Sent {
+    commands: usize,
+    stopped: bool,
 }
 
 #[track_caller]

@@ -9,7 +9,7 @@
 //! orientation, its error the rotation vector of R* Rᵀ and its rate the angular velocity ω
 //! (world frame).
 
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion};
 
 use crate::{
     files::scene::Surface,
@@ -54,7 +54,7 @@ pub struct ForceSetpoint {
 }
 
 /// A surface's outward normal and horizontal tangent n × z in the plane (unit vectors).
-pub fn planar_frame(s: &Surface) -> ([f64; 2], [f64; 2]) {
+fn planar_frame(s: &Surface) -> ([f64; 2], [f64; 2]) {
     let (n, t) = (s.unit_normal(), s.tangent());
     let unit = |x: f64, y: f64| {
         let l = x.hypot(y);
@@ -111,41 +111,6 @@ pub fn op_rates(op: Operational, twist: &[f64; 6]) -> [f64; 6] {
         };
     }
     out
-}
-
-/// The tool's operational coordinates as a mission writes them, into `out`: x, y (, z (, yaw |
-/// , roll, pitch, yaw)), m and rad.
-pub fn coordinates(op: Operational, tool: &Isometry3<f64>, out: &mut Vec<f64>) {
-    let p = tool.translation.vector;
-    out.clear();
-    out.extend_from_slice(&p.as_slice()[..op.lengths()]);
-    match op {
-        Operational::Planar | Operational::Position => {}
-        Operational::PositionYaw => out.push(orientation::yaw(&tool.rotation)),
-        Operational::Pose => {
-            let (r, pi, y) = tool.rotation.euler_angles();
-            out.extend_from_slice(&[r, pi, y]);
-        }
-    }
-}
-
-/// The tool frame a point of the operational space stands for, the coordinates the space does
-/// not control taken from `from` (planar: its height and orientation; position: its
-/// orientation; position + yaw: a rotation about z only).
-pub fn frame_of(op: Operational, point: &[f64], from: &Isometry3<f64>) -> Isometry3<f64> {
-    let mut p = from.translation.vector;
-    for (k, &c) in point.iter().take(op.lengths()).enumerate() {
-        p[k] = c;
-    }
-    let r = match op {
-        Operational::Planar | Operational::Position => from.rotation,
-        Operational::PositionYaw => UnitQuaternion::from_axis_angle(
-            &Vector3::z_axis(),
-            point.get(3).copied().unwrap_or(0.0),
-        ),
-        Operational::Pose => orientation::from_rpy(point[3], point[4], point[5]),
-    };
-    Isometry3::from_parts(p.into(), r)
 }
 
 /// The norm of a position error of `op`'s lengths (the plane's under `planar`), m.

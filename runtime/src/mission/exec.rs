@@ -14,10 +14,10 @@ use std::collections::BTreeMap;
 use super::{filter::Filter, profile::Trapezoid};
 use crate::{
     control::setpoint::{
-        self, ForceSetpoint, Setpoint, op_error, orientation_norm, position_norm, surface_frame,
+        ForceSetpoint, Setpoint, op_error, orientation_norm, position_norm, surface_frame,
     },
     files::{input::Input, scene::Scene},
-    model::orientation,
+    model::{coordinates::frame_of, orientation},
     trace::{Event, EventKind, Reason, RunOutcome},
 };
 
@@ -306,7 +306,8 @@ impl<'m> Executor<'m> {
             push: None,
             current: mission.initial,
             entered_at: now,
-            entry: controlled_frame(op, tool),
+            // Set by `enter`.
+            entry: *tool,
             motion: None,
             ended: None,
             since: Vec::new(),
@@ -502,7 +503,7 @@ impl<'m> Executor<'m> {
                         let points: Vec<Isometry3<f64>> = via
                             .iter()
                             .chain([target])
-                            .map(|p| setpoint::frame_of(op, p, &here))
+                            .map(|p| frame_of(op, p, &here))
                             .collect();
                         Some(Running::Path(Active::new(
                             &here,

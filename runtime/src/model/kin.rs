@@ -220,13 +220,6 @@ impl Workspace {
         Ok(())
     }
 
-    /// The planar tool position [x, y] from the last evaluation's frames (what
-    /// [`Wmm::ee_planar`] computes, without recomputing the frames).
-    pub fn tool_planar(&self) -> [f64; 2] {
-        let p = self.frames[self.frames.len() - 1].translation.vector;
-        [p.x, p.y]
-    }
-
     /// The manipulability √det(J̄J̄ᵀ) at the last evaluation, with the Cholesky factor of J̄J̄ᵀ
     /// left in `gram`'s lower triangle ([`crate::linalg::manipulability`]). Under the identity
     /// weighting an undamped evaluation has factored J̄J̄ᵀ already: it is copied, not

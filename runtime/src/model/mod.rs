@@ -14,6 +14,7 @@ use std::fmt;
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
+pub mod coordinates;
 pub mod kin;
 pub mod orientation;
 

@@ -20,13 +20,14 @@ use crate::{
     control::{
         kinematic::{ForceLoop, hybrid_command, kinematic_command, steering_rates},
         reactive::{self, Core, Env, Now, Obstacles},
-        setpoint::{Setpoint, coordinates, op_error, op_rates},
+        setpoint::{Setpoint, op_error, op_rates},
         torque::TorqueWorkspace,
     },
     dynamics::{DynWorkspace, Tree},
     mission::exec::{Executor, Readings, Step},
     model::{
         Wmm,
+        coordinates::coordinates,
         kin::{WeightError, Weighting, Workspace},
     },
     trace::{Event, EventKind, RunOutcome, RunSummary, Sample, TraceSink},

@@ -197,7 +197,10 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
             // The set-point frame: its coordinates as the space has them (the tool's height
             // in the plane; its orientation where the space controls none).
             let tool = fg.frames[fg.frames.len() - 1];
-            let set_point = set_point_frame(&sample.xi_ref, &tool);
+            let set_point = crate::model::coordinates::space_of(sample.xi_ref.len())
+                .map_or(tool, |op| {
+                    crate::model::coordinates::frame_of(op, &sample.xi_ref, &tool)
+                });
             let tf = serde_json::to_vec(&foxglove::frame_transforms(
                 &fg.names, &fg.frames, &set_point, sample.t,
             ))
@@ -207,19 +210,4 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         }
         Ok(())
     }
-}
-
-/// The tool frame a trace's set-point coordinates (x, y (, z (, yaw | , roll, pitch, yaw)))
-/// stand for, what they leave out taken from the tool.
-fn set_point_frame(c: &[f64], tool: &nalgebra::Isometry3<f64>) -> nalgebra::Isometry3<f64> {
-    let mut p = tool.translation.vector;
-    for (k, v) in c.iter().take(3).enumerate() {
-        p[k] = *v;
-    }
-    let r = match c.len() {
-        4 => nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), c[3]),
-        6 => crate::model::orientation::from_rpy(c[3], c[4], c[5]),
-        _ => tool.rotation,
-    };
-    nalgebra::Isometry3::from_parts(p.into(), r)
 }

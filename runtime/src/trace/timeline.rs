@@ -95,15 +95,10 @@ fn end_block(summary: &RunSummary, out: &mut String) {
             fmt_num(err * 1e3, 1),
             coordinates_text(target)
         );
-        let turn = match xi.len() {
-            4 => Some(crate::model::orientation::wrap(xi[3] - target[3]).abs()),
-            6 => {
-                let r = |c: &[f64]| crate::model::orientation::from_rpy(c[3], c[4], c[5]);
-                Some(crate::model::orientation::angle_between(&r(target), &r(xi)))
-            }
-            _ => None,
-        };
-        if let Some(turn) = turn {
+        if op.has_orientation() {
+            use crate::model::{coordinates::frame_of, orientation::angle_between};
+            let at = |c: &[f64]| frame_of(op, c, &nalgebra::Isometry3::identity()).rotation;
+            let turn = angle_between(&at(target), &at(xi));
             let _ = write!(
                 out,
                 " and {} deg from its orientation",
