@@ -65,9 +65,13 @@ fn model_json(m: &Wmm) -> Value {
         .arm
         .joints
         .iter()
-        .map(|j| {
+        .enumerate()
+        .map(|(k, j)| {
+            let c = m.coupling(k);
             json!({
                 "name": j.name,
+                "coordinate": m.arm_joint(c.coord).name,
+                "mimic": j.mimic.map(|_| json!({"multiplier": c.scale, "offset": c.offset})),
                 "type": match j.kind { JointKind::Revolute => "revolute", JointKind::Prismatic => "prismatic" },
                 "placement": transform(&j.placement),
                 "axis": [j.axis.x, j.axis.y, j.axis.z],
@@ -240,13 +244,31 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
         out,
         "  arm: {} joints ({})",
         m.n_arm(),
-        m.arm
-            .joints
-            .iter()
-            .map(|j| j.name.as_str())
+        (0..m.n_arm())
+            .map(|k| m.arm_joint(k).name.as_str())
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let mimics: Vec<String> = (0..m.n_chain())
+        .filter(|&j| m.arm.joints[j].mimic.is_some())
+        .map(|j| {
+            let c = m.coupling(j);
+            format!(
+                "{} = {} {} {:+}",
+                m.arm.joints[j].name,
+                c.scale,
+                m.arm_joint(c.coord).name,
+                c.offset
+            )
+        })
+        .collect();
+    if !mimics.is_empty() {
+        let _ = writeln!(
+            out,
+            "  mimic joints (follow a coordinate): {}",
+            mimics.join(", ")
+        );
+    }
     if !m.arm.locked.is_empty() {
         let locked: Vec<String> = m
             .arm

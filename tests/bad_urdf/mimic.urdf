@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- The 6R arm of examples/robots/arm_6r.urdf with its j6 mimicking j4 (on the chain). -->
+<!-- The 6R arm of examples/robots/arm_6r.urdf with its j6 mimicking j4 (on the chain) by a multiplier of 0. -->
 <robot name="arm_6r">
   <link name="base"/>
   <joint name="j1" type="revolute">
@@ -78,7 +78,7 @@
     <origin xyz="0 0 0" rpy="-1.5707963267948966 -0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-3.0" upper="3.0" velocity="3.0" effort="10.0"/>
-    <mimic joint="j4" multiplier="-1.0" offset="0.0"/>
+    <mimic joint="j4" multiplier="0.0" offset="0.0"/>
   </joint>
   <link name="link_j6">
     <inertial>

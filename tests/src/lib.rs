@@ -318,7 +318,7 @@ pub fn rho_entering(path: &Path, samples: &[Sample], state: &str) -> f64 {
     let n = nalgebra::Vector3::new(board.normal.0, board.normal.1, board.normal.2).normalize();
     let s = samples.iter().find(|s| s.state == state).expect("entered");
     let mut iw = wmm_runtime::dynamics::ImpactWorkspace::new(&model);
-    let mut frames = vec![nalgebra::Isometry3::identity(); model.n_arm() + 3];
+    let mut frames = vec![nalgebra::Isometry3::identity(); model.n_frames()];
     model.frames(&s.q, &mut frames);
     iw.evaluate(&model, &frames, &model.s(&s.q), &s.q, &n, None)
 }

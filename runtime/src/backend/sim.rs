@@ -161,7 +161,7 @@ impl<'m> Sim<'m> {
             .iter()
             .map(|&c| {
                 if c < model.n_arm() {
-                    model.arm.joints[c].limits.effort
+                    model.arm_limits(c).effort
                 } else {
                     model.actuation.wheel_effort
                 }
@@ -225,7 +225,7 @@ impl<'m> Sim<'m> {
             u_t: zeros(ndof),
             s: DMatrix::zeros(n, ndof),
             sigma: DMatrix::zeros(3, model.delta_mob()),
-            frames: vec![Isometry3::identity(); model.n_arm() + 3],
+            frames: vec![Isometry3::identity(); model.n_frames()],
             j3: DMatrix::zeros(3, n),
             jbar3: DMatrix::zeros(3, ndof),
             l: DMatrix::zeros(ndof, ndof),

@@ -14,8 +14,8 @@ use crate::model::{Wmm, kin::Workspace};
 pub fn input_limits(model: &Wmm, ws: &Workspace, c_max: &mut [f64]) {
     c_max.fill(f64::INFINITY);
     let nm = model.n_arm();
-    for (c, j) in c_max.iter_mut().zip(&model.arm.joints) {
-        *c = j.limits.velocity;
+    for (k, c) in c_max[..nm].iter_mut().enumerate() {
+        *c = model.arm_limits(k).velocity;
     }
     if let Some(l) = model.platform_limits {
         let p = model.platform_index();

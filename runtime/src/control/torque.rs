@@ -143,7 +143,7 @@ impl TorqueWorkspace {
             .iter()
             .map(|a| {
                 if a.coord < model.n_arm() {
-                    model.arm.joints[a.coord].limits.effort
+                    model.arm_limits(a.coord).effort
                 } else {
                     f64::INFINITY
                 }
@@ -156,7 +156,7 @@ impl TorqueWorkspace {
                 tree.index_of(model.heading_index()),
                 (model.arm.mount * model.arm.tool).translation.vector,
             ),
-            nm => (tree.index_of(nm - 1), model.arm.tool.translation.vector),
+            _ => (tree.len() - 1, model.arm.tool.translation.vector),
         };
         Ok(TorqueWorkspace {
             tool_node,

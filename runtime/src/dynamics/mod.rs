@@ -13,7 +13,7 @@
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, Vector3};
 
-use crate::model::{Body, JointKind, WheelKind, Wmm};
+use crate::model::{Body, Coupling, JointKind, WheelKind, Wmm};
 
 /// How a tree node moves relative to its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,10 +42,11 @@ pub struct Tree {
     pub nodes: Vec<Node>,
     /// Gravity in the base frame, m/s².
     pub gravity: Vector3<f64>,
-    /// `coord[i]`: the index in the robot's q of node i's coordinate.
-    pub coord: Vec<usize>,
-    /// The inverse of `coord`.
-    index: Vec<usize>,
+    /// `coupling[i]`: node i's joint value from the robot's q, θ_i = scale q[coord] + offset
+    /// (scale 1 except for the arm's mimic joints).
+    pub coupling: Vec<Coupling>,
+    /// `nodes_of[c]`: the nodes that q's coordinate c moves (one, or a joint and its mimics).
+    nodes_of: Vec<Vec<usize>>,
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
@@ -359,7 +360,10 @@ impl Tree {
     pub fn arm(model: &Wmm) -> Tree {
         let mut nodes = Vec::new();
         push_arm(model, None, &mut nodes);
-        Tree::new(nodes, (0..model.n_arm()).collect())
+        Tree::new(
+            nodes,
+            (0..model.n_chain()).map(|j| model.coupling(j)).collect(),
+        )
     }
 
     /// The whole robot as a tree over its full q (n coordinates): x, y (massless prismatic
@@ -379,6 +383,11 @@ impl Tree {
             inertia: axis * axis.transpose() * inertia,
         };
         let p = model.platform_index();
+        let one = |coord: usize| Coupling {
+            coord,
+            scale: 1.0,
+            offset: 0.0,
+        };
         let mut nodes = vec![
             Node {
                 parent: None,
@@ -399,7 +408,7 @@ impl Tree {
                 body: model.platform.clone(),
             },
         ];
-        let mut coord = vec![p, p + 1, p + 2];
+        let mut coord: Vec<Coupling> = [p, p + 1, p + 2].map(one).to_vec();
         let (mut k_oc, mut k_c) = (0, 0);
         for (i, w) in model.wheels.iter().enumerate() {
             let (sa, ca) = w.alpha.sin_cos();
@@ -426,7 +435,7 @@ impl Tree {
                         joint: TreeJoint::Revolute { axis: axle },
                         body: about(axle, w.spin_inertia),
                     });
-                    coord.push(model.spin_index() + i);
+                    coord.push(one(model.spin_index() + i));
                 }
                 Some(c) => {
                     // The steering body turns by β about the vertical axis at (l, α); in its
@@ -438,7 +447,7 @@ impl Tree {
                         joint: TreeJoint::Revolute { axis: Vector3::z() },
                         body: about(Vector3::z(), w.steer_inertia),
                     });
-                    coord.push(c);
+                    coord.push(one(c));
                     let trail = match w.kind {
                         WheelKind::Castor { d } => Vector3::new(sa, -ca, 0.0) * d,
                         _ => Vector3::zeros(),
@@ -450,57 +459,87 @@ impl Tree {
                         joint: TreeJoint::Revolute { axis: axle },
                         body: about(axle, w.spin_inertia),
                     });
-                    coord.push(model.spin_index() + i);
+                    coord.push(one(model.spin_index() + i));
                 }
             }
         }
         push_arm(model, Some(2), &mut nodes);
-        coord.extend(0..model.n_arm());
+        coord.extend((0..model.n_chain()).map(|j| model.coupling(j)));
         Tree::new(nodes, coord)
     }
 
-    fn new(nodes: Vec<Node>, coord: Vec<usize>) -> Tree {
-        let mut index = vec![0; coord.len()];
-        for (k, &c) in coord.iter().enumerate() {
-            index[c] = k;
+    fn new(nodes: Vec<Node>, coupling: Vec<Coupling>) -> Tree {
+        let n = coupling.iter().map(|c| c.coord + 1).max().unwrap_or(0);
+        let mut nodes_of = vec![Vec::new(); n];
+        for (k, c) in coupling.iter().enumerate() {
+            nodes_of[c.coord].push(k);
         }
         Tree {
             nodes,
             gravity: Vector3::new(0.0, 0.0, -9.81),
-            coord,
-            index,
+            coupling,
+            nodes_of,
         }
     }
 
-    /// The tree node of q's coordinate `qi`.
+    /// The tree node of q's coordinate `qi` (the first, for a joint with mimics).
     pub fn index_of(&self, qi: usize) -> usize {
-        self.index[qi]
+        self.nodes_of[qi][0]
     }
 
-    /// Tree coordinates from the robot's q (or q̇, q̈).
+    /// The nodes q's coordinate `qi` moves.
+    pub fn nodes_of(&self, qi: usize) -> &[usize] {
+        &self.nodes_of[qi]
+    }
+
+    /// The number of q's coordinates the tree reads.
+    pub fn n_q(&self) -> usize {
+        self.nodes_of.len()
+    }
+
+    /// Tree coordinates from the robot's q: θ_i = scale q[coord] + offset.
     pub fn gather(&self, q: &[f64]) -> Vec<f64> {
-        self.coord.iter().map(|&c| q[c]).collect()
+        self.coupling
+            .iter()
+            .map(|c| c.scale * q[c.coord] + c.offset)
+            .collect()
     }
 
-    /// A(q) in the robot's q order (n × n).
-    pub fn inertia_q(&self, q: &[f64]) -> DMatrix<f64> {
-        let a = self.crba(&self.gather(q));
-        let n = self.coord.len();
+    /// Tree rates (or accelerations) from the robot's q̇ (q̈): θ̇_i = scale q̇[coord].
+    pub fn gather_rates(&self, qd: &[f64]) -> Vec<f64> {
+        self.coupling
+            .iter()
+            .map(|c| c.scale * qd[c.coord])
+            .collect()
+    }
+
+    /// Tᵀ a T: a tree-coordinate matrix in the robot's q order (n × n), T = ∂θ/∂q.
+    pub fn to_q(&self, a: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = self.n_q();
         let mut out = DMatrix::zeros(n, n);
-        for i in 0..n {
-            for j in 0..n {
-                out[(self.coord[i], self.coord[j])] = a[(i, j)];
+        for (i, ci) in self.coupling.iter().enumerate() {
+            for (j, cj) in self.coupling.iter().enumerate() {
+                out[(ci.coord, cj.coord)] += ci.scale * cj.scale * a[(i, j)];
             }
         }
         out
     }
 
-    /// RNEA in the robot's q order: τ = A q̈ + C q̇ + g.
+    /// A(q) in the robot's q order (n × n).
+    pub fn inertia_q(&self, q: &[f64]) -> DMatrix<f64> {
+        self.to_q(&self.crba(&self.gather(q)))
+    }
+
+    /// RNEA in the robot's q order: τ = A q̈ + C q̇ + g (generalised forces Tᵀ τ_tree).
     pub fn rnea_q(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
-        let tau = self.rnea(&self.gather(q), &self.gather(qd), &self.gather(qdd));
-        let mut out = vec![0.0; tau.len()];
-        for (i, t) in tau.into_iter().enumerate() {
-            out[self.coord[i]] = t;
+        let tau = self.rnea(
+            &self.gather(q),
+            &self.gather_rates(qd),
+            &self.gather_rates(qdd),
+        );
+        let mut out = vec![0.0; self.n_q()];
+        for (c, t) in self.coupling.iter().zip(tau) {
+            out[c.coord] += c.scale * t;
         }
         out
     }
@@ -561,13 +600,7 @@ pub fn reduced(model: &Wmm, tree: &Tree, q: &[f64], u: &[f64]) -> Reduced {
     use nalgebra::DVector;
     let mut ws = DynWorkspace::new(model, tree);
     ws.reduced(model, tree, q, u);
-    let n = model.n();
-    let mut a = DMatrix::zeros(n, n);
-    for i in 0..n {
-        for j in 0..n {
-            a[(tree.coord[i], tree.coord[j])] = ws.tree_a[(i, j)];
-        }
-    }
+    let a = tree.to_q(&ws.tree_a);
     Reduced {
         a_bar: ws.a_bar.clone(),
         c_bar_u: DVector::from_column_slice(&ws.c_bar_u),
@@ -666,18 +699,18 @@ impl DynWorkspace {
             self.qd[r] += self.s[(r, c)] * u[c];
         }
         model.s_dot_u_into(q, u, &self.qd, &self.sigma, &mut self.sdu);
-        for (k, &c) in tree.coord.iter().enumerate() {
-            self.q_t[k] = q[c];
-            self.qd_t[k] = self.qd[c];
-            self.qdd_t[k] = self.sdu[c];
+        for (k, c) in tree.coupling.iter().enumerate() {
+            self.q_t[k] = c.scale * q[c.coord] + c.offset;
+            self.qd_t[k] = c.scale * self.qd[c.coord];
+            self.qdd_t[k] = c.scale * self.sdu[c.coord];
         }
         self.scratch.transforms(tree, &self.q_t);
         self.scratch
             .rnea_at(tree, &self.qd_t, &self.qdd_t, true, &mut self.tree_tau);
         self.scratch.crba(tree, &mut self.tree_a);
         self.scratch.gravity_from_composites(tree, &mut self.tau_g);
-        // Rows of S in tree order: S_tree[k] = S[coord[k]]. Column-major slices: (r, c) at
-        // r + c · rows.
+        // Rows of S in tree order: S_tree[k] = scale_k S[coord[k]]. Column-major slices: (r, c)
+        // at r + c · rows.
         let nt = tree.len();
         let ndof = self.a_bar.ncols();
         let (ta, sm) = (self.tree_a.as_slice(), self.s.as_slice());
@@ -685,13 +718,14 @@ impl DynWorkspace {
         let a_s = self.a_s.as_mut_slice();
         a_s.fill(0.0);
         for &(r, c) in &self.s_nz {
-            let k = tree.index_of(r);
-            let f = sm[r + c * n];
-            for (o, &a) in a_s[c * nt..(c + 1) * nt]
-                .iter_mut()
-                .zip(&ta[k * nt..(k + 1) * nt])
-            {
-                *o += a * f;
+            for &k in tree.nodes_of(r) {
+                let f = tree.coupling[k].scale * sm[r + c * n];
+                for (o, &a) in a_s[c * nt..(c + 1) * nt]
+                    .iter_mut()
+                    .zip(&ta[k * nt..(k + 1) * nt])
+                {
+                    *o += a * f;
+                }
             }
         }
         let a_bar = self.a_bar.as_mut_slice();
@@ -699,13 +733,14 @@ impl DynWorkspace {
         self.c_bar_u.fill(0.0);
         self.g_bar.fill(0.0);
         for &(r, c1) in &self.s_nz {
-            let k = tree.index_of(r);
-            let f = sm[r + c1 * n];
-            for c2 in 0..ndof {
-                a_bar[c1 + c2 * ndof] += f * a_s[k + c2 * nt];
+            for &k in tree.nodes_of(r) {
+                let f = tree.coupling[k].scale * sm[r + c1 * n];
+                for c2 in 0..ndof {
+                    a_bar[c1 + c2 * ndof] += f * a_s[k + c2 * nt];
+                }
+                self.c_bar_u[c1] += f * (self.tree_tau[k] - self.tau_g[k]);
+                self.g_bar[c1] += f * self.tau_g[k];
             }
-            self.c_bar_u[c1] += f * (self.tree_tau[k] - self.tau_g[k]);
-            self.g_bar[c1] += f * self.tau_g[k];
         }
     }
 }
@@ -784,13 +819,9 @@ pub struct Actuator {
 /// The actuated axes of a robot, in the order of Γ: arm joints, driven wheel spins (file
 /// order), steering motors (steerable wheels, in β_c order).
 pub fn actuators(model: &Wmm) -> Vec<Actuator> {
-    let mut out: Vec<Actuator> = model
-        .arm
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(k, j)| Actuator {
-            name: j.name.clone(),
+    let mut out: Vec<Actuator> = (0..model.n_arm())
+        .map(|k| Actuator {
+            name: model.arm_joint(k).name.clone(),
             coord: k,
         })
         .collect();
@@ -1054,16 +1085,16 @@ impl ImpactWorkspace {
         }
         self.world_pass(model, q);
         self.av.fill(0.0);
-        for (i, &c) in self.tree.coord.iter().enumerate() {
+        for (i, c) in self.tree.coupling.iter().enumerate() {
             let [w, lin] = &self.subspace[i];
             let [hn, hf] = &self.momentum[i];
-            self.av[c] = w.dot(hn) + lin.dot(hf);
+            self.av[c.coord] += c.scale * (w.dot(hn) + lin.dot(hf));
         }
         grad.fill(0.0);
         model.sigma_into(q, &mut self.sigma);
         let nt = self.tree.len();
         for k in 0..nt {
-            let c = self.tree.coord[k];
+            let c = self.tree.coupling[k];
             // vᵀ ∂A_c v = 2 (V_parent × S_k) · h_k.
             let [pw, pv] = match self.tree.nodes[k].parent {
                 Some(p) => self.velocity[p],
@@ -1073,7 +1104,7 @@ impl ImpactWorkspace {
             let (cw, cv) = (pw.cross(&sw), pw.cross(&sv) + pv.cross(&sw));
             let [hn, hf] = self.momentum[k];
             let vav = 2.0 * (cw.dot(&hn) + cv.dot(&hf));
-            grad[c] -= vav;
+            grad[c.coord] -= c.scale * vav;
         }
         // 2 (∂S_k a)·(A v) where S depends on q_k: the heading, castor and steering angles.
         let heading = model.heading_index();
@@ -1106,7 +1137,8 @@ impl ImpactWorkspace {
         let nt = self.tree.len();
         for i in 0..nt {
             let node = &self.tree.nodes[i];
-            let qi = q[self.tree.coord[i]];
+            let c = self.tree.coupling[i];
+            let qi = c.scale * q[c.coord] + c.offset;
             let motion = match node.joint {
                 TreeJoint::Revolute { axis } => Isometry3::from_parts(
                     nalgebra::Translation3::identity(),
@@ -1130,7 +1162,7 @@ impl ImpactWorkspace {
                 }
                 TreeJoint::Prismatic { axis } => [Vector3::zeros(), f.rotation * axis],
             };
-            let rate = self.v[self.tree.coord[i]];
+            let rate = c.scale * self.v[c.coord];
             let [sw, sv] = self.subspace[i];
             let [pw, pv] = match node.parent {
                 Some(p) => self.velocity[p],
@@ -1193,7 +1225,7 @@ mod tests {
         for file in ROBOTS {
             let m = robot(file);
             let mut iw = ImpactWorkspace::new(&m);
-            let mut frames = vec![Isometry3::identity(); m.n_arm() + 3];
+            let mut frames = vec![Isometry3::identity(); m.n_frames()];
             let mut worst: f64 = 0.0;
             for _ in 0..15 {
                 let q: Vec<f64> = (0..m.n()).map(|_| lcg(&mut seed)).collect();

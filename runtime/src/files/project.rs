@@ -195,13 +195,15 @@ pub fn load_robot(path: &Path, src: &str, read: &mut Reader<'_>) -> Result<Wmm, 
 pub fn robot_facts(model: &Wmm) -> RobotFacts {
     RobotFacts {
         name: model.name.clone(),
-        joints: model.arm.joints.iter().map(|j| j.name.clone()).collect(),
-        unlimited: model
-            .arm
-            .joints
-            .iter()
-            .filter(|j| !(j.limits.upper - j.limits.lower).is_finite())
-            .map(|j| j.name.clone())
+        joints: (0..model.n_arm())
+            .map(|k| model.arm_joint(k).name.clone())
+            .collect(),
+        unlimited: (0..model.n_arm())
+            .filter(|&k| {
+                let l = model.arm_limits(k);
+                !(l.upper - l.lower).is_finite()
+            })
+            .map(|k| model.arm_joint(k).name.clone())
             .collect(),
         inputs: model.ndof(),
         delta_mob: model.delta_mob(),

@@ -669,23 +669,35 @@ fn check_arm(d: &RobotDesc, arm: &Arm, src: &str, out: &mut Vec<Diagnostic>) {
             );
         }
     }
-    if d.home.arm.len() != arm.joints.len() {
+    // One home value per coordinate: a mimic joint follows the joint it mimics. (Coupling
+    // problems are the URDF's, reported there.)
+    let Ok((_, axes)) = arm.axes() else {
+        return;
+    };
+    if d.home.arm.len() != axes.len() {
+        let mimics = arm.joints.len() - axes.len();
         bad(
             format!(
-                "`home.arm` has {} values for {} joints",
+                "`home.arm` has {} values for {} joints{}",
                 d.home.arm.len(),
-                arm.joints.len()
+                axes.len(),
+                if mimics > 0 {
+                    format!(" ({mimics} more follow them as mimic joints)")
+                } else {
+                    String::new()
+                }
             ),
             locate(src, "home:"),
-            "give one home value per arm joint, in order",
+            "give one home value per arm joint, in order (none for mimic joints)",
         );
     } else {
-        for (j, &v) in arm.joints.iter().zip(&d.home.arm) {
-            if !(v >= j.limits.lower && v <= j.limits.upper) {
+        for (a, &v) in axes.iter().zip(&d.home.arm) {
+            let l = &a.limits;
+            if !(v >= l.lower && v <= l.upper) {
                 bad(
                     format!(
                         "the home value {v} of `{}` is outside its limits [{}, {}]",
-                        j.name, j.limits.lower, j.limits.upper
+                        arm.joints[a.joint].name, l.lower, l.upper
                     ),
                     locate(src, "home:"),
                     "start the robot within its joint limits",
@@ -728,6 +740,7 @@ fn dh_joint(j: &JointDesc) -> Joint {
             velocity: j.limits.velocity,
             effort: j.limits.effort,
         },
+        mimic: None,
         link: Body {
             mass: j.link.mass,
             com: v3(j.link.com),

@@ -312,29 +312,25 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     }
     // The limits of the chain's moving joints (only theirs are used), with the joints' own
     // problems, in the file's order.
-    let mut limits = Vec::new();
-    for j in path
+    let moving: Vec<&UJoint<'_>> = path
         .iter()
+        .copied()
         .filter(|j| matches!(j.kind, "revolute" | "continuous" | "prismatic"))
-    {
-        // A mimic joint on the chain would silently become an independent degree of freedom.
-        if let Some(m) = child(j.node, "mimic") {
-            problems.push(crate::files::codes::urdf::mimic(
-                j.name,
-                m.attribute("joint").unwrap_or("?"),
-                span(m),
-            ));
-        }
+        .collect();
+    let mut limits = Vec::new();
+    for j in &moving {
         match chain_limits(j) {
             Ok(l) => limits.push(l),
             Err(d) => problems.push(d),
         }
     }
+    let mimics = chain_mimics(&moving, &mut problems);
     if !problems.is_empty() {
         problems.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
         return Err(problems);
     }
     let mut limits = limits.into_iter();
+    let mut mimics = mimics.into_iter();
     // The chain's links: which body carries each (None: the base's, Some(k): moving joint
     // k's) and the link's frame in that body's frame.
     let mut owner: BTreeMap<&str, (Option<usize>, Isometry3<f64>)> = BTreeMap::new();
@@ -357,6 +353,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             }
             "revolute" | "continuous" | "prismatic" => {
                 let limits = limits.next().expect("one per moving joint of the chain");
+                let mimic = mimics.next().expect("one per moving joint of the chain");
                 out.push(Joint {
                     name: j.name.to_string(),
                     kind: if j.kind == "prismatic" {
@@ -368,6 +365,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
                     axis: Unit::new_normalize(j.axis),
                     limits,
                     link: body,
+                    mimic: mimic.map(|(m, _)| m),
                 });
                 owner.insert(j.child, (Some(out.len() - 1), Isometry3::identity()));
                 pending = Isometry3::identity();
@@ -438,12 +436,115 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             }
         }
     }
+    // Each coordinate must keep a range under its followers' limits.
+    let arm = crate::model::Arm {
+        mount: Isometry3::identity(),
+        joints: out.clone(),
+        tool: Isometry3::identity(),
+        locked: Vec::new(),
+    };
+    if let Err(why) = arm.axes() {
+        let at = out
+            .iter()
+            .zip(&moving)
+            .filter(|(o, _)| o.mimic.is_some() && why.contains(&format!("`{}`", o.name)))
+            .find_map(|(_, j)| child(j.node, "mimic"))
+            .unwrap_or(root);
+        return Err(vec![crate::files::codes::urdf::mimic(
+            why,
+            span(at),
+            "check the coupling's multiplier and offset against both joints' <limit>",
+        )]);
+    }
     Ok(Chain {
         joints: out,
         tip: pending,
         base_body,
         locked,
     })
+}
+
+/// The `<mimic>` of each of the chain's moving joints, resolved to the joint that is a
+/// coordinate: Some((θ_j = m θ_i + o with i that joint's index among `moving`, the element)).
+/// A joint that mimics one off the chain is a coordinate of its own (the one it mimics is
+/// locked with the other off-chain joints). Problems go to `problems`.
+fn chain_mimics<'a>(
+    moving: &[&UJoint<'a>],
+    problems: &mut Vec<Diagnostic>,
+) -> Vec<Option<(crate::model::Mimic, Node<'a, 'a>)>> {
+    let index = |name: &str| moving.iter().position(|j| j.name == name);
+    // The direct couplings first: (index followed, multiplier, offset).
+    let direct: Vec<Option<(usize, f64, f64, Node<'a, 'a>)>> = moving
+        .iter()
+        .map(|j| {
+            let m = child(j.node, "mimic")?;
+            let Some(of) = m.attribute("joint") else {
+                problems.push(crate::files::codes::urdf::mimic(
+                    format!("the `<mimic>` of `{}` names no joint", j.name),
+                    span(m),
+                    "add joint=\"...\": the joint this one follows",
+                ));
+                return None;
+            };
+            let mut factor = |attr: &str, default: f64| match number(m, attr) {
+                Ok(v) => v.unwrap_or(default),
+                Err(d) => {
+                    problems.push(d);
+                    default
+                }
+            };
+            let (mult, off) = (factor("multiplier", 1.0), factor("offset", 0.0));
+            if mult == 0.0 {
+                problems.push(crate::files::codes::urdf::mimic(
+                    format!(
+                        "`{}` mimics `{of}` with multiplier 0: it would never move",
+                        j.name
+                    ),
+                    span(m),
+                    "give a non-zero multiplier, or make the joint fixed",
+                ));
+                return None;
+            }
+            if of == j.name {
+                problems.push(crate::files::codes::urdf::mimic(
+                    format!("`{}` mimics itself", j.name),
+                    span(m),
+                    "name the joint it follows",
+                ));
+                return None;
+            }
+            Some((index(of)?, mult, off, m))
+        })
+        .collect();
+    // Then each resolved to the end of its mimic chain: θ = m₁(m₂ θ + o₂) + o₁.
+    (0..moving.len())
+        .map(|j| {
+            let (mut at, mut mult, mut off, node) = direct[j]?;
+            let mut steps = 0;
+            while let Some((next, m2, o2, _)) = direct[at] {
+                steps += 1;
+                if steps > moving.len() {
+                    problems.push(crate::files::codes::urdf::mimic(
+                        format!("the mimic joints from `{}` form a cycle", moving[j].name),
+                        span(node),
+                        "one joint of the coupled set must be free (no <mimic>)",
+                    ));
+                    return None;
+                }
+                off += mult * o2;
+                mult *= m2;
+                at = next;
+            }
+            Some((
+                crate::model::Mimic {
+                    joint: at,
+                    multiplier: mult,
+                    offset: off,
+                },
+                node,
+            ))
+        })
+        .collect()
 }
 
 /// The limits of a moving joint of the chain: `<limit>` required on revolute and prismatic

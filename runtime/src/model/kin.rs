@@ -153,7 +153,7 @@ impl Workspace {
         Ok(Workspace {
             op,
             damping: Damping::default(),
-            frames: vec![Isometry3::identity(); model.n_arm() + 3],
+            frames: vec![Isometry3::identity(); model.n_frames()],
             j: DMatrix::zeros(m, n),
             s: DMatrix::zeros(n, model.ndof()),
             jbar: DMatrix::zeros(m, nmob),

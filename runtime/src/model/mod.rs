@@ -85,6 +85,35 @@ pub struct Joint {
     pub limits: Limits,
     /// The link this joint moves, in the joint's frame.
     pub link: Body,
+    /// A joint that follows another one of the chain (a URDF `<mimic>`) instead of being a
+    /// degree of freedom of its own.
+    pub mimic: Option<Mimic>,
+}
+
+/// θ_j = multiplier · θ_i + offset: joint j follows chain joint i (an index into
+/// [`Arm::joints`] of a joint that is not itself a mimic).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mimic {
+    pub joint: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// How a chain joint's value follows the arm's coordinates: θ_j = scale · q[coord] + offset
+/// (scale 1, offset 0 for the joint that is the coordinate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coupling {
+    pub coord: usize,
+    pub scale: f64,
+    pub offset: f64,
+}
+
+/// One arm coordinate: the chain joint that is it, and the limits left to it by that joint's
+/// and its followers' limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmAxis {
+    pub joint: usize,
+    pub limits: Limits,
 }
 
 impl Joint {
@@ -131,6 +160,95 @@ pub struct Arm {
     /// Joints of the arm's description that are not in the chain (a URDF's head, gripper,
     /// rockers): locked at zero, their links' mass carried by the chain's.
     pub locked: Vec<LockedJoint>,
+}
+
+impl Arm {
+    /// The coupling of each chain joint and the arm's coordinates (one per joint that is not a
+    /// mimic, in chain order), with the limits each coordinate is left: the intersection of its
+    /// joint's and of every follower's, mapped through θ = m q + o (velocity ÷ |m|). Err when a
+    /// mimic follows a mimic or a missing joint, has a zero or non-finite multiplier, or the
+    /// intersection is empty.
+    pub fn axes(&self) -> Result<(Vec<Coupling>, Vec<ArmAxis>), String> {
+        let mut coord_of = vec![usize::MAX; self.joints.len()];
+        let mut axes: Vec<ArmAxis> = Vec::new();
+        for (j, joint) in self.joints.iter().enumerate() {
+            if joint.mimic.is_none() {
+                coord_of[j] = axes.len();
+                axes.push(ArmAxis {
+                    joint: j,
+                    limits: joint.limits,
+                });
+            }
+        }
+        let mut coupling = Vec::with_capacity(self.joints.len());
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some(m) = joint.mimic else {
+                coupling.push(Coupling {
+                    coord: coord_of[j],
+                    scale: 1.0,
+                    offset: 0.0,
+                });
+                continue;
+            };
+            let Some(master) = self.joints.get(m.joint) else {
+                return Err(format!(
+                    "`{}` mimics joint {} of a chain of {}",
+                    joint.name,
+                    m.joint,
+                    self.joints.len()
+                ));
+            };
+            if master.mimic.is_some() {
+                return Err(format!(
+                    "`{}` mimics `{}`, itself a mimic",
+                    joint.name, master.name
+                ));
+            }
+            if !(m.multiplier != 0.0 && m.multiplier.is_finite() && m.offset.is_finite()) {
+                return Err(format!(
+                    "`{}` mimics `{}` with multiplier {} and offset {}: the multiplier must be \
+                     finite and non-zero",
+                    joint.name, master.name, m.multiplier, m.offset
+                ));
+            }
+            let c = coord_of[m.joint];
+            coupling.push(Coupling {
+                coord: c,
+                scale: m.multiplier,
+                offset: m.offset,
+            });
+            let l = &joint.limits;
+            let (a, b) = (
+                (l.lower - m.offset) / m.multiplier,
+                (l.upper - m.offset) / m.multiplier,
+            );
+            let (lo, hi) = if m.multiplier > 0.0 { (a, b) } else { (b, a) };
+            let axis = &mut axes[c].limits;
+            // A continuous follower (infinite limits) leaves its coordinate unbounded: the NaN
+            // of ∞ − o is not a bound.
+            if lo.is_finite() {
+                axis.lower = axis.lower.max(lo);
+            }
+            if hi.is_finite() {
+                axis.upper = axis.upper.min(hi);
+            }
+            axis.velocity = axis.velocity.min(l.velocity / m.multiplier.abs());
+            if axis.lower >= axis.upper {
+                return Err(format!(
+                    "`{}` follows `{}` as {} q + {}: with both joints' limits, `{}` has no range \
+                     left ({} … {})",
+                    joint.name,
+                    master.name,
+                    m.multiplier,
+                    m.offset,
+                    master.name,
+                    axis.lower,
+                    axis.upper
+                ));
+            }
+        }
+        Ok((coupling, axes))
+    }
 }
 
 /// A joint off the arm's chain, locked, and the mass that hangs below it (kg).
@@ -352,6 +470,8 @@ pub enum ModelError {
     /// rank C1fc = 3: the no-skid constraints forbid every platform motion; `why` names the
     /// wheels and the cause.
     Immobile { rank: usize, why: String },
+    /// The arm's mimic joints cannot be resolved into coordinates.
+    Mimic(String),
     /// (δ_mob, δ_st) is not one of Campion's five types.
     NotCampion {
         delta_mob: usize,
@@ -377,6 +497,7 @@ impl fmt::Display for ModelError {
                 "the wheels give (δ_mob, δ_st) = ({delta_mob}, {delta_st}), not one of Campion's \
                  types (3,0), (2,0), (2,1), (1,1), (1,2): {why}"
             ),
+            ModelError::Mimic(why) => write!(f, "{why}"),
         }
     }
 }
@@ -408,6 +529,9 @@ pub struct Wmm {
     /// The configuration the robot starts in, full q.
     pub home: Vec<f64>,
     pub campion: Campion,
+    /// How each chain joint follows the arm's coordinates, and those coordinates.
+    coupling: Vec<Coupling>,
+    axes: Vec<ArmAxis>,
     sigma_rule: SigmaRule,
     beta: Vec<BetaSource>,
     /// Rows of the wheels whose angle is constant (fixed and Swedish), computed once.
@@ -555,7 +679,8 @@ fn classify(wheels: &[Wheel]) -> Result<(Campion, SigmaRule), ModelError> {
 impl Wmm {
     pub fn new(parts: Parts) -> Result<Self, ModelError> {
         let (campion, sigma_rule) = classify(&parts.wheels)?;
-        let nm = parts.arm.joints.len();
+        let (coupling, axes) = parts.arm.axes().map_err(ModelError::Mimic)?;
+        let nm = axes.len();
         let nw = parts.wheels.len();
         let castors: Vec<usize> = (0..nw)
             .filter(|&i| matches!(parts.wheels[i].kind, WheelKind::Castor { .. }))
@@ -598,6 +723,8 @@ impl Wmm {
             arm: parts.arm,
             home,
             campion,
+            coupling,
+            axes,
             sigma_rule,
             const_rows,
             beta,
@@ -609,12 +736,12 @@ impl Wmm {
     /// The smallest distance of a revolute arm joint to one of its limits at `q`, rad (∞ for
     /// an arm without revolute joints).
     pub fn joint_margin(&self, q: &[f64]) -> f64 {
-        self.arm
-            .joints
-            .iter()
-            .zip(q)
-            .filter(|(j, _)| j.kind == JointKind::Revolute)
-            .map(|(j, &x)| (x - j.limits.lower).min(j.limits.upper - x))
+        (0..self.n_arm())
+            .filter(|&k| self.arm_joint(k).kind == JointKind::Revolute)
+            .map(|k| {
+                let l = self.arm_limits(k);
+                (q[k] - l.lower).min(l.upper - q[k])
+            })
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -643,9 +770,13 @@ impl Wmm {
         let arm: f64 = joints
             .iter()
             .enumerate()
-            .map(|(k, j)| match j.kind {
-                JointKind::Revolute => j.limits.velocity * tail[k],
-                JointKind::Prismatic => j.limits.velocity,
+            .map(|(k, j)| {
+                let c = self.coupling[k];
+                let rate = self.axes[c.coord].limits.velocity * c.scale.abs();
+                match j.kind {
+                    JointKind::Revolute => rate * tail[k],
+                    JointKind::Prismatic => rate,
+                }
             })
             .sum();
         p.speed + p.yaw_rate * r0 + arm
@@ -660,7 +791,7 @@ impl Wmm {
             self.steer_index(),
         );
         match k {
-            _ if k < p => self.arm.joints[k].name.clone(),
+            _ if k < p => self.arm_joint(k).name.clone(),
             _ if k < spin => ["x", "y", "heading"][k - p].to_string(),
             _ if k < oc => format!("spin of {}", self.wheels[k - spin].name),
             _ if k < st => format!("castor angle of {}", self.wheels[self.castors[k - oc]].name),
@@ -679,7 +810,7 @@ impl Wmm {
     pub fn input_name(&self, k: usize) -> String {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
         match k {
-            _ if k < nm => format!("{} rate", self.arm.joints[k].name),
+            _ if k < nm => format!("{} rate", self.arm_joint(k).name),
             _ if k < nm + dm => format!("eta{} (platform mobility)", k - nm + 1),
             _ if k < self.ndof() => {
                 format!(
@@ -691,9 +822,40 @@ impl Wmm {
         }
     }
 
-    /// n_m: number of arm joints.
+    /// n_m: number of arm coordinates (the chain's joints less its mimic joints).
     pub fn n_arm(&self) -> usize {
+        self.axes.len()
+    }
+
+    /// The number of joints of the arm's chain (n_m plus the mimic joints).
+    pub fn n_chain(&self) -> usize {
         self.arm.joints.len()
+    }
+
+    /// The number of frames of [`Wmm::frames`]: platform, arm base, each chain joint, tool.
+    pub fn n_frames(&self) -> usize {
+        self.n_chain() + 3
+    }
+
+    /// The chain joint that is arm coordinate k (its name, kind and axis).
+    pub fn arm_joint(&self, k: usize) -> &Joint {
+        &self.arm.joints[self.axes[k].joint]
+    }
+
+    /// The limits of arm coordinate k: its joint's, narrowed by its mimic followers'.
+    pub fn arm_limits(&self, k: usize) -> &Limits {
+        &self.axes[k].limits
+    }
+
+    /// How chain joint j follows the arm's coordinates.
+    pub fn coupling(&self, j: usize) -> Coupling {
+        self.coupling[j]
+    }
+
+    /// The value of chain joint j at q.
+    pub fn chain_value(&self, j: usize, q: &[f64]) -> f64 {
+        let c = self.coupling[j];
+        c.scale * q[c.coord] + c.offset
     }
 
     /// Index of x in q; y and ϑ follow.
@@ -856,14 +1018,15 @@ impl Wmm {
         Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * theta)
     }
 
-    /// World frames at q: `out[0]` the platform, `out[1]` the arm base, `out[1 + j]` joint j
-    /// (moved by its value), the last one the tool. `out` has `n_arm() + 3` entries.
+    /// World frames at q: `out[0]` the platform, `out[1]` the arm base, `out[2 + j]` chain
+    /// joint j (moved by its value), the last one the tool. `out` has [`Wmm::n_frames`]
+    /// entries.
     pub fn frames(&self, q: &[f64], out: &mut [Isometry3<f64>]) {
-        debug_assert_eq!(out.len(), self.n_arm() + 3);
+        debug_assert_eq!(out.len(), self.n_frames());
         out[0] = self.platform_pose(q);
         out[1] = out[0] * self.arm.mount;
         for (j, joint) in self.arm.joints.iter().enumerate() {
-            out[2 + j] = out[1 + j] * joint.transform(q[j]);
+            out[2 + j] = out[1 + j] * joint.transform(self.chain_value(j, q));
         }
         let last = out.len() - 1;
         out[last] = out[last - 1] * self.arm.tool;
@@ -871,7 +1034,7 @@ impl Wmm {
 
     /// End-effector (tool) frame in the world at q.
     pub fn ee_pose(&self, q: &[f64]) -> Isometry3<f64> {
-        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        let mut frames = vec![Isometry3::identity(); self.n_frames()];
         self.frames(q, &mut frames);
         frames[frames.len() - 1]
     }
@@ -885,7 +1048,7 @@ impl Wmm {
     /// The geometric Jacobian of the tool frame in the world frame (6 × n: linear velocity of
     /// the tool point, then angular velocity), with respect to q̇. Wheel columns are zero.
     pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
-        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        let mut frames = vec![Isometry3::identity(); self.n_frames()];
         self.frames(q, &mut frames);
         let mut jac = DMatrix::zeros(6, self.n());
         self.jacobian_into(&frames, Operational::Pose.rows(), &mut jac);
@@ -905,24 +1068,39 @@ impl Wmm {
             Vector3::z()
         };
         let j = j.as_mut_slice();
-        let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
-            let out = &mut j[col * m..(col + 1) * m];
-            for (o, &r) in out.iter_mut().zip(rows) {
-                *o = match r {
-                    0..3 => lin[r],
-                    YAW_RATE_ROW => yaw.dot(ang),
-                    _ => ang[r - 3],
-                };
-            }
-        };
+        // Column `col` += scale · (lin; ang): a mimic joint adds its motion, times its
+        // multiplier, to the column of the coordinate it follows.
+        let add =
+            |j: &mut [f64], col: usize, scale: f64, lin: &Vector3<f64>, ang: &Vector3<f64>| {
+                for (o, &r) in j[col * m..(col + 1) * m].iter_mut().zip(rows) {
+                    *o += scale
+                        * match r {
+                            0..3 => lin[r],
+                            YAW_RATE_ROW => yaw.dot(ang),
+                            _ => ang[r - 3],
+                        };
+                }
+            };
+        let nm = self.n_arm();
+        j[..nm * m].fill(0.0);
         for (k, joint) in self.arm.joints.iter().enumerate() {
             let f = &frames[2 + k];
             let z = f.rotation * joint.axis.into_inner();
-            match joint.kind {
-                JointKind::Revolute => put(k, &z.cross(&(tool - f.translation.vector)), &z),
-                JointKind::Prismatic => put(k, &z, &Vector3::zeros()),
-            }
+            let c = self.coupling[k];
+            let lin = match joint.kind {
+                JointKind::Revolute => z.cross(&(tool - f.translation.vector)),
+                JointKind::Prismatic => z,
+            };
+            let ang = match joint.kind {
+                JointKind::Revolute => z,
+                JointKind::Prismatic => Vector3::zeros(),
+            };
+            add(j, c.coord, c.scale, &lin, &ang);
         }
+        let mut put = |col: usize, lin: &Vector3<f64>, ang: &Vector3<f64>| {
+            j[col * m..(col + 1) * m].fill(0.0);
+            add(j, col, 1.0, lin, ang);
+        };
         let p = self.platform_index();
         let r = tool - frames[0].translation.vector;
         let zero = Vector3::zeros();
@@ -933,7 +1111,7 @@ impl Wmm {
 
     /// J(q) of the operational coordinates `op` (m × n).
     pub fn op_jacobian(&self, q: &[f64], op: Operational) -> DMatrix<f64> {
-        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        let mut frames = vec![Isometry3::identity(); self.n_frames()];
         self.frames(q, &mut frames);
         let mut jac = DMatrix::zeros(op.rows().len(), self.n());
         self.jacobian_into(&frames, op.rows(), &mut jac);
@@ -1146,10 +1324,10 @@ impl Wmm {
         for k in 0..17 {
             let mut q = self.home.clone();
             if k > 0 {
-                for (j, joint) in self.arm.joints.iter().enumerate() {
-                    let l = &joint.limits;
+                for (j, x) in q[..self.n_arm()].iter_mut().enumerate() {
+                    let l = self.arm_limits(j);
                     let (lo, hi) = (l.lower.max(-3.0), l.upper.min(3.0));
-                    q[j] = lo + (hi - lo) * next();
+                    *x = lo + (hi - lo) * next();
                 }
                 q[self.heading_index()] = std::f64::consts::TAU * next();
                 let steer = self.steer_index();
@@ -1184,7 +1362,7 @@ impl Wmm {
         };
         let g = minv * &jbar;
         let rows = op.rows();
-        let mut frames = vec![Isometry3::identity(); self.n_arm() + 3];
+        let mut frames = vec![Isometry3::identity(); self.n_frames()];
         self.frames(q, &mut frames);
         let s = self.s(q);
         let mut d = DMatrix::zeros(YAW_RATE_ROW + 1, jbar.ncols());
@@ -1208,7 +1386,7 @@ impl Wmm {
     /// angles leave J̄ unchanged.
     pub fn jbar_derivative(&self, q: &[f64], k: usize) -> DMatrix<f64> {
         let (nm, dm) = (self.n_arm(), self.delta_mob());
-        let mut frames = vec![Isometry3::identity(); nm + 3];
+        let mut frames = vec![Isometry3::identity(); self.n_frames()];
         self.frames(q, &mut frames);
         let s = self.s(q);
         let mut d = DMatrix::zeros(6, nm + dm);
@@ -1227,17 +1405,22 @@ impl Wmm {
         k: usize,
         d: &mut DMatrix<f64>,
     ) {
-        let (nm, dm) = (self.n_arm(), self.delta_mob());
+        let (nm, dm, nc) = (self.n_arm(), self.delta_mob(), self.n_chain());
         d.fill(0.0);
-        let p = frames[nm + 2].translation.vector;
+        let p = frames[nc + 2].translation.vector;
         let p0 = frames[0].translation.vector;
-        let axis = |j: usize| frames[2 + j].rotation * self.arm.joints[j].axis.into_inner();
+        let joints = &self.arm.joints;
+        let axis = |j: usize| frames[2 + j].rotation * joints[j].axis.into_inner();
         let origin = |j: usize| frames[2 + j].translation.vector;
         let ez = Vector3::z();
-        let set = add_twist;
         let pk = self.platform_index();
         // R(ϑ)Σ is the platform block of S.
         let rsigma = |i: usize, c: usize| s[(pk + i, nm + c)];
+        // Chain joint j's twist column adds to its coordinate's column, times its multiplier.
+        let set = |d: &mut DMatrix<f64>, j: usize, f: f64, lin: Vector3<f64>, ang: Vector3<f64>| {
+            let c = self.coupling[j];
+            add_twist(d, c.coord, lin * (f * c.scale), ang * (f * c.scale));
+        };
         // The θ-column of J_p is [e_z × (p − p0); e_z]: a change ∂p of the tool point changes
         // each platform column c of J̄ by e_z × ∂p times (RΣ)_θc.
         let platform_from_dp = |d: &mut DMatrix<f64>, dp: Vector3<f64>| {
@@ -1246,46 +1429,54 @@ impl Wmm {
             }
         };
         if k < nm {
-            let zk = axis(k);
-            let kind_k = self.arm.joints[k].kind;
-            let dp = match kind_k {
-                JointKind::Revolute => zk.cross(&(p - origin(k))),
-                JointKind::Prismatic => zk,
-            };
-            for j in 0..nm {
-                let zj = axis(j);
-                let rj = p - origin(j);
-                let (lin, ang) = match (self.arm.joints[j].kind, kind_k, j > k) {
-                    // Downstream of a revolute joint: z_j and r_j rotate about z_k.
-                    (JointKind::Revolute, JointKind::Revolute, true) => {
-                        let dz = zk.cross(&zj);
-                        (dz.cross(&rj) + zj.cross(&zk.cross(&rj)), dz)
-                    }
-                    (JointKind::Prismatic, JointKind::Revolute, true) => {
-                        (zk.cross(&zj), Vector3::zeros())
-                    }
-                    // Downstream of a prismatic joint: everything translates, r_j unchanged.
-                    (_, JointKind::Prismatic, true) => (Vector3::zeros(), Vector3::zeros()),
-                    // Upstream (or the joint itself): only the tool point moves.
-                    (JointKind::Revolute, _, false) if j != k || kind_k == JointKind::Revolute => {
-                        (zj.cross(&dp), Vector3::zeros())
-                    }
-                    _ => (Vector3::zeros(), Vector3::zeros()),
+            // ∂/∂q_k = Σ over the chain joints a that q_k moves of scale_a ∂/∂θ_a.
+            let mut dp_all = Vector3::zeros();
+            for a in (0..nc).filter(|&a| self.coupling[a].coord == k) {
+                let sa = self.coupling[a].scale;
+                let za = axis(a);
+                let kind_a = joints[a].kind;
+                let dp = match kind_a {
+                    JointKind::Revolute => za.cross(&(p - origin(a))),
+                    JointKind::Prismatic => za,
                 };
-                set(d, j, lin, ang);
+                for (j, joint) in joints.iter().enumerate() {
+                    let zj = axis(j);
+                    let rj = p - origin(j);
+                    let (lin, ang) = match (joint.kind, kind_a, j > a) {
+                        // Downstream of a revolute joint: z_j and r_j rotate about z_a.
+                        (JointKind::Revolute, JointKind::Revolute, true) => {
+                            let dz = za.cross(&zj);
+                            (dz.cross(&rj) + zj.cross(&za.cross(&rj)), dz)
+                        }
+                        (JointKind::Prismatic, JointKind::Revolute, true) => {
+                            (za.cross(&zj), Vector3::zeros())
+                        }
+                        // Downstream of a prismatic joint: everything translates, r_j unchanged.
+                        (_, JointKind::Prismatic, true) => (Vector3::zeros(), Vector3::zeros()),
+                        // Upstream (or the joint itself): only the tool point moves.
+                        (JointKind::Revolute, _, false)
+                            if j != a || kind_a == JointKind::Revolute =>
+                        {
+                            (zj.cross(&dp), Vector3::zeros())
+                        }
+                        _ => (Vector3::zeros(), Vector3::zeros()),
+                    };
+                    set(d, j, sa, lin, ang);
+                }
+                dp_all += dp * sa;
             }
-            platform_from_dp(d, dp);
+            platform_from_dp(d, dp_all);
         } else if k == pk + 2 {
             // The heading rotates every world vector about e_z.
-            for j in 0..nm {
+            for (j, joint) in joints.iter().enumerate() {
                 let zj = axis(j);
                 let rj = p - origin(j);
                 let dz = ez.cross(&zj);
-                let (lin, ang) = match self.arm.joints[j].kind {
+                let (lin, ang) = match joint.kind {
                     JointKind::Revolute => (dz.cross(&rj) + zj.cross(&ez.cross(&rj)), dz),
                     JointKind::Prismatic => (dz, Vector3::zeros()),
                 };
-                set(d, j, lin, ang);
+                set(d, j, 1.0, lin, ang);
             }
             // ∂(R(ϑ)Σ)/∂ϑ: the rotation's derivative takes (x, y) to (−y, x); no z row.
             let r = p - p0;
@@ -1294,7 +1485,7 @@ impl Wmm {
                 let lin = Vector3::x() * dx
                     + Vector3::y() * dy
                     + ez.cross(&ez.cross(&r)) * rsigma(2, col);
-                set(d, nm + col, lin, Vector3::zeros());
+                add_twist(d, nm + col, lin, Vector3::zeros());
             }
         } else if let Some(ks) = (k >= self.steer_index()).then(|| k - self.steer_index()) {
             let dsigma = rot_z(q[pk + 2]) * self.sigma_derivative3(q, self.steerable[ks]);
@@ -1303,17 +1494,22 @@ impl Wmm {
                 let lin = Vector3::x() * dsigma[(0, col)]
                     + Vector3::y() * dsigma[(1, col)]
                     + jp_theta * dsigma[(2, col)];
-                set(d, nm + col, lin, ez * dsigma[(2, col)]);
+                add_twist(d, nm + col, lin, ez * dsigma[(2, col)]);
             }
         }
         if d.nrows() > YAW_RATE_ROW {
             // ψ̇ = c(R)·ω: ∂(c·ω_col)/∂q_k = c·∂ω_col + ∂c·ω_col, the tool's x axis turning
-            // about the axis of q_k (a revolute joint's, or e_z for the heading).
-            let r = frames[nm + 2].rotation.to_rotation_matrix();
+            // about the axis of q_k (its revolute joints', or e_z for the heading).
+            let r = frames[nc + 2].rotation.to_rotation_matrix();
             let r = r.matrix();
             let c = orientation::yaw_rate_row(r);
-            let turn = if k < nm && self.arm.joints[k].kind == JointKind::Revolute {
-                axis(k)
+            let turn = if k < nm {
+                (0..nc)
+                    .filter(|&a| {
+                        self.coupling[a].coord == k && joints[a].kind == JointKind::Revolute
+                    })
+                    .map(|a| axis(a) * self.coupling[a].scale)
+                    .sum()
             } else if k == pk + 2 {
                 ez
             } else {
@@ -1321,15 +1517,18 @@ impl Wmm {
             };
             let dc = orientation::yaw_rate_row_derivative(r, &turn.cross(&r.column(0)));
             for col in 0..nm + dm {
-                let ang = if col >= nm {
-                    ez * rsigma(2, col - nm)
-                } else if self.arm.joints[col].kind == JointKind::Revolute {
-                    axis(col)
-                } else {
-                    Vector3::zeros()
-                };
                 let dang = Vector3::new(d[(3, col)], d[(4, col)], d[(5, col)]);
-                d[(YAW_RATE_ROW, col)] = c.dot(&dang) + dc.dot(&ang);
+                let own = if col >= nm {
+                    dc.dot(&(ez * rsigma(2, col - nm)))
+                } else {
+                    0.0
+                };
+                d[(YAW_RATE_ROW, col)] = c.dot(&dang) + own;
+            }
+            // ω of an arm column: Σ scale_b z_b over its revolute chain joints.
+            for b in (0..nc).filter(|&b| joints[b].kind == JointKind::Revolute) {
+                let cb = self.coupling[b];
+                d[(YAW_RATE_ROW, cb.coord)] += cb.scale * dc.dot(&axis(b));
             }
         }
     }

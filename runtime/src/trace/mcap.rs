@@ -153,7 +153,7 @@ impl<W: Write + Seek> McapTrace<W> {
         self.write(scene_channel, 0.0, &data)?;
         self.foxglove = Some(Foxglove {
             names,
-            frames: vec![nalgebra::Isometry3::identity(); model.n_arm() + 3],
+            frames: vec![nalgebra::Isometry3::identity(); model.n_frames()],
             model: model.clone(),
             tf,
         });

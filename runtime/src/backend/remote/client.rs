@@ -97,20 +97,15 @@ impl Remote {
                 return Err(err(format!("expected `welcome`, got `{}`", kind(&other))));
             }
         }
-        let joint_range = model
-            .arm
-            .joints
-            .iter()
-            .map(|j| {
-                (
-                    j.limits.lower - RANGE_MARGIN_RAD,
-                    j.limits.upper + RANGE_MARGIN_RAD,
-                )
+        let joint_range = (0..model.n_arm())
+            .map(|k| {
+                let l = model.arm_limits(k);
+                (l.lower - RANGE_MARGIN_RAD, l.upper + RANGE_MARGIN_RAD)
             })
             .collect();
         let mut c_max = vec![f64::INFINITY; model.ndof()];
-        for (c, j) in c_max.iter_mut().zip(&model.arm.joints) {
-            *c = SPEED_FACTOR * j.limits.velocity + 1.0;
+        for (k, c) in c_max[..model.n_arm()].iter_mut().enumerate() {
+            *c = SPEED_FACTOR * model.arm_limits(k).velocity + 1.0;
         }
         let mut remote = Remote {
             stream,

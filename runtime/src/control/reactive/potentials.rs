@@ -230,9 +230,9 @@ pub(crate) fn obstacle_arm(
     env: &Env<'_>,
     grad: Option<&mut [f64]>,
 ) -> f64 {
-    let nm = model.n_arm();
-    // Chain node m: the arm's base (m = 0), joint m − 1's origin (1 ≤ m ≤ n_m), the tool
-    // (m = n_m + 1).
+    let nm = model.n_chain();
+    // Chain node m: the arm's base (m = 0), chain joint m − 1's origin (1 ≤ m ≤ n_chain), the
+    // tool (m = n_chain + 1).
     let node = |m: usize| ws.frames[1 + m].translation.vector;
     let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
     let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
@@ -267,9 +267,11 @@ pub(crate) fn obstacle_arm(
                     JointKind::Prismatic => z,
                 }
             };
+            // A mimic joint's column adds, times its multiplier, to its coordinate's.
             for (i, joint) in model.arm.joints.iter().enumerate() {
                 let col = column(m, i, joint) * (1.0 - s) + column(m + 1, i, joint) * s;
-                g[i] = dir.dot(&col);
+                let c = model.coupling(i);
+                g[c.coord] += c.scale * dir.dot(&col);
             }
             let k = model.platform_index();
             let r = p - ws.frames[0].translation.vector;
@@ -297,7 +299,7 @@ pub(crate) fn joint_limits(
         g.fill(0.0);
     }
     for &j in joints {
-        let l = &model.arm.joints[j].limits;
+        let l = model.arm_limits(j);
         let range = l.upper - l.lower;
         // A continuous joint has no position limit: nothing to keep it from.
         if !range.is_finite() {
@@ -308,7 +310,7 @@ pub(crate) fn joint_limits(
         if let Some(g) = g.as_deref_mut() {
             g[j] = 4.0 * x / range;
         }
-        if model.arm.joints[j].kind == JointKind::Revolute {
+        if model.arm_joint(j).kind == JointKind::Revolute {
             margin = margin.min((q[j] - l.lower).min(l.upper - q[j]));
         }
     }

@@ -43,13 +43,10 @@ pub fn virtual_base(what: impl std::fmt::Display, label: &str, at: Span) -> Diag
 }
 
 /// `wmm::urdf::mimic`
-pub fn mimic(joint: &str, of: &str, at: Span) -> Diagnostic {
-    Diagnostic::error(
-        "wmm::urdf::mimic",
-        format!("the joint `{joint}` on the arm's chain mimics `{of}`: coupled joints are not supported on the chain yet"),
-    )
-    .label(at, "a coupled joint")
-    .help("end the chain before it (`tip_link`), or give the arm one joint for the coupled pair; mimic joints off the chain are locked like the others")
+pub fn mimic(message: impl Into<String>, at: Span, help: impl Into<String>) -> Diagnostic {
+    Diagnostic::error("wmm::urdf::mimic", message)
+        .label(at, "this coupling")
+        .help(help)
 }
 
 /// `wmm::urdf::xacro`
