@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Pinocchio's reference for whole URDF trees imported as one arm chain
-(tests/fixtures/tree_arm.urdf and tests/fixtures/torso_7dof.urdf, for
+(tests/fixtures/tree_arm.urdf, examples/robots/torso_7dof.urdf and omni_plate_6r.urdf, for
 tests/tests/urdf_tree.rs): the total mass of every link,
 and the joint-space inertia (CRBA) of the chain base_link -> tool0 at the zero configuration
 with every joint off the chain locked at zero — what wmm's import must reproduce by merging
@@ -19,8 +19,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 CASES = [
     (ROOT / "tests" / "fixtures" / "tree_arm.urdf", ["torso_lift", "j1", "j2", "j3", "j4"],
      "tree_arm_pinocchio.json"),
-    (ROOT / "tests" / "fixtures" / "torso_7dof.urdf",
+    (ROOT / "examples" / "robots" / "torso_7dof.urdf",
      ["torso_lift"] + [f"arm_joint{k}" for k in range(1, 8)], "torso_7dof_pinocchio.json"),
+    (ROOT / "examples" / "robots" / "omni_plate_6r.urdf",
+     [f"{j}_joint" for j in ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]],
+     "omni_plate_6r_pinocchio.json"),
 ]
 
 

@@ -807,7 +807,7 @@ fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
         .filter(|p| p.extension().is_some_and(|x| x == "ron"))
         .collect();
     robots.sort();
-    assert!(robots.len() >= 8);
+    assert!(robots.len() >= 12);
     for p in robots {
         let m = load_robot(&p);
         let h = m.ee_pose(&m.home).translation.vector;
@@ -828,27 +828,43 @@ fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
                 0.3f64.hypot(0.2).hypot(0.1),
             ));
         }
-        for (op, target, length) in spaces {
+        // Two operating points: the paper's 10 ms period with noise seed 1, and 4 ms with 7.
+        let points = [(10, 1u64), (4, 7u64)];
+        for ((op, target, length), (period, seed)) in spaces
+            .into_iter()
+            .flat_map(|s| points.map(|p| (s.clone(), p)))
+        {
             let src = format!(
-                "mission \"reach\" {{ robot \"{}\" operational {op} period 10 ms
+                "mission \"reach\" {{ robot \"{}\" operational {op} period {period} ms
                    task reach {{ move to {target} trapezoid(vmax 0.2 m/s, amax 0.3 m/s2)
                      on done -> finish on elapsed > 30 s -> abort }}
                    final finish final abort failure }}",
                 p.display()
             );
-            let path = write(&dir, &format!("{stem}-{op}.wmm"), &src);
-            let (_, s) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
+            let path = write(&dir, &format!("{stem}-{op}-{period}.wmm"), &src);
+            let (_, s) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| {
+                wmm_runtime::backend::sim::SimConfig { seed, ..c }
+            });
             let profile =
                 wmm_runtime::mission::profile::Trapezoid::new(length, 0.2, 0.3).duration();
             assert_eq!(
                 s.outcome,
                 RunOutcome::Success,
-                "{stem} {op}: {}",
+                "{stem} {op} {period} ms: {}",
                 s.final_state
             );
+            let target = s.last_target.as_ref().expect("a target");
+            let miss = s
+                .final_xi
+                .iter()
+                .zip(target)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(miss < 1e-3, "{stem} {op} {period} ms: {miss} m off");
             assert!(
                 s.t_end <= 1.5 * profile,
-                "{stem} {op}: done at {} s, the profile lasts {profile} s",
+                "{stem} {op} {period} ms: done at {} s, the profile lasts {profile} s",
                 s.t_end
             );
         }

@@ -85,7 +85,7 @@ fn the_chains_inertia_matches_pinocchio_with_the_branches_locked() {
         worst < 1e-10,
         "A_m differs from Pinocchio's CRBA by {worst}"
     );
-    let m = load_robot(&root().join("tests/fixtures/torso_7dof_robot.ron"));
+    let m = load_robot(&root().join("examples/robots/torso_7dof.ron"));
     let f = fixture_of("torso_7dof_pinocchio.json");
     let worst = crba_difference(&m, &f);
     assert!(
@@ -95,6 +95,17 @@ fn the_chains_inertia_matches_pinocchio_with_the_branches_locked() {
     let arm_mass: f64 = m.arm.joints.iter().map(|j| j.link.mass).sum();
     assert!((arm_mass - f["chain_mass"].as_f64().expect("mass")).abs() < 1e-10);
     assert!((m.platform.mass - 40.0 - f["base_mass"].as_f64().expect("mass")).abs() < 1e-10);
+    // A plate, the arm's base, a bracket and a lidar, all fixed to the base link before the
+    // first moving joint: the platform (30 kg in the robot file) carries them.
+    let m = load_robot(&root().join("examples/robots/omni_plate_6r.ron"));
+    let f = fixture_of("omni_plate_6r_pinocchio.json");
+    let worst = crba_difference(&m, &f);
+    assert!(worst < 1e-10, "omni_plate_6r: A_m differs by {worst}");
+    let base = f["base_mass"].as_f64().expect("mass");
+    assert!((base - 10.2).abs() < 1e-12, "{base}");
+    assert!((m.platform.mass - 30.0 - base).abs() < 1e-10);
+    let moving: f64 = m.arm.joints.iter().map(|j| j.link.mass).sum();
+    assert!((moving - f["moving_mass"].as_f64().expect("mass")).abs() < 1e-10);
 }
 
 #[test]

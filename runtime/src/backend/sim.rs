@@ -118,7 +118,10 @@ pub struct Sim<'m> {
     /// The q coordinate of each actuator, its effort limit and velocity-loop gain.
     coord: Vec<usize>,
     effort: Vec<f64>,
+    /// Each velocity loop's gain at its last update ([`Sim::loop_gains`]), N·m·s/rad or N·s/m.
     gain: Vec<f64>,
+    /// The wheel and steering loops' locked-axis inertia at home.
+    home_locked: Vec<f64>,
     /// Each velocity loop's integral of its error, rad.
     integral: Vec<f64>,
     surfaces: Vec<Surface>,
@@ -147,7 +150,24 @@ pub struct Sim<'m> {
     l: DMatrix<f64>,
     rhs: Vec<f64>,
     work: Vec<f64>,
+    /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act) and two vectors of the loops' mode
+    /// bound ([`Sim::loop_gains`]).
+    ainv_m: DMatrix<f64>,
+    x_act: DMatrix<f64>,
+    mode: [Vec<f64>; 2],
 }
+
+/// The largest fraction of its error a velocity loop may take off its axis' rate in one
+/// actuator period, on the axis' free inertia ([`Sim::loop_gains`]). Below 1 (no overshoot
+/// on one axis); two fully coupled axes both at the bound leave their common mode a factor
+/// 1 − 2·0.9 = −0.8 per period: still decaying (more coupled axes: [`LOOP_MODE_BOUND`]).
+/// (Measured on the paper's contact mission: at 0.6 the shoulder's loop at contact is soft
+/// enough to undo impact reduction — 19 N with, 14 N without; at 0.9, 10.2 N and 14.2 N.)
+pub const LOOP_STEP_FRACTION: f64 = 0.9;
+
+/// The largest eigenvalue the loops' coupled modes may have (their error times 1 − λ per
+/// period: −0.6 at the bound, decaying), [`Sim::loop_gains`].
+pub const LOOP_MODE_BOUND: f64 = 1.6;
 
 impl<'m> Sim<'m> {
     /// The robot at rest at home, among the scene's boards.
@@ -167,24 +187,22 @@ impl<'m> Sim<'m> {
                 }
             })
             .collect();
-        // Each loop's gain: the bandwidth times the inertia its axis sees at home (the diagonal
-        // of the actuator-space inertia (M̄ᵀĀ⁻¹M̄)⁻¹, the platform's mass reflected on the
-        // wheels), so that every axis answers in about 1/bandwidth.
-        let gain = {
+        // The wheel and steering loops' locked-axis inertia: the diagonal of the actuator-space
+        // inertia (M̄ᵀĀ⁻¹M̄)⁻¹ at home (the platform's mass reflected on the wheels, which the
+        // arm's configuration changes little); over-actuated platforms (Swedish wheels) make
+        // M̄ᵀĀ⁻¹M̄ singular: its pseudo-inverse. The arm's are read at every loop update.
+        let n_act = coord.len();
+        let home_locked = {
             let zero = vec![0.0; ndof];
             let a_bar = crate::dynamics::reduced(model, &tree, &model.home, &zero).a_bar;
             let mbar = crate::dynamics::mbar(model, &model.home);
-            // Over-actuated platforms (Swedish wheels) make it singular: its pseudo-inverse.
             let seen = a_bar
                 .cholesky()
                 .map(|c| mbar.transpose() * c.solve(&mbar))
                 .and_then(|m| m.pseudo_inverse(1e-9).ok());
             (0..coord.len())
-                .map(|k| {
-                    let inertia = seen.as_ref().map_or(1.0, |s| s[(k, k)]);
-                    model.actuation.bandwidth * inertia.max(1e-6)
-                })
-                .collect()
+                .map(|k| seen.as_ref().map_or(1.0, |s| s[(k, k)]).max(1e-6))
+                .collect::<Vec<f64>>()
         };
         let zeros = |k: usize| vec![0.0; k];
         let mut sim = Sim {
@@ -201,7 +219,8 @@ impl<'m> Sim<'m> {
             integral: zeros(coord.len()),
             coord,
             effort,
-            gain,
+            gain: zeros(n_act),
+            home_locked,
             surfaces: scene.map_or(Vec::new(), |s| s.surfaces.clone()),
             zeta: scene.map_or(Vec::new(), |s| {
                 s.surfaces
@@ -231,6 +250,9 @@ impl<'m> Sim<'m> {
             l: DMatrix::zeros(ndof, ndof),
             rhs: zeros(ndof),
             work: zeros(ndof),
+            ainv_m: DMatrix::zeros(ndof, n_act),
+            x_act: DMatrix::zeros(n_act, n_act),
+            mode: [zeros(n_act), zeros(n_act)],
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
         sim.reset_odometry();
@@ -417,15 +439,146 @@ impl<'m> Sim<'m> {
         if rho > 0.0 { 1.0 / rho } else { 0.0 }
     }
 
-    /// The velocity loops' torques from the commanded inputs, at the current state: PI, the
-    /// integral at a quarter of the bandwidth, integrated only while the torque is within the
-    /// effort limit (no wind-up).
+    /// The gains of [`Sim::loop_gains`] at the current state (Ā and S evaluated here), for
+    /// tests of the loops' stability.
+    pub fn velocity_loop_gains(&mut self) -> &[f64] {
+        let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
+        self.dynamics.reduced(self.model, &self.tree, &q, &u);
+        self.model.sigma_into(&q, &mut self.sigma);
+        self.model.s_into(&q, &self.sigma, &mut self.s);
+        self.q = q;
+        self.u = u;
+        self.loop_gains();
+        &self.gain
+    }
+
+    /// Each velocity loop's gain at the current configuration: the bandwidth times the inertia
+    /// its axis sees with the other axes held (an arm joint's: Ā_kk at q, not at home; a
+    /// wheel's: its home value, or its free inertia here if that is larger), so that it
+    /// answers in about 1/bandwidth; but at most
+    /// [`LOOP_STEP_FRACTION`] of its free-axis inertia (every other axis free: 1/(M̄ᵀĀ⁻¹M̄)_kk)
+    /// per actuator period. The bound keeps a held torque from overshooting within one period
+    /// where axes are strongly coupled (a light link between two near-collinear joints sees
+    /// a small free inertia under a large locked one: independent loops then counter-
+    /// oscillate); it never undercuts the bandwidth on the free inertia while
+    /// bandwidth × period ≤ that fraction. Needs Ā at q in the dynamics workspace and S(q);
+    /// allocates nothing.
+    fn loop_gains(&mut self) {
+        let dt = self.config.actuator_period_s;
+        let bw = self.model.actuation.bandwidth;
+        let ndof = self.u.len();
+        let nm = self.model.n_arm();
+        let na = self.coord.len();
+        self.l.copy_from(&self.dynamics.a_bar);
+        if !cholesky_in_place(&mut self.l) {
+            for k in 0..na {
+                self.gain[k] = bw * self.home_locked[k];
+            }
+            return;
+        }
+        // Ā⁻¹M̄ column by column (M̄_k = S[coord_k, ·]ᵀ), then X = M̄ᵀĀ⁻¹M̄.
+        for (k, &c) in self.coord.iter().enumerate() {
+            for i in 0..ndof {
+                self.work[i] = self.s[(c, i)];
+            }
+            cholesky_solve(&self.l, &mut self.work);
+            self.ainv_m.column_mut(k).copy_from_slice(&self.work);
+        }
+        for (j, &cj) in self.coord.iter().enumerate() {
+            for i in 0..na {
+                self.x_act[(i, j)] = (0..ndof)
+                    .map(|r| self.s[(cj, r)] * self.ainv_m[(r, i)])
+                    .sum();
+            }
+        }
+        for (k, &c) in self.coord.iter().enumerate() {
+            let locked = if c < nm {
+                self.dynamics.a_bar[(c, c)]
+            } else {
+                self.home_locked[k]
+            };
+            // X_kk: the inverse of the free-axis inertia.
+            let free_inverse = self.x_act[(k, k)];
+            let mut gain = bw * locked.max(1e-6);
+            if free_inverse > 0.0 {
+                // Never below the bandwidth on the free inertia (a wheel's home value may be
+                // below what it sees here), never above the bound.
+                gain = gain
+                    .max(bw / free_inverse)
+                    .min(LOOP_STEP_FRACTION / (free_inverse * dt));
+            }
+            self.gain[k] = gain;
+        }
+        self.bound_coupled_modes(dt);
+    }
+
+    /// The loops together, torques held over a period, take a coupled mode's error down by
+    /// 1 − λ per period, λ an eigenvalue of G = dt·K^½XK^½: the per-axis bound keeps each
+    /// diagonal entry below 1, but several axes coupled through one light link can still push
+    /// the largest λ past 2 (unstable). While it is above [`LOOP_MODE_BOUND`], the gains of the
+    /// axes in that mode (its eigenvector, by power iteration) are lowered, each by
+    /// (bound/λ)^(v_k²/max v²). Allocates nothing.
+    fn bound_coupled_modes(&mut self, dt: f64) {
+        let na = self.coord.len();
+        if na == 0 {
+            return;
+        }
+        for _ in 0..8 {
+            let lambda = self.largest_mode(dt);
+            if lambda <= LOOP_MODE_BOUND {
+                return;
+            }
+            let v = &self.mode[0];
+            let top = v.iter().map(|x| x * x).fold(0.0, f64::max);
+            let ratio = LOOP_MODE_BOUND / lambda;
+            for (g, x) in self.gain.iter_mut().zip(v) {
+                *g *= ratio.powf(x * x / top);
+            }
+        }
+    }
+
+    /// The largest eigenvalue of G = dt·K^½XK^½ (symmetric, positive semi-definite) and its
+    /// unit eigenvector, by power iteration (in `mode[0]`).
+    fn largest_mode(&mut self, dt: f64) -> f64 {
+        let na = self.coord.len();
+        let [v, w] = &mut self.mode;
+        v.fill(1.0 / (na as f64).sqrt());
+        let mut lambda = 0.0;
+        for _ in 0..60 {
+            for (i, wi) in w.iter_mut().enumerate() {
+                *wi = (0..na)
+                    .map(|j| dt * (self.gain[i] * self.gain[j]).sqrt() * self.x_act[(i, j)] * v[j])
+                    .sum();
+            }
+            let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                return 0.0;
+            }
+            let converged = (norm - lambda).abs() <= 1e-6 * norm;
+            lambda = norm;
+            for (vi, wi) in v.iter_mut().zip(w.iter()) {
+                *vi = wi / norm;
+            }
+            if converged {
+                break;
+            }
+        }
+        lambda
+    }
+
+    /// The velocity loops' torques from the commanded inputs, at the current state: PI with
+    /// the gains of [`Sim::loop_gains`], the integral at a quarter of the bandwidth, integrated
+    /// only while the torque is within the effort limit (no wind-up); an arm joint's drive
+    /// adds its share of gravity ḡ_k(q) from the model (a light link would otherwise sag at the
+    /// start of every motion until the integral caught up: a 0.05 kg finger's loop, whose gain
+    /// is its small inertia's, would need a rad/s of error to hold it).
     fn velocity_loops(&mut self) {
         let dt = self.config.actuator_period_s;
         let ki = 0.25 * self.model.actuation.bandwidth;
         let ndof = self.u.len();
-        self.model.sigma_into(&self.q, &mut self.sigma);
-        self.model.s_into(&self.q, &self.sigma, &mut self.s);
+        let nm = self.model.n_arm();
+        // Ā, ḡ and S at the state, and the gains there.
+        self.velocity_loop_gains();
         // Each axis' reference and measured rate: (S u_ref)[coord] and (S u)[coord].
         for (k, &c) in self.coord.iter().enumerate() {
             let (mut reference, mut rate) = (0.0, 0.0);
@@ -434,13 +587,15 @@ impl<'m> Sim<'m> {
                 rate += self.s[(c, i)] * self.u[i];
             }
             let e = reference - rate;
+            // An arm joint's drive holds its share of gravity, ḡ_k(q), from the model.
+            let hold = if c < nm { self.dynamics.g_bar[c] } else { 0.0 };
             let trial = self.integral[k] + e * dt;
-            let t = self.gain[k] * (e + ki * trial);
+            let t = hold + self.gain[k] * (e + ki * trial);
             if t.abs() <= self.effort[k] {
                 self.integral[k] = trial;
                 self.torque[k] = t;
             } else {
-                self.torque[k] = (self.gain[k] * (e + ki * self.integral[k]))
+                self.torque[k] = (hold + self.gain[k] * (e + ki * self.integral[k]))
                     .clamp(-self.effort[k], self.effort[k]);
             }
         }
