@@ -138,3 +138,51 @@ fn the_gains_follow_the_configuration() {
     // The lift's gain is its (nearly constant) inertia's whatever the arm does.
     assert!((k_bent[0] / k_folded[0] - 1.0).abs() < 0.2);
 }
+
+#[test]
+fn an_uncoupled_telescope_reaches_without_diverging() {
+    // The telescope as a URDF without its <mimic> elements gives it: four independent
+    // collinear prismatic segments, each light, under the lift (the case that ran to −45 m and
+    // diverged with the gains of the home inertia). The shipped reach on it ends, within a
+    // millimetre, its segments near their 0 … 0.13 m (the joint-limit potential is soft).
+    let dir = std::env::temp_dir().join(format!("wmm-loops-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let robots = root().join("examples/robots");
+    let urdf = std::fs::read_to_string(robots.join("telescope_lift.urdf")).expect("URDF");
+    let free: String = urdf
+        .lines()
+        .filter(|l| !l.contains("<mimic"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("free.urdf"), free).expect("written");
+    let robot = std::fs::read_to_string(robots.join("telescope_lift.ron"))
+        .expect("robot")
+        .replace("\"telescope_lift.urdf\"", "\"free.urdf\"")
+        .replace(
+            "arm: [0.6, 0.05, 1.2]",
+            "arm: [0.6, 0.05, 0.05, 0.05, 0.05, 1.2]",
+        );
+    std::fs::write(dir.join("free.ron"), robot).expect("written");
+    let mission = std::fs::read_to_string(root().join("missions/telescope_reach.wmm"))
+        .expect("mission")
+        .replace("\"../examples/robots/telescope_lift.ron\"", "\"free.ron\"");
+    let path = dir.join("free.wmm");
+    std::fs::write(&path, mission).expect("written");
+    let (_, s) = wmm_tests::run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
+    assert_eq!(
+        s.outcome,
+        wmm_runtime::trace::RunOutcome::Success,
+        "{}",
+        s.final_state
+    );
+    let m = load_robot(&dir.join("free.ron"));
+    assert_eq!(m.n_arm(), 6);
+    for k in 1..5 {
+        let v = s.final_q[k];
+        assert!(
+            (-0.005..=0.135).contains(&v),
+            "{}: {v}",
+            m.arm_joint(k).name
+        );
+    }
+}

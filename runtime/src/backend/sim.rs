@@ -720,14 +720,17 @@ impl<'m> Sim<'m> {
 
     /// The state's validity: every value finite.
     fn check(&self) -> Result<(), BackendError> {
-        if self.q.iter().chain(&self.u).all(|x| x.is_finite()) {
-            Ok(())
+        let what = if let Some(k) = self.q.iter().position(|x| !x.is_finite()) {
+            format!("{} = {}", self.model.coordinate_name(k), self.q[k])
+        } else if let Some(k) = self.u.iter().position(|x| !x.is_finite()) {
+            format!("{} = {}", self.model.input_name(k), self.u[k])
         } else {
-            Err(BackendError(format!(
-                "the simulation diverged at t = {:.3} s",
-                self.time
-            )))
-        }
+            return Ok(());
+        };
+        Err(BackendError(format!(
+            "the simulation diverged at t = {:.3} s: {what} first",
+            self.time
+        )))
     }
 }
 
