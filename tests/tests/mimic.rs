@@ -255,6 +255,10 @@ fn a_coordinate_keeps_only_the_range_its_followers_allow() {
         d.iter().any(|d| d.message.contains("form a cycle")),
         "{d:?}"
     );
+    // A mimic without a <limit> of its own: the joint it follows bounds it.
+    let bare = pair("<mimic joint=\"j1\" multiplier=\"0.5\"/>", "");
+    let chain = wmm_runtime::files::urdf::chain(&bare, "base", "b").expect("loads");
+    assert_eq!(chain.joints.len(), 2);
     let nan = pair("<mimic joint=\"j1\" multiplier=\"two\"/>", limit);
     let d = wmm_runtime::files::urdf::chain(&nan, "base", "b").expect_err("not a number");
     assert!(d[0].message.contains("not a finite number"), "{d:?}");

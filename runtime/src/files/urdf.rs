@@ -319,6 +319,16 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         .collect();
     let mut limits = Vec::new();
     for j in &moving {
+        // A mimic joint without a <limit> is bounded by the joint it follows.
+        if j.limit.is_none() && child(j.node, "mimic").is_some() {
+            limits.push(Limits {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                velocity: f64::INFINITY,
+                effort: f64::INFINITY,
+            });
+            continue;
+        }
         match chain_limits(j) {
             Ok(l) => limits.push(l),
             Err(d) => problems.push(d),
