@@ -80,6 +80,7 @@ pub fn summary(path: &Path) -> Exit {
             EventKind::SlowDown { .. } => "slow-down changes",
             EventKind::Obstacle { .. } => "obstacles detected",
             EventKind::Fault { .. } => "faults",
+            EventKind::Collision { .. } => "collisions",
         };
         *kinds.entry(k).or_default() += 1;
     }

@@ -29,6 +29,8 @@ pub struct Kinematic<'m> {
     sensor: bool,
     /// The inputs applied last (an ideal robot moves at them).
     u: Vec<f64>,
+    checker: super::collision::Checker,
+    collided: Option<super::collision::Collision>,
 }
 
 impl<'m> Kinematic<'m> {
@@ -43,6 +45,8 @@ impl<'m> Kinematic<'m> {
             force: [0.0; 3],
             sensor: model.sensors.force,
             u: vec![0.0; model.ndof()],
+            checker: super::collision::Checker::new(model, None),
+            collided: None,
         }
     }
 
@@ -51,6 +55,7 @@ impl<'m> Kinematic<'m> {
         let mut k = Kinematic::new(model);
         k.surfaces = scene.map_or(Vec::new(), |s| s.surfaces.clone());
         k.depth = vec![0.0; k.surfaces.len()];
+        k.checker = super::collision::Checker::new(model, scene);
         k.contact(0.0);
         k
     }
@@ -93,6 +98,9 @@ impl Backend for Kinematic<'_> {
                 self.model.ndof()
             )));
         }
+        if let Some(c) = &self.collided {
+            return Err(BackendError(c.to_string()));
+        }
         self.u.copy_from_slice(u);
         let u = DVector::from_column_slice(u);
         let h = dt / self.substeps as f64;
@@ -103,11 +111,22 @@ impl Backend for Kinematic<'_> {
             let k3 = self.qdot(&(q + &k2 * (h / 2.0)), &u);
             let k4 = self.qdot(&(q + &k3 * h), &u);
             self.q += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            // Every substep: a collision stops the robot where it happened.
+            if let Some(c) = self.checker.check(self.model, self.q.as_slice()) {
+                self.u.fill(0.0);
+                let reason = c.to_string();
+                self.collided = Some(c);
+                return Err(BackendError(reason));
+            }
         }
         if !self.surfaces.is_empty() {
             self.contact(dt);
         }
         Ok(())
+    }
+
+    fn collision(&self) -> Option<&super::collision::Collision> {
+        self.collided.as_ref()
     }
 
     fn force(&self) -> Option<[f64; 3]> {

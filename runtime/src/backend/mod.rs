@@ -3,6 +3,7 @@
 
 use std::fmt;
 
+pub mod collision;
 pub mod kinematic;
 pub mod remote;
 pub mod sim;
@@ -44,6 +45,11 @@ pub trait Backend {
     }
     /// The link's timing over the last cycle, for a remote robot.
     fn link_timing(&self) -> Option<LinkTiming> {
+        None
+    }
+    /// The collision that stopped the robot, for backends that check them (the simulator and
+    /// the ideal robot, [`collision::Checker`]): once it happened, `apply` fails.
+    fn collision(&self) -> Option<&collision::Collision> {
         None
     }
     /// The latest value of the named signal, if the robot publishes it.

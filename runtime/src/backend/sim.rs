@@ -34,6 +34,9 @@ pub struct SimConfig {
     pub force_noise_n: f64,
     /// Cut-off of the force sensor's first-order filter, Hz (`None`: unfiltered).
     pub force_filter_hz: Option<f64>,
+    /// Whether a collision stops the simulation ([`super::collision`]); off only for tests of
+    /// the free dynamics.
+    pub collisions: bool,
 }
 
 impl SimConfig {
@@ -65,6 +68,7 @@ impl Default for SimConfig {
             seed: 1,
             force_noise_n: 0.0,
             force_filter_hz: None,
+            collisions: true,
         }
     }
 }
@@ -150,6 +154,9 @@ pub struct Sim<'m> {
     l: DMatrix<f64>,
     rhs: Vec<f64>,
     work: Vec<f64>,
+    checker: super::collision::Checker,
+    /// The collision that stopped the simulation, if one did.
+    collided: Option<super::collision::Collision>,
     /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act) and two vectors of the loops' mode
     /// bound ([`Sim::loop_gains`]).
     ainv_m: DMatrix<f64>,
@@ -250,6 +257,8 @@ impl<'m> Sim<'m> {
             l: DMatrix::zeros(ndof, ndof),
             rhs: zeros(ndof),
             work: zeros(ndof),
+            checker: super::collision::Checker::new(model, scene),
+            collided: None,
             ainv_m: DMatrix::zeros(ndof, n_act),
             x_act: DMatrix::zeros(n_act, n_act),
             mode: [zeros(n_act), zeros(n_act)],
@@ -679,12 +688,22 @@ impl<'m> Sim<'m> {
         let slice = dt / loops as f64;
         let steps = (slice / self.config.step_s).ceil().max(1.0) as usize;
         let h = slice / steps as f64;
-        for _ in 0..loops {
+        'period: for _ in 0..loops {
             if self.drive == Drive::Velocity {
                 self.velocity_loops();
             }
             for _ in 0..steps {
                 self.step(h);
+                // Every step: a collision stops the robot where it happened.
+                if !self.config.collisions {
+                    continue;
+                }
+                if let Some(c) = self.checker.check(self.model, &self.q) {
+                    self.u.fill(0.0);
+                    self.torque.fill(0.0);
+                    self.collided = Some(c);
+                    break 'period;
+                }
             }
         }
         let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
@@ -720,6 +739,9 @@ impl<'m> Sim<'m> {
 
     /// The state's validity: every value finite.
     fn check(&self) -> Result<(), BackendError> {
+        if let Some(c) = &self.collided {
+            return Err(BackendError(c.to_string()));
+        }
         let what = if let Some(k) = self.q.iter().position(|x| !x.is_finite()) {
             format!("{} = {}", self.model.coordinate_name(k), self.q[k])
         } else if let Some(k) = self.u.iter().position(|x| !x.is_finite()) {
@@ -818,6 +840,10 @@ impl Backend for Sim<'_> {
         Ok(())
     }
 
+    fn collision(&self) -> Option<&super::collision::Collision> {
+        self.collided.as_ref()
+    }
+
     fn observe_velocity(&mut self, u: &mut [f64]) -> Result<(), BackendError> {
         u.copy_from_slice(&self.u);
         Ok(())
@@ -830,6 +856,9 @@ impl Backend for Sim<'_> {
                 u.len(),
                 self.u.len()
             )));
+        }
+        if let Some(c) = &self.collided {
+            return Err(BackendError(c.to_string()));
         }
         self.drive = Drive::Velocity;
         self.command[..u.len()].copy_from_slice(u);
@@ -844,6 +873,9 @@ impl Backend for Sim<'_> {
                 gamma.len(),
                 self.torque.len()
             )));
+        }
+        if let Some(c) = &self.collided {
+            return Err(BackendError(c.to_string()));
         }
         self.drive = Drive::Torque;
         self.torque.copy_from_slice(gamma);
@@ -890,7 +922,15 @@ mod tests {
             "car_like_2r.ron",
         ] {
             let m = robot(file);
-            let mut sim = Sim::new(&m, None, SimConfig::default());
+            // The arm swings freely: through the platform too (no collision stops it here).
+            let mut sim = Sim::new(
+                &m,
+                None,
+                SimConfig {
+                    collisions: false,
+                    ..SimConfig::default()
+                },
+            );
             sim.set_gravity(false);
             let u: Vec<f64> = (0..m.ndof())
                 .map(|k| 0.4 * ((k as f64) * 1.3).sin() + 0.1)

@@ -24,6 +24,17 @@ pub struct RobotDesc {
     /// Optional: the actuators' low-level drive (the simulator's velocity loops).
     #[serde(default)]
     pub actuation: Option<ActuationDesc>,
+    /// Optional: the arm's links as capsules, for collision checks.
+    #[serde(default)]
+    pub collision: Option<CollisionDesc>,
+}
+
+/// `collision: Collision(link_radius: 0.04)`: m, the radius of the capsule around each link
+/// (the segment between consecutive joint origins); 0 (the default) checks the segments.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Collision")]
+pub struct CollisionDesc {
+    pub link_radius: f64,
 }
 
 /// `actuation: Actuation(bandwidth: 50.0, wheel_effort: 40.0)`: 1/s and N·m.
@@ -484,6 +495,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the noise's standard deviation in N and the cut-off in Hz",
         );
     }
+    if let Some(c) = &d.collision
+        && !(c.link_radius >= 0.0 && c.link_radius.is_finite())
+    {
+        bad(
+            format!(
+                "the links' collision radius {} is not a length",
+                c.link_radius
+            ),
+            locate(src, "collision:"),
+            "give link_radius in metres, 0 or more",
+        );
+    }
     if let Some(a) = &d.actuation
         && !(a.bandwidth > 0.0
             && a.bandwidth.is_finite()
@@ -785,6 +808,9 @@ fn build(d: &RobotDesc, arm: Arm, base_body: Option<&Body>) -> crate::model::Par
                     wheel_effort: a.wheel_effort,
                 }
             }),
+        collision: crate::model::CollisionGeometry {
+            link_radius: d.collision.map_or(0.0, |c| c.link_radius),
+        },
         wheels,
         arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],

@@ -93,6 +93,99 @@ impl Surface {
         }
     }
 
+    /// The part of the board between the ground and `top` (m), seen from above: the signed
+    /// horizontal distance from `centre` (x, y) to it (negative inside), the unit direction
+    /// from it to `centre`. `None` when no part of the board is that low. The rectangle is
+    /// clipped to 0 ≤ z ≤ top and projected on the ground: a convex polygon (a segment for a
+    /// vertical board). Allocates nothing.
+    pub fn ground_clearance(&self, centre: [f64; 2], top: f64) -> Option<(f64, [f64; 2])> {
+        let n = self.unit_normal();
+        let t = self.tangent();
+        let v = n.cross(&t);
+        let c = Vector3::new(self.point.0, self.point.1, self.point.2);
+        let (hw, hh) = (self.width / 2.0, self.height / 2.0);
+        let corners = [
+            c + t * hw + v * hh,
+            c - t * hw + v * hh,
+            c - t * hw - v * hh,
+            c + t * hw - v * hh,
+        ];
+        // Sutherland–Hodgman against z ≤ top, then z ≥ 0.
+        let mut a = [Vector3::zeros(); 8];
+        let mut b = [Vector3::zeros(); 8];
+        a[..4].copy_from_slice(&corners);
+        let mut na = 4;
+        for (keep, level) in [(-1.0, top), (1.0, 0.0)] {
+            let inside = |p: &Vector3<f64>| keep * (p.z - level) >= 0.0;
+            let mut nb = 0;
+            for i in 0..na {
+                let (p, q) = (a[i], a[(i + 1) % na]);
+                if inside(&p) {
+                    b[nb] = p;
+                    nb += 1;
+                }
+                if inside(&p) != inside(&q) {
+                    let f = (level - p.z) / (q.z - p.z);
+                    b[nb] = p + (q - p) * f;
+                    nb += 1;
+                }
+            }
+            a[..nb].copy_from_slice(&b[..nb]);
+            na = nb;
+            if na == 0 {
+                return None;
+            }
+        }
+        // The distance to the polygon's edges on the ground; inside if on the inner side of
+        // every edge (a degenerate polygon has no inside).
+        let (px, py) = (centre[0], centre[1]);
+        let mut best = (f64::INFINITY, [1.0, 0.0]);
+        let mut area = 0.0;
+        for i in 0..na {
+            let (p, q) = (a[i], a[(i + 1) % na]);
+            area += p.x * q.y - q.x * p.y;
+        }
+        let mut inside = area.abs() > 1e-12;
+        for i in 0..na {
+            let (p, q) = (a[i], a[(i + 1) % na]);
+            let (ex, ey) = (q.x - p.x, q.y - p.y);
+            let len2 = ex * ex + ey * ey;
+            let f = if len2 > 0.0 {
+                (((px - p.x) * ex + (py - p.y) * ey) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (dx, dy) = (px - (p.x + ex * f), py - (p.y + ey * f));
+            let d = dx.hypot(dy);
+            if d < best.0 {
+                best = (
+                    d,
+                    if d > 0.0 {
+                        [dx / d, dy / d]
+                    } else {
+                        [1.0, 0.0]
+                    },
+                );
+            }
+            if (ex * (py - p.y) - ey * (px - p.x)) * area.signum() < 0.0 {
+                inside = false;
+            }
+        }
+        if inside {
+            best = (-best.0, [-best.1[0], -best.1[1]]);
+        }
+        Some(best)
+    }
+
+    /// Whether a point's projection on the board's plane falls within its rectangle.
+    pub fn contains_projection(&self, p: &Vector3<f64>) -> bool {
+        let n = self.unit_normal();
+        let t = self.tangent();
+        let v = n.cross(&t);
+        let d = p - Vector3::new(self.point.0, self.point.1, self.point.2);
+        d.dot(&t).abs() <= self.width / 2.0 && d.dot(&v).abs() <= self.height / 2.0
+    }
+
     /// The signed distance of `p` from the board's plane (positive on the normal's side).
     pub fn signed_distance(&self, p: &Vector3<f64>) -> f64 {
         (p - Vector3::new(self.point.0, self.point.1, self.point.2)).dot(&self.unit_normal())

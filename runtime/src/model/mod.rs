@@ -414,10 +414,18 @@ pub struct Parts {
     pub platform_limits: Option<PlatformLimits>,
     pub sensors: Sensors,
     pub actuation: Actuation,
+    pub collision: CollisionGeometry,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     pub home_platform: [f64; 3],
     pub home_arm: Vec<f64>,
+}
+
+/// The robot's bodies for collision checks besides the footprint: each arm link a capsule of
+/// this radius around the segment between consecutive joint origins (m).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CollisionGeometry {
+    pub link_radius: f64,
 }
 
 /// Velocity limits of the platform, in the world: the speed of its reference point and its
@@ -524,6 +532,7 @@ pub struct Wmm {
     pub platform_limits: Option<PlatformLimits>,
     pub sensors: Sensors,
     pub actuation: Actuation,
+    pub collision: CollisionGeometry,
     pub wheels: Vec<Wheel>,
     pub arm: Arm,
     /// The configuration the robot starts in, full q.
@@ -719,6 +728,7 @@ impl Wmm {
             platform_limits: parts.platform_limits,
             sensors: parts.sensors,
             actuation: parts.actuation,
+            collision: parts.collision,
             wheels: parts.wheels,
             arm: parts.arm,
             home,

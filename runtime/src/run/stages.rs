@@ -616,6 +616,18 @@ impl<'a> Run<'a> {
             }
             Ending::Fault(e) => {
                 let t = self.t();
+                if let Some(c) = self.backend.collision() {
+                    self.new_events.push(Event {
+                        t,
+                        kind: EventKind::Collision {
+                            a: c.a.clone(),
+                            b: c.b.clone(),
+                            at: c.at,
+                            depth: c.depth,
+                            task: state.clone(),
+                        },
+                    });
+                }
                 self.new_events.push(Event {
                     t,
                     kind: EventKind::Fault {

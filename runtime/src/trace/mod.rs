@@ -63,6 +63,15 @@ pub enum EventKind {
     },
     /// An obstacle became known to the controller, at this distance from the footprint (m).
     Obstacle { name: String, distance: f64 },
+    /// Two bodies overlapped (the robot's with the scene's or its own): which, where (world,
+    /// m), how deep (m). The run then ends as a fault with the robot stopped.
+    Collision {
+        a: String,
+        b: String,
+        at: [f64; 3],
+        depth: f64,
+        task: String,
+    },
     /// The robot's backend failed (a lost link, a stale, non-finite or out-of-range
     /// observation, a late cycle): the robot was stopped.
     Fault {

@@ -206,6 +206,22 @@ pub fn event_line(e: &Event) -> String {
                 fmt_num(*distance, 3)
             );
         }
+        EventKind::Collision {
+            a,
+            b,
+            at,
+            depth,
+            task,
+        } => {
+            let _ = write!(
+                out,
+                "collision in {task}: {a} with {b} at ({} m, {} m, {} m), {} mm deep",
+                fmt_num(at[0], 3),
+                fmt_num(at[1], 3),
+                fmt_num(at[2], 3),
+                fmt_num(depth * 1e3, 1)
+            );
+        }
         EventKind::Fault {
             reason,
             task,

@@ -10,7 +10,7 @@
 use wmm_lang::ir::{self, Cmp, Potential};
 
 mod adaptation;
-mod potentials;
+pub(crate) mod potentials;
 
 pub use adaptation::{MIN_TIME_SCALE, TIME_SCALE_RATE, time_scale};
 pub use potentials::{

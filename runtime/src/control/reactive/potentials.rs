@@ -84,40 +84,31 @@ pub struct Env<'a> {
 
 /// The footprint's clearance (m) to each thing the platform must not drive into, with the
 /// unit direction (x, y) from it to the footprint's centre: every known obstacle (a vertical
-/// cylinder) and every vertical board of the scene (a wall along its width; boards tilted more
-/// than 45° from the vertical are tables, not walls).
+/// cylinder) and every board that comes lower than the platform's `top` (what of it is below,
+/// seen from above: a wall's segment on the ground, a slanted board's strip).
 pub(crate) fn platform_clearances<'a>(
     centre: [f64; 2],
     radius: f64,
+    top: f64,
     env: &'a Env<'_>,
 ) -> impl Iterator<Item = (f64, [f64; 2])> + 'a {
-    let unit = move |dx: f64, dy: f64| {
+    let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
+        let (dx, dy) = (centre[0] - x, centre[1] - y);
         let rho = dx.hypot(dy);
         let dir = if rho > 0.0 {
             [dx / rho, dy / rho]
         } else {
             [1.0, 0.0]
         };
-        (rho, dir)
-    };
-    let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
-        let (rho, dir) = unit(centre[0] - x, centre[1] - y);
         (rho - radius - r, dir)
     });
-    let walls = env
+    let boards = env
         .scene
         .map_or(&[][..], |s| &s.surfaces[..])
         .iter()
-        .filter(|s| s.unit_normal().z.abs() < std::f64::consts::FRAC_1_SQRT_2)
-        .map(move |s| {
-            // The nearest point of the wall's segment on the ground.
-            let t = s.tangent();
-            let (dx, dy) = (centre[0] - s.point.0, centre[1] - s.point.1);
-            let along = (dx * t.x + dy * t.y).clamp(-s.width / 2.0, s.width / 2.0);
-            let (rho, dir) = unit(dx - along * t.x, dy - along * t.y);
-            (rho - radius, dir)
-        });
-    cylinders.chain(walls)
+        .filter_map(move |s| s.ground_clearance(centre, top))
+        .map(move |(d, dir)| (d - radius, dir));
+    cylinders.chain(boards)
 }
 
 /// The footprint's centre in the world and its offset R(ϑ)c from the platform's origin.
@@ -147,7 +138,13 @@ pub fn obstacle_platform(
     grad: Option<&mut [f64]>,
 ) -> f64 {
     let (p, off) = footprint_centre(model, ws);
-    let best = platform_clearances(p, model.footprint.radius(), env).fold(
+    let best = platform_clearances(
+        p,
+        model.footprint.radius(),
+        model.arm.mount.translation.z,
+        env,
+    )
+    .fold(
         (f64::INFINITY, [0.0, 0.0]),
         |b, c| if c.0 < b.0 { c } else { b },
     );
@@ -176,7 +173,12 @@ pub fn obstacle_platform_potential(
 ) -> (f64, f64) {
     let (p, off) = footprint_centre(model, ws);
     let (mut value, mut nearest, mut g) = (0.0, f64::INFINITY, [0.0; 2]);
-    for (d, [ux, uy]) in platform_clearances(p, model.footprint.radius(), env) {
+    for (d, [ux, uy]) in platform_clearances(
+        p,
+        model.footprint.radius(),
+        model.arm.mount.translation.z,
+        env,
+    ) {
         value += 1.0 / d.max(MIN_DISTANCE_M);
         nearest = nearest.min(d);
         if d > MIN_DISTANCE_M {
@@ -217,13 +219,19 @@ pub(crate) fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f6
     }
 }
 
+/// How far behind a board's plane a point still counts as at the board (it has no thickness
+/// in the scene), m.
+pub(crate) const BOARD_DEPTH_M: f64 = 0.05;
+
 /// Points sampled along each link of the arm (fractions of the segment between consecutive
 /// joint origins, from the arm's base to the tool).
 pub(crate) const LINK_SAMPLES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
 
 /// Indicator of the obstacle distance of the arm, m, and its gradient over q: the smallest
 /// distance from the obstacles' cylinders to points along its links (the chain of joint
-/// origins from its base to the tool, sampled at [`LINK_SAMPLES`], and the tool point).
+/// origins from its base to the tool, sampled at [`LINK_SAMPLES`], and the tool point), and
+/// from the scene's boards to the points of every link but the tool's (in front of a board,
+/// within its rectangle).
 pub(crate) fn obstacle_arm(
     model: &Wmm,
     ws: &Workspace,
@@ -248,6 +256,20 @@ pub(crate) fn obstacle_arm(
         let (d, dir) = cylinder_distance(&node(nm + 1), o);
         if d < best.0 {
             best = (d, nm, 1.0, dir);
+        }
+    }
+    // The boards, from the links but the tool's (its contact with them is the task's): the
+    // distance in front of a board, where a point projects within it.
+    for b in env.scene.map_or(&[][..], |s| &s.surfaces[..]) {
+        let n = b.unit_normal();
+        for m in 0..nm {
+            for &s in &LINK_SAMPLES {
+                let p = at(m, s);
+                let d = b.signed_distance(&p);
+                if d < best.0 && d > -BOARD_DEPTH_M && b.contains_projection(&p) {
+                    best = (d, m, s, n);
+                }
+            }
         }
     }
     if let Some(g) = grad {

@@ -1,0 +1,316 @@
+//! Collision checks (backend/collision.rs, docs/scene-format.md "Collisions"): the simulator
+//! and the ideal robot check the platform's footprint and the arm's links against every
+//! obstacle and board of the scene, known to the controller or not, and the arm against the
+//! platform and itself, at every integration step; a penetration ends the run as a fault with a
+//! `collision` event. Missions either succeed with no penetration on any tick — recomputed here
+//! from the trace, independently of the backend's own check — or end in that fault.
+
+use std::path::{Path, PathBuf};
+
+use wmm_runtime::backend::collision::Checker;
+use wmm_runtime::trace::{EventKind, RunOutcome, Sample};
+use wmm_tests::{Recorder, load_robot, root, run, run_sim, scene_for, shipped_missions};
+
+fn scratch() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmm-collisions-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    dir
+}
+
+/// The deepest penetration over every recorded tick of a run of `path`, m (0: none).
+fn deepest(path: &Path, samples: &[Sample]) -> (f64, String) {
+    let (_, c) = wmm_tests::compile(path);
+    let mission = c.mission.expect("compiles");
+    let model = wmm_tests::robot_for(path, &mission.robot);
+    let scene = scene_for(path, &mission);
+    let mut checker = Checker::new(&model, scene.as_ref());
+    let mut worst = (0.0, String::new());
+    for s in samples {
+        if let Some(c) = checker.check(&model, &s.q)
+            && c.depth > worst.0
+        {
+            worst = (c.depth, format!("{c} at t = {} s", s.t));
+        }
+    }
+    worst
+}
+
+fn collision_of(events: &[wmm_runtime::trace::Event]) -> Option<(String, String, f64)> {
+    events.iter().find_map(|e| match &e.kind {
+        EventKind::Collision { a, b, depth, .. } => Some((a.clone(), b.clone(), *depth)),
+        _ => None,
+    })
+}
+
+#[test]
+fn every_shipped_mission_is_collision_free_on_every_tick() {
+    for path in shipped_missions() {
+        let mut rec = Recorder::default();
+        let (_, s) = run_sim(&path, &mut rec, |c| c);
+        assert!(
+            collision_of(&rec.events).is_none(),
+            "{}: {:?}",
+            path.display(),
+            collision_of(&rec.events)
+        );
+        let (depth, what) = deepest(&path, &rec.samples);
+        assert_eq!(depth, 0.0, "{}: {what}", path.display());
+        assert_ne!(s.outcome, RunOutcome::Fault, "{}", path.display());
+    }
+}
+
+/// A mission from the paper's text: the 2R unicycle to the board among the crate and the cart,
+/// with impact reduction near the board — `avoid` if `with_avoid`.
+fn board_mission(dir: &Path, with_avoid: bool) -> PathBuf {
+    let avoid = if with_avoid {
+        "constraint avoid = obstacle_distance(platform) {
+            activate when distance < 0.3 m
+            release when distance > 0.45 m
+        }"
+    } else {
+        ""
+    };
+    let src = format!(
+        "mission \"board\" {{
+    robot \"{robot}\"
+    scene \"{scene}\"
+    period 10 ms
+    {avoid}
+    constraint soft = impact_reduction(normal(board)) {{
+        activate when surface_distance < 0.4 m
+        release when surface_distance > 0.7 m
+    }}
+    task approach {{
+        move to (2.301 m, 1.0 m) trapezoid(vmax 0.15 m/s, amax 0.1 m/s2)
+        on contact -> press
+        on elapsed > 40 s -> abort
+    }}
+    task press {{
+        push 10 N along normal(board)
+        hold
+        on force > 9.5 N and force < 10.5 N for 0.5 s -> finish
+        on elapsed > 10 s -> abort
+    }}
+    final finish
+    final abort failure
+}}
+",
+        robot = root().join("examples/robots/unicycle_2r.ron").display(),
+        scene = root().join("examples/scenes/board.ron").display(),
+    );
+    let path = dir.join(format!("board-{with_avoid}.wmm"));
+    std::fs::write(&path, src).expect("written");
+    path
+}
+
+#[test]
+fn a_contact_mission_without_avoidance_ends_in_a_collision_fault_not_in_success() {
+    let dir = scratch();
+    // Without `avoid` the platform drives into the crate on its way: a collision fault with
+    // the bodies, on the simulator and on the ideal robot alike.
+    let path = board_mission(&dir, false);
+    let mut rec = Recorder::default();
+    let (_, s) = run_sim(&path, &mut rec, |c| c);
+    assert_eq!(s.outcome, RunOutcome::Fault, "{}", s.final_state);
+    let (a, b, depth) = collision_of(&rec.events).expect("a collision event");
+    assert_eq!(
+        (a.as_str(), b.as_str()),
+        ("the platform", "obstacle `crate`")
+    );
+    assert!(depth > 0.0 && depth < 0.01, "stopped at once: {depth} m");
+    let (fault, stopped) = wmm_tests::fault_of(&rec.events).expect("a fault");
+    assert!(fault.starts_with("collision: the platform with obstacle `crate`"));
+    assert!(stopped);
+    let mut rec = Recorder::default();
+    let (_, s) = run(&path, &mut rec);
+    assert_eq!(
+        s.outcome,
+        RunOutcome::Fault,
+        "ideal robot: {}",
+        s.final_state
+    );
+    assert!(collision_of(&rec.events).is_some());
+    // With it (the obstacles preempted by impact reduction near the board): success, and no
+    // penetration on any tick.
+    let path = board_mission(&dir, true);
+    let mut rec = Recorder::default();
+    let (_, s) = run_sim(&path, &mut rec, |c| c);
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    assert_eq!(deepest(&path, &rec.samples).0, 0.0);
+}
+
+#[test]
+fn a_tricycle_among_crates_does_not_end_in_success_with_a_penetration() {
+    // A tricycle's footprint through a crate on its straight way, with and without avoidance:
+    // never success with a penetration.
+    let dir = scratch();
+    for avoid in [false, true] {
+        let constraint = if avoid {
+            "constraint avoid = obstacle_distance(platform) {
+                activate when distance < 0.25 m
+                release when distance > 0.4 m
+            }"
+        } else {
+            ""
+        };
+        let src = format!(
+            "mission \"crates\" {{ robot \"{}\" scene \"{}\" period 10 ms {constraint}
+               task go {{ move to (2.3 m, -0.2 m) trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
+                 on done -> finish on elapsed > 40 s -> abort }}
+               final finish final abort failure }}",
+            root().join("examples/robots/tricycle_2_1_2r.ron").display(),
+            root().join("examples/scenes/crates.ron").display(),
+        );
+        let path = dir.join(format!("crates-{avoid}.wmm"));
+        std::fs::write(&path, src).expect("written");
+        let mut rec = Recorder::default();
+        let (_, s) = run_sim(&path, &mut rec, |c| c);
+        let depth = deepest(&path, &rec.samples).0;
+        match s.outcome {
+            RunOutcome::Success => assert_eq!(depth, 0.0, "avoid {avoid}"),
+            RunOutcome::Fault => assert!(collision_of(&rec.events).is_some(), "avoid {avoid}"),
+            other => panic!("avoid {avoid}: {other:?} in {}", s.final_state),
+        }
+        if !avoid {
+            assert_eq!(s.outcome, RunOutcome::Fault, "the crate is on the way");
+        }
+    }
+}
+
+#[test]
+fn the_checker_finds_each_kind_of_contact() {
+    let scene_src = "Scene(
+        surfaces: [Surface(name: \"wall\", point: (1.0, 0.0, 0.5), normal: (-1.0, 0.0, 0.0),
+                           width: 2.0, height: 1.0, stiffness: 5000.0, restitution: 0.3)],
+        obstacles: [Obstacle(name: \"post\", position: (-1.0, 0.0), radius: 0.1, height: 1.5)],
+    )";
+    let scene = wmm_runtime::files::scene::load(scene_src).expect("scene");
+    let m = load_robot(&root().join("examples/robots/unicycle_castor_6r.ron"));
+    let mut checker = Checker::new(&m, Some(&scene));
+    let p = m.platform_index();
+    let r = m.footprint.radius();
+    let mut q = m.home.clone();
+    // Clear at home.
+    assert!(checker.check(&m, &q).is_none());
+    // The footprint 2 cm into the post.
+    q[p] = -1.0 + 0.1 + r - 0.02;
+    let c = checker.check(&m, &q).expect("into the post");
+    assert_eq!(
+        (c.a.as_str(), c.b.as_str()),
+        ("the platform", "obstacle `post`")
+    );
+    assert!((c.depth - 0.02).abs() < 1e-9, "{}", c.depth);
+    // The footprint 3 cm into the wall, the arm turned away from it.
+    q[p] = 1.0 - r + 0.03;
+    q[m.heading_index()] = std::f64::consts::PI;
+    let c = checker.check(&m, &q).expect("into the wall");
+    assert!(
+        c.b == "board `wall`" && (c.depth - 0.03).abs() < 1e-9,
+        "{c}"
+    );
+    // The arm stretched through a board above the platform (its lowest edge over the
+    // platform's top, so the footprint passes under it): a link, not the tool's, at it.
+    let high = wmm_runtime::files::scene::load(
+        &scene_src.replace("point: (1.0, 0.0, 0.5)", "point: (1.0, 0.0, 1.0)"),
+    )
+    .expect("scene");
+    let mut over = Checker::new(&m, Some(&high));
+    let mut q = m.home.clone();
+    q[p] = 0.7;
+    let c = over.check(&m, &q).expect("through the board");
+    assert!(c.a.starts_with("arm link") && c.b == "board `wall`", "{c}");
+    // The arm folded down into the platform.
+    let mut q = m.home.clone();
+    q[1] = 1.4;
+    q[2] = 1.2;
+    let c = checker.check(&m, &q).expect("into the platform");
+    assert_eq!(c.b, "the platform", "{c}");
+}
+
+#[test]
+fn self_collision_needs_links_with_a_radius_and_finds_folded_ones() {
+    let src = std::fs::read_to_string(root().join("examples/robots/unicycle_castor_6r.ron"))
+        .expect("robot")
+        .replace(
+            "sensors: Sensors(",
+            "collision: Collision(link_radius: 0.02),\n    sensors: Sensors(",
+        );
+    let m = wmm_runtime::files::robot::load(&src).expect("loads");
+    assert_eq!(m.collision.link_radius, 0.02);
+    let mut checker = Checker::new(&m, None);
+    let home = checker.check(&m, &m.home);
+    assert!(home.is_none(), "home is clear: {home:?}");
+    // Folding the elbow and the wrist over a grid: some configurations bring two links that
+    // are not neighbours within their radii; each one reported is two arm links, and the
+    // same configurations with point-thin links (radius 0) are clear.
+    let thin =
+        wmm_runtime::files::robot::load(&src.replace("link_radius: 0.02", "link_radius: 0.0"))
+            .expect("loads");
+    let mut thin_checker = Checker::new(&thin, None);
+    let mut found = 0;
+    for i in 0..=20 {
+        for k in 0..=20 {
+            let mut q = m.home.clone();
+            q[2] = -2.6 + 5.2 * f64::from(i) / 20.0;
+            q[4] = -2.0 + 4.0 * f64::from(k) / 20.0;
+            if let Some(c) = checker.check(&m, &q)
+                && c.a.starts_with("arm link")
+                && (c.b.starts_with("arm link") || c.b == "the tool's link")
+            {
+                found += 1;
+                assert!(c.depth <= 0.04 + 1e-12, "{c}");
+                assert!(
+                    thin_checker
+                        .check(&thin, &q)
+                        .is_none_or(|t| !t.b.starts_with("arm link") && t.b != "the tool's link")
+                );
+            }
+        }
+    }
+    assert!(found > 0, "no self-collision over the grid");
+    // A bad radius is a located diagnostic.
+    let bad = src.replace("link_radius: 0.02", "link_radius: -1.0");
+    let d = wmm_runtime::files::robot::load(&bad).expect_err("negative");
+    assert!(format!("{d:?}").contains("collision radius"));
+}
+
+#[test]
+fn a_boards_part_below_the_platforms_top_is_what_the_footprint_meets() {
+    let board = |point: (f64, f64, f64), normal: (f64, f64, f64), w: f64, h: f64| {
+        let src = format!(
+            "Scene(surfaces: [Surface(name: \"b\", point: {point:?}, normal: {normal:?},
+               width: {w}, height: {h}, stiffness: 5000.0, restitution: 0.3)])"
+        );
+        wmm_runtime::files::scene::load(&src)
+            .expect("scene")
+            .surfaces[0]
+            .clone()
+    };
+    // A wall facing −x at x = 2: its segment on the ground, 1 m from (1, 0).
+    let wall = board((2.0, 0.0, 0.5), (-1.0, 0.0, 0.0), 2.0, 1.0);
+    let (d, dir) = wall.ground_clearance([1.0, 0.0], 0.45).expect("low enough");
+    assert!(
+        (d - 1.0).abs() < 1e-12 && (dir[0] + 1.0).abs() < 1e-12,
+        "{d} {dir:?}"
+    );
+    // Past its end (y = 1): the distance to the end point.
+    let (d, _) = wall.ground_clearance([1.0, 2.0], 0.45).expect("low enough");
+    assert!((d - 2f64.sqrt()).abs() < 1e-12);
+    // Hung higher than the platform's top: nothing to meet.
+    let high = board((2.0, 0.0, 1.5), (-1.0, 0.0, 0.0), 2.0, 1.0);
+    assert!(high.ground_clearance([1.0, 0.0], 0.45).is_none());
+    // Slanted 45° back, its lower edge at x = 2 − 0.5 cos 45°, z = 1 − 0.5 sin 45° = 0.646:
+    // above a 0.45 m top nothing, below a 0.8 m top the strip from the edge to z = 0.8.
+    let c45 = std::f64::consts::FRAC_1_SQRT_2;
+    let slanted = board((2.0, 0.0, 1.0), (-c45, 0.0, c45), 2.0, 1.0);
+    assert!(slanted.ground_clearance([1.0, 0.0], 0.45).is_none());
+    let (d, _) = slanted
+        .ground_clearance([1.0, 0.0], 0.8)
+        .expect("below 0.8 m");
+    assert!((d - (1.0 - 0.5 * c45)).abs() < 1e-12, "{d}");
+    // A low table (0.3 m) over the centre: inside its rectangle, a negative clearance (the
+    // distance to its nearest edge, 0.3 m across its 0.6 m depth).
+    let table = board((1.0, 0.0, 0.3), (0.0, 0.0, 1.0), 1.0, 0.6);
+    let (d, _) = table.ground_clearance([1.1, 0.0], 0.45).expect("low");
+    assert!((d + 0.3).abs() < 1e-12, "{d}");
+}
