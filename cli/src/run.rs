@@ -20,12 +20,16 @@ use crate::{exit::Exit, load};
 /// Bounds and parameters every run takes.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Limits {
-    /// Stop the run, as timed out, after this much mission time (s).
-    #[arg(long, value_name = "SECONDS", default_value_t = 3600.0)]
-    pub(crate) max_time: f64,
+    /// Stop the run, as timed out, after this much mission time (s) [default: the sum of the
+    /// mission's task timeouts, or 600 when a task has none]
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) max_time: Option<f64>,
     /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
     pub(crate) set: Vec<(String, String)>,
+    /// With `run`: the largest trace to write, MB; the run stops there, the trace finished.
+    #[arg(long, value_name = "MB", default_value_t = 1024)]
+    pub(crate) max_trace_mb: u64,
     /// Seed of the simulator's sensor noise (same seed, same trace).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub(crate) seed: u64,
@@ -45,12 +49,14 @@ pub fn parse_set(text: &str) -> Result<(String, String), String> {
 /// Raised by Ctrl-C: the run loop stops the robot and ends the run, the trace is finished.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-fn config(limits: &Limits) -> RunConfig {
+fn config(limits: &Limits, mission: &wmm_lang::ir::Mission) -> RunConfig {
     // The first Ctrl-C asks the run to stop; a handler that cannot be installed (another one
     // is) leaves the default behaviour.
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     RunConfig {
-        max_time_s: limits.max_time,
+        max_time_s: limits
+            .max_time
+            .unwrap_or_else(|| mission.default_max_time_s()),
         interrupt: Some(&INTERRUPTED),
         progress: std::io::stderr()
             .is_terminal()
@@ -150,7 +156,7 @@ fn execute(
     sink: &mut dyn TraceSink,
     limits: &Limits,
 ) -> Result<wmm_runtime::RunSummary, wmm_runtime::run::RunError> {
-    let run_config = config(limits);
+    let run_config = config(limits, &l.mission);
     let result = wmm_runtime::run_in(
         &l.mission,
         &l.model,
@@ -279,6 +285,7 @@ pub fn run(
     };
     let mut sink = match McapTrace::new(out, &metadata)
         .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+        .map(|t| t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000)))
     {
         Ok(s) => s,
         Err(e) => {

@@ -698,3 +698,70 @@ fn a_mission_runs_end_to_end_over_loopback_and_a_fault_ends_it_with_a_readable_t
     assert!(String::from_utf8_lossy(&out.stderr).contains("is not HOST:PORT"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn runs_cannot_run_away_in_time_or_in_trace_size() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-runaway-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // Two holds handing over to each other every 0.5 s; the way to `finish` (a 1 kN force)
+    // never opens. `wmm check` accepts it (a final state can be reached), and without
+    // `--max-time` the run stops at the sum of its timeouts plus a tick's second: 2 s.
+    let mission = dir.join("cycle.wmm");
+    std::fs::write(
+        &mission,
+        format!(
+            "mission \"cycle\" {{
+    robot \"{}\"
+    period 10 ms
+    task a {{
+        hold
+        on force > 1000 N -> finish
+        on elapsed > 0.5 s -> b
+    }}
+    task b {{
+        hold
+        on elapsed > 0.5 s -> a
+    }}
+    final finish
+}}
+",
+            root().join("examples/robots/unicycle_2r.ron").display()
+        ),
+    )
+    .expect("written");
+    let m = mission.to_str().expect("utf-8");
+    let out = wmm(&["check", m]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let trace = dir.join("cycle.mcap");
+    let out = wmm(&["run", m, "--trace", trace.to_str().expect("utf-8")]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "timed out: {}",
+        text(&out.stderr)
+    );
+    let timeline = text(&out.stdout);
+    assert!(timeline.contains("timed out"), "{timeline}");
+    assert!(timeline.contains("at 2.000 s"), "{timeline}");
+    // A trace cap: the run stops there with a message that says so, the trace readable.
+    let capped = dir.join("capped.mcap");
+    let out = wmm(&[
+        "run",
+        "missions/contact_transition.wmm",
+        "--trace",
+        capped.to_str().expect("utf-8"),
+        "--max-trace-mb",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(4));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("size cap of 1 MB") && err.contains("--max-trace-mb"),
+        "{err}"
+    );
+    let size = std::fs::metadata(&capped).expect("written").len();
+    assert!(size < 1_200_000, "{size} bytes");
+    let out = wmm(&["trace", "summary", capped.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -36,6 +36,45 @@ pub struct Mission {
     pub constraints: Vec<Constraint>,
 }
 
+/// When a run has no other limit: ten minutes of mission time.
+pub const DEFAULT_MAX_TIME_S: f64 = 600.0;
+
+impl Mission {
+    /// The run's default time limit, s: the sum of its tasks' timeouts (each task's largest
+    /// `on elapsed > T`, alone or as an alternative of an `or`), or [`DEFAULT_MAX_TIME_S`] when a task has
+    /// none. A mission that visits each task once ends within it; one that cycles is stopped.
+    pub fn default_max_time_s(&self) -> f64 {
+        let mut sum = 0.0;
+        for s in &self.states {
+            let StateKind::Task(t) = &s.kind else {
+                continue;
+            };
+            fn elapsed(g: &Guard) -> Option<f64> {
+                match g {
+                    Guard::Compare {
+                        sensor: Sensor::Elapsed,
+                        cmp: Cmp::Gt | Cmp::Ge,
+                        value,
+                    } => Some(*value),
+                    Guard::Or(v) => v.iter().filter_map(elapsed).reduce(f64::min),
+                    _ => None,
+                }
+            }
+            let timeout = t
+                .transitions
+                .iter()
+                .filter_map(|tr| elapsed(&tr.guard).map(|v| v + tr.hold_s.unwrap_or(0.0)))
+                .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))));
+            match timeout {
+                Some(v) => sum += v,
+                None => return DEFAULT_MAX_TIME_S,
+            }
+        }
+        // A tick past the last timeout, so that the mission's own abort fires first.
+        sum + 1.0
+    }
+}
+
 /// Default blend time, s, when the mission gives none.
 pub const DEFAULT_BLEND_S: f64 = 0.5;
 /// Default gain of a constraint's potential.

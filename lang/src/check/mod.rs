@@ -21,7 +21,7 @@ use crate::{
 use constraints::{constraint, constraints, unused_constraints};
 use ctx::Ctx;
 use header::header;
-use states::{reachability, state_names};
+use states::{reachability, state_names, way_out};
 use tasks::task;
 
 /// Every diagnostic for `file` (none when the mission did not parse: the parser said why).
@@ -64,5 +64,6 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     // report reachability only for a mission that parsed whole.
     if !m.recovered {
         reachability(m, out);
+        way_out(m, out);
     }
 }

@@ -69,3 +69,113 @@ pub(crate) fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
         }
     }
 }
+
+/// Missions that cannot run away: every state the mission can enter must lead to a final state
+/// (an error otherwise: a cycle with no way out, or no final state at all), and every task
+/// should have a timeout (`on elapsed > T`; a warning otherwise).
+pub(crate) fn way_out(m: &Mission, out: &mut Vec<Diagnostic>) {
+    let tasks: Vec<&Task> = m.tasks().collect();
+    let finals: HashSet<&str> = m
+        .items
+        .iter()
+        .filter_map(|i| match i {
+            Item::Final(f) => Some(f.name.node.as_str()),
+            _ => None,
+        })
+        .collect();
+    fn targets(t: &Task) -> Vec<&str> {
+        t.body
+            .iter()
+            .filter_map(|s| match s {
+                Statement::Transition(tr) => Some(tr.target.node.as_str()),
+                _ => None,
+            })
+            .collect()
+    }
+    // Backwards from the final states: the tasks that can end. A transition to a state that
+    // does not exist counts as one that ends (`unknown_task` reports it).
+    let known: HashSet<&str> = tasks.iter().map(|t| t.name.node.as_str()).collect();
+    let mut ends: HashSet<&str> = finals.clone();
+    for t in &tasks {
+        for n in targets(t) {
+            if !known.contains(n) && !finals.contains(n) {
+                ends.insert(n);
+            }
+        }
+    }
+    loop {
+        let before = ends.len();
+        for t in &tasks {
+            if targets(t).iter().any(|n| ends.contains(n)) {
+                ends.insert(t.name.node.as_str());
+            }
+        }
+        if ends.len() == before {
+            break;
+        }
+    }
+    // Forwards from the first task: the states the mission can enter.
+    let Some(first) = tasks.first() else {
+        return;
+    };
+    let by_name: HashMap<&str, &Task> = tasks.iter().map(|t| (t.name.node.as_str(), *t)).collect();
+    let mut reached = vec![first.name.node.as_str()];
+    let mut i = 0;
+    while i < reached.len() {
+        if let Some(t) = by_name.get(reached[i]) {
+            for n in targets(t) {
+                if !reached.contains(&n) {
+                    reached.push(n);
+                }
+            }
+        }
+        i += 1;
+    }
+    // The first trapped state in the file's order, with where it leads (a mission with no
+    // final state at all is `no_final_state`'s).
+    if finals.is_empty() {
+        // Nothing more to say about the way out.
+    } else if let Some(t) = tasks.iter().find(|t| {
+        let n = t.name.node.as_str();
+        // (A task with no transition at all is `no_way_out`'s.)
+        reached.contains(&n) && !ends.contains(n) && !targets(t).is_empty()
+    }) {
+        let mut others: Vec<String> = targets(t)
+            .into_iter()
+            .filter(|n| *n != t.name.node)
+            .map(|n| format!("`{n}`"))
+            .collect();
+        others.dedup();
+        out.push(crate::codes::check::no_final(
+            &t.name.node,
+            t.name.span,
+            &others,
+        ));
+    }
+    for t in &tasks {
+        if timeout_of(t).is_none() {
+            out.push(crate::codes::check::no_timeout(&t.name.node, t.name.span));
+        }
+    }
+}
+
+/// The task's timeout as written: the quantity of its first transition whose guard holds once
+/// enough time has passed — `elapsed > T` alone, or as one alternative of an `or`.
+pub(crate) fn timeout_of(t: &Task) -> Option<&crate::ast::Quantity> {
+    fn elapsed(g: &crate::ast::Guard) -> Option<&crate::ast::Quantity> {
+        match g {
+            crate::ast::Guard::Compare(c)
+                if c.sensor.node == "elapsed"
+                    && matches!(c.cmp.node, crate::ast::Cmp::Gt | crate::ast::Cmp::Ge) =>
+            {
+                Some(&c.value)
+            }
+            crate::ast::Guard::Or(v) => v.iter().find_map(elapsed),
+            _ => None,
+        }
+    }
+    t.body.iter().find_map(|s| match s {
+        Statement::Transition(tr) => elapsed(&tr.guard),
+        _ => None,
+    })
+}

@@ -430,6 +430,31 @@ pub fn unit_mismatch(
     .help(format!("use a unit of {dim}, e.g. `{example}`"))
 }
 
+/// `wmm::check::no_final`
+pub fn no_final(name: impl std::fmt::Display, at: Span, others: &[String]) -> Diagnostic {
+    let trapped = if others.is_empty() {
+        String::new()
+    } else {
+        format!(": it only leads to {}", others.join(", "))
+    };
+    Diagnostic::error(
+        "wmm::check::no_final",
+        format!("no final state can be reached from `{name}`{trapped}"),
+    )
+    .label(at, "the mission can enter this state and never end")
+    .help("add a transition to a final state, e.g. `on elapsed > 30 s -> abort` with `final abort failure`")
+}
+
+/// `wmm::check::no_timeout`
+pub fn no_timeout(name: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::no_timeout",
+        format!("the task `{name}` has no timeout"),
+    )
+    .label(at, "nothing bounds how long it lasts")
+    .help("add `on elapsed > T -> STATE`: the run's default time limit is the sum of its tasks' timeouts")
+}
+
 /// `wmm::check::unreachable`
 pub fn unreachable(
     name: impl std::fmt::Display,

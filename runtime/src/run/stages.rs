@@ -236,7 +236,11 @@ impl<'a> Run<'a> {
                 Ok(tick) => tick,
                 Err(fault) => break self.finish(Ending::Fault(fault))?,
             };
-            self.record(t, &setpoint, &tick)?;
+            if let Err(e) = self.record(t, &setpoint, &tick) {
+                // The trace cannot take more (full, or its disk): the robot stops first.
+                let _ = self.backend.stop();
+                return Err(e);
+            }
             if let Err(fault) = self.act() {
                 break self.finish(Ending::Fault(fault))?;
             }

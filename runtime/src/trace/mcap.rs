@@ -60,6 +60,9 @@ pub struct McapTrace<W: Write + Seek> {
     state: u16,
     events: u16,
     sequence: u32,
+    /// The messages' bytes so far, and the cap ([`McapTrace::with_cap`]).
+    written: u64,
+    cap: Option<u64>,
     /// Foxglove's channels, when the robot was given ([`McapTrace::with_robot`]).
     foxglove: Option<Foxglove>,
 }
@@ -114,6 +117,8 @@ impl<W: Write + Seek> McapTrace<W> {
             state,
             events,
             sequence: 0,
+            written: 0,
+            cap: None,
             foxglove: None,
         })
     }
@@ -160,7 +165,24 @@ impl<W: Write + Seek> McapTrace<W> {
         Ok(self)
     }
 
+    /// Caps the messages at `bytes`: past it, writing fails with a message that says so (the
+    /// run then stops the robot, and the file, finished, keeps what was recorded).
+    pub fn with_cap(mut self, bytes: u64) -> Self {
+        self.cap = Some(bytes);
+        self
+    }
+
     fn write(&mut self, channel_id: u16, t: f64, data: &[u8]) -> Result<(), TraceError> {
+        self.written += data.len() as u64;
+        if let Some(cap) = self.cap
+            && self.written > cap
+        {
+            return Err(TraceError(format!(
+                "it reached its size cap of {} MB at t = {t:.3} s: the run was stopped there \
+                 (raise the cap with --max-trace-mb, or bound the mission's time)",
+                cap / 1_000_000
+            )));
+        }
         let time = (t.max(0.0) * 1e9).round() as u64;
         self.sequence += 1;
         self.writer
