@@ -238,6 +238,7 @@ fn values_json_cannot_hold_are_read_back() {
             indicator: f64::NAN,
             blend_s: 0.3,
             task: "reach".into(),
+            measure: String::new(),
         },
     };
     let text = serde_json::to_string(&e).expect("json");

@@ -73,6 +73,8 @@ struct LoopState {
     force_state: String,
     damping: Edge,
     saturated: Edge,
+    /// The least scale of the current saturation episode.
+    least_scale: f64,
     slowed: Edge,
 }
 
@@ -193,6 +195,7 @@ impl<'a> Run<'a> {
                 force_state: String::new(),
                 damping: Edge::default(),
                 saturated: Edge::default(),
+                least_scale: 1.0,
                 slowed: Edge::default(),
             },
             exec,
@@ -379,12 +382,22 @@ impl<'a> Run<'a> {
         if let Some(task) = self.exec.task()
             && let Some(sw) = self.core.arbitrate(&now, task)
         {
+            let measure = sw.to.map_or(String::new(), |k| {
+                match &self.mission.constraints[k].potential {
+                    ir::Potential::ObstacleDistance { .. } => "distance",
+                    ir::Potential::JointLimits { .. } => "margin",
+                    ir::Potential::Manipulability => "manipulability",
+                    ir::Potential::ImpactReduction { .. } => "surface_distance",
+                }
+                .to_string()
+            });
             let kind = EventKind::Constraint {
                 from: sw.from.map(|k| self.core.name(k).to_string()),
                 to: sw.to.map(|k| self.core.name(k).to_string()),
                 indicator: sw.indicator,
                 blend_s: sw.blend_s,
                 task: self.exec.current().to_string(),
+                measure,
             };
             self.new_events.push(Event { t, kind });
         }
@@ -471,10 +484,16 @@ impl<'a> Run<'a> {
         let task = self.exec.current();
         let st = &mut self.state;
         st.alpha = out.alpha;
+        if st.saturated.is_on() {
+            st.least_scale = st.least_scale.min(out.scale);
+        }
         if let Some(active) = st.saturated.update(out.scale < 1.0) {
+            // At the start its scale; at the stop the least of the episode.
+            let scale = if active { out.scale } else { st.least_scale };
+            st.least_scale = out.scale;
             let kind = EventKind::Saturation {
                 active,
-                scale: out.scale,
+                scale,
                 task: task.to_string(),
             };
             self.new_events.push(Event { t, kind });

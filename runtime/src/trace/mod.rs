@@ -47,8 +47,14 @@ pub enum EventKind {
         indicator: f64,
         blend_s: f64,
         task: String,
+        /// What the new constraint's indicator measures (`distance`, `margin`,
+        /// `manipulability`, `surface_distance`), for its unit; empty for none (and in traces
+        /// written before it was recorded).
+        #[serde(default)]
+        measure: String,
     },
-    /// The operational command started (or stopped) being scaled to fit the actuator limits.
+    /// The operational command started (or stopped) being scaled to fit the actuator limits:
+    /// `scale` is the scale at the start, and at the stop the least one of the episode.
     Saturation {
         active: bool,
         scale: f64,

@@ -48,8 +48,8 @@ pub fn timeline(summary: &RunSummary) -> String {
         out.pop();
         out.push_str(" · weight inertia\n");
     }
-    for e in &summary.events {
-        out.push_str(&event_line(e));
+    for e in episodes(&summary.events) {
+        out.push_str(&event_line(&e));
         out.push('\n');
     }
     let _ = writeln!(
@@ -62,6 +62,66 @@ pub fn timeline(summary: &RunSummary) -> String {
     );
     end_block(summary, &mut out);
     out
+}
+
+/// On/off events closer than this to the previous episode of the same kind in the same task
+/// continue it, in the timeline (the trace keeps every change).
+pub const EPISODE_GAP_S: f64 = 0.5;
+
+/// The events as the timeline shows them: a saturation, slow-down or damping that stops and
+/// starts again within [`EPISODE_GAP_S`] in the same task is one episode (its stop the last,
+/// with the least scale of all of it).
+pub fn episodes(events: &[Event]) -> Vec<Event> {
+    // (kind, task) -> (index of its last stop in `out`, its time).
+    let mut last_stop: Vec<(u8, String, usize, f64)> = Vec::new();
+    let mut out: Vec<Option<Event>> = Vec::with_capacity(events.len());
+    let mut carry: Vec<(u8, String, f64)> = Vec::new();
+    for e in events {
+        let (kind, active, task, scale) = match &e.kind {
+            EventKind::Saturation {
+                active,
+                task,
+                scale,
+            } => (0u8, *active, task, Some(*scale)),
+            EventKind::SlowDown { active, task, .. } => (1, *active, task, None),
+            EventKind::Damping { active, task, .. } => (2, *active, task, None),
+            _ => {
+                out.push(Some(e.clone()));
+                continue;
+            }
+        };
+        if active {
+            if let Some(p) = last_stop.iter().position(|x| x.0 == kind && x.1 == *task)
+                && e.t - last_stop[p].3 <= EPISODE_GAP_S
+            {
+                // The episode goes on: its stop was not the end.
+                let (_, _, idx, _) = last_stop.remove(p);
+                let least = match out[idx].take().map(|s| s.kind) {
+                    Some(EventKind::Saturation { scale, .. }) => scale,
+                    _ => 1.0,
+                };
+                carry.retain(|c| !(c.0 == kind && c.1 == *task));
+                carry.push((kind, task.clone(), least));
+                continue;
+            }
+            out.push(Some(e.clone()));
+        } else {
+            let mut e = e.clone();
+            if let (Some(s), Some(c)) = (
+                scale,
+                carry.iter().position(|c| c.0 == kind && c.1 == *task),
+            ) {
+                let least = carry.remove(c).2.min(s);
+                if let EventKind::Saturation { scale, .. } = &mut e.kind {
+                    *scale = least;
+                }
+            }
+            last_stop.retain(|x| !(x.0 == kind && x.1 == *task));
+            last_stop.push((kind, task.clone(), out.len(), e.t));
+            out.push(Some(e));
+        }
+    }
+    out.into_iter().flatten().collect()
 }
 
 /// The result block's last line: where the tool ended, and how far from the last target.
@@ -164,14 +224,23 @@ pub fn event_line(e: &Event) -> String {
             indicator,
             blend_s,
             task,
+            measure,
         } => {
             let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
+            // The new constraint's indicator, named and in its unit; nothing for none.
+            let reading = match (to, measure.as_str()) {
+                (None, _) => "no constraint active".to_string(),
+                (Some(c), "") => format!("{c}: indicator {}", fmt_num(*indicator, 4)),
+                (Some(c), m) => format!(
+                    "{c}: {}",
+                    fmt_value(&format!("{m}_{}", unit_suffix(m)), *indicator)
+                ),
+            };
             let _ = write!(
                 out,
-                "constraint {} -> {} in {task} (indicator {}, blend {} s)",
+                "constraint {} -> {} in {task} ({reading}, blend {} s)",
                 name(from),
                 name(to),
-                fmt_num(*indicator, 4),
                 fmt_num(*blend_s, 3)
             );
         }
@@ -182,8 +251,9 @@ pub fn event_line(e: &Event) -> String {
         } => {
             let _ = write!(
                 out,
-                "{} saturation in {task} (scale {})",
+                "{} saturation in {task} ({}scale {})",
                 if *active { "start" } else { "stop" },
+                if *active { "" } else { "least " },
                 fmt_num(*scale, 3)
             );
         }
@@ -252,12 +322,21 @@ fn outcome_word(o: RunOutcome) -> &'static str {
 }
 
 /// A guard value with its unit, by the value's name.
+/// The suffix [`fmt_value`] reads a measure's unit from.
+fn unit_suffix(measure: &str) -> &'static str {
+    match measure {
+        "distance" | "surface_distance" => "m",
+        "margin" => "rad",
+        _ => "",
+    }
+}
+
 fn fmt_value(name: &str, v: f64) -> String {
     match name {
         "error_m" => format!("error {} mm", fmt_num(v * 1e3, 1)),
         "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
         "held_s" => format!("held {} s", fmt_num(v, 3)),
-        "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
+        "manipulability" | "manipulability_" => format!("manipulability {}", fmt_num(v, 4)),
         "margin_rad" => format!("margin {} deg", fmt_num(v.to_degrees(), 2)),
         "orientation_error_rad" => format!("orientation error {} deg", fmt_num(v.to_degrees(), 2)),
         "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
@@ -278,5 +357,78 @@ fn fmt_num(v: f64, digits: usize) -> String {
         s.trim_start_matches('-').to_string()
     } else {
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saturation(t: f64, active: bool, scale: f64) -> Event {
+        Event {
+            t,
+            kind: EventKind::Saturation {
+                active,
+                scale,
+                task: "reach".into(),
+            },
+        }
+    }
+
+    #[test]
+    fn an_on_off_condition_that_flickers_is_one_episode_with_its_extreme() {
+        // On at 1.0, off at 1.2, on again at 1.3 (0.1 s later), off at 2.0: one episode, its
+        // stop the least scale of both; then one at 3.0 (1 s later): an episode of its own.
+        let events = [
+            saturation(1.0, true, 0.97),
+            saturation(1.2, false, 0.90),
+            saturation(1.3, true, 0.99),
+            saturation(2.0, false, 0.95),
+            saturation(3.0, true, 0.98),
+            saturation(3.1, false, 0.96),
+        ];
+        let shown = episodes(&events);
+        let lines: Vec<String> = shown.iter().map(event_line).collect();
+        assert_eq!(shown.len(), 4, "{lines:#?}");
+        assert!(lines[0].contains("1.000 s  start saturation in reach (scale 0.970)"));
+        assert!(lines[1].contains("2.000 s  stop saturation in reach (least scale 0.900)"));
+        assert!(lines[2].contains("3.000 s  start"));
+        assert!(lines[3].contains("(least scale 0.960)"));
+        // Another task's episode is its own.
+        let mut other = events[2].clone();
+        if let EventKind::Saturation { task, .. } = &mut other.kind {
+            *task = "press".into();
+        }
+        let mixed = [events[0].clone(), events[1].clone(), other];
+        assert_eq!(episodes(&mixed).len(), 3);
+    }
+
+    #[test]
+    fn a_constraint_switch_names_its_indicator_in_its_unit_and_none_plainly() {
+        let switch = |to: Option<&str>, indicator: f64, measure: &str| Event {
+            t: 1.0,
+            kind: EventKind::Constraint {
+                from: None,
+                to: to.map(str::to_string),
+                indicator,
+                blend_s: 0.3,
+                task: "approach".into(),
+                measure: measure.into(),
+            },
+        };
+        let line = event_line(&switch(Some("avoid"), 0.2993, "distance"));
+        assert!(
+            line.contains("(avoid: distance 299.3 mm, blend 0.300 s)"),
+            "{line}"
+        );
+        let line = event_line(&switch(Some("limits"), 0.2, "margin"));
+        assert!(line.contains("limits: margin 11.46 deg"), "{line}");
+        let line = event_line(&switch(Some("dexterity"), 0.0812, "manipulability"));
+        assert!(line.contains("dexterity: manipulability 0.0812"), "{line}");
+        let line = event_line(&switch(None, f64::NAN, ""));
+        assert!(
+            line.contains("no constraint active") && !line.contains("NaN"),
+            "{line}"
+        );
     }
 }
