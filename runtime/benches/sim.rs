@@ -1,6 +1,8 @@
 //! The dynamic simulator: one 1 ms step of the paper's robot (`unicycle_2r`) in contact with a
-//! board (RK4: four evaluations of the reduced dynamics and of the contact force), and a 30 s
-//! mission end to end (compile excluded: loop, control, simulator at 1 ms). Targets: ≥ 200 000
+//! board (RK4: four evaluations of the reduced dynamics and of the contact force, and the
+//! collision checks), and a 30 s
+//! mission end to end (compile excluded: loop, control, simulator at 1 ms) — in
+//! board_aside.ron, whose obstacles are off the way. Targets: ≥ 200 000
 //! steps/s (≤ 5 µs per step) and ≤ 0.3 s.
 //!
 //!     cargo bench -p wmm-runtime --bench sim
@@ -23,7 +25,7 @@ fn robot() -> wmm_runtime::Wmm {
 
 fn scene() -> wmm_runtime::files::scene::Scene {
     let path = format!(
-        "{}/../examples/scenes/board.ron",
+        "{}/../examples/scenes/board_aside.ron",
         env!("CARGO_MANIFEST_DIR")
     );
     wmm_runtime::files::scene::load(&std::fs::read_to_string(path).expect("readable"))
@@ -72,6 +74,24 @@ fn bench(c: &mut Criterion) {
             sim.set_state(&q, &rest);
             sim.apply_torque(black_box(&gamma), 0.1).expect("steps");
             black_box(sim.contact())
+        })
+    });
+    // The same without the collision checks: their cost per step is the difference.
+    let mut unchecked = Sim::new(
+        &model,
+        Some(&scene),
+        SimConfig {
+            collisions: false,
+            ..SimConfig::default()
+        },
+    );
+    c.bench_function("sim/unicycle_2r_contact_100_steps_1ms_unchecked", |b| {
+        b.iter(|| {
+            unchecked.set_state(&q, &rest);
+            unchecked
+                .apply_torque(black_box(&gamma), 0.1)
+                .expect("steps");
+            black_box(unchecked.contact())
         })
     });
     let mission = wmm_lang::compile(MISSION).mission.expect("compiles");
