@@ -142,15 +142,24 @@ impl Checker {
         for k in 0..=nc {
             let (p0, p1) = (point(&self.frames, k), point(&self.frames, k + 1));
             let at = |s: usize| p0 + (p1 - p0) * (s as f64 / (SAMPLES - 1) as f64);
-            for s in 0..SAMPLES {
-                let p = at(s);
-                for (i, (o, _)) in self.obstacles.iter().enumerate() {
+            // The link's bounding sphere: what is farther than its reach is skipped.
+            let (mid, reach) = ((p0 + p1) / 2.0, (p1 - p0).norm() / 2.0 + r);
+            for (i, (o, _)) in self.obstacles.iter().enumerate() {
+                let (d, _) = crate::control::reactive::potentials::cylinder_distance(&mid, *o);
+                if d > reach {
+                    continue;
+                }
+                for s in 0..SAMPLES {
+                    let p = at(s);
                     let (d, _) = crate::control::reactive::potentials::cylinder_distance(&p, *o);
                     note(r - d, p, k, 1000 + i);
                 }
-                // Below the platform's top inside its footprint (not the first link, which
-                // stands on it).
-                if k > 0 {
+            }
+            // Below the platform's top inside its footprint (not the first link, which stands
+            // on it).
+            if k > 0 && mid.z - reach < top {
+                for s in 0..SAMPLES {
+                    let p = at(s);
                     let horizontal = (p - fp).xy().norm();
                     let depth = (radius + r - horizontal).min(top - r - p.z);
                     note(depth, p, k, 3000);
@@ -162,6 +171,12 @@ impl Checker {
             }
             let (wrist, tool) = (point(&self.frames, nc), point(&self.frames, nc + 1));
             for (j, b) in self.boards.iter().enumerate() {
+                // Wholly in front of it beyond the radius, or wholly deeper than a board: no
+                // contact and no crossing.
+                let sd_mid = b.signed_distance(&mid);
+                if sd_mid - reach > 0.0 || sd_mid + reach < -BOARD_DEPTH_M {
+                    continue;
+                }
                 // The board is compliant: where the tool presses it, it gives by the tool's
                 // penetration, and a link within that is on the pushed-in surface.
                 let give = if inside(b, &tool) {
