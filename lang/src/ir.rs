@@ -425,6 +425,22 @@ impl Sensor {
         }
     }
 
+    /// The name of its value with its SI unit, as events and traces record it: `distance_m`,
+    /// `margin_rad`, `manipulability`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Sensor::Elapsed => "elapsed_s",
+            Sensor::Error => "error_m",
+            Sensor::OrientationError => "orientation_error_rad",
+            Sensor::Manipulability => "manipulability",
+            Sensor::Margin => "margin_rad",
+            Sensor::Force => "force_n",
+            Sensor::Distance => "distance_m",
+            Sensor::Alpha => "alpha",
+            Sensor::SurfaceDistance => "surface_distance_m",
+        }
+    }
+
     /// What guards can read.
     pub const ALL: [Sensor; 9] = [
         Sensor::Elapsed,

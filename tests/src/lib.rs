@@ -218,12 +218,36 @@ impl Lcg {
 
     /// Uniform in [-1, 1).
     pub fn uniform(&mut self) -> f64 {
+        self.unit() * 2.0 - 1.0
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
+}
+
+/// The robot files of `examples/robots/`, in name order.
+pub fn example_robot_paths() -> Vec<PathBuf> {
+    let mut robots: Vec<PathBuf> = std::fs::read_dir(root().join("examples/robots"))
+        .expect("examples/robots")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    robots.sort();
+    robots
+}
+
+/// A URDF's text without its `<mimic>` elements: every joint a degree of freedom of its own.
+pub fn without_mimics(urdf: &str) -> String {
+    urdf.lines()
+        .filter(|l| !l.contains("<mimic"))
+        .map(|l| format!("{l}\n"))
+        .collect()
 }
 
 /// Runs a mission file on the dynamic simulator as `wmm run` does (the robot's sensors, the

@@ -93,13 +93,8 @@ fn turn(a: &Isometry3<f64>, b: &Isometry3<f64>) -> Vector3<f64> {
 #[test]
 fn mimic_jacobians_and_their_derivatives_match_finite_differences() {
     let h = 1e-6;
-    let mut seed = 5u64;
-    let mut next = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = wmm_tests::Lcg(5);
+    let mut next = move || rng.unit();
     for name in ["telescope_lift", "mecanum_gripper_7dof"] {
         let m = robot(name);
         for _ in 0..4 {
@@ -170,11 +165,7 @@ fn the_coupling_is_the_uncoupled_chain_projected() {
     // inertia projected by T (θ = T q) is the coupled robot's, at any configuration.
     let dir = root().join("examples/robots");
     let urdf = std::fs::read_to_string(dir.join("telescope_lift.urdf")).expect("URDF");
-    let free = urdf
-        .lines()
-        .filter(|l| !l.contains("<mimic"))
-        .collect::<Vec<_>>()
-        .join("\n");
+    let free = wmm_tests::without_mimics(&urdf);
     let coupled = robot("telescope_lift");
     let robot_src = std::fs::read_to_string(dir.join("telescope_lift.ron")).expect("robot");
     let robot_src = robot_src.replace(

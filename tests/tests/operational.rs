@@ -24,6 +24,17 @@ const SIX_DOF: [&str; 3] = [
     "omni_mecanum_6r.ron",
 ];
 
+/// The arm's links and the platform kept clear of a board (under `position` the free wrist
+/// would lay the arm against a slanted one; a slanted board leans over the platform).
+const CLEAR: &str = "constraint clear = obstacle_distance(arm) {
+        activate when distance < 0.05 m
+        release when distance > 0.08 m
+    }
+    constraint avoid = obstacle_distance(platform) {
+        activate when distance < 0.1 m
+        release when distance > 0.2 m
+    }";
+
 /// Whether a run ended in a collision (a random target can take the arm through the
 /// platform: the backends stop it, docs/scene-format.md "Collisions").
 fn collided(s: &wmm_runtime::trace::RunSummary) -> bool {
@@ -308,17 +319,7 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
     period 10 ms
     actuator period 5 ms
     constraint dexterity = manipulability default
-    // The arm's links keep clear of the board (under `position` the free wrist would lay the
-    // arm against a slanted one).
-    constraint clear = obstacle_distance(arm) {{
-        activate when distance < 0.05 m
-        release when distance > 0.08 m
-    }}
-    // The platform keeps off the board's lower part (a slanted board leans over it).
-    constraint avoid = obstacle_distance(platform) {{
-        activate when distance < 0.1 m
-        release when distance > 0.2 m
-    }}
+    {CLEAR}
     task approach {{
         move to {target} trapezoid(vmax 0.2 m/s, amax 0.3 m/s2)
         on contact -> press
@@ -549,15 +550,7 @@ fn a_tangent_motion_follows_a_slanted_board_in_3d() {
     scene \"wall.ron\"
     operational {op}
     period 10 ms
-    constraint clear = obstacle_distance(arm) {{
-        activate when distance < 0.05 m
-        release when distance > 0.08 m
-    }}
-    // The platform keeps off the board's lower part (a slanted board leans over it).
-    constraint avoid = obstacle_distance(platform) {{
-        activate when distance < 0.1 m
-        release when distance > 0.2 m
-    }}
+    {CLEAR}
     task approach {{
         move to {target} trapezoid(vmax 0.2 m/s, amax 0.3 m/s2)
         on done -> slide
@@ -849,12 +842,7 @@ fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
     // `position`, on the robots whose arm reaches in 3D), on the simulator: `done` (the profile
     // over, within 0.5 mm) in at most 1.5 times the profile's duration.
     let dir = scratch("reach-all");
-    let mut robots: Vec<PathBuf> = std::fs::read_dir(root().join("examples/robots"))
-        .expect("examples/robots")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
-        .collect();
-    robots.sort();
+    let robots = wmm_tests::example_robot_paths();
     assert!(robots.len() >= 12);
     for p in robots {
         let m = load_robot(&p);

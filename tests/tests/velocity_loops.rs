@@ -13,13 +13,7 @@ use wmm_runtime::dynamics::{Tree, mbar, reduced};
 use wmm_tests::{load_robot, root};
 
 fn example_robots() -> Vec<(String, Wmm)> {
-    let mut paths: Vec<_> = std::fs::read_dir(root().join("examples/robots"))
-        .expect("examples/robots")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
-        .collect();
-    paths.sort();
-    paths
+    wmm_tests::example_robot_paths()
         .into_iter()
         .map(|p| {
             let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("?");
@@ -46,13 +40,8 @@ fn draw(m: &Wmm, next: &mut impl FnMut() -> f64) -> Vec<f64> {
 
 #[test]
 fn the_velocity_loops_are_stable_and_keep_their_bandwidth_everywhere() {
-    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = wmm_tests::Lcg(0x2545_f491_4f6c_dd1d);
+    let mut next = move || rng.unit();
     let (mut checked, mut lowered) = (0, 0);
     for (name, m) in example_robots() {
         let tree = Tree::whole(&m);
@@ -149,11 +138,7 @@ fn an_uncoupled_telescope_reaches_without_diverging() {
     std::fs::create_dir_all(&dir).expect("a temporary folder");
     let robots = root().join("examples/robots");
     let urdf = std::fs::read_to_string(robots.join("telescope_lift.urdf")).expect("URDF");
-    let free: String = urdf
-        .lines()
-        .filter(|l| !l.contains("<mimic"))
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let free = wmm_tests::without_mimics(&urdf);
     std::fs::write(dir.join("free.urdf"), free).expect("written");
     let robot = std::fs::read_to_string(robots.join("telescope_lift.ron"))
         .expect("robot")

@@ -63,7 +63,7 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     // After a syntax error, a missing transition would make every state after it unreachable:
     // report reachability only for a mission that parsed whole.
     if !m.recovered {
-        reachability(m, out);
-        way_out(m, out);
+        let reached = reachability(m, out);
+        way_out(m, &reached, out);
     }
 }

@@ -34,12 +34,13 @@ pub(crate) fn state_names<'m>(
     seen
 }
 
-/// States no transition leads to, starting from the first task.
-pub(crate) fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
+/// States no transition leads to, starting from the first task; returns the states the mission
+/// can enter.
+pub(crate) fn reachability<'m>(m: &'m Mission, out: &mut Vec<Diagnostic>) -> HashSet<&'m str> {
     // Hashed: the order of these sets never reaches the output.
     let tasks: HashMap<&str, &Task> = m.tasks().map(|t| (t.name.node.as_str(), t)).collect();
     let Some(first) = m.tasks().next() else {
-        return;
+        return HashSet::new();
     };
     let mut reached = HashSet::from([first.name.node.as_str()]);
     let mut stack = vec![first];
@@ -68,12 +69,14 @@ pub(crate) fn reachability(m: &Mission, out: &mut Vec<Diagnostic>) {
             ));
         }
     }
+    reached
 }
 
 /// Missions that cannot run away: every state the mission can enter must lead to a final state
 /// (an error otherwise: a cycle with no way out, or no final state at all), and every task
 /// should have a timeout (`on elapsed > T`; a warning otherwise).
-pub(crate) fn way_out(m: &Mission, out: &mut Vec<Diagnostic>) {
+/// `reached`: the states the mission can enter ([`reachability`]).
+pub(crate) fn way_out(m: &Mission, reached: &HashSet<&str>, out: &mut Vec<Diagnostic>) {
     let tasks: Vec<&Task> = m.tasks().collect();
     let finals: HashSet<&str> = m
         .items
@@ -114,32 +117,14 @@ pub(crate) fn way_out(m: &Mission, out: &mut Vec<Diagnostic>) {
             break;
         }
     }
-    // Forwards from the first task: the states the mission can enter.
-    let Some(first) = tasks.first() else {
-        return;
-    };
-    let by_name: HashMap<&str, &Task> = tasks.iter().map(|t| (t.name.node.as_str(), *t)).collect();
-    let mut reached = vec![first.name.node.as_str()];
-    let mut i = 0;
-    while i < reached.len() {
-        if let Some(t) = by_name.get(reached[i]) {
-            for n in targets(t) {
-                if !reached.contains(&n) {
-                    reached.push(n);
-                }
-            }
-        }
-        i += 1;
-    }
     // The first trapped state in the file's order, with where it leads (a mission with no
-    // final state at all is `no_final_state`'s).
-    if finals.is_empty() {
-        // Nothing more to say about the way out.
-    } else if let Some(t) = tasks.iter().find(|t| {
-        let n = t.name.node.as_str();
-        // (A task with no transition at all is `no_way_out`'s.)
-        reached.contains(&n) && !ends.contains(n) && !targets(t).is_empty()
-    }) {
+    // final state at all is `no_final_state`'s, a task with no transition `no_way_out`'s).
+    if !finals.is_empty()
+        && let Some(t) = tasks.iter().find(|t| {
+            let n = t.name.node.as_str();
+            reached.contains(n) && !ends.contains(n) && !targets(t).is_empty()
+        })
+    {
         let mut others: Vec<String> = targets(t)
             .into_iter()
             .filter(|n| *n != t.name.node)

@@ -51,6 +51,16 @@ impl std::fmt::Display for Collision {
     }
 }
 
+/// One of the bodies a collision is between.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Body {
+    Platform,
+    /// Arm link k (from node k to node k + 1 of the chain).
+    Link(usize),
+    Obstacle(usize),
+    Board(usize),
+}
+
 /// The scene's bodies, read once, and the frames' buffer.
 #[derive(Debug, Clone)]
 pub struct Checker {
@@ -58,7 +68,7 @@ pub struct Checker {
     obstacles: Vec<([f64; 4], String)>,
     boards: Vec<Surface>,
     frames: Vec<Isometry3<f64>>,
-    /// Each link's name: `link 1` (arm base to the first joint) … `link n` (to the tool).
+    /// Each link's name: `arm link to `j1`` (from the arm's base) … `the tool's link`.
     links: Vec<String>,
 }
 
@@ -77,10 +87,9 @@ impl Checker {
         });
         let nc = model.n_chain();
         let links = (0..=nc)
-            .map(|k| match k {
-                0 if nc > 0 => format!("arm link to `{}`", model.arm.joints[0].name),
-                _ if k == nc => "the tool's link".to_string(),
-                _ => format!("arm link to `{}`", model.arm.joints[k].name),
+            .map(|k| match model.arm.joints.get(k) {
+                Some(j) => format!("arm link to `{}`", j.name),
+                None => "the tool's link".to_string(),
             })
             .collect();
         Checker {
@@ -95,10 +104,8 @@ impl Checker {
     /// what it found.
     pub fn check(&mut self, model: &Wmm, q: &[f64]) -> Option<Collision> {
         model.frames(q, &mut self.frames);
-        let mut worst: Option<(f64, [f64; 3], usize, usize)> = None;
-        // Bodies: platform = usize::MAX; link k = k; obstacle i = 1000 + i; board j = 2000 + j;
-        // the platform as the second body = 3000.
-        let mut note = |depth: f64, at: Vector3<f64>, a: usize, b: usize| {
+        let mut worst: Option<(f64, [f64; 3], Body, Body)> = None;
+        let mut note = |depth: f64, at: Vector3<f64>, a: Body, b: Body| {
             if depth > TOLERANCE_M && worst.is_none_or(|w| depth > w.0) {
                 worst = Some((depth, [at.x, at.y, at.z], a, b));
             }
@@ -122,7 +129,7 @@ impl Checker {
                 centre[1] - dir[1] * radius,
                 0.0,
             );
-            note(depth, at, usize::MAX, 1000 + i);
+            note(depth, at, Body::Platform, Body::Obstacle(i));
         }
         for (j, s) in self.boards.iter().enumerate() {
             if let Some((d, dir)) = s.ground_clearance(centre, top) {
@@ -131,7 +138,7 @@ impl Checker {
                     centre[1] - dir[1] * radius,
                     0.0,
                 );
-                note(radius - d, at, usize::MAX, 2000 + j);
+                note(radius - d, at, Body::Platform, Body::Board(j));
             }
         }
         // The arm's links: from the arm's base through every joint origin to the tool.
@@ -152,7 +159,7 @@ impl Checker {
                 for s in 0..SAMPLES {
                     let p = at(s);
                     let (d, _) = crate::control::reactive::potentials::cylinder_distance(&p, *o);
-                    note(r - d, p, k, 1000 + i);
+                    note(r - d, p, Body::Link(k), Body::Obstacle(i));
                 }
             }
             // Below the platform's top inside its footprint (not the first link, which stands
@@ -162,7 +169,7 @@ impl Checker {
                     let p = at(s);
                     let horizontal = (p - fp).xy().norm();
                     let depth = (radius + r - horizontal).min(top - r - p.z);
-                    note(depth, p, k, 3000);
+                    note(depth, p, Body::Link(k), Body::Platform);
                 }
             }
             // The boards, but for the tool's link (contact is what it is for).
@@ -179,12 +186,14 @@ impl Checker {
                 }
                 // The board is compliant: where the tool presses it, it gives by the tool's
                 // penetration, and a link within that is on the pushed-in surface.
-                let give = if inside(b, &tool) {
+                let give = if b.contains_projection(&tool) {
                     (-b.signed_distance(&tool)).max(0.0)
                 } else {
                     0.0
                 };
-                let mut note = |depth: f64, at: Vector3<f64>| note(depth - give, at, k, 2000 + j);
+                let mut note = |depth: f64, at: Vector3<f64>| {
+                    note(depth - give, at, Body::Link(k), Body::Board(j))
+                };
                 let mut prev: Option<(f64, Vector3<f64>)> = None;
                 for s in 0..SAMPLES {
                     let p = at(s);
@@ -194,7 +203,7 @@ impl Checker {
                         continue;
                     }
                     let sd = b.signed_distance(&p);
-                    if inside(b, &p) && sd > -BOARD_DEPTH_M {
+                    if b.contains_projection(&p) && sd > -BOARD_DEPTH_M {
                         note(r - sd, p);
                     }
                     // A link passing through the board between two samples.
@@ -202,7 +211,7 @@ impl Checker {
                         && sd0 * sd < 0.0
                     {
                         let c = q0 + (p - q0) * (sd0 / (sd0 - sd));
-                        if inside(b, &c) {
+                        if b.contains_projection(&c) {
                             note(r + sd0.abs().min(sd.abs()), c);
                         }
                     }
@@ -225,16 +234,16 @@ impl Checker {
                     }
                     let ((a0, a1), (b0, b1)) = (seg(i), seg(j));
                     let (d, at) = segment_distance(&a0, &a1, &b0, &b1);
-                    note(2.0 * r - d, at, i, j);
+                    note(2.0 * r - d, at, Body::Link(i), Body::Link(j));
                 }
             }
         }
         let (depth, at, a, b) = worst?;
-        let name = |k: usize| match k {
-            usize::MAX | 3000 => "the platform".to_string(),
-            k if k >= 2000 => format!("board `{}`", self.boards[k - 2000].name),
-            k if k >= 1000 => format!("obstacle `{}`", self.obstacles[k - 1000].1),
-            k => self.links[k].clone(),
+        let name = |b: Body| match b {
+            Body::Platform => "the platform".to_string(),
+            Body::Board(j) => format!("board `{}`", self.boards[j].name),
+            Body::Obstacle(i) => format!("obstacle `{}`", self.obstacles[i].1),
+            Body::Link(k) => self.links[k].clone(),
         };
         Some(Collision {
             a: name(a),
@@ -243,10 +252,6 @@ impl Checker {
             depth,
         })
     }
-}
-
-fn inside(b: &Surface, p: &Vector3<f64>) -> bool {
-    b.contains_projection(p)
 }
 
 /// The distance between segments [a0, a1] and [b0, b1] and the midpoint of their closest

@@ -194,17 +194,8 @@ impl Surface {
     /// How deep `p` is into the board (m), when it is behind the plane and within the
     /// board's width and height.
     pub fn penetration(&self, p: &Vector3<f64>) -> Option<f64> {
-        let n = self.unit_normal();
-        let (t1, rel) = (
-            self.tangent(),
-            p - Vector3::new(self.point.0, self.point.1, self.point.2),
-        );
-        let t2 = n.cross(&t1);
-        let depth = -rel.dot(&n);
-        (depth > 0.0
-            && rel.dot(&t1).abs() <= self.width / 2.0
-            && rel.dot(&t2).abs() <= self.height / 2.0)
-            .then_some(depth)
+        let depth = -self.signed_distance(p);
+        (depth > 0.0 && self.contains_projection(p)).then_some(depth)
     }
 }
 

@@ -447,19 +447,8 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         }
     }
     // Each coordinate must keep a range under its followers' limits.
-    let arm = crate::model::Arm {
-        mount: Isometry3::identity(),
-        joints: out.clone(),
-        tool: Isometry3::identity(),
-        locked: Vec::new(),
-    };
-    if let Err(why) = arm.axes() {
-        let at = out
-            .iter()
-            .zip(&moving)
-            .filter(|(o, _)| o.mimic.is_some() && why.contains(&format!("`{}`", o.name)))
-            .find_map(|(_, j)| child(j.node, "mimic"))
-            .unwrap_or(root);
+    if let Err((k, why)) = crate::model::chain_axes(&out) {
+        let at = child(moving[k].node, "mimic").unwrap_or(moving[k].node);
         return Err(vec![crate::files::codes::urdf::mimic(
             why,
             span(at),

@@ -621,20 +621,7 @@ impl Values<'_> {
         };
         match g {
             Guard::Done => push("error_m".into(), self.error),
-            Guard::Compare { sensor, .. } => {
-                let name = match sensor {
-                    Sensor::Elapsed => "elapsed_s",
-                    Sensor::Error => "error_m",
-                    Sensor::OrientationError => "orientation_error_rad",
-                    Sensor::Manipulability => "manipulability",
-                    Sensor::Margin => "margin_rad",
-                    Sensor::Force => "force_n",
-                    Sensor::Distance => "distance_m",
-                    Sensor::Alpha => "alpha",
-                    Sensor::SurfaceDistance => "surface_distance_m",
-                };
-                push(name.to_string(), self.sensor(*sensor));
-            }
+            Guard::Compare { sensor, .. } => push(sensor.key().to_string(), self.sensor(*sensor)),
             Guard::Contact => push("force_n".into(), self.force),
             Guard::Signal { name, .. } => push(format!("signal.{name}"), self.signal(name)),
             Guard::Not(inner) => self.read(inner, out),

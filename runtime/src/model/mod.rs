@@ -167,74 +167,88 @@ impl Arm {
     /// mimic, in chain order), with the limits each coordinate is left: the intersection of its
     /// joint's and of every follower's, mapped through θ = m q + o (velocity ÷ |m|). Err when a
     /// mimic follows a mimic or a missing joint, has a zero or non-finite multiplier, or the
-    /// intersection is empty.
-    pub fn axes(&self) -> Result<(Vec<Coupling>, Vec<ArmAxis>), String> {
-        let mut coord_of = vec![usize::MAX; self.joints.len()];
-        let mut axes: Vec<ArmAxis> = Vec::new();
-        for (j, joint) in self.joints.iter().enumerate() {
-            if joint.mimic.is_none() {
-                coord_of[j] = axes.len();
-                axes.push(ArmAxis {
-                    joint: j,
-                    limits: joint.limits,
-                });
-            }
+    /// intersection is empty, with the index of the mimic joint at fault.
+    pub fn axes(&self) -> Result<(Vec<Coupling>, Vec<ArmAxis>), (usize, String)> {
+        chain_axes(&self.joints)
+    }
+}
+
+/// [`Arm::axes`] of a chain of joints.
+pub fn chain_axes(joints: &[Joint]) -> Result<(Vec<Coupling>, Vec<ArmAxis>), (usize, String)> {
+    let mut coord_of = vec![usize::MAX; joints.len()];
+    let mut axes: Vec<ArmAxis> = Vec::new();
+    for (j, joint) in joints.iter().enumerate() {
+        if joint.mimic.is_none() {
+            coord_of[j] = axes.len();
+            axes.push(ArmAxis {
+                joint: j,
+                limits: joint.limits,
+            });
         }
-        let mut coupling = Vec::with_capacity(self.joints.len());
-        for (j, joint) in self.joints.iter().enumerate() {
-            let Some(m) = joint.mimic else {
-                coupling.push(Coupling {
-                    coord: coord_of[j],
-                    scale: 1.0,
-                    offset: 0.0,
-                });
-                continue;
-            };
-            let Some(master) = self.joints.get(m.joint) else {
-                return Err(format!(
+    }
+    let mut coupling = Vec::with_capacity(joints.len());
+    for (j, joint) in joints.iter().enumerate() {
+        let Some(m) = joint.mimic else {
+            coupling.push(Coupling {
+                coord: coord_of[j],
+                scale: 1.0,
+                offset: 0.0,
+            });
+            continue;
+        };
+        let Some(master) = joints.get(m.joint) else {
+            return Err((
+                j,
+                format!(
                     "`{}` mimics joint {} of a chain of {}",
                     joint.name,
                     m.joint,
-                    self.joints.len()
-                ));
-            };
-            if master.mimic.is_some() {
-                return Err(format!(
-                    "`{}` mimics `{}`, itself a mimic",
-                    joint.name, master.name
-                ));
-            }
-            if !(m.multiplier != 0.0 && m.multiplier.is_finite() && m.offset.is_finite()) {
-                return Err(format!(
+                    joints.len()
+                ),
+            ));
+        };
+        if master.mimic.is_some() {
+            return Err((
+                j,
+                format!("`{}` mimics `{}`, itself a mimic", joint.name, master.name),
+            ));
+        }
+        if !(m.multiplier != 0.0 && m.multiplier.is_finite() && m.offset.is_finite()) {
+            return Err((
+                j,
+                format!(
                     "`{}` mimics `{}` with multiplier {} and offset {}: the multiplier must be \
                      finite and non-zero",
                     joint.name, master.name, m.multiplier, m.offset
-                ));
-            }
-            let c = coord_of[m.joint];
-            coupling.push(Coupling {
-                coord: c,
-                scale: m.multiplier,
-                offset: m.offset,
-            });
-            let l = &joint.limits;
-            let (a, b) = (
-                (l.lower - m.offset) / m.multiplier,
-                (l.upper - m.offset) / m.multiplier,
-            );
-            let (lo, hi) = if m.multiplier > 0.0 { (a, b) } else { (b, a) };
-            let axis = &mut axes[c].limits;
-            // A continuous follower (infinite limits) leaves its coordinate unbounded: the NaN
-            // of ∞ − o is not a bound.
-            if lo.is_finite() {
-                axis.lower = axis.lower.max(lo);
-            }
-            if hi.is_finite() {
-                axis.upper = axis.upper.min(hi);
-            }
-            axis.velocity = axis.velocity.min(l.velocity / m.multiplier.abs());
-            if axis.lower >= axis.upper {
-                return Err(format!(
+                ),
+            ));
+        }
+        let c = coord_of[m.joint];
+        coupling.push(Coupling {
+            coord: c,
+            scale: m.multiplier,
+            offset: m.offset,
+        });
+        let l = &joint.limits;
+        let (a, b) = (
+            (l.lower - m.offset) / m.multiplier,
+            (l.upper - m.offset) / m.multiplier,
+        );
+        let (lo, hi) = if m.multiplier > 0.0 { (a, b) } else { (b, a) };
+        let axis = &mut axes[c].limits;
+        // A continuous follower (infinite limits) leaves its coordinate unbounded: the NaN
+        // of ∞ − o is not a bound.
+        if lo.is_finite() {
+            axis.lower = axis.lower.max(lo);
+        }
+        if hi.is_finite() {
+            axis.upper = axis.upper.min(hi);
+        }
+        axis.velocity = axis.velocity.min(l.velocity / m.multiplier.abs());
+        if axis.lower >= axis.upper {
+            return Err((
+                j,
+                format!(
                     "`{}` follows `{}` as {} q + {}: with both joints' limits, `{}` has no range \
                      left ({} … {})",
                     joint.name,
@@ -244,11 +258,11 @@ impl Arm {
                     master.name,
                     axis.lower,
                     axis.upper
-                ));
-            }
+                ),
+            ));
         }
-        Ok((coupling, axes))
     }
+    Ok((coupling, axes))
 }
 
 /// A joint off the arm's chain, locked, and the mass that hangs below it (kg).
@@ -688,7 +702,10 @@ fn classify(wheels: &[Wheel]) -> Result<(Campion, SigmaRule), ModelError> {
 impl Wmm {
     pub fn new(parts: Parts) -> Result<Self, ModelError> {
         let (campion, sigma_rule) = classify(&parts.wheels)?;
-        let (coupling, axes) = parts.arm.axes().map_err(ModelError::Mimic)?;
+        let (coupling, axes) = parts
+            .arm
+            .axes()
+            .map_err(|(_, why)| ModelError::Mimic(why))?;
         let nm = axes.len();
         let nw = parts.wheels.len();
         let castors: Vec<usize> = (0..nw)
@@ -1097,13 +1114,9 @@ impl Wmm {
             let f = &frames[2 + k];
             let z = f.rotation * joint.axis.into_inner();
             let c = self.coupling[k];
-            let lin = match joint.kind {
-                JointKind::Revolute => z.cross(&(tool - f.translation.vector)),
-                JointKind::Prismatic => z,
-            };
-            let ang = match joint.kind {
-                JointKind::Revolute => z,
-                JointKind::Prismatic => Vector3::zeros(),
+            let (lin, ang) = match joint.kind {
+                JointKind::Revolute => (z.cross(&(tool - f.translation.vector)), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
             };
             add(j, c.coord, c.scale, &lin, &ang);
         }

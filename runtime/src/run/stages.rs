@@ -383,13 +383,11 @@ impl<'a> Run<'a> {
             && let Some(sw) = self.core.arbitrate(&now, task)
         {
             let measure = sw.to.map_or(String::new(), |k| {
-                match &self.mission.constraints[k].potential {
-                    ir::Potential::ObstacleDistance { .. } => "distance",
-                    ir::Potential::JointLimits { .. } => "margin",
-                    ir::Potential::Manipulability => "manipulability",
-                    ir::Potential::ImpactReduction { .. } => "surface_distance",
-                }
-                .to_string()
+                self.mission.constraints[k]
+                    .potential
+                    .indicator()
+                    .key()
+                    .to_string()
             });
             let kind = EventKind::Constraint {
                 from: sw.from.map(|k| self.core.name(k).to_string()),

@@ -47,8 +47,8 @@ pub enum EventKind {
         indicator: f64,
         blend_s: f64,
         task: String,
-        /// What the new constraint's indicator measures (`distance`, `margin`,
-        /// `manipulability`, `surface_distance`), for its unit; empty for none (and in traces
+        /// What the new constraint's indicator measures, as guard values are named
+        /// (`ir::Sensor::key`: `distance_m`, `margin_rad`, …); empty for none (and in traces
         /// written before it was recorded).
         #[serde(default)]
         measure: String,

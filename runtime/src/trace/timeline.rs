@@ -231,10 +231,7 @@ pub fn event_line(e: &Event) -> String {
             let reading = match (to, measure.as_str()) {
                 (None, _) => "no constraint active".to_string(),
                 (Some(c), "") => format!("{c}: indicator {}", fmt_num(*indicator, 4)),
-                (Some(c), m) => format!(
-                    "{c}: {}",
-                    fmt_value(&format!("{m}_{}", unit_suffix(m)), *indicator)
-                ),
+                (Some(c), m) => format!("{c}: {}", fmt_value(m, *indicator)),
             };
             let _ = write!(
                 out,
@@ -322,21 +319,12 @@ fn outcome_word(o: RunOutcome) -> &'static str {
 }
 
 /// A guard value with its unit, by the value's name.
-/// The suffix [`fmt_value`] reads a measure's unit from.
-fn unit_suffix(measure: &str) -> &'static str {
-    match measure {
-        "distance" | "surface_distance" => "m",
-        "margin" => "rad",
-        _ => "",
-    }
-}
-
 fn fmt_value(name: &str, v: f64) -> String {
     match name {
         "error_m" => format!("error {} mm", fmt_num(v * 1e3, 1)),
         "elapsed_s" => format!("elapsed {} s", fmt_num(v, 3)),
         "held_s" => format!("held {} s", fmt_num(v, 3)),
-        "manipulability" | "manipulability_" => format!("manipulability {}", fmt_num(v, 4)),
+        "manipulability" => format!("manipulability {}", fmt_num(v, 4)),
         "margin_rad" => format!("margin {} deg", fmt_num(v.to_degrees(), 2)),
         "orientation_error_rad" => format!("orientation error {} deg", fmt_num(v.to_degrees(), 2)),
         "distance_m" => format!("distance {} mm", fmt_num(v * 1e3, 1)),
@@ -416,12 +404,12 @@ mod tests {
                 measure: measure.into(),
             },
         };
-        let line = event_line(&switch(Some("avoid"), 0.2993, "distance"));
+        let line = event_line(&switch(Some("avoid"), 0.2993, "distance_m"));
         assert!(
             line.contains("(avoid: distance 299.3 mm, blend 0.300 s)"),
             "{line}"
         );
-        let line = event_line(&switch(Some("limits"), 0.2, "margin"));
+        let line = event_line(&switch(Some("limits"), 0.2, "margin_rad"));
         assert!(line.contains("limits: margin 11.46 deg"), "{line}");
         let line = event_line(&switch(Some("dexterity"), 0.0812, "manipulability"));
         assert!(line.contains("dexterity: manipulability 0.0812"), "{line}");
