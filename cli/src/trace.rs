@@ -77,6 +77,7 @@ pub fn summary(path: &Path) -> Exit {
             EventKind::Ended { .. } => "ends",
             EventKind::Constraint { .. } => "constraint switches",
             EventKind::Saturation { .. } => "saturation changes",
+            EventKind::Safety { .. } => "safety changes",
             EventKind::SlowDown { .. } => "slow-down changes",
             EventKind::Obstacle { .. } => "obstacles detected",
             EventKind::Fault { .. } => "faults",

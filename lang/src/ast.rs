@@ -67,13 +67,16 @@ pub struct Comparison {
     pub span: Span,
 }
 
-/// `constraint := "constraint" ident "=" potential ["default"] ["{" constraint_stmt* "}"]`
+/// `constraint := "constraint" ident "=" potential ["default" | "always"] ["{" constraint_stmt* "}"]`
 #[derive(Debug, Clone, PartialEq)]
 pub struct Constraint {
     pub name: Ident,
     pub potential: Potential,
     /// `default`: active when no other constraint is critical.
     pub default: Option<Span>,
+    /// `always`: never preempted; acts whenever its indicator is within its thresholds, the
+    /// other constraints in its null space.
+    pub always: Option<Span>,
     pub body: Vec<ConstraintStmt>,
     pub span: Span,
 }

@@ -192,6 +192,10 @@ pub struct Constraint {
     pub blend_s: Option<f64>,
     /// Active when no other constraint is.
     pub default: bool,
+    /// Never preempted: acts whenever it is a candidate (within its thresholds), above the
+    /// one active constraint of the arbitration, which acts in its null space.
+    #[serde(default)]
+    pub always: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -34,6 +34,7 @@ pub const KEYWORDS: &[(&str, Kind)] = &[
     ("armijo", Kind::InPlace),
     ("constraint", Kind::Item),
     ("default", Kind::InPlace),
+    ("always", Kind::InPlace),
     ("gain", Kind::Statement),
     ("activate", Kind::Statement),
     ("release", Kind::Statement),

@@ -142,6 +142,7 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
         release: None,
         blend_s: None,
         default: c.default.is_some(),
+        always: c.always.is_some(),
     };
     let threshold = |t: &ast::Comparison| ir::Threshold {
         cmp: t.cmp.node,

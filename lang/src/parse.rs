@@ -203,7 +203,7 @@ fn comparison(i: Input<'_>) -> PResult<'_, ast::Comparison> {
     ))
 }
 
-/// `constraint := "constraint" ident "=" potential ["default"] ["{" constraint_stmt* "}"]`
+/// `constraint := "constraint" ident "=" potential ["default" | "always"] ["{" constraint_stmt* "}"]`
 fn constraint<'a>(
     i: Input<'a>,
     src: &str,
@@ -219,10 +219,11 @@ fn constraint<'a>(
             potential,
         )),
         opt(kw("default")),
+        opt(kw("always")),
     )
         .parse(i);
-    let (i, (start, name, _, potential, default)) = finish(header)?;
-    let mut end = default.unwrap_or(potential.span);
+    let (i, (start, name, _, potential, default, always)) = finish(header)?;
+    let mut end = always.or(default).unwrap_or(potential.span);
     let mut body = Vec::new();
     let mut i = i;
     if let Ok((rest, open)) = sym("{").parse(i) {
@@ -242,6 +243,7 @@ fn constraint<'a>(
             name,
             potential,
             default,
+            always,
             body,
             span: start.to(end),
         }),

@@ -2,7 +2,9 @@
 //! ndof = 8, planar operational coordinates, and the full pose and position + yaw): model, three constraints' indicators and their
 //! arbitration, the active potential's analytic gradient, the redundancy term and the
 //! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs). The
-//! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs.
+//! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs. Among five
+//! obstacles, the tick with the safety layer (docs/safety.md) beside the same tick without it:
+//! target ≤ 1.5 µs.
 //!
 //!     cargo bench -p wmm-runtime --bench control
 
@@ -45,6 +47,25 @@ fn bench(c: &mut Criterion) {
             |b| b.iter(|| black_box(f.tick(black_box(10.0)))),
         );
     }
+    // The safety layer's cost: the same tick among five known obstacles, without and with it
+    // (issue 18's target: ≤ 1.5 µs with it).
+    let mut five = common::ControlTick::in_scene(
+        wmm_runtime::model::Operational::Planar,
+        common::FIVE_OBSTACLES,
+    );
+    five.tick(0.0);
+    c.bench_function("control/6r_kinematic_tick_5_obstacles", |b| {
+        b.iter(|| black_box(five.tick(black_box(10.0))))
+    });
+    let mut safe = common::ControlTick::in_scene(
+        wmm_runtime::model::Operational::Planar,
+        common::FIVE_OBSTACLES,
+    );
+    safe.safe_tick(0.0);
+    assert!(safe.u.iter().all(|u| u.is_finite()));
+    c.bench_function("control/6r_kinematic_tick_safety_5_obstacles", |b| {
+        b.iter(|| black_box(safe.safe_tick(black_box(10.0))))
+    });
     let mut torque = common::ControlTick::new();
     torque.torque_tick(0.0);
     assert!(torque.gamma.iter().all(|g| g.is_finite()));

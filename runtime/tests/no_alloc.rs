@@ -83,6 +83,31 @@ fn a_full_control_tick_allocates_nothing() {
 }
 
 #[test]
+fn the_safety_layer_allocates_nothing() {
+    // Among five obstacles, in every operational space, for the velocity and the torque forms;
+    // `j5` past its stop point (1 mrad from its limit of 2 rad) makes it act: its projections
+    // run too.
+    for op in Operational::ALL {
+        let mut fixture = common::ControlTick::in_scene(op, common::FIVE_OBSTACLES);
+        fixture.q[4] = 1.999;
+        fixture.safe_tick(0.0);
+        fixture.safe_torque_tick(0.0);
+        let before = allocations();
+        for k in 1..100 {
+            fixture.q[0] = 0.001 * k as f64;
+            fixture.safe_tick(0.01 * k as f64);
+            fixture.safe_torque_tick(0.01 * k as f64);
+        }
+        assert_eq!(allocations() - before, 0, "{op:?}");
+        assert!(
+            fixture.acted >= 198,
+            "{op:?}: acted {} times",
+            fixture.acted
+        );
+    }
+}
+
+#[test]
 fn evaluate_allocates_nothing() {
     for file in [
         "unicycle_castor_6r.ron",

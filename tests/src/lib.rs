@@ -381,3 +381,32 @@ pub fn read_beside(path: &Path) -> impl FnMut(&str) -> Result<String, String> + 
     let dir = path.parent().expect("a folder").to_path_buf();
     move |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string())
 }
+
+/// The timeline lines of a run's safety events and faults.
+pub fn safety_lines(s: &RunSummary) -> Vec<String> {
+    s.events
+        .iter()
+        .filter(|e| {
+            matches!(
+                e.kind,
+                wmm_runtime::trace::EventKind::Safety { .. }
+                    | wmm_runtime::trace::EventKind::Fault { .. }
+            )
+        })
+        .map(wmm_runtime::trace::timeline::event_line)
+        .collect()
+}
+
+/// Whether a run that did not succeed ended with the safety layer holding a joint at one of
+/// its position limits (the target needs the joint past it, or the way there does).
+pub fn held_at_a_limit(s: &RunSummary) -> bool {
+    s.outcome != wmm_runtime::trace::RunOutcome::Success
+        && s.events
+            .iter()
+            .rev()
+            .find_map(|e| match &e.kind {
+                wmm_runtime::trace::EventKind::Safety { bound, .. } => Some(bound),
+                _ => None,
+            })
+            .is_some_and(|b| b.ends_with("upper limit") || b.ends_with("lower limit"))
+}

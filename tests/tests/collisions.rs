@@ -42,11 +42,35 @@ fn collision_of(events: &[wmm_runtime::trace::Event]) -> Option<(String, String,
     })
 }
 
+/// The first tick of a run where an arm coordinate is outside its position limits, or its
+/// velocity beyond its limit (the command's, exactly; under torque control the measured one,
+/// within 2 %), described.
+fn beyond_limits(path: &Path, samples: &[Sample], torque: bool) -> Option<String> {
+    let (_, c) = wmm_tests::compile(path);
+    let mission = c.mission.expect("compiles");
+    let model = wmm_tests::robot_for(path, &mission.robot);
+    let slack = if torque { 1.02 } else { 1.0 + 1e-9 };
+    samples.iter().find_map(|s| {
+        (0..model.n_arm()).find_map(|k| {
+            let l = model.arm_limits(k);
+            let name = &model.arm_joint(k).name;
+            if s.q[k] > l.upper || s.q[k] < l.lower {
+                Some(format!("`{name}` at {} at t = {} s", s.q[k], s.t))
+            } else if s.u[k].abs() > slack * l.velocity {
+                Some(format!("`{name}` moving at {} at t = {} s", s.u[k], s.t))
+            } else {
+                None
+            }
+        })
+    })
+}
+
 #[test]
-fn every_shipped_mission_is_collision_free_on_every_tick() {
+fn every_shipped_mission_is_collision_free_and_within_its_limits_on_every_tick() {
     for path in shipped_missions() {
         let mut rec = Recorder::default();
-        let (_, s) = run_sim(&path, &mut rec, |c| c);
+        let (mission, s) = run_sim(&path, &mut rec, |c| c);
+        let torque = mission.control == wmm_lang::ir::Control::Torque;
         assert!(
             collision_of(&rec.events).is_none(),
             "{}: {:?}",
@@ -56,12 +80,31 @@ fn every_shipped_mission_is_collision_free_on_every_tick() {
         let (depth, what) = deepest(&path, &rec.samples);
         assert_eq!(depth, 0.0, "{}: {what}", path.display());
         assert_ne!(s.outcome, RunOutcome::Fault, "{}", path.display());
+        assert_eq!(
+            beyond_limits(&path, &rec.samples, torque),
+            None,
+            "{} on the simulator",
+            path.display()
+        );
+        if !torque {
+            let mut rec = Recorder::default();
+            let (_, s) = run(&path, &mut rec);
+            assert_ne!(s.outcome, RunOutcome::Fault, "{} ideal", path.display());
+            assert_eq!(deepest(&path, &rec.samples).0, 0.0, "{}", path.display());
+            assert_eq!(
+                beyond_limits(&path, &rec.samples, false),
+                None,
+                "{} on the ideal robot",
+                path.display()
+            );
+        }
     }
 }
 
 /// A mission from the paper's text: the 2R unicycle to the board among the crate and the cart,
-/// with impact reduction near the board — `avoid` if `with_avoid`.
-fn board_mission(dir: &Path, with_avoid: bool) -> PathBuf {
+/// with impact reduction near the board — `avoid` if `with_avoid` — in `scene` (board.ron, or
+/// a copy of it).
+fn board_mission(dir: &Path, with_avoid: bool, scene: &Path) -> PathBuf {
     let avoid = if with_avoid {
         "constraint avoid = obstacle_distance(platform) {
             activate when distance < 0.3 m
@@ -96,19 +139,104 @@ fn board_mission(dir: &Path, with_avoid: bool) -> PathBuf {
 }}
 ",
         robot = root().join("examples/robots/unicycle_2r.ron").display(),
-        scene = root().join("examples/scenes/board.ron").display(),
+        scene = scene.display(),
     );
-    let path = dir.join(format!("board-{with_avoid}.wmm"));
+    let stem = scene
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scene");
+    let path = dir.join(format!("board-{with_avoid}-{stem}.wmm"));
     std::fs::write(&path, src).expect("written");
     path
 }
 
+/// A run of `path` on the simulator or the ideal robot, with what it recorded.
+fn run_recorded(path: &Path, sim: bool) -> (wmm_runtime::trace::RunSummary, Recorder) {
+    let mut rec = Recorder::default();
+    let (_, s) = if sim {
+        run_sim(path, &mut rec, |c| c)
+    } else {
+        run(path, &mut rec)
+    };
+    (s, rec)
+}
+
+/// The safety events of a run: (active, what bounded, scale).
+fn safety_of(events: &[wmm_runtime::trace::Event]) -> Vec<(bool, String, f64)> {
+    events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::Safety {
+                active,
+                bound,
+                scale,
+                ..
+            } => Some((*active, bound.clone(), *scale)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// An outcome that is never a success with a penetration: success or a stop short of the
+/// obstacle (timed out, or a failure state) with no penetration on any tick, or a collision
+/// fault.
+fn never_success_with_a_penetration(
+    path: &Path,
+    s: &wmm_runtime::trace::RunSummary,
+    rec: &Recorder,
+) {
+    let depth = deepest(path, &rec.samples);
+    match s.outcome {
+        RunOutcome::Fault => assert!(collision_of(&rec.events).is_some(), "{}", s.final_state),
+        _ => assert_eq!(
+            depth.0, 0.0,
+            "{:?} in {}: {}",
+            s.outcome, s.final_state, depth.1
+        ),
+    }
+}
+
 #[test]
-fn a_contact_mission_without_avoidance_ends_in_a_collision_fault_not_in_success() {
+fn a_contact_mission_without_avoidance_is_held_off_the_crate_by_the_safety_layer() {
     let dir = scratch();
-    // Without `avoid` the platform drives into the crate on its way: a collision fault with
-    // the bodies, on the simulator and on the ideal robot alike.
-    let path = board_mission(&dir, false);
+    // Without `avoid` the straight way to the board goes through the crate: the safety layer,
+    // which knows the crate once detected, holds the platform at its clearance — on the
+    // simulator and on the ideal robot no tick penetrates, and the timeline names the crate.
+    let board = root().join("examples/scenes/board.ron");
+    let path = board_mission(&dir, false, &board);
+    for sim in [true, false] {
+        let (s, rec) = run_recorded(&path, sim);
+        never_success_with_a_penetration(&path, &s, &rec);
+        assert_ne!(s.outcome, RunOutcome::Fault, "sim {sim}: held off, not hit");
+        let safety = safety_of(&rec.events);
+        assert!(
+            safety
+                .iter()
+                .any(|(on, what, _)| *on && what == "the platform's clearance from `crate`"),
+            "sim {sim}: {safety:?}"
+        );
+    }
+    // With `avoid` (the obstacles preempted by impact reduction near the board): success, and
+    // no penetration on any tick.
+    let path = board_mission(&dir, true, &board);
+    let mut rec = Recorder::default();
+    let (_, s) = run_sim(&path, &mut rec, |c| c);
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    assert_eq!(deepest(&path, &rec.samples).0, 0.0);
+}
+
+#[test]
+fn a_crate_the_controller_never_detects_is_a_collision_fault() {
+    let dir = scratch();
+    // The crate detected only after the run: neither the potentials nor the safety layer know
+    // of it, and driving into it is a collision fault with the bodies, on the simulator and on
+    // the ideal robot alike, the robot stopped at once.
+    let scene = std::fs::read_to_string(root().join("examples/scenes/board.ron"))
+        .expect("scene")
+        .replace("detect: InRange(1.0)", "detect: After(1000.0)");
+    let hidden = dir.join("hidden_crate.ron");
+    std::fs::write(&hidden, scene).expect("written");
+    let path = board_mission(&dir, false, &hidden);
     let mut rec = Recorder::default();
     let (_, s) = run_sim(&path, &mut rec, |c| c);
     assert_eq!(s.outcome, RunOutcome::Fault, "{}", s.final_state);
@@ -130,19 +258,13 @@ fn a_contact_mission_without_avoidance_ends_in_a_collision_fault_not_in_success(
         s.final_state
     );
     assert!(collision_of(&rec.events).is_some());
-    // With it (the obstacles preempted by impact reduction near the board): success, and no
-    // penetration on any tick.
-    let path = board_mission(&dir, true);
-    let mut rec = Recorder::default();
-    let (_, s) = run_sim(&path, &mut rec, |c| c);
-    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
-    assert_eq!(deepest(&path, &rec.samples).0, 0.0);
 }
 
 #[test]
 fn a_tricycle_among_crates_does_not_end_in_success_with_a_penetration() {
-    // A tricycle's footprint through a crate on its straight way, with and without avoidance:
-    // never success with a penetration.
+    // A tricycle's footprint through a crate on its straight way, with and without avoidance,
+    // on both backends: never success with a penetration; without avoidance the safety layer
+    // holds it at the crate.
     let dir = scratch();
     for avoid in [false, true] {
         let constraint = if avoid {
@@ -163,16 +285,18 @@ fn a_tricycle_among_crates_does_not_end_in_success_with_a_penetration() {
         );
         let path = dir.join(format!("crates-{avoid}.wmm"));
         std::fs::write(&path, src).expect("written");
-        let mut rec = Recorder::default();
-        let (_, s) = run_sim(&path, &mut rec, |c| c);
-        let depth = deepest(&path, &rec.samples).0;
-        match s.outcome {
-            RunOutcome::Success => assert_eq!(depth, 0.0, "avoid {avoid}"),
-            RunOutcome::Fault => assert!(collision_of(&rec.events).is_some(), "avoid {avoid}"),
-            other => panic!("avoid {avoid}: {other:?} in {}", s.final_state),
-        }
-        if !avoid {
-            assert_eq!(s.outcome, RunOutcome::Fault, "the crate is on the way");
+        for sim in [true, false] {
+            let (s, rec) = run_recorded(&path, sim);
+            never_success_with_a_penetration(&path, &s, &rec);
+            if !avoid {
+                assert_ne!(s.outcome, RunOutcome::Success, "the crate is on the way");
+                assert!(
+                    safety_of(&rec.events)
+                        .iter()
+                        .any(|(_, what, _)| what.ends_with("clearance from `crate`")),
+                    "sim {sim}"
+                );
+            }
         }
     }
 }

@@ -570,7 +570,13 @@ fn a_tangent_motion_follows_a_slanted_board_in_3d() {
         let path = write(&dir, &format!("slide-{op}.wmm"), &src);
         let mut rec = Recorder::default();
         let (_, s) = run(&path, &mut rec);
-        assert_eq!(s.outcome, RunOutcome::Success, "{op}: {}", s.final_state);
+        assert_eq!(
+            s.outcome,
+            RunOutcome::Success,
+            "{op}: {} {:?}",
+            s.final_state,
+            wmm_tests::safety_lines(&s)
+        );
         let xi = &s.final_xi;
         let end = Vector3::new(xi[0], xi[1], xi[2]);
         let expected = start + Vector3::new(0.0, 0.3, 0.0) * n.cross(&Vector3::z()).y.signum();
@@ -695,8 +701,9 @@ fn pose_reaches_to_random_targets_converge_on_both_backends() {
                 assert_eq!(
                     s.outcome,
                     RunOutcome::Success,
-                    "{file} #{k} {offset:?} {turn:?} on {backend}: {} at {dp} m, {dr} rad",
-                    s.final_state
+                    "{file} #{k} {offset:?} {turn:?} on {backend}: {} at {dp} m, {dr} rad {:?}",
+                    s.final_state,
+                    wmm_tests::safety_lines(s)
                 );
                 assert!(
                     dp < 1e-3 && dr < 0.5f64.to_radians(),

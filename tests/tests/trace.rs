@@ -239,6 +239,7 @@ fn values_json_cannot_hold_are_read_back() {
             blend_s: 0.3,
             task: "reach".into(),
             measure: String::new(),
+            always: false,
         },
     };
     let text = serde_json::to_string(&e).expect("json");

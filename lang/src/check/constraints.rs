@@ -39,6 +39,23 @@ pub(crate) fn constraints<'m>(
                 None => default = Some(d),
             }
         }
+        // `always` acts within its thresholds: it needs an activation threshold, and it is
+        // not the one that acts when no other does.
+        if let Some(a) = c.always {
+            let activates = c
+                .body
+                .iter()
+                .any(|s| matches!(s, ast::ConstraintStmt::Activate(_)));
+            if !activates {
+                out.push(crate::codes::check::always_without_threshold(
+                    &c.name.node,
+                    a,
+                ));
+            }
+            if let Some(d) = c.default {
+                out.push(crate::codes::check::always_default(&c.name.node, a, d));
+            }
+        }
     }
     seen
 }
@@ -275,7 +292,8 @@ pub(crate) fn unused_constraints(m: &Mission, out: &mut Vec<Diagnostic>) {
                 .iter()
                 .any(|s| matches!(s, Statement::Use(u) if u.constraint.node == c.name.node))
         });
-        if !activates && c.default.is_none() && !used {
+        // An `always` constraint without a threshold has its own error.
+        if !activates && c.default.is_none() && c.always.is_none() && !used {
             out.push(crate::codes::check::unused_constraint(
                 &c.name.node,
                 c.name.span,

@@ -69,6 +69,27 @@ pub fn done_without_motion(task: impl std::fmt::Display, at: Span) -> Diagnostic
     .help("add a `move to ...` line, or use `on elapsed > DURATION`")
 }
 
+/// `wmm::check::always_without_threshold`
+pub fn always_without_threshold(constraint: impl std::fmt::Display, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::always_without_threshold",
+        format!("the constraint `{constraint}` is `always` but has no activation threshold"),
+    )
+    .label(at, "acts whenever its indicator is within its thresholds")
+    .help("add `activate when ...` and `release when ...` to its block, e.g. `activate when distance < 0.3 m`")
+}
+
+/// `wmm::check::always_default`
+pub fn always_default(constraint: impl std::fmt::Display, at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::always_default",
+        format!("the constraint `{constraint}` is both `default` and `always`"),
+    )
+    .label(at, "acts within its thresholds, above the others")
+    .label(at2, "acts when no other constraint does")
+    .help("keep `always` for a constraint that must never yield, `default` for the one that acts when none is critical")
+}
+
 /// `wmm::check::duplicate_default`
 pub fn duplicate_default(at: Span, at2: Span) -> Diagnostic {
     Diagnostic::error(

@@ -33,7 +33,22 @@ pub struct ControlTick {
     pub gamma: Vec<f64>,
     pub grad: Vec<f64>,
     pub u_meas: Vec<f64>,
+    pub safety: wmm_runtime::control::safety::Safety,
+    pub accel: Vec<f64>,
+    /// The ticks at which the safety layer acted.
+    pub acted: usize,
 }
+
+/// Five obstacles around the 6R robot's home: the fixture's one (near the platform, the
+/// active constraint), two within the arm's reach, two farther off.
+#[allow(dead_code)] // the control bench and the no-alloc test use it
+pub const FIVE_OBSTACLES: &str = "Scene(obstacles: [
+    Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1),
+    Obstacle(name: \"a\", position: (0.9, -0.35), radius: 0.1, height: 0.4),
+    Obstacle(name: \"b\", position: (-0.7, 0.5), radius: 0.15),
+    Obstacle(name: \"c\", position: (2.0, 1.5), radius: 0.2),
+    Obstacle(name: \"d\", position: (-1.5, -1.2), radius: 0.2),
+])";
 
 #[allow(dead_code)]
 impl ControlTick {
@@ -45,6 +60,14 @@ impl ControlTick {
 
     /// [`ControlTick::new`] in the operational space `op`.
     pub fn in_space(op: wmm_runtime::model::Operational) -> Self {
+        Self::in_scene(
+            op,
+            "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
+        )
+    }
+
+    /// [`ControlTick::in_space`] among the obstacles of `scene` (RON), every one known.
+    pub fn in_scene(op: wmm_runtime::model::Operational, scene: &str) -> Self {
         let (model, q) = robot_6r();
         let target = match op.dim() {
             2 => "(1 m, 0.5 m)",
@@ -66,10 +89,7 @@ impl ControlTick {
             op.name()
         ));
         let mission = c.mission.expect("the bench mission compiles");
-        let scene = wmm_runtime::files::scene::load(
-            "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
-        )
-        .expect("valid scene");
+        let scene = wmm_runtime::files::scene::load(scene).expect("valid scene");
         let mut obstacles = wmm_runtime::control::reactive::Obstacles::new(Some(&scene));
         obstacles.known.fill(true);
         let ws = wmm_runtime::model::kin::Workspace::new(
@@ -85,6 +105,9 @@ impl ControlTick {
             wmm_runtime::control::torque::TorqueWorkspace::new(&model, op.dim()).expect("actuated");
         let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
         ControlTick {
+            safety: wmm_runtime::control::safety::Safety::new(&model, &q, op.dim()),
+            accel: vec![0.0; model.ndof()],
+            acted: 0,
             torque,
             gamma: vec![0.0; model.ndof()],
             grad: vec![0.0; ws.jbar.ncols()],
@@ -174,6 +197,61 @@ impl ControlTick {
             )
             .expect("a regular configuration")
             .alpha
+    }
+
+    /// [`ControlTick::tick`] and the safety layer over its command; returns α_s.
+    pub fn safe_tick(&mut self, t: f64) -> f64 {
+        let alpha = self.tick(t);
+        let env = wmm_runtime::control::reactive::Env {
+            obstacles: &self.obstacles,
+            scene: Some(&self.scene),
+        };
+        let now = wmm_runtime::control::reactive::Now {
+            t,
+            model: &self.model,
+            ws: &self.ws,
+            q: &self.q,
+            env: &env,
+        };
+        if self
+            .safety
+            .limit_velocity(&now, 0.01, Some(&self.core.c_max), &mut self.u)
+            .is_some()
+        {
+            self.acted += 1;
+        }
+        alpha
+    }
+
+    /// [`ControlTick::torque_tick`] and the safety layer over its accelerations.
+    pub fn safe_torque_tick(&mut self, t: f64) -> f64 {
+        let alpha = self.torque_tick(t);
+        let env = wmm_runtime::control::reactive::Env {
+            obstacles: &self.obstacles,
+            scene: Some(&self.scene),
+        };
+        self.torque
+            .accelerations(&self.ws, &self.gamma, &mut self.accel);
+        if self
+            .safety
+            .limit_acceleration(
+                &wmm_runtime::control::reactive::Now {
+                    t,
+                    model: &self.model,
+                    ws: &self.ws,
+                    q: &self.q,
+                    env: &env,
+                },
+                &self.u_meas,
+                0.01,
+                &mut self.accel,
+            )
+            .is_some()
+        {
+            self.acted += 1;
+            self.torque.torques_for(&self.accel, &mut self.gamma);
+        }
+        alpha
     }
 
     /// One tick at time `t`; returns α_s.

@@ -306,6 +306,39 @@ impl TorqueWorkspace {
     }
 }
 
+impl TorqueWorkspace {
+    /// The input accelerations u̇ = Ā⁻¹(M̄Γ − C̄u − ḡ) that the torques `gamma` give at the
+    /// state of the last [`TorqueWorkspace::command`] (no contact force), into `udot`.
+    pub fn accelerations(&self, ws: &Workspace, gamma: &[f64], udot: &mut [f64]) {
+        for (c, a) in udot.iter_mut().enumerate() {
+            let gbar: f64 = self
+                .actuated
+                .iter()
+                .zip(gamma)
+                .map(|(&coord, g)| ws.s[(coord, c)] * g)
+                .sum();
+            *a = gbar - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
+        }
+        cholesky_solve(&self.l, udot);
+    }
+
+    /// The torques into `gamma` that give the input accelerations `udot` at the state of the
+    /// last [`TorqueWorkspace::command`]: Γ = M̄⁻¹(Ā u̇ + C̄u + ḡ), each within its effort
+    /// limit.
+    pub fn torques_for(&mut self, udot: &[f64], gamma: &mut [f64]) {
+        let a = &self.dynamics.a_bar;
+        for (r, g) in gamma.iter_mut().enumerate() {
+            *g = (0..udot.len()).map(|c| a[(r, c)] * udot[c]).sum::<f64>()
+                + self.dynamics.c_bar_u[r]
+                + self.dynamics.g_bar[r];
+        }
+        lu_solve(&self.mbar, &self.perm, gamma, &mut self.udot);
+        for (g, &e) in gamma.iter_mut().zip(&self.effort) {
+            *g = g.clamp(-e, e);
+        }
+    }
+}
+
 /// LU with partial pivoting in place (P A = L U, unit L below the diagonal); false if
 /// singular.
 fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize]) -> bool {

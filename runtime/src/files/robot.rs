@@ -29,12 +29,24 @@ pub struct RobotDesc {
     pub collision: Option<CollisionDesc>,
 }
 
-/// `collision: Collision(link_radius: 0.04)`: m, the radius of the capsule around each link
-/// (the segment between consecutive joint origins); 0 (the default) checks the segments.
+/// `collision: Collision(link_radius: 0.04, clearance: 0.02)`: m, the radius of the capsule
+/// around each link (the segment between consecutive joint origins; 0, the default, checks the
+/// segments), and the clearance the safety layer keeps between the robot and the obstacles it
+/// knows of (default [`DEFAULT_CLEARANCE_M`]).
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Collision")]
 pub struct CollisionDesc {
+    #[serde(default)]
     pub link_radius: f64,
+    #[serde(default = "default_clearance")]
+    pub clearance: f64,
+}
+
+/// The clearance the safety layer keeps from known obstacles when the robot file sets none, m.
+pub const DEFAULT_CLEARANCE_M: f64 = 0.02;
+
+fn default_clearance() -> f64 {
+    DEFAULT_CLEARANCE_M
 }
 
 /// `actuation: Actuation(bandwidth: 50.0, wheel_effort: 40.0)`: 1/s and N·m.
@@ -507,6 +519,18 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give link_radius in metres, 0 or more",
         );
     }
+    if let Some(c) = &d.collision
+        && !(c.clearance >= 0.0 && c.clearance.is_finite())
+    {
+        bad(
+            format!(
+                "the clearance {} from obstacles is not a length",
+                c.clearance
+            ),
+            locate(src, "collision:"),
+            "give clearance in metres, 0 or more (the safety layer keeps the robot this far from the obstacles it knows of)",
+        );
+    }
     if let Some(a) = &d.actuation
         && !(a.bandwidth > 0.0
             && a.bandwidth.is_finite()
@@ -810,6 +834,7 @@ fn build(d: &RobotDesc, arm: Arm, base_body: Option<&Body>) -> crate::model::Par
             }),
         collision: crate::model::CollisionGeometry {
             link_radius: d.collision.map_or(0.0, |c| c.link_radius),
+            clearance: d.collision.map_or(DEFAULT_CLEARANCE_M, |c| c.clearance),
         },
         wheels,
         arm,

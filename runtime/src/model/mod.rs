@@ -436,10 +436,12 @@ pub struct Parts {
 }
 
 /// The robot's bodies for collision checks besides the footprint: each arm link a capsule of
-/// this radius around the segment between consecutive joint origins (m).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// this radius around the segment between consecutive joint origins (m); and the clearance the
+/// safety layer keeps from the obstacles the controller knows of (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CollisionGeometry {
     pub link_radius: f64,
+    pub clearance: f64,
 }
 
 /// Velocity limits of the platform, in the world: the speed of its reference point and its

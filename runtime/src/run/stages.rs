@@ -20,6 +20,7 @@ use crate::{
     control::{
         kinematic::{ForceLoop, hybrid_command, kinematic_command, steering_rates},
         reactive::{self, Core, Env, Now, Obstacles},
+        safety::{Acted, Bound, Safety},
         setpoint::{Setpoint, op_error, op_rates},
         torque::TorqueWorkspace,
     },
@@ -76,6 +77,11 @@ struct LoopState {
     /// The least scale of the current saturation episode.
     least_scale: f64,
     slowed: Edge,
+    /// What the safety layer bounded this tick, whether it is bounding the command, and the
+    /// most binding bound of the current episode.
+    acted: Option<Acted>,
+    guarded: Edge,
+    guard_least: Acted,
 }
 
 /// A run in progress: the mission, the robot and its backend, the control core's buffers, the
@@ -93,6 +99,10 @@ pub(super) struct Run<'a> {
     inertia: Option<InertiaWeight>,
     core: Core,
     torque: Option<TorqueWorkspace>,
+    /// The floor beneath the controller, and the commanded accelerations it bounds under
+    /// `control torque`.
+    safety: Safety,
+    accel: Vec<f64>,
     obstacles: Obstacles,
     exec: Executor<'a>,
     state: LoopState,
@@ -174,6 +184,8 @@ impl<'a> Run<'a> {
             &mut new_events,
         );
         Ok(Run {
+            safety: Safety::new(model, &q, ws.jbar.nrows()),
+            accel: vec![0.0; model.ndof()],
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
             grad: vec![0.0; ws.jbar.ncols()],
             ws,
@@ -197,6 +209,12 @@ impl<'a> Run<'a> {
                 saturated: Edge::default(),
                 least_scale: 1.0,
                 slowed: Edge::default(),
+                acted: None,
+                guarded: Edge::default(),
+                guard_least: Acted {
+                    bound: Bound::Platform,
+                    scale: 1.0,
+                },
             },
             exec,
             sample: Sample {
@@ -396,6 +414,26 @@ impl<'a> Run<'a> {
                 blend_s: sw.blend_s,
                 task: self.exec.current().to_string(),
                 measure,
+                always: false,
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        for &(k, on) in &self.core.always_changes {
+            let name = Some(self.core.name(k).to_string());
+            let kind = EventKind::Constraint {
+                from: if on { None } else { name.clone() },
+                to: if on { name } else { None },
+                indicator: self.core.indicators[k],
+                blend_s: self.mission.constraints[k]
+                    .blend_s
+                    .unwrap_or(self.mission.blend_s),
+                task: self.exec.current().to_string(),
+                measure: self.mission.constraints[k]
+                    .potential
+                    .indicator()
+                    .key()
+                    .to_string(),
+                always: true,
             };
             self.new_events.push(Event { t, kind });
         }
@@ -439,6 +477,12 @@ impl<'a> Run<'a> {
                     let v = [setpoint.v[0], setpoint.v[1]];
                     steering_rates(model, &self.q, v, &mut self.state.u[nmob..]);
                 }
+                self.state.acted = self.safety.limit_velocity(
+                    &now,
+                    self.mission.period_s,
+                    Some(&self.core.c_max),
+                    &mut self.state.u,
+                );
                 Ok(tick)
             }
             Some(tw) => {
@@ -460,6 +504,17 @@ impl<'a> Run<'a> {
                         &mut self.state.torque,
                     )
                     .map_err(|e| BackendError(e.to_string()))?;
+                // The floor holds the velocities one period ahead through the accelerations.
+                tw.accelerations(now.ws, &self.state.torque, &mut self.accel);
+                self.state.acted = self.safety.limit_acceleration(
+                    &now,
+                    &self.state.u,
+                    self.mission.period_s,
+                    &mut self.accel,
+                );
+                if self.state.acted.is_some() {
+                    tw.torques_for(&self.accel, &mut self.state.torque);
+                }
                 Ok(reactive::Tick {
                     active: self.core.active(),
                     beta: self.core.beta(t),
@@ -492,6 +547,35 @@ impl<'a> Run<'a> {
             let kind = EventKind::Saturation {
                 active,
                 scale,
+                task: task.to_string(),
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        // The safety layer's episodes: at the start what bounded the command, at the stop the
+        // most binding bound of the episode.
+        let acted = st.acted.take();
+        if let Some(a) = acted
+            && st.guarded.is_on()
+            && a.scale < st.guard_least.scale
+        {
+            st.guard_least = a;
+        }
+        if let Some(active) = st.guarded.update(acted.is_some()) {
+            let shown = match acted {
+                Some(a) if active => {
+                    st.guard_least = a;
+                    a
+                }
+                _ => st.guard_least,
+            };
+            let env = Env {
+                obstacles: &self.obstacles,
+                scene: self.world.scene,
+            };
+            let kind = EventKind::Safety {
+                active,
+                bound: Safety::describe(shown.bound, self.model, &self.ws, &env),
+                scale: shown.scale,
                 task: task.to_string(),
             };
             self.new_events.push(Event { t, kind });
@@ -581,6 +665,10 @@ impl<'a> Run<'a> {
                 model.coordinate_name(k),
             )));
         }
+        // A joint beyond its limits is a fault, whatever put it there.
+        if let Some(why) = Safety::beyond(model, &self.q) {
+            return Err(BackendError(why));
+        }
         if let Some(link) = self.backend.link_timing() {
             self.sample.latency_s = link.latency_s;
             self.sample.cycle_s = link.cycle_s;
@@ -603,7 +691,22 @@ impl<'a> Run<'a> {
     /// Ends the run, the same way whatever ended it: the robot stopped, a last sample with no
     /// command, and the events that say why (the executor has reported a final state itself).
     fn finish(&mut self, ending: Ending) -> Result<RunOutcome, RunError> {
-        // What this tick found before it ended comes first.
+        // What this tick found before it ended comes first; a safety episode still on ends
+        // with the run (with its most binding bound).
+        if self.state.guarded.update(false).is_some() {
+            let env = Env {
+                obstacles: &self.obstacles,
+                scene: self.world.scene,
+            };
+            let least = self.state.guard_least;
+            let kind = EventKind::Safety {
+                active: false,
+                bound: Safety::describe(least.bound, self.model, &self.ws, &env),
+                scale: least.scale,
+                task: self.exec.current().to_string(),
+            };
+            self.new_events.push(Event { t: self.t(), kind });
+        }
         self.flush_events()?;
         let stopped = self.backend.stop();
         let t = self.t();

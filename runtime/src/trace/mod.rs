@@ -52,11 +52,25 @@ pub enum EventKind {
         /// written before it was recorded).
         #[serde(default)]
         measure: String,
+        /// An `always` constraint turning on (`to`) or off (`from`), above the arbitration.
+        #[serde(default)]
+        always: bool,
     },
     /// The operational command started (or stopped) being scaled to fit the actuator limits:
     /// `scale` is the scale at the start, and at the stop the least one of the episode.
     Saturation {
         active: bool,
+        scale: f64,
+        task: String,
+    },
+    /// The safety layer started (or stopped) bounding the command: what bounded it (a joint's
+    /// position or velocity limit, the platform's or the arm's clearance from an obstacle) and
+    /// how far it held the command back (the allowed rate over the commanded one along the
+    /// bound): at the start this tick's, at the stop the least of the episode with what
+    /// bounded it then.
+    Safety {
+        active: bool,
+        bound: String,
         scale: f64,
         task: String,
     },

@@ -68,23 +68,22 @@ pub fn timeline(summary: &RunSummary) -> String {
 /// continue it, in the timeline (the trace keeps every change).
 pub const EPISODE_GAP_S: f64 = 0.5;
 
-/// The events as the timeline shows them: a saturation, slow-down or damping that stops and
-/// starts again within [`EPISODE_GAP_S`] in the same task is one episode (its stop the last,
-/// with the least scale of all of it).
+/// The events as the timeline shows them: a saturation, safety bound, slow-down or damping
+/// that stops and starts again within [`EPISODE_GAP_S`] in the same task is one episode (its
+/// stop the last, with the least scale of all of it and, for a safety bound, what bounded it
+/// then).
 pub fn episodes(events: &[Event]) -> Vec<Event> {
     // (kind, task) -> (index of its last stop in `out`, its time).
     let mut last_stop: Vec<(u8, String, usize, f64)> = Vec::new();
     let mut out: Vec<Option<Event>> = Vec::with_capacity(events.len());
-    let mut carry: Vec<(u8, String, f64)> = Vec::new();
+    // (kind, task) -> the stop of the episode so far, while it goes on.
+    let mut carry: Vec<(u8, String, EventKind)> = Vec::new();
     for e in events {
-        let (kind, active, task, scale) = match &e.kind {
-            EventKind::Saturation {
-                active,
-                task,
-                scale,
-            } => (0u8, *active, task, Some(*scale)),
-            EventKind::SlowDown { active, task, .. } => (1, *active, task, None),
-            EventKind::Damping { active, task, .. } => (2, *active, task, None),
+        let (kind, active, task) = match &e.kind {
+            EventKind::Saturation { active, task, .. } => (0u8, *active, task),
+            EventKind::SlowDown { active, task, .. } => (1, *active, task),
+            EventKind::Damping { active, task, .. } => (2, *active, task),
+            EventKind::Safety { active, task, .. } => (3, *active, task),
             _ => {
                 out.push(Some(e.clone()));
                 continue;
@@ -96,25 +95,17 @@ pub fn episodes(events: &[Event]) -> Vec<Event> {
             {
                 // The episode goes on: its stop was not the end.
                 let (_, _, idx, _) = last_stop.remove(p);
-                let least = match out[idx].take().map(|s| s.kind) {
-                    Some(EventKind::Saturation { scale, .. }) => scale,
-                    _ => 1.0,
-                };
-                carry.retain(|c| !(c.0 == kind && c.1 == *task));
-                carry.push((kind, task.clone(), least));
+                if let Some(stop) = out[idx].take() {
+                    carry.retain(|c| !(c.0 == kind && c.1 == *task));
+                    carry.push((kind, task.clone(), stop.kind));
+                }
                 continue;
             }
             out.push(Some(e.clone()));
         } else {
             let mut e = e.clone();
-            if let (Some(s), Some(c)) = (
-                scale,
-                carry.iter().position(|c| c.0 == kind && c.1 == *task),
-            ) {
-                let least = carry.remove(c).2.min(s);
-                if let EventKind::Saturation { scale, .. } = &mut e.kind {
-                    *scale = least;
-                }
+            if let Some(c) = carry.iter().position(|c| c.0 == kind && c.1 == *task) {
+                least_of(&carry.remove(c).2, &mut e.kind);
             }
             last_stop.retain(|x| !(x.0 == kind && x.1 == *task));
             last_stop.push((kind, task.clone(), out.len(), e.t));
@@ -122,6 +113,28 @@ pub fn episodes(events: &[Event]) -> Vec<Event> {
         }
     }
     out.into_iter().flatten().collect()
+}
+
+/// Merges an earlier stop of the same episode into `stop`: the least scale (and what bounded
+/// it, for a safety bound).
+fn least_of(earlier: &EventKind, stop: &mut EventKind) {
+    match (earlier, stop) {
+        (EventKind::Saturation { scale: a, .. }, EventKind::Saturation { scale, .. }) => {
+            *scale = scale.min(*a);
+        }
+        (
+            EventKind::Safety {
+                scale: a,
+                bound: what,
+                ..
+            },
+            EventKind::Safety { scale, bound, .. },
+        ) if *a < *scale => {
+            *scale = *a;
+            bound.clone_from(what);
+        }
+        _ => {}
+    }
 }
 
 /// The result block's last line: where the tool ended, and how far from the last target.
@@ -185,6 +198,19 @@ pub fn coordinates_text(c: &[f64]) -> String {
     format!("({})", parts.join(", "))
 }
 
+/// The start or stop of an episode that scales the command: `start saturation in reach (scale
+/// 0.9)`, `stop safety in reach: WHAT (least scale 0.3)`.
+fn scaled_episode(out: &mut String, kind: &str, active: bool, task: &str, what: &str, scale: f64) {
+    let _ = write!(
+        out,
+        "{} {kind} in {task}{}{what} ({}scale {})",
+        if active { "start" } else { "stop" },
+        if what.is_empty() { "" } else { ": " },
+        if active { "" } else { "least " },
+        fmt_num(scale, 3)
+    );
+}
+
 /// One event as a timeline line (without its newline): the time, then what happened and why.
 pub fn event_line(e: &Event) -> String {
     let mut out = String::new();
@@ -225,7 +251,22 @@ pub fn event_line(e: &Event) -> String {
             blend_s,
             task,
             measure,
+            always,
         } => {
+            if *always {
+                let (name, on) = match (to, from) {
+                    (Some(c), _) => (c.as_str(), "on"),
+                    (None, Some(c)) => (c.as_str(), "off"),
+                    (None, None) => ("none", "off"),
+                };
+                let _ = write!(
+                    out,
+                    "always {name} {on} in {task} ({}, blend {} s)",
+                    fmt_value(measure, *indicator),
+                    fmt_num(*blend_s, 3)
+                );
+                return out;
+            }
             let name = |c: &Option<String>| c.clone().unwrap_or_else(|| "none".into());
             // The new constraint's indicator, named and in its unit; nothing for none.
             let reading = match (to, measure.as_str()) {
@@ -245,15 +286,13 @@ pub fn event_line(e: &Event) -> String {
             active,
             scale,
             task,
-        } => {
-            let _ = write!(
-                out,
-                "{} saturation in {task} ({}scale {})",
-                if *active { "start" } else { "stop" },
-                if *active { "" } else { "least " },
-                fmt_num(*scale, 3)
-            );
-        }
+        } => scaled_episode(&mut out, "saturation", *active, task, "", *scale),
+        EventKind::Safety {
+            active,
+            bound,
+            scale,
+            task,
+        } => scaled_episode(&mut out, "safety", *active, task, bound, *scale),
         EventKind::SlowDown {
             active,
             alpha,
@@ -402,8 +441,23 @@ mod tests {
                 blend_s: 0.3,
                 task: "approach".into(),
                 measure: measure.into(),
+                always: false,
             },
         };
+        // An `always` constraint turning on, and off.
+        let mut on = switch(Some("avoid"), 0.2987, "distance_m");
+        if let EventKind::Constraint { always, .. } = &mut on.kind {
+            *always = true;
+        }
+        let line = event_line(&on);
+        assert!(
+            line.contains("always avoid on in approach (distance 298.7 mm, blend 0.300 s)"),
+            "{line}"
+        );
+        if let EventKind::Constraint { from, to, .. } = &mut on.kind {
+            *from = to.take();
+        }
+        assert!(event_line(&on).contains("always avoid off in approach"));
         let line = event_line(&switch(Some("avoid"), 0.2993, "distance_m"));
         assert!(
             line.contains("(avoid: distance 299.3 mm, blend 0.300 s)"),

@@ -57,6 +57,7 @@ struct Resolved {
     release: Option<ir::Threshold>,
     blend_s: Option<f64>,
     default: bool,
+    always: bool,
 }
 
 /// A constraint's joint name the robot does not have.
@@ -116,6 +117,15 @@ pub struct Core {
     impact: Option<Box<ImpactWorkspace>>,
     /// `alpha_max armijo`: the line search's step and trial workspace.
     armijo: Option<Armijo>,
+    /// The `always` constraints: whether each acts (within its thresholds), since when (its
+    /// weight blends in and out over its blend time), and the changes of this tick.
+    always_on: Vec<bool>,
+    always_since: Vec<f64>,
+    pub always_changes: Vec<(usize, bool)>,
+    /// Their blended gradient over q, Sᵀ of it, and their redundancy direction N u₀.
+    grad_always: Vec<f64>,
+    g_always: Vec<f64>,
+    c_always: Vec<f64>,
 }
 
 /// Armijo's rule for α_s,max: the largest α in {1, ½, ¼, …} for which one period of the
@@ -169,6 +179,7 @@ impl Core {
                 release: c.release,
                 blend_s: c.blend_s,
                 default: c.default,
+                always: c.always,
             });
         }
         let (nmob, n) = (ws.jbar.ncols(), model.n());
@@ -189,6 +200,12 @@ impl Core {
                 q: vec![0.0; n],
             }),
             candidate: vec![false; k],
+            always_on: vec![false; k],
+            always_since: vec![f64::NEG_INFINITY; k],
+            always_changes: Vec::with_capacity(k),
+            grad_always: vec![0.0; n],
+            g_always: vec![0.0; nmob],
+            c_always: vec![0.0; nmob],
             active: None,
             blend_from: None,
             blend_start: 0.0,
@@ -300,11 +317,17 @@ impl Core {
         // Off in this task: ignored, or switched off by a zero gain.
         let off = |k: usize| task.ignores.contains(&k) || self.constraints[k].gain == 0.0;
         let mut best: Option<(usize, f64)> = None;
+        self.always_changes.clear();
         for k in 0..self.constraints.len() {
             let c = &self.constraints[k];
             let v = self.indicators[k];
             if off(k) {
                 self.candidate[k] = false;
+                if self.always_on[k] {
+                    self.always_on[k] = false;
+                    self.always_since[k] = t;
+                    self.always_changes.push((k, false));
+                }
                 continue;
             }
             // Hysteresis: candidate from the activation threshold to the release threshold.
@@ -325,6 +348,16 @@ impl Core {
                         surface_distance(ws, env.scene, Some(surface)).abs() <= *d
                     })
             });
+            if c.always {
+                // Above the arbitration: on while a candidate, whatever else is critical.
+                let on = self.candidate[k] || forced;
+                if on != self.always_on[k] {
+                    self.always_on[k] = on;
+                    self.always_since[k] = t;
+                    self.always_changes.push((k, on));
+                }
+                continue;
+            }
             if !(self.candidate[k] || forced) {
                 continue;
             }
@@ -334,7 +367,10 @@ impl Core {
             }
         }
         let chosen = best.map(|(k, _)| k).or_else(|| {
-            (0..self.constraints.len()).find(|&k| self.constraints[k].default && !off(k))
+            (0..self.constraints.len()).find(|&k| {
+                let c = &self.constraints[k];
+                c.default && !c.always && !off(k)
+            })
         });
         if chosen == self.active {
             return None;
@@ -384,17 +420,36 @@ impl Core {
         input_limits(model, ws, &mut self.c_max);
         let scale = scale_into_limits(&mut u[..nmob], &self.c_max[..nmob]);
         let beta = self.beta(t);
+        // The `always` constraints first, the arbitration's one in their null space.
+        let first = self.always_gradient(now);
+        let mut alpha_first = 0.0;
+        if first {
+            self.always_direction(ws);
+            alpha_first = alpha(
+                &u[..nmob],
+                &self.c_always,
+                &self.c_max[..nmob],
+                self.alpha_max,
+            );
+            for (uc, &red) in u.iter_mut().zip(&self.c_always) {
+                *uc += alpha_first * red;
+            }
+        }
         if !self.blended_gradient(now) {
             self.c_red.fill(0.0);
+            self.g.fill(0.0);
             return Tick {
                 active: None,
                 beta,
-                alpha: 0.0,
+                alpha: alpha_first,
                 scale,
                 p_dot: 0.0,
             };
         }
         self.null_direction(ws);
+        if first {
+            self.below_always();
+        }
         let alpha_max = match self.armijo.take() {
             Some(mut a) => {
                 let max = self.armijo_alpha_max(now, &mut a);
@@ -471,7 +526,10 @@ impl Core {
     }
 
     /// The (blended) potential's gradient over the inputs, Sᵀ∇P with the gain (n_mob values;
-    /// zeros when no constraint acts), for torque control: after [`Core::arbitrate`].
+    /// zeros when no constraint acts), for torque control: after [`Core::arbitrate`]. With
+    /// `always` constraints acting, their gradient plus the arbitration's without its part
+    /// along theirs (the torque form of the two levels: the second does not push against the
+    /// first).
     pub fn input_gradient(&mut self, now: &Now<'_>) -> &[f64] {
         let Now { ws, .. } = *now;
         if self.blended_gradient(now) {
@@ -479,7 +537,100 @@ impl Core {
         } else {
             self.g.fill(0.0);
         }
+        if self.always_gradient(now) {
+            self.always_input_gradient(ws);
+            let (a, b) = (
+                dot(&self.g_always, &self.g),
+                dot(&self.g_always, &self.g_always),
+            );
+            let along = if b > 0.0 { a / b } else { 0.0 };
+            for (g, &f) in self.g.iter_mut().zip(&self.g_always) {
+                *g += f - along * f;
+            }
+        }
         &self.g
+    }
+
+    /// The weight of `always` constraint k at t: β² of its blend in since it turned on,
+    /// 1 − β² of its blend out since it turned off.
+    fn always_weight(&self, k: usize, t: f64) -> f64 {
+        let c = &self.constraints[k];
+        let blend = c.blend_s.unwrap_or(self.mission_blend_s);
+        let beta = if blend <= 0.0 {
+            1.0
+        } else {
+            ((t - self.always_since[k]) / blend).clamp(0.0, 1.0)
+        };
+        if self.always_on[k] {
+            beta * beta
+        } else {
+            1.0 - beta * beta
+        }
+    }
+
+    /// The `always` constraints' weighted gradient over q into `grad_always`; false when none
+    /// acts.
+    fn always_gradient(&mut self, now: &Now<'_>) -> bool {
+        let mut any = false;
+        for k in 0..self.constraints.len() {
+            if !self.constraints[k].always {
+                continue;
+            }
+            let w = self.always_weight(k, now.t);
+            if w <= 0.0 {
+                continue;
+            }
+            self.evaluate(k, now, Some(false));
+            if !any {
+                self.grad_always.fill(0.0);
+                any = true;
+            }
+            for (a, g) in self.grad_always.iter_mut().zip(&self.grad) {
+                *a += w * g;
+            }
+        }
+        any
+    }
+
+    /// g₁ = Sᵀ∇P₁ of the `always` constraints and their redundancy direction N(−Nᵀ g₁).
+    fn always_direction(&mut self, ws: &Workspace) {
+        let nmob = ws.jbar.ncols();
+        self.always_input_gradient(ws);
+        ws.null_transpose_times(&self.g_always, &mut self.u0);
+        for u in &mut self.u0[..nmob] {
+            *u = -*u;
+        }
+        ws.null_times(&self.u0, &mut self.c_always);
+    }
+
+    /// g₁ = S_mobᵀ ∇P₁.
+    fn always_input_gradient(&mut self, ws: &Workspace) {
+        for c in 0..ws.jbar.ncols() {
+            self.g_always[c] = (0..self.grad_always.len())
+                .map(|r| ws.s[(r, c)] * self.grad_always[r])
+                .sum();
+        }
+    }
+
+    /// The second level in the null space of the first: c_red less its part that changes P₁
+    /// (along the first level's direction, so that it stays in the task's null space):
+    /// g₁ · c_red = 0.
+    fn below_always(&mut self) {
+        let (a, b) = (
+            dot(&self.g_always, &self.c_red),
+            dot(&self.g_always, &self.c_always),
+        );
+        if b < -1e-12 * dot(&self.g_always, &self.g_always) {
+            let f = a / b;
+            for (r, &p) in self.c_red.iter_mut().zip(&self.c_always) {
+                *r -= f * p;
+            }
+        }
+    }
+
+    /// Whether `always` constraint k acts now.
+    pub fn always_acts(&self, k: usize) -> bool {
+        self.always_on[k]
     }
 
     /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
@@ -564,6 +715,10 @@ impl Core {
             p_dot,
         }
     }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
 /// How far past its activation threshold an indicator is, in units of the hysteresis band

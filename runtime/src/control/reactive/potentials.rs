@@ -67,6 +67,15 @@ impl Obstacles {
         }
     }
 
+    /// The known obstacles' names with their (x, y, radius, height).
+    pub(crate) fn known_named(&self) -> impl Iterator<Item = (&str, &[f64; 4])> {
+        self.all
+            .iter()
+            .zip(&self.names)
+            .zip(&self.known)
+            .filter_map(|((o, n), &k)| k.then_some((n.as_str(), o)))
+    }
+
     fn iter_known(&self) -> impl Iterator<Item = &[f64; 4]> {
         self.all
             .iter()
@@ -94,7 +103,7 @@ pub(crate) fn platform_clearances<'a>(
 ) -> impl Iterator<Item = (f64, [f64; 2])> + 'a {
     let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
         let (dx, dy) = (centre[0] - x, centre[1] - y);
-        let rho = dx.hypot(dy);
+        let rho = (dx * dx + dy * dy).sqrt();
         let dir = if rho > 0.0 {
             [dx / rho, dy / rho]
         } else {
@@ -113,9 +122,11 @@ pub(crate) fn platform_clearances<'a>(
 
 /// The footprint's centre in the world and its offset R(ϑ)c from the platform's origin.
 pub(crate) fn footprint_centre(model: &Wmm, ws: &Workspace) -> ([f64; 2], [f64; 2]) {
-    let theta = ws.frames[0].rotation.euler_angles().2;
+    // The platform's frame turns about z only: R(ϑ)c without ϑ (no trigonometry).
+    let [cx, cy] = model.footprint.centre();
+    let off = ws.frames[0].rotation * Vector3::new(cx, cy, 0.0);
     let p0 = ws.frames[0].translation.vector;
-    model.footprint.centre_in_world(p0.x, p0.y, theta)
+    ([p0.x + off.x, p0.y + off.y], [off.x, off.y])
 }
 
 /// Writes into `grad` (over q) the gradient of a function of the footprint's centre whose
@@ -198,7 +209,8 @@ pub fn obstacle_platform_potential(
 /// unit direction from the cylinder to the point (negative inside).
 pub(crate) fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f64, Vector3<f64>) {
     let (dx, dy) = (p.x - x, p.y - y);
-    let rho = dx.hypot(dy);
+    // Not `hypot`: its care for overflow costs a third of this function, and these are metres.
+    let rho = (dx * dx + dy * dy).sqrt();
     let radial = if rho > 0.0 {
         Vector3::new(dx / rho, dy / rho, 0.0)
     } else {
@@ -206,7 +218,7 @@ pub(crate) fn cylinder_distance(p: &Vector3<f64>, [x, y, r, h]: [f64; 4]) -> (f6
     };
     let (dr, dz) = (rho - r, p.z - h);
     if dr > 0.0 && dz > 0.0 {
-        let d = dr.hypot(dz);
+        let d = (dr * dr + dz * dz).sqrt();
         (d, (radial * dr + Vector3::z() * dz) / d)
     } else if dr > 0.0 {
         (dr, radial)
@@ -238,14 +250,50 @@ pub(crate) fn obstacle_arm(
     env: &Env<'_>,
     grad: Option<&mut [f64]>,
 ) -> f64 {
+    arm_distance(model, ws, env, true, f64::INFINITY, grad)
+}
+
+/// [`obstacle_arm`] with the boards or without them, and only among the obstacles that may be
+/// nearer than `within` (m): an obstacle farther than that from the sphere about the arm's
+/// base that holds every node of the chain is skipped, and a link farther than that from it
+/// (∞ when none is nearer); the gradient is written only for a distance within `within`
+/// (zeros beyond).
+pub(crate) fn arm_distance(
+    model: &Wmm,
+    ws: &Workspace,
+    env: &Env<'_>,
+    boards: bool,
+    within: f64,
+    grad: Option<&mut [f64]>,
+) -> f64 {
     let nm = model.n_chain();
     // Chain node m: the arm's base (m = 0), chain joint m − 1's origin (1 ≤ m ≤ n_chain), the
     // tool (m = n_chain + 1).
     let node = |m: usize| ws.frames[1 + m].translation.vector;
     let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
+    let base = node(0);
+    let reach = if within.is_finite() {
+        (1..=nm + 1)
+            .map(|m| (node(m) - base).norm_squared())
+            .fold(0.0, f64::max)
+            .sqrt()
+    } else {
+        0.0
+    };
     let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
     for &o in env.obstacles.iter_known() {
+        // The distances are 1-Lipschitz: no point within `reach` of the base is nearer than
+        // the base's distance less `reach`.
+        if within.is_finite() && cylinder_distance(&base, o).0 - reach > within {
+            continue;
+        }
         for m in 0..=nm {
+            // Likewise a link's samples are within half its length of its middle.
+            let (a, b) = (node(m), node(m + 1));
+            let half = 0.5 * (b - a).norm();
+            if cylinder_distance(&((a + b) * 0.5), o).0 - half >= best.0.min(within) {
+                continue;
+            }
             for &s in &LINK_SAMPLES {
                 let (d, dir) = cylinder_distance(&at(m, s), o);
                 if d < best.0 {
@@ -260,7 +308,11 @@ pub(crate) fn obstacle_arm(
     }
     // The boards, from the links but the tool's (its contact with them is the task's): the
     // distance in front of a board, where a point projects within it.
-    for b in env.scene.map_or(&[][..], |s| &s.surfaces[..]) {
+    let surfaces = match env.scene {
+        Some(s) if boards => &s.surfaces[..],
+        _ => &[][..],
+    };
+    for b in surfaces {
         let n = b.unit_normal();
         for m in 0..nm {
             for &s in &LINK_SAMPLES {
@@ -275,7 +327,8 @@ pub(crate) fn obstacle_arm(
     if let Some(g) = grad {
         g.fill(0.0);
         let (d, m, s, dir) = best;
-        if d.is_finite() {
+        // Beyond `within` the distance is not wanted: nor its gradient.
+        if d.is_finite() && !(within.is_finite() && d > within) {
             let p = at(m, s);
             // ∂(node)/∂q_i: joint i moves node n when i < n − 1 (or i = n − 1 for a
             // prismatic joint); the point's column blends its two nodes'.
