@@ -282,6 +282,24 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
             locked.join(", ")
         );
     }
+    let c = &m.collision;
+    if c.link_radii.iter().any(|&r| r != c.link_radius) {
+        let radii: Vec<String> = c.link_radii.iter().map(|r| format!("{r:.3}")).collect();
+        let _ = writeln!(
+            out,
+            "  link radii, base to tool (m; the URDF's collision shapes): {}",
+            radii.join(", ")
+        );
+    }
+    let touching = wmm_runtime::backend::collision::Checker::new(&m, None).touching_at_home();
+    if !touching.is_empty() {
+        let pairs: Vec<String> = touching.iter().map(|(a, b)| format!("{a} / {b}")).collect();
+        let _ = writeln!(
+            out,
+            "  touching at home, not checked against each other: {}",
+            pairs.join(", ")
+        );
+    }
     let _ = writeln!(
         out,
         "  n {}  ndof {}  delta_mob {}  delta_st {}  delta_man {}",

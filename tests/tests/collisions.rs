@@ -438,3 +438,100 @@ fn a_boards_part_below_the_platforms_top_is_what_the_footprint_meets() {
     let (d, _) = table.ground_clearance([1.1, 0.0], 0.45).expect("low");
     assert!((d + 0.3).abs() < 1e-12, "{d}");
 }
+
+/// The torso robot with `<collision>` shapes added to its URDF (as published robots carry):
+/// `shape(link)` gives the `<geometry>` child for a link, or nothing.
+fn torso_with_shapes(dir: &Path, name: &str, shape: impl Fn(&str) -> Option<String>) -> PathBuf {
+    let robots = root().join("examples/robots");
+    let mut urdf = std::fs::read_to_string(robots.join("torso_7dof.urdf")).expect("URDF");
+    for link in [
+        "torso",
+        "arm_link1",
+        "arm_link2",
+        "arm_link3",
+        "arm_link4",
+        "arm_link5",
+        "arm_link6",
+        "arm_link7",
+    ] {
+        if let Some(g) = shape(link) {
+            let open = format!("<link name=\"{link}\">");
+            urdf = urdf.replacen(
+                &open,
+                &format!("{open}\n    <collision><geometry>{g}</geometry></collision>"),
+                1,
+            );
+        }
+    }
+    std::fs::write(dir.join(format!("{name}.urdf")), urdf).expect("written");
+    let robot = std::fs::read_to_string(robots.join("torso_7dof.ron"))
+        .expect("robot")
+        .replace("\"torso_7dof.urdf\"", &format!("\"{name}.urdf\""));
+    let path = dir.join(format!("{name}.ron"));
+    std::fs::write(&path, robot).expect("written");
+    path
+}
+
+#[test]
+fn a_urdfs_collision_shapes_are_the_links_radii_and_pairs_touching_at_home_are_left_out() {
+    let dir = scratch();
+    // Cylinders on the arm's links, a box on the fourth, a mesh (no radius) on the seventh.
+    let path = torso_with_shapes(&dir, "shaped", |link| match link {
+        "arm_link4" => Some("<box size=\"0.3 0.08 0.12\"/>".into()),
+        "arm_link7" => Some("<mesh filename=\"package://x/wrist.stl\"/>".into()),
+        l if l.starts_with("arm_link") => Some("<cylinder radius=\"0.05\" length=\"0.1\"/>".into()),
+        _ => None,
+    });
+    let m = load_robot(&path);
+    let r: Vec<f64> = (0..=m.n_chain()).map(|k| m.collision.radius(k)).collect();
+    // Segment 0 is the platform's; the torso's lift (no shape) and the wrist's mesh take
+    // link_radius (0 here); the box gives half its middle side.
+    let joint_of = |name: &str| {
+        m.arm
+            .joints
+            .iter()
+            .position(|j| j.name == name)
+            .expect("a chain joint")
+    };
+    assert_eq!(r[0], 0.0);
+    assert_eq!(r[joint_of("arm_joint1") + 1], 0.05);
+    assert_eq!(r[joint_of("arm_joint3") + 1], 0.05);
+    assert_eq!(r[joint_of("arm_joint4") + 1], 0.06);
+    assert_eq!(r[joint_of("arm_joint7") + 1], 0.0);
+    assert_eq!(m.collision.max_radius(), 0.06, "{r:?}");
+    // Fat shapes touch at home: left out (and listed), so the robot starts clear, and the
+    // shipped reach runs on it without a collision.
+    let fat = torso_with_shapes(&dir, "fat", |link| {
+        link.starts_with("arm_link")
+            .then(|| "<cylinder radius=\"0.12\" length=\"0.1\"/>".into())
+    });
+    let m = load_robot(&fat);
+    let mut checker = Checker::new(&m, None);
+    assert!(!checker.touching_at_home().is_empty());
+    assert!(checker.check(&m, &m.home).is_none());
+    let mission = std::fs::read_to_string(root().join("missions/torso_reach.wmm"))
+        .expect("mission")
+        .replace(
+            "\"../examples/robots/torso_7dof.ron\"",
+            &format!("\"{}\"", fat.display()),
+        );
+    let mpath = dir.join("fat_reach.wmm");
+    std::fs::write(&mpath, mission).expect("written");
+    let mut rec = Recorder::default();
+    let (_, s) = run_sim(&mpath, &mut rec, |c| c);
+    assert!(
+        collision_of(&rec.events).is_none(),
+        "{:?}",
+        collision_of(&rec.events)
+    );
+    assert_eq!(s.outcome, RunOutcome::Success, "{}", s.final_state);
+    // A shape that is not a length is located in the URDF.
+    let bad = torso_with_shapes(&dir, "bad", |link| {
+        (link == "arm_link2").then(|| "<sphere radius=\"-0.1\"/>".into())
+    });
+    let src = std::fs::read_to_string(&bad).expect("robot");
+    let mut read = |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+    let err = wmm_runtime::files::robot::load_with(&src, &mut read).expect_err("bad shape");
+    let text = format!("{:?}", err.diagnostics());
+    assert!(text.contains("collision shape of size -0.1"), "{text}");
+}

@@ -70,6 +70,8 @@ pub struct Checker {
     frames: Vec<Isometry3<f64>>,
     /// Each link's name: `arm link to `j1`` (from the arm's base) … `the tool's link`.
     links: Vec<String>,
+    /// Pairs of the robot's own bodies that overlap at home: not checked.
+    at_home: Vec<(Body, Body)>,
 }
 
 impl Checker {
@@ -92,22 +94,81 @@ impl Checker {
                 None => "the tool's link".to_string(),
             })
             .collect();
-        Checker {
+        let mut checker = Checker {
             obstacles,
             boards: scene.map_or(Vec::new(), |s| s.surfaces.clone()),
             frames: vec![Isometry3::identity(); model.n_frames()],
             links,
+            at_home: Vec::new(),
+        };
+        // The robot's own bodies that touch at home (fat collision shapes of a real robot, a
+        // link inside the platform's volume by design) are not a collision: the pairs are
+        // left out, as a planner's "disabled at the default configuration" pairs are.
+        let mut at_home = Vec::new();
+        checker.scan(model, &model.home, &[], &mut |depth, _, a, b| {
+            let own = |x: Body| matches!(x, Body::Link(_) | Body::Platform);
+            if depth > TOLERANCE_M && own(a) && own(b) && !at_home.contains(&(a, b)) {
+                at_home.push((a, b));
+            }
+        });
+        checker.at_home = at_home;
+        checker
+    }
+
+    /// The pairs of the robot's own bodies left out because they touch at home, named.
+    pub fn touching_at_home(&self) -> Vec<(String, String)> {
+        self.at_home
+            .iter()
+            .map(|&(a, b)| (self.name(a), self.name(b)))
+            .collect()
+    }
+
+    fn name(&self, b: Body) -> String {
+        match b {
+            Body::Platform => "the platform".to_string(),
+            Body::Board(j) => format!("board `{}`", self.boards[j].name),
+            Body::Obstacle(i) => format!("obstacle `{}`", self.obstacles[i].1),
+            Body::Link(k) => self.links[k].clone(),
         }
     }
 
     /// The deepest collision at q, if any deeper than [`TOLERANCE_M`]. Allocates only to name
     /// what it found.
     pub fn check(&mut self, model: &Wmm, q: &[f64]) -> Option<Collision> {
-        model.frames(q, &mut self.frames);
         let mut worst: Option<(f64, [f64; 3], Body, Body)> = None;
+        let skip = std::mem::take(&mut self.at_home);
+        self.scan(
+            model,
+            q,
+            &skip,
+            &mut |depth: f64, at: Vector3<f64>, a: Body, b: Body| {
+                if depth > TOLERANCE_M && worst.is_none_or(|w| depth > w.0) {
+                    worst = Some((depth, [at.x, at.y, at.z], a, b));
+                }
+            },
+        );
+        self.at_home = skip;
+        let (depth, at, a, b) = worst?;
+        Some(Collision {
+            a: self.name(a),
+            b: self.name(b),
+            at,
+            depth,
+        })
+    }
+
+    /// Every overlap at q as (depth, where, a, b) to `note`, but the pairs in `skip`.
+    fn scan(
+        &mut self,
+        model: &Wmm,
+        q: &[f64],
+        skip: &[(Body, Body)],
+        note: &mut dyn FnMut(f64, Vector3<f64>, Body, Body),
+    ) {
+        model.frames(q, &mut self.frames);
         let mut note = |depth: f64, at: Vector3<f64>, a: Body, b: Body| {
-            if depth > TOLERANCE_M && worst.is_none_or(|w| depth > w.0) {
-                worst = Some((depth, [at.x, at.y, at.z], a, b));
+            if !skip.contains(&(a, b)) {
+                note(depth, at, a, b);
             }
         };
         let [x, y, theta] = model.planar_pose(q);
@@ -143,10 +204,11 @@ impl Checker {
         }
         // The arm's links: from the arm's base through every joint origin to the tool.
         let nc = model.n_chain();
-        let r = model.collision.link_radius;
+        let radii = &model.collision;
         let point = |frames: &[Isometry3<f64>], m: usize| frames[1 + m].translation.vector;
         let fp = Vector3::new(centre[0], centre[1], 0.0);
         for k in 0..=nc {
+            let r = radii.radius(k);
             let (p0, p1) = (point(&self.frames, k), point(&self.frames, k + 1));
             let at = |s: usize| p0 + (p1 - p0) * (s as f64 / (SAMPLES - 1) as f64);
             // The link's bounding sphere: what is farther than its reach is skipped.
@@ -220,7 +282,7 @@ impl Checker {
             }
         }
         // Self-collision: non-adjacent links (more than their radii of chain between them).
-        if r > 0.0 {
+        if radii.max_radius() > 0.0 {
             let seg = |m: usize| (point(&self.frames, m), point(&self.frames, m + 1));
             for i in 0..=nc {
                 let mut between = 0.0;
@@ -229,28 +291,16 @@ impl Checker {
                         let (a, b) = seg(j - 1);
                         between += (b - a).norm();
                     }
-                    if j < i + 2 || between <= 2.0 * r {
+                    let r = radii.radius(i) + radii.radius(j);
+                    if r <= 0.0 || j < i + 2 || between <= r {
                         continue;
                     }
                     let ((a0, a1), (b0, b1)) = (seg(i), seg(j));
                     let (d, at) = segment_distance(&a0, &a1, &b0, &b1);
-                    note(2.0 * r - d, at, Body::Link(i), Body::Link(j));
+                    note(r - d, at, Body::Link(i), Body::Link(j));
                 }
             }
         }
-        let (depth, at, a, b) = worst?;
-        let name = |b: Body| match b {
-            Body::Platform => "the platform".to_string(),
-            Body::Board(j) => format!("board `{}`", self.boards[j].name),
-            Body::Obstacle(i) => format!("obstacle `{}`", self.obstacles[i].1),
-            Body::Link(k) => self.links[k].clone(),
-        };
-        Some(Collision {
-            a: name(a),
-            b: name(b),
-            at,
-            depth,
-        })
     }
 }
 

@@ -162,7 +162,7 @@ impl Safety {
             margin,
             clearance: model.collision.clearance,
             settle: 4.0 / bw,
-            link_radius: model.collision.link_radius,
+            link_radius: model.collision.max_radius(),
             lo: vec![0.0; nmob],
             hi: vec![0.0; nmob],
             c_max: vec![0.0; model.ndof()],

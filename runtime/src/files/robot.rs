@@ -390,7 +390,7 @@ pub fn load_with(
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
     // Resolve the arm even after problems above, so that its own checks are reported too.
-    let (arm, base_body) = match resolve_arm(&desc.arm, src, read) {
+    let (arm, base_body, radii) = match resolve_arm(&desc.arm, src, read) {
         Ok(arm) => arm,
         Err(_) if !diags.is_empty() => return Err(LoadError::Robot(diags)),
         Err(e) => return Err(e),
@@ -399,7 +399,7 @@ pub fn load_with(
     if !diags.is_empty() {
         return Err(LoadError::Robot(diags));
     }
-    Wmm::new(build(&desc, arm, base_body.as_ref())).map_err(|e| {
+    Wmm::new(build(&desc, arm, base_body.as_ref(), &radii)).map_err(|e| {
         LoadError::Robot(vec![crate::files::codes::robot::wheels(
             e.to_string(),
             locate(src, "wheels:"),
@@ -408,12 +408,14 @@ pub fn load_with(
 }
 
 /// The model's arm: from DH parameters, or from the URDF chain (then with the body its base
-/// link carries, in the arm base's frame, for the platform).
+/// link carries, in the arm base's frame, for the platform, and its segments' collision radii).
+type ResolvedArm = (Arm, Option<Body>, Vec<Option<f64>>);
+
 fn resolve_arm(
     arm: &ArmDesc,
     src: &str,
     read: &mut dyn FnMut(&str) -> Result<String, String>,
-) -> Result<(Arm, Option<Body>), LoadError> {
+) -> Result<ResolvedArm, LoadError> {
     match arm {
         ArmDesc::Arm {
             mount,
@@ -427,6 +429,7 @@ fn resolve_arm(
                 locked: Vec::new(),
             },
             None,
+            Vec::new(),
         )),
         ArmDesc::Urdf {
             file,
@@ -455,7 +458,7 @@ fn resolve_arm(
                 tool: chain.tip * pose(tool),
                 locked: chain.locked,
             })
-            .map(|arm| (arm, Some(chain.base_body)))
+            .map(|arm| (arm, Some(chain.base_body), chain.radii))
         }
     }
 }
@@ -798,7 +801,13 @@ fn dh_joint(j: &JointDesc) -> Joint {
 
 /// The model's parts from a validated description and its resolved arm; what the arm's base
 /// link carries (a URDF's base link, what is fixed to it) joins the platform's body.
-fn build(d: &RobotDesc, arm: Arm, base_body: Option<&Body>) -> crate::model::Parts {
+fn build(
+    d: &RobotDesc,
+    arm: Arm,
+    base_body: Option<&Body>,
+    radii: &[Option<f64>],
+) -> crate::model::Parts {
+    let link_radius = d.collision.map_or(0.0, |c| c.link_radius);
     let wheels = d.wheels.iter().map(WheelDesc::to_wheel).collect();
     let platform = Body {
         mass: d.platform.mass,
@@ -833,8 +842,10 @@ fn build(d: &RobotDesc, arm: Arm, base_body: Option<&Body>) -> crate::model::Par
                 }
             }),
         collision: crate::model::CollisionGeometry {
-            link_radius: d.collision.map_or(0.0, |c| c.link_radius),
+            link_radius,
             clearance: d.collision.map_or(DEFAULT_CLEARANCE_M, |c| c.clearance),
+            // The URDF's shapes where its links have them, `link_radius` elsewhere.
+            link_radii: radii.iter().map(|r| r.unwrap_or(link_radius)).collect(),
         },
         wheels,
         arm,

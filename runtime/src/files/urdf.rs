@@ -27,6 +27,11 @@ pub struct Chain {
     pub base_body: Body,
     /// The moving joints off the chain, locked at zero, with the mass below each.
     pub locked: Vec<crate::model::LockedJoint>,
+    /// The radius of the collision shapes about each segment of the chain (segment k + 1 from
+    /// moving joint k's origin to the next one's, or to the tip, carried by the links joint k
+    /// moves): [`collision_radius`] of those links, the largest; None where none has a
+    /// primitive shape. Segment 0 (the base link to the first joint) is the platform's: None.
+    pub radii: Vec<Option<f64>>,
 }
 
 #[derive(Debug, Clone)]
@@ -169,6 +174,41 @@ fn inertial(link: Node<'_, '_>) -> Result<Body, Diagnostic> {
         com: frame.translation.vector,
         inertia: rot * inertia * rot.transpose(),
     })
+}
+
+/// The radius of a link's `<collision>` shapes about the segment it carries, m: a cylinder's,
+/// a sphere's or a capsule's radius, half the middle side of a box (the segment along its
+/// longest); the largest of its shapes; None when it has none but meshes.
+fn collision_radius(link: Node<'_, '_>) -> Result<Option<f64>, Diagnostic> {
+    let mut best: Option<f64> = None;
+    for c in link.children().filter(|n| n.has_tag_name("collision")) {
+        let Some(g) = child(c, "geometry") else {
+            continue;
+        };
+        for shape in g.children().filter(|n| n.is_element()) {
+            let r = match shape.tag_name().name() {
+                "cylinder" | "sphere" | "capsule" => number(shape, "radius")?,
+                "box" => {
+                    let [x, y, z] = triple(shape, "size", [0.0; 3])?;
+                    let mut sides = [x.abs(), y.abs(), z.abs()];
+                    sides.sort_by(f64::total_cmp);
+                    Some(sides[1] / 2.0)
+                }
+                _ => None,
+            };
+            if let Some(r) = r {
+                if !(r >= 0.0 && r.is_finite()) {
+                    return Err(err(
+                        shape,
+                        format!("a collision shape of size {r}"),
+                        "give the shape's radius or sides in metres, 0 or more",
+                    ));
+                }
+                best = Some(best.map_or(r, |b: f64| b.max(r)));
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// `b` expressed in a frame where `b`'s frame is at `t`, added to `a` (same frame as `a`).
@@ -396,6 +436,15 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             "choose base_link and tip_link around the arm's joints",
         )]);
     }
+    // Each segment's collision radius from the chain's links that carry it.
+    let mut radii: Vec<Option<f64>> = vec![None; out.len() + 1];
+    for (&name, &(o, _)) in &owner {
+        if let Some(k) = o
+            && let Some(r) = collision_radius(links[name]).map_err(|d| vec![d])?
+        {
+            radii[k + 1] = Some(radii[k + 1].map_or(r, |b| b.max(r)));
+        }
+    }
     // Every other link is carried, at the URDF's zero configuration, by the chain link it hangs
     // from: its inertial merged there, the moving joints on the way locked.
     let mut locked: Vec<crate::model::LockedJoint> = Vec::new();
@@ -460,6 +509,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
         tip: pending,
         base_body,
         locked,
+        radii,
     })
 }
 

@@ -438,10 +438,29 @@ pub struct Parts {
 /// The robot's bodies for collision checks besides the footprint: each arm link a capsule of
 /// this radius around the segment between consecutive joint origins (m); and the clearance the
 /// safety layer keeps from the obstacles the controller knows of (m).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CollisionGeometry {
     pub link_radius: f64,
     pub clearance: f64,
+    /// Per segment of the chain (k from node k to node k + 1: the arm's base, each chain
+    /// joint's origin, the tool) where they differ: a URDF's collision shapes; empty when every
+    /// link has `link_radius`.
+    pub link_radii: Vec<f64>,
+}
+
+impl CollisionGeometry {
+    /// Segment k's radius.
+    pub fn radius(&self, k: usize) -> f64 {
+        self.link_radii.get(k).copied().unwrap_or(self.link_radius)
+    }
+
+    /// The largest link radius.
+    pub fn max_radius(&self) -> f64 {
+        self.link_radii
+            .iter()
+            .copied()
+            .fold(self.link_radius, f64::max)
+    }
 }
 
 /// Velocity limits of the platform, in the world: the speed of its reference point and its
