@@ -230,7 +230,8 @@ struct Teleop<'m> {
 #[derive(Debug, Clone)]
 enum Running<'m> {
     Path(Active),
-    Teleop(Teleop<'m>),
+    /// Boxed: the filter's state is ten times a path's handle.
+    Teleop(Box<Teleop<'m>>),
 }
 
 /// `done` of a tele-operation: the input has ended and the filtered set-point is at rest (below
@@ -274,6 +275,9 @@ pub struct Executor<'m> {
     /// adaptation slows it, the path stays the same).
     tau: f64,
     last_now: f64,
+    /// The time scale r of the last step and its rate ṙ, 1/s.
+    last_scale: f64,
+    scale_rate: f64,
 }
 
 impl<'m> Executor<'m> {
@@ -313,6 +317,8 @@ impl<'m> Executor<'m> {
             since: Vec::new(),
             tau: 0.0,
             last_now: now,
+            last_scale: 1.0,
+            scale_rate: 0.0,
         };
         exec.enter(mission.initial, None, now, tool, Reason::Start, events);
         exec
@@ -366,6 +372,10 @@ impl<'m> Executor<'m> {
         let dt = (now - self.last_now).max(0.0);
         self.tau += dt * readings.time_scale;
         self.last_now = now;
+        if dt > 0.0 {
+            self.scale_rate = (readings.time_scale - self.last_scale) / dt;
+        }
+        self.last_scale = readings.time_scale;
         if let Some(Running::Teleop(tp)) = &mut self.motion
             && dt > 0.0
         {
@@ -441,18 +451,18 @@ impl<'m> Executor<'m> {
         }
     }
 
-    /// The set-point at the motion's own time; its velocity is the path's rate times the time
-    /// scale.
+    /// The set-point at the motion's own time τ (τ̇ = r, the time scale): its velocity the
+    /// path's rate times r, its acceleration ξ'' r² + ξ' ṙ (exactly d²ξ(τ(t))/dt²).
     fn setpoint(&self, time_scale: f64) -> Setpoint {
         match &self.motion {
             Some(Running::Path(m)) => {
                 let Some(mut sp) = m.setpoint(self.tau) else {
                     return Setpoint::at_rest(&self.entry);
                 };
-                let r2 = time_scale * time_scale;
+                let (r2, dr) = (time_scale * time_scale, self.scale_rate);
                 for (v, a) in sp.v.iter_mut().zip(&mut sp.a) {
+                    *a = *a * r2 + *v * dr;
                     *v *= time_scale;
-                    *a *= r2;
                 }
                 sp
             }
@@ -524,10 +534,10 @@ impl<'m> Executor<'m> {
                     Some(Motion::Teleop { source, limits }) => {
                         self.inputs.get(source).map(|input| {
                             let b = Bounds::of(limits);
-                            Running::Teleop(Teleop {
+                            Running::Teleop(Box::new(Teleop {
                                 input,
                                 filter: Filter::new(op, [b.vmax, b.amax, b.wmax, b.wamax], &here),
-                            })
+                            }))
                         })
                     }
                     _ => None,
@@ -746,6 +756,49 @@ mod tests {
                 assert!((fd - Vector3::new(sp.v[3], sp.v[4], sp.v[5])).norm() < 1e-4);
             }
         }
+    }
+
+    #[test]
+    fn a_time_scaled_set_point_accelerates_as_its_velocity_changes() {
+        // ξ(τ(t)) with τ̇ = r(t): the acceleration is ξ'' r² + ξ' ṙ, the rate of the velocity the
+        // executor gives (centred differences; away from the trapezoid's corners).
+        let m = mission(
+            "mission \"m\" { robot \"r\" period 10 ms
+               task a { move to (3 m, 1 m) trapezoid(vmax 0.4 m/s, amax 0.5 m/s2)
+                        on done -> end }
+               final end }",
+        );
+        let mut events = Vec::new();
+        let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
+        let dt = 0.01;
+        let mut sps = Vec::new();
+        for k in 1..3000 {
+            let r = Readings {
+                time_scale: 0.55 + 0.45 * (k as f64 * 0.02).sin(),
+                ..Readings::default()
+            };
+            let tool = sps
+                .last()
+                .map_or(at(0.0, 0.0), |p: &Setpoint| at(p.p[0], p.p[1]));
+            match exec.step(k as f64 * dt, &tool, &r, &mut events) {
+                Step::Track(sp) => sps.push(sp),
+                Step::Ended(_) => break,
+            }
+        }
+        let mut errors: Vec<f64> = Vec::new();
+        for w in sps.windows(3) {
+            let fd = (w[2].v[0] - w[0].v[0]) / (2.0 * dt);
+            let corner = (w[2].a[0] - w[0].a[0]).abs() > 0.05;
+            if !corner {
+                errors.push((w[1].a[0] - fd).abs());
+            }
+        }
+        errors.sort_by(f64::total_cmp);
+        assert!(errors.len() > 1000);
+        // Without the ξ' ṙ term the median error is 0.204 m/s²; with it 0.0020 (ṙ from the last
+        // step's scales: half a step behind).
+        let median = errors[errors.len() / 2];
+        assert!(median < 5e-3, "median {median} m/s²");
     }
 
     #[test]

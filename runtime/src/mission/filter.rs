@@ -8,13 +8,16 @@ use crate::{
     model::{Operational, orientation},
 };
 
-/// The on-line set-point filter: the operator's velocity v* becomes the filtered velocity v_f
-/// of τ v̇_f + v_f = K_f v*, with K_f = r · min(1, v_max / |v*|) (r ≤ 1: the velocity
-/// adaptation's time scale) so that |K_f v*| ≤ v_max, and τ = max(dt, |K_f v* − v_f| / a_max)
-/// so that |v̇_f| ≤ a_max: the direction of the velocity is kept. The linear and the angular
-/// velocity are filtered so, each within its own bounds, and only in the coordinates the
-/// operational space controls (the plane's x, y under `planar`; ω_z under `position_yaw`).
-/// The set-point integrates them: ξ*_f += v_f dt, R*_f ← exp([ω_f]× dt) R*_f.
+/// The on-line set-point filter, on the norm of the velocity as the paper has it: the
+/// operator's velocity v* = |v*| u* becomes v_f = s_f u*, its direction kept exactly, its speed
+/// filtered by τ ṡ_f + s_f = K_f |v*| with K_f = r · min(1, v_max / |v*|) (r ≤ 1: the velocity
+/// adaptation's time scale) so that s_f ≤ v_max, and τ = max(dt, |K_f |v*| − s_f| / a_max) so
+/// that |ṡ_f| ≤ a_max. A change of the operator's direction turns the set-point's velocity at
+/// once (the acceleration bound is the speed's); when the operator lets go (v* = 0) the speed
+/// falls along the last direction. The linear and the angular velocity are filtered so, each
+/// within its own bounds, and only in the coordinates the operational space controls (the
+/// plane's x, y under `planar`; ω_z under `position_yaw`). The set-point integrates them:
+/// ξ*_f += v_f dt, R*_f ← exp([ω_f]× dt) R*_f.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Filter {
     op: Operational,
@@ -34,11 +37,23 @@ pub struct Filter {
     pub wa: [f64; 3],
     /// Filtered orientation set-point.
     pub r: nalgebra::UnitQuaternion<f64>,
+    /// The filtered speeds (linear, angular) and their directions.
+    linear: Speed,
+    angular: Speed,
 }
 
-/// One bounded first-order step of `v` towards `goal` (the same direction kept): returns the
-/// new rate, updates `v` and integrates it into `x`.
+/// A filtered speed along a direction (a unit vector, or zero before any input).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Speed {
+    s: f64,
+    dir: [f64; 3],
+}
+
+/// One bounded first-order step of the speed towards the bounded |`target`|, along `target`'s
+/// direction (or the last one when it is zero): updates `v` and its rate `a`.
+#[allow(clippy::too_many_arguments)] // the state, the input and the bounds, each named
 fn bounded_step(
+    speed: &mut Speed,
     v: &mut [f64; 3],
     a: &mut [f64; 3],
     target: [f64; 3],
@@ -47,15 +62,18 @@ fn bounded_step(
     r: f64,
     dt: f64,
 ) {
-    let speed = target[0].hypot(target[1]).hypot(target[2]);
-    let kf = r.clamp(0.0, 1.0) * if speed > vmax { vmax / speed } else { 1.0 };
-    let goal = [kf * target[0], kf * target[1], kf * target[2]];
-    let gap = (goal[0] - v[0]).hypot(goal[1] - v[1]).hypot(goal[2] - v[2]);
-    let tau = (gap / amax).max(dt);
-    let k = dt / tau;
-    for ((v, a), g) in v.iter_mut().zip(a.iter_mut()).zip(goal) {
-        *a = k * (g - *v) / dt;
-        *v += k * (g - *v);
+    let norm = (target[0] * target[0] + target[1] * target[1] + target[2] * target[2]).sqrt();
+    if norm > 0.0 {
+        speed.dir = [target[0] / norm, target[1] / norm, target[2] / norm];
+    }
+    let goal = r.clamp(0.0, 1.0) * norm.min(vmax);
+    let gap = goal - speed.s;
+    let tau = (gap.abs() / amax).max(dt);
+    speed.s += dt / tau * gap;
+    for ((v, a), d) in v.iter_mut().zip(a.iter_mut()).zip(speed.dir) {
+        let next = speed.s * d;
+        *a = (next - *v) / dt;
+        *v = next;
     }
 }
 
@@ -75,6 +93,8 @@ impl Filter {
             w: [0.0; 3],
             wa: [0.0; 3],
             r: frame.rotation,
+            linear: Speed::default(),
+            angular: Speed::default(),
         }
     }
 
@@ -90,12 +110,30 @@ impl Filter {
                 [target[3], target[4], target[5]],
             ),
         };
-        bounded_step(&mut self.v, &mut self.a, lin, self.vmax, self.amax, r, dt);
+        bounded_step(
+            &mut self.linear,
+            &mut self.v,
+            &mut self.a,
+            lin,
+            self.vmax,
+            self.amax,
+            r,
+            dt,
+        );
         for (x, v) in self.xi.iter_mut().zip(self.v) {
             *x += v * dt;
         }
         if self.op.has_orientation() {
-            bounded_step(&mut self.w, &mut self.wa, ang, self.wmax, self.wamax, r, dt);
+            bounded_step(
+                &mut self.angular,
+                &mut self.w,
+                &mut self.wa,
+                ang,
+                self.wmax,
+                self.wamax,
+                r,
+                dt,
+            );
             self.r = orientation::exp(&(Vector3::from(self.w) * dt)) * self.r;
         }
     }
@@ -128,29 +166,51 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_filter_keeps_its_bounds_and_follows_a_feasible_input() {
+    fn the_filter_keeps_its_bounds_and_the_operators_direction_exactly() {
         let (vmax, amax, dt) = (0.2, 0.4, 0.01);
+        for op in [Operational::Planar, Operational::Pose] {
+            let mut f = Filter::new(op, [vmax, amax, 1.0, 2.0], &Isometry3::identity());
+            // A rough joystick: steps, reversals, values beyond the velocity bound, releases.
+            let mut seed = 9u64;
+            let mut target = [0.0; 6];
+            let mut speed = 0.0;
+            for k in 0..5000 {
+                if k % 37 == 0 {
+                    for t in target.iter_mut() {
+                        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                        let u = (seed >> 33) as f64 / (1u64 << 31) as f64;
+                        *t = if k % 5 == 0 { 0.0 } else { 0.8 * (u - 0.5) };
+                    }
+                    if op == Operational::Planar {
+                        target[2..].fill(0.0);
+                    }
+                }
+                let before = speed;
+                f.step(&target, 1.0, dt);
+                speed = norm(&f.v);
+                assert!(speed <= vmax * (1.0 + 1e-12), "speed {speed}");
+                assert!((speed - before).abs() / dt <= amax * (1.0 + 1e-9));
+                assert!(norm(&f.w) <= 1.0 + 1e-12);
+                // The direction is the operator's whenever the operator moves.
+                let lin = [target[0], target[1], target[2]];
+                if norm(&lin) > 0.0 && speed > 0.0 {
+                    for i in 0..3 {
+                        assert!((f.v[i] / speed - lin[i] / norm(&lin)).abs() < 1e-12);
+                    }
+                }
+                let ang = [target[3], target[4], target[5]];
+                if op == Operational::Pose && norm(&ang) > 0.0 && norm(&f.w) > 0.0 {
+                    for i in 0..3 {
+                        assert!((f.w[i] / norm(&f.w) - ang[i] / norm(&ang)).abs() < 1e-12);
+                    }
+                }
+            }
+        }
         let mut f = Filter::new(
             Operational::Planar,
             [vmax, amax, 1.0, 1.0],
             &Isometry3::identity(),
         );
-        // A rough joystick: steps, reversals, values beyond the velocity bound.
-        let mut seed = 9u64;
-        let mut target = [0.0, 0.0];
-        for k in 0..5000 {
-            if k % 37 == 0 {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
-                let a = (seed >> 33) as f64 / (1u64 << 31) as f64;
-                let b = (seed >> 11 & 0xffff) as f64 / 65536.0;
-                target = [0.8 * (a - 0.5), 0.8 * (b - 0.5)];
-            }
-            let before = f.v;
-            f.step(&[target[0], target[1], 0.0, 0.0, 0.0, 0.0], 1.0, dt);
-            let acc = (f.v[0] - before[0]).hypot(f.v[1] - before[1]) / dt;
-            assert!(f.speed() <= vmax * (1.0 + 1e-12), "speed {}", f.speed());
-            assert!(acc <= amax * (1.0 + 1e-9), "acceleration {acc}");
-        }
         // A feasible constant input is reached exactly.
         for _ in 0..200 {
             f.step(&[0.1, -0.05, 0.0, 0.0, 0.0, 0.0], 1.0, dt);
@@ -161,5 +221,9 @@ mod tests {
             f.step(&[0.1, -0.05, 0.0, 0.0, 0.0, 0.0], 0.5, dt);
         }
         assert!((f.v[0] - 0.05).abs() < 1e-12);
+    }
+
+    fn norm(v: &[f64; 3]) -> f64 {
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
     }
 }
