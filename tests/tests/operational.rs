@@ -496,18 +496,34 @@ fn a_teleop_in_pose_follows_linear_and_angular_rates_within_their_bounds() {
         assert!(v <= 0.15 + 1e-12 && w <= wmm_runtime::mission::exec::ANGULAR_VMAX + 1e-12);
     }
     // The inputs are feasible: the set-point moved by their integral (0.16 m forward, 0.08 m
-    // up, 0.2 m sideways), up to the acceleration ramps (a few mm), and the tool with it.
+    // up, 0.2 m sideways) less what the filter's speed ramps take — it filters the norm and
+    // keeps the operator's direction, so the first 2 s lose half the ramp from rest to
+    // |v| = 0.0894 m/s at 0.3 m/s² along (2, 0, 1), and the turn at 2 s is immediate (the speed
+    // ramps from 0.0894 to 0.1 m/s), and the stop at 4 s adds half the ramp from 0.1 m/s to
+    // rest along y — and the tool with it.
+    let s1 = 0.08f64.hypot(0.04);
+    let lost = s1 * s1 / 0.3 / 2.0;
+    let expected = [
+        0.16 - lost * 0.08 / s1,
+        0.2 - (0.1 - s1).powi(2) / 0.3 / 2.0 + 0.1 * 0.1 / 0.3 / 2.0,
+        0.08 - lost * 0.04 / s1,
+    ];
     let moved = |k: usize| last.xi_ref[k] - first.xi[k];
-    assert!((moved(0) - 0.16).abs() < 0.01, "x {}", moved(0));
-    assert!((moved(1) - 0.2).abs() < 0.01, "y {}", moved(1));
-    assert!((moved(2) - 0.08).abs() < 0.01, "z {}", moved(2));
-    // Turned by exp(0.4 x) exp(0.6 z) (world-frame rates applied in turn), within 1°.
+    for (k, e) in expected.iter().enumerate() {
+        assert!((moved(k) - e).abs() < 1e-3, "{k}: {} not {e}", moved(k));
+    }
+    // Turned by exp(0.425 x) exp(0.555 z) (world-frame rates applied in turn; the rates'
+    // ramps at 1 rad/s²: 0.3 rad/s from rest, 0.3 → 0.2 rad/s at 2 s, 0.2 rad/s to rest at
+    // 4 s), within 0.1°.
     let r = |c: &[f64]| orientation::from_rpy(c[3], c[4], c[5]);
-    let expected = orientation::exp(&Vector3::new(0.4, 0.0, 0.0))
-        * orientation::exp(&Vector3::new(0.0, 0.0, 0.6))
+    let expected = orientation::exp(&Vector3::new(
+        0.4 + 0.1 * 0.1 / 2.0 + 0.2 * 0.2 / 2.0,
+        0.0,
+        0.0,
+    )) * orientation::exp(&Vector3::new(0.0, 0.0, 0.6 - 0.3 * 0.3 / 2.0))
         * r(&first.xi);
     let off = orientation::angle_between(&r(&last.xi_ref), &expected);
-    assert!(off < 1f64.to_radians(), "{} deg off", off.to_degrees());
+    assert!(off < 0.1f64.to_radians(), "{} deg off", off.to_degrees());
     let (dp, dr) = pose_errors(&last.xi, &{
         let c = &last.xi_ref;
         [c[0], c[1], c[2], c[3], c[4], c[5]]

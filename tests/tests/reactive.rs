@@ -87,12 +87,13 @@ fn the_teleoperated_set_point_keeps_its_bounds() {
     let dt = mission.period_s;
     let drive: Vec<&Sample> = rec.samples.iter().filter(|s| s.state == "drive").collect();
     assert!(drive.len() > 1000);
+    // The filter acts on the norm (the operator's direction kept): the speed within vmax and
+    // its rate within amax; the direction turns with the operator's.
     let mut peak_v: f64 = 0.0;
     for w in drive.windows(2) {
-        let v = w[1].xi_dot_ref[0].hypot(w[1].xi_dot_ref[1]);
-        let a = (w[1].xi_dot_ref[0] - w[0].xi_dot_ref[0])
-            .hypot(w[1].xi_dot_ref[1] - w[0].xi_dot_ref[1])
-            / dt;
+        let speed = |x: &Sample| x.xi_dot_ref[0].hypot(x.xi_dot_ref[1]);
+        let v = speed(w[1]);
+        let a = (v - speed(w[0])).abs() / dt;
         assert!(v <= limits.vmax_mps * (1.0 + 1e-9), "t {}: {v} m/s", w[1].t);
         assert!(
             a <= limits.amax_mps2 * (1.0 + 1e-6),

@@ -278,11 +278,14 @@ impl Safety {
             if k < nm {
                 let l = model.arm_limits(k);
                 let (a, m) = (self.decel[k], self.margin[k]);
-                if l.upper.is_finite() {
-                    hi = hi.min(allowed(l.upper - m - qk, a, dt));
+                // Beyond this distance the rate allowed exceeds the velocity limit anyway.
+                let free = (hi * hi / (2.0 * a)).max(hi * dt);
+                let (up, down) = (l.upper - m - qk, qk - m - l.lower);
+                if up < free {
+                    hi = hi.min(allowed(up, a, dt));
                 }
-                if l.lower.is_finite() {
-                    lo = lo.min(allowed(qk - m - l.lower, a, dt));
+                if down < free {
+                    lo = lo.min(allowed(down, a, dt));
                 }
             }
             self.hi[k] = hi;
