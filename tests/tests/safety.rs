@@ -260,3 +260,46 @@ fn an_always_constraint_keeps_its_clearance_while_impact_reduction_acts() {
         );
     }
 }
+
+#[test]
+fn a_robot_that_starts_beyond_a_joint_limit_is_a_fault_before_any_command() {
+    // The simulator put 0.1 rad past the elbow's upper limit (as a remote robot may report
+    // itself): the run ends at once as a fault naming the joint, no command sent.
+    let robot = root().join("examples/robots/unicycle_2r.ron");
+    let model = load_robot(&robot);
+    let c = wmm_lang::compile(&format!(
+        "mission \"m\" {{ robot \"{}\" period 10 ms
+           task a {{ move to (1 m, 0.5 m) trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
+                    on done -> z on elapsed > 5 s -> z }}
+           final z }}",
+        robot.display()
+    ));
+    let mission = c.mission.expect("compiles");
+    let mut sim = wmm_runtime::backend::sim::Sim::new(
+        &model,
+        None,
+        wmm_runtime::backend::sim::SimConfig::for_mission(&model, &mission),
+    );
+    let mut q = model.home.clone();
+    q[1] = model.arm_limits(1).upper + 0.1;
+    sim.set_state(&q, &vec![0.0; model.ndof()]);
+    let mut rec = Recorder::default();
+    let s = wmm_runtime::run_in(
+        &mission,
+        &model,
+        &wmm_runtime::World::default(),
+        &mut sim,
+        &mut rec,
+        &wmm_runtime::RunConfig::default(),
+    )
+    .expect("runs");
+    assert_eq!(s.outcome, RunOutcome::Fault);
+    assert_eq!(s.ticks, 0);
+    let (fault, stopped) = wmm_tests::fault_of(&rec.events).expect("a fault");
+    assert!(
+        fault.starts_with("joint `elbow` is beyond its upper limit"),
+        "{fault}"
+    );
+    assert!(stopped);
+    assert!(rec.samples.iter().all(|x| x.u.iter().all(|&u| u == 0.0)));
+}

@@ -246,6 +246,11 @@ impl<'a> Run<'a> {
 
     /// Ticks until the mission ends, then finishes the run.
     pub(super) fn execute(mut self) -> Result<RunSummary, RunError> {
+        // A robot that starts with a joint beyond its limits is a fault before any command.
+        if let Some(why) = Safety::beyond(self.model, &self.q) {
+            let outcome = self.finish(Ending::Fault(BackendError(why)))?;
+            return Ok(self.summary(outcome));
+        }
         let outcome = loop {
             let t = self.t();
             let readings = self.sense(t);
