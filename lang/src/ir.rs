@@ -31,6 +31,10 @@ pub struct Mission {
     /// The velocity-adaptation rule: slow the operational trajectory down while α_s is below
     /// this threshold (`None`: never).
     pub slow_down_alpha: Option<f64>,
+    /// Or while the redundancy ratio ‖c_red‖/‖c₀‖ (the share of the constraint's motion the
+    /// task leaves it) is below this threshold: `slow_down when redundancy < R`.
+    #[serde(default)]
+    pub slow_down_redundancy: Option<f64>,
     pub alpha_max: AlphaMax,
     /// The secondary constraints, in the order written.
     pub constraints: Vec<Constraint>,

@@ -55,6 +55,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         actuator_period_s: None,
         blend_s: ir::DEFAULT_BLEND_S,
         slow_down_alpha: None,
+        slow_down_redundancy: None,
         alpha_max: ir::AlphaMax::default(),
         constraints,
     };
@@ -66,6 +67,9 @@ pub fn lower(file: &ast::File) -> ir::Mission {
             Item::Period(q) => mission.period_s = si(q),
             Item::ActuatorPeriod(q) => mission.actuator_period_s = Some(si(q)),
             Item::Blend(q) => mission.blend_s = si(q),
+            Item::SlowDown(c) if c.sensor.node == "redundancy" => {
+                mission.slow_down_redundancy = Some(si(&c.value));
+            }
             Item::SlowDown(c) => mission.slow_down_alpha = Some(si(&c.value)),
             Item::AlphaMax(ast::AlphaMax::Value(q)) => {
                 mission.alpha_max = ir::AlphaMax::Value(si(q))

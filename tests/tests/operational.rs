@@ -620,6 +620,86 @@ fn a_tangent_motion_follows_a_slanted_board_in_3d() {
 }
 
 #[test]
+fn velocity_adaptation_on_the_redundancy_ratio_slows_the_motion_while_the_task_conflicts() {
+    // The paper's other criterion: while the share of the avoidance's motion the task leaves it,
+    // ‖c_red‖/‖c₀‖, is below 0.5 the trajectory slows (its path kept); the timeline reports
+    // the ratio. Without the rule the same reach ends sooner.
+    let dir = scratch("redundancy");
+    let base = format!(
+        "mission \"redundancy\" {{
+    robot \"{}\"
+    scene \"{}\"
+    period 10 ms
+    constraint avoid = obstacle_distance(platform) {{
+        gain 1.5
+        activate when distance < 0.3 m
+        release when distance > 0.45 m
+    }}
+    RULE
+    task approach {{
+        move to (1.5 m, 0.5 m) trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
+        on done -> finish
+        on elapsed > 60 s -> abort
+    }}
+    final finish
+    final abort failure
+}}
+",
+        robot_path("unicycle_2r.ron").display(),
+        root().join("examples/scenes/board.ron").display()
+    );
+    let with = write(
+        &dir,
+        "with.wmm",
+        &base.replace("RULE", "slow_down when redundancy < 0.5"),
+    );
+    let without = write(&dir, "without.wmm", &base.replace("RULE", ""));
+    let mut rec = Recorder::default();
+    let (_, slowed) = run(&with, &mut rec);
+    let (_, plain) = run(&without, &mut wmm_runtime::trace::NoTrace);
+    assert_eq!(
+        slowed.outcome,
+        RunOutcome::Success,
+        "{}",
+        slowed.final_state
+    );
+    assert_eq!(plain.outcome, RunOutcome::Success, "{}", plain.final_state);
+    assert!(
+        slowed.t_end > 1.5 * plain.t_end,
+        "{} s vs {} s",
+        slowed.t_end,
+        plain.t_end
+    );
+    let starts: Vec<f64> = slowed
+        .events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::SlowDown {
+                active: true,
+                redundancy,
+                ..
+            } => *redundancy,
+            _ => None,
+        })
+        .collect();
+    assert!(
+        !starts.is_empty() && starts.iter().all(|&r| r < 0.5),
+        "{starts:?}"
+    );
+    // The set-point stays on the planned line.
+    let (p0, p1) = (&rec.samples[0].xi_ref, [1.5, 0.5]);
+    for x in rec.samples.iter().filter(|x| x.state == "approach") {
+        let (dx, dy) = (p1[0] - p0[0], p1[1] - p0[1]);
+        let cross = (x.xi_ref[0] - p0[0]) * dy - (x.xi_ref[1] - p0[1]) * dx;
+        assert!(
+            cross.abs() / dx.hypot(dy) < 1e-9,
+            "off the line at {} s",
+            x.t
+        );
+    }
+}
+
+#[test]
 fn velocity_adaptation_slows_a_pose_motion_along_the_same_path() {
     // The shelf reach with a slow-down threshold high enough to act: the trajectory's clock
     // slows, the set-point stays on the planned line and geodesic, and the reach still ends at

@@ -107,9 +107,10 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
     }
 }
 
-/// `slow_down when alpha < A`: the indicator is α_s, the threshold in (0, 1].
+/// `slow_down when alpha < A` or `slow_down when redundancy < R`: the indicator is α_s or the
+/// redundancy ratio ‖c_red‖/‖c₀‖, the threshold in (0, 1].
 pub(crate) fn slow_down(c: &ast::Comparison, out: &mut Vec<Diagnostic>) {
-    if c.sensor.node != "alpha" {
+    if c.sensor.node != "alpha" && c.sensor.node != "redundancy" {
         out.push(crate::codes::check::wrong_indicator(
             crate::codes::check::Indicator::SlowDown {
                 sensor: &c.sensor.node,
@@ -121,7 +122,7 @@ pub(crate) fn slow_down(c: &ast::Comparison, out: &mut Vec<Diagnostic>) {
     if matches!(c.cmp.node, Cmp::Gt | Cmp::Ge) {
         out.push(crate::codes::check::wrong_direction(c.cmp.span));
     }
-    if let Some(v) = expect_dim(&c.value, Dim::NONE, "`alpha`", out)
+    if let Some(v) = expect_dim(&c.value, Dim::NONE, "the indicator", out)
         && !(v > 0.0 && v <= 1.0)
     {
         out.push(crate::codes::check::out_of_range(

@@ -520,7 +520,7 @@ pub fn use_and_ignore(name: impl std::fmt::Display, at: Span, at2: Span) -> Diag
 pub fn wrong_direction(at: Span) -> Diagnostic {
     Diagnostic::error(
         "wmm::check::wrong_direction",
-        "the trajectory slows down when `alpha` is small, not large",
+        "the trajectory slows down when its indicator is small, not large",
     )
     .label(at, "compare with `<`")
     .help("write `slow_down when alpha < 0.2`")
@@ -713,7 +713,7 @@ pub fn out_of_range(what: Range, at: Span) -> Diagnostic {
         .help("α_s scales the redundancy term; 1 applies it in full"),
         Range::AlphaThreshold => Diagnostic::error(
             "wmm::check::out_of_range",
-            "the `alpha` threshold must be in (0, 1]",
+            "the `slow_down` threshold must be in (0, 1]",
         )
         .label(at, "out of range")
         .help("α_s lies in [0, α_s,max]; a threshold such as 0.2 is usual"),
@@ -800,10 +800,10 @@ pub fn wrong_indicator(what: Indicator<'_>, at: Span) -> Diagnostic {
         .help(format!("compare `{indicator}`")),
         Indicator::SlowDown { sensor } => Diagnostic::error(
             "wmm::check::wrong_indicator",
-            format!("`slow_down` is decided by `alpha`, not `{sensor}`"),
+            format!("`slow_down` is decided by `alpha` or `redundancy`, not `{sensor}`"),
         )
-        .label(at, "not the redundancy scale")
-        .help("write `slow_down when alpha < 0.2`"),
+        .label(at, "neither the redundancy scale nor the redundancy ratio")
+        .help("write `slow_down when alpha < 0.2` (α_s) or `slow_down when redundancy < 0.2` (‖c_red‖/‖c₀‖)"),
     }
 }
 

@@ -526,6 +526,7 @@ impl<'a> Run<'a> {
                     alpha: tick.alpha,
                     scale: tick.scale,
                     p_dot: 0.0,
+                    redundancy: self.core.redundancy_ratio(now.ws),
                 })
             }
         }
@@ -585,10 +586,19 @@ impl<'a> Run<'a> {
             };
             self.new_events.push(Event { t, kind });
         }
-        if let Some(threshold) = self.mission.slow_down_alpha {
+        // The velocity adaptation on α_s, or on the redundancy ratio.
+        let rule = match (
+            self.mission.slow_down_alpha,
+            self.mission.slow_down_redundancy,
+        ) {
+            (Some(a), _) => Some((st.alpha, a)),
+            (None, Some(r)) => Some((out.redundancy, r)),
+            (None, None) => None,
+        };
+        if let Some((indicator, threshold)) = rule {
             st.time_scale = reactive::time_scale(
                 st.time_scale,
-                st.alpha,
+                indicator,
                 threshold,
                 out.active.is_some(),
                 self.mission.period_s,
@@ -602,6 +612,10 @@ impl<'a> Run<'a> {
                     active,
                     alpha: st.alpha,
                     task: task.to_string(),
+                    redundancy: self
+                        .mission
+                        .slow_down_redundancy
+                        .and(self.mission.slow_down_alpha.is_none().then_some(indicator)),
                 };
                 self.new_events.push(Event { t, kind });
             }

@@ -80,6 +80,10 @@ pub enum EventKind {
         active: bool,
         alpha: f64,
         task: String,
+        /// The redundancy ratio, when the mission slows down on it
+        /// (`slow_down when redundancy < R`).
+        #[serde(default)]
+        redundancy: Option<f64>,
     },
     /// An obstacle became known to the controller, at this distance from the footprint (m).
     Obstacle { name: String, distance: f64 },

@@ -297,12 +297,17 @@ pub fn event_line(e: &Event) -> String {
             active,
             alpha,
             task,
+            redundancy,
         } => {
+            let (what, v) = match redundancy {
+                Some(r) => ("redundancy", *r),
+                None => ("alpha", *alpha),
+            };
             let _ = write!(
                 out,
-                "{} slow-down in {task} (alpha {})",
+                "{} slow-down in {task} ({what} {})",
                 if *active { "start" } else { "stop" },
-                fmt_num(*alpha, 3)
+                fmt_num(v, 3)
             );
         }
         EventKind::Obstacle { name, distance } => {

@@ -2,7 +2,8 @@
 //! and the mission's `slow_down` threshold.
 
 /// The velocity-adaptation rule: the rate at which a pre-planned trajectory's time advances,
-/// from α_s and the `slow_down` threshold. Below the threshold the rate falls with α_s/A (down
+/// from the indicator (α_s, or the redundancy ratio ‖c_red‖/‖c₀‖) and the `slow_down` threshold.
+/// Below the threshold the rate falls with the indicator over the threshold (down
 /// to `MIN_TIME_SCALE`); it moves towards its target at most `TIME_SCALE_RATE` per second, so
 /// the set-point's velocity changes smoothly.
 pub fn time_scale(previous: f64, alpha: f64, threshold: f64, active: bool, dt: f64) -> f64 {

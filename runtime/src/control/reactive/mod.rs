@@ -85,6 +85,10 @@ pub struct Tick {
     pub scale: f64,
     /// The potential's rate along the command, Ṗ = ∇Pᵀ S c (0 without a constraint).
     pub p_dot: f64,
+    /// The redundancy ratio ‖c_red‖/‖c₀‖, c₀ = −Sᵀ∇P (with the gain) and c_red its part in the
+    /// task's null space: the share of the constraint's motion the task leaves it (1 without a
+    /// constraint).
+    pub redundancy: f64,
 }
 
 /// The arbitration and the redundancy term over a mission's constraints.
@@ -444,6 +448,7 @@ impl Core {
                 alpha: alpha_first,
                 scale,
                 p_dot: 0.0,
+                redundancy: 1.0,
             };
         }
         self.null_direction(ws);
@@ -713,7 +718,25 @@ impl Core {
             alpha: a,
             scale,
             p_dot,
+            redundancy: ratio(&self.c_red, &self.g),
         }
+    }
+
+    /// The redundancy ratio of the last input gradient ([`Core::input_gradient`]) in the
+    /// kinematic null space of `ws`, for torque control: ‖N g‖/‖g‖.
+    pub fn redundancy_ratio(&mut self, ws: &Workspace) -> f64 {
+        ws.null_times(&self.g, &mut self.u0);
+        ratio(&self.u0, &self.g)
+    }
+}
+
+/// ‖a‖/‖b‖, 1 when b is zero.
+fn ratio(a: &[f64], b: &[f64]) -> f64 {
+    let nb = dot(b, b);
+    if nb > 0.0 {
+        (dot(a, a) / nb).sqrt()
+    } else {
+        1.0
     }
 }
 
