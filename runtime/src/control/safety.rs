@@ -313,7 +313,8 @@ impl Safety {
         for &(d, dir) in &near[..n_near] {
             centre_gradient(model, off, dir, &mut self.gq);
             let b = allowed(d - self.clearance, OBSTACLE_DECELERATION, dt);
-            self.push_plane(ws, b, Bound::Platform);
+            let p = model.platform_index();
+            self.push_plane(ws, p..p + 3, b, Bound::Platform);
         }
         // The arm's links: the nearest known obstacle within range.
         let within = self.link_radius + self.clearance + OBSTACLE_RANGE_M;
@@ -324,12 +325,13 @@ impl Safety {
                 OBSTACLE_DECELERATION,
                 dt,
             );
-            self.push_plane(ws, b, Bound::Arm);
+            self.push_plane(ws, 0..model.platform_index() + 3, b, Bound::Arm);
         }
     }
 
-    /// Adds the half-space −(∇d S) · u ≤ b for the gradient ∇d over q in `gq`.
-    fn push_plane(&mut self, ws: &Workspace, b: f64, bound: Bound) {
+    /// Adds the half-space −(∇d S) · u ≤ b for the gradient ∇d over q in `gq`, nonzero only in
+    /// `rows` (the platform's pose; for the arm, its joints too).
+    fn push_plane(&mut self, ws: &Workspace, rows: std::ops::Range<usize>, b: f64, bound: Bound) {
         let nmob = self.lo.len();
         if self.n_planes == self.planes.len() {
             self.planes.push(Plane {
@@ -339,15 +341,12 @@ impl Safety {
             });
         }
         let p = &mut self.planes[self.n_planes];
-        p.g.fill(0.0);
-        // ∇d is zero but on the platform's pose and, for the arm, its joints: those rows only.
+        // −(Sᵀ∇d)_c over those rows of each (contiguous) column of S.
         let (n, s) = (ws.s.nrows(), ws.s.as_slice());
-        for (r, &gr) in self.gq.iter().enumerate() {
-            if gr != 0.0 {
-                for (c, g) in p.g.iter_mut().enumerate() {
-                    *g -= gr * s[r + c * n];
-                }
-            }
+        let gq = &self.gq[rows.clone()];
+        for (c, g) in p.g.iter_mut().enumerate() {
+            let col = &s[c * n + rows.start..c * n + rows.end];
+            *g = -col.iter().zip(gq).map(|(a, b)| a * b).sum::<f64>();
         }
         p.b = b;
         p.bound = bound;

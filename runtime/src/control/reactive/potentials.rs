@@ -254,8 +254,8 @@ pub(crate) fn obstacle_arm(
 }
 
 /// [`obstacle_arm`] with the boards or without them, and only among the obstacles that may be
-/// nearer than `within` (m): an obstacle farther than that from the sphere about the arm's
-/// base that holds every node of the chain is skipped, and a link farther than that from it
+/// nearer than `within` (m): an obstacle farther than that from the sphere that holds the box
+/// around the chain's nodes is skipped, and a link farther than that from it
 /// (∞ when none is nearer); the gradient is written only for a distance within `within`
 /// (zeros beyond).
 pub(crate) fn arm_distance(
@@ -271,19 +271,23 @@ pub(crate) fn arm_distance(
     // tool (m = n_chain + 1).
     let node = |m: usize| ws.frames[1 + m].translation.vector;
     let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
-    let base = node(0);
-    let reach = if within.is_finite() {
-        (1..=nm + 1)
-            .map(|m| (node(m) - base).norm_squared())
-            .fold(0.0, f64::max)
-            .sqrt()
+    // The box around the chain's nodes holds every point of the links (each is between two
+    // nodes): its centre and its half-diagonal bound their distances.
+    let (base, reach) = if within.is_finite() {
+        let (mut lo, mut hi) = (node(0), node(0));
+        for m in 1..=nm + 1 {
+            let p = node(m);
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+        ((lo + hi) * 0.5, 0.5 * (hi - lo).norm())
     } else {
-        0.0
+        (node(0), 0.0)
     };
     let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
     for &o in env.obstacles.iter_known() {
-        // The distances are 1-Lipschitz: no point within `reach` of the base is nearer than
-        // the base's distance less `reach`.
+        // The distances are 1-Lipschitz: no point within `reach` of the box's centre is nearer
+        // than the centre's distance less `reach`.
         if within.is_finite() && cylinder_distance(&base, o).0 - reach > within {
             continue;
         }
