@@ -396,17 +396,3 @@ pub fn safety_lines(s: &RunSummary) -> Vec<String> {
         .map(wmm_runtime::trace::timeline::event_line)
         .collect()
 }
-
-/// Whether a run that did not succeed ended with the safety layer holding a joint at one of
-/// its position limits (the target needs the joint past it, or the way there does).
-pub fn held_at_a_limit(s: &RunSummary) -> bool {
-    s.outcome != wmm_runtime::trace::RunOutcome::Success
-        && s.events
-            .iter()
-            .rev()
-            .find_map(|e| match &e.kind {
-                wmm_runtime::trace::EventKind::Safety { bound, .. } => Some(bound),
-                _ => None,
-            })
-            .is_some_and(|b| b.ends_with("upper limit") || b.ends_with("lower limit"))
-}

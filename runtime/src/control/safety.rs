@@ -21,7 +21,7 @@ use crate::{
             Now,
             potentials::{
                 Env, arm_distance, centre_gradient, cylinder_distance, footprint_centre,
-                platform_clearances,
+                named_platform_clearances, platform_clearances,
             },
         },
     },
@@ -178,11 +178,6 @@ impl Safety {
         }
     }
 
-    /// Each joint's braking deceleration, rad/s² or m/s².
-    pub fn decelerations(&self) -> &[f64] {
-        &self.decel
-    }
-
     /// The first arm coordinate measured beyond its position limits (by more than
     /// [`BEYOND_TOLERANCE`]), described.
     pub fn beyond(model: &Wmm, q: &[f64]) -> Option<String> {
@@ -224,22 +219,11 @@ impl Safety {
             Bound::Speed(k) => format!("{} at its limit", model.input_name(k)),
             Bound::Platform => {
                 let (c, _) = footprint_centre(model, ws);
-                let cylinder = nearest(&|o| (c[0] - o[0]).hypot(c[1] - o[1]) - o[2]);
                 let top = model.arm.mount.translation.z;
-                let board = env
-                    .scene
-                    .map_or(&[][..], |s| &s.surfaces[..])
-                    .iter()
-                    .filter_map(|b| b.ground_clearance(c, top).map(|g| (g.0, b.name.clone())))
-                    .min_by(|a, b| a.0.total_cmp(&b.0));
-                let name = match (cylinder, board) {
-                    (Some(o), Some(b)) => Some(if b.0 < o.0 { b.1 } else { o.1 }),
-                    (o, b) => o.or(b).map(|x| x.1),
-                };
-                format!(
-                    "the platform's clearance from `{}`",
-                    name.unwrap_or_default()
-                )
+                let name = named_platform_clearances(c, model.footprint.radius(), top, env)
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map_or("", |x| x.2);
+                format!("the platform's clearance from `{name}`")
             }
             Bound::Arm => {
                 let nodes: Vec<_> = ws.frames[1..]

@@ -574,18 +574,10 @@ impl<'a> Run<'a> {
                 }
                 _ => st.guard_least,
             };
-            let env = Env {
-                obstacles: &self.obstacles,
-                scene: self.world.scene,
-            };
-            let kind = EventKind::Safety {
-                active,
-                bound: Safety::describe(shown.bound, self.model, &self.ws, &env),
-                scale: shown.scale,
-                task: task.to_string(),
-            };
-            self.new_events.push(Event { t, kind });
+            let e = self.safety_event(t, active, shown);
+            self.new_events.push(e);
         }
+        let st = &mut self.state;
         // The velocity adaptation on α_s, or on the redundancy ratio.
         let rule = match (
             self.mission.slow_down_alpha,
@@ -698,6 +690,21 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// A safety episode's start or stop at t in the current task, with what bounded it.
+    fn safety_event(&self, t: f64, active: bool, acted: Acted) -> Event {
+        let env = Env {
+            obstacles: &self.obstacles,
+            scene: self.world.scene,
+        };
+        let kind = EventKind::Safety {
+            active,
+            bound: Safety::describe(acted.bound, self.model, &self.ws, &env),
+            scale: acted.scale,
+            task: self.exec.current().to_string(),
+        };
+        Event { t, kind }
+    }
+
     /// Writes this tick's events.
     fn flush_events(&mut self) -> Result<(), RunError> {
         for e in self.new_events.drain(..) {
@@ -713,18 +720,8 @@ impl<'a> Run<'a> {
         // What this tick found before it ended comes first; a safety episode still on ends
         // with the run (with its most binding bound).
         if self.state.guarded.update(false).is_some() {
-            let env = Env {
-                obstacles: &self.obstacles,
-                scene: self.world.scene,
-            };
-            let least = self.state.guard_least;
-            let kind = EventKind::Safety {
-                active: false,
-                bound: Safety::describe(least.bound, self.model, &self.ws, &env),
-                scale: least.scale,
-                task: self.exec.current().to_string(),
-            };
-            self.new_events.push(Event { t: self.t(), kind });
+            let e = self.safety_event(self.t(), false, self.state.guard_least);
+            self.new_events.push(e);
         }
         self.flush_events()?;
         let stopped = self.backend.stop();

@@ -428,7 +428,8 @@ impl Core {
         let first = self.always_gradient(now);
         let mut alpha_first = 0.0;
         if first {
-            self.always_direction(ws);
+            input_gradient_of(ws, &self.grad_always, &mut self.g_always);
+            null_motion(ws, &self.g_always, &mut self.u0, &mut self.c_always);
             alpha_first = alpha(
                 &u[..nmob],
                 &self.c_always,
@@ -451,7 +452,8 @@ impl Core {
                 redundancy: 1.0,
             };
         }
-        self.null_direction(ws);
+        input_gradient_of(ws, &self.grad, &mut self.g);
+        null_motion(ws, &self.g, &mut self.u0, &mut self.c_red);
         if first {
             self.below_always();
         }
@@ -538,12 +540,12 @@ impl Core {
     pub fn input_gradient(&mut self, now: &Now<'_>) -> &[f64] {
         let Now { ws, .. } = *now;
         if self.blended_gradient(now) {
-            self.project_gradient(ws);
+            input_gradient_of(ws, &self.grad, &mut self.g);
         } else {
             self.g.fill(0.0);
         }
         if self.always_gradient(now) {
-            self.always_input_gradient(ws);
+            input_gradient_of(ws, &self.grad_always, &mut self.g_always);
             let (a, b) = (
                 dot(&self.g_always, &self.g),
                 dot(&self.g_always, &self.g_always),
@@ -597,26 +599,6 @@ impl Core {
         any
     }
 
-    /// g₁ = Sᵀ∇P₁ of the `always` constraints and their redundancy direction N(−Nᵀ g₁).
-    fn always_direction(&mut self, ws: &Workspace) {
-        let nmob = ws.jbar.ncols();
-        self.always_input_gradient(ws);
-        ws.null_transpose_times(&self.g_always, &mut self.u0);
-        for u in &mut self.u0[..nmob] {
-            *u = -*u;
-        }
-        ws.null_times(&self.u0, &mut self.c_always);
-    }
-
-    /// g₁ = S_mobᵀ ∇P₁.
-    fn always_input_gradient(&mut self, ws: &Workspace) {
-        for c in 0..ws.jbar.ncols() {
-            self.g_always[c] = (0..self.grad_always.len())
-                .map(|r| ws.s[(r, c)] * self.grad_always[r])
-                .sum();
-        }
-    }
-
     /// The second level in the null space of the first: c_red less its part that changes P₁
     /// (along the first level's direction, so that it stays in the task's null space):
     /// g₁ · c_red = 0.
@@ -631,11 +613,6 @@ impl Core {
                 *r -= f * p;
             }
         }
-    }
-
-    /// Whether `always` constraint k acts now.
-    pub fn always_acts(&self, k: usize) -> bool {
-        self.always_on[k]
     }
 
     /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
@@ -672,30 +649,6 @@ impl Core {
         true
     }
 
-    /// g = S_mobᵀ ∇P.
-    fn project_gradient(&mut self, ws: &Workspace) {
-        let nmob = ws.jbar.ncols();
-        for c in 0..nmob {
-            let mut s = 0.0;
-            for (r, &gr) in self.grad.iter().enumerate() {
-                s += ws.s[(r, c)] * gr;
-            }
-            self.g[c] = s;
-        }
-    }
-
-    /// u₀ = −Nᵀ Sᵀ ∇P (gain in ∇P) and the redundancy direction c_red = N u₀.
-    fn null_direction(&mut self, ws: &Workspace) {
-        let nmob = ws.jbar.ncols();
-        self.project_gradient(ws);
-        // u₀ = −Nᵀ g, c_red = N u₀ (N applied to vectors: O(m n_mob) each).
-        ws.null_transpose_times(&self.g, &mut self.u0);
-        for u in &mut self.u0[..nmob] {
-            *u = -*u;
-        }
-        ws.null_times(&self.u0, &mut self.c_red);
-    }
-
     /// α_s within the bounds and at most `alpha_max`, and c = c_op + α_s c_red.
     fn apply_alpha(
         &mut self,
@@ -728,6 +681,27 @@ impl Core {
         ws.null_times(&self.g, &mut self.u0);
         ratio(&self.u0, &self.g)
     }
+}
+
+/// g = S_mobᵀ ∇P: a gradient over q as one over the mobility inputs.
+fn input_gradient_of(ws: &Workspace, grad: &[f64], g: &mut [f64]) {
+    for (c, gc) in g.iter_mut().enumerate().take(ws.jbar.ncols()) {
+        *gc = grad
+            .iter()
+            .enumerate()
+            .map(|(r, &gr)| ws.s[(r, c)] * gr)
+            .sum();
+    }
+}
+
+/// u₀ = −Nᵀ g (the gain in g) and the redundancy direction c = N u₀ (N applied to vectors:
+/// O(m n_mob) each).
+fn null_motion(ws: &Workspace, g: &[f64], u0: &mut [f64], c: &mut [f64]) {
+    ws.null_transpose_times(g, u0);
+    for u in &mut u0[..ws.jbar.ncols()] {
+        *u = -*u;
+    }
+    ws.null_times(u0, c);
 }
 
 /// ‖a‖/‖b‖, 1 when b is zero.

@@ -101,22 +101,37 @@ pub(crate) fn platform_clearances<'a>(
     top: f64,
     env: &'a Env<'_>,
 ) -> impl Iterator<Item = (f64, [f64; 2])> + 'a {
-    let cylinders = env.obstacles.iter_known().map(move |&[x, y, r, _]| {
-        let (dx, dy) = (centre[0] - x, centre[1] - y);
-        let rho = (dx * dx + dy * dy).sqrt();
-        let dir = if rho > 0.0 {
-            [dx / rho, dy / rho]
-        } else {
-            [1.0, 0.0]
-        };
-        (rho - radius - r, dir)
-    });
+    named_platform_clearances(centre, radius, top, env).map(|(d, dir, _)| (d, dir))
+}
+
+/// [`platform_clearances`] with the name of the obstacle or board each is from.
+pub(crate) fn named_platform_clearances<'a>(
+    centre: [f64; 2],
+    radius: f64,
+    top: f64,
+    env: &'a Env<'_>,
+) -> impl Iterator<Item = (f64, [f64; 2], &'a str)> + 'a {
+    let cylinders = env
+        .obstacles
+        .known_named()
+        .map(move |(name, &[x, y, r, _])| {
+            let (dx, dy) = (centre[0] - x, centre[1] - y);
+            let rho = (dx * dx + dy * dy).sqrt();
+            let dir = if rho > 0.0 {
+                [dx / rho, dy / rho]
+            } else {
+                [1.0, 0.0]
+            };
+            (rho - radius - r, dir, name)
+        });
     let boards = env
         .scene
         .map_or(&[][..], |s| &s.surfaces[..])
         .iter()
-        .filter_map(move |s| s.ground_clearance(centre, top))
-        .map(move |(d, dir)| (d - radius, dir));
+        .filter_map(move |s| {
+            s.ground_clearance(centre, top)
+                .map(|(d, dir)| (d - radius, dir, s.name.as_str()))
+        });
     cylinders.chain(boards)
 }
 
