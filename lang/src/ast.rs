@@ -48,7 +48,20 @@ pub enum Item {
     SlowDown(Comparison),
     /// `alpha_max := "alpha_max" (quantity | "armijo")`
     AlphaMax(AlphaMax),
+    /// `takeover := "takeover" ("margin" quantity | "dwell" quantity)+`: the arbitration's
+    /// hysteresis between candidates, mission-wide.
+    Takeover(Takeover),
     Constraint(Constraint),
+}
+
+/// `takeover margin 0.5 dwell 0.3 s`: a candidate takes over from the active constraint only
+/// when its criticality exceeds the active one's by the margin, or has exceeded it for the
+/// dwell time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Takeover {
+    pub margin: Option<Quantity>,
+    pub dwell: Option<Quantity>,
+    pub span: Span,
 }
 
 /// `alpha_max 1.0` or `alpha_max armijo`.
@@ -115,13 +128,18 @@ impl Direction {
 }
 
 /// `constraint_stmt := "gain" quantity | "activate" "when" comparison
-///                   | "release" "when" comparison | "blend" quantity`
+///                   | "release" "when" comparison | "blend" quantity | takeover
+///                   | "filter_gain" quantity`
 #[derive(Debug, Clone, PartialEq)]
 pub enum ConstraintStmt {
     Gain(Quantity),
     Activate(Comparison),
     Release(Comparison),
     Blend(Quantity),
+    /// This constraint's takeover rule, when it is the newcomer.
+    Takeover(Takeover),
+    /// The on-line set-point filter's static gain K_f while this constraint is active.
+    FilterGain(Quantity),
 }
 
 /// A mission parameter with its default; `wmm run --set NAME=VALUE` overrides it.
@@ -144,6 +162,7 @@ impl Item {
             Item::SlowDown(c) => c.span,
             Item::AlphaMax(AlphaMax::Value(q)) => q.span,
             Item::AlphaMax(AlphaMax::Armijo(s)) => *s,
+            Item::Takeover(t) => t.span,
             Item::Constraint(c) => c.span,
         }
     }
@@ -155,6 +174,7 @@ impl Item {
             Item::Period(q) | Item::ActuatorPeriod(q) | Item::Blend(q) => out.push(q),
             Item::AlphaMax(AlphaMax::Value(q)) => out.push(q),
             Item::SlowDown(c) => out.push(&mut c.value),
+            Item::Takeover(t) => out.extend(t.margin.iter_mut().chain(t.dwell.iter_mut())),
             Item::Param(p) if p.default.param.is_some() => out.push(&mut p.default),
             Item::Constraint(c) => {
                 for a in &mut c.potential.args {
@@ -164,7 +184,12 @@ impl Item {
                 }
                 for st in &mut c.body {
                     match st {
-                        ConstraintStmt::Gain(q) | ConstraintStmt::Blend(q) => out.push(q),
+                        ConstraintStmt::Gain(q)
+                        | ConstraintStmt::Blend(q)
+                        | ConstraintStmt::FilterGain(q) => out.push(q),
+                        ConstraintStmt::Takeover(t) => {
+                            out.extend(t.margin.iter_mut().chain(t.dwell.iter_mut()))
+                        }
                         ConstraintStmt::Activate(c) | ConstraintStmt::Release(c) => {
                             out.push(&mut c.value)
                         }

@@ -36,6 +36,14 @@ pub struct Mission {
     #[serde(default)]
     pub slow_down_redundancy: Option<f64>,
     pub alpha_max: AlphaMax,
+    /// The arbitration's hysteresis between candidates (`takeover`): a candidate takes over
+    /// from the active constraint when its criticality exceeds the active one's by this margin
+    /// (in hysteresis bands)...
+    #[serde(default = "default_takeover_margin")]
+    pub takeover_margin: f64,
+    /// ... or has exceeded it for this long, s (`None`: the blend time of the newcomer).
+    #[serde(default)]
+    pub takeover_dwell_s: Option<f64>,
     /// The secondary constraints, in the order written.
     pub constraints: Vec<Constraint>,
 }
@@ -81,6 +89,16 @@ impl Mission {
 
 /// Default blend time, s, when the mission gives none.
 pub const DEFAULT_BLEND_S: f64 = 0.5;
+/// Default takeover margin between candidates, in hysteresis bands (`takeover margin`).
+pub const DEFAULT_TAKEOVER_MARGIN: f64 = 0.5;
+
+fn default_takeover_margin() -> f64 {
+    DEFAULT_TAKEOVER_MARGIN
+}
+
+fn one() -> f64 {
+    1.0
+}
 /// Default gain of a constraint's potential.
 pub const DEFAULT_GAIN: f64 = 1.0;
 /// Default PI gains of the force loop: m/s per N, m/s per N·s.
@@ -194,6 +212,15 @@ pub struct Constraint {
     pub release: Option<Threshold>,
     /// Blend time when switching to this constraint, s (`None`: the mission's).
     pub blend_s: Option<f64>,
+    /// Its takeover margin and dwell as the newcomer (`None`: the mission's).
+    #[serde(default)]
+    pub takeover_margin: Option<f64>,
+    #[serde(default)]
+    pub takeover_dwell_s: Option<f64>,
+    /// The on-line set-point filter's static gain K_f while it is active (1: the operator's
+    /// speed, bounded).
+    #[serde(default = "one")]
+    pub filter_gain: f64,
     /// Active when no other constraint is.
     pub default: bool,
     /// Never preempted: acts whenever it is a candidate (within its thresholds), above the

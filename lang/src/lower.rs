@@ -57,6 +57,8 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         slow_down_alpha: None,
         slow_down_redundancy: None,
         alpha_max: ir::AlphaMax::default(),
+        takeover_margin: ir::DEFAULT_TAKEOVER_MARGIN,
+        takeover_dwell_s: None,
         constraints,
     };
     // Every header item is given at most once (checked).
@@ -67,6 +69,12 @@ pub fn lower(file: &ast::File) -> ir::Mission {
             Item::Period(q) => mission.period_s = si(q),
             Item::ActuatorPeriod(q) => mission.actuator_period_s = Some(si(q)),
             Item::Blend(q) => mission.blend_s = si(q),
+            Item::Takeover(t) => {
+                if let Some(q) = &t.margin {
+                    mission.takeover_margin = si(q);
+                }
+                mission.takeover_dwell_s = t.dwell.as_ref().map(si);
+            }
             Item::SlowDown(c) if c.sensor.node == "redundancy" => {
                 mission.slow_down_redundancy = Some(si(&c.value));
             }
@@ -145,6 +153,9 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
         activate: None,
         release: None,
         blend_s: None,
+        takeover_margin: None,
+        takeover_dwell_s: None,
+        filter_gain: 1.0,
         default: c.default.is_some(),
         always: c.always.is_some(),
     };
@@ -156,6 +167,11 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
         match st {
             ast::ConstraintStmt::Gain(q) => out.gain = si(q),
             ast::ConstraintStmt::Blend(q) => out.blend_s = Some(si(q)),
+            ast::ConstraintStmt::Takeover(t) => {
+                out.takeover_margin = t.margin.as_ref().map(si);
+                out.takeover_dwell_s = t.dwell.as_ref().map(si);
+            }
+            ast::ConstraintStmt::FilterGain(q) => out.filter_gain = si(q),
             ast::ConstraintStmt::Activate(t) => out.activate = Some(threshold(t)),
             ast::ConstraintStmt::Release(t) => out.release = Some(threshold(t)),
         }

@@ -77,13 +77,15 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
 const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `scene \"FILE\"`, `period DURATION`, \
                          `actuator period DURATION`, `control MODE`, `operational SPACE`, \
                          `weight W`, `blend DURATION`, `slow_down when alpha < A`, \
-                         `alpha_max A`, `constraint NAME = POTENTIAL { ... }`, \
+                         `alpha_max A`, `takeover margin M dwell DURATION`, \
+                         `constraint NAME = POTENTIAL { ... }`, \
                          `param NAME = VALUE`, `task NAME { ... }` and `final NAME`";
 const STATEMENT_HELP: &str = "a task holds one motion (`move to ...`, `move along tangent(S) by D \
                               ...`, `hold`, `teleop \"FILE\" limits(...)`), `push F along \
                               normal(S)`, `use C`, `ignore C` and `on GUARD -> STATE` lines";
 const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when INDICATOR < X`, \
-                               `release when INDICATOR > Y` and `blend DURATION`";
+                               `release when INDICATOR > Y`, `blend DURATION`, `takeover \
+                               margin M dwell DURATION` and `filter_gain G`";
 
 /// `file := mission EOF`
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
@@ -142,6 +144,7 @@ fn item<'a>(
         "blend" => blend(i),
         "slow_down" => slow_down(i),
         "alpha_max" => alpha_max(i),
+        "takeover" => takeover(i).map(|(i, t)| (i, Item::Takeover(t))),
         "constraint" => return constraint(i, src, diags),
         "task" => return task(i, src, diags),
         _ => Err(Err::Error(PError {
@@ -149,7 +152,7 @@ fn item<'a>(
             ..PError::at(
                 i,
                 "`robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, \
-                 `slow_down`, `alpha_max`, `constraint`, `param`, `task` or `final`",
+                 `slow_down`, `alpha_max`, `takeover`, `constraint`, `param`, `task` or `final`",
             )
         })),
     };
@@ -161,6 +164,40 @@ fn blend(i: Input<'_>) -> PResult<'_, Item> {
     let (i, _) = kw("blend").parse(i)?;
     let (i, q) = cut(quantity).parse(i)?;
     Ok((i, Item::Blend(q)))
+}
+
+/// `takeover := "takeover" ("margin" quantity | "dwell" quantity)+` (each at most once, in
+/// either order)
+fn takeover(i: Input<'_>) -> PResult<'_, ast::Takeover> {
+    let (mut i, start) = kw("takeover").parse(i)?;
+    let (mut margin, mut dwell, mut end) = (None, None, start);
+    loop {
+        let word = peek_word(i);
+        let slot = match word {
+            "margin" if margin.is_none() => &mut margin,
+            "dwell" if dwell.is_none() => &mut dwell,
+            _ if margin.is_some() || dwell.is_some() => break,
+            _ => {
+                return Err(Err::Failure(PError::at(
+                    i,
+                    "`margin M` or `dwell DURATION` (or both)",
+                )));
+            }
+        };
+        let (rest, _) = kw(if word == "margin" { "margin" } else { "dwell" }).parse(i)?;
+        let (rest, q) = cut(quantity).parse(rest)?;
+        end = q.span;
+        *slot = Some(q);
+        i = rest;
+    }
+    Ok((
+        i,
+        ast::Takeover {
+            margin,
+            dwell,
+            span: start.to(end),
+        },
+    ))
 }
 
 /// `slow_down := "slow_down" "when" comparison`
@@ -227,8 +264,8 @@ fn constraint<'a>(
     let mut body = Vec::new();
     let mut i = i;
     if let Ok((rest, open)) = sym("{").parse(i) {
-        // `blend` is also a constraint statement: it does not end the block.
-        let stop = |w: &str| w != "blend" && is_item_word(w);
+        // `blend` and `takeover` are also constraint statements: they do not end the block.
+        let stop = |w: &str| w != "blend" && w != "takeover" && is_item_word(w);
         let (rest, stmts, close, _) =
             block(rest, open, "constraint", stop, src, diags, |i, _, _| {
                 finish(constraint_stmt(i))
@@ -332,11 +369,19 @@ fn constraint_stmt(i: Input<'_>) -> PResult<'_, ast::ConstraintStmt> {
             let (i, _) = kw("blend").parse(i)?;
             cut(quantity).map(C::Blend).parse(i)
         }
+        "takeover" => takeover.map(C::Takeover).parse(i),
+        "filter_gain" => {
+            let (i, _) = kw("filter_gain").parse(i)?;
+            cut(number_or_param).map(C::FilterGain).parse(i)
+        }
         "activate" => threshold("activate", C::Activate)(i),
         "release" => threshold("release", C::Release)(i),
         _ => Err(Err::Error(PError {
             help: Some(CONSTRAINT_HELP),
-            ..PError::at(i, "`gain`, `activate`, `release` or `blend`")
+            ..PError::at(
+                i,
+                "`gain`, `activate`, `release`, `blend`, `takeover` or `filter_gain`",
+            )
         })),
     }
 }
@@ -1272,7 +1317,7 @@ mod tests {
         assert_eq!(
             codes,
             [
-                "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `constraint`, `param`, `task` or `final`, found `robt`",
+                "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `takeover`, `constraint`, `param`, `task` or `final`, found `robt`",
                 "expected `to` or `along`, found `too`",
                 "expected `move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`, found `jump`",
             ]

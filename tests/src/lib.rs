@@ -396,3 +396,22 @@ pub fn safety_lines(s: &RunSummary) -> Vec<String> {
         .map(wmm_runtime::trace::timeline::event_line)
         .collect()
 }
+
+/// The largest contact force within `window` seconds of entering `state` (the impact), N:
+/// what the controller read (`force`) and the true one at the simulation rate (`force_peak`);
+/// NaN if the run never entered the state.
+pub fn impact_peaks(samples: &[Sample], state: &str, window: f64) -> (f64, f64) {
+    let Some(t0) = samples.iter().find(|s| s.state == state).map(|s| s.t) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let norm = |f: &[f64]| f.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let within = || {
+        samples
+            .iter()
+            .filter(move |s| s.t >= t0 - 1e-9 && s.t <= t0 + window)
+    };
+    (
+        within().map(|s| norm(&s.force)).fold(0.0, f64::max),
+        within().map(|s| norm(&s.force_peak)).fold(0.0, f64::max),
+    )
+}

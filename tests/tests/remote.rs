@@ -117,7 +117,17 @@ fn a_mission_over_loopback_gives_the_simulators_timeline() {
         let report = server.join().expect("server thread");
         let (_, local) = run_sim(&path, &mut Recorder::default(), |c| c);
         assert_eq!(remote.outcome, RunOutcome::Success, "{name}");
-        assert_eq!(body(&timeline(&remote)), body(&timeline(&local)), "{name}");
+        // A remote robot has no ground truth to report: the simulator's timeline, without
+        // the true final error that only it knows.
+        assert!(
+            remote.true_xi.is_none() && local.true_xi.is_some(),
+            "{name}"
+        );
+        let local_body = body(&timeline(&wmm_runtime::trace::timeline::RunSummary {
+            true_xi: None,
+            ..local.clone()
+        }));
+        assert_eq!(body(&timeline(&remote)), local_body, "{name}");
         assert_eq!(remote.final_xi, local.final_xi, "{name}: bit for bit");
         assert!(remote.backend.starts_with("tcp://127.0.0.1:"));
         // Every cycle was applied once and the robot stopped at the end.

@@ -142,6 +142,8 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
         let (what, span) = match st {
             ast::ConstraintStmt::Gain(q) => ("gain", q.span),
             ast::ConstraintStmt::Blend(q) => ("blend", q.span),
+            ast::ConstraintStmt::Takeover(t) => ("takeover", t.span),
+            ast::ConstraintStmt::FilterGain(q) => ("filter_gain", q.span),
             ast::ConstraintStmt::Activate(t) => ("activate", t.span),
             ast::ConstraintStmt::Release(t) => ("release", t.span),
         };
@@ -164,6 +166,17 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             }
             ast::ConstraintStmt::Blend(q) => {
                 non_negative_time(q, "the blend time", out);
+            }
+            ast::ConstraintStmt::Takeover(t) => super::header::takeover(t, out),
+            ast::ConstraintStmt::FilterGain(q) => {
+                if let Some(v) = super::quantities::expect_dim(q, Dim::NONE, "the filter gain", out)
+                    && !(v > 0.0 && v <= 1.0)
+                {
+                    out.push(crate::codes::check::out_of_range(
+                        crate::codes::check::Range::FilterGain,
+                        q.span,
+                    ));
+                }
             }
             ast::ConstraintStmt::Activate(t) | ast::ConstraintStmt::Release(t) => {
                 let v = threshold(t, indicator, kind, out);

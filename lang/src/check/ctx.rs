@@ -16,4 +16,6 @@ pub(crate) struct Ctx<'m> {
     pub(crate) scene: bool,
     /// The mission's `blend`, s, and where it is written.
     pub(crate) blend: Option<(f64, Span)>,
+    /// The mission's `takeover dwell`, s, and where it is written.
+    pub(crate) dwell: Option<(f64, Span)>,
 }

@@ -27,6 +27,7 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             Item::Blend(_) => "blend",
             Item::SlowDown(_) => "slow_down",
             Item::AlphaMax(_) => "alpha_max",
+            Item::Takeover(_) => "takeover",
             _ => continue,
         };
         match seen.get(what) {
@@ -92,6 +93,7 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
                 non_negative_time(q, "the blend time", out);
             }
             Item::SlowDown(c) => slow_down(c, out),
+            Item::Takeover(t) => takeover(t, out),
             Item::AlphaMax(ast::AlphaMax::Value(q)) => {
                 if let Some(v) = positive(q, Dim::NONE, "`alpha_max`", out)
                     && v > 1.0
@@ -104,6 +106,17 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             }
             _ => {}
         }
+    }
+}
+
+/// A takeover rule: its margin (hysteresis bands, dimensionless) and dwell time are zero or
+/// more.
+pub(crate) fn takeover(t: &ast::Takeover, out: &mut Vec<Diagnostic>) {
+    if let Some(m) = &t.margin {
+        super::quantities::non_negative(m, Dim::NONE, "the takeover margin", out);
+    }
+    if let Some(d) = &t.dwell {
+        non_negative_time(d, "the takeover dwell", out);
     }
 }
 

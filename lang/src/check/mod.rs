@@ -52,6 +52,12 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
             Item::Blend(q) => si_value(q).map(|(v, _)| (v, q.span)),
             _ => None,
         }),
+        dwell: m.items.iter().find_map(|i| match i {
+            Item::Takeover(crate::ast::Takeover { dwell: Some(q), .. }) => {
+                si_value(q).map(|(v, _)| (v, q.span))
+            }
+            _ => None,
+        }),
     };
     for c in m.constraints() {
         constraint(c, &ctx, out);

@@ -295,7 +295,7 @@ pub(crate) fn task_bound(t: &Task) -> Option<(f64, Span)> {
 }
 
 /// A blend that can start in the task (the mission's, or that of a constraint the task uses or
-/// that can activate in it) is no longer than the task can last.
+/// that can activate in it) is no longer than the task can last; nor is a takeover dwell.
 pub(crate) fn blend_fits(
     t: &Task,
     ctx: &Ctx<'_>,
@@ -314,6 +314,7 @@ pub(crate) fn blend_fits(
         })
         .collect();
     let mut blends: Vec<(f64, Span)> = Vec::new();
+    let mut dwells: Vec<(f64, Span)> = Vec::new();
     let mut any_constraint = false;
     for (name, c) in &ctx.constraints {
         if ignored.contains(name) {
@@ -334,9 +335,33 @@ pub(crate) fn blend_fits(
         }) {
             blends.push(b);
         }
+        if let Some(d) = c.body.iter().find_map(|s| match s {
+            ast::ConstraintStmt::Takeover(ast::Takeover { dwell: Some(q), .. }) => {
+                si_value(q).map(|(v, _)| (v, q.span))
+            }
+            _ => None,
+        }) {
+            dwells.push(d);
+        }
     }
     if any_constraint && let Some(b) = ctx.blend {
         blends.push(b);
+    }
+    if any_constraint && let Some(d) = ctx.dwell {
+        dwells.push(d);
+    }
+    if let Some(&(d, span)) = dwells
+        .iter()
+        .filter(|(d, _)| *d > bound)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+    {
+        out.push(crate::codes::check::dwell_too_long(
+            d,
+            bound,
+            &t.name.node,
+            span,
+            bound_span,
+        ));
     }
     if let Some(&(b, span)) = blends
         .iter()

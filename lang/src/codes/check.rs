@@ -59,6 +59,26 @@ pub fn blend_too_long(
     .help("shorten the blend, or give the task more time: a switch would never finish blending")
 }
 
+/// `wmm::check::dwell_too_long`
+pub fn dwell_too_long(
+    d: impl std::fmt::Display,
+    bound: impl std::fmt::Display,
+    task: impl std::fmt::Display,
+    at: Span,
+    at2: Span,
+) -> Diagnostic {
+    Diagnostic::warning(
+        "wmm::check::dwell_too_long",
+        format!("a {d} s takeover dwell is longer than the task `{task}` can last ({bound} s)"),
+    )
+    .label(at, "dwell time")
+    .label(at2, "the task ends by this timeout")
+    .help(
+        "shorten the dwell, or give the task more time: a more critical constraint could only \
+         take over by the margin",
+    )
+}
+
 /// `wmm::check::done_without_motion`
 pub fn done_without_motion(task: impl std::fmt::Display, at: Span) -> Diagnostic {
     Diagnostic::error(
@@ -697,6 +717,8 @@ pub enum Range {
     AlphaMax,
     /// A `slow_down` threshold on α_s outside (0, 1].
     AlphaThreshold,
+    /// A constraint's `filter_gain` outside (0, 1].
+    FilterGain,
     /// An orientation angle of a point outside its range (roll and yaw within ±180°, pitch
     /// within ±90°).
     Angle { name: &'static str, limit_deg: f64 },
@@ -717,6 +739,15 @@ pub fn out_of_range(what: Range, at: Span) -> Diagnostic {
         )
         .label(at, "out of range")
         .help("α_s lies in [0, α_s,max]; a threshold such as 0.2 is usual"),
+        Range::FilterGain => Diagnostic::error(
+            "wmm::check::out_of_range",
+            "a `filter_gain` must be in (0, 1]",
+        )
+        .label(at, "out of range")
+        .help(
+            "K_f scales the operator's speed while the constraint is active: 0.5 halves it, 1 \
+             keeps it",
+        ),
         Range::Angle { name, limit_deg } => Diagnostic::error(
             "wmm::check::out_of_range",
             format!("the {name} of a point must be within ±{limit_deg}°"),

@@ -34,6 +34,8 @@ pub struct SimConfig {
     pub force_noise_n: f64,
     /// Cut-off of the force sensor's first-order filter, Hz (`None`: unfiltered).
     pub force_filter_hz: Option<f64>,
+    /// The force sensor's sampling rate, Hz (`None`: every integration step).
+    pub force_rate_hz: Option<f64>,
     /// Whether a collision stops the simulation ([`super::collision`]); off only for tests of
     /// the free dynamics.
     pub collisions: bool,
@@ -45,6 +47,7 @@ impl SimConfig {
         SimConfig {
             force_noise_n: model.sensors.force_noise,
             force_filter_hz: model.sensors.force_filter_hz,
+            force_rate_hz: model.sensors.force_rate_hz,
             ..SimConfig::default()
         }
     }
@@ -68,6 +71,7 @@ impl Default for SimConfig {
             seed: 1,
             force_noise_n: 0.0,
             force_filter_hz: None,
+            force_rate_hz: None,
             collisions: true,
         }
     }
@@ -131,9 +135,14 @@ pub struct Sim<'m> {
     surfaces: Vec<Surface>,
     /// Each board's damping ratio for its restitution ([`damping_ratio`]).
     zeta: Vec<f64>,
-    /// The contact force on the tool (world) at the current state, its filtered measure.
+    /// The contact force on the tool (world) at the current state, its filtered measure, the
+    /// largest true force over the last `advance` (peak-hold), the force at the start of the
+    /// last integration step, and the time since the sensor's last sample.
     contact: Vector3<f64>,
     measured: Vector3<f64>,
+    peak: Vector3<f64>,
+    f_start: Vector3<f64>,
+    since_sample: f64,
     sensor: bool,
     noise: Noise,
     /// Encoder quantum, rad (`None`: exact), the quantised readings of the last odometry
@@ -237,6 +246,9 @@ impl<'m> Sim<'m> {
             }),
             contact: Vector3::zeros(),
             measured: Vector3::zeros(),
+            peak: Vector3::zeros(),
+            f_start: Vector3::zeros(),
+            since_sample: 0.0,
             sensor: model.sensors.force,
             noise: Noise(config.seed.max(1)),
             quantum: model
@@ -270,6 +282,7 @@ impl<'m> Sim<'m> {
         model.s_into(&q, &sim.sigma, &mut sim.s);
         sim.contact = sim.contact_force(&q, &u);
         sim.measured = sim.contact;
+        sim.peak = sim.contact;
         sim
     }
 
@@ -617,6 +630,9 @@ impl<'m> Sim<'m> {
         self.model.sigma_into(&q, &mut self.sigma);
         self.model.s_into(&q, &self.sigma, &mut self.s);
         let f = self.contact_force(&q, &u);
+        if slot == 0 {
+            self.f_start = f;
+        }
         let ndof = u.len();
         // Γ̄ = Sᵀ M Γ + J̄ᵀ f − C̄u − ḡ.
         for c in 0..ndof {
@@ -678,7 +694,9 @@ impl<'m> Sim<'m> {
         self.time += h;
     }
 
-    /// Advances by `dt`: velocity loops every actuator period, RK4 steps of at most `step_s`.
+    /// Advances by `dt`: velocity loops every actuator period, RK4 steps of at most `step_s`;
+    /// the sensors at their own rates (the encoders and the odometry at every step, the force
+    /// sensor at its rate or at every step), the controller reading their latest values.
     pub fn advance(&mut self, dt: f64) {
         let period = match self.drive {
             Drive::Velocity => self.config.actuator_period_s,
@@ -688,12 +706,21 @@ impl<'m> Sim<'m> {
         let slice = dt / loops as f64;
         let steps = (slice / self.config.step_s).ceil().max(1.0) as usize;
         let h = slice / steps as f64;
+        self.peak = Vector3::zeros();
+        let mut first = true;
         'period: for _ in 0..loops {
             if self.drive == Drive::Velocity {
                 self.velocity_loops();
             }
             for _ in 0..steps {
                 self.step(h);
+                // The state the step started from was the previous step's end: sense it (the
+                // first one's was sensed at the end of the last advance).
+                if !first {
+                    self.sense(self.f_start, h);
+                    self.update_odometry();
+                }
+                first = false;
                 // Every step: a collision stops the robot where it happened.
                 if !self.config.collisions {
                     continue;
@@ -715,9 +742,25 @@ impl<'m> Sim<'m> {
         self.contact = self.contact_force(&q, &u);
         self.q = q;
         self.u = u;
+        self.sense(self.contact, h);
         self.update_odometry();
-        // The force sensor: noise, then a first-order filter over the period.
-        let mut f = self.contact;
+    }
+
+    /// The force sensor over `h` more seconds, the true force now `f`: the peak-hold, and at
+    /// the sensor's rate (every call without one) a sample with its noise through the
+    /// first-order filter over the time since the last sample.
+    fn sense(&mut self, f: Vector3<f64>, h: f64) {
+        if f.norm_squared() > self.peak.norm_squared() {
+            self.peak = f;
+        }
+        self.since_sample += h;
+        if let Some(rate) = self.config.force_rate_hz
+            && self.since_sample < 1.0 / rate - 1e-9
+        {
+            return;
+        }
+        let elapsed = std::mem::take(&mut self.since_sample);
+        let mut f = f;
         if self.config.force_noise_n > 0.0 {
             for r in 0..3 {
                 f[r] += self.config.force_noise_n * self.noise.normal();
@@ -725,7 +768,7 @@ impl<'m> Sim<'m> {
         }
         self.measured = match self.config.force_filter_hz {
             Some(hz) => {
-                let a = 1.0 - (-std::f64::consts::TAU * hz * dt).exp();
+                let a = 1.0 - (-std::f64::consts::TAU * hz * elapsed).exp();
                 self.measured + (f - self.measured) * a
             }
             None => f,
@@ -735,6 +778,12 @@ impl<'m> Sim<'m> {
     /// The true contact force on the tool now (world, N).
     pub fn contact(&self) -> [f64; 3] {
         [self.contact.x, self.contact.y, self.contact.z]
+    }
+
+    /// The largest true contact force over the last `advance`, sampled at every integration
+    /// step (world, N).
+    pub fn contact_peak(&self) -> [f64; 3] {
+        [self.peak.x, self.peak.y, self.peak.z]
     }
 
     /// The state's validity: every value finite.
@@ -893,6 +942,18 @@ impl Backend for Sim<'_> {
     fn force(&self) -> Option<[f64; 3]> {
         self.sensor
             .then_some([self.measured.x, self.measured.y, self.measured.z])
+    }
+
+    fn true_configuration(&self, q: &mut [f64]) -> bool {
+        q.copy_from_slice(&self.q);
+        true
+    }
+
+    fn truth(&self) -> Option<super::Truth> {
+        Some(super::Truth {
+            pose: self.model.planar_pose(&self.q),
+            force_peak: self.contact_peak(),
+        })
     }
 }
 

@@ -69,6 +69,9 @@ pub struct SensorsDesc {
     /// Hz.
     #[serde(default)]
     pub force_filter_hz: Option<f64>,
+    /// The force sensor's sampling rate, Hz (default: the simulator's integration step).
+    #[serde(default)]
+    pub force_rate_hz: Option<f64>,
     /// Counts per revolution of the joint and wheel encoders.
     #[serde(default)]
     pub encoder_counts: Option<u32>,
@@ -503,11 +506,14 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         || d.sensors
             .force_filter_hz
             .is_some_and(|f| !(f > 0.0 && f.is_finite()))
+        || d.sensors
+            .force_rate_hz
+            .is_some_and(|f| !(f > 0.0 && f.is_finite()))
     {
         bad(
-            "the force sensor's noise must be ≥ 0 and its filter's cut-off > 0".into(),
+            "the force sensor's noise must be ≥ 0, its filter's cut-off and its rate > 0".into(),
             locate(src, "sensors:"),
-            "give the noise's standard deviation in N and the cut-off in Hz",
+            "give the noise's standard deviation in N, the cut-off and the rate in Hz",
         );
     }
     if let Some(c) = &d.collision
@@ -830,6 +836,7 @@ fn build(
             force: d.sensors.force,
             force_noise: d.sensors.force_noise,
             force_filter_hz: d.sensors.force_filter_hz,
+            force_rate_hz: d.sensors.force_rate_hz,
             encoder_counts: d.sensors.encoder_counts,
             signals: d.sensors.signals.clone(),
         },

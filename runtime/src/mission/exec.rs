@@ -50,6 +50,9 @@ pub struct Readings {
     pub alpha: f64,
     /// The rate of the trajectory's time (1 as planned, less when slowed down).
     pub time_scale: f64,
+    /// The on-line set-point filter's static gain K_f from the active constraint
+    /// (`filter_gain`, blended; 1 without one).
+    pub filter_gain: f64,
     /// Magnitude of the end-effector force, N (0 without a sensor: the checks refuse force
     /// guards on a robot without one).
     pub force: f64,
@@ -69,6 +72,7 @@ impl Default for Readings {
             surface_distance: f64::INFINITY,
             alpha: 0.0,
             time_scale: 1.0,
+            filter_gain: 1.0,
             force: 0.0,
             contact: false,
             signals: Vec::new(),
@@ -379,8 +383,11 @@ impl<'m> Executor<'m> {
         if let Some(Running::Teleop(tp)) = &mut self.motion
             && dt > 0.0
         {
-            tp.filter
-                .step(&tp.input.at(t_task), readings.time_scale, dt);
+            tp.filter.step(
+                &tp.input.at(t_task),
+                readings.time_scale * readings.filter_gain,
+                dt,
+            );
         }
         let goal = Setpoint::at_rest(&self.target().unwrap_or(self.entry));
         let mut diff = op_error(self.op, &goal, tool);

@@ -500,6 +500,8 @@ pub struct Sensors {
     pub force_noise: f64,
     /// Its first-order filter's cut-off, Hz (`None`: unfiltered).
     pub force_filter_hz: Option<f64>,
+    /// Its sampling rate, Hz (`None`: the simulator samples it at every integration step).
+    pub force_rate_hz: Option<f64>,
     /// Counts per revolution of the joint and wheel encoders (`None`: exact readings and exact
     /// platform pose); with them the platform's pose is dead-reckoned from the wheels.
     pub encoder_counts: Option<u32>,

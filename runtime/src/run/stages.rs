@@ -226,6 +226,8 @@ impl<'a> Run<'a> {
                 blend: 1.0,
                 latency_s: f64::NAN,
                 cycle_s: f64::NAN,
+                true_pose: Vec::with_capacity(3),
+                force_peak: Vec::with_capacity(3),
                 ..Sample::default()
             },
             new_events,
@@ -309,10 +311,18 @@ impl<'a> Run<'a> {
         read.signals = std::mem::take(&mut self.state.signals);
         read.alpha = self.state.alpha;
         read.time_scale = self.state.time_scale;
+        read.filter_gain = self.core.filter_gain(t);
         let f = self.backend.force().unwrap_or([0.0; 3]);
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
         read.contact = read.force > self.config.contact_threshold_n;
         self.sample.force = f;
+        // The simulator's ground truth beside the estimate (no allocation after the first).
+        self.sample.true_pose.clear();
+        self.sample.force_peak.clear();
+        if let Some(truth) = self.backend.truth() {
+            self.sample.true_pose.extend_from_slice(&truth.pose);
+            self.sample.force_peak.extend_from_slice(&truth.force_peak);
+        }
         read
     }
 
@@ -810,6 +820,14 @@ impl<'a> Run<'a> {
             operational: op,
             final_xi: xi_of(&self.state.tool),
             last_target: self.state.last_target.as_ref().map(xi_of),
+            true_xi: {
+                let mut q = self.q.clone();
+                self.backend.true_configuration(&mut q).then(|| {
+                    let mut frames = vec![Isometry3::identity(); self.model.n_frames()];
+                    self.model.frames(&q, &mut frames);
+                    xi_of(&frames[frames.len() - 1])
+                })
+            },
             final_q: self.q,
         }
     }

@@ -38,7 +38,9 @@ const STATE_SCHEMA: &str = r#"{
     "torque": {"type": "array", "items": {"type": "number"}, "description": "actuator torques under torque control, N m (empty otherwise)"},
     "indicators": {"type": "array", "items": {"type": ["number", "null"]}, "description": "each constraint's indicator, in the mission's order, SI units"},
     "latency_s": {"type": ["number", "null"], "description": "a remote robot's link: from the command to its observation, s (null on a local backend)"},
-    "cycle_s": {"type": ["number", "null"], "description": "a remote robot's cycle: between two observations' arrivals, s (null on a local backend)"}
+    "cycle_s": {"type": ["number", "null"], "description": "a remote robot's cycle: between two observations' arrivals, s (null on a local backend)"},
+    "true_pose": {"type": "array", "items": {"type": "number"}, "description": "simulator's ground truth: the platform's true pose x, y, theta (q holds the estimate); empty on a robot"},
+    "force_peak": {"type": "array", "items": {"type": "number"}, "description": "simulator's ground truth: the largest true contact force over the period, sampled at every integration step, world frame, N; empty on a robot"}
   },
   "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "error", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
 }"#;

@@ -194,6 +194,14 @@ pub struct Sample {
     /// A remote robot's cycle: between two observations' arrivals, s (NaN on a local backend).
     #[serde(default = "nan", deserialize_with = "nullable_f64")]
     pub cycle_s: f64,
+    /// On the simulator, the ground truth beside the estimate: the platform's true pose (x, y,
+    /// ϑ; `q` holds the odometry's) and the largest true contact force over the period,
+    /// sampled at every integration step (world, N; `force` is what the sensor gave the
+    /// controller). Empty on a real robot.
+    #[serde(default)]
+    pub true_pose: Vec<f64>,
+    #[serde(default)]
+    pub force_peak: Vec<f64>,
 }
 
 fn nan() -> f64 {

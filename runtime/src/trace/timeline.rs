@@ -29,6 +29,9 @@ pub struct RunSummary {
     pub last_target: Option<Vec<f64>>,
     /// Configuration at the end.
     pub final_q: Vec<f64>,
+    /// On the simulator, the tool's true coordinates at the end (`final_xi` is the estimate
+    /// from the encoders and the odometry).
+    pub true_xi: Option<Vec<f64>>,
 }
 
 /// The text timeline of a run: one line per event, then a result block. Deterministic and
@@ -149,6 +152,10 @@ fn end_block(summary: &RunSummary, out: &mut String) {
                 ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
                 fmt_num(err * 1e3, 1)
             );
+            if let Some([rx, ry]) = summary.true_xi.as_deref() {
+                let truth = ((rx - tx).powi(2) + (ry - ty).powi(2)).sqrt();
+                let _ = write!(out, "; truly {} mm", fmt_num(truth * 1e3, 1));
+            }
         }
         out.push('\n');
         return;
@@ -168,6 +175,13 @@ fn end_block(summary: &RunSummary, out: &mut String) {
             fmt_num(err * 1e3, 1),
             coordinates_text(target)
         );
+        if let Some(r) = summary.true_xi.as_deref().filter(|r| r.len() >= 3) {
+            let truth = (0..3)
+                .map(|k| (r[k] - target[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let _ = write!(out, " (truly {} mm)", fmt_num(truth * 1e3, 1));
+        }
         if op.has_orientation() {
             use crate::model::{coordinates::frame_of, orientation::angle_between};
             let at = |c: &[f64]| frame_of(op, c, &nalgebra::Isometry3::identity()).rotation;

@@ -56,6 +56,10 @@ struct Resolved {
     activate: Option<ir::Threshold>,
     release: Option<ir::Threshold>,
     blend_s: Option<f64>,
+    /// Its takeover margin (hysteresis bands) and dwell (s) as the newcomer.
+    margin: f64,
+    dwell_s: Option<f64>,
+    filter_gain: f64,
     default: bool,
     always: bool,
 }
@@ -102,10 +106,17 @@ pub struct Core {
     /// threshold and crossing its release threshold.
     candidate: Vec<bool>,
     active: Option<usize>,
-    /// The blend in progress: from which constraint, since when, for how long.
-    blend_from: Option<usize>,
+    /// The blend in progress: the weights of the potential applied when it started (the mix
+    /// of every constraint then blending, so that blends chain), since when, for how long.
+    blend_from: Vec<f64>,
     blend_start: f64,
     blend_s: f64,
+    /// This tick's weights of the arbitration's constraints in P (β² for the active one, the
+    /// rest from `blend_from`).
+    weights: Vec<f64>,
+    /// The candidate more critical than the active constraint, but not by its margin: since
+    /// when (it takes over after its dwell).
+    challenger: Option<(usize, f64)>,
     /// This tick's indicator of each constraint.
     pub indicators: Vec<f64>,
     grad: Vec<f64>,
@@ -182,6 +193,9 @@ impl Core {
                 activate: c.activate,
                 release: c.release,
                 blend_s: c.blend_s,
+                margin: c.takeover_margin.unwrap_or(mission.takeover_margin),
+                dwell_s: c.takeover_dwell_s.or(mission.takeover_dwell_s),
+                filter_gain: c.filter_gain,
                 default: c.default,
                 always: c.always,
             });
@@ -211,9 +225,11 @@ impl Core {
             g_always: vec![0.0; nmob],
             c_always: vec![0.0; nmob],
             active: None,
-            blend_from: None,
+            blend_from: vec![0.0; k],
             blend_start: 0.0,
             blend_s: 0.0,
+            weights: vec![0.0; k],
+            challenger: None,
             indicators: vec![f64::NAN; k],
             grad: vec![0.0; n],
             grad_old: vec![0.0; n],
@@ -321,6 +337,8 @@ impl Core {
         // Off in this task: ignored, or switched off by a zero gain.
         let off = |k: usize| task.ignores.contains(&k) || self.constraints[k].gain == 0.0;
         let mut best: Option<(usize, f64)> = None;
+        // The active constraint's criticality, while it is still a candidate.
+        let mut held: Option<f64> = None;
         self.always_changes.clear();
         for k in 0..self.constraints.len() {
             let c = &self.constraints[k];
@@ -366,26 +384,60 @@ impl Core {
                 continue;
             }
             let kappa = criticality(c, v).max(0.0);
+            if self.active == Some(k) {
+                held = Some(kappa);
+            }
             if best.is_none_or(|(_, b)| kappa > b) {
                 best = Some((k, kappa));
             }
         }
-        let chosen = best.map(|(k, _)| k).or_else(|| {
-            (0..self.constraints.len()).find(|&k| {
-                let c = &self.constraints[k];
-                c.default && !c.always && !off(k)
-            })
-        });
+        let chosen = match (held, best) {
+            // The active constraint is still a candidate: a more critical one takes over
+            // by its margin, or once it has been more critical for its dwell.
+            (Some(kappa_a), Some((j, kappa_j))) if Some(j) != self.active => {
+                let c = &self.constraints[j];
+                let dwell = c
+                    .dwell_s
+                    .unwrap_or(c.blend_s.unwrap_or(self.mission_blend_s));
+                let since = match self.challenger {
+                    Some((k, since)) if k == j => since,
+                    _ => t,
+                };
+                if kappa_j >= kappa_a + c.margin || t - since >= dwell - 1e-9 {
+                    self.challenger = None;
+                    Some(j)
+                } else {
+                    self.challenger = Some((j, since));
+                    self.active
+                }
+            }
+            (Some(_), _) => {
+                self.challenger = None;
+                self.active
+            }
+            (None, best) => {
+                self.challenger = None;
+                best.map(|(k, _)| k).or_else(|| {
+                    (0..self.constraints.len()).find(|&k| {
+                        let c = &self.constraints[k];
+                        c.default && !c.always && !off(k)
+                    })
+                })
+            }
+        };
         if chosen == self.active {
             return None;
         }
         let from = self.active;
-        self.blend_from = from;
+        // Blends chain: the new one starts from the potential applied now.
+        self.update_weights(t);
+        self.blend_from.copy_from_slice(&self.weights);
         self.active = chosen;
         self.blend_start = t;
         self.blend_s = chosen
             .and_then(|k| self.constraints[k].blend_s)
             .unwrap_or(self.mission_blend_s);
+        self.update_weights(t);
         Some(Switch {
             from,
             to: chosen,
@@ -403,17 +455,38 @@ impl Core {
         }
     }
 
-    /// The blend rule, P = P_new β² + P_old (1 − β²) while a blend is in progress (β < 1):
-    /// the weights of the new constraint and, during a blend, of the previous one. The one
-    /// definition that the potential's value and its gradient share.
-    fn blend_weights(&self, t: f64) -> (f64, Option<f64>) {
+    /// The blend rule, P = β² P_new + (1 − β²) P_from, P_from the potential applied when the
+    /// blend started (itself a mix when a switch came during a blend): each arbitration
+    /// constraint's weight in P at t into `weights`. The one definition that the potential's
+    /// value and its gradient share; P is continuous in time across any sequence of switches.
+    fn update_weights(&mut self, t: f64) {
         let beta = self.beta(t);
-        if beta < 1.0 {
-            let b2 = beta * beta;
-            (b2, Some(1.0 - b2))
+        let (b2, rest) = if beta < 1.0 {
+            (beta * beta, 1.0 - beta * beta)
         } else {
-            (1.0, None)
+            (1.0, 0.0)
+        };
+        for (k, w) in self.weights.iter_mut().enumerate() {
+            *w = rest * self.blend_from[k] + if self.active == Some(k) { b2 } else { 0.0 };
         }
+    }
+
+    /// The arbitration's weights in P at t (after [`Core::arbitrate`]), in the mission's order.
+    pub fn weights(&mut self, t: f64) -> &[f64] {
+        self.update_weights(t);
+        &self.weights
+    }
+
+    /// The on-line set-point filter's static gain K_f at t: the constraints' `filter_gain`s
+    /// by their weights in P (1 for the share of no constraint).
+    pub fn filter_gain(&mut self, t: f64) -> f64 {
+        self.update_weights(t);
+        let (mut sum, mut total) = (0.0, 0.0);
+        for (w, c) in self.weights.iter().zip(&self.constraints) {
+            sum += w * c.filter_gain;
+            total += w;
+        }
+        sum + (1.0 - total).max(0.0)
     }
 
     /// The redundancy command for this tick into `c_red` (after [`Core::arbitrate`]), and the
@@ -470,13 +543,13 @@ impl Core {
 
     /// The potential's value (blended, with the gains) at the configuration of `ws`.
     fn potential_value(&mut self, now: &Now<'_>) -> f64 {
-        let (w_new, w_old) = self.blend_weights(now.t);
+        self.update_weights(now.t);
         let mut p = 0.0;
-        if let Some(k) = self.active {
-            p += w_new * self.value(k, now);
-        }
-        if let (Some(old), Some(w)) = (self.blend_from, w_old) {
-            p += w * self.value(old, now);
+        for k in 0..self.weights.len() {
+            let w = self.weights[k];
+            if w > 0.0 {
+                p += w * self.value(k, now);
+            }
         }
         p
     }
@@ -615,38 +688,34 @@ impl Core {
         }
     }
 
-    /// ∇P into `grad`: the active constraint's, blended with the previous one's over the blend
-    /// (P = P_new β² + P_old (1 − β²)); false when none acts.
+    /// ∇P into `grad`: the weighted sum of the arbitration's constraints' gradients (the
+    /// active one's alone outside blends); false when none acts.
     fn blended_gradient(&mut self, now: &Now<'_>) -> bool {
-        let (w_new, w_old) = self.blend_weights(now.t);
-        let Some(k) = self.active else {
-            // Blending out to no constraint: P = P_old (1 − β²).
-            let (Some(old), Some(w)) = (self.blend_from, w_old) else {
+        if self.beta(now.t) >= 1.0 {
+            // Outside a blend: the active constraint's gradient straight into `grad`.
+            let Some(k) = self.active else {
                 return false;
             };
-            self.evaluate(old, now, Some(false));
-            for x in self.grad.iter_mut() {
-                *x *= w;
-            }
+            self.evaluate(k, now, Some(false));
             return true;
-        };
-        self.evaluate(k, now, Some(false));
-        if let Some(w) = w_old {
-            match self.blend_from {
-                Some(old) => {
-                    self.evaluate(old, now, Some(true));
-                    for (g, o) in self.grad.iter_mut().zip(&self.grad_old) {
-                        *g = w_new * *g + w * o;
-                    }
-                }
-                None => {
-                    for g in self.grad.iter_mut() {
-                        *g *= w_new;
-                    }
-                }
+        }
+        self.update_weights(now.t);
+        let mut any = false;
+        for k in 0..self.weights.len() {
+            let w = self.weights[k];
+            if w <= 0.0 {
+                continue;
+            }
+            self.evaluate(k, now, Some(true));
+            if !any {
+                self.grad.fill(0.0);
+                any = true;
+            }
+            for (g, o) in self.grad.iter_mut().zip(&self.grad_old) {
+                *g += w * o;
             }
         }
-        true
+        any
     }
 
     /// α_s within the bounds and at most `alpha_max`, and c = c_op + α_s c_red.

@@ -1,0 +1,51 @@
+//! The impact peaks of a contact mission over operational periods and noise seeds, with and
+//! without impact reduction, as the Markdown table docs/results.md shows:
+//!
+//! ```text
+//! cargo run --release -p wmm-tests --example impact_sweep -- contact_transition.wmm 1,2,5,10,20 1,2,3,4,5
+//! ```
+//!
+//! The mission (under missions/) takes `op_period` and `impact_gain` parameters. Each peak is
+//! the largest contact force within 0.3 s of entering `press`: the true one (sampled at the
+//! simulation step) and what the force sensor gave the controller, as overshoots over 10 N.
+#![allow(clippy::print_stdout, clippy::disallowed_macros)]
+
+use wmm_tests::{Recorder, impact_peaks, root, run_sim_with};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |k: usize, default: &'static str| args.get(k).map_or(default, |s| s.as_str());
+    let mission = arg(0, "contact_transition.wmm");
+    let periods: Vec<&str> = arg(1, "1,2,5,10,20").split(',').collect();
+    let seeds: Vec<u64> = arg(2, "1,2,3,4,5")
+        .split(',')
+        .map(|s| s.parse().expect("a seed is a whole number"))
+        .collect();
+    let path = root().join("missions").join(mission);
+    println!("| period | seed | with: true | with: read | without: true | without: read |");
+    println!("|---|---|---|---|---|---|");
+    for p in &periods {
+        let period = format!("{p}ms");
+        for &seed in &seeds {
+            let mut cells = Vec::new();
+            for gain in ["1", "0"] {
+                let mut rec = Recorder::default();
+                let (_, sum) = run_sim_with(
+                    &path,
+                    &[("op_period", &period), ("impact_gain", gain)],
+                    &mut rec,
+                    |c| wmm_runtime::backend::sim::SimConfig { seed, ..c },
+                );
+                let (read, truth) = impact_peaks(&rec.samples, "press", 0.3);
+                let end = if sum.final_state == "finish" {
+                    String::new()
+                } else {
+                    format!(" (ended in `{}`)", sum.final_state)
+                };
+                cells.push(format!("{:+.1} %{end}", (truth - 10.0) * 10.0));
+                cells.push(format!("{:+.1} %", (read - 10.0) * 10.0));
+            }
+            println!("| {p} ms | {seed} | {} |", cells.join(" | "));
+        }
+    }
+}
