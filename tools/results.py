@@ -69,14 +69,25 @@ def measure(meta, s):
     press = [x for x in s if x["state"] == "press"]
     if press:
         t0 = press[0]["t"]
-        peak = max(norm(x["force"]) for x in s if t0 - 1e-9 <= x["t"] <= t0 + 0.3)
+        window = [x for x in s if t0 - 1e-9 <= x["t"] <= t0 + 0.3]
+        peak = max(norm(x["force_peak"]) for x in window)
+        read = max(norm(x["force"]) for x in window)
+        # The true peak (sampled at the simulation step), and what the sensor gave the
+        # controller.
         out["impact_peak_N"] = peak
         out["overshoot_pct"] = (peak - 10.0) / 10.0 * 100.0
+        out["impact_peak_read_N"] = read
         out["press_max_N"] = max(norm(x["force"]) for x in press)
     dt = s[1]["t"] - s[0]["t"]
     slow = [x for x in s if x["constraint"] == "avoid" and x["time_scale"] < 0.99]
     out["slowed_while_avoiding_s"] = len(slow) * dt
     out["min_time_scale_avoiding"] = min((x["time_scale"] for x in slow), default=1.0)
+    # Every slow-down (time scale < 0.99) attributed to the constraint active then.
+    slowed = {}
+    for x in s:
+        if x["time_scale"] < 0.99:
+            slowed[x["constraint"] or "none"] = slowed.get(x["constraint"] or "none", 0.0) + dt
+    out["slowed_s_by_constraint"] = slowed
     # The platform's first mobility input is its forward speed on the unicycles (η₁): a cusp
     # is a reversal of its command, beyond 5 mm/s either way.
     p = int(meta.get("platform_index", "0"))
@@ -111,6 +122,9 @@ def main():
         # `wmm run` reports the distance from the last target it was sent to.
         line = next(l for l in run.stdout.splitlines() if "from the last target" in l)
         table[name]["final_error_mm"] = float(line.split(" mm from")[0].split(",")[-1].split()[-1])
+        if "truly " in line:
+            # Against the simulator's ground truth (the first is the odometry's estimate).
+            table[name]["final_error_true_mm"] = float(line.split("truly ")[1].split(" mm")[0])
         if "deg from its orientation" in line:
             turned = line.split(" deg from its orientation")[0].split()[-1]
             table[name]["final_orientation_error_deg"] = float(turned)

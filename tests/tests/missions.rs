@@ -1,8 +1,8 @@
 //! Every shipped mission: it checks clean, runs to its success state on the simulator (as
 //! `wmm run` does), and its timeline matches the snapshot.
 
-use wmm_runtime::trace::{NoTrace, RunOutcome, timeline};
-use wmm_tests::{compile, rel, root, run, run_sim, shipped_missions as shipped};
+use wmm_runtime::trace::{EventKind, NoTrace, RunOutcome, timeline};
+use wmm_tests::{Recorder, compile, rel, root, run, run_sim, shipped_missions as shipped};
 
 #[test]
 fn shipped_missions_timelines() {
@@ -155,4 +155,67 @@ fn the_readmes_main_job_prints_what_the_readme_shows() {
     let shown = &readme[start..start + readme[start..].find("```").expect("closed")];
     let (_, summary) = run_sim(&root().join("missions/hello.wmm"), &mut NoTrace, |c| c);
     assert_eq!(shown, timeline(&summary));
+}
+
+/// Each shipped mission on the simulator, with its compiled form.
+fn shipped_on_the_simulator() -> Vec<(std::path::PathBuf, wmm_lang::ir::Mission, Recorder)> {
+    shipped()
+        .into_iter()
+        .map(|path| {
+            let mut rec = Recorder::default();
+            let (mission, _) = run_sim(&path, &mut rec, |c| c);
+            (path, mission, rec)
+        })
+        .collect()
+}
+
+#[test]
+fn no_two_constraints_switch_back_and_forth_within_one_blend_time() {
+    // A → B then B → A sooner than the blend of the switch to B: the fast switching the
+    // arbitration's hysteresis (per constraint, and between candidates) exists to prevent.
+    let (mut switches, mut fast) = (0, Vec::new());
+    for (path, _, rec) in shipped_on_the_simulator() {
+        let arbitration: Vec<(f64, &Option<String>, &Option<String>, f64)> = rec
+            .events
+            .iter()
+            .filter_map(|e| match &e.kind {
+                EventKind::Constraint {
+                    from,
+                    to,
+                    blend_s,
+                    always: false,
+                    ..
+                } => Some((e.t, from, to, *blend_s)),
+                _ => None,
+            })
+            .collect();
+        switches += arbitration.len();
+        for w in arbitration.windows(2) {
+            let ((t1, a, b, blend), (t2, b2, a2, _)) = (w[0], w[1]);
+            let back = a.is_some() && b.is_some() && b2 == b && a2 == a;
+            if back && t2 - t1 < blend - 1e-9 {
+                fast.push(format!(
+                    "{}: {} -> {} at {t1:.3} s, back at {t2:.3} s",
+                    rel(&path),
+                    a.as_deref().unwrap_or(""),
+                    b.as_deref().unwrap_or("")
+                ));
+            }
+        }
+    }
+    assert!(
+        switches > 20,
+        "only {switches} switches over the shipped missions"
+    );
+    // Not met on one mission (issue 19): the 6R robot's arm clearance and impact reduction
+    // take over from each other without a margin, 0.14 and 0.08 s apart at the contact; with
+    // the default margin the clearance holds through the contact and the impact is 3.5 times
+    // harder. Any other case, or this one changing, fails here.
+    assert_eq!(
+        fast,
+        [
+            "missions/experimental_contact.wmm: soft -> clear at 10.760 s, back at 10.900 s",
+            "missions/experimental_contact.wmm: clear -> soft at 10.900 s, back at 10.980 s"
+        ]
+    );
 }

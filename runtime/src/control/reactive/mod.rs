@@ -428,8 +428,13 @@ impl Core {
         if chosen == self.active {
             return None;
         }
+        Some(self.switch_to(chosen, t))
+    }
+
+    /// Makes `chosen` the active constraint at t, its blend starting from the potential applied
+    /// at t (blends chain).
+    fn switch_to(&mut self, chosen: Option<usize>, t: f64) -> Switch {
         let from = self.active;
-        // Blends chain: the new one starts from the potential applied now.
         self.update_weights(t);
         self.blend_from.copy_from_slice(&self.weights);
         self.active = chosen;
@@ -438,12 +443,12 @@ impl Core {
             .and_then(|k| self.constraints[k].blend_s)
             .unwrap_or(self.mission_blend_s);
         self.update_weights(t);
-        Some(Switch {
+        Switch {
             from,
             to: chosen,
             indicator: chosen.map_or(f64::NAN, |k| self.indicators[k]),
             blend_s: self.blend_s,
-        })
+        }
     }
 
     /// β(t) of the blend in progress: 0 → 1 over the blend time.
@@ -1204,6 +1209,137 @@ mod tests {
             assert!(w[1] <= w[0] + 1e-12, "{} -> {}", w[0], w[1]);
         }
         assert!(armijo[199] < 0.5 * armijo[0]);
+    }
+
+    #[test]
+    fn blends_chain_continuously_through_three_switches_within_one_blend_time() {
+        let m = unicycle_2r();
+        let src = "mission \"m\" { robot \"r\" period 10 ms blend 0.5 s
+            constraint limits = joint_limits
+            constraint shoulder = joint_limits(shoulder) { gain 4 }
+            constraint dex = manipulability default
+            constraint dex2 = manipulability { gain 3 }
+            task a { hold on elapsed > 100 s -> z } final z }";
+        let mut q = m.home.clone();
+        q[0] = 1.9;
+        q[1] = 2.2;
+        let (_, mut core, ws) = core_at(src, &m, &q);
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let now = |t: f64| Now {
+            t,
+            model: &m,
+            ws: &ws,
+            q: &q,
+            env: &env,
+        };
+        let state = |core: &mut Core, t: f64| {
+            let p = core.potential_value(&now(t));
+            assert!(core.blended_gradient(&now(t)));
+            (p, nalgebra::DVector::from_column_slice(&core.grad))
+        };
+        // dex from the start; then limits, shoulder, dex2 and limits again, four switches
+        // 0.1 s apart within the 0.5 s blend.
+        core.switch_to(Some(2), 0.0);
+        let switches = [(1.0, 0), (1.1, 1), (1.2, 3), (1.3, 0)];
+        let (mut last, mut t, h) = (state(&mut core, 1.0 - 1e-3), 1.0 - 1e-3, 1e-3);
+        let values: Vec<f64> = (0..4).map(|k| core.value(k, &now(0.0)).abs()).collect();
+        let bound = values.iter().fold(0.0f64, |a, &b| a.max(b));
+        let mut biggest_step = 0.0f64;
+        while t < 2.0 {
+            t += h;
+            let before = state(&mut core, t);
+            if let Some(&(_, k)) = switches.iter().find(|(ts, _)| (ts - t).abs() < 0.5 * h) {
+                core.switch_to(Some(k), t);
+                let after = state(&mut core, t);
+                // At the switch itself: the same potential and gradient.
+                assert!((after.0 - before.0).abs() <= 1e-12 * bound, "P at {t}");
+                assert!(
+                    (&after.1 - &before.1).norm() <= 1e-12 * before.1.norm().max(1.0),
+                    "grad P at {t}"
+                );
+            }
+            // Between ticks: the weights move no faster than β² does (2/blend per second).
+            let now_state = state(&mut core, t);
+            let step = (now_state.0 - last.0).abs();
+            biggest_step = biggest_step.max(step);
+            assert!(
+                step <= 2.0 * 2.0 / 0.5 * h * bound,
+                "P jumps by {step} at {t}"
+            );
+            last = now_state;
+        }
+        // The weights at the end: limits alone, after the last blend.
+        assert_eq!(core.weights(2.0), &[1.0, 0.0, 0.0, 0.0]);
+        assert!(biggest_step > 0.0);
+    }
+
+    #[test]
+    fn a_more_critical_candidate_takes_over_by_its_margin_or_after_its_dwell() {
+        let m = unicycle_2r();
+        let src = "mission \"m\" { robot \"r\" period 10 ms blend 0.3 s
+            takeover margin 0.5 dwell 0.2 s
+            constraint s = joint_limits(shoulder) {
+                activate when margin < 30 deg
+                release when margin > 40 deg
+            }
+            constraint e = joint_limits(elbow) {
+                activate when margin < 30 deg
+                release when margin > 40 deg
+            }
+            task a { hold on elapsed > 100 s -> z } final z }";
+        let deg = |d: f64| d.to_radians();
+        let at = |s_margin: f64, e_margin: f64| {
+            let mut q = m.home.clone();
+            q[0] = m.arm.joints[0].limits.upper - deg(s_margin);
+            q[1] = m.arm.joints[1].limits.upper - deg(e_margin);
+            q
+        };
+        let q0 = at(25.0, 50.0);
+        let (mission, mut core, _) = core_at(src, &m, &q0);
+        let task = first_task(&mission);
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let arbitrate = |core: &mut Core, t: f64, q: &[f64]| {
+            let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+            ws.evaluate(&m, q);
+            core.arbitrate(
+                &Now {
+                    t,
+                    model: &m,
+                    ws: &ws,
+                    q,
+                    env: &env,
+                },
+                task,
+            )
+            .map(|s| s.to)
+        };
+        // The shoulder is critical (κ = 0.5): it becomes active.
+        assert_eq!(arbitrate(&mut core, 0.0, &q0), Some(Some(0)));
+        // The elbow becomes more critical (κ = 0.6), not by the margin: the shoulder stays
+        // until the elbow has been more critical for the 0.2 s dwell (from 1.01 s).
+        let q1 = at(25.0, 24.0);
+        for k in 1..21 {
+            assert_eq!(arbitrate(&mut core, 1.0 + 0.01 * f64::from(k), &q1), None);
+        }
+        assert_eq!(arbitrate(&mut core, 1.21, &q1), Some(Some(1)));
+        // The shoulder comes back more critical (κ 1.6 against 0.6): by the margin, at once.
+        let q2 = at(14.0, 24.0);
+        assert_eq!(arbitrate(&mut core, 1.22, &q2), Some(Some(0)));
+        // A candidate that stops being more critical before its dwell resets it.
+        let q3 = at(14.0, 13.5);
+        assert_eq!(arbitrate(&mut core, 1.3, &q3), None);
+        assert_eq!(arbitrate(&mut core, 1.4, &q2), None);
+        assert_eq!(arbitrate(&mut core, 1.45, &q3), None);
+        assert_eq!(arbitrate(&mut core, 1.6, &q3), None);
+        assert_eq!(arbitrate(&mut core, 1.65, &q3), Some(Some(1)));
     }
 
     #[test]
