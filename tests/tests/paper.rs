@@ -207,12 +207,55 @@ fn impact_reduction_lowers_the_2r_impact_from_5_ms_up() {
 }
 
 #[test]
-fn teleoperation_switches_three_potentials() {
+fn teleoperation_slows_the_filtered_velocity_in_each_avoidance_zone() {
+    // Fig. 11: five zones where obstacle avoidance is the active constraint, and in each the
+    // filtered set-point's speed falls to about half the operator's (`filter_gain 0.5`: 0.12
+    // m/s, the filter's bound, to 0.06 m/s); manipulability otherwise; the joint limits, at the
+    // paper's thresholds, never needed.
     let (rec, _) = run_checked("teleop.wmm", &[], "finish");
     let active: std::collections::BTreeSet<&str> =
         rec.samples.iter().map(|s| s.constraint.as_str()).collect();
-    for c in ["avoid", "limits", "dexterity"] {
-        assert!(active.contains(c), "{c} never active: {active:?}");
+    assert!(
+        active.contains("dexterity") && !active.contains("limits"),
+        "{active:?}"
+    );
+    let speed = |s: &Sample| s.xi_dot_ref[0].hypot(s.xi_dot_ref[1]);
+    let mut zones: Vec<(f64, f64)> = Vec::new();
+    for w in rec.samples.windows(2) {
+        match (w[0].constraint == "avoid", w[1].constraint == "avoid") {
+            (false, true) => zones.push((w[1].t, f64::NAN)),
+            (true, false) => zones.last_mut().expect("a zone").1 = w[1].t,
+            _ => {}
+        }
+    }
+    assert_eq!(zones.len(), 5, "avoidance zones {zones:?}");
+    // The operator's speed (the recorded joystick, held between its samples), within the
+    // filter's 0.12 m/s bound.
+    let csv = std::fs::read_to_string(root().join("examples/inputs/joystick.csv")).expect("csv");
+    let stick: Vec<(f64, f64)> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|x| x.trim().parse().expect("number"))
+                .collect();
+            (v[0], v[1].hypot(v[2]).min(0.12))
+        })
+        .collect();
+    let operator = |t: f64| stick.iter().rfind(|(ts, _)| *ts <= t).map_or(0.0, |s| s.1);
+    for &(start, end) in &zones {
+        // The least ratio of the filtered speed to the operator's while the operator pushes.
+        let least = rec
+            .samples
+            .iter()
+            .filter(|s| s.t >= start && s.t <= end + 0.2 && operator(s.t) > 0.1)
+            .map(|s| speed(s) / operator(s.t))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            least < 0.6,
+            "{start} s: the filtered speed {least} of the operator's"
+        );
     }
 }
 
