@@ -1123,6 +1123,68 @@ mod tests {
     }
 
     #[test]
+    fn the_force_sensor_samples_at_its_rate_and_the_peak_holds_the_true_maximum() {
+        let m = robot("unicycle_2r.ron");
+        let scene = board(0.3);
+        // The tool 2 mm before the board, the platform rolling into it at 0.2 m/s, no torque.
+        let mut q = m.home.clone();
+        let tool = m.ee_pose(&q).translation.vector;
+        q[m.platform_index()] += 1.2 - tool.x - 2e-3;
+        let mut u = vec![0.0; m.ndof()];
+        u[m.n_arm()] = 0.2;
+        let start = |rate: Option<f64>| {
+            let config = SimConfig {
+                force_rate_hz: rate,
+                ..SimConfig::default()
+            };
+            let mut sim = Sim::new(&m, Some(&scene), config);
+            sim.set_gravity(false);
+            sim.set_state(&q, &u);
+            sim
+        };
+        let zero = vec![0.0; m.n_arm() + m.wheels.len()];
+        // At every step (the default): the sensor reads the true force after each 1 ms
+        // period; at 100 Hz it holds each sample for 10 ms.
+        let (mut every, mut slow) = (start(None), start(Some(100.0)));
+        let (mut truth, mut held) = (Vec::new(), Vec::new());
+        for _ in 0..40 {
+            every.apply_torque(&zero, 1e-3).expect("steps");
+            slow.apply_torque(&zero, 1e-3).expect("steps");
+            assert_eq!(every.force(), Some(every.contact()));
+            truth.push(slow.contact()[0]);
+            held.push(slow.force().expect("a sensor")[0]);
+        }
+        assert!(
+            truth.iter().any(|f| f.abs() > 1.0),
+            "the tool reached the board"
+        );
+        for k in 0..40 {
+            // Sampled at 10, 20, 30 and 40 ms (after calls 9, 19, ...), held in between.
+            let sampled = k % 10 == 9;
+            let expected = if sampled {
+                truth[k]
+            } else if k < 9 {
+                0.0
+            } else {
+                held[k - 1]
+            };
+            assert_eq!(held[k], expected, "call {k}");
+        }
+        // The peak-hold over one 20 ms period is the largest true force at the 1 ms steps.
+        let mut once = start(None);
+        for chunk in [0..20, 20..40] {
+            once.apply_torque(&zero, 20e-3).expect("steps");
+            let peak = nalgebra::Vector3::from(once.contact_peak()).norm();
+            let most = truth[chunk].iter().fold(0.0f64, |a, f| a.max(f.abs()));
+            assert!(
+                (peak - most).abs() <= 1e-9 * most.max(1.0),
+                "{peak} against {most}"
+            );
+            assert!(peak >= nalgebra::Vector3::from(once.contact()).norm());
+        }
+    }
+
+    #[test]
     fn the_force_sensor_noise_is_seeded() {
         let m = robot("unicycle_2r.ron");
         let scene = board(0.3);
