@@ -393,7 +393,8 @@ impl Core {
         }
         let chosen = match (held, best) {
             // The active constraint is still a candidate: a more critical one takes over
-            // by its margin, or once it has been more critical for its dwell.
+            // by its margin (with no margin, a tie is enough: ties go to the constraint
+            // written first), or once it has been strictly more critical for its dwell.
             (Some(kappa_a), Some((j, kappa_j))) if Some(j) != self.active => {
                 let c = &self.constraints[j];
                 let dwell = c
@@ -403,7 +404,14 @@ impl Core {
                     Some((k, since)) if k == j => since,
                     _ => t,
                 };
-                if kappa_j >= kappa_a + c.margin || t - since >= dwell - 1e-9 {
+                if kappa_j >= kappa_a + c.margin {
+                    self.challenger = None;
+                    Some(j)
+                } else if kappa_j <= kappa_a {
+                    // A tie, short of a zero margin: not more critical.
+                    self.challenger = None;
+                    self.active
+                } else if t - since >= dwell - 1e-9 {
                     self.challenger = None;
                     Some(j)
                 } else {
@@ -1340,6 +1348,12 @@ mod tests {
         assert_eq!(arbitrate(&mut core, 1.45, &q3), None);
         assert_eq!(arbitrate(&mut core, 1.6, &q3), None);
         assert_eq!(arbitrate(&mut core, 1.65, &q3), Some(Some(1)));
+        // The shoulder, written first, as critical as the elbow: a tie is not more critical,
+        // however long it lasts (the margin is not zero).
+        let q4 = at(13.5, 13.5);
+        for k in 0..40 {
+            assert_eq!(arbitrate(&mut core, 1.7 + 0.01 * f64::from(k), &q4), None);
+        }
     }
 
     #[test]
