@@ -97,17 +97,14 @@ fn contact_transition_impact_reduction_lowers_the_overshoot() {
         rho_entering(&path, &without.samples, "press"),
     );
     assert!(rho_on > 1.2 * rho_off, "ρ {rho_on} with, {rho_off} without");
-    // The true impact force over the 10 N set-point: lower with impact reduction.
-    // (Measured: 12.8 N with, 15.0 N without: overshoots of 28 % and 50 %.)
+    // The true impact force over the 10 N set-point: lower with impact reduction, within
+    // the paper's 20 %. (Measured: 9.6 N with, 10.9 N without: overshoots of −4 % and +9 %.)
     let (on, off) = (
         impact_peak(&with.samples, "press", 0.3),
         impact_peak(&without.samples, "press", 0.3),
     );
-    assert!(overshoot(off) > 0.3, "without: peak {off} N");
-    assert!(
-        overshoot(on) < 0.7 * overshoot(off),
-        "peak {on} N with, {off} N without"
-    );
+    assert!(overshoot(on) <= 0.2, "with: peak {on} N");
+    assert!(on < off, "peak {on} N with, {off} N without");
     // The unknown obstacles were avoided through the redundancy, slowing the trajectory
     // while the avoidance was active.
     let slowed_while_avoiding = with.events.iter().any(|e| {
@@ -191,18 +188,20 @@ fn impact_reduction_lowers_the_6r_impact_at_every_period_and_seed() {
 }
 
 #[test]
-fn impact_reduction_lowers_the_2r_impact_from_5_ms_up() {
-    // The 2R robot at 5, 10 and 20 ms, two noise seeds: the true peak with impact reduction
-    // is below the peak without it. Not at 1 and 2 ms, nor within 20 %: docs/results.md's
-    // table of the 25 runs (tests/examples/impact_sweep.rs) says by how much.
-    for (p, seed, on, off) in
-        impact_sweep("contact_transition.wmm", &["5ms", "10ms", "20ms"], &[1, 3])
-    {
-        assert!(
-            on < off,
-            "{p} seed {seed}: peak {on} N with, {off} N without"
-        );
-        assert!(overshoot(on) < 0.35, "{p} seed {seed}: peak {on} N with");
+fn impact_reduction_keeps_the_2r_impact_within_20_percent_at_every_period() {
+    // The 2R robot (its drives through the dynamic model) at 1, 2, 5, 10 and 20 ms, two noise
+    // seeds: the true peak with impact reduction within the paper's 20 %, and below the peak
+    // without it from 2 ms up; not at 1 ms (+16 % against +12 %): docs/results.md's table of
+    // the 25 runs (tests/examples/impact_sweep.rs).
+    let periods = ["1ms", "2ms", "5ms", "10ms", "20ms"];
+    for (p, seed, on, off) in impact_sweep("contact_transition.wmm", &periods, &[1, 3]) {
+        assert!(overshoot(on) <= 0.2, "{p} seed {seed}: peak {on} N with");
+        if p != "1ms" {
+            assert!(
+                on < off,
+                "{p} seed {seed}: peak {on} N with, {off} N without"
+            );
+        }
     }
 }
 

@@ -171,6 +171,10 @@ pub struct Sim<'m> {
     ainv_m: DMatrix<f64>,
     x_act: DMatrix<f64>,
     mode: [Vec<f64>; 2],
+    /// `drives: Model`: each input's integral of its velocity error, and M̄ᵀM̄ (ndof × ndof)
+    /// with its factor ([`Sim::model_loops`]).
+    input_integral: Vec<f64>,
+    mtm: DMatrix<f64>,
 }
 
 /// The largest fraction of its error a velocity loop may take off its axis' rate in one
@@ -274,6 +278,8 @@ impl<'m> Sim<'m> {
             ainv_m: DMatrix::zeros(ndof, n_act),
             x_act: DMatrix::zeros(n_act, n_act),
             mode: [zeros(n_act), zeros(n_act)],
+            input_integral: zeros(ndof),
+            mtm: DMatrix::zeros(ndof, ndof),
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
         sim.reset_odometry();
@@ -464,14 +470,19 @@ impl<'m> Sim<'m> {
     /// The gains of [`Sim::loop_gains`] at the current state (Ā and S evaluated here), for
     /// tests of the loops' stability.
     pub fn velocity_loop_gains(&mut self) -> &[f64] {
+        self.evaluate_state();
+        self.loop_gains();
+        &self.gain
+    }
+
+    /// Ā, C̄u, ḡ (the dynamics workspace), Σ and S at the current state.
+    fn evaluate_state(&mut self) {
         let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
         self.dynamics.reduced(self.model, &self.tree, &q, &u);
         self.model.sigma_into(&q, &mut self.sigma);
         self.model.s_into(&q, &self.sigma, &mut self.s);
         self.q = q;
         self.u = u;
-        self.loop_gains();
-        &self.gain
     }
 
     /// Each velocity loop's gain at the current configuration: the bandwidth times the inertia
@@ -595,6 +606,10 @@ impl<'m> Sim<'m> {
     /// start of every motion until the integral caught up: a 0.05 kg finger's loop, whose gain
     /// is its small inertia's, would need a rad/s of error to hold it).
     fn velocity_loops(&mut self) {
+        if self.model.actuation.drives == crate::model::Drives::Model {
+            self.model_loops();
+            return;
+        }
         let dt = self.config.actuator_period_s;
         let ki = 0.25 * self.model.actuation.bandwidth;
         let ndof = self.u.len();
@@ -620,6 +635,59 @@ impl<'m> Sim<'m> {
                 self.torque[k] = (hold + self.gain[k] * (e + ki * self.integral[k]))
                     .clamp(-self.effort[k], self.effort[k]);
             }
+        }
+    }
+
+    /// `drives: Model`: the velocity loops through the dynamic model. Each input i is to
+    /// accelerate as u̇_i = bw (e_i + bw/4 ∫e_i), e = u_ref − u; the reduced forces that do so,
+    /// Γ̄ = Ā u̇ + C̄u + ḡ, are met by the least actuator torques, Γ = M̄ (M̄ᵀM̄)⁻¹ Γ̄ (M̄ the
+    /// actuated coordinates' rows of S, M̄ᵀΓ = Γ̄), each clamped to its effort limit; the
+    /// integrals wind up only while no torque is clamped. Allocates nothing.
+    fn model_loops(&mut self) {
+        let dt = self.config.actuator_period_s;
+        let bw = self.model.actuation.bandwidth;
+        let ki = 0.25 * bw;
+        self.evaluate_state();
+        let ndof = self.u.len();
+        // The accelerations the loops ask for (the integral's trial step in `work`).
+        for i in 0..ndof {
+            let e = self.command[i] - self.u[i];
+            self.work[i] = self.input_integral[i] + e * dt;
+            self.k_u[0][i] = bw * (e + ki * self.work[i]);
+        }
+        // Γ̄ = Ā u̇ + C̄u + ḡ into `rhs`.
+        for i in 0..ndof {
+            self.rhs[i] = (0..ndof)
+                .map(|k| self.dynamics.a_bar[(i, k)] * self.k_u[0][k])
+                .sum::<f64>()
+                + self.dynamics.c_bar_u[i]
+                + self.dynamics.g_bar[i];
+        }
+        // (M̄ᵀM̄) y = Γ̄, Γ = M̄ y; a tiny ridge keeps an unactuated input from making it
+        // singular (that input then follows only what the others can give it).
+        for i in 0..ndof {
+            for j in 0..ndof {
+                self.mtm[(i, j)] = self
+                    .coord
+                    .iter()
+                    .map(|&c| self.s[(c, i)] * self.s[(c, j)])
+                    .sum();
+            }
+            self.mtm[(i, i)] += 1e-9;
+        }
+        if !crate::linalg::cholesky_in_place(&mut self.mtm) {
+            self.torque.fill(0.0);
+            return;
+        }
+        crate::linalg::cholesky_solve(&self.mtm, &mut self.rhs);
+        let mut clamped = false;
+        for (k, &c) in self.coord.iter().enumerate() {
+            let t: f64 = (0..ndof).map(|i| self.s[(c, i)] * self.rhs[i]).sum();
+            clamped |= t.abs() > self.effort[k];
+            self.torque[k] = t.clamp(-self.effort[k], self.effort[k]);
+        }
+        if !clamped {
+            self.input_integral.copy_from_slice(&self.work[..ndof]);
         }
     }
 
@@ -1182,6 +1250,82 @@ mod tests {
             );
             assert!(peak >= nalgebra::Vector3::from(once.contact()).norm());
         }
+    }
+
+    /// The tool's largest drift over 1 s of a pure null-space motion that reverses every
+    /// 0.25 s (re-projected at every 10 ms period), on `robot` with its `drives`.
+    fn null_space_drift(file: &str, drives: crate::model::Drives) -> f64 {
+        use crate::model::{
+            Operational,
+            kin::{Weighting, Workspace},
+        };
+        let mut m = robot(file);
+        m.actuation.drives = drives;
+        let mut sim = Sim::new(&m, None, SimConfig::default());
+        let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+        let nmob = ws.jbar.ncols();
+        let (mut q, mut u) = (vec![0.0; m.n()], vec![0.0; m.ndof()]);
+        let start = m.ee_pose(&sim.q).translation.vector;
+        let mut drift = 0.0f64;
+        for k in 0..100 {
+            sim.observe(&mut q).expect("reads");
+            ws.evaluate(&m, &q);
+            let sign = if (k / 25) % 2 == 0 { 1.0 } else { -1.0 };
+            let raw: Vec<f64> = (0..nmob).map(|i| sign * (0.6 - 0.3 * i as f64)).collect();
+            ws.null_times(&raw, &mut u[..nmob]);
+            sim.apply(&u, 0.01).expect("steps");
+            let tool = m.ee_pose(&sim.q).translation.vector;
+            drift = drift.max((tool - start).xy().norm());
+        }
+        drift
+    }
+
+    #[test]
+    fn model_drives_keep_a_null_space_motion_off_the_tool() {
+        // Reversing a null-space motion fast: the independent loops let the arm's coupling
+        // through and the tool drifts; the loops through the model keep it within the
+        // period's discretisation. (Measured: see the assertion messages.)
+        for file in ["unicycle_2r.ron", "unicycle_castor_6r.ron"] {
+            let independent = null_space_drift(file, crate::model::Drives::Independent);
+            let model = null_space_drift(file, crate::model::Drives::Model);
+            assert!(
+                model < 0.5 * independent,
+                "{file}: drift {model} m through the model, {independent} m independent"
+            );
+            assert!(model < 5e-3, "{file}: drift {model} m through the model");
+        }
+    }
+
+    #[test]
+    fn model_drives_follow_a_step_at_their_bandwidth_within_the_efforts() {
+        let mut m = robot("unicycle_2r.ron");
+        m.actuation.drives = crate::model::Drives::Model;
+        let bw = m.actuation.bandwidth;
+        let mut sim = Sim::new(&m, None, SimConfig::default());
+        // A step of the elbow's rate: after 3/bw it is within 20 % (the PI held over 5 ms
+        // periods overshoots by 14 %), the other inputs stay near rest, no torque beyond its
+        // limit.
+        let mut command = vec![0.0; m.ndof()];
+        command[1] = 0.5;
+        let (mut t, mut peak) = (0.0, 0.0f64);
+        while t < 3.0 / bw - 1e-9 {
+            sim.apply(&command, 5e-3).expect("steps");
+            for (k, tau) in sim.torque.iter().enumerate() {
+                assert!(tau.abs() <= sim.effort[k] + 1e-9);
+            }
+            peak = peak.max(sim.u[1]);
+            t += 5e-3;
+        }
+        assert!((sim.u[1] - 0.5).abs() < 0.1, "elbow at {} rad/s", sim.u[1]);
+        assert!(peak < 0.6, "the elbow overshoots to {peak} rad/s");
+        for (k, v) in sim.u.iter().enumerate().filter(|(k, _)| *k != 1) {
+            assert!(v.abs() < 0.02, "input {k} at {v}");
+        }
+        // And at rest after it: the integral holds it without drift.
+        for _ in 0..200 {
+            sim.apply(&command, 5e-3).expect("steps");
+        }
+        assert!((sim.u[1] - 0.5).abs() < 1e-3, "elbow at {} rad/s", sim.u[1]);
     }
 
     #[test]

@@ -49,12 +49,23 @@ fn default_clearance() -> f64 {
     DEFAULT_CLEARANCE_M
 }
 
-/// `actuation: Actuation(bandwidth: 50.0, wheel_effort: 40.0)`: 1/s and N·m.
+/// `actuation: Actuation(bandwidth: 50.0, wheel_effort: 40.0, drives: Model)`: 1/s and N·m.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Actuation")]
 pub struct ActuationDesc {
     pub bandwidth: f64,
     pub wheel_effort: f64,
+    #[serde(default)]
+    pub drives: DrivesDesc,
+}
+
+/// `drives: Independent` (a PI loop per axis, the default) or `drives: Model` (the loops
+/// through the dynamic model).
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+pub enum DrivesDesc {
+    #[default]
+    Independent,
+    Model,
 }
 
 /// `sensors: Sensors(force: true, signals: ["gripper_closed"])`
@@ -846,6 +857,10 @@ fn build(
                 crate::model::Actuation {
                     bandwidth: a.bandwidth,
                     wheel_effort: a.wheel_effort,
+                    drives: match a.drives {
+                        DrivesDesc::Independent => crate::model::Drives::Independent,
+                        DrivesDesc::Model => crate::model::Drives::Model,
+                    },
                 }
             }),
         collision: crate::model::CollisionGeometry {

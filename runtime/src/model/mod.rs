@@ -480,6 +480,20 @@ pub struct Actuation {
     pub bandwidth: f64,
     /// Torque limit of the wheel motors, N·m.
     pub wheel_effort: f64,
+    /// How the drives close their velocity loops.
+    pub drives: Drives,
+}
+
+/// The drives' velocity loops.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Drives {
+    /// A PI loop per axis, each on its own axis' inertia (decentralised): the other axes'
+    /// motion reaches it as a disturbance through the dynamic coupling.
+    #[default]
+    Independent,
+    /// The loops together through the robot's dynamic model (a computed-torque velocity
+    /// controller): every input follows its command at the bandwidth, decoupled.
+    Model,
 }
 
 impl Default for Actuation {
@@ -487,6 +501,7 @@ impl Default for Actuation {
         Actuation {
             bandwidth: 50.0,
             wheel_effort: 50.0,
+            drives: Drives::Independent,
         }
     }
 }
