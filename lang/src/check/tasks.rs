@@ -329,51 +329,48 @@ pub(crate) fn blend_fits(
             continue;
         }
         any_constraint = true;
-        if let Some(b) = c.body.iter().find_map(|s| match s {
-            ast::ConstraintStmt::Blend(q) => si_value(q).map(|(v, _)| (v, q.span)),
+        blends.extend(timed(c, |s| match s {
+            ast::ConstraintStmt::Blend(q) => Some(q),
             _ => None,
-        }) {
-            blends.push(b);
-        }
-        if let Some(d) = c.body.iter().find_map(|s| match s {
-            ast::ConstraintStmt::Takeover(ast::Takeover { dwell: Some(q), .. }) => {
-                si_value(q).map(|(v, _)| (v, q.span))
-            }
+        }));
+        dwells.extend(timed(c, |s| match s {
+            ast::ConstraintStmt::Takeover(ast::Takeover { dwell: Some(q), .. }) => Some(q),
             _ => None,
-        }) {
-            dwells.push(d);
-        }
+        }));
     }
-    if any_constraint && let Some(b) = ctx.blend {
-        blends.push(b);
+    if any_constraint {
+        blends.extend(ctx.blend);
+        dwells.extend(ctx.dwell);
     }
-    if any_constraint && let Some(d) = ctx.dwell {
-        dwells.push(d);
-    }
-    if let Some(&(d, span)) = dwells
-        .iter()
-        .filter(|(d, _)| *d > bound)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-    {
+    let task = &t.name.node;
+    if let Some((d, span)) = longest_beyond(&dwells, bound) {
         out.push(crate::codes::check::dwell_too_long(
-            d,
-            bound,
-            &t.name.node,
-            span,
-            bound_span,
+            d, bound, task, span, bound_span,
         ));
     }
-    if let Some(&(b, span)) = blends
-        .iter()
-        .filter(|(b, _)| *b > bound)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-    {
+    if let Some((b, span)) = longest_beyond(&blends, bound) {
         out.push(crate::codes::check::blend_too_long(
-            b,
-            bound,
-            &t.name.node,
-            span,
-            bound_span,
+            b, bound, task, span, bound_span,
         ));
     }
+}
+
+/// The time (s) and place of the constraint's statement that `pick` finds, if any.
+fn timed(
+    c: &ast::Constraint,
+    pick: impl Fn(&ast::ConstraintStmt) -> Option<&ast::Quantity>,
+) -> Option<(f64, Span)> {
+    c.body
+        .iter()
+        .find_map(pick)
+        .and_then(|q| si_value(q).map(|(v, _)| (v, q.span)))
+}
+
+/// The longest of `times` beyond `bound`, if one is.
+fn longest_beyond(times: &[(f64, Span)], bound: f64) -> Option<(f64, Span)> {
+    times
+        .iter()
+        .filter(|(v, _)| *v > bound)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .copied()
 }

@@ -50,12 +50,15 @@ pub fn blend_too_long(
     at: Span,
     at2: Span,
 ) -> Diagnostic {
-    Diagnostic::warning(
+    longer_than_task(
         "wmm::check::blend_too_long",
-        format!("a {b} s blend is longer than the task `{task}` can last ({bound} s)"),
+        "blend",
+        b,
+        bound,
+        task,
+        at,
+        at2,
     )
-    .label(at, "blend time")
-    .label(at2, "the task ends by this timeout")
     .help("shorten the blend, or give the task more time: a switch would never finish blending")
 }
 
@@ -67,16 +70,39 @@ pub fn dwell_too_long(
     at: Span,
     at2: Span,
 ) -> Diagnostic {
-    Diagnostic::warning(
+    longer_than_task(
         "wmm::check::dwell_too_long",
-        format!("a {d} s takeover dwell is longer than the task `{task}` can last ({bound} s)"),
+        "takeover dwell",
+        d,
+        bound,
+        task,
+        at,
+        at2,
     )
-    .label(at, "dwell time")
-    .label(at2, "the task ends by this timeout")
     .help(
-        "shorten the dwell, or give the task more time: a more critical constraint could only \
-         take over by the margin",
+        "shorten the dwell, or give the task more time: a more critical constraint could \
+             only take over by the margin",
     )
+}
+
+/// A time of a constraint's (`what`) longer than the task can last by its timeout: the
+/// warning both `blend_too_long` and `dwell_too_long` are, without its help.
+fn longer_than_task(
+    code: &'static str,
+    what: &str,
+    value: impl std::fmt::Display,
+    bound: impl std::fmt::Display,
+    task: impl std::fmt::Display,
+    at: Span,
+    at2: Span,
+) -> Diagnostic {
+    let label = what.rsplit(' ').next().unwrap_or(what);
+    Diagnostic::warning(
+        code,
+        format!("a {value} s {what} is longer than the task `{task}` can last ({bound} s)"),
+    )
+    .label(at, format!("{label} time"))
+    .label(at2, "the task ends by this timeout")
 }
 
 /// `wmm::check::done_without_motion`

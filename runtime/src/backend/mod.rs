@@ -52,32 +52,23 @@ pub trait Backend {
     fn collision(&self) -> Option<&collision::Collision> {
         None
     }
-    /// What only a simulator knows: the true platform pose and the largest true contact force
-    /// over the last period (beside what the sensors measured).
-    fn truth(&self) -> Option<Truth> {
-        None
-    }
-    /// The true configuration into `q` (what the encoders and the odometry estimate), if the
-    /// backend knows it: false otherwise.
+    /// What only a simulator knows, beside what the sensors measured: the true configuration
+    /// into `q` (what the encoders and the odometry estimate); false if the backend does not
+    /// know it.
     fn true_configuration(&self, q: &mut [f64]) -> bool {
         let _ = q;
         false
+    }
+    /// Also a simulator's: the largest true contact force on the tool over the last period,
+    /// sampled at every integration step (world, N).
+    fn force_peak(&self) -> Option<[f64; 3]> {
+        None
     }
     /// The latest value of the named signal, if the robot publishes it.
     fn signal(&self, name: &str) -> Option<f64> {
         let _ = name;
         None
     }
-}
-
-/// The ground truth of a simulated robot after a period.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Truth {
-    /// The platform's pose (x, y, ϑ), m and rad.
-    pub pose: [f64; 3],
-    /// The largest true contact force on the tool over the period, sampled at every
-    /// integration step (world, N).
-    pub force_peak: [f64; 3],
 }
 
 /// A remote link's timing over the last cycle.

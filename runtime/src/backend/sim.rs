@@ -1017,11 +1017,8 @@ impl Backend for Sim<'_> {
         true
     }
 
-    fn truth(&self) -> Option<super::Truth> {
-        Some(super::Truth {
-            pose: self.model.planar_pose(&self.q),
-            force_peak: self.contact_peak(),
-        })
+    fn force_peak(&self) -> Option<[f64; 3]> {
+        Some(self.contact_peak())
     }
 }
 

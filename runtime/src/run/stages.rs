@@ -95,6 +95,8 @@ pub(super) struct Run<'a> {
     sink: &'a mut dyn TraceSink,
     /// The configuration last observed, and the kinematics evaluated there.
     q: Vec<f64>,
+    /// The true configuration, where the backend knows it (a simulator).
+    true_q: Vec<f64>,
     ws: Workspace,
     inertia: Option<InertiaWeight>,
     core: Core,
@@ -193,6 +195,7 @@ impl<'a> Run<'a> {
             core,
             torque,
             obstacles: Obstacles::new(world.scene),
+            true_q: q.clone(),
             q,
             state: LoopState {
                 tick: 0,
@@ -319,9 +322,12 @@ impl<'a> Run<'a> {
         // The simulator's ground truth beside the estimate (no allocation after the first).
         self.sample.true_pose.clear();
         self.sample.force_peak.clear();
-        if let Some(truth) = self.backend.truth() {
-            self.sample.true_pose.extend_from_slice(&truth.pose);
-            self.sample.force_peak.extend_from_slice(&truth.force_peak);
+        if self.backend.true_configuration(&mut self.true_q) {
+            let pose = self.model.planar_pose(&self.true_q);
+            self.sample.true_pose.extend_from_slice(&pose);
+        }
+        if let Some(peak) = self.backend.force_peak() {
+            self.sample.force_peak.extend_from_slice(&peak);
         }
         read
     }
@@ -798,7 +804,7 @@ impl<'a> Run<'a> {
         Ok(outcome)
     }
 
-    fn summary(self, outcome: RunOutcome) -> RunSummary {
+    fn summary(mut self, outcome: RunOutcome) -> RunSummary {
         let period = self.mission.period_s;
         let op = self.mission.operational;
         let xi_of = |frame: &Isometry3<f64>| {
@@ -820,14 +826,10 @@ impl<'a> Run<'a> {
             operational: op,
             final_xi: xi_of(&self.state.tool),
             last_target: self.state.last_target.as_ref().map(xi_of),
-            true_xi: {
-                let mut q = self.q.clone();
-                self.backend.true_configuration(&mut q).then(|| {
-                    let mut frames = vec![Isometry3::identity(); self.model.n_frames()];
-                    self.model.frames(&q, &mut frames);
-                    xi_of(&frames[frames.len() - 1])
-                })
-            },
+            true_xi: self
+                .backend
+                .true_configuration(&mut self.true_q)
+                .then(|| xi_of(&self.model.ee_pose(&self.true_q))),
             final_q: self.q,
         }
     }

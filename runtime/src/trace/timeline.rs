@@ -140,21 +140,25 @@ fn least_of(earlier: &EventKind, stop: &mut EventKind) {
     }
 }
 
-/// The result block's last line: where the tool ended, and how far from the last target.
+/// The result block's last line: where the tool ended, and how far from the last target (on a
+/// simulator, also in truth).
 fn end_block(summary: &RunSummary, out: &mut String) {
     let (xi, op) = (&summary.final_xi, summary.operational);
+    // The distance over the first `n` coordinates (the position), mm, as text.
+    let mm = |a: &[f64], b: &[f64], n: usize| {
+        let d = (0..n).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+        fmt_num(d * 1e3, 1)
+    };
     if let (ir::Operational::Planar, [x, y]) = (op, xi.as_slice()) {
         let _ = write!(out, "  end-effector ({x:.4} m, {y:.4} m)");
-        if let Some([tx, ty]) = summary.last_target.as_deref() {
-            let err = ((x - tx).powi(2) + (y - ty).powi(2)).sqrt();
+        if let Some(target @ [tx, ty]) = summary.last_target.as_deref() {
             let _ = write!(
                 out,
                 ", {} mm from the last target ({tx:.4} m, {ty:.4} m)",
-                fmt_num(err * 1e3, 1)
+                mm(xi, target, 2)
             );
-            if let Some([rx, ry]) = summary.true_xi.as_deref() {
-                let truth = ((rx - tx).powi(2) + (ry - ty).powi(2)).sqrt();
-                let _ = write!(out, "; truly {} mm", fmt_num(truth * 1e3, 1));
+            if let Some(truth @ [_, _]) = summary.true_xi.as_deref() {
+                let _ = write!(out, "; truly {} mm", mm(truth, target, 2));
             }
         }
         out.push('\n');
@@ -165,22 +169,14 @@ fn end_block(summary: &RunSummary, out: &mut String) {
         && target.len() == xi.len()
         && xi.len() >= 3
     {
-        let err = (0..3)
-            .map(|k| (xi[k] - target[k]).powi(2))
-            .sum::<f64>()
-            .sqrt();
         let _ = write!(
             out,
             ", {} mm from the last target {}",
-            fmt_num(err * 1e3, 1),
+            mm(xi, target, 3),
             coordinates_text(target)
         );
-        if let Some(r) = summary.true_xi.as_deref().filter(|r| r.len() >= 3) {
-            let truth = (0..3)
-                .map(|k| (r[k] - target[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let _ = write!(out, " (truly {} mm)", fmt_num(truth * 1e3, 1));
+        if let Some(truth) = summary.true_xi.as_deref().filter(|r| r.len() >= 3) {
+            let _ = write!(out, " (truly {} mm)", mm(truth, target, 3));
         }
         if op.has_orientation() {
             use crate::model::{coordinates::frame_of, orientation::angle_between};

@@ -55,10 +55,12 @@ struct Resolved {
     gain: f64,
     activate: Option<ir::Threshold>,
     release: Option<ir::Threshold>,
-    blend_s: Option<f64>,
-    /// Its takeover margin (hysteresis bands) and dwell (s) as the newcomer.
+    /// Its blend time, s (the mission's unless it gives one).
+    blend_s: f64,
+    /// Its takeover margin (hysteresis bands) and dwell (s; its blend time unless given) as
+    /// the newcomer.
     margin: f64,
-    dwell_s: Option<f64>,
+    dwell_s: f64,
     filter_gain: f64,
     default: bool,
     always: bool,
@@ -192,9 +194,12 @@ impl Core {
                 gain: c.gain,
                 activate: c.activate,
                 release: c.release,
-                blend_s: c.blend_s,
+                blend_s: c.blend_s.unwrap_or(mission.blend_s),
                 margin: c.takeover_margin.unwrap_or(mission.takeover_margin),
-                dwell_s: c.takeover_dwell_s.or(mission.takeover_dwell_s),
+                dwell_s: c
+                    .takeover_dwell_s
+                    .or(mission.takeover_dwell_s)
+                    .unwrap_or(c.blend_s.unwrap_or(mission.blend_s)),
                 filter_gain: c.filter_gain,
                 default: c.default,
                 always: c.always,
@@ -397,9 +402,6 @@ impl Core {
             // written first), or once it has been strictly more critical for its dwell.
             (Some(kappa_a), Some((j, kappa_j))) if Some(j) != self.active => {
                 let c = &self.constraints[j];
-                let dwell = c
-                    .dwell_s
-                    .unwrap_or(c.blend_s.unwrap_or(self.mission_blend_s));
                 let since = match self.challenger {
                     Some((k, since)) if k == j => since,
                     _ => t,
@@ -411,7 +413,7 @@ impl Core {
                     // A tie, short of a zero margin: not more critical.
                     self.challenger = None;
                     self.active
-                } else if t - since >= dwell - 1e-9 {
+                } else if t - since >= c.dwell_s - 1e-9 {
                     self.challenger = None;
                     Some(j)
                 } else {
@@ -447,10 +449,7 @@ impl Core {
         self.blend_from.copy_from_slice(&self.weights);
         self.active = chosen;
         self.blend_start = t;
-        self.blend_s = chosen
-            .and_then(|k| self.constraints[k].blend_s)
-            .unwrap_or(self.mission_blend_s);
-        self.update_weights(t);
+        self.blend_s = chosen.map_or(self.mission_blend_s, |k| self.constraints[k].blend_s);
         Switch {
             from,
             to: chosen,
@@ -485,7 +484,8 @@ impl Core {
     }
 
     /// The arbitration's weights in P at t (after [`Core::arbitrate`]), in the mission's order.
-    pub fn weights(&mut self, t: f64) -> &[f64] {
+    #[cfg(test)]
+    fn weights(&mut self, t: f64) -> &[f64] {
         self.update_weights(t);
         &self.weights
     }
@@ -647,8 +647,7 @@ impl Core {
     /// The weight of `always` constraint k at t: β² of its blend in since it turned on,
     /// 1 − β² of its blend out since it turned off.
     fn always_weight(&self, k: usize, t: f64) -> f64 {
-        let c = &self.constraints[k];
-        let blend = c.blend_s.unwrap_or(self.mission_blend_s);
+        let blend = self.constraints[k].blend_s;
         let beta = if blend <= 0.0 {
             1.0
         } else {
