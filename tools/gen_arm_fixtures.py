@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Reference forward kinematics, Jacobians and fixed-base dynamics (joint-space inertia M,
-nonlinear effects C(q,v)v + g, gravity g) of the example arms, computed by Pinocchio
+nonlinear effects C(q,v)v + g, gravity g; with the joints' armature) of the example arms, computed by Pinocchio
 (pip install pin), for `tests/tests/pinocchio.rs`. Not needed by `cargo test`: the output is
 committed under tests/fixtures/.
 
@@ -47,17 +47,22 @@ def arm_model(text):
     placement = pose(text, "mount")
     joints = re.findall(
         r'Joint\(name: "(\w+)", kind: (\w+), alpha: ' + NUM + ", a: " + NUM + ", theta: " + NUM + ", d: " + NUM
-        + r",\s*limits: Limits\([^)]*\),\s*link: Link\(mass: " + NUM + r", com: \(" + NUM + ", " + NUM + ", " + NUM
+        + r",\s*limits: Limits\([^)]*\),\s*(?:armature: " + NUM + r",\s*)?link: Link\(mass: " + NUM + r", com: \(" + NUM + ", " + NUM + ", " + NUM
         + r"\),\s*inertia: Inertia\(ixx: " + NUM + ", iyy: " + NUM + ", izz: " + NUM + r"\)\)\)", text)
     assert joints, "no joint parsed"
-    for name, kind, alpha, a, theta, d, mass, cx, cy, cz, ixx, iyy, izz in joints:
+    armature = []
+    for name, kind, alpha, a, theta, d, arm, mass, cx, cy, cz, ixx, iyy, izz in joints:
         jp = placement * mdh(float(alpha), float(a), float(theta), float(d))
         joint = pin.JointModelRZ() if kind == "Revolute" else pin.JointModelPZ()
         parent = model.addJoint(parent, joint, jp, name)
         inertia = pin.Inertia(float(mass), np.array([float(cx), float(cy), float(cz)]),
                               np.diag([float(ixx), float(iyy), float(izz)]))
         model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+        armature.append(float(arm) if arm else 0.0)
         placement = pin.SE3.Identity()
+    # The drives' reflected inertias: Pinocchio adds them to M's diagonal (and armature * a to
+    # the RNEA), as wmm does.
+    model.armature = np.array(armature)
     tool = pose(text, "tool")
     model.addFrame(pin.Frame("tool", parent, 0, tool, pin.FrameType.OP_FRAME))
     return model, [j[0] for j in joints]

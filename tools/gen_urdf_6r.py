@@ -34,9 +34,9 @@ def main():
     joints = re.findall(
         r'Joint\(name: "(\w+)", kind: Revolute, alpha: ' + NUM + ", a: " + NUM + ", theta: " + NUM + ", d: " + NUM
         + r",\s*limits: Limits\(lower: " + NUM + ", upper: " + NUM + ", velocity: " + NUM + ", effort: " + NUM + r"\),"
-        + r"\s*link: Link\(mass: " + NUM + r", com: \(" + NUM + ", " + NUM + ", " + NUM + r"\), inertia: Inertia\(ixx: "
+        + r"\s*(?:armature: [0-9.eE+-]+,)?\s*link: Link\(mass: " + NUM + r", com: \(" + NUM + ", " + NUM + ", " + NUM + r"\), inertia: Inertia\(ixx: "
         + NUM + ", iyy: " + NUM + ", izz: " + NUM + r"\)\)\)", text)
-    assert len(joints) == 6, joints
+    assert len(joints) == 6, joints  # (URDF has no armature: the robot file gives it)
     tool = re.search(r"tool: Pose\(xyz: \(" + NUM + ", " + NUM + ", " + NUM + r"\)", text).groups()
     out = ['<?xml version="1.0"?>',
            "<!-- The 6R arm of unicycle_castor_6r.ron as URDF; written by tools/gen_urdf_6r.py. -->",

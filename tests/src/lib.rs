@@ -415,3 +415,71 @@ pub fn impact_peaks(samples: &[Sample], state: &str, window: f64) -> (f64, f64) 
         within().map(|s| norm(&s.force_peak)).fold(0.0, f64::max),
     )
 }
+
+/// The impact's own peak after entering `state`: the largest true contact force (`force_peak`)
+/// until the force first falls below half of it (the tool's first rebound), within `window`
+/// seconds; N, NaN if the run never entered the state. Where the impact is light (below the
+/// set-point) the largest force of [`impact_peaks`] may be the force loop's later overshoot.
+pub fn first_peak(samples: &[Sample], state: &str, window: f64) -> f64 {
+    let Some(t0) = samples.iter().find(|s| s.state == state).map(|s| s.t) else {
+        return f64::NAN;
+    };
+    let mut peak = 0.0f64;
+    for s in samples
+        .iter()
+        .filter(|s| s.t >= t0 - 1e-9 && s.t <= t0 + window)
+    {
+        let f = s.force_peak.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if f < 0.5 * peak {
+            break;
+        }
+        peak = peak.max(f);
+    }
+    peak
+}
+
+/// The end-effector's speed against the speed the controller asks for: over the tracking tasks
+/// of a run (no `push`), away from contact (no force on the tool for 0.1 s), at the ticks where
+/// the set-point moves at `min_speed` m/s or more, the tool's speed (its position's finite
+/// difference over the tick) over |ξ̇* + k_p e| (k_p = 4, the operational gain), the adapted
+/// set-point with its feedback. Every such tick's ratio, with its time and state.
+pub fn speed_over_asked(
+    mission: &wmm_lang::ir::Mission,
+    samples: &[Sample],
+    min_speed: f64,
+) -> Vec<(f64, f64, String)> {
+    use wmm_lang::ir::{Operational, StateKind};
+    let linear = match mission.operational {
+        Operational::Planar => 2,
+        Operational::Position | Operational::PositionYaw | Operational::Pose => 3,
+    };
+    let pushes = |state: &str| {
+        mission
+            .states
+            .iter()
+            .any(|s| s.name == state && matches!(&s.kind, StateKind::Task(t) if t.push.is_some()))
+    };
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut contact_at = f64::NEG_INFINITY;
+    let mut out = Vec::new();
+    for w in samples.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if norm(&b.force) > 0.5 || norm(&a.force) > 0.5 {
+            contact_at = b.t;
+        }
+        if a.state != b.state
+            || pushes(&b.state)
+            || b.t - contact_at < 0.1
+            || norm(&b.xi_dot_ref[..linear]) < min_speed
+        {
+            continue;
+        }
+        let dt = b.t - a.t;
+        let real: Vec<f64> = (0..linear).map(|k| (b.xi[k] - a.xi[k]) / dt).collect();
+        let asked: Vec<f64> = (0..linear)
+            .map(|k| b.xi_dot_ref[k] + 4.0 * b.error[k])
+            .collect();
+        out.push((norm(&real) / norm(&asked), b.t, b.state.clone()));
+    }
+    out
+}

@@ -2,7 +2,9 @@
 //! `wmm run` does), and its timeline matches the snapshot.
 
 use wmm_runtime::trace::{EventKind, NoTrace, RunOutcome, timeline};
-use wmm_tests::{Recorder, compile, rel, root, run, run_sim, shipped_missions as shipped};
+use wmm_tests::{
+    Recorder, compile, rel, root, run, run_sim, shipped_missions as shipped, speed_over_asked,
+};
 
 #[test]
 fn shipped_missions_timelines() {
@@ -157,16 +159,21 @@ fn the_readmes_main_job_prints_what_the_readme_shows() {
     assert_eq!(shown, timeline(&summary));
 }
 
-/// Each shipped mission on the simulator, with its compiled form.
-fn shipped_on_the_simulator() -> Vec<(std::path::PathBuf, wmm_lang::ir::Mission, Recorder)> {
-    shipped()
-        .into_iter()
-        .map(|path| {
-            let mut rec = Recorder::default();
-            let (mission, _) = run_sim(&path, &mut rec, |c| c);
-            (path, mission, rec)
-        })
-        .collect()
+/// Each shipped mission on the simulator, with its compiled form: run once, shared by the tests
+/// over every trace.
+fn shipped_on_the_simulator() -> &'static [(std::path::PathBuf, wmm_lang::ir::Mission, Recorder)] {
+    static RUNS: std::sync::OnceLock<Vec<(std::path::PathBuf, wmm_lang::ir::Mission, Recorder)>> =
+        std::sync::OnceLock::new();
+    RUNS.get_or_init(|| {
+        shipped()
+            .into_iter()
+            .map(|path| {
+                let mut rec = Recorder::default();
+                let (mission, _) = run_sim(&path, &mut rec, |c| c);
+                (path, mission, rec)
+            })
+            .collect()
+    })
 }
 
 #[test]
@@ -196,7 +203,7 @@ fn no_two_constraints_switch_back_and_forth_within_one_blend_time() {
             if back && t2 - t1 < blend - 1e-9 {
                 fast.push(format!(
                     "{}: {} -> {} at {t1:.3} s, back at {t2:.3} s",
-                    rel(&path),
+                    rel(path),
                     a.as_deref().unwrap_or(""),
                     b.as_deref().unwrap_or("")
                 ));
@@ -207,15 +214,27 @@ fn no_two_constraints_switch_back_and_forth_within_one_blend_time() {
         switches > 20,
         "only {switches} switches over the shipped missions"
     );
-    // Not met on one mission (issue 19): the 6R robot's arm clearance and impact reduction
-    // take over from each other without a margin, 0.14 and 0.08 s apart at the contact; with
-    // the default margin the clearance holds through the contact and the impact is 3.5 times
-    // harder. Any other case, or this one changing, fails here.
-    assert_eq!(
-        fast,
-        [
-            "missions/experimental_contact.wmm: soft -> clear at 10.760 s, back at 10.900 s",
-            "missions/experimental_contact.wmm: clear -> soft at 10.900 s, back at 10.980 s"
-        ]
-    );
+    assert!(fast.is_empty(), "{fast:#?}");
+}
+
+#[test]
+fn the_end_effector_never_outruns_its_adapted_set_point_by_more_than_a_fifth() {
+    // wmm_tests::speed_over_asked over every shipped mission, where the set-point moves at
+    // 5 cm/s or more: below that the drives' lag (a velocity loop of 50 /s behind a set-point
+    // accelerating at 0.2 m/s², 4 mm/s) alone is a fifth of the set-point's speed. The worst
+    // cases, and those over 2 cm/s, are printed by tests/examples/speed_ratio.rs.
+    let (mut ticks, mut worst, mut over) = (0, 0.0f64, Vec::new());
+    for (path, mission, rec) in shipped_on_the_simulator() {
+        for (ratio, t, state) in speed_over_asked(mission, &rec.samples, 0.05) {
+            ticks += 1;
+            worst = worst.max(ratio);
+            if ratio > 1.2 {
+                over.push(format!("{ratio:.3}: {} at {t:.3} s in {state}", rel(path)));
+            }
+        }
+    }
+    assert!(ticks > 5000, "only {ticks} ticks measured");
+    // The measure sees the drives' lag (a ratio above 1 somewhere), or it measures nothing.
+    assert!(worst > 1.0, "worst ratio {worst}");
+    assert!(over.is_empty(), "{over:#?}");
 }

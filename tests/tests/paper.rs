@@ -5,8 +5,8 @@
 
 use wmm_runtime::trace::{EventKind, RunOutcome, Sample};
 use wmm_tests::{
-    Recorder, assert_within_input_limits, impact_peaks, min_clearance, rel, rho_entering, root,
-    run_sim_with,
+    Recorder, assert_within_input_limits, first_peak, impact_peaks, min_clearance, rel,
+    rho_entering, root, run_sim_with,
 };
 
 /// Runs `mission` (under missions/) with `overrides` on the simulator; checks the end state,
@@ -59,8 +59,14 @@ fn impact_peak(samples: &[Sample], state: &str, window: f64) -> f64 {
 }
 
 /// The true impact peaks of `mission` with and without impact reduction at each operational
-/// period and seed: (period, seed, with, without), N.
-fn impact_sweep(mission: &str, periods: &[&str], seeds: &[u64]) -> Vec<(String, u64, f64, f64)> {
+/// period and seed, each the largest force within 0.3 s of the contact and the impact's own
+/// (first) peak: (period, seed, with, without), N.
+#[allow(clippy::type_complexity)]
+fn impact_sweep(
+    mission: &str,
+    periods: &[&str],
+    seeds: &[u64],
+) -> Vec<(String, u64, (f64, f64), (f64, f64))> {
     let mut out = Vec::new();
     for p in periods {
         for &seed in seeds {
@@ -77,7 +83,7 @@ fn impact_sweep(mission: &str, periods: &[&str], seeds: &[u64]) -> Vec<(String, 
                     read <= truth + 0.2,
                     "{p} seed {seed}: read {read} N, true {truth} N"
                 );
-                truth
+                (truth, first_peak(&rec.samples, "press", 0.3))
             };
             out.push((p.to_string(), seed, peak("1"), peak("0")));
         }
@@ -165,6 +171,28 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
             .rfind(|s| s.state == "press")
             .expect("pressed");
         assert!((pressed.force[0].hypot(pressed.force[1]) - 10.0).abs() < 0.5);
+        // After the impact (its first 0.3 s) the force loop, starting from the configuration
+        // impact reduction reached, overshoots and settles: measured 12.8-13.2 N, the press
+        // done (0.5 s within ±0.5 N) 2.6 s after the contact; without impact reduction
+        // 11.0 N and 1.4 s. (Before the arm's drives had their armature: 40 N and 5.5 s.)
+        let entered = rec
+            .samples
+            .iter()
+            .find(|s| s.state == "press")
+            .expect("press")
+            .t;
+        let later = rec
+            .samples
+            .iter()
+            .filter(|s| s.state == "press" && s.t > entered + 0.3)
+            .map(|s| s.force_peak.iter().map(|x| x * x).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        assert!(later < 14.0, "{period}: {later} N while pressing");
+        assert!(
+            pressed.t - entered < 3.2,
+            "{period}: pressed {} s",
+            pressed.t - entered
+        );
     }
 }
 
@@ -172,9 +200,9 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
 fn impact_reduction_lowers_the_6r_impact_at_every_period_and_seed() {
     // The operational loop at 5, 10 and 20 ms (the actuators at 5 ms), two noise seeds: the
     // true peak (sampled at the simulation step) with impact reduction is within the paper's
-    // 20 % overshoot and below the peak without it. (Measured, seed 1: 9.2, 6.8, 6.0 N
-    // with; 12.5, 12.8, 13.4 N without.)
-    for (p, seed, on, off) in impact_sweep(
+    // 20 % overshoot and below the peak without it. (Measured, seed 1: 8.2, 9.8, 11.5 N
+    // with; 13.8, 14.3, 15.5 N without.)
+    for (p, seed, (on, _), (off, _)) in impact_sweep(
         "experimental_contact.wmm",
         &["5ms", "10ms", "20ms"],
         &[1, 2],
@@ -191,11 +219,19 @@ fn impact_reduction_lowers_the_6r_impact_at_every_period_and_seed() {
 fn impact_reduction_keeps_the_2r_impact_within_20_percent_at_every_period() {
     // The 2R robot (its drives through the dynamic model) at 1, 2, 5, 10 and 20 ms, two noise
     // seeds: the true peak with impact reduction within the paper's 20 %, and below the peak
-    // without it from 2 ms up; not at 1 ms (+16 % against +12 %): docs/results.md's table of
-    // the 25 runs (tests/examples/impact_sweep.rs).
+    // without it from 2 ms up; not at 1 ms (+16 % against +12 %), where the largest force is
+    // the force loop's overshoot 0.3 s on, not the impact's: the impact itself (its first
+    // peak, 6.8 N against 7.6 N) is lower at every period. docs/results.md's table of the 25
+    // runs (tests/examples/impact_sweep.rs).
     let periods = ["1ms", "2ms", "5ms", "10ms", "20ms"];
-    for (p, seed, on, off) in impact_sweep("contact_transition.wmm", &periods, &[1, 3]) {
+    for (p, seed, (on, first_on), (off, first_off)) in
+        impact_sweep("contact_transition.wmm", &periods, &[1, 3])
+    {
         assert!(overshoot(on) <= 0.2, "{p} seed {seed}: peak {on} N with");
+        assert!(
+            first_on < first_off,
+            "{p} seed {seed}: the impact's peak {first_on} N with, {first_off} N without"
+        );
         if p != "1ms" {
             assert!(
                 on < off,

@@ -34,6 +34,10 @@ pub struct Node {
     pub joint: TreeJoint,
     /// The body, in the node's frame.
     pub body: Body,
+    /// The reflected inertia of the joint's drive ([`crate::model::Joint::armature`]): on
+    /// the joint's own diagonal of A, and armature · q̈ in the inverse dynamics, as Pinocchio's
+    /// `armature`. 0 but for the arm's joints.
+    pub armature: f64,
 }
 
 /// A kinematic tree with one coordinate per node, nodes ordered parents first.
@@ -154,6 +158,7 @@ fn push_arm(model: &Wmm, base: Option<usize>, nodes: &mut Vec<Node>) {
                 JointKind::Prismatic => TreeJoint::Prismatic { axis },
             },
             body: j.link.clone(),
+            armature: j.armature,
         });
     }
 }
@@ -293,7 +298,7 @@ impl Scratch {
             tau[i] = match nd.joint {
                 TreeJoint::Revolute { axis } => axis.dot(&self.fn_[i]),
                 TreeJoint::Prismatic { axis } => axis.dot(&self.ff[i]),
-            };
+            } + nd.armature * qdd[i];
             if let Some(p) = nd.parent {
                 let (n, f) = force_to_parent(&self.rot[i], &self.pos[i], &self.fn_[i], &self.ff[i]);
                 self.fn_[p] += n;
@@ -340,7 +345,7 @@ impl Scratch {
             };
             let (sw, sv) = sub(i);
             let (mut n, mut f) = self.ic[i].apply(&sw, &sv);
-            a[i + i * nt] = sw.dot(&n) + sv.dot(&f);
+            a[i + i * nt] = sw.dot(&n) + sv.dot(&f) + tree.nodes[i].armature;
             let mut j = i;
             while let Some(p) = tree.nodes[j].parent {
                 (n, f) = force_to_parent(&self.rot[j], &self.pos[j], &n, &f);
@@ -394,18 +399,21 @@ impl Tree {
                 placement: Isometry3::identity(),
                 joint: TreeJoint::Prismatic { axis: Vector3::x() },
                 body: massless.clone(),
+                armature: 0.0,
             },
             Node {
                 parent: Some(0),
                 placement: Isometry3::identity(),
                 joint: TreeJoint::Prismatic { axis: Vector3::y() },
                 body: massless,
+                armature: 0.0,
             },
             Node {
                 parent: Some(1),
                 placement: Isometry3::identity(),
                 joint: TreeJoint::Revolute { axis: Vector3::z() },
                 body: model.platform.clone(),
+                armature: 0.0,
             },
         ];
         let mut coord: Vec<Coupling> = [p, p + 1, p + 2].map(one).to_vec();
@@ -434,6 +442,7 @@ impl Tree {
                         placement: at,
                         joint: TreeJoint::Revolute { axis: axle },
                         body: about(axle, w.spin_inertia),
+                        armature: 0.0,
                     });
                     coord.push(one(model.spin_index() + i));
                 }
@@ -446,6 +455,7 @@ impl Tree {
                         placement: at,
                         joint: TreeJoint::Revolute { axis: Vector3::z() },
                         body: about(Vector3::z(), w.steer_inertia),
+                        armature: 0.0,
                     });
                     coord.push(one(c));
                     let trail = match w.kind {
@@ -458,6 +468,7 @@ impl Tree {
                         placement: Isometry3::translation(trail.x, trail.y, trail.z),
                         joint: TreeJoint::Revolute { axis: axle },
                         body: about(axle, w.spin_inertia),
+                        armature: 0.0,
                     });
                     coord.push(one(model.spin_index() + i));
                 }
@@ -1090,6 +1101,10 @@ impl ImpactWorkspace {
             let [hn, hf] = &self.momentum[i];
             self.av[c.coord] += c.scale * (w.dot(hn) + lin.dot(hf));
         }
+        // The drives' armatures, which the bodies' momenta do not hold.
+        for (nd, c) in self.tree.nodes.iter().zip(&self.tree.coupling) {
+            self.av[c.coord] += c.scale * c.scale * nd.armature * self.v[c.coord];
+        }
         grad.fill(0.0);
         model.sigma_into(q, &mut self.sigma);
         let nt = self.tree.len();
@@ -1335,6 +1350,40 @@ mod tests {
                     (&fd - &an).amax() < 1e-7 * an.amax().max(1.0),
                     "{file}: {fd} vs {an}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn armature_is_on_the_arm_joints_diagonal_of_a_and_its_torque_in_the_inverse_dynamics() {
+        // unicycle_castor_6r's drives reflect 0.02 kg·m² each; against the same robot
+        // without: Ā differs by exactly that on the arm's diagonal, C̄u and ḡ not at all, and
+        // the RNEA by armature · q̈ on the arm's coordinates only.
+        let geared = robot("unicycle_castor_6r.ron");
+        let mut direct = geared.clone();
+        direct.arm.joints.iter_mut().for_each(|j| j.armature = 0.0);
+        assert!(geared.arm.joints.iter().all(|j| j.armature == 0.02));
+        let (tg, td) = (Tree::whole(&geared), Tree::whole(&direct));
+        let (nm, ndof) = (geared.n_arm(), geared.ndof());
+        let mut seed = 5;
+        for _ in 0..10 {
+            let q: Vec<f64> = (0..geared.n()).map(|_| 2.0 * lcg(&mut seed)).collect();
+            let u: Vec<f64> = (0..ndof).map(|_| lcg(&mut seed)).collect();
+            let (rg, rd) = (reduced(&geared, &tg, &q, &u), reduced(&direct, &td, &q, &u));
+            for r in 0..ndof {
+                for c in 0..ndof {
+                    let extra = if r == c && r < nm { 0.02 } else { 0.0 };
+                    assert!((rg.a_bar[(r, c)] - rd.a_bar[(r, c)] - extra).abs() < 1e-12);
+                }
+            }
+            assert!((&rg.c_bar_u - &rd.c_bar_u).amax() < 1e-12);
+            assert!((&rg.g_bar - &rd.g_bar).amax() < 1e-12);
+            let qd: Vec<f64> = (0..geared.n()).map(|_| lcg(&mut seed)).collect();
+            let qdd: Vec<f64> = (0..geared.n()).map(|_| lcg(&mut seed)).collect();
+            let (a, b) = (tg.rnea_q(&q, &qd, &qdd), td.rnea_q(&q, &qd, &qdd));
+            for k in 0..geared.n() {
+                let extra = if k < nm { 0.02 * qdd[k] } else { 0.0 };
+                assert!((a[k] - b[k] - extra).abs() < 1e-12, "coordinate {k}");
             }
         }
     }

@@ -299,6 +299,10 @@ pub enum ArmDesc {
         tip_link: String,
         mount: Pose,
         tool: Pose,
+        /// The drives' reflected inertias, one per joint that is a coordinate (not a mimic),
+        /// in chain order: URDF has none. Empty: 0 each.
+        #[serde(default)]
+        armature: Vec<f64>,
     },
 }
 
@@ -331,6 +335,9 @@ pub struct JointDesc {
     pub d: f64,
     pub limits: LimitsDesc,
     pub link: LinkDesc,
+    /// kg·m² (kg for a prismatic joint), the drive's reflected inertia; 0 by default.
+    #[serde(default)]
+    pub armature: f64,
 }
 
 /// Position (rad or m), velocity (rad/s or m/s) and effort (N·m or N) limits.
@@ -451,6 +458,7 @@ fn resolve_arm(
             tip_link,
             mount,
             tool,
+            armature,
         } => {
             let text = read(file).map_err(|e| {
                 LoadError::Robot(vec![crate::files::codes::robot::urdf_not_found(
@@ -466,9 +474,30 @@ fn resolve_arm(
                         diagnostics,
                     }
                 })?;
+            let mut joints = chain.joints;
+            let coordinates = joints.iter().filter(|j| j.mimic.is_none()).count();
+            if !armature.is_empty() {
+                if armature.len() != coordinates {
+                    return Err(LoadError::Robot(vec![crate::files::codes::robot::value(
+                        format!(
+                            "{} armatures for the {coordinates} joints of the chain from `{base_link}` to `{tip_link}`",
+                            armature.len()
+                        ),
+                        locate(src, "armature:"),
+                        "give one per joint that is not a mimic, in the chain's order",
+                    )]));
+                }
+                for (j, a) in joints
+                    .iter_mut()
+                    .filter(|j| j.mimic.is_none())
+                    .zip(armature)
+                {
+                    j.armature = *a;
+                }
+            }
             Ok(Arm {
                 mount: pose(mount),
-                joints: chain.joints,
+                joints,
                 tool: chain.tip * pose(tool),
                 locked: chain.locked,
             })
@@ -678,6 +707,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             lim.velocity,
             lim.effort,
             j.link.mass,
+            j.armature,
         ]) {
             bad(
                 format!(
@@ -711,7 +741,22 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
                 at,
                 "give the link mass in kg, >= 0",
             );
+        } else if j.armature < 0.0 {
+            bad(
+                format!("the joint `{}` has a negative armature", j.name),
+                at,
+                "give the drive's reflected inertia (rotor inertia times gear ratio squared) in kg·m², >= 0",
+            );
         }
+    }
+    if let ArmDesc::Urdf { armature, .. } = &d.arm
+        && armature.iter().any(|a| !(a.is_finite() && *a >= 0.0))
+    {
+        bad(
+            "an armature of the URDF arm is negative or not a number".into(),
+            locate(src, "armature:"),
+            "give each joint's reflected inertia in kg·m² (kg if prismatic), >= 0",
+        );
     }
 }
 
@@ -808,6 +853,7 @@ fn dh_joint(j: &JointDesc) -> Joint {
             effort: j.limits.effort,
         },
         mimic: None,
+        armature: j.armature,
         link: Body {
             mass: j.link.mass,
             com: v3(j.link.com),

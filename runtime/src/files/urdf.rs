@@ -416,6 +416,8 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
                     limits,
                     link: body,
                     mimic: mimic.map(|(m, _)| m),
+                    // URDF has no rotor inertia; a robot file's `armature` may add it.
+                    armature: 0.0,
                 });
                 owner.insert(j.child, (Some(out.len() - 1), Isometry3::identity()));
                 pending = Isometry3::identity();

@@ -88,6 +88,10 @@ pub struct Joint {
     /// A joint that follows another one of the chain (a URDF `<mimic>`) instead of being a
     /// degree of freedom of its own.
     pub mimic: Option<Mimic>,
+    /// The reflected inertia of its drive (rotor inertia times the gear ratio squared), kg·m²
+    /// (kg for a prismatic joint): added to the joint's own diagonal of the inertia matrix,
+    /// as Pinocchio's and MuJoCo's `armature`. 0 for a direct drive.
+    pub armature: f64,
 }
 
 /// θ_j = multiplier · θ_i + offset: joint j follows chain joint i (an index into
