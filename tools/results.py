@@ -46,6 +46,9 @@ RUNS = [
     ("experimental_3d_no_ir", "missions/experimental_contact_3d.wmm", ["impact_gain=0"], ["force"]),
     ("shelf_reach", "missions/shelf_reach.wmm", [], ["height", "orientation"]),
     ("omni_pose", "missions/omni_pose.wmm", [], ["orientation", "path"]),
+    # Under torque control: the experimental contact with push (eq. 28's contact term).
+    ("torque_contact", "missions/torque_contact.wmm", [], ["force", "velocity"]),
+    ("torque_contact_no_ir", "missions/torque_contact.wmm", ["impact_gain=0"], ["force"]),
 ]
 
 

@@ -175,6 +175,13 @@ pub fn run(path: &Path, sink: &mut dyn TraceSink) -> (wmm_lang::ir::Mission, Run
 /// Asserts |c_i| ≤ c_max,i (the actuator limits as the core computes them) for every
 /// kinematic command of a run of the mission at `path` on the robot `robot`.
 pub fn assert_within_input_limits(path: &Path, robot: &str, samples: &[Sample]) {
+    assert_within_input_limits_by(path, robot, samples, 1e-9);
+}
+
+/// [`assert_within_input_limits`] within a relative `tolerance`: under torque control the
+/// samples' inputs are the measured velocities, which the safety layer holds within 2 % of
+/// the limits (the one-period prediction on the model).
+pub fn assert_within_input_limits_by(path: &Path, robot: &str, samples: &[Sample], tolerance: f64) {
     use wmm_runtime::{
         model::Operational,
         model::kin::{Weighting, Workspace},
@@ -187,7 +194,7 @@ pub fn assert_within_input_limits(path: &Path, robot: &str, samples: &[Sample]) 
         wmm_runtime::control::limits::input_limits(&model, &ws, &mut c_max);
         for (i, (&u, &max)) in s.u.iter().zip(&c_max).enumerate() {
             assert!(
-                u.abs() <= max * (1.0 + 1e-9),
+                u.abs() <= max * (1.0 + tolerance),
                 "{}: t = {} s, input {i}: |{u}| > {max}",
                 rel(path),
                 s.t

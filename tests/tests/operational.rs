@@ -262,8 +262,8 @@ impl TraceSink for Samples {
 #[test]
 fn a_push_along_a_tilted_boards_normal_holds_its_force() {
     // A slanted wall (its normal 35° up from the horizontal, pointing back at the robot) and a
-    // horizontal table, each pressed on with 10 N in `position` and in `pose` (the tool's
-    // orientation held while pressing).
+    // horizontal table, each pressed on with 10 N in `pose` (the tool's orientation held while
+    // pressing), under velocity and under torque control (eq. 28's contact term).
     let dir = scratch("tilted");
     let robot = robot_path("unicycle_castor_6r.ron");
     // Placed so that the robot need not go under them: the slanted board's lower edge (0.75 m)
@@ -302,7 +302,10 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
         // clearance then takes turns with the press. Both are pressed with the orientation
         // held; `position` presses are the paper's missions' (planar boards).
         let ops: &[&str] = &["pose"];
-        for &op in ops {
+        for (&op, control) in ops
+            .iter()
+            .flat_map(|op| [(op, "kinematic"), (op, "torque")])
+        {
             let target = if op == "pose" {
                 format!(
                     "({} m, {} m, {} m, {roll} rad, {pitch} rad, {yaw} rad)",
@@ -315,6 +318,7 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
                 "mission \"push\" {{
     robot \"{robot}\"
     scene \"{name}.ron\"
+    control {control}
     operational {op}
     period 10 ms
     actuator period 5 ms
@@ -338,14 +342,21 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
 ",
                 robot = robot.display()
             );
-            let path = write(&dir, &format!("{name}-{op}.wmm"), &src);
+            let path = write(&dir, &format!("{name}-{op}-{control}.wmm"), &src);
             let mut rec = Samples::default();
             let (_, s) = run_sim(&path, &mut rec, |c| c);
             assert_eq!(
                 s.outcome,
                 RunOutcome::Success,
-                "{name} {op}: {}",
+                "{name} {op} {control}: {}",
                 s.final_state
+            );
+            // Under torque control every tick commanded torques.
+            assert!(
+                rec.0
+                    .iter()
+                    .all(|x| x.torque.is_empty() == (control == "kinematic")),
+                "{name} {op} {control}: the commands' kind"
             );
             // After settling (the last 5 s of 25 s of pressing: the tangential position loop
             // and the board's friction make the force wander by up to 15 % over the first
@@ -359,11 +370,14 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
                 .collect();
             assert!(
                 settled.len() > 100,
-                "{name} {op}: {} samples",
+                "{name} {op} {control}: {} samples",
                 settled.len()
             );
             let worst = settled.iter().map(|f| (f - 10.0).abs()).fold(0.0, f64::max);
-            assert!(worst < 0.5, "{name} {op}: the force strays by {worst} N");
+            assert!(
+                worst < 0.5,
+                "{name} {op} {control}: the force strays by {worst} N"
+            );
             // The tool stays where it was along the board (the tangent plane is position
             // controlled) and, under `pose`, keeps its orientation.
             let last = rec.0.last().expect("samples");
@@ -373,13 +387,13 @@ fn a_push_along_a_tilted_boards_normal_holds_its_force() {
             };
             assert!(
                 tangential < 2e-3,
-                "{name} {op}: {tangential} m along the board"
+                "{name} {op} {control}: {tangential} m along the board"
             );
             if op == "pose" {
                 let w = Vector3::new(last.error[3], last.error[4], last.error[5]).norm();
                 assert!(
                     w < 1f64.to_radians(),
-                    "{name}: turned by {w} rad while pressing"
+                    "{name} {control}: turned by {w} rad while pressing"
                 );
             }
         }

@@ -5,7 +5,7 @@
 
 use wmm_runtime::trace::{EventKind, RunOutcome, Sample};
 use wmm_tests::{
-    Recorder, assert_within_input_limits, first_peak, impact_peaks, min_clearance, rel,
+    Recorder, assert_within_input_limits_by, first_peak, impact_peaks, min_clearance, rel,
     rho_entering, root, run_sim_with,
 };
 
@@ -31,7 +31,13 @@ fn run_seeded(
     });
     assert_eq!(summary.final_state, end, "{}", rel(&path));
     assert_eq!(summary.outcome, RunOutcome::Success, "{}", rel(&path));
-    assert_within_input_limits(&path, &m.robot, &rec.samples);
+    // Under torque control the samples' inputs are the measured velocities, which the safety
+    // layer holds within 2 % of the limits by its one-period prediction.
+    let tolerance = match m.control {
+        wmm_lang::ir::Control::Torque => 0.02,
+        wmm_lang::ir::Control::Kinematic => 1e-9,
+    };
+    assert_within_input_limits_by(&path, &m.robot, &rec.samples, tolerance);
     if m.scene.is_some() {
         let clearance = min_clearance(&path, &rec.samples);
         assert!(
@@ -40,12 +46,23 @@ fn run_seeded(
             rel(&path)
         );
     }
+    // The position's distance (x, y, and z where the space has it).
     let error_to = |xi: &[f64]| match summary.last_target.as_deref() {
-        Some([x, y]) => (xi[0] - x).hypot(xi[1] - y),
+        Some(t) if t.len() >= 2 => {
+            let k = if t.len() == 2 { 2 } else { 3 };
+            (0..k).map(|i| (xi[i] - t[i]).powi(2)).sum::<f64>().sqrt()
+        }
         _ => f64::NAN,
     };
     let truth = summary.true_xi.as_deref().map_or(f64::NAN, error_to);
     (rec, error_to(&summary.final_xi), truth)
+}
+
+/// When the run entered `press`, and its last sample there.
+fn press_span(samples: &[Sample]) -> (f64, &Sample) {
+    let entered = samples.iter().find(|s| s.state == "press").expect("press");
+    let left = samples.iter().rfind(|s| s.state == "press").expect("press");
+    (entered.t, left)
 }
 
 /// The impact force's overshoot over the 10 N set-point of the shipped contact missions.
@@ -175,12 +192,7 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
         // impact reduction reached, overshoots and settles: measured 12.8-13.2 N, the press
         // done (0.5 s within ±0.5 N) 2.6 s after the contact; without impact reduction
         // 11.0 N and 1.4 s. (Before the arm's drives had their armature: 40 N and 5.5 s.)
-        let entered = rec
-            .samples
-            .iter()
-            .find(|s| s.state == "press")
-            .expect("press")
-            .t;
+        let (entered, _) = press_span(&rec.samples);
         let later = rec
             .samples
             .iter()
@@ -212,6 +224,36 @@ fn impact_reduction_lowers_the_6r_impact_at_every_period_and_seed() {
             on < off,
             "{p} seed {seed}: peak {on} N with, {off} N without"
         );
+    }
+}
+
+#[test]
+fn the_torque_controlled_contact_transition_presses_and_impact_reduction_lowers_its_impact() {
+    // missions/torque_contact.wmm (the 6R robot under `control torque`, the contact term of
+    // eq. 28) at 5, 10 and 20 ms: it ends in `finish` (the press held 10 N within ±0.5 N for
+    // 0.5 s), done within 1.2 s of the contact, and impact reduction lowers the impact.
+    // (Measured, seed 1: 17.8, 17.2, 24.0 N with; 18.8, 17.9, 27.7 N without; the press done
+    // after 0.8, 0.75, 1.06 s.)
+    for (p, seed, (on, _), (off, _)) in
+        impact_sweep("torque_contact.wmm", &["5ms", "10ms", "20ms"], &[1])
+    {
+        assert!(
+            on < off,
+            "{p} seed {seed}: peak {on} N with, {off} N without"
+        );
+    }
+    for p in ["5ms", "10ms", "20ms"] {
+        let (rec, error) = run_checked("torque_contact.wmm", &[("op_period", p)], "finish");
+        assert!(error < 1e-3, "{p}: final error {error} m");
+        let (entered, left) = press_span(&rec.samples);
+        assert!(
+            left.t - entered < 1.2,
+            "{p}: pressed {} s",
+            left.t - entered
+        );
+        assert!(!left.torque.is_empty(), "{p}: torques commanded");
+        let f = left.force.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((f - 10.0).abs() <= 0.5, "{p}: {f} N as the press ends");
     }
 }
 

@@ -193,6 +193,7 @@ impl ControlTick {
                 &wmm_runtime::control::torque::TorqueGains::default(),
                 &self.grad,
                 1.0,
+                None,
                 &mut self.gamma,
             )
             .expect("a regular configuration")
@@ -231,7 +232,7 @@ impl ControlTick {
             scene: Some(&self.scene),
         };
         self.torque
-            .accelerations(&self.ws, &self.gamma, &mut self.accel);
+            .accelerations(&self.ws, &self.gamma, &[0.0; 3], &mut self.accel);
         if self
             .safety
             .limit_acceleration(
@@ -249,7 +250,8 @@ impl ControlTick {
             .is_some()
         {
             self.acted += 1;
-            self.torque.torques_for(&self.accel, &mut self.gamma);
+            self.torque
+                .torques_for(&self.ws, &self.accel, &[0.0; 3], &mut self.gamma);
         }
         alpha
     }

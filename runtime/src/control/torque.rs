@@ -7,6 +7,15 @@
 //! ḡ; the redundancy generalized force Γ̄₀ = −K Sᵀ∇P − k_n Ā u (the potential, and damping of
 //! the self-motion) is projected by N_τ = I − B̄ᵀΛXᵀ; the actuator torques are Γ = M̄⁻¹Γ̄ (M̄ =
 //! SᵀM square: a fully actuated platform without steering). Allocation-free.
+//!
+//! In contact ([`TorqueContact`], a task that pushes), eq. 28's contact term: the position rows
+//! act in the surface's tangent plane only; along the outward normal n the tool is to move at
+//! the force loop's velocity into the surface, v_n = −into (the loop on the measured force, as
+//! under velocity control), tracked as k_n (v_n − nᵀξ̇); and the force set-point is the contact
+//! force of eq. 28, Γ̄_op += B̄ᵀ f_c with f_c = −n f_d (the force the tool is to apply). The set-
+//! point, not the measured force: fed forward, the board's reaction at the impact would be
+//! cancelled instead of stopping the tool, and a tangential one (friction while the tool
+//! sticks) would push back on itself.
 
 use nalgebra::{DMatrix, Isometry3, Vector3};
 
@@ -40,6 +49,29 @@ impl Default for TorqueGains {
         }
     }
 }
+
+/// Hybrid force/velocity under torque control, for one tick: the surface's outward normal (the
+/// operational position rows' frame), the velocity into the surface the force loop asks for
+/// from the measured force (m/s, [`crate::control::kinematic::ForceLoop`]), the gain that
+/// tracks it along the normal (1/s, [`contact_gain`]) and the force set-point (N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueContact {
+    pub normal: [f64; 3],
+    pub into: f64,
+    pub gain: f64,
+    pub force_n: f64,
+}
+
+/// The normal row's velocity gain in contact, 1/s: 50 (the simulator's velocity loops'
+/// bandwidth: the tool's speed into the board is killed as fast as under velocity control),
+/// but at most half the rate the operational period allows (k T ≤ 0.5: at 20 ms a gain of 50
+/// makes the discrete loop ring).
+pub fn contact_gain(period_s: f64) -> f64 {
+    CONTACT_GAIN.min(0.5 / period_s)
+}
+
+/// See [`contact_gain`].
+pub const CONTACT_GAIN: f64 = 50.0;
 
 /// Why a robot cannot be torque-controlled by this controller.
 #[derive(Debug, Clone, PartialEq)]
@@ -185,7 +217,8 @@ impl TorqueWorkspace {
     /// `ws` is the kinematic workspace evaluated at q (identity weighting: only J̄, S, frames
     /// are used).
     /// A configuration where the inertia or the actuation matrix cannot be inverted gives a
-    /// [`TorqueFault`] (and zero torques in `gamma`): the run loop stops the robot.
+    /// [`TorqueFault`] (and zero torques in `gamma`): the run loop stops the robot. `contact`:
+    /// the task pushes (the module's hybrid form).
     #[allow(clippy::too_many_arguments)] // the controller's inputs, each named
     pub fn command(
         &mut self,
@@ -198,6 +231,7 @@ impl TorqueWorkspace {
         gains: &TorqueGains,
         grad: &[f64],
         alpha_max: f64,
+        contact: Option<&TorqueContact>,
         gamma: &mut [f64],
     ) -> Result<TorqueTick, TorqueFault> {
         let ndof = model.ndof();
@@ -214,9 +248,10 @@ impl TorqueWorkspace {
             op_rates(ws.op, &setpoint.v),
         );
         let accel = op_rates(ws.op, &setpoint.a);
-        let mut acc = [0.0; 6];
+        let (mut acc, mut vel) = ([0.0; 6], [0.0; 6]);
         for (i, &row) in ws.op.rows().iter().enumerate() {
             let v: f64 = (0..ndof).map(|c| b[(i, c)] * u[c]).sum();
+            vel[i] = v;
             let bias = match row {
                 0..3 => jdot_u[row],
                 YAW_RATE_ROW => {
@@ -230,6 +265,21 @@ impl TorqueWorkspace {
                 _ => omega_dot[row - 3],
             };
             acc[i] = accel[i] + gains.kd * (rate[i] - v) + gains.kp * e[i] - bias;
+        }
+        // In contact: the position rows' feedback in the tangent plane, along n the force
+        // loop's velocity (the bias, already in, stays whole).
+        let k = ws.op.lengths();
+        if let Some(c) = contact {
+            let n = &c.normal;
+            let (mut along, mut vn) = (0.0, 0.0);
+            for i in 0..k {
+                along += (accel[i] + gains.kd * (rate[i] - vel[i]) + gains.kp * e[i]) * n[i];
+                vn += vel[i] * n[i];
+            }
+            let a_n = c.gain * (-c.into - vn);
+            for i in 0..k {
+                acc[i] += (a_n - along) * n[i];
+            }
         }
         // Cholesky of Ā, X = Ā⁻¹B̄ᵀ, Λ⁻¹ = B̄X and its Cholesky.
         self.l.copy_from(&self.dynamics.a_bar);
@@ -271,6 +321,10 @@ impl TorqueWorkspace {
                 au += a[(r, c)] * u[c];
             }
             self.g_op[r] = aud + self.dynamics.c_bar_u[r] + self.dynamics.g_bar[r];
+            if let Some(c) = contact {
+                // B̄ᵀ f_c, f_c = −n f_n.
+                self.g_op[r] -= (0..k).map(|i| b[(i, r)] * c.normal[i]).sum::<f64>() * c.force_n;
+            }
             self.g_red[r] = -grad.get(r).copied().unwrap_or(0.0) - gains.null_damping * au;
         }
         // N_τ Γ̄₀ = Γ̄₀ − B̄ᵀ Λ Xᵀ Γ̄₀.
@@ -307,9 +361,11 @@ impl TorqueWorkspace {
 }
 
 impl TorqueWorkspace {
-    /// The input accelerations u̇ = Ā⁻¹(M̄Γ − C̄u − ḡ) that the torques `gamma` give at the
-    /// state of the last [`TorqueWorkspace::command`] (no contact force), into `udot`.
-    pub fn accelerations(&self, ws: &Workspace, gamma: &[f64], udot: &mut [f64]) {
+    /// The input accelerations u̇ = Ā⁻¹(M̄Γ + J̄ᵀf − C̄u − ḡ) that the torques `gamma` give at
+    /// the state of the last [`TorqueWorkspace::command`], `force` the contact force on the
+    /// tool (world, N: what the sensor measures; zero without one), into `udot`.
+    pub fn accelerations(&self, ws: &Workspace, gamma: &[f64], force: &[f64; 3], udot: &mut [f64]) {
+        let k = ws.op.lengths();
         for (c, a) in udot.iter_mut().enumerate() {
             let gbar: f64 = self
                 .actuated
@@ -317,20 +373,29 @@ impl TorqueWorkspace {
                 .zip(gamma)
                 .map(|(&coord, g)| ws.s[(coord, c)] * g)
                 .sum();
-            *a = gbar - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
+            let push: f64 = (0..k).map(|i| ws.jbar[(i, c)] * force[i]).sum();
+            *a = gbar + push - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
         }
         cholesky_solve(&self.l, udot);
     }
 
     /// The torques into `gamma` that give the input accelerations `udot` at the state of the
-    /// last [`TorqueWorkspace::command`]: Γ = M̄⁻¹(Ā u̇ + C̄u + ḡ), each within its effort
-    /// limit.
-    pub fn torques_for(&mut self, udot: &[f64], gamma: &mut [f64]) {
+    /// last [`TorqueWorkspace::command`] with the contact force `force` on the tool: Γ =
+    /// M̄⁻¹(Ā u̇ + C̄u + ḡ − J̄ᵀf), each within its effort limit.
+    pub fn torques_for(
+        &mut self,
+        ws: &Workspace,
+        udot: &[f64],
+        force: &[f64; 3],
+        gamma: &mut [f64],
+    ) {
         let a = &self.dynamics.a_bar;
+        let k = ws.op.lengths();
         for (r, g) in gamma.iter_mut().enumerate() {
             *g = (0..udot.len()).map(|c| a[(r, c)] * udot[c]).sum::<f64>()
                 + self.dynamics.c_bar_u[r]
-                + self.dynamics.g_bar[r];
+                + self.dynamics.g_bar[r]
+                - (0..k).map(|i| ws.jbar[(i, r)] * force[i]).sum::<f64>();
         }
         lu_solve(&self.mbar, &self.perm, gamma, &mut self.udot);
         for (g, &e) in gamma.iter_mut().zip(&self.effort) {
@@ -399,6 +464,96 @@ fn lu_solve(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], tmp: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn in_contact_the_normal_row_follows_the_force_loops_velocity_and_the_tangent_its_feedback() {
+        // The 6R robot in `position`, moving, pressed by a board along n with exactly the
+        // force set-point: the torques' accelerations (the board's push included) give the
+        // tool, along n, k_n (v_n − nᵀξ̇) with v_n = −into, and in the tangent plane the
+        // position rows' feedback projected, to 1e-9.
+        use crate::model::kin::{Weighting, Workspace};
+        use wmm_lang::ir::Operational;
+        let path = format!(
+            "{}/../examples/robots/unicycle_castor_6r.ron",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let model = crate::files::robot::load(&std::fs::read_to_string(path).expect("file"))
+            .expect("valid");
+        let mut ws =
+            Workspace::new(&model, Operational::Position, Weighting::Identity).expect("ws");
+        let mut tw = TorqueWorkspace::new(&model, 3).expect("torque");
+        let gains = TorqueGains::default();
+        let n = Vector3::new(-0.8, 0.0, 0.6).normalize();
+        let mut seed = 3u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..10 {
+            let mut q = model.home.clone();
+            for x in q.iter_mut().take(model.n_arm()) {
+                *x += 0.6 * rnd();
+            }
+            let u: Vec<f64> = (0..model.ndof()).map(|_| 0.2 * rnd()).collect();
+            ws.evaluate(&model, &q);
+            let tool = ws.tool();
+            let mut sp = Setpoint::at_rest(&tool);
+            for k in 0..3 {
+                sp.p[k] += 0.01 * rnd();
+                sp.v[k] = 0.1 * rnd();
+                sp.a[k] = 0.1 * rnd();
+            }
+            let contact = TorqueContact {
+                normal: [n.x, n.y, n.z],
+                into: 0.02,
+                gain: contact_gain(0.01),
+                force_n: 10.0,
+            };
+            let grad = vec![0.0; model.ndof()];
+            let mut gamma = vec![0.0; model.ndof()];
+            let tick = tw
+                .command(
+                    &model,
+                    &ws,
+                    &q,
+                    &u,
+                    &sp,
+                    &tool,
+                    &gains,
+                    &grad,
+                    1.0,
+                    Some(&contact),
+                    &mut gamma,
+                )
+                .expect("regular");
+            assert_eq!(tick.scale, 1.0, "within the efforts");
+            // u̇ with the board pushing n · 10 N on the tool: Ā u̇ = M̄Γ + J̄ᵀf − C̄u − ḡ.
+            let mut udot = vec![0.0; model.ndof()];
+            tw.accelerations(&ws, &gamma, &[0.0; 3], &mut udot);
+            let mut push: Vec<f64> = (0..model.ndof())
+                .map(|c| (0..3).map(|i| ws.jbar[(i, c)] * n[i] * 10.0).sum())
+                .collect();
+            cholesky_solve(&tw.l, &mut push);
+            let bias = tw
+                .dynamics
+                .point_bias_acceleration(&tw.tree, tw.tool_node, &tw.tool_point);
+            let (e, rate) = (op_error(ws.op, &sp, &tool), op_rates(ws.op, &sp.v));
+            let mut got = Vector3::zeros();
+            let (mut want, mut v) = (Vector3::zeros(), Vector3::zeros());
+            for i in 0..3 {
+                got[i] = (0..model.ndof())
+                    .map(|c| ws.jbar[(i, c)] * (udot[c] + push[c]))
+                    .sum::<f64>()
+                    + bias[i];
+                v[i] = (0..model.ndof()).map(|c| ws.jbar[(i, c)] * u[c]).sum();
+                want[i] = sp.a[i] + gains.kd * (rate[i] - v[i]) + gains.kp * e[i];
+            }
+            let want = want - n * want.dot(&n) + n * contact.gain * (-contact.into - v.dot(&n));
+            assert!((got - want).norm() < 1e-9, "{got} vs {want}");
+        }
+    }
 
     #[test]
     fn in_place_factorisations_solve() {

@@ -22,7 +22,7 @@ use crate::{
         reactive::{self, Core, Env, Now, Obstacles},
         safety::{Acted, Bound, Safety},
         setpoint::{Setpoint, op_error, op_rates},
-        torque::TorqueWorkspace,
+        torque::{TorqueContact, TorqueWorkspace, contact_gain},
     },
     dynamics::{DynWorkspace, Tree},
     mission::exec::{Executor, Readings, Step},
@@ -72,6 +72,8 @@ struct LoopState {
     /// The hybrid force loop, and the task it belongs to.
     force_loop: ForceLoop,
     force_state: String,
+    /// The contact force the torque floor's prediction took last tick (world, N).
+    last_contact: [f64; 3],
     damping: Edge,
     saturated: Edge,
     /// The least scale of the current saturation episode.
@@ -208,6 +210,7 @@ impl<'a> Run<'a> {
                 signals,
                 force_loop: ForceLoop::default(),
                 force_state: String::new(),
+                last_contact: [0.0; 3],
                 damping: Edge::default(),
                 saturated: Edge::default(),
                 least_scale: 1.0,
@@ -459,7 +462,8 @@ impl<'a> Run<'a> {
             self.new_events.push(Event { t, kind });
         }
         let tool = self.state.tool;
-        match self.exec.force_setpoint().filter(|_| self.torque.is_none()) {
+        let mut contact = None;
+        match self.exec.force_setpoint() {
             Some(fs) => {
                 let st = &mut self.state;
                 if st.force_state != self.exec.current() {
@@ -472,21 +476,37 @@ impl<'a> Run<'a> {
                 let f = self.sample.force;
                 let n = fs.normal;
                 let f_n = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
-                hybrid_command(
-                    now.ws,
-                    &config.gains,
-                    setpoint,
-                    &tool,
-                    &fs,
-                    &mut st.force_loop,
-                    f_n,
-                    self.mission.period_s,
-                    &mut st.u,
-                );
+                if self.torque.is_some() {
+                    // Under torque control the force loop's velocity is the normal row's
+                    // reference (control::torque, eq. 28's contact term).
+                    let into =
+                        st.force_loop
+                            .step(fs.kp, fs.ki, fs.force_n - f_n, self.mission.period_s);
+                    contact = Some(TorqueContact {
+                        normal: n,
+                        into,
+                        gain: contact_gain(self.mission.period_s),
+                        force_n: fs.force_n,
+                    });
+                } else {
+                    hybrid_command(
+                        now.ws,
+                        &config.gains,
+                        setpoint,
+                        &tool,
+                        &fs,
+                        &mut st.force_loop,
+                        f_n,
+                        self.mission.period_s,
+                        &mut st.u,
+                    );
+                }
             }
             None => {
                 self.state.force_state.clear();
-                kinematic_command(now.ws, &config.gains, setpoint, &tool, &mut self.state.u);
+                if self.torque.is_none() {
+                    kinematic_command(now.ws, &config.gains, setpoint, &tool, &mut self.state.u);
+                }
             }
         }
         match &mut self.torque {
@@ -522,11 +542,28 @@ impl<'a> Run<'a> {
                         &config.torque_gains,
                         &self.grad,
                         self.core.alpha_max(),
+                        contact.as_ref(),
                         &mut self.state.torque,
                     )
                     .map_err(|e| BackendError(e.to_string()))?;
                 // The floor holds the velocities one period ahead through the accelerations.
-                tw.accelerations(now.ws, &self.state.torque, &mut self.accel);
+                // With the contact force the sensor measures, in contact (beyond the contact
+                // threshold: not its noise in free motion), extrapolated over the period
+                // (2 f_k − f_k−1): an impact's push on the tool, which grows within the period,
+                // is in the prediction, so that the floor's accelerations hold the velocities
+                // through it (without the extrapolation the 6R's wrist overshot its velocity
+                // limit by 1-10 % at the impact of torque_contact.wmm, at 5-20 ms).
+                let f = self.sample.force;
+                let measured = if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+                    > config.contact_threshold_n
+                {
+                    f
+                } else {
+                    [0.0; 3]
+                };
+                let last = std::mem::replace(&mut self.state.last_contact, measured);
+                let force: [f64; 3] = std::array::from_fn(|i| 2.0 * measured[i] - last[i]);
+                tw.accelerations(now.ws, &self.state.torque, &force, &mut self.accel);
                 self.state.acted = self.safety.limit_acceleration(
                     &now,
                     &self.state.u,
@@ -534,7 +571,7 @@ impl<'a> Run<'a> {
                     &mut self.accel,
                 );
                 if self.state.acted.is_some() {
-                    tw.torques_for(&self.accel, &mut self.state.torque);
+                    tw.torques_for(now.ws, &self.accel, &force, &mut self.state.torque);
                 }
                 Ok(reactive::Tick {
                     active: self.core.active(),

@@ -7,7 +7,7 @@
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
 //! arbitration, α_s scaling and velocity adaptation, guarded on everything (named signals on a
 //! backend that publishes them: a robot over the protocol); `control torque` (computed torque,
-//! without `push`) on fully actuated platforms without steering.
+//! `push` with eq. 28's contact term) on fully actuated platforms without steering.
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -28,17 +28,6 @@ pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
 
 /// The first construct of `m` this run loop does not execute, described for the user.
 pub fn unsupported(m: &ir::Mission) -> Option<String> {
-    if m.control == ir::Control::Torque
-        && let Some(s) = m
-            .states
-            .iter()
-            .find(|s| matches!(&s.kind, StateKind::Task(t) if t.push.is_some()))
-    {
-        return Some(format!(
-            "`push` under `control torque` in the task `{}`",
-            s.name
-        ));
-    }
     if m.alpha_max == ir::AlphaMax::Armijo && m.control == ir::Control::Torque {
         return Some("`alpha_max armijo` under `control torque`".into());
     }
