@@ -378,7 +378,7 @@ fn the_trace_records_the_parameters() {
 
 #[test]
 fn a_mission_the_run_loop_does_not_execute_exits_1() {
-    // Torque control of a steered platform: checked clean, refused by the run.
+    // Torque control of a robot with a wheel unpowered: checked clean, refused by the run.
     let out = wmm(&["check", "tests/cases/torque.wmm"]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     let trace = std::env::temp_dir().join(format!("wmm-cli-refused-{}.mcap", std::process::id()));
@@ -389,7 +389,10 @@ fn a_mission_the_run_loop_does_not_execute_exits_1() {
     ] {
         let out = wmm(&args);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {out:?}");
-        assert!(text(&out.stderr).contains("torque control of a platform with steerable wheels"));
+        assert!(
+            text(&out.stderr)
+                .contains("torque control of a robot with 3 actuators for 4 control inputs")
+        );
     }
     // Refused before anything runs: no trace is written.
     assert!(!std::path::Path::new(trace).exists());

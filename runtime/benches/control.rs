@@ -2,7 +2,8 @@
 //! ndof = 8, planar operational coordinates, and the full pose and position + yaw): model, three constraints' indicators and their
 //! arbitration, the active potential's analytic gradient, the redundancy term and the
 //! actuator-limit scaling. Target ≤ 2 µs median, no allocation (see tests/no_alloc.rs). The
-//! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs. Among five
+//! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs (the car-like
+//! robot's, with its steering row and three driven wheels shared: ≤ 6 µs). Among five
 //! obstacles, the tick with the safety layer (docs/safety.md) beside the same tick without it:
 //! target ≤ 1.5 µs.
 //!
@@ -77,6 +78,14 @@ fn bench(c: &mut Criterion) {
     assert!(torque_pose.gamma.iter().all(|g| g.is_finite()));
     c.bench_function("control/6r_torque_tick_obstacle_pose", |b| {
         b.iter(|| black_box(torque_pose.torque_tick(black_box(10.0))))
+    });
+    // A steered, over-actuated platform: the steering rate a row of the task, three driven
+    // wheels' torques shared by the weighted inverse.
+    let mut car = common::ControlTick::car_like();
+    car.torque_tick(0.0);
+    assert!(car.gamma.iter().all(|g| g.is_finite()));
+    c.bench_function("control/car_like_torque_tick_obstacle", |b| {
+        b.iter(|| black_box(car.torque_tick(black_box(10.0))))
     });
 }
 

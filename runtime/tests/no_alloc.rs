@@ -72,14 +72,26 @@ fn a_full_control_tick_allocates_nothing() {
         }
         assert_eq!(allocations() - before, 0, "{op:?}");
         assert!(fixture.core.active().is_some());
-        fixture.torque_tick(1.0);
-        let before = allocations();
-        for k in 1..100 {
-            fixture.q[0] = 0.001 * k as f64;
-            fixture.torque_tick(1.0 + 0.01 * k as f64);
-        }
-        assert_eq!(allocations() - before, 0, "torque tick, {op:?}");
+        assert_eq!(
+            torque_tick_allocations(&mut fixture),
+            0,
+            "torque tick, {op:?}"
+        );
     }
+    // A steered, over-actuated platform's torque tick (steering rows, the weighted inverse).
+    let mut car = common::ControlTick::car_like();
+    assert_eq!(torque_tick_allocations(&mut car), 0, "car-like torque tick");
+}
+
+/// The allocations of 99 torque ticks after a first one, the first joint moving.
+fn torque_tick_allocations(fixture: &mut common::ControlTick) -> usize {
+    fixture.torque_tick(1.0);
+    let before = allocations();
+    for k in 1..100 {
+        fixture.q[0] = 0.001 * k as f64;
+        fixture.torque_tick(1.0 + 0.01 * k as f64);
+    }
+    allocations() - before
 }
 
 #[test]

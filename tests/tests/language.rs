@@ -134,7 +134,11 @@ fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     for (path, what) in [
         (
             "tests/cases/torque.wmm",
-            "torque control of a platform with steerable wheels",
+            "torque control of a robot with 3 actuators for 4 control inputs",
+        ),
+        (
+            "tests/cases/torque_armijo.wmm",
+            "`alpha_max armijo` under `control torque`",
         ),
         (
             "tests/cases/signal_guard.wmm",

@@ -92,12 +92,20 @@ fn reach_mission(robot: &Path, op: &str, control: &str, period_ms: u32, target: 
 }}
 ",
         robot = robot.display(),
-        turned = if op == "position" {
+        turned = if op == "position" || op == "planar" {
             ""
         } else {
             " and orientation_error < 0.5 deg"
         }
     )
+}
+
+/// A robot file's name without its extension.
+fn stem_of(p: &Path) -> String {
+    p.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("robot")
+        .to_string()
 }
 
 /// The target: the home tool pose moved by `offset` and turned by `turn` (a rotation vector,
@@ -175,19 +183,17 @@ fn a_pose_reach_converges_on_every_six_dof_robot_ideal_and_simulated() {
 #[test]
 fn a_pose_reach_under_torque_control_converges_on_the_simulator() {
     let dir = scratch("torque");
-    // The robots torque control takes (fully actuated, no steering); the omnidirectional
-    // platform's four wheels over-actuate its three inputs: refused.
+    // The 6R arm on the unicycle (its DH and its URDF twin) and on the omnidirectional
+    // platform, whose four wheels over-actuate its three inputs (10 actuators for 9 inputs:
+    // the torques shared by the weighted inverse).
     let omni = load_robot(&robot_path("omni_mecanum_6r.ron"));
-    assert!(matches!(
-        wmm_runtime::control::torque::TorqueWorkspace::new(&omni, 6),
-        Err(
-            wmm_runtime::control::torque::NotTorqueControllable::Actuation {
-                actuators: 10,
-                ndof: 9
-            }
-        )
-    ));
-    for file in ["unicycle_castor_6r.ron", "unicycle_castor_urdf6r.ron"] {
+    let tw = wmm_runtime::control::torque::TorqueWorkspace::new(&omni, 6).expect("actuated");
+    assert_eq!((tw.n_actuators(), omni.ndof()), (10, 9));
+    for file in [
+        "unicycle_castor_6r.ron",
+        "unicycle_castor_urdf6r.ron",
+        "omni_mecanum_6r.ron",
+    ] {
         let robot = robot_path(file);
         let (target, text) = pose_target(&robot, [0.3, -0.2, 0.15], [0.2, 0.5, -0.6]);
         for (period, seed) in [(10, 3), (20, 11)] {
@@ -964,11 +970,7 @@ fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
     for p in robots {
         let m = load_robot(&p);
         let h = m.ee_pose(&m.home).translation.vector;
-        let stem = p
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("robot")
-            .to_string();
+        let stem = stem_of(&p);
         let mut spaces = vec![(
             "planar",
             format!("({} m, {} m)", h.x + 0.3, h.y + 0.2),
@@ -1022,4 +1024,57 @@ fn a_short_reach_ends_within_a_millimetre_on_every_example_robot() {
             );
         }
     }
+}
+
+#[test]
+fn every_example_robot_reaches_under_torque_control_steered_and_over_actuated_included() {
+    // 0.3 m forward and 0.2 m left of the tool at home, under `control torque`
+    // on the simulator at 10 and 4 ms: the car-like, tricycle and two-steer platforms (their
+    // steering rates a row of the task, at the steering law's rates), the Mecanum ones (four
+    // wheels for three inputs, the torques shared by the weighted inverse) and the rest all
+    // settle within 1 mm (`finish`), every torque within its effort limit.
+    let dir = scratch("torque-all");
+    let robots = wmm_tests::example_robot_paths();
+    assert!(robots.len() >= 12);
+    let (mut steered, mut over) = (0, 0);
+    for p in robots {
+        let m = load_robot(&p);
+        let tw = wmm_runtime::control::torque::TorqueWorkspace::new(&m, 2).expect("actuated");
+        steered += usize::from(m.delta_st() > 0);
+        over += usize::from(tw.n_actuators() > m.ndof());
+        let h = m.ee_pose(&m.home).translation.vector;
+        let stem = stem_of(&p);
+        // In `position` where the arm reaches in 3D: in the plane a 6R arm's height is left to
+        // the potentials, and under torque control the manipulability's motion takes the tool
+        // into the platform (the collision check stops it; not yet the torque floor).
+        let (op, target) = if m.operational_rank(wmm_runtime::model::Operational::Position) == 3 {
+            (
+                "position",
+                format!("({} m, {} m, {} m)", h.x + 0.3, h.y + 0.2, h.z),
+            )
+        } else {
+            ("planar", format!("({} m, {} m)", h.x + 0.3, h.y + 0.2))
+        };
+        for period in [10, 4] {
+            let src = reach_mission(&p, op, "torque", period, &target);
+            let path = write(&dir, &format!("{stem}-{period}.wmm"), &src);
+            let mut rec = Samples::default();
+            let (_, s) = run_sim(&path, &mut rec, |c| c);
+            assert_eq!(s.final_state, "finish", "{stem} {period} ms");
+            for x in &rec.0 {
+                assert_eq!(x.torque.len(), tw.n_actuators(), "{stem}");
+                for (g, e) in x.torque.iter().zip(&tw.effort) {
+                    assert!(
+                        g.abs() <= e * (1.0 + 1e-9),
+                        "{stem} {period} ms: {g} N·m at {} s",
+                        x.t
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        steered >= 3 && over >= 3,
+        "{steered} steered, {over} over-actuated robots"
+    );
 }

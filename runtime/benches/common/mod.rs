@@ -69,6 +69,33 @@ impl ControlTick {
     /// [`ControlTick::in_space`] among the obstacles of `scene` (RON), every one known.
     pub fn in_scene(op: wmm_runtime::model::Operational, scene: &str) -> Self {
         let (model, q) = robot_6r();
+        Self::on(model, q, op, scene)
+    }
+
+    /// The car-like platform with its 2R arm (`car_like_2r.ron`: a steered front wheel, three
+    /// driven wheels for one degree of mobility), planar, at a turned heading and steering
+    /// angle, the obstacle of [`ControlTick::new`].
+    pub fn car_like() -> Self {
+        let path = format!(
+            "{}/../examples/robots/car_like_2r.ron",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let model =
+            wmm_runtime::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
+                .expect("valid");
+        let mut q = model.home.clone();
+        q[model.heading_index()] = 0.4;
+        q[model.steer_index()] = 0.3;
+        Self::on(
+            model,
+            q,
+            wmm_runtime::model::Operational::Planar,
+            "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
+        )
+    }
+
+    /// The fixture of `model` at `q` in the operational space `op` among `scene`'s obstacles.
+    pub fn on(model: Wmm, q: Vec<f64>, op: wmm_runtime::model::Operational, scene: &str) -> Self {
         let target = match op.dim() {
             2 => "(1 m, 0.5 m)",
             3 => "(1 m, 0.5 m, 0.6 m)",
@@ -104,12 +131,13 @@ impl ControlTick {
         let torque =
             wmm_runtime::control::torque::TorqueWorkspace::new(&model, op.dim()).expect("actuated");
         let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
+        let gamma = vec![0.0; torque.n_actuators()];
         ControlTick {
             safety: wmm_runtime::control::safety::Safety::new(&model, &q, op.dim()),
             accel: vec![0.0; model.ndof()],
             acted: 0,
             torque,
-            gamma: vec![0.0; model.ndof()],
+            gamma,
             grad: vec![0.0; ws.jbar.ncols()],
             u_meas,
             model,

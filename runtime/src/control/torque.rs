@@ -2,11 +2,15 @@
 //! the dynamically consistent inverse, c = c_op + α_s (I − E⋆E) c₀ with c the actuator torques,
 //! E = B̄ᵀ⋆ and the redundancy term projected by the torque null-space projector.
 //!
-//! With Ā, C̄u, ḡ at (q, u), B̄ = J̄ (ndof columns), Λ = (B̄Ā⁻¹B̄ᵀ)⁻¹ and X = Ā⁻¹B̄ᵀ:
-//! u̇_op = X Λ (ξ̈_d − J̄̇u) with ξ̈_d = ξ̈* + k_d(ξ̇* − ξ̇) + k_p(ξ* − ξ), Γ̄_op = Ā u̇_op + C̄u +
-//! ḡ; the redundancy generalized force Γ̄₀ = −K Sᵀ∇P − k_n Ā u (the potential, and damping of
-//! the self-motion) is projected by N_τ = I − B̄ᵀΛXᵀ; the actuator torques are Γ = M̄⁻¹Γ̄ (M̄ =
-//! SᵀM square: a fully actuated platform without steering). Allocation-free.
+//! With Ā, C̄u, ḡ at (q, u), the extended task of DESIGN.md §3, z = [ξ ; β_c], B̄ = [J̄ 0 ; 0 I]
+//! (the steering rates ζ rows of their own), Λ = (B̄Ā⁻¹B̄ᵀ)⁻¹ and X = Ā⁻¹B̄ᵀ: u̇_op = X Λ
+//! (z̈_d − B̄̇u) with ξ̈_d = ξ̈* + k_d(ξ̇* − ξ̇) + k_p(ξ* − ξ) and ζ̇_d = k_d(ζ_ref − ζ) (ζ_ref: the
+//! steering law's rates), Γ̄_op = Ā u̇_op + C̄u + ḡ; the redundancy generalized force Γ̄₀ =
+//! −K Sᵀ∇P − k_n Ā u (the potential, and damping of the self-motion) is projected by N_τ = I −
+//! B̄ᵀΛXᵀ; the actuator torques meet Γ̄ = M̄Γ (M̄ = SᵀM): Γ = M̄⁻¹Γ̄ when square, the least
+//! weighted ones Γ = W⁻¹M̄ᵀ(M̄W⁻¹M̄ᵀ)⁻¹Γ̄ when over-actuated (W⁻¹ = diag(w_k²), w_k an arm
+//! joint's effort limit or the wheel motors' `wheel_effort`: each actuator's share in
+//! proportion to its size). Allocation-free.
 //!
 //! In contact ([`TorqueContact`], a task that pushes), eq. 28's contact term: the position rows
 //! act in the surface's tangent plane only; along the outward normal n the tool is to move at
@@ -76,20 +80,13 @@ pub const CONTACT_GAIN: f64 = 50.0;
 /// Why a robot cannot be torque-controlled by this controller.
 #[derive(Debug, Clone, PartialEq)]
 pub enum NotTorqueControllable {
-    Steered,
-    /// M̄ is not square: `actuators` actuators for `ndof` inputs.
-    Actuation {
-        actuators: usize,
-        ndof: usize,
-    },
+    /// Fewer actuators than inputs: `actuators` for `ndof`.
+    Actuation { actuators: usize, ndof: usize },
 }
 
 impl std::fmt::Display for NotTorqueControllable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            NotTorqueControllable::Steered => {
-                f.write_str("torque control of a platform with steerable wheels")
-            }
             NotTorqueControllable::Actuation { actuators, ndof } => write!(
                 f,
                 "torque control of a robot with {actuators} actuators for {ndof} control inputs"
@@ -146,8 +143,19 @@ pub struct TorqueWorkspace {
     l: DMatrix<f64>,
     x: DMatrix<f64>,
     lam: DMatrix<f64>,
+    /// M̄ = SᵀM (ndof × n_act), LU-factored in place when square; over-actuated, the actuator
+    /// weights w_k² (W⁻¹) and M̄W⁻¹M̄ᵀ's Cholesky factor.
     mbar: DMatrix<f64>,
     perm: Vec<usize>,
+    weight: Vec<f64>,
+    mwm: DMatrix<f64>,
+    gbar: Vec<f64>,
+    /// The task's accelerations (operational rows, then steering rows).
+    acc: Vec<f64>,
+    /// The steering rates ζ the steerable wheels are to turn at (δ_st values; the run loop's
+    /// steering law), followed at the velocity gain through the inputs' null directions of
+    /// the task.
+    pub zeta_ref: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
     udot: Vec<f64>,
@@ -160,12 +168,9 @@ pub struct TorqueWorkspace {
 impl TorqueWorkspace {
     /// For `model` with m operational coordinates.
     pub fn new(model: &Wmm, m: usize) -> Result<Self, NotTorqueControllable> {
-        if model.delta_st() > 0 {
-            return Err(NotTorqueControllable::Steered);
-        }
         let acts = actuators(model);
         let ndof = model.ndof();
-        if acts.len() != ndof {
+        if acts.len() < ndof {
             return Err(NotTorqueControllable::Actuation {
                 actuators: acts.len(),
                 ndof,
@@ -181,6 +186,20 @@ impl TorqueWorkspace {
                 }
             })
             .collect();
+        // Over-actuated, the torques are shared in proportion to each actuator's size: an arm
+        // joint's effort limit, a wheel's or steering motor's `wheel_effort`.
+        let weight = acts
+            .iter()
+            .map(|a| {
+                let size = if a.coord < model.n_arm() {
+                    model.arm_limits(a.coord).effort
+                } else {
+                    model.actuation.wheel_effort
+                };
+                size * size
+            })
+            .collect();
+        let n_act = acts.len();
         let tree = Tree::whole(model);
         let dynamics = DynWorkspace::new(model, &tree);
         let (tool_node, tool_point) = match model.n_arm() {
@@ -198,18 +217,66 @@ impl TorqueWorkspace {
             actuated: acts.iter().map(|a| a.coord).collect(),
             effort,
             l: DMatrix::zeros(ndof, ndof),
-            x: DMatrix::zeros(ndof, m),
-            lam: DMatrix::zeros(m, m),
-            mbar: DMatrix::zeros(ndof, ndof),
+            x: DMatrix::zeros(ndof, m + model.delta_st()),
+            lam: DMatrix::zeros(m + model.delta_st(), m + model.delta_st()),
+            mbar: DMatrix::zeros(ndof, n_act),
             perm: vec![0; ndof],
-            y: vec![0.0; m],
-            z: vec![0.0; m],
+            weight,
+            mwm: DMatrix::zeros(ndof, ndof),
+            gbar: vec![0.0; ndof],
+            zeta_ref: vec![0.0; model.delta_st()],
+            y: vec![0.0; m + model.delta_st()],
+            z: vec![0.0; m + model.delta_st()],
+            acc: vec![0.0; m + model.delta_st()],
             udot: vec![0.0; ndof],
             g_op: vec![0.0; ndof],
             g_red: vec![0.0; ndof],
-            c_op: vec![0.0; ndof],
-            c_red: vec![0.0; ndof],
+            c_op: vec![0.0; n_act],
+            c_red: vec![0.0; n_act],
         })
+    }
+
+    /// The number of actuators (the length of the torque vector).
+    pub fn n_actuators(&self) -> usize {
+        self.actuated.len()
+    }
+
+    /// M̄ at the configuration of `ws`, factored for [`TorqueWorkspace::actuator_torques`];
+    /// false if the actuators do not reach every input.
+    fn factor_actuation(&mut self, ws: &Workspace) -> bool {
+        let ndof = self.mbar.nrows();
+        for (k, &coord) in self.actuated.iter().enumerate() {
+            for c in 0..ndof {
+                self.mbar[(c, k)] = ws.s[(coord, c)];
+            }
+        }
+        if self.actuated.len() == ndof {
+            return lu_in_place(&mut self.mbar, &mut self.perm);
+        }
+        for i in 0..ndof {
+            for j in 0..ndof {
+                self.mwm[(i, j)] = (0..self.actuated.len())
+                    .map(|k| self.mbar[(i, k)] * self.weight[k] * self.mbar[(j, k)])
+                    .sum();
+            }
+        }
+        cholesky_in_place(&mut self.mwm)
+    }
+
+    /// The actuator torques Γ with M̄Γ = `gbar` (ndof values) into `out` (n_act values): M̄⁻¹Γ̄
+    /// when square; over-actuated, the least weighted ones, Γ = W⁻¹M̄ᵀ(M̄W⁻¹M̄ᵀ)⁻¹Γ̄, with
+    /// W⁻¹ = diag(w_k²) (each actuator's share in proportion to its size squared).
+    fn actuator_torques(&mut self, gbar: &mut [f64], out: &mut [f64]) {
+        let ndof = self.mbar.nrows();
+        if self.actuated.len() == ndof {
+            lu_solve(&self.mbar, &self.perm, gbar, &mut self.udot);
+            out.copy_from_slice(gbar);
+            return;
+        }
+        cholesky_solve(&self.mwm, gbar);
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.weight[k] * (0..ndof).map(|c| self.mbar[(c, k)] * gbar[c]).sum::<f64>();
+        }
     }
 
     /// The actuator torques into `gamma` for the set-point, at (q, u) with the tool frame at
@@ -235,8 +302,13 @@ impl TorqueWorkspace {
         gamma: &mut [f64],
     ) -> Result<TorqueTick, TorqueFault> {
         let ndof = model.ndof();
-        let m = ws.jbar.nrows();
+        let m_op = ws.jbar.nrows();
+        // The extended task of DESIGN.md §3, z = [ξ ; β_c]: B̄ = [J̄ 0 ; 0 I], J̄ on the arm and
+        // mobility inputs (nb of them), the steering rates ζ their own rows after the m_op
+        // operational ones (m in all).
         let b = &ws.jbar;
+        let nb = b.ncols();
+        let m = m_op + (ndof - nb);
         self.dynamics.reduced(model, &self.tree, q, u);
         // J̄̇u: the tool point's acceleration at u̇ = 0, from the RNEA pass just made.
         let jdot_u =
@@ -248,9 +320,9 @@ impl TorqueWorkspace {
             op_rates(ws.op, &setpoint.v),
         );
         let accel = op_rates(ws.op, &setpoint.a);
-        let (mut acc, mut vel) = ([0.0; 6], [0.0; 6]);
+        let (acc, mut vel) = (&mut self.acc, [0.0; 6]);
         for (i, &row) in ws.op.rows().iter().enumerate() {
-            let v: f64 = (0..ndof).map(|c| b[(i, c)] * u[c]).sum();
+            let v: f64 = (0..nb).map(|c| b[(i, c)] * u[c]).sum();
             vel[i] = v;
             let bias = match row {
                 0..3 => jdot_u[row],
@@ -265,6 +337,10 @@ impl TorqueWorkspace {
                 _ => omega_dot[row - 3],
             };
             acc[i] = accel[i] + gains.kd * (rate[i] - v) + gains.kp * e[i] - bias;
+        }
+        // The steering rows: ζ̇ = k_d (ζ_ref − ζ) (Ṡ is zero on β_c: no bias).
+        for (j, z) in self.zeta_ref.iter().enumerate() {
+            acc[m_op + j] = gains.kd * (z - u[nb + j]);
         }
         // In contact: the position rows' feedback in the tangent plane, along n the force
         // loop's velocity (the bias, already in, stays whole).
@@ -287,9 +363,16 @@ impl TorqueWorkspace {
             gamma.fill(0.0);
             return Err(TorqueFault::SingularInertia);
         }
+        // B̄'s row i: J̄'s on the operational rows, the unit vector of input nb + j on the
+        // steering row m_op + j.
         for i in 0..m {
-            for c in 0..ndof {
-                self.udot[c] = b[(i, c)];
+            self.udot.fill(0.0);
+            if i < m_op {
+                for c in 0..nb {
+                    self.udot[c] = b[(i, c)];
+                }
+            } else {
+                self.udot[nb + i - m_op] = 1.0;
             }
             cholesky_solve(&self.l, &mut self.udot);
             for c in 0..ndof {
@@ -298,12 +381,16 @@ impl TorqueWorkspace {
         }
         for i in 0..m {
             for k in 0..m {
-                self.lam[(i, k)] = (0..ndof).map(|c| b[(i, c)] * self.x[(c, k)]).sum();
+                self.lam[(i, k)] = if i < m_op {
+                    (0..nb).map(|c| b[(i, c)] * self.x[(c, k)]).sum()
+                } else {
+                    self.x[(nb + i - m_op, k)]
+                };
             }
         }
         let lam_ok = cholesky_in_place(&mut self.lam);
         // u̇_op = X Λ a.
-        self.y[..m].copy_from_slice(&acc[..m]);
+        self.y[..m].copy_from_slice(&self.acc[..m]);
         if lam_ok {
             cholesky_solve(&self.lam, &mut self.y);
         } else {
@@ -321,8 +408,10 @@ impl TorqueWorkspace {
                 au += a[(r, c)] * u[c];
             }
             self.g_op[r] = aud + self.dynamics.c_bar_u[r] + self.dynamics.g_bar[r];
-            if let Some(c) = contact {
-                // B̄ᵀ f_c, f_c = −n f_n.
+            if let Some(c) = contact
+                && r < nb
+            {
+                // B̄ᵀ f_c, f_c = −n F.
                 self.g_op[r] -= (0..k).map(|i| b[(i, r)] * c.normal[i]).sum::<f64>() * c.force_n;
             }
             self.g_red[r] = -grad.get(r).copied().unwrap_or(0.0) - gains.null_damping * au;
@@ -333,24 +422,27 @@ impl TorqueWorkspace {
         }
         if lam_ok {
             cholesky_solve(&self.lam, &mut self.z);
-            for c in 0..ndof {
-                self.g_red[c] -= (0..m).map(|i| b[(i, c)] * self.z[i]).sum::<f64>();
+            for c in 0..nb {
+                self.g_red[c] -= (0..m_op).map(|i| b[(i, c)] * self.z[i]).sum::<f64>();
+            }
+            for j in 0..m - m_op {
+                self.g_red[nb + j] -= self.z[m_op + j];
             }
         }
-        // Γ = M̄⁻¹ Γ̄, M̄ = SᵀM.
-        for (k, &coord) in self.actuated.iter().enumerate() {
-            for c in 0..ndof {
-                self.mbar[(c, k)] = ws.s[(coord, c)];
-            }
-        }
-        if !lu_in_place(&mut self.mbar, &mut self.perm) {
+        // Γ from Γ̄ = M̄Γ, M̄ = SᵀM.
+        if !self.factor_actuation(ws) {
             gamma.fill(0.0);
             return Err(TorqueFault::SingularActuation);
         }
-        self.c_op.copy_from_slice(&self.g_op);
-        lu_solve(&self.mbar, &self.perm, &mut self.c_op, &mut self.udot);
-        self.c_red.copy_from_slice(&self.g_red);
-        lu_solve(&self.mbar, &self.perm, &mut self.c_red, &mut self.udot);
+        let (mut g_op, mut g_red, mut c_op, mut c_red) = (
+            std::mem::take(&mut self.g_op),
+            std::mem::take(&mut self.g_red),
+            std::mem::take(&mut self.c_op),
+            std::mem::take(&mut self.c_red),
+        );
+        self.actuator_torques(&mut g_op, &mut c_op);
+        self.actuator_torques(&mut g_red, &mut c_red);
+        (self.g_op, self.g_red, self.c_op, self.c_red) = (g_op, g_red, c_op, c_red);
         let scale = scale_into_limits(&mut self.c_op, &self.effort);
         let al = alpha(&self.c_op, &self.c_red, &self.effort, alpha_max);
         for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
@@ -373,7 +465,11 @@ impl TorqueWorkspace {
                 .zip(gamma)
                 .map(|(&coord, g)| ws.s[(coord, c)] * g)
                 .sum();
-            let push: f64 = (0..k).map(|i| ws.jbar[(i, c)] * force[i]).sum();
+            let push: f64 = if c < ws.jbar.ncols() {
+                (0..k).map(|i| ws.jbar[(i, c)] * force[i]).sum()
+            } else {
+                0.0
+            };
             *a = gbar + push - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
         }
         cholesky_solve(&self.l, udot);
@@ -391,13 +487,19 @@ impl TorqueWorkspace {
     ) {
         let a = &self.dynamics.a_bar;
         let k = ws.op.lengths();
-        for (r, g) in gamma.iter_mut().enumerate() {
+        let mut gbar = std::mem::take(&mut self.gbar);
+        for (r, g) in gbar.iter_mut().enumerate() {
             *g = (0..udot.len()).map(|c| a[(r, c)] * udot[c]).sum::<f64>()
                 + self.dynamics.c_bar_u[r]
                 + self.dynamics.g_bar[r]
-                - (0..k).map(|i| ws.jbar[(i, r)] * force[i]).sum::<f64>();
+                - if r < ws.jbar.ncols() {
+                    (0..k).map(|i| ws.jbar[(i, r)] * force[i]).sum::<f64>()
+                } else {
+                    0.0
+                };
         }
-        lu_solve(&self.mbar, &self.perm, gamma, &mut self.udot);
+        self.actuator_torques(&mut gbar, gamma);
+        self.gbar = gbar;
         for (g, &e) in gamma.iter_mut().zip(&self.effort) {
             *g = g.clamp(-e, e);
         }
@@ -464,6 +566,144 @@ fn lu_solve(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], tmp: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::kin::Workspace;
+
+    /// Uniform in [−0.5, 0.5) (an LCG: the same cases on every run).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    /// A random state near home — the arm's joints within `dq` of it, the inputs within `du`
+    /// — `ws` evaluated there, and a set-point within `dp` of the tool on its first `k`
+    /// coordinates, moving and accelerating within `dv`.
+    fn random_state(
+        model: &Wmm,
+        ws: &mut Workspace,
+        seed: &mut u64,
+        k: usize,
+        [dq, du, dp, dv]: [f64; 4],
+    ) -> (Vec<f64>, Vec<f64>, Isometry3<f64>, Setpoint) {
+        let mut q = model.home.clone();
+        for x in q.iter_mut().take(model.n_arm()) {
+            *x += dq * lcg(seed);
+        }
+        let u: Vec<f64> = (0..model.ndof()).map(|_| du * lcg(seed)).collect();
+        ws.evaluate(model, &q);
+        let tool = ws.tool();
+        let mut sp = Setpoint::at_rest(&tool);
+        for i in 0..k {
+            sp.p[i] += dp * lcg(seed);
+            sp.v[i] = dv * lcg(seed);
+            sp.a[i] = dv * lcg(seed);
+        }
+        (q, u, tool, sp)
+    }
+
+    #[test]
+    fn on_every_example_robot_the_torques_realise_the_extended_tasks_accelerations() {
+        // Steered (the steering rates a row of the task, z = [ξ ; β_c]), over-actuated (the
+        // torques shared by the weighted inverse) and the rest: the torques give the
+        // operational rows ξ̈ = ξ̈* + k_d(ξ̇* − ξ̇) + k_p e and the steering rows
+        // ζ̇ = k_d(ζ_ref − ζ) through eq. 27, M̄Γ equal to the Γ̄ asked for, to 1e-9.
+        use crate::model::kin::{Weighting, Workspace};
+        use wmm_lang::ir::Operational;
+        let dir = format!("{}/../examples/robots", env!("CARGO_MANIFEST_DIR"));
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .expect("examples")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+            .collect();
+        files.sort();
+        let (mut steered, mut over) = (0, 0);
+        let mut seed = 11u64;
+        for path in &files {
+            let src = std::fs::read_to_string(path).expect("file");
+            let mut read =
+                |f: &str| std::fs::read_to_string(format!("{dir}/{f}")).map_err(|e| e.to_string());
+            let model = crate::files::robot::load_with(&src, &mut read).expect("valid");
+            let mut ws =
+                Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
+            let mut tw = TorqueWorkspace::new(&model, 2).expect("torque");
+            let (ndof, nb) = (model.ndof(), ws.jbar.ncols());
+            steered += usize::from(nb < ndof);
+            over += usize::from(tw.n_actuators() > ndof);
+            let gains = TorqueGains::default();
+            for _ in 0..5 {
+                let (q, u, tool, sp) =
+                    random_state(&model, &mut ws, &mut seed, 2, [0.2, 0.05, 0.002, 0.02]);
+                for z in tw.zeta_ref.iter_mut() {
+                    *z = 0.2 * lcg(&mut seed);
+                }
+                let grad = vec![0.0; ndof];
+                let mut gamma = vec![0.0; tw.n_actuators()];
+                let tick = tw
+                    .command(
+                        &model, &ws, &q, &u, &sp, &tool, &gains, &grad, 1.0, None, &mut gamma,
+                    )
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert_eq!(tick.scale, 1.0, "{}: within the efforts", path.display());
+                // M̄Γ against the Γ̄ asked for (eq. 27 with the accelerations it gives).
+                let mut udot = vec![0.0; ndof];
+                tw.accelerations(&ws, &gamma, &[0.0; 3], &mut udot);
+                let bias =
+                    tw.dynamics
+                        .point_bias_acceleration(&tw.tree, tw.tool_node, &tw.tool_point);
+                let (e, rate) = (op_error(ws.op, &sp, &tool), op_rates(ws.op, &sp.v));
+                for i in 0..2 {
+                    let v: f64 = (0..nb).map(|c| ws.jbar[(i, c)] * u[c]).sum();
+                    let got: f64 =
+                        (0..nb).map(|c| ws.jbar[(i, c)] * udot[c]).sum::<f64>() + bias[i];
+                    let want = sp.a[i] + gains.kd * (rate[i] - v) + gains.kp * e[i];
+                    assert!(
+                        (got - want).abs() < 1e-9,
+                        "{}: row {i}: {got} vs {want}",
+                        path.display()
+                    );
+                }
+                for (j, z) in tw.zeta_ref.iter().enumerate() {
+                    let want = gains.kd * (z - u[nb + j]);
+                    assert!(
+                        (udot[nb + j] - want).abs() < 1e-9,
+                        "{}: steering {j}: {} vs {want}",
+                        path.display(),
+                        udot[nb + j]
+                    );
+                }
+                // Over-actuated: of the torques that give the same M̄Γ, the least weighted
+                // (Σ Γ_k²/w_k²), so that Γ_k/w_k² is in the range of M̄ᵀ.
+                if tw.n_actuators() > ndof {
+                    let mut mbar = DMatrix::zeros(ndof, tw.n_actuators());
+                    for (k, &coord) in tw.actuated.iter().enumerate() {
+                        for c in 0..ndof {
+                            mbar[(c, k)] = ws.s[(coord, c)];
+                        }
+                    }
+                    // Γ/w² in M̄ᵀ's range: its least-squares fit M̄ᵀy leaves nothing.
+                    let scaled = nalgebra::DVector::from_iterator(
+                        tw.n_actuators(),
+                        gamma.iter().zip(&tw.weight).map(|(g, w)| g / w),
+                    );
+                    let y = (&mbar * mbar.transpose())
+                        .cholesky()
+                        .expect("M̄ full rank")
+                        .solve(&(&mbar * &scaled));
+                    let residual = (mbar.transpose() * y - &scaled).amax();
+                    assert!(
+                        residual < 1e-9 * scaled.amax().max(1e-12),
+                        "{}: {residual}",
+                        path.display()
+                    );
+                }
+            }
+        }
+        assert!(
+            steered >= 3 && over >= 3,
+            "{steered} steered, {over} over-actuated"
+        );
+    }
 
     #[test]
     fn in_contact_the_normal_row_follows_the_force_loops_velocity_and_the_tangent_its_feedback() {
@@ -485,26 +725,9 @@ mod tests {
         let gains = TorqueGains::default();
         let n = Vector3::new(-0.8, 0.0, 0.6).normalize();
         let mut seed = 3u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
         for _ in 0..10 {
-            let mut q = model.home.clone();
-            for x in q.iter_mut().take(model.n_arm()) {
-                *x += 0.6 * rnd();
-            }
-            let u: Vec<f64> = (0..model.ndof()).map(|_| 0.2 * rnd()).collect();
-            ws.evaluate(&model, &q);
-            let tool = ws.tool();
-            let mut sp = Setpoint::at_rest(&tool);
-            for k in 0..3 {
-                sp.p[k] += 0.01 * rnd();
-                sp.v[k] = 0.1 * rnd();
-                sp.a[k] = 0.1 * rnd();
-            }
+            let (q, u, tool, sp) =
+                random_state(&model, &mut ws, &mut seed, 3, [0.6, 0.2, 0.01, 0.1]);
             let contact = TorqueContact {
                 normal: [n.x, n.y, n.z],
                 into: 0.02,

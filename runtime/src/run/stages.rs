@@ -530,7 +530,13 @@ impl<'a> Run<'a> {
                 // Torque control reads the measured input velocities.
                 self.backend.observe_velocity(&mut self.state.u)?;
                 self.grad.copy_from_slice(self.core.input_gradient(&now));
-                self.state.torque.resize(model.ndof(), 0.0);
+                self.state.torque.resize(tw.n_actuators(), 0.0);
+                // Steerable wheels turn towards the set-point's direction of motion, their
+                // rates followed through the task's null directions.
+                if model.delta_st() > 0 {
+                    let v = [setpoint.v[0], setpoint.v[1]];
+                    steering_rates(model, &self.q, v, &mut tw.zeta_ref);
+                }
                 let tick = tw
                     .command(
                         model,

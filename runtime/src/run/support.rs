@@ -7,7 +7,8 @@
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
 //! arbitration, α_s scaling and velocity adaptation, guarded on everything (named signals on a
 //! backend that publishes them: a robot over the protocol); `control torque` (computed torque,
-//! `push` with eq. 28's contact term) on fully actuated platforms without steering.
+//! `push` with eq. 28's contact term) on every platform with at least as many actuators as
+//! inputs (steered and over-actuated ones included).
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -16,7 +17,7 @@ use wmm_lang::ir::{self, Guard, StateKind};
 use crate::Wmm;
 
 /// [`unsupported`], and what this robot cannot do of the mission (torque control needs a
-/// fully actuated platform without steering).
+/// at least as many actuators as inputs).
 pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
     unsupported(m).or_else(|| {
         (m.control == ir::Control::Torque)
