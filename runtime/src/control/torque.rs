@@ -13,7 +13,8 @@
 //! proportion to its size). Allocation-free.
 //!
 //! In contact ([`TorqueContact`], a task that pushes), eq. 28's contact term: the position rows
-//! act in the surface's tangent plane only; along the outward normal n the tool is to move at
+//! act in the surface's tangent plane only (with an integral of the tangential error,
+//! [`CONTACT_INTEGRAL_GAIN`], against the board's friction); along the outward normal n the tool is to move at
 //! the force loop's velocity into the surface, v_n = −into (the loop on the measured force, as
 //! under velocity control), tracked as k_n (v_n − nᵀξ̇); and the force set-point is the contact
 //! force of eq. 28, Γ̄_op += B̄ᵀ f_c with f_c = −n f_d (the force the tool is to apply). The set-
@@ -64,7 +65,16 @@ pub struct TorqueContact {
     pub into: f64,
     pub gain: f64,
     pub force_n: f64,
+    /// The operational period, s (the tangential error's integral).
+    pub period_s: f64,
 }
+
+/// The integral gain of the tangential position error in contact, 1/s³: the board's
+/// friction (μ times the pressed force) would otherwise leave a steady error that the position
+/// loop alone holds at F_t / (Λ k_p) (3.7 mm on the 2R slide). The shipped 2R contact
+/// missions under torque control end within 0.5 mm with 5, 10 and 40 (at 20 push_slide's
+/// integral overshoots the end of its slide); with 10 the two end soonest together.
+pub const CONTACT_INTEGRAL_GAIN: f64 = 10.0;
 
 /// The normal row's velocity gain in contact, 1/s: 50 (the simulator's velocity loops'
 /// bandwidth: the tool's speed into the board is killed as fast as under velocity control),
@@ -152,6 +162,8 @@ pub struct TorqueWorkspace {
     gbar: Vec<f64>,
     /// The task's accelerations (operational rows, then steering rows).
     acc: Vec<f64>,
+    /// In contact, the integral of the tangential position error (world, m·s).
+    tangential: [f64; 3],
     /// The steering rates ζ the steerable wheels are to turn at (δ_st values; the run loop's
     /// steering law), followed at the velocity gain through the inputs' null directions of
     /// the task.
@@ -228,6 +240,7 @@ impl TorqueWorkspace {
             y: vec![0.0; m + model.delta_st()],
             z: vec![0.0; m + model.delta_st()],
             acc: vec![0.0; m + model.delta_st()],
+            tangential: [0.0; 3],
             udot: vec![0.0; ndof],
             g_op: vec![0.0; ndof],
             g_red: vec![0.0; ndof],
@@ -347,15 +360,20 @@ impl TorqueWorkspace {
         let k = ws.op.lengths();
         if let Some(c) = contact {
             let n = &c.normal;
-            let (mut along, mut vn) = (0.0, 0.0);
+            let (mut along, mut vn, mut en) = (0.0, 0.0, 0.0);
             for i in 0..k {
                 along += (accel[i] + gains.kd * (rate[i] - vel[i]) + gains.kp * e[i]) * n[i];
                 vn += vel[i] * n[i];
+                en += e[i] * n[i];
             }
             let a_n = c.gain * (-c.into - vn);
             for i in 0..k {
-                acc[i] += (a_n - along) * n[i];
+                // The tangential error's integral against the friction.
+                self.tangential[i] += (e[i] - en * n[i]) * c.period_s;
+                acc[i] += (a_n - along) * n[i] + CONTACT_INTEGRAL_GAIN * self.tangential[i];
             }
+        } else {
+            self.tangential = [0.0; 3];
         }
         // Cholesky of Ā, X = Ā⁻¹B̄ᵀ, Λ⁻¹ = B̄X and its Cholesky.
         self.l.copy_from(&self.dynamics.a_bar);
@@ -710,7 +728,8 @@ mod tests {
         // The 6R robot in `position`, moving, pressed by a board along n with exactly the
         // force set-point: the torques' accelerations (the board's push included) give the
         // tool, along n, k_n (v_n − nᵀξ̇) with v_n = −into, and in the tangent plane the
-        // position rows' feedback projected, to 1e-9.
+        // position rows' feedback projected plus the tangential error's integral (carried
+        // from tick to tick), to 1e-9.
         use crate::model::kin::{Weighting, Workspace};
         use wmm_lang::ir::Operational;
         let path = format!(
@@ -733,9 +752,12 @@ mod tests {
                 into: 0.02,
                 gain: contact_gain(0.01),
                 force_n: 10.0,
+                period_s: 0.01,
             };
             let grad = vec![0.0; model.ndof()];
             let mut gamma = vec![0.0; model.ndof()];
+            // The tangential integral from the previous state's tick, carried on.
+            let before = Vector3::from(tw.tangential);
             let tick = tw
                 .command(
                     &model,
@@ -773,7 +795,13 @@ mod tests {
                 v[i] = (0..model.ndof()).map(|c| ws.jbar[(i, c)] * u[c]).sum();
                 want[i] = sp.a[i] + gains.kd * (rate[i] - v[i]) + gains.kp * e[i];
             }
-            let want = want - n * want.dot(&n) + n * contact.gain * (-contact.into - v.dot(&n));
+            // The integral: what it held plus this tick's tangential error over the period.
+            let err = Vector3::new(e[0], e[1], e[2]);
+            let integral = before + (err - n * err.dot(&n)) * contact.period_s;
+            assert!((Vector3::from(tw.tangential) - integral).norm() < 1e-15);
+            let want = want - n * want.dot(&n)
+                + n * contact.gain * (-contact.into - v.dot(&n))
+                + integral * CONTACT_INTEGRAL_GAIN;
             assert!((got - want).norm() < 1e-9, "{got} vs {want}");
         }
     }

@@ -487,6 +487,7 @@ impl<'a> Run<'a> {
                         into,
                         gain: contact_gain(self.mission.period_s),
                         force_n: fs.force_n,
+                        period_s: self.mission.period_s,
                     });
                 } else {
                     hybrid_command(
