@@ -131,9 +131,13 @@ pub fn hybrid_command(
 /// ζ = k (β* − β) bounded by [`STEER_RATE_MAX`], β* taken modulo π (a wheel rolls both ways).
 /// The steering rates do not move the end-effector at once (S's steering columns of J̄ are
 /// zero); they orient the platform's degree of mobility for the next ticks, which the
-/// operational and redundancy terms then use. Below `STEER_MIN_SPEED` the wheels hold.
+/// operational and redundancy terms then use. Below `STEER_MIN_SPEED` the wheels hold. Without
+/// steerable wheels (`zeta` empty) nothing to do.
 pub fn steering_rates(model: &Wmm, q: &[f64], xi_dot: [f64; 2], zeta: &mut [f64]) {
     zeta.fill(0.0);
+    if zeta.is_empty() {
+        return;
+    }
     let speed = xi_dot[0].hypot(xi_dot[1]);
     if speed < STEER_MIN_SPEED {
         return;

@@ -144,7 +144,7 @@ pub struct TorqueTick {
 pub struct TorqueWorkspace {
     tree: Tree,
     pub dynamics: DynWorkspace,
-    actuated: Vec<usize>,
+    map: ActuatorMap,
     /// Effort limits per actuator.
     pub effort: Vec<f64>,
     /// The tree node carrying the tool, and the tool point in its frame.
@@ -153,12 +153,6 @@ pub struct TorqueWorkspace {
     l: DMatrix<f64>,
     x: DMatrix<f64>,
     lam: DMatrix<f64>,
-    /// M̄ = SᵀM (ndof × n_act), LU-factored in place when square; over-actuated, the actuator
-    /// weights w_k² (W⁻¹) and M̄W⁻¹M̄ᵀ's Cholesky factor.
-    mbar: DMatrix<f64>,
-    perm: Vec<usize>,
-    weight: Vec<f64>,
-    mwm: DMatrix<f64>,
     gbar: Vec<f64>,
     /// The task's accelerations (operational rows, then steering rows).
     acc: Vec<f64>,
@@ -177,86 +171,26 @@ pub struct TorqueWorkspace {
     pub c_red: Vec<f64>,
 }
 
-impl TorqueWorkspace {
-    /// For `model` with m operational coordinates.
-    pub fn new(model: &Wmm, m: usize) -> Result<Self, NotTorqueControllable> {
-        let acts = actuators(model);
-        let ndof = model.ndof();
-        if acts.len() < ndof {
-            return Err(NotTorqueControllable::Actuation {
-                actuators: acts.len(),
-                ndof,
-            });
-        }
-        let effort = acts
-            .iter()
-            .map(|a| {
-                if a.coord < model.n_arm() {
-                    model.arm_limits(a.coord).effort
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
-        // Over-actuated, the torques are shared in proportion to each actuator's size: an arm
-        // joint's effort limit, a wheel's or steering motor's `wheel_effort`.
-        let weight = acts
-            .iter()
-            .map(|a| {
-                let size = if a.coord < model.n_arm() {
-                    model.arm_limits(a.coord).effort
-                } else {
-                    model.actuation.wheel_effort
-                };
-                size * size
-            })
-            .collect();
-        let n_act = acts.len();
-        let tree = Tree::whole(model);
-        let dynamics = DynWorkspace::new(model, &tree);
-        let (tool_node, tool_point) = match model.n_arm() {
-            0 => (
-                tree.index_of(model.heading_index()),
-                (model.arm.mount * model.arm.tool).translation.vector,
-            ),
-            _ => (tree.len() - 1, model.arm.tool.translation.vector),
-        };
-        Ok(TorqueWorkspace {
-            tool_node,
-            tool_point,
-            dynamics,
-            tree,
-            actuated: acts.iter().map(|a| a.coord).collect(),
-            effort,
-            l: DMatrix::zeros(ndof, ndof),
-            x: DMatrix::zeros(ndof, m + model.delta_st()),
-            lam: DMatrix::zeros(m + model.delta_st(), m + model.delta_st()),
-            mbar: DMatrix::zeros(ndof, n_act),
-            perm: vec![0; ndof],
-            weight,
-            mwm: DMatrix::zeros(ndof, ndof),
-            gbar: vec![0.0; ndof],
-            zeta_ref: vec![0.0; model.delta_st()],
-            y: vec![0.0; m + model.delta_st()],
-            z: vec![0.0; m + model.delta_st()],
-            acc: vec![0.0; m + model.delta_st()],
-            tangential: [0.0; 3],
-            udot: vec![0.0; ndof],
-            g_op: vec![0.0; ndof],
-            g_red: vec![0.0; ndof],
-            c_op: vec![0.0; n_act],
-            c_red: vec![0.0; n_act],
-        })
-    }
+/// From the reduced generalized forces to the actuators' torques: Γ̄ = M̄Γ, M̄ = SᵀM (ndof ×
+/// n_act), the actuated coordinates' rows of S.
+#[derive(Debug, Clone)]
+struct ActuatorMap {
+    /// The actuated coordinates of q.
+    actuated: Vec<usize>,
+    /// Each actuator's weight w_k² (the diagonal of W⁻¹).
+    weight: Vec<f64>,
+    /// M̄, LU-factored in place when square (with its pivots); over-actuated, M̄W⁻¹M̄ᵀ and
+    /// its Cholesky factor.
+    mbar: DMatrix<f64>,
+    perm: Vec<usize>,
+    mwm: DMatrix<f64>,
+    tmp: Vec<f64>,
+}
 
-    /// The number of actuators (the length of the torque vector).
-    pub fn n_actuators(&self) -> usize {
-        self.actuated.len()
-    }
-
-    /// M̄ at the configuration of `ws`, factored for [`TorqueWorkspace::actuator_torques`];
-    /// false if the actuators do not reach every input.
-    fn factor_actuation(&mut self, ws: &Workspace) -> bool {
+impl ActuatorMap {
+    /// M̄ at the configuration of `ws`, factored for [`ActuatorMap::torques`]; false if the
+    /// actuators do not reach every input.
+    fn factor(&mut self, ws: &Workspace) -> bool {
         let ndof = self.mbar.nrows();
         for (k, &coord) in self.actuated.iter().enumerate() {
             for c in 0..ndof {
@@ -276,13 +210,13 @@ impl TorqueWorkspace {
         cholesky_in_place(&mut self.mwm)
     }
 
-    /// The actuator torques Γ with M̄Γ = `gbar` (ndof values) into `out` (n_act values): M̄⁻¹Γ̄
-    /// when square; over-actuated, the least weighted ones, Γ = W⁻¹M̄ᵀ(M̄W⁻¹M̄ᵀ)⁻¹Γ̄, with
-    /// W⁻¹ = diag(w_k²) (each actuator's share in proportion to its size squared).
-    fn actuator_torques(&mut self, gbar: &mut [f64], out: &mut [f64]) {
+    /// The torques Γ with M̄Γ = `gbar` (ndof values, overwritten) into `out` (n_act values):
+    /// M̄⁻¹Γ̄ when square; over-actuated, the least weighted ones, Γ = W⁻¹M̄ᵀ(M̄W⁻¹M̄ᵀ)⁻¹Γ̄
+    /// (each actuator's share in proportion to its size squared).
+    fn torques(&mut self, gbar: &mut [f64], out: &mut [f64]) {
         let ndof = self.mbar.nrows();
         if self.actuated.len() == ndof {
-            lu_solve(&self.mbar, &self.perm, gbar, &mut self.udot);
+            lu_solve(&self.mbar, &self.perm, gbar, &mut self.tmp);
             out.copy_from_slice(gbar);
             return;
         }
@@ -290,6 +224,96 @@ impl TorqueWorkspace {
         for (k, o) in out.iter_mut().enumerate() {
             *o = self.weight[k] * (0..ndof).map(|c| self.mbar[(c, k)] * gbar[c]).sum::<f64>();
         }
+    }
+
+    /// M̄Γ's row `c`: the generalized force on input c of the torques `gamma`.
+    fn generalized(&self, ws: &Workspace, gamma: &[f64], c: usize) -> f64 {
+        self.actuated
+            .iter()
+            .zip(gamma)
+            .map(|(&coord, g)| ws.s[(coord, c)] * g)
+            .sum()
+    }
+}
+
+/// J̄ᵀf's row `c`: the generalized force on input c of the force `f` (world) on the tool (zero
+/// on the steering rates, which J̄ does not move).
+fn jbar_t_force(ws: &Workspace, f: &[f64; 3], c: usize) -> f64 {
+    if c >= ws.jbar.ncols() {
+        return 0.0;
+    }
+    (0..ws.op.lengths()).map(|i| ws.jbar[(i, c)] * f[i]).sum()
+}
+
+impl TorqueWorkspace {
+    /// For `model` with m operational coordinates.
+    pub fn new(model: &Wmm, m: usize) -> Result<Self, NotTorqueControllable> {
+        let acts = actuators(model);
+        let ndof = model.ndof();
+        if acts.len() < ndof {
+            return Err(NotTorqueControllable::Actuation {
+                actuators: acts.len(),
+                ndof,
+            });
+        }
+        // An arm joint's torque is bounded by its effort limit; the wheel and steering motors'
+        // are not bounded here. Over-actuated, the torques are shared in proportion to each
+        // actuator's size: that effort limit, or the motors' `wheel_effort`.
+        let (effort, size): (Vec<f64>, Vec<f64>) = acts
+            .iter()
+            .map(|a| {
+                if a.coord < model.n_arm() {
+                    let e = model.arm_limits(a.coord).effort;
+                    (e, e)
+                } else {
+                    (f64::INFINITY, model.actuation.wheel_effort)
+                }
+            })
+            .unzip();
+        let n_act = acts.len();
+        let tree = Tree::whole(model);
+        let dynamics = DynWorkspace::new(model, &tree);
+        let (tool_node, tool_point) = match model.n_arm() {
+            0 => (
+                tree.index_of(model.heading_index()),
+                (model.arm.mount * model.arm.tool).translation.vector,
+            ),
+            _ => (tree.len() - 1, model.arm.tool.translation.vector),
+        };
+        Ok(TorqueWorkspace {
+            tool_node,
+            tool_point,
+            dynamics,
+            tree,
+            map: ActuatorMap {
+                actuated: acts.iter().map(|a| a.coord).collect(),
+                weight: size.iter().map(|w| w * w).collect(),
+                mbar: DMatrix::zeros(ndof, n_act),
+                perm: vec![0; ndof],
+                mwm: DMatrix::zeros(ndof, ndof),
+                tmp: vec![0.0; ndof],
+            },
+            effort,
+            l: DMatrix::zeros(ndof, ndof),
+            x: DMatrix::zeros(ndof, m + model.delta_st()),
+            lam: DMatrix::zeros(m + model.delta_st(), m + model.delta_st()),
+            gbar: vec![0.0; ndof],
+            zeta_ref: vec![0.0; model.delta_st()],
+            y: vec![0.0; m + model.delta_st()],
+            z: vec![0.0; m + model.delta_st()],
+            acc: vec![0.0; m + model.delta_st()],
+            tangential: [0.0; 3],
+            udot: vec![0.0; ndof],
+            g_op: vec![0.0; ndof],
+            g_red: vec![0.0; ndof],
+            c_op: vec![0.0; n_act],
+            c_red: vec![0.0; n_act],
+        })
+    }
+
+    /// The number of actuators (the length of the torque vector).
+    pub fn n_actuators(&self) -> usize {
+        self.map.actuated.len()
     }
 
     /// The actuator torques into `gamma` for the set-point, at (q, u) with the tool frame at
@@ -333,10 +357,12 @@ impl TorqueWorkspace {
             op_rates(ws.op, &setpoint.v),
         );
         let accel = op_rates(ws.op, &setpoint.a);
-        let (acc, mut vel) = (&mut self.acc, [0.0; 6]);
+        // Each row's feedback ξ̈* + k_d(ξ̇* − ξ̇) + k_p e, and the tool's rates ξ̇.
+        let (acc, mut fb, mut vel) = (&mut self.acc, [0.0; 6], [0.0; 6]);
         for (i, &row) in ws.op.rows().iter().enumerate() {
             let v: f64 = (0..nb).map(|c| b[(i, c)] * u[c]).sum();
             vel[i] = v;
+            fb[i] = accel[i] + gains.kd * (rate[i] - v) + gains.kp * e[i];
             let bias = match row {
                 0..3 => jdot_u[row],
                 YAW_RATE_ROW => {
@@ -349,7 +375,7 @@ impl TorqueWorkspace {
                 }
                 _ => omega_dot[row - 3],
             };
-            acc[i] = accel[i] + gains.kd * (rate[i] - v) + gains.kp * e[i] - bias;
+            acc[i] = fb[i] - bias;
         }
         // The steering rows: ζ̇ = k_d (ζ_ref − ζ) (Ṡ is zero on β_c: no bias).
         for (j, z) in self.zeta_ref.iter().enumerate() {
@@ -362,7 +388,7 @@ impl TorqueWorkspace {
             let n = &c.normal;
             let (mut along, mut vn, mut en) = (0.0, 0.0, 0.0);
             for i in 0..k {
-                along += (accel[i] + gains.kd * (rate[i] - vel[i]) + gains.kp * e[i]) * n[i];
+                along += fb[i] * n[i];
                 vn += vel[i] * n[i];
                 en += e[i] * n[i];
             }
@@ -426,11 +452,9 @@ impl TorqueWorkspace {
                 au += a[(r, c)] * u[c];
             }
             self.g_op[r] = aud + self.dynamics.c_bar_u[r] + self.dynamics.g_bar[r];
-            if let Some(c) = contact
-                && r < nb
-            {
+            if let Some(c) = contact {
                 // B̄ᵀ f_c, f_c = −n F.
-                self.g_op[r] -= (0..k).map(|i| b[(i, r)] * c.normal[i]).sum::<f64>() * c.force_n;
+                self.g_op[r] -= jbar_t_force(ws, &c.normal, r) * c.force_n;
             }
             self.g_red[r] = -grad.get(r).copied().unwrap_or(0.0) - gains.null_damping * au;
         }
@@ -448,19 +472,12 @@ impl TorqueWorkspace {
             }
         }
         // Γ from Γ̄ = M̄Γ, M̄ = SᵀM.
-        if !self.factor_actuation(ws) {
+        if !self.map.factor(ws) {
             gamma.fill(0.0);
             return Err(TorqueFault::SingularActuation);
         }
-        let (mut g_op, mut g_red, mut c_op, mut c_red) = (
-            std::mem::take(&mut self.g_op),
-            std::mem::take(&mut self.g_red),
-            std::mem::take(&mut self.c_op),
-            std::mem::take(&mut self.c_red),
-        );
-        self.actuator_torques(&mut g_op, &mut c_op);
-        self.actuator_torques(&mut g_red, &mut c_red);
-        (self.g_op, self.g_red, self.c_op, self.c_red) = (g_op, g_red, c_op, c_red);
+        self.map.torques(&mut self.g_op, &mut self.c_op);
+        self.map.torques(&mut self.g_red, &mut self.c_red);
         let scale = scale_into_limits(&mut self.c_op, &self.effort);
         let al = alpha(&self.c_op, &self.c_red, &self.effort, alpha_max);
         for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
@@ -475,20 +492,10 @@ impl TorqueWorkspace {
     /// the state of the last [`TorqueWorkspace::command`], `force` the contact force on the
     /// tool (world, N: what the sensor measures; zero without one), into `udot`.
     pub fn accelerations(&self, ws: &Workspace, gamma: &[f64], force: &[f64; 3], udot: &mut [f64]) {
-        let k = ws.op.lengths();
         for (c, a) in udot.iter_mut().enumerate() {
-            let gbar: f64 = self
-                .actuated
-                .iter()
-                .zip(gamma)
-                .map(|(&coord, g)| ws.s[(coord, c)] * g)
-                .sum();
-            let push: f64 = if c < ws.jbar.ncols() {
-                (0..k).map(|i| ws.jbar[(i, c)] * force[i]).sum()
-            } else {
-                0.0
-            };
-            *a = gbar + push - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
+            *a = self.map.generalized(ws, gamma, c) + jbar_t_force(ws, force, c)
+                - self.dynamics.c_bar_u[c]
+                - self.dynamics.g_bar[c];
         }
         cholesky_solve(&self.l, udot);
     }
@@ -504,20 +511,13 @@ impl TorqueWorkspace {
         gamma: &mut [f64],
     ) {
         let a = &self.dynamics.a_bar;
-        let k = ws.op.lengths();
-        let mut gbar = std::mem::take(&mut self.gbar);
-        for (r, g) in gbar.iter_mut().enumerate() {
+        for (r, g) in self.gbar.iter_mut().enumerate() {
             *g = (0..udot.len()).map(|c| a[(r, c)] * udot[c]).sum::<f64>()
                 + self.dynamics.c_bar_u[r]
                 + self.dynamics.g_bar[r]
-                - if r < ws.jbar.ncols() {
-                    (0..k).map(|i| ws.jbar[(i, r)] * force[i]).sum::<f64>()
-                } else {
-                    0.0
-                };
+                - jbar_t_force(ws, force, r);
         }
-        self.actuator_torques(&mut gbar, gamma);
-        self.gbar = gbar;
+        self.map.torques(&mut self.gbar, gamma);
         for (g, &e) in gamma.iter_mut().zip(&self.effort) {
             *g = g.clamp(-e, e);
         }
@@ -694,7 +694,7 @@ mod tests {
                 // (Σ Γ_k²/w_k²), so that Γ_k/w_k² is in the range of M̄ᵀ.
                 if tw.n_actuators() > ndof {
                     let mut mbar = DMatrix::zeros(ndof, tw.n_actuators());
-                    for (k, &coord) in tw.actuated.iter().enumerate() {
+                    for (k, &coord) in tw.map.actuated.iter().enumerate() {
                         for c in 0..ndof {
                             mbar[(c, k)] = ws.s[(coord, c)];
                         }
@@ -702,7 +702,7 @@ mod tests {
                     // Γ/w² in M̄ᵀ's range: its least-squares fit M̄ᵀy leaves nothing.
                     let scaled = nalgebra::DVector::from_iterator(
                         tw.n_actuators(),
-                        gamma.iter().zip(&tw.weight).map(|(g, w)| g / w),
+                        gamma.iter().zip(&tw.map.weight).map(|(g, w)| g / w),
                     );
                     let y = (&mbar * mbar.transpose())
                         .cholesky()

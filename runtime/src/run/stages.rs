@@ -72,7 +72,9 @@ struct LoopState {
     /// The hybrid force loop, and the task it belongs to.
     force_loop: ForceLoop,
     force_state: String,
-    /// The contact force the torque floor's prediction took last tick (world, N).
+    /// Whether this tick's force reading is a contact (beyond the contact threshold), and the
+    /// contact force the torque floor's prediction took last tick (world, N).
+    contact: bool,
     last_contact: [f64; 3],
     damping: Edge,
     saturated: Edge,
@@ -210,6 +212,7 @@ impl<'a> Run<'a> {
                 signals,
                 force_loop: ForceLoop::default(),
                 force_state: String::new(),
+                contact: false,
                 last_contact: [0.0; 3],
                 damping: Edge::default(),
                 saturated: Edge::default(),
@@ -321,6 +324,7 @@ impl<'a> Run<'a> {
         let f = self.backend.force().unwrap_or([0.0; 3]);
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
         read.contact = read.force > self.config.contact_threshold_n;
+        self.state.contact = read.contact;
         self.sample.force = f;
         // The simulator's ground truth beside the estimate (no allocation after the first).
         self.sample.true_pose.clear();
@@ -514,11 +518,13 @@ impl<'a> Run<'a> {
             None => {
                 let tick = self.core.command(&now, &mut self.state.u);
                 // Steerable wheels turn towards the set-point's direction of motion.
-                if model.delta_st() > 0 {
-                    let nmob = model.n_arm() + model.delta_mob();
-                    let v = [setpoint.v[0], setpoint.v[1]];
-                    steering_rates(model, &self.q, v, &mut self.state.u[nmob..]);
-                }
+                let nmob = model.n_arm() + model.delta_mob();
+                steering_rates(
+                    model,
+                    &self.q,
+                    [setpoint.v[0], setpoint.v[1]],
+                    &mut self.state.u[nmob..],
+                );
                 self.state.acted = self.safety.limit_velocity(
                     &now,
                     self.mission.period_s,
@@ -534,10 +540,12 @@ impl<'a> Run<'a> {
                 self.state.torque.resize(tw.n_actuators(), 0.0);
                 // Steerable wheels turn towards the set-point's direction of motion, their
                 // rates followed through the task's null directions.
-                if model.delta_st() > 0 {
-                    let v = [setpoint.v[0], setpoint.v[1]];
-                    steering_rates(model, &self.q, v, &mut tw.zeta_ref);
-                }
+                steering_rates(
+                    model,
+                    &self.q,
+                    [setpoint.v[0], setpoint.v[1]],
+                    &mut tw.zeta_ref,
+                );
                 let tick = tw
                     .command(
                         model,
@@ -560,11 +568,8 @@ impl<'a> Run<'a> {
                 // is in the prediction, so that the floor's accelerations hold the velocities
                 // through it (without the extrapolation the 6R's wrist overshot its velocity
                 // limit by 1-10 % at the impact of torque_contact.wmm, at 5-20 ms).
-                let f = self.sample.force;
-                let measured = if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
-                    > config.contact_threshold_n
-                {
-                    f
+                let measured = if self.state.contact {
+                    self.sample.force
                 } else {
                     [0.0; 3]
                 };
