@@ -40,6 +40,8 @@ RUNS = [
     ("teleop", "missions/teleop.wmm", [], ["velocity", "indicators", "path"]),
     ("via_points", "missions/via_points.wmm", [], ["path"]),
     ("car_like", "missions/car_like.wmm", [], ["path"]),
+    ("tricycle", "missions/tricycle.wmm", [], ["path"]),
+    ("two_steer", "missions/two_steer.wmm", [], ["path"]),
     # In 3D (operational pose): the contact transition with the board at 0.8 m, a reach into
     # a shelf, a pose task with a near half turn on the omnidirectional platform.
     ("experimental_3d", "missions/experimental_contact_3d.wmm", [], ["force", "height", "orientation"]),

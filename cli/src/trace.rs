@@ -80,6 +80,7 @@ pub fn summary(path: &Path) -> Exit {
             EventKind::Safety { .. } => "safety changes",
             EventKind::SlowDown { .. } => "slow-down changes",
             EventKind::Obstacle { .. } => "obstacles detected",
+            EventKind::Steering { .. } => "steering singularities",
             EventKind::Fault { .. } => "faults",
             EventKind::Collision { .. } => "collisions",
         };

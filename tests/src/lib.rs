@@ -302,7 +302,8 @@ impl TraceSink for Recorder {
 }
 
 /// The smallest distance from the platform's footprint to a scene obstacle or a vertical board
-/// (a wall along its width) over a run.
+/// (a wall along its width) over a run: at the pose the controller estimated and, on the
+/// simulator, at the true one.
 pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     let (_, c) = compile(path);
     let mission = c.mission.expect("lowered");
@@ -323,7 +324,11 @@ pub fn min_clearance(path: &Path, samples: &[Sample]) -> f64 {
     samples
         .iter()
         .flat_map(|s| {
-            let [x, y, theta] = model.planar_pose(&s.q);
+            let truth =
+                (s.true_pose.len() == 3).then(|| [s.true_pose[0], s.true_pose[1], s.true_pose[2]]);
+            [Some(model.planar_pose(&s.q)), truth].into_iter().flatten()
+        })
+        .flat_map(|[x, y, theta]| {
             let (c, _) = fp.centre_in_world(x, y, theta);
             let obstacles = scene
                 .obstacles

@@ -375,9 +375,129 @@ fn teleoperation_slows_the_filtered_velocity_in_each_avoidance_zone() {
 }
 
 #[test]
-fn the_omnidirectional_and_car_like_missions_reach_their_targets() {
-    for mission in ["via_points.wmm", "car_like.wmm"] {
-        let (_, error) = run_checked(mission, &[], "finish");
-        assert!(error < 1e-3, "{mission}: final error {error} m");
+fn the_omnidirectional_mission_reaches_its_target() {
+    let (_, error) = run_checked("via_points.wmm", &[], "finish");
+    assert!(error < 1e-3, "final error {error} m");
+}
+
+#[test]
+fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torque_control() {
+    // car_like.wmm, tricycle.wmm and two_steer.wmm (examples/scenes/yard.ron: a crate ahead
+    // and right of the straight way, a box seen late) at 5, 10 and 20 ms, as written and with
+    // `control torque`: each ends in `finish` within 1 mm of its target, the footprint clear
+    // of both obstacles by more than 5 cm on every tick (estimated and true pose), no actuator
+    // beyond its limits; and the steering turned the wheels (ζ not zero). With the steering
+    // law this replaced (towards the set-point's direction alone), the car-like and two-steer
+    // platforms were held at the crate by the safety layer and timed out.
+    let dir = std::env::temp_dir().join(format!("wmm-paper-steered-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    for mission in ["car_like.wmm", "tricycle.wmm", "two_steer.wmm"] {
+        let src = std::fs::read_to_string(root().join("missions").join(mission)).expect("file");
+        let at = src.find("    robot ").expect("a robot line");
+        let torque = format!("{}    control torque\n{}", &src[..at], &src[at..])
+            .replace("\"../", &format!("\"{}/", root().display()));
+        let path = dir.join(mission);
+        std::fs::write(&path, torque).expect("written");
+        for period in ["5ms", "10ms", "20ms"] {
+            let o = [("op_period", period)];
+            let (rec, error) = run_checked(mission, &o, "finish");
+            assert!(error < 1e-3, "{mission} {period}: final error {error} m");
+            let file = root().join("missions").join(mission);
+            let clearance = min_clearance(&file, &rec.samples);
+            assert!(clearance > 0.05, "{mission} {period}: {clearance} m");
+            let steered = rec
+                .samples
+                .iter()
+                .map(|s| s.u.last().map_or(0.0, |z| z.abs()));
+            assert!(
+                steered.fold(0.0, f64::max) > 0.1,
+                "{mission}: the wheels never turned"
+            );
+            let mut rec = Recorder::default();
+            let (m, summary) = run_sim_with(&path, &o, &mut rec, |c| c);
+            assert_eq!(summary.final_state, "finish", "{mission} torque {period}");
+            assert_within_input_limits_by(&path, &m.robot, &rec.samples, 0.02);
+            assert!(rec.samples.iter().all(|s| !s.torque.is_empty()));
+            let (target, end) = (summary.last_target.expect("target"), summary.final_xi);
+            let miss = (target[0] - end[0]).hypot(target[1] - end[1]);
+            assert!(miss < 1e-3, "{mission} torque {period}: {miss} m");
+            let clearance = min_clearance(&path, &rec.samples);
+            assert!(clearance > 0.05, "{mission} torque {period}: {clearance} m");
+        }
+    }
+}
+
+#[test]
+fn the_steering_never_passes_through_a_singular_configuration_without_an_event() {
+    // tests/cases/two_steer_sideways.wmm: a sideways move asks the (1,2) platform's wheels to
+    // put their axles in line. On every tick where Σ(β_c)'s rows' sine is below the singular
+    // zone's threshold a `steering` episode is on (started at or before that tick, not yet
+    // stopped); the steering stops short (the sine never falls below 90 % of the threshold);
+    // the mission still reaches its target (the arm takes the lateral motion). And on every
+    // steered mission, ticks where the realised motion's centre of rotation is within half the
+    // ICR threshold of a steering axis (ω > 0.05 rad/s) are within an episode for that wheel.
+    use wmm_runtime::control::steering::{ICR_SINGULAR_M, SIGMA_SINGULAR};
+    let path = root().join("tests/cases/two_steer_sideways.wmm");
+    let mut rec = Recorder::default();
+    let (_, summary) = run_sim_with(&path, &[], &mut rec, |c| c);
+    assert_eq!(summary.final_state, "finish");
+    let model = wmm_tests::robot_for(&path, "../../examples/robots/two_steer_1_2_2r.ron");
+    let episode = |events: &[wmm_runtime::trace::Event], wheel: &str, t: f64| {
+        let mut on = false;
+        for e in events.iter().take_while(|e| e.t <= t + 1e-9) {
+            if let EventKind::Steering {
+                active, wheel: w, ..
+            } = &e.kind
+                && w == wheel
+            {
+                on = *active;
+            }
+        }
+        on
+    };
+    let (mut near, mut least) = (0, f64::INFINITY);
+    for s in &rec.samples {
+        let sine = model.sigma_sine(&s.q).expect("a (1,2) platform");
+        least = least.min(sine);
+        if sine < SIGMA_SINGULAR {
+            near += 1;
+            assert!(episode(&rec.events, "", s.t), "sine {sine} at {} s", s.t);
+        }
+    }
+    assert!(
+        near > 10,
+        "the mission never came near the configuration ({near} ticks)"
+    );
+    assert!(least > 0.9 * SIGMA_SINGULAR, "{least}");
+    for mission in ["car_like.wmm", "tricycle.wmm", "two_steer.wmm"] {
+        let path = root().join("missions").join(mission);
+        let (rec, _) = run_checked(mission, &[], "finish");
+        let (_, c) = wmm_tests::compile(&path);
+        let model = wmm_tests::robot_for(&path, &c.mission.expect("lowered").robot);
+        for w in rec.samples.windows(2) {
+            let (a, b) = (model.planar_pose(&w[0].q), model.planar_pose(&w[1].q));
+            let dt = w[1].t - w[0].t;
+            let omega = (b[2] - a[2]) / dt;
+            if omega.abs() < 0.05 {
+                continue;
+            }
+            // The reference point's velocity in the platform frame, then each steering
+            // wheel's centre's: its ICR distance |v_k| / |ω|.
+            let (s, c) = a[2].sin_cos();
+            let (vx, vy) = ((b[0] - a[0]) / dt, (b[1] - a[1]) / dt);
+            let (px, py) = (c * vx + s * vy, -s * vx + c * vy);
+            for &k in model.steerable() {
+                let wh = &model.wheels[k];
+                let (cx, cy) = (wh.l * wh.alpha.cos(), wh.l * wh.alpha.sin());
+                let d = (px - omega * cy).hypot(py + omega * cx) / omega.abs();
+                if d < ICR_SINGULAR_M / 2.0 {
+                    assert!(
+                        episode(&rec.events, &wh.name, w[1].t),
+                        "{mission} at {} s",
+                        w[1].t
+                    );
+                }
+            }
+        }
     }
 }

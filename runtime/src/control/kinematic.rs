@@ -6,15 +6,8 @@ use nalgebra::Isometry3;
 
 use crate::{
     control::setpoint::{ForceSetpoint, Setpoint, op_error, op_rates},
-    model::{Wmm, kin::Workspace},
+    model::kin::Workspace,
 };
-
-/// Gain of the steering law, 1/s: the wheels turn towards their target angle at this rate.
-pub const STEER_GAIN: f64 = 2.0;
-/// The steering rates' bound, rad/s.
-pub const STEER_RATE_MAX: f64 = 1.0;
-/// Below this set-point speed (m/s) the wheels keep their angle.
-const STEER_MIN_SPEED: f64 = 0.01;
 
 /// Gains of the operational controller: configuration, not state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,46 +118,6 @@ pub fn hybrid_command(
     apply_pinv(ws, &zdot, u);
 }
 
-/// The steering rates ζ (δ_st values, into `zeta`) of a platform with steerable wheels: each
-/// steering wheel turns towards the angle at which it would roll along the operational
-/// set-point's velocity `xi_dot` (the platform following the end-effector, without turning),
-/// ζ = k (β* − β) bounded by [`STEER_RATE_MAX`], β* taken modulo π (a wheel rolls both ways).
-/// The steering rates do not move the end-effector at once (S's steering columns of J̄ are
-/// zero); they orient the platform's degree of mobility for the next ticks, which the
-/// operational and redundancy terms then use. Below `STEER_MIN_SPEED` the wheels hold. Without
-/// steerable wheels (`zeta` empty) nothing to do.
-pub fn steering_rates(model: &Wmm, q: &[f64], xi_dot: [f64; 2], zeta: &mut [f64]) {
-    zeta.fill(0.0);
-    if zeta.is_empty() {
-        return;
-    }
-    let speed = xi_dot[0].hypot(xi_dot[1]);
-    if speed < STEER_MIN_SPEED {
-        return;
-    }
-    // The velocity in the platform's frame: R(ϑ)ᵀ ξ̇*.
-    let theta = model.planar_pose(q)[2];
-    let (s, c) = theta.sin_cos();
-    let (vx, vy) = (
-        c * xi_dot[0] + s * xi_dot[1],
-        -s * xi_dot[0] + c * xi_dot[1],
-    );
-    let heading = vy.atan2(vx);
-    for (k, (z, &wheel)) in zeta.iter_mut().zip(model.steerable()).enumerate() {
-        // The wheel's axle (cos(α + β), sin(α + β)) must be across the velocity.
-        let alpha = model.wheels[wheel].alpha;
-        let beta = model.steering_angles(q)[k];
-        let target = heading + std::f64::consts::FRAC_PI_2 - alpha;
-        let d = (target - beta).rem_euclid(std::f64::consts::PI);
-        let d = if d > std::f64::consts::FRAC_PI_2 {
-            d - std::f64::consts::PI
-        } else {
-            d
-        };
-        *z = (STEER_GAIN * d).clamp(-STEER_RATE_MAX, STEER_RATE_MAX);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -209,51 +162,5 @@ mod tests {
         kinematic_command(&ws, &Gains { kp: 3.0 }, &sp, &tool, &mut u);
         let v = &ws.jbar * nalgebra::DVector::from_column_slice(&u);
         assert!((v[0] - (0.2 + 0.03)).abs() < 1e-12 && (v[1] + 0.1).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_steering_law_aligns_the_wheels_with_the_set_point_velocity() {
-        for file in [
-            "car_like_2r.ron",
-            "tricycle_2_1_2r.ron",
-            "two_steer_1_2_2r.ron",
-        ] {
-            let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
-            let m = crate::files::robot::load(&std::fs::read_to_string(path).expect("readable"))
-                .expect("valid");
-            let ds = m.delta_st();
-            assert!(ds > 0, "{file}");
-            for (heading_deg, platform_deg) in [(45.0f64, 0.0f64), (-120.0, 30.0), (180.0, 0.0)] {
-                let mut q = m.home.clone();
-                q[m.platform_index() + 2] = platform_deg.to_radians();
-                let h = heading_deg.to_radians();
-                let v = [0.2 * h.cos(), 0.2 * h.sin()];
-                let mut zeta = vec![0.0; ds];
-                let start: Vec<f64> = (0..ds).map(|k| q[m.steer_index() + k]).collect();
-                for _ in 0..500 {
-                    steering_rates(&m, &q, v, &mut zeta);
-                    for (k, z) in zeta.iter().enumerate() {
-                        assert!(z.abs() <= STEER_RATE_MAX, "{file}: ζ = {z}");
-                        q[m.steer_index() + k] += z * 0.01;
-                    }
-                }
-                for (k, &wheel) in m.steerable().iter().enumerate().take(ds) {
-                    let beta = q[m.steer_index() + k];
-                    // The axle, in the world, across the velocity: the wheel rolls along it.
-                    let a = m.wheels[wheel].alpha + beta + platform_deg.to_radians();
-                    let across = (a.cos() * v[0] + a.sin() * v[1]) / 0.2;
-                    assert!(across.abs() < 1e-3, "{file} {heading_deg}°: {across}");
-                    // Modulo π: it never turns more than a quarter turn.
-                    let turned = (beta - start[k]).abs();
-                    assert!(
-                        turned <= std::f64::consts::FRAC_PI_2 + 1e-9,
-                        "{file}: {turned}"
-                    );
-                }
-                // At rest the wheels hold.
-                steering_rates(&m, &q, [0.0, 0.001], &mut zeta);
-                assert!(zeta.iter().all(|&z| z == 0.0));
-            }
-        }
     }
 }

@@ -1081,6 +1081,24 @@ impl Wmm {
         }
     }
 
+    /// With one degree of mobility from two steering rows (Σ(β_c) = c_a × c_b of a (1,2)
+    /// platform): the sine of the rows' angle, |c_a × c_b| / (|c_a| |c_b|), 0 where the two
+    /// axle lines coincide (Σ(β_c)'s singular configuration). `None` for the other types (a
+    /// car-like's rows come from a fixed and a steerable wheel, whose axle lines never
+    /// coincide: the steerable wheel is off the fixed axle).
+    pub fn sigma_sine(&self, q: &[f64]) -> Option<f64> {
+        let SigmaRule::Cross { a, b } = self.sigma_rule else {
+            return None;
+        };
+        if self.wheels[a].kind != WheelKind::Steerable
+            || self.wheels[b].kind != WheelKind::Steerable
+        {
+            return None;
+        }
+        let (ca, cb) = (v3(self.row(a, q)), v3(self.row(b, q)));
+        Some(ca.cross(&cb).norm() / (ca.norm() * cb.norm()))
+    }
+
     /// Platform frame in the world at q.
     pub fn platform_pose(&self, q: &[f64]) -> Isometry3<f64> {
         let [x, y, theta] = self.planar_pose(q);

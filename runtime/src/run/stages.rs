@@ -18,10 +18,11 @@ use super::{
 use crate::{
     backend::{Backend, BackendError},
     control::{
-        kinematic::{ForceLoop, hybrid_command, kinematic_command, steering_rates},
+        kinematic::{ForceLoop, hybrid_command, kinematic_command},
         reactive::{self, Core, Env, Now, Obstacles},
         safety::{Acted, Bound, Safety},
         setpoint::{Setpoint, op_error, op_rates},
+        steering::{Motions, Singular, Steering, Twist, wanted_motion},
         torque::{TorqueContact, TorqueWorkspace, contact_gain},
     },
     dynamics::{DynWorkspace, Tree},
@@ -104,6 +105,8 @@ pub(super) struct Run<'a> {
     ws: Workspace,
     inertia: Option<InertiaWeight>,
     core: Core,
+    /// The steering rates of steerable wheels and their singular episodes.
+    steering: Steering,
     torque: Option<TorqueWorkspace>,
     /// The floor beneath the controller, and the commanded accelerations it bounds under
     /// `control torque`.
@@ -197,6 +200,7 @@ impl<'a> Run<'a> {
             ws,
             inertia,
             core,
+            steering: Steering::new(model),
             torque,
             obstacles: Obstacles::new(world.scene),
             true_q: q.clone(),
@@ -517,13 +521,16 @@ impl<'a> Run<'a> {
         match &mut self.torque {
             None => {
                 let tick = self.core.command(&now, &mut self.state.u);
-                // Steerable wheels turn towards the set-point's direction of motion.
+                // Steerable wheels: the rows ζ of the extended task.
                 let nmob = model.n_arm() + model.delta_mob();
-                steering_rates(
-                    model,
-                    &self.q,
-                    [setpoint.v[0], setpoint.v[1]],
-                    &mut self.state.u[nmob..],
+                let (mobility, zeta) = self.state.u.split_at_mut(nmob);
+                steer(
+                    &mut self.steering,
+                    &self.core,
+                    &now,
+                    setpoint,
+                    mobility,
+                    zeta,
                 );
                 self.state.acted = self.safety.limit_velocity(
                     &now,
@@ -538,12 +545,15 @@ impl<'a> Run<'a> {
                 self.backend.observe_velocity(&mut self.state.u)?;
                 self.grad.copy_from_slice(self.core.input_gradient(&now));
                 self.state.torque.resize(tw.n_actuators(), 0.0);
-                // Steerable wheels turn towards the set-point's direction of motion, their
-                // rates followed through the task's null directions.
-                steering_rates(
-                    model,
-                    &self.q,
-                    [setpoint.v[0], setpoint.v[1]],
+                // Steerable wheels: the rows ζ of the extended task, followed through the
+                // task's null directions.
+                let nmob = model.n_arm() + model.delta_mob();
+                steer(
+                    &mut self.steering,
+                    &self.core,
+                    &now,
+                    setpoint,
+                    &self.state.u[..nmob],
                     &mut tw.zeta_ref,
                 );
                 let tick = tw
@@ -677,6 +687,8 @@ impl<'a> Run<'a> {
                 self.new_events.push(Event { t, kind });
             }
         }
+        self.steering_events(t);
+        let st = &mut self.state;
         let lambda = self.ws.lambda;
         if let Some(active) = st.damping.update(lambda > 0.0) {
             let kind = EventKind::Damping {
@@ -781,13 +793,37 @@ impl<'a> Run<'a> {
 
     /// Ends the run, the same way whatever ended it: the robot stopped, a last sample with no
     /// command, and the events that say why (the executor has reported a final state itself).
+    /// The steering's singular episodes that changed this tick, as events.
+    fn steering_events(&mut self, t: f64) {
+        let task = self.exec.current();
+        for &(what, active) in &self.steering.changes {
+            let (wheel, value) = match what {
+                Singular::Icr { wheel, distance_m } => {
+                    (self.model.wheels[wheel].name.clone(), distance_m)
+                }
+                Singular::Sigma { sine } => (String::new(), sine),
+            };
+            let kind = EventKind::Steering {
+                active,
+                wheel,
+                value,
+                task: task.to_string(),
+            };
+            self.new_events.push(Event { t, kind });
+        }
+        self.steering.changes.clear();
+    }
+
     fn finish(&mut self, ending: Ending) -> Result<RunOutcome, RunError> {
-        // What this tick found before it ended comes first; a safety episode still on ends
-        // with the run (with its most binding bound).
+        // What this tick found before it ended comes first; a safety episode or a steering
+        // singularity still on ends with the run (with its most binding bound, its last
+        // measure).
         if self.state.guarded.update(false).is_some() {
             let e = self.safety_event(self.t(), false, self.state.guard_least);
             self.new_events.push(e);
         }
+        self.steering.end(self.model);
+        self.steering_events(self.t());
         self.flush_events()?;
         let stopped = self.backend.stop();
         let t = self.t();
@@ -882,6 +918,46 @@ impl<'a> Run<'a> {
             final_q: self.q,
         }
     }
+}
+
+/// The steering rates ζ into `zeta` (`control::steering`): the wanted motion from the
+/// set-point and the potential's gradient of this tick's command; `mobility` the mobility
+/// inputs [u_m; η] commanded (kinematic) or measured (torque), whose platform motion S u the
+/// singular episodes also watch.
+fn steer(
+    steering: &mut Steering,
+    core: &Core,
+    now: &Now<'_>,
+    setpoint: &Setpoint,
+    mobility: &[f64],
+    zeta: &mut [f64],
+) {
+    if zeta.is_empty() {
+        return;
+    }
+    let (model, s) = (now.model, &now.ws.s);
+    let g = core.q_gradient();
+    let a = core.alpha_max();
+    let wanted = wanted_motion(model, [setpoint.v[0], setpoint.v[1]], g, a);
+    let p = model.platform_index();
+    let rate = |r: usize| {
+        (0..mobility.len())
+            .map(|c| s[(r, c)] * mobility[c])
+            .sum::<f64>()
+    };
+    let commanded = Twist {
+        v: [rate(p), rate(p + 1)],
+        omega: rate(p + 2),
+    };
+    let s0 = model.steer_index();
+    steering.rates(
+        model,
+        now.q,
+        Motions { wanted, commanded },
+        &g[s0..s0 + zeta.len()],
+        a,
+        zeta,
+    );
 }
 
 /// The index of the first value that is NaN or infinite.

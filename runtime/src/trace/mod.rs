@@ -85,6 +85,17 @@ pub enum EventKind {
         #[serde(default)]
         redundancy: Option<f64>,
     },
+    /// A steering singularity started (or ended): the wanted motion's centre of rotation
+    /// within reach of steerable wheel `wheel`'s steering axis (`value` its distance, m), or,
+    /// `wheel` empty, Σ(β_c) near its singular configuration, the two steering axles nearly in
+    /// line (`value` the sine of their rows' angle). The steering holds the wheel, or stops
+    /// turning towards the configuration, meanwhile.
+    Steering {
+        active: bool,
+        wheel: String,
+        value: f64,
+        task: String,
+    },
     /// An obstacle became known to the controller, at this distance from the footprint (m).
     Obstacle { name: String, distance: f64 },
     /// Two bodies overlapped (the robot's with the scene's or its own): which, where (world,

@@ -320,6 +320,29 @@ pub fn event_line(e: &Event) -> String {
                 fmt_num(v, 3)
             );
         }
+        EventKind::Steering {
+            active,
+            wheel,
+            value,
+            task,
+        } => {
+            let what = if wheel.is_empty() {
+                format!(
+                    "the steering axles nearly in line, sine {}",
+                    fmt_num(*value, 3)
+                )
+            } else {
+                format!(
+                    "the centre of rotation {} m from `{wheel}`'s steering axis",
+                    fmt_num(*value, 3)
+                )
+            };
+            let _ = write!(
+                out,
+                "{} steering singularity in {task} ({what})",
+                if *active { "start" } else { "stop" }
+            );
+        }
         EventKind::Obstacle { name, distance } => {
             let _ = write!(
                 out,

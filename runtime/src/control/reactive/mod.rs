@@ -143,6 +143,9 @@ pub struct Core {
     grad_always: Vec<f64>,
     g_always: Vec<f64>,
     c_always: Vec<f64>,
+    /// This tick's ∇P over q: the arbitration's blended gradient plus the `always`
+    /// constraints' (with the gains), for the steering (`control::steering`).
+    grad_q: Vec<f64>,
 }
 
 /// Armijo's rule for α_s,max: the largest α in {1, ½, ¼, …} for which one period of the
@@ -227,6 +230,7 @@ impl Core {
             always_since: vec![f64::NEG_INFINITY; k],
             always_changes: Vec::with_capacity(k),
             grad_always: vec![0.0; n],
+            grad_q: vec![0.0; n],
             g_always: vec![0.0; nmob],
             c_always: vec![0.0; nmob],
             active: None,
@@ -526,7 +530,9 @@ impl Core {
                 *uc += alpha_first * red;
             }
         }
-        if !self.blended_gradient(now) {
+        let blended = self.blended_gradient(now);
+        self.collect_q_gradient(first, blended);
+        if !blended {
             self.c_red.fill(0.0);
             self.g.fill(0.0);
             return Tick {
@@ -625,12 +631,16 @@ impl Core {
     /// first).
     pub fn input_gradient(&mut self, now: &Now<'_>) -> &[f64] {
         let Now { ws, .. } = *now;
-        if self.blended_gradient(now) {
+        // The `always` constraints first: their evaluation passes through `grad`.
+        let first = self.always_gradient(now);
+        let blended = self.blended_gradient(now);
+        if blended {
             input_gradient_of(ws, &self.grad, &mut self.g);
         } else {
             self.g.fill(0.0);
         }
-        if self.always_gradient(now) {
+        self.collect_q_gradient(first, blended);
+        if first {
             input_gradient_of(ws, &self.grad_always, &mut self.g_always);
             let (a, b) = (
                 dot(&self.g_always, &self.g),
@@ -642,6 +652,24 @@ impl Core {
             }
         }
         &self.g
+    }
+
+    /// ∇P over q of the last [`Core::command`] or [`Core::input_gradient`]: the arbitration's
+    /// blended gradient plus the `always` constraints' (zeros when none acts).
+    pub fn q_gradient(&self) -> &[f64] {
+        &self.grad_q
+    }
+
+    fn collect_q_gradient(&mut self, always: bool, blended: bool) {
+        self.grad_q.fill(0.0);
+        for (k, q) in self.grad_q.iter_mut().enumerate() {
+            if blended {
+                *q += self.grad[k];
+            }
+            if always {
+                *q += self.grad_always[k];
+            }
+        }
     }
 
     /// The weight of `always` constraint k at t: β² of its blend in since it turned on,
