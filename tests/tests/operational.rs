@@ -1046,7 +1046,7 @@ fn every_example_robot_reaches_under_torque_control_steered_and_over_actuated_in
         let stem = stem_of(&p);
         // In `position` where the arm reaches in 3D: in the plane a 6R arm's height is left to
         // the potentials, and under torque control the manipulability's motion takes the tool
-        // into the platform (the collision check stops it; not yet the torque floor).
+        // down to the platform (the safety layer's own-platform bound holds it there).
         let (op, target) = if m.operational_rank(wmm_runtime::model::Operational::Position) == 3 {
             (
                 "position",

@@ -428,6 +428,62 @@ fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torqu
 }
 
 #[test]
+fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_control_too() {
+    // Each shipped mission that does not choose its control (or asks for `alpha_max armijo`,
+    // which torque control refuses by name), with `control torque` added: the same final
+    // state, within 1 mm of its last target, and the tool's end within 1 mm of where the
+    // mission as written ends — but for the tele-operation, whose set-point is the operator's
+    // (integrated on line from the joystick, it ends where the filtered stream took it).
+    let dir = std::env::temp_dir().join(format!("wmm-paper-all-torque-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let mut ran = Vec::new();
+    for file in wmm_tests::shipped_missions() {
+        let src = std::fs::read_to_string(&file).expect("file");
+        if src.contains("    control ") || src.contains("alpha_max armijo") {
+            continue;
+        }
+        let name = file.file_name().and_then(|n| n.to_str()).expect("a name");
+        let at = src.find("    robot ").expect("a robot line");
+        let torque = format!("{}    control torque\n{}", &src[..at], &src[at..])
+            .replace("\"../", &format!("\"{}/", root().display()));
+        let path = dir.join(name);
+        std::fs::write(&path, torque).expect("written");
+        let (_, kin) = run_sim_with(&file, &[], &mut wmm_runtime::trace::NoTrace, |c| c);
+        let mut rec = Recorder::default();
+        let (m, tq) = run_sim_with(&path, &[], &mut rec, |c| c);
+        assert_eq!(tq.final_state, kin.final_state, "{name}");
+        // The measured velocities: within 2 % of the limits by the floor's one-period
+        // prediction, but at the 2R's impact (contact_transition: 2.03 % at 7.55 s).
+        assert_within_input_limits_by(&path, &m.robot, &rec.samples, 0.025);
+        let linear = if kin.final_xi.len() == 2 { 2 } else { 3 };
+        let dist = |a: &[f64], b: &[f64]| {
+            (0..linear)
+                .map(|k| (a[k] - b[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let target = tq.last_target.clone().expect("a target");
+        assert!(
+            dist(&tq.final_xi, &target) < 1e-3,
+            "{name}: from its target"
+        );
+        if name != "teleop.wmm" {
+            let apart = dist(&tq.final_xi, &kin.final_xi);
+            assert!(
+                apart < 1e-3,
+                "{name}: {apart} m from the kinematic run's end"
+            );
+        }
+        ran.push(name.to_string());
+    }
+    assert!(ran.len() >= 15, "{ran:?}");
+    assert!(
+        ran.iter().any(|n| n == "experimental_contact.wmm"),
+        "{ran:?}"
+    );
+}
+
+#[test]
 fn the_steering_never_passes_through_a_singular_configuration_without_an_event() {
     // tests/cases/two_steer_sideways.wmm: a sideways move asks the (1,2) platform's wheels to
     // put their axles in line. On every tick where Σ(β_c)'s rows' sine is below the singular

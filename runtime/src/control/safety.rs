@@ -21,7 +21,7 @@ use crate::{
             Now,
             potentials::{
                 Env, arm_distance, centre_gradient, cylinder_distance, footprint_centre,
-                named_platform_clearances, platform_clearances,
+                named_platform_clearances, platform_clearances, platform_self_distance,
             },
         },
     },
@@ -54,6 +54,10 @@ const FREE_DAMPING: f64 = 1e-3;
 /// A command beyond a bound by less than this (relative) is within it: the controller's own
 /// scaling into the velocity limits rounds.
 const SLACK: f64 = 1e-9;
+/// The stop margin of the arm's links from its own platform, m: none (the collision check's
+/// own geometry, contact allowed, as a task may put the tool on the platform's top; the
+/// robot's own geometry is known exactly, unlike an obstacle's).
+pub const SELF_CLEARANCE_M: f64 = 0.0;
 /// Rounds of projections before the command is scaled into the bounds.
 const ROUNDS: usize = 8;
 
@@ -69,6 +73,8 @@ pub enum Bound {
     Platform,
     /// The arm's links towards an obstacle.
     Arm,
+    /// The arm's links (but the first) towards its own platform's volume.
+    SelfPlatform,
 }
 
 /// The bound that acted this tick, and how far it held the command back: the allowed rate
@@ -225,6 +231,7 @@ impl Safety {
                     .map_or("", |x| x.2);
                 format!("the platform's clearance from `{name}`")
             }
+            Bound::SelfPlatform => "the arm's clearance from the platform".to_string(),
             Bound::Arm => {
                 let nodes: Vec<_> = ws.frames[1..]
                     .iter()
@@ -310,6 +317,14 @@ impl Safety {
                 dt,
             );
             self.push_plane(ws, 0..model.platform_index() + 3, b, Bound::Arm);
+        }
+        // The arm's links above its own platform: under torque control the redundancy's
+        // motion can fold the tool down onto it (the collision check would stop the run).
+        // (A planar arm at the platform's top cannot come lower: no bound then.)
+        let d = platform_self_distance(model, ws, Some(&mut self.gq));
+        if d - SELF_CLEARANCE_M < OBSTACLE_RANGE_M && self.gq[..nm].iter().any(|&g| g != 0.0) {
+            let b = allowed(d - SELF_CLEARANCE_M, OBSTACLE_DECELERATION, dt);
+            self.push_plane(ws, 0..nm, b, Bound::SelfPlatform);
         }
     }
 
@@ -557,6 +572,75 @@ fn correct(x: &mut [f64], g: &[f64], n: &[f64], excess: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_example_robot_starts_clear_of_its_platform_and_the_gradient_is_the_distances() {
+        // The arm's clearance from its own platform at home: beyond the collision clearance on
+        // every example robot whose arm can come lower (else the bound would hold it from the
+        // start; a planar arm at the platform's top cannot); its gradient over the arm's
+        // coordinates matches central differences at random configurations, and is zero
+        // over the platform's pose.
+        use crate::model::{Operational, kin::Weighting};
+        let robots = crate::files::robot::example_robots();
+        assert!(robots.len() >= 12);
+        let mut seed = 7u64;
+        let mut rand = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut checked = 0;
+        for (path, m) in robots {
+            let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+            ws.evaluate(&m, &m.home);
+            let mut g = vec![0.0; m.n()];
+            let d = platform_self_distance(&m, &ws, Some(&mut g));
+            let movable = g[..m.n_arm()].iter().any(|&x| x != 0.0);
+            assert!(d > 0.0 || !movable, "{}: {d} m at home", path.display());
+            assert!(
+                g[m.platform_index()..].iter().all(|&x| x == 0.0),
+                "{}",
+                path.display()
+            );
+            for _ in 0..5 {
+                let mut q = m.home.clone();
+                for (k, x) in q.iter_mut().enumerate().take(m.n_arm()) {
+                    let l = m.arm_limits(k);
+                    let span = (l.upper - l.lower).min(2.0);
+                    *x = (*x + span * rand()).clamp(l.lower, l.upper);
+                }
+                q[m.heading_index()] = rand() * 6.0;
+                ws.evaluate(&m, &q);
+                let mut g = vec![0.0; m.n()];
+                let d0 = platform_self_distance(&m, &ws, Some(&mut g));
+                let h = 1e-6;
+                for k in (0..m.n_arm()).chain(m.platform_index()..m.platform_index() + 3) {
+                    let mut qp = q.clone();
+                    qp[k] += h;
+                    ws.evaluate(&m, &qp);
+                    let up = platform_self_distance(&m, &ws, None);
+                    qp[k] -= 2.0 * h;
+                    ws.evaluate(&m, &qp);
+                    let down = platform_self_distance(&m, &ws, None);
+                    let fd = (up - down) / (2.0 * h);
+                    // Where the nearest point changes within ±h the difference is not a
+                    // derivative: skip those (rare).
+                    if (up - d0).abs() > 1e-3 || (down - d0).abs() > 1e-3 {
+                        continue;
+                    }
+                    assert!(
+                        (fd - g[k]).abs() < 1e-5,
+                        "{}: coordinate {k}: {fd} vs {}",
+                        path.display(),
+                        g[k]
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 300, "{checked}");
+    }
 
     #[test]
     fn the_allowed_rate_brakes_to_a_stop_and_settles_near_it() {

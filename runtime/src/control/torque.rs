@@ -628,20 +628,9 @@ mod tests {
         // ζ̇ = k_d(ζ_ref − ζ) through eq. 27, M̄Γ equal to the Γ̄ asked for, to 1e-9.
         use crate::model::kin::{Weighting, Workspace};
         use wmm_lang::ir::Operational;
-        let dir = format!("{}/../examples/robots", env!("CARGO_MANIFEST_DIR"));
-        let mut files: Vec<_> = std::fs::read_dir(&dir)
-            .expect("examples")
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "ron"))
-            .collect();
-        files.sort();
         let (mut steered, mut over) = (0, 0);
         let mut seed = 11u64;
-        for path in &files {
-            let src = std::fs::read_to_string(path).expect("file");
-            let mut read =
-                |f: &str| std::fs::read_to_string(format!("{dir}/{f}")).map_err(|e| e.to_string());
-            let model = crate::files::robot::load_with(&src, &mut read).expect("valid");
+        for (path, model) in crate::files::robot::example_robots() {
             let mut ws =
                 Workspace::new(&model, Operational::Planar, Weighting::Identity).expect("ws");
             let mut tw = TorqueWorkspace::new(&model, 2).expect("torque");

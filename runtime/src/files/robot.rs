@@ -921,3 +921,26 @@ fn build(
         home_arm: d.home.arm.clone(),
     }
 }
+
+/// Every example robot (examples/robots/*.ron, their URDFs read beside them), sorted by file
+/// name, for the crate's tests.
+#[cfg(test)]
+pub(crate) fn example_robots() -> Vec<(std::path::PathBuf, crate::model::Wmm)> {
+    let dir = format!("{}/../examples/robots", env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("examples")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    files.sort();
+    files
+        .into_iter()
+        .map(|path| {
+            let src = std::fs::read_to_string(&path).expect("file");
+            let mut read =
+                |f: &str| std::fs::read_to_string(format!("{dir}/{f}")).map_err(|e| e.to_string());
+            let model = load_with(&src, &mut read).expect("valid");
+            (path, model)
+        })
+        .collect()
+}

@@ -348,30 +348,94 @@ pub(crate) fn arm_distance(
         let (d, m, s, dir) = best;
         // Beyond `within` the distance is not wanted: nor its gradient.
         if d.is_finite() && !(within.is_finite() && d > within) {
+            link_point_gradient(model, ws, m, s, dir, g);
             let p = at(m, s);
-            // ∂(node)/∂q_i: joint i moves node n when i < n − 1 (or i = n − 1 for a
-            // prismatic joint); the point's column blends its two nodes'.
-            let column = |n: usize, i: usize, joint: &crate::model::Joint| {
-                let f = &ws.frames[2 + i];
-                let z = f.rotation * joint.axis.into_inner();
-                let moved = i + 1 < n || (i + 1 == n && joint.kind == JointKind::Prismatic);
-                match joint.kind {
-                    _ if !moved => Vector3::zeros(),
-                    JointKind::Revolute => z.cross(&(node(n) - f.translation.vector)),
-                    JointKind::Prismatic => z,
-                }
-            };
-            // A mimic joint's column adds, times its multiplier, to its coordinate's.
-            for (i, joint) in model.arm.joints.iter().enumerate() {
-                let col = column(m, i, joint) * (1.0 - s) + column(m + 1, i, joint) * s;
-                let c = model.coupling(i);
-                g[c.coord] += c.scale * dir.dot(&col);
-            }
             let k = model.platform_index();
             let r = p - ws.frames[0].translation.vector;
             g[k] = dir.x;
             g[k + 1] = dir.y;
             g[k + 2] = dir.dot(&Vector3::new(-r.y, r.x, 0.0));
+        }
+    }
+    best.0
+}
+
+/// Adds to `g` (over q) the arm coordinates' part of the gradient of a distance along the unit
+/// `dir` at the point a fraction `s` along link m (chain node m to m + 1, as
+/// [`arm_distance`] numbers them).
+fn link_point_gradient(
+    model: &Wmm,
+    ws: &Workspace,
+    m: usize,
+    s: f64,
+    dir: Vector3<f64>,
+    g: &mut [f64],
+) {
+    let node = |m: usize| ws.frames[1 + m].translation.vector;
+    // ∂(node)/∂q_i: joint i moves node n when i < n − 1 (or i = n − 1 for a prismatic joint);
+    // the point's column blends its two nodes'.
+    let column = |n: usize, i: usize, joint: &crate::model::Joint| {
+        let f = &ws.frames[2 + i];
+        let z = f.rotation * joint.axis.into_inner();
+        let moved = i + 1 < n || (i + 1 == n && joint.kind == JointKind::Prismatic);
+        match joint.kind {
+            _ if !moved => Vector3::zeros(),
+            JointKind::Revolute => z.cross(&(node(n) - f.translation.vector)),
+            JointKind::Prismatic => z,
+        }
+    };
+    // A mimic joint's column adds, times its multiplier, to its coordinate's.
+    for (i, joint) in model.arm.joints.iter().enumerate() {
+        let col = column(m, i, joint) * (1.0 - s) + column(m + 1, i, joint) * s;
+        let c = model.coupling(i);
+        g[c.coord] += c.scale * dir.dot(&col);
+    }
+}
+
+/// The arm's clearance from its own platform, m, as the collision check sees it: a link's
+/// point (radius r) collides when it is lower than r beneath the platform's top and within r
+/// of the footprint. Over the links but the first (the one standing on the platform), sampled
+/// at [`LINK_SAMPLES`] and at the tool point, the least of: above that height and over the
+/// footprint, the height above it; beneath it, the horizontal distance beyond the footprint
+/// (points above it and beside the footprint have nothing under them). With `grad`, the
+/// nearest point's gradient over q: the arm coordinates' alone (the platform carries its volume
+/// with it). ∞ where no point is over or beneath the footprint.
+pub(crate) fn platform_self_distance(model: &Wmm, ws: &Workspace, grad: Option<&mut [f64]>) -> f64 {
+    let nc = model.n_chain();
+    let node = |m: usize| ws.frames[1 + m].translation.vector;
+    let at = |m: usize, s: f64| node(m) * (1.0 - s) + node(m + 1) * s;
+    let (c, _) = footprint_centre(model, ws);
+    let (radius, top) = (model.footprint.radius(), model.arm.mount.translation.z);
+    let mut best = (f64::INFINITY, 0usize, 0.0, Vector3::zeros());
+    for m in 1..=nc {
+        let r = model.collision.radius(m);
+        // The tool point closes the last link.
+        let last = (m == nc).then_some(1.0);
+        for s in LINK_SAMPLES.iter().copied().chain(last) {
+            let p = at(m, s);
+            let (dx, dy) = (p.x - c[0], p.y - c[1]);
+            let horizontal = (dx * dx + dy * dy).sqrt();
+            let (d, dir) = if p.z >= top - r {
+                if horizontal >= radius + r {
+                    continue;
+                }
+                (p.z - (top - r), Vector3::z())
+            } else if horizontal > 0.0 {
+                let u = Vector3::new(dx / horizontal, dy / horizontal, 0.0);
+                (horizontal - (radius + r), u)
+            } else {
+                (-(radius + r), Vector3::x())
+            };
+            if d < best.0 {
+                best = (d, m, s, dir);
+            }
+        }
+    }
+    if let Some(g) = grad {
+        g.fill(0.0);
+        let (d, m, s, dir) = best;
+        if d.is_finite() {
+            link_point_gradient(model, ws, m, s, dir, g);
         }
     }
     best.0
