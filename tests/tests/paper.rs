@@ -257,6 +257,17 @@ fn the_torque_controlled_contact_transition_presses_and_impact_reduction_lowers_
     }
 }
 
+/// The shipped mission `src` (a file under missions/) with `control torque` added, written as
+/// `name` into `dir` (its relative paths made absolute): the path to run.
+fn under_torque(dir: &std::path::Path, name: &str, src: &str) -> std::path::PathBuf {
+    let at = src.find("    robot ").expect("a robot line");
+    let torque = format!("{}    control torque\n{}", &src[..at], &src[at..])
+        .replace("\"../", &format!("\"{}/", root().display()));
+    let path = dir.join(name);
+    std::fs::write(&path, torque).expect("written");
+    path
+}
+
 #[test]
 fn the_2r_contact_missions_run_under_torque_control_too() {
     // contact_transition.wmm (at 5, 10, 20 ms) and push_slide.wmm with `control torque`: the
@@ -270,11 +281,7 @@ fn the_2r_contact_missions_run_under_torque_control_too() {
         ("push_slide.wmm", &[][..]),
     ] {
         let src = std::fs::read_to_string(root().join("missions").join(mission)).expect("file");
-        let at = src.find("    robot ").expect("a robot line");
-        let src = format!("{}    control torque\n{}", &src[..at], &src[at..])
-            .replace("\"../", &format!("\"{}/", root().display()));
-        let path = dir.join(mission);
-        std::fs::write(&path, src).expect("written");
+        let path = under_torque(&dir, mission, &src);
         let overrides: Vec<Vec<(&str, &str)>> = if periods.is_empty() {
             vec![vec![]]
         } else {
@@ -393,11 +400,7 @@ fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torqu
     std::fs::create_dir_all(&dir).expect("scratch");
     for mission in ["car_like.wmm", "tricycle.wmm", "two_steer.wmm"] {
         let src = std::fs::read_to_string(root().join("missions").join(mission)).expect("file");
-        let at = src.find("    robot ").expect("a robot line");
-        let torque = format!("{}    control torque\n{}", &src[..at], &src[at..])
-            .replace("\"../", &format!("\"{}/", root().display()));
-        let path = dir.join(mission);
-        std::fs::write(&path, torque).expect("written");
+        let path = under_torque(&dir, mission, &src);
         for period in ["5ms", "10ms", "20ms"] {
             let o = [("op_period", period)];
             let (rec, error) = run_checked(mission, &o, "finish");
@@ -443,11 +446,7 @@ fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_contro
             continue;
         }
         let name = file.file_name().and_then(|n| n.to_str()).expect("a name");
-        let at = src.find("    robot ").expect("a robot line");
-        let torque = format!("{}    control torque\n{}", &src[..at], &src[at..])
-            .replace("\"../", &format!("\"{}/", root().display()));
-        let path = dir.join(name);
-        std::fs::write(&path, torque).expect("written");
+        let path = under_torque(&dir, name, &src);
         let (_, kin) = run_sim_with(&file, &[], &mut wmm_runtime::trace::NoTrace, |c| c);
         let mut rec = Recorder::default();
         let (m, tq) = run_sim_with(&path, &[], &mut rec, |c| c);

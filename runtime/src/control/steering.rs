@@ -26,7 +26,7 @@
 //!
 //! Allocates nothing per tick: the buffers are sized for the model once.
 
-use crate::model::Wmm;
+use crate::{control::edge::Edge, model::Wmm};
 
 /// Gain of the alignment, 1/s: the wheels turn towards their target angle at this rate.
 pub const STEER_GAIN: f64 = 2.0;
@@ -73,8 +73,8 @@ pub enum Singular {
 #[derive(Debug, Clone)]
 pub struct Steering {
     /// Per steering wheel: within the ICR's singular zone.
-    near_icr: Vec<bool>,
-    near_sigma: bool,
+    near_icr: Vec<Edge>,
+    near_sigma: Edge,
     /// The last ICR distances and sine measured (for the end of an episode the run ends in).
     last_icr: Vec<f64>,
     last_sine: f64,
@@ -89,8 +89,8 @@ impl Steering {
     pub fn new(model: &Wmm) -> Self {
         let ds = model.delta_st();
         Steering {
-            near_icr: vec![false; ds],
-            near_sigma: false,
+            near_icr: vec![Edge::default(); ds],
+            near_sigma: Edge::default(),
             last_icr: vec![f64::INFINITY; ds],
             last_sine: 1.0,
             changes: Vec::with_capacity(ds + 1),
@@ -102,20 +102,19 @@ impl Steering {
     /// Whether an episode is on (the wanted ICR near a steering axis, or Σ(β_c) near its
     /// singular configuration).
     pub fn singular(&self) -> bool {
-        self.near_sigma || self.near_icr.iter().any(|&n| n)
+        self.near_sigma.is_on() || self.near_icr.iter().any(Edge::is_on)
     }
 
-    /// The episodes still on end (with the run): their ends into `changes`.
+    /// The episodes still on end (with the run): their ends after this tick's `changes`.
     pub fn end(&mut self, model: &Wmm) {
-        self.changes.clear();
         for (k, &wheel) in model.steerable().iter().enumerate() {
-            if std::mem::take(&mut self.near_icr[k]) {
+            if self.near_icr[k].update(false).is_some() {
                 let distance_m = self.last_icr[k];
                 self.changes
                     .push((Singular::Icr { wheel, distance_m }, false));
             }
         }
-        if std::mem::take(&mut self.near_sigma) {
+        if self.near_sigma.update(false).is_some() {
             let sine = self.last_sine;
             self.changes.push((Singular::Sigma { sine }, false));
         }
@@ -174,21 +173,15 @@ impl Steering {
             let om = commanded.omega;
             let icr = wanted_icr.min(icr_of((cx - om * py).hypot(cy + om * px), om));
             self.last_icr[k] = icr;
-            let near = if self.near_icr[k] {
-                icr < ICR_RELEASE_M
-            } else {
-                icr < ICR_SINGULAR_M
-            };
-            if near != self.near_icr[k] {
-                self.near_icr[k] = near;
-                self.changes.push((
-                    Singular::Icr {
-                        wheel,
-                        distance_m: icr,
-                    },
-                    near,
-                ));
+            let edge = &mut self.near_icr[k];
+            if let Some(on) = edge.update_between(icr < ICR_SINGULAR_M, icr >= ICR_RELEASE_M) {
+                let what = Singular::Icr {
+                    wheel,
+                    distance_m: icr,
+                };
+                self.changes.push((what, on));
             }
+            let near = edge.is_on();
             // Where the wanted motion turns about the wheel's axis, its angle is not defined
             // by it: the wheel holds.
             let hold = near && wanted_icr < ICR_RELEASE_M;
@@ -220,16 +213,11 @@ impl Steering {
             return;
         };
         self.last_sine = sine;
-        let near = if self.near_sigma {
-            sine < SIGMA_RELEASE
-        } else {
-            sine < SIGMA_SINGULAR
-        };
-        if near != self.near_sigma {
-            self.near_sigma = near;
-            self.changes.push((Singular::Sigma { sine }, near));
+        let edge = &mut self.near_sigma;
+        if let Some(on) = edge.update_between(sine < SIGMA_SINGULAR, sine >= SIGMA_RELEASE) {
+            self.changes.push((Singular::Sigma { sine }, on));
         }
-        if !near {
+        if !edge.is_on() {
             return;
         }
         // ∂sine/∂β_c by central differences (two steering angles at most).

@@ -2,7 +2,6 @@
 //! mission time computed from the tick count (no clock, no drift).
 
 mod config;
-pub mod edge;
 mod error;
 mod stages;
 pub mod support;

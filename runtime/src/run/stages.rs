@@ -11,13 +11,13 @@ use wmm_lang::ir;
 
 use super::{
     config::{Progress, RunConfig, SLOW_DOWN_REPORT, World},
-    edge::Edge,
     error::{ConfigError, RunError},
     support,
 };
 use crate::{
     backend::{Backend, BackendError},
     control::{
+        edge::Edge,
         kinematic::{ForceLoop, hybrid_command, kinematic_command},
         reactive::{self, Core, Env, Now, Obstacles},
         safety::{Acted, Bound, Safety},
@@ -791,8 +791,6 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Ends the run, the same way whatever ended it: the robot stopped, a last sample with no
-    /// command, and the events that say why (the executor has reported a final state itself).
     /// The steering's singular episodes that changed this tick, as events.
     fn steering_events(&mut self, t: f64) {
         let task = self.exec.current();
@@ -811,9 +809,10 @@ impl<'a> Run<'a> {
             };
             self.new_events.push(Event { t, kind });
         }
-        self.steering.changes.clear();
     }
 
+    /// Ends the run, the same way whatever ended it: the robot stopped, a last sample with no
+    /// command, and the events that say why (the executor has reported a final state itself).
     fn finish(&mut self, ending: Ending) -> Result<RunOutcome, RunError> {
         // What this tick found before it ended comes first; a safety episode or a steering
         // singularity still on ends with the run (with its most binding bound, its last

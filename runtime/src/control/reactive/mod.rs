@@ -4,7 +4,7 @@
 //! u₀ = −K(∇PᵀS N)ᵀ, and the actuator-limit scaling c = c_op + α_s N u₀ with |c| ≤ c_max.
 //!
 //! Kinematic form: c = u over the mobility inputs [u_m; η] (the steering rates come from
-//! `control::steering_rates`: they do not move the end-effector), E = B̄ restricted to them, I − E⋆E the null projector of
+//! `control::steering`, which reads [`Core::q_gradient`]: they do not move the end-effector), E = B̄ restricted to them, I − E⋆E the null projector of
 //! [`Workspace`]. Nothing here reads a clock or allocates per tick: buffers are sized once.
 
 use wmm_lang::ir::{self, Cmp, Potential};

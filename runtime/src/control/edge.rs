@@ -1,5 +1,6 @@
 //! On/off conditions reported by their changes: the pseudo-inverse's damping, saturation of
-//! the actuator limits, the velocity adaptation's slow-down.
+//! the actuator limits, the velocity adaptation's slow-down, the steering's singular episodes
+//! (`control::steering`).
 
 /// A condition that is reported when it turns on and when it turns off, never while it holds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
