@@ -5,8 +5,9 @@ Runs each of the paper's missions with `wmm run` (release build, the built-in si
 1), draws its figures with `wmm plot` into docs/results/NAME/, and measures from the trace
 (read with the Python `mcap` package):
 
-- the impact peak: the largest contact force within 0.3 s of entering `press`, and its
-  overshoot over the 10 N set-point;
+- the impact peak: the largest true contact force over the `press` task (the impact and the
+  force loop's settling after it), its overshoot over the 10 N set-point, and the impact's own
+  peak (the largest true force until it first falls below half of it, within 0.3 s);
 - the final positioning error: |xi - xi_ref| at the last tick;
 - slow-downs: how long the trajectory's clock ran slower than planned (time scale < 0.99)
   while the obstacle constraint was active, and the lowest time scale then;
@@ -74,9 +75,22 @@ def measure(meta, s):
     press = [x for x in s if x["state"] == "press"]
     if press:
         t0 = press[0]["t"]
-        window = [x for x in s if t0 - 1e-9 <= x["t"] <= t0 + 0.3]
+        # The first visit of `press`, from entering it until it is left.
+        start = next(i for i, x in enumerate(s) if x["state"] == "press")
+        window = []
+        for x in s[start:]:
+            if x["state"] != "press":
+                break
+            window.append(x)
         peak = max(norm(x["force_peak"]) for x in window)
         read = max(norm(x["force"]) for x in window)
+        impact = 0.0
+        for x in window:
+            f = norm(x["force_peak"])
+            if x["t"] > t0 + 0.3 or f < 0.5 * impact:
+                break
+            impact = max(impact, f)
+        out["first_peak_N"] = impact
         # The true peak (sampled at the simulation step), and what the sensor gave the
         # controller.
         out["impact_peak_N"] = peak

@@ -7,12 +7,13 @@
 //!
 //! Further arguments, `NAME=VALUE`, override more of the mission's parameters in every run.
 //! The mission (under missions/) takes `op_period` and `impact_gain` parameters. Each peak is
-//! the largest contact force within 0.3 s of entering `press`: the true one (sampled at the
-//! simulation step) and what the force sensor gave the controller, as overshoots over 10 N,
-//! and the impact's own peak (`first_peak`: the largest true force until the first rebound).
+//! the largest contact force over the `press` task (the impact and the force loop's settling
+//! after it): the true one (sampled at the simulation step) and what the force sensor gave the
+//! controller, as overshoots over 10 N, and the impact's own peak (`first_peak`: the largest
+//! true force until the first rebound, within 0.3 s).
 #![allow(clippy::print_stdout, clippy::disallowed_macros)]
 
-use wmm_tests::{Recorder, first_peak, impact_peaks, root, run_sim_with};
+use wmm_tests::{Recorder, first_peak, impact_peaks, root, run_sim_with, state_span};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -44,7 +45,8 @@ fn main() {
                 let (_, sum) = run_sim_with(&path, &overrides, &mut rec, |c| {
                     wmm_runtime::backend::sim::SimConfig { seed, ..c }
                 });
-                let (read, truth) = impact_peaks(&rec.samples, "press", 0.3);
+                let window = state_span(&rec.samples, "press");
+                let (read, truth) = impact_peaks(&rec.samples, "press", window);
                 let end = if sum.final_state == "finish" {
                     String::new()
                 } else {

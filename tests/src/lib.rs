@@ -409,6 +409,20 @@ pub fn safety_lines(s: &RunSummary) -> Vec<String> {
         .collect()
 }
 
+/// How long a run stayed in `state` from first entering it until it first left, s (0 if it
+/// never entered it).
+pub fn state_span(samples: &[Sample], state: &str) -> f64 {
+    let Some(i) = samples.iter().position(|s| s.state == state) else {
+        return 0.0;
+    };
+    let last = samples[i..]
+        .iter()
+        .take_while(|s| s.state == state)
+        .last()
+        .map_or(samples[i].t, |s| s.t);
+    last - samples[i].t
+}
+
 /// The largest contact force within `window` seconds of entering `state` (the impact), N:
 /// what the controller read (`force`) and the true one at the simulation rate (`force_peak`);
 /// NaN if the run never entered the state.

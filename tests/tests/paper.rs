@@ -6,7 +6,7 @@
 use wmm_runtime::trace::{EventKind, RunOutcome, Sample};
 use wmm_tests::{
     Recorder, assert_within_input_limits_by, first_peak, impact_peaks, min_clearance, rel,
-    rho_entering, root, run_sim_with,
+    rho_entering, root, run_sim_with, state_span,
 };
 
 /// Runs `mission` (under missions/) with `overrides` on the simulator; checks the end state,
@@ -70,14 +70,15 @@ fn overshoot(peak: f64) -> f64 {
     (peak - 10.0) / 10.0
 }
 
-/// The true impact peak (at the simulation rate) within 0.3 s of the contact.
-fn impact_peak(samples: &[Sample], state: &str, window: f64) -> f64 {
-    impact_peaks(samples, state, window).1
+/// The largest true contact force (at the simulation rate) over the whole `press` task: the
+/// impact and the force loop's settling after it.
+fn press_peak(samples: &[Sample]) -> f64 {
+    impact_peaks(samples, "press", state_span(samples, "press")).1
 }
 
 /// The true impact peaks of `mission` with and without impact reduction at each operational
-/// period and seed, each the largest force within 0.3 s of the contact and the impact's own
-/// (first) peak: (period, seed, with, without), N.
+/// period and seed, each the largest force over the press task and the impact's own (first)
+/// peak: (period, seed, with, without), N.
 #[allow(clippy::type_complexity)]
 fn impact_sweep(
     mission: &str,
@@ -94,7 +95,8 @@ fn impact_sweep(
                     "finish",
                     seed,
                 );
-                let (read, truth) = impact_peaks(&rec.samples, "press", 0.3);
+                let window = state_span(&rec.samples, "press");
+                let (read, truth) = impact_peaks(&rec.samples, "press", window);
                 // The sensor, filtered, never reads more than the true peak.
                 assert!(
                     read <= truth + 0.2,
@@ -120,12 +122,10 @@ fn contact_transition_impact_reduction_lowers_the_overshoot() {
         rho_entering(&path, &without.samples, "press"),
     );
     assert!(rho_on > 1.2 * rho_off, "ρ {rho_on} with, {rho_off} without");
-    // The true impact force over the 10 N set-point: lower with impact reduction, within
-    // the paper's 20 %. (Measured: 9.6 N with, 10.9 N without: overshoots of −4 % and +9 %.)
-    let (on, off) = (
-        impact_peak(&with.samples, "press", 0.3),
-        impact_peak(&without.samples, "press", 0.3),
-    );
+    // The largest true force over the press, over the 10 N set-point: lower with impact
+    // reduction, within the paper's 20 %. (Measured: 10.3 N with, 10.9 N without: overshoots
+    // of +3 % and +9 %; the impact's own peaks 9.6 N and 10.9 N.)
+    let (on, off) = (press_peak(&with.samples), press_peak(&without.samples));
     assert!(overshoot(on) <= 0.2, "with: peak {on} N");
     assert!(on < off, "peak {on} N with, {off} N without");
     // The unknown obstacles were avoided through the redundancy, slowing the trajectory
@@ -189,9 +189,11 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
             .expect("pressed");
         assert!((pressed.force[0].hypot(pressed.force[1]) - 10.0).abs() < 0.5);
         // After the impact (its first 0.3 s) the force loop, starting from the configuration
-        // impact reduction reached, overshoots and settles: measured 12.8-13.2 N, the press
-        // done (0.5 s within ±0.5 N) 2.6 s after the contact; without impact reduction
-        // 11.0 N and 1.4 s. (Before the arm's drives had their armature: 40 N and 5.5 s.)
+        // impact reduction reached, rises and settles within 10 % of the set-point: the
+        // press done (0.5 s within ±0.5 N) soon after the contact: measured 10.4 N and 1.7 s
+        // at 20 ms, 10.4 N and 1.8 s at 10 ms. (With the force loop's
+        // integral gathered through the rise, 12.8-13.2 N and 2.6 s; before the arm's drives
+        // had their armature, 40 N and 5.5 s.)
         let (entered, _) = press_span(&rec.samples);
         let later = rec
             .samples
@@ -199,9 +201,9 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
             .filter(|s| s.state == "press" && s.t > entered + 0.3)
             .map(|s| s.force_peak.iter().map(|x| x * x).sum::<f64>().sqrt())
             .fold(0.0, f64::max);
-        assert!(later < 14.0, "{period}: {later} N while pressing");
+        assert!(later < 11.0, "{period}: {later} N while pressing");
         assert!(
-            pressed.t - entered < 3.2,
+            pressed.t - entered < 2.2,
             "{period}: pressed {} s",
             pressed.t - entered
         );
@@ -212,8 +214,8 @@ fn the_experimental_robot_ends_within_the_papers_positioning_error() {
 fn impact_reduction_lowers_the_6r_impact_at_every_period_and_seed() {
     // The operational loop at 5, 10 and 20 ms (the actuators at 5 ms), two noise seeds: the
     // true peak (sampled at the simulation step) with impact reduction is within the paper's
-    // 20 % overshoot and below the peak without it. (Measured, seed 1: 8.2, 9.8, 11.5 N
-    // with; 13.8, 14.3, 15.5 N without.)
+    // 20 % overshoot and below the peak without it. (Measured, seed 1, the largest force over
+    // the press: 10.4, 10.4, 11.5 N with; 13.7, 14.2, 15.3 N without.)
     for (p, seed, (on, _), (off, _)) in impact_sweep(
         "experimental_contact.wmm",
         &["5ms", "10ms", "20ms"],
@@ -232,8 +234,8 @@ fn the_torque_controlled_contact_transition_presses_and_impact_reduction_lowers_
     // missions/torque_contact.wmm (the 6R robot under `control torque`, the contact term of
     // eq. 28) at 5, 10 and 20 ms: it ends in `finish` (the press held 10 N within ±0.5 N for
     // 0.5 s), done within 1.5 s of the contact, and impact reduction lowers the impact.
-    // (Measured, seed 1: 17.8, 17.2, 24.0 N with; 18.8, 17.9, 27.7 N without; the press done
-    // after 0.83, 0.75, 1.2 s.)
+    // (Measured, seed 1: 17.8, 17.2, 23.9 N with; 18.8, 17.9, 27.6 N without; the press done
+    // after 0.62, 0.61, 0.98 s.)
     for (p, seed, (on, _), (off, _)) in
         impact_sweep("torque_contact.wmm", &["5ms", "10ms", "20ms"], &[1])
     {
@@ -305,11 +307,12 @@ fn the_2r_contact_missions_run_under_torque_control_too() {
 #[test]
 fn impact_reduction_keeps_the_2r_impact_within_20_percent_at_every_period() {
     // The 2R robot (its drives through the dynamic model) at 1, 2, 5, 10 and 20 ms, two noise
-    // seeds: the true peak with impact reduction within the paper's 20 %, and below the peak
-    // without it from 2 ms up; not at 1 ms (+16 % against +12 %), where the largest force is
-    // the force loop's overshoot 0.3 s on, not the impact's: the impact itself (its first
-    // peak, 6.8 N against 7.6 N) is lower at every period. docs/results.md's table of the 25
-    // runs (tests/examples/impact_sweep.rs).
+    // seeds: the largest true force over the press task with impact reduction within the
+    // paper's 20 % and below the one without it, and the impact itself (its first peak) lower
+    // too. docs/results.md's table of the 25 runs (tests/examples/impact_sweep.rs). (Measured,
+    // seed 1: +6.2 to +7.2 % with, +7.8 to +9.4 % without; before the force loop integrated
+    // only near its set-point its overshoot after a light impact was the largest force, and at
+    // 1 ms +16 % with against +12 % without.)
     let periods = ["1ms", "2ms", "5ms", "10ms", "20ms"];
     for (p, seed, (on, first_on), (off, first_off)) in
         impact_sweep("contact_transition.wmm", &periods, &[1, 3])
@@ -319,12 +322,10 @@ fn impact_reduction_keeps_the_2r_impact_within_20_percent_at_every_period() {
             first_on < first_off,
             "{p} seed {seed}: the impact's peak {first_on} N with, {first_off} N without"
         );
-        if p != "1ms" {
-            assert!(
-                on < off,
-                "{p} seed {seed}: peak {on} N with, {off} N without"
-            );
-        }
+        assert!(
+            on < off,
+            "{p} seed {seed}: peak {on} N with, {off} N without"
+        );
     }
 }
 

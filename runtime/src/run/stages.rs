@@ -487,9 +487,7 @@ impl<'a> Run<'a> {
                 if self.torque.is_some() {
                     // Under torque control the force loop's velocity is the normal row's
                     // reference (control::torque, eq. 28's contact term).
-                    let into =
-                        st.force_loop
-                            .step(fs.kp, fs.ki, fs.force_n - f_n, self.mission.period_s);
+                    let into = st.force_loop.step(&fs, f_n, self.mission.period_s);
                     contact = Some(TorqueContact {
                         normal: n,
                         into,
