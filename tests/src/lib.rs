@@ -464,6 +464,95 @@ pub fn first_peak(samples: &[Sample], state: &str, window: f64) -> f64 {
     peak
 }
 
+/// How many of a mission's operational coordinates are positions (2 in the plane, 3 else).
+fn linear_rows(mission: &wmm_lang::ir::Mission) -> usize {
+    use wmm_lang::ir::Operational;
+    match mission.operational {
+        Operational::Planar => 2,
+        Operational::Position | Operational::PositionYaw | Operational::Pose => 3,
+    }
+}
+
+/// Whether `state` is a task of `mission` that pushes.
+fn pushes(mission: &wmm_lang::ir::Mission, state: &str) -> bool {
+    use wmm_lang::ir::StateKind;
+    mission
+        .states
+        .iter()
+        .any(|s| s.name == state && matches!(&s.kind, StateKind::Task(t) if t.push.is_some()))
+}
+
+/// A vector's Euclidean norm.
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// The end-effector's speed against the speed the controller asks for, averaged over windows
+/// of `window_s` (at least a tick) that end at each tick: the tool's displacement over the
+/// window, and the mean of the asked velocity ξ̇* + k_p e (k_p = 4), over the tracking tasks of
+/// a run (no `push`), away from contact (no force on the tool within the window). Averaging
+/// takes out the odometry's jitter (a tenth of a millimetre a tick is 1 cm/s at 10 ms), which
+/// dominates a tick's finite difference at a few cm/s. With each, the drives' lag allowance:
+/// [`DRIVE_LAG_S`] times the asked velocity's largest rate of change over the window and the
+/// one before (a velocity loop lags a decelerating set-point by its rate times the loop's
+/// time constant, so the tool is faster than asked by that much).
+pub fn windowed_speeds(
+    mission: &wmm_lang::ir::Mission,
+    samples: &[Sample],
+    window_s: f64,
+) -> Vec<WindowSpeed> {
+    let (linear, pushes) = (linear_rows(mission), |state: &str| pushes(mission, state));
+    let asked = |s: &Sample, k: usize| s.xi_dot_ref[k] + 4.0 * s.error[k];
+    let mut out = Vec::new();
+    if samples.len() < 2 {
+        return out;
+    }
+    let dt = samples[1].t - samples[0].t;
+    let n = ((window_s / dt).round() as usize).max(1);
+    for i in n..samples.len() {
+        let (w, b) = (&samples[i - n..=i], &samples[i]);
+        if pushes(&b.state) || w.iter().any(|s| s.state != b.state || norm(&s.force) > 0.5) {
+            continue;
+        }
+        let span = b.t - w[0].t;
+        let real: Vec<f64> = (0..linear).map(|k| (b.xi[k] - w[0].xi[k]) / span).collect();
+        let mean: Vec<f64> = (0..linear)
+            .map(|k| w[1..].iter().map(|s| asked(s, k)).sum::<f64>() / n as f64)
+            .collect();
+        let rate = samples[i.saturating_sub(2 * n).max(1)..=i]
+            .windows(2)
+            .map(|p| {
+                let d: Vec<f64> = (0..linear)
+                    .map(|k| asked(&p[1], k) - asked(&p[0], k))
+                    .collect();
+                norm(&d) / (p[1].t - p[0].t)
+            })
+            .fold(0.0, f64::max);
+        out.push(WindowSpeed {
+            t: b.t,
+            state: b.state.clone(),
+            real: norm(&real),
+            asked: norm(&mean),
+            lag: DRIVE_LAG_S * rate,
+        });
+    }
+    out
+}
+
+/// The time constant of the simulator's velocity loops (bandwidth 50 s⁻¹), s.
+pub const DRIVE_LAG_S: f64 = 0.02;
+
+/// One window of [`windowed_speeds`]: its end, its task, the tool's speed, the asked speed and
+/// the drives' lag allowance, m/s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowSpeed {
+    pub t: f64,
+    pub state: String,
+    pub real: f64,
+    pub asked: f64,
+    pub lag: f64,
+}
+
 /// The end-effector's speed against the speed the controller asks for: over the tracking tasks
 /// of a run (no `push`), away from contact (no force on the tool for 0.1 s), at the ticks where
 /// the set-point moves at `min_speed` m/s or more, the tool's speed (its position's finite
@@ -474,18 +563,7 @@ pub fn speed_over_asked(
     samples: &[Sample],
     min_speed: f64,
 ) -> Vec<(f64, f64, String)> {
-    use wmm_lang::ir::{Operational, StateKind};
-    let linear = match mission.operational {
-        Operational::Planar => 2,
-        Operational::Position | Operational::PositionYaw | Operational::Pose => 3,
-    };
-    let pushes = |state: &str| {
-        mission
-            .states
-            .iter()
-            .any(|s| s.name == state && matches!(&s.kind, StateKind::Task(t) if t.push.is_some()))
-    };
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (linear, pushes) = (linear_rows(mission), |state: &str| pushes(mission, state));
     let mut contact_at = f64::NEG_INFINITY;
     let mut out = Vec::new();
     for w in samples.windows(2) {

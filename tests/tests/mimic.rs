@@ -59,14 +59,19 @@ fn mimic_chains_agree_with_pinocchio() {
             let pj = matrix(&c["jacobian"]);
             let err = (j.columns(0, m.n_arm()) - &pj).amax();
             assert!(err < 1e-12, "{}: Jacobian off by {err}", m.name);
-            // The joint-space inertia and gravity of the fixed-base chain, in coordinates.
+            // The joint-space inertia and gravity of the fixed-base chain, in coordinates: the
+            // chain's (Pinocchio's, without armature) plus each coordinate's drive armature
+            // on its own diagonal (the mimics have none).
             let a = arm.inertia_q(&qa);
-            let err = (&a - matrix(&c["crba"])).amax();
+            let mut pa = matrix(&c["crba"]);
+            for k in 0..m.n_arm() {
+                pa[(k, k)] += m.arm_joint(k).armature;
+            }
+            let err = (&a - &pa).amax();
             assert!(
                 err < 1e-10,
-                "{}: CRBA off by {err} at {qa:?}: {a} vs {}",
-                m.name,
-                matrix(&c["crba"])
+                "{}: CRBA off by {err} at {qa:?}: {a} vs {pa}",
+                m.name
             );
             let zero = vec![0.0; m.n_arm()];
             let g = arm.rnea_q(&qa, &zero, &zero);

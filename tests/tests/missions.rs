@@ -4,6 +4,7 @@
 use wmm_runtime::trace::{EventKind, NoTrace, RunOutcome, timeline};
 use wmm_tests::{
     Recorder, compile, rel, root, run, run_sim, shipped_missions as shipped, speed_over_asked,
+    windowed_speeds,
 };
 
 #[test]
@@ -236,5 +237,56 @@ fn the_end_effector_never_outruns_its_adapted_set_point_by_more_than_a_fifth() {
     assert!(ticks > 5000, "only {ticks} ticks measured");
     // The measure sees the drives' lag (a ratio above 1 somewhere), or it measures nothing.
     assert!(worst > 1.0, "worst ratio {worst}");
+    assert!(over.is_empty(), "{over:#?}");
+}
+
+#[test]
+fn at_every_speed_the_end_effector_keeps_to_its_adapted_set_point_but_for_the_drives_lag() {
+    // wmm_tests::windowed_speeds (0.1 s windows, which take out the odometry's jitter) over
+    // every shipped mission: where the asked speed is 2 cm/s or more the tool's is within a
+    // fifth of it; at every speed, down to rest, it exceeds a fifth more than asked by no more
+    // than the drives' lag of the set-point's changes and 1 mm/s. (Measured: at 2 cm/s or
+    // more at most 1.16, experimental_contact_3d; beyond the lag at most 0.9 mm/s. Before
+    // the torque contact's release ramped, the 6R left the board at 2.4 times the asked
+    // speed; before the 7-dof arm's drives had their armature its wrist rang at rest,
+    // 6.9 mm/s beyond the lag.)
+    let (mut windows, mut slow, mut worst_ratio, mut over) = (0, 0, 0.0f64, Vec::new());
+    for (path, mission, rec) in shipped_on_the_simulator() {
+        for w in windowed_speeds(mission, &rec.samples, 0.1) {
+            windows += 1;
+            if w.asked >= 0.02 {
+                worst_ratio = worst_ratio.max(w.real / w.asked);
+                if w.real > 1.2 * w.asked {
+                    over.push(format!(
+                        "{}: {:.3} m/s asked {:.3} at {:.2} s in {}",
+                        rel(path),
+                        w.real,
+                        w.asked,
+                        w.t,
+                        w.state
+                    ));
+                }
+            } else {
+                slow += 1;
+            }
+            if w.real > 1.2 * w.asked + w.lag + 1e-3 {
+                over.push(format!(
+                    "{}: {:.4} m/s asked {:.4} (lag {:.4}) at {:.2} s in {}",
+                    rel(path),
+                    w.real,
+                    w.asked,
+                    w.lag,
+                    w.t,
+                    w.state
+                ));
+            }
+        }
+    }
+    // Both regimes are measured, and the drives' lag shows (a ratio above 1).
+    assert!(
+        windows > 10_000 && slow > 1000,
+        "{windows} windows, {slow} slow"
+    );
+    assert!(worst_ratio > 1.0, "worst ratio {worst_ratio}");
     assert!(over.is_empty(), "{over:#?}");
 }

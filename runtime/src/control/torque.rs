@@ -59,15 +59,25 @@ impl Default for TorqueGains {
 /// operational position rows' frame), the velocity into the surface the force loop asks for
 /// from the measured force (m/s, [`crate::control::kinematic::ForceLoop`]), the gain that
 /// tracks it along the normal (1/s, [`contact_gain`]) and the force set-point (N).
+///
+/// `into: None` is a contact being released (the tick after a push ended, for
+/// [`CONTACT_RELEASE_S`]): the position rows keep their whole feedback, and only the contact
+/// term B̄ᵀf_c acts, with the force the run loop ramps down.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueContact {
     pub normal: [f64; 3],
-    pub into: f64,
+    pub into: Option<f64>,
     pub gain: f64,
     pub force_n: f64,
     /// The operational period, s (the tangential error's integral).
     pub period_s: f64,
 }
+
+/// How long the contact term outlives a push under torque control, s: the force it applies
+/// ramps from the push's set-point to zero over this time, and never beyond the force the
+/// sensor measures. Cut at once, the board's reaction (the pressed force, on a light arm)
+/// threw the tool off at 8.5 cm/s as the 6R's `retreat` began, 2.4 times the speed asked.
+pub const CONTACT_RELEASE_S: f64 = 0.2;
 
 /// The integral gain of the tangential position error in contact, 1/s³: the board's
 /// friction (μ times the pressed force) would otherwise leave a steady error that the position
@@ -384,7 +394,7 @@ impl TorqueWorkspace {
         // In contact: the position rows' feedback in the tangent plane, along n the force
         // loop's velocity (the bias, already in, stays whole).
         let k = ws.op.lengths();
-        if let Some(c) = contact {
+        if let Some((c, into)) = contact.and_then(|c| c.into.map(|into| (c, into))) {
             let n = &c.normal;
             let (mut along, mut vn, mut en) = (0.0, 0.0, 0.0);
             for i in 0..k {
@@ -392,7 +402,7 @@ impl TorqueWorkspace {
                 vn += vel[i] * n[i];
                 en += e[i] * n[i];
             }
-            let a_n = c.gain * (-c.into - vn);
+            let a_n = c.gain * (-into - vn);
             for i in 0..k {
                 // The tangential error's integral against the friction.
                 self.tangential[i] += (e[i] - en * n[i]) * c.period_s;
@@ -738,7 +748,7 @@ mod tests {
                 random_state(&model, &mut ws, &mut seed, 3, [0.6, 0.2, 0.01, 0.1]);
             let contact = TorqueContact {
                 normal: [n.x, n.y, n.z],
-                into: 0.02,
+                into: Some(0.02),
                 gain: contact_gain(0.01),
                 force_n: 10.0,
                 period_s: 0.01,
@@ -789,7 +799,7 @@ mod tests {
             let integral = before + (err - n * err.dot(&n)) * contact.period_s;
             assert!((Vector3::from(tw.tangential) - integral).norm() < 1e-15);
             let want = want - n * want.dot(&n)
-                + n * contact.gain * (-contact.into - v.dot(&n))
+                + n * contact.gain * (-0.02 - v.dot(&n))
                 + integral * CONTACT_INTEGRAL_GAIN;
             assert!((got - want).norm() < 1e-9, "{got} vs {want}");
         }

@@ -23,7 +23,7 @@ use crate::{
         safety::{Acted, Bound, Safety},
         setpoint::{Setpoint, op_error, op_rates},
         steering::{Motions, Singular, Steering, Twist, wanted_motion},
-        torque::{TorqueContact, TorqueWorkspace, contact_gain},
+        torque::{CONTACT_RELEASE_S, TorqueContact, TorqueWorkspace, contact_gain},
     },
     dynamics::{DynWorkspace, Tree},
     mission::exec::{Executor, Readings, Step},
@@ -77,6 +77,9 @@ struct LoopState {
     /// contact force the torque floor's prediction took last tick (world, N).
     contact: bool,
     last_contact: [f64; 3],
+    /// Under torque control, the last push's contact (normal, force set-point) and when it
+    /// ended: its contact term is released over [`CONTACT_RELEASE_S`].
+    release: Option<([f64; 3], f64, Option<f64>)>,
     damping: Edge,
     saturated: Edge,
     /// The least scale of the current saturation episode.
@@ -218,6 +221,7 @@ impl<'a> Run<'a> {
                 force_state: String::new(),
                 contact: false,
                 last_contact: [0.0; 3],
+                release: None,
                 damping: Edge::default(),
                 saturated: Edge::default(),
                 least_scale: 1.0,
@@ -488,9 +492,10 @@ impl<'a> Run<'a> {
                     // Under torque control the force loop's velocity is the normal row's
                     // reference (control::torque, eq. 28's contact term).
                     let into = st.force_loop.step(&fs, f_n, self.mission.period_s);
+                    st.release = Some((n, fs.force_n, None));
                     contact = Some(TorqueContact {
                         normal: n,
-                        into,
+                        into: Some(into),
                         gain: contact_gain(self.mission.period_s),
                         force_n: fs.force_n,
                         period_s: self.mission.period_s,
@@ -511,6 +516,26 @@ impl<'a> Run<'a> {
             }
             None => {
                 self.state.force_state.clear();
+                // A push just ended under torque control: its contact term ramps down, never
+                // pushing harder than the surface pushes back.
+                if let Some((n, force_n, ended)) = &mut self.state.release {
+                    let since = t - *ended.get_or_insert(t);
+                    if since < CONTACT_RELEASE_S {
+                        let f = self.sample.force;
+                        let f_n = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+                        contact = Some(TorqueContact {
+                            normal: *n,
+                            into: None,
+                            gain: contact_gain(self.mission.period_s),
+                            force_n: f_n
+                                .min(*force_n * (1.0 - since / CONTACT_RELEASE_S))
+                                .max(0.0),
+                            period_s: self.mission.period_s,
+                        });
+                    } else {
+                        self.state.release = None;
+                    }
+                }
                 if self.torque.is_none() {
                     kinematic_command(now.ws, &config.gains, setpoint, &tool, &mut self.state.u);
                 }
