@@ -768,3 +768,36 @@ fn runs_cannot_run_away_in_time_or_in_trace_size() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_readmes_main_command_prints_what_the_readme_shows() {
+    // The README's set-up block's first command, `wmm run missions/hello.wmm --trace
+    // hello.mcap` (its trace written elsewhere here), against the README's `text` block after
+    // it: the timeline on standard output, then the `trace:` line on standard error.
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let setup = readme.find("```sh\n").expect("a sh block") + "```sh\n".len();
+    let first = readme[setup..].lines().next().expect("a command");
+    assert!(
+        first.starts_with(
+            "cargo run --release -p wmm-cli -- run missions/hello.wmm --trace hello.mcap"
+        ),
+        "{first}"
+    );
+    let start = readme.find("```text\n").expect("a text block") + "```text\n".len();
+    let shown = &readme[start..start + readme[start..].find("```").expect("closed")];
+    let dir = std::env::temp_dir().join(format!("wmm-cli-readme-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("hello.mcap");
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let printed = format!("{}{}", text(&out.stdout), text(&out.stderr))
+        .replace(trace.to_str().expect("utf-8"), "hello.mcap");
+    assert!(trace.exists(), "the trace was written");
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(shown, printed);
+}

@@ -79,8 +79,9 @@ fn bench(c: &mut Criterion) {
     c.bench_function("control/6r_torque_tick_obstacle_pose", |b| {
         b.iter(|| black_box(torque_pose.torque_tick(black_box(10.0))))
     });
-    // A steered, over-actuated platform: the steering rate a row of the task, three driven
-    // wheels' torques shared by the weighted inverse.
+    // A steered, over-actuated platform: the steering rate a row of the task (from
+    // control::steering, as the run loop's), three driven wheels' torques shared by the
+    // weighted inverse.
     let mut car = common::ControlTick::car_like();
     car.torque_tick(0.0);
     assert!(car.gamma.iter().all(|g| g.is_finite()));

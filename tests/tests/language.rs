@@ -1,5 +1,5 @@
-//! The whole language: the examples in `examples/language/` use every construct of DESIGN.md
-//! §6; they check clean against their robot and scene, are formatted, and lower to the IR the
+//! The whole language: the examples in `examples/language/` use every construct of
+//! docs/language.md; they check clean against their robot and scene, are formatted, and lower to the IR the
 //! control core executes (snapshotted). A shipped mission with via-points runs through them.
 
 use std::path::PathBuf;
@@ -130,15 +130,24 @@ fn the_contact_transition_runs_to_its_success_state() {
 }
 
 #[test]
+fn armijo_runs_under_torque_control() {
+    // Refused until the line search had a torque form: it runs on the simulator, torques
+    // commanded on every tick, α_s within its bound.
+    let path = root().join("tests/cases/torque_armijo.wmm");
+    let mut rec = wmm_tests::Recorder::default();
+    let (_, summary) = wmm_tests::run_sim(&path, &mut rec, |c| c);
+    assert_eq!(summary.final_state, "finish");
+    assert!(rec.samples.len() > 90);
+    assert!(rec.samples.iter().all(|s| !s.torque.is_empty()));
+    assert!(rec.samples.iter().all(|s| s.alpha > 0.0 && s.alpha <= 1.0));
+}
+
+#[test]
 fn the_run_loop_refuses_what_it_does_not_execute_yet() {
     for (path, what) in [
         (
             "tests/cases/torque.wmm",
             "torque control of a robot with 3 actuators for 4 control inputs",
-        ),
-        (
-            "tests/cases/torque_armijo.wmm",
-            "`alpha_max armijo` under `control torque`",
         ),
         (
             "tests/cases/signal_guard.wmm",

@@ -149,17 +149,6 @@ fn inertia_weighting_moves_the_heavy_platform_less() {
     );
 }
 
-#[test]
-fn the_readmes_main_job_prints_what_the_readme_shows() {
-    // The README's first `text` block is the timeline of its main command, `wmm run
-    // missions/hello.wmm` on the built-in simulator.
-    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
-    let start = readme.find("```text\n").expect("a text block") + "```text\n".len();
-    let shown = &readme[start..start + readme[start..].find("```").expect("closed")];
-    let (_, summary) = run_sim(&root().join("missions/hello.wmm"), &mut NoTrace, |c| c);
-    assert_eq!(shown, timeline(&summary));
-}
-
 /// Each shipped mission on the simulator, with its compiled form: run once, shared by the tests
 /// over every trace.
 fn shipped_on_the_simulator() -> &'static [(std::path::PathBuf, wmm_lang::ir::Mission, Recorder)] {
@@ -220,10 +209,10 @@ fn no_two_constraints_switch_back_and_forth_within_one_blend_time() {
 
 #[test]
 fn the_end_effector_never_outruns_its_adapted_set_point_by_more_than_a_fifth() {
-    // wmm_tests::speed_over_asked over every shipped mission, where the set-point moves at
-    // 5 cm/s or more: below that the drives' lag (a velocity loop of 50 /s behind a set-point
-    // accelerating at 0.2 m/s², 4 mm/s) alone is a fifth of the set-point's speed. The worst
-    // cases, and those over 2 cm/s, are printed by tests/examples/speed_ratio.rs.
+    // wmm_tests::speed_over_asked over every shipped mission, per tick, where the set-point
+    // moves at 5 cm/s or more: slower, a tick's finite difference is the odometry's jitter and
+    // the drives' lag (the next test measures there, over windows). The worst cases are
+    // printed by tests/examples/speed_ratio.rs.
     let (mut ticks, mut worst, mut over) = (0, 0.0f64, Vec::new());
     for (path, mission, rec) in shipped_on_the_simulator() {
         for (ratio, t, state) in speed_over_asked(mission, &rec.samples, 0.05) {

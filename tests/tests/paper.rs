@@ -433,17 +433,20 @@ fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torqu
 
 #[test]
 fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_control_too() {
-    // Each shipped mission that does not choose its control (or asks for `alpha_max armijo`,
-    // which torque control refuses by name), with `control torque` added: the same final
-    // state, within 1 mm of its last target, and the tool's end within 1 mm of where the
-    // mission as written ends — but for the tele-operation, whose set-point is the operator's
-    // (integrated on line from the joystick, it ends where the filtered stream took it).
+    // Each shipped mission that does not choose its control, with `control torque` added
+    // (avoid_obstacle's `alpha_max armijo` included): the same final state, within 1 mm of
+    // its last target, and the tool's end within 1 mm of where the mission as written ends —
+    // but for the tele-operation, whose set-point is the operator's, integrated on line from
+    // the joystick through a filter whose gain is the active constraint's: under torque the
+    // platform, moved by the potentials' forces against its inertia, stays longer in each
+    // avoidance zone (4.6-13.4 s against 6.7-9.2 s for the first), where the filter halves
+    // the operator's speed, and it ends 4.72 m along where the kinematic run ends at 5.95 m.
     let dir = std::env::temp_dir().join(format!("wmm-paper-all-torque-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch");
     let mut ran = Vec::new();
     for file in wmm_tests::shipped_missions() {
         let src = std::fs::read_to_string(&file).expect("file");
-        if src.contains("    control ") || src.contains("alpha_max armijo") {
+        if src.contains("    control ") {
             continue;
         }
         let name = file.file_name().and_then(|n| n.to_str()).expect("a name");
@@ -478,7 +481,9 @@ fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_contro
     }
     assert!(ran.len() >= 15, "{ran:?}");
     assert!(
-        ran.iter().any(|n| n == "experimental_contact.wmm"),
+        ["experimental_contact.wmm", "avoid_obstacle.wmm"]
+            .iter()
+            .all(|m| ran.iter().any(|n| n == m)),
         "{ran:?}"
     );
 }

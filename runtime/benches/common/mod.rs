@@ -37,6 +37,8 @@ pub struct ControlTick {
     pub accel: Vec<f64>,
     /// The ticks at which the safety layer acted.
     pub acted: usize,
+    /// The steering rates' state (steerable wheels: `control::steering`).
+    pub steering: wmm_runtime::control::steering::Steering,
 }
 
 /// Five obstacles around the 6R robot's home: the fixture's one (near the platform, the
@@ -133,6 +135,7 @@ impl ControlTick {
         let u_meas = (0..model.ndof()).map(|k| 0.05 * k as f64 - 0.1).collect();
         let gamma = vec![0.0; torque.n_actuators()];
         ControlTick {
+            steering: wmm_runtime::control::steering::Steering::new(&model),
             safety: wmm_runtime::control::safety::Safety::new(&model, &q, op.dim()),
             accel: vec![0.0; model.ndof()],
             acted: 0,
@@ -189,7 +192,8 @@ impl ControlTick {
     }
 
     /// One torque-control tick at time `t` (the robot moving at `u_meas`): model, indicators
-    /// and arbitration, the potential's input gradient, the reduced dynamics, computed torque
+    /// and arbitration, the potential's input gradient, the steering rates (steerable wheels:
+    /// the wanted motion, the singular episodes), the reduced dynamics, computed torque
     /// with the dynamically consistent inverse, the torque null-space projection and α_s
     /// against the effort limits. Returns α_s.
     pub fn torque_tick(&mut self, t: f64) -> f64 {
@@ -210,6 +214,22 @@ impl ControlTick {
         );
         let tool = self.ws.tool();
         let setpoint = self.setpoint(&tool, [0.1, 0.0]);
+        // Steerable wheels: their rates, the steering rows of the task.
+        let nmob = self.model.n_arm() + self.model.delta_mob();
+        wmm_runtime::control::steering::steer(
+            &mut self.steering,
+            &self.core,
+            &wmm_runtime::control::reactive::Now {
+                t,
+                model: &self.model,
+                ws: &self.ws,
+                q: &self.q,
+                env: &env,
+            },
+            &setpoint,
+            &self.u_meas[..nmob],
+            &mut self.torque.zeta_ref,
+        );
         self.torque
             .command(
                 &self.model,

@@ -39,7 +39,7 @@ pub fn input_limits(model: &Wmm, ws: &Workspace, c_max: &mut [f64]) {
 }
 
 /// The scale α_s of the redundancy term so that c_op + α_s c_red stays within the bounds
-/// (DESIGN.md §5), at most `alpha_max`; components with c_red,i = 0 are excluded. `c_op` must
+/// (docs/conventions.md §5), at most `alpha_max`; components with c_red,i = 0 are excluded. `c_op` must
 /// already be within its bounds.
 pub fn alpha(c_op: &[f64], c_red: &[f64], c_max: &[f64], alpha_max: f64) -> f64 {
     let mut a = alpha_max;

@@ -280,6 +280,46 @@ pub fn wanted_motion(model: &Wmm, v_task: [f64; 2], grad_q: &[f64], alpha: f64) 
     }
 }
 
+/// The steering rates ζ into `zeta`, for the run loop: the wanted motion from the
+/// set-point and the potential's gradient of this tick's command; `mobility` the mobility
+/// inputs [u_m; η] commanded (kinematic) or measured (torque), whose platform motion S u the
+/// singular episodes also watch.
+pub fn steer(
+    steering: &mut Steering,
+    core: &crate::control::reactive::Core,
+    now: &crate::control::reactive::Now<'_>,
+    setpoint: &crate::control::setpoint::Setpoint,
+    mobility: &[f64],
+    zeta: &mut [f64],
+) {
+    if zeta.is_empty() {
+        return;
+    }
+    let (model, s) = (now.model, &now.ws.s);
+    let g = core.q_gradient();
+    let a = core.alpha_max();
+    let wanted = wanted_motion(model, [setpoint.v[0], setpoint.v[1]], g, a);
+    let p = model.platform_index();
+    let rate = |r: usize| {
+        (0..mobility.len())
+            .map(|c| s[(r, c)] * mobility[c])
+            .sum::<f64>()
+    };
+    let commanded = Twist {
+        v: [rate(p), rate(p + 1)],
+        omega: rate(p + 2),
+    };
+    let s0 = model.steer_index();
+    steering.rates(
+        model,
+        now.q,
+        Motions { wanted, commanded },
+        &g[s0..s0 + zeta.len()],
+        a,
+        zeta,
+    );
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,8 +1,8 @@
-//! Torque control (DESIGN.md §5, torque form): computed torque in the reduced coordinates with
+//! Torque control (docs/conventions.md §5, torque form): computed torque in the reduced coordinates with
 //! the dynamically consistent inverse, c = c_op + α_s (I − E⋆E) c₀ with c the actuator torques,
 //! E = B̄ᵀ⋆ and the redundancy term projected by the torque null-space projector.
 //!
-//! With Ā, C̄u, ḡ at (q, u), the extended task of DESIGN.md §3, z = [ξ ; β_c], B̄ = [J̄ 0 ; 0 I]
+//! With Ā, C̄u, ḡ at (q, u), the extended task of docs/conventions.md §3, z = [ξ ; β_c], B̄ = [J̄ 0 ; 0 I]
 //! (the steering rates ζ rows of their own), Λ = (B̄Ā⁻¹B̄ᵀ)⁻¹ and X = Ā⁻¹B̄ᵀ: u̇_op = X Λ
 //! (z̈_d − B̄̇u) with ξ̈_d = ξ̈* + k_d(ξ̇* − ξ̇) + k_p(ξ* − ξ) and ζ̇_d = k_d(ζ_ref − ζ) (ζ_ref: the
 //! steering law's rates), Γ̄_op = Ā u̇_op + C̄u + ḡ; the redundancy generalized force Γ̄₀ =
@@ -350,7 +350,7 @@ impl TorqueWorkspace {
     ) -> Result<TorqueTick, TorqueFault> {
         let ndof = model.ndof();
         let m_op = ws.jbar.nrows();
-        // The extended task of DESIGN.md §3, z = [ξ ; β_c]: B̄ = [J̄ 0 ; 0 I], J̄ on the arm and
+        // The extended task of docs/conventions.md §3, z = [ξ ; β_c]: B̄ = [J̄ 0 ; 0 I], J̄ on the arm and
         // mobility inputs (nb of them), the steering rates ζ their own rows after the m_op
         // operational ones (m in all).
         let b = &ws.jbar;
@@ -489,15 +489,32 @@ impl TorqueWorkspace {
         self.map.torques(&mut self.g_op, &mut self.c_op);
         self.map.torques(&mut self.g_red, &mut self.c_red);
         let scale = scale_into_limits(&mut self.c_op, &self.effort);
-        let al = alpha(&self.c_op, &self.c_red, &self.effort, alpha_max);
-        for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
-            *g = op + al * red;
-        }
+        let al = self.rescale(alpha_max, gamma);
         Ok(TorqueTick { alpha: al, scale })
     }
 }
 
 impl TorqueWorkspace {
+    /// The input accelerations the last [`TorqueWorkspace::command`]'s redundancy torque gives
+    /// at α = 1, u̇_red = Ā⁻¹M̄Γ_red, into `udot` (Armijo's rule under torque control,
+    /// [`crate::control::reactive::Core::armijo_under_torque`]).
+    pub fn redundancy_acceleration(&self, ws: &Workspace, udot: &mut [f64]) {
+        for (c, a) in udot.iter_mut().enumerate() {
+            *a = self.map.generalized(ws, &self.c_red, c);
+        }
+        cholesky_solve(&self.l, udot);
+    }
+
+    /// The last [`TorqueWorkspace::command`]'s torques again, into `gamma`, with the
+    /// redundancy scale bounded by `alpha_max` (lower than the command's): its α.
+    pub fn rescale(&self, alpha_max: f64, gamma: &mut [f64]) -> f64 {
+        let al = alpha(&self.c_op, &self.c_red, &self.effort, alpha_max);
+        for ((g, &op), &red) in gamma.iter_mut().zip(&self.c_op).zip(&self.c_red) {
+            *g = op + al * red;
+        }
+        al
+    }
+
     /// The input accelerations u̇ = Ā⁻¹(M̄Γ + J̄ᵀf − C̄u − ḡ) that the torques `gamma` give at
     /// the state of the last [`TorqueWorkspace::command`], `force` the contact force on the
     /// tool (world, N: what the sensor measures; zero without one), into `udot`.

@@ -1,6 +1,6 @@
 //! Recorded operator inputs for tele-operation (`teleop "FILE"`): a CSV of the operational
 //! velocity set-point over time, and the on-line filter that turns it into a set-point within
-//! velocity and acceleration bounds (DESIGN.md §5: F(s) = K_f / (1 + τ s), K_f and τ varying).
+//! velocity and acceleration bounds (docs/conventions.md §5: F(s) = K_f / (1 + τ s), K_f and τ varying).
 //!
 //! Format: one sample per line, `t_s, vx_mps, vy_mps`, optionally `, vz_mps`, optionally then
 //! `, wx_radps, wy_radps, wz_radps` (the tool's angular velocity, world frame): 3, 4 or 7

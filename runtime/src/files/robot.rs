@@ -148,7 +148,7 @@ impl FootprintDesc {
     }
 }
 
-/// One wheel in Campion's notation (DESIGN.md §2): centre at polar (l, alpha) in the platform
+/// One wheel in Campion's notation (docs/conventions.md §2): centre at polar (l, alpha) in the platform
 /// frame, wheel plane at beta from OpA (the starting angle, for wheels that turn), radius r.
 /// Lengths m, angles rad, inertias kg·m².
 #[derive(Debug, Clone, Deserialize)]

@@ -1,4 +1,4 @@
-//! The kinematic model of a wheeled mobile manipulator (DESIGN.md §2–3): configuration layout,
+//! The kinematic model of a wheeled mobile manipulator (docs/conventions.md §2–3): configuration layout,
 //! forward kinematics, the Jacobian of the operational coordinates, the wheel constraints
 //! D(q) q̇ = 0 and the mobility matrix S(q) with q̇ = S(q) u.
 //!
@@ -1742,7 +1742,7 @@ mod tests {
 
     #[test]
     fn wheel_rates_match_the_worked_example() {
-        // DESIGN.md §2: r φ̇_left = v − lω, r φ̇_right = v + lω.
+        // docs/conventions.md §2: r φ̇_left = v − lω, r φ̇_right = v + lω.
         let m = unicycle();
         let s = m.s(&m.home);
         let (v, w) = (0.4, 0.3);

@@ -1,4 +1,4 @@
-//! Orientations of the tool (DESIGN.md §3): rotations written as roll, pitch, yaw, the
+//! Orientations of the tool (docs/conventions.md §3): rotations written as roll, pitch, yaw, the
 //! orientation error as the rotation vector of R* Rᵀ (the log map: no gimbal lock, the short
 //! way round), the yaw of `position_yaw` with the row that converts the tool's angular velocity
 //! into its rate, and the geodesic between two orientations.

@@ -22,7 +22,7 @@ use crate::{
         reactive::{self, Core, Env, Now, Obstacles},
         safety::{Acted, Bound, Safety},
         setpoint::{Setpoint, op_error, op_rates},
-        steering::{Motions, Singular, Steering, Twist, wanted_motion},
+        steering::{Singular, Steering, steer},
         torque::{CONTACT_RELEASE_S, TorqueContact, TorqueWorkspace, contact_gain},
     },
     dynamics::{DynWorkspace, Tree},
@@ -138,8 +138,9 @@ impl std::fmt::Debug for Run<'_> {
 }
 
 impl<'a> Run<'a> {
-    /// Sets the run up: what it cannot execute is refused, the robot is observed once and the
-    /// executor enters the first task.
+    /// Sets the run up: what it cannot execute (a signal the backend does not publish, torque
+    /// control the robot's actuators cannot give) is refused, the robot is observed once and
+    /// the executor enters the first task.
     pub(super) fn new(
         mission: &'a ir::Mission,
         model: &'a Wmm,
@@ -148,9 +149,6 @@ impl<'a> Run<'a> {
         sink: &'a mut dyn TraceSink,
         config: &'a RunConfig,
     ) -> Result<Self, RunError> {
-        if let Some(what) = support::unsupported(mission) {
-            return Err(RunError::Unsupported(what));
-        }
         // The signals the guards read: each must be one the robot publishes.
         let mut signals = Vec::new();
         for name in support::signal_names(mission) {
@@ -579,7 +577,7 @@ impl<'a> Run<'a> {
                     &self.state.u[..nmob],
                     &mut tw.zeta_ref,
                 );
-                let tick = tw
+                let mut tick = tw
                     .command(
                         model,
                         now.ws,
@@ -594,6 +592,18 @@ impl<'a> Run<'a> {
                         &mut self.state.torque,
                     )
                     .map_err(|e| BackendError(e.to_string()))?;
+                // `alpha_max armijo`: the line search on the period's motion under the
+                // redundancy torque's acceleration.
+                if self.core.uses_armijo() {
+                    tw.redundancy_acceleration(now.ws, &mut self.accel);
+                    let nu = self.accel.len().min(self.grad.len());
+                    let max =
+                        self.core
+                            .armijo_under_torque(&now, &self.state.u[..nu], &self.accel[..nu]);
+                    if max < self.core.alpha_max() {
+                        tick.alpha = tw.rescale(max, &mut self.state.torque);
+                    }
+                }
                 // The floor holds the velocities one period ahead through the accelerations.
                 // With the contact force the sensor measures, in contact (beyond the contact
                 // threshold: not its noise in free motion), extrapolated over the period
@@ -940,46 +950,6 @@ impl<'a> Run<'a> {
             final_q: self.q,
         }
     }
-}
-
-/// The steering rates ζ into `zeta` (`control::steering`): the wanted motion from the
-/// set-point and the potential's gradient of this tick's command; `mobility` the mobility
-/// inputs [u_m; η] commanded (kinematic) or measured (torque), whose platform motion S u the
-/// singular episodes also watch.
-fn steer(
-    steering: &mut Steering,
-    core: &Core,
-    now: &Now<'_>,
-    setpoint: &Setpoint,
-    mobility: &[f64],
-    zeta: &mut [f64],
-) {
-    if zeta.is_empty() {
-        return;
-    }
-    let (model, s) = (now.model, &now.ws.s);
-    let g = core.q_gradient();
-    let a = core.alpha_max();
-    let wanted = wanted_motion(model, [setpoint.v[0], setpoint.v[1]], g, a);
-    let p = model.platform_index();
-    let rate = |r: usize| {
-        (0..mobility.len())
-            .map(|c| s[(r, c)] * mobility[c])
-            .sum::<f64>()
-    };
-    let commanded = Twist {
-        v: [rate(p), rate(p + 1)],
-        omega: rate(p + 2),
-    };
-    let s0 = model.steer_index();
-    steering.rates(
-        model,
-        now.q,
-        Motions { wanted, commanded },
-        &g[s0..s0 + zeta.len()],
-        a,
-        zeta,
-    );
 }
 
 /// The index of the first value that is NaN or infinite.

@@ -1,14 +1,14 @@
 //! What this version of the run loop executes.
 //!
-//! The language expresses the whole of DESIGN.md §6; the run loop executes operational tasks
-//! in every operational space (`planar`, `position`, `position_yaw`, `pose`: `move to` with
-//! via-points, `move along tangent`, `hold`, `teleop`, hybrid `push`)
-//! under velocity-resolved control with the pseudo-inverse weighting, the secondary
+//! The run loop executes the language (docs/language.md): operational tasks in every
+//! operational space (`planar`, `position`, `position_yaw`, `pose`: `move to` with via-points,
+//! `move along tangent`, `hold`, `teleop`, hybrid `push`) under velocity-resolved control with the pseudo-inverse weighting, the secondary
 //! constraints (obstacle distance, joint limits, manipulability, impact reduction) with their
 //! arbitration, α_s scaling and velocity adaptation, guarded on everything (named signals on a
 //! backend that publishes them: a robot over the protocol); `control torque` (computed torque,
-//! `push` with eq. 28's contact term) on every platform with at least as many actuators as
-//! inputs (steered and over-actuated ones included).
+//! `push` with eq. 28's contact term, `alpha_max armijo` on the redundancy torque's motion) on
+//! every platform with at least as many actuators as inputs (steered and over-actuated ones
+//! included).
 //! A mission using more is refused before anything moves, with the construct named, rather than
 //! run with parts of it ignored.
 
@@ -16,23 +16,13 @@ use wmm_lang::ir::{self, Guard, StateKind};
 
 use crate::Wmm;
 
-/// [`unsupported`], and what this robot cannot do of the mission (torque control needs a
-/// at least as many actuators as inputs).
+/// What this robot cannot do of the mission (torque control needs at least as many actuators
+/// as inputs), described for the user.
 pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
-    unsupported(m).or_else(|| {
-        (m.control == ir::Control::Torque)
-            .then(|| crate::control::torque::TorqueWorkspace::new(model, 2).err())
-            .flatten()
-            .map(|e| e.to_string())
-    })
-}
-
-/// The first construct of `m` this run loop does not execute, described for the user.
-pub fn unsupported(m: &ir::Mission) -> Option<String> {
-    if m.alpha_max == ir::AlphaMax::Armijo && m.control == ir::Control::Torque {
-        return Some("`alpha_max armijo` under `control torque`".into());
-    }
-    None
+    (m.control == ir::Control::Torque)
+        .then(|| crate::control::torque::TorqueWorkspace::new(model, 2).err())
+        .flatten()
+        .map(|e| e.to_string())
 }
 
 /// The names of the signals the mission's guards read, each once, in order of appearance.

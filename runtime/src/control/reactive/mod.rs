@@ -1,4 +1,4 @@
-//! The reactive control core (paper §4, DESIGN.md §5): secondary constraints as potentials with
+//! The reactive control core (paper §4, docs/conventions.md §5): secondary constraints as potentials with
 //! analytic gradients and criticality indicators, their arbitration (one active at a time,
 //! activation and release thresholds, a default, blended switches), the redundancy term
 //! u₀ = −K(∇PᵀS N)ᵀ, and the actuator-limit scaling c = c_op + α_s N u₀ with |c| ≤ c_max.
@@ -149,13 +149,20 @@ pub struct Core {
 }
 
 /// Armijo's rule for α_s,max: the largest α in {1, ½, ¼, …} for which one period of the
-/// redundancy motion decreases the potential enough, P(q + dt S α c_red) ≤ P(q) + σ α dt
-/// ∇Pᵀ S c_red.
+/// redundancy motion decreases the potential enough. Under velocity control the period's
+/// motion is dt S α c_red: P(q + dt S α c_red) ≤ P(q) + σ α dt ∇Pᵀ S c_red. Under torque
+/// control ([`Core::armijo_under_torque`]) it is the semi-implicit Euler step of the inputs'
+/// velocity u and the redundancy torque's acceleration u̇_red, q⁺(α) = q + dt S (u + α dt
+/// u̇_red): P(q⁺(α)) ≤ P(q⁺(0)) + σ α dt² ∇Pᵀ S u̇_red.
 #[derive(Debug, Clone)]
 struct Armijo {
     dt: f64,
     ws: Box<Workspace>,
     q: Vec<f64>,
+    /// The trial's fixed input displacement (zero under velocity control) and its direction,
+    /// scaled by α (n_mob values each).
+    base: Vec<f64>,
+    dir: Vec<f64>,
 }
 
 /// The sufficient-decrease fraction σ of Armijo's rule.
@@ -224,6 +231,8 @@ impl Core {
                 dt: mission.period_s,
                 ws: Box::new(ws.clone()),
                 q: vec![0.0; n],
+                base: vec![0.0; nmob],
+                dir: vec![0.0; nmob],
             }),
             candidate: vec![false; k],
             always_on: vec![false; k],
@@ -551,7 +560,12 @@ impl Core {
         }
         let alpha_max = match self.armijo.take() {
             Some(mut a) => {
-                let max = self.armijo_alpha_max(now, &mut a);
+                a.base.fill(0.0);
+                for (d, c) in a.dir.iter_mut().zip(&self.c_red) {
+                    *d = a.dt * c;
+                }
+                let p0 = self.potential_value(now);
+                let max = self.armijo_alpha_max(now, &mut a, p0);
                 self.armijo = Some(a);
                 max
             }
@@ -595,33 +609,71 @@ impl Core {
         c.gain * p
     }
 
-    /// Armijo's rule along the redundancy direction `c_red` (see [`Armijo`]).
-    fn armijo_alpha_max(&mut self, now: &Now<'_>, a: &mut Armijo) -> f64 {
-        let Now { model, ws, q, .. } = *now;
-        let nmob = ws.jbar.ncols();
-        let slope: f64 = self.g.iter().zip(&self.c_red).map(|(g, c)| g * c).sum();
+    /// Armijo's rule along the trial of `a` (see [`Armijo`]): P(q + S (base + α dir)) ≤ p0 +
+    /// σ α ∇Pᵀ S dir, `p0` the potential at α = 0; `self.g` holds Sᵀ∇P.
+    fn armijo_alpha_max(&mut self, now: &Now<'_>, a: &mut Armijo, p0: f64) -> f64 {
+        let slope: f64 = self.g.iter().zip(&a.dir).map(|(g, d)| g * d).sum();
         if slope >= 0.0 {
             return self.alpha_max;
         }
-        let p0 = self.potential_value(now);
         let mut alpha = self.alpha_max;
         for _ in 0..ARMIJO_HALVINGS {
-            for (r, out) in a.q.iter_mut().enumerate() {
-                let qd: f64 = (0..nmob).map(|c| ws.s[(r, c)] * self.c_red[c]).sum();
-                *out = q[r] + a.dt * alpha * qd;
-            }
-            a.ws.evaluate(model, &a.q);
+            self.armijo_trial(now, a, alpha);
             let p = self.potential_value(&Now {
                 ws: &a.ws,
                 q: &a.q,
                 ..*now
             });
-            if p <= p0 + ARMIJO_SIGMA * alpha * a.dt * slope {
+            if p <= p0 + ARMIJO_SIGMA * alpha * slope {
                 return alpha;
             }
             alpha *= 0.5;
         }
         alpha
+    }
+
+    /// The trial configuration q + S (base + α dir) of `a`, evaluated into its workspace.
+    fn armijo_trial(&self, now: &Now<'_>, a: &mut Armijo, alpha: f64) {
+        let Now { model, ws, q, .. } = *now;
+        let nmob = ws.jbar.ncols();
+        for (r, out) in a.q.iter_mut().enumerate() {
+            let qd: f64 = (0..nmob)
+                .map(|c| ws.s[(r, c)] * (a.base[c] + alpha * a.dir[c]))
+                .sum();
+            *out = q[r] + qd;
+        }
+        a.ws.evaluate(model, &a.q);
+    }
+
+    /// Whether α_s,max comes from Armijo's rule (`alpha_max armijo`).
+    pub fn uses_armijo(&self) -> bool {
+        self.armijo.is_some()
+    }
+
+    /// Armijo's rule under torque control: α_s,max for the redundancy torque whose input
+    /// accelerations (at α = 1) are `udot_red`, the inputs' velocity being `u` (n_mob values
+    /// each; see [`Armijo`]). After [`Core::input_gradient`] of this tick; `alpha_max()`
+    /// without `alpha_max armijo`.
+    pub fn armijo_under_torque(&mut self, now: &Now<'_>, u: &[f64], udot_red: &[f64]) -> f64 {
+        let Some(mut a) = self.armijo.take() else {
+            return self.alpha_max;
+        };
+        let dt = a.dt;
+        for (b, v) in a.base.iter_mut().zip(u) {
+            *b = dt * v;
+        }
+        for (d, x) in a.dir.iter_mut().zip(udot_red) {
+            *d = dt * dt * x;
+        }
+        self.armijo_trial(now, &mut a, 0.0);
+        let p0 = self.potential_value(&Now {
+            ws: &a.ws,
+            q: &a.q,
+            ..*now
+        });
+        let max = self.armijo_alpha_max(now, &mut a, p0);
+        self.armijo = Some(a);
+        max
     }
 
     /// The (blended) potential's gradient over the inputs, Sᵀ∇P with the gain (n_mob values;
@@ -1244,6 +1296,76 @@ mod tests {
             assert!(w[1] <= w[0] + 1e-12, "{} -> {}", w[0], w[1]);
         }
         assert!(armijo[199] < 0.5 * armijo[0]);
+    }
+
+    #[test]
+    fn armijo_under_torque_takes_the_largest_halving_that_decreases_the_potential_enough() {
+        let m = unicycle_2r();
+        let src = "mission \"m\" { robot \"r\" period 10 ms alpha_max armijo
+               constraint limits = joint_limits default { gain 3000 } blend 0 s
+               task a { hold on elapsed > 10 s -> z } final z }";
+        let mut q = m.home.clone();
+        q[1] = 2.3;
+        let (mission, mut core, ws) = core_at(src, &m, &q);
+        assert!(core.uses_armijo());
+        let task = first_task(&mission).clone();
+        let obstacles = Obstacles::new(None);
+        let env = Env {
+            obstacles: &obstacles,
+            scene: None,
+        };
+        let now = Now {
+            t: 0.0,
+            model: &m,
+            ws: &ws,
+            q: &q,
+            env: &env,
+        };
+        core.arbitrate(&now, &task);
+        let g = core.input_gradient(&now).to_vec();
+        let nmob = g.len();
+        // The potential one period on, from the inputs' velocity u and the redundancy
+        // acceleration α a: q + dt S (u + α dt a).
+        let dt = 0.01;
+        let p_at = |core: &mut Core, u: &[f64], a: &[f64], alpha: f64| {
+            let mut qn = q.clone();
+            for (r, x) in qn.iter_mut().enumerate() {
+                *x += (0..nmob)
+                    .map(|c| ws.s[(r, c)] * dt * (u[c] + alpha * dt * a[c]))
+                    .sum::<f64>();
+            }
+            let mut wn = ws.clone();
+            wn.evaluate(&m, &qn);
+            core.potential_value(&Now {
+                ws: &wn,
+                q: &qn,
+                ..now
+            })
+        };
+        let u: Vec<f64> = (0..nmob).map(|c| 0.01 * (c as f64 - 1.0)).collect();
+        for (k, expect_full) in [(1e-3, true), (10.0, true), (100.0, false), (1000.0, false)] {
+            // Along −Sᵀ∇P, scaled: gentle (the full step decreases P enough) or past the
+            // bowl (measured α: 1, 1, 1/8, 1/64).
+            let a: Vec<f64> = g.iter().map(|x| -k * x).collect();
+            let alpha = core.armijo_under_torque(&now, &u, &a);
+            let slope: f64 = g.iter().zip(&a).map(|(g, a)| g * a * dt * dt).sum();
+            let p0 = p_at(&mut core, &u, &a, 0.0);
+            let enough =
+                |core: &mut Core, al: f64| p_at(core, &u, &a, al) <= p0 + ARMIJO_SIGMA * al * slope;
+            assert!(enough(&mut core, alpha), "{k}: α {alpha} not a decrease");
+            assert_eq!(alpha == 1.0, expect_full, "{k}: α {alpha}");
+            if alpha < 1.0 {
+                // The largest such halving: twice it does not decrease P enough.
+                assert!(
+                    !enough(&mut core, 2.0 * alpha),
+                    "{k}: 2α = {} would do",
+                    2.0 * alpha
+                );
+            }
+        }
+        // Up the slope the rule leaves α_s,max as it is.
+        let up: Vec<f64> = g.iter().map(|x| 1e5 * x).collect();
+        assert_eq!(core.armijo_under_torque(&now, &u, &up), core.alpha_max());
     }
 
     #[test]
