@@ -51,6 +51,8 @@ pub enum Item {
     /// `takeover := "takeover" ("margin" quantity | "dwell" quantity)+`: the arbitration's
     /// hysteresis between candidates, mission-wide.
     Takeover(Takeover),
+    /// `contact := "contact" "at" quantity`: the force above which the tool is in contact.
+    ContactAt(Quantity),
     Constraint(Constraint),
 }
 
@@ -155,6 +157,7 @@ impl Item {
         match self {
             Item::Robot(s) | Item::Scene(s) => s.span,
             Item::Period(q) | Item::ActuatorPeriod(q) | Item::Blend(q) => q.span,
+            Item::ContactAt(q) => q.span,
             Item::Task(t) => t.span,
             Item::Final(f) => f.span,
             Item::Param(p) => p.span,
@@ -172,6 +175,7 @@ impl Item {
         let mut out = Vec::new();
         match self {
             Item::Period(q) | Item::ActuatorPeriod(q) | Item::Blend(q) => out.push(q),
+            Item::ContactAt(q) => out.push(q),
             Item::AlphaMax(AlphaMax::Value(q)) => out.push(q),
             Item::SlowDown(c) => out.push(&mut c.value),
             Item::Takeover(t) => out.extend(t.margin.iter_mut().chain(t.dwell.iter_mut())),
@@ -288,6 +292,9 @@ impl Statement {
                 if let Some((q, _)) = &mut u.within {
                     out.push(q);
                 }
+                if let Some(q) = &mut u.release {
+                    out.push(q);
+                }
             }
             Statement::Transition(tr) => {
                 let mut stack = vec![&mut tr.guard];
@@ -373,6 +380,8 @@ pub struct Teleop {
 pub struct Use {
     pub constraint: Ident,
     pub within: Option<(Quantity, Ident)>,
+    /// `release D`: beyond this distance the use ends (hysteresis; after `within`).
+    pub release: Option<Quantity>,
     pub span: Span,
 }
 

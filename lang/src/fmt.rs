@@ -123,6 +123,7 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
     let mut fresh = true;
     let mut pending_breaks = 0usize;
     let mut prev: Option<&Tok<'_>> = None;
+    let mut prev2: Option<&Tok<'_>> = None;
     let newline = |out: &mut String, blank: bool| {
         while out.ends_with(' ') {
             out.pop();
@@ -140,9 +141,17 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
             continue;
         }
         let closes = matches!(tok, Tok::Punct("}"));
+        // Words that start a line but for where they continue one: `actuator period`, the
+        // `contact` guard (`on contact`, `and contact`), `use C within D of S release D2`.
+        let continues = match (tok, prev) {
+            (Tok::Word(_), Some(Tok::Word("actuator"))) => true,
+            (Tok::Word("contact"), Some(Tok::Word("on" | "and" | "or" | "not"))) => true,
+            (Tok::Word("release"), Some(Tok::Word(_))) => matches!(prev2, Some(Tok::Word("of"))),
+            _ => false,
+        };
         let starts_statement = parens == 0
             && matches!(tok, Tok::Word(w) if crate::keywords::starts_line(w))
-            && !matches!(prev, Some(Tok::Word("actuator")));
+            && !continues;
         let own_line_comment =
             matches!(tok, Tok::Comment(_)) && (pending_breaks > 0 || prev.is_none());
         let after_open = matches!(prev, Some(Tok::Punct("{")));
@@ -189,6 +198,7 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
             newline(&mut out, false);
             fresh = true;
         }
+        prev2 = prev;
         prev = Some(tok);
     }
     while out.ends_with('\n') || out.ends_with(' ') {

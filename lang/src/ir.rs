@@ -44,9 +44,16 @@ pub struct Mission {
     /// ... or has exceeded it for this long, s (`None`: the blend time of the newcomer).
     #[serde(default)]
     pub takeover_dwell_s: Option<f64>,
+    /// The force above which the tool is in contact (`contact at F`), N (`None`: the robot
+    /// file's `contact_threshold`, else [`DEFAULT_CONTACT_THRESHOLD_N`]).
+    #[serde(default)]
+    pub contact_threshold_n: Option<f64>,
     /// The secondary constraints, in the order written.
     pub constraints: Vec<Constraint>,
 }
+
+/// The contact threshold when neither the mission nor the robot file gives one, N.
+pub const DEFAULT_CONTACT_THRESHOLD_N: f64 = 1.0;
 
 /// When a run has no other limit: ten minutes of mission time.
 pub const DEFAULT_MAX_TIME_S: f64 = 600.0;
@@ -371,9 +378,16 @@ pub struct Push {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Use {
     pub constraint: usize,
-    /// (distance, m; surface): only while the end-effector is within that distance.
+    /// (distance, m; surface): from when the end-effector comes within that distance ...
     pub within: Option<(f64, String)>,
+    /// ... until it is farther than this, m (`release D`; by default
+    /// [`USE_RELEASE_FACTOR`] times the `within` distance).
+    #[serde(default)]
+    pub release_m: Option<f64>,
 }
+
+/// A `use … within D of S` without `release` ends beyond this many times D.
+pub const USE_RELEASE_FACTOR: f64 = 1.25;
 
 /// Trapezoidal velocity profile bounds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -426,6 +440,9 @@ pub enum Sensor {
     /// Distance from the end-effector to the current motion's target (or to where the task
     /// began, for a task without motion), m: the position part of the operational error.
     Error,
+    /// Distance from the end-effector to its current set-point (the trajectory's point of
+    /// this tick; under `push`, along the surface only), m: a tracking watchdog's reading.
+    TrackingError,
     /// The angle between the tool's orientation and its set-point's (the rotation vector's
     /// norm under `pose`, the yaw's difference under `position_yaw`), rad.
     OrientationError,
@@ -450,6 +467,7 @@ impl Sensor {
         match self {
             Sensor::Elapsed => "elapsed",
             Sensor::Error => "error",
+            Sensor::TrackingError => "tracking_error",
             Sensor::OrientationError => "orientation_error",
             Sensor::Manipulability => "manipulability",
             Sensor::Force => "force",
@@ -466,6 +484,7 @@ impl Sensor {
         match self {
             Sensor::Elapsed => "elapsed_s",
             Sensor::Error => "error_m",
+            Sensor::TrackingError => "tracking_error_m",
             Sensor::OrientationError => "orientation_error_rad",
             Sensor::Manipulability => "manipulability",
             Sensor::Margin => "margin_rad",
@@ -477,9 +496,10 @@ impl Sensor {
     }
 
     /// What guards can read.
-    pub const ALL: [Sensor; 9] = [
+    pub const ALL: [Sensor; 10] = [
         Sensor::Elapsed,
         Sensor::Error,
+        Sensor::TrackingError,
         Sensor::OrientationError,
         Sensor::Manipulability,
         Sensor::Force,

@@ -59,6 +59,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         alpha_max: ir::AlphaMax::default(),
         takeover_margin: ir::DEFAULT_TAKEOVER_MARGIN,
         takeover_dwell_s: None,
+        contact_threshold_n: None,
         constraints,
     };
     // Every header item is given at most once (checked).
@@ -69,6 +70,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
             Item::Period(q) => mission.period_s = si(q),
             Item::ActuatorPeriod(q) => mission.actuator_period_s = Some(si(q)),
             Item::Blend(q) => mission.blend_s = si(q),
+            Item::ContactAt(q) => mission.contact_threshold_n = Some(si(q)),
             Item::Takeover(t) => {
                 if let Some(q) = &t.margin {
                     mission.takeover_margin = si(q);
@@ -250,6 +252,11 @@ fn lower_task(
             Statement::Use(u) => task.uses.push(ir::Use {
                 constraint: constraints[u.constraint.node.as_str()],
                 within: u.within.as_ref().map(|(d, s)| (si(d), s.node.clone())),
+                release_m: u.within.as_ref().map(|(d, _)| {
+                    u.release
+                        .as_ref()
+                        .map_or(ir::USE_RELEASE_FACTOR * si(d), si)
+                }),
             }),
             Statement::Ignore(c) => task.ignores.push(constraints[c.node.as_str()]),
             Statement::Transition(tr) => {

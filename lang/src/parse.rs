@@ -77,12 +77,13 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
 const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `scene \"FILE\"`, `period DURATION`, \
                          `actuator period DURATION`, `control MODE`, `operational SPACE`, \
                          `weight W`, `blend DURATION`, `slow_down when alpha < A`, \
-                         `alpha_max A`, `takeover margin M dwell DURATION`, \
+                         `alpha_max A`, `takeover margin M dwell DURATION`, `contact at F`, \
                          `constraint NAME = POTENTIAL { ... }`, \
                          `param NAME = VALUE`, `task NAME { ... }` and `final NAME`";
 const STATEMENT_HELP: &str = "a task holds one motion (`move to ...`, `move along tangent(S) by D \
                               ...`, `hold`, `teleop \"FILE\" limits(...)`), `push F along \
-                              normal(S)`, `use C`, `ignore C` and `on GUARD -> STATE` lines";
+                              normal(S)`, `use C [within D of S [release D2]]`, `ignore C` and \
+                              `on GUARD -> STATE` lines";
 const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when INDICATOR < X`, \
                                `release when INDICATOR > Y`, `blend DURATION`, `takeover \
                                margin M dwell DURATION` and `filter_gain G`";
@@ -124,7 +125,7 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
 }
 
 /// `item := robot | scene | period | actuator_period | control | operational | weight | blend
-///        | slow_down | alpha_max | constraint | param | task | final`
+///        | slow_down | alpha_max | takeover | contact | constraint | param | task | final`
 fn item<'a>(
     i: Input<'a>,
     src: &str,
@@ -145,6 +146,7 @@ fn item<'a>(
         "slow_down" => slow_down(i),
         "alpha_max" => alpha_max(i),
         "takeover" => takeover(i).map(|(i, t)| (i, Item::Takeover(t))),
+        "contact" => contact_at(i),
         "constraint" => return constraint(i, src, diags),
         "task" => return task(i, src, diags),
         _ => Err(Err::Error(PError {
@@ -152,11 +154,20 @@ fn item<'a>(
             ..PError::at(
                 i,
                 "`robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, \
-                 `slow_down`, `alpha_max`, `takeover`, `constraint`, `param`, `task` or `final`",
+                 `slow_down`, `alpha_max`, `takeover`, `contact`, `constraint`, `param`, `task` \
+                 or `final`",
             )
         })),
     };
     finish(result)
+}
+
+/// `contact := "contact" "at" quantity`
+fn contact_at(i: Input<'_>) -> PResult<'_, Item> {
+    let (i, _) = kw("contact").parse(i)?;
+    let (i, _) = cut(expect("`at`, as in `contact at 1 N`", kw("at"))).parse(i)?;
+    let (i, q) = cut(quantity).parse(i)?;
+    Ok((i, Item::ContactAt(q)))
 }
 
 /// `blend := "blend" quantity`
@@ -699,7 +710,7 @@ fn teleop(i: Input<'_>) -> PResult<'_, ast::Teleop> {
     ))
 }
 
-/// `use := "use" ident ["within" quantity "of" ident]`
+/// `use := "use" ident ["within" quantity "of" ident ["release" quantity]]`
 fn use_stmt(i: Input<'_>) -> PResult<'_, ast::Use> {
     let (i, start) = kw("use").parse(i)?;
     let (i, constraint) = cut(expect("the constraint's name", ident)).parse(i)?;
@@ -711,12 +722,25 @@ fn use_stmt(i: Input<'_>) -> PResult<'_, ast::Use> {
         Ok((i, (d, s)))
     })
     .parse(i)?;
-    let end = within.as_ref().map_or(constraint.span, |(_, s)| s.span);
+    let (i, release) = if within.is_some() {
+        opt(|i| {
+            let (i, _) = kw("release").parse(i)?;
+            cut(quantity).parse(i)
+        })
+        .parse(i)?
+    } else {
+        (i, None)
+    };
+    let end = release.as_ref().map_or_else(
+        || within.as_ref().map_or(constraint.span, |(_, s)| s.span),
+        |q| q.span,
+    );
     Ok((
         i,
         ast::Use {
             constraint,
             within,
+            release,
             span: start.to(end),
         },
     ))
@@ -1317,7 +1341,7 @@ mod tests {
         assert_eq!(
             codes,
             [
-                "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `takeover`, `constraint`, `param`, `task` or `final`, found `robt`",
+                "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `takeover`, `contact`, `constraint`, `param`, `task` or `final`, found `robt`",
                 "expected `to` or `along`, found `too`",
                 "expected `move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`, found `jump`",
             ]

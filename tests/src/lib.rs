@@ -119,7 +119,7 @@ pub fn shipped_missions() -> Vec<PathBuf> {
 
 /// Loads a mission file as `wmm check` and `wmm run` do (the runtime's one loader): compiled
 /// with `overrides`, its robot, scene and recorded inputs read and checked against.
-fn load(path: &Path, overrides: &[(&str, &str)]) -> Project {
+pub fn load(path: &Path, overrides: &[(&str, &str)]) -> Project {
     let src = std::fs::read_to_string(path).expect("mission file readable");
     let overrides: Vec<(String, String)> = overrides
         .iter()

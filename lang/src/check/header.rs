@@ -28,6 +28,7 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             Item::SlowDown(_) => "slow_down",
             Item::AlphaMax(_) => "alpha_max",
             Item::Takeover(_) => "takeover",
+            Item::ContactAt(_) => "contact at",
             _ => continue,
         };
         match seen.get(what) {
@@ -94,6 +95,9 @@ pub(crate) fn header(m: &Mission, out: &mut Vec<Diagnostic>) {
             }
             Item::SlowDown(c) => slow_down(c, out),
             Item::Takeover(t) => takeover(t, out),
+            Item::ContactAt(q) => {
+                positive(q, Dim::FORCE, "the contact threshold", out);
+            }
             Item::AlphaMax(ast::AlphaMax::Value(q)) => {
                 if let Some(v) = positive(q, Dim::NONE, "`alpha_max`", out)
                     && v > 1.0

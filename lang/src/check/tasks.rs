@@ -53,8 +53,14 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
                 known_constraint(&u.constraint, ctx, out);
                 duplicate_in_task(&mut used, &u.constraint, "used", out);
                 if let Some((d, surface)) = &u.within {
-                    positive(d, Dim::LENGTH, "the `within` distance", out);
+                    let inner = positive(d, Dim::LENGTH, "the `within` distance", out);
                     surface_needs_scene(surface, ctx, out);
+                    if let Some(r) = &u.release
+                        && let Some(outer) = positive(r, Dim::LENGTH, "the `release` distance", out)
+                        && inner.is_some_and(|inner| outer < inner)
+                    {
+                        out.push(crate::codes::check::use_release_inside(r.span, d.span));
+                    }
                 }
             }
             Statement::Ignore(c) => {

@@ -458,6 +458,17 @@ pub fn release_wrong_side(
                          (hysteresis)"))
 }
 
+/// `wmm::check::use_release_inside`
+pub fn use_release_inside(at: Span, at2: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::use_release_inside",
+        "the use is released nearer the surface than it begins",
+    )
+    .label(at, "released beyond this distance")
+    .label(at2, "used within this one")
+    .help("give a `release` distance at least the `within` one (hysteresis: e.g. `within 0.2 m of board release 0.3 m`), or leave it out (1.25 times the `within` distance)")
+}
+
 /// `wmm::check::shadowed_guard`
 pub fn shadowed_guard(at: Span, at2: Span) -> Diagnostic {
     Diagnostic::warning(

@@ -4,7 +4,7 @@ use nalgebra::{DVector, Vector3};
 
 use super::{Backend, BackendError};
 use crate::{
-    files::scene::{Scene, Surface},
+    files::scene::{Scene, ScriptedSignal, Surface, scripted_value},
     model::Wmm,
 };
 
@@ -31,6 +31,9 @@ pub struct Kinematic<'m> {
     u: Vec<f64>,
     checker: super::collision::Checker,
     collided: Option<super::collision::Collision>,
+    /// The scene's scripted signals, and the time the robot has run for (s).
+    scene_signals: Vec<ScriptedSignal>,
+    time: f64,
 }
 
 impl<'m> Kinematic<'m> {
@@ -47,6 +50,8 @@ impl<'m> Kinematic<'m> {
             u: vec![0.0; model.ndof()],
             checker: super::collision::Checker::new(model, None),
             collided: None,
+            scene_signals: Vec::new(),
+            time: 0.0,
         }
     }
 
@@ -56,6 +61,7 @@ impl<'m> Kinematic<'m> {
         k.surfaces = scene.map_or(Vec::new(), |s| s.surfaces.clone());
         k.depth = vec![0.0; k.surfaces.len()];
         k.checker = super::collision::Checker::new(model, scene);
+        k.scene_signals = scene.map_or(Vec::new(), |s| s.signals.clone());
         k.contact(0.0);
         k
     }
@@ -85,6 +91,11 @@ impl Backend for Kinematic<'_> {
         "kinematic".into()
     }
 
+    /// The scene's scripted signals, at the time the robot has run for.
+    fn signal(&self, name: &str) -> Option<f64> {
+        scripted_value(&self.scene_signals, name, self.time)
+    }
+
     fn observe(&mut self, q: &mut [f64]) -> Result<(), BackendError> {
         q.copy_from_slice(self.q.as_slice());
         Ok(())
@@ -102,6 +113,7 @@ impl Backend for Kinematic<'_> {
             return Err(BackendError(c.to_string()));
         }
         self.u.copy_from_slice(u);
+        self.time += dt;
         let u = DVector::from_column_slice(u);
         let h = dt / self.substeps as f64;
         for _ in 0..self.substeps {

@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, Isometry3, Vector3};
 use crate::{
     backend::{Backend, BackendError},
     dynamics::{DynWorkspace, Tree, actuators},
-    files::scene::{Scene, Surface},
+    files::scene::{Scene, ScriptedSignal, Surface, scripted_value},
     linalg::{cholesky_in_place, cholesky_solve},
     model::Wmm,
 };
@@ -166,6 +166,8 @@ pub struct Sim<'m> {
     checker: super::collision::Checker,
     /// The collision that stopped the simulation, if one did.
     collided: Option<super::collision::Collision>,
+    /// The scene's scripted signals (`Scene::signals`).
+    scene_signals: Vec<ScriptedSignal>,
     /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act) and two vectors of the loops' mode
     /// bound ([`Sim::loop_gains`]).
     ainv_m: DMatrix<f64>,
@@ -242,6 +244,7 @@ impl<'m> Sim<'m> {
             gain: zeros(n_act),
             home_locked,
             surfaces: scene.map_or(Vec::new(), |s| s.surfaces.clone()),
+            scene_signals: scene.map_or(Vec::new(), |s| s.signals.clone()),
             zeta: scene.map_or(Vec::new(), |s| {
                 s.surfaces
                     .iter()
@@ -944,6 +947,11 @@ pub fn damping_ratio(e: f64) -> f64 {
 impl Backend for Sim<'_> {
     fn name(&self) -> String {
         "sim".into()
+    }
+
+    /// The scene's scripted signals, at the simulation's time.
+    fn signal(&self, name: &str) -> Option<f64> {
+        scripted_value(&self.scene_signals, name, self.time)
     }
 
     /// The encoders' readings; with encoders, the platform pose is the odometry's.

@@ -88,6 +88,9 @@ pub struct SensorsDesc {
     pub encoder_counts: Option<u32>,
     #[serde(default)]
     pub signals: Vec<String>,
+    /// The force above which the tool is in contact, N (a mission's `contact at` overrides it).
+    #[serde(default)]
+    pub contact_threshold: Option<f64>,
 }
 
 /// `limits: PlatformLimits(speed: 1.0, yaw_rate: 2.0)`: m/s and rad/s.
@@ -556,6 +559,16 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the noise's standard deviation in N, the cut-off and the rate in Hz",
         );
     }
+    if d.sensors
+        .contact_threshold
+        .is_some_and(|f| !(f > 0.0 && f.is_finite()))
+    {
+        bad(
+            "the contact threshold must be a force > 0".into(),
+            locate(src, "contact_threshold:"),
+            "give it in N, e.g. `contact_threshold: 1.0`, or leave it out (1 N)",
+        );
+    }
     if let Some(c) = &d.collision
         && !(c.link_radius >= 0.0 && c.link_radius.is_finite())
     {
@@ -896,6 +909,7 @@ fn build(
             force_rate_hz: d.sensors.force_rate_hz,
             encoder_counts: d.sensors.encoder_counts,
             signals: d.sensors.signals.clone(),
+            contact_threshold_n: d.sensors.contact_threshold,
         },
         actuation: d
             .actuation

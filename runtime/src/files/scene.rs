@@ -15,6 +15,35 @@ pub struct Scene {
     pub surfaces: Vec<Surface>,
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,
+    /// Signals the built-in backends publish on a script: `("NAME", VALUE, AT_S)`, the signal
+    /// takes VALUE from AT_S s of mission time on (0 before its first step). A robot over the
+    /// protocol publishes its own; the script is the simulators'.
+    #[serde(default)]
+    pub signals: Vec<ScriptedSignal>,
+}
+
+/// One step of a scripted signal: `("deadman", 0.0, 2.5)` sets `deadman` to 0 from 2.5 s on.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct ScriptedSignal(pub String, pub f64, pub f64);
+
+impl Scene {
+    /// The scripted value of signal `name` at mission time `t` ([`scripted_value`]).
+    pub fn signal_at(&self, name: &str, t: f64) -> Option<f64> {
+        scripted_value(&self.signals, name, t)
+    }
+}
+
+/// The value of signal `name` at time `t` under the script `steps`: `None` if they do not
+/// script it, 0 before its first step.
+pub fn scripted_value(steps: &[ScriptedSignal], name: &str, t: f64) -> Option<f64> {
+    let mut named = steps.iter().filter(|s| s.0 == name).peekable();
+    named.peek()?;
+    Some(
+        named
+            .filter(|s| s.2 <= t + 1e-9)
+            .max_by(|a, b| a.2.total_cmp(&b.2))
+            .map_or(0.0, |s| s.1),
+    )
 }
 
 /// A planar board: a rectangle through `point` with outward `normal`, `width` along the
@@ -333,6 +362,18 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
             _ => {}
         }
     }
+    for s in &scene.signals {
+        if s.0.is_empty() || !(s.1.is_finite() && s.2 >= 0.0 && s.2.is_finite()) {
+            bad(
+                format!(
+                    "the scripted signal `{}` needs a name, a finite value and a time ≥ 0",
+                    s.0
+                ),
+                locate(src, "signals:"),
+                "write `(\"NAME\", VALUE, AT_S)`, e.g. `(\"deadman\", 0.0, 2.5)`: 0 from 2.5 s on",
+            );
+        }
+    }
     if out.is_empty() { Ok(scene) } else { Err(out) }
 }
 
@@ -351,6 +392,21 @@ mod tests {
         let s = load(src).expect("valid");
         assert_eq!(s.surface("board").map(|b| b.restitution), Some(0.3));
         assert_eq!(s.obstacles[0].detect, Detect::InRange(1.0));
+    }
+
+    #[test]
+    fn scripted_signals_step_at_their_times() {
+        let src =
+            r#"Scene(signals: [("deadman", 1.0, 0.0), ("deadman", 0.0, 2.5), ("door", 3.0, 1.0)])"#;
+        let s = load(src).expect("valid");
+        assert_eq!(s.signal_at("deadman", 0.0), Some(1.0));
+        assert_eq!(s.signal_at("deadman", 2.49), Some(1.0));
+        assert_eq!(s.signal_at("deadman", 2.5), Some(0.0));
+        assert_eq!(s.signal_at("door", 0.5), Some(0.0));
+        assert_eq!(s.signal_at("door", 1.0), Some(3.0));
+        assert_eq!(s.signal_at("other", 1.0), None);
+        let bad = load(r#"Scene(signals: [("x", 1.0, -1.0)])"#).expect_err("negative time");
+        assert!(bad[0].message.contains("`x`"), "{:?}", bad[0]);
     }
 
     #[test]

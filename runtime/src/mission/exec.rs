@@ -390,18 +390,13 @@ impl<'m> Executor<'m> {
             );
         }
         let goal = Setpoint::at_rest(&self.target().unwrap_or(self.entry));
-        let mut diff = op_error(self.op, &goal, tool);
-        // Under hybrid control the normal direction is force-controlled: the error is the
-        // tangential one.
-        if let Some(p) = &self.push {
-            let n = p.normal;
-            let a = diff[0] * n[0] + diff[1] * n[1] + diff[2] * n[2];
-            for (d, n) in diff.iter_mut().zip(n) {
-                *d -= a * n;
-            }
-        }
+        let diff = self.tangential(op_error(self.op, &goal, tool));
         let error = position_norm(self.op, &diff);
         let orientation_error = orientation_norm(self.op, &diff);
+        // From the tool to the set-point of this tick.
+        let tracked = self.setpoint(readings.time_scale);
+        let tracking_error =
+            position_norm(self.op, &self.tangential(op_error(self.op, &tracked, tool)));
         let done = match &self.motion {
             Some(Running::Path(m)) => {
                 self.tau >= m.duration()
@@ -420,6 +415,7 @@ impl<'m> Executor<'m> {
             done,
             elapsed: t_task,
             error,
+            tracking_error,
             orientation_error,
             manipulability: readings.manipulability,
             margin: readings.margin,
@@ -456,6 +452,19 @@ impl<'m> Executor<'m> {
             Some(outcome) => Step::Ended(outcome),
             None => Step::Track(self.setpoint(readings.time_scale)),
         }
+    }
+
+    /// An operational error without its part along the pushed surface's normal, under hybrid
+    /// control (that direction is force-controlled: the error is the tangential one).
+    fn tangential(&self, mut diff: [f64; 6]) -> [f64; 6] {
+        if let Some(p) = &self.push {
+            let n = p.normal;
+            let a = diff[0] * n[0] + diff[1] * n[1] + diff[2] * n[2];
+            for (d, n) in diff.iter_mut().zip(n) {
+                *d -= a * n;
+            }
+        }
+        diff
     }
 
     /// The set-point at the motion's own time τ (τ̇ = r, the time scale): its velocity the
@@ -582,6 +591,7 @@ struct Values<'s> {
     done: bool,
     elapsed: f64,
     error: f64,
+    tracking_error: f64,
     orientation_error: f64,
     manipulability: f64,
     margin: f64,
@@ -599,6 +609,7 @@ impl Values<'_> {
         match s {
             Sensor::Elapsed => self.elapsed,
             Sensor::Error => self.error,
+            Sensor::TrackingError => self.tracking_error,
             Sensor::OrientationError => self.orientation_error,
             Sensor::Manipulability => self.manipulability,
             Sensor::Margin => self.margin,
@@ -713,6 +724,39 @@ mod tests {
             exec.step(2.6, &at(1.0, 0.0002), &Readings::default(), &mut events),
             Step::Ended(RunOutcome::Failure)
         );
+    }
+
+    #[test]
+    fn tracking_error_reads_the_distance_to_this_ticks_set_point() {
+        // A watchdog on `error` (the distance to the target) would fire at the start; on
+        // `tracking_error` it fires only when the tool falls behind its set-point.
+        let m = mission(
+            "mission \"m\" { robot \"r\" period 10 ms
+               task a { move to (1 m, 0 m) trapezoid(vmax 1 m/s, amax 1 m/s2)
+                        on tracking_error > 5 cm -> lost on done -> end }
+               final end final lost failure }",
+        );
+        let mut events = Vec::new();
+        let mut exec = Executor::start(&m, 0.0, &at(0.0, 0.0), &mut events);
+        // At 1 s the set-point is at 0.5 m: the tool 4 cm behind it (1 m from the target).
+        exec.step(1.0, &at(0.46, 0.0), &Readings::default(), &mut events);
+        assert_eq!(exec.ended(), None);
+        // At 1.5 s it is at 0.875 m: 6 cm behind.
+        exec.step(1.5, &at(0.815, 0.0), &Readings::default(), &mut events);
+        assert_eq!(exec.ended(), Some(RunOutcome::Failure));
+        let read = events
+            .iter()
+            .find_map(|e| match &e.kind {
+                EventKind::Entered {
+                    reason: Reason::Guard { values, .. },
+                    ..
+                } => Some(values.clone()),
+                _ => None,
+            })
+            .expect("a guard fired");
+        assert_eq!(read.len(), 1);
+        assert_eq!(read[0].0, "tracking_error_m");
+        assert!((read[0].1 - 0.06).abs() < 1e-9, "{read:?}");
     }
 
     #[test]

@@ -526,6 +526,8 @@ pub struct Sensors {
     pub encoder_counts: Option<u32>,
     /// Named signals its driver publishes (a gripper state, a button).
     pub signals: Vec<String>,
+    /// The force above which the tool is in contact, N (`None`: the mission's, or 1 N).
+    pub contact_threshold_n: Option<f64>,
 }
 
 /// A wheel set the model cannot use, with what makes it so.

@@ -32,8 +32,6 @@ pub struct RunConfig {
     pub max_time_s: f64,
     pub gains: Gains,
     pub damping: Damping,
-    /// `contact` holds when the end-effector force exceeds this, N.
-    pub contact_threshold_n: f64,
     /// Gains of `control torque`.
     pub torque_gains: TorqueGains,
 }
@@ -44,7 +42,6 @@ impl Default for RunConfig {
             max_time_s: 3600.0,
             gains: Gains::default(),
             damping: Damping::default(),
-            contact_threshold_n: 1.0,
             torque_gains: TorqueGains::default(),
             interrupt: None,
             progress: None,

@@ -154,7 +154,7 @@ impl<'a> Run<'a> {
         for name in support::signal_names(mission) {
             if backend.signal(&name).is_none() {
                 return Err(RunError::Unsupported(format!(
-                    "the guard on `signal {name}`: the {} backend publishes no signal `{name}` (a robot over `--backend tcp://…` does)",
+                    "the guard on `signal {name}`: the {} backend publishes no signal `{name}` (script it in the scene, `signals: [(\"{name}\", VALUE, AT_S)]`, or run on a robot over `--backend tcp://…` that publishes it)",
                     backend.name()
                 )));
             }
@@ -329,7 +329,7 @@ impl<'a> Run<'a> {
         read.filter_gain = self.core.filter_gain(t);
         let f = self.backend.force().unwrap_or([0.0; 3]);
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-        read.contact = read.force > self.config.contact_threshold_n;
+        read.contact = read.force > support::contact_threshold_n(self.mission, model);
         self.state.contact = read.contact;
         self.sample.force = f;
         // The simulator's ground truth beside the estimate (no allocation after the first).

@@ -25,6 +25,14 @@ pub fn unsupported_on(m: &ir::Mission, model: &Wmm) -> Option<String> {
         .map(|e| e.to_string())
 }
 
+/// The force above which the tool is in contact, N: the mission's `contact at`, else the robot
+/// file's `contact_threshold`, else [`ir::DEFAULT_CONTACT_THRESHOLD_N`].
+pub fn contact_threshold_n(m: &ir::Mission, model: &Wmm) -> f64 {
+    m.contact_threshold_n
+        .or(model.sensors.contact_threshold_n)
+        .unwrap_or(ir::DEFAULT_CONTACT_THRESHOLD_N)
+}
+
 /// The names of the signals the mission's guards read, each once, in order of appearance.
 pub fn signal_names(m: &ir::Mission) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();

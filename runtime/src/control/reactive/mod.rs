@@ -107,6 +107,9 @@ pub struct Core {
     /// Hysteresis memory: each constraint is a candidate between crossing its activation
     /// threshold and crossing its release threshold.
     candidate: Vec<bool>,
+    /// Per constraint, whether this task's `use … within` holds it in (the same hysteresis,
+    /// between the `within` and the `release` distances).
+    use_on: Vec<bool>,
     active: Option<usize>,
     /// The blend in progress: the weights of the potential applied when it started (the mix
     /// of every constraint then blending, so that blends chain), since when, for how long.
@@ -235,6 +238,7 @@ impl Core {
                 dir: vec![0.0; nmob],
             }),
             candidate: vec![false; k],
+            use_on: vec![false; k],
             always_on: vec![false; k],
             always_since: vec![f64::NEG_INFINITY; k],
             always_changes: Vec::with_capacity(k),
@@ -382,12 +386,21 @@ impl Core {
                     self.candidate[k] = false;
                 }
             }
-            let forced = task.uses.iter().any(|u| {
-                u.constraint == k
-                    && u.within.as_ref().is_none_or(|(d, surface)| {
-                        surface_distance(ws, env.scene, Some(surface)).abs() <= *d
-                    })
-            });
+            // A task's `use`: always, or from within its distance of the surface until beyond
+            // its release distance (hysteresis).
+            let forced = match task.uses.iter().find(|u| u.constraint == k) {
+                None => false,
+                Some(ir::Use { within: None, .. }) => true,
+                Some(ir::Use {
+                    within: Some((d, surface)),
+                    release_m,
+                    ..
+                }) => {
+                    let at = surface_distance(ws, env.scene, Some(surface)).abs();
+                    at <= *d || (self.use_on[k] && at <= release_m.unwrap_or(*d))
+                }
+            };
+            self.use_on[k] = forced;
             if c.always {
                 // Above the arbitration: on while a candidate, whatever else is critical.
                 let on = self.candidate[k] || forced;

@@ -1,0 +1,150 @@
+//! The guards and items of missions/watchdog.wmm, each doing what docs/language.md says: a
+//! signal scripted in the scene, `tracking_error` against `error`, `contact at`, and `use …
+//! within … release` with its hysteresis. Variants are written beside a scratch copy of the
+//! mission and its scene.
+
+use wmm_runtime::trace::{EventKind, NoTrace};
+use wmm_tests::{Recorder, root, run_sim};
+
+/// missions/watchdog.wmm with `edit` applied to it and `scene_edit` to its scene, written into
+/// a scratch folder (the robot's path made absolute): the path to run.
+fn variant(
+    tag: &str,
+    edit: &dyn Fn(String) -> String,
+    scene_edit: &dyn Fn(String) -> String,
+) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmm-guards-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let scene =
+        std::fs::read_to_string(root().join("examples/scenes/lab_signals.ron")).expect("scene");
+    std::fs::write(dir.join("scene.ron"), scene_edit(scene)).expect("written");
+    let src = std::fs::read_to_string(root().join("missions/watchdog.wmm"))
+        .expect("mission")
+        .replace("\"../examples/scenes/lab_signals.ron\"", "\"scene.ron\"")
+        .replace("\"../", &format!("\"{}/", root().display()));
+    let path = dir.join("watchdog.wmm");
+    std::fs::write(&path, edit(src)).expect("written");
+    path
+}
+
+/// When the run entered `state` first, s.
+fn entered(summary: &wmm_runtime::trace::RunSummary, state: &str) -> Option<f64> {
+    summary.events.iter().find_map(|e| match &e.kind {
+        EventKind::Entered { state: s, .. } if s == state => Some(e.t),
+        _ => None,
+    })
+}
+
+#[test]
+fn the_watchdog_mission_waits_for_its_signal_presses_and_releases_impact_reduction_late() {
+    let mut rec = Recorder::default();
+    let (_, summary) = run_sim(&root().join("missions/watchdog.wmm"), &mut rec, |c| c);
+    assert_eq!(summary.final_state, "finish");
+    // The scene's script presses the dead-man at 1.5 s: the approach starts then.
+    assert_eq!(entered(&summary, "approach"), Some(1.5));
+    // Contact at 2 N: the last approach tick read 2 N or less, the first press tick more.
+    let last = rec
+        .samples
+        .iter()
+        .rfind(|s| s.state == "approach")
+        .expect("approach");
+    let first = rec
+        .samples
+        .iter()
+        .find(|s| s.state == "press")
+        .expect("press");
+    let norm = |f: &[f64; 3]| f.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!(norm(&last.force) <= 2.0 && norm(&first.force) > 2.0);
+    // Used within 0.5 m of the board, released beyond 0.6 m: in retreat `leave` stays on
+    // through the band and gives way just past 0.6 m.
+    let board_x = 2.3;
+    let retreat: Vec<_> = rec
+        .samples
+        .iter()
+        .filter(|s| s.state == "retreat")
+        .collect();
+    let band: Vec<_> = retreat
+        .iter()
+        .filter(|s| (0.5..0.6).contains(&(board_x - s.xi[0])))
+        .collect();
+    assert!(band.len() > 20, "{} ticks in the band", band.len());
+    assert!(band.iter().all(|s| s.constraint == "leave"));
+    let off = retreat
+        .iter()
+        .find(|s| s.constraint != "leave" && board_x - s.xi[0] > 0.3)
+        .expect("released");
+    let at = board_x - off.xi[0];
+    assert!((0.6..0.61).contains(&at), "released at {at} m");
+}
+
+#[test]
+fn a_tracking_watchdog_on_error_would_fire_at_once_and_on_tracking_error_does_not() {
+    // `error` is the distance to the target: 2.4 m away as the approach starts.
+    let path = variant(
+        "error",
+        &|s| {
+            s.replace(
+                "on tracking_error > 5 cm -> lost",
+                "on error > 5 cm -> lost",
+            )
+        },
+        &|s| s,
+    );
+    let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
+    assert_eq!(summary.final_state, "lost");
+    // On the approach's first tick after the one that entered it (20 ms).
+    assert_eq!(entered(&summary, "lost"), Some(1.52));
+    // `tracking_error` fires when the tool falls behind its set-point: at a 0.2 mm threshold,
+    // during the profile.
+    let path = variant(
+        "tight",
+        &|s| {
+            s.replacen(
+                "on tracking_error > 5 cm -> lost",
+                "on tracking_error > 0.2 mm -> lost",
+                1,
+            )
+        },
+        &|s| s,
+    );
+    let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
+    assert_eq!(summary.final_state, "lost");
+    let t = entered(&summary, "lost").expect("lost");
+    assert!(t > 1.5, "fired at {t} s, in the approach");
+}
+
+#[test]
+fn the_dead_man_let_go_stops_the_mission() {
+    // The script lets it go at 8 s (into the approach) instead of 30 s.
+    let path = variant("deadman", &|s| s, &|s| {
+        s.replace("(\"deadman\", 0.0, 30.0)", "(\"deadman\", 0.0, 8.0)")
+    });
+    let (_, summary) = run_sim(&path, &mut NoTrace, |c| c);
+    assert_eq!(summary.final_state, "stop");
+    assert_eq!(entered(&summary, "stop"), Some(8.0));
+}
+
+#[test]
+fn without_contact_at_the_robot_files_threshold_holds_and_the_mission_overrides_it() {
+    let l = wmm_tests::load(&root().join("missions/watchdog.wmm"), &[]);
+    assert_eq!(
+        wmm_runtime::run::support::contact_threshold_n(&l.mission, &l.model),
+        2.0
+    );
+    let mut m = l.mission.clone();
+    m.contact_threshold_n = None;
+    assert_eq!(
+        wmm_runtime::run::support::contact_threshold_n(&m, &l.model),
+        1.0
+    );
+    let mut model = l.model.clone();
+    model.sensors.contact_threshold_n = Some(3.0);
+    assert_eq!(
+        wmm_runtime::run::support::contact_threshold_n(&m, &model),
+        3.0
+    );
+    assert_eq!(
+        wmm_runtime::run::support::contact_threshold_n(&l.mission, &model),
+        2.0
+    );
+}
