@@ -11,7 +11,7 @@ Runs each of the paper's missions with `wmm run` (release build, the built-in si
 - the final positioning error: |xi - xi_ref| at the last tick;
 - slow-downs: how long the trajectory's clock ran slower than planned (time scale < 0.99)
   while the obstacle constraint was active, and the lowest time scale then;
-- cusps of the platform path: reversals of the platform's forward velocity (beyond 2 mm/s
+- cusps of the platform path: reversals of the platform's forward velocity (beyond 5 mm/s
   either way) — a unicycle has to back up to go where the redundancy sends it.
 
     python3 tools/results.py            # prints the table docs/results.md quotes

@@ -61,10 +61,14 @@ enum Command {
         #[arg(long)]
         mermaid: bool,
     },
-    /// Run a mission on the ideal kinematic backend and print its timeline; writes nothing.
+    /// Run a mission on the ideal kinematic backend and print its timeline; with `--trace`, also
+    /// record its MCAP trace (to plot or compare beside a `wmm run`'s)
     DryRun {
         /// The mission file (`*.wmm`).
         file: PathBuf,
+        /// Write the trace here (none without it)
+        #[arg(long, value_name = "OUT.mcap")]
+        trace: Option<PathBuf>,
         #[command(flatten)]
         limits: run::Limits,
     },
@@ -96,6 +100,10 @@ enum Command {
         /// The folder to write them to [default: the trace's name with `.plots`].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// A second trace drawn over the first (its real speed, contact force and paths): with
+        /// and without impact reduction, 10 against 20 ms, the simulator against `dry-run`.
+        #[arg(long, value_name = "OTHER.mcap")]
+        compare: Option<PathBuf>,
     },
     /// Read back a trace `wmm run` wrote: its summary, its events, or its states as CSV.
     Trace {
@@ -140,12 +148,12 @@ enum TraceCommand {
         /// The trace (`*.mcap`).
         file: PathBuf,
     },
-    /// The per-tick states.
+    /// The per-tick states, as CSV: one row per tick.
     Export {
         /// The trace (`*.mcap`).
         file: PathBuf,
-        /// As CSV (the only format): one row per tick.
-        #[arg(long, required = true)]
+        /// As CSV: the format, and the default (accepted for scripts that say it).
+        #[arg(long)]
         csv: bool,
         /// Write to this file instead of standard output.
         #[arg(long, value_name = "OUT.csv")]
@@ -206,7 +214,11 @@ fn main() -> ExitCode {
         } => robot::robot(&file, json, at.as_deref(), op, dynamics),
         Command::Fmt { files, check } => fmt::fmt(&files, check),
         Command::Graph { file, mermaid } => graph::graph(&file, mermaid),
-        Command::DryRun { file, limits } => run::dry_run(&file, &limits),
+        Command::DryRun {
+            file,
+            trace,
+            limits,
+        } => run::dry_run(&file, trace.as_deref(), &limits),
         Command::Run {
             file,
             trace,
@@ -231,7 +243,9 @@ fn main() -> ExitCode {
                 limits,
             } => sim::serve(&file, port, once, watchdog, &fault, &signal, &limits),
         },
-        Command::Plot { file, out } => plot::plot(&file, out.as_deref()),
+        Command::Plot { file, out, compare } => {
+            plot::plot(&file, out.as_deref(), compare.as_deref())
+        }
         Command::Trace { what } => match what {
             TraceCommand::Summary { file } => trace::summary(&file),
             TraceCommand::Events { file } => trace::events(&file),

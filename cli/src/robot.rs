@@ -218,10 +218,10 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
                 }
             }
         }
-        return crate::exit::write_stdout(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&v).unwrap_or_default()
-        ));
+        let mut out = String::new();
+        readable_json(&v, 0, &mut out);
+        out.push('\n');
+        return crate::exit::write_stdout(&out);
     }
     // Written whole at the end: a closed pipe is not an error (exit::write_stdout).
     let mut out = String::new();
@@ -364,4 +364,65 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
         }
     }
     crate::exit::write_stdout(&out)
+}
+
+/// JSON for a reader: objects indented, a list of numbers on one line (a matrix one row a
+/// line), each number to 15 significant digits (0.30000000000000004 reads 0.3; relative error
+/// at most 5e-16, below what the model's values mean).
+fn readable_json(v: &Value, indent: usize, out: &mut String) {
+    let pad = |n: usize| "  ".repeat(n);
+    let numbers = |a: &[Value]| !a.is_empty() && a.iter().all(Value::is_number);
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() => out.push_str(&short(x)),
+            _ => out.push_str(&n.to_string()),
+        },
+        Value::Array(a) if numbers(a) => {
+            out.push('[');
+            for (k, x) in a.iter().enumerate() {
+                if k > 0 {
+                    out.push_str(", ");
+                }
+                readable_json(x, 0, out);
+            }
+            out.push(']');
+        }
+        Value::Array(a) if !a.is_empty() => {
+            out.push_str("[\n");
+            for (k, x) in a.iter().enumerate() {
+                out.push_str(&pad(indent + 1));
+                readable_json(x, indent + 1, out);
+                out.push_str(if k + 1 < a.len() { ",\n" } else { "\n" });
+            }
+            out.push_str(&pad(indent));
+            out.push(']');
+        }
+        Value::Object(o) if !o.is_empty() => {
+            out.push_str("{\n");
+            for (k, (key, x)) in o.iter().enumerate() {
+                out.push_str(&pad(indent + 1));
+                out.push_str(&Value::String(key.clone()).to_string());
+                out.push_str(": ");
+                readable_json(x, indent + 1, out);
+                out.push_str(if k + 1 < o.len() { ",\n" } else { "\n" });
+            }
+            out.push_str(&pad(indent));
+            out.push('}');
+        }
+        other => out.push_str(&other.to_string()),
+    }
+}
+
+/// `x` to 15 significant digits, as short as that allows (a JSON number: finite).
+fn short(x: f64) -> String {
+    if !x.is_finite() {
+        return "null".into();
+    }
+    let rounded: f64 = format!("{x:.14e}").parse().unwrap_or(x);
+    let text = Value::from(rounded).to_string();
+    if text.contains(['.', 'e']) || text == "null" {
+        text
+    } else {
+        format!("{text}.0")
+    }
 }

@@ -172,7 +172,8 @@ fn execute(
     result
 }
 
-pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
+/// `wmm dry-run`: on the ideal robot; with `--trace`, the trace written as `wmm run` writes it.
+pub fn dry_run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit {
     let l = match load::load(file, &limits.set) {
         Ok(l) => l,
         Err(exit) => return exit,
@@ -181,13 +182,16 @@ pub fn dry_run(file: &Path, limits: &Limits) -> Exit {
         return exit;
     }
     let mut backend = ideal(&l, limits);
-    match execute(&l, backend.as_mut(), &mut NoTrace, limits) {
-        Ok(summary) => match crate::exit::write_stdout(&trace::timeline(&summary)) {
-            Exit::Success => exit_for(summary.outcome),
-            failed => failed,
-        },
-        Err(e) => run_error(&e),
-    }
+    let Some(trace_path) = trace_path else {
+        return match execute(&l, backend.as_mut(), &mut NoTrace, limits) {
+            Ok(summary) => match crate::exit::write_stdout(&trace::timeline(&summary)) {
+                Exit::Success => exit_for(summary.outcome),
+                failed => failed,
+            },
+            Err(e) => run_error(&e),
+        };
+    };
+    traced(&l, file, trace_path, backend.as_mut(), limits)
 }
 
 /// A remote robot at `url` (`tcp://HOST:PORT`).
@@ -251,6 +255,18 @@ pub fn run(
             &default_path
         }
     };
+    traced(&l, file, trace_path, backend.as_mut(), limits)
+}
+
+/// Runs the loaded mission on `backend`, recording its trace into `trace_path`; prints the
+/// timeline, then the trace's path on standard error.
+fn traced(
+    l: &load::Loaded,
+    file: &Path,
+    trace_path: &Path,
+    backend: &mut dyn Backend,
+    limits: &Limits,
+) -> Exit {
     let out = match File::create(trace_path) {
         Ok(f) => BufWriter::new(f),
         Err(e) => {
@@ -293,7 +309,7 @@ pub fn run(
             return Exit::Io;
         }
     };
-    let result = execute(&l, backend.as_mut(), &mut sink, limits);
+    let result = execute(l, backend, &mut sink, limits);
     // Finish the file whatever happened, so that what was recorded stays readable.
     let finished = sink.finish();
     let summary = match result {

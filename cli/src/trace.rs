@@ -118,7 +118,7 @@ pub fn events(path: &Path) -> Exit {
     crate::exit::write_stdout(&out)
 }
 
-/// `wmm trace export FILE --csv [--out OUT.csv]`: one row per tick of `/wmm/state`.
+/// `wmm trace export FILE [--csv] [--out OUT.csv]`: one row per tick of `/wmm/state`.
 pub fn export_csv(path: &Path, out_path: Option<&Path>) -> Exit {
     let trace = match read(path) {
         Ok(t) => t,

@@ -552,9 +552,12 @@ fn plots_render_with_the_expected_series() {
         ["soft", "soft (active)", "dexterity", "dexterity (active)"]
     );
     let (force, _) = series("force.svg");
-    assert_eq!(names(&force), ["|f|"]);
+    assert_eq!(names(&force), ["|f|", "set-point", "contact"]);
     let (path, obstacles) = series("path.svg");
-    assert_eq!(names(&path), ["end-effector", "platform"]);
+    assert_eq!(
+        names(&path),
+        ["boards", "end-effector", "platform", "footprint"]
+    );
     assert_eq!(obstacles, 2, "the board scene's two obstacles");
     // The active indicator is drawn only while its constraint is active: "soft" is active in
     // one stretch (impact reduction before contact), so its bold series is one polyline.
@@ -800,4 +803,110 @@ fn the_readmes_main_command_prints_what_the_readme_shows() {
     assert!(trace.exists(), "the trace was written");
     std::fs::remove_dir_all(&dir).ok();
     assert_eq!(shown, printed);
+}
+
+#[test]
+fn dry_run_writes_a_trace_when_asked_and_export_needs_no_flag() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-dry-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("dry.mcap");
+    let path = trace.to_str().expect("utf-8");
+    let out = wmm(&["dry-run", "missions/hello.wmm", "--trace", path]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stderr), format!("trace: {path}\n"));
+    let summary = wmm(&["trace", "summary", path]);
+    assert!(
+        text(&summary.stdout).contains("backend kinematic"),
+        "{}",
+        text(&summary.stdout)
+    );
+    // `--csv` is the default format now.
+    let (plain, flagged) = (
+        wmm(&["trace", "export", path]),
+        wmm(&["trace", "export", path, "--csv"]),
+    );
+    assert_eq!(plain.status.code(), Some(0));
+    assert!(text(&plain.stdout).starts_with("t,state,"));
+    assert_eq!(plain.stdout, flagged.stdout);
+    // Without `--trace` it says of no trace.
+    let out = wmm(&["dry-run", "missions/hello.wmm"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        !text(&out.stderr).contains("trace:"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn plots_draw_the_boards_the_footprint_the_thresholds_and_the_force_set_point() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-plot-marks-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("ct.mcap");
+    let path = trace.to_str().expect("utf-8");
+    let out = wmm(&[
+        "dry-run",
+        "missions/contact_transition.wmm",
+        "--trace",
+        path,
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let plots = dir.join("plots");
+    let out = wmm(&["plot", path, "--out", plots.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let svg = |name: &str| std::fs::read_to_string(plots.join(name)).expect("a figure");
+    // The series group named `name` and its polylines.
+    let group = |doc: &str, name: &str| -> Option<usize> {
+        let start = doc.find(&format!("data-name=\"{name}\""))?;
+        let end = start + doc[start..].find("</g>")?;
+        Some(doc[start..end].matches("<polyline").count())
+    };
+    let path_svg = svg("path.svg");
+    // board.ron's one board; the footprint at six times.
+    assert_eq!(group(&path_svg, "boards"), Some(1), "{path_svg}");
+    assert_eq!(group(&path_svg, "footprint"), Some(6));
+    let indicators = svg("indicators.svg");
+    for line in [
+        "avoid activate 0.3",
+        "avoid release 0.45",
+        "soft activate 0.4",
+        "soft release 0.7",
+        "dexterity activate 0.08",
+        "dexterity release 0.12",
+    ] {
+        assert_eq!(group(&indicators, line), Some(1), "{line}");
+    }
+    // The legend lists each constraint once, not its active part nor its thresholds.
+    assert!(indicators.contains(">avoid<"));
+    assert!(!indicators.contains(">avoid (active)<") && !indicators.contains(">avoid activate"));
+    let force = svg("force.svg");
+    assert!(group(&force, "set-point").is_some_and(|n| n >= 1));
+    assert_eq!(group(&force, "contact"), Some(1));
+    // `--compare`: a second run (here the same mission without impact reduction) over it.
+    let other = dir.join("ct_off.mcap");
+    let out = wmm(&[
+        "dry-run",
+        "missions/contact_transition.wmm",
+        "--set",
+        "impact_gain=0",
+        "--trace",
+        other.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let both = dir.join("both");
+    let out = wmm(&[
+        "plot",
+        path,
+        "--compare",
+        other.to_str().expect("utf-8"),
+        "--out",
+        both.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let read = |name: &str| std::fs::read_to_string(both.join(name)).expect("a figure");
+    assert!(group(&read("force.svg"), "|f| (ct_off)").is_some());
+    assert!(group(&read("velocity.svg"), "real (ct_off)").is_some());
+    assert!(group(&read("path.svg"), "end-effector (ct_off)").is_some());
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -209,8 +209,8 @@ fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
     }
     assert_eq!(tf.len(), states.len(), "a transform message per tick");
     assert_eq!(
-        scenes, 2,
-        "the scene and the robot, once: /tf animates them"
+        scenes, 1,
+        "the scene and the robot in one message: /tf animates them"
     );
     // The tool's transform is where the state says the end-effector is.
     let last_tf = tf.last().expect("transforms");

@@ -7,6 +7,9 @@ pub(super) struct Series {
     pub(super) color: &'static str,
     pub(super) points: Vec<(f64, f64)>,
     pub(super) width: f64,
+    /// Listed in the legend (a series that repeats another's colour, such as its active part
+    /// or its thresholds, is not).
+    pub(super) legend: bool,
 }
 
 pub(super) const COLORS: [&str; 6] = [
@@ -203,14 +206,19 @@ pub(super) fn chart(
             r: (r / (x1 - x0) * pw).max(2.0),
         });
     }
-    for (k, s) in series.iter().enumerate() {
+    let mut listed = 0;
+    for s in series {
         marks.push(Mark::Series {
             name: s.name.clone(),
             runs: runs(s.points.iter().map(|&(x, y)| (sx(x), sy(y)))),
             color: s.color,
             width: s.width,
         });
-        let ly = mt + 14.0 + 18.0 * k as f64;
+        if !s.legend {
+            continue;
+        }
+        let ly = mt + 14.0 + 18.0 * listed as f64;
+        listed += 1;
         marks.push(Mark::Line {
             a: (ml + pw + 10.0, ly),
             b: (ml + pw + 30.0, ly),

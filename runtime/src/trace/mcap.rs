@@ -153,10 +153,16 @@ impl<W: Write + Seek> McapTrace<W> {
             .writer
             .add_channel(scene_schema, foxglove::SCENE_TOPIC, "json", &no_metadata)
             .map_err(err)?;
-        let data = serde_json::to_vec(&foxglove::static_scene(scene)).map_err(err)?;
-        self.write(scene_channel, 0.0, &data)?;
+        // One scene message: the boards and obstacles, then the robot's entities.
         let names = foxglove::frame_names(model);
-        let data = serde_json::to_vec(&foxglove::robot_scene(model, &names)).map_err(err)?;
+        let mut update = foxglove::static_scene(scene);
+        if let (Some(all), serde_json::Value::Array(robot)) = (
+            update["entities"].as_array_mut(),
+            foxglove::robot_scene(model, &names)["entities"].take(),
+        ) {
+            all.extend(robot);
+        }
+        let data = serde_json::to_vec(&update).map_err(err)?;
         self.write(scene_channel, 0.0, &data)?;
         self.foxglove = Some(Foxglove {
             names,

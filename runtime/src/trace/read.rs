@@ -20,6 +20,11 @@ pub struct Trace {
     pub events: Vec<Event>,
     /// The obstacles of the Foxglove scene: (x, y, radius), m.
     pub obstacles: Vec<(f64, f64, f64)>,
+    /// The boards of the scene seen from above: each the segment its width spans on the
+    /// ground (its centre line's ends, world x-y), m.
+    pub boards: Vec<((f64, f64), (f64, f64))>,
+    /// The platform's footprint in its frame: (centre x, centre y, radius), m.
+    pub footprint: Option<(f64, f64, f64)>,
     /// The reading stopped at a broken record (a file cut short): why.
     pub truncated: Option<String>,
 }
@@ -84,10 +89,26 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
                 let v: serde_json::Value = serde_json::from_slice(&message.data)
                     .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
                 for e in v["entities"].as_array().into_iter().flatten() {
-                    if !e["id"]
-                        .as_str()
-                        .is_some_and(|id| id.starts_with("obstacle/"))
-                    {
+                    let id = e["id"].as_str().unwrap_or_default();
+                    if id.starts_with("surface/") {
+                        trace.boards.extend(
+                            e["cubes"]
+                                .as_array()
+                                .into_iter()
+                                .flatten()
+                                .filter_map(board_on_ground),
+                        );
+                    }
+                    if id == "robot/platform" {
+                        let c = &e["cylinders"][0];
+                        let p = &c["pose"]["position"];
+                        if let (Some(x), Some(y), Some(d)) =
+                            (p["x"].as_f64(), p["y"].as_f64(), c["size"]["x"].as_f64())
+                        {
+                            trace.footprint = Some((x, y, d / 2.0));
+                        }
+                    }
+                    if !id.starts_with("obstacle/") {
                         continue;
                     }
                     for c in e["cylinders"].as_array().into_iter().flatten() {
@@ -110,4 +131,23 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
         return Err(bad(why));
     }
     Ok(trace)
+}
+/// A board's cube of the Foxglove scene (x along its normal, y along its horizontal tangent)
+/// seen from above: the segment its width spans, through its centre.
+fn board_on_ground(cube: &serde_json::Value) -> Option<((f64, f64), (f64, f64))> {
+    let p = &cube["pose"]["position"];
+    let o = &cube["pose"]["orientation"];
+    let (x, y) = (p["x"].as_f64()?, p["y"].as_f64()?);
+    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        o["w"].as_f64()?,
+        o["x"].as_f64()?,
+        o["y"].as_f64()?,
+        o["z"].as_f64()?,
+    ));
+    let half = 0.5 * cube["size"]["y"].as_f64()?;
+    let t = q * nalgebra::Vector3::y();
+    Some((
+        (x - half * t.x, y - half * t.y),
+        (x + half * t.x, y + half * t.y),
+    ))
 }
