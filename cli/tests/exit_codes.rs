@@ -552,7 +552,11 @@ fn plots_render_with_the_expected_series() {
         ["soft", "soft (active)", "dexterity", "dexterity (active)"]
     );
     let (force, _) = series("force.svg");
-    assert_eq!(names(&force), ["|f|", "set-point", "contact"]);
+    // The whole force, then the impact zoomed below it.
+    assert_eq!(
+        names(&force),
+        ["|f|", "set-point", "contact", "|f|", "set-point", "contact"]
+    );
     let (path, obstacles) = series("path.svg");
     assert_eq!(
         names(&path),
@@ -584,9 +588,16 @@ fn plots_render_with_the_expected_series() {
             .filter(|p| f(p.red(), p.green(), p.blue()))
             .count()
     };
-    for name in ["velocity", "indicators", "force", "path"] {
+    // One 840-pixel panel each, but two for the indicators (distances, then the plain
+    // manipulability) and the force (the whole run, then the impact).
+    for (name, panels) in [
+        ("velocity", 1),
+        ("indicators", 2),
+        ("force", 2),
+        ("path", 1),
+    ] {
         let pix = png(&format!("{name}.png"));
-        assert_eq!((pix.width(), pix.height()), (1520, 840), "{name}");
+        assert_eq!((pix.width(), pix.height()), (1520, 840 * panels), "{name}");
     }
     let velocity = png("velocity.png");
     for ((r, g, b), min) in [
@@ -879,10 +890,17 @@ fn plots_draw_the_boards_the_footprint_the_thresholds_and_the_force_set_point() 
     }
     // The legend lists each constraint once, not its active part nor its thresholds.
     assert!(indicators.contains(">avoid<"));
+    // One panel per unit: the distances (avoid, soft) above the plain manipulability.
+    assert_eq!(
+        indicators.matches("fill=\"none\" stroke=\"black\"").count(),
+        2
+    );
+    assert!(indicators.contains(">distance (m)<") && indicators.contains(">indicator<"));
     assert!(!indicators.contains(">avoid (active)<") && !indicators.contains(">avoid activate"));
     let force = svg("force.svg");
     assert!(group(&force, "set-point").is_some_and(|n| n >= 1));
     assert_eq!(group(&force, "contact"), Some(1));
+    assert!(force.contains(">The impact at 9.3"), "the impact's zoom");
     // `--compare`: a second run (here the same mission without impact reduction) over it.
     let other = dir.join("ct_off.mcap");
     let out = wmm(&[

@@ -62,6 +62,43 @@ pub struct Figure {
     pub(super) marks: Vec<Mark>,
 }
 
+impl Mark {
+    /// The mark moved down by `dy` pixels.
+    fn shifted(mut self, dy: f64) -> Mark {
+        match &mut self {
+            Mark::Line { a, b, .. } => {
+                a.1 += dy;
+                b.1 += dy;
+            }
+            Mark::Series { runs, .. } => {
+                for p in runs.iter_mut().flatten() {
+                    p.1 += dy;
+                }
+            }
+            Mark::Frame { y, .. } => *y += dy,
+            Mark::Obstacle { c, .. } => c.1 += dy,
+            Mark::Text { at, .. } => at.1 += dy,
+        }
+        self
+    }
+}
+
+/// Charts one above the other in one figure (one panel per unit, a zoom below its chart).
+pub(super) fn stack(panels: Vec<Figure>) -> Figure {
+    let width = panels.iter().fold(0.0f64, |w, p| w.max(p.width));
+    let mut marks = Vec::new();
+    let mut height = 0.0;
+    for p in panels {
+        marks.extend(p.marks.into_iter().map(|m| m.shifted(height)));
+        height += p.height;
+    }
+    Figure {
+        width,
+        height,
+        marks,
+    }
+}
+
 /// A "nice" step for about `n` ticks over `span`.
 pub(super) fn tick_step(span: f64, n: f64) -> f64 {
     let raw = (span / n).max(1e-12);

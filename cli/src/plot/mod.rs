@@ -1,8 +1,10 @@
-//! `wmm plot FILE [--out DIR]`: the figures of a trace, as SVG and PNG, like the paper's: the
-//! operational velocity (planned, adapted, real), the constraints' indicators (bold while
-//! active), the contact force, and the planar paths of the end-effector and the platform among
-//! the obstacles; for a 3D operational space also the tool's height and its orientation error
-//! against time.
+//! `wmm plot FILE [--out DIR] [--compare OTHER]`: the figures of a trace, as SVG and PNG, like
+//! the paper's: the operational velocity (planned, adapted, real), the constraints' indicators
+//! (a panel per unit, bold while active, their thresholds), the contact force (its set-point,
+//! the contacts, the first impact zoomed), and the planar paths of the end-effector and the
+//! platform among the obstacles and boards, with the footprint at six times; for a 3D
+//! operational space also the tool's height and its orientation error against time. A second
+//! trace (`--compare`) is drawn over the first.
 //!
 //! A chart is laid out once as a list of marks in pixels ([`Figure`]); [`Figure::svg`] writes
 //! them as SVG, [`Figure::png`] rasterises them (tiny-skia, anti-aliased, at twice the size)
@@ -14,7 +16,7 @@ mod svg;
 
 use std::path::Path;
 
-use figure::{COLORS, Figure, Series, chart};
+use figure::{COLORS, Figure, Series, chart, stack};
 
 use crate::{exit::Exit, trace};
 
@@ -105,7 +107,21 @@ pub fn figures(
     );
     let names = &t.metadata.constraints;
     let n_ind = s.first().map_or(0, |x| x.indicators.len());
+    // The mission as the trace holds it: the constraints' thresholds and units, the pushes.
+    let mission = wmm_lang::compile(&t.metadata.mission_source).mission;
+    let unit_of = |k: usize| {
+        let key = mission
+            .as_ref()
+            .and_then(|m| m.constraints.get(k))
+            .map_or("", |c| c.potential.indicator().key());
+        match key.rsplit_once('_') {
+            Some((_, "m")) => "m",
+            Some((_, "rad")) => "rad",
+            _ => "1",
+        }
+    };
     let mut ind_series = Vec::new();
+    let mut ind_units = Vec::new();
     for k in 0..n_ind {
         let name = names
             .get(k)
@@ -132,6 +148,7 @@ pub fn figures(
             width: 1.0,
             legend: true,
         });
+        ind_units.extend([unit_of(k), unit_of(k)]);
         ind_series.push(Series {
             name: format!("{name} (active)"),
             color: COLORS[k % COLORS.len()],
@@ -142,7 +159,6 @@ pub fn figures(
     }
     // Each constraint's activation and release thresholds (from the mission in the trace), as
     // thin lines of its colour across the run.
-    let mission = wmm_lang::compile(&t.metadata.mission_source).mission;
     let (t0, t1) = (
         s.first().map_or(0.0, |x| x.t),
         s.last().map_or(1.0, |x| x.t),
@@ -155,6 +171,7 @@ pub fn figures(
     {
         for (what, th) in [("activate", c.activate), ("release", c.release)] {
             if let Some(th) = th {
+                ind_units.push(unit_of(k));
                 ind_series.push(Series {
                     name: format!("{} {what} {}", c.name, short(th.value)),
                     color: COLORS[k % COLORS.len()],
@@ -165,14 +182,44 @@ pub fn figures(
             }
         }
     }
-    let indicators = chart(
-        "Constraint indicators (bold: active; thin: thresholds)",
-        "t (s)",
-        "indicator (SI)",
-        &ind_series,
-        &[],
-        false,
-    );
+    // One panel per unit (lengths, angles, plain numbers), in the order they first come.
+    let mut groups: Vec<(&str, Vec<Series>)> = Vec::new();
+    for (series, unit) in ind_series.into_iter().zip(ind_units) {
+        match groups.iter_mut().find(|(u, _)| *u == unit) {
+            Some((_, g)) => g.push(series),
+            None => groups.push((unit, vec![series])),
+        }
+    }
+    let indicators = if groups.is_empty() {
+        chart(
+            "Constraint indicators",
+            "t (s)",
+            "indicator",
+            &[],
+            &[],
+            false,
+        )
+    } else {
+        stack(
+            groups
+                .iter()
+                .enumerate()
+                .map(|(k, (unit, g))| {
+                    let title = if k == 0 {
+                        "Constraint indicators (bold: active; thin: thresholds)"
+                    } else {
+                        ""
+                    };
+                    let label = match *unit {
+                        "m" => "distance (m)",
+                        "rad" => "angle (rad)",
+                        _ => "indicator",
+                    };
+                    chart(title, "t (s)", label, g, &[], false)
+                })
+                .collect(),
+        )
+    };
     // The force set-point while a task pushes, and the contacts (entering a state on
     // `contact`) as vertical marks from 0 to the largest force.
     let pushes = |state: &str| {
@@ -214,6 +261,8 @@ pub fn figures(
         })
         .flat_map(|e| [(e.t, 0.0), (e.t, top), (f64::NAN, f64::NAN)])
         .collect();
+    // Below the force, the first contact's impact: 0.1 s before it to 0.5 s after.
+    let first_contact = contacts.first().map(|p| p.0);
     if !contacts.is_empty() {
         force_series.push(Series {
             name: "contact".into(),
@@ -223,7 +272,40 @@ pub fn figures(
             legend: true,
         });
     }
-    let force = chart("Contact force", "t (s)", "N", &force_series, &[], false);
+    let full = chart("Contact force", "t (s)", "N", &force_series, &[], false);
+    let force = match first_contact {
+        Some(tc) => {
+            let window = |points: &[(f64, f64)]| -> Vec<(f64, f64)> {
+                points
+                    .iter()
+                    .copied()
+                    .filter(|p| !p.0.is_finite() || (tc - 0.1..=tc + 0.5).contains(&p.0))
+                    .collect()
+            };
+            let zoom: Vec<Series> = force_series
+                .iter()
+                .map(|x| Series {
+                    name: x.name.clone(),
+                    color: x.color,
+                    points: window(&x.points),
+                    width: x.width,
+                    legend: x.legend,
+                })
+                .collect();
+            stack(vec![
+                full,
+                chart(
+                    &format!("The impact at {tc:.2} s"),
+                    "t (s)",
+                    "N",
+                    &zoom,
+                    &[],
+                    false,
+                ),
+            ])
+        }
+        None => full,
+    };
     let p = t.metadata.platform_index.unwrap_or(0);
     let platform: Vec<(f64, f64)> = s
         .iter()
