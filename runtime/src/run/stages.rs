@@ -77,9 +77,9 @@ struct LoopState {
     /// contact force the torque floor's prediction took last tick (world, N).
     contact: bool,
     last_contact: [f64; 3],
-    /// Under torque control, the last push's contact (normal, force set-point) and when it
-    /// ended: its contact term is released over [`CONTACT_RELEASE_S`].
-    release: Option<([f64; 3], f64, Option<f64>)>,
+    /// Under torque control, the last push's contact: its contact term is released over
+    /// [`CONTACT_RELEASE_S`] once it ends.
+    release: Option<Release>,
     damping: Edge,
     saturated: Edge,
     /// The least scale of the current saturation episode.
@@ -94,9 +94,20 @@ struct LoopState {
 
 /// A run in progress: the mission, the robot and its backend, the control core's buffers, the
 /// loop's state, and where the trace goes.
+/// A push's contact under torque control: the surface's normal, the force set-point (N), and
+/// when the push ended (s; `None` while it goes on).
+#[derive(Debug, Clone, Copy)]
+struct Release {
+    normal: [f64; 3],
+    force_n: f64,
+    ended_at: Option<f64>,
+}
+
 pub(super) struct Run<'a> {
     mission: &'a ir::Mission,
     model: &'a Wmm,
+    /// The force above which the tool is in contact (`support::contact_threshold_n`), N.
+    contact_threshold_n: f64,
     world: World<'a>,
     config: &'a RunConfig,
     backend: &'a mut dyn Backend,
@@ -194,6 +205,7 @@ impl<'a> Run<'a> {
             &mut new_events,
         );
         Ok(Run {
+            contact_threshold_n: support::contact_threshold_n(mission, model),
             safety: Safety::new(model, &q, ws.jbar.nrows()),
             accel: vec![0.0; model.ndof()],
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
@@ -329,7 +341,7 @@ impl<'a> Run<'a> {
         read.filter_gain = self.core.filter_gain(t);
         let f = self.backend.force().unwrap_or([0.0; 3]);
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-        read.contact = read.force > support::contact_threshold_n(self.mission, model);
+        read.contact = read.force > self.contact_threshold_n;
         self.state.contact = read.contact;
         self.sample.force = f;
         // The simulator's ground truth beside the estimate (no allocation after the first).
@@ -490,7 +502,11 @@ impl<'a> Run<'a> {
                     // Under torque control the force loop's velocity is the normal row's
                     // reference (control::torque, eq. 28's contact term).
                     let into = st.force_loop.step(&fs, f_n, self.mission.period_s);
-                    st.release = Some((n, fs.force_n, None));
+                    st.release = Some(Release {
+                        normal: n,
+                        force_n: fs.force_n,
+                        ended_at: None,
+                    });
                     contact = Some(TorqueContact {
                         normal: n,
                         into: Some(into),
@@ -516,8 +532,13 @@ impl<'a> Run<'a> {
                 self.state.force_state.clear();
                 // A push just ended under torque control: its contact term ramps down, never
                 // pushing harder than the surface pushes back.
-                if let Some((n, force_n, ended)) = &mut self.state.release {
-                    let since = t - *ended.get_or_insert(t);
+                if let Some(Release {
+                    normal: n,
+                    force_n,
+                    ended_at,
+                }) = &mut self.state.release
+                {
+                    let since = t - *ended_at.get_or_insert(t);
                     if since < CONTACT_RELEASE_S {
                         let f = self.sample.force;
                         let f_n = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
