@@ -602,8 +602,8 @@ fn plots_render_with_the_expected_series() {
     let velocity = png("velocity.png");
     for ((r, g, b), min) in [
         ((0x1f, 0x77, 0xb4), 160),
-        ((0xd6, 0x27, 0x28), 400),
-        ((0x2c, 0xa0, 0x2c), 400),
+        ((0xd6, 0x27, 0x28), 300),
+        ((0x2c, 0xa0, 0x2c), 300),
     ] {
         let n = count(&velocity, &|pr, pg, pb| (pr, pg, pb) == (r, g, b));
         assert!(

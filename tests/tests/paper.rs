@@ -435,12 +435,13 @@ fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torqu
 fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_control_too() {
     // Each shipped mission that does not choose its control, with `control torque` added
     // (avoid_obstacle's `alpha_max armijo` included): the same final state, within 1 mm of
-    // its last target, and the tool's end within 1 mm of where the mission as written ends —
-    // but for the tele-operation, whose set-point is the operator's, integrated on line from
-    // the joystick through a filter whose gain is the active constraint's: under torque the
-    // platform, moved by the potentials' forces against its inertia, stays longer in each
-    // avoidance zone (4.6-13.4 s against 6.7-9.2 s for the first), where the filter halves
-    // the operator's speed, and it ends 4.72 m along where the kinematic run ends at 5.95 m.
+    // its last target, and the tool's end within 1 mm of where the mission as written ends
+    // (measured: 0.05-0.55 mm) — but for the tele-operation, within 2 cm: its set-point is
+    // the operator's, integrated on line from the joystick through a filter whose gain is
+    // the active constraint's, so each lag of the dynamics at an avoidance threshold moves
+    // where the run ends (11.8 mm along a 5.95 m drive, the self-motion following velocity
+    // control's at k_n = 16/s; 61 mm at 4/s; 1.23 m when the potentials' gradients were
+    // torques against the platform's inertia).
     let dir = std::env::temp_dir().join(format!("wmm-paper-all-torque-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch");
     let mut ran = Vec::new();
@@ -470,13 +471,12 @@ fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_contro
             dist(&tq.final_xi, &target) < 1e-3,
             "{name}: from its target"
         );
-        if name != "teleop.wmm" {
-            let apart = dist(&tq.final_xi, &kin.final_xi);
-            assert!(
-                apart < 1e-3,
-                "{name}: {apart} m from the kinematic run's end"
-            );
-        }
+        let apart = dist(&tq.final_xi, &kin.final_xi);
+        let within = if name == "teleop.wmm" { 0.02 } else { 1e-3 };
+        assert!(
+            apart < within,
+            "{name}: {apart} m from the kinematic run's end"
+        );
         ran.push(name.to_string());
     }
     assert!(ran.len() >= 15, "{ran:?}");

@@ -202,16 +202,26 @@ impl ControlTick {
             obstacles: &self.obstacles,
             scene: Some(&self.scene),
         };
-        self.grad.copy_from_slice(
-            self.core
-                .input_gradient(&wmm_runtime::control::reactive::Now {
-                    t,
-                    model: &self.model,
-                    ws: &self.ws,
-                    q: &self.q,
-                    env: &env,
-                }),
+        self.core
+            .input_gradient(&wmm_runtime::control::reactive::Now {
+                t,
+                model: &self.model,
+                ws: &self.ws,
+                q: &self.q,
+                env: &env,
+            });
+        let nmob = self.model.n_arm() + self.model.delta_mob();
+        let (_, reference) = self.core.redundancy_velocity(
+            &wmm_runtime::control::reactive::Now {
+                t,
+                model: &self.model,
+                ws: &self.ws,
+                q: &self.q,
+                env: &env,
+            },
+            &self.u_meas[..nmob],
         );
+        self.grad.copy_from_slice(reference);
         let tool = self.ws.tool();
         let setpoint = self.setpoint(&tool, [0.1, 0.0]);
         // Steerable wheels: their rates, the steering rows of the task.

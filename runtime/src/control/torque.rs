@@ -41,8 +41,11 @@ pub struct TorqueGains {
     pub kp: f64,
     /// Velocity feedback, 1/s.
     pub kd: f64,
-    /// Damping of the self-motion (null space), 1/s.
-    pub null_damping: f64,
+    /// The rate at which the self-motion (the kinematic null space's part N u of the inputs'
+    /// velocity) follows velocity control's redundancy velocity c_red, 1/s (Γ̄₀ = Ā u̇_ref,
+    /// u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ]). 16: the tele-operation ends 11.8 mm from
+    /// its velocity-controlled run (61 mm at 4); k_n T = 0.32 at a 20 ms period.
+    pub null_rate: f64,
 }
 
 impl Default for TorqueGains {
@@ -50,7 +53,7 @@ impl Default for TorqueGains {
         TorqueGains {
             kp: 36.0,
             kd: 12.0,
-            null_damping: 4.0,
+            null_rate: 16.0,
         }
     }
 }
@@ -69,6 +72,11 @@ pub struct TorqueContact {
     pub into: Option<f64>,
     pub gain: f64,
     pub force_n: f64,
+    /// The measured force's part in the surface's tangent plane (the surface's friction on the
+    /// tool, world, N), met by the contact term as well: f_c = −n F − f_t. Left to the
+    /// position loop, its push through the light arm's inertia moved the self-motion (the
+    /// 2R's forearm folded against the board along the slide).
+    pub friction: [f64; 3],
     /// The operational period, s (the tangential error's integral).
     pub period_s: f64,
 }
@@ -177,6 +185,9 @@ pub struct TorqueWorkspace {
     udot: Vec<f64>,
     g_op: Vec<f64>,
     g_red: Vec<f64>,
+    /// u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ], the inputs' accelerations velocity
+    /// control's redundancy resolution asks for.
+    self_motion: Vec<f64>,
     pub c_op: Vec<f64>,
     pub c_red: Vec<f64>,
 }
@@ -316,6 +327,7 @@ impl TorqueWorkspace {
             udot: vec![0.0; ndof],
             g_op: vec![0.0; ndof],
             g_red: vec![0.0; ndof],
+            self_motion: vec![0.0; ndof],
             c_op: vec![0.0; n_act],
             c_red: vec![0.0; n_act],
         })
@@ -327,7 +339,13 @@ impl TorqueWorkspace {
     }
 
     /// The actuator torques into `gamma` for the set-point, at (q, u) with the tool frame at
-    /// `tool`; `grad` is Sᵀ∇P on the inputs (the gain included; zeros without a constraint).
+    /// `tool`; `reference` is the kinematic redundancy velocity c_red = −N Nᵀ Sᵀ∇P on the inputs
+    /// ([`crate::control::reactive::Core::redundancy_velocity`], the gain included; zeros
+    /// without a constraint), which the self-motion N u (N the kinematic null projector of
+    /// `ws`, with the mission's weighting) follows at the rate `k_n`: the motion is shared
+    /// between the arm and the platform as velocity control shares it, and the same
+    /// potentials with the same gains move the robot as fast under torque control as under
+    /// velocity control, whatever its inertia.
     /// `ws` is the kinematic workspace evaluated at q (identity weighting: only J̄, S, frames
     /// are used).
     /// A configuration where the inertia or the actuation matrix cannot be inverted gives a
@@ -343,7 +361,7 @@ impl TorqueWorkspace {
         setpoint: &Setpoint,
         tool: &Isometry3<f64>,
         gains: &TorqueGains,
-        grad: &[f64],
+        reference: &[f64],
         alpha_max: f64,
         contact: Option<&TorqueContact>,
         gamma: &mut [f64],
@@ -453,20 +471,33 @@ impl TorqueWorkspace {
         for c in 0..ndof {
             self.udot[c] = (0..m).map(|i| self.x[(c, i)] * self.y[i]).sum();
         }
-        // Γ̄_op = Ā u̇_op + C̄u + ḡ; Γ̄₀ = −grad − k_n Ā u.
+        // Γ̄_op = Ā u̇_op + C̄u + ḡ; Γ̄₀ = Ā u̇_ref, u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ]
+        // with J̄⋆ and N of `ws` (the mission's weighting). B̄ u̇_ref = a, so through N_τ the
+        // inputs' accelerations become u̇_ref at α = 1: velocity control's resolution of the
+        // task, its self-motion following c_red; at α = 0 the dynamically consistent X Λ a.
+        ws.null_times(&u[..nb], &mut self.self_motion);
+        for (c, d) in self.self_motion.iter_mut().enumerate() {
+            *d = if c < nb {
+                let op: f64 = (0..m_op).map(|i| ws.pinv[(c, i)] * self.acc[i]).sum();
+                op + gains.null_rate * (reference.get(c).copied().unwrap_or(0.0) - *d)
+            } else {
+                self.acc[m_op + c - nb]
+            };
+        }
         let a = &self.dynamics.a_bar;
         for r in 0..ndof {
             let (mut au, mut aud) = (0.0, 0.0);
             for c in 0..ndof {
                 aud += a[(r, c)] * self.udot[c];
-                au += a[(r, c)] * u[c];
+                au += a[(r, c)] * self.self_motion[c];
             }
             self.g_op[r] = aud + self.dynamics.c_bar_u[r] + self.dynamics.g_bar[r];
             if let Some(c) = contact {
-                // B̄ᵀ f_c, f_c = −n F.
-                self.g_op[r] -= jbar_t_force(ws, &c.normal, r) * c.force_n;
+                // B̄ᵀ f_c, f_c = −n F − f_t.
+                self.g_op[r] -=
+                    jbar_t_force(ws, &c.normal, r) * c.force_n + jbar_t_force(ws, &c.friction, r);
             }
-            self.g_red[r] = -grad.get(r).copied().unwrap_or(0.0) - gains.null_damping * au;
+            self.g_red[r] = au;
         }
         // N_τ Γ̄₀ = Γ̄₀ − B̄ᵀ Λ Xᵀ Γ̄₀.
         for i in 0..m {
@@ -651,8 +682,9 @@ mod tests {
     fn on_every_example_robot_the_torques_realise_the_extended_tasks_accelerations() {
         // Steered (the steering rates a row of the task, z = [ξ ; β_c]), over-actuated (the
         // torques shared by the weighted inverse) and the rest: the torques give the
-        // operational rows ξ̈ = ξ̈* + k_d(ξ̇* − ξ̇) + k_p e and the steering rows
-        // ζ̇ = k_d(ζ_ref − ζ) through eq. 27, M̄Γ equal to the Γ̄ asked for, to 1e-9.
+        // operational rows ξ̈ = ξ̈* + k_d(ξ̇* − ξ̇) + k_p e, the steering rows
+        // ζ̇ = k_d(ζ_ref − ζ) and the self-motion N u̇ = k_n (c_red − N u) through eq. 27, M̄Γ
+        // equal to the Γ̄ asked for, to 1e-9.
         use crate::model::kin::{Weighting, Workspace};
         use wmm_lang::ir::Operational;
         let (mut steered, mut over) = (0, 0);
@@ -671,11 +703,14 @@ mod tests {
                 for z in tw.zeta_ref.iter_mut() {
                     *z = 0.2 * lcg(&mut seed);
                 }
-                let grad = vec![0.0; ndof];
+                // A redundancy velocity in the kinematic null space, c = N r.
+                let r: Vec<f64> = (0..nb).map(|_| 0.2 * lcg(&mut seed)).collect();
+                let mut reference = vec![0.0; nb];
+                ws.null_times(&r, &mut reference);
                 let mut gamma = vec![0.0; tw.n_actuators()];
                 let tick = tw
                     .command(
-                        &model, &ws, &q, &u, &sp, &tool, &gains, &grad, 1.0, None, &mut gamma,
+                        &model, &ws, &q, &u, &sp, &tool, &gains, &reference, 1.0, None, &mut gamma,
                     )
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 assert_eq!(tick.scale, 1.0, "{}: within the efforts", path.display());
@@ -695,6 +730,20 @@ mod tests {
                         (got - want).abs() < 1e-9,
                         "{}: row {i}: {got} vs {want}",
                         path.display()
+                    );
+                }
+                // The self-motion: N u̇ = k_n (c − N u), velocity control's null space
+                // followed at the rate k_n.
+                let (mut nu, mut nudot) = (vec![0.0; nb], vec![0.0; nb]);
+                ws.null_times(&u[..nb], &mut nu);
+                ws.null_times(&udot[..nb], &mut nudot);
+                for c in 0..nb {
+                    let want = gains.null_rate * (reference[c] - nu[c]);
+                    assert!(
+                        (nudot[c] - want).abs() < 1e-9,
+                        "{}: self-motion {c}: {} vs {want}",
+                        path.display(),
+                        nudot[c]
                     );
                 }
                 for (j, z) in tw.zeta_ref.iter().enumerate() {
@@ -742,7 +791,8 @@ mod tests {
     #[test]
     fn in_contact_the_normal_row_follows_the_force_loops_velocity_and_the_tangent_its_feedback() {
         // The 6R robot in `position`, moving, pressed by a board along n with exactly the
-        // force set-point: the torques' accelerations (the board's push included) give the
+        // force set-point and rubbing it with a measured friction of 2 N in its plane: the
+        // torques' accelerations (the board's push and friction included) give the
         // tool, along n, k_n (v_n − nᵀξ̇) with v_n = −into, and in the tangent plane the
         // position rows' feedback projected plus the tangential error's integral (carried
         // from tick to tick), to 1e-9.
@@ -768,6 +818,7 @@ mod tests {
                 into: Some(0.02),
                 gain: contact_gain(0.01),
                 force_n: 10.0,
+                friction: [0.0, 2.0, 0.0],
                 period_s: 0.01,
             };
             let grad = vec![0.0; model.ndof()];
@@ -790,11 +841,13 @@ mod tests {
                 )
                 .expect("regular");
             assert_eq!(tick.scale, 1.0, "within the efforts");
-            // u̇ with the board pushing n · 10 N on the tool: Ā u̇ = M̄Γ + J̄ᵀf − C̄u − ḡ.
+            // u̇ with the board pushing n · 10 N and the friction on the tool: Ā u̇ = M̄Γ + J̄ᵀf
+            // − C̄u − ḡ.
             let mut udot = vec![0.0; model.ndof()];
             tw.accelerations(&ws, &gamma, &[0.0; 3], &mut udot);
+            let f = n * 10.0 + Vector3::from(contact.friction);
             let mut push: Vec<f64> = (0..model.ndof())
-                .map(|c| (0..3).map(|i| ws.jbar[(i, c)] * n[i] * 10.0).sum())
+                .map(|c| (0..3).map(|i| ws.jbar[(i, c)] * f[i]).sum())
                 .collect();
             cholesky_solve(&tw.l, &mut push);
             let bias = tw

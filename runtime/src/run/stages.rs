@@ -134,8 +134,8 @@ pub(super) struct Run<'a> {
     /// Events of this tick not yet written, and every event so far (for the summary).
     new_events: Vec<Event>,
     events: Vec<Event>,
-    /// Sᵀ∇P for the torque command, and the Gram matrix of the manipulability reading.
-    grad: Vec<f64>,
+    /// The kinematic redundancy velocity the torque command follows, and the Gram matrix of the manipulability reading.
+    redundancy: Vec<f64>,
     gram: nalgebra::DMatrix<f64>,
 }
 
@@ -209,7 +209,7 @@ impl<'a> Run<'a> {
             safety: Safety::new(model, &q, ws.jbar.nrows()),
             accel: vec![0.0; model.ndof()],
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
-            grad: vec![0.0; ws.jbar.ncols()],
+            redundancy: vec![0.0; ws.jbar.ncols()],
             ws,
             inertia,
             core,
@@ -512,6 +512,7 @@ impl<'a> Run<'a> {
                         into: Some(into),
                         gain: contact_gain(self.mission.period_s),
                         force_n: fs.force_n,
+                        friction: std::array::from_fn(|i| f[i] - f_n * n[i]),
                         period_s: self.mission.period_s,
                     });
                 } else {
@@ -549,6 +550,7 @@ impl<'a> Run<'a> {
                             force_n: f_n
                                 .min(*force_n * (1.0 - since / CONTACT_RELEASE_S))
                                 .max(0.0),
+                            friction: [0.0; 3],
                             period_s: self.mission.period_s,
                         });
                     } else {
@@ -585,11 +587,14 @@ impl<'a> Run<'a> {
             Some(tw) => {
                 // Torque control reads the measured input velocities.
                 self.backend.observe_velocity(&mut self.state.u)?;
-                self.grad.copy_from_slice(self.core.input_gradient(&now));
+                self.core.input_gradient(&now);
+                let nmob = model.n_arm() + model.delta_mob();
+                let (alpha_v, reference) =
+                    self.core.redundancy_velocity(&now, &self.state.u[..nmob]);
+                self.redundancy.copy_from_slice(reference);
                 self.state.torque.resize(tw.n_actuators(), 0.0);
                 // Steerable wheels: the rows ζ of the extended task, followed through the
                 // task's null directions.
-                let nmob = model.n_arm() + model.delta_mob();
                 steer(
                     &mut self.steering,
                     &self.core,
@@ -607,7 +612,7 @@ impl<'a> Run<'a> {
                         setpoint,
                         &tool,
                         &config.torque_gains,
-                        &self.grad,
+                        &self.redundancy,
                         self.core.alpha_max(),
                         contact.as_ref(),
                         &mut self.state.torque,
@@ -617,7 +622,7 @@ impl<'a> Run<'a> {
                 // redundancy torque's acceleration.
                 if self.core.uses_armijo() {
                     tw.redundancy_acceleration(now.ws, &mut self.accel);
-                    let nu = self.accel.len().min(self.grad.len());
+                    let nu = self.accel.len().min(self.redundancy.len());
                     let max =
                         self.core
                             .armijo_under_torque(&now, &self.state.u[..nu], &self.accel[..nu]);
@@ -652,7 +657,7 @@ impl<'a> Run<'a> {
                 Ok(reactive::Tick {
                     active: self.core.active(),
                     beta: self.core.beta(t),
-                    alpha: tick.alpha,
+                    alpha: alpha_v * tick.alpha,
                     scale: tick.scale,
                     p_dot: 0.0,
                     redundancy: self.core.redundancy_ratio(now.ws),

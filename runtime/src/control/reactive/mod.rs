@@ -131,6 +131,9 @@ pub struct Core {
     /// The redundancy command c_red = N u₀, u₀ = −K Nᵀ Sᵀ∇P.
     pub c_red: Vec<f64>,
     u0: Vec<f64>,
+    /// The task's part (I − N) u of the inputs' velocity (torque control's redundancy
+    /// velocity).
+    base: Vec<f64>,
     pub c_max: Vec<f64>,
     manip: ManipBuffers,
     /// The impact-reduction criterion's workspace, when a constraint needs it.
@@ -258,6 +261,7 @@ impl Core {
             g: vec![0.0; nmob],
             c_red: vec![0.0; nmob],
             u0: vec![0.0; nmob],
+            base: vec![0.0; nmob],
             c_max: vec![f64::INFINITY; model.ndof()],
             manip: ManipBuffers::new(ws),
         })
@@ -847,6 +851,27 @@ impl Core {
             p_dot,
             redundancy: ratio(&self.c_red, &self.g),
         }
+    }
+
+    /// The kinematic redundancy velocity of the last input gradient ([`Core::input_gradient`]),
+    /// α_v c_red, c_red = N u₀, u₀ = −Nᵀ g (n_mob values; zeros when no constraint acts): what
+    /// the self-motion follows under torque control. α_v ≤ 1 keeps the task's part of the
+    /// measured velocity `u`, (I − N) u, plus α_v c_red within the inputs' velocity limits,
+    /// as velocity control's α_s does; returns α_v with the velocity.
+    pub fn redundancy_velocity(&mut self, now: &Now<'_>, u: &[f64]) -> (f64, &[f64]) {
+        let Now { model, ws, .. } = *now;
+        let nmob = ws.jbar.ncols();
+        null_motion(ws, &self.g, &mut self.u0, &mut self.c_red);
+        input_limits(model, ws, &mut self.c_max);
+        ws.null_times(&u[..nmob], &mut self.u0);
+        for ((b, &v), &n) in self.base.iter_mut().zip(u).zip(&self.u0) {
+            *b = v - n;
+        }
+        let a = alpha(&self.base, &self.c_red, &self.c_max[..nmob], 1.0);
+        for c in &mut self.c_red {
+            *c *= a;
+        }
+        (a, &self.c_red)
     }
 
     /// The redundancy ratio of the last input gradient ([`Core::input_gradient`]) in the
