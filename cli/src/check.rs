@@ -16,8 +16,8 @@ pub fn check(file: &Path, overrides: &[(String, String)]) -> Exit {
                 .filter(|s| matches!(s.kind, StateKind::Task(_)))
                 .count();
             let finals = l.mission.states.len() - tasks;
-            println!(
-                "ok: mission \"{}\": {tasks} task{}, {finals} final state{}, robot {} (n {}, ndof {}){}",
+            crate::exit::write_stdout(&format!(
+                "ok: mission \"{}\": {tasks} task{}, {finals} final state{}, robot {} (n {}, ndof {}){}\n",
                 l.mission.name,
                 if tasks == 1 { "" } else { "s" },
                 if finals == 1 { "" } else { "s" },
@@ -29,8 +29,7 @@ pub fn check(file: &Path, overrides: &[(String, String)]) -> Exit {
                     1 => ", 1 warning".to_string(),
                     w => format!(", {w} warnings"),
                 }
-            );
-            Exit::Success
+            ))
         }
         Err(exit) => exit,
     }

@@ -31,7 +31,11 @@ pub fn fmt(files: &[PathBuf], check: bool) -> Exit {
             continue;
         }
         if check {
-            println!("{} is not formatted", file.display());
+            if crate::exit::write_stdout(&format!("{} is not formatted\n", file.display()))
+                == Exit::Io
+            {
+                return Exit::Io;
+            }
             exit = Exit::InvalidInput;
         } else if let Err(e) = std::fs::write(file, formatted) {
             eprintln!("error: cannot write `{}`: {e}", file.display());

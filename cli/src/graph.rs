@@ -78,10 +78,7 @@ pub fn render(m: &Mission, mermaid: bool) -> String {
 
 pub fn graph(file: &Path, mermaid: bool) -> Exit {
     match load::load(file, &[]) {
-        Ok(l) => {
-            print!("{}", render(&l.mission, mermaid));
-            Exit::Success
-        }
+        Ok(l) => crate::exit::write_stdout(&render(&l.mission, mermaid)),
         Err(e) => e,
     }
 }

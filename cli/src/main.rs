@@ -124,7 +124,7 @@ enum Command {
         #[arg(long, value_name = "URL")]
         backend: Option<String>,
         /// With `--backend`: how long an observation may come after its cycle, ms.
-        #[arg(long, value_name = "MS", default_value_t = 250.0)]
+        #[arg(long, value_name = "MS", default_value_t = 250.0, value_parser = run::parse_ms)]
         timeout: f64,
         #[command(flatten)]
         limits: run::Limits,
@@ -175,7 +175,7 @@ enum SimCommand {
         #[arg(long)]
         once: bool,
         /// Stop the robot when no command comes for this long, ms.
-        #[arg(long, value_name = "MS", default_value_t = 500.0)]
+        #[arg(long, value_name = "MS", default_value_t = 500.0, value_parser = run::parse_ms)]
         watchdog: f64,
         /// Inject a fault at a command: `nan@N`, `stale@N`, `range@N`, `late@N` (500 ms) or
         /// `drop@N` (repeatable), to try a client's fault handling.

@@ -17,12 +17,40 @@ use wmm_runtime::{
 
 use crate::{exit::Exit, load};
 
+/// The longest `--max-time`, s (115 days: beyond it a duration is a typo, not a mission).
+const MAX_TIME_S: f64 = 1e7;
+
+/// The longest `--timeout` or `--watchdog`, ms (an hour).
+const MAX_WAIT_MS: f64 = 3.6e6;
+
+/// `--max-time`: seconds, a number in (0, 1e7].
+pub(crate) fn parse_max_time(s: &str) -> Result<f64, String> {
+    parse_in(s, MAX_TIME_S, "s")
+}
+
+/// `--timeout`, `--watchdog`: milliseconds, a number in (0, 3.6e6] (an hour).
+pub(crate) fn parse_ms(s: &str) -> Result<f64, String> {
+    parse_in(s, MAX_WAIT_MS, "ms")
+}
+
+fn parse_in(s: &str, max: f64, unit: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of {unit}"))?;
+    if v.is_finite() && v > 0.0 && v <= max {
+        Ok(v)
+    } else {
+        Err(format!("{v:?} {unit} is not in (0, {max:e}] {unit}"))
+    }
+}
+
 /// Bounds and parameters every run takes.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Limits {
     /// Stop the run, as timed out, after this much mission time (s) [default: the sum of the
     /// mission's task timeouts, or 600 when a task has none]
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = parse_max_time)]
     pub(crate) max_time: Option<f64>,
     /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]

@@ -85,6 +85,85 @@ fn a_missing_robot_file_is_a_diagnostic_on_the_mission() {
 }
 
 #[test]
+fn out_of_range_numbers_on_the_command_line_exit_2() {
+    // Each panicked (Duration::from_secs_f64 on 1e300) or removed the limit (NaN) before.
+    let hello = root().join("missions/hello.wmm");
+    let hello = hello.to_str().expect("utf-8");
+    for args in [
+        &["run", hello, "--max-time", "nan"][..],
+        &["run", hello, "--max-time", "1e300"],
+        &["run", hello, "--max-time", "0"],
+        &[
+            "run",
+            hello,
+            "--backend",
+            "tcp://127.0.0.1:9",
+            "--timeout",
+            "1e300",
+        ],
+        &[
+            "run",
+            hello,
+            "--backend",
+            "tcp://127.0.0.1:9",
+            "--timeout",
+            "inf",
+        ],
+        &[
+            "sim",
+            "serve",
+            hello,
+            "--once",
+            "--port",
+            "0",
+            "--watchdog",
+            "1e300",
+        ],
+    ] {
+        let out = wmm(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+        assert!(text(&out.stderr).contains("is not in (0, "), "{args:?}");
+    }
+}
+
+#[test]
+fn a_reader_that_goes_away_is_not_an_error() {
+    // `wmm … | head -c 100`: every command that prints exits 0 quietly when the pipe closes.
+    use std::io::Read as _;
+    let hello = root().join("missions/hello.wmm");
+    let robot = root().join("examples/robots/unicycle_castor_6r.ron");
+    for args in [
+        vec!["robot".to_string(), robot.display().to_string()],
+        vec!["graph".to_string(), hello.display().to_string()],
+        vec!["check".to_string(), hello.display().to_string()],
+    ] {
+        for _ in 0..5 {
+            let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wmm"))
+                .args(&args)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("runs");
+            // Read one byte, then close the pipe.
+            let mut stdout = child.stdout.take().expect("piped");
+            let mut one = [0u8; 1];
+            let _ = stdout.read(&mut one);
+            drop(stdout);
+            let mut stderr = String::new();
+            child
+                .stderr
+                .take()
+                .expect("piped")
+                .read_to_string(&mut stderr)
+                .expect("stderr");
+            let status = child.wait().expect("exits");
+            assert_eq!(status.code(), Some(0), "{args:?}: {stderr}");
+            assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        }
+    }
+}
+
+#[test]
 fn usage_errors_exit_2() {
     assert_eq!(wmm(&["frobnicate"]).status.code(), Some(2));
     assert_eq!(wmm(&["check"]).status.code(), Some(2));
@@ -683,7 +762,7 @@ fn a_mission_runs_end_to_end_over_loopback_and_a_fault_ends_it_with_a_readable_t
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains(
-            "0.500 s  fault in reach: bad observation 50: q[0] is not a finite number; robot stopped"
+            "0.500 s  fault in reach: bad observation 50: the robot's configuration is not finite: shoulder = NaN; robot stopped"
         ),
         "{text}"
     );

@@ -139,24 +139,124 @@ impl miette::Diagnostic for Report<'_> {
     }
 }
 
+/// At most this many diagnostics of one file are rendered; a line says how many more there are.
+pub const MAX_RENDERED: usize = 50;
+
+/// A label on a line longer than this (or next to one), bytes, is shown on an excerpt of its
+/// line: miette pads to the column, and cannot past 65 535; nor would anyone read it.
+const LONG_LINE: usize = 400;
+
+/// How much of a long line is shown either side of its labels, bytes.
+const EXCERPT_MARGIN: usize = 60;
+
 /// Renders diagnostics for the file `name` with contents `src`: no colour, 100 columns,
-/// identical output on every machine.
+/// identical output on every machine. At most [`MAX_RENDERED`] of them (then "… and N more");
+/// a label on a long line is shown on an excerpt of that line. In time linear in the source.
 pub fn render(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
     let source = NamedSource::new(name, src.to_owned());
     let handler = GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
         .with_width(100)
         .with_links(false);
     let mut out = String::new();
-    for diagnostic in diagnostics {
-        let report = Report {
-            diagnostic,
-            source: &source,
+    for diagnostic in diagnostics.iter().take(MAX_RENDERED) {
+        let excerpt = excerpt(diagnostic, name, src);
+        let (diagnostic, source) = match &excerpt {
+            Some((d, s)) => (d, s),
+            None => (diagnostic, &source),
         };
+        let report = Report { diagnostic, source };
         if handler.render_report(&mut out, &report).is_err() {
             // Rendering into a String cannot fail; keep the message if it ever does.
             out.push_str(&diagnostic.message);
         }
         out.push('\n');
     }
+    if diagnostics.len() > MAX_RENDERED {
+        let more = diagnostics.len() - MAX_RENDERED;
+        let errors = diagnostics[MAX_RENDERED..]
+            .iter()
+            .filter(|d| d.is_error())
+            .count();
+        out.push_str(&format!(
+            "… and {more} more in `{name}` ({errors} error{}, {} warning{})\n",
+            if errors == 1 { "" } else { "s" },
+            more - errors,
+            if more - errors == 1 { "" } else { "s" },
+        ));
+    }
     out
+}
+
+/// The byte range of the line holding byte `at` (without its newline).
+fn line_of(src: &str, at: usize) -> (usize, usize) {
+    let at = at.min(src.len());
+    let start = src[..at].rfind('\n').map_or(0, |k| k + 1);
+    let end = src[at..].find('\n').map_or(src.len(), |k| at + k);
+    (start, end)
+}
+
+/// For a diagnostic whose primary label is on a long line (or next to one): the diagnostic
+/// with its labels on that line moved onto an excerpt of it, and the excerpt as its source,
+/// named with the line and the column it starts at. None when the whole file renders well.
+fn excerpt(d: &Diagnostic, name: &str, src: &str) -> Option<(Diagnostic, NamedSource<String>)> {
+    let long = |(a, b): (usize, usize)| b - a > LONG_LINE;
+    let near_long = d.labels.iter().any(|l| {
+        let line = line_of(src, l.span.start);
+        let before = (line.0 > 0).then(|| line_of(src, line.0 - 1));
+        let after = (line.1 < src.len()).then(|| line_of(src, line.1 + 1));
+        long(line) || before.is_some_and(long) || after.is_some_and(long)
+    });
+    if !near_long {
+        return None;
+    }
+    let first = d.labels.first()?;
+    let (ls, le) = line_of(src, first.span.start);
+    let on_line: Vec<&Label> = d
+        .labels
+        .iter()
+        .filter(|l| l.span.start >= ls && l.span.start <= le)
+        .collect();
+    let lo = on_line.iter().map(|l| l.span.start).min().unwrap_or(ls);
+    let hi = on_line
+        .iter()
+        .map(|l| l.span.end.min(le))
+        .max()
+        .unwrap_or(lo)
+        .min(lo + LONG_LINE / 2);
+    let floor = |mut k: usize| {
+        while !src.is_char_boundary(k) {
+            k -= 1;
+        }
+        k
+    };
+    let ceil = |mut k: usize| {
+        while !src.is_char_boundary(k) {
+            k += 1;
+        }
+        k
+    };
+    let ws = floor(lo.saturating_sub(EXCERPT_MARGIN).max(ls));
+    let we = ceil((hi + EXCERPT_MARGIN).min(le));
+    let (pre, post) = (
+        if ws > ls { "…" } else { "" },
+        if we < le { "…" } else { "" },
+    );
+    let text = format!("{pre}{}{post}", &src[ws..we]);
+    let line = 1 + src[..ls].bytes().filter(|&b| b == b'\n').count();
+    let column = 1 + src[ls..ws].chars().count();
+    let moved = Diagnostic {
+        labels: on_line
+            .iter()
+            .map(|l| Label {
+                span: Span::new(
+                    l.span.start.clamp(ws, we) - ws + pre.len(),
+                    l.span.end.clamp(ws, we) - ws + pre.len(),
+                ),
+                text: l.text.clone(),
+            })
+            .collect(),
+        ..d.clone()
+    };
+    let named = format!("{name}, line {line} from column {column}");
+    Some((moved, NamedSource::new(named, text)))
 }

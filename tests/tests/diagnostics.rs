@@ -160,3 +160,49 @@ fn bad_overrides() {
         insta::assert_snapshot!(wmm_lang::render(&compiled.diagnostics, &rel(path), &src));
     });
 }
+
+#[test]
+fn a_label_past_column_65535_and_thousands_of_errors_render_without_panic_in_bounded_output() {
+    // miette pads to a label's column and panicked past 65 535 ("Formatting argument out of
+    // range"): a label on a long line is shown on an excerpt of it. And however many
+    // diagnostics a file has, 50 are rendered, then a count of the rest.
+    let far = 70_000;
+    let src = format!("{}bogus", " ".repeat(far));
+    let d = wmm_lang::diag::Diagnostic::error("wmm::test::far", "far away")
+        .label(wmm_lang::span::Span::new(far, far + 5), "here");
+    let shown = wmm_lang::render(std::slice::from_ref(&d), "far.wmm", &src);
+    assert!(
+        shown.contains("far.wmm, line 1 from column 69941"),
+        "{shown}"
+    );
+    assert!(
+        shown.contains("…") && shown.contains("bogus") && shown.len() < 2_000,
+        "{shown}"
+    );
+    // A long line beside the label's: the excerpt too, not the 70 kB line.
+    let src = format!("a\n{}\nbogus", " ".repeat(far));
+    let at = src.len() - 5;
+    let d = wmm_lang::diag::Diagnostic::error("wmm::test::near", "near a long line")
+        .label(wmm_lang::span::Span::new(at, at + 5), "here");
+    let shown = wmm_lang::render(std::slice::from_ref(&d), "near.wmm", &src);
+    assert!(
+        shown.contains("near.wmm, line 3 from column 1") && shown.len() < 2_000,
+        "{shown}"
+    );
+    let many: Vec<_> = (0..10_000)
+        .map(|k| {
+            wmm_lang::diag::Diagnostic::error("wmm::test::many", format!("problem {k}"))
+                .label(wmm_lang::span::Span::new(0, 1), "")
+        })
+        .collect();
+    let shown = wmm_lang::render(&many, "many.wmm", "x");
+    assert_eq!(
+        shown.matches("problem ").count(),
+        wmm_lang::diag::MAX_RENDERED
+    );
+    assert!(
+        shown.ends_with("… and 9950 more in `many.wmm` (9950 errors, 0 warnings)\n"),
+        "{}",
+        &shown[shown.len() - 200..]
+    );
+}

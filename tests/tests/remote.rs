@@ -15,7 +15,7 @@ use wmm_runtime::{
     RunConfig, World,
     backend::Backend,
     backend::remote::{
-        self, Faults, Message, PROTOCOL_VERSION, Remote, RobotInfo, ServeConfig, ServeReport,
+        self, Faults, Message, PROTOCOL_VERSION, Poke, Remote, RobotInfo, ServeConfig, ServeReport,
     },
     backend::sim::{Sim, SimConfig},
     trace::{EventKind, RunOutcome, mcap::McapTrace, timeline},
@@ -199,7 +199,7 @@ fn each_fault_stops_the_robot_and_ends_the_mission_in_its_fault_state() {
             ..Faults::default()
         },
         long,
-        "q[0] is not a finite number",
+        "the robot's configuration is not finite: shoulder = NaN",
     );
     assert!(stopped, "the client's stop was confirmed");
     let (stopped, _) = faulted(
@@ -217,7 +217,7 @@ fn each_fault_stops_the_robot_and_ends_the_mission_in_its_fault_state() {
             ..Faults::default()
         },
         long,
-        "q[0] = ",
+        "the robot's configuration is out of range: shoulder = ",
     );
     assert!(stopped);
     let (stopped, report) = faulted(
@@ -233,6 +233,48 @@ fn each_fault_stops_the_robot_and_ends_the_mission_in_its_fault_state() {
         "the late observation is skipped and the stop confirmed"
     );
     assert_eq!(report.cycles, 50);
+    // A huge or non-finite platform pose, input velocity or odometry: each a fault naming
+    // it, the robot stopped with a zero command (checked by `faulted`).
+    for (poke, says) in [
+        (
+            Poke::Q(2, 1e308),
+            "configuration is out of range: x = 1e308",
+        ),
+        (
+            Poke::Q(3, -1e300),
+            "configuration is out of range: y = -1e300",
+        ),
+        (
+            Poke::Q(4, f64::NAN),
+            "configuration is not finite: heading = NaN",
+        ),
+        (
+            Poke::U(2, 1e308),
+            "velocity is out of range: eta1 (platform mobility)",
+        ),
+        (
+            Poke::U(3, f64::NAN),
+            "velocity is not finite: eta2 (platform mobility) = NaN",
+        ),
+        (
+            Poke::Odometry(0, f64::NAN),
+            "odometry is out of range: x = NaN",
+        ),
+        (
+            Poke::Odometry(2, 1e308),
+            "odometry is out of range: heading = 1e308",
+        ),
+    ] {
+        let (stopped, _) = faulted(
+            Faults {
+                poke_at: Some((50, poke)),
+                ..Faults::default()
+            },
+            long,
+            says,
+        );
+        assert!(stopped, "{says}");
+    }
     // A lost link: the client cannot confirm its stop; the server stopped the robot when the
     // link went.
     let (stopped, report) = faulted(

@@ -266,7 +266,7 @@ fn a_measured_velocity_gone_non_finite_is_a_fault_under_torque_control() {
     assert_eq!(summary.outcome, RunOutcome::Fault);
     let (reason, _) = wmm_tests::fault_of(&rec.events).expect("a fault event");
     assert!(
-        reason.contains("the measured input velocity is not finite: shoulder rate = inf"),
+        reason.contains("the robot's velocity is not finite: shoulder rate = inf"),
         "{reason}"
     );
     assert!(backend.stopped);

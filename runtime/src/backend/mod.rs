@@ -4,6 +4,7 @@
 use std::fmt;
 
 pub mod collision;
+pub mod guard;
 pub mod kinematic;
 pub mod remote;
 pub mod sim;

@@ -526,6 +526,43 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the mass in kg",
         );
     }
+    if !all_finite(&[p.com.0, p.com.1, p.com.2]) {
+        bad(
+            "the platform's centre of mass is not a finite point".into(),
+            locate(src, "com:"),
+            "give the centre of mass in m, in the platform frame",
+        );
+    }
+    if let Some(why) = inertia_problem(&p.inertia, p.mass) {
+        bad(
+            format!("the platform's inertia {why}"),
+            locate(src, "inertia:"),
+            INERTIA_HELP,
+        );
+    }
+    let poses: Vec<(&str, &Pose)> = match &d.arm {
+        ArmDesc::Arm { mount, tool, .. } | ArmDesc::Urdf { mount, tool, .. } => {
+            vec![("mount", mount), ("tool", tool)]
+        }
+    };
+    for (what, pose) in poses {
+        let (t, r) = (pose.xyz, pose.rpy);
+        if !all_finite(&[t.0, t.1, t.2, r.0, r.1, r.2]) {
+            bad(
+                format!("the arm's `{what}` pose is not finite"),
+                locate(src, &format!("{what}:")),
+                "give xyz in m and rpy in rad, each a finite number",
+            );
+        }
+    }
+    let h = &d.home;
+    if !all_finite(&[h.platform.0, h.platform.1, h.platform.2]) || !all_finite(&h.arm) {
+        bad(
+            "the home configuration is not finite".into(),
+            locate(src, "home:"),
+            "give the platform's x, y (m), heading (rad) and each joint's value as finite numbers",
+        );
+    }
     if let Some(l) = &p.limits
         && !(l.speed > 0.0 && l.speed.is_finite() && l.yaw_rate > 0.0 && l.yaw_rate.is_finite())
     {
@@ -664,11 +701,11 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
                 at,
                 "write every parameter as a finite number",
             );
-        } else if w.r <= 0.0 {
+        } else if w.r < MIN_LENGTH_M {
             bad(
-                format!("the wheel `{name}` has radius {} m", w.r),
+                format!("the wheel `{name}` has radius {:?} m", w.r),
                 at,
-                "a wheel's radius `r` must be positive, in m",
+                "a wheel's radius `r` is in m, at least 1 mm",
             );
         } else if w.l < 0.0 {
             bad(
@@ -754,6 +791,21 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
                 at,
                 "give the link mass in kg, >= 0",
             );
+        } else if !all_finite(&[j.link.com.0, j.link.com.1, j.link.com.2]) {
+            bad(
+                format!(
+                    "the link of joint `{}` has a centre of mass that is not finite",
+                    j.name
+                ),
+                at,
+                "give the centre of mass in m, in the joint's frame",
+            );
+        } else if let Some(why) = inertia_problem(&j.link.inertia, j.link.mass) {
+            bad(
+                format!("the link of joint `{}` has an inertia that {why}", j.name),
+                at,
+                INERTIA_HELP,
+            );
         } else if j.armature < 0.0 {
             bad(
                 format!("the joint `{}` has a negative armature", j.name),
@@ -771,6 +823,44 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give each joint's reflected inertia in kg·m² (kg if prismatic), >= 0",
         );
     }
+}
+
+/// The shortest length a wheel's radius may be, m.
+const MIN_LENGTH_M: f64 = 1e-3;
+
+const INERTIA_HELP: &str = "give the inertia about the centre of mass in kg·m²: symmetric positive definite (ixx, iyy, izz > 0, each at most the sum of the other two), or all zero for a massless body";
+
+/// What is wrong with an inertia tensor for a body of `mass`: not finite; for a massive body
+/// not positive definite or breaking the triangle inequality of its principal moments (no
+/// rigid body has them); for a massless one anything but zero or such a tensor.
+pub(crate) fn inertia_problem(i: &InertiaDesc, mass: f64) -> Option<String> {
+    let m = nalgebra::Matrix3::new(
+        i.ixx, i.ixy, i.ixz, //
+        i.ixy, i.iyy, i.iyz, //
+        i.ixz, i.iyz, i.izz,
+    );
+    if m.iter().any(|x| !x.is_finite()) {
+        return Some("is not finite".into());
+    }
+    let scale = m.amax();
+    if mass == 0.0 && scale == 0.0 {
+        return None;
+    }
+    let e = m.symmetric_eigenvalues();
+    let (lo, sum) = (e.min(), e.sum());
+    if lo <= 1e-12 * scale.max(1e-300) || scale == 0.0 {
+        return Some(format!(
+            "is not positive definite (principal moments {:.3e}, {:.3e}, {:.3e} kg·m²)",
+            e[0], e[1], e[2]
+        ));
+    }
+    if e.iter().any(|&x| x > sum - x + 1e-9 * scale) {
+        return Some(format!(
+            "breaks the triangle inequality (principal moments {:.3e}, {:.3e}, {:.3e} kg·m²: each is at most the sum of the other two)",
+            e[0], e[1], e[2]
+        ));
+    }
+    None
 }
 
 /// Checks that need the resolved arm: unique names, home values.

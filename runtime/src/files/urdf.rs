@@ -165,7 +165,19 @@ fn inertial(link: Node<'_, '_>) -> Result<Body, Diagnostic> {
                 g("ixz")?,
                 g("iyz")?,
             );
-            Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+            let m = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+            // Published URDFs carry near-zero and CAD-rounded tensors (a dummy link's 1e-9, a
+            // triangle inequality broken in the last digit): only what no body can have is
+            // refused.
+            let least = m.symmetric_eigenvalues().min();
+            if !m.iter().all(|v| v.is_finite()) || least < -1e-9 * m.amax().max(1e-12) {
+                return Err(err(
+                    n,
+                    format!("an inertia with a negative principal moment ({least:.3e} kg·m²)"),
+                    "give the inertia about the centre of mass: symmetric positive semi-definite, in kg·m²",
+                ));
+            }
+            m
         }
     };
     let rot = frame.rotation.to_rotation_matrix();
@@ -263,7 +275,13 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
                 "add name=\"...\"",
             )]
         })?;
-        links.insert(name, l);
+        if links.insert(name, l).is_some() {
+            return Err(vec![err(
+                l,
+                format!("the link `{name}` is declared twice"),
+                "give every <link> its own name",
+            )]);
+        }
     }
     let mut joints: Vec<UJoint<'_>> = Vec::new();
     let mut problems = Vec::new();
@@ -286,7 +304,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             let names: Vec<&str> = links.keys().copied().collect();
             return Err(fail(
                 problems,
-                crate::files::codes::urdf::unknown_link(name, what, &names, span(root)),
+                crate::files::codes::urdf::unknown_link(name, what, None, &names, span(root)),
             ));
         }
     }
@@ -298,6 +316,21 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             "the world, not the robot",
             span(links[base]),
         )]);
+    }
+    // Every joint joins declared links.
+    for j in &joints {
+        for (link, role) in [(j.parent, "parent"), (j.child, "child")] {
+            if !links.contains_key(link) {
+                let names: Vec<&str> = links.keys().copied().collect();
+                return Err(vec![crate::files::codes::urdf::unknown_link(
+                    link,
+                    role,
+                    Some(j.name),
+                    &names,
+                    span(j.node),
+                )]);
+            }
+        }
     }
     // Each link has at most one parent joint: the URDF is a tree.
     let mut parent_of: BTreeMap<&str, &UJoint<'_>> = BTreeMap::new();

@@ -15,7 +15,7 @@ use super::{
     support,
 };
 use crate::{
-    backend::{Backend, BackendError},
+    backend::{Backend, BackendError, guard::Guard},
     control::{
         edge::Edge,
         kinematic::{ForceLoop, hybrid_command, kinematic_command},
@@ -125,6 +125,8 @@ pub(super) struct Run<'a> {
     /// The floor beneath the controller, and the commanded accelerations it bounds under
     /// `control torque`.
     safety: Safety,
+    /// What every observation and command passes (`backend::guard`).
+    guard: Guard,
     accel: Vec<f64>,
     obstacles: Obstacles,
     exec: Executor<'a>,
@@ -207,6 +209,7 @@ impl<'a> Run<'a> {
         Ok(Run {
             contact_threshold_n: support::contact_threshold_n(mission, model),
             safety: Safety::new(model, &q, ws.jbar.nrows()),
+            guard: Guard::new(model),
             accel: vec![0.0; model.ndof()],
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
             redundancy: vec![0.0; ws.jbar.ncols()],
@@ -275,8 +278,10 @@ impl<'a> Run<'a> {
 
     /// Ticks until the mission ends, then finishes the run.
     pub(super) fn execute(mut self) -> Result<RunSummary, RunError> {
-        // A robot that starts with a joint beyond its limits is a fault before any command.
-        if let Some(why) = Safety::beyond(self.model, &self.q) {
+        // A robot that starts out of range, or with a joint beyond its limits, is a fault
+        // before any command.
+        let first = self.guard.configuration(&self.q, None).err();
+        if let Some(why) = first.or_else(|| Safety::beyond(self.model, &self.q)) {
             let outcome = self.finish(Ending::Fault(BackendError(why)))?;
             return Ok(self.summary(outcome));
         }
@@ -404,26 +409,13 @@ impl<'a> Run<'a> {
     /// first non-finite value: it is neither recorded nor sent.
     fn command(&mut self, t: f64, setpoint: &Setpoint) -> Result<reactive::Tick, BackendError> {
         let tick = self.compute(t, setpoint)?;
-        let model = self.model;
-        if let Some(k) = first_non_finite(&self.state.u) {
-            let bad = self.state.u[k];
+        if let Err(why) = self.guard.command(&self.state.u, false) {
             self.state.u.fill(0.0);
-            // Under torque control `u` holds the measured input velocities.
-            let what = if self.torque.is_some() {
-                "the measured input velocity"
-            } else {
-                "the command"
-            };
-            return Err(BackendError(format!(
-                "{what} is not finite: {} = {bad}",
-                model.input_name(k)
-            )));
+            return Err(BackendError(why));
         }
-        if let Some(k) = first_non_finite(&self.state.torque) {
-            return Err(BackendError(format!(
-                "the torque command is not finite: actuator {k} = {}",
-                self.state.torque[k]
-            )));
+        if let Err(why) = self.guard.command(&self.state.torque, true) {
+            self.state.torque.fill(0.0);
+            return Err(BackendError(why));
         }
         Ok(tick)
     }
@@ -587,6 +579,7 @@ impl<'a> Run<'a> {
             Some(tw) => {
                 // Torque control reads the measured input velocities.
                 self.backend.observe_velocity(&mut self.state.u)?;
+                self.guard.velocity(&self.state.u).map_err(BackendError)?;
                 self.core.input_gradient(&now);
                 let nmob = model.n_arm() + model.delta_mob();
                 let (alpha_v, reference) =
@@ -802,15 +795,20 @@ impl<'a> Run<'a> {
         .and_then(|()| self.backend.observe(&mut self.q));
         self.state.tick += 1;
         moved?;
-        // A non-finite observation is never used nor recorded: the robot is stopped, the trace
-        // keeps the last finite configuration.
-        if let Some(k) = first_non_finite(&self.q) {
-            let bad = self.q[k];
+        // An observation out of range (not finite, or beyond what the robot could report) is
+        // never used nor recorded: the robot is stopped, the trace keeps the last good
+        // configuration.
+        let checked = self
+            .guard
+            .configuration(&self.q, Some((&self.sample.q, period)))
+            .and_then(|()| {
+                self.backend
+                    .force()
+                    .map_or(Ok(()), |f| self.guard.wrench(&f))
+            });
+        if let Err(why) = checked {
             self.q.copy_from_slice(&self.sample.q);
-            return Err(BackendError(format!(
-                "the robot's configuration is not finite: {} = {bad}",
-                model.coordinate_name(k),
-            )));
+            return Err(BackendError(why));
         }
         // A joint beyond its limits is a fault, whatever put it there.
         if let Some(why) = Safety::beyond(model, &self.q) {
@@ -976,11 +974,6 @@ impl<'a> Run<'a> {
             final_q: self.q,
         }
     }
-}
-
-/// The index of the first value that is NaN or infinite.
-fn first_non_finite(v: &[f64]) -> Option<usize> {
-    v.iter().position(|x| !x.is_finite())
 }
 
 /// The kinematics at q (with W = Ā(q) under `weight inertia`).

@@ -11,7 +11,7 @@ use super::protocol::{
     Message, Mode, Num, Observation, PROTOCOL_VERSION, ProtocolError, kind, nums, receive, send,
 };
 use crate::{
-    backend::{Backend, BackendError, LinkTiming},
+    backend::{Backend, BackendError, LinkTiming, guard::Guard},
     model::Wmm,
 };
 
@@ -27,23 +27,13 @@ pub struct Remote {
     q: Vec<f64>,
     u: Vec<f64>,
     force: Option<[f64; 3]>,
-    /// Per arm joint: (lower, upper) allowed positions; per input: the largest credible speed.
-    joint_range: Vec<(f64, f64)>,
-    speed_max: Vec<f64>,
+    /// The ranges every observation is checked against.
+    guard: Guard,
     timing: Option<LinkTiming>,
     cycle_start: Option<Instant>,
     /// The signals the server publishes (its `welcome`).
     published: Vec<String>,
 }
-
-/// Joints may read this far past their limits before an observation counts as out of range.
-const RANGE_MARGIN_RAD: f64 = 0.2;
-
-/// An input may read this many times its velocity limit before it counts as out of range.
-const SPEED_FACTOR: f64 = 10.0;
-
-/// The largest credible contact force, N.
-const FORCE_MAX_N: f64 = 1e4;
 
 impl Remote {
     /// Connects to `address` (`host:port`), checks that the server drives a robot like `model`
@@ -97,16 +87,6 @@ impl Remote {
                 return Err(err(format!("expected `welcome`, got `{}`", kind(&other))));
             }
         }
-        let joint_range = (0..model.n_arm())
-            .map(|k| {
-                let l = model.arm_limits(k);
-                (l.lower - RANGE_MARGIN_RAD, l.upper + RANGE_MARGIN_RAD)
-            })
-            .collect();
-        let mut c_max = vec![f64::INFINITY; model.ndof()];
-        for (k, c) in c_max[..model.n_arm()].iter_mut().enumerate() {
-            *c = SPEED_FACTOR * model.arm_limits(k).velocity + 1.0;
-        }
         let mut remote = Remote {
             stream,
             address: address.to_string(),
@@ -124,8 +104,7 @@ impl Remote {
             q: vec![0.0; model.n()],
             u: vec![0.0; model.ndof()],
             force: None,
-            joint_range,
-            speed_max: c_max,
+            guard: Guard::new(model),
             timing: None,
             cycle_start: None,
             published,
@@ -204,38 +183,16 @@ impl Remote {
                 self.u.len()
             ));
         }
-        let wrench = obs.wrench.iter().flatten();
-        let fields = [("q", &obs.q[..]), ("u", &obs.u[..])];
-        for (name, values) in fields {
-            if let Some(i) = values.iter().position(|v| !v.0.is_finite()) {
-                return bad(format!("{name}[{i}] is not a finite number"));
-            }
+        if !obs.stamp_s.0.is_finite() {
+            return bad("its time is not a finite number".into());
         }
-        if !obs.stamp_s.0.is_finite() || wrench.clone().any(|v| !v.0.is_finite()) {
-            return bad("its time or wrench is not a finite number".into());
-        }
-        for (i, (&(lo, hi), v)) in self.joint_range.iter().zip(&obs.q).enumerate() {
-            if v.0 < lo || v.0 > hi {
-                return bad(format!(
-                    "q[{i}] = {:.3} rad is out of range [{lo:.3}, {hi:.3}]",
-                    v.0
-                ));
-            }
-        }
-        for (i, (&max, v)) in self.speed_max.iter().zip(&obs.u).enumerate() {
-            if v.0.abs() > max {
-                return bad(format!(
-                    "u[{i}] = {:.3} is out of range (|u| ≤ {max:.3})",
-                    v.0
-                ));
-            }
-        }
-        if let Some(w) = &obs.wrench {
-            let f = (w[0].0 * w[0].0 + w[1].0 * w[1].0 + w[2].0 * w[2].0).sqrt();
-            if f > FORCE_MAX_N {
-                return bad(format!("a force of {f:.0} N is out of range"));
-            }
-        }
+        let values = |v: &[Num]| v.iter().map(|x| x.0).collect::<Vec<f64>>();
+        let g = &self.guard;
+        g.configuration(&values(&obs.q), None)
+            .and_then(|()| g.velocity(&values(&obs.u)))
+            .and_then(|()| g.odometry(&obs.odometry.map(|v| v.0)))
+            .and_then(|()| obs.wrench.map_or(Ok(()), |w| g.wrench(&w.map(|v| v.0))))
+            .or_else(bad)?;
         Ok(())
     }
 

@@ -21,6 +21,17 @@ pub struct Faults {
     pub late_at: Option<(u64, Duration)>,
     /// The server closes the connection instead of answering.
     pub drop_at: Option<u64>,
+    /// The observation carries this value in one of its fields.
+    pub poke_at: Option<(u64, Poke)>,
+}
+
+/// One value of an observation replaced (an injected fault): a coordinate of q, an input of
+/// u, or a coordinate of the odometry's pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Poke {
+    Q(usize, f64),
+    U(usize, f64),
+    Odometry(usize, f64),
 }
 
 /// A signal's value from a time on (the simulator has no signals of its own: `wmm sim serve
@@ -267,6 +278,19 @@ fn session(
             }
             if faults.out_of_range_at == Some(seq) {
                 obs.q[0] = Num(obs.q[0].0 + 10.0);
+                faulted = true;
+            }
+            if let Some((at, poke)) = faults.poke_at
+                && at == seq
+            {
+                let slot = match poke {
+                    Poke::Q(k, v) => obs.q.get_mut(k).map(|x| (x, v)),
+                    Poke::U(k, v) => obs.u.get_mut(k).map(|x| (x, v)),
+                    Poke::Odometry(k, v) => obs.odometry.get_mut(k).map(|x| (x, v)),
+                };
+                if let Some((x, v)) = slot {
+                    *x = Num(v);
+                }
                 faulted = true;
             }
             if faults.stale_at == Some(seq)

@@ -9,9 +9,34 @@ pub fn syntax(e: impl std::fmt::Display, at: Span) -> Diagnostic {
         .help("a URDF file is XML: <robot> with <link> and <joint> elements")
 }
 
-/// `wmm::urdf::unknown_link`
-pub fn unknown_link(name: &str, what: &str, links: &[&str], at: Span) -> Diagnostic {
-    let help = match wmm_lang::closest(name, links.iter().copied()) {
+/// `wmm::urdf::unknown_link`: `joint` None for the chain's base or tip (`what`), Some for a
+/// joint's parent or child link (`what`) that the file does not declare.
+pub fn unknown_link(
+    name: &str,
+    what: &str,
+    joint: Option<&str>,
+    links: &[&str],
+    at: Span,
+) -> Diagnostic {
+    let (message, label) = match joint {
+        None => (
+            format!("no link named `{name}` (the chain's {what}) in this URDF"),
+            "in this robot",
+        ),
+        Some(j) => (
+            format!(
+                "the joint `{j}` names the {what} link `{name}`, which this URDF does not declare"
+            ),
+            "this joint",
+        ),
+    };
+    Diagnostic::error("wmm::urdf::unknown_link", message)
+        .label(at, label)
+        .help(link_help(name, links))
+}
+
+fn link_help(name: &str, links: &[&str]) -> String {
+    match wmm_lang::closest(name, links.iter().copied()) {
         Some(near) => format!("did you mean `{near}`?"),
         None => {
             let shown: Vec<String> = links.iter().take(12).map(|l| format!("`{l}`")).collect();
@@ -23,13 +48,7 @@ pub fn unknown_link(name: &str, what: &str, links: &[&str], at: Span) -> Diagnos
             };
             format!("the file's links include {}{tail}", shown.join(", "))
         }
-    };
-    Diagnostic::error(
-        "wmm::urdf::unknown_link",
-        format!("no link named `{name}` (the chain's {what}) in this URDF"),
-    )
-    .label(at, "in this robot")
-    .help(help)
+    }
 }
 
 /// `wmm::urdf::virtual_base`
