@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("trace")
-    ap.add_argument("--expect-end", choices=["success", "failure", "timed_out"])
+    ap.add_argument("--expect-end", choices=["success", "failure", "timed_out", "interrupted"])
     ap.add_argument(
         "--target",
         nargs="+",

@@ -18,6 +18,9 @@ pub enum Exit {
     Io = 4,
     /// 130: the run was interrupted (Ctrl-C); the robot was stopped and the trace finished.
     Interrupted = 130,
+    /// 143: the run was terminated (SIGTERM), as by Ctrl-C: the robot stopped, the trace
+    /// finished.
+    Terminated = 143,
 }
 
 /// Writes `text` to standard output; a reader that went away (`| head`) is not an error, any

@@ -28,9 +28,31 @@ pub struct Loaded {
     pub warnings: usize,
 }
 
+/// The largest mission, robot, scene, URDF or input file read, bytes.
+const MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// The bytes of a regular file of at most `max` bytes: a FIFO, a device or a directory is
+/// refused at once (reading a FIFO blocked forever), as is a file too large to be an input.
+pub fn read_file(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other(
+            "it is not a regular file (a directory, a FIFO or a device): give the path of a file",
+        ));
+    }
+    if meta.len() > max {
+        return Err(std::io::Error::other(format!(
+            "it is {} MB, more than an input file can be ({} MB)",
+            meta.len() >> 20,
+            max >> 20
+        )));
+    }
+    std::fs::read(path)
+}
+
 /// Reads a text file: I/O failures exit 4, bytes that are not UTF-8 text are bad input (1).
 pub fn read(path: &Path) -> Result<String, Exit> {
-    let bytes = std::fs::read(path).map_err(|e| {
+    let bytes = read_file(path, MAX_INPUT_BYTES).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
     })?;
@@ -49,7 +71,7 @@ fn not_utf8(e: &std::string::FromUtf8Error) -> String {
 
 /// A file referred to by a mission or a robot: its text, or why it cannot be read.
 pub fn read_referenced(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let bytes = read_file(path, MAX_INPUT_BYTES).map_err(|e| e.to_string())?;
     String::from_utf8(bytes).map_err(|e| not_utf8(&e))
 }
 

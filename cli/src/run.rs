@@ -4,7 +4,10 @@ use std::{
     fs::File,
     io::{BufWriter, IsTerminal as _},
     path::Path,
-    sync::atomic::{AtomicBool, Ordering},
+    sync::{
+        Arc, OnceLock,
+        atomic::{AtomicBool, Ordering},
+    },
 };
 
 use wmm_runtime::{
@@ -74,18 +77,34 @@ pub fn parse_set(text: &str) -> Result<(String, String), String> {
     }
 }
 
-/// Raised by Ctrl-C: the run loop stops the robot and ends the run, the trace is finished.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+/// The flags the signals raise, installed once: the first, by Ctrl-C (SIGINT) or SIGTERM,
+/// asks the run loop to stop the robot and end the run, the trace finished; the second says
+/// SIGTERM was among them (exit 143 rather than 130). A handler that cannot be installed
+/// leaves that signal's default behaviour.
+fn signal_flags() -> (&'static AtomicBool, &'static AtomicBool) {
+    static FLAGS: OnceLock<(Arc<AtomicBool>, Arc<AtomicBool>)> = OnceLock::new();
+    let (stop, term) = FLAGS.get_or_init(|| {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let (stop, term) = (
+            Arc::new(AtomicBool::new(false)),
+            Arc::new(AtomicBool::new(false)),
+        );
+        for signal in [SIGINT, SIGTERM] {
+            let _ = signal_hook::flag::register(signal, Arc::clone(&stop));
+        }
+        let _ = signal_hook::flag::register(SIGTERM, Arc::clone(&term));
+        (stop, term)
+    });
+    (stop, term)
+}
 
 fn config(limits: &Limits, mission: &wmm_lang::ir::Mission) -> RunConfig {
-    // The first Ctrl-C asks the run to stop; a handler that cannot be installed (another one
-    // is) leaves the default behaviour.
-    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
+    let (stop, _) = signal_flags();
     RunConfig {
         max_time_s: limits
             .max_time
             .unwrap_or_else(|| mission.default_max_time_s()),
-        interrupt: Some(&INTERRUPTED),
+        interrupt: Some(stop),
         progress: std::io::stderr()
             .is_terminal()
             .then_some(progress as fn(&Progress<'_>)),
@@ -155,6 +174,7 @@ fn exit_for(outcome: RunOutcome) -> Exit {
     match outcome {
         RunOutcome::Success => Exit::Success,
         RunOutcome::Failure | RunOutcome::TimedOut => Exit::MissionFailed,
+        RunOutcome::Interrupted if signal_flags().1.load(Ordering::Relaxed) => Exit::Terminated,
         RunOutcome::Interrupted => Exit::Interrupted,
         // The link or the robot failed: like any other backend failure.
         RunOutcome::Fault => Exit::Io,

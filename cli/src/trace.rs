@@ -9,7 +9,7 @@ use crate::exit::Exit;
 
 /// Reads the trace at `path`: a problem is printed, and its exit code returned.
 pub fn read(path: &Path) -> Result<Trace, Exit> {
-    let bytes = std::fs::read(path).map_err(|e| {
+    let bytes = crate::load::read_file(path, u64::MAX).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
     })?;

@@ -164,6 +164,57 @@ fn a_reader_that_goes_away_is_not_an_error() {
 }
 
 #[test]
+fn a_fifo_or_a_directory_is_refused_at_once() {
+    // Before: a FIFO as the robot file blocked `wmm check` forever.
+    let dir = std::env::temp_dir().join(format!("wmm-cli-fifo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let fifo = dir.join("robot.ron");
+    let _ = std::fs::remove_file(&fifo);
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let src = std::fs::read_to_string(root().join("missions/hello.wmm"))
+        .expect("hello")
+        .replace("\"../examples/robots/unicycle_2r.ron\"", "\"robot.ron\"");
+    let mission = dir.join("m.wmm");
+    std::fs::write(&mission, src).expect("written");
+    for (args, code) in [
+        (vec![mission.to_str().expect("utf-8")], 1),
+        (vec![fifo.to_str().expect("utf-8")], 4),
+        (vec![dir.to_str().expect("utf-8")], 4),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_wmm"))
+            .arg("check")
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("runs");
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().expect("waits") {
+                break s;
+            }
+            if start.elapsed() > std::time::Duration::from_secs(20) {
+                let _ = child.kill();
+                panic!("{args:?}: still running after 20 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let out = child.wait_with_output().expect("output");
+        assert_eq!(status.code(), Some(code), "{args:?}: {out:?}");
+        assert!(
+            text(&out.stderr).contains("not a regular file"),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn usage_errors_exit_2() {
     assert_eq!(wmm(&["frobnicate"]).status.code(), Some(2));
     assert_eq!(wmm(&["check"]).status.code(), Some(2));
@@ -544,42 +595,46 @@ fn traces_read_back_summary_events_and_csv() {
 }
 
 #[test]
-fn ctrl_c_stops_the_run_and_finishes_the_trace() {
-    let trace = std::env::temp_dir().join(format!("wmm-cli-sigint-{}.mcap", std::process::id()));
-    let trace_s = trace.to_str().expect("utf-8");
-    let child = Command::new(env!("CARGO_BIN_EXE_wmm"))
-        .args([
-            "run",
-            "tests/cases/long_hold.wmm",
-            "--trace",
-            trace_s,
-            "--max-time",
-            "100000",
-        ])
-        .current_dir(root())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("wmm starts");
-    // Two hours of mission time take tens of seconds: interrupt it well before.
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .expect("kill runs");
-    assert!(kill.success());
-    let out = child.wait_with_output().expect("wmm ends");
-    assert_eq!(out.status.code(), Some(130), "{out:?}");
-    assert!(text(&out.stdout).contains("result: interrupted in `wait`"));
-    let summary = wmm(&["trace", "summary", trace_s]);
-    assert_eq!(summary.status.code(), Some(0), "{summary:?}");
-    let summary = text(&summary.stdout);
-    assert!(
-        summary.contains("result: Interrupted in `wait`"),
-        "{summary}"
-    );
-    assert!(!text(&summary_stderr(trace_s)).contains("ends early"));
-    std::fs::remove_file(&trace).ok();
+fn ctrl_c_and_sigterm_stop_the_run_and_finish_the_trace() {
+    // SIGTERM killed the run before, its trace unfinished (no summary section).
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let trace =
+            std::env::temp_dir().join(format!("wmm-cli-sig{signal}-{}.mcap", std::process::id()));
+        let trace_s = trace.to_str().expect("utf-8");
+        let child = Command::new(env!("CARGO_BIN_EXE_wmm"))
+            .args([
+                "run",
+                "tests/cases/long_hold.wmm",
+                "--trace",
+                trace_s,
+                "--max-time",
+                "100000",
+            ])
+            .current_dir(root())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("wmm starts");
+        // Two hours of mission time take tens of seconds: interrupt it well before.
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let kill = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .expect("kill runs");
+        assert!(kill.success());
+        let out = child.wait_with_output().expect("wmm ends");
+        assert_eq!(out.status.code(), Some(code), "{signal}: {out:?}");
+        assert!(text(&out.stdout).contains("result: interrupted in `wait`"));
+        let summary = wmm(&["trace", "summary", trace_s]);
+        assert_eq!(summary.status.code(), Some(0), "{summary:?}");
+        let summary = text(&summary.stdout);
+        assert!(
+            summary.contains("result: Interrupted in `wait`"),
+            "{summary}"
+        );
+        assert!(!text(&summary_stderr(trace_s)).contains("ends early"));
+        std::fs::remove_file(&trace).ok();
+    }
 }
 
 /// What `wmm trace summary` says on standard error (a warning for a file cut short).

@@ -29,7 +29,12 @@ const SPACED_BEFORE_PAREN: &[&str] = &["to", "via", "on", "not", "and", "or", "w
 fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
     let b = src.as_bytes();
     let mut out = Vec::new();
-    let mut k = 0;
+    // The byte order mark the parser skips.
+    let mut k = if src.starts_with(parse::BOM) {
+        parse::BOM.len_utf8()
+    } else {
+        0
+    };
     while k < b.len() {
         let c = b[k];
         if c == b'\n' {
@@ -41,7 +46,7 @@ fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
             out.push(Tok::Breaks(n));
             continue;
         }
-        if c.is_ascii_whitespace() {
+        if parse::is_blank(char::from(c)) {
             k += 1;
             continue;
         }
@@ -109,14 +114,25 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
     let toks = match lex(src) {
         Ok(toks) => toks,
         Err(at) => {
-            let len = src[at..].chars().next().map_or(0, char::len_utf8);
-            return Err(vec![crate::codes::fmt::token(crate::span::Span::new(
-                at,
-                at + len,
-            ))]);
+            // The parser and the lexer share their tokens and their white space
+            // (`parse::is_blank`): what the one passed the other reads. Should they ever
+            // disagree, the file is left as it is, with the place.
+            let c = src[at..].chars().next().unwrap_or(' ');
+            let found = format!("`{c}`");
+            return Err(vec![crate::codes::parse::syntax(
+                &found,
+                "a token of the language",
+                None,
+                crate::span::Span::new(at, at + c.len_utf8()),
+            )]);
         }
     };
-    let mut out = String::new();
+    // A byte order mark stays where it was.
+    let mut out = if src.starts_with(parse::BOM) {
+        parse::BOM.to_string()
+    } else {
+        String::new()
+    };
     let mut depth = 0usize;
     let mut parens = 0usize;
     // At the start of a line: nothing written on it yet.

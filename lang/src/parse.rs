@@ -90,6 +90,10 @@ const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when
 
 /// `file := mission EOF`
 fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
+    let i = match i.fragment().strip_prefix(BOM) {
+        Some(_) => i.take_from(BOM.len_utf8()),
+        None => i,
+    };
     let i = skip_ws(i);
     let header = (kw("mission"), cut(string), cut(sym("{"))).parse(i);
     let (i, (start, name, open)) = match header {
@@ -1206,12 +1210,38 @@ fn peek_word<'s>(i: Input<'s>) -> &'s str {
 }
 
 /// Skips blanks, newlines and `//` comments.
+/// Whitespace between tokens, the one definition the parser and `wmm fmt` share: space, tab,
+/// line feed, carriage return, form feed. Other Unicode whitespace (a non-breaking space, an
+/// ideographic space, U+2028, NEL, a vertical tab) is reported where it stands.
+pub(crate) fn is_blank(c: char) -> bool {
+    matches!(c, ' ' | '\t' | '\n' | '\r' | '\u{000C}')
+}
+
+/// A UTF-8 byte order mark, skipped at the start of a file (editors on Windows write one).
+pub(crate) const BOM: char = '\u{FEFF}';
+
+/// The name of an invisible character that is not [`is_blank`], for a diagnostic.
+fn invisible(c: char) -> Option<&'static str> {
+    Some(match c {
+        '\u{00A0}' => "a non-breaking space",
+        '\u{3000}' => "an ideographic space",
+        '\u{2028}' => "a line separator",
+        '\u{2029}' => "a paragraph separator",
+        '\u{0085}' => "a next-line control (NEL)",
+        '\u{000B}' => "a vertical tab",
+        '\u{200B}' => "a zero-width space",
+        BOM => "a byte order mark not at the start of the file",
+        c if c.is_whitespace() && !is_blank(c) => "a Unicode space",
+        _ => return None,
+    })
+}
+
 fn skip_ws(i: Input<'_>) -> Input<'_> {
     let s = i.fragment();
     let mut k = 0;
     loop {
         let rest = &s[k..];
-        let trimmed = rest.trim_start();
+        let trimmed = rest.trim_start_matches(is_blank);
         k += rest.len() - trimmed.len();
         if trimmed.starts_with("//") {
             k += trimmed.find('\n').unwrap_or(trimmed.len());
@@ -1289,6 +1319,17 @@ fn syntax_error(e: &PError, src: &str) -> Diagnostic {
         (format!("`{}`", &rest[..n]), n)
     } else {
         let c = rest.chars().next().map_or(' ', |c| c);
+        if let Some(name) = invisible(c) {
+            let found = format!("{name} (U+{:04X})", u32::from(c));
+            return crate::codes::parse::syntax(
+                &found,
+                &e.expected,
+                Some(
+                    "between words wmm reads spaces, tabs and line breaks only: replace it with a space",
+                ),
+                Span::new(at, at + c.len_utf8()),
+            );
+        }
         let shown = if c == '\n' {
             "end of line".to_string()
         } else {

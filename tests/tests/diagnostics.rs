@@ -130,19 +130,6 @@ fn bad_inputs() {
     });
 }
 
-/// Missions that check clean but that `wmm fmt` cannot lay out.
-#[test]
-fn bad_to_format() {
-    insta::glob!("../bad_fmt", "*.wmm", |path: &Path| {
-        let src = std::fs::read_to_string(path).expect("readable");
-        let diags = match wmm_lang::fmt::format(&src) {
-            Ok(_) => panic!("{} formats", rel(path)),
-            Err(d) => d,
-        };
-        insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
-    });
-}
-
 /// Missions compiled with the overrides their first line gives (`// set: NAME=VALUE`), as
 /// `wmm check --set NAME=VALUE` does.
 #[test]
@@ -205,4 +192,35 @@ fn a_label_past_column_65535_and_thousands_of_errors_render_without_panic_in_bou
         "{}",
         &shown[shown.len() - 200..]
     );
+}
+
+#[test]
+fn a_robot_or_scene_file_may_start_with_a_byte_order_mark() {
+    // Before: "expected opening `(` for struct `Robot`" at the BOM.
+    for (file, scene) in [
+        ("examples/robots/unicycle_2r.ron", false),
+        ("examples/scenes/board.ron", true),
+    ] {
+        let src = std::fs::read_to_string(wmm_tests::root().join(file)).expect("readable");
+        let bom = format!("\u{FEFF}{src}");
+        if scene {
+            wmm_runtime::files::scene::load(&bom).expect("loads");
+        } else {
+            wmm_runtime::files::robot::load(&bom).expect("loads");
+        }
+        // And a later problem is still located in the original text.
+        let head = if scene { "Scene(" } else { "Robot(" };
+        let bad = bom.replacen(head, &head.replace('(', "["), 1);
+        let diags = if scene {
+            wmm_runtime::files::scene::load(&bad).expect_err("refused")
+        } else {
+            wmm_runtime::files::robot::load(&bad).expect_err("refused")
+        };
+        let at = diags[0].labels[0].span.start;
+        assert!(
+            bad[at..].starts_with('['),
+            "{file}: at {at}: {:?}",
+            &bad[at..at + 10]
+        );
+    }
 }

@@ -249,3 +249,35 @@ fn the_formatter_lays_out_every_construct() {
         );
     }
 }
+
+#[test]
+fn the_parser_and_fmt_share_one_whitespace_and_skip_a_byte_order_mark() {
+    // Before: the parser took any Unicode whitespace and `wmm fmt` then refused the file
+    // with an unlocated "has syntax errors"; a BOM was "found `\u{feff}`".
+    let src = "mission \"m\" {\n    period 10 ms\n\tfinal f\r\n}\n";
+    let bom = format!("\u{FEFF}{src}");
+    let once = wmm_lang::fmt::format(&bom).expect("a BOM is skipped");
+    assert!(once.starts_with('\u{FEFF}'), "and kept by fmt");
+    assert_eq!(wmm_lang::fmt::format(&once).expect("again"), once);
+    for (c, name) in [
+        ('\u{A0}', "a non-breaking space"),
+        ('\u{3000}', "an ideographic space"),
+        ('\u{2028}', "a line separator"),
+        ('\u{85}', "a next-line control (NEL)"),
+        ('\u{B}', "a vertical tab"),
+        ('\u{FEFF}', "a byte order mark not at the start"),
+    ] {
+        let bad = src.replace("period 10", &format!("period{c}10"));
+        let diags = wmm_lang::fmt::format(&bad).expect_err("refused");
+        let d = diags.first().expect("a diagnostic");
+        assert_eq!(d.code, "wmm::parse::syntax");
+        let code = format!("U+{:04X}", u32::from(c));
+        assert!(
+            d.message.contains(name) && d.message.contains(&code),
+            "{}",
+            d.message
+        );
+        let at = bad.find(c).expect("there");
+        assert_eq!(d.labels[0].span, wmm_lang::Span::new(at, at + c.len_utf8()));
+    }
+}

@@ -3,5 +3,4 @@
 //! written once, here; a check only says what it found and where.
 
 pub mod check;
-pub mod fmt;
 pub mod parse;

@@ -409,7 +409,7 @@ pub fn load_with(
     read: &mut dyn FnMut(&str) -> Result<String, String>,
 ) -> Result<Wmm, LoadError> {
     let desc: RobotDesc = ron_options()
-        .from_str(src)
+        .from_str(&crate::files::ron::without_bom(src))
         .map_err(|e| LoadError::Robot(vec![crate::files::codes::robot::syntax(src, &e)]))?;
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);

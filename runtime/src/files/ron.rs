@@ -8,6 +8,15 @@ pub fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }
 
+/// The text RON reads: a leading UTF-8 byte order mark as one space (one character, so that
+/// the parser's line and column still locate the original text).
+pub fn without_bom(src: &str) -> std::borrow::Cow<'_, str> {
+    match src.strip_prefix('\u{FEFF}') {
+        Some(rest) => format!(" {rest}").into(),
+        None => src.into(),
+    }
+}
+
 /// A RON syntax or shape error as a located diagnostic with `code`, pointing at `doc`.
 pub fn ron_diagnostic(
     src: &str,

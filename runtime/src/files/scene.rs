@@ -231,7 +231,7 @@ impl Surface {
 /// Reads and validates a scene file's text; every problem is returned.
 pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
     let scene: Scene = ron_options()
-        .from_str(src)
+        .from_str(&crate::files::ron::without_bom(src))
         .map_err(|e| vec![crate::files::codes::scene::syntax(src, &e)])?;
     let mut out = Vec::new();
     let mut bad = |what: String, at: Span, help: &str| {
