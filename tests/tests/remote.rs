@@ -462,3 +462,103 @@ fn a_signal_the_robot_publishes_fires_its_guard() {
     assert!((fired.0 - 1.2).abs() < 0.011, "fired at {} s", fired.0);
     assert_eq!(fired.2, vec![("signal.deadman".to_string(), 0.0)]);
 }
+
+/// One frame's bytes, as `remote::send` writes them.
+fn frame(msg: &Message) -> Vec<u8> {
+    let body = serde_json::to_vec(msg).expect("JSON");
+    let mut out = (body.len() as u32).to_be_bytes().to_vec();
+    out.extend_from_slice(&body);
+    out
+}
+
+#[test]
+fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watchdog() {
+    // Before, deadlines were per read: an observation trickled at 1 byte per 20 ms arrived
+    // whole seconds late against a 260 ms budget, and a command trickled at 1 byte per
+    // 100 ms never tripped a 500 ms watchdog. Now a whole frame is due within the budget.
+    let path = mission("hello.wmm");
+    let (_, c) = compile(&path);
+    let model = robot_for(&path, &c.mission.expect("lowered").robot);
+    let listener = TcpListener::bind("127.0.0.1:0").expect("a free port");
+    let address = listener.local_addr().expect("bound").to_string();
+    let (n, ndof) = (model.n(), model.ndof());
+    let robot = model.name.clone();
+    let home = model.home.clone();
+    let server = thread::spawn(move || {
+        let (mut s, _) = listener.accept().expect("a client");
+        let _hello = remote::receive(&mut s, Some(Duration::from_secs(5))).expect("hello");
+        remote::send(
+            &mut s,
+            &Message::Welcome {
+                protocol: PROTOCOL_VERSION,
+                robot,
+                n,
+                ndof,
+                force_sensor: false,
+                signals: vec![],
+                watchdog_s: 1.0,
+            },
+        )
+        .expect("welcome");
+        let _observe = remote::receive(&mut s, Some(Duration::from_secs(5))).expect("observe");
+        let obs = Message::Observation(remote::Observation {
+            seq: 0,
+            stamp_s: remote::Num(0.0),
+            q: home.iter().map(|&x| remote::Num(x)).collect(),
+            u: vec![remote::Num(0.0); ndof],
+            odometry: [remote::Num(0.0); 3],
+            wrench: None,
+            signals: Default::default(),
+        });
+        // About 300 bytes at one per 20 ms: 6 s for the frame.
+        for b in frame(&obs) {
+            if s.write_all(&[b]).is_err() {
+                return;
+            }
+            thread::sleep(Duration::from_millis(20));
+        }
+    });
+    let start = std::time::Instant::now();
+    let err = Remote::connect(&address, &model, Duration::from_millis(250))
+        .expect_err("the first observation is late");
+    let took = start.elapsed();
+    assert!(err.0.contains("late cycle"), "{}", err.0);
+    assert!(took < Duration::from_secs(3), "took {took:?}");
+    drop(server);
+
+    // The server's side: a command trickled at 1 byte per 100 ms against a 500 ms watchdog.
+    let (address, server) = serve(
+        &path,
+        ServeConfig {
+            watchdog_s: 0.5,
+            ..ServeConfig::default()
+        },
+    );
+    let mut s = raw(&address);
+    let command = frame(&Message::Command {
+        seq: 1,
+        mode: remote::Mode::Velocity,
+        values: vec![remote::Num(0.0); 4],
+        dt_s: 0.01,
+    });
+    // About 100 bytes: 10 s for the frame; the server closes the session after 500 ms, and
+    // the writes fail soon after.
+    let start = std::time::Instant::now();
+    let mut refused = None;
+    for b in command.iter().cycle().take(300) {
+        if s.write_all(&[*b]).is_err() {
+            refused = Some(start.elapsed());
+            break;
+        }
+        thread::sleep(Duration::from_millis(100));
+    }
+    let refused = refused.expect("the server closed the session");
+    assert!(
+        refused < Duration::from_secs(3),
+        "refused after {refused:?}"
+    );
+    let report = server.join().expect("server thread");
+    assert!(report.end.contains("watchdog"), "{}", report.end);
+    assert!(report.stopped);
+    assert_eq!(report.cycles, 0, "the trickled command was never applied");
+}

@@ -237,9 +237,18 @@ impl Backend for Remote {
         self.seq += 1;
         let seq = self.seq;
         send(&mut self.stream, &Message::Stop { seq }).map_err(|e| BackendError(e.to_string()))?;
+        // Bounded as a whole: a robot that keeps sending observations does not hold it.
         let wait = self.timeout.max(Duration::from_secs(1));
+        let deadline = Instant::now() + wait;
         loop {
-            match receive(&mut self.stream, Some(wait)) {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(BackendError(format!(
+                    "stop not confirmed within {:.0} ms",
+                    wait.as_secs_f64() * 1e3
+                )));
+            }
+            match receive(&mut self.stream, Some(left)) {
                 Ok(Message::Stopped { seq: s }) if s == seq => return Ok(()),
                 // A late observation of an earlier cycle may still be on its way.
                 Ok(Message::Observation(_)) => continue,

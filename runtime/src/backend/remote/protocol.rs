@@ -5,7 +5,7 @@ use std::{
     collections::BTreeMap,
     io::{ErrorKind, Read, Write},
     net::TcpStream,
-    time::Duration,
+    time::{Duration, Instant},
 };
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -162,27 +162,58 @@ pub fn send(stream: &mut TcpStream, msg: &Message) -> Result<(), ProtocolError> 
         .map_err(|e| io_error(&e, None))
 }
 
-/// Reads one frame, waiting at most `timeout` (`None`: forever).
+/// Reads one frame, waiting at most `timeout` (`None`: forever) for the whole of it: a peer
+/// that trickles its bytes is late when the frame is, not at its first silent gap.
 pub fn receive(
     stream: &mut TcpStream,
     timeout: Option<Duration>,
 ) -> Result<Message, ProtocolError> {
-    stream
-        .set_read_timeout(timeout)
-        .map_err(|e| ProtocolError::Closed(e.to_string()))?;
+    let deadline = timeout.map(|t| (Instant::now() + t, t));
     let mut len = [0u8; 4];
-    stream
-        .read_exact(&mut len)
-        .map_err(|e| io_error(&e, timeout))?;
+    read_by(stream, &mut len, deadline)?;
     let n = u32::from_be_bytes(len) as usize;
     if n == 0 || n > MAX_MESSAGE {
         return Err(ProtocolError::Oversized(n));
     }
     let mut body = vec![0u8; n];
-    stream
-        .read_exact(&mut body)
-        .map_err(|e| io_error(&e, timeout))?;
+    read_by(stream, &mut body, deadline)?;
     serde_json::from_slice(&body).map_err(|e| ProtocolError::Malformed(e.to_string()))
+}
+
+/// Fills `buf` from `stream` before `deadline` (the instant, and the budget it was set from;
+/// None: no limit).
+fn read_by(
+    stream: &mut TcpStream,
+    buf: &mut [u8],
+    deadline: Option<(Instant, Duration)>,
+) -> Result<(), ProtocolError> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        let wait = match deadline {
+            None => None,
+            Some((at, budget)) => {
+                let left = at.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    return Err(ProtocolError::Timeout(budget));
+                }
+                Some(left)
+            }
+        };
+        stream
+            .set_read_timeout(wait)
+            .map_err(|e| ProtocolError::Closed(e.to_string()))?;
+        match stream.read(&mut buf[filled..]) {
+            Ok(0) => {
+                return Err(ProtocolError::Closed(
+                    "the peer closed the connection".into(),
+                ));
+            }
+            Ok(k) => filled += k,
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return Err(io_error(&e, deadline.map(|(_, b)| b))),
+        }
+    }
+    Ok(())
 }
 
 pub(super) fn kind(m: &Message) -> &'static str {
