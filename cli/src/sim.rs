@@ -140,14 +140,41 @@ pub fn serve(
         l.model.name,
         file.display()
     );
-    for stream in listener.incoming() {
-        let stream = match stream {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("error: accepting a client: {e}");
-                continue;
+    // One robot, one controlling session: while it lasts, another client is told `busy` at
+    // once (an acceptor thread answers it); a client that never says hello is dropped after
+    // the handshake deadline (remote::HANDSHAKE).
+    let busy = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel::<std::net::TcpStream>();
+    let acceptor_busy = std::sync::Arc::clone(&busy);
+    std::thread::spawn(move || {
+        use std::sync::atomic::Ordering;
+        for stream in listener.incoming() {
+            let mut stream = match stream {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: accepting a client: {e}");
+                    continue;
+                }
+            };
+            if acceptor_busy
+                .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+            {
+                if tx.send(stream).is_err() {
+                    return;
+                }
+            } else {
+                let _ = stream.set_write_timeout(Some(std::time::Duration::from_millis(200)));
+                let _ = remote::send(
+                    &mut stream,
+                    &remote::Message::Error {
+                        reason: "busy: the robot is serving another client; try again when its session ends".into(),
+                    },
+                );
             }
-        };
+        }
+    });
+    for stream in rx {
         let peer = stream
             .peer_addr()
             .map_or("?".to_string(), |a| a.to_string());
@@ -168,6 +195,7 @@ pub fn serve(
         if once {
             break;
         }
+        busy.store(false, std::sync::atomic::Ordering::Release);
     }
     Exit::Success
 }

@@ -1062,3 +1062,57 @@ fn plots_draw_the_boards_the_footprint_the_thresholds_and_the_force_set_point() 
     assert!(group(&read("path.svg"), "end-effector (ct_off)").is_some());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Reads one protocol frame (4-byte big-endian length, JSON) within 5 s.
+fn read_frame(s: &mut std::net::TcpStream) -> serde_json::Value {
+    use std::io::Read as _;
+    s.set_read_timeout(Some(std::time::Duration::from_secs(5)))
+        .expect("timeout");
+    let mut len = [0u8; 4];
+    s.read_exact(&mut len).expect("a frame's length");
+    let mut body = vec![0u8; u32::from_be_bytes(len) as usize];
+    s.read_exact(&mut body).expect("a frame");
+    serde_json::from_slice(&body).expect("JSON")
+}
+
+#[test]
+fn sim_serve_tells_a_second_client_it_is_busy_and_drops_a_silent_one_after_its_handshake() {
+    // Before: each silent connection held the server 5 s, and clients queued behind it.
+    use std::io::Write as _;
+    let (server, address) = sim_serve("missions/hello.wmm", &[]);
+    let address = address.trim_start_matches("tcp://").to_string();
+    let start = std::time::Instant::now();
+    let mut silent = std::net::TcpStream::connect(&address).expect("connects");
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let mut second = std::net::TcpStream::connect(&address).expect("connects");
+    let hello = serde_json::to_vec(&serde_json::json!({
+        "type": "hello", "protocol": 1, "client": "test"
+    }))
+    .expect("JSON");
+    let mut frame = (hello.len() as u32).to_be_bytes().to_vec();
+    frame.extend_from_slice(&hello);
+    second.write_all(&frame).expect("hello");
+    let busy = read_frame(&mut second);
+    assert_eq!(busy["type"], "error", "{busy}");
+    assert!(
+        busy["reason"]
+            .as_str()
+            .is_some_and(|r| r.starts_with("busy")),
+        "{busy}"
+    );
+    assert!(
+        start.elapsed() < std::time::Duration::from_millis(900),
+        "{:?}",
+        start.elapsed()
+    );
+    // The silent one is told why and dropped after the handshake deadline (1 s).
+    let dropped = read_frame(&mut silent);
+    let after = start.elapsed();
+    assert_eq!(dropped["type"], "error", "{dropped}");
+    assert!(
+        after >= std::time::Duration::from_millis(900) && after < std::time::Duration::from_secs(3),
+        "{after:?}"
+    );
+    let out = server.wait_with_output().expect("serve ends (--once)");
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+}

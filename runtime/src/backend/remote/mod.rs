@@ -22,4 +22,4 @@ pub use client::Remote;
 pub use protocol::{
     MAX_MESSAGE, Message, Mode, Num, Observation, PROTOCOL_VERSION, ProtocolError, receive, send,
 };
-pub use serve::{Faults, Poke, RobotInfo, ServeConfig, ServeReport, SignalStep, serve};
+pub use serve::{Faults, HANDSHAKE, Poke, RobotInfo, ServeConfig, ServeReport, SignalStep, serve};

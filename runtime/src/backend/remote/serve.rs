@@ -34,6 +34,10 @@ pub enum Poke {
     Odometry(usize, f64),
 }
 
+/// How long a client has to say `hello` once connected: a silent connection holds the robot
+/// no longer than this (it held it 5 s).
+pub const HANDSHAKE: Duration = Duration::from_secs(1);
+
 /// A signal's value from a time on (the simulator has no signals of its own: `wmm sim serve
 /// --signal NAME=VALUE@T` scripts them; a declared signal reads 0 until its first step).
 #[derive(Debug, Clone, PartialEq)]
@@ -156,7 +160,7 @@ fn session(
     report: &mut ServeReport,
 ) -> Ending {
     let watchdog = Duration::from_secs_f64(config.watchdog_s.max(1e-3));
-    match receive(stream, Some(watchdog.max(Duration::from_secs(5)))) {
+    match receive(stream, Some(HANDSHAKE)) {
         Ok(Message::Hello { protocol, .. }) if protocol == PROTOCOL_VERSION => {}
         Ok(Message::Hello { protocol, .. }) => {
             return Ending::Refused(format!(
