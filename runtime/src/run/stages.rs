@@ -136,7 +136,8 @@ pub(super) struct Run<'a> {
     /// Events of this tick not yet written, and every event so far (for the summary).
     new_events: Vec<Event>,
     events: Vec<Event>,
-    /// The kinematic redundancy velocity the torque command follows, and the Gram matrix of the manipulability reading.
+    /// The kinematic redundancy velocity the torque command follows, and the Gram matrix of
+    /// the manipulability reading.
     redundancy: Vec<f64>,
     gram: nalgebra::DMatrix<f64>,
 }

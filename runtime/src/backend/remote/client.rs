@@ -26,6 +26,10 @@ pub struct Remote {
     last: Observation,
     q: Vec<f64>,
     u: Vec<f64>,
+    /// The observation being checked, as numbers (swapped into `q`, `u` once it passes: no
+    /// allocation per cycle).
+    seen_q: Vec<f64>,
+    seen_u: Vec<f64>,
     force: Option<[f64; 3]>,
     /// The ranges every observation is checked against.
     guard: Guard,
@@ -103,6 +107,8 @@ impl Remote {
             },
             q: vec![0.0; model.n()],
             u: vec![0.0; model.ndof()],
+            seen_q: vec![0.0; model.n()],
+            seen_u: vec![0.0; model.ndof()],
             force: None,
             guard: Guard::new(model),
             timing: None,
@@ -153,20 +159,16 @@ impl Remote {
             latency_s: latency,
             cycle_s: cycle,
         });
-        for (o, v) in self.q.iter_mut().zip(&obs.q) {
-            *o = v.0;
-        }
-        for (o, v) in self.u.iter_mut().zip(&obs.u) {
-            *o = v.0;
-        }
+        std::mem::swap(&mut self.q, &mut self.seen_q);
+        std::mem::swap(&mut self.u, &mut self.seen_u);
         self.force = obs.wrench.map(|w| [w[0].0, w[1].0, w[2].0]);
         self.last = obs;
         Ok(())
     }
 
     /// An observation is fresh (answers `seq`, later than the previous one), complete, finite
-    /// and in range.
-    fn check(&self, obs: &Observation, seq: u64) -> Result<(), BackendError> {
+    /// and in range; its q and u are left in `seen_q`, `seen_u`.
+    fn check(&mut self, obs: &Observation, seq: u64) -> Result<(), BackendError> {
         let bad = |what: String| Err(BackendError(format!("bad observation {}: {what}", obs.seq)));
         if obs.seq != seq || obs.stamp_s.0 <= self.last.stamp_s.0 {
             return Err(BackendError(format!(
@@ -186,10 +188,15 @@ impl Remote {
         if !obs.stamp_s.0.is_finite() {
             return bad("its time is not a finite number".into());
         }
-        let values = |v: &[Num]| v.iter().map(|x| x.0).collect::<Vec<f64>>();
+        for (o, v) in self.seen_q.iter_mut().zip(&obs.q) {
+            *o = v.0;
+        }
+        for (o, v) in self.seen_u.iter_mut().zip(&obs.u) {
+            *o = v.0;
+        }
         let g = &self.guard;
-        g.configuration(&values(&obs.q), None)
-            .and_then(|()| g.velocity(&values(&obs.u)))
+        g.configuration(&self.seen_q, None)
+            .and_then(|()| g.velocity(&self.seen_u))
             .and_then(|()| g.odometry(&obs.odometry.map(|v| v.0)))
             .and_then(|()| obs.wrench.map_or(Ok(()), |w| g.wrench(&w.map(|v| v.0))))
             .or_else(bad)?;
