@@ -223,15 +223,17 @@ pub struct Task {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Statement {
-    Move(Move),
+    // The statements are boxed so that a task's list of them is one pointer and a tag per line
+    // (a transition is 350 bytes, a motion more): memory in proportion to what is written.
+    Move(Box<Move>),
     /// `hold`: keep the end-effector where the task began.
     Hold(Span),
-    Push(Push),
-    Teleop(Teleop),
-    Use(Use),
+    Push(Box<Push>),
+    Teleop(Box<Teleop>),
+    Use(Box<Use>),
     /// `ignore := "ignore" ident`: the constraint is never active in this task.
     Ignore(Ident),
-    Transition(Transition),
+    Transition(Box<Transition>),
 }
 
 impl Statement {

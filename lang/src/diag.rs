@@ -6,7 +6,10 @@
 
 use std::fmt;
 
-use miette::{GraphicalReportHandler, GraphicalTheme, LabeledSpan, NamedSource, SourceSpan};
+use miette::{
+    GraphicalReportHandler, GraphicalTheme, LabeledSpan, MietteError, MietteSpanContents,
+    NamedSource, SourceCode, SourceSpan, SpanContents,
+};
 
 use crate::span::Span;
 
@@ -80,7 +83,83 @@ pub fn has_errors(diagnostics: &[Diagnostic]) -> bool {
 /// A diagnostic together with the source it points into, as miette wants it.
 struct Report<'a> {
     diagnostic: &'a Diagnostic,
-    source: &'a NamedSource<String>,
+    source: &'a dyn SourceCode,
+    /// The source's length, bytes.
+    len: usize,
+}
+
+/// A source with the offsets at which its lines start, read around a span in time independent
+/// of where the span is: miette's own reading scans from the start of the source, so that 50
+/// diagnostics near the end of a 40 MB mission would read 2 GB.
+struct Indexed<'s> {
+    name: &'s str,
+    src: &'s str,
+    starts: Vec<usize>,
+}
+
+impl<'s> Indexed<'s> {
+    fn new(name: &'s str, src: &'s str) -> Self {
+        let starts = std::iter::once(0)
+            .chain(src.match_indices('\n').map(|(k, _)| k + 1))
+            .collect();
+        Indexed { name, src, starts }
+    }
+
+    /// The 0-based line holding byte `at`.
+    fn line(&self, at: usize) -> usize {
+        self.starts.partition_point(|&s| s <= at).saturating_sub(1)
+    }
+
+    /// The byte range of line `k` (without its newline).
+    fn range(&self, k: usize) -> (usize, usize) {
+        let start = self.starts.get(k).copied().unwrap_or(self.src.len());
+        let end = self
+            .starts
+            .get(k + 1)
+            .map_or(self.src.len(), |&next| next - 1);
+        (start, end)
+    }
+}
+
+impl fmt::Debug for Indexed<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Indexed({}, {} lines)", self.name, self.starts.len())
+    }
+}
+
+impl SourceCode for Indexed<'_> {
+    fn read_span<'a>(
+        &'a self,
+        span: &SourceSpan,
+        before: usize,
+        after: usize,
+    ) -> Result<Box<dyn SpanContents<'a> + 'a>, MietteError> {
+        let (start, end) = (span.offset(), span.offset() + span.len());
+        if end > self.src.len() {
+            return Err(MietteError::OutOfBounds);
+        }
+        // miette's reading, on the lines the span and its context can reach (one spare line
+        // after), its lines and offsets then moved back to the whole source's.
+        let first = self.line(start).saturating_sub(before);
+        let last = self.line(end.saturating_sub(1).max(start));
+        let window_start = self.starts[first];
+        let window_end = self
+            .starts
+            .get(last + after + 2)
+            .map_or(self.src.len(), |&k| k);
+        let window = &self.src.as_bytes()[window_start..window_end];
+        let local = SourceSpan::new((start - window_start).into(), span.len());
+        let inner = window.read_span(&local, before, after)?;
+        let (data, at) = (inner.data(), inner.span());
+        Ok(Box::new(MietteSpanContents::new_named(
+            self.name.to_string(),
+            data,
+            SourceSpan::new((at.offset() + window_start).into(), at.len()),
+            inner.line() + first,
+            inner.column(),
+            inner.line_count() + first,
+        )))
+    }
 }
 
 impl fmt::Debug for Report<'_> {
@@ -121,7 +200,7 @@ impl miette::Diagnostic for Report<'_> {
     }
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
-        let len = self.source.inner().len();
+        let len = self.len;
         Some(Box::new(self.diagnostic.labels.iter().enumerate().map(
             move |(i, label)| {
                 // Clamp so that a label at end of input still renders.
@@ -153,18 +232,25 @@ const EXCERPT_MARGIN: usize = 60;
 /// identical output on every machine. At most [`MAX_RENDERED`] of them (then "… and N more");
 /// a label on a long line is shown on an excerpt of that line. In time linear in the source.
 pub fn render(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
-    let source = NamedSource::new(name, src.to_owned());
+    let source = Indexed::new(name, src);
     let handler = GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
         .with_width(100)
         .with_links(false);
     let mut out = String::new();
     for diagnostic in diagnostics.iter().take(MAX_RENDERED) {
-        let excerpt = excerpt(diagnostic, name, src);
-        let (diagnostic, source) = match &excerpt {
-            Some((d, s)) => (d, s),
-            None => (diagnostic, &source),
+        let excerpt = excerpt(diagnostic, &source);
+        let report = match &excerpt {
+            Some((d, s)) => Report {
+                diagnostic: d,
+                source: s,
+                len: s.inner().len(),
+            },
+            None => Report {
+                diagnostic,
+                source: &source,
+                len: src.len(),
+            },
         };
-        let report = Report { diagnostic, source };
         if handler.render_report(&mut out, &report).is_err() {
             // Rendering into a String cannot fail; keep the message if it ever does.
             out.push_str(&diagnostic.message);
@@ -187,30 +273,24 @@ pub fn render(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
     out
 }
 
-/// The byte range of the line holding byte `at` (without its newline).
-fn line_of(src: &str, at: usize) -> (usize, usize) {
-    let at = at.min(src.len());
-    let start = src[..at].rfind('\n').map_or(0, |k| k + 1);
-    let end = src[at..].find('\n').map_or(src.len(), |k| at + k);
-    (start, end)
-}
-
 /// For a diagnostic whose primary label is on a long line (or next to one): the diagnostic
 /// with its labels on that line moved onto an excerpt of it, and the excerpt as its source,
 /// named with the line and the column it starts at. None when the whole file renders well.
-fn excerpt(d: &Diagnostic, name: &str, src: &str) -> Option<(Diagnostic, NamedSource<String>)> {
+fn excerpt(d: &Diagnostic, source: &Indexed<'_>) -> Option<(Diagnostic, NamedSource<String>)> {
+    let (name, src) = (source.name, source.src);
     let long = |(a, b): (usize, usize)| b - a > LONG_LINE;
     let near_long = d.labels.iter().any(|l| {
-        let line = line_of(src, l.span.start);
-        let before = (line.0 > 0).then(|| line_of(src, line.0 - 1));
-        let after = (line.1 < src.len()).then(|| line_of(src, line.1 + 1));
-        long(line) || before.is_some_and(long) || after.is_some_and(long)
+        let k = source.line(l.span.start.min(src.len()));
+        let before = k.checked_sub(1).map(|k| source.range(k));
+        let after = (k + 1 < source.starts.len()).then(|| source.range(k + 1));
+        long(source.range(k)) || before.is_some_and(long) || after.is_some_and(long)
     });
     if !near_long {
         return None;
     }
     let first = d.labels.first()?;
-    let (ls, le) = line_of(src, first.span.start);
+    let line = source.line(first.span.start.min(src.len()));
+    let (ls, le) = source.range(line);
     let on_line: Vec<&Label> = d
         .labels
         .iter()
@@ -242,7 +322,7 @@ fn excerpt(d: &Diagnostic, name: &str, src: &str) -> Option<(Diagnostic, NamedSo
         if we < le { "…" } else { "" },
     );
     let text = format!("{pre}{}{post}", &src[ws..we]);
-    let line = 1 + src[..ls].bytes().filter(|&b| b == b'\n').count();
+    let line = line + 1;
     let column = 1 + src[ls..ws].chars().count();
     let moved = Diagnostic {
         labels: on_line
@@ -259,4 +339,60 @@ fn excerpt(d: &Diagnostic, name: &str, src: &str) -> Option<(Diagnostic, NamedSo
     };
     let named = format!("{name}, line {line} from column {column}");
     Some((moved, NamedSource::new(named, text)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// miette's rendering of `d` on the whole source, as `render` did before the line index.
+    fn through_miette(d: &Diagnostic, name: &str, src: &str) -> String {
+        let source = NamedSource::new(name, src.to_owned());
+        let handler = GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
+            .with_width(100)
+            .with_links(false);
+        let mut out = String::new();
+        let report = Report {
+            diagnostic: d,
+            source: &source,
+            len: src.len(),
+        };
+        handler.render_report(&mut out, &report).expect("renders");
+        out.push('\n');
+        out
+    }
+
+    #[test]
+    fn the_line_index_reads_what_miette_reads() {
+        let src = "mission \"m\" {\n    robot \"r.ron\"\r\n\n    task a {\n        hold\n        \
+                   on done -> b\n    }\n    final é\n}";
+        let len = src.len();
+        let spans = [
+            (0, 7),
+            (14, 19),
+            (20, 27),
+            (29, 29),
+            (31, 49),
+            (40, 70),
+            (60, 61),
+            (len - 4, len - 2),
+            (len - 1, len),
+            (len, len),
+        ];
+        for (a, b) in spans {
+            for second in [None, Some((3, 9)), Some((len - 1, len))] {
+                let mut d = Diagnostic::error("wmm::test", "a problem")
+                    .label(Span::new(a, b), "here")
+                    .help("do this");
+                if let Some((c, e)) = second {
+                    d = d.label(Span::new(c, e), "and there");
+                }
+                assert_eq!(
+                    render(std::slice::from_ref(&d), "m.wmm", src),
+                    through_miette(&d, "m.wmm", src),
+                    "{a}..{b} with {second:?}"
+                );
+            }
+        }
+    }
 }

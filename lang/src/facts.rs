@@ -70,11 +70,14 @@ pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnosti
         robot(m, r, &mut out);
     }
     if let Some(s) = &facts.scene {
+        let known: std::collections::HashSet<&str> =
+            s.surfaces.iter().map(String::as_str).collect();
+        let searches = crate::suggest::Searches::new();
         for surface in surfaces(m) {
-            if !s.surfaces.contains(&surface.node) {
+            if !known.contains(surface.node.as_str()) {
                 out.push(crate::codes::check::unknown_surface(
                     &surface.node,
-                    &s.surfaces,
+                    searches.allow(&s.surfaces[..]),
                     surface.span,
                 ));
             }
@@ -110,15 +113,17 @@ fn surfaces(m: &ast::Mission) -> Vec<&ast::Ident> {
     for t in m.tasks() {
         for st in &t.body {
             match st {
-                Statement::Move(ast::Move {
-                    path: Path::Tangent { surface, .. },
-                    ..
-                }) => out.push(surface),
+                Statement::Move(mv) => {
+                    if let Path::Tangent { surface, .. } = &mv.path {
+                        out.push(surface);
+                    }
+                }
                 Statement::Push(p) => out.push(&p.surface),
-                Statement::Use(ast::Use {
-                    within: Some((_, s)),
-                    ..
-                }) => out.push(s),
+                Statement::Use(u) => {
+                    if let Some((_, s)) = &u.within {
+                        out.push(s);
+                    }
+                }
                 _ => {}
             }
         }
@@ -190,6 +195,8 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             op_span,
         ));
     }
+    let searches = crate::suggest::Searches::new();
+    let signals: std::collections::HashSet<&str> = r.signals.iter().map(String::as_str).collect();
     for c in m.constraints() {
         if c.potential.kind.node != "joint_limits" {
             continue;
@@ -198,7 +205,10 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             if let Arg::Name(j) = a {
                 if !r.joints.contains(&j.node) {
                     out.push(crate::codes::check::unknown_joint(
-                        &r.name, &j.node, &r.joints, j.span,
+                        &r.name,
+                        &j.node,
+                        searches.allow(&r.joints[..]),
+                        j.span,
                     ));
                 } else if r.unlimited.contains(&j.node) {
                     out.push(crate::codes::check::unlimited_joint(
@@ -240,11 +250,11 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
                     Guard::Compare(c) if c.sensor.node == "force" && !r.force_sensor => {
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
-                    Guard::Signal(c) if !r.signals.contains(&c.sensor.node) => {
+                    Guard::Signal(c) if !signals.contains(c.sensor.node.as_str()) => {
                         out.push(crate::codes::check::unknown_signal(
                             &r.name,
                             &c.sensor.node,
-                            &r.signals,
+                            searches.allow(&r.signals[..]),
                             c.sensor.span,
                         ));
                     }

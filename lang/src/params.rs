@@ -80,9 +80,10 @@ pub fn resolve(
         *value = q;
         *overridden = true;
     }
+    let searches = crate::suggest::Searches::new();
     for item in &mut m.items {
         for q in item.quantities_mut() {
-            substitute(q, &params, &order, &mut out);
+            substitute(q, &params, (&order, &searches), &mut out);
         }
     }
     let resolved = order
@@ -106,7 +107,7 @@ pub fn resolve(
 fn substitute(
     q: &mut Quantity,
     params: &BTreeMap<String, (Quantity, Span, bool)>,
-    order: &[String],
+    (order, searches): (&[String], &crate::suggest::Searches),
     out: &mut Vec<Diagnostic>,
 ) {
     let Some(name) = &q.param else {
@@ -122,7 +123,9 @@ fn substitute(
         }
         None => {
             out.push(crate::codes::check::unknown_param(
-                &name.node, order, name.span,
+                &name.node,
+                searches.allow(order),
+                name.span,
             ));
             // Unresolved: the checks skip it (see `check::expect_dim`).
             q.value = f64::NAN;

@@ -29,12 +29,53 @@ type PResult<'a, T> = IResult<Input<'a>, T, PError>;
 #[derive(Debug, Clone, PartialEq)]
 pub struct PError {
     pub offset: usize,
-    pub expected: String,
+    pub expected: Expected,
     pub help: Option<&'static str>,
 }
 
+/// What was expected, kept as written and put into words only when a diagnostic is made: a
+/// failed alternative (an optional keyword that is absent, most often) costs no allocation, so
+/// parsing stays linear with a small constant.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Expected {
+    /// Words: "a name", "`,` or `)`".
+    Text(&'static str),
+    /// A keyword or a punctuation token, shown in backquotes.
+    Token(&'static str),
+    /// Words built at the failure (rare: limits quoted with their value).
+    Owned(String),
+    /// One of nom's own expectations.
+    Kind(ErrorKind),
+    /// Either of two, at the same place.
+    Either(Box<(Expected, Expected)>),
+}
+
+impl std::fmt::Display for Expected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Expected::Text(t) => f.write_str(t),
+            Expected::Token(t) => write!(f, "`{t}`"),
+            Expected::Owned(t) => f.write_str(t),
+            Expected::Kind(k) => f.write_str(&k.description().to_lowercase()),
+            Expected::Either(both) => write!(f, "{} or {}", both.0, both.1),
+        }
+    }
+}
+
+impl From<&'static str> for Expected {
+    fn from(t: &'static str) -> Self {
+        Expected::Text(t)
+    }
+}
+
+impl From<String> for Expected {
+    fn from(t: String) -> Self {
+        Expected::Owned(t)
+    }
+}
+
 impl PError {
-    fn at(i: Input<'_>, expected: impl Into<String>) -> Self {
+    fn at(i: Input<'_>, expected: impl Into<Expected>) -> Self {
         PError {
             offset: i.location_offset(),
             expected: expected.into(),
@@ -45,7 +86,7 @@ impl PError {
 
 impl<'a> ParseError<Input<'a>> for PError {
     fn from_error_kind(input: Input<'a>, kind: ErrorKind) -> Self {
-        PError::at(input, kind.description().to_lowercase())
+        PError::at(input, Expected::Kind(kind))
     }
 
     fn append(_: Input<'a>, _: ErrorKind, other: Self) -> Self {
@@ -59,9 +100,9 @@ impl<'a> ParseError<Input<'a>> for PError {
             std::cmp::Ordering::Less => other,
             std::cmp::Ordering::Equal if self.expected == other.expected => self,
             std::cmp::Ordering::Equal => PError {
-                expected: format!("{} or {}", other.expected, self.expected),
+                expected: Expected::Either(Box::new((other.expected, self.expected))),
                 help: other.help.or(self.help),
-                ..self
+                offset: self.offset,
             },
         }
     }
@@ -551,18 +592,18 @@ fn block<'a, T>(
 /// `statement := move | "hold" | push | teleop | use | ignore | transition`
 fn statement(i: Input<'_>) -> PResult<'_, Statement> {
     match peek_word(i) {
-        "move" => move_stmt.map(Statement::Move).parse(i),
+        "move" => move_stmt.map(|x| Statement::Move(Box::new(x))).parse(i),
         "hold" => kw("hold").map(Statement::Hold).parse(i),
-        "push" => push.map(Statement::Push).parse(i),
-        "teleop" => teleop.map(Statement::Teleop).parse(i),
-        "use" => use_stmt.map(Statement::Use).parse(i),
+        "push" => push.map(|x| Statement::Push(Box::new(x))).parse(i),
+        "teleop" => teleop.map(|x| Statement::Teleop(Box::new(x))).parse(i),
+        "use" => use_stmt.map(|x| Statement::Use(Box::new(x))).parse(i),
         "ignore" => {
             let (i, _) = kw("ignore").parse(i)?;
             cut(expect("the constraint's name", ident))
                 .map(Statement::Ignore)
                 .parse(i)
         }
-        "on" => transition.map(Statement::Transition).parse(i),
+        "on" => transition.map(|t| Statement::Transition(Box::new(t))).parse(i),
         _ => Err(Err::Error(PError {
             help: Some(STATEMENT_HELP),
             ..PError::at(
@@ -1144,7 +1185,7 @@ fn kw<'a>(word: &'static str) -> impl Parser<Input<'a>, Output = Span, Error = P
             let (rest, text) = i.take_split(n);
             Ok((skip_ws(rest), span_of(text)))
         } else {
-            Err(Err::Error(PError::at(i, format!("`{word}`"))))
+            Err(Err::Error(PError::at(i, Expected::Token(word))))
         }
     }
 }
@@ -1156,7 +1197,7 @@ fn sym<'a>(token: &'static str) -> impl Parser<Input<'a>, Output = Span, Error =
             let (rest, text) = i.take_split(token.len());
             Ok((skip_ws(rest), span_of(text)))
         } else {
-            Err(Err::Error(PError::at(i, format!("`{token}`"))))
+            Err(Err::Error(PError::at(i, Expected::Token(token))))
         }
     }
 }
@@ -1185,7 +1226,7 @@ fn finish<'a, T>(r: PResult<'a, T>) -> Result<(Input<'a>, T), PError> {
         Err::Error(e) | Err::Failure(e) => e,
         Err::Incomplete(_) => PError {
             offset: usize::MAX,
-            expected: "more input".into(),
+            expected: Expected::Text("more input"),
             help: None,
         },
     })

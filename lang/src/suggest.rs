@@ -1,9 +1,46 @@
 //! "Did you mean": the candidate nearest to a misspelt name.
 
+use std::cell::Cell;
+
+/// A file's allowance of "did you mean" searches, counted in names compared. A search costs
+/// time in the number of names, so a file with a hundred thousand unknown names among a hundred
+/// thousand states would take quadratic time; once [`Searches::MAX`] names have been compared,
+/// the rest of a file's unknown names get the help without a search, and checking stays linear.
+/// (A mission of ordinary size never comes near it: 1,000 unknown names among 1,000 states.)
+#[derive(Debug)]
+pub struct Searches(Cell<usize>);
+
+impl Searches {
+    pub const MAX: usize = 1 << 20;
+
+    pub fn new() -> Self {
+        Searches(Cell::new(Self::MAX))
+    }
+
+    /// `names` while the allowance lasts (taking their number from it), else `None`.
+    pub fn allow<'a, T>(&self, names: &'a [T]) -> Option<&'a [T]> {
+        let cost = names.len().max(1);
+        let left = self.0.get();
+        (left >= cost).then(|| {
+            self.0.set(left - cost);
+            names
+        })
+    }
+}
+
+impl Default for Searches {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// The candidate nearest to `name` by edit distance, if it is near enough to be a typo.
 pub fn closest<'c>(name: &str, candidates: impl Iterator<Item = &'c str>) -> Option<&'c str> {
-    let limit = (name.chars().count() / 3).max(1);
+    let len = name.chars().count();
+    let limit = (len / 3).max(1);
     candidates
+        // The distance is at least the difference in length.
+        .filter(|c| c.chars().count().abs_diff(len) <= limit)
         .map(|c| (edit_distance(name, c), c))
         .filter(|&(d, _)| d <= limit)
         .min_by_key(|&(d, _)| d)
@@ -41,5 +78,17 @@ mod tests {
             Some("finish")
         );
         assert_eq!(closest("xyz", ["finish", "abort"].into_iter()), None);
+    }
+
+    #[test]
+    fn the_allowance_of_searches_runs_out() {
+        let searches = Searches::new();
+        let names = vec!["a"; 1000];
+        for _ in 0..Searches::MAX / 1000 {
+            assert_eq!(searches.allow(&names), Some(&names[..]));
+        }
+        assert_eq!(searches.allow(&names), None);
+        // What is left still serves a smaller search.
+        assert_eq!(searches.allow(&names[..10]), Some(&names[..10]));
     }
 }

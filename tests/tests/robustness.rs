@@ -239,3 +239,57 @@ fn deep_nesting_gives_a_diagnostic_not_a_stack_overflow() {
         );
     }
 }
+
+#[test]
+fn many_unknown_names_get_short_helps_in_linear_time() {
+    // 3,000 tasks each sending to a state that does not exist. Before, every help listed all
+    // 3,001 states (9 M names in all) and searched all of them for a near one: quadratic in
+    // the file. Now a help lists at most 12 names, and once the file's allowance of searches
+    // (names compared) is spent the rest say what to do without a search.
+    let n = 3000;
+    let mut src = String::from("mission \"m\" {\n    robot \"r\"\n    period 1 s\n");
+    for k in 0..n {
+        let missing = if k == 0 {
+            "tt0".to_string()
+        } else {
+            format!("nowhere_{k}")
+        };
+        src.push_str(&format!(
+            "    task t{k} {{\n        hold\n        on elapsed > 1 s -> t{}\n        \
+             on error < 1 mm -> {missing}\n    }}\n",
+            k + 1
+        ));
+    }
+    src.push_str(&format!("    final t{n}\n}}\n"));
+    let c = wmm_lang::compile(&src);
+    let helps: Vec<&str> = c
+        .diagnostics
+        .iter()
+        .filter(|d| d.code == "wmm::check::unknown_task")
+        .map(|d| d.help.as_deref().expect("a help"))
+        .collect();
+    assert_eq!(helps.len(), n);
+    assert_eq!(helps[0], "did you mean `t0`?");
+    assert!(
+        helps[1].ends_with("`t1006`, `t1007` and 2989 more"),
+        "{}",
+        helps[1]
+    );
+    assert!(helps.iter().all(|h| h.len() < 300), "a help is long");
+    let searched = helps
+        .iter()
+        .filter(|h| h.contains('`') && h.contains("more"))
+        .count();
+    assert!(
+        (300..400).contains(&searched),
+        "{searched} helps searched the 3,001 names (an allowance of 2^20 names)"
+    );
+    assert_eq!(
+        helps[n - 1],
+        format!(
+            "define `task nowhere_{} {{ ... }}` or `final nowhere_{}`, or name an existing state",
+            n - 1,
+            n - 1
+        )
+    );
+}

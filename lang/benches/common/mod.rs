@@ -28,3 +28,28 @@ pub fn mission(lines: usize) -> String {
     s.push_str("    final finish\n    final abort failure\n}\n");
     s
 }
+
+/// A mission of about `lines` lines with one error on nearly every line: tasks of eight lines
+/// whose six statements are each wrong in their own way (a misspelt keyword, `=>` for `->`, a
+/// `use` without a name, an unknown unit, an extra argument, a target that does not exist), so
+/// that parse recovery, the checks and the diagnostics' bound are all exercised.
+#[allow(dead_code)] // not every user of this module measures the bad case
+pub fn mission_with_errors(lines: usize) -> String {
+    let mut s =
+        String::from("mission \"generated_bad\" {\n    robot \"robot.ron\"\n    period 10 ms\n");
+    let tasks = lines.saturating_sub(6) / 8;
+    for k in 0..tasks {
+        let next = if k + 1 == tasks {
+            "finish".to_string()
+        } else {
+            format!("t{}", k + 1)
+        };
+        s.push_str(&format!(
+            "    task t{k} {{\n        mvoe to (1.0 m, 0.5 m)\n        on done => {next}\n        \
+             use\n        on elapsed > 3 parsecs -> abort\n        hold 3 s\n        \
+             on error < 2 mm -> nowhere{k}\n    }}\n"
+        ));
+    }
+    s.push_str("    final finish\n    final abort failure\n}\n");
+    s
+}

@@ -295,16 +295,20 @@ pub(crate) fn surface_needs_scene(s: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<D
 /// Constraints that can never be active: no activation threshold, not the default, used by no
 /// task.
 pub(crate) fn unused_constraints(m: &Mission, out: &mut Vec<Diagnostic>) {
+    let used: std::collections::HashSet<&str> = m
+        .tasks()
+        .flat_map(|t| t.body.iter())
+        .filter_map(|s| match s {
+            Statement::Use(u) => Some(u.constraint.node.as_str()),
+            _ => None,
+        })
+        .collect();
     for c in m.constraints() {
         let activates = c
             .body
             .iter()
             .any(|s| matches!(s, ast::ConstraintStmt::Activate(_)));
-        let used = m.tasks().any(|t| {
-            t.body
-                .iter()
-                .any(|s| matches!(s, Statement::Use(u) if u.constraint.node == c.name.node))
-        });
+        let used = used.contains(c.name.node.as_str());
         // An `always` constraint without a threshold has its own error.
         if !activates && c.default.is_none() && c.always.is_none() && !used {
             out.push(crate::codes::check::unused_constraint(

@@ -18,4 +18,9 @@ pub(crate) struct Ctx<'m> {
     pub(crate) blend: Option<(f64, Span)>,
     /// The mission's `takeover dwell`, s, and where it is written.
     pub(crate) dwell: Option<(f64, Span)>,
+    /// The names of `states` and of `constraints`, in order, listed once for every "did you
+    /// mean" of the file.
+    pub(crate) state_names: Vec<&'m str>,
+    pub(crate) constraint_names: Vec<&'m str>,
+    pub(crate) searches: crate::suggest::Searches,
 }

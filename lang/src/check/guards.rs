@@ -13,16 +13,36 @@ use crate::{
 /// Pairs of atoms beyond which [`shadows`] only recognises identical guards.
 pub(crate) const IMPLIES_LIMIT: usize = 1024;
 
+/// Atom pairs the shadowing test may compare within one task ([`shadow_cost`] summed over the
+/// pairs of transitions tested): once spent, the task's later
+/// transitions are not tested, so that a task of a hundred thousand transitions is still checked
+/// in linear time. About 1,400 transitions of one comparison each are tested in full.
+pub(crate) const SHADOW_BUDGET: usize = 1 << 20;
+
+/// What [`shadows`] costs of [`SHADOW_BUDGET`] on guards of these numbers of atoms: the pairs
+/// it compares, or, beyond [`IMPLIES_LIMIT`], the atoms of the two keys it builds.
+pub(crate) fn shadow_cost(earlier: usize, later: usize) -> usize {
+    match earlier.saturating_mul(later) {
+        pairs if pairs > IMPLIES_LIMIT => earlier + later,
+        pairs => pairs.max(1),
+    }
+}
+
 /// Whether the later transition can never fire because the earlier one always fires first:
-/// its guard implies the earlier one's and it waits at least as long.
-pub(crate) fn shadows(earlier: &ast::Transition, later: &ast::Transition) -> bool {
+/// its guard implies the earlier one's and it waits at least as long. `sizes` are the two
+/// guards' numbers of atoms.
+pub(crate) fn shadows(
+    earlier: &ast::Transition,
+    later: &ast::Transition,
+    sizes: (usize, usize),
+) -> bool {
     let hold = |t: &ast::Transition| t.hold.as_ref().and_then(si_value).map_or(0.0, |h| h.0);
     if hold(later) < hold(earlier) {
         return false;
     }
     // The structural test compares sub-guards pairwise: keep it to guards of a sensible size
     // (beyond, only identical guards are recognised), so that no input makes it quadratic.
-    if later.guard.atoms().len() * earlier.guard.atoms().len() > IMPLIES_LIMIT {
+    if sizes.0.saturating_mul(sizes.1) > IMPLIES_LIMIT {
         return guard_key(&later.guard) == guard_key(&earlier.guard);
     }
     implies(&later.guard, &earlier.guard)

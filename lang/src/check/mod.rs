@@ -43,9 +43,13 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     if m.finals().next().is_none() {
         out.push(crate::codes::check::no_final_state(m.name.span));
     }
+    let constraints = constraints(m, out);
     let ctx = Ctx {
+        state_names: states.keys().copied().collect(),
+        constraint_names: constraints.keys().copied().collect(),
+        searches: crate::suggest::Searches::new(),
         states,
-        constraints: constraints(m, out),
+        constraints,
         operational: m.operational(),
         scene: m.items.iter().any(|i| matches!(i, Item::Scene(_))),
         blend: m.items.iter().find_map(|i| match i {

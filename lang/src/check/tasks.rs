@@ -83,18 +83,17 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     }
     if let Some(p) = pushes.first() {
         match motion {
-            Some(Statement::Move(ast::Move {
-                path: ast::Path::Tangent { surface, .. },
-                ..
-            })) if surface.node != p.surface.node => out.push(
-                crate::codes::check::surface_mismatch(surface.span, p.surface.span),
-            ),
-            Some(Statement::Move(ast::Move {
-                path: ast::Path::Tangent { .. },
-                ..
-            }))
-            | Some(Statement::Hold(_))
-            | None => {}
+            Some(Statement::Move(mv)) if matches!(mv.path, ast::Path::Tangent { .. }) => {
+                if let ast::Path::Tangent { surface, .. } = &mv.path
+                    && surface.node != p.surface.node
+                {
+                    out.push(crate::codes::check::surface_mismatch(
+                        surface.span,
+                        p.surface.span,
+                    ));
+                }
+            }
+            Some(Statement::Hold(_)) | None => {}
             Some(other) => out.push(crate::codes::check::push_with_free_motion(
                 other.span(),
                 p.span,
@@ -103,7 +102,8 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     }
     let has_done_motion = matches!(motion, Some(Statement::Move(_) | Statement::Teleop(_)));
     let mut transitions = 0;
-    let mut earlier: Vec<&ast::Transition> = Vec::new();
+    let mut earlier: Vec<(&ast::Transition, usize)> = Vec::new();
+    let mut shadow_budget = super::guards::SHADOW_BUDGET;
     let mut waits_for_force: Option<Span> = None;
     let mut has_timeout = false;
     for s in &t.body {
@@ -111,7 +111,9 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             continue;
         };
         transitions += 1;
-        for atom in tr.guard.atoms() {
+        let atoms = tr.guard.atoms();
+        let size = atoms.len();
+        for atom in atoms {
             match atom {
                 // After a line of the task failed to parse, its motion may be the lost line.
                 Guard::Done(span) if !has_done_motion && t.errors == 0 => out.push(
@@ -139,19 +141,25 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         if let Some(hold) = &tr.hold {
             positive(hold, Dim::TIME, "the `for` duration", out);
         }
-        if let Some(first) = earlier.iter().find(|e| shadows(e, tr)) {
-            out.push(crate::codes::check::shadowed_guard(
-                tr.guard.span(),
-                first.guard.span(),
-            ));
+        if shadow_budget > 0 {
+            let first = earlier.iter().find(|(e, e_size)| {
+                shadow_budget =
+                    shadow_budget.saturating_sub(super::guards::shadow_cost(*e_size, size));
+                shadow_budget > 0 && shadows(e, tr, (*e_size, size))
+            });
+            if let Some((first, _)) = first {
+                out.push(crate::codes::check::shadowed_guard(
+                    tr.guard.span(),
+                    first.guard.span(),
+                ));
+            }
+            earlier.push((tr, size));
         }
-        earlier.push(tr);
         let target = tr.target.node.as_str();
         if !ctx.states.contains_key(target) {
-            let states: Vec<&str> = ctx.states.keys().copied().collect();
             out.push(crate::codes::check::unknown_task(
                 target,
-                &states,
+                ctx.searches.allow(&ctx.state_names[..]),
                 tr.target.span,
             ));
         }
@@ -254,9 +262,10 @@ pub(crate) fn known_constraint(c: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<Diag
     if ctx.constraints.contains_key(c.node.as_str()) {
         return;
     }
-    let names: Vec<&str> = ctx.constraints.keys().copied().collect();
     out.push(crate::codes::check::unknown_constraint(
-        &c.node, &names, c.span,
+        &c.node,
+        ctx.searches.allow(&ctx.constraint_names[..]),
+        c.span,
     ));
 }
 

@@ -888,24 +888,47 @@ fn near_or<'c>(
     }
 }
 
-/// Names as `` `a`, `b` ``.
+/// The most names a help lists; the rest are counted.
+const MAX_LISTED: usize = 12;
+
+/// Names as `` `a`, `b` ``, at most [`MAX_LISTED`] of them and then "and N more".
 fn quoted<'c>(names: impl IntoIterator<Item = &'c str>) -> String {
-    names
-        .into_iter()
-        .map(|n| format!("`{n}`"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    let mut out = String::new();
+    let mut more = 0usize;
+    for (k, n) in names.into_iter().enumerate() {
+        if k >= MAX_LISTED {
+            more += 1;
+        } else {
+            if k > 0 {
+                out.push_str(", ");
+            }
+            out.push('`');
+            out.push_str(n);
+            out.push('`');
+        }
+    }
+    if more > 0 {
+        out.push_str(&format!(" and {more} more"));
+    }
+    out
 }
 
 /// `wmm::check::unknown_surface`
-pub fn unknown_surface(surface: &str, surfaces: &[String], at: Span) -> Diagnostic {
-    let names = || surfaces.iter().map(String::as_str);
-    Diagnostic::error(
+///
+/// `surfaces` is `None` when the file's allowance of searches ([`crate::suggest::Searches`]) is
+/// spent: the help then names none. The same holds for the other `unknown_*` below that take an
+/// `Option` of names.
+pub fn unknown_surface(surface: &str, surfaces: Option<&[String]>, at: Span) -> Diagnostic {
+    let d = Diagnostic::error(
         "wmm::check::unknown_surface",
         format!("the scene has no surface `{surface}`"),
     )
-    .label(at, "not in the scene")
-    .help(near_or(surface, names(), || {
+    .label(at, "not in the scene");
+    let Some(surfaces) = surfaces else {
+        return d.help("name one of the scene's surfaces");
+    };
+    let names = || surfaces.iter().map(String::as_str);
+    d.help(near_or(surface, names(), || {
         if surfaces.is_empty() {
             "the scene defines no surface".into()
         } else {
@@ -915,27 +938,38 @@ pub fn unknown_surface(surface: &str, surfaces: &[String], at: Span) -> Diagnost
 }
 
 /// `wmm::check::unknown_joint`
-pub fn unknown_joint(robot: &str, joint: &str, joints: &[String], at: Span) -> Diagnostic {
-    let names = || joints.iter().map(String::as_str);
-    Diagnostic::error(
+pub fn unknown_joint(robot: &str, joint: &str, joints: Option<&[String]>, at: Span) -> Diagnostic {
+    let d = Diagnostic::error(
         "wmm::check::unknown_joint",
         format!("the robot `{robot}` has no joint `{joint}`"),
     )
-    .label(at, "no such joint")
-    .help(near_or(joint, names(), || {
+    .label(at, "no such joint");
+    let Some(joints) = joints else {
+        return d.help("name one of the robot's joints (`wmm robot FILE` lists them)");
+    };
+    let names = || joints.iter().map(String::as_str);
+    d.help(near_or(joint, names(), || {
         format!("its joints: {}", quoted(names()))
     }))
 }
 
 /// `wmm::check::unknown_signal`
-pub fn unknown_signal(robot: &str, signal: &str, signals: &[String], at: Span) -> Diagnostic {
-    let names = || signals.iter().map(String::as_str);
-    Diagnostic::error(
+pub fn unknown_signal(
+    robot: &str,
+    signal: &str,
+    signals: Option<&[String]>,
+    at: Span,
+) -> Diagnostic {
+    let d = Diagnostic::error(
         "wmm::check::unknown_signal",
         format!("the robot `{robot}` provides no signal `{signal}`"),
     )
-    .label(at, "not provided")
-    .help(near_or(signal, names(), || {
+    .label(at, "not provided");
+    let Some(signals) = signals else {
+        return d.help("name one of the signals listed under `sensors: Sensors(signals: [...])`");
+    };
+    let names = || signals.iter().map(String::as_str);
+    d.help(near_or(signal, names(), || {
         if signals.is_empty() {
             "the robot file lists no signals: add them under `sensors: Sensors(signals: [...])`"
                 .into()
@@ -985,13 +1019,18 @@ pub fn unknown_choice(what: &str, name: &str, allowed: &[&str], at: Span) -> Dia
 }
 
 /// `wmm::check::unknown_task`
-pub fn unknown_task(target: &str, states: &[&str], at: Span) -> Diagnostic {
-    Diagnostic::error(
+pub fn unknown_task(target: &str, states: Option<&[&str]>, at: Span) -> Diagnostic {
+    let d = Diagnostic::error(
         "wmm::check::unknown_task",
         format!("transition to an unknown state `{target}`"),
     )
-    .label(at, "no task or final state has this name")
-    .help(near_or(target, states.iter().copied(), || {
+    .label(at, "no task or final state has this name");
+    let Some(states) = states else {
+        return d.help(format!(
+            "define `task {target} {{ ... }}` or `final {target}`, or name an existing state"
+        ));
+    };
+    d.help(near_or(target, states.iter().copied(), || {
         format!(
             "define `task {target} {{ ... }}` or `final {target}`, or name one of: {}",
             quoted(states.iter().copied())
@@ -1000,15 +1039,17 @@ pub fn unknown_task(target: &str, states: &[&str], at: Span) -> Diagnostic {
 }
 
 /// `wmm::check::unknown_constraint`
-pub fn unknown_constraint(name: &str, constraints: &[&str], at: Span) -> Diagnostic {
-    Diagnostic::error(
+pub fn unknown_constraint(name: &str, constraints: Option<&[&str]>, at: Span) -> Diagnostic {
+    let declare = || format!("declare it in the header: `constraint {name} = manipulability`");
+    let d = Diagnostic::error(
         "wmm::check::unknown_constraint",
         format!("unknown constraint `{name}`"),
     )
-    .label(at, "no constraint has this name")
-    .help(near_or(name, constraints.iter().copied(), || {
-        format!("declare it in the header: `constraint {name} = manipulability`")
-    }))
+    .label(at, "no constraint has this name");
+    match constraints {
+        Some(names) => d.help(near_or(name, names.iter().copied(), declare)),
+        None => d.help(declare()),
+    }
 }
 
 /// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`.
@@ -1045,13 +1086,15 @@ pub fn unknown_override(name: &str, params: &[String], at: Span) -> Diagnostic {
 }
 
 /// `wmm::check::unknown_param`
-pub fn unknown_param(name: &str, params: &[String], at: Span) -> Diagnostic {
-    Diagnostic::error(
+pub fn unknown_param(name: &str, params: Option<&[String]>, at: Span) -> Diagnostic {
+    let declare = || format!("write a value with its unit, or declare `param {name} = VALUE`");
+    let d = Diagnostic::error(
         "wmm::check::unknown_param",
         format!("unknown parameter `{name}`"),
     )
-    .label(at, "not a parameter of this mission")
-    .help(near_or(name, params.iter().map(String::as_str), || {
-        format!("write a value with its unit, or declare `param {name} = VALUE`")
-    }))
+    .label(at, "not a parameter of this mission");
+    match params {
+        Some(names) => d.help(near_or(name, names.iter().map(String::as_str), declare)),
+        None => d.help(declare()),
+    }
 }
