@@ -142,12 +142,16 @@ impl SourceCode for Indexed<'_> {
         // after), its lines and offsets then moved back to the whole source's.
         let first = self.line(start).saturating_sub(before);
         let last = self.line(end.saturating_sub(1).max(start));
-        let window_start = self.starts[first];
+        let window_start = self.starts.get(first).copied().unwrap_or(0);
         let window_end = self
             .starts
             .get(last + after + 2)
             .map_or(self.src.len(), |&k| k);
-        let window = &self.src.as_bytes()[window_start..window_end];
+        let window = self
+            .src
+            .as_bytes()
+            .get(window_start..window_end)
+            .ok_or(MietteError::OutOfBounds)?;
         let local = SourceSpan::new((start - window_start).into(), span.len());
         let inner = window.read_span(&local, before, after)?;
         let (data, at) = (inner.data(), inner.span());
@@ -259,8 +263,9 @@ pub fn render(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
     }
     if diagnostics.len() > MAX_RENDERED {
         let more = diagnostics.len() - MAX_RENDERED;
-        let errors = diagnostics[MAX_RENDERED..]
+        let errors = diagnostics
             .iter()
+            .skip(MAX_RENDERED)
             .filter(|d| d.is_error())
             .count();
         out.push_str(&format!(
@@ -321,9 +326,9 @@ fn excerpt(d: &Diagnostic, source: &Indexed<'_>) -> Option<(Diagnostic, NamedSou
         if ws > ls { "…" } else { "" },
         if we < le { "…" } else { "" },
     );
-    let text = format!("{pre}{}{post}", &src[ws..we]);
+    let text = format!("{pre}{}{post}", src.get(ws..we).unwrap_or_default());
     let line = line + 1;
-    let column = 1 + src[ls..ws].chars().count();
+    let column = 1 + src.get(ls..ws).unwrap_or_default().chars().count();
     let moved = Diagnostic {
         labels: on_line
             .iter()

@@ -159,7 +159,7 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
     if let Some(rank) = crate::ir::Operational::ALL
         .iter()
         .position(|&o| o == op)
-        .map(|k| r.ranks[k])
+        .and_then(|k| r.ranks.get(k).copied())
         .filter(|&rank| rank < op.dim() && op.dim() <= r.inputs)
     {
         let fits: Vec<&str> = crate::ir::Operational::ALL

@@ -25,6 +25,11 @@ enum Tok<'s> {
 /// it is tight: `trapezoid(`, `normal(`, `joint_limits(`.
 const SPACED_BEFORE_PAREN: &[&str] = &["to", "via", "on", "not", "and", "or", "when"];
 
+/// `s[from..to]`, or empty where that is not a range of `s` on character boundaries.
+fn part(s: &str, from: usize, to: usize) -> &str {
+    s.get(from..to).unwrap_or_default()
+}
+
 /// Splits a source into tokens; `Err(offset)` where something is not a token of the language.
 fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
     let b = src.as_bytes();
@@ -35,12 +40,16 @@ fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
     } else {
         0
     };
-    while k < b.len() {
-        let c = b[k];
+    // Slices below are on ASCII bytes the lexer has just read, so on character boundaries; `get`
+    // keeps it so should that ever change.
+    while let Some(&c) = b.get(k) {
         if c == b'\n' {
             let mut n = 0;
-            while k < b.len() && (b[k] == b'\n' || b[k] == b' ' || b[k] == b'\t' || b[k] == b'\r') {
-                n += usize::from(b[k] == b'\n');
+            while let Some(&d) = b
+                .get(k)
+                .filter(|d| matches!(d, b'\n' | b' ' | b'\t' | b'\r'))
+            {
+                n += usize::from(d == b'\n');
                 k += 1;
             }
             out.push(Tok::Breaks(n));
@@ -50,16 +59,16 @@ fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
             k += 1;
             continue;
         }
-        let rest = &src[k..];
+        let rest = src.get(k..).unwrap_or_default();
         if rest.starts_with("//") {
             let end = rest.find('\n').unwrap_or(rest.len());
-            out.push(Tok::Comment(rest[..end].trim_end()));
+            out.push(Tok::Comment(part(rest, 0, end).trim_end()));
             k += end;
             continue;
         }
         if c == b'"' {
-            let end = rest[1..].find('"').ok_or(k)? + 2;
-            out.push(Tok::Str(&rest[..end]));
+            let end = part(rest, 1, rest.len()).find('"').ok_or(k)? + 2;
+            out.push(Tok::Str(part(rest, 0, end)));
             k += end;
             continue;
         }
@@ -75,18 +84,18 @@ fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
             || ((c == b'-' || c == b'+') && b.get(k + 1).is_some_and(u8::is_ascii_digit))
         {
             let n = parse::number_len(rest);
-            let after = &rest[n..];
+            let after = part(rest, n, rest.len());
             let blanks = after.len() - after.trim_start_matches([' ', '\t']).len();
-            let unit_len = parse::unit_len(&after[blanks..]);
+            let unit_len = parse::unit_len(part(after, blanks, after.len()));
             if unit_len > 0 {
                 out.push(Tok::Quantity(format!(
                     "{} {}",
-                    &rest[..n],
-                    &after[blanks..blanks + unit_len]
+                    part(rest, 0, n),
+                    part(after, blanks, blanks + unit_len)
                 )));
                 k += n + blanks + unit_len;
             } else {
-                out.push(Tok::Quantity(rest[..n].to_string()));
+                out.push(Tok::Quantity(part(rest, 0, n).to_string()));
                 k += n;
             }
             continue;
@@ -96,7 +105,7 @@ fn lex(src: &str) -> Result<Vec<Tok<'_>>, usize> {
                 .bytes()
                 .take_while(|x| x.is_ascii_alphanumeric() || *x == b'_')
                 .count();
-            out.push(Tok::Word(&rest[..n]));
+            out.push(Tok::Word(part(rest, 0, n)));
             k += n;
             continue;
         }
@@ -117,7 +126,7 @@ pub fn format(src: &str) -> Result<String, Vec<Diagnostic>> {
             // The parser and the lexer share their tokens and their white space
             // (`parse::is_blank`): what the one passed the other reads. Should they ever
             // disagree, the file is left as it is, with the place.
-            let c = src[at..].chars().next().unwrap_or(' ');
+            let c = src.get(at..).and_then(|r| r.chars().next()).unwrap_or(' ');
             let found = format!("`{c}`");
             return Err(vec![crate::codes::parse::syntax(
                 &found,

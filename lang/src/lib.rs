@@ -3,6 +3,10 @@
 //!
 //! `lang` knows nothing of the runtime. Parsing never fails: it returns what it could build plus
 //! every problem it found. Checks never stop at the first problem either.
+//!
+//! All of it reads what a user wrote: no index or slice that could be out of range or off a
+//! character boundary (`get`, iterators, or an `allow` with the reason it cannot be).
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
 
 mod ast;
 mod check;

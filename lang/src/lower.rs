@@ -186,8 +186,8 @@ fn lower_direction(d: &ast::Direction) -> ir::Direction {
         ast::Direction::Surface(s) => ir::Direction::Surface(s.node.clone()),
         ast::Direction::Vector(v, _) => {
             let mut n = [0.0; 3];
-            for (k, q) in v.iter().take(3).enumerate() {
-                n[k] = si(q);
+            for (x, q) in n.iter_mut().zip(v) {
+                *x = si(q);
             }
             let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
             ir::Direction::Vector(n.map(|x| x / norm))

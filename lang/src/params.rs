@@ -88,9 +88,9 @@ pub fn resolve(
     }
     let resolved = order
         .iter()
-        .map(|name| {
-            let (q, _, overridden) = &params[name];
-            ir::Param {
+        .filter_map(|name| {
+            let (q, _, overridden) = params.get(name)?;
+            Some(ir::Param {
                 name: name.clone(),
                 value: si_value(q).map_or(q.value, |x| x.0),
                 text: match &q.unit {
@@ -98,7 +98,7 @@ pub fn resolve(
                     None => q.value.to_string(),
                 },
                 overridden: *overridden,
-            }
+            })
         })
         .collect();
     (out, resolved)

@@ -603,7 +603,9 @@ fn statement(i: Input<'_>) -> PResult<'_, Statement> {
                 .map(Statement::Ignore)
                 .parse(i)
         }
-        "on" => transition.map(|t| Statement::Transition(Box::new(t))).parse(i),
+        "on" => transition
+            .map(|t| Statement::Transition(Box::new(t)))
+            .parse(i),
         _ => Err(Err::Error(PError {
             help: Some(STATEMENT_HELP),
             ..PError::at(
@@ -1026,8 +1028,8 @@ fn cmp(i: Input<'_>) -> PResult<'_, Spanned<Cmp>> {
 /// `quantity := number unit? | ident` where the unit follows on the same line; an identifier
 /// names a parameter.
 fn quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
-    let n = word_len(i.fragment());
-    if n > 0 && !is_reserved(&i.fragment()[..n]) {
+    let w = word(i.fragment());
+    if !w.is_empty() && !is_reserved(w) {
         let (i, name) = ident.parse(i)?;
         return Ok((
             i,
@@ -1075,8 +1077,9 @@ fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
 /// The length of the unit spelling at the start of `s`: a letter, then letters, digits and
 /// `/ ^ ² · *`; zero when that word is a keyword (`0.01 for 2 s`).
 pub(crate) fn unit_len(s: &str) -> usize {
-    let n = word_len(s);
-    if n > 0 && is_keyword(&s[..n]) && !s[n..].starts_with(['/', '^', '²', '·', '*']) {
+    let w = word(s);
+    if !w.is_empty() && is_keyword(w) && !after(s, w.len()).starts_with(['/', '^', '²', '·', '*'])
+    {
         return 0;
     }
     s.char_indices()
@@ -1117,7 +1120,14 @@ fn number(i: Input<'_>) -> PResult<'_, (f64, Span)> {
 /// `[+-]? digit+ ("." digit+)? ([eE] [+-]? digit+)?`.
 pub(crate) fn number_len(s: &str) -> usize {
     let b = s.as_bytes();
-    let digits = |from: usize| from + b[from..].iter().take_while(|x| x.is_ascii_digit()).count();
+    let digits = |from: usize| {
+        from + b
+            .get(from..)
+            .unwrap_or_default()
+            .iter()
+            .take_while(|x| x.is_ascii_digit())
+            .count()
+    };
     let sign = usize::from(matches!(b.first(), Some(b'+' | b'-')));
     let mut k = digits(sign);
     if k == sign {
@@ -1141,11 +1151,11 @@ fn string(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     if !i.fragment().starts_with('"') {
         return Err(Err::Error(PError::at(i, "a string in double quotes")));
     }
-    let body = &i.fragment()[1..];
+    let body = after(i.fragment(), 1);
     match body.find(['"', '\n']) {
-        Some(k) if body.as_bytes()[k] == b'"' => {
+        Some(k) if body.as_bytes().get(k) == Some(&b'"') => {
             let (rest, text) = i.take_split(k + 2);
-            let value = body[..k].to_string();
+            let value = body.get(..k).unwrap_or_default().to_string();
             Ok((skip_ws(rest), Spanned::new(value, span_of(text))))
         }
         _ => {
@@ -1164,7 +1174,7 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     if n == 0 {
         return Err(Err::Error(PError::at(i, "a name")));
     }
-    if is_reserved(&i.fragment()[..n]) {
+    if is_reserved(word(i.fragment())) {
         return Err(Err::Error(PError {
             help: Some("this word is reserved by the language: it cannot be a name"),
             ..PError::at(i, "a name")
@@ -1180,9 +1190,8 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
 /// A keyword: exactly `word`, not the start of a longer name.
 fn kw<'a>(word: &'static str) -> impl Parser<Input<'a>, Output = Span, Error = PError> {
     move |i: Input<'a>| {
-        let n = word_len(i.fragment());
-        if &i.fragment()[..n] == word {
-            let (rest, text) = i.take_split(n);
+        if self::word(i.fragment()) == word {
+            let (rest, text) = i.take_split(word.len());
             Ok((skip_ws(rest), span_of(text)))
         } else {
             Err(Err::Error(PError::at(i, Expected::Token(word))))
@@ -1245,9 +1254,20 @@ fn word_len(s: &str) -> usize {
         .count()
 }
 
+/// The word `s` starts with (ASCII letters, digits and `_`, not starting with a digit; empty
+/// when it starts otherwise).
+fn word(s: &str) -> &str {
+    // A word is ASCII, so its end is a character boundary.
+    s.get(..word_len(s)).unwrap_or_default()
+}
+
+/// What follows byte `k` of `s` (empty past its end or off a character boundary).
+fn after(s: &str, k: usize) -> &str {
+    s.get(k..).unwrap_or_default()
+}
+
 fn peek_word<'s>(i: Input<'s>) -> &'s str {
-    let s: &'s str = i.fragment();
-    &s[..word_len(s)]
+    word(i.fragment())
 }
 
 /// Skips blanks, newlines and `//` comments.
@@ -1281,7 +1301,7 @@ fn skip_ws(i: Input<'_>) -> Input<'_> {
     let s = i.fragment();
     let mut k = 0;
     loop {
-        let rest = &s[k..];
+        let rest = after(s, k);
         let trimmed = rest.trim_start_matches(is_blank);
         k += rest.len() - trimmed.len();
         if trimmed.starts_with("//") {
@@ -1299,8 +1319,7 @@ fn skip_line(i: Input<'_>) -> Input<'_> {
     let mut depth = 0usize;
     let mut in_string = false;
     let mut k = 0;
-    while k < s.len() {
-        let c = s[k];
+    while let Some(&c) = s.get(k) {
         if in_string && c != b'\n' {
             in_string = c != b'"';
         } else {
@@ -1315,7 +1334,7 @@ fn skip_line(i: Input<'_>) -> Input<'_> {
                     break;
                 }
                 b'/' if s.get(k + 1) == Some(&b'/') => {
-                    while k < s.len() && s[k] != b'\n' {
+                    while s.get(k).is_some_and(|&c| c != b'\n') {
                         k += 1;
                     }
                     continue;
@@ -1352,12 +1371,12 @@ fn unclosed(what: &str, open: Span, at: Input<'_>, src: &str) -> Diagnostic {
 /// The syntax diagnostic for a parse error: what was expected, what was found.
 fn syntax_error(e: &PError, src: &str) -> Diagnostic {
     let at = e.offset.min(src.len());
-    let rest = &src[at..];
+    let rest = after(src, at);
     let (found, len) = if rest.is_empty() {
         ("end of file".to_string(), 0)
     } else if word_len(rest) > 0 {
-        let n = word_len(rest);
-        (format!("`{}`", &rest[..n]), n)
+        let w = word(rest);
+        (format!("`{w}`"), w.len())
     } else {
         let c = rest.chars().next().map_or(' ', |c| c);
         if let Some(name) = invisible(c) {

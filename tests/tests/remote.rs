@@ -465,17 +465,16 @@ fn a_signal_the_robot_publishes_fires_its_guard() {
 
 /// One frame's bytes, as `remote::send` writes them.
 fn frame(msg: &Message) -> Vec<u8> {
-    let body = serde_json::to_vec(msg).expect("JSON");
-    let mut out = (body.len() as u32).to_be_bytes().to_vec();
-    out.extend_from_slice(&body);
-    out
+    remote::encode(msg).expect("a frame")
 }
 
-#[test]
-fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watchdog() {
-    // Before, deadlines were per read: an observation trickled at 1 byte per 20 ms arrived
-    // whole seconds late against a 260 ms budget, and a command trickled at 1 byte per
-    // 100 ms never tripped a 500 ms watchdog. Now a whole frame is due within the budget.
+/// A robot written by hand for one client, on a free loopback port: hello.wmm's robot, it
+/// answers `hello` with its `welcome`, reads the client's first `observe` and then hands the
+/// connection to `script` (in a thread), with an observation maker (`seq`, stamp) at its home.
+/// The address, the robot's model and the thread.
+fn hand_written_robot(
+    script: impl FnOnce(TcpStream, &dyn Fn(u64, f64) -> Message) + Send + 'static,
+) -> (String, wmm_runtime::Wmm, thread::JoinHandle<()>) {
     let path = mission("hello.wmm");
     let (_, c) = compile(&path);
     let model = robot_for(&path, &c.mission.expect("lowered").robot);
@@ -487,29 +486,40 @@ fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watch
     let server = thread::spawn(move || {
         let (mut s, _) = listener.accept().expect("a client");
         let _hello = remote::receive(&mut s, Some(Duration::from_secs(5))).expect("hello");
-        remote::send(
-            &mut s,
-            &Message::Welcome {
-                protocol: PROTOCOL_VERSION,
-                robot,
-                n,
-                ndof,
-                force_sensor: false,
-                signals: vec![],
-                watchdog_s: 1.0,
-            },
-        )
-        .expect("welcome");
+        let welcome = Message::Welcome {
+            protocol: PROTOCOL_VERSION,
+            robot,
+            n,
+            ndof,
+            force_sensor: false,
+            signals: vec![],
+            watchdog_s: 1.0,
+        };
+        remote::send(&mut s, &welcome).expect("welcome");
         let _observe = remote::receive(&mut s, Some(Duration::from_secs(5))).expect("observe");
-        let obs = Message::Observation(remote::Observation {
-            seq: 0,
-            stamp_s: remote::Num(0.0),
-            q: home.iter().map(|&x| remote::Num(x)).collect(),
-            u: vec![remote::Num(0.0); ndof],
-            odometry: [remote::Num(0.0); 3],
-            wrench: None,
-            signals: Default::default(),
-        });
+        let observation = |seq: u64, stamp: f64| {
+            Message::Observation(remote::Observation {
+                seq,
+                stamp_s: remote::Num(stamp),
+                q: home.iter().map(|&x| remote::Num(x)).collect(),
+                u: vec![remote::Num(0.0); ndof],
+                odometry: [remote::Num(0.0); 3],
+                wrench: None,
+                signals: Default::default(),
+            })
+        };
+        script(s, &observation);
+    });
+    (address, model, server)
+}
+
+#[test]
+fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watchdog() {
+    // Before, deadlines were per read: an observation trickled at 1 byte per 20 ms arrived
+    // whole seconds late against a 260 ms budget, and a command trickled at 1 byte per
+    // 100 ms never tripped a 500 ms watchdog. Now a whole frame is due within the budget.
+    let (address, model, server) = hand_written_robot(|mut s, observation| {
+        let obs = observation(0, 0.0);
         // About 300 bytes at one per 20 ms: 6 s for the frame.
         for b in frame(&obs) {
             if s.write_all(&[b]).is_err() {
@@ -528,7 +538,7 @@ fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watch
 
     // The server's side: a command trickled at 1 byte per 100 ms against a 500 ms watchdog.
     let (address, server) = serve(
-        &path,
+        &mission("hello.wmm"),
         ServeConfig {
             watchdog_s: 0.5,
             ..ServeConfig::default()
@@ -561,4 +571,38 @@ fn a_trickled_observation_is_a_late_cycle_and_a_trickled_command_trips_the_watch
     assert!(report.end.contains("watchdog"), "{}", report.end);
     assert!(report.stopped);
     assert_eq!(report.cycles, 0, "the trickled command was never applied");
+}
+
+#[test]
+fn stop_is_bounded_when_the_robot_keeps_sending_observations() {
+    // Before, `Remote::stop()` waited as long as observations kept coming (40 s in the
+    // campaign's test): each late observation restarted its wait. Now the whole stop is due
+    // within max(timeout, 1 s) and ends as a fault saying so.
+    let (address, model, server) = hand_written_robot(|mut s, observation| {
+        remote::send(&mut s, &observation(0, 0.0)).expect("first observation");
+        let _stop = remote::receive(&mut s, Some(Duration::from_secs(5))).expect("stop");
+        // Never `stopped`: an observation every 20 ms for up to 20 s.
+        for k in 1..1000u64 {
+            if remote::send(&mut s, &observation(k, k as f64 * 0.02)).is_err() {
+                return;
+            }
+            thread::sleep(Duration::from_millis(20));
+        }
+    });
+    let mut remote =
+        Remote::connect(&address, &model, Duration::from_millis(250)).expect("connected");
+    let start = std::time::Instant::now();
+    let err = remote.stop().expect_err("never confirmed");
+    let took = start.elapsed();
+    assert!(
+        err.0.contains("stop not confirmed within 1000 ms"),
+        "{}",
+        err.0
+    );
+    assert!(
+        took >= Duration::from_millis(900) && took < Duration::from_secs(3),
+        "took {took:?}"
+    );
+    drop(remote);
+    server.join().expect("server thread");
 }

@@ -19,11 +19,13 @@ use crate::{
 
 pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     let motions: Vec<&Statement> = t.body.iter().filter(|s| s.is_motion()).collect();
-    for again in motions.iter().skip(1) {
-        out.push(crate::codes::check::duplicate_motion(
-            again.span(),
-            motions[0].span(),
-        ));
+    if let Some((first, again)) = motions.split_first() {
+        for again in again {
+            out.push(crate::codes::check::duplicate_motion(
+                again.span(),
+                first.span(),
+            ));
+        }
     }
     let motion = motions.first().copied();
     let mut pushes = Vec::new();
@@ -75,11 +77,10 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             out.push(crate::codes::check::use_and_ignore(name, span, u));
         }
     }
-    for again in pushes.iter().skip(1) {
-        out.push(crate::codes::check::duplicate_push(
-            again.span,
-            pushes[0].span,
-        ));
+    if let Some((first, again)) = pushes.split_first() {
+        for again in again {
+            out.push(crate::codes::check::duplicate_push(again.span, first.span));
+        }
     }
     if let Some(p) = pushes.first() {
         match motion {

@@ -5,6 +5,10 @@
 //! a fault that names the first offending quantity (the run stops the robot and ends as
 //! `Fault`, its trace complete).
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use crate::model::Wmm;
 
 /// Joints may read this far past their limits before an observation counts as out of range
@@ -84,11 +88,10 @@ impl Guard {
     /// faster than [`SPEED_FACTOR`] times its speed and yaw-rate limits.
     pub fn configuration(&self, q: &[f64], before: Option<(&[f64], f64)>) -> Result<(), String> {
         let name = |k: usize| self.names.get(k).map_or("?", String::as_str);
-        if let Some(k) = q.iter().position(|v| !v.is_finite()) {
+        if let Some((k, v)) = first_non_finite(q) {
             return Err(format!(
-                "the robot's configuration is not finite: {} = {}",
-                name(k),
-                q[k]
+                "the robot's configuration is not finite: {} = {v}",
+                name(k)
             ));
         }
         for (k, (&(lo, hi), &v)) in self.joint_range.iter().zip(q).enumerate() {
@@ -115,11 +118,11 @@ impl Guard {
         }
         if let Some((b, dt)) = before
             && dt > 0.0
-            && b.len() > p + 2
-            && q.len() > p + 2
+            && let (Some(&[x, y, heading]), Some(&[bx, by, b_heading])) =
+                (q.get(p..p + 3), b.get(p..p + 3))
         {
-            let speed = (q[p] - b[p]).hypot(q[p + 1] - b[p + 1]) / dt;
-            let yaw = (q[p + 2] - b[p + 2]).abs() / dt;
+            let speed = (x - bx).hypot(y - by) / dt;
+            let yaw = (heading - b_heading).abs() / dt;
             let (v_max, w_max) = self.platform_max;
             if speed > v_max {
                 return Err(format!(
@@ -138,11 +141,10 @@ impl Guard {
     /// Input velocities u (ndof values): finite and credible.
     pub fn velocity(&self, u: &[f64]) -> Result<(), String> {
         let name = |k: usize| self.inputs.get(k).map_or("?", String::as_str);
-        if let Some(k) = u.iter().position(|v| !v.is_finite()) {
+        if let Some((k, v)) = first_non_finite(u) {
             return Err(format!(
-                "the robot's velocity is not finite: {} = {}",
-                name(k),
-                u[k]
+                "the robot's velocity is not finite: {} = {v}",
+                name(k)
             ));
         }
         for (k, (&max, &v)) in self.speed_max.iter().zip(u).enumerate() {
@@ -158,10 +160,11 @@ impl Guard {
 
     /// The odometry's platform pose (x m, y m, θ rad): finite and within the world's bounds.
     pub fn odometry(&self, pose: &[f64; 3]) -> Result<(), String> {
-        for (what, &v, bound) in [
-            ("x", &pose[0], WORLD_M),
-            ("y", &pose[1], WORLD_M),
-            ("heading", &pose[2], ANGLE_MAX_RAD),
+        let [x, y, heading] = *pose;
+        for (what, v, bound) in [
+            ("x", x, WORLD_M),
+            ("y", y, WORLD_M),
+            ("heading", heading, ANGLE_MAX_RAD),
         ] {
             if !v.is_finite() || v.abs() > bound {
                 return Err(format!(
@@ -175,10 +178,9 @@ impl Guard {
     /// A measured wrench (the force's three values first): finite, the force within
     /// [`FORCE_MAX_N`].
     pub fn wrench(&self, w: &[f64]) -> Result<(), String> {
-        if let Some(k) = w.iter().position(|v| !v.is_finite()) {
+        if let Some((k, v)) = first_non_finite(w) {
             return Err(format!(
-                "the measured wrench is not finite: component {k} = {}",
-                w[k]
+                "the measured wrench is not finite: component {k} = {v}"
             ));
         }
         let f = w.iter().take(3).map(|v| v * v).sum::<f64>().sqrt();
@@ -192,19 +194,22 @@ impl Guard {
 
     /// A command (velocities or torques): every value finite.
     pub fn command(&self, values: &[f64], torque: bool) -> Result<(), String> {
-        match values.iter().position(|v| !v.is_finite()) {
+        match first_non_finite(values) {
             None => Ok(()),
-            Some(k) if torque => Err(format!(
-                "the torque command is not finite: actuator {k} = {}",
-                values[k]
+            Some((k, v)) if torque => Err(format!(
+                "the torque command is not finite: actuator {k} = {v}"
             )),
-            Some(k) => Err(format!(
-                "the command is not finite: {} = {}",
-                self.inputs.get(k).map_or("?", String::as_str),
-                values[k]
+            Some((k, v)) => Err(format!(
+                "the command is not finite: {} = {v}",
+                self.inputs.get(k).map_or("?", String::as_str)
             )),
         }
     }
+}
+
+/// The first value of `xs` that is not finite, and where.
+fn first_non_finite(xs: &[f64]) -> Option<(usize, f64)> {
+    xs.iter().copied().enumerate().find(|(_, v)| !v.is_finite())
 }
 
 #[cfg(test)]

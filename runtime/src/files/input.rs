@@ -9,6 +9,10 @@
 //! samples the velocity is held (a joystick is sampled, not interpolated); after the last one
 //! it is zero.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use wmm_lang::{Diagnostic, Span};
 
 /// A recorded input: sample times and twists (linear velocity, m/s, then angular, rad/s).
@@ -22,10 +26,13 @@ impl Input {
     /// The velocity the operator asks for at time `t` (held between samples; zero before the
     /// first and after the last).
     pub fn at(&self, t: f64) -> [f64; 6] {
-        match self.t.partition_point(|&s| s <= t) {
-            0 => [0.0; 6],
-            k if k == self.t.len() && t > self.t[k - 1] => [0.0; 6],
-            k => self.v[k - 1],
+        let Some(j) = self.t.partition_point(|&s| s <= t).checked_sub(1) else {
+            return [0.0; 6];
+        };
+        let after_the_last = j + 1 == self.t.len();
+        match (self.t.get(j), self.v.get(j)) {
+            (Some(&tj), Some(&v)) if !(after_the_last && t > tj) => v,
+            _ => [0.0; 6],
         }
     }
 
@@ -70,7 +77,9 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
             ));
             continue;
         };
-        let t = nums[0];
+        let Some((&t, values)) = nums.split_first() else {
+            continue;
+        };
         if t < 0.0 || input.t.last().is_some_and(|&last| t <= last) {
             out.push(bad(
                 format!("the time {t} s does not come after the previous sample"),
@@ -80,7 +89,9 @@ pub fn load(src: &str) -> Result<Input, Vec<Diagnostic>> {
         }
         input.t.push(t);
         let mut v = [0.0; 6];
-        v[..nums.len() - 1].copy_from_slice(&nums[1..]);
+        for (slot, &x) in v.iter_mut().zip(values) {
+            *slot = x;
+        }
         input.v.push(v);
     }
     if out.is_empty() && input.t.is_empty() {

@@ -2,6 +2,10 @@
 //! against them. Files are read through a caller's function (this crate opens none), so the CLI
 //! and the tests load a mission the same way.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::{
     collections::BTreeMap,
     path::{Path, PathBuf},

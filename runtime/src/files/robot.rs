@@ -2,6 +2,10 @@
 //! [`Wmm`] model. Unknown fields, missing fields and inconsistent values get a located
 //! diagnostic.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
@@ -517,18 +521,23 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             help.to_string(),
         ));
     };
-    let all_finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+    // Every number finite and within ±1e9 (`files::sane`): "finite" below means both.
+    let all_finite = |xs: &[f64]| xs.iter().all(|&x| super::sane(x));
+    let finite = |x: f64| super::sane(x);
     let p = &d.platform;
-    if !(p.mass > 0.0 && p.mass.is_finite()) {
+    if !(p.mass > 0.0 && finite(p.mass)) {
         bad(
-            format!("the platform mass must be positive, not {}", p.mass),
+            format!(
+                "the platform mass must be positive (at most 1e9 kg), not {}",
+                p.mass
+            ),
             locate(src, "platform:"),
             "give the mass in kg",
         );
     }
     if !all_finite(&[p.com.0, p.com.1, p.com.2]) {
         bad(
-            "the platform's centre of mass is not a finite point".into(),
+            "the platform's centre of mass is not a finite point within ±1e9 m".into(),
             locate(src, "com:"),
             "give the centre of mass in m, in the platform frame",
         );
@@ -549,22 +558,22 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         let (t, r) = (pose.xyz, pose.rpy);
         if !all_finite(&[t.0, t.1, t.2, r.0, r.1, r.2]) {
             bad(
-                format!("the arm's `{what}` pose is not finite"),
+                format!("the arm's `{what}` pose is not finite (within ±1e9)"),
                 locate(src, &format!("{what}:")),
-                "give xyz in m and rpy in rad, each a finite number",
+                "give xyz in m and rpy in rad, each a finite number within ±1e9",
             );
         }
     }
     let h = &d.home;
     if !all_finite(&[h.platform.0, h.platform.1, h.platform.2]) || !all_finite(&h.arm) {
         bad(
-            "the home configuration is not finite".into(),
+            "the home configuration is not finite (within ±1e9)".into(),
             locate(src, "home:"),
             "give the platform's x, y (m), heading (rad) and each joint's value as finite numbers",
         );
     }
     if let Some(l) = &p.limits
-        && !(l.speed > 0.0 && l.speed.is_finite() && l.yaw_rate > 0.0 && l.yaw_rate.is_finite())
+        && !(l.speed > 0.0 && finite(l.speed) && l.yaw_rate > 0.0 && finite(l.yaw_rate))
     {
         bad(
             format!(
@@ -582,13 +591,13 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give `encoder_counts: 4096` (counts per revolution), or leave it out for exact readings",
         );
     }
-    if !(d.sensors.force_noise >= 0.0 && d.sensors.force_noise.is_finite())
+    if !(d.sensors.force_noise >= 0.0 && finite(d.sensors.force_noise))
         || d.sensors
             .force_filter_hz
-            .is_some_and(|f| !(f > 0.0 && f.is_finite()))
+            .is_some_and(|f| !(f > 0.0 && finite(f)))
         || d.sensors
             .force_rate_hz
-            .is_some_and(|f| !(f > 0.0 && f.is_finite()))
+            .is_some_and(|f| !(f > 0.0 && finite(f)))
     {
         bad(
             "the force sensor's noise must be ≥ 0, its filter's cut-off and its rate > 0".into(),
@@ -598,7 +607,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     }
     if d.sensors
         .contact_threshold
-        .is_some_and(|f| !(f > 0.0 && f.is_finite()))
+        .is_some_and(|f| !(f > 0.0 && finite(f)))
     {
         bad(
             "the contact threshold must be a force > 0".into(),
@@ -607,7 +616,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         );
     }
     if let Some(c) = &d.collision
-        && !(c.link_radius >= 0.0 && c.link_radius.is_finite())
+        && !(c.link_radius >= 0.0 && finite(c.link_radius))
     {
         bad(
             format!(
@@ -619,7 +628,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         );
     }
     if let Some(c) = &d.collision
-        && !(c.clearance >= 0.0 && c.clearance.is_finite())
+        && !(c.clearance >= 0.0 && finite(c.clearance))
     {
         bad(
             format!(
@@ -632,9 +641,9 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
     }
     if let Some(a) = &d.actuation
         && !(a.bandwidth > 0.0
-            && a.bandwidth.is_finite()
+            && finite(a.bandwidth)
             && a.wheel_effort > 0.0
-            && a.wheel_effort.is_finite())
+            && finite(a.wheel_effort))
     {
         bad(
             "the actuation's bandwidth and wheel effort must be positive".into(),
@@ -642,13 +651,14 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the velocity loops' bandwidth in 1/s and the wheel motors' torque limit in N·m",
         );
     }
-    for (k, s) in d.sensors.signals.iter().enumerate() {
+    let mut signals = std::collections::HashSet::new();
+    for s in &d.sensors.signals {
         let valid = s
             .chars()
             .next()
             .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !valid || d.sensors.signals[..k].contains(s) {
+        if !valid || !signals.insert(s) {
             bad(
                 format!("the signal name `{s}` is not a valid, unique name"),
                 locate(src, "signals:"),
@@ -657,14 +667,14 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         }
     }
     let FootprintDesc::Circle { radius, centre } = p.footprint;
-    if !(centre.0.is_finite() && centre.1.is_finite()) {
+    if !(finite(centre.0) && finite(centre.1)) {
         bad(
-            "the footprint's centre must be finite".into(),
+            "the footprint's centre must be finite, within ±1e9 m".into(),
             locate(src, "footprint:"),
             "give the centre in m in the platform frame",
         );
     }
-    if !(radius > 0.0 && radius.is_finite()) {
+    if !(radius > 0.0 && finite(radius)) {
         bad(
             format!("the footprint radius must be positive, not {radius}"),
             locate(src, "footprint:"),
@@ -697,9 +707,9 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             gamma,
         ]) {
             bad(
-                format!("the wheel `{name}` has a value that is not a finite number"),
+                format!("the wheel `{name}` has a value that is not a finite number within ±1e9"),
                 at,
-                "write every parameter as a finite number",
+                "write every parameter as a finite number (SI units), within ±1e9",
             );
         } else if w.r < MIN_LENGTH_M {
             bad(
@@ -761,11 +771,11 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         ]) {
             bad(
                 format!(
-                    "the joint `{}` has a value that is not a finite number",
+                    "the joint `{}` has a value that is not a finite number within ±1e9",
                     j.name
                 ),
                 at,
-                "write every parameter as a finite number",
+                "write every parameter as a finite number (SI units), within ±1e9",
             );
         } else if lim.lower >= lim.upper {
             bad(
@@ -794,7 +804,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         } else if !all_finite(&[j.link.com.0, j.link.com.1, j.link.com.2]) {
             bad(
                 format!(
-                    "the link of joint `{}` has a centre of mass that is not finite",
+                    "the link of joint `{}` has a centre of mass that is not finite (within ±1e9 m)",
                     j.name
                 ),
                 at,
@@ -815,7 +825,7 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
         }
     }
     if let ArmDesc::Urdf { armature, .. } = &d.arm
-        && armature.iter().any(|a| !(a.is_finite() && *a >= 0.0))
+        && armature.iter().any(|a| !(finite(*a) && *a >= 0.0))
     {
         bad(
             "an armature of the URDF arm is negative or not a number".into(),
@@ -830,7 +840,7 @@ const MIN_LENGTH_M: f64 = 1e-3;
 
 const INERTIA_HELP: &str = "give the inertia about the centre of mass in kg·m²: symmetric positive definite (ixx, iyy, izz > 0, each at most the sum of the other two), or all zero for a massless body";
 
-/// What is wrong with an inertia tensor for a body of `mass`: not finite; for a massive body
+/// What is wrong with an inertia tensor for a body of `mass`: not finite (within ±1e9); for a massive body
 /// not positive definite or breaking the triangle inequality of its principal moments (no
 /// rigid body has them); for a massless one anything but zero or such a tensor.
 pub(crate) fn inertia_problem(i: &InertiaDesc, mass: f64) -> Option<String> {
@@ -839,8 +849,8 @@ pub(crate) fn inertia_problem(i: &InertiaDesc, mass: f64) -> Option<String> {
         i.ixy, i.iyy, i.iyz, //
         i.ixz, i.iyz, i.izz,
     );
-    if m.iter().any(|x| !x.is_finite()) {
-        return Some("is not finite".into());
+    if m.iter().any(|&x| !super::sane(x)) {
+        return Some("is not finite (within ±1e9)".into());
     }
     let scale = m.amax();
     if mass == 0.0 && scale == 0.0 {
@@ -851,13 +861,13 @@ pub(crate) fn inertia_problem(i: &InertiaDesc, mass: f64) -> Option<String> {
     if lo <= 1e-12 * scale.max(1e-300) || scale == 0.0 {
         return Some(format!(
             "is not positive definite (principal moments {:.3e}, {:.3e}, {:.3e} kg·m²)",
-            e[0], e[1], e[2]
+            e.x, e.y, e.z
         ));
     }
     if e.iter().any(|&x| x > sum - x + 1e-9 * scale) {
         return Some(format!(
             "breaks the triangle inequality (principal moments {:.3e}, {:.3e}, {:.3e} kg·m²: each is at most the sum of the other two)",
-            e[0], e[1], e[2]
+            e.x, e.y, e.z
         ));
     }
     None
@@ -875,8 +885,9 @@ fn check_arm(d: &RobotDesc, arm: &Arm, src: &str, out: &mut Vec<Diagnostic>) {
     let mut names: Vec<&str> = arm.joints.iter().map(|j| j.name.as_str()).collect();
     let wheel_names: Vec<String> = d.wheels.iter().map(|w| w.to_wheel().name).collect();
     names.extend(wheel_names.iter().map(String::as_str));
-    for (k, n) in names.iter().enumerate() {
-        if names[..k].contains(n) {
+    let mut seen = std::collections::HashSet::new();
+    for n in &names {
+        if !seen.insert(n) {
             bad(
                 format!("the name `{n}` is used twice"),
                 locate(src, &format!("\"{n}\"")),
@@ -912,7 +923,9 @@ fn check_arm(d: &RobotDesc, arm: &Arm, src: &str, out: &mut Vec<Diagnostic>) {
                 bad(
                     format!(
                         "the home value {v} of `{}` is outside its limits [{}, {}]",
-                        arm.joints[a.joint].name, l.lower, l.upper
+                        arm.joints.get(a.joint).map_or("?", |j| j.name.as_str()),
+                        l.lower,
+                        l.upper
                     ),
                     locate(src, "home:"),
                     "start the robot within its joint limits",

@@ -1,6 +1,10 @@
 //! What the RON files (robot, scene) share: how they are read, and their syntax and shape
 //! errors as located diagnostics.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use wmm_lang::{Diagnostic, Span};
 
 /// RON as robot and scene files are read: optional fields written without `Some(...)`.

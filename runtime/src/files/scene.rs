@@ -2,6 +2,10 @@
 //! ground, some unknown until the robot's sensors see them. Plain data as a user writes it, and
 //! its validation; bad files get located diagnostics. See `docs/scene-format.md`.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use nalgebra::Vector3;
 use serde::Deserialize;
 use wmm_lang::{Diagnostic, Span};
@@ -127,6 +131,9 @@ impl Surface {
     /// from it to `centre`. `None` when no part of the board is that low. The rectangle is
     /// clipped to 0 ≤ z ≤ top and projected on the ground: a convex polygon (a segment for a
     /// vertical board). Allocates nothing.
+    // The polygon's vertices live in arrays of 8: a quadrilateral clipped by two planes has at
+    // most 6, and every index is below the count so far.
+    #[allow(clippy::indexing_slicing)]
     pub fn ground_clearance(&self, centre: [f64; 2], top: f64) -> Option<(f64, [f64; 2])> {
         let n = self.unit_normal();
         let t = self.tangent();
@@ -241,13 +248,15 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
             help.to_string(),
         ));
     };
-    let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
-    let mut names: Vec<&str> = Vec::new();
+    // Every number finite and within ±1e9 (`files::sane`): "finite" below means both.
+    let finite = |xs: &[f64]| xs.iter().all(|&x| super::sane(x));
+    let one = |x: f64| super::sane(x);
+    let mut names: std::collections::HashSet<&str> = std::collections::HashSet::new();
     // Entries are located in order: the n-th entry named X at the n-th `"X"` of the file.
     let mut cursor = 0;
     let mut entry = |name: &str| {
         let needle = format!("\"{name}\"");
-        match src[cursor.min(src.len())..].find(&needle) {
+        match src.get(cursor..).unwrap_or_default().find(&needle) {
             Some(k) => {
                 let at = cursor + k;
                 cursor = at + needle.len();
@@ -258,20 +267,22 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
     };
     for s in &scene.surfaces {
         let at = entry(&s.name);
-        if names.contains(&s.name.as_str()) {
+        if !names.insert(&s.name) {
             bad(
                 format!("the name `{}` is used twice", s.name),
                 at,
                 "surfaces and obstacles have unique names",
             );
         }
-        names.push(&s.name);
         let (p, n) = (s.point, s.normal);
         if !finite(&[p.0, p.1, p.2, n.0, n.1, n.2, s.width, s.height]) {
             bad(
-                format!("the surface `{}` has a value that is not finite", s.name),
+                format!(
+                    "the surface `{}` has a value that is not finite (within ±1e9)",
+                    s.name
+                ),
                 at,
-                "every number must be finite",
+                "every number must be finite, within ±1e9 (SI units)",
             );
         }
         if (n.0 * n.0 + n.1 * n.1 + n.2 * n.2).sqrt() < 1e-9 {
@@ -291,21 +302,20 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
                 "give its extent in m",
             );
         }
-        if !(s.stiffness > 0.0 && s.stiffness.is_finite()) {
+        if !(s.stiffness > 0.0 && one(s.stiffness)) {
             bad(
-                format!("the stiffness of `{}` must be positive", s.name),
+                format!(
+                    "the stiffness of `{}` must be positive, at most 1e9 N/m",
+                    s.name
+                ),
                 at,
                 "give it in N/m, e.g. `stiffness: 5000.0`",
             );
         }
-        if !(s.damping >= 0.0
-            && s.damping.is_finite()
-            && s.friction >= 0.0
-            && s.friction.is_finite())
-        {
+        if !(s.damping >= 0.0 && one(s.damping) && s.friction >= 0.0 && one(s.friction)) {
             bad(
                 format!(
-                    "the damping and friction of `{}` must be zero or more",
+                    "the damping and friction of `{}` must be zero or more (at most 1e9)",
                     s.name
                 ),
                 at,
@@ -325,23 +335,22 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
     }
     for o in &scene.obstacles {
         let at = entry(&o.name);
-        if names.contains(&o.name.as_str()) {
+        if !names.insert(&o.name) {
             bad(
                 format!("the name `{}` is used twice", o.name),
                 at,
                 "surfaces and obstacles have unique names",
             );
         }
-        names.push(&o.name);
         if !(finite(&[o.position.0, o.position.1])
             && o.radius >= 0.0
-            && o.radius.is_finite()
+            && one(o.radius)
             && o.height >= 0.0
-            && o.height.is_finite())
+            && one(o.height))
         {
             bad(
                 format!(
-                    "the obstacle `{}` needs a finite position, and a radius and height ≥ 0",
+                    "the obstacle `{}` needs a finite position, and a radius and height ≥ 0 (within ±1e9 m)",
                     o.name
                 ),
                 at,
@@ -349,12 +358,12 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
             );
         }
         match o.detect {
-            Detect::InRange(r) if !(r > 0.0 && r.is_finite()) => bad(
+            Detect::InRange(r) if !(r > 0.0 && one(r)) => bad(
                 format!("the detection range of `{}` must be positive", o.name),
                 at,
                 "give the sensor range in m, e.g. `detect: InRange(1.0)`",
             ),
-            Detect::After(t) if !(t >= 0.0 && t.is_finite()) => bad(
+            Detect::After(t) if !(t >= 0.0 && one(t)) => bad(
                 format!("the detection time of `{}` must be zero or more", o.name),
                 at,
                 "give the time in s, e.g. `detect: After(4.0)`",
@@ -363,10 +372,10 @@ pub fn load(src: &str) -> Result<Scene, Vec<Diagnostic>> {
         }
     }
     for s in &scene.signals {
-        if s.0.is_empty() || !(s.1.is_finite() && s.2 >= 0.0 && s.2.is_finite()) {
+        if s.0.is_empty() || !(one(s.1) && s.2 >= 0.0 && one(s.2)) {
             bad(
                 format!(
-                    "the scripted signal `{}` needs a name, a finite value and a time ≥ 0",
+                    "the scripted signal `{}` needs a name, a finite value and a time ≥ 0 (within ±1e9)",
                     s.0
                 ),
                 locate(src, "signals:"),

@@ -6,6 +6,10 @@
 //! Parsed with roxmltree, which keeps every node's byte range, so a diagnostic points at the
 //! element at fault.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -53,7 +57,8 @@ fn span(node: Node<'_, '_>) -> Span {
     let r = node.range();
     let text = node.document().input_text();
     let end = if node.is_element() {
-        text[r.start..r.end]
+        text.get(r.start..r.end)
+            .unwrap_or_default()
             .find('>')
             .map_or(r.end, |k| r.start + k + 1)
     } else {
@@ -83,11 +88,11 @@ fn triple(node: Node<'_, '_>, attr: &str, default: [f64; 3]) -> Result<[f64; 3],
             )
         })?;
     match v[..] {
-        [a, b, c] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c]),
+        [a, b, c] if v.iter().all(|&x| super::sane(x)) => Ok([a, b, c]),
         _ => Err(err(
             node,
-            format!("`{attr}` is not three finite numbers: \"{text}\""),
-            "write three numbers separated by spaces",
+            format!("`{attr}` is not three finite numbers within ±1e9: \"{text}\""),
+            "write three numbers (SI units) separated by spaces",
         )),
     }
 }
@@ -99,13 +104,13 @@ fn number(node: Node<'_, '_>, attr: &str) -> Result<Option<f64>, Diagnostic> {
             .trim()
             .parse::<f64>()
             .ok()
-            .filter(|x| x.is_finite())
+            .filter(|&x| super::sane(x))
             .map(Some)
             .ok_or_else(|| {
                 err(
                     node,
-                    format!("`{attr}` is not a finite number: \"{t}\""),
-                    "write a number",
+                    format!("`{attr}` is not a finite number within ±1e9: \"{t}\""),
+                    "write a number (SI units)",
                 )
             }),
     }
@@ -244,7 +249,10 @@ pub(crate) fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
 pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>> {
     // xacro's macros (`xmlns:xacro`, `<xacro:...>`, `${...}`) must be expanded first.
     if let Some(k) = src.find("xmlns:xacro").or_else(|| src.find("<xacro:")) {
-        let end = src[k..].find('>').map_or(src.len(), |e| k + e + 1);
+        let end = src
+            .get(k..)
+            .and_then(|rest| rest.find('>'))
+            .map_or(src.len(), |e| k + e + 1);
         return Err(vec![crate::files::codes::urdf::xacro(Span::new(k, end))]);
     }
     let doc = Document::parse(src).map_err(|e| {
@@ -308,13 +316,16 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             ));
         }
     }
+    // A link by name: every name looked up below was checked to be a declared link (the root
+    // element stands in otherwise, so that no look-up can panic).
+    let node_of = |name: &str| links.get(name).copied().unwrap_or(root);
     // A chain from `world` (or `odom`, `map`), or through a floating or planar joint, models
     // the platform's motion as joints: the robot file's wheels do that.
     if let Some(v) = ["world", "odom", "map"].iter().find(|w| **w == base) {
         return Err(vec![crate::files::codes::urdf::virtual_base(
             format!("the chain starts at `{v}`"),
             "the world, not the robot",
-            span(links[base]),
+            span(node_of(base)),
         )]);
     }
     // Every joint joins declared links.
@@ -354,7 +365,7 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             return Err(fail(
                 problems,
                 err(
-                    links[at],
+                    node_of(at),
                     format!(
                         "no chain of joints leads from `{base}` to `{tip}`: `{at}` has no parent joint"
                     ),
@@ -418,12 +429,12 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     // k's) and the link's frame in that body's frame.
     let mut owner: BTreeMap<&str, (Option<usize>, Isometry3<f64>)> = BTreeMap::new();
     owner.insert(base, (None, Isometry3::identity()));
-    let mut base_body = inertial(links[base]).map_err(|d| vec![d])?;
+    let mut base_body = inertial(node_of(base)).map_err(|d| vec![d])?;
     let mut out: Vec<Joint> = Vec::new();
     let mut pending = Isometry3::identity();
     for j in &path {
         let t = pending * j.origin;
-        let body = inertial(links[j.child]).map_err(|d| vec![d])?;
+        let body = inertial(node_of(j.child)).map_err(|d| vec![d])?;
         match j.kind {
             "fixed" => {
                 // The child hangs rigidly from the last moving link (or from the base).
@@ -475,9 +486,10 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     let mut radii: Vec<Option<f64>> = vec![None; out.len() + 1];
     for (&name, &(o, _)) in &owner {
         if let Some(k) = o
-            && let Some(r) = collision_radius(links[name]).map_err(|d| vec![d])?
+            && let Some(r) = collision_radius(node_of(name)).map_err(|d| vec![d])?
+            && let Some(slot) = radii.get_mut(k + 1)
         {
-            radii[k + 1] = Some(radii[k + 1].map_or(r, |b| b.max(r)));
+            *slot = Some(slot.map_or(r, |b| b.max(r)));
         }
     }
     // Every other link is carried, at the URDF's zero configuration, by the chain link it hangs
@@ -516,8 +528,8 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
             continue;
         };
         let body = inertial(node).map_err(|d| vec![d])?;
-        match o {
-            Some(k) => out[k].link = merge(&out[k].link, &body, &t),
+        match o.and_then(|k| out.get_mut(k)) {
+            Some(joint) => joint.link = merge(&joint.link, &body, &t),
             None => base_body = merge(&base_body, &body, &t),
         }
         for v in via {
@@ -532,7 +544,9 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     }
     // Each coordinate must keep a range under its followers' limits.
     if let Err((k, why)) = crate::model::chain_axes(&out) {
-        let at = child(moving[k].node, "mimic").unwrap_or(moving[k].node);
+        let at = moving
+            .get(k)
+            .map_or(root, |m| child(m.node, "mimic").unwrap_or(m.node));
         return Err(vec![crate::files::codes::urdf::mimic(
             why,
             span(at),
@@ -603,13 +617,16 @@ fn chain_mimics<'a>(
     // Then each resolved to the end of its mimic chain: θ = m₁(m₂ θ + o₂) + o₁.
     (0..moving.len())
         .map(|j| {
-            let (mut at, mut mult, mut off, node) = direct[j]?;
+            let (mut at, mut mult, mut off, node) = direct.get(j).copied().flatten()?;
             let mut steps = 0;
-            while let Some((next, m2, o2, _)) = direct[at] {
+            while let Some((next, m2, o2, _)) = direct.get(at).copied().flatten() {
                 steps += 1;
                 if steps > moving.len() {
                     problems.push(crate::files::codes::urdf::mimic(
-                        format!("the mimic joints from `{}` form a cycle", moving[j].name),
+                        format!(
+                            "the mimic joints from `{}` form a cycle",
+                            moving.get(j).map_or("?", |m| m.name)
+                        ),
                         span(node),
                         "one joint of the coupled set must be free (no <mimic>)",
                     ));

@@ -2,6 +2,10 @@
 //! scene, from the bytes of an MCAP file `wmm run` wrote, whole or cut short. The one reader
 //! of the CLI's `trace` and `plot` and of the tests.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::collections::BTreeMap;
 
 use super::{
@@ -44,6 +48,8 @@ impl std::error::Error for NotATrace {}
 /// Reads a trace from the bytes of its file. A file cut short (an interrupted run) is read up
 /// to its first broken record, which [`Trace::truncated`] describes; a file with nothing
 /// readable, or a message that is not what its topic holds, is [`NotATrace`].
+// `serde_json::Value`'s indexing gives `Null` for a missing key or index, never a panic.
+#[allow(clippy::indexing_slicing)]
 pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
     let bad = |why: String| NotATrace(why);
     if !bytes.starts_with(mcap::MAGIC) {
@@ -134,6 +140,8 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
 }
 /// A board's cube of the Foxglove scene (x along its normal, y along its horizontal tangent)
 /// seen from above: the segment its width spans, through its centre.
+// As in `read`: indexing a `serde_json::Value` cannot panic.
+#[allow(clippy::indexing_slicing)]
 fn board_on_ground(cube: &serde_json::Value) -> Option<((f64, f64), (f64, f64))> {
     let p = &cube["pose"]["position"];
     let o = &cube["pose"]["orientation"];

@@ -1,6 +1,10 @@
 //! The client: [`Remote`], the backend the run loop drives over the protocol, checking every
 //! observation and timing every cycle.
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::{
     collections::BTreeMap,
     net::TcpStream,
@@ -166,41 +170,17 @@ impl Remote {
         Ok(())
     }
 
-    /// An observation is fresh (answers `seq`, later than the previous one), complete, finite
-    /// and in range; its q and u are left in `seen_q`, `seen_u`.
+    /// An observation is fresh, complete, finite and in range ([`check_observation`]); its q
+    /// and u are left in `seen_q`, `seen_u`.
     fn check(&mut self, obs: &Observation, seq: u64) -> Result<(), BackendError> {
-        let bad = |what: String| Err(BackendError(format!("bad observation {}: {what}", obs.seq)));
-        if obs.seq != seq || obs.stamp_s.0 <= self.last.stamp_s.0 {
-            return Err(BackendError(format!(
-                "stale observation: seq {} at {:.3} s for command {seq} (the previous one was at {:.3} s)",
-                obs.seq, obs.stamp_s.0, self.last.stamp_s.0
-            )));
-        }
-        if obs.q.len() != self.q.len() || obs.u.len() != self.u.len() {
-            return bad(format!(
-                "{} positions and {} velocities, the robot has n {} and ndof {}",
-                obs.q.len(),
-                obs.u.len(),
-                self.q.len(),
-                self.u.len()
-            ));
-        }
-        if !obs.stamp_s.0.is_finite() {
-            return bad("its time is not a finite number".into());
-        }
-        for (o, v) in self.seen_q.iter_mut().zip(&obs.q) {
-            *o = v.0;
-        }
-        for (o, v) in self.seen_u.iter_mut().zip(&obs.u) {
-            *o = v.0;
-        }
-        let g = &self.guard;
-        g.configuration(&self.seen_q, None)
-            .and_then(|()| g.velocity(&self.seen_u))
-            .and_then(|()| g.odometry(&obs.odometry.map(|v| v.0)))
-            .and_then(|()| obs.wrench.map_or(Ok(()), |w| g.wrench(&w.map(|v| v.0))))
-            .or_else(bad)?;
-        Ok(())
+        check_observation(
+            &self.guard,
+            obs,
+            (seq, self.last.stamp_s.0),
+            &mut self.seen_q,
+            &mut self.seen_u,
+        )
+        .map_err(BackendError)
     }
 
     fn command(&mut self, mode: Mode, values: &[f64], dt: f64) -> Result<(), BackendError> {
@@ -247,15 +227,19 @@ impl Backend for Remote {
         // Bounded as a whole: a robot that keeps sending observations does not hold it.
         let wait = self.timeout.max(Duration::from_secs(1));
         let deadline = Instant::now() + wait;
+        let late = || {
+            BackendError(format!(
+                "stop not confirmed within {:.0} ms",
+                wait.as_secs_f64() * 1e3
+            ))
+        };
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
-                return Err(BackendError(format!(
-                    "stop not confirmed within {:.0} ms",
-                    wait.as_secs_f64() * 1e3
-                )));
+                return Err(late());
             }
             match receive(&mut self.stream, Some(left)) {
+                Err(ProtocolError::Timeout(_)) => return Err(late()),
                 Ok(Message::Stopped { seq: s }) if s == seq => return Ok(()),
                 // A late observation of an earlier cycle may still be on its way.
                 Ok(Message::Observation(_)) => continue,
@@ -287,4 +271,48 @@ impl Backend for Remote {
             .any(|s| s == name)
             .then(|| self.last.signals.get(name).map_or(f64::NAN, |v| v.0))
     }
+}
+
+/// Whether an observation can be used: it answers command `seq` and is later than the previous
+/// one (at `last_stamp` s), has the robot's numbers of positions and velocities (`q.len()`,
+/// `u.len()`), and every value is finite and within `guard`'s ranges. Its q and u are left in
+/// `q` and `u`. The reason otherwise.
+pub fn check_observation(
+    guard: &Guard,
+    obs: &Observation,
+    (seq, last_stamp): (u64, f64),
+    q: &mut [f64],
+    u: &mut [f64],
+) -> Result<(), String> {
+    let bad = |what: String| Err(format!("bad observation {}: {what}", obs.seq));
+    if obs.seq != seq || obs.stamp_s.0 <= last_stamp {
+        return Err(format!(
+            "stale observation: seq {} at {:.3} s for command {seq} (the previous one was at {last_stamp:.3} s)",
+            obs.seq, obs.stamp_s.0
+        ));
+    }
+    if obs.q.len() != q.len() || obs.u.len() != u.len() {
+        return bad(format!(
+            "{} positions and {} velocities, the robot has n {} and ndof {}",
+            obs.q.len(),
+            obs.u.len(),
+            q.len(),
+            u.len()
+        ));
+    }
+    if !obs.stamp_s.0.is_finite() {
+        return bad("its time is not a finite number".into());
+    }
+    for (o, v) in q.iter_mut().zip(&obs.q) {
+        *o = v.0;
+    }
+    for (o, v) in u.iter_mut().zip(&obs.u) {
+        *o = v.0;
+    }
+    guard
+        .configuration(q, None)
+        .and_then(|()| guard.velocity(u))
+        .and_then(|()| guard.odometry(&obs.odometry.map(|v| v.0)))
+        .and_then(|()| obs.wrench.map_or(Ok(()), |w| guard.wrench(&w.map(|v| v.0))))
+        .or_else(bad)
 }

@@ -18,8 +18,9 @@ mod client;
 mod protocol;
 mod serve;
 
-pub use client::Remote;
+pub use client::{Remote, check_observation};
 pub use protocol::{
-    MAX_MESSAGE, Message, Mode, Num, Observation, PROTOCOL_VERSION, ProtocolError, receive, send,
+    MAX_MESSAGE, Message, Mode, Num, Observation, PROTOCOL_VERSION, ProtocolError, decode, encode,
+    kind, receive, send,
 };
 pub use serve::{Faults, HANDSHAKE, Poke, RobotInfo, ServeConfig, ServeReport, SignalStep, serve};

@@ -1,6 +1,10 @@
 //! The protocol's messages and framing: a 4-byte big-endian length and a JSON object; numbers
 //! that JSON cannot hold travel as `null` (NaN).
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::{
     collections::BTreeMap,
     io::{ErrorKind, Read, Write},
@@ -147,8 +151,8 @@ pub(super) fn io_error(e: &std::io::Error, timeout: Option<Duration>) -> Protoco
     }
 }
 
-/// Writes one frame.
-pub fn send(stream: &mut TcpStream, msg: &Message) -> Result<(), ProtocolError> {
+/// One message as a frame: its length, 4 bytes big-endian, then its JSON.
+pub fn encode(msg: &Message) -> Result<Vec<u8>, ProtocolError> {
     let body = serde_json::to_vec(msg).map_err(|e| ProtocolError::Malformed(e.to_string()))?;
     if body.len() > MAX_MESSAGE {
         return Err(ProtocolError::Oversized(body.len()));
@@ -156,6 +160,44 @@ pub fn send(stream: &mut TcpStream, msg: &Message) -> Result<(), ProtocolError> 
     let mut frame = Vec::with_capacity(4 + body.len());
     frame.extend_from_slice(&(body.len() as u32).to_be_bytes());
     frame.extend_from_slice(&body);
+    Ok(frame)
+}
+
+/// The message of one whole frame (what [`receive`] reads, as bytes): a length that is not the
+/// body's, or beyond [`MAX_MESSAGE`], or a body that is not a message, is an error.
+pub fn decode(frame: &[u8]) -> Result<Message, ProtocolError> {
+    let Some((len, body)) = frame.split_first_chunk::<4>() else {
+        return Err(ProtocolError::Malformed(format!(
+            "a frame of {} bytes has no 4-byte length",
+            frame.len()
+        )));
+    };
+    let n = frame_length(*len)?;
+    if n != body.len() {
+        return Err(ProtocolError::Malformed(format!(
+            "the length says {n} bytes, the body has {}",
+            body.len()
+        )));
+    }
+    decode_body(body)
+}
+
+/// The body length a frame's 4 bytes announce, if acceptable.
+fn frame_length(len: [u8; 4]) -> Result<usize, ProtocolError> {
+    let n = u32::from_be_bytes(len) as usize;
+    if n == 0 || n > MAX_MESSAGE {
+        return Err(ProtocolError::Oversized(n));
+    }
+    Ok(n)
+}
+
+fn decode_body(body: &[u8]) -> Result<Message, ProtocolError> {
+    serde_json::from_slice(body).map_err(|e| ProtocolError::Malformed(e.to_string()))
+}
+
+/// Writes one frame.
+pub fn send(stream: &mut TcpStream, msg: &Message) -> Result<(), ProtocolError> {
+    let frame = encode(msg)?;
     stream
         .write_all(&frame)
         .and_then(|()| stream.flush())
@@ -171,13 +213,10 @@ pub fn receive(
     let deadline = timeout.map(|t| (Instant::now() + t, t));
     let mut len = [0u8; 4];
     read_by(stream, &mut len, deadline)?;
-    let n = u32::from_be_bytes(len) as usize;
-    if n == 0 || n > MAX_MESSAGE {
-        return Err(ProtocolError::Oversized(n));
-    }
+    let n = frame_length(len)?;
     let mut body = vec![0u8; n];
     read_by(stream, &mut body, deadline)?;
-    serde_json::from_slice(&body).map_err(|e| ProtocolError::Malformed(e.to_string()))
+    decode_body(&body)
 }
 
 /// Fills `buf` from `stream` before `deadline` (the instant, and the budget it was set from;
@@ -202,7 +241,10 @@ fn read_by(
         stream
             .set_read_timeout(wait)
             .map_err(|e| ProtocolError::Closed(e.to_string()))?;
-        match stream.read(&mut buf[filled..]) {
+        let Some(rest) = buf.get_mut(filled..) else {
+            return Ok(());
+        };
+        match stream.read(rest) {
             Ok(0) => {
                 return Err(ProtocolError::Closed(
                     "the peer closed the connection".into(),
@@ -216,7 +258,8 @@ fn read_by(
     Ok(())
 }
 
-pub(super) fn kind(m: &Message) -> &'static str {
+/// The name of a message's `type`.
+pub fn kind(m: &Message) -> &'static str {
     match m {
         Message::Hello { .. } => "hello",
         Message::Welcome { .. } => "welcome",

@@ -1,6 +1,10 @@
 //! The server: any backend behind the protocol, with a watchdog that stops the robot when
 //! commands stop arriving and a fault injector for tests (`wmm sim serve`).
 
+// Reads what a user or a robot wrote: no index or slice that could be out of range or off a
+// character boundary.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
+
 use std::{net::TcpStream, time::Duration};
 
 use super::protocol::{
@@ -267,7 +271,10 @@ fn session(
             stamp_s: Num(clock),
             q: nums(&q),
             u: nums(&u),
-            odometry: [Num(q[p]), Num(q[p + 1]), Num(q[p + 2])],
+            odometry: match q.get(p..p + 3) {
+                Some(&[x, y, heading]) => [Num(x), Num(y), Num(heading)],
+                _ => [Num(f64::NAN); 3],
+            },
             wrench: f.map(|f| [f[0], f[1], f[2], 0.0, 0.0, 0.0].map(Num)),
             signals: info
                 .signals
@@ -276,12 +283,16 @@ fn session(
                 .collect(),
         };
         if applied {
-            if faults.nan_at == Some(seq) {
-                obs.q[0] = Num(f64::NAN);
+            if faults.nan_at == Some(seq)
+                && let Some(q0) = obs.q.first_mut()
+            {
+                *q0 = Num(f64::NAN);
                 faulted = true;
             }
-            if faults.out_of_range_at == Some(seq) {
-                obs.q[0] = Num(obs.q[0].0 + 10.0);
+            if faults.out_of_range_at == Some(seq)
+                && let Some(q0) = obs.q.first_mut()
+            {
+                *q0 = Num(q0.0 + 10.0);
                 faulted = true;
             }
             if let Some((at, poke)) = faults.poke_at
