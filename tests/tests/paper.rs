@@ -234,8 +234,8 @@ fn the_torque_controlled_contact_transition_presses_and_impact_reduction_lowers_
     // missions/torque_contact.wmm (the 6R robot under `control torque`, the contact term of
     // eq. 28) at 5, 10 and 20 ms: it ends in `finish` (the press held 10 N within ±0.5 N for
     // 0.5 s), done within 1.5 s of the contact, and impact reduction lowers the impact.
-    // (Measured, seed 1: 17.8, 17.2, 23.9 N with; 18.8, 17.9, 27.6 N without; the press done
-    // after 0.62, 0.61, 0.98 s.)
+    // (Measured, seed 1: 14.5, 14.4, 18.3 N with; 17.0, 16.4, 24.6 N without; the press done
+    // after 0.58, 0.57, 0.86 s.)
     for (p, seed, (on, _), (off, _)) in
         impact_sweep("torque_contact.wmm", &["5ms", "10ms", "20ms"], &[1])
     {
@@ -435,13 +435,13 @@ fn the_steered_platforms_reach_their_targets_among_crates_in_kinematic_and_torqu
 fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_control_too() {
     // Each shipped mission that does not choose its control, with `control torque` added
     // (avoid_obstacle's `alpha_max armijo` included): the same final state, within 1 mm of
-    // its last target, and the tool's end within 1 mm of where the mission as written ends
-    // (measured: 0.05-0.55 mm) — but for the tele-operation, within 2 cm: its set-point is
-    // the operator's, integrated on line from the joystick through a filter whose gain is
-    // the active constraint's, so each lag of the dynamics at an avoidance threshold moves
-    // where the run ends (11.8 mm along a 5.95 m drive, the self-motion following velocity
-    // control's at k_n = 16/s; 61 mm at 4/s; 1.23 m when the potentials' gradients were
-    // torques against the platform's inertia).
+    // its last target, and the tool's end within 1 mm of where the mission as written ends.
+    // The tele-operation included: its set-point is the operator's, integrated on line from
+    // the joystick through a filter whose gain is the active constraint's, so each lag of the
+    // self-motion at an avoidance threshold moves where the run ends. Measured at 10 ms
+    // (`--example torque_gap`): teleop 0.52 mm, the others 0.05-0.55 mm; without the
+    // redundancy velocity's rate fed forward teleop ended 11.8 mm away (k_n = 16/s), 61 mm at
+    // 4/s, and 1.23 m when the potentials' gradients were torques against the inertia.
     let dir = std::env::temp_dir().join(format!("wmm-paper-all-torque-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch");
     let mut ran = Vec::new();
@@ -472,9 +472,8 @@ fn every_shipped_mission_that_runs_in_kinematic_control_runs_under_torque_contro
             "{name}: from its target"
         );
         let apart = dist(&tq.final_xi, &kin.final_xi);
-        let within = if name == "teleop.wmm" { 0.02 } else { 1e-3 };
         assert!(
-            apart < within,
+            apart < 1e-3,
             "{name}: {apart} m from the kinematic run's end"
         );
         ran.push(name.to_string());

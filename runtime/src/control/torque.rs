@@ -6,7 +6,8 @@
 //! (the steering rates ζ rows of their own), Λ = (B̄Ā⁻¹B̄ᵀ)⁻¹ and X = Ā⁻¹B̄ᵀ: u̇_op = X Λ
 //! (z̈_d − B̄̇u) with ξ̈_d = ξ̈* + k_d(ξ̇* − ξ̇) + k_p(ξ* − ξ) and ζ̇_d = k_d(ζ_ref − ζ) (ζ_ref: the
 //! steering law's rates), Γ̄_op = Ā u̇_op + C̄u + ḡ; the redundancy generalized force Γ̄₀ =
-//! −K Sᵀ∇P − k_n Ā u (the potential, and damping of the self-motion) is projected by N_τ = I −
+//! Ā u̇_ref (u̇_ref: velocity control's resolution of the task, its self-motion following the
+//! kinematic redundancy velocity c_red, [`TorqueGains::null_rate`]) is projected by N_τ = I −
 //! B̄ᵀΛXᵀ; the actuator torques meet Γ̄ = M̄Γ (M̄ = SᵀM): Γ = M̄⁻¹Γ̄ when square, the least
 //! weighted ones Γ = W⁻¹M̄ᵀ(M̄W⁻¹M̄ᵀ)⁻¹Γ̄ when over-actuated (W⁻¹ = diag(w_k²), w_k an arm
 //! joint's effort limit or the wheel motors' `wheel_effort`: each actuator's share in
@@ -43,8 +44,9 @@ pub struct TorqueGains {
     pub kd: f64,
     /// The rate at which the self-motion (the kinematic null space's part N u of the inputs'
     /// velocity) follows velocity control's redundancy velocity c_red, 1/s (Γ̄₀ = Ā u̇_ref,
-    /// u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ]). 16: the tele-operation ends 11.8 mm from
-    /// its velocity-controlled run (61 mm at 4); k_n T = 0.32 at a 20 ms period.
+    /// u̇_ref = [J̄⋆ a_op + N ċ_red + k_n (c_red − N u) ; a_ζ], ċ_red fed forward). 16: k_n T =
+    /// 0.32 at a 20 ms period. With ċ_red fed forward the tele-operation ends 0.5 mm from its
+    /// velocity-controlled run at 10 ms; without it 11.8 mm at 16, 61 mm at 4.
     pub null_rate: f64,
 }
 
@@ -104,6 +106,25 @@ pub fn contact_gain(period_s: f64) -> f64 {
 
 /// See [`contact_gain`].
 pub const CONTACT_GAIN: f64 = 50.0;
+
+/// The rate of change of the kinematic redundancy velocity between two ticks, (c_k − c_k−1)/T,
+/// into `out` ([`TorqueWorkspace::reference_rate`]): each value within k_n times its input's
+/// velocity limit `c_max` (the acceleration the self-motion's feedback asks for at an error of
+/// the whole limit), so that a jump of c_red (the first tick, a new task's null space) is met
+/// by the feedback at k_n, not by one period's impulse.
+pub fn reference_rate(
+    now: &[f64],
+    last: &[f64],
+    period_s: f64,
+    c_max: &[f64],
+    null_rate: f64,
+    out: &mut [f64],
+) {
+    for (((o, &c), &l), &v) in out.iter_mut().zip(now).zip(last).zip(c_max) {
+        let bound = null_rate * v;
+        *o = ((c - l) / period_s).clamp(-bound, bound);
+    }
+}
 
 /// Why a robot cannot be torque-controlled by this controller.
 #[derive(Debug, Clone, PartialEq)]
@@ -180,13 +201,19 @@ pub struct TorqueWorkspace {
     /// steering law), followed at the velocity gain through the inputs' null directions of
     /// the task.
     pub zeta_ref: Vec<f64>,
+    /// The rate of change of the kinematic redundancy velocity c_red (n_mob values, 1/s²:
+    /// the run loop's difference of two ticks, [`reference_rate`]), fed forward through the
+    /// kinematic null space: the self-motion follows c_red without the lag 1/k_n.
+    pub reference_rate: Vec<f64>,
+    /// N ċ_red.
+    rate_null: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
     udot: Vec<f64>,
     g_op: Vec<f64>,
     g_red: Vec<f64>,
-    /// u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ], the inputs' accelerations velocity
-    /// control's redundancy resolution asks for.
+    /// u̇_ref = [J̄⋆ a_op + N ċ_red + k_n (c_red − N u) ; a_ζ], the inputs' accelerations
+    /// velocity control's redundancy resolution asks for.
     self_motion: Vec<f64>,
     pub c_op: Vec<f64>,
     pub c_red: Vec<f64>,
@@ -320,6 +347,8 @@ impl TorqueWorkspace {
             lam: DMatrix::zeros(m + model.delta_st(), m + model.delta_st()),
             gbar: vec![0.0; ndof],
             zeta_ref: vec![0.0; model.delta_st()],
+            reference_rate: vec![0.0; model.n_arm() + model.delta_mob()],
+            rate_null: vec![0.0; model.n_arm() + model.delta_mob()],
             y: vec![0.0; m + model.delta_st()],
             z: vec![0.0; m + model.delta_st()],
             acc: vec![0.0; m + model.delta_st()],
@@ -471,15 +500,18 @@ impl TorqueWorkspace {
         for c in 0..ndof {
             self.udot[c] = (0..m).map(|i| self.x[(c, i)] * self.y[i]).sum();
         }
-        // Γ̄_op = Ā u̇_op + C̄u + ḡ; Γ̄₀ = Ā u̇_ref, u̇_ref = [J̄⋆ a_op + k_n (c_red − N u) ; a_ζ]
-        // with J̄⋆ and N of `ws` (the mission's weighting). B̄ u̇_ref = a, so through N_τ the
-        // inputs' accelerations become u̇_ref at α = 1: velocity control's resolution of the
-        // task, its self-motion following c_red; at α = 0 the dynamically consistent X Λ a.
+        // Γ̄_op = Ā u̇_op + C̄u + ḡ; Γ̄₀ = Ā u̇_ref, u̇_ref = [J̄⋆ a_op + N ċ_red + k_n (c_red −
+        // N u) ; a_ζ] with J̄⋆ and N of `ws` (the mission's weighting). B̄ u̇_ref = a, so
+        // through N_τ the inputs' accelerations become u̇_ref at α = 1: velocity control's
+        // resolution of the task, its self-motion following c_red (its rate fed forward:
+        // without, it lags by 1/k_n); at α = 0 the dynamically consistent X Λ a.
         ws.null_times(&u[..nb], &mut self.self_motion);
+        ws.null_times(&self.reference_rate, &mut self.rate_null);
         for (c, d) in self.self_motion.iter_mut().enumerate() {
             *d = if c < nb {
                 let op: f64 = (0..m_op).map(|i| ws.pinv[(c, i)] * self.acc[i]).sum();
-                op + gains.null_rate * (reference.get(c).copied().unwrap_or(0.0) - *d)
+                op + self.rate_null[c]
+                    + gains.null_rate * (reference.get(c).copied().unwrap_or(0.0) - *d)
             } else {
                 self.acc[m_op + c - nb]
             };
@@ -683,8 +715,8 @@ mod tests {
         // Steered (the steering rates a row of the task, z = [ξ ; β_c]), over-actuated (the
         // torques shared by the weighted inverse) and the rest: the torques give the
         // operational rows ξ̈ = ξ̈* + k_d(ξ̇* − ξ̇) + k_p e, the steering rows
-        // ζ̇ = k_d(ζ_ref − ζ) and the self-motion N u̇ = k_n (c_red − N u) through eq. 27, M̄Γ
-        // equal to the Γ̄ asked for, to 1e-9.
+        // ζ̇ = k_d(ζ_ref − ζ) and the self-motion N u̇ = N ċ_red + k_n (c_red − N u) through
+        // eq. 27, M̄Γ equal to the Γ̄ asked for, to 1e-9.
         use crate::model::kin::{Weighting, Workspace};
         use wmm_lang::ir::Operational;
         let (mut steered, mut over) = (0, 0);
@@ -707,6 +739,12 @@ mod tests {
                 let r: Vec<f64> = (0..nb).map(|_| 0.2 * lcg(&mut seed)).collect();
                 let mut reference = vec![0.0; nb];
                 ws.null_times(&r, &mut reference);
+                // Its rate, fed forward (any vector: the controller projects it).
+                for d in tw.reference_rate.iter_mut() {
+                    *d = 0.5 * lcg(&mut seed);
+                }
+                let mut fed = vec![0.0; nb];
+                ws.null_times(&tw.reference_rate, &mut fed);
                 let mut gamma = vec![0.0; tw.n_actuators()];
                 let tick = tw
                     .command(
@@ -714,6 +752,7 @@ mod tests {
                     )
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 assert_eq!(tick.scale, 1.0, "{}: within the efforts", path.display());
+                assert_eq!(tick.alpha, 1.0, "{}: the whole redundancy", path.display());
                 // M̄Γ against the Γ̄ asked for (eq. 27 with the accelerations it gives).
                 let mut udot = vec![0.0; ndof];
                 tw.accelerations(&ws, &gamma, &[0.0; 3], &mut udot);
@@ -732,13 +771,13 @@ mod tests {
                         path.display()
                     );
                 }
-                // The self-motion: N u̇ = k_n (c − N u), velocity control's null space
-                // followed at the rate k_n.
+                // The self-motion: N u̇ = N ċ + k_n (c − N u), velocity control's null space
+                // followed at the rate k_n, its rate fed forward.
                 let (mut nu, mut nudot) = (vec![0.0; nb], vec![0.0; nb]);
                 ws.null_times(&u[..nb], &mut nu);
                 ws.null_times(&udot[..nb], &mut nudot);
                 for c in 0..nb {
-                    let want = gains.null_rate * (reference[c] - nu[c]);
+                    let want = fed[c] + gains.null_rate * (reference[c] - nu[c]);
                     assert!(
                         (nudot[c] - want).abs() < 1e-9,
                         "{}: self-motion {c}: {} vs {want}",
@@ -873,6 +912,21 @@ mod tests {
                 + integral * CONTACT_INTEGRAL_GAIN;
             assert!((got - want).norm() < 1e-9, "{got} vs {want}");
         }
+    }
+
+    #[test]
+    fn the_reference_rate_is_the_difference_of_two_ticks_within_k_n_times_each_limit() {
+        // (c_k − c_k−1)/T where that is within k_n c_max; a jump (the first tick, a new
+        // task's null space) is cut to k_n c_max with its sign.
+        let (now, last, c_max) = ([0.11, -0.5, 0.3], [0.1, 0.5, 0.3], [1.0, 2.0, 0.5]);
+        let mut out = [f64::NAN; 3];
+        reference_rate(&now, &last, 0.01, &c_max, 16.0, &mut out);
+        assert!((out[0] - 1.0).abs() < 1e-12, "{out:?}");
+        assert_eq!(out[1], -32.0);
+        assert_eq!(out[2], 0.0);
+        reference_rate(&last, &now, 0.02, &c_max, 4.0, &mut out);
+        assert!((out[0] + 0.5).abs() < 1e-12, "{out:?}");
+        assert_eq!(out[1], 8.0);
     }
 
     #[test]

@@ -130,6 +130,10 @@ pub struct Core {
     g: Vec<f64>,
     /// The redundancy command c_red = N u₀, u₀ = −K Nᵀ Sᵀ∇P.
     pub c_red: Vec<f64>,
+    /// Under torque control, c_red before [`Core::redundancy_velocity`]'s α_v: its rate is
+    /// what torque control feeds forward (α_v, a function of the measured velocity, is not
+    /// differentiated).
+    pub c_direction: Vec<f64>,
     u0: Vec<f64>,
     /// The task's part (I − N) u of the inputs' velocity (torque control's redundancy
     /// velocity).
@@ -260,6 +264,7 @@ impl Core {
             grad_old: vec![0.0; n],
             g: vec![0.0; nmob],
             c_red: vec![0.0; nmob],
+            c_direction: vec![0.0; nmob],
             u0: vec![0.0; nmob],
             base: vec![0.0; nmob],
             c_max: vec![f64::INFINITY; model.ndof()],
@@ -868,6 +873,7 @@ impl Core {
             *b = v - n;
         }
         let a = alpha(&self.base, &self.c_red, &self.c_max[..nmob], 1.0);
+        self.c_direction.copy_from_slice(&self.c_red);
         for c in &mut self.c_red {
             *c *= a;
         }
