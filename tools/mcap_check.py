@@ -40,8 +40,11 @@ def main() -> int:
         for ch in sorted(summary.channels.values(), key=lambda c: c.topic):
             schema = summary.schemas[ch.schema_id]
             print(f"  {ch.topic:<14} {ch.message_encoding} {schema.name:<10} {counts.get(ch.id, 0)} messages")
+        run = None
         for m in reader.iter_metadata():
             print(f"  metadata {m.name}: {', '.join(sorted(m.metadata))}")
+            if m.name == "wmm.run":
+                run = dict(m.metadata)
 
         last_state, events, prev_t = None, [], -1.0
         for _, channel, message in reader.iter_messages(log_time_order=True):
@@ -74,6 +77,18 @@ def main() -> int:
         print(f"  final end-effector {last_state['xi']}, {err * 1e3:.3f} mm from the target")
         if err > args.tol:
             failures.append(f"final error {err} m above {args.tol} m")
+    # A run that ended with a result records how long it took (an interrupted one does not).
+    if args.expect_end and args.expect_end != "interrupted":
+        if run is None:
+            failures.append("no wmm.run metadata record")
+        else:
+            mission_s, wall_s = float(run["mission_s"]), float(run["wall_s"])
+            factor = float(run["real_time_factor"])
+            print(f"  real time: {mission_s:.3f} s in {wall_s:.3f} s, {factor:.0f}x real time")
+            if last_state is not None and abs(mission_s - last_state["t"]) > 1e-6:
+                failures.append(f"wmm.run mission_s {mission_s} against the last tick {last_state['t']}")
+            if not (wall_s > 0 and abs(factor - mission_s / wall_s) <= 1e-3 * factor + 1e-3):
+                failures.append(f"wmm.run {run} is not consistent")
     for f in failures:
         print(f"error: {f}")
     return 1 if failures else 0

@@ -15,7 +15,11 @@ use wmm_runtime::{
     backend::sim::{Sim, SimConfig},
     backend::{Backend, Kinematic},
     run::Progress,
-    trace::{self, NoTrace, RunOutcome, TraceSink, mcap::McapTrace, metadata::Metadata},
+    trace::{
+        self, NoTrace, RunOutcome, TraceSink,
+        mcap::McapTrace,
+        metadata::{Metadata, RunRecord, real_time_line},
+    },
 };
 
 use crate::{exit::Exit, load};
@@ -357,9 +361,17 @@ fn traced(
             return Exit::Io;
         }
     };
+    let started = std::time::Instant::now();
     let result = execute(l, backend, &mut sink, limits);
+    let run = result.as_ref().ok().map(|s| RunRecord {
+        mission_s: s.t_end,
+        wall_s: started.elapsed().as_secs_f64(),
+    });
     // Finish the file whatever happened, so that what was recorded stays readable.
-    let finished = sink.finish();
+    let finished = match &run {
+        Some(run) => sink.finish_with(run),
+        None => sink.finish(),
+    };
     let summary = match result {
         Ok(s) => s,
         Err(e) => return run_error(&e),
@@ -370,6 +382,9 @@ fn traced(
     }
     let written = crate::exit::write_stdout(&trace::timeline(&summary));
     eprintln!("trace: {}", trace_path.display());
+    if let Some(run) = &run {
+        eprintln!("{}", real_time_line(run));
+    }
     match written {
         Exit::Success => exit_for(summary.outcome),
         failed => failed,

@@ -69,6 +69,9 @@ pub fn summary(path: &Path) -> Exit {
             wmm_runtime::trace::timeline::coordinates_text(&last.xi)
         );
     }
+    if let Some(run) = &trace.run {
+        let _ = writeln!(out, "{}", wmm_runtime::trace::metadata::real_time_line(run));
+    }
     let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
     for e in &trace.events {
         let k = match &e.kind {

@@ -946,6 +946,41 @@ fn the_readmes_main_command_prints_what_the_readme_shows() {
     let printed = format!("{}{}", text(&out.stdout), text(&out.stderr))
         .replace(trace.to_str().expect("utf-8"), "hello.mcap");
     assert!(trace.exists(), "the trace was written");
+    // The real-time line's wall time and factor are this machine's: the README's must have
+    // the same form and mission time, the printed one a factor that is its times' ratio.
+    let real_time = |block: &str| {
+        let line = block
+            .lines()
+            .find(|l| l.starts_with("real time: "))
+            .unwrap_or_else(|| panic!("a real-time line in\n{block}"))
+            .to_string();
+        let words: Vec<&str> = line.split(' ').collect();
+        assert_eq!(words.len(), 10, "{line}");
+        assert_eq!(
+            (words[3], words[4], words[6], words[8], words[9]),
+            ("s", "in", "s,", "real", "time"),
+            "{line}"
+        );
+        let number = |w: &str| w.parse::<f64>().unwrap_or_else(|_| panic!("{line}"));
+        let (mission, wall) = (number(words[2]), number(words[5]));
+        let factor = number(words[7].trim_end_matches('×'));
+        (line, mission, wall, factor)
+    };
+    let (shown_line, shown_mission, ..) = real_time(shown);
+    let (printed_line, mission, wall, factor) = real_time(&printed);
+    assert_eq!(mission, shown_mission, "{printed_line}");
+    assert!(
+        wall > 0.0 && (factor - mission / wall).abs() <= 0.5 + 0.01 * factor,
+        "{printed_line}"
+    );
+    let printed = printed.replace(&printed_line, &shown_line);
+    // The trace records it too.
+    let back = wmm(&["trace", "summary", trace.to_str().expect("utf-8")]);
+    assert!(
+        text(&back.stdout).contains(&format!("real time: {mission:.3} s in ")),
+        "{}",
+        text(&back.stdout)
+    );
     std::fs::remove_dir_all(&dir).ok();
     assert_eq!(shown, printed);
 }
@@ -958,7 +993,11 @@ fn dry_run_writes_a_trace_when_asked_and_export_needs_no_flag() {
     let path = trace.to_str().expect("utf-8");
     let out = wmm(&["dry-run", "missions/hello.wmm", "--trace", path]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert_eq!(text(&out.stderr), format!("trace: {path}\n"));
+    let stderr = text(&out.stderr);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 2, "{stderr}");
+    assert_eq!(lines[0], format!("trace: {path}"));
+    assert!(lines[1].starts_with("real time: 9.740 s in "), "{stderr}");
     let summary = wmm(&["trace", "summary", path]);
     assert!(
         text(&summary.stdout).contains("backend kinematic"),

@@ -24,8 +24,13 @@ use crate::{
 /// What the simulator is asked to do besides the robot and the scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// Integration step, s.
+    /// Integration step in contact and near it, s: the tool within [`NEAR_CONTACT_M`] of a
+    /// board, plus what it closes on it in two free steps (the board's stiffness needs it).
     pub step_s: f64,
+    /// Integration step away from the boards, s (at most the actuator period: the torques are
+    /// held between two loop updates, the dynamics smooth there). RK4 at 5 ms leaves the
+    /// 2R's tool within 3e-5 m of a 0.25 ms integration over missions/hello.wmm.
+    pub free_step_s: f64,
     /// Period of the low-level velocity loops, s.
     pub actuator_period_s: f64,
     /// Seed of the sensor noise.
@@ -67,6 +72,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
             step_s: 1e-3,
+            free_step_s: 5e-3,
             actuator_period_s: 5e-3,
             seed: 1,
             force_noise_n: 0.0,
@@ -155,6 +161,8 @@ pub struct Sim<'m> {
     k_u: [Vec<f64>; 4],
     q_t: Vec<f64>,
     u_t: Vec<f64>,
+    /// The odometry's configuration halfway through a step.
+    q_mid: Vec<f64>,
     s: DMatrix<f64>,
     sigma: DMatrix<f64>,
     frames: Vec<Isometry3<f64>>,
@@ -177,7 +185,14 @@ pub struct Sim<'m> {
     /// with its factor ([`Sim::model_loops`]).
     input_integral: Vec<f64>,
     mtm: DMatrix<f64>,
+    /// Whether the last contact evaluation found the tool near a board ([`NEAR_CONTACT_M`]):
+    /// the next steps are of [`SimConfig::step_s`].
+    near: bool,
 }
+
+/// How near a board the tool is integrated at [`SimConfig::step_s`] (m from its plane, on
+/// either side, plus twice what the tool closes on it in a free step).
+pub const NEAR_CONTACT_M: f64 = 0.02;
 
 /// The largest fraction of its error a velocity loop may take off its axis' rate in one
 /// actuator period, on the axis' free inertia ([`Sim::loop_gains`]). Below 1 (no overshoot
@@ -268,6 +283,7 @@ impl<'m> Sim<'m> {
             k_u: [zeros(ndof), zeros(ndof), zeros(ndof), zeros(ndof)],
             q_t: zeros(n),
             u_t: zeros(ndof),
+            q_mid: zeros(n),
             s: DMatrix::zeros(n, ndof),
             sigma: DMatrix::zeros(3, model.delta_mob()),
             frames: vec![Isometry3::identity(); model.n_frames()],
@@ -283,6 +299,7 @@ impl<'m> Sim<'m> {
             mode: [zeros(n_act), zeros(n_act)],
             input_integral: zeros(ndof),
             mtm: DMatrix::zeros(ndof, ndof),
+            near: false,
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
         sim.reset_odometry();
@@ -321,6 +338,21 @@ impl<'m> Sim<'m> {
         self.q.copy_from_slice(q);
         self.u.copy_from_slice(u);
         self.reset_odometry();
+        self.evaluate_contact();
+    }
+
+    /// The contact force at the current state into `contact` (and whether the tool is near a
+    /// board, [`NEAR_CONTACT_M`]).
+    fn evaluate_contact(&mut self) {
+        let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
+        if !self.surfaces.is_empty() {
+            self.dynamics.reduced(self.model, &self.tree, &q, &u);
+            self.model.sigma_into(&q, &mut self.sigma);
+            self.model.s_into(&q, &self.sigma, &mut self.s);
+        }
+        self.contact = self.contact_force(&q, &u);
+        self.q = q;
+        self.u = u;
     }
 
     /// The encoder reading of an angle.
@@ -340,7 +372,8 @@ impl<'m> Sim<'m> {
 
     /// Dead reckoning from the wheel encoders: the mobility inputs η·dt that best explain the
     /// wheels' measured turns (least squares over their rolling rows of S), mapped to the
-    /// platform's pose through R(ϑ̂)Σ at the estimated heading and the measured angles.
+    /// platform's pose through R(ϑ̂)Σ, each at the step's midpoint (the measured angles
+    /// halfway between the two readings, the estimated heading halfway through the turn).
     fn update_odometry(&mut self) {
         if self.quantum.is_none() {
             return;
@@ -352,13 +385,18 @@ impl<'m> Sim<'m> {
             model.spin_index(),
             model.wheels.len(),
         );
-        // The estimated configuration: measured joints and wheel angles, estimated pose.
+        // The estimated configuration: measured joints and wheel angles, estimated pose; S
+        // at the readings halfway through the step (the midpoint rule: a castor's rows turn
+        // with its swivel within the step, and at the step's start they made the heading
+        // drift in proportion to the step, 3.6 mrad in 6 s at 5 ms).
         for i in 0..self.q.len() {
             self.q_t[i] = self.read(self.q[i]);
+            self.q_mid[i] = 0.5 * (self.q_t[i] + self.last_read[i]);
         }
         self.q_t[p..p + 3].copy_from_slice(&self.odometry);
-        model.sigma_into(&self.q_t, &mut self.sigma);
-        model.s_into(&self.q_t, &self.sigma, &mut self.s);
+        self.q_mid[p..p + 3].copy_from_slice(&self.odometry);
+        model.sigma_into(&self.q_mid, &mut self.sigma);
+        model.s_into(&self.q_mid, &self.sigma, &mut self.s);
         // Normal equations (S_φᵀ S_φ) η = S_φᵀ Δφ, δ_mob ≤ 3.
         let mut ata = [[0.0; 3]; 3];
         let mut atb = [0.0; 3];
@@ -375,6 +413,14 @@ impl<'m> Sim<'m> {
         let mut eta = [0.0; 3];
         if solve_small(&mut ata, &mut atb, dm) {
             eta[..dm].copy_from_slice(&atb[..dm]);
+        }
+        // The platform's motion over the step at the heading halfway through it too (the
+        // chord of the arc).
+        let turn: f64 = (0..dm).map(|c| self.s[(p + 2, nm + c)] * eta[c]).sum();
+        if turn != 0.0 {
+            self.q_mid[p + 2] += 0.5 * turn;
+            model.sigma_into(&self.q_mid, &mut self.sigma);
+            model.s_into(&self.q_mid, &self.sigma, &mut self.s);
         }
         for r in 0..3 {
             self.odometry[r] += (0..dm)
@@ -420,9 +466,16 @@ impl<'m> Sim<'m> {
             v[r] = (0..ndof).map(|c| self.jbar3[(r, c)] * u[c]).sum();
         }
         let mut f = Vector3::zeros();
+        self.near = false;
         for k in 0..self.surfaces.len() {
             let s = &self.surfaces[k];
-            let Some(p) = s.penetration(&tool) else {
+            // Near: in front within the margin, or behind the plane within it or on the
+            // board (in contact however deep).
+            let closing = (-v.dot(&s.unit_normal())).max(0.0);
+            let margin = NEAR_CONTACT_M + 2.0 * closing * self.config.free_step_s;
+            let (d, penetration) = (s.signed_distance(&tool), s.penetration(&tool));
+            self.near |= d < margin && (d > -margin || penetration.is_some());
+            let Some(p) = penetration else {
                 continue;
             };
             let n = s.unit_normal();
@@ -775,14 +828,22 @@ impl<'m> Sim<'m> {
         };
         let loops = (dt / period).round().max(1.0) as usize;
         let slice = dt / loops as f64;
-        let steps = (slice / self.config.step_s).ceil().max(1.0) as usize;
-        let h = slice / steps as f64;
+        let mut h = slice;
         self.peak = Vector3::zeros();
         let mut first = true;
         'period: for _ in 0..loops {
             if self.drive == Drive::Velocity {
                 self.velocity_loops();
             }
+            // Fine steps in and near contact, free ones elsewhere (decided for each slice
+            // from the last contact evaluation).
+            let step = if self.near {
+                self.config.step_s
+            } else {
+                self.config.free_step_s.max(self.config.step_s)
+            };
+            let steps = (slice / step).ceil().max(1.0) as usize;
+            h = slice / steps as f64;
             for _ in 0..steps {
                 self.step(h);
                 // The state the step started from was the previous step's end: sense it (the
@@ -804,15 +865,7 @@ impl<'m> Sim<'m> {
                 }
             }
         }
-        let (q, u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
-        if !self.surfaces.is_empty() {
-            self.dynamics.reduced(self.model, &self.tree, &q, &u);
-            self.model.sigma_into(&q, &mut self.sigma);
-            self.model.s_into(&q, &self.sigma, &mut self.s);
-        }
-        self.contact = self.contact_force(&q, &u);
-        self.q = q;
-        self.u = u;
+        self.evaluate_contact();
         self.sense(self.contact, h);
         self.update_odometry();
     }
@@ -1090,23 +1143,28 @@ mod tests {
         -v[0]
     }
 
+    /// Without gravity, the tool moving at 0.2 m/s towards the board of [`board`] (+x),
+    /// `gap` before it.
+    fn toward_board(sim: &mut Sim<'_>, m: &Wmm, gap: f64) {
+        sim.set_gravity(false);
+        let mut q = m.home.clone();
+        let tool = m.ee_pose(&q).translation.vector;
+        q[m.platform_index()] += 1.2 - gap - tool.x;
+        let j = m.op_jbar(&q, crate::model::Operational::Position);
+        let pinv = j.clone().pseudo_inverse(1e-12).expect("pinv");
+        let mut u = vec![0.0; m.ndof()];
+        let du = &pinv * nalgebra::Vector3::new(0.2, 0.0, 0.0);
+        u[..du.len()].copy_from_slice(du.as_slice());
+        sim.set_state(&q, &u);
+    }
+
     #[test]
     fn an_impact_rebounds_with_the_restitution_of_the_board() {
         let m = robot("unicycle_2r.ron");
         for e in [0.2, 0.5, 0.8] {
             let scene = board(e);
             let mut sim = Sim::new(&m, Some(&scene), SimConfig::default());
-            sim.set_gravity(false);
-            // The tool moving at 0.2 m/s towards the board (+x), 5 cm before it.
-            let mut q = m.home.clone();
-            let tool = m.ee_pose(&q).translation.vector;
-            q[m.platform_index()] += 1.2 - 0.05 - tool.x;
-            let j = m.op_jbar(&q, crate::model::Operational::Position);
-            let pinv = j.clone().pseudo_inverse(1e-12).expect("pinv");
-            let mut u = vec![0.0; m.ndof()];
-            let du = &pinv * nalgebra::Vector3::new(0.2, 0.0, 0.0);
-            u[..du.len()].copy_from_slice(du.as_slice());
-            sim.set_state(&q, &u);
+            toward_board(&mut sim, &m, 0.05);
             let before = -normal_speed(&mut sim, &m);
             assert!((before - 0.2).abs() < 1e-9);
             let gamma = vec![0.0; sim.torque.len()];
@@ -1193,6 +1251,84 @@ mod tests {
             "odometry drift {drift} m over {travelled} m"
         );
         assert!((q[p + 2] - sim.q[p + 2]).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_castor_robots_odometry_does_not_drift_with_the_integration_step() {
+        // An arc with the castor trailing (it swivels within each step): with encoders of
+        // 2^20 counts the dead reckoning, by the midpoint rule, stays on the true pose at 1 ms
+        // and at 5 ms steps alike (at the step's start the castor's rows made the heading
+        // drift 0.4 mrad in 6 s at 1 ms and 3.6 mrad at 5 ms on experimental_contact.wmm).
+        let mut m = robot("unicycle_castor_6r.ron");
+        m.sensors.encoder_counts = Some(1 << 20);
+        for step in [1e-3, 5e-3] {
+            let config = SimConfig {
+                step_s: step,
+                free_step_s: step,
+                ..SimConfig::default()
+            };
+            let mut sim = Sim::new(&m, None, config);
+            sim.set_gravity(false);
+            let mut command = vec![0.0; m.ndof()];
+            let nm = m.n_arm();
+            for k in 0..600 {
+                // Forward, then turning one way and the other: the castor swivels.
+                command[nm] = 0.2;
+                command[nm + 1] = if k < 300 { 0.4 } else { -0.5 };
+                sim.apply(&command, 0.01).expect("steps");
+            }
+            let p = m.platform_index();
+            let odo = sim.odometry();
+            let drift = (odo[0] - sim.q[p]).hypot(odo[1] - sim.q[p + 1]);
+            let heading = (odo[2] - sim.q[p + 2]).abs();
+            assert!(drift < 5e-5, "{step} s steps: {drift} m");
+            assert!(heading < 5e-5, "{step} s steps: {heading} rad");
+        }
+    }
+
+    #[test]
+    fn free_steps_away_from_the_board_leave_an_impact_as_fine_steps_have_it() {
+        // The tool driven at 0.2 m/s into the board from 30 cm: at free steps of 5 ms (the
+        // default) the simulator steps at 1 ms within NEAR_CONTACT_M of the board, so that
+        // the approach, the impact's peak and the rebound match integration at 1 ms
+        // everywhere.
+        let m = robot("unicycle_2r.ron");
+        let scene = board(0.5);
+        let run = |free: f64| {
+            let config = SimConfig {
+                free_step_s: free,
+                ..SimConfig::default()
+            };
+            let mut sim = Sim::new(&m, Some(&scene), config);
+            toward_board(&mut sim, &m, 0.3);
+            let gamma = vec![0.0; sim.torque.len()];
+            let (mut peak, mut first) = (0.0f64, None);
+            for k in 0..200 {
+                sim.apply_torque(&gamma, 10e-3).expect("steps");
+                let f = nalgebra::Vector3::from(sim.contact_peak()).norm();
+                peak = peak.max(f);
+                if f > 0.0 && first.is_none() {
+                    first = Some(k);
+                }
+            }
+            (peak, first, sim.q.clone(), sim.u.clone())
+        };
+        let (fine, free) = (run(1e-3), run(5e-3));
+        assert!(fine.0 > 1.0, "the tool reached the board: {}", fine.0);
+        assert_eq!(fine.1, free.1, "the contact in the same period");
+        assert!(
+            (fine.0 - free.0).abs() < 1e-3 * fine.0,
+            "peaks {} and {} N",
+            fine.0,
+            free.0
+        );
+        let apart = fine
+            .2
+            .iter()
+            .zip(&free.2)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(apart < 1e-5, "configurations {apart} apart");
     }
 
     #[test]

@@ -42,8 +42,8 @@ pub const SCENE_UPDATE_SCHEMA: &str = r#"{
 }"#;
 
 fn stamp(t: f64) -> Value {
-    let ns = (t.max(0.0) * 1e9).round() as u64;
-    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+    let Stamp { sec, nsec } = Stamp::at(t);
+    json!({"sec": sec, "nsec": nsec})
 }
 
 fn vec3(v: &Vector3<f64>) -> Value {
@@ -71,43 +71,108 @@ pub fn frame_names(model: &Wmm) -> Vec<String> {
 }
 
 /// `foxglove.FrameTransforms`: every frame, and the operational set-point, as children of
-/// `world`.
-pub fn frame_transforms(
+/// `world`, JSON-encoded into `out` (cleared first): typed and borrowed, so that a tick
+/// allocates nothing once `out` has grown to a message's size.
+pub fn write_frame_transforms(
+    out: &mut Vec<u8>,
     names: &[String],
     frames: &[Isometry3<f64>],
     set_point: &Isometry3<f64>,
     t: f64,
-) -> Value {
-    let mut transforms: Vec<Value> = names
-        .iter()
-        .zip(frames)
-        .map(|(name, f)| {
-            json!({
-                "timestamp": stamp(t),
-                "parent_frame_id": "world",
-                "child_frame_id": name,
-                "translation": vec3(&f.translation.vector),
-                "rotation": quat(&f.rotation),
-            })
-        })
-        .collect();
-    transforms.push(json!({
-        "timestamp": stamp(t),
-        "parent_frame_id": "world",
-        "child_frame_id": "set_point",
-        "translation": {
-            "x": set_point.translation.x,
-            "y": set_point.translation.y,
-            "z": set_point.translation.z
+) -> Result<(), serde_json::Error> {
+    out.clear();
+    serde_json::to_writer(
+        out,
+        &FrameTransforms {
+            transforms: Transforms {
+                names,
+                frames,
+                set_point,
+                stamp: Stamp::at(t),
+            },
         },
-        "rotation": {
-            "x": set_point.rotation.i,
-            "y": set_point.rotation.j,
-            "z": set_point.rotation.k,
-            "w": set_point.rotation.w
-        },
-    }));
-    json!({ "transforms": transforms })
+    )
+}
+
+#[derive(serde::Serialize)]
+struct FrameTransforms<'a> {
+    transforms: Transforms<'a>,
+}
+
+/// The frames, then the set-point, each as a `foxglove.FrameTransform`.
+struct Transforms<'a> {
+    names: &'a [String],
+    frames: &'a [Isometry3<f64>],
+    set_point: &'a Isometry3<f64>,
+    stamp: Stamp,
+}
+
+impl serde::Serialize for Transforms<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let n = self.names.len().min(self.frames.len());
+        let mut seq = s.serialize_seq(Some(n + 1))?;
+        let frames = self.names.iter().map(String::as_str).zip(self.frames);
+        for (child, frame) in frames.chain([("set_point", self.set_point)]) {
+            seq.serialize_element(&Transform {
+                timestamp: self.stamp,
+                parent_frame_id: "world",
+                child_frame_id: child,
+                translation: Xyz {
+                    x: frame.translation.x,
+                    y: frame.translation.y,
+                    z: frame.translation.z,
+                },
+                rotation: Xyzw {
+                    x: frame.rotation.i,
+                    y: frame.rotation.j,
+                    z: frame.rotation.k,
+                    w: frame.rotation.w,
+                },
+            })?;
+        }
+        seq.end()
+    }
+}
+
+#[derive(serde::Serialize, Clone, Copy)]
+struct Stamp {
+    sec: u64,
+    nsec: u64,
+}
+
+impl Stamp {
+    fn at(t: f64) -> Stamp {
+        let ns = (t.max(0.0) * 1e9).round() as u64;
+        Stamp {
+            sec: ns / 1_000_000_000,
+            nsec: ns % 1_000_000_000,
+        }
+    }
+}
+
+#[derive(serde::Serialize)]
+struct Transform<'a> {
+    timestamp: Stamp,
+    parent_frame_id: &'a str,
+    child_frame_id: &'a str,
+    translation: Xyz,
+    rotation: Xyzw,
+}
+
+#[derive(serde::Serialize)]
+struct Xyz {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(serde::Serialize)]
+struct Xyzw {
+    x: f64,
+    y: f64,
+    z: f64,
+    w: f64,
 }
 
 fn entity(id: &str, frame: &str, t: f64, parts: Value) -> Value {

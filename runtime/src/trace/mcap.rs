@@ -9,7 +9,10 @@ use std::{
 
 use mcap::{Writer, records::MessageHeader};
 
-use super::{Event, Sample, TraceError, TraceSink, foxglove, metadata::Metadata};
+use super::{
+    Event, Sample, TraceError, TraceSink, foxglove,
+    metadata::{Metadata, RunRecord},
+};
 use crate::{files::scene::Scene, model::Wmm};
 
 pub const STATE_TOPIC: &str = "/wmm/state";
@@ -67,6 +70,8 @@ pub struct McapTrace<W: Write + Seek> {
     cap: Option<u64>,
     /// Foxglove's channels, when the robot was given ([`McapTrace::with_robot`]).
     foxglove: Option<Foxglove>,
+    /// The state message's encoding, reused from tick to tick.
+    buffer: Vec<u8>,
 }
 
 /// What the Foxglove channels need: the robot (its frames at each sample's q) and the
@@ -76,6 +81,8 @@ struct Foxglove {
     names: Vec<String>,
     frames: Vec<nalgebra::Isometry3<f64>>,
     tf: u16,
+    /// The `/tf` message's encoding, reused from tick to tick.
+    buffer: Vec<u8>,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
@@ -122,6 +129,7 @@ impl<W: Write + Seek> McapTrace<W> {
             written: 0,
             cap: None,
             foxglove: None,
+            buffer: Vec::new(),
         })
     }
 
@@ -169,6 +177,7 @@ impl<W: Write + Seek> McapTrace<W> {
             frames: vec![nalgebra::Isometry3::identity(); model.n_frames()],
             model: model.clone(),
             tf,
+            buffer: Vec::new(),
         });
         Ok(self)
     }
@@ -211,6 +220,17 @@ impl<W: Write + Seek> McapTrace<W> {
         self.writer.finish().map_err(err)?;
         Ok(())
     }
+
+    /// [`McapTrace::finish`] after the `wmm.run` metadata record of how long the run took.
+    pub fn finish_with(mut self, run: &RunRecord) -> Result<(), TraceError> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: super::metadata::RUN_RECORD.into(),
+                metadata: run.to_map(),
+            })
+            .map_err(err)?;
+        self.finish()
+    }
 }
 
 impl<W: Write + Seek> TraceSink for McapTrace<W> {
@@ -220,8 +240,14 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
     }
 
     fn sample(&mut self, sample: &Sample) -> Result<(), TraceError> {
-        let data = serde_json::to_vec(sample).map_err(err)?;
-        self.write(self.state, sample.t, &data)?;
+        // Encoded into the reused buffer: a tick allocates nothing here.
+        let mut data = std::mem::take(&mut self.buffer);
+        data.clear();
+        let written = serde_json::to_writer(&mut data, sample)
+            .map_err(err)
+            .and_then(|()| self.write(self.state, sample.t, &data));
+        self.buffer = data;
+        written?;
         if let Some(fg) = &mut self.foxglove {
             fg.model.frames(&sample.q, &mut fg.frames);
             // The set-point frame: its coordinates as the space has them (the tool's height
@@ -231,12 +257,15 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
                 .map_or(tool, |op| {
                     crate::model::coordinates::frame_of(op, &sample.xi_ref, &tool)
                 });
-            let tf = serde_json::to_vec(&foxglove::frame_transforms(
-                &fg.names, &fg.frames, &set_point, sample.t,
-            ))
-            .map_err(err)?;
+            let mut tf = std::mem::take(&mut fg.buffer);
+            foxglove::write_frame_transforms(&mut tf, &fg.names, &fg.frames, &set_point, sample.t)
+                .map_err(err)?;
             let tf_id = fg.tf;
-            self.write(tf_id, sample.t, &tf)?;
+            let written = self.write(tf_id, sample.t, &tf);
+            if let Some(fg) = &mut self.foxglove {
+                fg.buffer = tf;
+            }
+            written?;
         }
         Ok(())
     }

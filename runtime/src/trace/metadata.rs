@@ -41,6 +41,62 @@ pub struct Metadata {
     pub parameters: String,
 }
 
+/// The name of the metadata record of how the run went, written as the trace is finished
+/// ([`RunRecord`]).
+pub const RUN_RECORD: &str = "wmm.run";
+
+/// How long a run took: its mission time and its wall-clock time (the whole run: the
+/// controller, the backend, the trace). Written as the `wmm.run` metadata record when the run
+/// ended with a result.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunRecord {
+    /// Mission time at the end, s.
+    pub mission_s: f64,
+    /// Wall-clock time of the run, s.
+    pub wall_s: f64,
+}
+
+impl RunRecord {
+    /// Mission time over wall time: how many times faster than real time the run went.
+    pub fn real_time_factor(&self) -> f64 {
+        self.mission_s / self.wall_s
+    }
+
+    /// As the MCAP record's map of strings (seconds to the microsecond, the factor to three
+    /// significant digits).
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        BTreeMap::from([
+            ("mission_s".to_string(), format!("{:.6}", self.mission_s)),
+            ("wall_s".to_string(), format!("{:.6}", self.wall_s)),
+            (
+                "real_time_factor".to_string(),
+                format!("{:.3}", self.real_time_factor()),
+            ),
+        ])
+    }
+
+    /// From the MCAP record's map of strings; `None` if a time is missing or not a number
+    /// (a foreign record of the same name).
+    pub fn from_map(map: &BTreeMap<String, String>) -> Option<RunRecord> {
+        let number = |key: &str| map.get(key)?.parse::<f64>().ok().filter(|v| v.is_finite());
+        Some(RunRecord {
+            mission_s: number("mission_s")?,
+            wall_s: number("wall_s")?,
+        })
+    }
+}
+
+/// The line `wmm run` and `wmm trace summary` print of a [`RunRecord`]: `real time: 9.740 s
+/// in 0.120 s, 81× real time`.
+pub fn real_time_line(run: &RunRecord) -> String {
+    format!(
+        "real time: {:.3} s in {:.3} s, {:.0}× real time",
+        run.mission_s,
+        run.wall_s,
+        run.real_time_factor()
+    )
+}
+
 /// Why a metadata record cannot be read.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MetadataError(pub String);
@@ -170,6 +226,23 @@ mod tests {
         assert_eq!(m.mission, "m");
         assert_eq!((m.seed, m.platform_index), (None, None));
         assert!(m.constraints.is_empty());
+    }
+
+    #[test]
+    fn the_run_record_is_read_back_and_a_foreign_one_is_ignored() {
+        let run = RunRecord {
+            mission_s: 9.74,
+            wall_s: 0.125,
+        };
+        let map = run.to_map();
+        assert_eq!(map["real_time_factor"], "77.920");
+        assert_eq!(RunRecord::from_map(&map), Some(run));
+        assert_eq!(
+            real_time_line(&run),
+            "real time: 9.740 s in 0.125 s, 78× real time"
+        );
+        let foreign = BTreeMap::from([("wall_s".to_string(), "soon".to_string())]);
+        assert_eq!(RunRecord::from_map(&foreign), None);
     }
 
     #[test]

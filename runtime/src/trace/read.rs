@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use super::{
     Event, Sample, foxglove,
     mcap::{EVENTS_TOPIC, STATE_TOPIC},
-    metadata::{self, Metadata},
+    metadata::{self, Metadata, RunRecord},
 };
 
 /// What a trace file holds, read once.
@@ -31,6 +31,8 @@ pub struct Trace {
     pub footprint: Option<(f64, f64, f64)>,
     /// The reading stopped at a broken record (a file cut short): why.
     pub truncated: Option<String>,
+    /// How long the run took (the `wmm.run` record; none in a trace cut short or older).
+    pub run: Option<RunRecord>,
 }
 
 /// Why bytes are not a wmm trace.
@@ -56,14 +58,18 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
         return Err(bad("it does not start with the MCAP magic bytes".into()));
     }
     let mut trace = Trace::default();
-    // The metadata record (written first, outside the chunks).
+    // The metadata records: the mission's (written first, outside the chunks) and the run's
+    // (written last, before the summary).
     let reader = mcap::read::LinearReader::new(bytes).map_err(|e| bad(e.to_string()))?;
     for record in reader {
         match record {
             Ok(mcap::records::Record::Metadata(m)) if m.name == metadata::RECORD => {
                 trace.metadata = Metadata::from_map(&m.metadata).map_err(|e| bad(e.to_string()))?;
-                break;
             }
+            Ok(mcap::records::Record::Metadata(m)) if m.name == metadata::RUN_RECORD => {
+                trace.run = RunRecord::from_map(&m.metadata);
+            }
+            Ok(mcap::records::Record::DataEnd(_)) => break,
             Ok(_) => {}
             Err(_) => break,
         }
