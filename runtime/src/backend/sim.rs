@@ -176,10 +176,11 @@ pub struct Sim<'m> {
     collided: Option<super::collision::Collision>,
     /// The scene's scripted signals (`Scene::signals`).
     scene_signals: Vec<ScriptedSignal>,
-    /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act) and two vectors of the loops' mode
-    /// bound ([`Sim::loop_gains`]).
+    /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act), G = dt·K^½XK^½ and two vectors of
+    /// the loops' mode bound ([`Sim::loop_gains`]).
     ainv_m: DMatrix<f64>,
     x_act: DMatrix<f64>,
+    g_mode: DMatrix<f64>,
     mode: [Vec<f64>; 2],
     /// `drives: Model`: each input's integral of its velocity error, and M̄ᵀM̄ (ndof × ndof)
     /// with its factor ([`Sim::model_loops`]).
@@ -296,6 +297,7 @@ impl<'m> Sim<'m> {
             collided: None,
             ainv_m: DMatrix::zeros(ndof, n_act),
             x_act: DMatrix::zeros(n_act, n_act),
+            g_mode: DMatrix::zeros(n_act, n_act),
             mode: [zeros(n_act), zeros(n_act)],
             input_integral: zeros(ndof),
             mtm: DMatrix::zeros(ndof, ndof),
@@ -630,14 +632,19 @@ impl<'m> Sim<'m> {
     /// unit eigenvector, by power iteration (in `mode[0]`).
     fn largest_mode(&mut self, dt: f64) -> f64 {
         let na = self.coord.len();
+        // G once (its square roots out of the iterations).
+        for i in 0..na {
+            for j in 0..na {
+                self.g_mode[(i, j)] =
+                    dt * (self.gain[i] * self.gain[j]).sqrt() * self.x_act[(i, j)];
+            }
+        }
         let [v, w] = &mut self.mode;
         v.fill(1.0 / (na as f64).sqrt());
         let mut lambda = 0.0;
         for _ in 0..60 {
             for (i, wi) in w.iter_mut().enumerate() {
-                *wi = (0..na)
-                    .map(|j| dt * (self.gain[i] * self.gain[j]).sqrt() * self.x_act[(i, j)] * v[j])
-                    .sum();
+                *wi = (0..na).map(|j| self.g_mode[(i, j)] * v[j]).sum();
             }
             let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
             if !(norm > 0.0 && norm.is_finite()) {
@@ -957,8 +964,21 @@ fn solve_small(a: &mut [[f64; 3]; 3], b: &mut [f64; 3], n: usize) -> bool {
 
 /// The rebound of a unit-mass, unit-stiffness contact with damping ratio ζ whose force may not
 /// pull (it separates when k p + c ṗ reaches 0, before p does): the exit speed over the entry
-/// speed, integrated in dimensionless time.
+/// speed. Under-damped (ζ < 1) in closed form: p = e^(−ζt) sin(ω t)/ω, ω = √(1 − ζ²), and the
+/// force ∝ e^(−ζt) (A sin ωt + B cos ωt), A = (1 − 2ζ²)/ω, B = 2ζ, vanishes first at
+/// ω t = π − atan2(B, A) (p still positive there); otherwise [`rebound_integrated`].
 fn rebound(zeta: f64) -> f64 {
+    if !(0.0..1.0).contains(&zeta) {
+        return rebound_integrated(zeta);
+    }
+    let w = (1.0 - zeta * zeta).sqrt();
+    let t = (std::f64::consts::PI - (2.0 * zeta).atan2((1.0 - 2.0 * zeta * zeta) / w)) / w;
+    let (sin, cos) = (w * t).sin_cos();
+    -(-zeta * t).exp() * (cos - zeta * sin / w)
+}
+
+/// [`rebound`] integrated in dimensionless time (RK4 at 1e-4).
+fn rebound_integrated(zeta: f64) -> f64 {
     let (mut x, mut v) = (0.0f64, 1.0f64);
     let h = 1e-4;
     let f = |x: f64, v: f64| -(x + 2.0 * zeta * v).max(0.0);
@@ -1467,6 +1487,25 @@ mod tests {
             sim.apply(&command, 5e-3).expect("steps");
         }
         assert!((sim.u[1] - 0.5).abs() < 1e-3, "elbow at {} rad/s", sim.u[1]);
+    }
+
+    #[test]
+    fn the_closed_form_rebound_is_the_integrated_one() {
+        // Under-damped, the closed form against RK4 at 1e-4 in dimensionless time (whose
+        // exit is found to a step: the speed within about 1e-4).
+        for k in 0..40 {
+            let zeta = 0.999 * f64::from(k) / 39.0;
+            let (closed, integrated) = (rebound(zeta), rebound_integrated(zeta));
+            assert!(
+                (closed - integrated).abs() < 2e-4,
+                "ζ = {zeta}: {closed} against {integrated}"
+            );
+        }
+        assert!((rebound(0.0) - 1.0).abs() < 1e-12, "undamped: elastic");
+        // And the damping ratio found for a restitution gives it back.
+        for e in [0.05, 0.2, 0.5, 0.8, 0.95] {
+            assert!((rebound(damping_ratio(e)) - e).abs() < 1e-9, "e = {e}");
+        }
     }
 
     #[test]
