@@ -195,6 +195,11 @@ pub struct Sim<'m> {
 /// either side, plus twice what the tool closes on it in a free step).
 pub const NEAR_CONTACT_M: f64 = 0.02;
 
+/// Beyond this distance from every board's plane (m) the contact evaluation stops at the tool's
+/// position: no force, not near ([`NEAR_CONTACT_M`]); it is what the tool would cover in one
+/// free step at 50 m/s.
+const FAR_FROM_BOARD_M: f64 = 0.25;
+
 /// The largest fraction of its error a velocity loop may take off its axis' rate in one
 /// actuator period, on the axis' free inertia ([`Sim::loop_gains`]). Below 1 (no overshoot
 /// on one axis); two fully coupled axes both at the bound leave their common mode a factor
@@ -458,11 +463,19 @@ impl<'m> Sim<'m> {
             return Vector3::zeros();
         }
         self.model.frames(q, &mut self.frames);
+        // Far from every board (farther than the tool moves in a step at 50 m/s): no force,
+        // not near, and no Jacobian to form.
+        let tool = self.frames[self.frames.len() - 1].translation.vector;
+        if self.surfaces.iter().all(|s| {
+            s.signed_distance(&tool).abs() > FAR_FROM_BOARD_M && s.penetration(&tool).is_none()
+        }) {
+            self.near = false;
+            return Vector3::zeros();
+        }
         self.model
             .jacobian_into(&self.frames, &[0, 1, 2], &mut self.j3);
         self.j3.mul_to(&self.s, &mut self.jbar3);
         let ndof = u.len();
-        let tool = self.frames[self.frames.len() - 1].translation.vector;
         let mut v = Vector3::zeros();
         for r in 0..3 {
             v[r] = (0..ndof).map(|c| self.jbar3[(r, c)] * u[c]).sum();
