@@ -212,6 +212,10 @@ pub const LOOP_STEP_FRACTION: f64 = 0.9;
 /// period: −0.6 at the bound, decaying), [`Sim::loop_gains`].
 pub const LOOP_MODE_BOUND: f64 = 1.6;
 
+/// How far above [`LOOP_MODE_BOUND`] a mode is taken as at it (relative): the error stays
+/// decaying (1 − 1.6 × 1.005 = −0.608 per period).
+const MODE_TOLERANCE: f64 = 5e-3;
+
 impl<'m> Sim<'m> {
     /// The robot at rest at home, among the scene's boards.
     pub fn new(model: &'m Wmm, scene: Option<&Scene>, config: SimConfig) -> Self {
@@ -629,7 +633,10 @@ impl<'m> Sim<'m> {
         }
         for _ in 0..8 {
             let lambda = self.largest_mode(dt);
-            if lambda <= LOOP_MODE_BOUND {
+            // Within the power iteration's own tolerance and a little more: each lowering
+            // brings λ towards the bound from above without reaching it, and at the bound
+            // itself (most updates of a coupled arm) eight rounds went by for a last 0.3 %.
+            if lambda <= LOOP_MODE_BOUND * (1.0 + MODE_TOLERANCE) {
                 return;
             }
             let v = &self.mode[0];
