@@ -25,7 +25,8 @@ use crate::{
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
     /// Integration step in contact and near it, s: the tool within [`NEAR_CONTACT_M`] of a
-    /// board, plus what it closes on it in two free steps (the board's stiffness needs it).
+    /// board, plus twice what it closes on it before the next choice of the step (the board's
+    /// stiffness needs it).
     pub step_s: f64,
     /// Integration step away from the boards, s (at most the actuator period: the torques are
     /// held between two loop updates, the dynamics smooth there). RK4 at 5 ms leaves the
@@ -189,10 +190,15 @@ pub struct Sim<'m> {
     /// Whether the last contact evaluation found the tool near a board ([`NEAR_CONTACT_M`]):
     /// the next steps are of [`SimConfig::step_s`].
     near: bool,
+    /// How long the step size chosen holds, s (a slice of the period: the actuator period, or
+    /// under torque the whole command's), at least a free step: what the tool may close on
+    /// a board before the next choice.
+    horizon: f64,
 }
 
 /// How near a board the tool is integrated at [`SimConfig::step_s`] (m from its plane, on
-/// either side, plus twice what the tool closes on it in a free step).
+/// either side, plus twice what the tool closes on it before the step size is chosen again:
+/// a slice of the period, at least a free step).
 pub const NEAR_CONTACT_M: f64 = 0.02;
 
 /// Beyond this distance from every board's plane (m) the contact evaluation stops at the tool's
@@ -311,6 +317,7 @@ impl<'m> Sim<'m> {
             input_integral: zeros(ndof),
             mtm: DMatrix::zeros(ndof, ndof),
             near: false,
+            horizon: config.free_step_s,
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
         sim.reset_odometry();
@@ -491,7 +498,7 @@ impl<'m> Sim<'m> {
             // Near: in front within the margin, or behind the plane within it or on the
             // board (in contact however deep).
             let closing = (-v.dot(&s.unit_normal())).max(0.0);
-            let margin = NEAR_CONTACT_M + 2.0 * closing * self.config.free_step_s;
+            let margin = NEAR_CONTACT_M + 2.0 * closing * self.horizon;
             let (d, penetration) = (s.signed_distance(&tool), s.penetration(&tool));
             self.near |= d < margin && (d > -margin || penetration.is_some());
             let Some(p) = penetration else {
@@ -855,6 +862,7 @@ impl<'m> Sim<'m> {
         };
         let loops = (dt / period).round().max(1.0) as usize;
         let slice = dt / loops as f64;
+        self.horizon = slice.max(self.config.free_step_s);
         let mut h = slice;
         self.peak = Vector3::zeros();
         let mut first = true;
