@@ -137,14 +137,16 @@ pub(super) struct Run<'a> {
     new_events: Vec<Event>,
     events: Vec<Event>,
     /// The kinematic redundancy velocity the torque command follows, its direction before
-    /// α_v (this tick's and the last one's: its rate is fed forward), and the Gram matrix of
-    /// the manipulability reading.
+    /// α_v at the last tick (`Core::c_direction`'s: its rate is fed forward), and the Gram
+    /// matrix of the manipulability reading.
     redundancy: Vec<f64>,
-    direction: Vec<f64>,
     direction_last: Vec<f64>,
+    gram: nalgebra::DMatrix<f64>,
+    /// Under torque control, the velocities the floor predicted one period ahead (NaN before
+    /// the first), and the velocities it predicts from this tick (the measured ones plus the
+    /// last prediction's error where that made them grow).
     predicted: Vec<f64>,
     ahead_from: Vec<f64>,
-    gram: nalgebra::DMatrix<f64>,
 }
 
 impl std::fmt::Debug for Run<'_> {
@@ -219,7 +221,6 @@ impl<'a> Run<'a> {
             accel: vec![0.0; model.ndof()],
             gram: nalgebra::DMatrix::zeros(ws.jbar.nrows(), ws.jbar.nrows()),
             redundancy: vec![0.0; ws.jbar.ncols()],
-            direction: vec![0.0; ws.jbar.ncols()],
             direction_last: vec![0.0; ws.jbar.ncols()],
             predicted: vec![f64::NAN; model.ndof()],
             ahead_from: vec![0.0; model.ndof()],
@@ -598,16 +599,15 @@ impl<'a> Run<'a> {
                 // The rate of c_red fed forward: α_v times that of its direction (α_v
                 // follows the measured velocity: differentiated, the measurement's own
                 // changes would be fed back).
-                std::mem::swap(&mut self.direction, &mut self.direction_last);
-                self.direction.copy_from_slice(&self.core.c_direction);
                 reference_rate(
-                    &self.direction,
+                    &self.core.c_direction,
                     &self.direction_last,
                     self.mission.period_s,
                     &self.core.c_max,
                     config.torque_gains.null_rate,
                     &mut tw.reference_rate,
                 );
+                self.direction_last.copy_from_slice(&self.core.c_direction);
                 for r in &mut tw.reference_rate {
                     *r *= alpha_v;
                 }
