@@ -2,35 +2,26 @@
 
 use std::path::Path;
 
-use wmm_lang::ir::StateKind;
-
 use crate::{exit::Exit, load};
 
 pub fn check(file: &Path, overrides: &[(String, String)]) -> Exit {
-    match load::load(file, overrides) {
-        Ok(l) => {
-            let tasks = l
-                .mission
-                .states
-                .iter()
-                .filter(|s| matches!(s.kind, StateKind::Task(_)))
-                .count();
-            let finals = l.mission.states.len() - tasks;
-            crate::exit::write_stdout(&format!(
-                "ok: mission \"{}\": {tasks} task{}, {finals} final state{}, robot {} (n {}, ndof {}){}\n",
-                l.mission.name,
-                if tasks == 1 { "" } else { "s" },
-                if finals == 1 { "" } else { "s" },
-                l.model.name,
-                l.model.n(),
-                l.model.ndof(),
-                match l.warnings {
-                    0 => String::new(),
-                    1 => ", 1 warning".to_string(),
-                    w => format!(", {w} warnings"),
-                }
-            ))
-        }
+    match load::check(file, overrides) {
+        Ok((o, warnings)) => crate::exit::write_stdout(&format!(
+            "ok: mission \"{}\": {} task{}, {} final state{}, robot {} (n {}, ndof {}){}\n",
+            o.mission,
+            o.tasks,
+            if o.tasks == 1 { "" } else { "s" },
+            o.finals,
+            if o.finals == 1 { "" } else { "s" },
+            o.robot,
+            o.n,
+            o.ndof,
+            match warnings {
+                0 => String::new(),
+                1 => ", 1 warning".to_string(),
+                w => format!(", {w} warnings"),
+            }
+        )),
         Err(exit) => exit,
     }
 }

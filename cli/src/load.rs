@@ -25,7 +25,6 @@ pub struct Loaded {
     pub robot_path: PathBuf,
     pub scene_path: Option<PathBuf>,
     pub source: String,
-    pub warnings: usize,
 }
 
 /// The largest mission, robot, scene, URDF or input file read, bytes.
@@ -86,10 +85,13 @@ fn print(reports: &[FileReport]) {
 /// Reads, compiles and checks `file` with the parameter `overrides` (name, value), loads its
 /// robot and scene and checks the mission against them; prints diagnostics (warnings too).
 pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit> {
-    let source = read(file)?;
-    let loaded = project::load(file, &source, overrides, &mut read_referenced);
+    let mut loaded = project::load(file, read(file)?, overrides, &mut read_referenced);
     print(&loaded.reports);
-    let warnings = loaded.warnings();
+    let source = loaded
+        .reports
+        .first_mut()
+        .map(|r| std::mem::take(&mut r.src))
+        .unwrap_or_default();
     match loaded.project {
         Some(p) => Ok(Loaded {
             mission: p.mission,
@@ -99,17 +101,33 @@ pub fn load(file: &Path, overrides: &[(String, String)]) -> Result<Loaded, Exit>
             robot_path: p.robot_path,
             scene_path: p.scene_path,
             source,
-            warnings,
         }),
-        None => {
-            let errors = loaded.errors();
-            eprintln!(
-                "error: `{}` has {errors} error{}",
-                file.display(),
-                if errors == 1 { "" } else { "s" }
-            );
-            Err(Exit::InvalidInput)
-        }
+        None => Err(failed(file, &loaded)),
+    }
+}
+
+/// Says how many errors `file` has; exits 1.
+fn failed(file: &Path, loaded: &project::Loaded) -> Exit {
+    let errors = loaded.errors();
+    eprintln!(
+        "error: `{}` has {errors} error{}",
+        file.display(),
+        if errors == 1 { "" } else { "s" }
+    );
+    Exit::InvalidInput
+}
+
+/// [`load`] for `wmm check`: every diagnostic printed, the mission not lowered; its outline
+/// and number of warnings when it has no error.
+pub fn check(
+    file: &Path,
+    overrides: &[(String, String)],
+) -> Result<(project::Outline, usize), Exit> {
+    let loaded = project::check(file, read(file)?, overrides, &mut read_referenced);
+    print(&loaded.reports);
+    match &loaded.outline {
+        Some(outline) => Ok((outline.clone(), loaded.warnings())),
+        None => Err(failed(file, &loaded)),
     }
 }
 

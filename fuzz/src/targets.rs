@@ -270,16 +270,31 @@ fn rendered(diagnostics: &[Diagnostic], src: &str) -> Result<(), String> {
     Ok(())
 }
 
+fn codes_of(reports: &[project::FileReport]) -> Vec<Vec<&'static str>> {
+    reports.iter().map(|r| codes(&r.diagnostics)).collect()
+}
+
 fn mission(files: &Files, input: &[u8]) -> Outcome {
     let src = String::from_utf8_lossy(input);
     let loaded = project::load(
         Path::new("missions/fuzz.wmm"),
-        &src,
+        src.to_string(),
         &[],
         &mut |p: &Path| files.read(p),
     );
     for r in &loaded.reports {
         rendered(&r.diagnostics, &r.src)?;
+    }
+    // `wmm check`'s loader says the same, without lowering.
+    let checked = project::check(
+        Path::new("missions/fuzz.wmm"),
+        src.to_string(),
+        &[],
+        &mut |p: &Path| files.read(p),
+    );
+    if checked.outline != loaded.outline || codes_of(&checked.reports) != codes_of(&loaded.reports)
+    {
+        return Err("`check` and `load` disagree".into());
     }
     let compiled = wmm_lang::compile(&src);
     rendered(&compiled.diagnostics, &src)?;

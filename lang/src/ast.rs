@@ -2,9 +2,12 @@
 //! the parser could not build is absent and a diagnostic says why.
 
 pub use crate::ir::Cmp;
-use crate::span::{Span, Spanned};
+use crate::{
+    name::Name,
+    span::{Span, Spanned},
+};
 
-pub type Ident = Spanned<String>;
+pub type Ident = Spanned<Name>;
 
 /// A whole file: at most one mission (absent when the header could not be parsed).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -270,7 +273,8 @@ impl Statement {
                 }
                 out.push(&mut mv.profile.vmax);
                 out.push(&mut mv.profile.amax);
-                if let Some((w, a)) = &mut mv.profile.angular {
+                if let Some(wa) = &mut mv.profile.angular {
+                    let (w, a) = &mut **wa;
                     out.push(w);
                     out.push(a);
                 }
@@ -285,7 +289,8 @@ impl Statement {
             Statement::Teleop(t) => {
                 out.push(&mut t.limits.vmax);
                 out.push(&mut t.limits.amax);
-                if let Some((w, a)) = &mut t.limits.angular {
+                if let Some(wa) = &mut t.limits.angular {
+                    let (w, a) = &mut **wa;
                     out.push(w);
                     out.push(a);
                 }
@@ -348,7 +353,7 @@ pub struct Trapezoid {
     pub vmax: Quantity,
     pub amax: Quantity,
     /// `, wmax W, wamax B`: the tool's angular speed and acceleration bounds.
-    pub angular: Option<(Quantity, Quantity)>,
+    pub angular: Option<Box<(Quantity, Quantity)>>,
     pub span: Span,
 }
 
@@ -392,7 +397,7 @@ pub struct Use {
 pub struct Transition {
     pub guard: Guard,
     /// `for DURATION`: the guard must hold that long without a break.
-    pub hold: Option<Quantity>,
+    pub hold: Option<Box<Quantity>>,
     pub target: Ident,
     pub span: Span,
 }
@@ -458,7 +463,7 @@ pub struct Final {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quantity {
     pub value: f64,
-    pub unit: Option<Spanned<String>>,
+    pub unit: Option<Spanned<Name>>,
     pub span: Span,
     /// Written as a parameter's name: `value` and `unit` are the parameter's once resolved.
     pub param: Option<Ident>,

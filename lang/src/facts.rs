@@ -203,14 +203,14 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
         }
         for a in &c.potential.args {
             if let Arg::Name(j) = a {
-                if !r.joints.contains(&j.node) {
+                if !r.joints.iter().any(|x| *x == *j.node) {
                     out.push(crate::codes::check::unknown_joint(
                         &r.name,
                         &j.node,
                         searches.allow(&r.joints[..]),
                         j.span,
                     ));
-                } else if r.unlimited.contains(&j.node) {
+                } else if r.unlimited.iter().any(|x| *x == *j.node) {
                     out.push(crate::codes::check::unlimited_joint(
                         &r.name, &j.node, j.span,
                     ));

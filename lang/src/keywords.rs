@@ -82,8 +82,32 @@ pub const KEYWORDS: &[(&str, Kind)] = &[
     ("not", Kind::Reserved),
 ];
 
+/// The keywords by their first letter (every keyword is lowercase ASCII): a word is compared
+/// with the few that share its first letter, not with all sixty (the parser asks of every word).
+fn by_letter() -> &'static [Vec<(&'static str, Kind)>; 26] {
+    static TABLE: std::sync::OnceLock<[Vec<(&'static str, Kind)>; 26]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut table: [Vec<(&'static str, Kind)>; 26] = Default::default();
+        for &(w, k) in KEYWORDS {
+            if let Some(slot) = w
+                .bytes()
+                .next()
+                .and_then(|c| table.get_mut(usize::from(c.wrapping_sub(b'a'))))
+            {
+                slot.push((w, k));
+            }
+        }
+        table
+    })
+}
+
 fn kind(word: &str) -> Option<Kind> {
-    KEYWORDS.iter().find(|(w, _)| *w == word).map(|&(_, k)| k)
+    let first = word.bytes().next()?;
+    by_letter()
+        .get(usize::from(first.wrapping_sub(b'a')))?
+        .iter()
+        .find(|(w, _)| *w == word)
+        .map(|&(_, k)| k)
 }
 
 /// A keyword of the language: never a unit, whatever follows a number.
@@ -130,5 +154,13 @@ mod tests {
         assert!(is_reserved("and") && !starts_line("and"));
         assert!(is_keyword("limits") && !is_reserved("limits"));
         assert!(!is_keyword("approach"));
+        assert!(!is_keyword("") && !is_keyword("Task") && !is_keyword("_on") && !is_keyword("é"));
+        // The table by first letter holds every keyword.
+        assert!(KEYWORDS.iter().all(|(w, k)| kind(w) == Some(*k)));
+        assert!(
+            KEYWORDS
+                .iter()
+                .all(|(w, _)| w.bytes().all(|c| c.is_ascii_lowercase() || c == b'_'))
+        );
     }
 }

@@ -17,6 +17,7 @@ pub mod fmt;
 pub mod ir;
 mod keywords;
 mod lower;
+mod name;
 mod params;
 mod parse;
 pub mod span;
@@ -36,12 +37,30 @@ pub struct Compiled {
     ast: ast::File,
     pub diagnostics: Vec<Diagnostic>,
     pub references: References,
+    /// The lowered mission: [`compile`] lowers a mission without error, [`check`] leaves it to
+    /// [`Compiled::lower`].
     pub mission: Option<ir::Mission>,
+    params: Vec<ir::Param>,
 }
 
 impl Compiled {
     pub fn has_errors(&self) -> bool {
         diag::has_errors(&self.diagnostics)
+    }
+
+    /// The mission lowered to the IR (the caller has found no error in it: a mission in error
+    /// lowers to something the runtime must not run).
+    pub fn lower(&self) -> ir::Mission {
+        let mut m = lower::lower(&self.ast);
+        m.params = self.params.clone();
+        m
+    }
+
+    /// The mission's name and its numbers of tasks and final states (`None` when the header did
+    /// not parse).
+    pub fn outline(&self) -> Option<(&str, usize, usize)> {
+        let m = self.ast.mission.as_ref()?;
+        Some((&m.name.node, m.tasks().count(), m.finals().count()))
     }
 }
 
@@ -100,22 +119,27 @@ pub fn compile(src: &str) -> Compiled {
 
 /// [`compile`] with parameter overrides (name, value as written: `("speed", "0.2 m/s")`).
 pub fn compile_with(src: &str, overrides: &[(String, String)]) -> Compiled {
+    let mut compiled = check(src, overrides);
+    if !compiled.has_errors() {
+        compiled.mission = Some(compiled.lower());
+    }
+    compiled
+}
+
+/// Parses and checks a mission with parameter overrides, without lowering it (`wmm check`
+/// needs only the diagnostics; the IR of a large mission is as large again as its syntax
+/// tree).
+pub fn check(src: &str, overrides: &[(String, String)]) -> Compiled {
     let (mut ast, mut diagnostics) = parse::parse(src);
     let (param_diags, params) = params::resolve(&mut ast, overrides);
     diagnostics.extend(param_diags);
     diagnostics.extend(check::check(&ast));
     diagnostics.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
-    let mission = if diag::has_errors(&diagnostics) {
-        None
-    } else {
-        let mut m = lower::lower(&ast);
-        m.params = params;
-        Some(m)
-    };
     Compiled {
         references: References::of(&ast),
         ast,
         diagnostics,
-        mission,
+        mission: None,
+        params,
     }
 }

@@ -5,6 +5,8 @@
 
 use std::collections::HashMap;
 
+use crate::name::FxBuild;
+
 use crate::{
     ast::{self, Guard, Item, Statement},
     ir,
@@ -22,7 +24,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
     let Some(m) = &file.mission else {
         unreachable!("lowering is only called on a checked mission")
     };
-    let mut ids = HashMap::new();
+    let mut ids: HashMap<&str, usize, FxBuild> = HashMap::default();
     let mut order = Vec::new();
     for item in &m.items {
         let name = match item {
@@ -36,7 +38,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         }
     }
     let constraints: Vec<ir::Constraint> = m.constraints().map(lower_constraint).collect();
-    let constraint_ids: HashMap<&str, usize> = m
+    let constraint_ids: HashMap<&str, usize, FxBuild> = m
         .constraints()
         .enumerate()
         .map(|(k, c)| (c.name.node.as_str(), k))
@@ -66,7 +68,7 @@ pub fn lower(file: &ast::File) -> ir::Mission {
     for item in &m.items {
         match item {
             Item::Robot(r) => mission.robot = r.node.clone(),
-            Item::Scene(s) => mission.scene = Some(s.node.clone()),
+            Item::Scene(s) => mission.scene = Some(s.node.to_string()),
             Item::Period(q) => mission.period_s = si(q),
             Item::ActuatorPeriod(q) => mission.actuator_period_s = Some(si(q)),
             Item::Blend(q) => mission.blend_s = si(q),
@@ -94,11 +96,11 @@ pub fn lower(file: &ast::File) -> ir::Mission {
         .iter()
         .map(|item| match item {
             Item::Task(t) => ir::State {
-                name: t.name.node.clone(),
+                name: t.name.node.to_string(),
                 kind: ir::StateKind::Task(lower_task(t, &ids, &constraint_ids)),
             },
             Item::Final(f) => ir::State {
-                name: f.name.node.clone(),
+                name: f.name.node.to_string(),
                 kind: ir::StateKind::Final {
                     outcome: if f.failure.is_some() {
                         ir::Outcome::Failure
@@ -133,7 +135,7 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
             },
         },
         "joint_limits" => ir::Potential::JointLimits {
-            joints: names().collect(),
+            joints: names().map(String::from).collect(),
         },
         "impact_reduction" => ir::Potential::ImpactReduction {
             normal: c
@@ -149,7 +151,7 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
         _ => ir::Potential::Manipulability,
     };
     let mut out = ir::Constraint {
-        name: c.name.node.clone(),
+        name: c.name.node.to_string(),
         potential,
         gain: ir::DEFAULT_GAIN,
         activate: None,
@@ -183,7 +185,7 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
 
 fn lower_direction(d: &ast::Direction) -> ir::Direction {
     match d {
-        ast::Direction::Surface(s) => ir::Direction::Surface(s.node.clone()),
+        ast::Direction::Surface(s) => ir::Direction::Surface(s.node.to_string()),
         ast::Direction::Vector(v, _) => {
             let mut n = [0.0; 3];
             for (x, q) in n.iter_mut().zip(v) {
@@ -199,14 +201,14 @@ fn trapezoid(t: &ast::Trapezoid) -> ir::Trapezoid {
     ir::Trapezoid {
         vmax_mps: si(&t.vmax),
         amax_mps2: si(&t.amax),
-        angular: t.angular.as_ref().map(|(w, a)| (si(w), si(a))),
+        angular: t.angular.as_ref().map(|wa| (si(&wa.0), si(&wa.1))),
     }
 }
 
 fn lower_task(
     t: &ast::Task,
-    ids: &HashMap<&str, usize>,
-    constraints: &HashMap<&str, usize>,
+    ids: &HashMap<&str, usize, FxBuild>,
+    constraints: &HashMap<&str, usize, FxBuild>,
 ) -> ir::Task {
     let mut task = ir::Task {
         motion: None,
@@ -226,7 +228,7 @@ fn lower_task(
                         profile: trapezoid(&mv.profile),
                     },
                     ast::Path::Tangent { surface, distance } => ir::Motion::Tangent {
-                        surface: surface.node.clone(),
+                        surface: surface.node.to_string(),
                         distance_m: si(distance),
                         profile: trapezoid(&mv.profile),
                     },
@@ -244,14 +246,14 @@ fn lower_task(
             Statement::Push(p) => {
                 task.push.get_or_insert_with(|| ir::Push {
                     force_n: si(&p.force),
-                    surface: p.surface.node.clone(),
+                    surface: p.surface.node.to_string(),
                     kp: p.gains.as_ref().map_or(ir::DEFAULT_FORCE_KP, |g| si(&g.kp)),
                     ki: p.gains.as_ref().map_or(ir::DEFAULT_FORCE_KI, |g| si(&g.ki)),
                 });
             }
             Statement::Use(u) => task.uses.push(ir::Use {
                 constraint: constraints[u.constraint.node.as_str()],
-                within: u.within.as_ref().map(|(d, s)| (si(d), s.node.clone())),
+                within: u.within.as_ref().map(|(d, s)| (si(d), s.node.to_string())),
                 release_m: u.within.as_ref().map(|(d, _)| {
                     u.release
                         .as_ref()
@@ -262,15 +264,16 @@ fn lower_task(
             Statement::Transition(tr) => {
                 task.transitions.push(ir::Transition {
                     guard: lower_guard(&tr.guard),
-                    hold_s: tr.hold.as_ref().map(si),
+                    hold_s: tr.hold.as_deref().map(si),
                     target: ids[tr.target.node.as_str()],
-                    text: format!(
-                        "{}{}",
-                        guard_text(&tr.guard, false),
-                        tr.hold
-                            .as_ref()
-                            .map_or(String::new(), |h| format!(" for {}", quantity_text(h)))
-                    ),
+                    text: {
+                        let mut text = guard_text(&tr.guard, false);
+                        if let Some(h) = &tr.hold {
+                            text.push_str(" for ");
+                            text.push_str(&quantity_text(h));
+                        }
+                        text
+                    },
                 });
             }
         }
@@ -292,7 +295,7 @@ fn lower_guard(g: &Guard) -> ir::Guard {
             value: si(&c.value),
         },
         Guard::Signal(c) => ir::Guard::Signal {
-            name: c.sensor.node.clone(),
+            name: c.sensor.node.to_string(),
             cmp: c.cmp.node,
             value: si(&c.value),
         },

@@ -27,7 +27,7 @@ pub fn resolve(
     let mut order = Vec::new();
     for item in &m.items {
         if let Item::Param(p) = item {
-            if let Some((_, first, _)) = params.get(&p.name.node) {
+            if let Some((_, first, _)) = params.get(p.name.node.as_str()) {
                 out.push(crate::codes::check::duplicate_param(
                     &p.name.node,
                     p.name.span,
@@ -35,8 +35,11 @@ pub fn resolve(
                 ));
                 continue;
             }
-            params.insert(p.name.node.clone(), (p.default.clone(), p.name.span, false));
-            order.push(p.name.node.clone());
+            params.insert(
+                p.name.node.to_string(),
+                (p.default.clone(), p.name.span, false),
+            );
+            order.push(p.name.node.to_string());
         }
     }
     for (name, text) in overrides {
@@ -113,7 +116,7 @@ fn substitute(
     let Some(name) = &q.param else {
         return;
     };
-    match params.get(&name.node) {
+    match params.get(name.node.as_str()) {
         Some((value, _, _)) => {
             q.value = value.value;
             q.unit = value.unit.clone().map(|mut u| {

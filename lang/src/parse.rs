@@ -16,6 +16,7 @@ use nom::{
 use nom_locate::LocatedSpan;
 
 use crate::keywords::{is_item_word, is_keyword, is_reserved};
+use crate::name::{forget_interned, intern};
 use crate::{
     ast::{self, Cmp, Guard, Item, Statement},
     diag::Diagnostic,
@@ -112,6 +113,7 @@ impl<'a> ParseError<Input<'a>> for PError {
 pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut diags = Vec::new();
     let mission = file(Input::new(src), src, &mut diags);
+    forget_interned();
     (ast::File { mission }, diags)
 }
 
@@ -459,7 +461,7 @@ fn actuator_period(i: Input<'_>) -> PResult<'_, Item> {
 fn named_item<'a>(
     i: Input<'a>,
     keyword: &'static str,
-    make: fn(Spanned<String>) -> Item,
+    make: fn(ast::Ident) -> Item,
 ) -> PResult<'a, Item> {
     let (i, _) = kw(keyword).parse(i)?;
     let (i, name) = cut(expect("a name", ident)).parse(i)?;
@@ -586,6 +588,7 @@ fn block<'a, T>(
             }
         }
     };
+    elements.shrink_to_fit();
     (i, elements, end, errors)
 }
 
@@ -645,6 +648,7 @@ fn move_stmt(i: Input<'_>) -> PResult<'_, ast::Move> {
                 }
             }
         }
+        via.shrink_to_fit();
         (i, ast::Path::To { via, target })
     };
     let (i, profile) = cut(expect(
@@ -687,6 +691,8 @@ fn point(i: Input<'_>) -> PResult<'_, ast::Point> {
             continue;
         }
         let (rest, close) = cut(expect("`,` or `)`", sym(")"))).parse(i)?;
+        // The syntax tree of a large mission is mostly such small lists: no spare capacity.
+        coords.shrink_to_fit();
         return Ok((
             rest,
             ast::Point {
@@ -815,7 +821,7 @@ fn bounds<'a>(i: Input<'a>, word: &'static str) -> PResult<'a, ast::Trapezoid> {
         let (i, _) = cut(sym(",")).parse(i)?;
         let (i, _) = cut(kw("wamax")).parse(i)?;
         let (i, wamax) = cut(quantity).parse(i)?;
-        Ok((i, (wmax, wamax)))
+        Ok((i, Box::new((wmax, wamax))))
     })
     .parse(i)?;
     let (i, close) = cut(sym(")")).parse(i)?;
@@ -836,7 +842,7 @@ fn transition(i: Input<'_>) -> PResult<'_, ast::Transition> {
     let (i, guard) = cut(guard).parse(i)?;
     let (i, hold) = opt(|i| {
         let (i, _) = kw("for").parse(i)?;
-        cut(quantity).parse(i)
+        cut(quantity).map(Box::new).parse(i)
     })
     .parse(i)?;
     let (i, _) = cut(expect("`->` and the state to go to", sym("->"))).parse(i)?;
@@ -1058,7 +1064,7 @@ fn number_quantity(i: Input<'_>) -> PResult<'_, ast::Quantity> {
     let (i, unit) = if unit_len > 0 {
         let (rest, text) = after_blanks.take_split(unit_len);
         let span = Span::new(text.location_offset(), rest.location_offset());
-        (rest, Some(Spanned::new(text.fragment().to_string(), span)))
+        (rest, Some(Spanned::new(intern(text.fragment()), span)))
     } else {
         (i, None)
     };
@@ -1169,7 +1175,7 @@ fn string(i: Input<'_>) -> PResult<'_, Spanned<String>> {
 }
 
 /// `ident := [A-Za-z_] [A-Za-z0-9_]*`
-fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
+fn ident(i: Input<'_>) -> PResult<'_, ast::Ident> {
     let n = word_len(i.fragment());
     if n == 0 {
         return Err(Err::Error(PError::at(i, "a name")));
@@ -1183,7 +1189,7 @@ fn ident(i: Input<'_>) -> PResult<'_, Spanned<String>> {
     let (rest, text) = i.take_split(n);
     Ok((
         skip_ws(rest),
-        Spanned::new(text.fragment().to_string(), span_of(text)),
+        Spanned::new(intern(text.fragment()), span_of(text)),
     ))
 }
 

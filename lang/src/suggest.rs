@@ -36,28 +36,45 @@ impl Default for Searches {
 
 /// The candidate nearest to `name` by edit distance, if it is near enough to be a typo.
 pub fn closest<'c>(name: &str, candidates: impl Iterator<Item = &'c str>) -> Option<&'c str> {
-    let len = name.chars().count();
+    // A search compares a misspelt name with up to a million candidates: the name's characters
+    // and the distance's row are made once, the candidates' lengths counted without decoding
+    // when they are ASCII (names nearly always are).
+    let a: Vec<char> = name.chars().collect();
+    let len = a.len();
     let limit = (len / 3).max(1);
+    let mut b = Vec::new();
+    let mut row = Vec::new();
     candidates
         // The distance is at least the difference in length.
-        .filter(|c| c.chars().count().abs_diff(len) <= limit)
-        .map(|c| (edit_distance(name, c), c))
+        .filter(|c| char_len(c).abs_diff(len) <= limit)
+        .map(|c| (edit_distance(&a, c, &mut b, &mut row), c))
         .filter(|&(d, _)| d <= limit)
         .min_by_key(|&(d, _)| d)
         .map(|(_, c)| c)
 }
 
+/// The number of characters of `s`.
+fn char_len(s: &str) -> usize {
+    if s.is_ascii() {
+        s.len()
+    } else {
+        s.chars().count()
+    }
+}
+
 // The one row of the dynamic programme has b.len() + 1 entries and j < b.len(): every index is
 // in range by construction.
 #[allow(clippy::indexing_slicing)]
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
+fn edit_distance(a: &[char], b_str: &str, b: &mut Vec<char>, row: &mut Vec<usize>) -> usize {
+    b.clear();
+    b.extend(b_str.chars());
+    row.clear();
+    row.extend(0..=b.len());
+    for (i, ca) in a.iter().enumerate() {
         let mut diag = row[0];
         row[0] = i + 1;
         for (j, cb) in b.iter().enumerate() {
-            let next = (diag + usize::from(ca != *cb))
+            let next = (diag + usize::from(ca != cb))
                 .min(row[j] + 1)
                 .min(row[j + 1] + 1);
             diag = row[j + 1];
@@ -73,9 +90,20 @@ mod tests {
 
     #[test]
     fn edit_distances() {
-        assert_eq!(edit_distance("approach", "aproach"), 1);
-        assert_eq!(edit_distance("", "abc"), 3);
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        let d = |a: &str, b: &str| {
+            let a: Vec<char> = a.chars().collect();
+            edit_distance(&a, b, &mut Vec::new(), &mut Vec::new())
+        };
+        assert_eq!(d("approach", "aproach"), 1);
+        assert_eq!(d("", "abc"), 3);
+        assert_eq!(d("kitten", "sitting"), 3);
+        assert_eq!(d("dié", "die"), 1);
+        assert_eq!(char_len("dié"), 3);
+        // The buffers carry nothing from one candidate to the next.
+        assert_eq!(
+            closest("finsh", ["abortive", "fnish", "finish"].into_iter()),
+            Some("finish")
+        );
         assert_eq!(
             closest("finsh", ["finish", "abort"].into_iter()),
             Some("finish")

@@ -17,38 +17,65 @@ pub fn quantity_text(q: &ast::Quantity) -> String {
 /// A guard as text with single spaces and parentheses where precedence needs them; with
 /// `si`, values in SI units (to compare guards whatever their units).
 pub fn guard_text(g: &Guard, si: bool) -> String {
-    let q = |v: &ast::Quantity| {
-        if si {
-            si_value(v).map_or(f64::NAN, |(x, _)| x).to_string()
+    let mut out = String::new();
+    write_guard(&mut out, g, si);
+    out
+}
+
+/// [`guard_text`] appended to `out` (one buffer for the whole guard, not one per node).
+pub fn write_guard(out: &mut String, g: &Guard, si: bool) {
+    use std::fmt::Write as _;
+    let q = |out: &mut String, v: &ast::Quantity| {
+        // Writing into a `String` cannot fail.
+        let _ = if si {
+            write!(out, "{}", si_value(v).map_or(f64::NAN, |(x, _)| x))
         } else {
-            quantity_text(v)
+            match &v.unit {
+                Some(u) => write!(out, "{} {}", v.value, u.node),
+                None => write!(out, "{}", v.value),
+            }
+        };
+    };
+    let join = |out: &mut String, v: &[Guard], op: &str, paren_or: bool| {
+        for (k, x) in v.iter().enumerate() {
+            if k > 0 {
+                out.push_str(op);
+            }
+            let paren = paren_or && matches!(x, Guard::Or(..));
+            if paren {
+                out.push('(');
+            }
+            write_guard(out, x, si);
+            if paren {
+                out.push(')');
+            }
         }
     };
-    let join = |v: &[Guard], op: &str, paren_or: bool| {
-        v.iter()
-            .map(|x| match x {
-                Guard::Or(..) if paren_or => format!("({})", guard_text(x, si)),
-                Guard::And(..) | Guard::Or(..) if !paren_or => guard_text(x, si),
-                _ => guard_text(x, si),
-            })
-            .collect::<Vec<_>>()
-            .join(op)
-    };
     match g {
-        Guard::Done(_) => "done".into(),
-        Guard::Contact(_) => "contact".into(),
-        Guard::Compare(c) => format!("{} {} {}", c.sensor.node, c.cmp.node.as_str(), q(&c.value)),
-        Guard::Signal(c) => format!(
-            "signal {} {} {}",
-            c.sensor.node,
-            c.cmp.node.as_str(),
-            q(&c.value)
-        ),
+        Guard::Done(_) => out.push_str("done"),
+        Guard::Contact(_) => out.push_str("contact"),
+        Guard::Compare(c) | Guard::Signal(c) => {
+            if matches!(g, Guard::Signal(_)) {
+                out.push_str("signal ");
+            }
+            out.push_str(&c.sensor.node);
+            out.push(' ');
+            out.push_str(c.cmp.node.as_str());
+            out.push(' ');
+            q(out, &c.value);
+        }
         Guard::Not(inner, _) => match **inner {
-            Guard::And(..) | Guard::Or(..) => format!("not ({})", guard_text(inner, si)),
-            _ => format!("not {}", guard_text(inner, si)),
+            Guard::And(..) | Guard::Or(..) => {
+                out.push_str("not (");
+                write_guard(out, inner, si);
+                out.push(')');
+            }
+            _ => {
+                out.push_str("not ");
+                write_guard(out, inner, si);
+            }
         },
-        Guard::And(v) => join(v, " and ", true),
-        Guard::Or(v) => join(v, " or ", false),
+        Guard::And(v) => join(out, v, " and ", true),
+        Guard::Or(v) => join(out, v, " or ", false),
     }
 }

@@ -106,7 +106,21 @@ pub const UNITS: &[Unit] = &[
 ];
 
 pub fn lookup(name: &str) -> Option<Unit> {
-    UNITS.iter().copied().find(|u| u.name == name)
+    // Hashed once: every quantity of a mission is looked up, most of them several times.
+    static BY_NAME: std::sync::OnceLock<
+        std::collections::HashMap<&'static str, Unit, crate::name::FxBuild>,
+    > = std::sync::OnceLock::new();
+    BY_NAME
+        .get_or_init(|| {
+            let mut map = std::collections::HashMap::default();
+            for u in UNITS {
+                // The first of a spelling counts, as a search through the table found it.
+                map.entry(u.name).or_insert(*u);
+            }
+            map
+        })
+        .get(name)
+        .copied()
 }
 
 /// The known unit closest to `name` in edit distance, for "did you mean" hints.

@@ -43,7 +43,7 @@ pub fn diagnostics(path: &Path) -> String {
     let src = std::fs::read_to_string(path).expect("mission file readable");
     // Paths relative to the repository root, so that messages do not depend on where it is.
     let mut read = |p: &Path| std::fs::read_to_string(root().join(p)).map_err(|e| e.to_string());
-    let loaded = wmm_runtime::files::project::load(Path::new(&rel(path)), &src, &[], &mut read);
+    let loaded = wmm_runtime::files::project::check(Path::new(&rel(path)), src, &[], &mut read);
     loaded
         .reports
         .iter()
@@ -126,7 +126,7 @@ pub fn load(path: &Path, overrides: &[(&str, &str)]) -> Project {
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
     let mut read = |p: &Path| std::fs::read_to_string(p).map_err(|e| e.to_string());
-    let loaded = wmm_runtime::files::project::load(path, &src, &overrides, &mut read);
+    let loaded = wmm_runtime::files::project::load(path, src, &overrides, &mut read);
     match loaded.project {
         Some(project) => project,
         None => panic!("{}", diagnostics(path)),

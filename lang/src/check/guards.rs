@@ -36,7 +36,7 @@ pub(crate) fn shadows(
     later: &ast::Transition,
     sizes: (usize, usize),
 ) -> bool {
-    let hold = |t: &ast::Transition| t.hold.as_ref().and_then(si_value).map_or(0.0, |h| h.0);
+    let hold = |t: &ast::Transition| t.hold.as_deref().and_then(si_value).map_or(0.0, |h| h.0);
     if hold(later) < hold(earlier) {
         return false;
     }
@@ -107,13 +107,27 @@ pub(crate) fn compare(c: &ast::Comparison, ctx: &Ctx<'_>, out: &mut Vec<Diagnost
     if dim == Dim::NONE && value.unit.is_none() {
         return;
     }
-    let what = format!("`{}`", s.name());
-    if let Some(v) = expect_dim(value, dim, &what, out)
+    if let Some(v) = expect_dim(value, dim, quoted(*s), out)
         && *s == Sensor::Elapsed
         && v < 0.0
     {
         out.push(crate::codes::check::negative_time(None, value.span));
     }
+}
+
+/// The sensor's name in backquotes, as the diagnostics name it (made once, not per guard).
+fn quoted(s: Sensor) -> &'static str {
+    static QUOTED: std::sync::OnceLock<Vec<(Sensor, String)>> = std::sync::OnceLock::new();
+    QUOTED
+        .get_or_init(|| {
+            Sensor::ALL
+                .iter()
+                .map(|s| (*s, format!("`{}`", s.name())))
+                .collect()
+        })
+        .iter()
+        .find(|(x, _)| *x == s)
+        .map_or("a sensor", |(_, q)| q.as_str())
 }
 
 /// The guard in canonical text (single spaces, values in SI), to compare guards.

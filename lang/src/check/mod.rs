@@ -45,7 +45,7 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     }
     let constraints = constraints(m, out);
     let ctx = Ctx {
-        state_names: states.keys().copied().collect(),
+        state_names: std::cell::OnceCell::new(),
         constraint_names: constraints.keys().copied().collect(),
         searches: crate::suggest::Searches::new(),
         states,

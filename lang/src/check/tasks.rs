@@ -160,7 +160,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
         if !ctx.states.contains_key(target) {
             out.push(crate::codes::check::unknown_task(
                 target,
-                ctx.searches.allow(&ctx.state_names[..]),
+                ctx.searches.allow(ctx.state_names()),
                 tr.target.span,
             ));
         }
@@ -203,7 +203,7 @@ pub(crate) fn move_stmt(mv: &ast::Move, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>
 
 /// The angular bounds of a profile: positive angular rates, in a space with an orientation.
 fn angular(t: &ast::Trapezoid, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
-    let Some((wmax, wamax)) = &t.angular else {
+    let Some((wmax, wamax)) = t.angular.as_deref() else {
         return;
     };
     if !ctx.operational.has_orientation() {
@@ -300,7 +300,7 @@ pub(crate) fn task_bound(t: &Task) -> Option<(f64, Span)> {
                 Guard::Compare(c)
                     if c.sensor.node == "elapsed" && matches!(c.cmp.node, Cmp::Gt | Cmp::Ge) =>
                 {
-                    let hold = tr.hold.as_ref().and_then(si_value).map_or(0.0, |h| h.0);
+                    let hold = tr.hold.as_deref().and_then(si_value).map_or(0.0, |h| h.0);
                     si_value(&c.value).map(|(v, _)| (v + hold, c.span))
                 }
                 _ => None,

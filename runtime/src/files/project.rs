@@ -52,6 +52,20 @@ pub struct Project {
 pub struct Loaded {
     pub project: Option<Project>,
     pub reports: Vec<FileReport>,
+    /// What `wmm check` says of a mission without error: set by [`load`] and [`check`] alike.
+    pub outline: Option<Outline>,
+}
+
+/// A mission without error, in a line: its name, its states, its robot.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Outline {
+    pub mission: String,
+    pub tasks: usize,
+    pub finals: usize,
+    pub robot: String,
+    /// The robot's generalised coordinates and its control inputs.
+    pub n: usize,
+    pub ndof: usize,
 }
 
 impl Loaded {
@@ -76,15 +90,37 @@ impl Loaded {
 pub type Reader<'a> = dyn FnMut(&Path) -> Result<String, String> + 'a;
 
 /// Compiles the mission `src` (read from `path`) with `overrides`, loads its robot and scene
-/// relative to it through `read`, and checks the mission against them.
+/// relative to it through `read`, and checks the mission against them. The mission's text ends
+/// in its report (the first).
 pub fn load(
     path: &Path,
-    src: &str,
+    src: String,
     overrides: &[(String, String)],
     read: &mut Reader<'_>,
 ) -> Loaded {
+    gather(path, src, overrides, read, true)
+}
+
+/// [`load`] without lowering the mission: every diagnostic and the [`Outline`], no
+/// [`Project`] (what `wmm check` needs, in half the memory of a large mission).
+pub fn check(
+    path: &Path,
+    src: String,
+    overrides: &[(String, String)],
+    read: &mut Reader<'_>,
+) -> Loaded {
+    gather(path, src, overrides, read, false)
+}
+
+fn gather(
+    path: &Path,
+    src: String,
+    overrides: &[(String, String)],
+    read: &mut Reader<'_>,
+    lower: bool,
+) -> Loaded {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut compiled = wmm_lang::compile_with(src, overrides);
+    let mut compiled = wmm_lang::check(&src, overrides);
     let mut mission_diags = std::mem::take(&mut compiled.diagnostics);
     let mut reports = Vec::new();
     let mut model = None;
@@ -150,9 +186,20 @@ pub fn load(
     mission_diags.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     let ok = !wmm_lang::diag::has_errors(&mission_diags) && reports.is_empty();
     // The checks against the robot may have found errors the compilation did not.
-    let project = match (ok, compiled.mission, model) {
-        (true, Some(mission), Some(model)) => Some(Project {
-            mission,
+    let outline = match (ok, compiled.outline(), &model) {
+        (true, Some((name, tasks, finals)), Some(model)) => Some(Outline {
+            mission: name.to_string(),
+            tasks,
+            finals,
+            robot: model.name.clone(),
+            n: model.n(),
+            ndof: model.ndof(),
+        }),
+        _ => None,
+    };
+    let project = match (outline.is_some() && lower, model) {
+        (true, Some(model)) => Some(Project {
+            mission: compiled.lower(),
             model,
             scene,
             robot_path,
@@ -161,15 +208,20 @@ pub fn load(
         }),
         _ => None,
     };
+    drop(compiled);
     reports.insert(
         0,
         FileReport {
             name: path.display().to_string(),
-            src: src.to_string(),
+            src,
             diagnostics: mission_diags,
         },
     );
-    Loaded { project, reports }
+    Loaded {
+        project,
+        reports,
+        outline,
+    }
 }
 
 /// Loads a robot file, reading the files it refers to relative to its folder; a bad one gives
