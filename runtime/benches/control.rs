@@ -5,7 +5,8 @@
 //! torque tick adds the reduced dynamics and computed torque: target ≤ 5 µs (the car-like
 //! robot's, with its steering row and three driven wheels shared: ≤ 6 µs). Among five
 //! obstacles, the tick with the safety layer (docs/safety.md) beside the same tick without it:
-//! target ≤ 1.5 µs.
+//! target ≤ 1.5 µs. `6r_kinematics_planar` (the kinematics alone) is the anchor of the ticks'
+//! ratios: the obstacle tick ≤ 1.2× it, the manipulability tick ≤ 1.5×.
 //!
 //!     cargo bench -p wmm-runtime --bench control
 
@@ -15,6 +16,21 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // The anchor of the ticks' ratios: the kinematics alone (FK, J, S, J̄, pseudo-inverse,
+    // null-space projector) of the same robot in the same planar coordinates.
+    let (model, q) = common::robot_6r();
+    let mut ws = wmm_runtime::model::kin::Workspace::new(
+        &model,
+        wmm_runtime::model::Operational::Planar,
+        wmm_runtime::model::kin::Weighting::Identity,
+    )
+    .expect("weights");
+    c.bench_function("control/6r_kinematics_planar", |b| {
+        b.iter(|| {
+            ws.evaluate(&model, black_box(&q));
+            black_box(ws.pinv[(0, 0)])
+        })
+    });
     let mut fixture = common::ControlTick::new();
     // Each potential as the active one: the obstacle (critical at the fixture's
     // configuration), then the manipulability (the default, the costliest gradient).

@@ -44,6 +44,19 @@ fn collided(s: &wmm_runtime::trace::RunSummary) -> bool {
             .any(|e| matches!(e.kind, EventKind::Collision { .. }))
 }
 
+/// Whether the arm's way to the target went through the platform: it collided with it, or the
+/// safety layer held it against it (the clearance's scale down to zero) until the timeout.
+/// Which of the two happens can turn on the last bits of a gradient: the arm stands still
+/// against the platform for half a minute either way.
+fn through_the_platform(s: &wmm_runtime::trace::RunSummary) -> bool {
+    collided(s)
+        || (s.outcome == RunOutcome::Failure
+            && s.events.iter().any(|e| {
+                matches!(&e.kind, EventKind::Safety { active: false, bound, scale, .. }
+                    if bound.contains("clearance from the platform") && *scale < 1e-3)
+            }))
+}
+
 /// A fresh folder for this test's missions.
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("wmm-operational-{}-{name}", std::process::id()));
@@ -808,8 +821,8 @@ fn pose_reaches_to_random_targets_converge_on_both_backends() {
             let (_, sim) = run_sim(&path, &mut wmm_runtime::trace::NoTrace, |c| c);
             for (backend, s) in [("ideal", &ideal), ("sim", &sim)] {
                 // A random target may take the arm through the platform on its way: that is a
-                // collision fault, not a miss (counted below).
-                if collided(s) {
+                // collision fault or a safety stop, not a miss (counted below).
+                if through_the_platform(s) {
                     collisions += 1;
                     continue;
                 }

@@ -219,3 +219,74 @@ fn manipulability_gradient_matches_finite_differences() {
     }
     assert!(checked > 200, "only {checked} configurations checked");
 }
+
+/// The manipulability gradient's contraction over the arm coordinates and the heading, ⟨W, ∂J̄/∂q_k⟩ in
+/// O(n_chain) by suffix and prefix sums, equals the same contraction of each ∂J̄/∂q_k built
+/// whole — on every example robot (mimic joints, prismatic joints, steering, castors), every
+/// operational space (the yaw-rate row of position_yaw too), random configurations and
+/// weights.
+#[test]
+fn the_arm_contraction_of_the_jbar_derivative_equals_the_whole_derivative() {
+    use nalgebra::{Isometry3, Vector3};
+    let mut rng = Lcg(2027);
+    let mut checked = 0;
+    for path in wmm_tests::example_robot_paths() {
+        let m = wmm_tests::load_robot(&path);
+        let (nm, ncol) = (m.n_arm(), m.n_arm() + m.delta_mob());
+        for op in Operational::ALL {
+            let rows = op.rows();
+            let yaw = rows.contains(&wmm_runtime::model::YAW_RATE_ROW);
+            for _ in 0..10 {
+                let q = random_q(&m, &mut rng);
+                let mut frames = vec![Isometry3::identity(); m.n_frames()];
+                m.frames(&q, &mut frames);
+                let s = m.s(&q);
+                // Random weights on the operational rows only.
+                let mut w = DMatrix::zeros(wmm_runtime::model::YAW_RATE_ROW + 1, ncol);
+                for &r in rows {
+                    for c in 0..ncol {
+                        w[(r, c)] = rng.uniform();
+                    }
+                }
+                let w_lin: Vec<Vector3<f64>> = (0..ncol)
+                    .map(|c| Vector3::new(w[(0, c)], w[(1, c)], w[(2, c)]))
+                    .collect();
+                let w_ang: Vec<Vector3<f64>> = (0..ncol)
+                    .map(|c| Vector3::new(w[(3, c)], w[(4, c)], w[(5, c)]))
+                    .collect();
+                let w_yaw: Vec<f64> = (0..ncol).map(|c| w[(6, c)]).collect();
+                let mut scratch = vec![Vector3::zeros(); m.n_chain()];
+                let mut fast = vec![0.0; nm];
+                let heading = m.jbar_derivative_contract(
+                    &frames,
+                    &s,
+                    &w_lin,
+                    &w_ang,
+                    yaw.then_some(&w_yaw[..]),
+                    &mut scratch,
+                    &mut fast,
+                );
+                let rows_d = if yaw { 7 } else { 6 };
+                let mut d = DMatrix::zeros(rows_d, ncol);
+                fast.push(heading);
+                let coords = (0..nm).chain([m.heading_index()]);
+                for (i, k) in coords.enumerate() {
+                    m.jbar_derivative_into(&frames, &s, &q, k, &mut d);
+                    let whole: f64 = (0..rows_d)
+                        .flat_map(|r| (0..ncol).map(move |c| (r, c)))
+                        .map(|(r, c)| w[(r, c)] * d[(r, c)])
+                        .sum();
+                    let scale = whole.abs().max(1.0);
+                    assert!(
+                        (fast[i] - whole).abs() < 1e-12 * scale,
+                        "{} {op:?} q[{k}]: {} vs {whole}",
+                        path.display(),
+                        fast[i]
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "only {checked} checked");
+}

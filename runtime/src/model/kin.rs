@@ -239,6 +239,12 @@ impl Workspace {
         w
     }
 
+    /// Whether the last evaluation's J̄⋆ is J̄ᵀ(J̄J̄ᵀ)⁻¹ (the identity weighting, undamped):
+    /// then (J̄J̄ᵀ)⁻¹J̄ = J̄⋆ᵀ, the manipulability gradient's factor, needs no solve of its own.
+    pub fn pinv_is_gram_inverse(&self) -> bool {
+        self.identity && self.lambda == 0.0
+    }
+
     /// The tool frame from the last evaluation (what [`Wmm::ee_pose`] computes).
     pub fn tool(&self) -> Isometry3<f64> {
         self.frames[self.frames.len() - 1]

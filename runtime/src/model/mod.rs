@@ -1495,8 +1495,8 @@ impl Wmm {
         let p = frames[nc + 2].translation.vector;
         let p0 = frames[0].translation.vector;
         let joints = &self.arm.joints;
-        let axis = |j: usize| frames[2 + j].rotation * joints[j].axis.into_inner();
-        let origin = |j: usize| frames[2 + j].translation.vector;
+        let axis = |j: usize| chain_axis(frames, joints, j);
+        let origin = |j: usize| chain_origin(frames, j);
         let ez = Vector3::z();
         let pk = self.platform_index();
         // R(ϑ)Σ is the platform block of S.
@@ -1618,6 +1618,110 @@ impl Wmm {
         }
     }
 
+    /// ⟨W, ∂J̄/∂q_k⟩ (the sum over J̄'s entries of weight times derivative) for every arm
+    /// coordinate k < n_m and the heading at once, in O(n_chain) — what the manipulability
+    /// gradient needs ([`Wmm::jbar_derivative_into`] builds each ∂J̄/∂q_k whole, O(n_chain)
+    /// apiece). The weights of column c: `w_lin[c]` on its linear rows, `w_ang[c]` on its
+    /// angular ones, `w_yaw[c]` on the yaw-rate row ([`YAW_RATE_ROW`]) when it is one of the
+    /// rows. Frames and S(q) already computed at q; `scratch`: n_chain vectors; writes `out[k]`,
+    /// k < n_m, and returns the heading's. Allocates nothing.
+    ///
+    /// For chain joints a (moved by q_k with its scale) and j: downstream of a revolute a
+    /// everything turns about z_a, so J_j changes by z_a × J_j and the weighted sum over all
+    /// j > a is z_a · Σ_j (v_j × w_j + z_j × ω_j) (suffix sums); upstream (j ≤ a) only the tool
+    /// point moves, by ∂p, and J_j changes by z_j × ∂p: ∂p · Σ_j (w_j × z_j) (prefix sums); the
+    /// platform's columns change by e_z × ∂p times (RΣ)_θc; the yaw-rate row's c(R) turns with
+    /// the tool's x axis. The heading turns every arm column about e_z (e_z · the whole suffix
+    /// sum) and R(ϑ)Σ.
+    #[allow(clippy::too_many_arguments)] // frames, S, the three weights, scratch and output
+    pub fn jbar_derivative_contract(
+        &self,
+        frames: &[Isometry3<f64>],
+        s: &DMatrix<f64>,
+        w_lin: &[Vector3<f64>],
+        w_ang: &[Vector3<f64>],
+        w_yaw: Option<&[f64]>,
+        scratch: &mut [Vector3<f64>],
+        out: &mut [f64],
+    ) -> f64 {
+        let (nm, dm, nc) = (self.n_arm(), self.delta_mob(), self.n_chain());
+        let p = frames[nc + 2].translation.vector;
+        let joints = &self.arm.joints;
+        let axis = |j: usize| chain_axis(frames, joints, j);
+        let origin = |j: usize| chain_origin(frames, j);
+        let ez = Vector3::z();
+        let pk = self.platform_index();
+        let rsigma = |i: usize, c: usize| s[(pk + i, nm + c)];
+        let r = frames[nc + 2].rotation.to_rotation_matrix();
+        let r = r.matrix();
+        // The yaw-rate row is c · ω: its weight folds into the angular rows' (for the part
+        // through ∂ω), the rest goes through ∂c (`yaw`).
+        let c_row = orientation::yaw_rate_row(r);
+        let ang = |col: usize| w_ang[col] + w_yaw.map_or(Vector3::zeros(), |y| c_row * y[col]);
+        let mut yaw = Vector3::zeros();
+        if let Some(wy) = w_yaw {
+            for c in 0..dm {
+                yaw += ez * (rsigma(2, c) * wy[nm + c]);
+            }
+            for (b, joint) in joints.iter().enumerate() {
+                if joint.kind == JointKind::Revolute {
+                    let cb = self.coupling[b];
+                    yaw += axis(b) * (cb.scale * wy[cb.coord]);
+                }
+            }
+        }
+        let platform: Vector3<f64> = (0..dm)
+            .map(|c| w_lin[nm + c].cross(&ez) * rsigma(2, c))
+            .sum();
+        // Suffix sums: scratch[a] = Σ_{j > a} (v_j × w_j + z_j × ω_j).
+        let mut acc = Vector3::zeros();
+        for a in (0..nc).rev() {
+            scratch[a] = acc;
+            let c = self.coupling[a];
+            let (wl, za) = (w_lin[c.coord] * c.scale, axis(a));
+            acc += match joints[a].kind {
+                JointKind::Revolute => {
+                    za.cross(&(p - origin(a))).cross(&wl) + za.cross(&(ang(c.coord) * c.scale))
+                }
+                JointKind::Prismatic => za.cross(&wl),
+            };
+        }
+        out[..nm].fill(0.0);
+        let mut prefix = Vector3::zeros();
+        for a in 0..nc {
+            let c = self.coupling[a];
+            let za = axis(a);
+            let revolute = joints[a].kind == JointKind::Revolute;
+            let dp = if revolute {
+                prefix += (w_lin[c.coord] * c.scale).cross(&za);
+                za.cross(&(p - origin(a)))
+            } else {
+                za
+            };
+            let mut v = dp.dot(&(prefix + platform));
+            if revolute {
+                v += za.dot(&scratch[a]);
+                if w_yaw.is_some() {
+                    v += orientation::yaw_rate_row_derivative(r, &za.cross(&r.column(0))).dot(&yaw);
+                }
+            }
+            out[c.coord] += c.scale * v;
+        }
+        // The heading: every arm column turns about e_z, R(ϑ)Σ turns (x, y) to (−y, x), the
+        // θ-column's lever e_z × (p − p0) turns too; the tool's x axis turns about e_z.
+        let lever = p - frames[0].translation.vector;
+        let mut heading = ez.dot(&acc);
+        for c in 0..dm {
+            let lin = Vector3::new(-rsigma(1, c), rsigma(0, c), 0.0)
+                + ez.cross(&ez.cross(&lever)) * rsigma(2, c);
+            heading += w_lin[nm + c].dot(&lin);
+        }
+        if w_yaw.is_some() {
+            heading += orientation::yaw_rate_row_derivative(r, &ez.cross(&r.column(0))).dot(&yaw);
+        }
+        heading
+    }
+
     /// ∂Σ/∂β of steerable wheel `wheel` in the first δ_mob columns of a 3 × 3 (no allocation).
     fn sigma_derivative3(&self, q: &[f64], wheel: usize) -> Matrix3<f64> {
         let drow = |i: usize| -> [f64; 3] {
@@ -1656,6 +1760,16 @@ impl Wmm {
 }
 
 /// Adds a (linear, angular) twist to column `c` of a 6-row matrix.
+/// Chain joint j's axis in the world, from the frames of [`Wmm::frames`].
+fn chain_axis(frames: &[Isometry3<f64>], joints: &[Joint], j: usize) -> Vector3<f64> {
+    frames[2 + j].rotation * joints[j].axis.into_inner()
+}
+
+/// Chain joint j's origin in the world, from the frames of [`Wmm::frames`].
+fn chain_origin(frames: &[Isometry3<f64>], j: usize) -> Vector3<f64> {
+    frames[2 + j].translation.vector
+}
+
 fn add_twist(d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64>) {
     for a in 0..3 {
         d[(a, c)] += lin[a];

@@ -484,6 +484,14 @@ pub(crate) struct ManipBuffers {
     pub(crate) l: DMatrix<f64>,
     /// G = M⁻¹J̄, m × n_mob.
     pub(crate) g: DMatrix<f64>,
+    /// G's rows scattered on J̄'s: each column's weights on its linear, angular and yaw-rate
+    /// rows (zero off the operational rows), for [`Wmm::jbar_derivative_contract`].
+    w_lin: Vec<Vector3<f64>>,
+    w_ang: Vec<Vector3<f64>>,
+    w_yaw: Vec<f64>,
+    /// Its scratch (one vector per chain joint) and output (one value per column).
+    chain: Vec<Vector3<f64>>,
+    arm: Vec<f64>,
 }
 
 impl ManipBuffers {
@@ -499,12 +507,20 @@ impl ManipBuffers {
             dj: DMatrix::zeros(rows, nmob),
             l: DMatrix::zeros(m, m),
             g: DMatrix::zeros(m, nmob),
+            w_lin: vec![Vector3::zeros(); nmob],
+            w_ang: vec![Vector3::zeros(); nmob],
+            w_yaw: vec![0.0; nmob],
+            // The frames are the chain's joints, three more (platform, arm base, tool).
+            chain: vec![Vector3::zeros(); ws.frames.len().saturating_sub(3)],
+            arm: vec![0.0; nmob],
         }
     }
 }
 
 /// The manipulability w = √det(J̄J̄ᵀ) and, with `grad`, the gradient of P = −ln w:
-/// ∂P/∂q_k = −Σ_ic (M⁻¹J̄)_ic ∂J̄_ic/∂q_k (analytic ∂J̄, [`Wmm::jbar_derivative_into`]).
+/// ∂P/∂q_k = −Σ_ic (M⁻¹J̄)_ic ∂J̄_ic/∂q_k: over the arm coordinates and the heading all at
+/// once ([`Wmm::jbar_derivative_contract`], O(n_chain)), the steering angles from each
+/// ∂J̄/∂q_k whole ([`Wmm::jbar_derivative_into`]).
 pub(crate) fn manipulability(
     model: &Wmm,
     ws: &Workspace,
@@ -524,17 +540,48 @@ pub(crate) fn manipulability(
     let Some(grad) = grad else {
         return w;
     };
-    // G = M⁻¹ J̄, column by column (columns are contiguous).
-    b.g.copy_from(&ws.jbar);
-    for c in 0..nmob {
-        cholesky_solve(&b.l, &mut b.g.as_mut_slice()[c * m..(c + 1) * m]);
+    // G = M⁻¹ J̄: the transpose of J̄⋆ when that is J̄ᵀM⁻¹ (one factorisation, the
+    // pseudo-inverse's), else column by column (columns are contiguous).
+    if ws.pinv_is_gram_inverse() {
+        b.g.tr_copy_from(&ws.pinv);
+    } else {
+        b.g.copy_from(&ws.jbar);
+        for c in 0..nmob {
+            cholesky_solve(&b.l, &mut b.g.as_mut_slice()[c * m..(c + 1) * m]);
+        }
     }
     grad.fill(0.0);
     let rows = ws.op.rows();
     let nm = model.n_arm();
+    let yaw = rows.contains(&crate::model::YAW_RATE_ROW);
+    b.w_lin.fill(Vector3::zeros());
+    b.w_ang.fill(Vector3::zeros());
+    b.w_yaw.fill(0.0);
+    for (i, &r) in rows.iter().enumerate() {
+        for c in 0..nmob {
+            let g = b.g[(i, c)];
+            match r {
+                0..3 => b.w_lin[c][r] = g,
+                3..6 => b.w_ang[c][r - 3] = g,
+                _ => b.w_yaw[c] = g,
+            }
+        }
+    }
     let heading = model.heading_index();
-    let steer = model.steer_index()..model.n();
-    for k in (0..nm).chain([heading]).chain(steer) {
+    grad[heading] = -model.jbar_derivative_contract(
+        &ws.frames,
+        &ws.s,
+        &b.w_lin,
+        &b.w_ang,
+        yaw.then_some(&b.w_yaw[..]),
+        &mut b.chain,
+        &mut b.arm,
+    );
+    for (g, a) in grad[..nm].iter_mut().zip(&b.arm) {
+        *g = -a;
+    }
+    let steer = model.steer_index();
+    for (k, g) in grad.iter_mut().enumerate().skip(steer) {
         model.jbar_derivative_into(&ws.frames, &ws.s, q, k, &mut b.dj);
         let mut dot = 0.0;
         for (i, &r) in rows.iter().enumerate() {
@@ -542,7 +589,7 @@ pub(crate) fn manipulability(
                 dot += b.g[(i, c)] * b.dj[(r, c)];
             }
         }
-        grad[k] = -dot;
+        *g = -dot;
     }
     w
 }
