@@ -969,9 +969,13 @@ fn the_readmes_main_command_prints_what_the_readme_shows() {
     let (shown_line, shown_mission, ..) = real_time(shown);
     let (printed_line, mission, wall, factor) = real_time(&printed);
     assert_eq!(mission, shown_mission, "{printed_line}");
+    // The wall time is printed to the millisecond: the factor lies between the mission time
+    // over the wall time's bounds (a 29 ms run printed `0.029 s` may have taken 28.6 ms:
+    // 340×), and is printed to the unit.
+    let (low, high) = (mission / (wall + 5e-4), mission / (wall - 5e-4).max(1e-9));
     assert!(
-        wall > 0.0 && (factor - mission / wall).abs() <= 0.5 + 0.01 * factor,
-        "{printed_line}"
+        wall > 0.0 && factor >= low - 0.5 && factor <= high + 0.5,
+        "{printed_line}: the factor outside {low:.1}-{high:.1}"
     );
     let printed = printed.replace(&printed_line, &shown_line);
     // The trace records it too.

@@ -2,6 +2,7 @@
 //! does, run it, render what a user would see.
 
 pub mod modgraph;
+pub mod pressing;
 
 use std::path::{Path, PathBuf};
 

@@ -8,6 +8,7 @@ pub mod guard;
 pub mod kinematic;
 pub mod remote;
 pub mod sim;
+pub mod stiff;
 
 pub use kinematic::Kinematic;
 

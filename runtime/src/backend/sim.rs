@@ -1,20 +1,28 @@
 //! The dynamic simulator: the robot's reduced dynamics (paper eq. 27) with q̇ = S(q)u
-//! (constraint-consistent by construction), integrated by RK4 at a fixed step, with the
-//! end-effector's contact on the scene's boards and the sensors a robot has. Velocity commands
-//! go through a low-level velocity loop per actuated axis at the actuator period; torque
-//! commands are applied as they are. Deterministic for a given seed; allocation-free per step.
+//! (constraint-consistent by construction), integrated by RK4 — in contact by its exponential
+//! form, exact for the contact's stiff damping ([`stiff`]) — with the end-effector's contact on
+//! the scene's boards and the sensors a robot has. Velocity commands go through a low-level
+//! velocity loop per actuated axis at the actuator period; torque commands are applied as they
+//! are. Deterministic for a given seed; allocation-free per step.
 //!
 //! Contact: a board pushes the tool point back along its normal with
 //! f_n = max(0, k p + c ṗ) (penetration p, within the board's extent), c from the board's
 //! damping, or when it gives none from its restitution e and the effective mass along the
 //! normal, m = 1/(nᵀR(q)n): c = 2ζ√(k m) with ζ such that this clamped spring-damper
-//! rebounds with e ([`damping_ratio`]). Coulomb friction μ f_n opposes the tangential velocity (regularised below
-//! 1 mm/s). The force enters as J̄ᵀf.
+//! rebounds with e ([`damping_ratio`]). Coulomb friction μ f_n opposes the tangential
+//! velocity (regularised below [`SLIP_SPEED`]). The force enters as J̄ᵀf.
+//!
+//! Steps: [`SimConfig::step_s`] while the tool approaches a board, hits it or rebounds;
+//! [`SimConfig::free_step_s`] away from the boards and settled on one ([`SETTLED_SPEED`]); near
+//! a board never more than 1/ω of its spring on the tool's effective mass ([`STEP_PER_PERIOD`]).
 
-use nalgebra::{DMatrix, Isometry3, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 
 use crate::{
-    backend::{Backend, BackendError},
+    backend::{
+        Backend, BackendError,
+        stiff::{self, Stiff},
+    },
     dynamics::{DynWorkspace, Tree, actuators},
     files::scene::{Scene, ScriptedSignal, Surface, scripted_value},
     linalg::{cholesky_in_place, cholesky_solve},
@@ -24,13 +32,15 @@ use crate::{
 /// What the simulator is asked to do besides the robot and the scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// Integration step in contact and near it, s: the tool within [`NEAR_CONTACT_M`] of a
-    /// board, plus twice what it closes on it before the next choice of the step (the board's
-    /// stiffness needs it).
+    /// Integration step near a board and not settled on it, s: the tool within
+    /// [`NEAR_CONTACT_M`] of a board, plus twice what it closes on it before the next choice of
+    /// the step, and moving along its normal ([`SETTLED_SPEED`]): the approach, the impact and
+    /// the rebounds.
     pub step_s: f64,
-    /// Integration step away from the boards, s (at most the actuator period: the torques are
-    /// held between two loop updates, the dynamics smooth there). RK4 at 5 ms leaves the
-    /// 2R's tool within 3e-5 m of a 0.25 ms integration over missions/hello.wmm.
+    /// Integration step away from the boards and settled on one, s (at most the actuator
+    /// period: the torques are held between two loop updates, the dynamics smooth there). RK4
+    /// at 5 ms leaves the 2R's tool within 3e-5 m of a 0.25 ms integration over
+    /// missions/hello.wmm; pressing on a board, within 4e-5 (tests/tests/sim.rs).
     pub free_step_s: f64,
     /// Period of the low-level velocity loops, s.
     pub actuator_period_s: f64,
@@ -172,6 +182,13 @@ pub struct Sim<'m> {
     l: DMatrix<f64>,
     rhs: Vec<f64>,
     work: Vec<f64>,
+    /// K = −∂f/∂v of the last contact evaluation (the boards' damping and friction on the
+    /// tool's velocity), the step's frozen stiff part built from it at the step's start
+    /// ([`stiff`]), and the exponential RK4's first stage and L u.
+    k_contact: Matrix3<f64>,
+    stiff: Stiff,
+    u_a: Vec<f64>,
+    lu: Vec<f64>,
     checker: super::collision::Checker,
     /// The collision that stopped the simulation, if one did.
     collided: Option<super::collision::Collision>,
@@ -190,11 +207,35 @@ pub struct Sim<'m> {
     /// Whether the last contact evaluation found the tool near a board ([`NEAR_CONTACT_M`]):
     /// the next steps are of [`SimConfig::step_s`].
     near: bool,
+    /// The step's bound from the boards' stiffness at the last contact evaluation
+    /// ([`STEP_PER_PERIOD`]; ∞ far from every board), s.
+    step_bound: f64,
+    /// Whether `l` holds Ā's Cholesky factor at the state last evaluated ([`Sim::factor`]).
+    factored: bool,
     /// How long the step size chosen holds, s (a slice of the period: the actuator period, or
     /// under torque the whole command's), at least a free step: what the tool may close on
     /// a board before the next choice.
     horizon: f64,
 }
+
+/// Below this tangential speed (m/s) the boards' Coulomb friction is regularised: a viscous
+/// damper of μ f_n / `SLIP_SPEED` (stiff: its time constant on the tool's mass is a fraction
+/// of a millisecond, integrated exactly by [`stiff`]).
+pub const SLIP_SPEED: f64 = 1e-3;
+
+/// In contact, the tool moving along the board's normal slower than this (m/s) is settled on
+/// it — pressing, sliding: the free step serves there ([`SimConfig::free_step_s`]; the stiff
+/// friction integrated exactly, [`stiff`]), the fine one approaching, hitting, rebounding.
+/// (5 mm/s: the contact missions' timelines stay within a tick of a 0.25 ms integration.)
+pub const SETTLED_SPEED: f64 = 5e-3;
+
+/// The step in contact is at most this many times 1/ω of the board's spring on the tool's
+/// effective mass, ω = √(k/m) (RK4 there damps an undamped spring by 0.6 % a step); and never
+/// below 10 µs.
+pub const STEP_PER_PERIOD: f64 = 1.0;
+
+/// The smallest step the stiffness bound makes, s.
+const MIN_STEP_S: f64 = 1e-5;
 
 /// How near a board the tool is integrated at [`SimConfig::step_s`] (m from its plane, on
 /// either side, plus twice what the tool closes on it before the step size is chosen again:
@@ -308,6 +349,10 @@ impl<'m> Sim<'m> {
             l: DMatrix::zeros(ndof, ndof),
             rhs: zeros(ndof),
             work: zeros(ndof),
+            k_contact: Matrix3::zeros(),
+            stiff: Stiff::new(ndof),
+            u_a: zeros(ndof),
+            lu: zeros(ndof),
             checker: super::collision::Checker::new(model, scene),
             collided: None,
             ainv_m: DMatrix::zeros(ndof, n_act),
@@ -317,6 +362,8 @@ impl<'m> Sim<'m> {
             input_integral: zeros(ndof),
             mtm: DMatrix::zeros(ndof, ndof),
             near: false,
+            step_bound: f64::INFINITY,
+            factored: false,
             horizon: config.free_step_s,
         };
         let (q, u) = (sim.q.clone(), sim.u.clone());
@@ -324,6 +371,7 @@ impl<'m> Sim<'m> {
         sim.dynamics.reduced(model, &sim.tree, &q, &u);
         model.sigma_into(&q, &mut sim.sigma);
         model.s_into(&q, &sim.sigma, &mut sim.s);
+        sim.factor();
         sim.contact = sim.contact_force(&q, &u);
         sim.measured = sim.contact;
         sim.peak = sim.contact;
@@ -367,6 +415,7 @@ impl<'m> Sim<'m> {
             self.dynamics.reduced(self.model, &self.tree, &q, &u);
             self.model.sigma_into(&q, &mut self.sigma);
             self.model.s_into(&q, &self.sigma, &mut self.s);
+            self.factor();
         }
         self.contact = self.contact_force(&q, &u);
         self.q = q;
@@ -470,6 +519,8 @@ impl<'m> Sim<'m> {
     /// The contact force of the boards on the tool at (q, u), world frame; the dynamics
     /// workspace must hold Ā at q, and `s` S(q).
     fn contact_force(&mut self, q: &[f64], u: &[f64]) -> Vector3<f64> {
+        self.k_contact = Matrix3::zeros();
+        self.step_bound = f64::INFINITY;
         if self.surfaces.is_empty() {
             return Vector3::zeros();
         }
@@ -500,37 +551,69 @@ impl<'m> Sim<'m> {
             let closing = (-v.dot(&s.unit_normal())).max(0.0);
             let margin = NEAR_CONTACT_M + 2.0 * closing * self.horizon;
             let (d, penetration) = (s.signed_distance(&tool), s.penetration(&tool));
-            self.near |= d < margin && (d > -margin || penetration.is_some());
+            // In contact and settled (the tool still along the normal: pressing, sliding) the
+            // free step serves (the stiff friction integrated exactly); approaching, hitting
+            // and rebounding, the fine one.
+            let n = s.unit_normal();
+            let near = d < margin && (d > -margin || penetration.is_some());
+            let settled = penetration.is_some() && v.dot(&n).abs() < SETTLED_SPEED;
+            self.near |= near && !settled;
+            if !near && penetration.is_none() {
+                continue;
+            }
+            let (stiffness, friction, damping) = (s.stiffness, s.friction, s.damping);
+            // The tool's effective mass along the normal, and the board's spring on it: the
+            // step's bound.
+            let m_eff = self.effective_mass(&n);
+            if m_eff > 0.0 {
+                let bound = STEP_PER_PERIOD * (m_eff / stiffness).sqrt();
+                self.step_bound = self.step_bound.min(bound.max(MIN_STEP_S));
+            }
             let Some(p) = penetration else {
                 continue;
             };
-            let n = s.unit_normal();
             let p_dot = -v.dot(&n);
-            let (stiffness, friction, damping) = (s.stiffness, s.friction, s.damping);
             let c = if damping > 0.0 {
                 damping
             } else {
-                let m_eff = self.effective_mass(&n);
                 2.0 * self.zeta[k] * (stiffness * m_eff).sqrt()
             };
             let fn_ = (stiffness * p + c * p_dot).max(0.0);
             let vt = v - n * v.dot(&n);
             let speed = vt.norm();
             let ft = if speed > 0.0 {
-                -vt * (friction * fn_ / speed.max(1e-3))
+                -vt * (friction * fn_ / speed.max(SLIP_SPEED))
             } else {
                 Vector3::zeros()
             };
             f += n * fn_ + ft;
+            // K = −∂f/∂v (its symmetric part): the normal damping while the board pushes, and
+            // the friction's — a damper μ f_n / v_s across the normal below the slip speed v_s,
+            // beyond it μ f_n / |v_t| across the sliding direction only.
+            if fn_ > 0.0 {
+                let across = Matrix3::identity() - n * n.transpose();
+                self.k_contact += n * n.transpose() * c;
+                self.k_contact += if speed < SLIP_SPEED {
+                    across * (friction * fn_ / SLIP_SPEED)
+                } else {
+                    let t = vt / speed;
+                    (across - t * t.transpose()) * (friction * fn_ / speed)
+                };
+            }
         }
         f
     }
 
-    /// m = 1/(nᵀ J̄ Ā⁻¹ J̄ᵀ n) (J̄ and Ā already evaluated at the configuration).
+    /// Ā's Cholesky factor into `l` (Ā evaluated), whether it is positive definite.
+    fn factor(&mut self) {
+        self.l.copy_from(&self.dynamics.a_bar);
+        self.factored = cholesky_in_place(&mut self.l);
+    }
+
+    /// m = 1/(nᵀ J̄ Ā⁻¹ J̄ᵀ n) (J̄ evaluated at the configuration, Ā factored: [`Sim::factor`]).
     fn effective_mass(&mut self, n: &Vector3<f64>) -> f64 {
         let ndof = self.work.len();
-        self.l.copy_from(&self.dynamics.a_bar);
-        if !cholesky_in_place(&mut self.l) {
+        if !self.factored {
             return 0.0;
         }
         for c in 0..ndof {
@@ -787,6 +870,7 @@ impl<'m> Sim<'m> {
         self.dynamics.reduced(self.model, &self.tree, &q, &u);
         self.model.sigma_into(&q, &mut self.sigma);
         self.model.s_into(&q, &self.sigma, &mut self.s);
+        self.factor();
         let f = self.contact_force(&q, &u);
         if slot == 0 {
             self.f_start = f;
@@ -803,9 +887,8 @@ impl<'m> Sim<'m> {
             }
             self.rhs[c] = g - self.dynamics.c_bar_u[c] - self.dynamics.g_bar[c];
         }
-        self.l.copy_from(&self.dynamics.a_bar);
         let out_u = &mut self.k_u[slot];
-        if cholesky_in_place(&mut self.l) {
+        if self.factored {
             out_u.copy_from_slice(&self.rhs);
             cholesky_solve(&self.l, out_u);
         } else {
@@ -819,37 +902,117 @@ impl<'m> Sim<'m> {
         self.u_t = u;
     }
 
-    /// One RK4 step of `h` seconds with the actuator torques held.
+    /// One step of `h` seconds with the actuator torques held: RK4, or in contact the
+    /// exponential RK4 of [`stiff`] with the contact's stiff part frozen at the step's start.
     fn step(&mut self, h: f64) {
-        for (slot, weight) in [0.0, 0.5, 0.5, 1.0].into_iter().enumerate() {
+        self.q_t.copy_from_slice(&self.q);
+        self.u_t.copy_from_slice(&self.u);
+        self.derivative(0);
+        let k = self.k_contact;
+        if self.stiff.set(&self.l, &self.jbar3, &k, h) {
+            self.exponential_step(h);
+        } else {
+            self.rk4_step(h);
+        }
+        self.time += h;
+    }
+
+    /// RK4's stages 1-3 and its update, stage 0 evaluated.
+    fn rk4_step(&mut self, h: f64) {
+        for (slot, weight) in [0.5, 0.5, 1.0].into_iter().enumerate() {
+            let slot = slot + 1;
             let w = weight * h;
             for i in 0..self.q.len() {
-                self.q_t[i] = self.q[i]
-                    + if slot == 0 {
-                        0.0
-                    } else {
-                        w * self.k_q[slot - 1][i]
-                    };
+                self.q_t[i] = self.q[i] + w * self.k_q[slot - 1][i];
             }
             for i in 0..self.u.len() {
-                self.u_t[i] = self.u[i]
-                    + if slot == 0 {
-                        0.0
-                    } else {
-                        w * self.k_u[slot - 1][i]
-                    };
+                self.u_t[i] = self.u[i] + w * self.k_u[slot - 1][i];
             }
             self.derivative(slot);
         }
-        for i in 0..self.q.len() {
-            self.q[i] += h / 6.0
-                * (self.k_q[0][i] + 2.0 * self.k_q[1][i] + 2.0 * self.k_q[2][i] + self.k_q[3][i]);
-        }
+        self.rk4_q(h);
         for i in 0..self.u.len() {
             self.u[i] += h / 6.0
                 * (self.k_u[0][i] + 2.0 * self.k_u[1][i] + 2.0 * self.k_u[2][i] + self.k_u[3][i]);
         }
-        self.time += h;
+    }
+
+    /// q's RK4 update (q̇ = S u has no stiff part).
+    fn rk4_q(&mut self, h: f64) {
+        for i in 0..self.q.len() {
+            self.q[i] += h / 6.0
+                * (self.k_q[0][i] + 2.0 * self.k_q[1][i] + 2.0 * self.k_q[2][i] + self.k_q[3][i]);
+        }
+    }
+
+    /// Cox and Matthews' ETDRK4 on u̇ = L u + N (N = F − L u, L frozen in `stiff`), RK4 on q;
+    /// stage 0 evaluated. Each stage's F in `k_u` becomes its N.
+    fn exponential_step(&mut self, h: f64) {
+        let ndof = self.u.len();
+        self.make_nonlinear(0);
+        // a = e^{Lh/2} u + h/2 φ_1(Lh/2) N_0.
+        self.u_a.fill(0.0);
+        self.stiff
+            .add(stiff::EXP, true, 1.0, &self.u, &mut self.u_a);
+        self.stiff
+            .add(stiff::PHI1, true, 0.5 * h, &self.k_u[0], &mut self.u_a);
+        for slot in 1..4 {
+            let (from, w) = match slot {
+                1 => (0, 0.5),
+                2 => (1, 0.5),
+                _ => (2, 1.0),
+            };
+            for i in 0..self.q.len() {
+                self.q_t[i] = self.q[i] + w * h * self.k_q[from][i];
+            }
+            match slot {
+                1 => self.u_t.copy_from_slice(&self.u_a),
+                // b = e^{Lh/2} u + h/2 φ_1(Lh/2) N_a.
+                2 => {
+                    self.u_t.fill(0.0);
+                    self.stiff
+                        .add(stiff::EXP, true, 1.0, &self.u, &mut self.u_t);
+                    self.stiff
+                        .add(stiff::PHI1, true, 0.5 * h, &self.k_u[1], &mut self.u_t);
+                }
+                // c = e^{Lh/2} a + h/2 φ_1(Lh/2) (2 N_b − N_0).
+                _ => {
+                    self.u_t.fill(0.0);
+                    self.stiff
+                        .add(stiff::EXP, true, 1.0, &self.u_a, &mut self.u_t);
+                    for i in 0..ndof {
+                        self.work[i] = 2.0 * self.k_u[2][i] - self.k_u[0][i];
+                    }
+                    self.stiff
+                        .add(stiff::PHI1, true, 0.5 * h, &self.work, &mut self.u_t);
+                }
+            }
+            self.derivative(slot);
+            self.make_nonlinear(slot);
+        }
+        self.rk4_q(h);
+        // u ← e^{Lh} u + h (f_1 N_0 + 2 f_2 (N_a + N_b) + f_3 N_c).
+        self.rhs.fill(0.0);
+        self.stiff
+            .add(stiff::EXP, false, 1.0, &self.u, &mut self.rhs);
+        self.stiff
+            .add(stiff::F1, false, h, &self.k_u[0], &mut self.rhs);
+        for i in 0..ndof {
+            self.work[i] = self.k_u[1][i] + self.k_u[2][i];
+        }
+        self.stiff
+            .add(stiff::F2, false, 2.0 * h, &self.work, &mut self.rhs);
+        self.stiff
+            .add(stiff::F3, false, h, &self.k_u[3], &mut self.rhs);
+        self.u.copy_from_slice(&self.rhs);
+    }
+
+    /// Stage `slot`'s F (in `k_u`, at `u_t`) → N = F − L u_t.
+    fn make_nonlinear(&mut self, slot: usize) {
+        self.stiff.apply_l(&self.u_t, &mut self.lu);
+        for (k, l) in self.k_u[slot].iter_mut().zip(&self.lu) {
+            *k -= l;
+        }
     }
 
     /// Advances by `dt`: velocity loops every actuator period, RK4 steps of at most `step_s`;
@@ -876,7 +1039,8 @@ impl<'m> Sim<'m> {
                 self.config.step_s
             } else {
                 self.config.free_step_s.max(self.config.step_s)
-            };
+            }
+            .min(self.step_bound);
             let steps = (slice / step).ceil().max(1.0) as usize;
             h = slice / steps as f64;
             for _ in 0..steps {
