@@ -22,7 +22,7 @@ at 2 s from the same simulator's RK4 solution at 0.1 ms. Cost: the wall time of 
 alone (MuJoCo's `mj_step(m, d, nstep)` in C for each 5 ms slice; wmm's `apply_torque` for the
 slice), median of three runs.
 
-    cargo build --release -p wmm-cli -p wmm-tests --example sim_accuracy
+    cargo build --release -p wmm-cli && cargo build --release -p wmm-tests --example sim_accuracy
     pip install mujoco matplotlib
     python3 tools/mujoco_compare.py [--plot docs/results/mujoco_pareto.svg]
 
@@ -55,6 +55,10 @@ STEPS_MS = [0.05, 0.1, 0.25, 0.5, 1.0, 1.25, 5 / 3, 2.5, 5.0]
 REF_MS = 0.1
 MUJOCO = [("Euler", "Euler"), ("RK4", "RK4"), ("implicitfast", "implicitfast")]
 REPEAT = 3
+# wmm's integrator: RK4, in contact its exponential form (runtime/src/backend/stiff.rs).
+WMM = "RK4/ETDRK4"
+# Each simulator's reference integrator (at REF_MS).
+REF = {"wmm": WMM, "MuJoCo": "RK4"}
 
 
 def wmm_runs():
@@ -157,7 +161,7 @@ def main():
     arm = lambda s: s[:nm] + s[nm + 3 : 2 * nm + 3]  # noqa: E731  (the platform left out)
     ref = arm(next(r["state"] for r in wmm if r["step_ms"] == REF_MS))
     for r in wmm:
-        rows.append(("wmm", "RK4", r["step_ms"], r["cost_s_per_s"], error(arm(r["state"]), ref),
+        rows.append(("wmm", WMM, r["step_ms"], r["cost_s_per_s"], error(arm(r["state"]), ref),
                      r["peak_force_n"]))
     for name, integrator in MUJOCO:
         runs = []
@@ -186,7 +190,7 @@ def main():
           "impact peak |")
     print("|---|---|---|---|---|---|")
     for sim, integ, step, cost, err, peak in table:
-        note = " (reference)" if integ == "RK4" and step == REF_MS else ""
+        note = " (reference)" if integ == REF[sim] and step == REF_MS else ""
         print(f"| {sim} | {integ} | {step:g} ms{note} | {cost * 1e3:.2f} ms | {err:.1e} | "
               f"{peak:.1f} N |")
     # At each accuracy: the cheapest run of each simulator that reaches it.
@@ -199,9 +203,9 @@ def main():
             # Not the reference itself, nor the finer check of it.
             ok = [(c, s) for (x, i, s, c, e, _) in table
                   if x == sim and i == integ and e <= tol
-                  and not (i == "RK4" and s <= REF_MS)]
+                  and not (i == REF[x] and s <= REF_MS)]
             return min(ok) if ok else None
-        cells = [best("wmm", "RK4"), best("MuJoCo", "Euler"), best("MuJoCo", "RK4"),
+        cells = [best("wmm", WMM), best("MuJoCo", "Euler"), best("MuJoCo", "RK4"),
                  best("MuJoCo", "implicitfast")]
         text = [f"{c[0] * 1e3:.2f} ms ({c[1]:g} ms)" if c else "—" for c in cells]
         ratio = (f"{cells[1][0] / cells[0][0]:.1f}× faster" if cells[0] and cells[1] else "—")
@@ -211,10 +215,10 @@ def main():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
-        for (sim, integ), style in [(("wmm", "RK4"), "o-"), (("MuJoCo", "Euler"), "s--"),
+        for (sim, integ), style in [(("wmm", WMM), "o-"), (("MuJoCo", "Euler"), "s--"),
                                     (("MuJoCo", "RK4"), "^--"), (("MuJoCo", "implicitfast"), "v--")]:
             pts = [(c, max(e, 1e-12), s) for (x, i, s, c, e, _) in table
-                   if x == sim and i == integ and not (i == "RK4" and s <= REF_MS)]
+                   if x == sim and i == integ and not (i == REF[x] and s <= REF_MS)]
             ax.loglog([p[0] * 1e3 for p in pts], [p[1] for p in pts], style,
                       label=f"{sim} {integ}")
             for c, e, s in pts:

@@ -53,7 +53,14 @@ fn bench(c: &mut Criterion) {
     let p = model.platform_index();
     q[p] += 2.302 - tool.x;
     q[p + 1] += 1.0 - tool.y;
-    let mut sim = Sim::new(&model, Some(&scene), SimConfig::default());
+    // Steps of 1 ms in contact and away from it (settled on the board the default would take
+    // free steps of 5 ms: `sim/unicycle_2r_contact_0.1s_default_steps`).
+    let fine = SimConfig {
+        step_s: 1e-3,
+        free_step_s: 1e-3,
+        ..SimConfig::default()
+    };
+    let mut sim = Sim::new(&model, Some(&scene), fine);
     let rest = vec![0.0; model.ndof()];
     sim.set_state(&q, &rest);
     // Torques pushing the tool into the board with 10 N: it stays in contact.
@@ -82,7 +89,7 @@ fn bench(c: &mut Criterion) {
         Some(&scene),
         SimConfig {
             collisions: false,
-            ..SimConfig::default()
+            ..fine
         },
     );
     c.bench_function("sim/unicycle_2r_contact_100_steps_1ms_unchecked", |b| {
@@ -92,6 +99,15 @@ fn bench(c: &mut Criterion) {
                 .apply_torque(black_box(&gamma), 0.1)
                 .expect("steps");
             black_box(unchecked.contact())
+        })
+    });
+    // The same 0.1 s at the default steps: settled on the board, free steps of 5 ms.
+    let mut default = Sim::new(&model, Some(&scene), SimConfig::default());
+    c.bench_function("sim/unicycle_2r_contact_0.1s_default_steps", |b| {
+        b.iter(|| {
+            default.set_state(&q, &rest);
+            default.apply_torque(black_box(&gamma), 0.1).expect("steps");
+            black_box(default.contact())
         })
     });
     let mission = wmm_lang::compile(MISSION).mission.expect("compiles");
