@@ -73,7 +73,8 @@ fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
     // After a syntax error, a missing transition would make every state after it unreachable:
     // report reachability only for a mission that parsed whole.
     if !m.recovered {
-        let reached = reachability(m, out);
-        way_out(m, &reached, out);
+        let graph = states::Graph::new(m);
+        let reached = reachability(&graph, out);
+        way_out(&graph, &reached, out);
     }
 }

@@ -1,6 +1,6 @@
 //! The states: unique names, and every state reachable from the first task.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 
 use crate::{
     ast::{Item, Mission, Statement, Task},
@@ -8,9 +8,6 @@ use crate::{
     name::FxBuild,
     span::Span,
 };
-
-/// A set of names, hashed (the order of these sets never reaches the output).
-type Names<'m> = HashSet<&'m str, FxBuild>;
 
 /// Task and final state names, each defined once.
 pub(crate) fn state_names<'m>(
@@ -38,36 +35,116 @@ pub(crate) fn state_names<'m>(
     seen
 }
 
-/// States no transition leads to, starting from the first task; returns the states the mission
-/// can enter.
-pub(crate) fn reachability<'m>(m: &'m Mission, out: &mut Vec<Diagnostic>) -> Names<'m> {
-    // Hashed: the order of these sets never reaches the output.
-    let tasks: HashMap<&str, &Task, FxBuild> =
-        m.tasks().map(|t| (t.name.node.as_str(), t)).collect();
-    let Some(first) = m.tasks().next() else {
-        return Names::default();
+/// The mission's states by number, so that the graph's passes compare numbers, not names:
+/// each state name (task or final, numbered in the order of first definition), the tasks in the
+/// file's order with their transitions' targets (`None`: no state of that name).
+pub(crate) struct Graph<'m> {
+    tasks: Vec<&'m Task>,
+    /// Each task's state.
+    state: Vec<usize>,
+    /// Each task's targets: `targets[start[k]..start[k + 1]]` for task `k`.
+    targets: Vec<Option<usize>>,
+    start: Vec<usize>,
+    /// Per state: the last task of that name (the one a transition to it runs), whether a task
+    /// defines it, whether a final state does.
+    last_task: Vec<Option<usize>>,
+    is_final: Vec<bool>,
+    /// Each task and final item in the file's order, with its state.
+    items: Vec<(&'m crate::span::Spanned<crate::name::Name>, usize)>,
+}
+
+impl<'m> Graph<'m> {
+    pub(crate) fn new(m: &'m Mission) -> Self {
+        let mut index: HashMap<&str, usize, FxBuild> = HashMap::default();
+        let mut g = Graph {
+            tasks: Vec::new(),
+            state: Vec::new(),
+            targets: Vec::new(),
+            start: vec![0],
+            last_task: Vec::new(),
+            is_final: Vec::new(),
+            items: Vec::new(),
+        };
+        for i in &m.items {
+            let (name, task) = match i {
+                Item::Task(t) => (&t.name, Some(t)),
+                Item::Final(f) => (&f.name, None),
+                _ => continue,
+            };
+            let next = index.len();
+            let k = *index.entry(name.node.as_str()).or_insert(next);
+            if k == next {
+                g.last_task.push(None);
+                g.is_final.push(false);
+            }
+            g.items.push((name, k));
+            match task {
+                Some(t) => {
+                    if let Some(l) = g.last_task.get_mut(k) {
+                        *l = Some(g.tasks.len());
+                    }
+                    g.tasks.push(t);
+                    g.state.push(k);
+                }
+                None => {
+                    if let Some(f) = g.is_final.get_mut(k) {
+                        *f = true;
+                    }
+                }
+            }
+        }
+        for t in &g.tasks {
+            for s in &t.body {
+                if let Statement::Transition(tr) = s {
+                    g.targets.push(index.get(tr.target.node.as_str()).copied());
+                }
+            }
+            g.start.push(g.targets.len());
+        }
+        g
+    }
+
+    /// Task `k`'s targets.
+    fn targets_of(&self, k: usize) -> &[Option<usize>] {
+        let (a, b) = (
+            self.start.get(k).copied().unwrap_or_default(),
+            self.start.get(k + 1).copied().unwrap_or_default(),
+        );
+        self.targets.get(a..b).unwrap_or_default()
+    }
+}
+
+/// States no transition leads to, starting from the first task; returns, per state of `g`,
+/// whether the mission can enter it.
+pub(crate) fn reachability(g: &Graph<'_>, out: &mut Vec<Diagnostic>) -> Vec<bool> {
+    let mut reached = vec![false; g.is_final.len()];
+    let (Some(first), Some(&first_state)) = (g.tasks.first(), g.state.first()) else {
+        return reached;
     };
-    let mut reached = Names::default();
-    reached.insert(first.name.node.as_str());
-    let mut stack = vec![first];
-    while let Some(t) = stack.pop() {
-        for s in &t.body {
-            if let Statement::Transition(tr) = s
-                && reached.insert(tr.target.node.as_str())
-                && let Some(next) = tasks.get(tr.target.node.as_str())
+    if let Some(r) = reached.get_mut(first_state) {
+        *r = true;
+    }
+    // From the first task, through the last task of each name reached.
+    let mut stack = vec![0];
+    while let Some(k) = stack.pop() {
+        for &to in g.targets_of(k).iter().flatten() {
+            if let Some(r) = reached.get_mut(to)
+                && !*r
             {
-                stack.push(next);
+                *r = true;
+                if let Some(&Some(next)) = g.last_task.get(to) {
+                    stack.push(next);
+                }
             }
         }
     }
-    let all = m.items.iter().filter_map(|i| match i {
-        Item::Task(t) => Some(&t.name),
-        Item::Final(f) => Some(&f.name),
-        _ => None,
-    });
-    let mut reported = Names::default();
-    for name in all {
-        if !reached.contains(name.node.as_str()) && reported.insert(name.node.as_str()) {
+    let mut reported = vec![false; reached.len()];
+    for &(name, k) in &g.items {
+        if reached.get(k) == Some(&false)
+            && let Some(r) = reported.get_mut(k)
+            && !*r
+        {
+            *r = true;
             out.push(crate::codes::check::unreachable(
                 &name.node,
                 name.span,
@@ -82,39 +159,20 @@ pub(crate) fn reachability<'m>(m: &'m Mission, out: &mut Vec<Diagnostic>) -> Nam
 /// (an error otherwise: a cycle with no way out, or no final state at all), and every task
 /// should have a timeout (`on elapsed > T`; a warning otherwise).
 /// `reached`: the states the mission can enter ([`reachability`]).
-pub(crate) fn way_out(m: &Mission, reached: &Names<'_>, out: &mut Vec<Diagnostic>) {
-    let tasks: Vec<&Task> = m.tasks().collect();
-    let finals: Names<'_> = m
-        .items
-        .iter()
-        .filter_map(|i| match i {
-            Item::Final(f) => Some(f.name.node.as_str()),
-            _ => None,
-        })
-        .collect();
-    fn targets(t: &Task) -> impl Iterator<Item = &str> {
-        t.body.iter().filter_map(|s| match s {
-            Statement::Transition(tr) => Some(tr.target.node.as_str()),
-            _ => None,
-        })
-    }
+pub(crate) fn way_out(g: &Graph<'_>, reached: &[bool], out: &mut Vec<Diagnostic>) {
+    let is_task = |k: usize| g.last_task.get(k).is_some_and(Option::is_some);
+    let is_final = |k: usize| g.is_final.get(k) == Some(&true);
     // Backwards from the final states: the tasks that can end. A transition to a state that
     // does not exist counts as one that ends (`unknown_task` reports it). One pass over the
     // transitions reversed (a fixed point by sweeps took one sweep per task of a long chain).
-    // A task is known by its name (the first task of a name stands for any duplicate).
-    let mut id: HashMap<&str, usize, FxBuild> = HashMap::default();
-    for t in &tasks {
-        let next = id.len();
-        id.entry(t.name.node.as_str()).or_insert(next);
-    }
-    let mut ends = vec![false; id.len()];
+    // A task is known by its name (the tasks of one name are one state).
+    let mut ends = vec![false; g.is_final.len()];
     // The transitions between tasks, reversed: (target, source), grouped by target.
     let mut edges: Vec<(usize, usize)> = Vec::new();
-    for t in &tasks {
-        let from = id.get(t.name.node.as_str()).copied().unwrap_or_default();
-        for n in targets(t) {
-            match id.get(n) {
-                Some(&to) if !finals.contains(n) => edges.push((to, from)),
+    for (k, &from) in g.state.iter().enumerate() {
+        for &to in g.targets_of(k) {
+            match to {
+                Some(to) if is_task(to) && !is_final(to) => edges.push((to, from)),
                 _ => {
                     if let Some(e) = ends.get_mut(from) {
                         *e = true;
@@ -143,16 +201,24 @@ pub(crate) fn way_out(m: &Mission, reached: &Names<'_>, out: &mut Vec<Diagnostic
             }
         }
     }
-    let ends_at = |n: &str| id.get(n).is_some_and(|&k| ends.get(k) == Some(&true));
     // The first trapped state in the file's order, with where it leads (a mission with no
     // final state at all is `no_final_state`'s, a task with no transition `no_way_out`'s).
-    if !finals.is_empty()
-        && let Some(t) = tasks.iter().find(|t| {
-            let n = t.name.node.as_str();
-            reached.contains(n) && !ends_at(n) && targets(t).next().is_some()
+    let any_final = g.is_final.iter().any(|&f| f);
+    if any_final
+        && let Some((_, t)) = g.tasks.iter().enumerate().find(|&(k, _)| {
+            let s = g.state.get(k).copied().unwrap_or_default();
+            reached.get(s) == Some(&true)
+                && ends.get(s) != Some(&true)
+                && !g.targets_of(k).is_empty()
         })
     {
-        let mut others: Vec<String> = targets(t)
+        let mut others: Vec<String> = t
+            .body
+            .iter()
+            .filter_map(|s| match s {
+                Statement::Transition(tr) => Some(tr.target.node.as_str()),
+                _ => None,
+            })
             .filter(|n| *n != t.name.node)
             .map(|n| format!("`{n}`"))
             .collect();
@@ -163,7 +229,7 @@ pub(crate) fn way_out(m: &Mission, reached: &Names<'_>, out: &mut Vec<Diagnostic
             &others,
         ));
     }
-    for t in &tasks {
+    for t in &g.tasks {
         if timeout_of(t).is_none() {
             out.push(crate::codes::check::no_timeout(&t.name.node, t.name.span));
         }
