@@ -119,8 +119,10 @@ enum Command {
         /// directory].
         #[arg(long, value_name = "OUT.mcap")]
         trace: Option<PathBuf>,
-        /// Drive a robot over wmm's protocol instead of the built-in simulator:
-        /// `tcp://HOST:PORT` (docs/protocol.md; `wmm sim serve` is such a robot).
+        /// Drive a robot instead of the built-in simulator: `tcp://HOST:PORT` over wmm's
+        /// protocol (docs/protocol.md; `wmm sim serve` is such a robot), or a ROS 2 robot over
+        /// Zenoh, `ros2://tcp/HOST:PORT?domain=D&namespace=NS&map=FILE&clock=wall|robot`
+        /// (docs/ros2.md; `wmm sim serve --ros2` is one).
         #[arg(long, value_name = "URL")]
         backend: Option<String>,
         /// With `--backend`: how long an observation may come after its cycle, ms.
@@ -185,6 +187,11 @@ enum SimCommand {
         /// on (repeatable; a declared signal reads 0 until then).
         #[arg(long, value_name = "NAME=VALUE@T", value_parser = sim::parse_signal)]
         signal: Vec<wmm_runtime::backend::remote::SignalStep>,
+        /// Serve the robot over ROS 2 instead (rmw_zenoh's wire format, docs/ros2.md),
+        /// listening at `ros2://tcp/HOST:PORT?domain=D&namespace=NS&map=FILE`: it steps one
+        /// period per command (`clock=robot` on the client's side).
+        #[arg(long, value_name = "URL")]
+        ros2: Option<String>,
         #[command(flatten)]
         limits: run::Limits,
     },
@@ -240,8 +247,12 @@ fn main() -> ExitCode {
                 watchdog,
                 fault,
                 signal,
+                ros2,
                 limits,
-            } => sim::serve(&file, port, once, watchdog, &fault, &signal, &limits),
+            } => match ros2 {
+                Some(url) => sim::serve_ros2(&file, &url, &signal, &limits),
+                None => sim::serve(&file, port, once, watchdog, &fault, &signal, &limits),
+            },
         },
         Command::Plot { file, out, compare } => {
             plot::plot(&file, out.as_deref(), compare.as_deref())

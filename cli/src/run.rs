@@ -246,6 +246,47 @@ pub fn dry_run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit 
     traced(&l, file, trace_path, backend.as_mut(), limits)
 }
 
+/// The mapping a `ros2://` URL names (`map=FILE`), or the defaults.
+pub(crate) fn ros2_mapping(
+    endpoint: &wmm_runtime::backend::ros2::graph::Endpoint,
+) -> Result<wmm_runtime::backend::ros2::Mapping, Exit> {
+    let Some(path) = &endpoint.map else {
+        return Ok(wmm_runtime::backend::ros2::Mapping::default());
+    };
+    let src = std::fs::read_to_string(path).map_err(|e| {
+        eprintln!("error: cannot read the ROS 2 mapping `{path}`: {e}");
+        Exit::Io
+    })?;
+    wmm_runtime::backend::ros2::Mapping::parse(&src).map_err(|e| {
+        eprintln!(
+            "error: {path}: {e}\n  help: a mapping is `Mapping(joint_states: \"joint_states\", odometry: \"odom\", ...)` (docs/ros2.md)"
+        );
+        Exit::Usage
+    })
+}
+
+/// A ROS 2 robot at `url` (`ros2://tcp/HOST:PORT?...`, docs/ros2.md).
+fn ros2(l: &load::Loaded, url: &str, timeout_ms: f64) -> Result<Box<dyn Backend>, Exit> {
+    let endpoint = wmm_runtime::backend::ros2::graph::parse_url(url).map_err(|e| {
+        eprintln!("error: {e}");
+        Exit::Usage
+    })?;
+    if !(timeout_ms > 0.0 && timeout_ms.is_finite()) {
+        eprintln!("error: `--timeout {timeout_ms}` must be a positive number of milliseconds");
+        return Err(Exit::Usage);
+    }
+    let mapping = ros2_mapping(&endpoint)?;
+    let signals = wmm_runtime::run::support::signal_names(&l.mission);
+    let timeout = std::time::Duration::from_secs_f64(timeout_ms / 1e3);
+    match wmm_runtime::backend::ros2::Ros2::connect(url, &l.model, &mapping, &signals, timeout) {
+        Ok(r) => Ok(Box::new(r)),
+        Err(e) => {
+            eprintln!("error: {}", e.0);
+            Err(Exit::Io)
+        }
+    }
+}
+
 /// A remote robot at `url` (`tcp://HOST:PORT`).
 fn remote(l: &load::Loaded, url: &str, timeout_ms: f64) -> Result<Box<dyn Backend>, Exit> {
     let Some(address) = url.strip_prefix("tcp://") else {
@@ -291,6 +332,10 @@ pub fn run(
     // Connect first: a robot that cannot be reached leaves no empty trace behind.
     let mut backend = match backend_url {
         None => simulator(&l, limits),
+        Some(url) if url.starts_with("ros2://") => match ros2(&l, url, timeout_ms) {
+            Ok(b) => b,
+            Err(exit) => return exit,
+        },
         Some(url) => match remote(&l, url, timeout_ms) {
             Ok(b) => b,
             Err(exit) => return exit,

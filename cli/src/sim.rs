@@ -199,3 +199,63 @@ pub fn serve(
     }
     Exit::Success
 }
+
+/// `wmm sim serve FILE --ros2 URL`: the simulator as a ROS 2 robot (docs/ros2.md), one
+/// session: it ends 2 s after the last command (or 60 s with none).
+pub fn serve_ros2(file: &Path, url: &str, signals: &[SignalStep], limits: &run::Limits) -> Exit {
+    let l = match load::load(file, &limits.set) {
+        Ok(l) => l,
+        Err(exit) => return exit,
+    };
+    let endpoint = match wmm_runtime::backend::ros2::graph::parse_url(url) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Usage;
+        }
+    };
+    let mapping = match run::ros2_mapping(&endpoint) {
+        Ok(m) => m,
+        Err(exit) => return exit,
+    };
+    if !signals.is_empty() {
+        eprintln!(
+            "error: `--signal` scripts signals of the TCP server only\n  help: over ROS 2, publish the signal on its topic (docs/ros2.md)"
+        );
+        return Exit::Usage;
+    }
+    let config = wmm_runtime::backend::ros2::ServeRos2 {
+        period_s: l.mission.period_s,
+        signals: wmm_runtime::run::support::signal_names(&l.mission),
+        idle_end: Duration::from_secs(2),
+        wait: Duration::from_secs(60),
+    };
+    let mut robot = run::simulator(&l, limits);
+    // The address on standard output, alone on its line, for scripts.
+    if crate::exit::write_stdout(&format!("{url}\n")) != Exit::Success {
+        return Exit::Io;
+    }
+    eprintln!(
+        "serving `{}` ({}) over ROS 2 at {url}",
+        l.model.name,
+        file.display()
+    );
+    match wmm_runtime::backend::ros2::serve(robot.as_mut(), &l.model, &endpoint, &mapping, &config)
+    {
+        Ok(report) => {
+            eprintln!(
+                "{} cycles; {} messages refused",
+                report.cycles,
+                report.refused.len()
+            );
+            for r in report.refused.iter().take(5) {
+                eprintln!("  refused: {r}");
+            }
+            Exit::Success
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Exit::Io
+        }
+    }
+}

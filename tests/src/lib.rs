@@ -135,7 +135,7 @@ pub fn load(path: &Path, overrides: &[(&str, &str)]) -> Project {
 }
 
 /// Runs a loaded mission on `backend`, sending the trace to `sink`.
-fn run_on(
+pub fn run_on(
     l: &Project,
     backend: &mut dyn wmm_runtime::backend::Backend,
     sink: &mut dyn TraceSink,

@@ -7,6 +7,7 @@ pub mod collision;
 pub mod guard;
 pub mod kinematic;
 pub mod remote;
+pub mod ros2;
 pub mod sim;
 pub mod stiff;
 
