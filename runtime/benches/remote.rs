@@ -1,8 +1,10 @@
 //! The remote backend's cycle over loopback (docs/protocol.md): one `command` and its
 //! `observation` between `Remote` and `remote::serve` with the paper's robot (`unicycle_2r`,
 //! the simulator behind it advancing 10 ms at 1 ms steps), and the protocol's own cost: one
-//! observation encoded and decoded. No target in the issue; the figure bounds what the link
-//! adds to a 10 ms operational period.
+//! observation encoded and decoded; and the same cycle over ROS 2 (`Ros2` against
+//! `ros2::serve` on Zenoh over loopback TCP, `clock=robot`: the twist, the arm's velocities and
+//! the state's JointState and Odometry in CDR), with its messages' CDR encoding. No target in
+//! the issue; the figures bound what each link adds to a 10 ms operational period.
 //!
 //!     cargo bench -p wmm-runtime --bench remote
 
@@ -13,6 +15,7 @@ use std::hint::black_box;
 use wmm_runtime::{
     backend::Backend,
     backend::remote::{self, Message, Num, Observation, Remote, RobotInfo, ServeConfig},
+    backend::ros2,
     backend::sim::{Sim, SimConfig},
 };
 
@@ -66,6 +69,57 @@ fn bench(c: &mut Criterion) {
     let mut client = Remote::connect(&address, &model, Duration::from_secs(5)).expect("connects");
     let u = vec![0.0; model.ndof()];
     c.bench_function("remote/loopback_cycle_10ms", |b| {
+        b.iter(|| client.apply(black_box(&u), 0.01).expect("a cycle"))
+    });
+    client.stop().expect("stops");
+    drop(client);
+    let _ = server.join();
+    // The same over ROS 2.
+    let js = ros2::msg::JointState {
+        name: (0..model.n()).map(|k| format!("joint_{k}")).collect(),
+        position: (0..model.n()).map(|k| 0.1 * k as f64).collect(),
+        velocity: vec![0.0; model.n()],
+        ..Default::default()
+    };
+    c.bench_function("ros2/joint_state_encode_decode", |b| {
+        b.iter(|| {
+            let bytes = ros2::msg::encode(black_box(&js));
+            let back: ros2::msg::JointState = ros2::msg::decode(&bytes).expect("decodes");
+            black_box(back)
+        })
+    });
+    let port = TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a port")
+        .port();
+    let url = format!("ros2://tcp/127.0.0.1:{port}");
+    let endpoint = ros2::graph::parse_url(&url).expect("a URL");
+    let server = thread::spawn(move || {
+        let model = robot();
+        let mut sim = Sim::new(&model, None, SimConfig::for_robot(&model));
+        ros2::serve(
+            &mut sim,
+            &model,
+            &endpoint,
+            &ros2::Mapping::default(),
+            &ros2::ServeRos2 {
+                period_s: 0.01,
+                signals: Vec::new(),
+                idle_end: Duration::from_millis(500),
+                wait: Duration::from_secs(30),
+            },
+        )
+    });
+    thread::sleep(Duration::from_millis(300));
+    let mut client = ros2::Ros2::connect(
+        &format!("{url}?clock=robot"),
+        &model,
+        &ros2::Mapping::default(),
+        &[],
+        Duration::from_secs(5),
+    )
+    .expect("connects");
+    c.bench_function("ros2/loopback_cycle_10ms", |b| {
         b.iter(|| client.apply(black_box(&u), 0.01).expect("a cycle"))
     });
     client.stop().expect("stops");

@@ -56,9 +56,9 @@ fn over_ros2(path: &str) -> (RunSummary, RunSummary) {
         drop(robot);
         let report = server.join().expect("the server ends").expect("serves");
         assert!(report.refused.is_empty(), "{:?}", report.refused);
-        // A cycle per tick, and the stops at the end.
+        // A cycle per tick, and the stop at the end.
         assert!(
-            (summary.ticks..=summary.ticks + 2).contains(&report.cycles),
+            (summary.ticks..=summary.ticks + 1).contains(&report.cycles),
             "{} cycles for {} ticks",
             report.cycles,
             summary.ticks

@@ -214,6 +214,8 @@ pub struct Ros2 {
     cycle_start: Option<Instant>,
     signals: Vec<String>,
     sigma: DMatrix<f64>,
+    /// Whether the run commands efforts (`control torque`): what a stop zeroes.
+    torque: bool,
 }
 
 impl Ros2 {
@@ -358,6 +360,7 @@ impl Ros2 {
             cycle_start: None,
             signals: signals.to_vec(),
             sigma: DMatrix::zeros(3, model.delta_mob()),
+            torque: false,
         };
         let first = Instant::now() + timeout.max(Duration::from_secs(2));
         ros.take(f64::NEG_INFINITY, first).map_err(err)?;
@@ -601,18 +604,23 @@ impl Backend for Ros2 {
     }
 
     fn apply_torque(&mut self, gamma: &[f64], dt: f64) -> Result<(), BackendError> {
+        self.torque = true;
         let g = gamma.to_vec();
         self.cycle(move |s| s.effort.put(msg::encode(&multi_array(g))), dt)
     }
 
-    /// Zero velocities to the arm, the platform and the steering, and zero efforts.
+    /// Zero commands in the mode the run drove: zero velocities to the arm, the platform and
+    /// the steering, or (under torque) zero efforts.
     fn stop(&mut self) -> Result<(), BackendError> {
-        let zero = vec![0.0; self.model.ndof()];
-        self.publish_velocity(&zero).map_err(BackendError)?;
-        let n = crate::dynamics::actuators(&self.model).len();
-        self.effort
-            .put(msg::encode(&multi_array(vec![0.0; n])))
-            .map_err(BackendError)
+        if self.torque {
+            let n = crate::dynamics::actuators(&self.model).len();
+            self.effort
+                .put(msg::encode(&multi_array(vec![0.0; n])))
+                .map_err(BackendError)
+        } else {
+            let zero = vec![0.0; self.model.ndof()];
+            self.publish_velocity(&zero).map_err(BackendError)
+        }
     }
 
     fn force(&self) -> Option<[f64; 3]> {

@@ -7,8 +7,8 @@
 #![cfg_attr(not(test), deny(clippy::indexing_slicing, clippy::string_slice))]
 
 /// A ROS 2 message type: its name, its DDS name (what rmw_zenoh's key expressions carry) and
-/// its type hash. The hashes are those `rosbags` computes (tools/ros2_types.py prints them, and
-/// tools/ros2_robot.py checks them in CI).
+/// its type hash. The hashes are those `rosbags` computes (`Typestore.hash_rihs01`, Jazzy's
+/// definitions): tools/ros2_robot.py builds its keys from rosbags' and CI runs it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MsgType {
     pub name: &'static str,
