@@ -25,6 +25,11 @@ fn free_port() -> u16 {
 
 /// The mission at `path` on the simulator served over ROS 2, and on the built-in one.
 fn over_ros2(path: &str) -> (RunSummary, RunSummary) {
+    over_ros2_mapped(path, &Mapping::default())
+}
+
+/// [`over_ros2`] with a mapping on both sides.
+fn over_ros2_mapped(path: &str, mapping: &Mapping) -> (RunSummary, RunSummary) {
     let path = root().join(path);
     let l = load(&path, &[]);
     let url = format!("ros2://tcp/127.0.0.1:{}?namespace=/robot", free_port());
@@ -39,7 +44,7 @@ fn over_ros2(path: &str) -> (RunSummary, RunSummary) {
     let remote = std::thread::scope(|s| {
         let server = s.spawn(|| {
             let mut sim = Sim::new(&l.model, l.scene.as_ref(), config);
-            ros2::serve(&mut sim, &l.model, &endpoint, &Mapping::default(), &serve)
+            ros2::serve(&mut sim, &l.model, &endpoint, mapping, &serve)
         });
         // The server listens first.
         std::thread::sleep(Duration::from_millis(300));
@@ -47,7 +52,7 @@ fn over_ros2(path: &str) -> (RunSummary, RunSummary) {
         let mut robot = ros2::Ros2::connect(
             &client_url,
             &l.model,
-            &Mapping::default(),
+            mapping,
             &serve.signals,
             Duration::from_secs(2),
         )
@@ -68,6 +73,22 @@ fn over_ros2(path: &str) -> (RunSummary, RunSummary) {
     let mut sim = Sim::new(&l.model, l.scene.as_ref(), config);
     let local = run_on(&l, &mut sim, &mut NoTrace);
     (remote, local)
+}
+
+/// Other topics and joint names, and a stamped twist (Jazzy's diff_drive_controller), on both
+/// sides: the same run.
+#[test]
+fn a_mapping_file_renames_topics_and_joints() {
+    let mapping = Mapping::parse(
+        "Mapping(joint_states: \"arm/joint_states\", odometry: \"/base/odom\", \
+         platform_command: \"base/cmd_vel\", platform_stamped: true, \
+         joints: {\"shoulder\": \"shoulder_joint\", \"left\": \"left_wheel_joint\"})",
+    )
+    .expect("a mapping");
+    let (remote, local) = over_ros2_mapped("missions/hello.wmm", &mapping);
+    assert_eq!(remote.outcome, RunOutcome::Success);
+    assert_eq!(remote.final_state, local.final_state);
+    assert_eq!(remote.ticks, local.ticks);
 }
 
 #[test]
@@ -212,10 +233,15 @@ fn faulty(
         let _stop = Stop(stop);
         ready_rx.recv().expect("the robot is up");
         std::thread::sleep(Duration::from_millis(200));
+        // This robot has no force sensor on ROS 2.
+        let mapping = Mapping {
+            wrench: None,
+            ..Mapping::default()
+        };
         let mut robot = ros2::Ros2::connect(
             &format!("{url}?clock=robot"),
             model,
-            &Mapping::default(),
+            &mapping,
             &[],
             Duration::from_millis(300),
         )

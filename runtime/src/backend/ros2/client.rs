@@ -216,6 +216,10 @@ pub struct Ros2 {
     sigma: DMatrix<f64>,
     /// Whether the run commands efforts (`control torque`): what a stop zeroes.
     torque: bool,
+    /// Whether the platform's command is a `TwistStamped` ([`Mapping::platform_stamped`]).
+    stamped: bool,
+    /// Whether the robot reports its tool's force (a sensor, a topic mapped).
+    wrench_expected: bool,
 }
 
 impl Ros2 {
@@ -236,8 +240,13 @@ impl Ros2 {
         let arm = node
             .publisher(&mapping.arm_command, &graph::FLOAT64_MULTI_ARRAY)
             .map_err(err)?;
+        let platform_type = if mapping.platform_stamped {
+            graph::TWIST_STAMPED
+        } else {
+            graph::TWIST
+        };
         let platform = node
-            .publisher(&mapping.platform_command, &graph::TWIST)
+            .publisher(&mapping.platform_command, &platform_type)
             .map_err(err)?;
         let steering = if model.steerable().is_empty() {
             None
@@ -361,6 +370,8 @@ impl Ros2 {
             signals: signals.to_vec(),
             sigma: DMatrix::zeros(3, model.delta_mob()),
             torque: false,
+            stamped: mapping.platform_stamped,
+            wrench_expected: mapping.wrench.is_some() && model.sensors.force,
         };
         let first = Instant::now() + timeout.max(Duration::from_secs(2));
         ros.take(f64::NEG_INFINITY, first).map_err(err)?;
@@ -379,17 +390,25 @@ impl Ros2 {
                 return Err(format!("bad message from the robot: {bad}"));
             }
             let fresh = |stamp: f64, last: f64| stamp > last && stamp >= min_stamp - 1e-9;
+            // The force of the same instant, where the robot has a sensor (under the wall's
+            // clock, the latest one).
+            let wrench_ready = !self.wrench_expected
+                || l.wrench
+                    .as_ref()
+                    .is_some_and(|w| w.header.stamp.secs() >= min_stamp - 1e-9);
             if let (Some((js, _)), Some((od, _))) = (&l.joints, &l.odometry)
                 && fresh(js.header.stamp.secs(), self.last.0)
                 && fresh(od.header.stamp.secs(), self.last.1)
+                && wrench_ready
             {
                 break;
             }
             let now = Instant::now();
             if now >= deadline {
-                let what = match (&l.joints, &l.odometry) {
-                    (None, _) => "no JointState",
-                    (_, None) => "no Odometry",
+                let what = match (&l.joints, &l.odometry, &l.wrench) {
+                    (None, _, _) => "no JointState",
+                    (_, None, _) => "no Odometry",
+                    (_, _, None) if self.wrench_expected => "no WrenchStamped",
                     _ => "no new state",
                 };
                 return Err(format!(
@@ -529,7 +548,18 @@ impl Ros2 {
                 z: xi.get(2).copied().unwrap_or(0.0),
             },
         };
-        self.platform.put(msg::encode(&twist))?;
+        let payload = if self.stamped {
+            msg::encode(&msg::TwistStamped {
+                header: msg::Header {
+                    stamp: msg::Time::from_secs(self.last.0.max(0.0)),
+                    frame_id: "base_link".into(),
+                },
+                twist,
+            })
+        } else {
+            msg::encode(&twist)
+        };
+        self.platform.put(payload)?;
         if let Some(s) = &mut self.steering {
             s.put(msg::encode(&multi_array(
                 u.get(nm + dm..).unwrap_or_default().to_vec(),

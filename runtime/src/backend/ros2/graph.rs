@@ -36,6 +36,11 @@ pub const TWIST: MsgType = MsgType {
     dds: "geometry_msgs::msg::dds_::Twist_",
     hash: "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
 };
+pub const TWIST_STAMPED: MsgType = MsgType {
+    name: "geometry_msgs/msg/TwistStamped",
+    dds: "geometry_msgs::msg::dds_::TwistStamped_",
+    hash: "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64",
+};
 pub const FLOAT64_MULTI_ARRAY: MsgType = MsgType {
     name: "std_msgs/msg/Float64MultiArray",
     dds: "std_msgs::msg::dds_::Float64MultiArray_",
@@ -53,11 +58,12 @@ pub const BOOL: MsgType = MsgType {
 };
 
 /// Every type wmm speaks.
-pub const TYPES: [MsgType; 7] = [
+pub const TYPES: [MsgType; 8] = [
     JOINT_STATE,
     ODOMETRY,
     WRENCH_STAMPED,
     TWIST,
+    TWIST_STAMPED,
     FLOAT64_MULTI_ARRAY,
     FLOAT64,
     BOOL,

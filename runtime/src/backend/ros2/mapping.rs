@@ -8,6 +8,7 @@
 //!     wrench: Some("wrench"),
 //!     arm_command: "arm_controller/commands",
 //!     platform_command: "cmd_vel",
+//!     platform_stamped: false,
 //!     steering_command: "steering_controller/commands",
 //!     effort_command: "effort_controller/commands",
 //!     joints: {"j1": "shoulder_pan_joint"},
@@ -37,6 +38,10 @@ pub struct Mapping {
     /// `geometry_msgs/Twist` of the platform, its own frame (`linear.x`, `linear.y`,
     /// `angular.z`): the mobility inputs η through Σ(β).
     pub platform_command: String,
+    /// Whether the platform's command is a `geometry_msgs/TwistStamped` (Jazzy's
+    /// `diff_drive_controller`; stamped with the robot's last state, frame `base_link`)
+    /// rather than a `Twist`.
+    pub platform_stamped: bool,
     /// `std_msgs/Float64MultiArray` of the steering rates, rad/s, in the robot file's order of
     /// steerable wheels (robots with steerable wheels only).
     pub steering_command: String,
@@ -68,6 +73,7 @@ impl Default for Mapping {
             wrench: Some("wrench".into()),
             arm_command: "arm_controller/commands".into(),
             platform_command: "cmd_vel".into(),
+            platform_stamped: false,
             steering_command: "steering_controller/commands".into(),
             effort_command: "effort_controller/commands".into(),
             joints: BTreeMap::new(),

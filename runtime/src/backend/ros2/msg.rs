@@ -157,6 +157,13 @@ pub struct Twist {
     pub angular: Vector3,
 }
 
+/// `geometry_msgs/TwistStamped` (what Jazzy's `diff_drive_controller` takes).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistStamped {
+    pub header: Header,
+    pub twist: Twist,
+}
+
 /// `geometry_msgs/TwistWithCovariance`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct TwistWithCovariance {

@@ -92,13 +92,27 @@ pub fn serve(
             },
         ),
     )?;
-    node.subscribe(
-        &mapping.platform_command,
-        &graph::TWIST,
-        keep(&pending, "platform command", |p, s, m: msg::Twist| {
-            p.platform.insert(s, m);
-        }),
-    )?;
+    if mapping.platform_stamped {
+        node.subscribe(
+            &mapping.platform_command,
+            &graph::TWIST_STAMPED,
+            keep(
+                &pending,
+                "platform command",
+                |p, s, m: msg::TwistStamped| {
+                    p.platform.insert(s, m.twist);
+                },
+            ),
+        )?;
+    } else {
+        node.subscribe(
+            &mapping.platform_command,
+            &graph::TWIST,
+            keep(&pending, "platform command", |p, s, m: msg::Twist| {
+                p.platform.insert(s, m);
+            }),
+        )?;
+    }
     let steered = !model.steerable().is_empty();
     if steered {
         node.subscribe(
@@ -269,7 +283,8 @@ struct Outputs {
 }
 
 impl Outputs {
-    /// The robot's state stamped `clock`.
+    /// The robot's state stamped `clock`: the wrench and the signals, then the odometry and
+    /// the joint states.
     fn publish(&mut self, robot: &mut dyn Backend, model: &Wmm, clock: f64) -> Result<(), String> {
         let mut q = vec![0.0; model.n()];
         let mut u = vec![0.0; model.ndof()];
@@ -303,7 +318,7 @@ impl Outputs {
                 .collect(),
             effort: Vec::new(),
         };
-        self.joints.put(msg::encode(&js))?;
+        let js_bytes = msg::encode(&js);
         let p = model.platform_index();
         let (nm, dm) = (model.n_arm(), model.delta_mob());
         model.sigma_into(&q, &mut self.sigma);
@@ -323,7 +338,7 @@ impl Outputs {
         odom.twist.twist.linear.x = xi.get(0).copied().unwrap_or(0.0);
         odom.twist.twist.linear.y = xi.get(1).copied().unwrap_or(0.0);
         odom.twist.twist.angular.z = xi.get(2).copied().unwrap_or(0.0);
-        self.odometry.put(msg::encode(&odom))?;
+        let od_bytes = msg::encode(&odom);
         if let Some(w) = &mut self.wrench {
             let f = robot.force().unwrap_or([0.0; 3]);
             let m = msg::WrenchStamped {
@@ -351,6 +366,10 @@ impl Outputs {
             };
             out.put(bytes)?;
         }
+        // The state's own messages last: a client that has them has the force and the
+        // signals of the same instant (one session, one link: in order).
+        self.odometry.put(od_bytes)?;
+        self.joints.put(js_bytes)?;
         Ok(())
     }
 }
