@@ -6,7 +6,7 @@ RIHS01 type hashes, REP 2016), as rmw_zenoh puts them on the wire. CI runs both 
     python3 tools/ros2_robot.py robot tcp/127.0.0.1:7450 examples/robots/unicycle_2r.ron 0.01
         A ROS 2 robot (an ideal one: it integrates the commands it is given), listening at the
         locator: it publishes sensor_msgs/JointState on /joint_states and nav_msgs/Odometry on
-        /odom, and steps one period (the last argument, s) for each complete command of
+        /odom (and a zero geometry_msgs/WrenchStamped on /wrench, before them), and steps one period (the last argument, s) for each complete command of
         wmm's — std_msgs/Float64MultiArray on /arm_controller/commands and
         geometry_msgs/Twist on /cmd_vel of one sequence number (rmw_zenoh's attachment, read
         with zenoh.ext). Then `wmm run MISSION --backend 'ros2://tcp/127.0.0.1:7450?clock=robot'`
@@ -54,6 +54,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 ODOMETRY = "nav_msgs/msg/Odometry"
 TWIST = "geometry_msgs/msg/Twist"
 ARRAY = "std_msgs/msg/Float64MultiArray"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
 
 
 def session(locator, listen):
@@ -99,6 +100,9 @@ def robot(locator, robot_file, period):
     s = session(locator, listen=True)
     js_pub = s.declare_publisher(key("joint_states", JOINT_STATE))
     od_pub = s.declare_publisher(key("odom", ODOMETRY))
+    # The force sensor (wmm reads it when the robot file has one): an ideal robot touches
+    # nothing, a zero wrench.
+    wr_pub = s.declare_publisher(key("wrench", WRENCH))
     lock = threading.Condition()
     pending = {"arm": {}, "twist": {}}
     problems = []
@@ -131,6 +135,12 @@ def robot(locator, robot_file, period):
 
     def publish():
         h = TS.types["std_msgs/msg/Header"](stamp=stamp(t), frame_id="")
+        v3 = TS.types["geometry_msgs/msg/Vector3"]
+        w = TS.types[WRENCH](
+            header=TS.types["std_msgs/msg/Header"](stamp=stamp(t), frame_id="world"),
+            wrench=TS.types["geometry_msgs/msg/Wrench"](force=v3(x=0.0, y=0.0, z=0.0),
+                                                        torque=v3(x=0.0, y=0.0, z=0.0)))
+        wr_pub.put(TS.serialize_cdr(w, WRENCH).tobytes())
         js = TS.types[JOINT_STATE](
             header=h, name=[n for _, n in names],
             position=np.array([q[k] for k, _ in names], dtype=np.float64),
