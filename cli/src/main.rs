@@ -192,6 +192,11 @@ enum SimCommand {
         /// period per command (`clock=robot` on the client's side).
         #[arg(long, value_name = "URL")]
         ros2: Option<String>,
+        /// With `--ros2`: run as a real robot does, one period of wall time after another on
+        /// the newest command (`clock=wall` on the client's side), a command older than
+        /// `--watchdog` replaced by zeros.
+        #[arg(long, requires = "ros2")]
+        real_time: bool,
         #[command(flatten)]
         limits: run::Limits,
     },
@@ -248,9 +253,19 @@ fn main() -> ExitCode {
                 fault,
                 signal,
                 ros2,
+                real_time,
                 limits,
             } => match ros2 {
-                Some(url) => sim::serve_ros2(&file, &url, &signal, &limits),
+                Some(url) => {
+                    let pace = if real_time {
+                        wmm_runtime::backend::ros2::Pace::RealTime {
+                            watchdog: std::time::Duration::from_secs_f64(watchdog / 1e3),
+                        }
+                    } else {
+                        wmm_runtime::backend::ros2::Pace::Commands
+                    };
+                    sim::serve_ros2(&file, &url, pace, &signal, &limits)
+                }
                 None => sim::serve(&file, port, once, watchdog, &fault, &signal, &limits),
             },
         },

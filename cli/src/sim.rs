@@ -200,9 +200,15 @@ pub fn serve(
     Exit::Success
 }
 
-/// `wmm sim serve FILE --ros2 URL`: the simulator as a ROS 2 robot (docs/ros2.md), one
-/// session: it ends 2 s after the last command (or 60 s with none).
-pub fn serve_ros2(file: &Path, url: &str, signals: &[SignalStep], limits: &run::Limits) -> Exit {
+/// `wmm sim serve FILE --ros2 URL [--real-time]`: the simulator as a ROS 2 robot
+/// (docs/ros2.md), one session: it ends 2 s after the last command (or 60 s with none).
+pub fn serve_ros2(
+    file: &Path,
+    url: &str,
+    pace: wmm_runtime::backend::ros2::Pace,
+    signals: &[SignalStep],
+    limits: &run::Limits,
+) -> Exit {
     let l = match load::load(file, &limits.set) {
         Ok(l) => l,
         Err(exit) => return exit,
@@ -229,6 +235,7 @@ pub fn serve_ros2(file: &Path, url: &str, signals: &[SignalStep], limits: &run::
         signals: wmm_runtime::run::support::signal_names(&l.mission),
         idle_end: Duration::from_secs(2),
         wait: Duration::from_secs(60),
+        pace,
     };
     let mut robot = run::simulator(&l, limits);
     // The address on standard output, alone on its line, for scripts.
@@ -244,9 +251,10 @@ pub fn serve_ros2(file: &Path, url: &str, signals: &[SignalStep], limits: &run::
     {
         Ok(report) => {
             eprintln!(
-                "{} cycles; {} messages refused",
+                "{} cycles; {} messages refused; {} periods stopped by the watchdog",
                 report.cycles,
-                report.refused.len()
+                report.refused.len(),
+                report.watchdog_periods
             );
             for r in report.refused.iter().take(5) {
                 eprintln!("  refused: {r}");

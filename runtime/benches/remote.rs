@@ -107,6 +107,7 @@ fn bench(c: &mut Criterion) {
                 signals: Vec::new(),
                 idle_end: Duration::from_millis(500),
                 wait: Duration::from_secs(30),
+                pace: ros2::Pace::Commands,
             },
         )
     });

@@ -6,8 +6,7 @@ use std::time::Duration;
 
 use wmm_runtime::{
     backend::{
-        Backend,
-        ros2::{self, Mapping, ServeRos2, graph, msg},
+        ros2::{self, Mapping, Pace, ServeRos2, graph, msg},
         sim::{Sim, SimConfig},
     },
     trace::{NoTrace, RunOutcome, timeline::RunSummary},
@@ -40,6 +39,7 @@ fn over_ros2_mapped(path: &str, mapping: &Mapping) -> (RunSummary, RunSummary) {
         signals: wmm_runtime::run::support::signal_names(&l.mission),
         idle_end: Duration::from_millis(500),
         wait: Duration::from_secs(20),
+        pace: Pace::Commands,
     };
     let remote = std::thread::scope(|s| {
         let server = s.spawn(|| {
@@ -106,14 +106,9 @@ fn the_simulator_over_ros2_gives_the_built_in_timeline() {
         assert_eq!(local.outcome, RunOutcome::Success, "{path}");
         assert_eq!(remote.outcome, local.outcome, "{path}");
         let states = |s: &RunSummary| {
-            s.events
-                .iter()
-                .filter_map(|e| match &e.kind {
-                    wmm_runtime::trace::EventKind::Entered { state, .. } => {
-                        Some((state.clone(), (e.t * 1e3).round() as i64))
-                    }
-                    _ => None,
-                })
+            entered(s)
+                .into_iter()
+                .map(|(state, t)| (state, (t * 1e3).round() as i64))
                 .collect::<Vec<_>>()
         };
         // The same transitions, each within a tick: the heading crosses as a quaternion and
@@ -129,22 +124,25 @@ fn the_simulator_over_ros2_gives_the_built_in_timeline() {
                 "{path}: `{sr}` at {tr} ms against {tb} ms"
             );
         }
-        let gap = remote
-            .final_xi
-            .iter()
-            .zip(&local.final_xi)
-            .take(3)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let gap = end_gap(&remote, &local, 3);
         assert!(gap < 1e-3, "{path}: the tool ends {gap} m apart");
     }
 }
 
-/// A robot on ROS 2 that publishes what `bad` makes of a good state at its `at`-th cycle.
-fn faulty(
-    bad: fn(&mut msg::JointState, &mut msg::Odometry) -> Option<Vec<u8>>,
-    at: u64,
-) -> RunSummary {
+type Spoil = fn(&mut msg::JointState, &mut msg::Odometry) -> Option<Vec<u8>>;
+
+/// What the fake robot does wrong at its `at`-th cycle.
+#[derive(Clone, Copy)]
+enum Misdeed {
+    /// Publishes what this makes of a good state.
+    Spoil(Spoil),
+    /// Ends its Zenoh session (a robot that crashed or whose link broke).
+    Leave,
+}
+
+/// A robot on ROS 2 that misbehaves at its `at`-th cycle; the run, and the last twist the
+/// robot had.
+fn faulty(misdeed: Misdeed, at: u64) -> (RunSummary, Option<msg::Twist>) {
     let path = root().join("missions/hello.wmm");
     let l = load(&path, &[]);
     let url = format!("ros2://tcp/127.0.0.1:{}", free_port());
@@ -172,6 +170,22 @@ fn faulty(
                 .declare_publisher(key("joint_states", &graph::JOINT_STATE))
                 .wait()
                 .expect("pub");
+            // Its publisher on the graph, as rmw_zenoh declares it.
+            let zid = session.zid().to_string();
+            let _token = session
+                .liveliness()
+                .declare_token(graph::entity_token(
+                    0,
+                    &zid,
+                    (0, 1),
+                    graph::Role::Publisher,
+                    "",
+                    "fake_robot",
+                    "/joint_states",
+                    &graph::JOINT_STATE,
+                ))
+                .wait()
+                .expect("token");
             let od_pub = session
                 .declare_publisher(key("odom", &graph::ODOMETRY))
                 .wait()
@@ -198,10 +212,9 @@ fn faulty(
                 let p = model.platform_index();
                 od.pose.pose.position.x = model.home[p];
                 od.pose.pose.position.y = model.home[p + 1];
-                let spoilt = if cycle == at {
-                    bad(&mut js, &mut od)
-                } else {
-                    None
+                let spoilt = match misdeed {
+                    Misdeed::Spoil(bad) if cycle == at => bad(&mut js, &mut od),
+                    _ => None,
                 };
                 match spoilt {
                     Some(bytes) => js_pub.put(bytes).wait().expect("put"),
@@ -213,6 +226,11 @@ fn faulty(
             let mut cycle = 0;
             let mut stamp = 0.0;
             while !stop_robot.load(std::sync::atomic::Ordering::Acquire) {
+                if matches!(misdeed, Misdeed::Leave) && cycle == at {
+                    drop(twist);
+                    session.close().wait().expect("closes");
+                    return;
+                }
                 publish(cycle, stamp);
                 if let Ok(Some(sample)) = twist.recv_timeout(Duration::from_millis(50)) {
                     let t: msg::Twist = msg::decode(&sample.payload().to_bytes()).expect("a Twist");
@@ -247,16 +265,43 @@ fn faulty(
         )
         .unwrap_or_else(|e| panic!("connects: {}", e.0));
         let summary = run_on(&l, &mut robot, &mut NoTrace);
-        // The last command the robot got: a zero twist (the stop).
         std::thread::sleep(Duration::from_millis(150));
         let last = *last_twist.lock().expect("lock");
-        assert_eq!(
-            last,
-            Some(msg::Twist::default()),
-            "the robot was told to stop"
-        );
-        summary
+        (summary, last)
     })
+}
+
+/// How far apart two runs' tools end: the largest difference of their first `k` operational
+/// coordinates.
+fn end_gap(a: &RunSummary, b: &RunSummary, k: usize) -> f64 {
+    a.final_xi
+        .iter()
+        .zip(&b.final_xi)
+        .take(k)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The states a run entered, with when (mission time, s).
+fn entered(s: &RunSummary) -> Vec<(String, f64)> {
+    s.events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            wmm_runtime::trace::EventKind::Entered { state, .. } => Some((state.clone(), e.t)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The reason of a run's fault event.
+fn fault_reason(s: &RunSummary) -> String {
+    s.events
+        .iter()
+        .find_map(|e| match &e.kind {
+            wmm_runtime::trace::EventKind::Fault { reason, .. } => Some(reason.clone()),
+            _ => None,
+        })
+        .unwrap_or_else(|| format!("no fault event; ended in `{}`", s.final_state))
 }
 
 /// A bounded FIFO of samples for the fake robot's subscription.
@@ -266,41 +311,148 @@ fn flume_like() -> zenoh::handlers::FifoChannel {
 
 #[test]
 fn every_fault_over_ros2_ends_the_run_in_its_fault_state() {
-    type Spoil = fn(&mut msg::JointState, &mut msg::Odometry) -> Option<Vec<u8>>;
-    let cases: [(&str, Spoil); 5] = [
-        ("non-finite", |js, _| {
-            js.position[0] = f64::NAN;
-            None
-        }),
-        ("out of range", |js, _| {
-            js.position[0] += 10.0;
-            None
-        }),
-        ("missing joint", |js, _| {
-            js.name[0] = "elbow".into();
-            None
-        }),
-        ("not a JointState", |_, _| Some(vec![0, 1, 0, 0, 7])),
+    let cases: [(&str, Spoil, &str); 5] = [
+        (
+            "non-finite",
+            |js, _| {
+                js.position[0] = f64::NAN;
+                None
+            },
+            "is not finite",
+        ),
+        (
+            "out of range",
+            |js, _| {
+                js.position[0] += 10.0;
+                None
+            },
+            "out of range: shoulder",
+        ),
+        (
+            "missing joint",
+            |js, _| {
+                js.name[0] = "elbow".into();
+                None
+            },
+            "no joint `shoulder` in the JointState (it names `elbow`",
+        ),
+        (
+            "not a JointState",
+            |_, _| Some(vec![0, 1, 0, 0, 7]),
+            "a JointState that does not decode",
+        ),
         // The robot's clock stops: the next state never comes (late).
-        ("stale", |js, _| {
-            js.header.stamp = msg::Time::from_secs(0.0);
-            None
-        }),
+        (
+            "stale",
+            |js, _| {
+                js.header.stamp = msg::Time::from_secs(0.0);
+                None
+            },
+            "late cycle: no new state",
+        ),
     ];
-    for (what, spoil) in cases {
-        let summary = faulty(spoil, 5);
+    for (what, spoil, why) in cases {
+        let (summary, last) = faulty(Misdeed::Spoil(spoil), 5);
         assert_eq!(
             summary.outcome,
             RunOutcome::Fault,
             "{what}: {}",
             summary.final_state
         );
+        let reason = fault_reason(&summary);
+        assert!(reason.contains(why), "{what}: {reason}");
         assert!(
             summary.ticks <= 6,
             "{what}: stopped at tick {}",
             summary.ticks
         );
+        // The last command the robot got: a zero twist (the stop).
+        assert_eq!(
+            last,
+            Some(msg::Twist::default()),
+            "{what}: not told to stop"
+        );
     }
+}
+
+#[test]
+fn a_robot_that_leaves_the_graph_ends_the_run_at_once() {
+    // Its publisher's liveliness token goes with its session: a fault at that cycle, not
+    // after the late-cycle timeout (300 ms here, 30 ticks).
+    let (summary, _) = faulty(Misdeed::Leave, 5);
+    assert_eq!(
+        summary.outcome,
+        RunOutcome::Fault,
+        "{}",
+        summary.final_state
+    );
+    let reason = fault_reason(&summary);
+    assert!(
+        reason.contains("publisher left the ROS 2 graph"),
+        "{reason}"
+    );
+    assert!(summary.ticks <= 6, "stopped at tick {}", summary.ticks);
+}
+
+#[test]
+fn a_real_time_robot_runs_the_mission_on_the_walls_clock() {
+    // The simulator as a real robot: a period of wall time after another on the newest
+    // command, whatever the client does; the client paces its cycles by the wall's clock
+    // (`clock=wall`, the default). The same mission to the same end, the tool within the
+    // mission's tolerance of the built-in run's end; the link's jitter moves the events.
+    let path = root().join("missions/hello.wmm");
+    let l = load(&path, &[]);
+    let url = format!("ros2://tcp/127.0.0.1:{}", free_port());
+    let endpoint = graph::parse_url(&url).expect("a URL");
+    let config = SimConfig::for_mission(&l.model, &l.mission);
+    let serve = ServeRos2 {
+        period_s: l.mission.period_s,
+        signals: Vec::new(),
+        idle_end: Duration::from_millis(300),
+        wait: Duration::from_secs(20),
+        pace: Pace::RealTime {
+            watchdog: Duration::from_millis(100),
+        },
+    };
+    let (remote, report) = std::thread::scope(|s| {
+        let server = s.spawn(|| {
+            let mut sim = Sim::new(&l.model, l.scene.as_ref(), config);
+            ros2::serve(&mut sim, &l.model, &endpoint, &Mapping::default(), &serve)
+        });
+        std::thread::sleep(Duration::from_millis(300));
+        let mut robot = ros2::Ros2::connect(
+            &url,
+            &l.model,
+            &Mapping::default(),
+            &[],
+            Duration::from_millis(100),
+        )
+        .unwrap_or_else(|e| panic!("connects: {}", e.0));
+        let summary = run_on(&l, &mut robot, &mut NoTrace);
+        drop(robot);
+        (
+            summary,
+            server.join().expect("the server ends").expect("serves"),
+        )
+    });
+    let mut sim = Sim::new(&l.model, l.scene.as_ref(), config);
+    let local = run_on(&l, &mut sim, &mut NoTrace);
+    assert_eq!(
+        remote.outcome,
+        RunOutcome::Success,
+        "{}",
+        fault_reason(&remote)
+    );
+    let states = |s: &RunSummary| entered(s).into_iter().map(|(s, _)| s).collect::<Vec<_>>();
+    assert_eq!(states(&remote), states(&local));
+    let gap = end_gap(&remote, &local, 2);
+    assert!(
+        gap < 5e-3,
+        "the tool ends {gap} m from the built-in run's end"
+    );
+    // The robot ran on for the idle time after the last command, its watchdog zeroing it.
+    assert!(report.watchdog_periods > 0, "{report:?}");
+    assert!(report.refused.is_empty(), "{:?}", report.refused);
 }
 
 #[test]
@@ -318,9 +470,4 @@ fn no_robot_at_the_address_is_an_error_not_a_wait() {
     .expect_err("nobody there");
     assert!(e.0.contains(&url), "{}", e.0);
     assert!(start.elapsed() < Duration::from_secs(10));
-}
-
-#[allow(dead_code)]
-fn _uses(b: &dyn Backend) -> String {
-    b.name()
 }

@@ -1777,6 +1777,26 @@ fn add_twist(d: &mut DMatrix<f64>, c: usize, lin: Vector3<f64>, ang: Vector3<f64
     }
 }
 
+/// η from the platform's twist ξ = (vx, vy, ω): the least-squares solution of Σ η = ξ (Σ is
+/// 3 × δ, δ ≤ 3, of full column rank where the model holds) by the normal equations on the
+/// stack; its first δ entries. `None` where Σ has lost its rank.
+pub fn eta_from_twist(sigma: &DMatrix<f64>, xi: [f64; 3]) -> Option<[f64; 3]> {
+    let d = sigma.ncols().min(3);
+    // ΣᵀΣ padded with the identity beyond δ, and Σᵀξ.
+    let mut m = nalgebra::Matrix3::<f64>::identity();
+    let mut b = nalgebra::Vector3::<f64>::zeros();
+    for i in 0..d {
+        for j in 0..d {
+            m[(i, j)] = (0..3).map(|r| sigma[(r, i)] * sigma[(r, j)]).sum();
+        }
+        b[i] = (0..3).map(|r| sigma[(r, i)] * xi[r]).sum();
+    }
+    let eta = m.cholesky()?.solve(&b);
+    eta.iter()
+        .all(|v| v.is_finite())
+        .then(|| [eta[0], eta[1], eta[2]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1832,6 +1852,39 @@ mod tests {
             assert_eq!(r[..nm], q[..nm]);
             assert_eq!(r[nm + 3..], q[nm + 3..]);
         }
+    }
+
+    #[test]
+    fn the_platforms_twist_gives_back_eta_on_every_platform_type() {
+        // (2,0), (3,0), (2,1), (1,1), (1,2): Σ(β) η solved back from ξ = Σ η, at random β.
+        for src in [
+            include_str!("../../../examples/robots/unicycle_2r.ron"),
+            include_str!("../../../examples/robots/omni_mecanum_2r.ron"),
+            include_str!("../../../examples/robots/unicycle_castor_6r.ron"),
+            include_str!("../../../examples/robots/tricycle_2_1_2r.ron"),
+            include_str!("../../../examples/robots/car_like_2r.ron"),
+            include_str!("../../../examples/robots/two_steer_1_2_2r.ron"),
+        ] {
+            let m = crate::files::robot::load(src).expect("loads");
+            let mut seed = 7;
+            let mut sigma = DMatrix::zeros(3, m.delta_mob());
+            for _ in 0..50 {
+                let q = random_q(&m, &mut seed);
+                m.sigma_into(&q, &mut sigma);
+                let eta: Vec<f64> = (0..m.delta_mob()).map(|_| lcg(&mut seed)).collect();
+                let xi = &sigma * nalgebra::DVector::from_column_slice(&eta);
+                let back = eta_from_twist(&sigma, [xi[0], xi[1], xi[2]]).expect("full rank");
+                for (a, b) in eta.iter().zip(back) {
+                    assert!(
+                        (a - b).abs() < 1e-12,
+                        "{}: {eta:?} against {back:?}",
+                        m.name
+                    );
+                }
+            }
+        }
+        // Σ without its rank: refused, not solved.
+        assert_eq!(eta_from_twist(&DMatrix::zeros(3, 2), [1.0, 0.0, 0.0]), None);
     }
 
     #[test]

@@ -36,6 +36,10 @@ struct Latest {
     signals: BTreeMap<String, f64>,
     /// A sample that was not its topic's message: the run ends on it.
     bad: Option<String>,
+    /// The robot's `JointState` publishers alive on the graph (their liveliness tokens), and
+    /// why the run ends once the last of them has gone.
+    publishers: std::collections::BTreeSet<String>,
+    lost: Option<String>,
 }
 
 type Shared = Arc<(Mutex<Latest>, Condvar)>;
@@ -185,6 +189,33 @@ impl Node {
         self.subscribers.push(s);
         Ok(())
     }
+
+    /// Follows the liveliness tokens of `ty`'s publishers on `topic` (those there already,
+    /// then each that comes or goes): `f(token, alive)`.
+    fn watch_publishers(
+        &mut self,
+        topic: &str,
+        ty: &MsgType,
+        f: impl Fn(String, bool) + Send + Sync + 'static,
+    ) -> Result<(), String> {
+        let q = graph::qualified(&self.endpoint.namespace, topic);
+        let key = graph::publishers_of(self.endpoint.domain, &q, ty);
+        let s = self
+            .session
+            .liveliness()
+            .declare_subscriber(key.clone())
+            .history(true)
+            .callback(move |sample| {
+                f(
+                    sample.key_expr().to_string(),
+                    sample.kind() == zenoh::sample::SampleKind::Put,
+                )
+            })
+            .wait()
+            .map_err(|e| format!("liveliness of `{key}`: {e}"))?;
+        self.subscribers.push(s);
+        Ok(())
+    }
 }
 
 /// A robot driven over ROS 2.
@@ -205,8 +236,13 @@ pub struct Ros2 {
     steering_joints: Vec<String>,
     guard: Guard,
     timeout: Duration,
+    /// Where `coords` and `steering_joints` are in the robot's `JointState`.
+    places: Places,
     q: Vec<f64>,
     u: Vec<f64>,
+    /// The next q and u, kept apart until they pass the guard.
+    q_next: Vec<f64>,
+    u_next: Vec<f64>,
     force: Option<[f64; 3]>,
     /// The stamps of the last state used (joints, odometry), s.
     last: (f64, f64),
@@ -312,6 +348,24 @@ impl Ros2 {
             )
             .map_err(err)?;
         }
+        // The robot's session lost (it ended, crashed, or the link to it broke): its
+        // publishers' tokens go, and with the last of them the run.
+        let s = shared.clone();
+        let topic = mapping.joint_states.clone();
+        node.watch_publishers(&mapping.joint_states, &graph::JOINT_STATE, move |token, alive| {
+            let (lock, cv) = &*s;
+            if let Ok(mut l) = lock.lock() {
+                if alive {
+                    l.publishers.insert(token);
+                } else if l.publishers.remove(&token) && l.publishers.is_empty() {
+                    l.lost.get_or_insert(format!(
+                        "the robot's `{topic}` publisher left the ROS 2 graph (its Zenoh session ended or the link to it broke)"
+                    ));
+                }
+                cv.notify_all();
+            }
+        })
+        .map_err(err)?;
         for name in signals {
             let s = shared.clone();
             let key = name.clone();
@@ -361,8 +415,11 @@ impl Ros2 {
             steering_joints,
             guard: Guard::new(model),
             timeout,
+            places: Places::default(),
             q: vec![0.0; model.n()],
             u: vec![0.0; model.ndof()],
+            q_next: vec![0.0; model.n()],
+            u_next: vec![0.0; model.ndof()],
             force: None,
             last: (f64::NEG_INFINITY, f64::NEG_INFINITY),
             timing: None,
@@ -389,6 +446,9 @@ impl Ros2 {
             if let Some(bad) = l.bad.take() {
                 return Err(format!("bad message from the robot: {bad}"));
             }
+            if let Some(lost) = &l.lost {
+                return Err(format!("lost the robot: {lost}"));
+            }
             let fresh = |stamp: f64, last: f64| stamp > last && stamp >= min_stamp - 1e-9;
             // The force of the same instant, where the robot has a sensor (under the wall's
             // clock, the latest one).
@@ -405,9 +465,10 @@ impl Ros2 {
             }
             let now = Instant::now();
             if now >= deadline {
+                let first = self.last.0 == f64::NEG_INFINITY;
                 let what = match (&l.joints, &l.odometry, &l.wrench) {
-                    (None, _, _) => "no JointState",
-                    (_, None, _) => "no Odometry",
+                    (None, _, _) if first => "no JointState",
+                    (_, None, _) if first => "no Odometry",
                     (_, _, None) if self.wrench_expected => "no WrenchStamped",
                     _ => "no new state",
                 };
@@ -421,39 +482,39 @@ impl Ros2 {
                 .map_err(|_| "the subscriptions' state is poisoned".to_string())?
                 .0;
         }
-        let (Some((js, _)), Some((od, _))) = (&l.joints, &l.odometry) else {
+        // Taken, not copied: the next state used must be newer anyway.
+        let (Some((js, _)), Some((od, _))) = (l.joints.take(), l.odometry.take()) else {
             return Err("no state".into());
         };
-        let (js, od) = (js.clone(), od.clone());
-        let wrench = l.wrench.clone();
+        let force = l.wrench.as_ref().map(|w| {
+            let (f, m) = (w.wrench.force, w.wrench.torque);
+            [f.x, f.y, f.z, m.x, m.y, m.z]
+        });
         drop(l);
-        self.read(&js, &od, wrench.as_ref())?;
+        self.read(&js, &od, force)?;
         self.last = (js.header.stamp.secs(), od.header.stamp.secs());
         Ok(())
     }
 
-    /// q, u and the force from the robot's messages, checked.
+    /// q, u and the force from the robot's messages, checked (into scratch space: nothing is
+    /// allocated once the joints' places in the `JointState` are known).
     fn read(
         &mut self,
         js: &msg::JointState,
         od: &msg::Odometry,
-        wrench: Option<&msg::WrenchStamped>,
+        force: Option<[f64; 6]>,
     ) -> Result<(), String> {
         let bad =
             |what: String| format!("bad observation at {:.3} s: {what}", js.header.stamp.secs());
-        let at: HashMap<&str, usize> = js
-            .name
-            .iter()
-            .enumerate()
-            .map(|(k, n)| (n.as_str(), k))
-            .collect();
-        let mut q = self.q.clone();
-        let mut u = self.u.clone();
+        if js.name != self.places.names {
+            self.places =
+                Places::of(&js.name, &self.coords, &self.steering_joints).map_err(&bad)?;
+        }
+        self.q_next.copy_from_slice(&self.q);
+        self.u_next.copy_from_slice(&self.u);
+        let (q, u) = (&mut self.q_next, &mut self.u_next);
         let nm = self.model.n_arm();
-        for (k, name) in &self.coords {
-            let Some(&i) = at.get(name.as_str()) else {
-                return Err(bad(format!("no joint `{name}` in the JointState")));
-            };
+        for ((k, name), &i) in self.coords.iter().zip(&self.places.coords) {
             let (Some(&p), v) = (js.position.get(i), js.velocity.get(i)) else {
                 return Err(bad(format!("no position for `{name}`")));
             };
@@ -479,48 +540,41 @@ impl Ros2 {
             *o = v;
         }
         // η from the platform's twist: Σ(β) η = (vx, vy, ω) in its frame, least squares.
-        self.model.sigma_into(&q, &mut self.sigma);
+        self.model.sigma_into(q, &mut self.sigma);
         let t = &od.twist.twist;
-        let xi = nalgebra::Vector3::new(t.linear.x, t.linear.y, t.angular.z);
         let dm = self.model.delta_mob();
         if dm > 0 {
-            let eta = self
-                .sigma
-                .clone()
-                .svd(true, true)
-                .solve(&nalgebra::DVector::from_column_slice(xi.as_slice()), 1e-12)
-                .map_err(|e| bad(format!("the platform's twist: {e}")))?;
-            for (o, v) in u.iter_mut().skip(nm).zip(eta.iter()) {
+            let eta =
+                crate::model::eta_from_twist(&self.sigma, [t.linear.x, t.linear.y, t.angular.z])
+                    .ok_or_else(|| bad("the platform's twist: Σ(β) has lost its rank".into()))?;
+            for (o, v) in u.iter_mut().skip(nm).zip(eta.iter().take(dm)) {
                 *o = *v;
             }
         }
-        for (k, name) in self.steering_joints.iter().enumerate() {
-            let v = at
-                .get(name.as_str())
-                .and_then(|&i| js.velocity.get(i))
-                .copied();
-            let Some(v) = v else {
+        for ((k, name), &i) in self
+            .steering_joints
+            .iter()
+            .enumerate()
+            .zip(&self.places.steering)
+        {
+            let Some(&v) = js.velocity.get(i) else {
                 return Err(bad(format!("no velocity for `{name}`")));
             };
             if let Some(o) = u.get_mut(nm + dm + k) {
                 *o = v;
             }
         }
-        let force = wrench.map(|w| {
-            let (f, m) = (w.wrench.force, w.wrench.torque);
-            [f.x, f.y, f.z, m.x, m.y, m.z]
-        });
         self.guard
-            .configuration(&q, None)
-            .and_then(|()| self.guard.velocity(&u))
+            .configuration(q, None)
+            .and_then(|()| self.guard.velocity(u))
             .and_then(|()| self.guard.odometry(&pose))
             .and_then(|()| force.map_or(Ok(()), |w| self.guard.wrench(&w)))
             .map_err(bad)?;
         if !js.header.stamp.secs().is_finite() {
             return Err(bad("its time is not a finite number".into()));
         }
-        self.q = q;
-        self.u = u;
+        std::mem::swap(&mut self.q, &mut self.q_next);
+        std::mem::swap(&mut self.u, &mut self.u_next);
         self.force = force.map(|w| [w[0], w[1], w[2]]);
         Ok(())
     }
@@ -596,6 +650,53 @@ impl Ros2 {
         });
         self.cycle_start = Some(now);
         Ok(())
+    }
+}
+
+/// Where the joints wmm reads are in a robot's `JointState`: found once for the robot's list
+/// of names, again only if it changes.
+#[derive(Debug, Default)]
+struct Places {
+    names: Vec<String>,
+    coords: Vec<usize>,
+    steering: Vec<usize>,
+}
+
+impl Places {
+    fn of(
+        names: &[String],
+        coords: &[(usize, String)],
+        steering: &[String],
+    ) -> Result<Self, String> {
+        let at: HashMap<&str, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (n.as_str(), k))
+            .collect();
+        let find = |name: &str| {
+            at.get(name).copied().ok_or_else(|| {
+                format!(
+                    "no joint `{name}` in the JointState (it names {})\n  help: map the robot's joint names in the mapping's `joints` (docs/ros2.md)",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names
+                            .iter()
+                            .map(|n| format!("`{n}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    }
+                )
+            })
+        };
+        Ok(Places {
+            names: names.to_vec(),
+            coords: coords
+                .iter()
+                .map(|(_, n)| find(n))
+                .collect::<Result<_, _>>()?,
+            steering: steering.iter().map(|n| find(n)).collect::<Result<_, _>>()?,
+        })
     }
 }
 

@@ -57,18 +57,6 @@ pub const BOOL: MsgType = MsgType {
     hash: "RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9",
 };
 
-/// Every type wmm speaks.
-pub const TYPES: [MsgType; 8] = [
-    JOINT_STATE,
-    ODOMETRY,
-    WRENCH_STAMPED,
-    TWIST,
-    TWIST_STAMPED,
-    FLOAT64_MULTI_ARRAY,
-    FLOAT64,
-    BOOL,
-];
-
 /// Where a ROS 2 system is: `ros2://LOCATOR[?domain=D&namespace=NS&map=FILE&clock=robot|wall]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Endpoint {
@@ -251,6 +239,17 @@ pub fn entity_token(
     )
 }
 
+/// The key expression matching the liveliness tokens of every publisher of `ty` on the topic
+/// `qualified`, whatever its node (the QoS and what follows it left open).
+pub fn publishers_of(domain: u32, qualified: &str, ty: &MsgType) -> String {
+    format!(
+        "@ros2_lv/{domain}/*/*/*/MP/*/*/*/{}/{}/{}/**",
+        mangle(qualified),
+        ty.dds,
+        ty.hash
+    )
+}
+
 /// rmw_zenoh's attachment: the publisher's sequence number, the source timestamp (ns) and
 /// its 16-byte GID, serialised by zenoh-ext.
 pub fn attachment(seq: i64, stamp_ns: i64, gid: [u8; 16]) -> zenoh::bytes::ZBytes {
@@ -339,6 +338,24 @@ mod tests {
                 TWIST.hash
             )
         );
+        let publisher = entity_token(
+            0,
+            "abc",
+            (0, 11),
+            Role::Publisher,
+            "/robot",
+            "driver",
+            "/robot/joint_states",
+            &JOINT_STATE,
+        );
+        let pattern = publishers_of(0, "/robot/joint_states", &JOINT_STATE);
+        let ke = |k: &str| zenoh::key_expr::KeyExpr::try_from(k.to_string()).expect(k);
+        assert!(
+            ke(&pattern).intersects(&ke(&publisher)),
+            "{pattern} {publisher}"
+        );
+        let other = publishers_of(0, "/robot/odom", &ODOMETRY);
+        assert!(!ke(&other).intersects(&ke(&publisher)));
         assert_eq!(
             read_attachment(&attachment(7, 42, [3; 16])),
             Some((7, 42, [3; 16]))

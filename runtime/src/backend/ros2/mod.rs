@@ -13,4 +13,4 @@ mod serve;
 
 pub use client::Ros2;
 pub use mapping::Mapping;
-pub use serve::{Ros2Report, ServeRos2, serve};
+pub use serve::{Pace, Ros2Report, ServeRos2, serve};

@@ -5,6 +5,11 @@
 //! steering rates of one sequence number, or the efforts), its state then published stamped
 //! one period later (the robot's clock: `clock=robot` on the client's side). Between commands
 //! it publishes its state again every 100 ms, for late joiners and ROS 2 tools.
+//!
+//! Or, [`Pace::RealTime`], as a real robot runs: one period of wall time after another,
+//! whatever the commands do, each period stepped on the newest complete command and its state
+//! published (`clock=wall` on the client's side); a command older than the watchdog's timeout
+//! is replaced by zeros, as ros2_control's controllers do with their `cmd_vel_timeout`.
 
 use std::{
     collections::BTreeMap,
@@ -33,6 +38,17 @@ pub struct ServeRos2 {
     /// with none.
     pub idle_end: Duration,
     pub wait: Duration,
+    pub pace: Pace,
+}
+
+/// How [`serve`] steps the robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pace {
+    /// One period per complete command, stamped on the robot's own clock.
+    Commands,
+    /// One period per period of wall time, on the newest command; zeros once the newest is
+    /// older than `watchdog`.
+    RealTime { watchdog: Duration },
 }
 
 /// The commands received, by sequence number.
@@ -50,6 +66,8 @@ struct Pending {
 pub struct Ros2Report {
     pub cycles: u64,
     pub refused: Vec<String>,
+    /// Periods stepped on zeros because the newest command was too old ([`Pace::RealTime`]).
+    pub watchdog_periods: u64,
 }
 
 /// Serves `robot` (like `model`) at `endpoint` (listening there) until the client has gone
@@ -157,37 +175,85 @@ pub fn serve(
         out.signals
             .push((name.clone(), node.publisher(&topic, &ty)?, is_bool));
     }
+    let mut robot_state = Stepper {
+        q: vec![0.0; model.n()],
+        sigma: DMatrix::zeros(3, model.delta_mob()),
+        n_act: crate::dynamics::actuators(model).len(),
+    };
+    let report = match config.pace {
+        Pace::Commands => lock_step(robot, model, config, &pending, &mut out, &mut robot_state),
+        Pace::RealTime { watchdog } => real_time(
+            robot,
+            model,
+            config,
+            watchdog,
+            &pending,
+            &mut out,
+            &mut robot_state,
+        ),
+    };
+    let _ = robot.stop();
+    let _ = node.session.close().wait();
+    report
+}
+
+type PendingLock = Arc<(Mutex<Pending>, Condvar)>;
+
+impl Pending {
+    /// The oldest complete command (or the newest, `newest`), taken with every older part.
+    fn take(&mut self, steered: bool, newest: bool) -> Option<Command> {
+        let effort = if newest {
+            self.effort.last_key_value()
+        } else {
+            self.effort.first_key_value()
+        };
+        if let Some((&s, _)) = effort {
+            let g = self.effort.remove(&s).unwrap_or_default();
+            self.effort.retain(|k, _| *k > s);
+            return Some(Command::Torque(g));
+        }
+        let complete = |s: &&i64| {
+            self.platform.contains_key(*s) && (!steered || self.steering.contains_key(*s))
+        };
+        let ready = if newest {
+            self.arm.keys().rev().find(complete)
+        } else {
+            self.arm.keys().find(complete)
+        };
+        let &s = ready?;
+        let arm = self.arm.remove(&s).unwrap_or_default();
+        let twist = self.platform.remove(&s).unwrap_or_default();
+        let steering = self.steering.remove(&s).unwrap_or_default();
+        // Older halves of commands that never completed are dropped.
+        self.arm.retain(|k, _| *k > s);
+        self.platform.retain(|k, _| *k > s);
+        self.steering.retain(|k, _| *k > s);
+        Some(Command::Velocity(arm, twist, steering))
+    }
+}
+
+/// One period per complete command ([`Pace::Commands`]).
+fn lock_step(
+    robot: &mut dyn Backend,
+    model: &Wmm,
+    config: &ServeRos2,
+    pending: &PendingLock,
+    out: &mut Outputs,
+    stepper: &mut Stepper,
+) -> Result<Ros2Report, String> {
     let mut report = Ros2Report::default();
     let mut clock = 0.0;
     out.publish(robot, model, clock)?;
-    let (nm, dm) = (model.n_arm(), model.delta_mob());
-    let n_act = crate::dynamics::actuators(model).len();
+    let steered = !model.steerable().is_empty();
     let mut last_command = Instant::now();
-    let mut sigma = DMatrix::zeros(3, dm);
-    let mut q = vec![0.0; model.n()];
     loop {
         // The next complete command, or the idle republishing, or the end.
-        let (lock, cv) = &*pending;
+        let (lock, cv) = &**pending;
         let mut l = lock.lock().map_err(|_| "poisoned".to_string())?;
         let command = loop {
             report.refused.append(&mut l.bad);
-            if let Some((&s, _)) = l.effort.first_key_value() {
-                let g = l.effort.remove(&s).unwrap_or_default();
-                break Some(Command::Torque(g));
-            }
-            let ready = l
-                .arm
-                .keys()
-                .find(|s| l.platform.contains_key(s) && (!steered || l.steering.contains_key(s)));
-            if let Some(&s) = ready {
-                let arm = l.arm.remove(&s).unwrap_or_default();
-                let twist = l.platform.remove(&s).unwrap_or_default();
-                let steering = l.steering.remove(&s).unwrap_or_default();
-                // Older halves of commands that never completed are dropped.
-                l.arm.retain(|k, _| *k > s);
-                l.platform.retain(|k, _| *k > s);
-                l.steering.retain(|k, _| *k > s);
-                break Some(Command::Velocity(arm, twist, steering));
+            if let Some(c) = l.take(steered, false) {
+                break Some(c);
             }
             let quiet = last_command.elapsed();
             let limit = if report.cycles == 0 {
@@ -213,60 +279,143 @@ pub fn serve(
             break;
         };
         last_command = Instant::now();
-        let dt = config.period_s;
+        if let Err(refused) = stepper.step(robot, model, &command, config.period_s)? {
+            report.refused.push(refused);
+            continue;
+        }
+        clock += config.period_s;
+        report.cycles += 1;
+        out.publish(robot, model, clock)?;
+    }
+    Ok(report)
+}
+
+/// One period per period of wall time ([`Pace::RealTime`]).
+fn real_time(
+    robot: &mut dyn Backend,
+    model: &Wmm,
+    config: &ServeRos2,
+    watchdog: Duration,
+    pending: &PendingLock,
+    out: &mut Outputs,
+    stepper: &mut Stepper,
+) -> Result<Ros2Report, String> {
+    let mut report = Ros2Report::default();
+    let steered = !model.steerable().is_empty();
+    let period = Duration::from_secs_f64(config.period_s.max(1e-4));
+    let n_act = stepper.n_act;
+    let zero = |torque: bool| {
+        if torque {
+            Command::Torque(vec![0.0; n_act])
+        } else {
+            let (nm, dm) = (model.n_arm(), model.delta_mob());
+            Command::Velocity(
+                vec![0.0; nm],
+                msg::Twist::default(),
+                vec![0.0; model.ndof() - nm - dm],
+            )
+        }
+    };
+    let start = Instant::now();
+    let mut held: Option<(Command, Instant)> = None;
+    let mut last_command: Option<Instant> = None;
+    let mut periods: u32 = 0;
+    out.publish(robot, model, 0.0)?;
+    loop {
+        periods = periods.saturating_add(1);
+        std::thread::sleep((start + period * periods).saturating_duration_since(Instant::now()));
+        {
+            let (lock, _) = &**pending;
+            let mut l = lock.lock().map_err(|_| "poisoned".to_string())?;
+            report.refused.append(&mut l.bad);
+            if let Some(c) = l.take(steered, true) {
+                let now = Instant::now();
+                held = Some((c, now));
+                last_command = Some(now);
+            }
+        }
+        let limit = if last_command.is_some() {
+            config.idle_end
+        } else {
+            config.wait
+        };
+        if last_command.unwrap_or(start).elapsed() >= limit {
+            break;
+        }
+        let command = match &held {
+            Some((c, at)) if at.elapsed() <= watchdog => c.clone(),
+            Some((c, _)) => {
+                report.watchdog_periods += 1;
+                zero(matches!(c, Command::Torque(_)))
+            }
+            None => zero(false),
+        };
+        if let Err(refused) = stepper.step(robot, model, &command, config.period_s)? {
+            report.refused.push(refused);
+            held = None;
+            continue;
+        }
+        report.cycles += 1;
+        out.publish(robot, model, f64::from(periods) * config.period_s)?;
+    }
+    Ok(report)
+}
+
+/// Steps the robot on a command: `Ok(Err(why))` for a command of the wrong size (refused).
+struct Stepper {
+    q: Vec<f64>,
+    sigma: DMatrix<f64>,
+    n_act: usize,
+}
+
+impl Stepper {
+    fn step(
+        &mut self,
+        robot: &mut dyn Backend,
+        model: &Wmm,
+        command: &Command,
+        dt: f64,
+    ) -> Result<Result<(), String>, String> {
+        let (nm, dm) = (model.n_arm(), model.delta_mob());
         let stepped = match command {
-            Command::Torque(g) if g.len() == n_act => robot.apply_torque(&g, dt),
+            Command::Torque(g) if g.len() == self.n_act => robot.apply_torque(g, dt),
             Command::Torque(g) => {
-                report.refused.push(format!(
-                    "effort command of {} values, the robot has {n_act} actuators",
-                    g.len()
-                ));
-                continue;
+                return Ok(Err(format!(
+                    "effort command of {} values, the robot has {} actuators",
+                    g.len(),
+                    self.n_act
+                )));
             }
             Command::Velocity(arm, twist, steering) => {
                 if arm.len() != nm || steering.len() != model.ndof() - nm - dm {
-                    report.refused.push(format!(
+                    return Ok(Err(format!(
                         "arm command of {} values and {} steering rates, the robot has {nm} joints and {} steered wheels",
                         arm.len(),
                         steering.len(),
                         model.ndof() - nm - dm
-                    ));
-                    continue;
+                    )));
                 }
-                robot.observe(&mut q).map_err(|e| e.0)?;
-                model.sigma_into(&q, &mut sigma);
-                let xi = nalgebra::DVector::from_column_slice(&[
-                    twist.linear.x,
-                    twist.linear.y,
-                    twist.angular.z,
-                ]);
-                let eta = if dm > 0 {
-                    sigma
-                        .clone()
-                        .svd(true, true)
-                        .solve(&xi, 1e-12)
-                        .map_err(|e| e.to_string())?
-                } else {
-                    nalgebra::DVector::zeros(0)
-                };
-                let mut u = arm;
-                u.extend(eta.iter());
+                robot.observe(&mut self.q).map_err(|e| e.0)?;
+                model.sigma_into(&self.q, &mut self.sigma);
+                let eta = crate::model::eta_from_twist(
+                    &self.sigma,
+                    [twist.linear.x, twist.linear.y, twist.angular.z],
+                )
+                .ok_or_else(|| "the platform's twist cannot be solved for η".to_string())?;
+                let mut u = arm.clone();
+                u.extend(eta.iter().take(dm));
                 u.extend(steering);
                 robot.apply(&u, dt)
             }
         };
         stepped.map_err(|e| e.0)?;
-        clock += dt;
-        report.cycles += 1;
-        out.publish(robot, model, clock)?;
+        Ok(Ok(()))
     }
-    let _ = robot.stop();
-    let _ = node.session.close().wait();
-    Ok(report)
 }
 
 use zenoh::Wait;
 
+#[derive(Debug, Clone)]
 enum Command {
     Velocity(Vec<f64>, msg::Twist, Vec<f64>),
     Torque(Vec<f64>),
