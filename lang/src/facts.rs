@@ -62,80 +62,120 @@ impl std::fmt::Debug for Facts<'_> {
 
 /// Every problem of the compiled mission against `facts`, in source order.
 pub fn check(compiled: &crate::Compiled, facts: &mut Facts<'_>) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
     let Some(m) = &compiled.ast.mission else {
-        return out;
+        return Vec::new();
     };
-    if let Some(r) = &facts.robot {
-        robot(m, r, &mut out);
+    let mut c = FactsCheck::begin(m, facts.robot.as_ref(), facts.scene.as_ref());
+    for t in m.tasks() {
+        c.task(t, facts.exists);
     }
-    if let Some(s) = &facts.scene {
-        let known: std::collections::HashSet<&str> =
-            s.surfaces.iter().map(String::as_str).collect();
-        let searches = crate::suggest::Searches::new();
-        for surface in surfaces(m) {
-            if !known.contains(surface.node.as_str()) {
-                out.push(crate::codes::check::unknown_surface(
-                    &surface.node,
-                    searches.allow(&s.surfaces[..]),
-                    surface.span,
-                ));
+    c.end()
+}
+
+/// The checks against the facts, the tasks taken one at a time (as [`crate::check`]'s
+/// `MissionCheck`): the robot's, the scene's surfaces, the teleop inputs' files, each kind's
+/// diagnostics apart until [`FactsCheck::end`] puts them in source order.
+pub(crate) struct FactsCheck<'f> {
+    robot: Option<(&'f RobotFacts, std::collections::HashSet<&'f str>)>,
+    scene: Option<(&'f SceneFacts, std::collections::HashSet<&'f str>)>,
+    robot_searches: crate::suggest::Searches,
+    scene_searches: crate::suggest::Searches,
+    /// The robot's, the surfaces', the inputs' diagnostics.
+    out: [Vec<Diagnostic>; 3],
+}
+
+impl<'f> FactsCheck<'f> {
+    /// The checks of the mission's other items.
+    pub(crate) fn begin(
+        m: &ast::Mission,
+        robot: Option<&'f RobotFacts>,
+        scene: Option<&'f SceneFacts>,
+    ) -> Self {
+        let mut c = FactsCheck {
+            robot: robot.map(|r| (r, r.signals.iter().map(String::as_str).collect())),
+            scene: scene.map(|s| (s, s.surfaces.iter().map(String::as_str).collect())),
+            robot_searches: crate::suggest::Searches::new(),
+            scene_searches: crate::suggest::Searches::new(),
+            out: Default::default(),
+        };
+        if let Some((r, _)) = c.robot {
+            robot_mission(m, r, &c.robot_searches, &mut c.out[0]);
+        }
+        for co in m.constraints() {
+            for a in &co.potential.args {
+                if let Arg::Normal(Direction::Surface(s)) = a {
+                    c.surface(s);
+                }
             }
         }
+        c
     }
-    for t in m.tasks() {
+
+    fn surface(&mut self, surface: &ast::Ident) {
+        if let Some((s, known)) = &self.scene
+            && !known.contains(surface.node.as_str())
+        {
+            self.out[1].push(crate::codes::check::unknown_surface(
+                &surface.node,
+                self.scene_searches.allow(&s.surfaces[..]),
+                surface.span,
+            ));
+        }
+    }
+
+    /// The checks of the next task; `exists`: whether a file named in the mission can be read.
+    pub(crate) fn task(&mut self, t: &ast::Task, exists: &mut dyn FnMut(&str) -> bool) {
+        if let Some((r, signals)) = &self.robot {
+            robot_task(t, r, signals, &self.robot_searches, &mut self.out[0]);
+        }
+        for st in &t.body {
+            match st {
+                Statement::Move(mv) => {
+                    if let Path::Tangent { surface, .. } = &mv.path {
+                        self.surface(surface);
+                    }
+                }
+                Statement::Push(p) => self.surface(&p.surface),
+                Statement::Use(u) => {
+                    if let Some((_, s)) = &u.within {
+                        self.surface(s);
+                    }
+                }
+                _ => {}
+            }
+        }
         for st in &t.body {
             if let Statement::Teleop(tp) = st
                 && !tp.source.node.trim().is_empty()
-                && !(facts.exists)(&tp.source.node)
+                && !exists(&tp.source.node)
             {
-                out.push(crate::codes::check::input_not_found(
+                self.out[2].push(crate::codes::check::input_not_found(
                     &tp.source.node,
                     tp.source.span,
                 ));
             }
         }
     }
-    out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
-    out
-}
 
-/// Every surface name the mission uses.
-fn surfaces(m: &ast::Mission) -> Vec<&ast::Ident> {
-    let mut out = Vec::new();
-    for c in m.constraints() {
-        for a in &c.potential.args {
-            if let Arg::Normal(Direction::Surface(s)) = a {
-                out.push(s);
-            }
-        }
+    /// Every diagnostic, in source order.
+    pub(crate) fn end(self) -> Vec<Diagnostic> {
+        let mut out: Vec<Diagnostic> = self.out.into_iter().flatten().collect();
+        out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
+        out
     }
-    for t in m.tasks() {
-        for st in &t.body {
-            match st {
-                Statement::Move(mv) => {
-                    if let Path::Tangent { surface, .. } = &mv.path {
-                        out.push(surface);
-                    }
-                }
-                Statement::Push(p) => out.push(&p.surface),
-                Statement::Use(u) => {
-                    if let Some((_, s)) = &u.within {
-                        out.push(s);
-                    }
-                }
-                _ => {}
-            }
-        }
-    }
-    out
 }
 
 /// Beyond this elevation of the tool's x axis the yaw's rate row is more than twice as
 /// sensitive to tilting as to turning about z (|c_xy| = tan(elevation)).
 const YAW_ELEVATION_DEG: f64 = 60.0;
 
-fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
+/// The checks against the robot of the mission's other items.
+fn robot_mission(
+    m: &ast::Mission,
+    r: &RobotFacts,
+    searches: &crate::suggest::Searches,
+    out: &mut Vec<Diagnostic>,
+) {
     let op = m.operational();
     let op_span = m
         .items
@@ -195,8 +235,6 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             op_span,
         ));
     }
-    let searches = crate::suggest::Searches::new();
-    let signals: std::collections::HashSet<&str> = r.signals.iter().map(String::as_str).collect();
     for c in m.constraints() {
         if c.potential.kind.node != "joint_limits" {
             continue;
@@ -218,7 +256,17 @@ fn robot(m: &ast::Mission, r: &RobotFacts, out: &mut Vec<Diagnostic>) {
             }
         }
     }
-    for t in m.tasks() {
+}
+
+/// The checks against the robot of a task (`signals`: the robot's, as a set).
+fn robot_task(
+    t: &ast::Task,
+    r: &RobotFacts,
+    signals: &std::collections::HashSet<&str>,
+    searches: &crate::suggest::Searches,
+    out: &mut Vec<Diagnostic>,
+) {
+    {
         for st in &t.body {
             let vmax = match st {
                 Statement::Move(mv) => Some(&mv.profile.vmax),

@@ -16,6 +16,7 @@ pub mod facts;
 pub mod fmt;
 pub mod ir;
 mod keywords;
+mod lean;
 mod lower;
 mod name;
 mod params;
@@ -26,6 +27,7 @@ mod text;
 mod units;
 
 pub use diag::{Diagnostic, Label, Severity, render};
+pub use lean::{ByTasks, CheckedByTasks, check_by_tasks};
 pub use span::Span;
 pub use suggest::closest;
 
@@ -101,14 +103,24 @@ impl References {
             refs.robot = first(true).and_then(named);
             refs.scene = first(false).and_then(named);
             for t in m.tasks() {
-                for st in &t.body {
-                    if let ast::Statement::Teleop(tp) = st {
-                        refs.inputs.extend(named(&tp.source));
-                    }
-                }
+                task_inputs(t, &mut refs.inputs);
             }
         }
         refs
+    }
+}
+
+/// The recorded inputs a task's `teleop` names (a path written empty is left out).
+fn task_inputs(t: &ast::Task, out: &mut Vec<FileRef>) {
+    for st in &t.body {
+        if let ast::Statement::Teleop(tp) = st
+            && !tp.source.node.trim().is_empty()
+        {
+            out.push(FileRef {
+                path: tp.source.node.clone(),
+                span: tp.source.span,
+            });
+        }
     }
 }
 

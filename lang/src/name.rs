@@ -147,6 +147,11 @@ pub(crate) fn intern(s: &str) -> Name {
 }
 
 /// Forgets the interned names (the AST keeps the ones it holds).
+/// How many spellings are interned.
+pub(crate) fn interned() -> usize {
+    NAMES.with(|names| names.borrow().len())
+}
+
 pub(crate) fn forget_interned() {
     NAMES.with(|names| *names.borrow_mut() = HashSet::default());
 }

@@ -112,9 +112,65 @@ impl<'a> ParseError<Input<'a>> for PError {
 /// Parses a whole mission file. Returns what could be built and every syntax problem.
 pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut diags = Vec::new();
-    let mission = file(Input::new(src), src, &mut diags);
+    let mission = file(Input::new(src), src, &mut diags, None);
     forget_interned();
     (ast::File { mission }, diags)
+}
+
+/// A state as declared, in the file's order: its name, and for a task where it starts (the
+/// byte offset of its `task`; a final state has none).
+pub(crate) type StateDecl = (ast::Ident, Option<usize>);
+
+/// [`parse`] without keeping the tasks: the mission's other items, and every state declared
+/// (tasks and final states, in order) — the tasks parsed, reported and dropped, to be parsed
+/// again one at a time by [`Tasks`]. Every syntax problem, as [`parse`] reports it.
+pub(crate) fn parse_skeleton(src: &str) -> (ast::File, Vec<StateDecl>, Vec<Diagnostic>) {
+    let mut diags = Vec::new();
+    let mut states = Vec::new();
+    let mission = file(Input::new(src), src, &mut diags, Some(&mut states));
+    forget_interned();
+    states.shrink_to_fit();
+    (ast::File { mission }, states, diags)
+}
+
+/// The tasks of a file parsed again, one at a time, in the order [`parse_skeleton`] found
+/// them: the same parser from the same place gives the same task (its syntax problems were
+/// reported the first time and are dropped).
+pub(crate) struct Tasks<'s> {
+    src: &'s str,
+    at: Input<'s>,
+}
+
+impl<'s> Tasks<'s> {
+    pub(crate) fn new(src: &'s str) -> Self {
+        Tasks {
+            src,
+            at: Input::new(src),
+        }
+    }
+
+    /// The task whose `task` is at `offset` (after the previous one's), as an item.
+    pub(crate) fn at(&mut self, offset: usize) -> Option<Item> {
+        // Forward from the last place: the located input counts lines as it goes.
+        let ahead = offset.checked_sub(self.at.location_offset())?;
+        if ahead > self.at.fragment().len() {
+            return None;
+        }
+        self.at = self.at.take_from(ahead);
+        // The names of tasks gone are not kept: the interned spellings are bounded.
+        if crate::name::interned() > 4096 {
+            forget_interned();
+        }
+        let mut dropped = Vec::new();
+        let (_, item) = task(self.at, self.src, &mut dropped).ok()?;
+        Some(item)
+    }
+}
+
+impl Drop for Tasks<'_> {
+    fn drop(&mut self) {
+        forget_interned();
+    }
 }
 
 const ITEM_HELP: &str = "a mission holds `robot \"FILE\"`, `scene \"FILE\"`, `period DURATION`, \
@@ -131,8 +187,14 @@ const CONSTRAINT_HELP: &str = "a constraint block holds `gain K`, `activate when
                                `release when INDICATOR > Y`, `blend DURATION`, `takeover \
                                margin M dwell DURATION` and `filter_gain G`";
 
-/// `file := mission EOF`
-fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mission> {
+/// `file := mission EOF`. With `states`, the tasks are not kept: each state declared goes
+/// there instead ([`parse_skeleton`]).
+fn file(
+    i: Input<'_>,
+    src: &str,
+    diags: &mut Vec<Diagnostic>,
+    mut states: Option<&mut Vec<StateDecl>>,
+) -> Option<ast::Mission> {
     let i = match i.fragment().strip_prefix(BOM) {
         Some(_) => i.take_from(BOM.len_utf8()),
         None => i,
@@ -151,11 +213,37 @@ fn file(i: Input<'_>, src: &str, diags: &mut Vec<Diagnostic>) -> Option<ast::Mis
         }
         Err(Err::Incomplete(_)) => return None,
     };
-    let (i, items, end, errors) = block(i, open, "mission", |_| false, src, diags, item);
-    let recovered = errors > 0
-        || items
-            .iter()
-            .any(|it| matches!(it, Item::Task(t) if t.errors > 0));
+    let mut task_errors = false;
+    let (i, items, end, errors) = block(
+        i,
+        open,
+        "mission",
+        |_| false,
+        src,
+        diags,
+        |i, src, d| {
+            let at = i.location_offset();
+            let (rest, it) = item(i, src, d)?;
+            if let Item::Task(t) = &it {
+                task_errors |= t.errors > 0;
+            }
+            let Some(states) = states.as_deref_mut() else {
+                return Ok((rest, Some(it)));
+            };
+            match it {
+                Item::Task(t) => {
+                    states.push((t.name, Some(at)));
+                    Ok((rest, None))
+                }
+                Item::Final(f) => {
+                    states.push((f.name.clone(), None));
+                    Ok((rest, Some(Item::Final(f))))
+                }
+                other => Ok((rest, Some(other))),
+            }
+        },
+    );
+    let recovered = errors > 0 || task_errors;
     let i = skip_ws(i);
     if !i.fragment().is_empty() {
         diags.push(crate::codes::parse::trailing(Span::new(
@@ -326,7 +414,7 @@ fn constraint<'a>(
         let stop = |w: &str| w != "blend" && w != "takeover" && is_item_word(w);
         let (rest, stmts, close, _) =
             block(rest, open, "constraint", stop, src, diags, |i, _, _| {
-                finish(constraint_stmt(i))
+                finish(constraint_stmt(i)).map(|(i, s)| (i, Some(s)))
             });
         body = stmts;
         end = close;
@@ -537,7 +625,7 @@ fn task<'a>(
     let (i, (start, name, open)) = finish(header)?;
     // A keyword that starts a mission item inside a task means the task's `}` is missing.
     let (i, body, end, errors) = block(i, open, "task", is_item_word, src, diags, |i, _, _| {
-        finish(statement(i))
+        finish(statement(i)).map(|(i, s)| (i, Some(s)))
     });
     Ok((
         i,
@@ -553,7 +641,8 @@ fn task<'a>(
 /// The inside of a `{ ... }` block opened at `open`, up to and including its `}`: elements
 /// parsed by `element` until the `}`, the end of the file or a word in `stop` (both reported as
 /// an unclosed block). A line that does not parse is reported, skipped, and counted. Returns the
-/// elements, the span of the end, and the number of skipped lines.
+/// elements (those `element` kept: `None` is parsed and left out), the span of the end, and
+/// the number of skipped lines.
 #[allow(clippy::type_complexity)] // the element parser's signature is spelled out once, here
 fn block<'a, T>(
     mut i: Input<'a>,
@@ -562,7 +651,11 @@ fn block<'a, T>(
     stop: impl Fn(&str) -> bool,
     src: &str,
     diags: &mut Vec<Diagnostic>,
-    mut element: impl FnMut(Input<'a>, &str, &mut Vec<Diagnostic>) -> Result<(Input<'a>, T), PError>,
+    mut element: impl FnMut(
+        Input<'a>,
+        &str,
+        &mut Vec<Diagnostic>,
+    ) -> Result<(Input<'a>, Option<T>), PError>,
 ) -> (Input<'a>, Vec<T>, Span, usize) {
     let mut elements = Vec::new();
     let mut errors = 0;
@@ -578,7 +671,7 @@ fn block<'a, T>(
         }
         match element(i, src, diags) {
             Ok((rest, e)) => {
-                elements.push(e);
+                elements.extend(e);
                 i = rest;
             }
             Err(e) => {

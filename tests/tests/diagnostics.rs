@@ -1,6 +1,8 @@
 //! Bad inputs: every mission in `tests/bad/` and every robot file in `tests/bad_robots/` is
 //! rendered as the user sees it and snapshotted; none may panic or pass without a diagnostic.
 
+use std::path::Path;
+
 use wmm_tests::{diagnostics, rel};
 
 #[test]
@@ -49,6 +51,72 @@ fn bad_scenes() {
         assert!(!diags.is_empty());
         insta::assert_snapshot!(wmm_lang::render(&diags, &rel(path), &src));
     });
+}
+
+/// Every mission file under `dir` (recursively).
+fn missions_under(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).expect("a folder").flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            missions_under(&p, out);
+        } else if p.extension().is_some_and(|x| x == "wmm") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn a_mission_checked_a_task_at_a_time_gets_the_whole_trees_diagnostics() {
+    // `wmm check` of a large mission parses it without its tasks, then checks each task
+    // against the mission, the robot and the scene in turn: every mission of the repository
+    // (the bad ones, the shipped ones, the examples, the test cases), with and without
+    // parameter overrides (good and bad), gives the same reports — the same diagnostics in
+    // the same order, in every file — and the same outline either way.
+    let root = wmm_tests::root();
+    let mut files = Vec::new();
+    for dir in ["tests", "missions", "examples"] {
+        missions_under(&root.join(dir), &mut files);
+    }
+    files.sort();
+    assert!(files.len() > 120, "{} missions", files.len());
+    let sets: [&[(String, String)]; 3] = [
+        &[],
+        &[("speed".into(), "0.25 m/s".into())],
+        &[
+            ("speed".into(), "3 s".into()),
+            ("nothing".into(), "1".into()),
+        ],
+    ];
+    let mut read = |p: &Path| std::fs::read_to_string(root.join(p)).map_err(|e| e.to_string());
+    let show = |l: &wmm_runtime::files::project::Loaded| {
+        l.reports
+            .iter()
+            .map(|r| format!("{}: {:?}", r.name, r.diagnostics))
+            .collect::<Vec<_>>()
+    };
+    let mut compared = 0;
+    for path in &files {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let name = Path::new(&rel(path)).to_path_buf();
+        for overrides in sets {
+            let whole =
+                wmm_runtime::files::project::check(&name, src.clone(), overrides, &mut read);
+            let by_tasks = wmm_runtime::files::project::check_by_tasks(
+                &name,
+                src.clone(),
+                overrides,
+                &mut read,
+            );
+            assert_eq!(show(&by_tasks), show(&whole), "{}", rel(path));
+            assert_eq!(by_tasks.outline, whole.outline, "{}", rel(path));
+            compared += whole
+                .reports
+                .iter()
+                .map(|r| r.diagnostics.len())
+                .sum::<usize>();
+        }
+    }
+    assert!(compared > 500, "{compared} diagnostics compared");
 }
 
 #[test]

@@ -88,6 +88,23 @@ const PIECES: &[&str] = &[
 
 fn compile_all(src: &str) {
     let c = wmm_lang::compile(src);
+    // Checked a task at a time, the same diagnostics in the same order.
+    let mut exists = |_: &str| false;
+    let by_tasks = wmm_lang::check_by_tasks(src, &[]).finish(&mut wmm_lang::facts::Facts {
+        robot: None,
+        scene: None,
+        exists: &mut exists,
+    });
+    assert_eq!(
+        format!("{:?}", by_tasks.diagnostics),
+        format!("{:?}", c.diagnostics),
+        "{src:?}"
+    );
+    assert_eq!(
+        by_tasks.outline,
+        c.outline().map(|(n, t, f)| (n.to_string(), t, f)),
+        "{src:?}"
+    );
     // The formatter either refuses or gives a layout that formats to itself.
     if let Ok(once) = wmm_lang::fmt::format(src) {
         assert_eq!(

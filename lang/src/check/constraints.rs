@@ -8,7 +8,7 @@ use super::{
 use std::collections::BTreeMap;
 
 use crate::{
-    ast::{self, Cmp, Constraint, Mission, Statement},
+    ast::{self, Cmp, Constraint, Mission},
     diag::Diagnostic,
     ir::Sensor,
     span::Span,
@@ -294,15 +294,12 @@ pub(crate) fn surface_needs_scene(s: &ast::Ident, ctx: &Ctx<'_>, out: &mut Vec<D
 
 /// Constraints that can never be active: no activation threshold, not the default, used by no
 /// task.
-pub(crate) fn unused_constraints(m: &Mission, out: &mut Vec<Diagnostic>) {
-    let used: std::collections::HashSet<&str> = m
-        .tasks()
-        .flat_map(|t| t.body.iter())
-        .filter_map(|s| match s {
-            Statement::Use(u) => Some(u.constraint.node.as_str()),
-            _ => None,
-        })
-        .collect();
+/// `used`: the constraints the tasks use.
+pub(crate) fn unused_constraints(
+    m: &Mission,
+    used: &std::collections::HashSet<crate::name::Name, crate::name::FxBuild>,
+    out: &mut Vec<Diagnostic>,
+) {
     for c in m.constraints() {
         let activates = c
             .body

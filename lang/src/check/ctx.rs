@@ -1,6 +1,6 @@
 //! What the checks of one task need to know of the mission.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 use crate::{
     ast::Constraint,
@@ -10,7 +10,8 @@ use crate::{
 
 /// What the checks of one task need to know of the mission.
 pub(crate) struct Ctx<'m> {
-    pub(crate) states: HashMap<&'m str, Span, crate::name::FxBuild>,
+    /// The states' numbers by name.
+    pub(crate) states: super::states::StateIndex<'m>,
     pub(crate) constraints: BTreeMap<&'m str, &'m Constraint>,
     pub(crate) operational: ir::Operational,
     pub(crate) scene: bool,

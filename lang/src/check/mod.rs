@@ -14,67 +14,106 @@ mod states;
 mod tasks;
 
 use crate::{
-    ast::{Item, Mission},
+    ast::{Item, Mission, Statement, Task},
     diag::Diagnostic,
     units::si_value,
 };
 use constraints::{constraint, constraints, unused_constraints};
 use ctx::Ctx;
 use header::header;
-use states::{reachability, state_names, way_out};
+use states::{reachability, way_out};
 use tasks::task;
 
 /// Every diagnostic for `file` (none when the mission did not parse: the parser said why).
 pub fn check(file: &crate::ast::File) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     if let Some(m) = &file.mission {
-        check_mission(m, &mut out);
+        let mut c = MissionCheck::begin(m, states::declared(m), &mut out);
+        for t in m.tasks() {
+            c.task(t, &mut out);
+        }
+        c.end(m, &mut out);
     }
     out.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     out
 }
 
-fn check_mission(m: &Mission, out: &mut Vec<Diagnostic>) {
-    header(m, out);
-    let states = state_names(m, out);
-    if m.tasks().next().is_none() && !m.recovered {
-        out.push(crate::codes::check::no_task(m.name.span));
+/// The checks of a mission, its tasks taken one at a time: [`MissionCheck::begin`] with the
+/// mission's other items and its states' names, [`MissionCheck::task`] for each task in the
+/// file's order, [`MissionCheck::end`]. The tasks need not be kept between (a large mission is
+/// checked a task at a time, crate::lean).
+pub(crate) struct MissionCheck<'m> {
+    ctx: Ctx<'m>,
+    /// The constraints some task uses.
+    used: std::collections::HashSet<crate::name::Name, crate::name::FxBuild>,
+    graph: states::Graph<'m>,
+}
+
+impl<'m> MissionCheck<'m> {
+    /// The checks of the header, the states' names and the constraints. `decls`: every task's
+    /// and final state's name in the file's order, and whether it is a task.
+    pub(crate) fn begin(
+        m: &'m Mission,
+        decls: impl Iterator<Item = (&'m crate::ast::Ident, bool)> + Clone,
+        out: &mut Vec<Diagnostic>,
+    ) -> Self {
+        header(m, out);
+        let (states, graph) = states::declare(decls.clone(), out);
+        if !decls.clone().any(|(_, task)| task) && !m.recovered {
+            out.push(crate::codes::check::no_task(m.name.span));
+        }
+        if m.finals().next().is_none() {
+            out.push(crate::codes::check::no_final_state(m.name.span));
+        }
+        let constraints = constraints(m, out);
+        let ctx = Ctx {
+            state_names: std::cell::OnceCell::new(),
+            constraint_names: constraints.keys().copied().collect(),
+            searches: crate::suggest::Searches::new(),
+            states,
+            constraints,
+            operational: m.operational(),
+            scene: m.items.iter().any(|i| matches!(i, Item::Scene(_))),
+            blend: m.items.iter().find_map(|i| match i {
+                Item::Blend(q) => si_value(q).map(|(v, _)| (v, q.span)),
+                _ => None,
+            }),
+            dwell: m.items.iter().find_map(|i| match i {
+                Item::Takeover(crate::ast::Takeover { dwell: Some(q), .. }) => {
+                    si_value(q).map(|(v, _)| (v, q.span))
+                }
+                _ => None,
+            }),
+        };
+        for c in m.constraints() {
+            constraint(c, &ctx, out);
+        }
+        MissionCheck {
+            ctx,
+            used: Default::default(),
+            graph,
+        }
     }
-    if m.finals().next().is_none() {
-        out.push(crate::codes::check::no_final_state(m.name.span));
-    }
-    let constraints = constraints(m, out);
-    let ctx = Ctx {
-        state_names: std::cell::OnceCell::new(),
-        constraint_names: constraints.keys().copied().collect(),
-        searches: crate::suggest::Searches::new(),
-        states,
-        constraints,
-        operational: m.operational(),
-        scene: m.items.iter().any(|i| matches!(i, Item::Scene(_))),
-        blend: m.items.iter().find_map(|i| match i {
-            Item::Blend(q) => si_value(q).map(|(v, _)| (v, q.span)),
-            _ => None,
-        }),
-        dwell: m.items.iter().find_map(|i| match i {
-            Item::Takeover(crate::ast::Takeover { dwell: Some(q), .. }) => {
-                si_value(q).map(|(v, _)| (v, q.span))
+
+    /// The checks of the next task.
+    pub(crate) fn task(&mut self, t: &Task, out: &mut Vec<Diagnostic>) {
+        task(t, &self.ctx, out);
+        for s in &t.body {
+            if let Statement::Use(u) = s {
+                self.used.insert(u.constraint.node.clone());
             }
-            _ => None,
-        }),
-    };
-    for c in m.constraints() {
-        constraint(c, &ctx, out);
+        }
+        self.graph.add_task(t, &self.ctx.states);
     }
-    for t in m.tasks() {
-        task(t, &ctx, out);
-    }
-    unused_constraints(m, out);
-    // After a syntax error, a missing transition would make every state after it unreachable:
-    // report reachability only for a mission that parsed whole.
-    if !m.recovered {
-        let graph = states::Graph::new(m);
-        let reached = reachability(&graph, out);
-        way_out(&graph, &reached, out);
+
+    /// The checks across tasks: unused constraints, reachability, a way out.
+    pub(crate) fn end(self, m: &Mission, out: &mut Vec<Diagnostic>) {
+        unused_constraints(m, &self.used, out);
+        // After a syntax error, a missing transition would make every state after it
+        // unreachable: report reachability only for a mission that parsed whole.
+        if !m.recovered {
+            let reached = reachability(&self.graph, out);
+            way_out(&self.graph, &reached, out);
+        }
     }
 }

@@ -3,114 +3,134 @@
 use std::collections::HashMap;
 
 use crate::{
-    ast::{Item, Mission, Statement, Task},
+    ast::{Ident, Item, Mission, Statement, Task},
     diag::Diagnostic,
     name::FxBuild,
-    span::Span,
 };
 
-/// Task and final state names, each defined once.
-pub(crate) fn state_names<'m>(
-    m: &'m Mission,
-    out: &mut Vec<Diagnostic>,
-) -> HashMap<&'m str, Span, FxBuild> {
-    let mut seen: HashMap<&str, Span, FxBuild> = HashMap::default();
-    let names = m.items.iter().filter_map(|i| match i {
-        Item::Task(t) => Some(&t.name),
-        Item::Final(f) => Some(&f.name),
+/// Every task's and final state's name in the file's order, and whether it is a task.
+pub(crate) fn declared(m: &Mission) -> impl Iterator<Item = (&Ident, bool)> + Clone {
+    m.items.iter().filter_map(|i| match i {
+        Item::Task(t) => Some((&t.name, true)),
+        Item::Final(f) => Some((&f.name, false)),
         _ => None,
-    });
-    for name in names {
-        if let Some(&first) = seen.get(name.node.as_str()) {
+    })
+}
+
+/// The states' numbers by name ([`declare`]).
+pub(crate) type StateIndex<'m> = HashMap<&'m str, u32, FxBuild>;
+
+/// No state of that name, in [`Graph`]'s targets.
+const NONE: u32 = u32::MAX;
+
+/// The mission's states by number, so that the graph's passes compare numbers, not names:
+/// each state name (task or final, numbered in the order of first definition), the tasks in the
+/// file's order with their transitions' targets. Built from the names first ([`declare`]), then
+/// each task's transitions in turn ([`Graph::add_task`]): the tasks themselves need not be kept.
+pub(crate) struct Graph<'m> {
+    /// Each task's name, and whether it has a timeout (once added).
+    tasks: Vec<&'m Ident>,
+    timeout: Vec<bool>,
+    /// Each task's state.
+    state: Vec<u32>,
+    /// Each task's targets (a state, or [`NONE`]): `targets[start[k]..start[k + 1]]` for task
+    /// `k`.
+    targets: Vec<u32>,
+    start: Vec<u32>,
+    /// Per state: the last task of that name (the one a transition to it runs, or [`NONE`]),
+    /// whether a final state defines it; its name where first defined.
+    last_task: Vec<u32>,
+    is_final: Vec<bool>,
+    names: Vec<&'m Ident>,
+    /// Each task and final item in the file's order, with its state.
+    items: Vec<(&'m Ident, u32)>,
+}
+
+fn number(k: usize) -> u32 {
+    u32::try_from(k).unwrap_or(NONE)
+}
+
+/// The states of `decls` (every task's and final state's name in the file's order, and
+/// whether it is a task): their numbers by name, and the graph without transitions yet. A
+/// name defined twice is reported (`duplicate_name`).
+pub(crate) fn declare<'m>(
+    decls: impl Iterator<Item = (&'m Ident, bool)>,
+    out: &mut Vec<Diagnostic>,
+) -> (StateIndex<'m>, Graph<'m>) {
+    let mut index: StateIndex<'m> = HashMap::default();
+    let mut g = Graph {
+        tasks: Vec::new(),
+        timeout: Vec::new(),
+        state: Vec::new(),
+        targets: Vec::new(),
+        start: vec![0],
+        last_task: Vec::new(),
+        is_final: Vec::new(),
+        names: Vec::new(),
+        items: Vec::new(),
+    };
+    for (name, task) in decls {
+        let next = number(g.names.len());
+        let k = *index.entry(name.node.as_str()).or_insert(next);
+        if k == next {
+            g.last_task.push(NONE);
+            g.is_final.push(false);
+            g.names.push(name);
+        } else if let Some(first) = g.names.get(k as usize) {
             out.push(crate::codes::check::duplicate_name(
                 crate::codes::check::Defined::State,
                 &name.node,
                 name.span,
-                first,
+                first.span,
             ));
-        } else {
-            seen.insert(&name.node, name.span);
+        }
+        g.items.push((name, k));
+        if task {
+            if let Some(l) = g.last_task.get_mut(k as usize) {
+                *l = number(g.tasks.len());
+            }
+            g.tasks.push(name);
+            g.state.push(k);
+        } else if let Some(f) = g.is_final.get_mut(k as usize) {
+            *f = true;
         }
     }
-    seen
+    (index, g)
 }
 
-/// The mission's states by number, so that the graph's passes compare numbers, not names:
-/// each state name (task or final, numbered in the order of first definition), the tasks in the
-/// file's order with their transitions' targets (`None`: no state of that name).
-pub(crate) struct Graph<'m> {
-    tasks: Vec<&'m Task>,
-    /// Each task's state.
-    state: Vec<usize>,
-    /// Each task's targets: `targets[start[k]..start[k + 1]]` for task `k`.
-    targets: Vec<Option<usize>>,
-    start: Vec<usize>,
-    /// Per state: the last task of that name (the one a transition to it runs), whether a task
-    /// defines it, whether a final state does.
-    last_task: Vec<Option<usize>>,
-    is_final: Vec<bool>,
-    /// Each task and final item in the file's order, with its state.
-    items: Vec<(&'m crate::span::Spanned<crate::name::Name>, usize)>,
-}
-
-impl<'m> Graph<'m> {
-    pub(crate) fn new(m: &'m Mission) -> Self {
-        let mut index: HashMap<&str, usize, FxBuild> = HashMap::default();
-        let mut g = Graph {
-            tasks: Vec::new(),
-            state: Vec::new(),
-            targets: Vec::new(),
-            start: vec![0],
-            last_task: Vec::new(),
-            is_final: Vec::new(),
-            items: Vec::new(),
-        };
-        for i in &m.items {
-            let (name, task) = match i {
-                Item::Task(t) => (&t.name, Some(t)),
-                Item::Final(f) => (&f.name, None),
-                _ => continue,
-            };
-            let next = index.len();
-            let k = *index.entry(name.node.as_str()).or_insert(next);
-            if k == next {
-                g.last_task.push(None);
-                g.is_final.push(false);
-            }
-            g.items.push((name, k));
-            match task {
-                Some(t) => {
-                    if let Some(l) = g.last_task.get_mut(k) {
-                        *l = Some(g.tasks.len());
-                    }
-                    g.tasks.push(t);
-                    g.state.push(k);
-                }
-                None => {
-                    if let Some(f) = g.is_final.get_mut(k) {
-                        *f = true;
-                    }
-                }
+impl Graph<'_> {
+    /// The next task's transitions (tasks are added in the file's order); `index`: the states'
+    /// numbers ([`declare`]).
+    pub(crate) fn add_task(&mut self, t: &Task, index: &StateIndex<'_>) {
+        for s in &t.body {
+            if let Statement::Transition(tr) = s {
+                self.targets
+                    .push(index.get(tr.target.node.as_str()).copied().unwrap_or(NONE));
             }
         }
-        for t in &g.tasks {
-            for s in &t.body {
-                if let Statement::Transition(tr) = s {
-                    g.targets.push(index.get(tr.target.node.as_str()).copied());
-                }
-            }
-            g.start.push(g.targets.len());
-        }
-        g
+        self.start.push(number(self.targets.len()));
+        self.timeout.push(timeout_of(t).is_some());
     }
 
-    /// Task `k`'s targets.
-    fn targets_of(&self, k: usize) -> &[Option<usize>] {
+    /// Task `k`'s targets (states; `None`: no state of that name).
+    fn targets_of(&self, k: usize) -> impl Iterator<Item = Option<usize>> + '_ {
         let (a, b) = (
-            self.start.get(k).copied().unwrap_or_default(),
-            self.start.get(k + 1).copied().unwrap_or_default(),
+            self.start.get(k).copied().unwrap_or_default() as usize,
+            self.start.get(k + 1).copied().unwrap_or_default() as usize,
         );
-        self.targets.get(a..b).unwrap_or_default()
+        self.targets
+            .get(a..b)
+            .unwrap_or_default()
+            .iter()
+            .map(|&t| (t != NONE).then_some(t as usize))
+    }
+
+    /// The last task of state `k`.
+    fn last_task(&self, k: usize) -> Option<usize> {
+        self.last_task
+            .get(k)
+            .filter(|&&t| t != NONE)
+            .map(|&t| t as usize)
     }
 }
 
@@ -118,21 +138,21 @@ impl<'m> Graph<'m> {
 /// whether the mission can enter it.
 pub(crate) fn reachability(g: &Graph<'_>, out: &mut Vec<Diagnostic>) -> Vec<bool> {
     let mut reached = vec![false; g.is_final.len()];
-    let (Some(first), Some(&first_state)) = (g.tasks.first(), g.state.first()) else {
+    let (Some(&first), Some(&first_state)) = (g.tasks.first(), g.state.first()) else {
         return reached;
     };
-    if let Some(r) = reached.get_mut(first_state) {
+    if let Some(r) = reached.get_mut(first_state as usize) {
         *r = true;
     }
     // From the first task, through the last task of each name reached.
     let mut stack = vec![0];
     while let Some(k) = stack.pop() {
-        for &to in g.targets_of(k).iter().flatten() {
+        for to in g.targets_of(k).flatten() {
             if let Some(r) = reached.get_mut(to)
                 && !*r
             {
                 *r = true;
-                if let Some(&Some(next)) = g.last_task.get(to) {
+                if let Some(next) = g.last_task(to) {
                     stack.push(next);
                 }
             }
@@ -140,6 +160,7 @@ pub(crate) fn reachability(g: &Graph<'_>, out: &mut Vec<Diagnostic>) -> Vec<bool
     }
     let mut reported = vec![false; reached.len()];
     for &(name, k) in &g.items {
+        let k = k as usize;
         if reached.get(k) == Some(&false)
             && let Some(r) = reported.get_mut(k)
             && !*r
@@ -148,7 +169,7 @@ pub(crate) fn reachability(g: &Graph<'_>, out: &mut Vec<Diagnostic>) -> Vec<bool
             out.push(crate::codes::check::unreachable(
                 &name.node,
                 name.span,
-                &first.name.node,
+                &first.node,
             ));
         }
     }
@@ -160,7 +181,7 @@ pub(crate) fn reachability(g: &Graph<'_>, out: &mut Vec<Diagnostic>) -> Vec<bool
 /// should have a timeout (`on elapsed > T`; a warning otherwise).
 /// `reached`: the states the mission can enter ([`reachability`]).
 pub(crate) fn way_out(g: &Graph<'_>, reached: &[bool], out: &mut Vec<Diagnostic>) {
-    let is_task = |k: usize| g.last_task.get(k).is_some_and(Option::is_some);
+    let is_task = |k: usize| g.last_task(k).is_some();
     let is_final = |k: usize| g.is_final.get(k) == Some(&true);
     // Backwards from the final states: the tasks that can end. A transition to a state that
     // does not exist counts as one that ends (`unknown_task` reports it). One pass over the
@@ -170,7 +191,8 @@ pub(crate) fn way_out(g: &Graph<'_>, reached: &[bool], out: &mut Vec<Diagnostic>
     // The transitions between tasks, reversed: (target, source), grouped by target.
     let mut edges: Vec<(usize, usize)> = Vec::new();
     for (k, &from) in g.state.iter().enumerate() {
-        for &to in g.targets_of(k) {
+        let from = from as usize;
+        for to in g.targets_of(k) {
             match to {
                 Some(to) if is_task(to) && !is_final(to) => edges.push((to, from)),
                 _ => {
@@ -205,33 +227,30 @@ pub(crate) fn way_out(g: &Graph<'_>, reached: &[bool], out: &mut Vec<Diagnostic>
     // final state at all is `no_final_state`'s, a task with no transition `no_way_out`'s).
     let any_final = g.is_final.iter().any(|&f| f);
     if any_final
-        && let Some((_, t)) = g.tasks.iter().enumerate().find(|&(k, _)| {
-            let s = g.state.get(k).copied().unwrap_or_default();
+        && let Some((k, name)) = g.tasks.iter().enumerate().find(|&(k, _)| {
+            let s = g.state.get(k).copied().unwrap_or_default() as usize;
             reached.get(s) == Some(&true)
                 && ends.get(s) != Some(&true)
-                && !g.targets_of(k).is_empty()
+                && g.targets_of(k).next().is_some()
         })
     {
-        let mut others: Vec<String> = t
-            .body
-            .iter()
-            .filter_map(|s| match s {
-                Statement::Transition(tr) => Some(tr.target.node.as_str()),
-                _ => None,
-            })
-            .filter(|n| *n != t.name.node)
-            .map(|n| format!("`{n}`"))
+        // A trapped task's targets are all states (a target that is none would end it): its
+        // transitions' targets as written are those states' names.
+        let mut others: Vec<String> = g
+            .targets_of(k)
+            .flatten()
+            .filter_map(|to| g.names.get(to))
+            .filter(|n| n.node != name.node)
+            .map(|n| format!("`{}`", n.node))
             .collect();
         others.dedup();
         out.push(crate::codes::check::no_final(
-            &t.name.node,
-            t.name.span,
-            &others,
+            &name.node, name.span, &others,
         ));
     }
-    for t in &g.tasks {
-        if timeout_of(t).is_none() {
-            out.push(crate::codes::check::no_timeout(&t.name.node, t.name.span));
+    for (name, timeout) in g.tasks.iter().zip(&g.timeout) {
+        if !timeout {
+            out.push(crate::codes::check::no_timeout(&name.node, name.span));
         }
     }
 }

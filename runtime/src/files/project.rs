@@ -112,6 +112,22 @@ pub fn check(
     gather(path, src, overrides, read, false)
 }
 
+/// Above this size `wmm check` checks a mission a task at a time
+/// ([`wmm_lang::check_by_tasks`]: the same diagnostics in memory that does not grow with the
+/// tasks, for one more parse of each task); below it, the whole syntax tree is kept (faster).
+pub const BY_TASKS_ABOVE: usize = 8 << 20;
+
+/// [`check`] a task at a time, whatever the mission's size (what [`check`] does above
+/// [`BY_TASKS_ABOVE`]).
+pub fn check_by_tasks(
+    path: &Path,
+    src: String,
+    overrides: &[(String, String)],
+    read: &mut Reader<'_>,
+) -> Loaded {
+    gather_in(path, src, overrides, read, false, true)
+}
+
 fn gather(
     path: &Path,
     src: String,
@@ -119,17 +135,42 @@ fn gather(
     read: &mut Reader<'_>,
     lower: bool,
 ) -> Loaded {
+    let by_tasks = !lower && src.len() > BY_TASKS_ABOVE;
+    gather_in(path, src, overrides, read, lower, by_tasks)
+}
+
+/// The mission compiled whole, or checked a task at a time.
+enum Lang<'s> {
+    Whole(Box<wmm_lang::Compiled>),
+    ByTasks(Box<wmm_lang::ByTasks<'s>>),
+}
+
+fn gather_in(
+    path: &Path,
+    src: String,
+    overrides: &[(String, String)],
+    read: &mut Reader<'_>,
+    lower: bool,
+    by_tasks: bool,
+) -> Loaded {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut compiled = wmm_lang::check(&src, overrides);
-    let mut mission_diags = std::mem::take(&mut compiled.diagnostics);
+    let lang = if by_tasks {
+        Lang::ByTasks(Box::new(wmm_lang::check_by_tasks(&src, overrides)))
+    } else {
+        Lang::Whole(Box::new(wmm_lang::check(&src, overrides)))
+    };
+    let refs = match &lang {
+        Lang::Whole(c) => c.references.clone(),
+        Lang::ByTasks(b) => b.references().clone(),
+    };
+    let mut load_diags = Vec::new();
     let mut reports = Vec::new();
     let mut model = None;
     let mut robot_path = PathBuf::new();
-    let refs = &compiled.references;
     if let Some(r) = &refs.robot {
         robot_path = dir.join(&r.path);
         match read(&robot_path) {
-            Err(e) => mission_diags.push(codes::check::robot_not_found(&robot_path, &e, r.span)),
+            Err(e) => load_diags.push(codes::check::robot_not_found(&robot_path, &e, r.span)),
             Ok(text) => match load_robot(&robot_path, &text, read) {
                 Ok(m) => model = Some(m),
                 Err(report) => reports.push(report),
@@ -141,7 +182,7 @@ fn gather(
     if let Some(s) = &refs.scene {
         let p = dir.join(&s.path);
         match read(&p) {
-            Err(e) => mission_diags.push(codes::check::scene_not_found(&p, &e, s.span)),
+            Err(e) => load_diags.push(codes::check::scene_not_found(&p, &e, s.span)),
             Ok(text) => match scene::load(&text) {
                 Ok(sc) => scene = Some(sc),
                 Err(diagnostics) => reports.push(FileReport {
@@ -153,8 +194,38 @@ fn gather(
         }
         scene_path = Some(p);
     }
+    let (mission_diags, fact_diags, input_refs, outline, compiled) = {
+        let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
+        let mut facts = Facts {
+            robot: model.as_ref().map(robot_facts),
+            scene: scene.as_ref().map(|s: &Scene| SceneFacts {
+                surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
+            }),
+            exists: &mut exists,
+        };
+        match lang {
+            Lang::Whole(mut c) => {
+                let f = wmm_lang::facts::check(&c, &mut facts);
+                let outline = c
+                    .outline()
+                    .map(|(name, tasks, finals)| (name.to_string(), tasks, finals));
+                let inputs = std::mem::take(&mut c.references.inputs);
+                (
+                    std::mem::take(&mut c.diagnostics),
+                    f,
+                    inputs,
+                    outline,
+                    Some(c),
+                )
+            }
+            Lang::ByTasks(b) => {
+                let r = b.finish(&mut facts);
+                (r.diagnostics, r.facts, r.inputs, r.outline, None)
+            }
+        }
+    };
     let mut inputs = BTreeMap::new();
-    for r in &refs.inputs {
+    for r in &input_refs {
         let rel = r.path.as_str();
         if inputs.contains_key(rel) {
             continue;
@@ -174,21 +245,17 @@ fn gather(
             }
         }
     }
-    let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
-    let mut facts = Facts {
-        robot: model.as_ref().map(robot_facts),
-        scene: scene.as_ref().map(|s: &Scene| SceneFacts {
-            surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
-        }),
-        exists: &mut exists,
-    };
-    mission_diags.extend(wmm_lang::facts::check(&compiled, &mut facts));
+    // In this order before sorting (the order of diagnostics at one place): the compilation's,
+    // the files', the checks against the robot and the scene.
+    let mut mission_diags = mission_diags;
+    mission_diags.extend(load_diags);
+    mission_diags.extend(fact_diags);
     mission_diags.sort_by_key(|d| d.labels.first().map_or(0, |l| l.span.start));
     let ok = !wmm_lang::diag::has_errors(&mission_diags) && reports.is_empty();
     // The checks against the robot may have found errors the compilation did not.
-    let outline = match (ok, compiled.outline(), &model) {
-        (true, Some((name, tasks, finals)), Some(model)) => Some(Outline {
-            mission: name.to_string(),
+    let outline = match (ok, outline, &model) {
+        (true, Some((mission, tasks, finals)), Some(model)) => Some(Outline {
+            mission,
             tasks,
             finals,
             robot: model.name.clone(),
@@ -197,8 +264,8 @@ fn gather(
         }),
         _ => None,
     };
-    let project = match (outline.is_some() && lower, model) {
-        (true, Some(model)) => Some(Project {
+    let project = match (outline.is_some() && lower, model, compiled) {
+        (true, Some(model), Some(compiled)) => Some(Project {
             mission: compiled.lower(),
             model,
             scene,
@@ -208,7 +275,6 @@ fn gather(
         }),
         _ => None,
     };
-    drop(compiled);
     reports.insert(
         0,
         FileReport {
