@@ -17,7 +17,7 @@ use wmm_runtime::{
     run::Progress,
     trace::{
         self, NoTrace, RunOutcome, TraceSink,
-        mcap::McapTrace,
+        mcap::{Compression, McapTrace},
         metadata::{Metadata, RunRecord, real_time_line},
     },
 };
@@ -65,9 +65,16 @@ pub struct Limits {
     /// With `run`: the largest trace to write, MB; the run stops there, the trace finished.
     #[arg(long, value_name = "MB", default_value_t = 1024)]
     pub(crate) max_trace_mb: u64,
+    /// With `--trace`: how the trace's chunks are compressed: `zstd`, `lz4` or `none`.
+    #[arg(long, value_name = "KIND", default_value = "zstd", value_parser = parse_compression)]
+    pub(crate) compression: Compression,
     /// Seed of the simulator's sensor noise (same seed, same trace).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub(crate) seed: u64,
+}
+
+fn parse_compression(text: &str) -> Result<Compression, String> {
+    Compression::parse(text)
 }
 
 pub fn parse_set(text: &str) -> Result<(String, String), String> {
@@ -396,7 +403,7 @@ fn traced(
         wmm_version: env!("CARGO_PKG_VERSION").to_string(),
         parameters: parameters(&l.mission),
     };
-    let mut sink = match McapTrace::new(out, &metadata)
+    let mut sink = match McapTrace::compressed(out, &metadata, limits.compression)
         .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
         .map(|t| t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000)))
     {

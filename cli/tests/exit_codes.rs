@@ -594,6 +594,71 @@ fn traces_read_back_summary_events_and_csv() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `src`'s trace written again to `dst` with `null`s where it has numbers (as serde_json writes
+/// a NaN or an infinity): in the samples' scalars, arrays and force, and the events' numbers.
+fn with_nulls(src: &std::path::Path, dst: &std::path::Path) {
+    let bytes = std::fs::read(src).expect("readable");
+    let mut out = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(dst).expect("created"),
+    ))
+    .expect("a writer");
+    for (k, m) in mcap::MessageStream::new(&bytes)
+        .expect("a stream")
+        .enumerate()
+    {
+        let mut m = m.expect("a message");
+        if m.channel.message_encoding == "json" {
+            let mut v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+            if k % 7 == 0 {
+                for key in ["lambda", "alpha", "blend", "blend_s", "scale", "distance"] {
+                    if v.get(key).is_some() {
+                        v[key] = serde_json::Value::Null;
+                    }
+                }
+                for key in ["q", "u", "xi_ref", "force", "error"] {
+                    if let Some(a) = v.get_mut(key).and_then(|a| a.as_array_mut())
+                        && let Some(x) = a.first_mut()
+                    {
+                        *x = serde_json::Value::Null;
+                    }
+                }
+            }
+            m.data = std::borrow::Cow::Owned(serde_json::to_vec(&v).expect("JSON"));
+        }
+        out.write(&m).expect("written");
+    }
+    for r in mcap::read::LinearReader::new(&bytes).expect("records") {
+        if let mcap::records::Record::Metadata(md) = r.expect("a record") {
+            out.write_metadata(&md).expect("written");
+        }
+    }
+    out.finish().expect("finished");
+}
+
+#[test]
+fn a_trace_with_nulls_where_numbers_were_is_read() {
+    // Older traces (and any NaN a run met) hold `null` where the schema says number:
+    // `wmm trace` and `wmm plot` read them, the nulls as NaN (a gap in a plot).
+    let (dir, trace, _) = push_slide_trace("nulls");
+    let nulls = dir.join("nulls.mcap");
+    with_nulls(&trace, &nulls);
+    let nulls_s = nulls.to_str().expect("utf-8");
+    let summary = wmm(&["trace", "summary", nulls_s]);
+    assert_eq!(summary.status.code(), Some(0), "{summary:?}");
+    assert!(text(&summary.stdout).contains("result: Success in `finish`"));
+    for args in [
+        vec!["trace", "events", nulls_s],
+        vec!["trace", "export", nulls_s, "--csv", "--out", "/dev/null"],
+    ] {
+        let out = wmm(&args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {out:?}");
+    }
+    let plots = dir.join("plots");
+    let out = wmm(&["plot", nulls_s, "--out", plots.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn ctrl_c_and_sigterm_stop_the_run_and_finish_the_trace() {
     // SIGTERM killed the run before, its trace unfinished (no summary section).

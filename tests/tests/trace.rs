@@ -3,7 +3,7 @@
 use std::io::Cursor;
 
 use wmm_runtime::trace::{
-    mcap::{EVENTS_TOPIC, McapTrace, STATE_TOPIC},
+    mcap::{Compression, EVENTS_TOPIC, McapTrace, STATE_TOPIC},
     metadata::Metadata,
 };
 use wmm_tests::{root, run};
@@ -62,6 +62,68 @@ fn mcap_round_trip_in_memory() {
         .collect::<Vec<_>>();
     assert_eq!(metadata.len(), 1);
     assert_eq!(metadata[0].metadata["mission"], "hello");
+}
+
+#[test]
+fn every_compression_reads_back_the_same_trace_and_zstd_is_a_fifth() {
+    // push_slide with the robot's frames (`/tf` every tick): its chunks stored, lz4'd and
+    // zstd'd; each read back by wmm's reader and by the mcap crate's to the same samples,
+    // events and messages.
+    let path = root().join("missions/push_slide.wmm");
+    let l = wmm_tests::load(&path, &[]);
+    let write = |compression: Compression| {
+        let mut buf = Cursor::new(Vec::new());
+        let mut sink = McapTrace::compressed(&mut buf, &Metadata::default(), compression)
+            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+            .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("trace finishes");
+        buf.into_inner()
+    };
+    let none = write(Compression::None);
+    let plain = wmm_runtime::trace::read::read(&none).expect("reads");
+    assert!(plain.samples.len() > 2000);
+    let messages = |bytes: &[u8]| {
+        mcap::MessageStream::new(bytes)
+            .expect("stream")
+            .map(|m| {
+                let m = m.expect("message decodes");
+                (m.channel.topic.clone(), m.log_time, m.data.into_owned())
+            })
+            .collect::<Vec<_>>()
+    };
+    let all = messages(&none);
+    for (compression, at_most) in [(Compression::Lz4, 0.40), (Compression::Zstd, 0.25)] {
+        let bytes = write(compression);
+        let ratio = bytes.len() as f64 / none.len() as f64;
+        assert!(ratio < at_most, "{compression:?}: {ratio:.3} of the size");
+        let back = wmm_runtime::trace::read::read(&bytes).expect("reads");
+        // (As text: a local run's link timings are NaN, which equals nothing.)
+        let same =
+            |a: &dyn std::fmt::Debug, b: &dyn std::fmt::Debug| format!("{a:?}") == format!("{b:?}");
+        assert!(same(&back.samples, &plain.samples), "{compression:?}");
+        assert!(same(&back.events, &plain.events), "{compression:?}");
+        assert_eq!(back.counts, plain.counts, "{compression:?}");
+        assert!(messages(&bytes) == all, "{compression:?}: other messages");
+        // The chunks say how they are compressed.
+        let chunk = mcap::read::LinearReader::new(&bytes)
+            .expect("linear reader")
+            .find_map(|r| match r.expect("record") {
+                mcap::records::Record::Chunk { header, .. } => Some(header.compression),
+                _ => None,
+            });
+        let name = match compression {
+            Compression::Lz4 => "lz4",
+            _ => "zstd",
+        };
+        assert_eq!(chunk.as_deref(), Some(name));
+    }
+    assert_eq!(Compression::parse("zstd"), Ok(Compression::Zstd));
+    assert!(
+        Compression::parse("gzip")
+            .expect_err("no gzip")
+            .contains("`lz4`")
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
 //! reader) on two channels, `/wmm/state` (one message per tick) and `/wmm/events`, plus a
-//! `wmm.mission` metadata record. Log times are mission time in nanoseconds.
+//! `wmm.mission` metadata record. Log times are mission time in nanoseconds. Chunks are
+//! compressed by zstd unless asked otherwise ([`Compression`]).
 
 use std::{
     collections::BTreeMap,
@@ -59,6 +60,40 @@ const EVENT_SCHEMA: &str = r#"{
   "required": ["t", "event"]
 }"#;
 
+/// How a trace's chunks are compressed (`wmm run --compression`): zstd by default (a fifth of
+/// the size, every MCAP reader decodes it), lz4 (faster, larger), or none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    None,
+    Lz4,
+    #[default]
+    Zstd,
+}
+
+impl Compression {
+    pub const NAMES: [&'static str; 3] = ["none", "lz4", "zstd"];
+
+    /// `none`, `lz4` or `zstd`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Compression::None),
+            "lz4" => Ok(Compression::Lz4),
+            "zstd" => Ok(Compression::Zstd),
+            _ => Err(format!(
+                "`{s}` is not a compression: `zstd` (the default), `lz4` or `none`"
+            )),
+        }
+    }
+
+    fn mcap(self) -> Option<mcap::Compression> {
+        match self {
+            Compression::None => None,
+            Compression::Lz4 => Some(mcap::Compression::Lz4),
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+        }
+    }
+}
+
 /// Writes a trace to any `Write + Seek` (a file, or a `Cursor` in tests).
 pub struct McapTrace<W: Write + Seek> {
     writer: Writer<W>,
@@ -98,10 +133,28 @@ fn err(e: impl std::fmt::Display) -> TraceError {
 }
 
 impl<W: Write + Seek> McapTrace<W> {
-    /// Starts a trace; `metadata` (mission, robot, backend, seed, tool version, ...) goes into
-    /// the `wmm.mission` metadata record.
+    /// Starts a trace, its chunks compressed by zstd; `metadata` (mission, robot, backend,
+    /// seed, tool version, ...) goes into the `wmm.mission` metadata record.
     pub fn new(out: W, metadata: &Metadata) -> Result<Self, TraceError> {
-        let mut writer = Writer::new(out).map_err(err)?;
+        Self::compressed(out, metadata, Compression::default())
+    }
+
+    /// [`McapTrace::new`] with its chunks compressed by `compression` (on the writing thread,
+    /// one chunk at a time: zstd's workers would not split a 1 MB chunk, and a run's trace is
+    /// the same bytes on every machine).
+    pub fn compressed(
+        out: W,
+        metadata: &Metadata,
+        compression: Compression,
+    ) -> Result<Self, TraceError> {
+        let mut writer = mcap::WriteOptions::new()
+            .compression(compression.mcap())
+            .compression_threads(0)
+            // zstd's level 1: push_slide's trace to 18 % of its size (its default level 3:
+            // 21 %, and 1.3× the time).
+            .compression_level(1)
+            .create(out)
+            .map_err(err)?;
         let no_metadata = BTreeMap::new();
         let state_schema = writer
             .add_schema("wmm.State", "jsonschema", STATE_SCHEMA.as_bytes())

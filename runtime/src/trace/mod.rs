@@ -16,6 +16,7 @@ pub use wmm_lang::ir::Outcome;
 /// Something that happened, at mission time `t` (s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
+    #[serde(deserialize_with = "nullable_f64")]
     pub t: f64,
     #[serde(flatten)]
     pub kind: EventKind,
@@ -33,6 +34,7 @@ pub enum EventKind {
     /// The pseudo-inverse started (λ > 0) or stopped damping near a singularity.
     Damping {
         active: bool,
+        #[serde(deserialize_with = "nullable_f64")]
         lambda: f64,
         task: String,
     },
@@ -45,6 +47,7 @@ pub enum EventKind {
         to: Option<String>,
         #[serde(deserialize_with = "nullable_f64")]
         indicator: f64,
+        #[serde(deserialize_with = "nullable_f64")]
         blend_s: f64,
         task: String,
         /// What the new constraint's indicator measures, as guard values are named
@@ -60,6 +63,7 @@ pub enum EventKind {
     /// `scale` is the scale at the start, and at the stop the least one of the episode.
     Saturation {
         active: bool,
+        #[serde(deserialize_with = "nullable_f64")]
         scale: f64,
         task: String,
     },
@@ -71,6 +75,7 @@ pub enum EventKind {
     Safety {
         active: bool,
         bound: String,
+        #[serde(deserialize_with = "nullable_f64")]
         scale: f64,
         task: String,
     },
@@ -78,6 +83,7 @@ pub enum EventKind {
     /// `slow_down` threshold.
     SlowDown {
         active: bool,
+        #[serde(deserialize_with = "nullable_f64")]
         alpha: f64,
         task: String,
         /// The redundancy ratio, when the mission slows down on it
@@ -93,11 +99,16 @@ pub enum EventKind {
     Steering {
         active: bool,
         wheel: String,
+        #[serde(deserialize_with = "nullable_f64")]
         value: f64,
         task: String,
     },
     /// An obstacle became known to the controller, at this distance from the footprint (m).
-    Obstacle { name: String, distance: f64 },
+    Obstacle {
+        name: String,
+        #[serde(deserialize_with = "nullable_f64")]
+        distance: f64,
+    },
     /// Two bodies overlapped (the robot's with the scene's or its own): which, where (world,
     /// m), how deep (m). The run then ends as a fault with the robot stopped.
     Collision {
@@ -126,6 +137,7 @@ pub enum Reason {
     /// A transition's guard held: as written, with the values it read.
     Guard {
         guard: String,
+        #[serde(deserialize_with = "nullable_pairs")]
         values: Vec<(String, f64)>,
     },
 }
@@ -157,42 +169,55 @@ impl From<Outcome> for RunOutcome {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Mission time, s.
+    #[serde(deserialize_with = "nullable_f64")]
     pub t: f64,
     /// The current state's name.
     pub state: String,
     /// Full configuration [q_m, x, y, ϑ, φ].
+    #[serde(deserialize_with = "nullable_vec")]
     pub q: Vec<f64>,
     /// Control inputs [u_m, η] commanded this tick.
+    #[serde(deserialize_with = "nullable_vec")]
     pub u: Vec<f64>,
     /// The tool's operational coordinates, as the mission writes them: x, y (, z (, yaw | ,
     /// roll, pitch, yaw)), m and rad.
+    #[serde(deserialize_with = "nullable_vec")]
     pub xi: Vec<f64>,
     /// The set-point in the same coordinates.
+    #[serde(deserialize_with = "nullable_vec")]
     pub xi_ref: Vec<f64>,
     /// The set-point's operational rates: velocity, m/s, then angular velocity (world frame,
     /// rad/s) under `pose` or the yaw rate under `position_yaw`.
+    #[serde(deserialize_with = "nullable_vec")]
     pub xi_dot_ref: Vec<f64>,
     /// The operational error the controller acts on: position (m), then the orientation's
     /// rotation vector (world frame, rad) or the yaw's (wrapped).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "nullable_vec")]
     pub error: Vec<f64>,
     /// Damping of the pseudo-inverse (0: exact).
+    #[serde(deserialize_with = "nullable_f64")]
     pub lambda: f64,
     /// The active constraint ("" for none).
     pub constraint: String,
     /// β of the constraint blend in progress (1: none).
+    #[serde(deserialize_with = "nullable_f64")]
     pub blend: f64,
     /// The scale α_s of the redundancy term.
+    #[serde(deserialize_with = "nullable_f64")]
     pub alpha: f64,
     /// The factor the operational command was scaled by to fit the actuator limits (1: none).
+    #[serde(deserialize_with = "nullable_f64")]
     pub scale: f64,
     /// The rate of the trajectory's time (1: as planned; < 1: slowed down).
+    #[serde(deserialize_with = "nullable_f64")]
     pub time_scale: f64,
     /// The force the environment applies to the end-effector, world frame, N (0 without a
     /// sensor).
+    #[serde(deserialize_with = "nullable_3")]
     pub force: [f64; 3],
     /// Under `control torque`: the actuator torques commanded (N·m), `u` being the measured
     /// input velocities; empty otherwise.
+    #[serde(deserialize_with = "nullable_vec")]
     pub torque: Vec<f64>,
     /// Each constraint's indicator this tick, in the mission's order (SI units; ∞ or NaN,
     /// written as JSON `null`, where there is nothing to measure).
@@ -209,9 +234,9 @@ pub struct Sample {
     /// ϑ; `q` holds the odometry's) and the largest true contact force over the period,
     /// sampled at every integration step (world, N; `force` is what the sensor gave the
     /// controller). Empty on a real robot.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "nullable_vec")]
     pub true_pose: Vec<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "nullable_vec")]
     pub force_peak: Vec<f64>,
 }
 
@@ -219,9 +244,21 @@ fn nan() -> f64 {
     f64::NAN
 }
 
-/// JSON has no ∞ or NaN: serde_json writes them as `null`; read `null` back as NaN.
+/// JSON has no ∞ or NaN: serde_json writes them as `null`; read `null` back as NaN, in every
+/// number of a sample and of an event (traces of every version: a NaN could reach any of them).
 fn nullable_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn nullable_3<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    Ok(<[Option<f64>; 3]>::deserialize(d)?.map(|x| x.unwrap_or(f64::NAN)))
+}
+
+fn nullable_pairs<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<(String, f64)>, D::Error> {
+    Ok(Vec::<(String, Option<f64>)>::deserialize(d)?
+        .into_iter()
+        .map(|(k, x)| (k, x.unwrap_or(f64::NAN)))
+        .collect())
 }
 
 fn nullable_vec<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
