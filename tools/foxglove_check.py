@@ -7,12 +7,12 @@ and encoded: a field that the official schema does not have, a value of the wron
 missing nested message fails with the message's channel, log time and field path. Then what
 Foxglove's 3D panel needs to animate the trace: every transform's quaternion is unit, every
 frame a scene entity is drawn in is published on a transform channel (or is the root `world`),
-and the transforms come on every tick.
+the transforms come on every tick, and the events come as `foxglove.Log` messages (for the log
+panel) with a known level.
 
     python3 tools/foxglove_check.py TRACE.mcap
 
-Not needed by CI (which checks the trace with tools/mcap_check.py); run it by hand after
-changing the Foxglove channels. The SDK's type stubs (`messages.pyi`) give each class's fields
+CI runs it on the main job's trace (after tools/mcap_check.py). The SDK's type stubs (`messages.pyi`) give each class's fields
 and their types, so the check follows the installed SDK's schemas rather than a copy of them.
 """
 
@@ -106,7 +106,7 @@ def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     checked, errors = {}, []
-    tf_frames, tf_times, scene_frames = set(), [], set()
+    tf_frames, tf_times, scene_frames, logs = set(), [], set(), 0
     with open(sys.argv[1], "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
             if schema is None or not schema.name.startswith("foxglove."):
@@ -134,11 +134,17 @@ def main():
                         errors.append(f"{where}: {t['child_frame_id']}: |q| = {norm}")
             elif kind == "SceneUpdate":
                 scene_frames.update(e["frame_id"] for e in data["entities"])
+            elif kind == "Log":
+                logs += 1
+                if data.get("level") not in (1, 2, 3, 4, 5) or not data.get("message"):
+                    errors.append(f"{where}: a log without a level or a message: {data}")
     missing = scene_frames - tf_frames - {"world"}
     if missing:
         errors.append(f"scene entities in frames no transform publishes: {sorted(missing)}")
     if not tf_times:
         errors.append("no foxglove.FrameTransforms channel")
+    if not logs:
+        errors.append("no foxglove.Log message (the events for the log panel)")
     elif len(set(tf_times)) != len(tf_times):
         errors.append("two transform messages at the same log time")
     for e in errors[:20]:

@@ -284,14 +284,24 @@ fn run_writes_a_readable_trace_and_prints_the_timeline() {
         .expect("readable")
         .expect("summary");
     let stats = summary.stats.expect("statistics");
-    // The state, the events, and Foxglove's transforms and 3D scene.
+    // The state, the events (and as logs), Foxglove's transforms and 3D scene, the joints.
     let mut topics: Vec<&str> = summary
         .channels
         .values()
         .map(|c| c.topic.as_str())
         .collect();
     topics.sort_unstable();
-    assert_eq!(topics, ["/scene", "/tf", "/wmm/events", "/wmm/state"]);
+    assert_eq!(
+        topics,
+        [
+            "/joint_states",
+            "/scene",
+            "/tf",
+            "/wmm/events",
+            "/wmm/log",
+            "/wmm/state"
+        ]
+    );
     assert!(stats.message_count > 900, "{}", stats.message_count);
 }
 

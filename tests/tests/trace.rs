@@ -34,18 +34,21 @@ fn mcap_round_trip_in_memory() {
 
     let mut states = Vec::new();
     let mut events = Vec::new();
+    let mut logs = 0;
     for message in mcap::MessageStream::new(&bytes).expect("stream") {
         let message = message.expect("message decodes");
         let body: serde_json::Value = serde_json::from_slice(&message.data).expect("JSON");
         match message.channel.topic.as_str() {
             STATE_TOPIC => states.push(body),
             EVENTS_TOPIC => events.push(body),
+            wmm_runtime::trace::mcap::LOG_TOPIC => logs += 1,
             other => panic!("unexpected topic {other}"),
         }
     }
     // One sample per tick, plus the final one.
     assert_eq!(states.len() as u64, summary.ticks + 1);
     assert_eq!(events.len(), summary.events.len());
+    assert_eq!(logs, events.len());
     assert_eq!(events[0]["event"], "entered");
     assert_eq!(events[0]["state"], "reach");
     assert_eq!(events.last().expect("events")["outcome"], "success");
@@ -124,6 +127,150 @@ fn every_compression_reads_back_the_same_trace_and_zstd_is_a_fifth() {
             .expect_err("no gzip")
             .contains("`lz4`")
     );
+}
+
+#[test]
+fn events_are_logged_for_the_viewers_log_panels() {
+    use wmm_runtime::trace::{
+        Event, EventKind, RunOutcome, TraceSink,
+        mcap::{LOG_TOPIC, LogLevel, log_level},
+        timeline::event_line,
+    };
+    // hello's events, then a fault and its end: each event once more on `/wmm/log` as a
+    // `foxglove.Log`, its line the timeline's, its level by kind.
+    let mut buf = Cursor::new(Vec::new());
+    let meta = Metadata {
+        mission_file: "missions/hello.wmm".into(),
+        ..Metadata::default()
+    };
+    let mut sink = McapTrace::new(&mut buf, &meta).expect("trace starts");
+    let (_, summary) = run(&root().join("missions/hello.wmm"), &mut sink);
+    let t = summary.t_end + 0.01;
+    let fault = Event {
+        t,
+        kind: EventKind::Fault {
+            reason: "late cycle".into(),
+            task: "back".into(),
+            stopped: true,
+        },
+    };
+    let end = Event {
+        t,
+        kind: EventKind::Ended {
+            outcome: RunOutcome::Fault,
+            state: "back".into(),
+        },
+    };
+    sink.event(&fault).expect("written");
+    sink.event(&end).expect("written");
+    sink.finish().expect("finished");
+    let bytes = buf.into_inner();
+    let mut events: Vec<Event> = summary.events.clone();
+    events.extend([fault, end]);
+    let logs: Vec<(u64, serde_json::Value)> = mcap::MessageStream::new(&bytes)
+        .expect("stream")
+        .filter_map(|m| {
+            let m = m.expect("message");
+            (m.channel.topic == LOG_TOPIC).then(|| {
+                assert_eq!(
+                    m.channel.schema.as_ref().map(|s| s.name.as_str()),
+                    Some("foxglove.Log")
+                );
+                (m.log_time, serde_json::from_slice(&m.data).expect("JSON"))
+            })
+        })
+        .collect();
+    assert_eq!(logs.len(), events.len());
+    for ((time, log), e) in logs.iter().zip(&events) {
+        assert_eq!(log["message"], event_line(e).trim(), "{log}");
+        assert_eq!(log["level"], log_level(e) as u8, "{log}");
+        assert_eq!(log["file"], "missions/hello.wmm");
+        let stamp = log["timestamp"]["sec"].as_u64().expect("sec") * 1_000_000_000
+            + log["timestamp"]["nsec"].as_u64().expect("nsec");
+        assert_eq!(stamp, *time);
+    }
+    let levels: Vec<u64> = logs
+        .iter()
+        .map(|(_, l)| l["level"].as_u64().expect("a level"))
+        .collect();
+    // A successful run is information; the fault and a run ended by it errors.
+    assert!(
+        levels[..levels.len() - 2]
+            .iter()
+            .all(|&l| l == LogLevel::Info as u64)
+    );
+    assert_eq!(levels[levels.len() - 2..], [4, 4]);
+}
+
+#[test]
+fn joint_states_name_each_joint_with_its_position_velocity_and_effort() {
+    // A kinematic mission on the unicycle (arm joints and wheel spins) and a torque one: each
+    // tick's `/joint_states` against the sample's q, S(q) u and the actuators' torques.
+    for mission in ["missions/push_slide.wmm", "missions/torque_reach.wmm"] {
+        let path = root().join(mission);
+        let l = wmm_tests::load(&path, &[]);
+        let mut buf = Cursor::new(Vec::new());
+        let mut sink = McapTrace::new(&mut buf, &Metadata::default())
+            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+            .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("finished");
+        let bytes = buf.into_inner();
+        let trace = wmm_runtime::trace::read::read(&bytes).expect("reads");
+        let states: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+            .expect("stream")
+            .filter_map(|m| {
+                let m = m.expect("message");
+                (m.channel.topic == "/joint_states")
+                    .then(|| serde_json::from_slice(&m.data).expect("JSON"))
+            })
+            .collect();
+        assert_eq!(states.len(), trace.samples.len(), "{mission}");
+        let joints = l.model.joint_coordinates();
+        let actuators = wmm_runtime::dynamics::actuators(&l.model);
+        let torque = l.mission.control == wmm_lang::ir::Control::Torque;
+        for (js, s) in states.iter().zip(&trace.samples) {
+            let names: Vec<&str> = js["name"]
+                .as_array()
+                .expect("names")
+                .iter()
+                .map(|n| n.as_str().expect("a name"))
+                .collect();
+            assert_eq!(
+                names,
+                joints.iter().map(|(_, n)| n.as_str()).collect::<Vec<_>>()
+            );
+            let qdot = l.model.s(&s.q) * nalgebra::DVector::from_column_slice(&s.u);
+            for (j, (k, name)) in joints.iter().enumerate() {
+                assert_eq!(js["position"][j].as_f64(), Some(s.q[*k]), "{name}");
+                let v = js["velocity"][j].as_f64().expect("a velocity");
+                assert!((v - qdot[*k]).abs() < 1e-12, "{mission} {name}: {v}");
+                if torque {
+                    let e = js["effort"][j].as_f64().expect("an effort");
+                    let want = actuators
+                        .iter()
+                        .position(|a| a.coord == *k)
+                        .map_or(0.0, |a| s.torque[a]);
+                    assert_eq!(e, want, "{mission} {name}");
+                } else {
+                    assert_eq!(js["effort"].as_array().map(Vec::len), Some(0));
+                }
+            }
+        }
+        // Something moved and something pushed.
+        assert!(
+            states
+                .iter()
+                .any(|js| js["velocity"][0].as_f64().unwrap_or(0.0).abs() > 1e-3)
+        );
+        if torque {
+            assert!(
+                states
+                    .iter()
+                    .any(|js| js["effort"][0].as_f64().unwrap_or(0.0).abs() > 1e-3)
+            );
+        }
+    }
 }
 
 #[test]
@@ -206,7 +353,7 @@ fn an_interrupted_run_leaves_a_readable_trace_with_every_sample() {
         let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
         if m.channel.topic == STATE_TOPIC {
             times.push(v["t"].as_f64().expect("t"));
-        } else {
+        } else if m.channel.topic == EVENTS_TOPIC {
             last_event = Some(v);
         }
     }

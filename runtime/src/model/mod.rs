@@ -976,6 +976,39 @@ impl Wmm {
         &q[self.steer_index()..self.n()]
     }
 
+    /// q's joint coordinates with their names, in q's order: the arm joints (their names),
+    /// the wheels' spins (the wheel's name), the castors' swivels (`NAME_swivel`) and the
+    /// steering angles (`NAME_steering`) — all but the platform's pose (x, y, ϑ). The names of
+    /// a `JointState` (the trace's `/joint_states`, a ROS 2 robot's).
+    pub fn joint_coordinates(&self) -> Vec<(usize, String)> {
+        let (p, spin, oc, st) = (
+            self.platform_index(),
+            self.spin_index(),
+            self.castor_index(),
+            self.steer_index(),
+        );
+        (0..self.n())
+            .filter_map(|k| {
+                Some((
+                    k,
+                    match k {
+                        _ if k < p => self.arm_joint(k).name.clone(),
+                        _ if k < spin => return None,
+                        _ if k < oc => self.wheels.get(k - spin)?.name.clone(),
+                        _ if k < st => {
+                            let w = self.wheels.get(*self.castors().get(k - oc)?)?;
+                            format!("{}_swivel", w.name)
+                        }
+                        _ => {
+                            let w = self.wheels.get(*self.steerable().get(k - st)?)?;
+                            format!("{}_steering", w.name)
+                        }
+                    },
+                ))
+            })
+            .collect()
+    }
+
     /// Index of the first wheel spin angle in q.
     pub fn spin_index(&self) -> usize {
         self.n_arm() + 3

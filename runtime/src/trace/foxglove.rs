@@ -2,7 +2,8 @@
 //! `foxglove.FrameTransforms` on `/tf` (the platform, the arm's base, each joint and the tool,
 //! children of `world`) and `foxglove.SceneUpdate` on `/scene` (published once: the scene's
 //! boards and obstacles, and the robot's footprint, wheels, links and set-point, each locked
-//! to its frame, so that `/tf` alone animates them).
+//! to its frame, so that `/tf` alone animates them); and the joint states by name on
+//! `/joint_states` (`sensor_msgs/msg/JointState`'s fields), for plots by joint.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
@@ -11,6 +12,129 @@ use crate::{files::scene::Scene, model::Wmm};
 
 pub const TF_TOPIC: &str = "/tf";
 pub const SCENE_TOPIC: &str = "/scene";
+pub const JOINT_STATES_TOPIC: &str = "/joint_states";
+
+/// A `sensor_msgs/msg/JointState`'s fields, JSON-encoded: each joint coordinate of q by name
+/// with its position (rad, or m for a prismatic joint), velocity and, under torque control,
+/// effort (N·m or N; 0 for an axis without a motor).
+pub const JOINT_STATE_SCHEMA: &str = r#"{
+  "title": "sensor_msgs/msg/JointState",
+  "type": "object",
+  "properties": {
+    "header": {"type": "object", "properties": {
+      "stamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+      "frame_id": {"type": "string"}}},
+    "name": {"type": "array", "items": {"type": "string"}},
+    "position": {"type": "array", "items": {"type": ["number", "null"]}},
+    "velocity": {"type": "array", "items": {"type": ["number", "null"]}},
+    "effort": {"type": "array", "items": {"type": ["number", "null"]}}
+  }
+}"#;
+
+/// The joint states of each tick: q's joint coordinates' names, positions, velocities
+/// (q̇ = S(q) u) and efforts (the actuators' torques), into a reused buffer.
+#[derive(Debug)]
+pub struct JointStates {
+    names: Vec<String>,
+    coords: Vec<usize>,
+    /// For each joint coordinate, its actuator's index in Γ (a motor on that axis).
+    actuator: Vec<Option<usize>>,
+    sigma: nalgebra::DMatrix<f64>,
+    s: nalgebra::DMatrix<f64>,
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    effort: Vec<f64>,
+}
+
+impl JointStates {
+    pub fn new(model: &Wmm) -> Self {
+        let (coords, names): (Vec<usize>, Vec<String>) =
+            model.joint_coordinates().into_iter().unzip();
+        let actuators = crate::dynamics::actuators(model);
+        let actuator = coords
+            .iter()
+            .map(|&k| actuators.iter().position(|a| a.coord == k))
+            .collect();
+        JointStates {
+            position: Vec::with_capacity(names.len()),
+            velocity: Vec::with_capacity(names.len()),
+            effort: Vec::with_capacity(names.len()),
+            names,
+            coords,
+            actuator,
+            sigma: nalgebra::DMatrix::zeros(3, model.delta_mob()),
+            s: nalgebra::DMatrix::zeros(model.n(), model.ndof()),
+        }
+    }
+
+    /// The names, in the messages' order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The message of configuration `q`, inputs `u` and torques `torque` (empty: no
+    /// efforts) at `t`, into `out` (cleared first).
+    pub fn write(
+        &mut self,
+        out: &mut Vec<u8>,
+        model: &Wmm,
+        q: &[f64],
+        u: &[f64],
+        torque: &[f64],
+        t: f64,
+    ) -> Result<(), serde_json::Error> {
+        self.position.clear();
+        self.velocity.clear();
+        self.effort.clear();
+        let whole = q.len() == model.n() && u.len() == model.ndof();
+        if whole {
+            model.sigma_into(q, &mut self.sigma);
+            model.s_into(q, &self.sigma, &mut self.s);
+        }
+        for (&k, actuator) in self.coords.iter().zip(&self.actuator) {
+            self.position.push(q.get(k).copied().unwrap_or(f64::NAN));
+            let v = if whole {
+                (0..u.len()).map(|c| self.s[(k, c)] * u[c]).sum()
+            } else {
+                f64::NAN
+            };
+            self.velocity.push(v);
+            if !torque.is_empty() {
+                self.effort
+                    .push(actuator.and_then(|a| torque.get(a).copied()).unwrap_or(0.0));
+            }
+        }
+        out.clear();
+        serde_json::to_writer(
+            out,
+            &JointState {
+                header: Header {
+                    stamp: Stamp::at(t),
+                    frame_id: "",
+                },
+                name: &self.names,
+                position: &self.position,
+                velocity: &self.velocity,
+                effort: &self.effort,
+            },
+        )
+    }
+}
+
+#[derive(serde::Serialize)]
+struct Header<'a> {
+    stamp: Stamp,
+    frame_id: &'a str,
+}
+
+#[derive(serde::Serialize)]
+struct JointState<'a> {
+    header: Header<'a>,
+    name: &'a [String],
+    position: &'a [f64],
+    velocity: &'a [f64],
+    effort: &'a [f64],
+}
 
 /// JSON schemas of the two messages (the parts wmm writes; Foxglove knows them by name).
 pub const FRAME_TRANSFORMS_SCHEMA: &str = r#"{
@@ -41,7 +165,8 @@ pub const SCENE_UPDATE_SCHEMA: &str = r#"{
   }
 }"#;
 
-fn stamp(t: f64) -> Value {
+/// A mission time as Foxglove's `{sec, nsec}`.
+pub(crate) fn stamp(t: f64) -> Value {
     let Stamp { sec, nsec } = Stamp::at(t);
     json!({"sec": sec, "nsec": nsec})
 }

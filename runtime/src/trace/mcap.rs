@@ -1,7 +1,8 @@
 //! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
-//! reader) on two channels, `/wmm/state` (one message per tick) and `/wmm/events`, plus a
-//! `wmm.mission` metadata record. Log times are mission time in nanoseconds. Chunks are
-//! compressed by zstd unless asked otherwise ([`Compression`]).
+//! reader) on `/wmm/state` (one message per tick), `/wmm/events` and `/wmm/log` (the events
+//! again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata record.
+//! Log times are mission time in nanoseconds. Chunks are compressed by zstd unless asked
+//! otherwise ([`Compression`]).
 
 use std::{
     collections::BTreeMap,
@@ -18,6 +19,23 @@ use crate::{files::scene::Scene, model::Wmm};
 
 pub const STATE_TOPIC: &str = "/wmm/state";
 pub const EVENTS_TOPIC: &str = "/wmm/events";
+/// The events again as `foxglove.Log` messages, for the viewers' log panels.
+pub const LOG_TOPIC: &str = "/wmm/log";
+
+/// Foxglove's `foxglove.Log` (the fields wmm writes; the viewers know it by name).
+const LOG_SCHEMA: &str = r#"{
+  "title": "foxglove.Log",
+  "description": "A log message",
+  "type": "object",
+  "properties": {
+    "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+    "level": {"type": "integer", "description": "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"},
+    "message": {"type": "string"},
+    "name": {"type": "string"},
+    "file": {"type": "string"},
+    "line": {"type": "integer"}
+  }
+}"#;
 
 const STATE_SCHEMA: &str = r#"{
   "title": "wmm.State",
@@ -99,6 +117,9 @@ pub struct McapTrace<W: Write + Seek> {
     writer: Writer<W>,
     state: u16,
     events: u16,
+    log: u16,
+    /// The mission file, the log messages' `file`.
+    mission_file: String,
     sequence: u32,
     /// The messages' bytes so far, and the cap ([`McapTrace::with_cap`]).
     written: u64,
@@ -118,6 +139,8 @@ struct Foxglove {
     tf: u16,
     /// The `/tf` message's encoding, reused from tick to tick.
     buffer: Vec<u8>,
+    joints: foxglove::JointStates,
+    joint_states: u16,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
@@ -130,6 +153,21 @@ impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
 
 fn err(e: impl std::fmt::Display) -> TraceError {
     TraceError(e.to_string())
+}
+
+/// A JSON channel on `topic` with the JSON schema `schema` named `name`; its id.
+fn channel<W: Write + Seek>(
+    writer: &mut Writer<W>,
+    name: &str,
+    schema: &str,
+    topic: &str,
+) -> Result<u16, TraceError> {
+    let schema = writer
+        .add_schema(name, "jsonschema", schema.as_bytes())
+        .map_err(err)?;
+    writer
+        .add_channel(schema, topic, "json", &BTreeMap::new())
+        .map_err(err)
 }
 
 impl<W: Write + Seek> McapTrace<W> {
@@ -155,19 +193,9 @@ impl<W: Write + Seek> McapTrace<W> {
             .compression_level(1)
             .create(out)
             .map_err(err)?;
-        let no_metadata = BTreeMap::new();
-        let state_schema = writer
-            .add_schema("wmm.State", "jsonschema", STATE_SCHEMA.as_bytes())
-            .map_err(err)?;
-        let state = writer
-            .add_channel(state_schema, STATE_TOPIC, "json", &no_metadata)
-            .map_err(err)?;
-        let event_schema = writer
-            .add_schema("wmm.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
-            .map_err(err)?;
-        let events = writer
-            .add_channel(event_schema, EVENTS_TOPIC, "json", &no_metadata)
-            .map_err(err)?;
+        let state = channel(&mut writer, "wmm.State", STATE_SCHEMA, STATE_TOPIC)?;
+        let events = channel(&mut writer, "wmm.Event", EVENT_SCHEMA, EVENTS_TOPIC)?;
+        let log = channel(&mut writer, "foxglove.Log", LOG_SCHEMA, LOG_TOPIC)?;
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: super::metadata::RECORD.into(),
@@ -178,6 +206,8 @@ impl<W: Write + Seek> McapTrace<W> {
             writer,
             state,
             events,
+            log,
+            mission_file: metadata.mission_file.clone(),
             sequence: 0,
             written: 0,
             cap: None,
@@ -186,34 +216,21 @@ impl<W: Write + Seek> McapTrace<W> {
         })
     }
 
-    /// Adds Foxglove's channels (`/tf`, `/scene`) for `model` among `scene`: the trace then
-    /// opens and animates in Foxglove's 3D panel.
+    /// Adds Foxglove's channels (`/tf`, `/scene`) and the joint states (`/joint_states`) for
+    /// `model` among `scene`: the trace then opens and animates in Foxglove's 3D panel.
     pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
-        let no_metadata = BTreeMap::new();
-        let tf_schema = self
-            .writer
-            .add_schema(
-                "foxglove.FrameTransforms",
-                "jsonschema",
-                foxglove::FRAME_TRANSFORMS_SCHEMA.as_bytes(),
-            )
-            .map_err(err)?;
-        let tf = self
-            .writer
-            .add_channel(tf_schema, foxglove::TF_TOPIC, "json", &no_metadata)
-            .map_err(err)?;
-        let scene_schema = self
-            .writer
-            .add_schema(
-                "foxglove.SceneUpdate",
-                "jsonschema",
-                foxglove::SCENE_UPDATE_SCHEMA.as_bytes(),
-            )
-            .map_err(err)?;
-        let scene_channel = self
-            .writer
-            .add_channel(scene_schema, foxglove::SCENE_TOPIC, "json", &no_metadata)
-            .map_err(err)?;
+        let tf = channel(
+            &mut self.writer,
+            "foxglove.FrameTransforms",
+            foxglove::FRAME_TRANSFORMS_SCHEMA,
+            foxglove::TF_TOPIC,
+        )?;
+        let scene_channel = channel(
+            &mut self.writer,
+            "foxglove.SceneUpdate",
+            foxglove::SCENE_UPDATE_SCHEMA,
+            foxglove::SCENE_TOPIC,
+        )?;
         // One scene message: the boards and obstacles, then the robot's entities.
         let names = foxglove::frame_names(model);
         let mut update = foxglove::static_scene(scene);
@@ -225,12 +242,20 @@ impl<W: Write + Seek> McapTrace<W> {
         }
         let data = serde_json::to_vec(&update).map_err(err)?;
         self.write(scene_channel, 0.0, &data)?;
+        let joint_states = channel(
+            &mut self.writer,
+            "sensor_msgs/msg/JointState",
+            foxglove::JOINT_STATE_SCHEMA,
+            foxglove::JOINT_STATES_TOPIC,
+        )?;
         self.foxglove = Some(Foxglove {
             names,
             frames: vec![nalgebra::Isometry3::identity(); model.n_frames()],
             model: model.clone(),
             tf,
             buffer: Vec::new(),
+            joints: foxglove::JointStates::new(model),
+            joint_states,
         });
         Ok(self)
     }
@@ -289,7 +314,17 @@ impl<W: Write + Seek> McapTrace<W> {
 impl<W: Write + Seek> TraceSink for McapTrace<W> {
     fn event(&mut self, event: &Event) -> Result<(), TraceError> {
         let data = serde_json::to_vec(event).map_err(err)?;
-        self.write(self.events, event.t, &data)
+        self.write(self.events, event.t, &data)?;
+        let log = serde_json::json!({
+            "timestamp": foxglove::stamp(event.t),
+            "level": log_level(event) as u8,
+            "message": super::timeline::event_line(event).trim(),
+            "name": "wmm",
+            "file": self.mission_file,
+            "line": 0,
+        });
+        let data = serde_json::to_vec(&log).map_err(err)?;
+        self.write(self.log, event.t, &data)
     }
 
     fn sample(&mut self, sample: &Sample) -> Result<(), TraceError> {
@@ -320,6 +355,58 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
             }
             written?;
         }
+        if let Some(fg) = &mut self.foxglove {
+            let mut js = std::mem::take(&mut fg.buffer);
+            fg.joints
+                .write(
+                    &mut js,
+                    &fg.model,
+                    &sample.q,
+                    &sample.u,
+                    &sample.torque,
+                    sample.t,
+                )
+                .map_err(err)?;
+            let id = fg.joint_states;
+            let written = self.write(id, sample.t, &js);
+            if let Some(fg) = &mut self.foxglove {
+                fg.buffer = js;
+            }
+            written?;
+        }
         Ok(())
+    }
+}
+
+/// `foxglove.Log`'s levels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogLevel {
+    Info = 2,
+    Warning = 3,
+    Error = 4,
+}
+
+/// An event's level in a log panel: a fault or a collision is an error; a run that did not
+/// succeed, and the start of a limit's episode (saturation, the safety layer, a slow-down,
+/// damping near a singularity, a steering singularity), a warning; the rest — states
+/// entered, constraint switches, obstacles seen, episodes' ends — information.
+pub fn log_level(e: &Event) -> LogLevel {
+    use super::{EventKind as K, RunOutcome as O};
+    match &e.kind {
+        K::Fault { .. }
+        | K::Collision { .. }
+        | K::Ended {
+            outcome: O::Fault, ..
+        } => LogLevel::Error,
+        K::Ended {
+            outcome: O::Failure | O::TimedOut | O::Interrupted,
+            ..
+        } => LogLevel::Warning,
+        K::Saturation { active: true, .. }
+        | K::Safety { active: true, .. }
+        | K::SlowDown { active: true, .. }
+        | K::Damping { active: true, .. }
+        | K::Steering { active: true, .. } => LogLevel::Warning,
+        _ => LogLevel::Info,
     }
 }

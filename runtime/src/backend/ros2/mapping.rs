@@ -102,29 +102,9 @@ impl Mapping {
     /// arm joints, the wheels' spins, the castors' swivels, the steering angles (x, y and the
     /// heading come from the odometry).
     pub fn coordinates(&self, m: &Wmm) -> Vec<(usize, String)> {
-        let (p, spin, oc, st) = (
-            m.platform_index(),
-            m.spin_index(),
-            m.castor_index(),
-            m.steer_index(),
-        );
-        (0..m.n())
-            .filter_map(|k| {
-                let name = match k {
-                    _ if k < p => m.arm_joint(k).name.clone(),
-                    _ if k < spin => return None,
-                    _ if k < oc => m.wheels.get(k - spin)?.name.clone(),
-                    _ if k < st => {
-                        let w = m.wheels.get(*m.castors().get(k - oc)?)?;
-                        format!("{}_swivel", w.name)
-                    }
-                    _ => {
-                        let w = m.wheels.get(*m.steerable().get(k - st)?)?;
-                        format!("{}_steering", w.name)
-                    }
-                };
-                Some((k, self.joint(&name).to_string()))
-            })
+        m.joint_coordinates()
+            .into_iter()
+            .map(|(k, name)| (k, self.joint(&name).to_string()))
             .collect()
     }
 
