@@ -6,8 +6,10 @@ field by field, as the official message class of the Foxglove SDK (`pip install 
 and encoded: a field that the official schema does not have, a value of the wrong type or a
 missing nested message fails with the message's channel, log time and field path. Then what
 Foxglove's 3D panel needs to animate the trace: every transform's quaternion is unit, every
-frame a scene entity is drawn in is published on a transform channel (or is the root `world`),
-the transforms come on every tick, and the events come as `foxglove.Log` messages (for the log
+frame a scene entity is drawn in is published on a transform channel (or is the root `odom`),
+the transforms on `/tf` come on every tick, the frames of `/tf_static` and `/tf` make one tree
+rooted at `odom`, every link of the URDF on `/robot_description` is a frame of it (so that the
+3D panel's URDF layer attaches), and the events come as `foxglove.Log` messages (for the log
 panel) with a known level.
 
     python3 tools/foxglove_check.py TRACE.mcap
@@ -18,6 +20,7 @@ and their types, so the check follows the installed SDK's schemas rather than a 
 
 import ast
 import json
+import xml.etree.ElementTree as ET
 import math
 import pathlib
 import sys
@@ -107,8 +110,11 @@ def main():
         sys.exit(__doc__)
     checked, errors = {}, []
     tf_frames, tf_times, scene_frames, logs = set(), [], set(), 0
+    parents, urdf = {}, None
     with open(sys.argv[1], "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
+            if channel.topic == "/robot_description":
+                urdf = json.loads(message.data)["data"]
             if schema is None or not schema.name.startswith("foxglove."):
                 continue
             kind = schema.name.split(".", 1)[1]
@@ -125,9 +131,13 @@ def main():
                 continue
             checked[channel.topic] = checked.get(channel.topic, 0) + 1
             if kind == "FrameTransforms":
-                tf_times.append(message.log_time)
+                if channel.topic == "/tf":
+                    tf_times.append(message.log_time)
                 for t in data["transforms"]:
                     tf_frames.add(t["child_frame_id"])
+                    child, parent = t["child_frame_id"], t["parent_frame_id"]
+                    if parents.setdefault(child, parent) != parent:
+                        errors.append(f"{where}: {child} has two parents, {parents[child]} and {parent}")
                     q = t["rotation"]
                     norm = math.sqrt(sum(q[k] ** 2 for k in "xyzw"))
                     if abs(norm - 1.0) > 1e-9:
@@ -138,9 +148,22 @@ def main():
                 logs += 1
                 if data.get("level") not in (1, 2, 3, 4, 5) or not data.get("message"):
                     errors.append(f"{where}: a log without a level or a message: {data}")
-    missing = scene_frames - tf_frames - {"world"}
+    missing = scene_frames - tf_frames - {"odom"}
     if missing:
         errors.append(f"scene entities in frames no transform publishes: {sorted(missing)}")
+    for frame in parents:
+        at, seen = frame, set()
+        while at in parents and at not in seen:
+            seen.add(at)
+            at = parents[at]
+        if at != "odom":
+            errors.append(f"the frame {frame} does not lead to odom (it ends at {at})")
+    if urdf is None:
+        errors.append("no /robot_description")
+    else:
+        links = {l.get("name") for l in ET.fromstring(urdf).iter("link")}
+        if links - tf_frames:
+            errors.append(f"URDF links without a frame: {sorted(links - tf_frames)}")
     if not tf_times:
         errors.append("no foxglove.FrameTransforms channel")
     if not logs:
@@ -152,7 +175,8 @@ def main():
     if errors:
         sys.exit(f"{len(errors)} errors")
     summary = ", ".join(f"{t}: {n} messages" for t, n in sorted(checked.items()))
-    print(f"ok: {summary}; frames {sorted(tf_frames)}; scene frames {sorted(scene_frames)}")
+    print(f"ok: {summary}; {len(tf_frames)} frames in one tree from odom, the URDF's links "
+          f"among them; scene frames {sorted(scene_frames)}")
 
 
 if __name__ == "__main__":

@@ -91,6 +91,11 @@ enum Command {
         /// g_bar and the operational inverse inertia R.
         #[arg(long)]
         dynamics: bool,
+        /// Print the robot as a URDF instead: the platform's link and wheels generated from
+        /// the robot file, the arm as its URDF has it (meshes and all) or generated from its
+        /// DH parameters — the trace's `/robot_description`.
+        #[arg(long, conflicts_with_all = ["json", "at", "dynamics"])]
+        urdf: bool,
     },
     /// Draw a trace's figures as SVG and PNG: operational velocity (planned, adapted, real), the
     /// constraints' indicators, the contact force, the planar paths among the obstacles.
@@ -218,11 +223,15 @@ fn main() -> ExitCode {
     let exit = match cli.command {
         Command::Check { file, set } => check::check(&file, &set),
         Command::Robot {
+            file, urdf: true, ..
+        } => robot::urdf(&file),
+        Command::Robot {
             file,
             json,
             at,
             op,
             dynamics,
+            urdf: false,
         } => robot::robot(&file, json, at.as_deref(), op, dynamics),
         Command::Fmt { files, check } => fmt::fmt(&files, check),
         Command::Graph { file, mermaid } => graph::graph(&file, mermaid),

@@ -1,6 +1,7 @@
 //! `wmm robot FILE [--json] [--at STATE.json] [--op OP]`: what the model makes of a robot file:
 //! wheels by type, dimensions, degrees of mobility and steerability, Campion's type, control
-//! inputs; with `--at`, the kinematic quantities at a state.
+//! inputs; with `--at`, the kinematic quantities at a state. `wmm robot FILE --urdf`: the robot
+//! as a URDF.
 
 use std::{fmt::Write as _, path::Path};
 
@@ -193,12 +194,28 @@ fn at_json(m: &Wmm, q: &[f64], op: Operational) -> Value {
     })
 }
 
-pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: bool) -> Exit {
-    let src = match load::read(file) {
-        Ok(s) => s,
+/// `wmm robot FILE --urdf`: the robot as a URDF ([`wmm_runtime::files::description`]).
+pub fn urdf(file: &Path) -> Exit {
+    let m = match read_robot(file) {
+        Ok(m) => m,
         Err(e) => return e,
     };
-    let m = match load::robot(file, &src) {
+    match wmm_runtime::files::description::describe(&m) {
+        Ok(d) => crate::exit::write_stdout(&d.urdf),
+        Err(why) => {
+            eprintln!("error: {}: {why}", file.display());
+            Exit::InvalidInput
+        }
+    }
+}
+
+/// The robot file at `file`, read and loaded (its diagnostics printed otherwise).
+fn read_robot(file: &Path) -> Result<Wmm, Exit> {
+    load::robot(file, &load::read(file)?)
+}
+
+pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: bool) -> Exit {
+    let m = match read_robot(file) {
         Ok(m) => m,
         Err(e) => return e,
     };

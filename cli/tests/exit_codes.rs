@@ -295,14 +295,87 @@ fn run_writes_a_readable_trace_and_prints_the_timeline() {
         topics,
         [
             "/joint_states",
+            "/robot_description",
             "/scene",
             "/tf",
+            "/tf_static",
             "/wmm/events",
             "/wmm/log",
             "/wmm/state"
         ]
     );
     assert!(stats.message_count > 900, "{}", stats.message_count);
+}
+
+#[test]
+fn robot_urdf_writes_the_robot_as_a_urdf_tree() {
+    for (file, root_link, arm_link) in [
+        (
+            "examples/robots/unicycle_castor_6r.ron",
+            "base_link",
+            "j6_link",
+        ),
+        // The arm's URDF has its own `base_link`: the platform keeps clear of it.
+        (
+            "examples/robots/mecanum_gripper_7dof.ron",
+            "base_footprint",
+            "left_outer_knuckle",
+        ),
+    ] {
+        let out = wmm(&["robot", file, "--urdf"]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let urdf = text(&out.stdout);
+        let doc = roxmltree::Document::parse(&urdf).expect("XML");
+        let robot = doc.root_element();
+        assert!(robot.has_tag_name("robot"));
+        let links: Vec<&str> = robot
+            .children()
+            .filter(|n| n.has_tag_name("link"))
+            .filter_map(|n| n.attribute("name"))
+            .collect();
+        let joints: Vec<(&str, &str)> = robot
+            .children()
+            .filter(|n| n.has_tag_name("joint"))
+            .map(|j| {
+                let link = |tag: &str| {
+                    j.children()
+                        .find(|c| c.has_tag_name(tag))
+                        .and_then(|c| c.attribute("link"))
+                        .expect("parent and child")
+                };
+                (link("parent"), link("child"))
+            })
+            .collect();
+        assert!(
+            links.contains(&root_link) && links.contains(&arm_link),
+            "{file}: {links:?}"
+        );
+        // A tree from the platform's link: every other link is one joint's child.
+        assert_eq!(joints.len() + 1, links.len(), "{file}");
+        for l in links.iter().filter(|l| **l != root_link) {
+            assert_eq!(
+                joints.iter().filter(|(_, c)| c == l).count(),
+                1,
+                "{file}: {l}"
+            );
+        }
+        assert!(joints.iter().all(|(_, c)| *c != root_link));
+    }
+    // A robot file with errors: its diagnostics, exit 1; with --json: a usage error.
+    let out = wmm(&["robot", "tests/bad_robots/urdf_missing.ron", "--urdf"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("urdf_missing.ron"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = wmm(&[
+        "robot",
+        "examples/robots/unicycle_2r.ron",
+        "--urdf",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]

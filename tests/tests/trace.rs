@@ -405,12 +405,13 @@ fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
         schema("/scene"),
         Some(("foxglove.SceneUpdate".into(), "jsonschema".into()))
     );
-    let (mut tf, mut states, mut scenes) = (Vec::new(), Vec::new(), 0);
+    let (mut tf, mut statics, mut states, mut scenes) = (Vec::new(), None, Vec::new(), 0);
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
         let m = m.expect("message");
         let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
         match m.channel.topic.as_str() {
             "/tf" => tf.push(v),
+            "/tf_static" => statics = Some(v),
             STATE_TOPIC => states.push(v),
             "/scene" => scenes += 1,
             _ => {}
@@ -421,15 +422,40 @@ fn the_trace_carries_foxglove_frame_transforms_and_a_3d_scene() {
         scenes, 1,
         "the scene and the robot in one message: /tf animates them"
     );
-    // The tool's transform is where the state says the end-effector is.
+    // The tool's frame, through the tree from `odom`, is where the state says the
+    // end-effector is.
+    let statics = statics.expect("the fixed joints on /tf_static");
     let last_tf = tf.last().expect("transforms");
-    let tool = last_tf["transforms"]
+    let all: Vec<&serde_json::Value> = statics["transforms"]
         .as_array()
-        .and_then(|a| a.iter().find(|t| t["child_frame_id"] == "tool"))
-        .expect("a tool frame");
+        .into_iter()
+        .chain(last_tf["transforms"].as_array())
+        .flatten()
+        .collect();
+    let n = |v: &serde_json::Value, k: &str| v[k].as_f64().expect("a number");
+    let mut at = "tool".to_string();
+    let mut pose = nalgebra::Isometry3::identity();
+    while at != "odom" {
+        let t = all
+            .iter()
+            .find(|t| t["child_frame_id"] == at.as_str())
+            .unwrap_or_else(|| panic!("no transform to `{at}`"));
+        let (p, r) = (&t["translation"], &t["rotation"]);
+        let step = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(n(p, "x"), n(p, "y"), n(p, "z")),
+            nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+                n(r, "w"),
+                n(r, "x"),
+                n(r, "y"),
+                n(r, "z"),
+            )),
+        );
+        pose = step * pose;
+        at = t["parent_frame_id"].as_str().expect("a parent").to_string();
+    }
     let xi = &states.last().expect("states")["xi"];
     for (axis, k) in [("x", 0), ("y", 1)] {
-        let a = tool["translation"][axis].as_f64().expect("number");
+        let a = pose.translation.vector[k];
         let b = xi[k].as_f64().expect("number");
         assert!((a - b).abs() < 1e-9, "{axis}: {a} vs {b}");
     }

@@ -3,6 +3,7 @@
 //! becomes plain data or a model; every problem comes back as a diagnostic in its own file.
 
 pub mod codes;
+pub mod description;
 pub mod input;
 pub mod project;
 pub mod robot;

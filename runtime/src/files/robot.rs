@@ -418,7 +418,7 @@ pub fn load_with(
     let mut diags = Vec::new();
     validate(&desc, src, &mut diags);
     // Resolve the arm even after problems above, so that its own checks are reported too.
-    let (arm, base_body, radii) = match resolve_arm(&desc.arm, src, read) {
+    let (arm, base_body, radii, urdf_text) = match resolve_arm(&desc.arm, src, read) {
         Ok(arm) => arm,
         Err(_) if !diags.is_empty() => return Err(LoadError::Robot(diags)),
         Err(e) => return Err(e),
@@ -427,7 +427,7 @@ pub fn load_with(
     if !diags.is_empty() {
         return Err(LoadError::Robot(diags));
     }
-    Wmm::new(build(&desc, arm, base_body.as_ref(), &radii)).map_err(|e| {
+    Wmm::new(build(&desc, arm, base_body.as_ref(), &radii, urdf_text)).map_err(|e| {
         LoadError::Robot(vec![crate::files::codes::robot::wheels(
             e.to_string(),
             locate(src, "wheels:"),
@@ -436,8 +436,9 @@ pub fn load_with(
 }
 
 /// The model's arm: from DH parameters, or from the URDF chain (then with the body its base
-/// link carries, in the arm base's frame, for the platform, and its segments' collision radii).
-type ResolvedArm = (Arm, Option<Body>, Vec<Option<f64>>);
+/// link carries, in the arm base's frame, for the platform, its segments' collision radii, and
+/// the URDF's text).
+type ResolvedArm = (Arm, Option<Body>, Vec<Option<f64>>, Option<String>);
 
 fn resolve_arm(
     arm: &ArmDesc,
@@ -458,6 +459,7 @@ fn resolve_arm(
             },
             None,
             Vec::new(),
+            None,
         )),
         ArmDesc::Urdf {
             file,
@@ -508,7 +510,7 @@ fn resolve_arm(
                 tool: chain.tip * pose(tool),
                 locked: chain.locked,
             })
-            .map(|arm| (arm, Some(chain.base_body), chain.radii))
+            .map(|arm| (arm, Some(chain.base_body), chain.radii, Some(text)))
         }
     }
 }
@@ -985,6 +987,7 @@ fn build(
     arm: Arm,
     base_body: Option<&Body>,
     radii: &[Option<f64>],
+    urdf_text: Option<String>,
 ) -> crate::model::Parts {
     let link_radius = d.collision.map_or(0.0, |c| c.link_radius);
     let wheels = d.wheels.iter().map(WheelDesc::to_wheel).collect();
@@ -992,6 +995,26 @@ fn build(
         mass: d.platform.mass,
         com: v3(d.platform.com),
         inertia: inertia(&d.platform.inertia),
+    };
+    let urdf = match (&d.arm, urdf_text) {
+        (
+            ArmDesc::Urdf {
+                file,
+                base_link,
+                tip_link,
+                tool,
+                ..
+            },
+            Some(text),
+        ) => Some(std::sync::Arc::new(crate::model::UrdfArm {
+            file: file.clone(),
+            text,
+            base_link: base_link.clone(),
+            tip_link: tip_link.clone(),
+            platform: platform.clone(),
+            tool: pose(tool),
+        })),
+        _ => None,
     };
     let platform = match base_body {
         Some(b) if b.mass > 0.0 => crate::files::urdf::merge(&platform, b, &arm.mount),
@@ -1036,6 +1059,7 @@ fn build(
         arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],
         home_arm: d.home.arm.clone(),
+        urdf,
     }
 }
 

@@ -562,6 +562,103 @@ pub fn chain(src: &str, base: &str, tip: &str) -> Result<Chain, Vec<Diagnostic>>
     })
 }
 
+/// A joint of a URDF's tree below a link ([`subtree`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeJoint {
+    pub name: String,
+    /// `revolute`, `continuous`, `prismatic`, `fixed`, ... as the file has it.
+    pub kind: String,
+    pub parent: String,
+    pub child: String,
+    pub origin: Isometry3<f64>,
+    pub axis: Unit<Vector3<f64>>,
+    /// `<mimic joint multiplier offset>`: θ = multiplier · θ_joint + offset.
+    pub mimic: Option<(String, f64, f64)>,
+}
+
+/// The part of a URDF below a link: its links and joints, parents before children, and their
+/// elements' text as the file has it (with the file's top-level `<material>`s, which visuals
+/// name), for a description of the whole robot that keeps the file's own meshes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Subtree {
+    pub links: Vec<String>,
+    pub joints: Vec<TreeJoint>,
+    pub xml: String,
+}
+
+/// The links and joints of the URDF `src` that hang from `base` (the base included), for a
+/// URDF that [`chain`] read.
+pub fn subtree(src: &str, base: &str) -> Result<Subtree, Vec<Diagnostic>> {
+    let doc = Document::parse(src).map_err(|e| {
+        vec![crate::files::codes::urdf::syntax(
+            &e,
+            Span::new(0, 1.min(src.len())),
+        )]
+    })?;
+    let root = doc.root_element();
+    let text = |n: Node<'_, '_>| src.get(n.range()).unwrap_or_default();
+    let links: BTreeMap<&str, Node<'_, '_>> = root
+        .children()
+        .filter(|c| c.has_tag_name("link"))
+        .filter_map(|l| Some((l.attribute("name")?, l)))
+        .collect();
+    let mut problems = Vec::new();
+    let joints: Vec<UJoint<'_>> = root
+        .children()
+        .filter(|c| c.has_tag_name("joint"))
+        .filter_map(|j| joint(j, &mut problems).ok())
+        .collect();
+    let mut out = Subtree {
+        links: vec![base.to_string()],
+        joints: Vec::new(),
+        xml: String::new(),
+    };
+    for m in root.children().filter(|c| c.has_tag_name("material")) {
+        out.xml.push_str("  ");
+        out.xml.push_str(text(m));
+        out.xml.push('\n');
+    }
+    let mut k = 0;
+    while let Some(parent) = out.links.get(k).cloned() {
+        k += 1;
+        if let Some(l) = links.get(parent.as_str()) {
+            out.xml.push_str("  ");
+            out.xml.push_str(text(*l));
+            out.xml.push('\n');
+        }
+        for j in joints.iter().filter(|j| j.parent == parent) {
+            // A tree (checked by `chain`): a link seen twice would be a cycle.
+            if out.links.iter().any(|l| l == j.child) {
+                continue;
+            }
+            out.links.push(j.child.to_string());
+            out.xml.push_str("  ");
+            out.xml.push_str(text(j.node));
+            out.xml.push('\n');
+            out.joints.push(TreeJoint {
+                name: j.name.to_string(),
+                kind: j.kind.to_string(),
+                parent: j.parent.to_string(),
+                child: j.child.to_string(),
+                origin: j.origin,
+                axis: Unit::new_normalize(j.axis),
+                mimic: child(j.node, "mimic").and_then(|m| {
+                    let number = |attr: &str, default: f64| {
+                        m.attribute(attr)
+                            .map_or(Some(default), |v| v.trim().parse::<f64>().ok())
+                    };
+                    Some((
+                        m.attribute("joint")?.to_string(),
+                        number("multiplier", 1.0)?,
+                        number("offset", 0.0)?,
+                    ))
+                }),
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// The `<mimic>` of each of the chain's moving joints, resolved to the joint that is a
 /// coordinate: Some((θ_j = m θ_i + o with i that joint's index among `moving`, the element)).
 /// A joint that mimics one off the chain is a coordinate of its own (the one it mimics is

@@ -437,6 +437,24 @@ pub struct Parts {
     pub arm: Arm,
     pub home_platform: [f64; 3],
     pub home_arm: Vec<f64>,
+    /// Where a URDF-armed robot's arm came from (None for a DH arm).
+    pub urdf: Option<std::sync::Arc<UrdfArm>>,
+}
+
+/// A URDF-armed robot's arm as its file has it, for the robot's description
+/// ([`crate::files::description`]): the trace's `/robot_description` shows its own links, meshes
+/// and all.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfArm {
+    /// The URDF's path as the robot file writes it, and its text.
+    pub file: String,
+    pub text: String,
+    pub base_link: String,
+    pub tip_link: String,
+    /// The platform's own body, before the URDF's base link was merged into it.
+    pub platform: Body,
+    /// The robot file's tool pose in the tip link's frame.
+    pub tool: Isometry3<f64>,
 }
 
 /// The robot's bodies for collision checks besides the footprint: each arm link a capsule of
@@ -606,6 +624,8 @@ pub struct Wmm {
     /// Wheel indices of the castors and of the steerable wheels, in q order.
     castors: Vec<usize>,
     steerable: Vec<usize>,
+    /// Where a URDF-armed robot's arm came from (None for a DH arm).
+    pub urdf: Option<std::sync::Arc<UrdfArm>>,
 }
 
 /// T = RotX(α) · TransX(a) · RotZ(θ) · TransZ(d) (modified Denavit–Hartenberg).
@@ -792,6 +812,7 @@ impl Wmm {
             collision: parts.collision,
             wheels: parts.wheels,
             arm: parts.arm,
+            urdf: parts.urdf,
             home,
             campion,
             coupling,

@@ -1,9 +1,12 @@
 //! Foxglove's well-known schemas, JSON-encoded, so that a trace opens and animates in Foxglove:
-//! `foxglove.FrameTransforms` on `/tf` (the platform, the arm's base, each joint and the tool,
-//! children of `world`) and `foxglove.SceneUpdate` on `/scene` (published once: the scene's
-//! boards and obstacles, and the robot's footprint, wheels, links and set-point, each locked
-//! to its frame, so that `/tf` alone animates them); and the joint states by name on
-//! `/joint_states` (`sensor_msgs/msg/JointState`'s fields), for plots by joint.
+//! the robot's URDF on `/robot_description` ([`crate::files::description`]), its TF tree named
+//! after the URDF's links as `foxglove.FrameTransforms` (`odom → base_link`, the moving joints
+//! and the set-point each tick on `/tf`, the fixed joints once on `/tf_static`),
+//! `foxglove.SceneUpdate` on `/scene` (published once: the scene's boards and obstacles in
+//! `odom`, and the robot's footprint, wheels, links and set-point for a viewer without the
+//! URDF, each locked to its frame, so that `/tf` alone animates them); and the joint states by
+//! name on `/joint_states` (`sensor_msgs/msg/JointState`'s fields), from which a URDF layer
+//! animates too, and plots pick a joint by name.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
@@ -11,6 +14,21 @@ use serde_json::{Value, json};
 use crate::{files::scene::Scene, model::Wmm};
 
 pub const TF_TOPIC: &str = "/tf";
+/// The transforms that never change (fixed joints, joints locked off the arm's chain), once.
+pub const TF_STATIC_TOPIC: &str = "/tf_static";
+/// The URDF ([`crate::files::description`]), once, as a `std_msgs/msg/String`.
+pub const ROBOT_DESCRIPTION_TOPIC: &str = "/robot_description";
+/// The TF tree's root: the world's frame, where the scene is and the platform's pose is from.
+pub const WORLD_FRAME: &str = "odom";
+/// The operational set-point's frame, a child of [`WORLD_FRAME`].
+pub const SET_POINT_FRAME: &str = "set_point";
+
+/// `std_msgs/msg/String`'s one field, JSON-encoded: the URDF of `/robot_description`.
+pub const STRING_SCHEMA: &str = r#"{
+  "title": "std_msgs/msg/String",
+  "type": "object",
+  "properties": {"data": {"type": "string"}}
+}"#;
 pub const SCENE_TOPIC: &str = "/scene";
 pub const JOINT_STATES_TOPIC: &str = "/joint_states";
 
@@ -187,22 +205,13 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
     json!({"r": r, "g": g, "b": b, "a": a})
 }
 
-/// The names of the frames of [`Wmm::frames`], in order.
-pub fn frame_names(model: &Wmm) -> Vec<String> {
-    let mut names = vec!["platform".to_string(), "arm_base".to_string()];
-    names.extend(model.arm.joints.iter().map(|j| format!("joint_{}", j.name)));
-    names.push("tool".into());
-    names
-}
-
-/// `foxglove.FrameTransforms`: every frame, and the operational set-point, as children of
-/// `world`, JSON-encoded into `out` (cleared first): typed and borrowed, so that a tick
-/// allocates nothing once `out` has grown to a message's size.
+/// `foxglove.FrameTransforms`: each (parent, child) of `pairs` with its pose of `poses`,
+/// JSON-encoded into `out` (cleared first): typed and borrowed, so that a tick allocates
+/// nothing once `out` has grown to a message's size.
 pub fn write_frame_transforms(
     out: &mut Vec<u8>,
-    names: &[String],
-    frames: &[Isometry3<f64>],
-    set_point: &Isometry3<f64>,
+    pairs: &[(String, String)],
+    poses: &[Isometry3<f64>],
     t: f64,
 ) -> Result<(), serde_json::Error> {
     out.clear();
@@ -210,9 +219,8 @@ pub fn write_frame_transforms(
         out,
         &FrameTransforms {
             transforms: Transforms {
-                names,
-                frames,
-                set_point,
+                pairs,
+                poses,
                 stamp: Stamp::at(t),
             },
         },
@@ -224,24 +232,22 @@ struct FrameTransforms<'a> {
     transforms: Transforms<'a>,
 }
 
-/// The frames, then the set-point, each as a `foxglove.FrameTransform`.
+/// Each pair with its pose, as a `foxglove.FrameTransform`.
 struct Transforms<'a> {
-    names: &'a [String],
-    frames: &'a [Isometry3<f64>],
-    set_point: &'a Isometry3<f64>,
+    pairs: &'a [(String, String)],
+    poses: &'a [Isometry3<f64>],
     stamp: Stamp,
 }
 
 impl serde::Serialize for Transforms<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeSeq;
-        let n = self.names.len().min(self.frames.len());
-        let mut seq = s.serialize_seq(Some(n + 1))?;
-        let frames = self.names.iter().map(String::as_str).zip(self.frames);
-        for (child, frame) in frames.chain([("set_point", self.set_point)]) {
+        let n = self.pairs.len().min(self.poses.len());
+        let mut seq = s.serialize_seq(Some(n))?;
+        for ((parent, child), frame) in self.pairs.iter().zip(self.poses) {
             seq.serialize_element(&Transform {
                 timestamp: self.stamp,
-                parent_frame_id: "world",
+                parent_frame_id: parent,
                 child_frame_id: child,
                 translation: Xyz {
                     x: frame.translation.x,
@@ -335,7 +341,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
             );
             entities.push(entity(
                 &format!("surface/{}", s.name),
-                "world",
+                WORLD_FRAME,
                 0.0,
                 json!({"cubes": [{"pose": pose(&iso), "size": {"x": 0.02, "y": s.width, "z": s.height},
                                   "color": color(0.6, 0.45, 0.3, 0.8)}]}),
@@ -347,7 +353,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
             let d = (2.0 * o.radius).max(0.02);
             entities.push(entity(
                 &format!("obstacle/{}", o.name),
-                "world",
+                WORLD_FRAME,
                 0.0,
                 json!({"cylinders": [{"pose": pose(&iso), "size": {"x": d, "y": d, "z": h},
                                       "bottom_scale": 1.0, "top_scale": 1.0,
@@ -358,11 +364,16 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
     json!({"deletions": [], "entities": entities})
 }
 
-/// The robot, published once: every entity is locked to a frame of `/tf` (the footprint and
-/// wheels to `platform`, each link to the frame it leaves from, the set-point sphere to
-/// `set_point`), so that the transforms alone animate it. A link runs from its frame's origin
-/// to the next frame's origin at zero joint value (exact for revolute joints).
+/// The robot, published once, for a viewer without the URDF: every entity is locked to a
+/// frame of the TF tree (the footprint and wheels to the platform's link, each link to the
+/// frame it leaves from, the set-point sphere to `set_point`), so that the transforms alone
+/// animate it. `names` are the links of [`Wmm::frames`] ([`Description::frames`]). A link runs
+/// from its frame's origin to the next frame's origin at zero joint value (exact for revolute
+/// joints).
+///
+/// [`Description::frames`]: crate::files::description::Description::frames
 pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
+    let platform = names.first().map_or("base_link", String::as_str);
     let radius = model.footprint.radius();
     let [cx, cy] = model.footprint.centre();
     let footprint = Isometry3::translation(cx, cy, 0.1);
@@ -384,19 +395,14 @@ pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
     let mut entities = vec![
         entity(
             "robot/platform",
-            "platform",
+            platform,
             0.0,
             json!({
                 "cylinders": [{"pose": pose(&footprint), "size": {"x": 2.0 * radius, "y": 2.0 * radius, "z": 0.2},
                                "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.4, 0.8, 0.6)}],
             }),
         ),
-        entity(
-            "robot/wheels",
-            "platform",
-            0.0,
-            json!({"cylinders": wheels}),
-        ),
+        entity("robot/wheels", platform, 0.0, json!({"cylinders": wheels})),
         entity(
             "robot/set-point",
             "set_point",
@@ -417,7 +423,7 @@ pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
         let zero = Vector3::zeros();
         entities.push(entity(
             &format!("robot/link{k}"),
-            &names[1 + k],
+            names.get(1 + k).map_or(platform, String::as_str),
             0.0,
             json!({"lines": [{"type": 0, "pose": pose(&Isometry3::identity()), "thickness": 0.03,
                               "scale_invariant": false, "points": [vec3(&zero), vec3(&end)],

@@ -1,6 +1,7 @@
 //! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
 //! reader) on `/wmm/state` (one message per tick), `/wmm/events` and `/wmm/log` (the events
-//! again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata record.
+//! again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata record;
+//! with the robot, Foxglove's channels ([`foxglove`]).
 //! Log times are mission time in nanoseconds. Chunks are compressed by zstd unless asked
 //! otherwise ([`Compression`]).
 
@@ -130,11 +131,17 @@ pub struct McapTrace<W: Write + Seek> {
     buffer: Vec<u8>,
 }
 
-/// What the Foxglove channels need: the robot (its frames at each sample's q) and the
-/// channel ids.
+/// What the Foxglove channels need: the robot and its description (the TF tree at each
+/// sample's q) and the channel ids.
 struct Foxglove {
     model: Wmm,
-    names: Vec<String>,
+    description: crate::files::description::Description,
+    /// `/tf`'s (parent, child) pairs: `odom → ` the platform's link, the moving joints', the
+    /// set-point's; and their poses, reused from tick to tick.
+    pairs: Vec<(String, String)>,
+    poses: Vec<nalgebra::Isometry3<f64>>,
+    /// The moving joints, indices into the description's.
+    moving: Vec<usize>,
     frames: Vec<nalgebra::Isometry3<f64>>,
     tf: u16,
     /// The `/tf` message's encoding, reused from tick to tick.
@@ -216,15 +223,51 @@ impl<W: Write + Seek> McapTrace<W> {
         })
     }
 
-    /// Adds Foxglove's channels (`/tf`, `/scene`) and the joint states (`/joint_states`) for
-    /// `model` among `scene`: the trace then opens and animates in Foxglove's 3D panel.
+    /// Adds Foxglove's channels for `model` among `scene`: its URDF (`/robot_description`),
+    /// its TF tree (`/tf`, `/tf_static`), the scene (`/scene`) and the joint states
+    /// (`/joint_states`): the trace then opens and animates in Foxglove's 3D panel.
     pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
+        let description = crate::files::description::describe(model).map_err(TraceError)?;
+        let urdf = channel(
+            &mut self.writer,
+            "std_msgs/msg/String",
+            foxglove::STRING_SCHEMA,
+            foxglove::ROBOT_DESCRIPTION_TOPIC,
+        )?;
+        let data =
+            serde_json::to_vec(&serde_json::json!({"data": description.urdf})).map_err(err)?;
+        self.write(urdf, 0.0, &data)?;
+        let tf_static = channel(
+            &mut self.writer,
+            "foxglove.FrameTransforms",
+            foxglove::FRAME_TRANSFORMS_SCHEMA,
+            foxglove::TF_STATIC_TOPIC,
+        )?;
+        let (fixed, moving): (Vec<usize>, Vec<usize>) =
+            (0..description.joints.len()).partition(|&k| description.joints[k].is_static());
+        let pair = |k: usize| {
+            let j = &description.joints[k];
+            (j.parent.clone(), j.child.clone())
+        };
+        let home = &model.home;
+        let statics: Vec<(String, String)> = fixed.iter().map(|&k| pair(k)).collect();
+        let poses: Vec<_> = fixed
+            .iter()
+            .map(|&k| description.joints[k].at(model, home))
+            .collect();
+        let mut data = Vec::new();
+        foxglove::write_frame_transforms(&mut data, &statics, &poses, 0.0).map_err(err)?;
+        self.write(tf_static, 0.0, &data)?;
         let tf = channel(
             &mut self.writer,
             "foxglove.FrameTransforms",
             foxglove::FRAME_TRANSFORMS_SCHEMA,
             foxglove::TF_TOPIC,
         )?;
+        let world = foxglove::WORLD_FRAME.to_string();
+        let mut pairs = vec![(world.clone(), description.root.clone())];
+        pairs.extend(moving.iter().map(|&k| pair(k)));
+        pairs.push((world, foxglove::SET_POINT_FRAME.to_string()));
         let scene_channel = channel(
             &mut self.writer,
             "foxglove.SceneUpdate",
@@ -232,11 +275,10 @@ impl<W: Write + Seek> McapTrace<W> {
             foxglove::SCENE_TOPIC,
         )?;
         // One scene message: the boards and obstacles, then the robot's entities.
-        let names = foxglove::frame_names(model);
         let mut update = foxglove::static_scene(scene);
         if let (Some(all), serde_json::Value::Array(robot)) = (
             update["entities"].as_array_mut(),
-            foxglove::robot_scene(model, &names)["entities"].take(),
+            foxglove::robot_scene(model, &description.frames)["entities"].take(),
         ) {
             all.extend(robot);
         }
@@ -249,7 +291,10 @@ impl<W: Write + Seek> McapTrace<W> {
             foxglove::JOINT_STATES_TOPIC,
         )?;
         self.foxglove = Some(Foxglove {
-            names,
+            poses: vec![nalgebra::Isometry3::identity(); pairs.len()],
+            pairs,
+            moving,
+            description,
             frames: vec![nalgebra::Isometry3::identity(); model.n_frames()],
             model: model.clone(),
             tf,
@@ -336,17 +381,26 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
             .and_then(|()| self.write(self.state, sample.t, &data));
         self.buffer = data;
         written?;
-        if let Some(fg) = &mut self.foxglove {
-            fg.model.frames(&sample.q, &mut fg.frames);
-            // The set-point frame: its coordinates as the space has them (the tool's height
-            // in the plane; its orientation where the space controls none).
+        if let Some(fg) = &mut self.foxglove
+            && sample.q.len() == fg.model.n()
+        {
+            // The platform, each moving joint, the set-point: its coordinates as the space has
+            // them (the tool's height in the plane; its orientation where the space controls
+            // none).
+            let (model, q) = (&fg.model, &sample.q);
+            let last = fg.poses.len() - 1;
+            fg.poses[0] = model.platform_pose(q);
+            for (pose, &k) in fg.poses[1..last].iter_mut().zip(&fg.moving) {
+                *pose = fg.description.joints[k].at(model, q);
+            }
+            model.frames(q, &mut fg.frames);
             let tool = fg.frames[fg.frames.len() - 1];
-            let set_point = crate::model::coordinates::space_of(sample.xi_ref.len())
+            fg.poses[last] = crate::model::coordinates::space_of(sample.xi_ref.len())
                 .map_or(tool, |op| {
                     crate::model::coordinates::frame_of(op, &sample.xi_ref, &tool)
                 });
             let mut tf = std::mem::take(&mut fg.buffer);
-            foxglove::write_frame_transforms(&mut tf, &fg.names, &fg.frames, &set_point, sample.t)
+            foxglove::write_frame_transforms(&mut tf, &fg.pairs, &fg.poses, sample.t)
                 .map_err(err)?;
             let tf_id = fg.tf;
             let written = self.write(tf_id, sample.t, &tf);
