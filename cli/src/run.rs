@@ -208,6 +208,24 @@ fn parameters(m: &wmm_lang::ir::Mission) -> String {
         .join(", ")
 }
 
+/// The run's start on the wall clock, ns since the Unix epoch, for the trace's log times:
+/// `SOURCE_DATE_EPOCH` (seconds, the reproducible-builds convention) when set, so that a run
+/// gives the same bytes twice; the clock otherwise.
+fn start_unix_ns() -> u64 {
+    if let Ok(s) = std::env::var("SOURCE_DATE_EPOCH") {
+        match s.trim().parse::<u64>() {
+            Ok(secs) => return secs.saturating_mul(1_000_000_000),
+            Err(_) => eprintln!(
+                "warning: SOURCE_DATE_EPOCH=`{s}` is not a whole number of seconds: the trace's \
+                 log times start from the clock"
+            ),
+        }
+    }
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
 /// Runs the loaded mission on `backend` into `sink`, with the progress line while it runs.
 fn execute(
     l: &load::Loaded,
@@ -402,11 +420,14 @@ fn traced(
         seed: Some(limits.seed),
         wmm_version: env!("CARGO_PKG_VERSION").to_string(),
         parameters: parameters(&l.mission),
+        start_unix_ns: Some(start_unix_ns()),
     };
     let mut sink = match McapTrace::compressed(out, &metadata, limits.compression)
         .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
-        .map(|t| t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000)))
-    {
+        .map(|t| {
+            t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000))
+                .in_background()
+        }) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

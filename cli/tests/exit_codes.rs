@@ -268,6 +268,58 @@ fn garbage_input_is_a_diagnostic_not_a_panic() {
 }
 
 #[test]
+fn a_traces_log_times_are_the_runs_wall_clock_with_the_mission_time_beside() {
+    let trace = std::env::temp_dir().join(format!("wmm-cli-clock-{}.mcap", std::process::id()));
+    let run = |epoch: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_wmm"));
+        c.args(["run", "missions/hello.wmm", "--trace"])
+            .arg(&trace)
+            .current_dir(root())
+            .env_remove("SOURCE_DATE_EPOCH");
+        if let Some(e) = epoch {
+            c.env("SOURCE_DATE_EPOCH", e);
+        }
+        let out = c.output().expect("wmm runs");
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let bytes = std::fs::read(&trace).expect("trace written");
+        let mut start = None;
+        for r in mcap::read::LinearReader::new(&bytes).expect("mcap") {
+            if let Ok(mcap::records::Record::Metadata(m)) = r
+                && m.name == "wmm.mission"
+            {
+                start = m.metadata.get("start_unix_ns").cloned();
+            }
+        }
+        let start: u64 = start.expect("recorded").parse().expect("a number");
+        // Each state's log time is the start plus its mission time.
+        let mut states = 0;
+        for m in mcap::MessageStream::new(&bytes).expect("stream") {
+            let m = m.expect("message");
+            if m.channel.topic == "/wmm/state" {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+                let t = v["t"].as_f64().expect("t");
+                assert_eq!(m.log_time, start + (t * 1e9).round() as u64);
+                states += 1;
+            }
+        }
+        assert!(states > 100);
+        start
+    };
+    let now = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .expect("after 1970")
+            .as_nanos() as u64
+    };
+    let before = now();
+    let start = run(None);
+    assert!((before..=now()).contains(&start), "{before} {start}");
+    // SOURCE_DATE_EPOCH fixes it, for reproducible traces.
+    assert_eq!(run(Some("1766361600")), 1_766_361_600_000_000_000);
+    std::fs::remove_file(&trace).ok();
+}
+
+#[test]
 fn run_writes_a_readable_trace_and_prints_the_timeline() {
     let trace = std::env::temp_dir().join(format!("wmm-cli-run-{}.mcap", std::process::id()));
     let out = wmm(&[
@@ -301,6 +353,7 @@ fn run_writes_a_readable_trace_and_prints_the_timeline() {
             "/tf_static",
             "/wmm/events",
             "/wmm/log",
+            "/wmm/plot",
             "/wmm/state"
         ]
     );

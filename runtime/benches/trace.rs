@@ -1,14 +1,19 @@
 //! Writing a trace: push_slide's run (23.9 s: 2 388 ticks of `/wmm/state` and `/tf`, its
 //! events, the scene), recorded once, then written into memory as `wmm run --trace` writes it,
-//! with each chunk compression. Target (issue 25): zstd at most a third of the uncompressed
-//! size, its writing within 10 % of the uncompressed one's.
+//! with each chunk compression, on the calling thread and (as `wmm run` writes it) on a thread
+//! of its own. Target (issue 25): zstd at most a third of the uncompressed size, its writing
+//! within 10 % of the uncompressed one's.
 //!
 //!     cargo bench -p wmm-runtime --bench trace
 
 // The sizes are printed beside the times.
 #![allow(clippy::print_stderr)]
 
-use std::{io::Cursor, path::Path};
+use std::{
+    io::{Cursor, Seek, Write},
+    path::Path,
+    sync::{Arc, Mutex},
+};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use wmm_runtime::{
@@ -38,11 +43,34 @@ impl TraceSink for Keep {
     }
 }
 
-fn write(p: &project::Project, run: &Keep, compression: Compression) -> usize {
-    let mut out = Cursor::new(Vec::with_capacity(8 << 20));
-    let mut t = McapTrace::compressed(&mut out, &Default::default(), compression)
+/// A file in memory that the writing thread can own.
+#[derive(Clone, Default)]
+struct Shared(Arc<Mutex<Cursor<Vec<u8>>>>);
+
+impl Write for Shared {
+    fn write(&mut self, data: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().expect("not poisoned").write(data)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for Shared {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.lock().expect("not poisoned").seek(to)
+    }
+}
+
+/// Writes the run's trace, on this thread or on one of its own (as `wmm run` does); its size.
+fn write(p: &project::Project, run: &Keep, compression: Compression, background: bool) -> usize {
+    let out = Shared(Arc::new(Mutex::new(Cursor::new(Vec::with_capacity(
+        8 << 20,
+    )))));
+    let t = McapTrace::compressed(out.clone(), &Default::default(), compression)
         .and_then(|t| t.with_robot(&p.model, p.scene.as_ref()))
         .expect("a trace");
+    let mut t = if background { t.in_background() } else { t };
     let mut events = run.events.iter().peekable();
     for s in &run.samples {
         while let Some(e) = events.next_if(|e| e.t <= s.t) {
@@ -51,7 +79,7 @@ fn write(p: &project::Project, run: &Keep, compression: Compression) -> usize {
         t.sample(s).expect("written");
     }
     t.finish().expect("finished");
-    out.into_inner().len()
+    out.0.lock().expect("not poisoned").get_ref().len()
 }
 
 fn bench(c: &mut Criterion) {
@@ -80,21 +108,23 @@ fn bench(c: &mut Criterion) {
         &wmm_runtime::RunConfig::default(),
     )
     .expect("runs");
-    let none = write(&p, &run, Compression::None);
+    let none = write(&p, &run, Compression::None, false);
     let mut group = c.benchmark_group("trace");
     group.sample_size(20);
-    for (name, compression) in [
-        ("none", Compression::None),
-        ("lz4", Compression::Lz4),
-        ("zstd", Compression::Zstd),
+    for (name, compression, background) in [
+        ("none", Compression::None, false),
+        ("lz4", Compression::Lz4, false),
+        ("zstd", Compression::Zstd, false),
+        ("none_background", Compression::None, true),
+        ("zstd_background", Compression::Zstd, true),
     ] {
-        let size = write(&p, &run, compression);
+        let size = write(&p, &run, compression, background);
         eprintln!(
             "push_slide, {name}: {size} bytes ({:.1} % of uncompressed)",
             100.0 * size as f64 / none as f64
         );
         group.bench_function(format!("push_slide_{name}"), |b| {
-            b.iter(|| write(&p, &run, compression))
+            b.iter(|| write(&p, &run, compression, background))
         });
     }
     group.finish();

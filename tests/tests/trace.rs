@@ -291,6 +291,326 @@ fn the_same_mission_gives_a_byte_identical_trace() {
     assert!(a == b, "two runs differ");
 }
 
+/// A mission's `/wmm/plot` and `/wmm/state` messages, written with its constraints' names.
+fn plot_and_states(
+    mission: &str,
+) -> (
+    serde_json::Value,
+    Vec<(serde_json::Value, serde_json::Value)>,
+) {
+    let path = root().join(mission);
+    let l = wmm_tests::load(&path, &[]);
+    let meta = Metadata {
+        constraints: l
+            .mission
+            .constraints
+            .iter()
+            .map(|c| c.name.clone())
+            .collect(),
+        ..Metadata::default()
+    };
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut sink = McapTrace::new(&mut buf, &meta)
+            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+            .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("trace finishes");
+    }
+    let bytes = buf.into_inner();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("readable")
+        .expect("a summary");
+    let schema = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/wmm/plot")
+        .and_then(|c| c.schema.as_ref())
+        .map(|s| serde_json::from_slice(&s.data).expect("a JSON schema"))
+        .expect("a /wmm/plot channel");
+    let (mut plots, mut states) = (Vec::new(), Vec::new());
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+        match m.channel.topic.as_str() {
+            "/wmm/plot" => plots.push(v),
+            STATE_TOPIC => states.push(v),
+            _ => {}
+        }
+    }
+    assert_eq!(plots.len(), states.len(), "{mission}: a /wmm/plot per tick");
+    (schema, plots.into_iter().zip(states).collect())
+}
+
+#[test]
+fn plots_pick_each_number_by_name() {
+    let same =
+        |a: &serde_json::Value, b: &serde_json::Value, what: &str| match (a.as_f64(), b.as_f64()) {
+            (Some(x), Some(y)) => {
+                assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0), "{what}: {x} {y}")
+            }
+            _ => assert!(a.is_null() && b.is_null(), "{what}: {a} {b}"),
+        };
+    // Two constraints switching with a blend, on the kinematic robot.
+    let (schema, ticks) = plot_and_states("missions/avoid_obstacle.wmm");
+    let named: Vec<&str> = schema["properties"]["constraints"]["properties"]
+        .as_object()
+        .expect("the constraints by name")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(named, ["avoid", "dexterity"]);
+    let (mut blending, mut between_two) = (0, 0);
+    for (plot, state) in &ticks {
+        for (k, c) in ["avoid", "dexterity"].into_iter().enumerate() {
+            same(
+                &plot["constraints"][c]["indicator"],
+                &state["indicators"][k],
+                c,
+            );
+            let active = state["constraint"] == c;
+            assert_eq!(plot["constraints"][c]["active"], u8::from(active), "{c}");
+        }
+        for (k, axis) in ["x", "y"].into_iter().enumerate() {
+            same(&plot["set_point"][axis], &state["xi_ref"][k], "set-point");
+            same(&plot["tool"][axis], &state["xi"][k], "tool");
+            same(&plot["error"][axis], &state["error"][k], "error");
+        }
+        same(
+            &plot["set_point_rate"]["vx"],
+            &state["xi_dot_ref"][0],
+            "rate",
+        );
+        same(&plot["alpha_s"], &state["alpha"], "alpha_s");
+        same(&plot["time_scale"], &state["time_scale"], "time scale");
+        same(&plot["blend"], &state["blend"], "blend");
+        // The weights of the blend: β to the active constraint, 1 − β to the one it replaces
+        // (none when the switch is from no constraint).
+        let beta = |c: &str| plot["constraints"][c]["beta"].as_f64().expect("a weight");
+        let total = beta("avoid") + beta("dexterity");
+        let blend = state["blend"].as_f64().expect("blend");
+        let active = state["constraint"].as_str().expect("a name");
+        if blend < 1.0 {
+            blending += 1;
+            if !active.is_empty() {
+                assert!((beta(active) - blend).abs() < 1e-12, "{plot}");
+            }
+            if (total - 1.0).abs() < 1e-12 && active.is_empty() || total > blend + 1e-12 {
+                between_two += 1;
+                assert!((total - 1.0).abs() < 1e-12, "{plot}");
+            }
+        } else if !active.is_empty() {
+            assert_eq!((beta(active), total), (1.0, 1.0), "{plot}");
+        } else {
+            assert_eq!(total, 0.0, "{plot}");
+        }
+    }
+    assert!(
+        blending > 0 && between_two > 0,
+        "{blending} blending ticks, {between_two} between two"
+    );
+    // Under torque control, the torques by actuator.
+    let (schema, ticks) = plot_and_states("missions/torque_reach.wmm");
+    let names: Vec<String> = schema["properties"]["torque"]["properties"]
+        .as_object()
+        .expect("the actuators by name")
+        .keys()
+        .cloned()
+        .collect();
+    assert!(names.len() >= 4, "{names:?}");
+    let model = wmm_tests::load(&root().join("missions/torque_reach.wmm"), &[]).model;
+    let actuators = wmm_runtime::dynamics::actuators(&model);
+    for (plot, state) in ticks.iter().step_by(50) {
+        for (k, a) in actuators.iter().enumerate() {
+            same(&plot["torque"][&a.name], &state["torque"][k], &a.name);
+        }
+        let f = &state["force"];
+        let norm = (0..3)
+            .map(|k| f[k].as_f64().expect("N").powi(2))
+            .sum::<f64>()
+            .sqrt();
+        same(&plot["force"]["norm"], &serde_json::json!(norm), "force");
+    }
+}
+
+#[test]
+fn the_shipped_foxglove_layout_names_only_what_a_trace_has() {
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("docs/foxglove-layout.json")).expect("the layout"),
+    )
+    .expect("JSON");
+    let path = root().join("missions/avoid_obstacle.wmm");
+    let l = wmm_tests::load(&path, &[]);
+    let meta = Metadata {
+        constraints: l
+            .mission
+            .constraints
+            .iter()
+            .map(|c| c.name.clone())
+            .collect(),
+        ..Metadata::default()
+    };
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut sink = McapTrace::new(&mut buf, &meta)
+            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+            .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("trace finishes");
+    }
+    let bytes = buf.into_inner();
+    // A message of each topic, the last one.
+    let mut last: std::collections::BTreeMap<String, serde_json::Value> = Default::default();
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        last.insert(
+            m.channel.topic.clone(),
+            serde_json::from_slice(&m.data).expect("JSON"),
+        );
+    }
+    let mut paths = Vec::new();
+    for panel in layout["configById"].as_object().expect("panels").values() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            paths.push(p["value"].as_str().expect("a path").to_string());
+        }
+        for topic in panel["topics"]
+            .as_object()
+            .into_iter()
+            .flat_map(|t| t.keys())
+        {
+            assert!(
+                last.contains_key(topic),
+                "the layout shows `{topic}`: no such topic"
+            );
+        }
+        if let Some(t) = panel["topicToRender"].as_str() {
+            assert!(
+                last.contains_key(t),
+                "the log panel renders `{t}`: no such topic"
+            );
+        }
+    }
+    assert!(paths.len() >= 10, "{paths:?}");
+    for p in &paths {
+        let (topic, fields) = p.split_once('.').expect("/topic.field");
+        let mut v = last
+            .get(topic)
+            .unwrap_or_else(|| panic!("`{p}`: no topic `{topic}`"));
+        for f in fields.split('.') {
+            let (name, index) = match f.split_once('[') {
+                Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+                None => (f, None),
+            };
+            v = v
+                .get(name)
+                .unwrap_or_else(|| panic!("`{p}`: no field `{name}`"));
+            if let Some(k) = index {
+                v = v.get(k).unwrap_or_else(|| panic!("`{p}`: no element {k}"));
+            }
+        }
+        assert!(v.is_number() || v.is_string() || v.is_null(), "`{p}`: {v}");
+    }
+}
+
+/// A file in memory that a writing thread can own: the bytes stay readable here. It fails
+/// every write past `fail_after` bytes, as a full disk would.
+#[derive(Clone)]
+struct Shared {
+    bytes: std::sync::Arc<std::sync::Mutex<Cursor<Vec<u8>>>>,
+    fail_after: usize,
+}
+
+impl Shared {
+    fn new(fail_after: usize) -> Self {
+        Shared {
+            bytes: Default::default(),
+            fail_after,
+        }
+    }
+
+    fn take(&self) -> Vec<u8> {
+        self.bytes.lock().expect("not poisoned").get_ref().clone()
+    }
+}
+
+impl std::io::Write for Shared {
+    fn write(&mut self, data: &[u8]) -> std::io::Result<usize> {
+        let mut c = self.bytes.lock().expect("not poisoned");
+        if c.position() as usize + data.len() > self.fail_after {
+            return Err(std::io::Error::other("no space left on the device"));
+        }
+        c.write(data)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for Shared {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.bytes.lock().expect("not poisoned").seek(to)
+    }
+}
+
+/// A run's trace written on a thread of its own, as `wmm run` writes it.
+fn in_background(path: &str, out: Shared, finish: bool) -> Result<(), String> {
+    let path = root().join(path);
+    let l = wmm_tests::load(&path, &[]);
+    let mut sink = McapTrace::new(out, &Metadata::default())
+        .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+        .map_err(|e| e.to_string())?
+        .in_background();
+    let config = wmm_runtime::backend::sim::SimConfig::for_mission(&l.model, &l.mission);
+    let mut sim = wmm_runtime::backend::sim::Sim::new(&l.model, l.scene.as_ref(), config);
+    let run = wmm_runtime::run_in(
+        &l.mission,
+        &l.model,
+        &wmm_runtime::World {
+            scene: l.scene.as_ref(),
+            inputs: &l.inputs,
+        },
+        &mut sim,
+        &mut sink,
+        &wmm_runtime::RunConfig::default(),
+    );
+    if !finish {
+        // Dropped unfinished: the thread still finishes the file.
+        drop(sink);
+        return Ok(());
+    }
+    run.map_err(|e| e.to_string())?;
+    sink.finish().map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_trace_written_in_the_background_is_the_same_bytes_and_its_failures_are_reported() {
+    let path = "missions/push_slide.wmm";
+    let here = {
+        let l = wmm_tests::load(&root().join(path), &[]);
+        let mut buf = Cursor::new(Vec::new());
+        let mut sink = McapTrace::new(&mut buf, &Metadata::default())
+            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+            .expect("trace starts");
+        wmm_tests::run_sim(&root().join(path), &mut sink, |c| c);
+        sink.finish().expect("finishes");
+        buf.into_inner()
+    };
+    assert!(here.len() > 500_000, "{}", here.len());
+    let out = Shared::new(usize::MAX);
+    in_background(path, out.clone(), true).expect("written");
+    assert!(out.take() == here, "the thread wrote other bytes");
+    // Dropped before its end: a complete file all the same.
+    let out = Shared::new(usize::MAX);
+    in_background(path, out.clone(), false).expect("dropped");
+    assert!(out.take() == here);
+    // A disk that fills up: the run or the finish says so, nothing panics.
+    for fail_after in [1_000, 200_000, here.len() - 100] {
+        let e = in_background(path, Shared::new(fail_after), true)
+            .expect_err("a full disk is an error");
+        assert!(e.contains("no space left"), "{fail_after}: {e}");
+    }
+}
+
 /// Raised by the sink below once enough samples went through, as Ctrl-C would.
 static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 

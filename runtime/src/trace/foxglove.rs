@@ -99,7 +99,7 @@ impl JointStates {
         q: &[f64],
         u: &[f64],
         torque: &[f64],
-        t: f64,
+        ns: u64,
     ) -> Result<(), serde_json::Error> {
         self.position.clear();
         self.velocity.clear();
@@ -127,7 +127,7 @@ impl JointStates {
             out,
             &JointState {
                 header: Header {
-                    stamp: Stamp::at(t),
+                    stamp: Stamp::at(ns),
                     frame_id: "",
                 },
                 name: &self.names,
@@ -183,9 +183,9 @@ pub const SCENE_UPDATE_SCHEMA: &str = r#"{
   }
 }"#;
 
-/// A mission time as Foxglove's `{sec, nsec}`.
-pub(crate) fn stamp(t: f64) -> Value {
-    let Stamp { sec, nsec } = Stamp::at(t);
+/// A log time (ns) as Foxglove's `{sec, nsec}`.
+pub(crate) fn stamp(ns: u64) -> Value {
+    let Stamp { sec, nsec } = Stamp::at(ns);
     json!({"sec": sec, "nsec": nsec})
 }
 
@@ -212,7 +212,7 @@ pub fn write_frame_transforms(
     out: &mut Vec<u8>,
     pairs: &[(String, String)],
     poses: &[Isometry3<f64>],
-    t: f64,
+    ns: u64,
 ) -> Result<(), serde_json::Error> {
     out.clear();
     serde_json::to_writer(
@@ -221,7 +221,7 @@ pub fn write_frame_transforms(
             transforms: Transforms {
                 pairs,
                 poses,
-                stamp: Stamp::at(t),
+                stamp: Stamp::at(ns),
             },
         },
     )
@@ -273,8 +273,8 @@ struct Stamp {
 }
 
 impl Stamp {
-    fn at(t: f64) -> Stamp {
-        let ns = (t.max(0.0) * 1e9).round() as u64;
+    /// At a log time, ns.
+    fn at(ns: u64) -> Stamp {
         Stamp {
             sec: ns / 1_000_000_000,
             nsec: ns % 1_000_000_000,
@@ -306,9 +306,9 @@ struct Xyzw {
     w: f64,
 }
 
-fn entity(id: &str, frame: &str, t: f64, parts: Value) -> Value {
+fn entity(id: &str, frame: &str, ns: u64, parts: Value) -> Value {
     let mut e = json!({
-        "timestamp": stamp(t),
+        "timestamp": stamp(ns),
         "frame_id": frame,
         "id": id,
         "lifetime": {"sec": 0, "nsec": 0},
@@ -326,7 +326,7 @@ fn entity(id: &str, frame: &str, t: f64, parts: Value) -> Value {
 }
 
 /// The scene's boards (thin boxes) and obstacles (cylinders), in `world`, forever.
-pub fn static_scene(scene: Option<&Scene>) -> Value {
+pub fn static_scene(scene: Option<&Scene>, ns: u64) -> Value {
     let mut entities = Vec::new();
     if let Some(scene) = scene {
         for s in &scene.surfaces {
@@ -342,7 +342,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
             entities.push(entity(
                 &format!("surface/{}", s.name),
                 WORLD_FRAME,
-                0.0,
+                ns,
                 json!({"cubes": [{"pose": pose(&iso), "size": {"x": 0.02, "y": s.width, "z": s.height},
                                   "color": color(0.6, 0.45, 0.3, 0.8)}]}),
             ));
@@ -354,7 +354,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
             entities.push(entity(
                 &format!("obstacle/{}", o.name),
                 WORLD_FRAME,
-                0.0,
+                ns,
                 json!({"cylinders": [{"pose": pose(&iso), "size": {"x": d, "y": d, "z": h},
                                       "bottom_scale": 1.0, "top_scale": 1.0,
                                       "color": color(0.8, 0.2, 0.2, 0.7)}]}),
@@ -372,7 +372,7 @@ pub fn static_scene(scene: Option<&Scene>) -> Value {
 /// joints).
 ///
 /// [`Description::frames`]: crate::files::description::Description::frames
-pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
+pub fn robot_scene(model: &Wmm, names: &[String], ns: u64) -> Value {
     let platform = names.first().map_or("base_link", String::as_str);
     let radius = model.footprint.radius();
     let [cx, cy] = model.footprint.centre();
@@ -396,17 +396,17 @@ pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
         entity(
             "robot/platform",
             platform,
-            0.0,
+            ns,
             json!({
                 "cylinders": [{"pose": pose(&footprint), "size": {"x": 2.0 * radius, "y": 2.0 * radius, "z": 0.2},
                                "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.4, 0.8, 0.6)}],
             }),
         ),
-        entity("robot/wheels", platform, 0.0, json!({"cylinders": wheels})),
+        entity("robot/wheels", platform, ns, json!({"cylinders": wheels})),
         entity(
             "robot/set-point",
             "set_point",
-            0.0,
+            ns,
             json!({
                 "spheres": [{"pose": pose(&Isometry3::identity()), "size": {"x": 0.03, "y": 0.03, "z": 0.03},
                              "color": color(0.1, 0.8, 0.2, 1.0)}],
@@ -424,7 +424,7 @@ pub fn robot_scene(model: &Wmm, names: &[String]) -> Value {
         entities.push(entity(
             &format!("robot/link{k}"),
             names.get(1 + k).map_or(platform, String::as_str),
-            0.0,
+            ns,
             json!({"lines": [{"type": 0, "pose": pose(&Isometry3::identity()), "thickness": 0.03,
                               "scale_invariant": false, "points": [vec3(&zero), vec3(&end)],
                               "color": color(0.9, 0.6, 0.1, 1.0), "colors": [], "indices": []}]}),

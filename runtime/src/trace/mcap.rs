@@ -1,8 +1,10 @@
 //! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
 //! reader) on `/wmm/state` (one message per tick), `/wmm/events` and `/wmm/log` (the events
 //! again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata record;
-//! with the robot, Foxglove's channels ([`foxglove`]).
-//! Log times are mission time in nanoseconds. Chunks are compressed by zstd unless asked
+//! with the robot, Foxglove's channels ([`foxglove`]) and each tick's numbers by name on
+//! `/wmm/plot` ([`super::named`]).
+//! Log times are the run's start on the wall clock (the metadata's `start_unix_ns`; 0 without
+//! it) plus the mission time, ns; the messages keep the mission time (`t`, the log's line). Chunks are compressed by zstd unless asked
 //! otherwise ([`Compression`]).
 
 use std::{
@@ -113,20 +115,30 @@ impl Compression {
     }
 }
 
-/// Writes a trace to any `Write + Seek` (a file, or a `Cursor` in tests).
+/// Writes a trace to any `Write + Seek` (a file, or a `Cursor` in tests), on the calling thread
+/// or, [`McapTrace::in_background`], on a thread of its own.
 pub struct McapTrace<W: Write + Seek> {
-    writer: Writer<W>,
+    out: Out<W>,
+    /// Starts the writing thread at the first tick, when asked for ([`McapTrace::in_background`]).
+    spawn: Option<Spawn<W>>,
     state: u16,
     events: u16,
     log: u16,
     /// The mission file, the log messages' `file`.
     mission_file: String,
+    /// The run's start on the wall clock, ns since the Unix epoch (0 without one): a message
+    /// at mission time t is logged at this plus t.
+    epoch_ns: u64,
     sequence: u32,
     /// The messages' bytes so far, and the cap ([`McapTrace::with_cap`]).
     written: u64,
     cap: Option<u64>,
     /// Foxglove's channels, when the robot was given ([`McapTrace::with_robot`]).
     foxglove: Option<Foxglove>,
+    /// The mission's constraints (the metadata's), for `/wmm/plot`'s names.
+    constraints: Vec<String>,
+    /// `/wmm/plot`, when the robot was given: its channel and writer.
+    plot: Option<(u16, super::named::Named)>,
     /// The state message's encoding, reused from tick to tick.
     buffer: Vec<u8>,
 }
@@ -150,6 +162,127 @@ struct Foxglove {
     joint_states: u16,
 }
 
+/// Moves the writer to its thread ([`spawn`], where `W: Send + 'static` is known).
+type Spawn<W> = fn(Writer<W>) -> Result<Background, TraceError>;
+
+/// Where the messages go: to the MCAP writer on this thread, or in batches to the thread that
+/// owns it (chunking and compressing them while the control loop goes on).
+enum Out<W: Write + Seek> {
+    Here(Box<Writer<W>>),
+    Background(Background),
+    /// Finished.
+    Gone,
+}
+
+/// The messages since the last hand-over: their bytes end to end, each one's header and end.
+#[derive(Default)]
+struct Batch {
+    data: Vec<u8>,
+    headers: Vec<(MessageHeader, usize)>,
+}
+
+/// A batch is handed over once it holds this many bytes: a few hundred ticks' messages.
+const BATCH_BYTES: usize = 256 << 10;
+
+enum Op {
+    Batch(Batch),
+    Metadata(mcap::records::Metadata),
+}
+
+/// The writing thread: batches go to it, emptied ones come back to be filled again (a tick
+/// allocates nothing), and its end tells whether the file was written.
+struct Background {
+    to: std::sync::mpsc::SyncSender<Op>,
+    back: std::sync::mpsc::Receiver<Batch>,
+    batch: Batch,
+    thread: Option<std::thread::JoinHandle<Result<(), TraceError>>>,
+}
+
+impl Background {
+    /// Hands `op` over; Err with the thread's own error if it stopped.
+    fn send(&mut self, op: Op) -> Result<(), TraceError> {
+        if self.to.send(op).is_ok() {
+            return Ok(());
+        }
+        Err(self
+            .join()
+            .err()
+            .unwrap_or_else(|| TraceError("the trace's writing thread ended early".into())))
+    }
+
+    fn flush(&mut self) -> Result<(), TraceError> {
+        if self.batch.headers.is_empty() {
+            return Ok(());
+        }
+        let next = self.back.try_recv().unwrap_or_default();
+        let full = std::mem::replace(&mut self.batch, next);
+        self.send(Op::Batch(full))
+    }
+
+    /// Waits for the thread: the file is complete when it returns Ok.
+    fn join(&mut self) -> Result<(), TraceError> {
+        match self.thread.take().map(std::thread::JoinHandle::join) {
+            Some(Ok(done)) => done,
+            Some(Err(_)) => Err(TraceError("the trace's writing thread panicked".into())),
+            None => Err(TraceError("the trace's writing thread ended early".into())),
+        }
+    }
+}
+
+/// Moves `writer` to a thread of its own, which writes the batches it is given, then the
+/// summary and footer when the sender is dropped.
+fn spawn<W: Write + Seek + Send + 'static>(
+    mut writer: Writer<W>,
+) -> Result<Background, TraceError> {
+    // Two batches in flight: the control loop waits only when the thread is two behind.
+    let (to, from) = std::sync::mpsc::sync_channel::<Op>(2);
+    let (give_back, back) = std::sync::mpsc::sync_channel::<Batch>(3);
+    let thread = std::thread::Builder::new()
+        .name("wmm-trace".into())
+        .spawn(move || {
+            for op in from {
+                match op {
+                    Op::Batch(mut batch) => {
+                        let mut start = 0;
+                        for (header, end) in &batch.headers {
+                            let data = batch.data.get(start..*end).unwrap_or_default();
+                            writer.write_to_known_channel(header, data).map_err(err)?;
+                            start = *end;
+                        }
+                        batch.data.clear();
+                        batch.headers.clear();
+                        let _ = give_back.try_send(batch);
+                    }
+                    Op::Metadata(m) => writer.write_metadata(&m).map_err(err)?,
+                }
+            }
+            writer.finish().map_err(err)?;
+            Ok(())
+        })
+        .map_err(|e| TraceError(format!("could not start the trace's writing thread: {e}")))?;
+    Ok(Background {
+        to,
+        back,
+        batch: Batch::default(),
+        thread: Some(thread),
+    })
+}
+
+impl<W: Write + Seek> Drop for McapTrace<W> {
+    /// A trace dropped unfinished (a run that stopped on an error) is finished all the same:
+    /// its thread is waited for, so that the file keeps what was recorded.
+    fn drop(&mut self) {
+        if let Out::Background(b) = &mut self.out {
+            let _ = b.flush();
+        }
+        let out = std::mem::replace(&mut self.out, Out::Gone);
+        if let Out::Background(mut b) = out {
+            drop(b.to);
+            let _ = b.thread.take().map(std::thread::JoinHandle::join);
+        }
+    }
+}
+
 impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("McapTrace")
@@ -158,8 +291,16 @@ impl<W: Write + Seek> std::fmt::Debug for McapTrace<W> {
     }
 }
 
-fn err(e: impl std::fmt::Display) -> TraceError {
-    TraceError(e.to_string())
+/// The error with its causes: the mcap crate's "I/O error from writing" says which I/O error.
+fn err(e: impl std::error::Error) -> TraceError {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    TraceError(text)
 }
 
 /// A JSON channel on `topic` with the JSON schema `schema` named `name`; its id.
@@ -210,15 +351,19 @@ impl<W: Write + Seek> McapTrace<W> {
             })
             .map_err(err)?;
         Ok(McapTrace {
-            writer,
+            out: Out::Here(Box::new(writer)),
+            spawn: None,
             state,
             events,
             log,
             mission_file: metadata.mission_file.clone(),
+            epoch_ns: metadata.start_unix_ns.unwrap_or(0),
             sequence: 0,
             written: 0,
             cap: None,
             foxglove: None,
+            constraints: metadata.constraints.clone(),
+            plot: None,
             buffer: Vec::new(),
         })
     }
@@ -229,7 +374,7 @@ impl<W: Write + Seek> McapTrace<W> {
     pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
         let description = crate::files::description::describe(model).map_err(TraceError)?;
         let urdf = channel(
-            &mut self.writer,
+            self.here()?,
             "std_msgs/msg/String",
             foxglove::STRING_SCHEMA,
             foxglove::ROBOT_DESCRIPTION_TOPIC,
@@ -238,7 +383,7 @@ impl<W: Write + Seek> McapTrace<W> {
             serde_json::to_vec(&serde_json::json!({"data": description.urdf})).map_err(err)?;
         self.write(urdf, 0.0, &data)?;
         let tf_static = channel(
-            &mut self.writer,
+            self.here()?,
             "foxglove.FrameTransforms",
             foxglove::FRAME_TRANSFORMS_SCHEMA,
             foxglove::TF_STATIC_TOPIC,
@@ -256,10 +401,11 @@ impl<W: Write + Seek> McapTrace<W> {
             .map(|&k| description.joints[k].at(model, home))
             .collect();
         let mut data = Vec::new();
-        foxglove::write_frame_transforms(&mut data, &statics, &poses, 0.0).map_err(err)?;
+        foxglove::write_frame_transforms(&mut data, &statics, &poses, self.log_time(0.0))
+            .map_err(err)?;
         self.write(tf_static, 0.0, &data)?;
         let tf = channel(
-            &mut self.writer,
+            self.here()?,
             "foxglove.FrameTransforms",
             foxglove::FRAME_TRANSFORMS_SCHEMA,
             foxglove::TF_TOPIC,
@@ -269,27 +415,38 @@ impl<W: Write + Seek> McapTrace<W> {
         pairs.extend(moving.iter().map(|&k| pair(k)));
         pairs.push((world, foxglove::SET_POINT_FRAME.to_string()));
         let scene_channel = channel(
-            &mut self.writer,
+            self.here()?,
             "foxglove.SceneUpdate",
             foxglove::SCENE_UPDATE_SCHEMA,
             foxglove::SCENE_TOPIC,
         )?;
         // One scene message: the boards and obstacles, then the robot's entities.
-        let mut update = foxglove::static_scene(scene);
+        let start = self.log_time(0.0);
+        let mut update = foxglove::static_scene(scene, start);
         if let (Some(all), serde_json::Value::Array(robot)) = (
             update["entities"].as_array_mut(),
-            foxglove::robot_scene(model, &description.frames)["entities"].take(),
+            foxglove::robot_scene(model, &description.frames, start)["entities"].take(),
         ) {
             all.extend(robot);
         }
         let data = serde_json::to_vec(&update).map_err(err)?;
         self.write(scene_channel, 0.0, &data)?;
         let joint_states = channel(
-            &mut self.writer,
+            self.here()?,
             "sensor_msgs/msg/JointState",
             foxglove::JOINT_STATE_SCHEMA,
             foxglove::JOINT_STATES_TOPIC,
         )?;
+        let named = super::named::Named::new(
+            self.constraints.clone(),
+            crate::dynamics::actuators(model)
+                .into_iter()
+                .map(|a| a.name)
+                .collect(),
+        );
+        let schema = named.schema();
+        let plot = channel(self.here()?, "wmm.Plot", &schema, super::named::PLOT_TOPIC)?;
+        self.plot = Some((plot, named));
         self.foxglove = Some(Foxglove {
             poses: vec![nalgebra::Isometry3::identity(); pairs.len()],
             pairs,
@@ -305,11 +462,47 @@ impl<W: Write + Seek> McapTrace<W> {
         Ok(self)
     }
 
+    /// Writes on a thread of its own from the first tick on: the chunks' compression then
+    /// costs the control loop nothing but a hand-over every few hundred ticks (the bytes are
+    /// the same as on the calling thread).
+    pub fn in_background(mut self) -> Self
+    where
+        W: Send + 'static,
+    {
+        self.spawn = Some(spawn::<W>);
+        self
+    }
+
+    /// The writer, before the first tick (the channels are all added by then).
+    fn here(&mut self) -> Result<&mut Writer<W>, TraceError> {
+        match &mut self.out {
+            Out::Here(w) => Ok(w),
+            _ => Err(TraceError("a channel added after the first tick".into())),
+        }
+    }
+
+    /// Starts the writing thread if asked for and not yet started.
+    fn start(&mut self) -> Result<(), TraceError> {
+        if let Some(spawn) = self.spawn.take()
+            && let Out::Here(_) = self.out
+            && let Out::Here(w) = std::mem::replace(&mut self.out, Out::Gone)
+        {
+            self.out = Out::Background(spawn(*w)?);
+        }
+        Ok(())
+    }
+
     /// Caps the messages at `bytes`: past it, writing fails with a message that says so (the
     /// run then stops the robot, and the file, finished, keeps what was recorded).
     pub fn with_cap(mut self, bytes: u64) -> Self {
         self.cap = Some(bytes);
         self
+    }
+
+    /// The log time of mission time `t`, ns: the run's start on the wall clock plus `t`.
+    fn log_time(&self, t: f64) -> u64 {
+        self.epoch_ns
+            .saturating_add((t.max(0.0) * 1e9).round() as u64)
     }
 
     fn write(&mut self, channel_id: u16, t: f64, data: &[u8]) -> Result<(), TraceError> {
@@ -323,45 +516,71 @@ impl<W: Write + Seek> McapTrace<W> {
                 cap / 1_000_000
             )));
         }
-        let time = (t.max(0.0) * 1e9).round() as u64;
+        let time = self.log_time(t);
         self.sequence += 1;
-        self.writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id,
-                    sequence: self.sequence,
-                    log_time: time,
-                    publish_time: time,
-                },
-                data,
-            )
-            .map_err(err)
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: time,
+            publish_time: time,
+        };
+        match &mut self.out {
+            Out::Here(w) => w.write_to_known_channel(&header, data).map_err(err),
+            Out::Background(b) => {
+                b.batch.data.extend_from_slice(data);
+                b.batch.headers.push((header, b.batch.data.len()));
+                if b.batch.data.len() >= BATCH_BYTES {
+                    b.flush()?;
+                }
+                Ok(())
+            }
+            Out::Gone => Err(TraceError("the trace was already finished".into())),
+        }
     }
 
     /// Writes the summary and footer; the file is complete after this.
     pub fn finish(mut self) -> Result<(), TraceError> {
-        self.writer.finish().map_err(err)?;
-        Ok(())
+        match std::mem::replace(&mut self.out, Out::Gone) {
+            Out::Here(mut w) => w.finish().map(drop).map_err(err),
+            Out::Background(mut b) => {
+                b.flush()?;
+                // The thread writes the summary and footer once the sender is gone.
+                let Background { to, mut thread, .. } = b;
+                drop(to);
+                match thread.take().map(std::thread::JoinHandle::join) {
+                    Some(Ok(done)) => done,
+                    _ => Err(TraceError("the trace's writing thread panicked".into())),
+                }
+            }
+            Out::Gone => Ok(()),
+        }
     }
 
     /// [`McapTrace::finish`] after the `wmm.run` metadata record of how long the run took.
     pub fn finish_with(mut self, run: &RunRecord) -> Result<(), TraceError> {
-        self.writer
-            .write_metadata(&mcap::records::Metadata {
-                name: super::metadata::RUN_RECORD.into(),
-                metadata: run.to_map(),
-            })
-            .map_err(err)?;
+        let record = mcap::records::Metadata {
+            name: super::metadata::RUN_RECORD.into(),
+            metadata: run.to_map(),
+        };
+        match &mut self.out {
+            Out::Here(w) => w.write_metadata(&record).map_err(err)?,
+            Out::Background(b) => {
+                b.flush()?;
+                b.send(Op::Metadata(record))?;
+            }
+            Out::Gone => {}
+        }
         self.finish()
     }
 }
 
 impl<W: Write + Seek> TraceSink for McapTrace<W> {
     fn event(&mut self, event: &Event) -> Result<(), TraceError> {
+        self.start()?;
         let data = serde_json::to_vec(event).map_err(err)?;
         self.write(self.events, event.t, &data)?;
         let log = serde_json::json!({
-            "timestamp": foxglove::stamp(event.t),
+            "timestamp": foxglove::stamp(self.log_time(event.t)),
             "level": log_level(event) as u8,
             "message": super::timeline::event_line(event).trim(),
             "name": "wmm",
@@ -373,6 +592,8 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
     }
 
     fn sample(&mut self, sample: &Sample) -> Result<(), TraceError> {
+        self.start()?;
+        let ns = self.log_time(sample.t);
         // Encoded into the reused buffer: a tick allocates nothing here.
         let mut data = std::mem::take(&mut self.buffer);
         data.clear();
@@ -400,8 +621,7 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
                     crate::model::coordinates::frame_of(op, &sample.xi_ref, &tool)
                 });
             let mut tf = std::mem::take(&mut fg.buffer);
-            foxglove::write_frame_transforms(&mut tf, &fg.pairs, &fg.poses, sample.t)
-                .map_err(err)?;
+            foxglove::write_frame_transforms(&mut tf, &fg.pairs, &fg.poses, ns).map_err(err)?;
             let tf_id = fg.tf;
             let written = self.write(tf_id, sample.t, &tf);
             if let Some(fg) = &mut self.foxglove {
@@ -409,17 +629,21 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
             }
             written?;
         }
+        if let Some((id, named)) = &mut self.plot {
+            let id = *id;
+            // The state's buffer, its message written.
+            let mut data = std::mem::take(&mut self.buffer);
+            let written = named
+                .write(&mut data, sample)
+                .map_err(err)
+                .and_then(|()| self.write(id, sample.t, &data));
+            self.buffer = data;
+            written?;
+        }
         if let Some(fg) = &mut self.foxglove {
             let mut js = std::mem::take(&mut fg.buffer);
             fg.joints
-                .write(
-                    &mut js,
-                    &fg.model,
-                    &sample.q,
-                    &sample.u,
-                    &sample.torque,
-                    sample.t,
-                )
+                .write(&mut js, &fg.model, &sample.q, &sample.u, &sample.torque, ns)
                 .map_err(err)?;
             let id = fg.joint_states;
             let written = self.write(id, sample.t, &js);

@@ -39,6 +39,11 @@ pub struct Metadata {
     pub wmm_version: String,
     /// The mission's parameters as `name=value`, comma-separated (`(--set)` after overrides).
     pub parameters: String,
+    /// The run's start on the wall clock, ns since the Unix epoch: each message's log time is
+    /// it plus the mission time, so that a viewer shows the day the run was made (None: log
+    /// times are the mission time, as in traces before it).
+    #[serde(with = "text", skip_serializing_if = "Option::is_none")]
+    pub start_unix_ns: Option<u64>,
 }
 
 /// The name of the metadata record of how the run went, written as the trace is finished
@@ -201,6 +206,7 @@ mod tests {
             seed: Some(7),
             wmm_version: "0.1.0".into(),
             parameters: "speed=0.2 m/s".into(),
+            start_unix_ns: Some(1_766_361_600_123_456_789),
         }
     }
 
@@ -212,7 +218,8 @@ mod tests {
         assert_eq!(map["seed"], "7");
         assert_eq!(map["constraints"], "avoid,dexterity");
         assert_eq!(map["scene_file"], "");
-        assert_eq!(map.len(), 12, "{map:?}");
+        assert_eq!(map["start_unix_ns"], "1766361600123456789");
+        assert_eq!(map.len(), 13, "{map:?}");
         assert_eq!(Metadata::from_map(&map), Ok(m));
     }
 

@@ -3,6 +3,7 @@
 
 pub mod foxglove;
 pub mod metadata;
+pub mod named;
 pub mod read;
 pub mod timeline;
 
