@@ -114,6 +114,8 @@ def main():
     with open(sys.argv[1], "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
             if channel.topic == "/robot_description":
+                if channel.message_encoding != "json":
+                    sys.exit("a trace written with --encoding protobuf: check it with tools/rerun_check.py")
                 urdf = json.loads(message.data)["data"]
             if schema is None or not schema.name.startswith("foxglove."):
                 continue

@@ -19,6 +19,7 @@ use wmm_runtime::{
         self, NoTrace, RunOutcome, TraceSink,
         mcap::{Compression, McapTrace},
         metadata::{Metadata, RunRecord, real_time_line},
+        wire::Encoding,
     },
 };
 
@@ -68,6 +69,10 @@ pub struct Limits {
     /// With `--trace`: how the trace's chunks are compressed: `zstd`, `lz4` or `none`.
     #[arg(long, value_name = "KIND", default_value = "zstd", value_parser = parse_compression)]
     pub(crate) compression: Compression,
+    /// With `--trace`: how the viewers' channels are encoded: `json` (any MCAP reader), or
+    /// `protobuf` (Foxglove's schemas in Protobuf, the ROS messages in CDR: what Rerun reads).
+    #[arg(long, value_name = "KIND", default_value = "json", value_parser = parse_encoding)]
+    pub(crate) encoding: Encoding,
     /// Seed of the simulator's sensor noise (same seed, same trace).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub(crate) seed: u64,
@@ -75,6 +80,10 @@ pub struct Limits {
 
 fn parse_compression(text: &str) -> Result<Compression, String> {
     Compression::parse(text)
+}
+
+fn parse_encoding(text: &str) -> Result<Encoding, String> {
+    Encoding::parse(text)
 }
 
 pub fn parse_set(text: &str) -> Result<(String, String), String> {
@@ -422,7 +431,7 @@ fn traced(
         parameters: parameters(&l.mission),
         start_unix_ns: Some(start_unix_ns()),
     };
-    let mut sink = match McapTrace::compressed(out, &metadata, limits.compression)
+    let mut sink = match McapTrace::encoded(out, &metadata, limits.compression, limits.encoding)
         .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
         .map(|t| {
             t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000))

@@ -432,6 +432,50 @@ fn robot_urdf_writes_the_robot_as_a_urdf_tree() {
 }
 
 #[test]
+fn run_takes_a_traces_encoding_by_name() {
+    let trace = std::env::temp_dir().join(format!("wmm-cli-pb-{}.mcap", std::process::id()));
+    let t = trace.to_str().expect("utf-8");
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--trace",
+        t,
+        "--encoding",
+        "protobuf",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let bytes = std::fs::read(&trace).expect("trace written");
+    std::fs::remove_file(&trace).ok();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("readable")
+        .expect("summary");
+    let encoding = |topic: &str| {
+        summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic)
+            .map(|c| c.message_encoding.clone())
+    };
+    assert_eq!(encoding("/tf").as_deref(), Some("protobuf"));
+    assert_eq!(encoding("/joint_states").as_deref(), Some("cdr"));
+    assert_eq!(encoding("/wmm/state").as_deref(), Some("json"));
+    let out = wmm(&[
+        "run",
+        "missions/hello.wmm",
+        "--trace",
+        t,
+        "--encoding",
+        "cbor",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("`cbor` is not an encoding"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
 fn robot_describes_every_example_as_json() {
     let expect = [
         ("unicycle_2r", 7, 4, 2, 0),

@@ -291,13 +291,9 @@ fn the_same_mission_gives_a_byte_identical_trace() {
     assert!(a == b, "two runs differ");
 }
 
-/// A mission's `/wmm/plot` and `/wmm/state` messages, written with its constraints' names.
-fn plot_and_states(
-    mission: &str,
-) -> (
-    serde_json::Value,
-    Vec<(serde_json::Value, serde_json::Value)>,
-) {
+/// A mission's trace in memory with the robot's channels, as `wmm run` writes it (its
+/// constraints' names in the metadata).
+fn trace_with_robot(mission: &str) -> Vec<u8> {
     let path = root().join(mission);
     let l = wmm_tests::load(&path, &[]);
     let meta = Metadata {
@@ -317,7 +313,17 @@ fn plot_and_states(
         run(&path, &mut sink);
         sink.finish().expect("trace finishes");
     }
-    let bytes = buf.into_inner();
+    buf.into_inner()
+}
+
+/// A mission's `/wmm/plot` and `/wmm/state` messages, written with its constraints' names.
+fn plot_and_states(
+    mission: &str,
+) -> (
+    serde_json::Value,
+    Vec<(serde_json::Value, serde_json::Value)>,
+) {
+    let bytes = trace_with_robot(mission);
     let summary = mcap::Summary::read(&bytes)
         .expect("readable")
         .expect("a summary");
@@ -439,26 +445,7 @@ fn the_shipped_foxglove_layout_names_only_what_a_trace_has() {
         &std::fs::read_to_string(root().join("docs/foxglove-layout.json")).expect("the layout"),
     )
     .expect("JSON");
-    let path = root().join("missions/avoid_obstacle.wmm");
-    let l = wmm_tests::load(&path, &[]);
-    let meta = Metadata {
-        constraints: l
-            .mission
-            .constraints
-            .iter()
-            .map(|c| c.name.clone())
-            .collect(),
-        ..Metadata::default()
-    };
-    let mut buf = Cursor::new(Vec::new());
-    {
-        let mut sink = McapTrace::new(&mut buf, &meta)
-            .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
-            .expect("trace starts");
-        run(&path, &mut sink);
-        sink.finish().expect("trace finishes");
-    }
-    let bytes = buf.into_inner();
+    let bytes = trace_with_robot("missions/avoid_obstacle.wmm");
     // A message of each topic, the last one.
     let mut last: std::collections::BTreeMap<String, serde_json::Value> = Default::default();
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
@@ -509,6 +496,111 @@ fn the_shipped_foxglove_layout_names_only_what_a_trace_has() {
             }
         }
         assert!(v.is_number() || v.is_string() || v.is_null(), "`{p}`: {v}");
+    }
+}
+
+#[test]
+fn a_protobuf_trace_carries_the_same_transforms_logs_urdf_and_joint_states() {
+    use foxglove::Decode;
+    use wmm_runtime::trace::wire::Encoding;
+    let path = root().join("missions/gripper_reach.wmm");
+    let l = wmm_tests::load(&path, &[]);
+    let write = |encoding| {
+        let mut buf = Cursor::new(Vec::new());
+        let mut sink =
+            McapTrace::encoded(&mut buf, &Metadata::default(), Compression::Zstd, encoding)
+                .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+                .expect("trace starts");
+        run(&path, &mut sink);
+        sink.finish().expect("trace finishes");
+        buf.into_inner()
+    };
+    let (json, pb) = (write(Encoding::Json), write(Encoding::Protobuf));
+    let messages = |bytes: &[u8], topic: &str| -> Vec<(String, String, Vec<u8>)> {
+        mcap::MessageStream::new(bytes)
+            .expect("stream")
+            .map(|m| m.expect("message"))
+            .filter(|m| m.channel.topic == topic)
+            .map(|m| {
+                let schema = m.channel.schema.as_ref().expect("a schema");
+                (
+                    schema.encoding.clone(),
+                    m.channel.message_encoding.clone(),
+                    m.data.into_owned(),
+                )
+            })
+            .collect()
+    };
+    // /tf and /tf_static: Foxglove's Protobuf schema, the same frames and numbers.
+    for topic in ["/tf", "/tf_static"] {
+        let (a, b) = (messages(&json, topic), messages(&pb, topic));
+        assert_eq!(a.len(), b.len(), "{topic}");
+        assert!(b.iter().all(|(s, m, _)| s == "protobuf" && m == "protobuf"));
+        for ((_, _, ja), (_, _, pa)) in a.iter().zip(&b) {
+            let j: serde_json::Value = serde_json::from_slice(ja).expect("JSON");
+            let p = foxglove::messages::FrameTransforms::decode(pa.as_slice()).expect("protobuf");
+            let jt = j["transforms"].as_array().expect("transforms");
+            assert_eq!(jt.len(), p.transforms.len());
+            for (jt, pt) in jt.iter().zip(&p.transforms) {
+                assert_eq!(jt["child_frame_id"], pt.child_frame_id.as_str());
+                assert_eq!(jt["parent_frame_id"], pt.parent_frame_id.as_str());
+                let t = pt.translation.expect("a translation");
+                let r = pt.rotation.expect("a rotation");
+                for (k, x) in [("x", t.x), ("y", t.y), ("z", t.z)] {
+                    assert_eq!(jt["translation"][k].as_f64(), Some(x));
+                }
+                assert_eq!(jt["rotation"]["w"].as_f64(), Some(r.w));
+            }
+        }
+    }
+    // The log: the same lines and levels.
+    let (a, b) = (messages(&json, "/wmm/log"), messages(&pb, "/wmm/log"));
+    assert_eq!(a.len(), b.len());
+    for ((_, _, ja), (_, _, pa)) in a.iter().zip(&b) {
+        let j: serde_json::Value = serde_json::from_slice(ja).expect("JSON");
+        let p = foxglove::messages::Log::decode(pa.as_slice()).expect("protobuf");
+        assert_eq!(j["message"], p.message.as_str());
+        assert_eq!(j["level"].as_i64(), Some(i64::from(p.level)));
+    }
+    // The scene: Foxglove's SceneUpdate with the same entities.
+    let (a, b) = (messages(&json, "/scene"), messages(&pb, "/scene"));
+    let j: serde_json::Value = serde_json::from_slice(&a[0].2).expect("JSON");
+    let p = foxglove::messages::SceneUpdate::decode(b[0].2.as_slice()).expect("protobuf");
+    assert_eq!(
+        j["entities"].as_array().map(Vec::len),
+        Some(p.entities.len())
+    );
+    assert!(p.entities.iter().any(|e| !e.lines.is_empty()));
+    // The ROS messages in CDR: the URDF's text, the joint states.
+    let (a, b) = (
+        messages(&json, "/robot_description"),
+        messages(&pb, "/robot_description"),
+    );
+    assert_eq!((b[0].0.as_str(), b[0].1.as_str()), ("ros2msg", "cdr"));
+    let j: serde_json::Value = serde_json::from_slice(&a[0].2).expect("JSON");
+    #[derive(serde::Deserialize)]
+    struct Text {
+        data: String,
+    }
+    let text: Text = wmm_runtime::backend::ros2::msg::decode(&b[0].2).expect("CDR");
+    assert_eq!(j["data"], text.data.as_str());
+    let (a, b) = (
+        messages(&json, "/joint_states"),
+        messages(&pb, "/joint_states"),
+    );
+    assert_eq!(a.len(), b.len());
+    for ((_, _, ja), (_, _, pa)) in a.iter().zip(&b).step_by(37) {
+        let j: serde_json::Value = serde_json::from_slice(ja).expect("JSON");
+        let p: wmm_runtime::backend::ros2::msg::JointState =
+            wmm_runtime::backend::ros2::msg::decode(pa).expect("CDR");
+        assert_eq!(j["name"].as_array().map(Vec::len), Some(p.name.len()));
+        for (k, x) in p.position.iter().enumerate() {
+            assert_eq!(j["position"][k].as_f64(), Some(*x));
+        }
+        assert_eq!(
+            j["header"]["stamp"]["nsec"].as_u64(),
+            Some(u64::from(p.header.stamp.nanosec))
+        );
     }
 }
 

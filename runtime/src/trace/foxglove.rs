@@ -90,17 +90,9 @@ impl JointStates {
         &self.names
     }
 
-    /// The message of configuration `q`, inputs `u` and torques `torque` (empty: no
-    /// efforts) at `t`, into `out` (cleared first).
-    pub fn write(
-        &mut self,
-        out: &mut Vec<u8>,
-        model: &Wmm,
-        q: &[f64],
-        u: &[f64],
-        torque: &[f64],
-        ns: u64,
-    ) -> Result<(), serde_json::Error> {
+    /// Positions, velocities and efforts at configuration `q`, inputs `u` and torques
+    /// `torque` (empty: no efforts).
+    pub(crate) fn fill(&mut self, model: &Wmm, q: &[f64], u: &[f64], torque: &[f64]) {
         self.position.clear();
         self.velocity.clear();
         self.effort.clear();
@@ -122,6 +114,20 @@ impl JointStates {
                     .push(actuator.and_then(|a| torque.get(a).copied()).unwrap_or(0.0));
             }
         }
+    }
+
+    /// The message of configuration `q`, inputs `u` and torques `torque` (empty: no
+    /// efforts) at log time `ns`, JSON-encoded into `out` (cleared first).
+    pub fn write(
+        &mut self,
+        out: &mut Vec<u8>,
+        model: &Wmm,
+        q: &[f64],
+        u: &[f64],
+        torque: &[f64],
+        ns: u64,
+    ) -> Result<(), serde_json::Error> {
+        self.fill(model, q, u, torque);
         out.clear();
         serde_json::to_writer(
             out,
@@ -136,6 +142,11 @@ impl JointStates {
                 effort: &self.effort,
             },
         )
+    }
+
+    /// The last filled positions, velocities and efforts ([`JointStates::fill`]).
+    pub(crate) fn values(&self) -> [&[f64]; 3] {
+        [&self.position, &self.velocity, &self.effort]
     }
 }
 
@@ -153,6 +164,21 @@ struct JointState<'a> {
     velocity: &'a [f64],
     effort: &'a [f64],
 }
+
+/// Foxglove's `foxglove.Log` (the fields wmm writes; the viewers know it by name).
+pub const LOG_SCHEMA: &str = r#"{
+  "title": "foxglove.Log",
+  "description": "A log message",
+  "type": "object",
+  "properties": {
+    "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+    "level": {"type": "integer", "description": "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"},
+    "message": {"type": "string"},
+    "name": {"type": "string"},
+    "file": {"type": "string"},
+    "line": {"type": "integer"}
+  }
+}"#;
 
 /// JSON schemas of the two messages (the parts wmm writes; Foxglove knows them by name).
 pub const FRAME_TRANSFORMS_SCHEMA: &str = r#"{

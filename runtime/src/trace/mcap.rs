@@ -17,6 +17,7 @@ use mcap::{Writer, records::MessageHeader};
 use super::{
     Event, Sample, TraceError, TraceSink, foxglove,
     metadata::{Metadata, RunRecord},
+    wire::{self, Encoding, Schema},
 };
 use crate::{files::scene::Scene, model::Wmm};
 
@@ -24,21 +25,6 @@ pub const STATE_TOPIC: &str = "/wmm/state";
 pub const EVENTS_TOPIC: &str = "/wmm/events";
 /// The events again as `foxglove.Log` messages, for the viewers' log panels.
 pub const LOG_TOPIC: &str = "/wmm/log";
-
-/// Foxglove's `foxglove.Log` (the fields wmm writes; the viewers know it by name).
-const LOG_SCHEMA: &str = r#"{
-  "title": "foxglove.Log",
-  "description": "A log message",
-  "type": "object",
-  "properties": {
-    "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-    "level": {"type": "integer", "description": "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"},
-    "message": {"type": "string"},
-    "name": {"type": "string"},
-    "file": {"type": "string"},
-    "line": {"type": "integer"}
-  }
-}"#;
 
 const STATE_SCHEMA: &str = r#"{
   "title": "wmm.State",
@@ -119,6 +105,8 @@ impl Compression {
 /// or, [`McapTrace::in_background`], on a thread of its own.
 pub struct McapTrace<W: Write + Seek> {
     out: Out<W>,
+    /// The viewers' channels' encoding.
+    encoding: Encoding,
     /// Starts the writing thread at the first tick, when asked for ([`McapTrace::in_background`]).
     spawn: Option<Spawn<W>>,
     state: u16,
@@ -152,6 +140,8 @@ struct Foxglove {
     /// set-point's; and their poses, reused from tick to tick.
     pairs: Vec<(String, String)>,
     poses: Vec<nalgebra::Isometry3<f64>>,
+    /// `/tf` in Protobuf, kept from tick to tick (None: JSON).
+    protobuf: Option<wire::Transforms>,
     /// The moving joints, indices into the description's.
     moving: Vec<usize>,
     frames: Vec<nalgebra::Isometry3<f64>>,
@@ -303,18 +293,17 @@ fn err(e: impl std::error::Error) -> TraceError {
     TraceError(text)
 }
 
-/// A JSON channel on `topic` with the JSON schema `schema` named `name`; its id.
+/// A channel on `topic` with `schema`; its id.
 fn channel<W: Write + Seek>(
     writer: &mut Writer<W>,
-    name: &str,
-    schema: &str,
+    schema: &Schema,
     topic: &str,
 ) -> Result<u16, TraceError> {
-    let schema = writer
-        .add_schema(name, "jsonschema", schema.as_bytes())
+    let id = writer
+        .add_schema(&schema.name, &schema.encoding, &schema.data)
         .map_err(err)?;
     writer
-        .add_channel(schema, topic, "json", &BTreeMap::new())
+        .add_channel(id, topic, &schema.message_encoding, &BTreeMap::new())
         .map_err(err)
 }
 
@@ -333,6 +322,17 @@ impl<W: Write + Seek> McapTrace<W> {
         metadata: &Metadata,
         compression: Compression,
     ) -> Result<Self, TraceError> {
+        Self::encoded(out, metadata, compression, Encoding::Json)
+    }
+
+    /// [`McapTrace::compressed`] with the viewers' channels (Foxglove's, the ROS messages) in
+    /// `encoding` ([`wire`]).
+    pub fn encoded(
+        out: W,
+        metadata: &Metadata,
+        compression: Compression,
+        encoding: Encoding,
+    ) -> Result<Self, TraceError> {
         let mut writer = mcap::WriteOptions::new()
             .compression(compression.mcap())
             .compression_threads(0)
@@ -341,9 +341,17 @@ impl<W: Write + Seek> McapTrace<W> {
             .compression_level(1)
             .create(out)
             .map_err(err)?;
-        let state = channel(&mut writer, "wmm.State", STATE_SCHEMA, STATE_TOPIC)?;
-        let events = channel(&mut writer, "wmm.Event", EVENT_SCHEMA, EVENTS_TOPIC)?;
-        let log = channel(&mut writer, "foxglove.Log", LOG_SCHEMA, LOG_TOPIC)?;
+        let state = channel(
+            &mut writer,
+            &Schema::json("wmm.State", STATE_SCHEMA),
+            STATE_TOPIC,
+        )?;
+        let events = channel(
+            &mut writer,
+            &Schema::json("wmm.Event", EVENT_SCHEMA),
+            EVENTS_TOPIC,
+        )?;
+        let log = channel(&mut writer, &Schema::log(encoding), LOG_TOPIC)?;
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: super::metadata::RECORD.into(),
@@ -352,6 +360,7 @@ impl<W: Write + Seek> McapTrace<W> {
             .map_err(err)?;
         Ok(McapTrace {
             out: Out::Here(Box::new(writer)),
+            encoding,
             spawn: None,
             state,
             events,
@@ -373,19 +382,24 @@ impl<W: Write + Seek> McapTrace<W> {
     /// (`/joint_states`): the trace then opens and animates in Foxglove's 3D panel.
     pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
         let description = crate::files::description::describe(model).map_err(TraceError)?;
+        let e = self.encoding;
         let urdf = channel(
             self.here()?,
-            "std_msgs/msg/String",
-            foxglove::STRING_SCHEMA,
+            &Schema::string(e),
             foxglove::ROBOT_DESCRIPTION_TOPIC,
         )?;
-        let data =
-            serde_json::to_vec(&serde_json::json!({"data": description.urdf})).map_err(err)?;
+        let mut data = Vec::new();
+        match e {
+            Encoding::Json => {
+                serde_json::to_writer(&mut data, &serde_json::json!({"data": description.urdf}))
+                    .map_err(err)?;
+            }
+            Encoding::Protobuf => wire::string(&mut data, &description.urdf).map_err(err)?,
+        }
         self.write(urdf, 0.0, &data)?;
         let tf_static = channel(
             self.here()?,
-            "foxglove.FrameTransforms",
-            foxglove::FRAME_TRANSFORMS_SCHEMA,
+            &Schema::frame_transforms(e),
             foxglove::TF_STATIC_TOPIC,
         )?;
         let (fixed, moving): (Vec<usize>, Vec<usize>) =
@@ -400,14 +414,20 @@ impl<W: Write + Seek> McapTrace<W> {
             .iter()
             .map(|&k| description.joints[k].at(model, home))
             .collect();
-        let mut data = Vec::new();
-        foxglove::write_frame_transforms(&mut data, &statics, &poses, self.log_time(0.0))
-            .map_err(err)?;
+        let start = self.log_time(0.0);
+        match e {
+            Encoding::Json => {
+                foxglove::write_frame_transforms(&mut data, &statics, &poses, start)
+                    .map_err(err)?;
+            }
+            Encoding::Protobuf => wire::Transforms::new(&statics)
+                .write(&mut data, &poses, start)
+                .map_err(err)?,
+        }
         self.write(tf_static, 0.0, &data)?;
         let tf = channel(
             self.here()?,
-            "foxglove.FrameTransforms",
-            foxglove::FRAME_TRANSFORMS_SCHEMA,
+            &Schema::frame_transforms(e),
             foxglove::TF_TOPIC,
         )?;
         let world = foxglove::WORLD_FRAME.to_string();
@@ -416,12 +436,10 @@ impl<W: Write + Seek> McapTrace<W> {
         pairs.push((world, foxglove::SET_POINT_FRAME.to_string()));
         let scene_channel = channel(
             self.here()?,
-            "foxglove.SceneUpdate",
-            foxglove::SCENE_UPDATE_SCHEMA,
+            &Schema::scene_update(e),
             foxglove::SCENE_TOPIC,
         )?;
         // One scene message: the boards and obstacles, then the robot's entities.
-        let start = self.log_time(0.0);
         let mut update = foxglove::static_scene(scene, start);
         if let (Some(all), serde_json::Value::Array(robot)) = (
             update["entities"].as_array_mut(),
@@ -429,12 +447,17 @@ impl<W: Write + Seek> McapTrace<W> {
         ) {
             all.extend(robot);
         }
-        let data = serde_json::to_vec(&update).map_err(err)?;
+        match e {
+            Encoding::Json => {
+                data.clear();
+                serde_json::to_writer(&mut data, &update).map_err(err)?;
+            }
+            Encoding::Protobuf => wire::scene_update(&mut data, update).map_err(err)?,
+        }
         self.write(scene_channel, 0.0, &data)?;
         let joint_states = channel(
             self.here()?,
-            "sensor_msgs/msg/JointState",
-            foxglove::JOINT_STATE_SCHEMA,
+            &Schema::joint_state(e),
             foxglove::JOINT_STATES_TOPIC,
         )?;
         let named = super::named::Named::new(
@@ -445,9 +468,14 @@ impl<W: Write + Seek> McapTrace<W> {
                 .collect(),
         );
         let schema = named.schema();
-        let plot = channel(self.here()?, "wmm.Plot", &schema, super::named::PLOT_TOPIC)?;
+        let plot = channel(
+            self.here()?,
+            &Schema::json("wmm.Plot", &schema),
+            super::named::PLOT_TOPIC,
+        )?;
         self.plot = Some((plot, named));
         self.foxglove = Some(Foxglove {
+            protobuf: (e == Encoding::Protobuf).then(|| wire::Transforms::new(&pairs)),
             poses: vec![nalgebra::Isometry3::identity(); pairs.len()],
             pairs,
             moving,
@@ -579,15 +607,29 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         self.start()?;
         let data = serde_json::to_vec(event).map_err(err)?;
         self.write(self.events, event.t, &data)?;
-        let log = serde_json::json!({
-            "timestamp": foxglove::stamp(self.log_time(event.t)),
-            "level": log_level(event) as u8,
-            "message": super::timeline::event_line(event).trim(),
-            "name": "wmm",
-            "file": self.mission_file,
-            "line": 0,
-        });
-        let data = serde_json::to_vec(&log).map_err(err)?;
+        let (ns, line) = (self.log_time(event.t), super::timeline::event_line(event));
+        let mut data = Vec::new();
+        match self.encoding {
+            Encoding::Json => {
+                let log = serde_json::json!({
+                    "timestamp": foxglove::stamp(ns),
+                    "level": log_level(event) as u8,
+                    "message": line.trim(),
+                    "name": "wmm",
+                    "file": self.mission_file,
+                    "line": 0,
+                });
+                serde_json::to_writer(&mut data, &log).map_err(err)?;
+            }
+            Encoding::Protobuf => wire::log(
+                &mut data,
+                ns,
+                log_level(event) as i32,
+                line.trim(),
+                &self.mission_file,
+            )
+            .map_err(err)?,
+        }
         self.write(self.log, event.t, &data)
     }
 
@@ -621,9 +663,14 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
                     crate::model::coordinates::frame_of(op, &sample.xi_ref, &tool)
                 });
             let mut tf = std::mem::take(&mut fg.buffer);
-            foxglove::write_frame_transforms(&mut tf, &fg.pairs, &fg.poses, ns).map_err(err)?;
+            let encoded = match &mut fg.protobuf {
+                None => {
+                    foxglove::write_frame_transforms(&mut tf, &fg.pairs, &fg.poses, ns).map_err(err)
+                }
+                Some(pb) => pb.write(&mut tf, &fg.poses, ns).map_err(err),
+            };
             let tf_id = fg.tf;
-            let written = self.write(tf_id, sample.t, &tf);
+            let written = encoded.and_then(|()| self.write(tf_id, sample.t, &tf));
             if let Some(fg) = &mut self.foxglove {
                 fg.buffer = tf;
             }
@@ -642,11 +689,19 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         }
         if let Some(fg) = &mut self.foxglove {
             let mut js = std::mem::take(&mut fg.buffer);
-            fg.joints
-                .write(&mut js, &fg.model, &sample.q, &sample.u, &sample.torque, ns)
-                .map_err(err)?;
+            let encoded = if fg.protobuf.is_some() {
+                fg.joints
+                    .fill(&fg.model, &sample.q, &sample.u, &sample.torque);
+                let [position, velocity, effort] = fg.joints.values();
+                wire::joint_state(&mut js, ns, fg.joints.names(), position, velocity, effort)
+                    .map_err(err)
+            } else {
+                fg.joints
+                    .write(&mut js, &fg.model, &sample.q, &sample.u, &sample.torque, ns)
+                    .map_err(err)
+            };
             let id = fg.joint_states;
-            let written = self.write(id, sample.t, &js);
+            let written = encoded.and_then(|()| self.write(id, sample.t, &js));
             if let Some(fg) = &mut self.foxglove {
                 fg.buffer = js;
             }

@@ -6,6 +6,7 @@ pub mod metadata;
 pub mod named;
 pub mod read;
 pub mod timeline;
+pub mod wire;
 
 pub use timeline::{RunSummary, event_line, timeline};
 pub mod mcap;
