@@ -22,6 +22,7 @@ use wmm_runtime::{
     trace::{
         Event, Sample, TraceError, TraceSink,
         mcap::{Compression, McapTrace},
+        wire::Encoding,
     },
 };
 
@@ -63,11 +64,17 @@ impl Seek for Shared {
 }
 
 /// Writes the run's trace, on this thread or on one of its own (as `wmm run` does); its size.
-fn write(p: &project::Project, run: &Keep, compression: Compression, background: bool) -> usize {
+fn write(
+    p: &project::Project,
+    run: &Keep,
+    compression: Compression,
+    background: bool,
+    encoding: Encoding,
+) -> usize {
     let out = Shared(Arc::new(Mutex::new(Cursor::new(Vec::with_capacity(
         8 << 20,
     )))));
-    let t = McapTrace::compressed(out.clone(), &Default::default(), compression)
+    let t = McapTrace::encoded(out.clone(), &Default::default(), compression, encoding)
         .and_then(|t| t.with_robot(&p.model, p.scene.as_ref()))
         .expect("a trace");
     let mut t = if background { t.in_background() } else { t };
@@ -108,23 +115,30 @@ fn bench(c: &mut Criterion) {
         &wmm_runtime::RunConfig::default(),
     )
     .expect("runs");
-    let none = write(&p, &run, Compression::None, false);
+    let none = write(&p, &run, Compression::None, false, Encoding::Json);
     let mut group = c.benchmark_group("trace");
     group.sample_size(20);
-    for (name, compression, background) in [
-        ("none", Compression::None, false),
-        ("lz4", Compression::Lz4, false),
-        ("zstd", Compression::Zstd, false),
-        ("none_background", Compression::None, true),
-        ("zstd_background", Compression::Zstd, true),
+    let json = Encoding::Json;
+    for (name, compression, background, encoding) in [
+        ("none", Compression::None, false, json),
+        ("lz4", Compression::Lz4, false, json),
+        ("zstd", Compression::Zstd, false, json),
+        ("none_background", Compression::None, true, json),
+        ("zstd_background", Compression::Zstd, true, json),
+        (
+            "zstd_background_protobuf",
+            Compression::Zstd,
+            true,
+            Encoding::Protobuf,
+        ),
     ] {
-        let size = write(&p, &run, compression, background);
+        let size = write(&p, &run, compression, background, encoding);
         eprintln!(
             "push_slide, {name}: {size} bytes ({:.1} % of uncompressed)",
             100.0 * size as f64 / none as f64
         );
         group.bench_function(format!("push_slide_{name}"), |b| {
-            b.iter(|| write(&p, &run, compression, background))
+            b.iter(|| write(&p, &run, compression, background, encoding))
         });
     }
     group.finish();

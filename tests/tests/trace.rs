@@ -516,6 +516,15 @@ fn a_protobuf_trace_carries_the_same_transforms_logs_urdf_and_joint_states() {
         buf.into_inner()
     };
     let (json, pb) = (write(Encoding::Json), write(Encoding::Protobuf));
+    // `wmm trace` and `wmm plot` read both alike: the states, the scene's obstacles, boards
+    // and footprint.
+    let (a, b) = (
+        wmm_runtime::trace::read::read(&json).expect("the JSON trace reads"),
+        wmm_runtime::trace::read::read(&pb).expect("the Protobuf trace reads"),
+    );
+    assert_eq!(a.samples.len(), b.samples.len());
+    assert_eq!((a.obstacles, a.boards), (b.obstacles, b.boards));
+    assert!(a.footprint.is_some() && a.footprint == b.footprint);
     let messages = |bytes: &[u8], topic: &str| -> Vec<(String, String, Vec<u8>)> {
         mcap::MessageStream::new(bytes)
             .expect("stream")

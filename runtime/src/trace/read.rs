@@ -98,8 +98,16 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
                 trace.events.push(e);
             }
             foxglove::SCENE_TOPIC => {
-                let v: serde_json::Value = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
+                // JSON, or Protobuf (`--encoding protobuf`) read into its JSON form.
+                let v: serde_json::Value = if message.channel.message_encoding == "protobuf" {
+                    use ::foxglove::Decode;
+                    ::foxglove::messages::SceneUpdate::decode(message.data.as_ref())
+                        .map_err(|e| e.to_string())
+                        .and_then(|u| serde_json::to_value(u).map_err(|e| e.to_string()))
+                } else {
+                    serde_json::from_slice(&message.data).map_err(|e| e.to_string())
+                }
+                .map_err(|e| bad(format!("a scene message is not valid: {e}")))?;
                 for e in v["entities"].as_array().into_iter().flatten() {
                     let id = e["id"].as_str().unwrap_or_default();
                     if id.starts_with("surface/") {
