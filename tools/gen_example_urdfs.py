@@ -8,7 +8,10 @@ each wrapped by the robot file of the same name), as published robots have them:
   camera fixed off the chain and a tool link.
 - mecanum_gripper_7dof.urdf: a 7-dof arm with a two-finger linkage gripper (Robotiq-like: the
   knuckle `finger_joint` drives, the inner finger mimics it by -1 so that the pad stays
-  parallel; the right finger's joints mimic it off the chain).
+  parallel; the right finger's joints mimic it off the chain). The hand and the fingers are
+  drawn by meshes, binary STL boxes written beside it (meshes/gripper_*.stl, referred to
+  relative to the URDF, as published robots' packages do): a trace packages them
+  (docs/traces.md).
 - telescope_lift.urdf: a lift and a telescoping arm of four collinear prismatic segments, the
   last three mimicking the first (one actuator in reality, Stretch-like), and a wrist yaw.
 - omni_plate_6r.urdf: a base link with a fixed mounting plate, a bracket with a lidar, and a 6R
@@ -21,6 +24,7 @@ wmm takes the chain base_link -> tip as the arm and carries the rest of the tree
     python3 tools/gen_example_urdfs.py
 """
 import pathlib
+import struct
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "examples" / "robots"
@@ -36,10 +40,36 @@ def inertial(mass, com, i):
     )
 
 
-def link(name, mass=None, com=(0, 0, 0), i=(0, 0, 0)):
+def link(name, mass=None, com=(0, 0, 0), i=(0, 0, 0), visual=""):
     if mass is None:
         return f'  <link name="{name}"/>\n'
-    return f'  <link name="{name}">\n{inertial(mass, com, i)}  </link>\n'
+    return f'  <link name="{name}">\n{inertial(mass, com, i)}{visual}  </link>\n'
+
+
+def mesh_visual(filename, xyz, material):
+    return (f'    <visual>\n      <origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="0 0 0"/>\n'
+            f'      <geometry>\n        <mesh filename="{filename}"/>\n      </geometry>\n'
+            f'      <material name="{material}"/>\n    </visual>\n')
+
+
+def box_stl(path, size):
+    """A binary STL of a box of `size` (m) centred on its origin: 12 triangles, outward
+    normals."""
+    hx, hy, hz = (s / 2 for s in size)
+    corner = lambda i: ((hx if i & 1 else -hx), (hy if i & 2 else -hy), (hz if i & 4 else -hz))
+    # Each face by its outward normal and its corners counter-clockwise seen from outside.
+    faces = [((-1, 0, 0), (0, 4, 6, 2)), ((1, 0, 0), (1, 3, 7, 5)), ((0, -1, 0), (0, 1, 5, 4)),
+             ((0, 1, 0), (2, 6, 7, 3)), ((0, 0, -1), (0, 2, 3, 1)), ((0, 0, 1), (4, 5, 7, 6))]
+    data = bytearray(b"wmm example gripper mesh, tools/gen_example_urdfs.py".ljust(80, b" "))
+    data += struct.pack("<I", 2 * len(faces))
+    for n, (a, b, c, d) in faces:
+        for tri in ((a, b, c), (a, c, d)):
+            data += struct.pack("<3f", *n)
+            for k in tri:
+                data += struct.pack("<3f", *corner(k))
+            data += struct.pack("<H", 0)
+    path.parent.mkdir(exist_ok=True)
+    path.write_bytes(bytes(data))
 
 
 def joint(name, kind, parent, child, xyz, rpy=(0, 0, 0), axis=None, limit=None, mimic=None):
@@ -114,11 +144,18 @@ def torso_7dof():
 
 def mecanum_gripper_7dof():
     s = header("mecanum_gripper_7dof", "A 7-dof arm with a two-finger linkage gripper.")
+    s += '  <material name="gripper_grey"><color rgba="0.6 0.6 0.65 1"/></material>\n'
+    s += '  <material name="pad_black"><color rgba="0.1 0.1 0.1 1"/></material>\n'
+    box_stl(OUT / "meshes" / "gripper_hand.stl", (0.05, 0.1, 0.06))
+    box_stl(OUT / "meshes" / "gripper_finger.stl", (0.012, 0.012, 0.02))
+    box_stl(OUT / "meshes" / "gripper_pad.stl", (0.02, 0.006, 0.02))
+    finger = lambda z: mesh_visual("meshes/gripper_finger.stl", (0.0, 0.0, z), "gripper_grey")
     s += link("base_link", 2.0, (0.0, 0.0, 0.03), (0.01, 0.01, 0.01))
     arm, last = seven_dof("base_link", (0.0, 0.0, 0.1))
     s += arm
     s += joint("hand_joint", "fixed", last, "hand", (0.0, 0.0, 0.1))
-    s += link("hand", 0.6, (0.0, 0.0, 0.03), (0.001, 0.001, 0.0008))
+    s += link("hand", 0.6, (0.0, 0.0, 0.03), (0.001, 0.001, 0.0008),
+              mesh_visual("meshes/gripper_hand.stl", (0.0, 0.0, 0.03), "gripper_grey"))
     # The linkage: each side's outer knuckle turns by the driven angle, its inner finger by
     # minus that angle, so the pad translates on an arc and stays parallel.
     grip = (0.0, 0.8, 2.0, 20.0)
@@ -127,17 +164,19 @@ def mecanum_gripper_7dof():
         s += joint(knuckle, "revolute", "hand", f"{side}_outer_knuckle", (0.0, y, 0.06),
                    axis=(sign, 0, 0), limit=grip,
                    mimic=None if side == "left" else ("finger_joint", 1.0, 0.0))
-        s += link(f"{side}_outer_knuckle", 0.05, (0.0, 0.0, 0.02), (2e-5, 2e-5, 1e-5))
+        s += link(f"{side}_outer_knuckle", 0.05, (0.0, 0.0, 0.02), (2e-5, 2e-5, 1e-5), finger(0.02))
         s += joint(f"{side}_outer_finger_joint", "fixed", f"{side}_outer_knuckle",
                    f"{side}_outer_finger", (0.0, 0.0, 0.04))
-        s += link(f"{side}_outer_finger", 0.03, (0.0, 0.0, 0.01), (1e-5, 1e-5, 5e-6))
+        s += link(f"{side}_outer_finger", 0.03, (0.0, 0.0, 0.01), (1e-5, 1e-5, 5e-6), finger(0.01))
         s += joint(f"{side}_inner_finger_joint", "revolute", f"{side}_outer_finger",
                    f"{side}_inner_finger", (0.0, 0.0, 0.02), axis=(sign, 0, 0),
                    limit=(-0.8, 0.0, 2.0, 20.0), mimic=("finger_joint", -1.0, 0.0))
-        s += link(f"{side}_inner_finger", 0.03, (0.0, 0.0, 0.015), (1e-5, 1e-5, 5e-6))
+        s += link(f"{side}_inner_finger", 0.03, (0.0, 0.0, 0.015), (1e-5, 1e-5, 5e-6),
+                  finger(0.015))
         s += joint(f"{side}_pad_joint", "fixed", f"{side}_inner_finger", f"{side}_pad",
                    (0.0, -sign * 0.005, 0.03))
-        s += link(f"{side}_pad", 0.01, (0.0, 0.0, 0.0), (1e-6, 1e-6, 1e-6))
+        s += link(f"{side}_pad", 0.01, (0.0, 0.0, 0.0), (1e-6, 1e-6, 1e-6),
+                  mesh_visual("meshes/gripper_pad.stl", (0.0, 0.0, 0.0), "pad_black"))
     s += "</robot>\n"
     (OUT / "mecanum_gripper_7dof.urdf").write_text(s)
 

@@ -2,7 +2,7 @@
 """Loads a wmm trace written with `--encoding protobuf` in Rerun's own MCAP reader and checks
 what Rerun makes of it.
 
-    python3 tools/rerun_check.py TRACE.mcap
+    python3 tools/rerun_check.py TRACE.mcap [--meshes N]
 
 Rerun (`pip install rerun-sdk`, its `rerun.chunk.McapReader`, the reader behind
 `rerun mcap convert` and the viewer) decodes the trace with its own decoders. The check wants:
@@ -10,12 +10,16 @@ the TF tree as Rerun's `Transform3D` rows, every link of the URDF on `/robot_des
 child frame in one tree from `odom`, a `/tf` row for each moving frame at every tick, and the
 tool, composed through Rerun's last transforms, where `/wmm/state` says the end-effector is
 (to 1e-4 m: Rerun keeps transforms in 32-bit floats); the URDF's geometry as Rerun entities;
-the events as `TextLog`; the joint states as scalars. CI runs it on a shipped mission's trace.
+the events as `TextLog`; the joint states as scalars; every mesh the trace packaged (a
+`file://` URL in the URDF, docs/traces.md) loaded by Rerun as that link's `Asset3D`, the very
+bytes of the file (`--meshes N`: and N of them). CI runs it on shipped missions' traces.
 """
 
 import json
 import math
+import pathlib
 import sys
+import urllib.parse
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -42,14 +46,21 @@ def quat_mul(a, b):
 
 
 def main():
-    if len(sys.argv) != 2:
+    args = sys.argv[1:]
+    expect_meshes = None
+    if len(args) == 3 and args[1] == "--meshes":
+        expect_meshes = int(args[2])
+        args = args[:1]
+    if len(args) != 1:
         sys.exit(__doc__)
-    path = sys.argv[1]
+    path = args[0]
     errors = []
     # What wmm wrote, read with the mcap package: the URDF (ROS 2 CDR string), the last state.
     urdf, last_state, ticks = None, None, 0
     with open(path, "rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages():
+        reader = make_reader(f)
+        attached = {a.name: a.data for a in reader.iter_attachments()}
+        for schema, channel, message in reader.iter_messages():
             if channel.topic == "/robot_description":
                 if channel.message_encoding != "cdr":
                     sys.exit(f"/robot_description is {channel.message_encoding}: write the trace with --encoding protobuf")
@@ -64,10 +75,14 @@ def main():
 
     # What Rerun made of it.
     parents, last, tf_rows, entities, logs, scalars = {}, {}, 0, set(), 0, 0
+    assets = {}
     for chunk in rc.McapReader(path).stream():
         entities.add(chunk.entity_path)
         batch = chunk.to_record_batch()
         names = batch.schema.names
+        if "Asset3D:blob" in names:
+            blob = batch.column("Asset3D:blob").to_pylist()[0]
+            assets[chunk.entity_path] = bytes(blob[0]) if blob else b""
         if "TextLog:text" in names:
             logs += chunk.num_rows
         if any(n.startswith("Scalars:") for n in names):
@@ -112,6 +127,26 @@ def main():
     if at != "odom" or err > 1e-4:
         errors.append(f"the tool through Rerun's tree at {pos.tolist()}, the state says {xi[:3]}: {err:.2e} m")
     geometry = [e for e in entities if "visual_geometries" in e or "collision_geometries" in e]
+    # Every mesh the trace packaged (a file:// URL): Rerun loaded that very file as the link's
+    # visual.
+    root = ET.fromstring(urdf)
+    meshes = 0
+    for link in root.iter("link"):
+        for k, visual in enumerate(link.findall("visual")):
+            mesh = visual.find("geometry/mesh")
+            if mesh is None or not mesh.get("filename", "").startswith("file://"):
+                continue
+            meshes += 1
+            file = urllib.parse.unquote(mesh.get("filename")[len("file://"):])
+            entity = f"/{root.get('name')}/visual_geometries/{link.get('name')}/visual_{k}"
+            if entity not in assets:
+                errors.append(f"Rerun has no mesh for {entity} ({file})")
+            elif assets[entity] != pathlib.Path(file).read_bytes():
+                errors.append(f"Rerun's mesh for {entity} is not the bytes of {file}")
+            elif attached.get(mesh.get("filename")) != assets[entity]:
+                errors.append(f"Rerun's mesh for {entity} is not the trace's attachment {mesh.get('filename')}")
+    if expect_meshes is not None and meshes != expect_meshes:
+        errors.append(f"{meshes} packaged meshes in the URDF, {expect_meshes} expected")
     if not geometry:
         errors.append("Rerun drew no geometry from the URDF")
     if not logs:
@@ -125,7 +160,8 @@ def main():
     print(
         f"ok: Rerun decoded {len(parents)} frames in one tree from odom (the URDF's {len(links)} links "
         f"among them), {tf_rows} /tf rows for {ticks} ticks, the tool {err:.1e} m from the state, "
-        f"{len(geometry)} URDF geometry entities, {logs} log lines, {scalars} joint-state rows"
+        f"{len(geometry)} URDF geometry entities ({meshes} meshes from the trace's assets, "
+        f"byte for byte), {logs} log lines, {scalars} joint-state rows"
     )
 
 

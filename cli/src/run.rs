@@ -14,6 +14,10 @@ use wmm_runtime::{
     RunConfig,
     backend::sim::{Sim, SimConfig},
     backend::{Backend, Kinematic},
+    files::{
+        description::{Description, describe},
+        meshes,
+    },
     run::Progress,
     trace::{
         self, NoTrace, RunOutcome, TraceSink,
@@ -389,6 +393,51 @@ pub fn run(
     traced(&l, file, trace_path, backend.as_mut(), limits)
 }
 
+/// The robot's description for the trace at `trace_path`: a URDF arm's local meshes copied
+/// into `TRACE.assets/` beside it and referred to there by their `file://` URLs (a warning for
+/// each one that is not there: the trace refers to it as the URDF writes it).
+fn described(
+    l: &load::Loaded,
+    trace_path: &Path,
+) -> Result<(Description, Vec<meshes::Asset>), String> {
+    let mut d = describe(&l.model)?;
+    let Some(u) = &l.model.urdf else {
+        return Ok((d, Vec::new()));
+    };
+    let urdf_path = l
+        .robot_path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&u.file);
+    let urdf_dir = urdf_path.parent().unwrap_or(Path::new("."));
+    let dir = trace_path.with_extension("assets");
+    let packaged = meshes::package(&d.urdf, &u.text, urdf_dir, &dir).map_err(|e| {
+        format!(
+            "cannot copy the URDF's meshes into `{}`: {e}",
+            dir.display()
+        )
+    })?;
+    for m in &packaged.missing {
+        eprintln!(
+            "warning: the mesh `{}` of {}:{} is not there (no file {}): the trace refers to it \
+             as written, and a viewer will not draw it",
+            m.written,
+            urdf_path.display(),
+            m.line,
+            m.path.display()
+        );
+    }
+    if let Some(a) = packaged.assets.first() {
+        eprintln!(
+            "meshes: {} copied into {}",
+            packaged.assets.len(),
+            a.copy.parent().unwrap_or(&dir).display()
+        );
+    }
+    d.urdf = packaged.urdf;
+    Ok((d, packaged.assets))
+}
+
 /// Runs the loaded mission on `backend`, recording its trace into `trace_path`; prints the
 /// timeline, then the trace's path on standard error.
 fn traced(
@@ -431,8 +480,15 @@ fn traced(
         parameters: parameters(&l.mission),
         start_unix_ns: Some(start_unix_ns()),
     };
+    let (description, assets) = match described(l, trace_path) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Exit::Io;
+        }
+    };
     let mut sink = match McapTrace::encoded(out, &metadata, limits.compression, limits.encoding)
-        .and_then(|t| t.with_robot(&l.model, l.scene.as_ref()))
+        .and_then(|t| t.with_description(&l.model, l.scene.as_ref(), description, &assets))
         .map(|t| {
             t.with_cap(limits.max_trace_mb.saturating_mul(1_000_000))
                 .in_background()

@@ -431,6 +431,141 @@ fn robot_urdf_writes_the_robot_as_a_urdf_tree() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// The URDF `/robot_description` holds in the (JSON) trace `bytes`.
+fn trace_urdf(bytes: &[u8]) -> String {
+    for m in mcap::MessageStream::new(bytes).expect("readable") {
+        let m = m.expect("a message");
+        if m.channel.topic == "/robot_description" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+            return v["data"].as_str().expect("a string").to_string();
+        }
+    }
+    panic!("no /robot_description")
+}
+
+/// Every `<mesh filename>` of `urdf`.
+fn mesh_filenames(urdf: &str) -> Vec<String> {
+    let doc = roxmltree::Document::parse(urdf).expect("the URDF parses");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("mesh"))
+        .map(|n| n.attribute("filename").expect("a filename").to_string())
+        .collect()
+}
+
+#[test]
+fn a_urdf_arms_local_meshes_are_packaged_beside_the_trace_and_in_it() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-meshes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trace = dir.join("reach.mcap");
+    let out = wmm(&[
+        "run",
+        "missions/gripper_reach.wmm",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let assets = dir
+        .join("reach.assets")
+        .canonicalize()
+        .expect("the assets' folder");
+    assert!(
+        text(&out.stderr).contains(&format!("meshes: 3 copied into {}", assets.display())),
+        "{}",
+        text(&out.stderr)
+    );
+    let meshes = root().join("examples/robots/meshes");
+    let names = ["gripper_finger.stl", "gripper_hand.stl", "gripper_pad.stl"];
+    let mut copied: Vec<String> = std::fs::read_dir(&assets)
+        .expect("listed")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    copied.sort();
+    assert_eq!(copied, names);
+    for name in names {
+        assert_eq!(
+            std::fs::read(assets.join(name)).expect("copy"),
+            std::fs::read(meshes.join(name)).expect("original"),
+            "{name}"
+        );
+    }
+    // The URDF refers to the copies by their absolute URLs: the hand, three links a finger,
+    // a pad, on each side.
+    let bytes = std::fs::read(&trace).expect("trace written");
+    let refs = mesh_filenames(&trace_urdf(&bytes));
+    assert_eq!(refs.len(), 9, "{refs:?}");
+    for r in &refs {
+        let path = r.strip_prefix("file://").expect("a file URL");
+        assert!(
+            std::path::Path::new(path).starts_with(&assets) && std::path::Path::new(path).is_file(),
+            "{r}"
+        );
+    }
+    // And the file carries them as attachments, named by those URLs.
+    let summary = mcap::Summary::read(&bytes)
+        .expect("readable")
+        .expect("summary");
+    let mut attached: Vec<(String, String, Vec<u8>)> = summary
+        .attachment_indexes
+        .iter()
+        .map(|i| {
+            let a = mcap::read::attachment(&bytes, i).expect("an attachment");
+            (a.name, a.media_type, a.data.into_owned())
+        })
+        .collect();
+    attached.sort();
+    assert_eq!(attached.len(), 3);
+    for ((url, media, data), name) in attached.iter().zip(names) {
+        assert_eq!(url, &format!("file://{}", assets.join(name).display()));
+        assert_eq!(media, "model/stl");
+        assert_eq!(data, &std::fs::read(meshes.join(name)).expect("original"));
+        assert!(refs.contains(url), "{url}");
+    }
+    // The same robot with its meshes' folder gone: a warning for each, the line of the URDF
+    // that names it, the run as before, the trace referring to them as written.
+    let robot = dir.join("robot");
+    std::fs::create_dir_all(&robot).expect("robot dir");
+    for f in ["mecanum_gripper_7dof.ron", "mecanum_gripper_7dof.urdf"] {
+        std::fs::copy(root().join("examples/robots").join(f), robot.join(f)).expect("copy");
+    }
+    let mission = std::fs::read_to_string(root().join("missions/gripper_reach.wmm"))
+        .expect("mission")
+        .replace(
+            "../examples/robots/mecanum_gripper_7dof.ron",
+            "robot/mecanum_gripper_7dof.ron",
+        );
+    std::fs::write(dir.join("reach.wmm"), mission).expect("write");
+    let lost = dir.join("lost.mcap");
+    let out = wmm(&[
+        "run",
+        dir.join("reach.wmm").to_str().expect("utf-8"),
+        "--trace",
+        lost.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let urdf = std::fs::read_to_string(robot.join("mecanum_gripper_7dof.urdf")).expect("urdf");
+    let line = urdf
+        .lines()
+        .position(|l| l.contains("meshes/gripper_hand.stl"))
+        .expect("the hand's mesh")
+        + 1;
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "warning: the mesh `meshes/gripper_hand.stl` of {}:{line} is not there",
+            robot.join("mecanum_gripper_7dof.urdf").display()
+        )),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("warning: the mesh").count(), 3, "{stderr}");
+    assert!(!dir.join("lost.assets").exists());
+    let refs = mesh_filenames(&trace_urdf(&std::fs::read(&lost).expect("trace")));
+    assert!(
+        refs.iter().all(|r| r.starts_with("meshes/gripper_")),
+        "{refs:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn run_takes_a_traces_encoding_by_name() {
     let trace = std::env::temp_dir().join(format!("wmm-cli-pb-{}.mcap", std::process::id()));

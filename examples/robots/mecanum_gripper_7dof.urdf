@@ -1,6 +1,8 @@
 <?xml version="1.0"?>
 <!-- A 7-dof arm with a two-finger linkage gripper. Written by tools/gen_example_urdfs.py. -->
 <robot name="mecanum_gripper_7dof">
+  <material name="gripper_grey"><color rgba="0.6 0.6 0.65 1"/></material>
+  <material name="pad_black"><color rgba="0.1 0.1 0.1 1"/></material>
   <link name="base_link">
     <inertial>
       <origin xyz="0.0 0.0 0.03" rpy="0 0 0"/>
@@ -117,6 +119,13 @@
       <mass value="0.6"/>
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0008"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.03" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_hand.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="finger_joint" type="revolute">
     <parent link="hand"/>
@@ -131,6 +140,13 @@
       <mass value="0.05"/>
       <inertia ixx="2e-05" ixy="0" ixz="0" iyy="2e-05" iyz="0" izz="1e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.02" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="left_outer_finger_joint" type="fixed">
     <parent link="left_outer_knuckle"/>
@@ -143,6 +159,13 @@
       <mass value="0.03"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="5e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.01" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="left_inner_finger_joint" type="revolute">
     <parent link="left_outer_finger"/>
@@ -158,6 +181,13 @@
       <mass value="0.03"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="5e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.015" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="left_pad_joint" type="fixed">
     <parent link="left_inner_finger"/>
@@ -170,6 +200,13 @@
       <mass value="0.01"/>
       <inertia ixx="1e-06" ixy="0" ixz="0" iyy="1e-06" iyz="0" izz="1e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_pad.stl"/>
+      </geometry>
+      <material name="pad_black"/>
+    </visual>
   </link>
   <joint name="right_outer_knuckle_joint" type="revolute">
     <parent link="hand"/>
@@ -185,6 +222,13 @@
       <mass value="0.05"/>
       <inertia ixx="2e-05" ixy="0" ixz="0" iyy="2e-05" iyz="0" izz="1e-05"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.02" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="right_outer_finger_joint" type="fixed">
     <parent link="right_outer_knuckle"/>
@@ -197,6 +241,13 @@
       <mass value="0.03"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="5e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.01" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="right_inner_finger_joint" type="revolute">
     <parent link="right_outer_finger"/>
@@ -212,6 +263,13 @@
       <mass value="0.03"/>
       <inertia ixx="1e-05" ixy="0" ixz="0" iyy="1e-05" iyz="0" izz="5e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.015" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_finger.stl"/>
+      </geometry>
+      <material name="gripper_grey"/>
+    </visual>
   </link>
   <joint name="right_pad_joint" type="fixed">
     <parent link="right_inner_finger"/>
@@ -224,5 +282,12 @@
       <mass value="0.01"/>
       <inertia ixx="1e-06" ixy="0" ixz="0" iyy="1e-06" iyz="0" izz="1e-06"/>
     </inertial>
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <geometry>
+        <mesh filename="meshes/gripper_pad.stl"/>
+      </geometry>
+      <material name="pad_black"/>
+    </visual>
   </link>
 </robot>

@@ -5,6 +5,7 @@
 pub mod codes;
 pub mod description;
 pub mod input;
+pub mod meshes;
 pub mod project;
 pub mod robot;
 pub mod ron;

@@ -380,9 +380,36 @@ impl<W: Write + Seek> McapTrace<W> {
     /// Adds Foxglove's channels for `model` among `scene`: its URDF (`/robot_description`),
     /// its TF tree (`/tf`, `/tf_static`), the scene (`/scene`) and the joint states
     /// (`/joint_states`): the trace then opens and animates in Foxglove's 3D panel.
-    pub fn with_robot(mut self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
+    pub fn with_robot(self, model: &Wmm, scene: Option<&Scene>) -> Result<Self, TraceError> {
         let description = crate::files::description::describe(model).map_err(TraceError)?;
-        let e = self.encoding;
+        self.with_description(model, scene, description, &[])
+    }
+
+    /// [`McapTrace::with_robot`] with `description` (the model's, its meshes perhaps
+    /// packaged beside the trace: [`crate::files::meshes::package`]), each of `assets` also
+    /// attached to the file (named by its copy's URL, so that the trace alone carries them).
+    pub fn with_description(
+        mut self,
+        model: &Wmm,
+        scene: Option<&Scene>,
+        description: crate::files::description::Description,
+        assets: &[crate::files::meshes::Asset],
+    ) -> Result<Self, TraceError> {
+        let (e, epoch) = (self.encoding, self.epoch_ns);
+        for a in assets {
+            let data = std::fs::read(&a.copy).map_err(|e| {
+                TraceError(format!("cannot read the mesh `{}`: {e}", a.copy.display()))
+            })?;
+            self.here()?
+                .attach(&mcap::Attachment {
+                    log_time: epoch,
+                    create_time: epoch,
+                    name: a.url.clone(),
+                    media_type: crate::files::meshes::media_type(&a.copy).to_string(),
+                    data: data.into(),
+                })
+                .map_err(err)?;
+        }
         let urdf = channel(
             self.here()?,
             &Schema::string(e),
