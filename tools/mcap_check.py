@@ -48,7 +48,9 @@ def main() -> int:
 
         last_state, events, prev_t = None, [], -1.0
         for _, channel, message in reader.iter_messages(log_time_order=True):
-            body = json.loads(message.data)
+            # JSON channels decoded (wmm's own always are; Foxglove's and the ROS messages are
+            # Protobuf and CDR unless the trace was written with --encoding json).
+            body = json.loads(message.data) if channel.message_encoding == "json" else None
             if message.log_time / 1e9 + 1e-12 < prev_t:
                 print("error: messages are not in time order")
                 return 1

@@ -431,11 +431,18 @@ fn robot_urdf_writes_the_robot_as_a_urdf_tree() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// The URDF `/robot_description` holds in the (JSON) trace `bytes`.
+/// The URDF `/robot_description` holds in the trace `bytes`: a `std_msgs/String` in CDR (a
+/// 4-byte encapsulation header, the length with its NUL, the text), or JSON.
 fn trace_urdf(bytes: &[u8]) -> String {
     for m in mcap::MessageStream::new(bytes).expect("readable") {
         let m = m.expect("a message");
         if m.channel.topic == "/robot_description" {
+            if m.channel.message_encoding == "cdr" {
+                let n = u32::from_le_bytes(m.data[4..8].try_into().expect("4 bytes")) as usize;
+                return std::str::from_utf8(&m.data[8..8 + n - 1])
+                    .expect("UTF-8")
+                    .to_string();
+            }
             let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
             return v["data"].as_str().expect("a string").to_string();
         }
@@ -540,6 +547,8 @@ fn a_urdf_arms_local_meshes_are_packaged_beside_the_trace_and_in_it() {
         dir.join("reach.wmm").to_str().expect("utf-8"),
         "--trace",
         lost.to_str().expect("utf-8"),
+        "--encoding",
+        "json",
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let urdf = std::fs::read_to_string(robot.join("mecanum_gripper_7dof.urdf")).expect("urdf");
@@ -570,30 +579,46 @@ fn a_urdf_arms_local_meshes_are_packaged_beside_the_trace_and_in_it() {
 fn run_takes_a_traces_encoding_by_name() {
     let trace = std::env::temp_dir().join(format!("wmm-cli-pb-{}.mcap", std::process::id()));
     let t = trace.to_str().expect("utf-8");
-    let out = wmm(&[
-        "run",
-        "missions/hello.wmm",
-        "--trace",
-        t,
-        "--encoding",
-        "protobuf",
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    let bytes = std::fs::read(&trace).expect("trace written");
-    std::fs::remove_file(&trace).ok();
-    let summary = mcap::Summary::read(&bytes)
-        .expect("readable")
-        .expect("summary");
-    let encoding = |topic: &str| {
-        summary
-            .channels
-            .values()
-            .find(|c| c.topic == topic)
-            .map(|c| c.message_encoding.clone())
-    };
-    assert_eq!(encoding("/tf").as_deref(), Some("protobuf"));
-    assert_eq!(encoding("/joint_states").as_deref(), Some("cdr"));
-    assert_eq!(encoding("/wmm/state").as_deref(), Some("json"));
+    // Protobuf and CDR by default; JSON throughout when asked; wmm's own channels JSON always.
+    for (flags, viewers, ros) in [
+        (&[][..], "protobuf", "cdr"),
+        (&["--encoding", "protobuf"][..], "protobuf", "cdr"),
+        (&["--encoding", "json"][..], "json", "json"),
+    ] {
+        let mut args = vec!["run", "missions/hello.wmm", "--trace", t];
+        args.extend(flags);
+        let out = wmm(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let bytes = std::fs::read(&trace).expect("trace written");
+        std::fs::remove_file(&trace).ok();
+        let summary = mcap::Summary::read(&bytes)
+            .expect("readable")
+            .expect("summary");
+        let encoding = |topic: &str| {
+            summary
+                .channels
+                .values()
+                .find(|c| c.topic == topic)
+                .map(|c| c.message_encoding.clone())
+        };
+        for topic in ["/tf", "/tf_static", "/scene", "/wmm/log"] {
+            assert_eq!(
+                encoding(topic).as_deref(),
+                Some(viewers),
+                "{flags:?} {topic}"
+            );
+        }
+        for topic in ["/joint_states", "/robot_description"] {
+            assert_eq!(encoding(topic).as_deref(), Some(ros), "{flags:?} {topic}");
+        }
+        for topic in ["/wmm/state", "/wmm/plot", "/wmm/events"] {
+            assert_eq!(
+                encoding(topic).as_deref(),
+                Some("json"),
+                "{flags:?} {topic}"
+            );
+        }
+    }
     let out = wmm(&[
         "run",
         "missions/hello.wmm",

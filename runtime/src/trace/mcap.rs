@@ -716,7 +716,7 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         }
         if let Some(fg) = &mut self.foxglove {
             let mut js = std::mem::take(&mut fg.buffer);
-            let encoded = if fg.protobuf.is_some() {
+            let encoded = if self.encoding == Encoding::Protobuf {
                 fg.joints
                     .fill(&fg.model, &sample.q, &sample.u, &sample.torque);
                 let [position, velocity, effort] = fg.joints.values();
