@@ -17,7 +17,7 @@ pub fn fmt(files: &[PathBuf], check: bool) -> Exit {
             Err(diags) => {
                 eprint!(
                     "{}",
-                    wmm_lang::render(&diags, &file.display().to_string(), &src)
+                    load::rendered(&diags, &file.display().to_string(), &src)
                 );
                 eprintln!(
                     "error: `{}` has syntax errors: not formatted",
@@ -27,6 +27,13 @@ pub fn fmt(files: &[PathBuf], check: bool) -> Exit {
                 continue;
             }
         };
+        if load::is_stdin(file) && !check {
+            // From standard input: the formatted text to standard output, changed or not.
+            match crate::exit::write_stdout(&formatted) {
+                Exit::Success => continue,
+                e => return e,
+            }
+        }
         if formatted == src {
             continue;
         }

@@ -49,9 +49,37 @@ pub fn read_file(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
     std::fs::read(path)
 }
 
-/// Reads a text file: I/O failures exit 4, bytes that are not UTF-8 text are bad input (1).
+/// Whether `path` names standard input (`-`).
+pub fn is_stdin(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Standard input, at most `max` bytes.
+fn read_stdin(max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .take(max + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(std::io::Error::other(format!(
+            "it is more than an input file can be ({} MB)",
+            max >> 20
+        )));
+    }
+    Ok(bytes)
+}
+
+/// Reads a text file (`-`: standard input, a mission's relative paths then relative to the
+/// current folder): I/O failures exit 4, bytes that are not UTF-8 text are bad input (1).
 pub fn read(path: &Path) -> Result<String, Exit> {
-    let bytes = read_file(path, MAX_INPUT_BYTES).map_err(|e| {
+    let bytes = if is_stdin(path) {
+        read_stdin(MAX_INPUT_BYTES)
+    } else {
+        read_file(path, MAX_INPUT_BYTES)
+    }
+    .map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", path.display());
         Exit::Io
     })?;
@@ -74,10 +102,44 @@ pub fn read_referenced(path: &Path) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|e| not_utf8(&e))
 }
 
+/// When diagnostics are in colour (`--color`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Colour {
+    /// On a terminal, unless the `NO_COLOR` environment variable is set (and not empty).
+    Auto,
+    Always,
+    Never,
+}
+
+static COLOURED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+/// Decides, once, whether the diagnostics printed on standard error are in colour.
+pub fn set_colour(choice: Colour) {
+    use std::io::IsTerminal as _;
+    let on = match choice {
+        Colour::Always => true,
+        Colour::Never => false,
+        Colour::Auto => {
+            std::io::stderr().is_terminal()
+                && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+        }
+    };
+    let _ = COLOURED.set(on);
+}
+
+/// Diagnostics rendered for standard error: in colour when [`set_colour`] said so.
+pub fn rendered(diagnostics: &[wmm_lang::Diagnostic], name: &str, src: &str) -> String {
+    if COLOURED.get().copied().unwrap_or(false) {
+        wmm_lang::render_coloured(diagnostics, name, src)
+    } else {
+        wmm_lang::render(diagnostics, name, src)
+    }
+}
+
 fn print(reports: &[FileReport]) {
     for r in reports {
         if !r.diagnostics.is_empty() {
-            eprint!("{}", wmm_lang::render(&r.diagnostics, &r.name, &r.src));
+            eprint!("{}", rendered(&r.diagnostics, &r.name, &r.src));
         }
     }
 }
@@ -129,6 +191,18 @@ pub fn check(
         Some(outline) => Ok((outline.clone(), loaded.warnings())),
         None => Err(failed(file, &loaded)),
     }
+}
+
+/// [`check`] printing nothing: every file's report and the outline, for `wmm check --format
+/// json|sarif`. Only a mission file that cannot be read is an error here (said on standard
+/// error).
+pub fn check_quietly(file: &Path, overrides: &[(String, String)]) -> Result<project::Loaded, Exit> {
+    Ok(project::check(
+        file,
+        read(file)?,
+        overrides,
+        &mut read_referenced,
+    ))
 }
 
 /// Validates a robot file's text into a model, reading the files it refers to (a URDF arm)

@@ -19,7 +19,7 @@ mod trace;
 
 use std::{path::PathBuf, process::ExitCode};
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory as _, Parser, Subcommand};
 use exit::Exit;
 
 #[derive(Debug, Parser)]
@@ -29,6 +29,10 @@ use exit::Exit;
     about = "Script, lint and run reactive missions of wheeled mobile manipulators"
 )]
 struct Cli {
+    /// Colour in the diagnostics: `auto` (on a terminal, unless `NO_COLOR` is set), `always`
+    /// or `never`.
+    #[arg(long, global = true, value_enum, default_value = "auto")]
+    color: load::Colour,
     #[command(subcommand)]
     command: Command,
 }
@@ -37,25 +41,45 @@ struct Cli {
 enum Command {
     /// Check a mission (and the robot it names) without running it; prints every problem.
     Check {
-        /// The mission file (`*.wmm`).
+        /// The mission file (`*.wmm`; `-`: standard input).
         file: PathBuf,
         /// Override a mission parameter: `--set speed=0.2m/s` (repeatable).
         #[arg(long = "set", value_name = "NAME=VALUE", value_parser = run::parse_set)]
         set: Vec<(String, String)>,
+        /// How to report: `human` (rendered on standard error), `json` (one document on
+        /// standard output: every diagnostic with its code, severity, file, line/column
+        /// range, message, labels and help) or `sarif` (SARIF 2.1.0).
+        #[arg(long, value_enum, default_value = "human")]
+        format: check::Format,
     },
     /// Rewrite mission files in the canonical layout (comments kept); `--check` changes
     /// nothing and exits 1 if a file is not formatted.
     Fmt {
-        /// Mission files (`*.wmm`).
+        /// Mission files (`*.wmm`; `-`: standard input, the formatted text on standard output).
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Only report files that are not formatted.
         #[arg(long)]
         check: bool,
     },
+    /// Print a shell's completion script: `source <(wmm completions bash)`, or save it where
+    /// the shell looks (bash's `~/.local/share/bash-completion/completions/wmm`, zsh's
+    /// `_wmm` on `$fpath`, fish's `~/.config/fish/completions/wmm.fish`).
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print wmm's manual page (roff): `wmm man > wmm.1 && man ./wmm.1`; `--out DIR` writes
+    /// it with a page per subcommand (`wmm-check.1`, `wmm-sim-serve.1`, ...).
+    Man {
+        /// Write every page into this folder instead.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Print the mission's state machine as Graphviz DOT, or Mermaid with `--mermaid`.
     Graph {
-        /// The mission file (`*.wmm`).
+        /// The mission file (`*.wmm`; `-`: standard input).
         file: PathBuf,
         /// Mermaid `stateDiagram-v2` instead of DOT.
         #[arg(long)]
@@ -64,7 +88,7 @@ enum Command {
     /// Run a mission on the ideal kinematic backend and print its timeline; with `--trace`, also
     /// record its MCAP trace (to plot or compare beside a `wmm run`'s)
     DryRun {
-        /// The mission file (`*.wmm`).
+        /// The mission file (`*.wmm`; `-`: standard input).
         file: PathBuf,
         /// Write the trace here (none without it)
         #[arg(long, value_name = "OUT.mcap")]
@@ -118,7 +142,7 @@ enum Command {
     /// Run a mission on the built-in simulator (or a remote robot with `--backend`), print its
     /// timeline and record an MCAP trace.
     Run {
-        /// The mission file (`*.wmm`).
+        /// The mission file (`*.wmm`; `-`: standard input).
         file: PathBuf,
         /// Where to write the trace [default: the mission's name with `.mcap`, in the current
         /// directory].
@@ -149,6 +173,10 @@ enum TraceCommand {
     Summary {
         /// The trace (`*.mcap`).
         file: PathBuf,
+        /// Print one JSON document: the metadata, the messages by topic, the ticks, the
+        /// real-time factor, the events by kind, the result.
+        #[arg(long)]
+        json: bool,
     },
     /// Every event, one per line, as the timeline prints them.
     Events {
@@ -220,8 +248,9 @@ fn main() -> ExitCode {
             });
         }
     };
+    load::set_colour(cli.color);
     let exit = match cli.command {
-        Command::Check { file, set } => check::check(&file, &set),
+        Command::Check { file, set, format } => check::check(&file, &set, format),
         Command::Robot {
             file, urdf: true, ..
         } => robot::urdf(&file),
@@ -235,6 +264,38 @@ fn main() -> ExitCode {
         } => robot::robot(&file, json, at.as_deref(), op, dynamics),
         Command::Fmt { files, check } => fmt::fmt(&files, check),
         Command::Graph { file, mermaid } => graph::graph(&file, mermaid),
+        Command::Completions { shell } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "wmm", &mut script);
+            exit::write_stdout(&String::from_utf8_lossy(&script))
+        }
+        Command::Man { out: Some(dir) } => {
+            match std::fs::create_dir_all(&dir)
+                .and_then(|()| clap_mangen::generate_to(Cli::command(), &dir))
+            {
+                Ok(()) => {
+                    eprintln!("manual pages written into {}", dir.display());
+                    Exit::Success
+                }
+                Err(e) => {
+                    eprintln!(
+                        "error: cannot write the manual pages into `{}`: {e}",
+                        dir.display()
+                    );
+                    Exit::Io
+                }
+            }
+        }
+        Command::Man { out: None } => {
+            let mut page = Vec::new();
+            match clap_mangen::Man::new(Cli::command()).render(&mut page) {
+                Ok(()) => exit::write_stdout(&String::from_utf8_lossy(&page)),
+                Err(e) => {
+                    eprintln!("error: cannot write the manual page: {e}");
+                    Exit::Io
+                }
+            }
+        }
         Command::DryRun {
             file,
             trace,
@@ -282,7 +343,7 @@ fn main() -> ExitCode {
             plot::plot(&file, out.as_deref(), compare.as_deref())
         }
         Command::Trace { what } => match what {
-            TraceCommand::Summary { file } => trace::summary(&file),
+            TraceCommand::Summary { file, json } => trace::summary(&file, json),
             TraceCommand::Events { file } => trace::events(&file),
             TraceCommand::Export { file, csv: _, out } => trace::export_csv(&file, out.as_deref()),
         },

@@ -71,25 +71,37 @@ pub struct Limits {
     #[arg(long, value_name = "MB", default_value_t = 1024)]
     pub(crate) max_trace_mb: u64,
     /// With `--trace`: how the trace's chunks are compressed: `zstd`, `lz4` or `none`.
-    #[arg(long, value_name = "KIND", default_value = "zstd", value_parser = parse_compression)]
+    #[arg(long, value_name = "KIND", default_value = "zstd", value_parser = parse_compression())]
     pub(crate) compression: Compression,
     /// With `--trace`: how the viewers' channels are encoded: `protobuf` (Foxglove's schemas
     /// in Protobuf, the ROS messages in CDR: what Foxglove and Rerun both read, and the
     /// smaller and quicker to write), or `json` (readable by any MCAP reader as text). wmm's
     /// own channels (`/wmm/state`, `/wmm/plot`, `/wmm/events`) are JSON either way.
-    #[arg(long, value_name = "KIND", default_value = "protobuf", value_parser = parse_encoding)]
+    #[arg(long, value_name = "KIND", default_value = "protobuf", value_parser = parse_encoding())]
     pub(crate) encoding: Encoding,
+    /// With `run` and `dry-run`: print the run as one JSON document instead of the timeline
+    /// (the mission, robot, backend, period, the result, the final state and configuration,
+    /// every event as the trace records it, the timeline's lines; with a trace, its path and
+    /// the real-time factor).
+    #[arg(long)]
+    pub(crate) json: bool,
     /// Seed of the simulator's sensor noise (same seed, same trace).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub(crate) seed: u64,
 }
 
-fn parse_compression(text: &str) -> Result<Compression, String> {
-    Compression::parse(text)
+/// The compressions by name (their names listed, for the help and the shells' completions).
+fn parse_compression() -> impl clap::builder::TypedValueParser<Value = Compression> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(["zstd", "lz4", "none"])
+        .try_map(|name: String| Compression::parse(&name))
 }
 
-fn parse_encoding(text: &str) -> Result<Encoding, String> {
-    Encoding::parse(text)
+/// The encodings by name (listed likewise).
+fn parse_encoding() -> impl clap::builder::TypedValueParser<Value = Encoding> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(["protobuf", "json"])
+        .try_map(|name: String| Encoding::parse(&name))
 }
 
 pub fn parse_set(text: &str) -> Result<(String, String), String> {
@@ -276,7 +288,7 @@ pub fn dry_run(file: &Path, trace_path: Option<&Path>, limits: &Limits) -> Exit 
     let mut backend = ideal(&l, limits);
     let Some(trace_path) = trace_path else {
         return match execute(&l, backend.as_mut(), &mut NoTrace, limits) {
-            Ok(summary) => match crate::exit::write_stdout(&trace::timeline(&summary)) {
+            Ok(summary) => match crate::exit::write_stdout(&report(&summary, limits, None)) {
                 Exit::Success => exit_for(summary.outcome),
                 failed => failed,
             },
@@ -385,14 +397,59 @@ pub fn run(
     let trace_path = match trace_path {
         Some(p) => p,
         None => {
-            let stem = file
-                .file_stem()
-                .map_or("trace".into(), |s| s.to_string_lossy());
+            let stem = if load::is_stdin(file) {
+                "stdin".into()
+            } else {
+                file.file_stem()
+                    .map_or("trace".into(), |s| s.to_string_lossy())
+            };
             default_path = std::path::PathBuf::from(format!("{stem}.mcap"));
             &default_path
         }
     };
     traced(&l, file, trace_path, backend.as_mut(), limits)
+}
+
+/// What a run prints on standard output: its timeline, or with `--json` one JSON document
+/// (with the trace's path and the run's times when it wrote one).
+fn report(
+    summary: &wmm_runtime::RunSummary,
+    limits: &Limits,
+    traced: Option<(&Path, Option<&RunRecord>)>,
+) -> String {
+    let timeline = trace::timeline(summary);
+    if !limits.json {
+        return timeline;
+    }
+    let mut doc = serde_json::json!({
+        "mission": summary.mission,
+        "robot": summary.robot,
+        "backend": summary.backend,
+        "period_s": summary.period_s,
+        "operational": summary.operational.name(),
+        "weight": match summary.weight {
+            wmm_lang::ir::Weight::Identity => "identity",
+            wmm_lang::ir::Weight::Inertia => "inertia",
+        },
+        "outcome": summary.outcome,
+        "final_state": summary.final_state,
+        "t_end": summary.t_end,
+        "ticks": summary.ticks,
+        "final_xi": summary.final_xi,
+        "last_target": summary.last_target,
+        "final_q": summary.final_q,
+        "true_xi": summary.true_xi,
+        "events": summary.events,
+        "timeline": timeline.lines().collect::<Vec<_>>(),
+    });
+    if let Some((path, run)) = traced {
+        doc["trace"] = serde_json::json!(path.display().to_string());
+        if let Some(run) = run {
+            doc["wall_s"] = serde_json::json!(run.wall_s);
+            doc["real_time_factor"] = serde_json::json!(run.real_time_factor());
+        }
+    }
+    format!("{doc:#}\n")
 }
 
 /// The robot's description for the trace at `trace_path`: a URDF arm's local meshes copied
@@ -520,7 +577,8 @@ fn traced(
         eprintln!("error: {e}");
         return Exit::Io;
     }
-    let written = crate::exit::write_stdout(&trace::timeline(&summary));
+    let written =
+        crate::exit::write_stdout(&report(&summary, limits, Some((trace_path, run.as_ref()))));
     eprintln!("trace: {}", trace_path.display());
     if let Some(run) = &run {
         eprintln!("{}", real_time_line(run));

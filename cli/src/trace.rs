@@ -30,11 +30,14 @@ pub fn read(path: &Path) -> Result<Trace, Exit> {
 }
 
 /// `wmm trace summary FILE`
-pub fn summary(path: &Path) -> Exit {
+pub fn summary(path: &Path, json: bool) -> Exit {
     let trace = match read(path) {
         Ok(t) => t,
         Err(e) => return e,
     };
+    if json {
+        return crate::exit::write_stdout(&format!("{:#}\n", summary_json(&trace)));
+    }
     let mut out = String::new();
     let m = &trace.metadata;
     let known = |s: &str| {
@@ -72,6 +75,24 @@ pub fn summary(path: &Path) -> Exit {
     if let Some(run) = &trace.run {
         let _ = writeln!(out, "{}", wmm_runtime::trace::metadata::real_time_line(run));
     }
+    let kinds = event_kinds(&trace);
+    if !kinds.is_empty() {
+        let list: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        let _ = writeln!(out, "events: {}", list.join(", "));
+    }
+    match ended(&trace) {
+        Some((t, outcome, state)) => {
+            let _ = writeln!(out, "result: {outcome:?} in `{state}` at {t:.3} s");
+        }
+        None => {
+            let _ = writeln!(out, "result: none recorded (the run did not end)");
+        }
+    }
+    crate::exit::write_stdout(&out)
+}
+
+/// The trace's events counted by kind, by the summary's names for them.
+fn event_kinds(trace: &Trace) -> BTreeMap<&'static str, usize> {
     let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
     for e in &trace.events {
         let k = match &e.kind {
@@ -89,22 +110,39 @@ pub fn summary(path: &Path) -> Exit {
         };
         *kinds.entry(k).or_default() += 1;
     }
-    if !kinds.is_empty() {
-        let list: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
-        let _ = writeln!(out, "events: {}", list.join(", "));
-    }
-    match trace.events.iter().rev().find_map(|e| match &e.kind {
+    kinds
+}
+
+/// The run's end as the trace records it: its time, outcome and final state.
+fn ended(trace: &Trace) -> Option<(f64, wmm_runtime::trace::RunOutcome, String)> {
+    trace.events.iter().rev().find_map(|e| match &e.kind {
         EventKind::Ended { outcome, state } => Some((e.t, *outcome, state.clone())),
         _ => None,
-    }) {
-        Some((t, outcome, state)) => {
-            let _ = writeln!(out, "result: {outcome:?} in `{state}` at {t:.3} s");
-        }
-        None => {
-            let _ = writeln!(out, "result: none recorded (the run did not end)");
-        }
-    }
-    crate::exit::write_stdout(&out)
+    })
+}
+
+/// `wmm trace summary --json`: the summary's facts as one document.
+fn summary_json(trace: &Trace) -> serde_json::Value {
+    let (first, last) = (trace.samples.first(), trace.samples.last());
+    serde_json::json!({
+        "metadata": trace.metadata.to_map(),
+        "messages": trace.counts,
+        "ticks": trace.samples.len(),
+        "t_first": first.map(|s| s.t),
+        "t_last": last.map(|s| s.t),
+        "final_xi": last.map(|s| s.xi.clone()),
+        "run": trace.run.map(|r| serde_json::json!({
+            "mission_s": r.mission_s,
+            "wall_s": r.wall_s,
+            "real_time_factor": r.real_time_factor(),
+        })),
+        "events": event_kinds(trace),
+        "result": ended(trace).map(|(t, outcome, state)| serde_json::json!({
+            "outcome": outcome,
+            "state": state,
+            "t": t,
+        })),
+    })
 }
 
 /// `wmm trace events FILE`: one line per event, as the timeline prints them.

@@ -76,6 +76,265 @@ fn a_bad_robot_file_exits_1_naming_the_robot_file() {
 }
 
 #[test]
+fn check_reports_as_json_and_sarif_with_lines_columns_and_exit_codes() {
+    // The same diagnostics as the rendered report: code, line:column of the primary label,
+    // help; every one of them (not the 50 the renderer shows at most).
+    let out = wmm(&["check", "tests/bad/unknown_task.wmm", "--format", "json"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(out.stderr.is_empty(), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!(doc["ok"], false);
+    assert_eq!(
+        (doc["errors"].clone(), doc["warnings"].clone()),
+        (2.into(), 1.into())
+    );
+    let d = &doc["diagnostics"];
+    assert_eq!(d.as_array().map(Vec::len), Some(3));
+    let unknown = d
+        .as_array()
+        .expect("diagnostics")
+        .iter()
+        .find(|d| d["code"] == "wmm::check::unknown_task")
+        .expect("the unknown task");
+    assert_eq!(unknown["severity"], "error");
+    assert_eq!(unknown["file"], "tests/bad/unknown_task.wmm");
+    assert_eq!(unknown["range"]["start"]["line"], 6);
+    assert_eq!(unknown["range"]["start"]["column"], 20);
+    assert_eq!(unknown["help"], "did you mean `finish`?");
+    assert_eq!(unknown["labels"][0]["primary"], true);
+    // The range is the label's text.
+    let src = std::fs::read_to_string(root().join("tests/bad/unknown_task.wmm")).expect("src");
+    let (a, b) = (
+        unknown["range"]["start"]["offset"]
+            .as_u64()
+            .expect("offset") as usize,
+        unknown["range"]["end"]["offset"].as_u64().expect("offset") as usize,
+    );
+    assert_eq!(&src[a..b], "finsh");
+    assert_eq!(unknown["range"]["end"]["column"], 25);
+    // A good mission: ok, its outline, exit 0.
+    let out = wmm(&["check", "missions/hello.wmm", "--format", "json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(
+        (doc["ok"].clone(), doc["errors"].clone()),
+        (true.into(), 0.into())
+    );
+    assert_eq!(doc["outline"]["mission"], "hello");
+    assert_eq!(doc["outline"]["tasks"], 2);
+    // SARIF: a result per diagnostic, its rule, level and region.
+    let out = wmm(&["check", "tests/bad/unknown_task.wmm", "--format", "sarif"]);
+    assert_eq!(out.status.code(), Some(1));
+    let log: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(log["version"], "2.1.0");
+    let run = &log["runs"][0];
+    assert_eq!(run["tool"]["driver"]["name"], "wmm");
+    let results = run["results"].as_array().expect("results");
+    assert_eq!(results.len(), 3);
+    assert_eq!(
+        results.iter().filter(|r| r["level"] == "warning").count(),
+        1
+    );
+    let r = results
+        .iter()
+        .find(|r| r["ruleId"] == "wmm::check::unknown_task")
+        .expect("the unknown task");
+    let rules = run["tool"]["driver"]["rules"].as_array().expect("rules");
+    let index = r["ruleIndex"].as_u64().expect("index") as usize;
+    assert_eq!(rules[index]["id"], "wmm::check::unknown_task");
+    assert_eq!(r["level"], "error");
+    let region = &r["locations"][0]["physicalLocation"]["region"];
+    assert_eq!(
+        (region["startLine"].clone(), region["startColumn"].clone()),
+        (6.into(), 20.into())
+    );
+    assert_eq!(
+        r["locations"][0]["physicalLocation"]["artifactLocation"]["uri"],
+        "tests/bad/unknown_task.wmm"
+    );
+    assert!(
+        r["message"]["text"]
+            .as_str()
+            .expect("text")
+            .ends_with("help: did you mean `finish`?")
+    );
+    // An unreadable mission is still an I/O error, said on standard error.
+    let out = wmm(&["check", "no/such.wmm", "--format", "json"]);
+    assert_eq!(out.status.code(), Some(4));
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_dash_reads_the_mission_from_standard_input() {
+    use std::io::Write as _;
+    let src = std::fs::read(root().join("missions/hello.wmm")).expect("mission");
+    // Its relative paths then relative to the current folder: the robot line rewritten so.
+    let mission = String::from_utf8(src)
+        .expect("utf-8")
+        .replace("\"../examples/", "\"examples/");
+    let piped = |args: &[&str], input: &[u8]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_wmm"))
+            .args(args)
+            .current_dir(root())
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("wmm runs");
+        child
+            .stdin
+            .take()
+            .expect("stdin")
+            .write_all(input)
+            .expect("written");
+        child.wait_with_output().expect("finished")
+    };
+    let out = piped(&["check", "-"], mission.as_bytes());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).starts_with("ok: mission \"hello\""));
+    let out = piped(&["check", "-", "--format", "json"], b"mission \"x\" {");
+    assert_eq!(out.status.code(), Some(1));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(doc["diagnostics"][0]["file"], "-");
+    // `wmm fmt -` writes the formatted mission to standard output.
+    let out = piped(&["fmt", "-"], mission.as_bytes());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout), mission);
+    let out = piped(
+        &["fmt", "-", "--check"],
+        b"mission \"x\"{robot \"r\" task a{hold for 1 s on done->z} final z}",
+    );
+    assert_eq!(out.status.code(), Some(1));
+    // A dry run from standard input.
+    let out = piped(&["dry-run", "-"], mission.as_bytes());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("result: success"));
+}
+
+#[test]
+fn shell_completions_and_manual_pages_come_from_the_parser() {
+    // bash itself loads the script and completes a subcommand, a flag and the flag's values.
+    let out = wmm(&["completions", "bash"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let dir = std::env::temp_dir().join(format!("wmm-cli-completions-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let script = dir.join("wmm.bash");
+    std::fs::write(&script, &out.stdout).expect("write");
+    let complete = |words: &str, cword: usize| {
+        let shell = format!(
+            "source {}; COMP_WORDS=({words}); COMP_CWORD={cword}; \
+             _wmm wmm \"${{COMP_WORDS[$COMP_CWORD]}}\" \"${{COMP_WORDS[$COMP_CWORD-1]}}\"; \
+             echo \"${{COMPREPLY[*]}}\"",
+            script.display()
+        );
+        let out = Command::new("bash")
+            .args(["--norc", "-c", &shell])
+            .output()
+            .expect("bash runs");
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout).trim().to_string()
+    };
+    assert_eq!(complete("wmm ch", 1), "check");
+    assert_eq!(complete("wmm check --fo", 2), "--format");
+    assert_eq!(complete("wmm check --format ''", 3), "human json sarif");
+    assert_eq!(complete("wmm run x.wmm --encoding ''", 4), "protobuf json");
+    for shell in ["zsh", "fish", "elvish", "powershell"] {
+        let out = wmm(&["completions", shell]);
+        assert_eq!(out.status.code(), Some(0), "{shell}");
+        assert!(text(&out.stdout).contains("dry-run"), "{shell}");
+    }
+    assert_eq!(wmm(&["completions", "tcsh"]).status.code(), Some(2));
+    // A page for wmm and one per subcommand, each a roff page with its title.
+    let pages = dir.join("man");
+    let out = wmm(&["man", "--out", pages.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    for page in [
+        "wmm",
+        "wmm-check",
+        "wmm-fmt",
+        "wmm-graph",
+        "wmm-dry-run",
+        "wmm-robot",
+        "wmm-plot",
+        "wmm-trace",
+        "wmm-trace-summary",
+        "wmm-run",
+        "wmm-sim-serve",
+        "wmm-completions",
+        "wmm-man",
+    ] {
+        let roff = std::fs::read_to_string(pages.join(format!("{page}.1"))).expect(page);
+        assert!(roff.contains(&format!(".TH {page} 1")), "{page}: {roff}");
+    }
+    let check = std::fs::read_to_string(pages.join("wmm-check.1")).expect("page");
+    assert!(
+        check.contains("sarif") && check.contains("standard input"),
+        "{check}"
+    );
+    let out = wmm(&["man"]);
+    assert!(
+        text(&out.stdout).starts_with(".ie \\n(.g .ds Aq"),
+        "{}",
+        text(&out.stdout)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `s` without its ANSI control sequences (ESC [ … final byte).
+fn plain(s: &str) -> String {
+    let mut out = String::new();
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' && chars.clone().next() == Some('[') {
+            chars.next();
+            for c in chars.by_ref() {
+                if ('@'..='~').contains(&c) {
+                    break;
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[test]
+fn diagnostics_are_in_colour_on_a_terminal_unless_no_color_or_never() {
+    let bad = "tests/bad/unknown_task.wmm";
+    let never = text(&wmm(&["check", bad, "--color", "never"]).stderr);
+    let piped = text(&wmm(&["check", bad]).stderr);
+    let always = text(&wmm(&["--color", "always", "check", bad]).stderr);
+    assert!(!never.contains('\u{1b}') && !piped.contains('\u{1b}'));
+    assert!(always.contains("\u{1b}["), "{always}");
+    // The same text under the colours.
+    assert_eq!(plain(&always), never);
+    assert_eq!(piped, never);
+    // On a terminal (util-linux's `script` gives the command a pseudo-terminal): colour by
+    // default, none with NO_COLOR.
+    let on_a_terminal = |no_color: Option<&str>| {
+        let mut c = Command::new("script");
+        c.args([
+            "-qec",
+            &format!("{} check {bad}", env!("CARGO_BIN_EXE_wmm")),
+            "/dev/null",
+        ])
+        .current_dir(root())
+        .env_remove("NO_COLOR");
+        if let Some(v) = no_color {
+            c.env("NO_COLOR", v);
+        }
+        let out = c.output().expect("script runs");
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+        text(&out.stdout)
+    };
+    assert!(on_a_terminal(None).contains("\u{1b}["));
+    assert!(!on_a_terminal(Some("1")).contains('\u{1b}'));
+    // An empty NO_COLOR does not count (no-color.org).
+    assert!(on_a_terminal(Some("")).contains("\u{1b}["));
+}
+
+#[test]
 fn a_missing_robot_file_is_a_diagnostic_on_the_mission() {
     let out = check_hello_variant("norobot", "nowhere.ron", &[]);
     assert_eq!(out.status.code(), Some(1));
@@ -221,6 +480,61 @@ fn usage_errors_exit_2() {
     let help = wmm(&["--help"]);
     assert_eq!(help.status.code(), Some(0));
     assert!(text(&help.stdout).contains("dry-run"));
+}
+
+#[test]
+fn runs_report_as_one_json_document_with_the_timelines_lines() {
+    let doc = |out: &Output| -> serde_json::Value {
+        serde_json::from_slice(&out.stdout).expect("one JSON document")
+    };
+    let plain = wmm(&["dry-run", "missions/hello.wmm"]);
+    let out = wmm(&["dry-run", "missions/hello.wmm", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let d = doc(&out);
+    assert_eq!(
+        (
+            d["mission"].clone(),
+            d["outcome"].clone(),
+            d["final_state"].clone()
+        ),
+        ("hello".into(), "success".into(), "finish".into())
+    );
+    assert_eq!(d["backend"], "kinematic");
+    let timeline: Vec<String> = d["timeline"]
+        .as_array()
+        .expect("lines")
+        .iter()
+        .map(|l| l.as_str().expect("a line").to_string())
+        .collect();
+    assert_eq!(timeline.join("\n") + "\n", text(&plain.stdout));
+    let events = d["events"].as_array().expect("events");
+    assert_eq!(
+        (events[0]["event"].clone(), events[0]["state"].clone()),
+        ("entered".into(), "reach".into())
+    );
+    assert_eq!(events.last().expect("one")["event"], "ended");
+    let target = d["last_target"].as_array().expect("a target");
+    let end = d["final_xi"].as_array().expect("the end");
+    let miss = ((target[0].as_f64().expect("x") - end[0].as_f64().expect("x")).powi(2)
+        + (target[1].as_f64().expect("y") - end[1].as_f64().expect("y")).powi(2))
+    .sqrt();
+    assert!(miss < 1e-3, "{miss}");
+    // A run with its trace: the trace's path and the real-time factor beside.
+    let trace = std::env::temp_dir().join(format!("wmm-cli-json-{}.mcap", std::process::id()));
+    let t = trace.to_str().expect("utf-8");
+    let out = wmm(&["run", "missions/hello.wmm", "--trace", t, "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let d = doc(&out);
+    std::fs::remove_file(&trace).ok();
+    assert_eq!(
+        (d["trace"].clone(), d["backend"].clone()),
+        (t.into(), "sim".into())
+    );
+    assert!(d["real_time_factor"].as_f64().expect("a factor") > 1.0);
+    // A failure: exit 3 all the same.
+    let out = wmm(&["dry-run", "tests/cases/times_out.wmm", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(doc(&out)["outcome"], "failure");
 }
 
 #[test]
@@ -629,7 +943,8 @@ fn run_takes_a_traces_encoding_by_name() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        text(&out.stderr).contains("`cbor` is not an encoding"),
+        text(&out.stderr).contains("invalid value 'cbor'")
+            && text(&out.stderr).contains("[possible values: protobuf, json]"),
         "{}",
         text(&out.stderr)
     );
@@ -894,6 +1209,22 @@ fn traces_read_back_summary_events_and_csv() {
     let summary = text(&summary.stdout);
     assert!(summary.contains("mission \"push and slide\" · robot unicycle_2r · backend sim"));
     assert!(summary.contains("result: Success in `finish`"), "{summary}");
+    // The same facts as JSON.
+    let out = wmm(&["trace", "summary", trace_s, "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(doc["metadata"]["mission"], "push and slide");
+    assert_eq!(doc["metadata"]["backend"], "sim");
+    assert_eq!(doc["result"]["outcome"], "success");
+    assert_eq!(doc["result"]["state"], "finish");
+    let states = doc["messages"]["/wmm/state"].as_u64().expect("a count");
+    assert_eq!(doc["ticks"].as_u64(), Some(states));
+    assert!(
+        summary.contains(&format!("/wmm/state: {states} messages")),
+        "{summary}"
+    );
+    assert!(doc["run"]["real_time_factor"].as_f64().expect("a factor") > 1.0);
+    assert!(doc["events"]["state changes"].as_u64().expect("a count") >= 3);
     // The events are the timeline's lines.
     let events = text(&wmm(&["trace", "events", trace_s]).stdout);
     let lines: Vec<&str> = events.lines().collect();

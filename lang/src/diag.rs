@@ -236,8 +236,23 @@ const EXCERPT_MARGIN: usize = 60;
 /// identical output on every machine. At most [`MAX_RENDERED`] of them (then "… and N more");
 /// a label on a long line is shown on an excerpt of that line. In time linear in the source.
 pub fn render(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
+    render_in(diagnostics, name, src, false)
+}
+
+/// [`render`] in colour (ANSI escapes: the severity, the code, the labels), for a terminal;
+/// the text is the same once the escapes are taken out.
+pub fn render_coloured(diagnostics: &[Diagnostic], name: &str, src: &str) -> String {
+    render_in(diagnostics, name, src, true)
+}
+
+fn render_in(diagnostics: &[Diagnostic], name: &str, src: &str, colour: bool) -> String {
     let source = Indexed::new(name, src);
-    let handler = GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor())
+    let theme = if colour {
+        GraphicalTheme::unicode()
+    } else {
+        GraphicalTheme::unicode_nocolor()
+    };
+    let handler = GraphicalReportHandler::new_themed(theme)
         .with_width(100)
         .with_links(false);
     let mut out = String::new();

@@ -26,7 +26,7 @@ mod suggest;
 mod text;
 mod units;
 
-pub use diag::{Diagnostic, Label, Severity, render};
+pub use diag::{Diagnostic, Label, Severity, render, render_coloured};
 pub use lean::{ByTasks, CheckedByTasks, check_by_tasks};
 pub use span::Span;
 pub use suggest::closest;

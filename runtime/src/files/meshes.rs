@@ -202,16 +202,23 @@ pub fn media_type(path: &Path) -> &'static str {
 
 /// `file://` and the absolute path, each byte outside the unreserved set and `/` escaped.
 pub fn file_url(path: &Path) -> String {
-    let mut url = String::from("file://");
-    let text = path.to_string_lossy();
+    format!(
+        "file://{}",
+        percent_encoded(&path.to_string_lossy(), b"-._~/")
+    )
+}
+
+/// `text` with every byte but ASCII letters, digits and those of `keep` written `%XX`.
+pub fn percent_encoded(text: &str, keep: &[u8]) -> String {
+    let mut out = String::with_capacity(text.len());
     for b in text.bytes() {
-        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
-            url.push(b as char);
+        if b.is_ascii_alphanumeric() || keep.contains(&b) {
+            out.push(b as char);
         } else {
-            url.push_str(&format!("%{b:02X}"));
+            out.push_str(&format!("%{b:02X}"));
         }
     }
-    url
+    out
 }
 
 /// `%XX` escapes decoded (a malformed one kept as written).

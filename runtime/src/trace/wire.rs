@@ -39,8 +39,8 @@ impl Encoding {
             "json" => Ok(Encoding::Json),
             "protobuf" => Ok(Encoding::Protobuf),
             _ => Err(format!(
-                "`{s}` is not an encoding: `json` (the default) or `protobuf` (Protobuf and ROS 2 \
-                 CDR, for Rerun)"
+                "`{s}` is not an encoding: `protobuf` (the default: Protobuf and ROS 2 CDR, \
+                 which Foxglove and Rerun read) or `json`"
             )),
         }
     }
