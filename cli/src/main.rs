@@ -11,6 +11,7 @@ mod exit;
 mod fmt;
 mod graph;
 mod load;
+mod lsp;
 mod plot;
 mod robot;
 mod run;
@@ -70,6 +71,9 @@ enum Command {
         #[arg(value_enum)]
         shell: clap_complete::Shell,
     },
+    /// Serve the Language Server Protocol on standard input and output, for an editor:
+    /// diagnostics as you type, formatting, the outline, go to definition.
+    Lsp,
     /// Print wmm's manual page (roff): `wmm man > wmm.1 && man ./wmm.1`; `--out DIR` writes
     /// it with a page per subcommand (`wmm-check.1`, `wmm-sim-serve.1`, ...).
     Man {
@@ -269,6 +273,7 @@ fn main() -> ExitCode {
             clap_complete::generate(shell, &mut Cli::command(), "wmm", &mut script);
             exit::write_stdout(&String::from_utf8_lossy(&script))
         }
+        Command::Lsp => lsp::serve(),
         Command::Man { out: Some(dir) } => {
             match std::fs::create_dir_all(&dir)
                 .and_then(|()| clap_mangen::generate_to(Cli::command(), &dir))

@@ -124,6 +124,50 @@ fn task_inputs(t: &ast::Task, out: &mut Vec<FileRef>) {
     }
 }
 
+/// A name a mission defines, for an editor's outline and its "go to definition".
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Symbol {
+    pub kind: SymbolKind,
+    pub name: String,
+    /// The name where it is defined, and the whole definition.
+    pub name_span: Span,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SymbolKind {
+    Task,
+    Final,
+    Constraint,
+    Param,
+}
+
+/// Every task, final state, constraint and parameter `src` defines, in the file's order (what
+/// the parser could read of a file with errors).
+pub fn symbols(src: &str) -> Vec<Symbol> {
+    let (file, _) = parse::parse(src);
+    let Some(mission) = file.mission else {
+        return Vec::new();
+    };
+    let symbol = |kind, name: &ast::Ident, span| Symbol {
+        kind,
+        name: name.node.to_string(),
+        name_span: name.span,
+        span,
+    };
+    mission
+        .items
+        .iter()
+        .filter_map(|item| match item {
+            ast::Item::Task(t) => Some(symbol(SymbolKind::Task, &t.name, t.span)),
+            ast::Item::Final(f) => Some(symbol(SymbolKind::Final, &f.name, f.span)),
+            ast::Item::Constraint(c) => Some(symbol(SymbolKind::Constraint, &c.name, c.span)),
+            ast::Item::Param(p) => Some(symbol(SymbolKind::Param, &p.name, p.span)),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Parses, checks and (when there is no error) lowers a mission source.
 pub fn compile(src: &str) -> Compiled {
     compile_with(src, &[])
