@@ -399,7 +399,10 @@ impl Server<'_> {
 /// The identifier (letters, digits, `_`) around byte `at` of `text`.
 fn word_at(text: &str, at: usize) -> Option<&str> {
     let is_word = |c: char| c.is_alphanumeric() || c == '_';
-    let at = at.min(text.len());
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
     let start = text[..at]
         .char_indices()
         .rev()
@@ -440,5 +443,7 @@ mod tests {
         assert_eq!(word_at(t, 11), Some("finish_ok"));
         assert_eq!(word_at(t, 20), Some("finish_ok"));
         assert_eq!(word_at(t, 21), None);
+        // Inside a character: the word it is in.
+        assert_eq!(word_at("-> çà", 4), Some("çà"));
     }
 }
