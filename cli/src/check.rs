@@ -9,7 +9,11 @@ use serde_json::{Value, json};
 use wmm_lang::{Diagnostic, Severity};
 use wmm_runtime::files::project::{FileReport, Loaded};
 
-use crate::{exit::Exit, load};
+use crate::{
+    exit::Exit,
+    lines::{Lines, Unit},
+    load,
+};
 
 /// How `wmm check` reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -60,39 +64,20 @@ pub fn check(file: &Path, overrides: &[(String, String)], format: Format) -> Exi
     }
 }
 
-/// Lines and columns of a file's byte offsets: 1-based lines, 1-based columns counted in
-/// Unicode scalar values (characters).
-struct Lines<'s> {
-    src: &'s str,
-    starts: Vec<usize>,
+/// 1-based (line, column in characters) of byte `at`.
+fn position(lines: &Lines<'_>, at: usize) -> (usize, usize) {
+    let (line, column) = lines.position(at);
+    (line + 1, column + 1)
 }
 
-impl<'s> Lines<'s> {
-    fn new(src: &'s str) -> Self {
-        let mut starts = vec![0];
-        starts.extend(src.match_indices('\n').map(|(k, _)| k + 1));
-        Lines { src, starts }
-    }
-
-    /// (line, column) of byte `at` (clamped into the file, and back to a character boundary).
-    fn position(&self, at: usize) -> (usize, usize) {
-        let mut at = at.min(self.src.len());
-        while !self.src.is_char_boundary(at) {
-            at -= 1;
-        }
-        let line = self.starts.partition_point(|&s| s <= at);
-        let start = self.starts[line - 1];
-        (line, self.src[start..at].chars().count() + 1)
-    }
-
-    fn range(&self, start: usize, end: usize) -> Value {
-        let (l0, c0) = self.position(start);
-        let (l1, c1) = self.position(end.max(start));
-        json!({
-            "start": {"line": l0, "column": c0, "offset": start.min(self.src.len())},
-            "end": {"line": l1, "column": c1, "offset": end.max(start).min(self.src.len())},
-        })
-    }
+/// A range of bytes as the JSON report gives it: 1-based lines and columns, byte offsets.
+fn range(lines: &Lines<'_>, start: usize, end: usize) -> Value {
+    let end = end.max(start);
+    let ((l0, c0), (l1, c1)) = (position(lines, start), position(lines, end));
+    json!({
+        "start": {"line": l0, "column": c0, "offset": lines.clamp(start)},
+        "end": {"line": l1, "column": c1, "offset": lines.clamp(end)},
+    })
 }
 
 fn severity(d: &Diagnostic) -> &'static str {
@@ -106,7 +91,7 @@ fn severity(d: &Diagnostic) -> &'static str {
 fn report(file: &Path, loaded: &Loaded) -> Value {
     let mut diagnostics = Vec::new();
     for r in &loaded.reports {
-        let lines = Lines::new(&r.src);
+        let lines = Lines::new(&r.src, Unit::Chars);
         for d in &r.diagnostics {
             let labels: Vec<Value> = d
                 .labels
@@ -116,7 +101,7 @@ fn report(file: &Path, loaded: &Loaded) -> Value {
                     json!({
                         "text": l.text,
                         "primary": k == 0,
-                        "range": lines.range(l.span.start, l.span.end),
+                        "range": range(&lines, l.span.start, l.span.end),
                     })
                 })
                 .collect();
@@ -150,8 +135,7 @@ fn report(file: &Path, loaded: &Loaded) -> Value {
 
 /// A SARIF region of bytes `start..end` of a file.
 fn region(lines: &Lines<'_>, start: usize, end: usize) -> Value {
-    let (l0, c0) = lines.position(start);
-    let (l1, c1) = lines.position(end.max(start));
+    let ((l0, c0), (l1, c1)) = (position(lines, start), position(lines, end.max(start)));
     json!({"startLine": l0, "startColumn": c0, "endLine": l1, "endColumn": c1})
 }
 
@@ -186,7 +170,7 @@ fn sarif(loaded: &Loaded) -> Value {
     rules.dedup();
     let mut results = Vec::new();
     for r in &loaded.reports {
-        let lines = Lines::new(&r.src);
+        let lines = Lines::new(&r.src, Unit::Chars);
         for d in &r.diagnostics {
             let text = match &d.help {
                 Some(h) => format!("{}\nhelp: {h}", d.message),
@@ -237,24 +221,4 @@ fn sarif(loaded: &Loaded) -> Value {
             "results": results,
         }],
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn positions_count_lines_and_characters() {
-        let l = Lines::new("ab\nçd\n\nx");
-        assert_eq!(l.position(0), (1, 1));
-        assert_eq!(l.position(2), (1, 3));
-        assert_eq!(l.position(3), (2, 1));
-        // `ç` is two bytes: `d` is the second character.
-        assert_eq!(l.position(5), (2, 2));
-        // Inside a character: its start.
-        assert_eq!(l.position(4), (2, 1));
-        assert_eq!(l.position(7), (3, 1));
-        assert_eq!(l.position(8), (4, 1));
-        assert_eq!(l.position(99), (4, 2));
-    }
 }

@@ -18,7 +18,11 @@ use serde_json::{Value, json};
 use wmm_lang::{Diagnostic, Severity, SymbolKind};
 use wmm_runtime::files::{meshes, project};
 
-use crate::{exit::Exit, load};
+use crate::{
+    exit::Exit,
+    lines::{self, Unit},
+    load,
+};
 
 pub fn serve() -> Exit {
     let (connection, io) = Connection::stdio();
@@ -38,16 +42,9 @@ pub fn serve() -> Exit {
     }
 }
 
-/// How positions count characters on a line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Encoding {
-    Utf8,
-    Utf16,
-}
-
 struct Server<'c> {
     connection: &'c Connection,
-    encoding: Encoding,
+    encoding: Unit,
     /// Open documents' texts, by URI.
     documents: BTreeMap<String, String>,
     /// The URIs each document's check published diagnostics on (its own, its robot's, ...).
@@ -59,11 +56,7 @@ fn run(connection: &Connection) -> Result<(), String> {
     let utf8 = params["capabilities"]["general"]["positionEncodings"]
         .as_array()
         .is_some_and(|e| e.iter().any(|e| e == "utf-8"));
-    let encoding = if utf8 {
-        Encoding::Utf8
-    } else {
-        Encoding::Utf16
-    };
+    let encoding = if utf8 { Unit::Utf8 } else { Unit::Utf16 };
     connection
         .initialize_finish(
             id,
@@ -105,38 +98,16 @@ fn run(connection: &Connection) -> Result<(), String> {
 }
 
 /// Byte offsets and LSP positions of one text.
-struct Lines<'s> {
-    src: &'s str,
-    starts: Vec<usize>,
-    encoding: Encoding,
-}
+struct Lines<'s>(lines::Lines<'s>);
 
 impl<'s> Lines<'s> {
-    fn new(src: &'s str, encoding: Encoding) -> Self {
-        let mut starts = vec![0];
-        starts.extend(src.match_indices('\n').map(|(k, _)| k + 1));
-        Lines {
-            src,
-            starts,
-            encoding,
-        }
-    }
-
-    fn width(&self, text: &str) -> usize {
-        match self.encoding {
-            Encoding::Utf8 => text.len(),
-            Encoding::Utf16 => text.encode_utf16().count(),
-        }
+    fn new(src: &'s str, unit: Unit) -> Self {
+        Lines(lines::Lines::new(src, unit))
     }
 
     fn position(&self, at: usize) -> Value {
-        let mut at = at.min(self.src.len());
-        while !self.src.is_char_boundary(at) {
-            at -= 1;
-        }
-        let line = self.starts.partition_point(|&s| s <= at) - 1;
-        let start = self.starts[line];
-        json!({"line": line, "character": self.width(&self.src[start..at])})
+        let (line, character) = self.0.position(at);
+        json!({"line": line, "character": character})
     }
 
     fn range(&self, start: usize, end: usize) -> Value {
@@ -145,26 +116,8 @@ impl<'s> Lines<'s> {
 
     /// The byte offset of an LSP position (clamped to its line and the text).
     fn offset(&self, position: &Value) -> usize {
-        let line = position["line"].as_u64().unwrap_or(0) as usize;
-        let Some(&start) = self.starts.get(line) else {
-            return self.src.len();
-        };
-        let end = self
-            .starts
-            .get(line + 1)
-            .map_or(self.src.len(), |&e| e.saturating_sub(1));
-        let want = position["character"].as_u64().unwrap_or(0) as usize;
-        let mut width = 0;
-        for (k, c) in self.src[start..end].char_indices() {
-            if width >= want {
-                return start + k;
-            }
-            width += match self.encoding {
-                Encoding::Utf8 => c.len_utf8(),
-                Encoding::Utf16 => c.len_utf16(),
-            };
-        }
-        end
+        let number = |key: &str| position[key].as_u64().unwrap_or(0) as usize;
+        self.0.offset(number("line"), number("character"))
     }
 }
 
@@ -419,22 +372,6 @@ fn word_at(text: &str, at: usize) -> Option<&str> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn positions_are_utf16_units_or_bytes_both_ways() {
-        let src = "ab\n𝄞ç x\n";
-        let l16 = Lines::new(src, Encoding::Utf16);
-        let l8 = Lines::new(src, Encoding::Utf8);
-        // `x` is at byte 10: after 𝄞 (4 bytes, 2 units), ç (2 bytes, 1 unit) and a space.
-        let x = src.find('x').expect("x");
-        assert_eq!(l16.position(x), json!({"line": 1, "character": 4}));
-        assert_eq!(l8.position(x), json!({"line": 1, "character": 7}));
-        assert_eq!(l16.offset(&json!({"line": 1, "character": 4})), x);
-        assert_eq!(l8.offset(&json!({"line": 1, "character": 7})), x);
-        // Past the line's end: its end; past the text: its end.
-        assert_eq!(l16.offset(&json!({"line": 0, "character": 99})), 2);
-        assert_eq!(l16.offset(&json!({"line": 9, "character": 0})), src.len());
-    }
 
     #[test]
     fn the_word_under_the_cursor() {

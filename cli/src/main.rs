@@ -10,6 +10,7 @@ mod check;
 mod exit;
 mod fmt;
 mod graph;
+mod lines;
 mod load;
 mod lsp;
 mod plot;
