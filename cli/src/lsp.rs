@@ -1,21 +1,29 @@
 //! `wmm lsp`: a Language Server Protocol server over standard input and output, for editors.
 //!
-//! What it does so far: every check of `wmm check` (the mission's, and against its robot and
-//! scene, read from disk relative to the document) published as diagnostics when a document
-//! is opened or changed (each file's on its own URI: a bad robot file's problems on the robot
-//! file), cleared when it is closed; formatting (`wmm fmt`); the document's symbols (tasks,
-//! final states, constraints, parameters); go to definition of a task, final state,
-//! constraint or parameter by name. Positions are in UTF-16 code units unless the client
-//! offers UTF-8. Documents are synchronised whole.
+//! Every check of `wmm check` (the mission's, and against its robot and scene, read from disk
+//! relative to the document) is published as diagnostics when a document is opened, and after
+//! changes once no other change has come for the debounce time (each file's on its own URI: a
+//! bad robot file's problems on the robot file), cleared when it is closed. Then: formatting
+//! (`wmm fmt`), hover (a keyword's documentation from docs/language.md, a quantity in SI, a
+//! constraint's definition, a parameter's value, a joint's limits from the robot), go to
+//! definition (states, constraints, parameters; the robot and scene files; a joint in the robot
+//! file, a surface in the scene), find references, completion, rename, document symbols, and
+//! the quick fixes of the diagnostics that carry one. Positions are in UTF-16 code units
+//! unless the client offers UTF-8. Changes are applied incrementally (ranges), or whole.
 
 use std::{
     collections::{BTreeMap, BTreeSet},
     path::{Path, PathBuf},
+    time::Duration,
 };
 
 use lsp_server::{Connection, Message, Notification, Request, Response};
 use serde_json::{Value, json};
-use wmm_lang::{Diagnostic, Severity, SymbolKind};
+use wmm_lang::{
+    Diagnostic, Severity, SymbolKind,
+    facts::{RobotFacts, SceneFacts},
+    ide::{self, CompletionKind, Index, Role},
+};
 use wmm_runtime::files::{meshes, project};
 
 use crate::{
@@ -42,13 +50,29 @@ pub fn serve() -> Exit {
     }
 }
 
+/// How long after a change the document is checked when no other change comes first.
+const DEBOUNCE: Duration = Duration::from_millis(20);
+
 struct Server<'c> {
     connection: &'c Connection,
     encoding: Unit,
-    /// Open documents' texts, by URI.
-    documents: BTreeMap<String, String>,
+    debounce: Duration,
+    /// Open documents, by URI.
+    documents: BTreeMap<String, Document>,
+    /// Documents changed since their last check.
+    dirty: BTreeSet<String>,
     /// The URIs each document's check published diagnostics on (its own, its robot's, ...).
     published: BTreeMap<String, BTreeSet<String>>,
+}
+
+/// An open document and what its last check found.
+#[derive(Default)]
+struct Document {
+    text: String,
+    /// The mission's own diagnostics (their fixes for code actions).
+    diagnostics: Vec<Diagnostic>,
+    robot: Option<RobotFacts>,
+    scene: Option<SceneFacts>,
 }
 
 fn run(connection: &Connection) -> Result<(), String> {
@@ -57,16 +81,24 @@ fn run(connection: &Connection) -> Result<(), String> {
         .as_array()
         .is_some_and(|e| e.iter().any(|e| e == "utf-8"));
     let encoding = if utf8 { Unit::Utf8 } else { Unit::Utf16 };
+    let debounce = params["initializationOptions"]["debounce_ms"]
+        .as_u64()
+        .map_or(DEBOUNCE, Duration::from_millis);
     connection
         .initialize_finish(
             id,
             json!({
                 "capabilities": {
                     "positionEncoding": if utf8 { "utf-8" } else { "utf-16" },
-                    "textDocumentSync": {"openClose": true, "change": 1},
+                    "textDocumentSync": {"openClose": true, "change": 2},
                     "documentFormattingProvider": true,
                     "documentSymbolProvider": true,
                     "definitionProvider": true,
+                    "referencesProvider": true,
+                    "hoverProvider": true,
+                    "completionProvider": {"triggerCharacters": [" ", "(", ">"]},
+                    "renameProvider": {"prepareProvider": true},
+                    "codeActionProvider": {"codeActionKinds": ["quickfix"]},
                 },
                 "serverInfo": {"name": "wmm", "version": env!("CARGO_PKG_VERSION")},
             }),
@@ -75,10 +107,27 @@ fn run(connection: &Connection) -> Result<(), String> {
     let mut server = Server {
         connection,
         encoding,
+        debounce,
         documents: BTreeMap::new(),
+        dirty: BTreeSet::new(),
         published: BTreeMap::new(),
     };
-    for message in &connection.receiver {
+    loop {
+        let message = if server.dirty.is_empty() {
+            match connection.receiver.recv() {
+                Ok(m) => m,
+                Err(_) => return Ok(()),
+            }
+        } else {
+            match connection.receiver.recv_timeout(server.debounce) {
+                Ok(m) => m,
+                Err(e) if e.is_timeout() => {
+                    server.check_dirty()?;
+                    continue;
+                }
+                Err(_) => return Ok(()),
+            }
+        };
         match message {
             Message::Request(request) => {
                 if connection
@@ -87,6 +136,13 @@ fn run(connection: &Connection) -> Result<(), String> {
                 {
                     return Ok(());
                 }
+                // An answer reads the document as it is now.
+                let uri = request.params["textDocument"]["uri"]
+                    .as_str()
+                    .unwrap_or_default();
+                if server.dirty.remove(uri) {
+                    server.check(uri)?;
+                }
                 let response = server.request(&request);
                 server.send(response.into())?;
             }
@@ -94,7 +150,6 @@ fn run(connection: &Connection) -> Result<(), String> {
             Message::Response(_) => {}
         }
     }
-    Ok(())
 }
 
 /// Byte offsets and LSP positions of one text.
@@ -199,22 +254,45 @@ impl Server<'_> {
                 let text = n.params["textDocument"]["text"]
                     .as_str()
                     .unwrap_or_default();
-                self.documents.insert(uri.clone(), text.to_string());
+                self.documents.insert(
+                    uri.clone(),
+                    Document {
+                        text: text.to_string(),
+                        ..Document::default()
+                    },
+                );
+                self.dirty.remove(&uri);
                 self.check(&uri)
             }
             "textDocument/didChange" => {
-                // Whole-document synchronisation: the last change is the text.
-                if let Some(text) = n.params["contentChanges"]
-                    .as_array()
-                    .and_then(|c| c.last())
-                    .and_then(|c| c["text"].as_str())
-                {
-                    self.documents.insert(uri.clone(), text.to_string());
+                let encoding = self.encoding;
+                let Some(doc) = self.documents.get_mut(&uri) else {
+                    return Ok(());
+                };
+                for change in n.params["contentChanges"].as_array().into_iter().flatten() {
+                    let Some(text) = change["text"].as_str() else {
+                        continue;
+                    };
+                    match change.get("range") {
+                        Some(range) => {
+                            let lines = Lines::new(&doc.text, encoding);
+                            let start = lines.offset(&range["start"]);
+                            let end = lines.offset(&range["end"]).max(start);
+                            doc.text.replace_range(start..end, text);
+                        }
+                        None => doc.text = text.to_string(),
+                    }
                 }
+                self.dirty.insert(uri);
+                Ok(())
+            }
+            "textDocument/didSave" => {
+                self.dirty.remove(&uri);
                 self.check(&uri)
             }
             "textDocument/didClose" => {
                 self.documents.remove(&uri);
+                self.dirty.remove(&uri);
                 for other in self.published.remove(&uri).unwrap_or_default() {
                     self.notify(
                         "textDocument/publishDiagnostics",
@@ -227,10 +305,17 @@ impl Server<'_> {
         }
     }
 
+    fn check_dirty(&mut self) -> Result<(), String> {
+        for uri in std::mem::take(&mut self.dirty) {
+            self.check(&uri)?;
+        }
+        Ok(())
+    }
+
     /// Checks the document at `uri` as `wmm check` would, with its robot and scene from disk,
     /// and publishes every file's diagnostics (and none where there were some before).
     fn check(&mut self, uri: &str) -> Result<(), String> {
-        let Some(text) = self.documents.get(uri).cloned() else {
+        let Some(text) = self.documents.get(uri).map(|d| d.text.clone()) else {
             return Ok(());
         };
         let path = path_of(uri);
@@ -272,16 +357,24 @@ impl Server<'_> {
                 json!({"uri": gone, "diagnostics": []}),
             )?;
         }
+        if let Some(doc) = self.documents.get_mut(uri) {
+            doc.diagnostics = loaded
+                .reports
+                .into_iter()
+                .next()
+                .map(|r| r.diagnostics)
+                .unwrap_or_default();
+            doc.robot = loaded.robot;
+            doc.scene = loaded.scene;
+        }
         Ok(())
     }
 
     fn request(&self, r: &Request) -> Response {
         let uri = r.params["textDocument"]["uri"].as_str().unwrap_or_default();
-        let Some(text) = self.documents.get(uri) else {
+        let Some(doc) = self.documents.get(uri) else {
             return match r.method.as_str() {
-                "textDocument/formatting"
-                | "textDocument/documentSymbol"
-                | "textDocument/definition" => Response::new_err(
+                m if m.starts_with("textDocument/") => Response::new_err(
                     r.id.clone(),
                     lsp_server::ErrorCode::InvalidParams as i32,
                     format!("`{uri}` is not an open document"),
@@ -293,7 +386,11 @@ impl Server<'_> {
                 ),
             };
         };
+        let text = &doc.text;
         let lines = Lines::new(text, self.encoding);
+        let at = || lines.offset(&r.params["position"]);
+        let location =
+            |span: wmm_lang::Span| json!({"uri": uri, "range": lines.range(span.start, span.end)});
         let result = match r.method.as_str() {
             "textDocument/formatting" => match wmm_lang::fmt::format(text) {
                 Ok(formatted) if formatted == *text => json!([]),
@@ -325,17 +422,105 @@ impl Server<'_> {
                     .collect(),
             ),
             "textDocument/definition" => {
-                let at = lines.offset(&r.params["position"]);
-                let word = word_at(text, at);
-                wmm_lang::symbols(text)
-                    .iter()
-                    .find(|s| Some(s.name.as_str()) == word)
-                    .map_or(Value::Null, |s| {
+                let ix = Index::of(text);
+                match ix.at(at()) {
+                    None => Value::Null,
+                    Some(o) if o.role.renamable() => {
+                        ix.definition(o).map_or(Value::Null, |d| location(d.span))
+                    }
+                    Some(o) => self.outside_definition(uri, &ix, o),
+                }
+            }
+            "textDocument/references" => {
+                let ix = Index::of(text);
+                let declaration = r.params["context"]["includeDeclaration"]
+                    .as_bool()
+                    .unwrap_or(true);
+                match ix.at(at()) {
+                    None => Value::Null,
+                    Some(o) => Value::Array(
+                        ix.references(o)
+                            .iter()
+                            .filter(|x| declaration || !x.definition)
+                            .map(|x| location(x.span))
+                            .collect(),
+                    ),
+                }
+            }
+            "textDocument/hover" => {
+                match ide::hover(text, at(), doc.robot.as_ref(), doc.scene.as_ref()) {
+                    Some((span, markdown)) => json!({
+                        "contents": {"kind": "markdown", "value": markdown},
+                        "range": lines.range(span.start, span.end),
+                    }),
+                    None => Value::Null,
+                }
+            }
+            "textDocument/completion" => Value::Array(
+                ide::complete(text, at(), doc.robot.as_ref(), doc.scene.as_ref())
+                    .into_iter()
+                    .map(|c| {
                         json!({
-                            "uri": uri,
-                            "range": lines.range(s.name_span.start, s.name_span.end),
+                            "label": c.label,
+                            "kind": completion_kind(c.kind),
+                            "detail": c.detail,
                         })
                     })
+                    .collect(),
+            ),
+            "textDocument/prepareRename" => {
+                let ix = Index::of(text);
+                match ix.at(at()) {
+                    Some(o) if o.role.renamable() => json!({
+                        "range": lines.range(o.span.start, o.span.end),
+                        "placeholder": o.name,
+                    }),
+                    _ => Value::Null,
+                }
+            }
+            "textDocument/rename" => {
+                let name = r.params["newName"].as_str().unwrap_or_default();
+                match ide::rename(text, at(), name) {
+                    Ok(spans) => json!({"changes": {uri: spans
+                        .iter()
+                        .map(|s| json!({"range": lines.range(s.start, s.end), "newText": name}))
+                        .collect::<Vec<_>>()}}),
+                    Err(e) => {
+                        return Response::new_err(
+                            r.id.clone(),
+                            lsp_server::ErrorCode::RequestFailed as i32,
+                            e.0,
+                        );
+                    }
+                }
+            }
+            "textDocument/codeAction" => {
+                let start = lines.offset(&r.params["range"]["start"]);
+                let end = lines.offset(&r.params["range"]["end"]).max(start);
+                Value::Array(
+                    doc.diagnostics
+                        .iter()
+                        .filter_map(|d| {
+                            let fix = d.fix.as_ref()?;
+                            let span = d.labels.first()?.span;
+                            if span.end < start || span.start > end {
+                                return None;
+                            }
+                            let edits: Vec<Value> = fix
+                                .resolve(text)?
+                                .iter()
+                                .map(|(s, t)| json!({"range": lines.range(s.start, s.end), "newText": t}))
+                                .collect();
+                            Some(json!({
+                                "title": fix.title,
+                                "kind": "quickfix",
+                                "isPreferred": true,
+                                "diagnostics": [lsp_diagnostic(d, uri, &lines)],
+                                "edit": {"changes": {uri: edits}},
+                            }))
+                        })
+                        .collect(),
+                )
             }
             _ => {
                 return Response::new_err(
@@ -347,40 +532,63 @@ impl Server<'_> {
         };
         Response::new_ok(r.id.clone(), result)
     }
-}
 
-/// The identifier (letters, digits, `_`) around byte `at` of `text`.
-fn word_at(text: &str, at: usize) -> Option<&str> {
-    let is_word = |c: char| c.is_alphanumeric() || c == '_';
-    let mut at = at.min(text.len());
-    while !text.is_char_boundary(at) {
-        at -= 1;
+    /// Where a name defined outside the mission is: the robot or scene file a path names, a
+    /// joint in the robot's file (its URDF for a URDF arm), a surface in the scene's.
+    fn outside_definition(&self, uri: &str, ix: &Index, o: &ide::Occurrence) -> Value {
+        let dir = path_of(uri)
+            .parent()
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        let robot = ix.robot.as_ref().map(|p| dir.join(p));
+        let scene = ix.scene.as_ref().map(|p| dir.join(p));
+        let at_name = |path: &Path, name: &str| -> Option<Value> {
+            let text = load::read_referenced(path).ok()?;
+            let quoted = format!("\"{name}\"");
+            let k = text.find(&quoted)? + 1;
+            let lines = Lines::new(&text, self.encoding);
+            Some(json!({
+                "uri": uri_of(&path.display().to_string()),
+                "range": lines.range(k, k + name.len()),
+            }))
+        };
+        match o.role {
+            Role::File => {
+                let path = dir.join(&o.name);
+                if !path.exists() {
+                    return Value::Null;
+                }
+                json!({"uri": uri_of(&path.display().to_string()),
+                       "range": {"start": {"line": 0, "character": 0}, "end": {"line": 0, "character": 0}}})
+            }
+            Role::Argument => robot
+                .and_then(|robot| {
+                    at_name(&robot, &o.name).or_else(|| {
+                        // A URDF arm: the joint is in the URDF the robot file names.
+                        let text = load::read_referenced(&robot).ok()?;
+                        let urdf = text.split('"').find(|p| p.ends_with(".urdf"))?;
+                        at_name(&robot.parent()?.join(urdf), &o.name)
+                    })
+                })
+                .unwrap_or(Value::Null),
+            Role::Surface => scene
+                .and_then(|scene| at_name(&scene, &o.name))
+                .unwrap_or(Value::Null),
+            _ => Value::Null,
+        }
     }
-    let start = text[..at]
-        .char_indices()
-        .rev()
-        .take_while(|&(_, c)| is_word(c))
-        .last()
-        .map_or(at, |(k, _)| k);
-    let end = text[at..]
-        .char_indices()
-        .find(|&(_, c)| !is_word(c))
-        .map_or(text.len(), |(k, _)| at + k);
-    (start < end).then(|| &text[start..end])
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_word_under_the_cursor() {
-        let t = "on done -> finish_ok }";
-        assert_eq!(word_at(t, 12), Some("finish_ok"));
-        assert_eq!(word_at(t, 11), Some("finish_ok"));
-        assert_eq!(word_at(t, 20), Some("finish_ok"));
-        assert_eq!(word_at(t, 21), None);
-        // Inside a character: the word it is in.
-        assert_eq!(word_at("-> çà", 4), Some("çà"));
+fn completion_kind(kind: CompletionKind) -> u32 {
+    match kind {
+        CompletionKind::Keyword => 14,
+        CompletionKind::State => 7,
+        CompletionKind::Constraint => 22,
+        CompletionKind::Param => 6,
+        CompletionKind::Unit => 11,
+        CompletionKind::Sensor => 10,
+        CompletionKind::Potential => 3,
+        CompletionKind::Joint | CompletionKind::Surface => 5,
+        CompletionKind::Signal => 23,
+        CompletionKind::Choice => 20,
     }
 }

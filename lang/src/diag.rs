@@ -38,6 +38,65 @@ pub struct Diagnostic {
     pub labels: Vec<Label>,
     /// What to do about it.
     pub help: Option<String>,
+    /// The edit that does it, when it is certain enough to offer (an editor's quick fix;
+    /// boxed: most diagnostics have none, and a `Result`'s error stays small).
+    pub fix: Option<Box<Fix>>,
+}
+
+/// An edit of the file that mends a diagnostic: "did you mean" the near name, the hysteresis
+/// thresholds the right way round.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Fix {
+    /// What it does, for an editor's menu: "replace with `finish`".
+    pub title: String,
+    pub edits: Vec<Edit>,
+}
+
+/// One replacement of a fix.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Edit {
+    pub span: Span,
+    pub text: EditText,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EditText {
+    New(String),
+    /// The source's text at that span (two edits that swap two values).
+    Copy(Span),
+}
+
+impl Fix {
+    /// The fix's replacements as texts of `src`, in the order written (`None` when a span is
+    /// not in `src`: a fix from another version of the file).
+    pub fn resolve(&self, src: &str) -> Option<Vec<(Span, String)>> {
+        self.edits
+            .iter()
+            .map(|e| {
+                src.get(e.span.start..e.span.end)?;
+                let text = match &e.text {
+                    EditText::New(t) => t.clone(),
+                    EditText::Copy(from) => src.get(from.start..from.end)?.to_string(),
+                };
+                Some((e.span, text))
+            })
+            .collect()
+    }
+
+    /// `src` with the fix applied (`None` as for [`Fix::resolve`], or when edits overlap).
+    pub fn apply(&self, src: &str) -> Option<String> {
+        let mut edits = self.resolve(src)?;
+        edits.sort_by_key(|(s, _)| s.start);
+        let mut out = String::with_capacity(src.len());
+        let mut at = 0;
+        for (span, text) in edits {
+            out.push_str(src.get(at..span.start)?);
+            out.push_str(&text);
+            at = span.end;
+        }
+        out.push_str(src.get(at..)?);
+        Some(out)
+    }
 }
 
 impl Diagnostic {
@@ -48,6 +107,7 @@ impl Diagnostic {
             message: message.into(),
             labels: Vec::new(),
             help: None,
+            fix: None,
         }
     }
 
@@ -68,6 +128,15 @@ impl Diagnostic {
 
     pub fn help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());
+        self
+    }
+
+    /// One edit offered as the fix.
+    pub fn fix(mut self, title: impl Into<String>, span: Span, text: EditText) -> Self {
+        self.fix = Some(Box::new(Fix {
+            title: title.into(),
+            edits: vec![Edit { span, text }],
+        }));
         self
     }
 

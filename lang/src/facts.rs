@@ -15,6 +15,8 @@ pub struct RobotFacts {
     pub name: String,
     /// The arm joints, in order.
     pub joints: Vec<String>,
+    /// Each arm joint's limits, in the order of `joints`.
+    pub ranges: Vec<JointRange>,
     /// The arm joints without position limits (continuous).
     pub unlimited: Vec<String>,
     /// The number of control inputs: columns of J̄ (δ_mob + δ_st + n_m).
@@ -34,6 +36,16 @@ pub struct RobotFacts {
     pub force_sensor: bool,
     /// The named signals its backend provides.
     pub signals: Vec<String>,
+}
+
+/// An arm joint's limits, SI (radians or metres; infinite where there is none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointRange {
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+    pub effort: f64,
+    pub prismatic: bool,
 }
 
 /// What the checks need to know of the scene.

@@ -14,6 +14,7 @@ mod codes;
 pub mod diag;
 pub mod facts;
 pub mod fmt;
+pub mod ide;
 pub mod ir;
 mod keywords;
 mod lean;
@@ -26,7 +27,7 @@ mod suggest;
 mod text;
 mod units;
 
-pub use diag::{Diagnostic, Label, Severity, render, render_coloured};
+pub use diag::{Diagnostic, Edit, EditText, Fix, Label, Severity, render, render_coloured};
 pub use lean::{ByTasks, CheckedByTasks, check_by_tasks};
 pub use span::Span;
 pub use suggest::closest;

@@ -123,11 +123,6 @@ pub fn lookup(name: &str) -> Option<Unit> {
         .copied()
 }
 
-/// The known unit closest to `name` in edit distance, for "did you mean" hints.
-pub fn closest(name: &str) -> Option<&'static str> {
-    crate::suggest::closest(name, UNITS.iter().map(|u| u.name))
-}
-
 /// The value in SI units and its dimension; `None` if the unit is unknown.
 pub fn si_value(q: &Quantity) -> Option<(f64, Dim)> {
     match &q.unit {

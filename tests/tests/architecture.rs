@@ -52,7 +52,9 @@ fn lang_exposes_a_compiled_mission_not_its_syntax_tree() {
         .filter_map(|l| l.trim().strip_prefix("pub mod "))
         .map(|m| m.trim_end_matches(';'))
         .collect();
-    assert_eq!(public, ["diag", "facts", "fmt", "ir", "span"]);
+    // `ide` answers an editor (names and their spans, hover, completion, rename) in its own
+    // types: no syntax tree crosses it either.
+    assert_eq!(public, ["diag", "facts", "fmt", "ide", "ir", "span"]);
     // The compiled mission's public fields: diagnostics, references, the IR.
     let start = code.find("pub struct Compiled").expect("Compiled");
     let body = &code[start..start + code[start..].find('}').expect("closed")];

@@ -292,3 +292,61 @@ fn a_robot_or_scene_file_may_start_with_a_byte_order_mark() {
         );
     }
 }
+
+/// Every fix a diagnostic offers (an editor's quick fix: "did you mean", the hysteresis the
+/// right way round), applied to its file, removes that diagnostic and adds no error.
+#[test]
+fn every_offered_fix_mends_its_diagnostic() {
+    let root = wmm_tests::root();
+    let mut files = Vec::new();
+    missions_under(&root.join("tests/bad"), &mut files);
+    let mut read = |p: &Path| std::fs::read_to_string(root.join(p)).map_err(|e| e.to_string());
+    let mut fixed = std::collections::BTreeMap::<&str, usize>::new();
+    for path in &files {
+        let src = std::fs::read_to_string(path).expect("readable");
+        let name = Path::new(&rel(path)).to_path_buf();
+        let before = wmm_runtime::files::project::check(&name, src.clone(), &[], &mut read);
+        let Some(report) = before.reports.first() else {
+            continue;
+        };
+        let count = |l: &wmm_runtime::files::project::Loaded, code: &str| {
+            l.reports.first().map_or(0, |r| {
+                r.diagnostics.iter().filter(|d| d.code == code).count()
+            })
+        };
+        for d in &report.diagnostics {
+            let Some(fix) = &d.fix else { continue };
+            let mended = fix.apply(&src).expect("the fix's spans are in its file");
+            assert_ne!(mended, src, "{}: {} changes nothing", rel(path), fix.title);
+            let after = wmm_runtime::files::project::check(&name, mended.clone(), &[], &mut read);
+            assert!(
+                count(&after, d.code) < count(&before, d.code),
+                "{}: `{}` still reports {} after the fix:\n{mended}",
+                rel(path),
+                fix.title,
+                d.code
+            );
+            assert!(
+                after.errors() < before.errors(),
+                "{}: `{}` did not lower the errors ({} → {})",
+                rel(path),
+                fix.title,
+                before.errors(),
+                after.errors()
+            );
+            *fixed.entry(d.code).or_default() += 1;
+        }
+    }
+    for code in [
+        "wmm::check::unknown_task",
+        "wmm::check::unknown_unit",
+        "wmm::check::unknown_constraint",
+        "wmm::check::release_wrong_side",
+    ] {
+        assert!(
+            fixed.contains_key(code),
+            "no fix of {code} tried: {fixed:?}"
+        );
+    }
+    assert!(fixed.values().sum::<usize>() >= 10, "{fixed:?}");
+}

@@ -203,7 +203,7 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
             let r_above = matches!(r.cmp.node, Cmp::Gt | Cmp::Ge);
             if a_below != r_above || (a_below && rv <= av) || (!a_below && rv >= av) {
                 let side = if a_below { "above" } else { "below" };
-                out.push(crate::codes::check::release_wrong_side(
+                let d = crate::codes::check::release_wrong_side(
                     r.span,
                     side,
                     a.span,
@@ -211,10 +211,59 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                     a.cmp.node.as_str(),
                     opposite(a.cmp.node).as_str(),
                     if a_below { ">" } else { "<" },
-                ));
+                );
+                out.push(match hysteresis_fix(a, av, r, rv) {
+                    Some(fix) => Diagnostic {
+                        fix: Some(Box::new(fix)),
+                        ..d
+                    },
+                    None => d,
+                });
             }
         }
         _ => {}
+    }
+}
+
+/// The edit that puts a constraint's thresholds the right way round, when one is certain: the
+/// release compared the same way as the activation takes the opposite comparison (if its value
+/// then lies on the right side), two values on the wrong sides are swapped. Equal values have
+/// no fix (which way the gap should open is the user's choice).
+fn hysteresis_fix(
+    a: &ast::Comparison,
+    av: f64,
+    r: &ast::Comparison,
+    rv: f64,
+) -> Option<crate::diag::Fix> {
+    use crate::diag::{Edit, EditText, Fix};
+    let a_below = matches!(a.cmp.node, Cmp::Lt | Cmp::Le);
+    let r_above = matches!(r.cmp.node, Cmp::Gt | Cmp::Ge);
+    let past = |v: f64| if a_below { v > av } else { v < av };
+    if a_below != r_above && past(rv) {
+        let cmp = opposite(a.cmp.node).as_str();
+        Some(Fix {
+            title: format!("release when `{} {cmp} ...`", r.sensor.node),
+            edits: vec![Edit {
+                span: r.cmp.span,
+                text: EditText::New(cmp.to_string()),
+            }],
+        })
+    } else if a_below == r_above && rv != av && !past(rv) {
+        Some(Fix {
+            title: "swap the activation and release values".into(),
+            edits: vec![
+                Edit {
+                    span: a.value.span,
+                    text: EditText::Copy(r.value.span),
+                },
+                Edit {
+                    span: r.value.span,
+                    text: EditText::Copy(a.value.span),
+                },
+            ],
+        })
+    } else {
+        None
     }
 }
 

@@ -6,6 +6,7 @@
 //! order of the first label.
 
 mod constraints;
+pub(crate) use constraints::POTENTIALS;
 mod ctx;
 mod guards;
 mod header;

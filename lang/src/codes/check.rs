@@ -1,6 +1,9 @@
 //! The diagnostics of the checks: of the mission alone (`check`), of its parameters and overrides (`params`), and against its robot, scene and files (`facts`): one constructor per code.
 
-use crate::{diag::Diagnostic, span::Span};
+use crate::{
+    diag::{Diagnostic, EditText},
+    span::Span,
+};
 
 /// `wmm::check::actuator_slower`
 pub fn actuator_slower(at: Span, at2: Span) -> Diagnostic {
@@ -888,6 +891,24 @@ fn near_or<'c>(
     }
 }
 
+/// [`near_or`] as the help of `d`, and the near name as its fix in place of the name at `at`.
+fn near_or_fix<'c>(
+    d: Diagnostic,
+    at: Span,
+    name: &str,
+    candidates: impl IntoIterator<Item = &'c str>,
+    otherwise: impl FnOnce() -> String,
+) -> Diagnostic {
+    match crate::suggest::closest(name, candidates.into_iter()) {
+        Some(near) => d.help(format!("did you mean `{near}`?")).fix(
+            format!("replace with `{near}`"),
+            at,
+            EditText::New(near.to_string()),
+        ),
+        None => d.help(otherwise()),
+    }
+}
+
 /// The most names a help lists; the rest are counted.
 const MAX_LISTED: usize = 12;
 
@@ -928,13 +949,13 @@ pub fn unknown_surface(surface: &str, surfaces: Option<&[String]>, at: Span) -> 
         return d.help("name one of the scene's surfaces");
     };
     let names = || surfaces.iter().map(String::as_str);
-    d.help(near_or(surface, names(), || {
+    near_or_fix(d, at, surface, names(), || {
         if surfaces.is_empty() {
             "the scene defines no surface".into()
         } else {
             format!("the scene's surfaces: {}", quoted(names()))
         }
-    }))
+    })
 }
 
 /// `wmm::check::unknown_joint`
@@ -948,9 +969,9 @@ pub fn unknown_joint(robot: &str, joint: &str, joints: Option<&[String]>, at: Sp
         return d.help("name one of the robot's joints (`wmm robot FILE` lists them)");
     };
     let names = || joints.iter().map(String::as_str);
-    d.help(near_or(joint, names(), || {
+    near_or_fix(d, at, joint, names(), || {
         format!("its joints: {}", quoted(names()))
-    }))
+    })
 }
 
 /// `wmm::check::unknown_signal`
@@ -969,53 +990,53 @@ pub fn unknown_signal(
         return d.help("name one of the signals listed under `sensors: Sensors(signals: [...])`");
     };
     let names = || signals.iter().map(String::as_str);
-    d.help(near_or(signal, names(), || {
+    near_or_fix(d, at, signal, names(), || {
         if signals.is_empty() {
             "the robot file lists no signals: add them under `sensors: Sensors(signals: [...])`"
                 .into()
         } else {
             format!("its signals: {}", quoted(names()))
         }
-    }))
+    })
 }
 
 /// `wmm::check::unknown_potential`
 pub fn unknown_potential(kind: &str, potentials: &[&str], at: Span) -> Diagnostic {
-    Diagnostic::error(
+    let d = Diagnostic::error(
         "wmm::check::unknown_potential",
         format!("unknown potential `{kind}`"),
     )
-    .label(at, "not a potential wmm knows")
-    .help(near_or(kind, potentials.iter().copied(), || {
+    .label(at, "not a potential wmm knows");
+    near_or_fix(d, at, kind, potentials.iter().copied(), || {
         format!("the potentials are {}", quoted(potentials.iter().copied()))
-    }))
+    })
 }
 
 /// `wmm::check::unknown_sensor`
 pub fn unknown_sensor(sensor: &str, sensors: &[&str], at: Span) -> Diagnostic {
-    Diagnostic::error(
+    let d = Diagnostic::error(
         "wmm::check::unknown_sensor",
         format!("unknown sensor `{sensor}`"),
     )
-    .label(at, "no such sensor")
-    .help(near_or(sensor, sensors.iter().copied(), || {
+    .label(at, "no such sensor");
+    near_or_fix(d, at, sensor, sensors.iter().copied(), || {
         format!(
             "guards read: {}, `done`, `contact` and `signal NAME`",
             quoted(sensors.iter().copied())
         )
-    }))
+    })
 }
 
 /// `wmm::check::unknown_choice`: `what` is the header item (`control`, `weight`, ...).
 pub fn unknown_choice(what: &str, name: &str, allowed: &[&str], at: Span) -> Diagnostic {
-    Diagnostic::error(
+    let d = Diagnostic::error(
         "wmm::check::unknown_choice",
         format!("unknown {what} `{name}`"),
     )
-    .label(at, format!("not a {what}"))
-    .help(near_or(name, allowed.iter().copied(), || {
+    .label(at, format!("not a {what}"));
+    near_or_fix(d, at, name, allowed.iter().copied(), || {
         format!("write one of {}", quoted(allowed.iter().copied()))
-    }))
+    })
 }
 
 /// `wmm::check::unknown_task`
@@ -1030,12 +1051,12 @@ pub fn unknown_task(target: &str, states: Option<&[&str]>, at: Span) -> Diagnost
             "define `task {target} {{ ... }}` or `final {target}`, or name an existing state"
         ));
     };
-    d.help(near_or(target, states.iter().copied(), || {
+    near_or_fix(d, at, target, states.iter().copied(), || {
         format!(
             "define `task {target} {{ ... }}` or `final {target}`, or name one of: {}",
             quoted(states.iter().copied())
         )
-    }))
+    })
 }
 
 /// `wmm::check::unknown_constraint`
@@ -1047,25 +1068,29 @@ pub fn unknown_constraint(name: &str, constraints: Option<&[&str]>, at: Span) ->
     )
     .label(at, "no constraint has this name");
     match constraints {
-        Some(names) => d.help(near_or(name, names.iter().copied(), declare)),
+        Some(names) => near_or_fix(d, at, name, names.iter().copied(), declare),
         None => d.help(declare()),
     }
 }
 
-/// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`.
+/// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`. The "did you
+/// mean" is the nearest unit of that dimension (a near unit of another would be an error too).
 pub fn unknown_unit(
     unit: &str,
     what: impl std::fmt::Display,
-    dim: impl std::fmt::Display,
+    dim: crate::units::Dim,
     example: impl std::fmt::Display,
     at: Span,
 ) -> Diagnostic {
-    Diagnostic::error("wmm::check::unknown_unit", format!("unknown unit `{unit}`"))
-        .label(at, "not a unit wmm knows")
-        .help(match crate::units::closest(unit) {
-            Some(near) => format!("did you mean `{near}`?"),
-            None => format!("{what} is {dim}, e.g. `{example}`"),
-        })
+    let d = Diagnostic::error("wmm::check::unknown_unit", format!("unknown unit `{unit}`"))
+        .label(at, "not a unit wmm knows");
+    let of_dim = crate::units::UNITS
+        .iter()
+        .filter(|u| u.dim == dim)
+        .map(|u| u.name);
+    near_or_fix(d, at, unit, of_dim, || {
+        format!("{what} is {dim}, e.g. `{example}`")
+    })
 }
 
 /// `wmm::check::unknown_override`
@@ -1094,7 +1119,7 @@ pub fn unknown_param(name: &str, params: Option<&[String]>, at: Span) -> Diagnos
     )
     .label(at, "not a parameter of this mission");
     match params {
-        Some(names) => d.help(near_or(name, names.iter().map(String::as_str), declare)),
+        Some(names) => near_or_fix(d, at, name, names.iter().map(String::as_str), declare),
         None => d.help(declare()),
     }
 }

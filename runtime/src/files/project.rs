@@ -54,6 +54,10 @@ pub struct Loaded {
     pub reports: Vec<FileReport>,
     /// What `wmm check` says of a mission without error: set by [`load`] and [`check`] alike.
     pub outline: Option<Outline>,
+    /// What the checks knew of the robot and the scene (`None` where they did not load): what
+    /// an editor's hover and completion offer.
+    pub robot: Option<RobotFacts>,
+    pub scene: Option<SceneFacts>,
 }
 
 /// A mission without error, in a line: its name, its states, its robot.
@@ -194,13 +198,15 @@ fn gather_in(
         }
         scene_path = Some(p);
     }
+    let robot_facts = model.as_ref().map(robot_facts);
+    let scene_facts = scene.as_ref().map(|s: &Scene| SceneFacts {
+        surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
+    });
     let (mission_diags, fact_diags, input_refs, outline, compiled) = {
         let mut exists = |rel: &str| read(&dir.join(rel)).is_ok();
         let mut facts = Facts {
-            robot: model.as_ref().map(robot_facts),
-            scene: scene.as_ref().map(|s: &Scene| SceneFacts {
-                surfaces: s.surfaces.iter().map(|x| x.name.clone()).collect(),
-            }),
+            robot: robot_facts.clone(),
+            scene: scene_facts.clone(),
             exists: &mut exists,
         };
         match lang {
@@ -287,6 +293,8 @@ fn gather_in(
         project,
         reports,
         outline,
+        robot: robot_facts,
+        scene: scene_facts,
     }
 }
 
@@ -319,6 +327,18 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
         name: model.name.clone(),
         joints: (0..model.n_arm())
             .map(|k| model.arm_joint(k).name.clone())
+            .collect(),
+        ranges: (0..model.n_arm())
+            .map(|k| {
+                let l = model.arm_limits(k);
+                wmm_lang::facts::JointRange {
+                    lower: l.lower,
+                    upper: l.upper,
+                    velocity: l.velocity,
+                    effort: l.effort,
+                    prismatic: model.arm_joint(k).kind == crate::model::JointKind::Prismatic,
+                }
+            })
             .collect(),
         unlimited: (0..model.n_arm())
             .filter(|&k| {
