@@ -342,6 +342,7 @@ pub fn robot(file: &Path, json_out: bool, at: Option<&Path>, op: Op, dynamics: b
         pi.to_degrees(),
         y.to_degrees()
     );
+    let _ = writeln!(out, "  {}", at_rest(&m));
     let spaces: Vec<String> = Operational::ALL
         .iter()
         .map(|&o| {
@@ -444,5 +445,43 @@ fn short(x: f64) -> String {
         text
     } else {
         format!("{text}.0")
+    }
+}
+
+/// The robot at rest at home: its tip-over margin and the wheels' friction coefficients.
+fn at_rest(m: &wmm_runtime::Wmm) -> String {
+    use wmm_runtime::dynamics::{Tree, stability};
+    let tree = Tree::whole(m);
+    let zero = vec![0.0; m.n()];
+    let still = stability::ground_reaction(m, &tree, &m.home, &zero, &zero, &Default::default());
+    let points = stability::contact_points(m, &tree, &m.home);
+    let polygon = stability::support_polygon(&points);
+    let mu: Vec<String> = m
+        .wheels
+        .iter()
+        .zip(&m.ground.mu)
+        .filter_map(|(w, mu)| mu.map(|mu| format!("{} {mu}", w.name)))
+        .collect();
+    let mu = if mu.is_empty() {
+        "no wheel's friction coefficient given (no slip margin)".to_string()
+    } else {
+        format!("friction: {}", mu.join(", "))
+    };
+    if polygon.len() < 3 {
+        return format!(
+            "support: {} points on a line, no support polygon: give the platform's `support` \
+             points (docs/robot-format.md); {mu}",
+            points.len()
+        );
+    }
+    match stability::zmp(&still) {
+        Some(z) => format!(
+            "at rest at home: tip-over margin {:.4} m (the centre of mass to the support \
+             polygon's edges, {} of {} points on its hull); {mu}",
+            stability::tip_margin(&z, &polygon),
+            polygon.len(),
+            points.len()
+        ),
+        None => format!("at rest at home: not pressed on the ground; {mu}"),
     }
 }

@@ -53,6 +53,8 @@ pub struct Tree {
     nodes_of: Vec<Vec<usize>>,
 }
 
+pub mod stability;
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -569,6 +571,45 @@ impl Tree {
         let mut tau = vec![0.0; self.len()];
         ws.rnea(self, q, qd, qdd, true, &mut tau);
         tau
+    }
+
+    /// The wrench (moment, force) the fixed base must exert on the tree for the motion
+    /// (q, q̇, q̈) against gravity, in the base frame about its origin (tree coordinates): the
+    /// rate of change of the tree's momentum less its weight. For the whole robot
+    /// ([`Tree::whole`]) the base is the ground and the x, y, ϑ joints transmit none of it but
+    /// their own components: the rest is the ground's reaction ([`stability`]).
+    pub fn base_wrench(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+        let mut ws = Scratch::new(self);
+        let mut tau = vec![0.0; self.len()];
+        ws.rnea(self, q, qd, qdd, true, &mut tau);
+        let mut out = (Vector3::zeros(), Vector3::zeros());
+        for (i, nd) in self.nodes.iter().enumerate() {
+            if nd.parent.is_none() {
+                let (n, f) = force_to_parent(&ws.rot[i], &ws.pos[i], &ws.fn_[i], &ws.ff[i]);
+                out.0 += n;
+                out.1 += f;
+            }
+        }
+        out
+    }
+
+    /// Each node's frame in the base frame at q (tree coordinates).
+    pub fn poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut ws = Scratch::new(self);
+        ws.transforms(self, q);
+        let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(self.len());
+        for (i, nd) in self.nodes.iter().enumerate() {
+            let local = Isometry3::from_parts(
+                nalgebra::Translation3::from(ws.pos[i]),
+                nalgebra::UnitQuaternion::from_matrix(&ws.rot[i]),
+            );
+            let pose = match nd.parent {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+            out.push(pose);
+        }
+        out
     }
 
     /// The joint-space inertia A(q) by CRBA (tree coordinates).

@@ -118,6 +118,11 @@ pub struct PlatformDesc {
     /// Optional: the platform's velocity limits.
     #[serde(default)]
     pub limits: Option<PlatformLimitsDesc>,
+    /// Optional: points of the platform resting on the ground besides the wheels (ball
+    /// castors, stabiliser feet), (x, y) in R_p, m: with the wheels' contact points they make
+    /// the support polygon of the tip-over margin.
+    #[serde(default)]
+    pub support: Vec<(f64, f64)>,
 }
 
 /// Inertia tensor entries, kg·m²; products default to zero.
@@ -169,6 +174,9 @@ pub enum WheelDesc {
         r: f64,
         spin_inertia: f64,
         actuated: bool,
+        /// Optional: the friction coefficient with the ground (the slip margin's μ).
+        #[serde(default)]
+        mu: Option<f64>,
     },
     /// Centred steerable: turns about a vertical axis through its centre.
     Steerable {
@@ -181,6 +189,9 @@ pub enum WheelDesc {
         steer_inertia: f64,
         actuated: bool,
         steer_actuated: bool,
+        /// Optional: the friction coefficient with the ground (the slip margin's μ).
+        #[serde(default)]
+        mu: Option<f64>,
     },
     /// Off-centred orientable (castor): (l, alpha) locate its vertical steering axis, as in
     /// Campion; the wheel centre trails that axis by `d` (m).
@@ -194,6 +205,9 @@ pub enum WheelDesc {
         spin_inertia: f64,
         steer_inertia: f64,
         actuated: bool,
+        /// Optional: the friction coefficient with the ground (the slip margin's μ).
+        #[serde(default)]
+        mu: Option<f64>,
     },
     /// Swedish (Mecanum) wheel with rollers at `gamma` to the wheel plane.
     Swedish {
@@ -205,10 +219,23 @@ pub enum WheelDesc {
         r: f64,
         spin_inertia: f64,
         actuated: bool,
+        /// Optional: the friction coefficient with the ground (the slip margin's μ).
+        #[serde(default)]
+        mu: Option<f64>,
     },
 }
 
 impl WheelDesc {
+    /// The friction coefficient with the ground, if given.
+    pub fn mu(&self) -> Option<f64> {
+        match self {
+            WheelDesc::Fixed { mu, .. }
+            | WheelDesc::Steerable { mu, .. }
+            | WheelDesc::Castor { mu, .. }
+            | WheelDesc::Swedish { mu, .. } => *mu,
+        }
+    }
+
     /// The model's wheel, with its kind.
     pub fn to_wheel(&self) -> Wheel {
         let common = |name: &String, l: f64, alpha: f64, beta: f64, r: f64, spin: f64| Wheel {
@@ -232,6 +259,7 @@ impl WheelDesc {
                 r,
                 spin_inertia,
                 actuated,
+                ..
             } => Wheel {
                 actuated: *actuated,
                 ..common(name, *l, *alpha, *beta, *r, *spin_inertia)
@@ -246,6 +274,7 @@ impl WheelDesc {
                 steer_inertia,
                 actuated,
                 steer_actuated,
+                ..
             } => Wheel {
                 kind: WheelKind::Steerable,
                 steer_inertia: *steer_inertia,
@@ -263,6 +292,7 @@ impl WheelDesc {
                 spin_inertia,
                 steer_inertia,
                 actuated,
+                ..
             } => Wheel {
                 kind: WheelKind::Castor { d: *d },
                 steer_inertia: *steer_inertia,
@@ -278,6 +308,7 @@ impl WheelDesc {
                 r,
                 spin_inertia,
                 actuated,
+                ..
             } => Wheel {
                 kind: WheelKind::Swedish { gamma: *gamma },
                 actuated: *actuated,
@@ -574,6 +605,13 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the platform's x, y (m), heading (rad) and each joint's value as finite numbers",
         );
     }
+    if p.support.iter().any(|&(x, y)| !all_finite(&[x, y])) {
+        bad(
+            "a support point of the platform is not finite (within ±1e9)".into(),
+            locate(src, "support:"),
+            "give each point as (x, y) in m in the platform frame",
+        );
+    }
     if let Some(l) = &p.limits
         && !(l.speed > 0.0 && finite(l.speed) && l.yaw_rate > 0.0 && finite(l.yaw_rate))
     {
@@ -690,9 +728,19 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "add at least one wheel: see docs/robot-format.md",
         );
     }
-    for w in d.wheels.iter().map(WheelDesc::to_wheel) {
+    for (w, mu) in d.wheels.iter().map(|w| (w.to_wheel(), w.mu())) {
         let name = &w.name;
         let at = locate(src, &format!("\"{name}\""));
+        if let Some(mu) = mu
+            && !(mu > 0.0 && finite(mu))
+        {
+            bad(
+                format!("the wheel `{name}` has friction coefficient mu = {mu}"),
+                at,
+                "`mu` is the wheel's friction coefficient with the ground, > 0 (rubber on \
+                 concrete about 0.8); leave it out if unknown",
+            );
+        }
         let (d_offset, gamma) = match w.kind {
             WheelKind::Castor { d } => (d, 0.0),
             WheelKind::Swedish { gamma } => (1.0, gamma),
@@ -1056,6 +1104,10 @@ fn build(
             link_radii: radii.iter().map(|r| r.unwrap_or(link_radius)).collect(),
         },
         wheels,
+        ground: crate::model::Ground {
+            mu: d.wheels.iter().map(WheelDesc::mu).collect(),
+            support: d.platform.support.iter().map(|&(x, y)| [x, y]).collect(),
+        },
         arm,
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],
         home_arm: d.home.arm.clone(),

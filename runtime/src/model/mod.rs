@@ -423,6 +423,18 @@ enum SigmaRule {
     Cross { a: usize, b: usize },
 }
 
+/// What the platform's grip and stability margins need beyond the dynamics
+/// ([`crate::dynamics::stability`]): each wheel's friction with the ground, and the platform's
+/// other points of support.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Ground {
+    /// Each wheel's friction coefficient μ (file order; `None` where the file gives none: that
+    /// wheel has no slip margin).
+    pub mu: Vec<Option<f64>>,
+    /// Points of the platform resting on the ground besides the wheels, (x, y) in R_p, m.
+    pub support: Vec<[f64; 2]>,
+}
+
 /// What a model is assembled from (see [`crate::files::robot::load`]).
 #[derive(Debug, Clone)]
 pub struct Parts {
@@ -434,6 +446,7 @@ pub struct Parts {
     pub actuation: Actuation,
     pub collision: CollisionGeometry,
     pub wheels: Vec<Wheel>,
+    pub ground: Ground,
     pub arm: Arm,
     pub home_platform: [f64; 3],
     pub home_arm: Vec<f64>,
@@ -610,6 +623,7 @@ pub struct Wmm {
     pub actuation: Actuation,
     pub collision: CollisionGeometry,
     pub wheels: Vec<Wheel>,
+    pub ground: Ground,
     pub arm: Arm,
     /// The configuration the robot starts in, full q.
     pub home: Vec<f64>,
@@ -811,6 +825,7 @@ impl Wmm {
             actuation: parts.actuation,
             collision: parts.collision,
             wheels: parts.wheels,
+            ground: parts.ground,
             arm: parts.arm,
             urdf: parts.urdf,
             home,

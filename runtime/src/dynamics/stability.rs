@@ -1,0 +1,552 @@
+//! The platform's stability and grip, where the paper's §5 points: what the ground must supply
+//! for a motion, how it shares among the wheels, and how far the robot is from tipping over or
+//! sliding.
+//!
+//! The ground reaction is the whole robot's rate of change of momentum less its weight and
+//! any force the tool meets ([`ground_reaction`], from [`Tree::base_wrench`]): its vertical
+//! force and its moments about horizontal axes are the normal loads' (the wheels' tangential
+//! forces act in the ground plane and have no moment about a horizontal axis through it).
+//!
+//! Tip-over margin: the signed distance, m, from the zero-moment point (the point of the ground
+//! about which the reaction has no horizontal moment) to the edges of the support polygon (the
+//! convex hull of the wheels' contact points and the platform's other points of support),
+//! positive inside. On flat ground the robot stays on its wheels exactly while the ZMP is in
+//! the support polygon: at an edge the loads of the wheels behind it reach zero, past it they
+//! would have to pull. The distance is in metres, as a mission's threshold is written, and it
+//! needs no more than the reaction; the force-angle measure (Papadopoulos and Rey) also weighs
+//! the height of the centre of mass against uneven ground, which this model does not have.
+//!
+//! Normal loads: the minimum-norm loads that give the reaction's vertical force and moments (on
+//! three wheels the only ones; on more the distribution is statically indeterminate and depends
+//! on the suspension, which the model does not have). The wheels' tangential forces are the
+//! constraint reactions λ of eq. (25) ([`wheel_reactions`]), each wheel's rows' ground-plane
+//! parts (unit directions) weighted by its λ. Slip margin 1 − |f_t| / (μ N) for a wheel whose
+//! friction coefficient the robot file gives: 1 with no tangential force, 0 at the edge of the
+//! friction cone, negative outside it; −∞ for a wheel the ground no longer presses (N ≤ 0).
+
+use nalgebra::{DMatrix, DVector, Vector2, Vector3};
+
+use super::{Tree, wheel_reactions};
+use crate::model::Wmm;
+
+/// The ground's reaction on the robot, in the world frame, its moment about the world origin
+/// (on the ground).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundReaction {
+    pub force: Vector3<f64>,
+    pub moment: Vector3<f64>,
+}
+
+/// The ground's reaction for the motion (q, q̇, q̈) of the whole robot's `tree`
+/// ([`Tree::whole`]), with `tool_force` the force the tool exerts on the environment (world,
+/// N; the environment pushes back with its opposite at the tool).
+pub fn ground_reaction(
+    model: &Wmm,
+    tree: &Tree,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    tool_force: &Vector3<f64>,
+) -> GroundReaction {
+    let (moment, force) = tree.base_wrench(
+        &tree.gather(q),
+        &tree.gather_rates(qd),
+        &tree.gather_rates(qdd),
+    );
+    // Σ external = ḣ: ground + weight + (−f_c at the tool) = ḣ, and the base wrench is ḣ less
+    // the weight.
+    let tool = model.ee_pose(q).translation.vector;
+    GroundReaction {
+        force: force + tool_force,
+        moment: moment + tool.cross(tool_force),
+    }
+}
+
+/// The points the robot stands on, in the world's ground plane: each wheel's contact point
+/// below its centre (file order; a castor's trails its steering axis), then the platform's
+/// other points of support.
+pub fn contact_points(model: &Wmm, tree: &Tree, q: &[f64]) -> Vec<Vector2<f64>> {
+    let poses = tree.poses(&tree.gather(q));
+    let mut out: Vec<Vector2<f64>> = (0..model.wheels.len())
+        .map(|i| {
+            let p = poses[tree.index_of(model.spin_index() + i)]
+                .translation
+                .vector;
+            Vector2::new(p.x, p.y)
+        })
+        .collect();
+    let [x, y, theta] = model.planar_pose(q);
+    let (s, c) = theta.sin_cos();
+    out.extend(
+        model
+            .ground
+            .support
+            .iter()
+            .map(|&[px, py]| Vector2::new(x + c * px - s * py, y + s * px + c * py)),
+    );
+    out
+}
+
+/// The zero-moment point: where on the ground the reaction has no horizontal moment. `None`
+/// when the ground does not press the robot up (its vertical force is not positive).
+pub fn zmp(r: &GroundReaction) -> Option<Vector2<f64>> {
+    (r.force.z > 0.0).then(|| Vector2::new(-r.moment.y / r.force.z, r.moment.x / r.force.z))
+}
+
+/// The minimum-norm normal loads N (N, one per point) with Σ N = F_z and Σ N (y, −x) = (M_x,
+/// M_y): exact when the points span the plane, the least-squares fit otherwise.
+pub fn normal_loads(r: &GroundReaction, points: &[Vector2<f64>]) -> DVector<f64> {
+    let k = points.len();
+    let mut g = DMatrix::zeros(3, k);
+    for (i, p) in points.iter().enumerate() {
+        g[(0, i)] = 1.0;
+        g[(1, i)] = p.y;
+        g[(2, i)] = -p.x;
+    }
+    let b = Vector3::new(r.force.z, r.moment.x, r.moment.y);
+    g.svd(true, true)
+        .solve(&DVector::from_column_slice(b.as_slice()), 1e-12)
+        .unwrap_or_else(|_| DVector::zeros(k))
+}
+
+/// The convex hull of `points`, counter-clockwise, without collinear points (Andrew's monotone
+/// chain): fewer than three vertices when the points are all on a line.
+pub fn support_polygon(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+    let mut p: Vec<Vector2<f64>> = points.to_vec();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup_by(|a, b| (*a - *b).norm() < 1e-12);
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vector2<f64>>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for x in iter {
+            while hull.len() >= start + 2
+                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], x) <= 1e-12
+            {
+                hull.pop();
+            }
+            hull.push(*x);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The signed distance from `point` to the boundary of the convex `polygon` (counter-clockwise,
+/// [`support_polygon`]), m: positive inside, negative outside. A polygon of fewer than three
+/// vertices has no inside: minus the distance to it.
+pub fn tip_margin(point: &Vector2<f64>, polygon: &[Vector2<f64>]) -> f64 {
+    let segment = |a: &Vector2<f64>, b: &Vector2<f64>| {
+        let ab = b - a;
+        let t = if ab.norm_squared() > 0.0 {
+            ((point - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (a + ab * t - point).norm()
+    };
+    match polygon.len() {
+        0 => f64::NEG_INFINITY,
+        1 => -(polygon[0] - point).norm(),
+        2 => -segment(&polygon[0], &polygon[1]),
+        n => {
+            let edges = (0..n).map(|k| (&polygon[k], &polygon[(k + 1) % n]));
+            // Inside: the distance to the nearest edge's line (each is nearer than its segment's
+            // ends); outside: to the nearest point of the boundary.
+            let inside = edges.clone().map(|(a, b)| {
+                let e = b - a;
+                (e.x * (point.y - a.y) - e.y * (point.x - a.x)) / e.norm()
+            });
+            let nearest = inside.fold(f64::INFINITY, f64::min);
+            if nearest >= 0.0 {
+                nearest
+            } else {
+                -edges
+                    .map(|(a, b)| segment(a, b))
+                    .fold(f64::INFINITY, f64::min)
+            }
+        }
+    }
+}
+
+/// Everything [`margins`] finds at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Margins {
+    pub reaction: GroundReaction,
+    /// The contact points (world), the wheels' first ([`contact_points`]).
+    pub points: Vec<Vector2<f64>>,
+    /// The normal load on each point, N.
+    pub normal: DVector<f64>,
+    /// Each wheel's tangential force in the ground plane (world), N.
+    pub tangential: Vec<Vector2<f64>>,
+    /// Each wheel's slip margin (`None` without μ).
+    pub slip: Vec<Option<f64>>,
+    pub zmp: Option<Vector2<f64>>,
+    /// The ZMP's signed distance to the support polygon's edges, m (−∞ without a ZMP).
+    pub tip: f64,
+}
+
+impl Margins {
+    /// The platform's slip margin: its wheels' smallest (`None` when no wheel has a μ).
+    pub fn slip_margin(&self) -> Option<f64> {
+        self.slip.iter().flatten().copied().reduce(f64::min)
+    }
+}
+
+/// The ground reaction, normal loads, tangential forces, slip and tip-over margins for the
+/// motion (q, u, u̇) under the actuators' torques Γ, the tool exerting `tool_force` (world) on
+/// the environment.
+pub fn margins(
+    model: &Wmm,
+    tree: &Tree,
+    q: &[f64],
+    u: &[f64],
+    udot: &[f64],
+    gamma: &[f64],
+    tool_force: &Vector3<f64>,
+) -> Margins {
+    let s = model.s(q);
+    let qd = &s * DVector::from_column_slice(u);
+    let qdd = &s * DVector::from_column_slice(udot) + model.s_dot_u(q, u);
+    let reaction = ground_reaction(model, tree, q, qd.as_slice(), qdd.as_slice(), tool_force);
+    let points = contact_points(model, tree, q);
+    let normal = normal_loads(&reaction, &points);
+    // Bᵀf_c over q (n values): the tool point's Jacobian's transpose times the force.
+    let contact = model
+        .op_jacobian(q, crate::model::Operational::Position)
+        .transpose()
+        * tool_force;
+    let lambda = wheel_reactions(model, tree, q, u, udot, gamma, &contact);
+    // λ's rows: a rolling row per wheel, then a no-skid row per wheel that has one (Swedish
+    // wheels have none); the rows' ground-plane parts are unit directions.
+    let d = model.d(q);
+    let k = model.platform_index();
+    let nw = model.wheels.len();
+    let mut tangential = vec![Vector2::zeros(); nw];
+    let mut skid_rows = nw..d.nrows();
+    for (i, w) in model.wheels.iter().enumerate() {
+        let mut rows = vec![i];
+        if !matches!(w.kind, crate::model::WheelKind::Swedish { .. })
+            && let Some(r) = skid_rows.next()
+        {
+            rows.push(r);
+        }
+        for r in rows {
+            tangential[i] += Vector2::new(d[(r, k)], d[(r, k + 1)]) * lambda[r];
+        }
+    }
+    let slip = (0..nw)
+        .map(|i| {
+            let mu = model.ground.mu.get(i).copied().flatten()?;
+            let n = normal[i];
+            Some(if n > 0.0 {
+                1.0 - tangential[i].norm() / (mu * n)
+            } else {
+                f64::NEG_INFINITY
+            })
+        })
+        .collect();
+    let zmp = zmp(&reaction);
+    let tip = zmp.map_or(f64::NEG_INFINITY, |z| {
+        tip_margin(&z, &support_polygon(&points))
+    });
+    Margins {
+        reaction,
+        points,
+        normal,
+        tangential,
+        slip,
+        zmp,
+        tip,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::files::robot;
+
+    fn robots() -> Vec<(String, Wmm)> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/robots");
+        let mut out = Vec::new();
+        for e in std::fs::read_dir(&dir).expect("the examples").flatten() {
+            let path = e.path();
+            if path.extension().is_some_and(|x| x == "ron") {
+                let src = std::fs::read_to_string(&path).expect("readable");
+                let mut read =
+                    |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+                let m = robot::load_with(&src, &mut read).expect("a robot");
+                out.push((path.display().to_string(), m));
+            }
+        }
+        assert!(out.len() >= 10, "{} robots", out.len());
+        out
+    }
+
+    /// A configuration away from home: each coordinate moved by a pseudo-random amount.
+    fn moved(m: &Wmm, seed: u64, by: f64) -> Vec<f64> {
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        m.home.iter().map(|&v| v + by * next()).collect()
+    }
+
+    /// The whole robot's mass and centre of mass, from the tree's bodies at their poses.
+    fn centre_of_mass(tree: &Tree, q: &[f64]) -> (f64, Vector3<f64>) {
+        let poses = tree.poses(&tree.gather(q));
+        let mut mass = 0.0;
+        let mut moment = Vector3::zeros();
+        for (nd, pose) in tree.nodes.iter().zip(&poses) {
+            mass += nd.body.mass;
+            moment += (pose * nalgebra::Point3::from(nd.body.com)).coords * nd.body.mass;
+        }
+        (mass, moment / mass)
+    }
+
+    #[test]
+    fn at_rest_the_loads_carry_the_weight_and_the_zmp_is_below_the_centre_of_mass() {
+        for (name, m) in robots() {
+            let tree = Tree::whole(&m);
+            for seed in 0..6 {
+                let q = moved(&m, seed, 0.4);
+                let zero = vec![0.0; m.n()];
+                let r = ground_reaction(&m, &tree, &q, &zero, &zero, &Vector3::zeros());
+                let (mass, com) = centre_of_mass(&tree, &q);
+                let weight = mass * 9.81;
+                assert!(
+                    (r.force.z - weight).abs() < 1e-9 * weight,
+                    "{name}: {r:?} vs {weight}"
+                );
+                assert!(r.force.xy().norm() < 1e-9 * weight, "{name}: {r:?}");
+                let z = zmp(&r).expect("pressed on the ground");
+                assert!((z - com.xy()).norm() < 1e-9, "{name}: zmp {z} com {com}");
+                let points = contact_points(&m, &tree, &q);
+                let n = normal_loads(&r, &points);
+                // The loads sum to the weight and their moments balance the weight's.
+                assert!((n.sum() - weight).abs() < 1e-9 * weight, "{name}: {n}");
+                let mx: f64 = points.iter().zip(n.iter()).map(|(p, n)| p.y * n).sum();
+                let my: f64 = points.iter().zip(n.iter()).map(|(p, n)| -p.x * n).sum();
+                assert!(
+                    (mx - r.moment.x).abs() < 1e-9 * weight,
+                    "{name}: {mx} {}",
+                    r.moment.x
+                );
+                assert!(
+                    (my - r.moment.y).abs() < 1e-9 * weight,
+                    "{name}: {my} {}",
+                    r.moment.y
+                );
+            }
+        }
+    }
+
+    /// The ground reaction against the momentum's rate of change by finite differences: along
+    /// q(t) = q + q̇ t + q̈ t²/2 (any motion, the wheels' constraints aside), the reaction plus
+    /// the weight is ḣ, h the linear momentum and the angular momentum about the world origin
+    /// summed over the bodies, each body's velocity from its poses at t ± δ.
+    #[test]
+    fn the_reaction_is_the_rate_of_change_of_momentum_less_the_weight() {
+        for (name, m) in robots() {
+            let tree = Tree::whole(&m);
+            for seed in 0..3 {
+                let q = moved(&m, seed, 0.5);
+                let qd: Vec<f64> = moved(&m, seed + 10, 1.0)
+                    .iter()
+                    .zip(&m.home)
+                    .map(|(a, b)| a - b)
+                    .collect();
+                let qdd: Vec<f64> = moved(&m, seed + 20, 2.0)
+                    .iter()
+                    .zip(&m.home)
+                    .map(|(a, b)| a - b)
+                    .collect();
+                let at = |t: f64| -> Vec<f64> {
+                    (0..q.len())
+                        .map(|k| q[k] + qd[k] * t + 0.5 * qdd[k] * t * t)
+                        .collect()
+                };
+                let momentum = |t: f64| {
+                    let d = 1e-5;
+                    let (before, now, after) = (
+                        tree.poses(&tree.gather(&at(t - d))),
+                        tree.poses(&tree.gather(&at(t))),
+                        tree.poses(&tree.gather(&at(t + d))),
+                    );
+                    let mut p = Vector3::zeros();
+                    let mut l = Vector3::zeros();
+                    for (k, nd) in tree.nodes.iter().enumerate() {
+                        let c = |pose: &nalgebra::Isometry3<f64>| {
+                            (pose * nalgebra::Point3::from(nd.body.com)).coords
+                        };
+                        let v = (c(&after[k]) - c(&before[k])) / (2.0 * d);
+                        let rot = (after[k].rotation * before[k].rotation.inverse()).scaled_axis()
+                            / (2.0 * d);
+                        let r = now[k].rotation.to_rotation_matrix();
+                        let inertia = r.matrix() * nd.body.inertia * r.matrix().transpose();
+                        p += v * nd.body.mass;
+                        l += c(&now[k]).cross(&(v * nd.body.mass)) + inertia * rot;
+                    }
+                    (p, l)
+                };
+                let dt = 1e-3;
+                let (p1, l1) = momentum(-dt);
+                let (p2, l2) = momentum(dt);
+                let (pdot, ldot) = ((p2 - p1) / (2.0 * dt), (l2 - l1) / (2.0 * dt));
+                let r = ground_reaction(&m, &tree, &q, &qd, &qdd, &Vector3::zeros());
+                let (mass, com) = centre_of_mass(&tree, &q);
+                let weight = Vector3::new(0.0, 0.0, -9.81 * mass);
+                let scale = 1.0 + pdot.norm() + ldot.norm() + weight.norm();
+                assert!(
+                    (r.force + weight - pdot).norm() < 1e-5 * scale,
+                    "{name}: {} vs {pdot}",
+                    r.force + weight
+                );
+                let total = r.moment + com.cross(&weight);
+                assert!(
+                    (total - ldot).norm() < 1e-5 * scale,
+                    "{name}: {total} vs {ldot}"
+                );
+            }
+        }
+    }
+
+    /// The shipped robots stand on their wheels at home, still: each one's centre of mass is
+    /// inside its support polygon, with a margin.
+    #[test]
+    fn every_shipped_robot_stands_at_home() {
+        for (name, m) in robots() {
+            let tree = Tree::whole(&m);
+            let zero = vec![0.0; m.ndof()];
+            // The torques that hold it still: M̄Γ = ḡ.
+            let red = super::super::reduced(&m, &tree, &m.home, &zero);
+            let gamma = super::super::mbar(&m, &m.home)
+                .svd(true, true)
+                .solve(&red.g_bar, 1e-12)
+                .expect("a least-squares Γ");
+            let mg = margins(
+                &m,
+                &tree,
+                &m.home,
+                &zero,
+                &zero,
+                gamma.as_slice(),
+                &Vector3::zeros(),
+            );
+            assert!(
+                mg.tip > 0.01,
+                "{name}: tip-over margin {} m at home",
+                mg.tip
+            );
+            assert!(
+                mg.normal.iter().all(|&n| n >= -1e-9),
+                "{name}: loads {}",
+                mg.normal
+            );
+            for s in mg.slip.iter().flatten() {
+                assert!((s - 1.0).abs() < 1e-9, "{name}: still, a slip margin {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_support_polygon_and_the_signed_distance_to_it() {
+        let v = |x, y| Vector2::new(x, y);
+        let square = support_polygon(&[
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+            v(0.5, 0.5),
+            v(0.5, 0.0),
+        ]);
+        assert_eq!(
+            square,
+            vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]
+        );
+        assert!((tip_margin(&v(0.5, 0.5), &square) - 0.5).abs() < 1e-15);
+        assert!((tip_margin(&v(0.9, 0.5), &square) - 0.1).abs() < 1e-12);
+        assert!((tip_margin(&v(1.3, 0.5), &square) + 0.3).abs() < 1e-12);
+        // Outside past a corner: the distance to the corner.
+        assert!((tip_margin(&v(1.3, 1.4), &square) + 0.5).abs() < 1e-12);
+        assert_eq!(tip_margin(&v(1.0, 0.5), &square), 0.0);
+        // Points on a line have no inside.
+        let line = support_polygon(&[v(0.0, -1.0), v(0.0, 1.0), v(0.0, 0.0)]);
+        assert_eq!(line.len(), 2);
+        assert!((tip_margin(&v(0.2, 0.0), &line) + 0.2).abs() < 1e-12);
+    }
+
+    /// A unicycle accelerating straight ahead, arm still: its wheels' tangential forces add up
+    /// to the robot's mass times the acceleration, each wheel's slip margin is 1 − |f_t|/(μN),
+    /// and the load moves backwards (the ZMP behind the centre of mass).
+    #[test]
+    fn accelerating_the_tangential_forces_give_the_mass_times_the_acceleration() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/robots");
+        let src = std::fs::read_to_string(dir.join("unicycle_castor_6r.ron")).expect("readable");
+        let mut read =
+            |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
+        let m = robot::load_with(&src, &mut read).expect("a robot");
+        assert!(m.ground.mu.iter().any(Option::is_some));
+        let tree = Tree::whole(&m);
+        let q = m.home.clone();
+        let nu = m.ndof();
+        // u: the arm's rates then the platform's mobility (forward speed first).
+        let u = vec![0.0; nu];
+        let mut udot = vec![0.0; nu];
+        let a = 0.8;
+        udot[m.n_arm()] = a;
+        let s = m.s(&q);
+        let qdd = &s * DVector::from_column_slice(&udot);
+        let k = m.platform_index();
+        let accel = Vector2::new(qdd[k], qdd[k + 1]);
+        assert!((accel.norm() - a).abs() < 1e-9, "{accel}");
+        // The torques that produce it, by the computed torque of the reduced dynamics.
+        let red = super::super::reduced(&m, &tree, &q, &u);
+        let gamma_bar = &red.a_bar * DVector::from_column_slice(&udot) + &red.c_bar_u + &red.g_bar;
+        let gamma = super::super::mbar(&m, &q)
+            .svd(true, true)
+            .solve(&gamma_bar, 1e-12)
+            .expect("actuated");
+        let mg = margins(
+            &m,
+            &tree,
+            &q,
+            &u,
+            &udot,
+            gamma.as_slice(),
+            &Vector3::zeros(),
+        );
+        let (mass, com) = centre_of_mass(&tree, &q);
+        let total: Vector2<f64> = mg.tangential.iter().sum();
+        assert!(
+            (total - accel * mass).norm() < 1e-6 * mass,
+            "{total} vs {}",
+            accel * mass
+        );
+        for (i, s) in mg.slip.iter().enumerate() {
+            if let (Some(s), Some(mu)) = (s, m.ground.mu[i]) {
+                let want = 1.0 - mg.tangential[i].norm() / (mu * mg.normal[i]);
+                assert!((s - want).abs() < 1e-12);
+                assert!(*s < 1.0);
+            }
+        }
+        let z = mg.zmp.expect("on the ground");
+        assert!((z - com.xy()).dot(&accel) < 0.0, "zmp {z} com {com}");
+        assert!(mg.slip_margin().is_some());
+    }
+}
