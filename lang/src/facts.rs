@@ -34,6 +34,10 @@ pub struct RobotFacts {
     pub max_tool_speed: f64,
     /// The robot measures the end-effector force.
     pub force_sensor: bool,
+    /// Some wheel has a friction coefficient (a slip margin).
+    pub friction: bool,
+    /// The robot's contact points span a support polygon (a tip-over margin).
+    pub support_polygon: bool,
     /// The named signals its backend provides.
     pub signals: Vec<String>,
 }
@@ -310,6 +314,15 @@ fn robot_task(
                     Guard::Compare(c) if c.sensor.node == "force" && !r.force_sensor => {
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
+                    Guard::Compare(c) if c.sensor.node == "slip_margin" && !r.friction => out.push(
+                        crate::codes::check::no_margin(&r.name, "slip_margin", c.sensor.span),
+                    ),
+                    Guard::Compare(c) if c.sensor.node == "tip_margin" && !r.support_polygon => out
+                        .push(crate::codes::check::no_margin(
+                            &r.name,
+                            "tip_margin",
+                            c.sensor.span,
+                        )),
                     Guard::Signal(c) if !signals.contains(c.sensor.node.as_str()) => {
                         out.push(crate::codes::check::unknown_signal(
                             &r.name,

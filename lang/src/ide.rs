@@ -1160,6 +1160,8 @@ mod tests {
             tool_x_elevation_deg: 0.0,
             max_tool_speed: 1.0,
             force_sensor: false,
+            friction: false,
+            support_polygon: true,
             signals: vec!["closed".into()],
         };
         (

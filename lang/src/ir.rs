@@ -459,6 +459,12 @@ pub enum Sensor {
     /// Distance from the end-effector to the nearest scene surface, m (the impact-reduction
     /// indicator; not a guard).
     SurfaceDistance,
+    /// The zero-moment point's signed distance to the support polygon's edges, m (positive
+    /// inside; the robot tips past 0).
+    TipMargin,
+    /// The platform's slip margin: its wheels' smallest 1 − |f_t| / (μ N) (a plain number; a
+    /// wheel slides past 0).
+    SlipMargin,
 }
 
 impl Sensor {
@@ -475,6 +481,8 @@ impl Sensor {
             Sensor::Margin => "margin",
             Sensor::Alpha => "alpha",
             Sensor::SurfaceDistance => "surface_distance",
+            Sensor::TipMargin => "tip_margin",
+            Sensor::SlipMargin => "slip_margin",
         }
     }
 
@@ -492,11 +500,13 @@ impl Sensor {
             Sensor::Distance => "distance_m",
             Sensor::Alpha => "alpha",
             Sensor::SurfaceDistance => "surface_distance_m",
+            Sensor::TipMargin => "tip_margin_m",
+            Sensor::SlipMargin => "slip_margin",
         }
     }
 
     /// What guards can read.
-    pub const ALL: [Sensor; 10] = [
+    pub const ALL: [Sensor; 12] = [
         Sensor::Elapsed,
         Sensor::Error,
         Sensor::TrackingError,
@@ -507,6 +517,8 @@ impl Sensor {
         Sensor::Margin,
         Sensor::Alpha,
         Sensor::SurfaceDistance,
+        Sensor::TipMargin,
+        Sensor::SlipMargin,
     ];
 }
 

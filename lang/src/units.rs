@@ -135,10 +135,12 @@ pub fn si_value(q: &Quantity) -> Option<(f64, Dim)> {
 pub fn sensor_dim(s: Sensor) -> Dim {
     match s {
         Sensor::Elapsed => Dim::TIME,
-        Sensor::Error | Sensor::TrackingError | Sensor::Distance | Sensor::SurfaceDistance => {
-            Dim::LENGTH
-        }
-        Sensor::Manipulability | Sensor::Alpha => Dim::NONE,
+        Sensor::Error
+        | Sensor::TrackingError
+        | Sensor::Distance
+        | Sensor::SurfaceDistance
+        | Sensor::TipMargin => Dim::LENGTH,
+        Sensor::Manipulability | Sensor::Alpha | Sensor::SlipMargin => Dim::NONE,
         Sensor::Force => Dim::FORCE,
         Sensor::Margin | Sensor::OrientationError => Dim::ANGLE,
     }

@@ -148,3 +148,31 @@ fn without_contact_at_the_robot_files_threshold_holds_and_the_mission_overrides_
         2.0
     );
 }
+
+/// `tip_margin` read by a guard: the robot stands 0.156 m inside its support polygon at home
+/// (`wmm robot`), so on the approach's first tick a watchdog at 30 cm fires, and so does a guard
+/// `tip_margin > 10 cm`: the run loop's margin there is the static one's, between the two.
+#[test]
+fn a_tip_over_watchdog_reads_the_margin_of_the_zero_moment_point() {
+    let with = |guard: &str| {
+        let guard = guard.to_string();
+        variant(
+            &format!("tip{}", guard.len()),
+            &move |s| {
+                s.replace(
+                    "on tracking_error > 5 cm -> lost",
+                    &format!("on {guard} -> lost"),
+                )
+            },
+            &|s| s,
+        )
+    };
+    for guard in ["tip_margin < 30 cm", "tip_margin > 10 cm"] {
+        let (_, summary) = run_sim(&with(guard), &mut NoTrace, |c| c);
+        assert_eq!(summary.final_state, "lost", "{guard}");
+        assert_eq!(entered(&summary, "lost"), Some(1.52), "{guard}");
+    }
+    // At 10 cm the other way it does not fire then.
+    let (_, summary) = run_sim(&with("tip_margin < 10 cm"), &mut NoTrace, |c| c);
+    assert_ne!(entered(&summary, "lost"), Some(1.52));
+}

@@ -1073,6 +1073,30 @@ pub fn unknown_constraint(name: &str, constraints: Option<&[&str]>, at: Span) ->
     }
 }
 
+/// `wmm::check::no_margin`: a guard reads the slip or tip-over margin of a robot whose file
+/// gives no friction coefficient, or no support polygon.
+pub fn no_margin(robot: &str, sensor: &str, at: Span) -> Diagnostic {
+    let (what, help) = if sensor == "slip_margin" {
+        (
+            "no wheel's friction coefficient",
+            "give the wheels' `mu` (friction with the ground) in the robot file: see \
+             docs/robot-format.md, \"Grip and stability\"",
+        )
+    } else {
+        (
+            "no support polygon (its contact points are on a line)",
+            "give the platform's other points of support (`support: [(x, y), ...]`, its ball \
+             castors) in the robot file: see docs/robot-format.md, \"Grip and stability\"",
+        )
+    };
+    Diagnostic::error(
+        "wmm::check::no_margin",
+        format!("`{sensor}`: the robot `{robot}` has {what}"),
+    )
+    .label(at, "cannot be measured on this robot")
+    .help(help)
+}
+
 /// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`. The "did you
 /// mean" is the nearest unit of that dimension (a near unit of another would be an error too).
 pub fn unknown_unit(

@@ -55,6 +55,14 @@ pub struct SimConfig {
     /// Whether a collision stops the simulation ([`super::collision`]); off only for tests of
     /// the free dynamics.
     pub collisions: bool,
+    /// Whether leaving the ground's validity stops the simulation: the robot tipping over (the
+    /// zero-moment point out of the support polygon) or a wheel whose friction coefficient the
+    /// robot file gives needing more than μN ([`crate::dynamics::stability`]), checked at the
+    /// end of each advance (each control period), under gravity. Rolling without slipping
+    /// holds until then. Off by default: an instant's ZMP out of the polygon also happens in an
+    /// impact's or a velocity step's transient that rocks a real robot without tipping it, and
+    /// the shipped contact and torque missions have such instants (docs/robot-format.md).
+    pub ground: bool,
 }
 
 impl SimConfig {
@@ -90,6 +98,7 @@ impl Default for SimConfig {
             force_filter_hz: None,
             force_rate_hz: None,
             collisions: true,
+            ground: false,
         }
     }
 }
@@ -192,6 +201,11 @@ pub struct Sim<'m> {
     checker: super::collision::Checker,
     /// The collision that stopped the simulation, if one did.
     collided: Option<super::collision::Collision>,
+    /// The tip-over or slip that stopped it, if one did; and whether the robot has a support
+    /// polygon (a tip-over margin) and a wheel with a friction coefficient (a slip margin).
+    ground_fault: Option<String>,
+    support_polygon: bool,
+    friction: bool,
     /// The scene's scripted signals (`Scene::signals`).
     scene_signals: Vec<ScriptedSignal>,
     /// Ā⁻¹M̄ (ndof × n_act), X = M̄ᵀĀ⁻¹M̄ (n_act × n_act), G = dt·K^½XK^½ and two vectors of
@@ -267,6 +281,11 @@ impl<'m> Sim<'m> {
     /// The robot at rest at home, among the scene's boards.
     pub fn new(model: &'m Wmm, scene: Option<&Scene>, config: SimConfig) -> Self {
         let tree = Tree::whole(model);
+        let support_polygon = crate::dynamics::stability::support_polygon(
+            &crate::dynamics::stability::contact_points(model, &tree, &model.home),
+        )
+        .len()
+            >= 3;
         let dynamics = DynWorkspace::new(model, &tree);
         let (n, ndof) = (model.n(), model.ndof());
         let acts = actuators(model);
@@ -355,6 +374,9 @@ impl<'m> Sim<'m> {
             lu: zeros(ndof),
             checker: super::collision::Checker::new(model, scene),
             collided: None,
+            ground_fault: None,
+            support_polygon,
+            friction: model.ground.mu.iter().any(Option::is_some),
             ainv_m: DMatrix::zeros(ndof, n_act),
             x_act: DMatrix::zeros(n_act, n_act),
             g_mode: DMatrix::zeros(n_act, n_act),
@@ -1067,6 +1089,73 @@ impl<'m> Sim<'m> {
         self.evaluate_contact();
         self.sense(self.contact, h);
         self.update_odometry();
+        if self.config.ground
+            && self.tree.gravity.z < 0.0
+            && self.collided.is_none()
+            && self.ground_fault.is_none()
+        {
+            self.ground_fault = self.ground_check();
+        }
+    }
+
+    /// The robot's margins at its state now, with the torques it is under and its acceleration
+    /// from the dynamics there: why it has left the ground's validity, if it has.
+    fn ground_check(&mut self) -> Option<String> {
+        use crate::dynamics::stability;
+        if !self.support_polygon && !self.friction {
+            return None;
+        }
+        self.q_t.copy_from_slice(&self.q);
+        self.u_t.copy_from_slice(&self.u);
+        self.derivative(0);
+        let udot = self.k_u[0].clone();
+        // The tool pushes the boards with the opposite of their force on it.
+        let m = stability::margins(
+            self.model,
+            &self.tree,
+            &self.q,
+            &self.u,
+            &udot,
+            &self.torque,
+            &(-self.contact),
+        );
+        if self.support_polygon && m.tip < 0.0 {
+            let at = m.zmp.map_or_else(
+                || "the ground no longer presses the robot up".to_string(),
+                |z| format!("the zero-moment point ({:.3} m, {:.3} m) is {:.1} mm outside the support polygon", z.x, z.y, -m.tip * 1e3),
+            );
+            return Some(format!(
+                "tip-over at t = {:.3} s: {at} (the wheels behind its edge lift: the model has left its validity)",
+                self.time
+            ));
+        }
+        if self.friction {
+            let worst = m
+                .slip
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| s.map(|s| (i, s)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))?;
+            if worst.1 < 0.0 {
+                let (i, margin) = worst;
+                let w = &self.model.wheels[i];
+                let n = m.normal[i];
+                let why = if n > 0.0 {
+                    format!(
+                        "needs a tangential force of {:.1} N, beyond μN = {:.1} N (slip margin {margin:.3})",
+                        m.tangential[i].norm(),
+                        self.model.ground.mu[i].unwrap_or(0.0) * n
+                    )
+                } else {
+                    format!("is no longer pressed on the ground (normal load {n:.1} N)")
+                };
+                return Some(format!(
+                    "wheel slip at t = {:.3} s: the wheel `{}` {why}: rolling without slipping no longer holds",
+                    self.time, w.name
+                ));
+            }
+        }
+        None
     }
 
     /// The force sensor over `h` more seconds, the true force now `f`: the peak-hold, and at
@@ -1113,6 +1202,9 @@ impl<'m> Sim<'m> {
     fn check(&self) -> Result<(), BackendError> {
         if let Some(c) = &self.collided {
             return Err(BackendError(c.to_string()));
+        }
+        if let Some(g) = &self.ground_fault {
+            return Err(BackendError(g.clone()));
         }
         let what = if let Some(k) = self.q.iter().position(|x| !x.is_finite()) {
             format!("{} = {}", self.model.coordinate_name(k), self.q[k])
@@ -1250,6 +1342,9 @@ impl Backend for Sim<'_> {
         if let Some(c) = &self.collided {
             return Err(BackendError(c.to_string()));
         }
+        if let Some(g) = &self.ground_fault {
+            return Err(BackendError(g.clone()));
+        }
         self.drive = Drive::Velocity;
         self.command[..u.len()].copy_from_slice(u);
         self.advance(dt);
@@ -1266,6 +1361,9 @@ impl Backend for Sim<'_> {
         }
         if let Some(c) = &self.collided {
             return Err(BackendError(c.to_string()));
+        }
+        if let Some(g) = &self.ground_fault {
+            return Err(BackendError(g.clone()));
         }
         self.drive = Drive::Torque;
         self.torque.copy_from_slice(gamma);
@@ -1302,6 +1400,96 @@ mod tests {
     fn robot(file: &str) -> Wmm {
         let path = format!("{}/../examples/robots/{file}", env!("CARGO_MANIFEST_DIR"));
         crate::files::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
+    }
+
+    /// A wheel asked for more than μN slips: the simulation stops with a `wheel slip` fault at
+    /// the first control period whose end state needs it, and not before.
+    #[test]
+    fn a_wheel_past_its_friction_cone_stops_the_simulation_as_a_slip() {
+        let path = format!(
+            "{}/../examples/robots/unicycle_castor_6r.ron",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let src = std::fs::read_to_string(path)
+            .expect("readable")
+            .replace("actuated: true)", "actuated: true, mu: 0.05)");
+        let m = crate::files::robot::load(&src).expect("valid");
+        let ground = SimConfig {
+            ground: true,
+            ..SimConfig::default()
+        };
+        let mut sim = Sim::new(&m, None, ground);
+        let mut u = vec![0.0; m.ndof()];
+        // At rest, holding the arm: no tangential force, no slip.
+        for _ in 0..3 {
+            sim.apply(&u, 0.01).expect("at rest");
+        }
+        // A small step of the forward speed: the loops' first acceleration (~0.5 m/s²) asks
+        // the tyres for more than 0.05 N per N of load, well before the ZMP leaves the polygon.
+        u[m.n_arm()] = 0.01;
+        let err = sim.apply(&u, 0.01).expect_err("slips");
+        assert!(
+            err.0.starts_with("wheel slip at t = 0.040 s: the wheel"),
+            "{err:?}"
+        );
+        assert!(err.0.contains("beyond μN"), "{err:?}");
+        // It stays stopped.
+        assert!(sim.apply(&u, 0.01).is_err());
+        // With a μ of 0.8 the same step rolls.
+        let grippy = crate::files::robot::load(&src.replace("mu: 0.05", "mu: 0.8")).expect("valid");
+        let mut sim = Sim::new(&grippy, None, ground);
+        for _ in 0..3 {
+            sim.apply(&vec![0.0; m.ndof()], 0.01).expect("at rest");
+        }
+        sim.apply(&u, 0.01).expect("rolls");
+    }
+
+    /// The robot tips when the zero-moment point leaves the support polygon: the telescope
+    /// robot (1 cm of margin at home) jerked to full speed tips over backwards.
+    #[test]
+    fn a_zero_moment_point_out_of_the_support_polygon_stops_the_simulation_as_a_tip_over() {
+        let dir = format!("{}/../examples/robots", env!("CARGO_MANIFEST_DIR"));
+        let src = std::fs::read_to_string(format!("{dir}/telescope_lift.ron")).expect("readable");
+        let mut read =
+            |rel: &str| std::fs::read_to_string(format!("{dir}/{rel}")).map_err(|e| e.to_string());
+        let m = crate::files::robot::load_with(&src, &mut read).expect("valid");
+        assert!(m.ground.mu.iter().all(Option::is_none), "tip only");
+        let mut sim = Sim::new(
+            &m,
+            None,
+            SimConfig {
+                ground: true,
+                ..SimConfig::default()
+            },
+        );
+        let mut u = vec![0.0; m.ndof()];
+        let mut faults = Vec::new();
+        // Still for 50 ms, then a step to full speed: the loops' acceleration tips it.
+        let speed = |k: usize| if k < 5 { 0.0 } else { 1.0 };
+        for k in 0..100 {
+            u[m.n_arm()] = speed(k);
+            if let Err(e) = sim.apply(&u, 0.01) {
+                faults.push((k, e.0));
+                break;
+            }
+        }
+        let (k, why) = faults.first().expect("it tips");
+        assert!(why.starts_with("tip-over at t = "), "{why}");
+        assert!(why.contains("outside the support polygon"), "{why}");
+        assert!(*k >= 5, "tipped at rest");
+        // Disabled, the same motion goes on.
+        let mut free = Sim::new(
+            &m,
+            None,
+            SimConfig {
+                ground: false,
+                ..SimConfig::default()
+            },
+        );
+        for k in 0..=*k {
+            u[m.n_arm()] = speed(k);
+            free.apply(&u, 0.01).expect("no ground check");
+        }
     }
 
     fn board(restitution: f64) -> Scene {

@@ -497,7 +497,9 @@ mod tests {
     #[test]
     fn accelerating_the_tangential_forces_give_the_mass_times_the_acceleration() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/robots");
-        let src = std::fs::read_to_string(dir.join("unicycle_castor_6r.ron")).expect("readable");
+        let src = std::fs::read_to_string(dir.join("unicycle_castor_6r.ron"))
+            .expect("readable")
+            .replace("actuated: true)", "actuated: true, mu: 0.6)");
         let mut read =
             |rel: &str| std::fs::read_to_string(dir.join(rel)).map_err(|e| e.to_string());
         let m = robot::load_with(&src, &mut read).expect("a robot");

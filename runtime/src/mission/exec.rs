@@ -58,6 +58,11 @@ pub struct Readings {
     pub force: f64,
     /// The force exceeds the contact threshold.
     pub contact: bool,
+    /// The zero-moment point's signed distance to the support polygon's edges, m, and the
+    /// platform's slip margin ([`crate::dynamics::stability`]; NaN where not measured: the
+    /// run loop measures them for a mission whose guards read them).
+    pub tip_margin: f64,
+    pub slip_margin: f64,
     /// The named signals the mission's guards read, with their latest values (NaN: not
     /// published this tick); filled in place by the run loop.
     pub signals: Vec<(String, f64)>,
@@ -75,6 +80,8 @@ impl Default for Readings {
             filter_gain: 1.0,
             force: 0.0,
             contact: false,
+            tip_margin: f64::NAN,
+            slip_margin: f64::NAN,
             signals: Vec::new(),
         }
     }
@@ -424,6 +431,8 @@ impl<'m> Executor<'m> {
             alpha: readings.alpha,
             force: readings.force,
             contact: readings.contact,
+            tip_margin: readings.tip_margin,
+            slip_margin: readings.slip_margin,
         };
         for (k, tr) in task.transitions.iter().enumerate() {
             let holds = values.holds(&tr.guard);
@@ -600,6 +609,8 @@ struct Values<'s> {
     alpha: f64,
     force: f64,
     contact: bool,
+    tip_margin: f64,
+    slip_margin: f64,
 }
 
 impl Values<'_> {
@@ -617,6 +628,8 @@ impl Values<'_> {
             Sensor::SurfaceDistance => self.surface_distance,
             Sensor::Alpha => self.alpha,
             Sensor::Force => self.force,
+            Sensor::TipMargin => self.tip_margin,
+            Sensor::SlipMargin => self.slip_margin,
         }
     }
 

@@ -103,6 +103,48 @@ struct Release {
     ended_at: Option<f64>,
 }
 
+/// The grip and stability margins the guards read ([`crate::dynamics::stability`]), measured
+/// each tick at the observed configuration: the inputs' rate by the difference from the last
+/// tick's, the torques those of the computed torque that gives the motion (M̄⋆ of the reduced
+/// dynamics' right-hand side: what the actuators must do, whichever loop does it).
+struct Margins {
+    tree: Tree,
+    last_u: Option<Vec<f64>>,
+}
+
+impl Margins {
+    /// (tip margin, slip margin) at q with inputs u, `period` after the last measurement, the
+    /// force sensor reading `force` (world).
+    fn measure(
+        &mut self,
+        model: &Wmm,
+        q: &[f64],
+        u: &[f64],
+        period: f64,
+        force: &[f64; 3],
+    ) -> (f64, f64) {
+        use crate::dynamics::{mbar, reduced, stability};
+        let udot: Vec<f64> = match &self.last_u {
+            Some(last) => u.iter().zip(last).map(|(a, b)| (a - b) / period).collect(),
+            None => vec![0.0; u.len()],
+        };
+        self.last_u = Some(u.to_vec());
+        // The sensor reads the environment's force on the tool; the tool's on it is opposite.
+        let f = -nalgebra::Vector3::from(*force);
+        let red = reduced(model, &self.tree, q, u);
+        let rhs = &red.a_bar * nalgebra::DVector::from_column_slice(&udot)
+            + &red.c_bar_u
+            + &red.g_bar
+            + crate::dynamics::contact_term(model, q, &f);
+        let gamma = mbar(model, q)
+            .svd(true, true)
+            .solve(&rhs, 1e-12)
+            .unwrap_or_else(|_| nalgebra::DVector::zeros(0));
+        let m = stability::margins(model, &self.tree, q, u, &udot, gamma.as_slice(), &f);
+        (m.tip, m.slip_margin().unwrap_or(f64::NAN))
+    }
+}
+
 pub(super) struct Run<'a> {
     mission: &'a ir::Mission,
     model: &'a Wmm,
@@ -116,6 +158,8 @@ pub(super) struct Run<'a> {
     q: Vec<f64>,
     /// The true configuration, where the backend knows it (a simulator).
     true_q: Vec<f64>,
+    /// The tip-over and slip margins, when the guards read them.
+    margins: Option<Margins>,
     ws: Workspace,
     inertia: Option<InertiaWeight>,
     core: Core,
@@ -231,6 +275,12 @@ impl<'a> Run<'a> {
             torque,
             obstacles: Obstacles::new(world.scene),
             true_q: q.clone(),
+            margins: (support::reads_sensor(mission, ir::Sensor::TipMargin)
+                || support::reads_sensor(mission, ir::Sensor::SlipMargin))
+            .then(|| Margins {
+                tree: Tree::whole(model),
+                last_u: None,
+            }),
             q,
             state: LoopState {
                 tick: 0,
@@ -358,6 +408,11 @@ impl<'a> Run<'a> {
         let f = self.backend.force().unwrap_or([0.0; 3]);
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
         read.contact = read.force > self.contact_threshold_n;
+        if let Some(m) = &mut self.margins {
+            let (tip, slip) = m.measure(model, q, &self.state.u, self.mission.period_s, &f);
+            read.tip_margin = tip;
+            read.slip_margin = slip;
+        }
         self.state.contact = read.contact;
         self.sample.force = f;
         // The simulator's ground truth beside the estimate (no allocation after the first).
