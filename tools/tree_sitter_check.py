@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Parses missions with the tree-sitter grammar (editors/tree-sitter-wmm, by the tree-sitter
 CLI) and checks it agrees with wmm's own parser: a file parses without an ERROR or MISSING node
-exactly when `wmm check --format json` reports no syntax diagnostic (`wmm::parse::*`).
+exactly when `wmm check --format json` reports no syntax diagnostic (`wmm::parse::*`). On each
+file that parses cleanly, the fold and indent queries must capture exactly its blocks, as an
+independent brace matcher (comments and strings aside) finds them: a fold and an indent per
+`{ ... }` pair, from the line of its `{` to the line of its `}`.
 
     python3 tools/tree_sitter_check.py TREE_SITTER WMM MISSION.wmm...
 
@@ -16,6 +19,7 @@ is expected to parse cleanly.
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -24,6 +28,71 @@ GRAMMAR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "editor
 
 # The messages of the parser's own limits (see above).
 LIMITS = ("a guard nested at most", "a finite number")
+
+
+def blocks(text):
+    """The (line of `{`, line of its `}`) of every block, 0-based, comments and strings aside."""
+    out, stack, line, k = set(), [], 0, 0
+    while k < len(text):
+        c = text[k]
+        if c == "\n":
+            line += 1
+        elif text.startswith("//", k):
+            k = text.find("\n", k)
+            k = len(text) if k < 0 else k
+            continue
+        elif c == '"':
+            end = text.find('"', k + 1)
+            k = len(text) if end < 0 else end + 1
+            continue
+        elif c == "{":
+            stack.append(line)
+        elif c == "}" and stack:
+            out.add((stack.pop(), line))
+        k += 1
+    return out
+
+
+def captures(tree_sitter, query, missions):
+    """By mission, the (name, start line, end line) of every capture of `query` (one run of the
+    CLI for all: `-p` rebuilds the parser each time)."""
+    out = subprocess.run(
+        [tree_sitter, "query", "-p", GRAMMAR, os.path.join(GRAMMAR, "queries", query), *missions],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    found = {m: [] for m in missions}
+    current = None
+    for line in out.splitlines():
+        if line in found:
+            current = line
+            continue
+        m = re.search(r"capture: (?:\d+ - )?([\w.]+), start: \((\d+), \d+\), end: \((\d+), \d+\)", line)
+        if m and current is not None:
+            found[current].append((m.group(1), int(m.group(2)), int(m.group(3))))
+    return found
+
+
+def check_queries(tree_sitter, missions):
+    """By mission, what the fold and indent queries get wrong on it."""
+    folds = captures(tree_sitter, "folds.scm", missions)
+    indents = captures(tree_sitter, "indents.scm", missions)
+    out = {}
+    for mission in missions:
+        want = blocks(open(mission, encoding="utf-8").read())
+        got_folds = {(a, b) for name, a, b in folds[mission] if name == "fold"}
+        begins = {(a, b) for name, a, b in indents[mission] if name == "indent.begin"}
+        ends = {a for name, a, b in indents[mission] if name == "indent.end"}
+        wrong = []
+        if got_folds != want:
+            wrong.append(f"folds {sorted(got_folds ^ want)} differ from the blocks")
+        if begins != want:
+            wrong.append(f"indents {sorted(begins ^ want)} differ from the blocks")
+        if ends != {b for _, b in want}:
+            wrong.append("an indent does not end at each block's `}`")
+        out[mission] = wrong
+    return out
 
 
 def main():
@@ -40,6 +109,7 @@ def main():
         return 1
     wrong = 0
     valid = 0
+    parsed = []
     for m in missions:
         checked = subprocess.run([wmm, "check", m, "--format", "json"], capture_output=True)
         if checked.returncode not in (0, 1):
@@ -52,13 +122,22 @@ def main():
             if d["code"].startswith("wmm::parse::") and not any(l in d["message"] for l in LIMITS)
         ]
         valid += not syntax
+        if clean[m] and not syntax:
+            parsed.append(m)
         if clean[m] == bool(syntax):
             wrong += 1
             if syntax:
                 print(f"{m}: wmm finds {', '.join(sorted(set(syntax)))}; the grammar parses it without error")
             else:
                 print(f"{m}: wmm parses it; the grammar has an ERROR or MISSING node")
-    print(f"{len(missions)} missions ({valid} without a syntax error), {wrong} disagreements")
+    for m, whys in check_queries(tree_sitter, parsed).items():
+        for why in whys:
+            wrong += 1
+            print(f"{m}: {why}")
+    print(
+        f"{len(missions)} missions ({valid} without a syntax error, their folds and indents "
+        f"checked), {wrong} disagreements"
+    )
     return 1 if wrong else 0
 
 
