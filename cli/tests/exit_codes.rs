@@ -1895,3 +1895,60 @@ fn sim_serve_tells_a_second_client_it_is_busy_and_drops_a_silent_one_after_its_h
     let out = server.wait_with_output().expect("serve ends (--once)");
     assert_eq!(out.status.code(), Some(0), "{out:?}");
 }
+
+/// A mission whose guards read the tip-over margin records it each tick, and `wmm plot` draws
+/// it (`margins.svg`, beside the paper's figures); a mission that reads neither margin has no
+/// such figure.
+#[test]
+fn plots_draw_the_margins_a_run_measured() {
+    let dir = std::env::temp_dir().join(format!("wmm-cli-margins-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let src = std::fs::read_to_string(root().join("missions/hello.wmm"))
+        .expect("hello")
+        .replace("\"../", &format!("\"{}/", root().display()))
+        .replacen(
+            "on elapsed > 30 s -> abort",
+            "on elapsed > 30 s -> abort\n        on tip_margin < -1 m -> abort",
+            1,
+        );
+    assert!(src.contains("tip_margin"));
+    let mission = dir.join("tip.wmm");
+    std::fs::write(&mission, src).expect("written");
+    for (file, margins) in [(mission, true), (root().join("missions/hello.wmm"), false)] {
+        let trace = dir.join("t.mcap");
+        let plots = dir.join(format!("plots-{margins}"));
+        let out = wmm(&[
+            "run",
+            file.to_str().expect("utf-8"),
+            "--trace",
+            trace.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let out = wmm(&[
+            "plot",
+            trace.to_str().expect("utf-8"),
+            "--out",
+            plots.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let svg = plots.join("margins.svg");
+        assert_eq!(svg.exists(), margins, "{}", svg.display());
+        if margins {
+            let svg = std::fs::read_to_string(svg).expect("written");
+            let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+            let tip_points: usize = doc
+                .descendants()
+                .filter(|n| n.attribute("data-name") == Some("tip-over (m)"))
+                .flat_map(|g| g.children().filter(|n| n.has_tag_name("polyline")))
+                .map(|n| {
+                    n.attribute("points")
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .count()
+                })
+                .sum();
+            assert!(tip_points > 500, "{tip_points} points");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -173,6 +173,30 @@ fn a_tip_over_watchdog_reads_the_margin_of_the_zero_moment_point() {
         assert_eq!(entered(&summary, "lost"), Some(1.52), "{guard}");
     }
     // At 10 cm the other way it does not fire then.
-    let (_, summary) = run_sim(&with("tip_margin < 10 cm"), &mut NoTrace, |c| c);
+    let mut rec = Recorder::default();
+    let (_, summary) = run_sim(&with("tip_margin < 10 cm"), &mut rec, |c| c);
     assert_ne!(entered(&summary, "lost"), Some(1.52));
+    // The trace records the margin it measured, each tick: the static one still.
+    let tips: Vec<f64> = rec.samples.iter().filter_map(|s| s.tip_margin_m).collect();
+    assert!(
+        tips.len() + 1 >= rec.samples.len(),
+        "{} of {}",
+        tips.len(),
+        rec.samples.len()
+    );
+    assert!((tips[0] - 0.1555).abs() < 5e-4, "{}", tips[0]);
+    // The robot has no μ: no slip margin, read back as absent.
+    assert!(
+        rec.samples
+            .iter()
+            .all(|s| s.slip_margin.is_none_or(f64::is_nan))
+    );
+    // A mission whose guards read neither records neither.
+    let mut rec = Recorder::default();
+    run_sim(&root().join("missions/hello.wmm"), &mut rec, |c| c);
+    assert!(
+        rec.samples
+            .iter()
+            .all(|s| s.tip_margin_m.is_none() && s.slip_margin.is_none())
+    );
 }

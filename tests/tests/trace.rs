@@ -913,6 +913,20 @@ fn values_json_cannot_hold_are_read_back() {
         serde_json::from_str(&serde_json::to_string(&s).expect("json")).expect("read back");
     assert_eq!(back.indicators[0], 0.5);
     assert!(back.indicators[1].is_nan());
+    // The margins: absent unless measured (not even a key), a NaN one read back as absent.
+    let text = serde_json::to_string(&s).expect("json");
+    assert!(
+        !text.contains("tip_margin_m") && !text.contains("slip_margin"),
+        "{text}"
+    );
+    let m = wmm_runtime::trace::Sample {
+        tip_margin_m: Some(0.12),
+        slip_margin: Some(f64::NAN),
+        ..Default::default()
+    };
+    let back: wmm_runtime::trace::Sample =
+        serde_json::from_str(&serde_json::to_string(&m).expect("json")).expect("read back");
+    assert_eq!((back.tip_margin_m, back.slip_margin), (Some(0.12), None));
 }
 
 /// The runtime's reader gives back what the run recorded: the metadata as written, every

@@ -414,6 +414,28 @@ pub fn figures(
             ),
         ));
     }
+    // The grip and stability margins, where the run measured them.
+    if s.iter()
+        .any(|x| x.tip_margin_m.is_some() || x.slip_margin.is_some())
+    {
+        let of = |f: fn(&wmm_runtime::trace::Sample) -> Option<f64>| -> Vec<(f64, f64)> {
+            s.iter().map(|x| (x.t, f(x).unwrap_or(f64::NAN))).collect()
+        };
+        out.push((
+            "margins",
+            chart(
+                "Tip-over margin (m) and slip margin",
+                "t (s)",
+                "margin",
+                &[
+                    series("tip-over (m)", 0, of(|x| x.tip_margin_m)),
+                    series("slip", 1, of(|x| x.slip_margin)),
+                ],
+                &[],
+                false,
+            ),
+        ));
+    }
     if s.first().is_some_and(|x| x.error.len() > 3) {
         let angle = |e: &Vec<f64>| {
             e.iter()

@@ -412,6 +412,8 @@ impl<'a> Run<'a> {
             let (tip, slip) = m.measure(model, q, &self.state.u, self.mission.period_s, &f);
             read.tip_margin = tip;
             read.slip_margin = slip;
+            self.sample.tip_margin_m = Some(tip);
+            self.sample.slip_margin = Some(slip);
         }
         self.state.contact = read.contact;
         self.sample.force = f;

@@ -51,7 +51,9 @@ const STATE_SCHEMA: &str = r#"{
     "latency_s": {"type": ["number", "null"], "description": "a remote robot's link: from the command to its observation, s (null on a local backend)"},
     "cycle_s": {"type": ["number", "null"], "description": "a remote robot's cycle: between two observations' arrivals, s (null on a local backend)"},
     "true_pose": {"type": "array", "items": {"type": "number"}, "description": "simulator's ground truth: the platform's true pose x, y, theta (q holds the estimate); empty on a robot"},
-    "force_peak": {"type": "array", "items": {"type": "number"}, "description": "simulator's ground truth: the largest true contact force over the period, sampled at every integration step, world frame, N; empty on a robot"}
+    "force_peak": {"type": "array", "items": {"type": "number"}, "description": "simulator's ground truth: the largest true contact force over the period, sampled at every integration step, world frame, N; empty on a robot"},
+    "tip_margin_m": {"type": ["number", "null"], "description": "the zero-moment point's signed distance to the support polygon's edges, m, positive inside (where measured: a guard reads it)"},
+    "slip_margin": {"type": ["number", "null"], "description": "the platform's slip margin, min over wheels of 1 - |f_t|/(mu N) (where measured; null without a wheel's mu)"}
   },
   "required": ["t", "state", "q", "u", "xi", "xi_ref", "xi_dot_ref", "error", "lambda", "constraint", "blend", "alpha", "scale", "time_scale", "force", "torque", "indicators"]
 }"#;

@@ -240,6 +240,14 @@ pub struct Sample {
     pub true_pose: Vec<f64>,
     #[serde(default, deserialize_with = "nullable_vec")]
     pub force_peak: Vec<f64>,
+    /// The tip-over margin (the ZMP's signed distance to the support polygon's edges, m) and
+    /// the platform's slip margin this tick, where the run measured them (a guard reads them:
+    /// [`crate::dynamics::stability`]); absent otherwise, and in traces before them. A slip
+    /// margin the robot cannot have (no wheel's μ) is written `null` and read back as absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip_margin_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slip_margin: Option<f64>,
 }
 
 fn nan() -> f64 {
