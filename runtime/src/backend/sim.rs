@@ -281,11 +281,7 @@ impl<'m> Sim<'m> {
     /// The robot at rest at home, among the scene's boards.
     pub fn new(model: &'m Wmm, scene: Option<&Scene>, config: SimConfig) -> Self {
         let tree = Tree::whole(model);
-        let support_polygon = crate::dynamics::stability::support_polygon(
-            &crate::dynamics::stability::contact_points(model, &tree, &model.home),
-        )
-        .len()
-            >= 3;
+        let support_polygon = crate::dynamics::stability::has_support_polygon(model, &tree);
         let dynamics = DynWorkspace::new(model, &tree);
         let (n, ndof) = (model.n(), model.ndof());
         let acts = actuators(model);

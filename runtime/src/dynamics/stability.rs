@@ -142,6 +142,13 @@ pub fn support_polygon(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
     hull
 }
 
+/// Whether the robot's contact points at home span a support polygon (three not on a line):
+/// whether it has a tip-over margin at all (a castor's turning moves its point, never onto the
+/// others' line).
+pub fn has_support_polygon(model: &Wmm, tree: &Tree) -> bool {
+    support_polygon(&contact_points(model, tree, &model.home)).len() >= 3
+}
+
 /// The signed distance from `point` to the boundary of the convex `polygon` (counter-clockwise,
 /// [`support_polygon`]), m: positive inside, negative outside. A polygon of fewer than three
 /// vertices has no inside: minus the distance to it.

@@ -357,11 +357,10 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
         max_tool_speed: model.max_tool_speed(),
         force_sensor: model.sensors.force,
         friction: model.ground.mu.iter().any(Option::is_some),
-        support_polygon: {
-            let tree = crate::dynamics::Tree::whole(model);
-            let points = crate::dynamics::stability::contact_points(model, &tree, &model.home);
-            crate::dynamics::stability::support_polygon(&points).len() >= 3
-        },
+        support_polygon: crate::dynamics::stability::has_support_polygon(
+            model,
+            &crate::dynamics::Tree::whole(model),
+        ),
         signals: model.sensors.signals.clone(),
     }
 }
