@@ -70,14 +70,20 @@ def s_dot(q, qd):
     return Sd
 
 
-def main():
-    model = build()
-    data = model.createData()
-    # Pinocchio's order: x, y, theta, wheel0, wheel1, arm0, arm1.  wmm's: arm0, arm1, x, y, theta, wheels.
+def permutation():
+    """P with Pinocchio's q = P wmm's q. Pinocchio's order: x, y, theta, wheel0, wheel1, arm0,
+    arm1; wmm's: arm0, arm1, x, y, theta, wheels."""
     perm = [2, 3, 4, 5, 6, 0, 1]  # pin index i holds wmm coordinate perm[i]
     P = np.zeros((7, 7))
     for i, c in enumerate(perm):
         P[i, c] = 1.0
+    return P
+
+
+def main():
+    model = build()
+    data = model.createData()
+    P = permutation()
     rng = np.random.default_rng(4)
     cases = []
     for _ in range(20):

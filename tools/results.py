@@ -15,6 +15,7 @@ Runs each of the paper's missions with `wmm run` (release build, the built-in si
   either way) — a unicycle has to back up to go where the redundancy sends it.
 
     python3 tools/results.py            # prints the table docs/results.md quotes
+    python3 tools/results.py --only tip_over tip_over_off
 
 Not needed by CI; tests/tests/paper.rs asserts the same properties.
 """
@@ -52,12 +53,16 @@ RUNS = [
     # Under torque control: the experimental contact with push (eq. 28's contact term).
     ("torque_contact", "missions/torque_contact.wmm", [], ["force", "velocity"]),
     ("torque_contact_no_ir", "missions/torque_contact.wmm", ["impact_gain=0"], ["force"]),
+    # A payload far out to the side, then a hurry: with the tip-over potential and without it
+    # (the run ends in a tip-over fault: `wmm run` exits non-zero).
+    ("tip_over", "missions/tip_over.wmm", [], ["margins", "indicators", "path"]),
+    ("tip_over_off", "missions/tip_over.wmm", ["stable_gain=0"], ["margins", "path"]),
 ]
 
 
-def wmm(*args):
+def wmm(*args, check=True):
     cmd = ["cargo", "run", "--quiet", "--release", "-p", "wmm-cli", "--", *args]
-    return subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+    return subprocess.run(cmd, cwd=ROOT, check=check, capture_output=True, text=True)
 
 
 def samples(trace):
@@ -119,17 +124,25 @@ def measure(meta, s):
             sign = 1 if v > 0 else -1
     out["platform_cusps"] = cusps
     out["constraints_active"] = sorted({x["constraint"] for x in s if x["constraint"]})
+    tips = [x["tip_margin_m"] for x in s if x.get("tip_margin_m") is not None]
+    if tips:
+        out["least_tip_margin_m"] = min(tips)
     return out
 
 
 def main():
+    # `--only NAME ...`: those runs alone.
+    only = sys.argv[sys.argv.index("--only") + 1:] if "--only" in sys.argv else None
     table = {}
     for name, mission, overrides, keep in RUNS:
+        if only and name not in only:
+            continue
         out_dir = ROOT / "docs" / "results" / name
         out_dir.mkdir(parents=True, exist_ok=True)
         trace = out_dir / "trace.mcap"
         sets = [a for o in overrides for a in ("--set", o)]
-        run = wmm("run", mission, *sets, "--trace", str(trace))
+        # A run may end in a fault (the tip-over without its potential): its trace is kept.
+        run = wmm("run", mission, *sets, "--trace", str(trace), check=False)
         wmm("plot", str(trace), "--out", str(out_dir))
         for fig in out_dir.iterdir():
             # The PNGs the page shows; the SVGs and the others are a command away.

@@ -98,7 +98,7 @@ module.exports = grammar({
     task: ($) => seq('task', field('name', $.identifier), $.task_body),
     task_body: ($) => seq('{', repeat($._statement), '}'),
     _statement: ($) =>
-      choice($.move, $.hold, $.push, $.teleop, $.use, $.ignore, $.transition),
+      choice($.move, $.hold, $.push, $.teleop, $.use, $.ignore, $.carry, $.transition),
     move: ($) =>
       seq(
         'move',
@@ -150,6 +150,7 @@ module.exports = grammar({
         ),
       ),
     ignore: ($) => seq('ignore', field('constraint', $.identifier)),
+    carry: ($) => seq('carry', choice('none', seq($._quantity, optional(seq('at', $.point))))),
     transition: ($) =>
       seq(
         'on',

@@ -236,7 +236,19 @@ pub enum Statement {
     Use(Box<Use>),
     /// `ignore := "ignore" ident`: the constraint is never active in this task.
     Ignore(Ident),
+    Carry(Box<Carry>),
     Transition(Box<Transition>),
+}
+
+/// `carry := "carry" (quantity ["at" point] | "none")`: from this task on, the tool carries a
+/// payload of this mass, its centre of mass at the point (tool frame; the tool point if not
+/// given), or nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Carry {
+    /// `None`: `carry none`.
+    pub mass: Option<Quantity>,
+    pub at: Option<Point>,
+    pub span: Span,
 }
 
 impl Statement {
@@ -248,6 +260,7 @@ impl Statement {
             Statement::Teleop(t) => t.span,
             Statement::Use(u) => u.span,
             Statement::Ignore(i) => i.span,
+            Statement::Carry(c) => c.span,
             Statement::Transition(t) => t.span,
         }
     }
@@ -315,6 +328,12 @@ impl Statement {
                 }
                 if let Some(h) = &mut tr.hold {
                     out.push(h);
+                }
+            }
+            Statement::Carry(c) => {
+                out.extend(c.mass.iter_mut());
+                if let Some(p) = &mut c.at {
+                    out.extend(p.coords.iter_mut());
                 }
             }
             Statement::Hold(_) | Statement::Ignore(_) => {}

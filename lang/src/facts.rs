@@ -40,6 +40,36 @@ pub struct RobotFacts {
     pub support_polygon: bool,
     /// The named signals its backend provides.
     pub signals: Vec<String>,
+    /// What holding a payload still at home takes of the arm's joints.
+    pub holding: Holding,
+}
+
+/// The arm at the robot's home configuration, for what a payload asks of its joints: each arm
+/// coordinate's torque against gravity without a payload, N·m, its column of the tool's
+/// Jacobian (linear velocity of the tool point, angular velocity; world), and the tool's
+/// rotation in the world. Holding a mass m at c in the tool frame adds
+/// −m (J_v·g + J_ω·((R c) × g)) to each, g the gravity (0, 0, −9.81) m/s².
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Holding {
+    pub gravity: Vec<f64>,
+    pub jacobian: Vec<[f64; 6]>,
+    pub tool_rotation: [[f64; 3]; 3],
+}
+
+impl Holding {
+    /// Each arm coordinate's torque against gravity holding `mass` (kg) at `com` (tool frame).
+    pub fn torques(&self, mass: f64, com: [f64; 3]) -> impl Iterator<Item = f64> + '_ {
+        let r = &self.tool_rotation;
+        let rc: [f64; 3] = r.map(|row| row.iter().zip(&com).map(|(a, b)| a * b).sum());
+        // (R c) × g with g = (0, 0, −G).
+        const G: f64 = 9.81;
+        let arm = [-rc[1] * G, rc[0] * G, 0.0];
+        self.gravity.iter().zip(&self.jacobian).map(move |(t0, j)| {
+            let lin = -G * j[2];
+            let ang = j[3] * arm[0] + j[4] * arm[1] + j[5] * arm[2];
+            t0 - mass * (lin + ang)
+        })
+    }
 }
 
 /// An arm joint's limits, SI (radians or metres; infinite where there is none).
@@ -252,6 +282,23 @@ fn robot_mission(
         ));
     }
     for c in m.constraints() {
+        let kind = c.potential.kind.node.as_str();
+        if (kind == "tip_over" || kind == "slip") && !r.support_polygon {
+            out.push(crate::codes::check::no_margin(
+                &r.name,
+                kind,
+                false,
+                c.potential.kind.span,
+            ));
+        }
+        if kind == "slip" && !r.friction {
+            out.push(crate::codes::check::no_margin(
+                &r.name,
+                kind,
+                true,
+                c.potential.kind.span,
+            ));
+        }
         if c.potential.kind.node != "joint_limits" {
             continue;
         }
@@ -305,6 +352,31 @@ fn robot_task(
             {
                 out.push(no_force_sensor(r, p.span));
             }
+            if let Statement::Carry(c) = st
+                && let Some((mass, _)) = c.mass.as_ref().and_then(si_value)
+                && mass > 0.0
+            {
+                let com = crate::units::carry_com_si(c);
+                // The joint whose effort it exceeds by the most (relative).
+                let worst = r
+                    .holding
+                    .torques(mass, com)
+                    .zip(r.ranges.iter().zip(&r.joints))
+                    .filter(|(t, (range, _))| t.abs() > range.effort)
+                    .max_by(|a, b| {
+                        (a.0.abs() / a.1.0.effort).total_cmp(&(b.0.abs() / b.1.0.effort))
+                    });
+                if let Some((t, (range, joint))) = worst {
+                    out.push(crate::codes::check::payload_beyond_effort(
+                        &r.name,
+                        mass,
+                        joint,
+                        t.abs(),
+                        range.effort,
+                        c.span,
+                    ));
+                }
+            }
             let Statement::Transition(tr) = st else {
                 continue;
             };
@@ -315,12 +387,13 @@ fn robot_task(
                         out.push(no_force_sensor(r, c.sensor.span))
                     }
                     Guard::Compare(c) if c.sensor.node == "slip_margin" && !r.friction => out.push(
-                        crate::codes::check::no_margin(&r.name, "slip_margin", c.sensor.span),
+                        crate::codes::check::no_margin(&r.name, "slip_margin", true, c.sensor.span),
                     ),
                     Guard::Compare(c) if c.sensor.node == "tip_margin" && !r.support_polygon => out
                         .push(crate::codes::check::no_margin(
                             &r.name,
                             "tip_margin",
+                            false,
                             c.sensor.span,
                         )),
                     Guard::Signal(c) if !signals.contains(c.sensor.node.as_str()) => {

@@ -176,14 +176,7 @@ impl Index {
                 self.bodies.push((c.name.span, c.span));
                 let kind = c.potential.kind.node.as_str();
                 self.push(Role::Potential, kind, c.potential.kind.span, false);
-                let indicator = match kind {
-                    "obstacle_distance" => Some(Sensor::Distance),
-                    "joint_limits" => Some(Sensor::Margin),
-                    "manipulability" => Some(Sensor::Manipulability),
-                    "impact_reduction" => Some(Sensor::SurfaceDistance),
-                    _ => None,
-                };
-                if let Some(s) = indicator {
+                if let Some(s) = crate::check::indicator_of(kind) {
                     self.indicators.push((c.name.node.to_string(), s));
                 }
                 for a in &c.potential.args {
@@ -241,7 +234,7 @@ impl Index {
                 self.edges
                     .push((task.to_string(), tr.target.node.to_string()));
             }
-            Statement::Hold(_) | Statement::Teleop(_) => {}
+            Statement::Hold(_) | Statement::Teleop(_) | Statement::Carry(_) => {}
         }
     }
 
@@ -826,6 +819,7 @@ const STATEMENTS: &[(&str, &str)] = &[
     ("teleop", "teleop \"FILE\" limits(vmax V, amax A)"),
     ("use", "use CONSTRAINT [within D of S]"),
     ("ignore", "ignore CONSTRAINT"),
+    ("carry", "carry MASS [at (X, Y, Z)] | carry none"),
     ("on", "on GUARD [for T] -> STATE"),
 ];
 
@@ -1163,6 +1157,7 @@ mod tests {
             friction: false,
             support_polygon: true,
             signals: vec!["closed".into()],
+            holding: Default::default(),
         };
         (
             robot,
@@ -1364,7 +1359,9 @@ mod tests {
         assert_eq!(l("use avoid within 0.2 m of w‸"), ["wall"]);
         assert_eq!(
             l("‸"),
-            ["move", "hold", "push", "teleop", "use", "ignore", "on"]
+            [
+                "move", "hold", "push", "teleop", "use", "ignore", "carry", "on"
+            ]
         );
         assert_eq!(l("i‸"), ["ignore"]);
         let header = SRC.replacen("    period 10 ms\n", "    ‸\n", 1);

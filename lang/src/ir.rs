@@ -59,6 +59,42 @@ pub const DEFAULT_CONTACT_THRESHOLD_N: f64 = 1.0;
 pub const DEFAULT_MAX_TIME_S: f64 = 600.0;
 
 impl Mission {
+    /// Whether some guard compares `sensor`.
+    pub fn reads(&self, sensor: Sensor) -> bool {
+        self.states.iter().any(|s| {
+            let StateKind::Task(t) = &s.kind else {
+                return false;
+            };
+            t.transitions.iter().any(|tr| {
+                let mut stack = vec![&tr.guard];
+                while let Some(g) = stack.pop() {
+                    match g {
+                        Guard::Compare { sensor: s, .. } if *s == sensor => return true,
+                        Guard::Not(inner) => stack.push(inner),
+                        Guard::And(v) | Guard::Or(v) => stack.extend(v),
+                        _ => {}
+                    }
+                }
+                false
+            })
+        })
+    }
+
+    /// Whether the mission is about the robot's stability or grip: a guard reads a margin, a
+    /// constraint is `tip_over`, or a task carries a payload. The simulator then stops a run
+    /// whose robot tips over or slips (a mission that says nothing of them runs as before).
+    pub fn watches_ground(&self) -> bool {
+        self.reads(Sensor::TipMargin)
+            || self.reads(Sensor::SlipMargin)
+            || self
+                .constraints
+                .iter()
+                .any(|c| matches!(c.potential, Potential::TipOver | Potential::Slip))
+            || self.states.iter().any(|s| {
+                matches!(&s.kind, StateKind::Task(t) if t.carry.is_some_and(|p| p.mass_kg > 0.0))
+            })
+    }
+
     /// The run's default time limit, s: the sum of its tasks' timeouts (each task's largest
     /// `on elapsed > T`, alone or as an alternative of an `or`), or [`DEFAULT_MAX_TIME_S`] when a task has
     /// none. A mission that visits each task once ends within it; one that cycles is stopped.
@@ -246,6 +282,12 @@ pub enum Potential {
     Manipulability,
     /// Maximise nᵀR(q)n for the normal n.
     ImpactReduction { normal: Direction },
+    /// Keep the whole robot's centre of mass (the payload's with it) away from the edges of the
+    /// support polygon: the tip-over margin at rest.
+    TipOver,
+    /// Keep the wheels' loads where their tangential forces need them: the slip margins with
+    /// the last measured forces held.
+    Slip,
 }
 
 impl Potential {
@@ -256,6 +298,8 @@ impl Potential {
             Potential::JointLimits { .. } => Sensor::Margin,
             Potential::Manipulability => Sensor::Manipulability,
             Potential::ImpactReduction { .. } => Sensor::SurfaceDistance,
+            Potential::TipOver => Sensor::TipMargin,
+            Potential::Slip => Sensor::SlipMargin,
         }
     }
 
@@ -265,6 +309,8 @@ impl Potential {
             Potential::JointLimits { .. } => "joint_limits",
             Potential::Manipulability => "manipulability",
             Potential::ImpactReduction { .. } => "impact_reduction",
+            Potential::TipOver => "tip_over",
+            Potential::Slip => "slip",
         }
     }
 }
@@ -340,8 +386,18 @@ pub struct Task {
     pub uses: Vec<Use>,
     /// Constraints never active in this task.
     pub ignores: Vec<usize>,
+    /// What the tool carries from this task on (`None`: what it carried before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carry: Option<Payload>,
     /// Tried in order each tick; the first whose guard holds fires.
     pub transitions: Vec<Transition>,
+}
+
+/// A payload at the tool: its mass (0: nothing) and its centre of mass in the tool frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Payload {
+    pub mass_kg: f64,
+    pub com_m: [f64; 3],
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -70,6 +70,8 @@ pub const KEYWORDS: &[(&str, Kind)] = &[
     ("teleop", Kind::Statement),
     ("use", Kind::Statement),
     ("ignore", Kind::Statement),
+    ("carry", Kind::Statement),
+    ("none", Kind::InPlace),
     ("within", Kind::Reserved),
     ("of", Kind::InPlace),
     ("on", Kind::Statement),

@@ -148,6 +148,8 @@ fn lower_constraint(c: &ast::Constraint) -> ir::Constraint {
                 })
                 .unwrap_or(ir::Direction::Vector([1.0, 0.0, 0.0])),
         },
+        "tip_over" => ir::Potential::TipOver,
+        "slip" => ir::Potential::Slip,
         _ => ir::Potential::Manipulability,
     };
     let mut out = ir::Constraint {
@@ -215,6 +217,7 @@ fn lower_task(
         push: None,
         uses: Vec::new(),
         ignores: Vec::new(),
+        carry: None,
         transitions: Vec::new(),
     };
     let coords = |p: &ast::Point| p.coords.iter().map(si).collect::<Vec<f64>>();
@@ -261,6 +264,12 @@ fn lower_task(
                 }),
             }),
             Statement::Ignore(c) => task.ignores.push(constraints[c.node.as_str()]),
+            Statement::Carry(c) => {
+                task.carry.get_or_insert(ir::Payload {
+                    mass_kg: c.mass.as_ref().map_or(0.0, si),
+                    com_m: crate::units::carry_com_si(c),
+                });
+            }
             Statement::Transition(tr) => {
                 task.transitions.push(ir::Transition {
                     guard: lower_guard(&tr.guard),

@@ -397,8 +397,8 @@ fn constraint<'a>(
         cut(expect("the constraint's name", ident)),
         cut(sym("=")),
         cut(expect(
-            "a potential: `obstacle_distance(platform)`, `joint_limits`, `manipulability` or \
-             `impact_reduction(normal(SURFACE))`",
+            "a potential: `obstacle_distance(platform)`, `joint_limits`, `manipulability`, \
+             `impact_reduction(normal(SURFACE))`, `tip_over` or `slip`",
             potential,
         )),
         opt(kw("default")),
@@ -685,7 +685,7 @@ fn block<'a, T>(
     (i, elements, end, errors)
 }
 
-/// `statement := move | "hold" | push | teleop | use | ignore | transition`
+/// `statement := move | "hold" | push | teleop | use | ignore | carry | transition`
 fn statement(i: Input<'_>) -> PResult<'_, Statement> {
     match peek_word(i) {
         "move" => move_stmt.map(|x| Statement::Move(Box::new(x))).parse(i),
@@ -699,6 +699,7 @@ fn statement(i: Input<'_>) -> PResult<'_, Statement> {
                 .map(Statement::Ignore)
                 .parse(i)
         }
+        "carry" => carry.map(|x| Statement::Carry(Box::new(x))).parse(i),
         "on" => transition
             .map(|t| Statement::Transition(Box::new(t)))
             .parse(i),
@@ -706,10 +707,46 @@ fn statement(i: Input<'_>) -> PResult<'_, Statement> {
             help: Some(STATEMENT_HELP),
             ..PError::at(
                 i,
-                "`move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`",
+                "`move`, `hold`, `push`, `teleop`, `use`, `ignore`, `carry` or `on`",
             )
         })),
     }
+}
+
+/// `carry := "carry" (quantity ["at" point] | "none")`
+fn carry(i: Input<'_>) -> PResult<'_, ast::Carry> {
+    let (i, start) = kw("carry").parse(i)?;
+    if let Ok((i, none)) = kw("none").parse(i) {
+        return Ok((
+            i,
+            ast::Carry {
+                mass: None,
+                at: None,
+                span: start.to(none),
+            },
+        ));
+    }
+    let (i, mass) = cut(expect(
+        "the payload's mass (`carry 5 kg`) or `none`",
+        quantity,
+    ))
+    .parse(i)?;
+    let (i, at) = match kw("at").parse(i) {
+        Ok((i, _)) => {
+            let (i, p) = cut(point).parse(i)?;
+            (i, Some(p))
+        }
+        Err(_) => (i, None),
+    };
+    let end = at.as_ref().map_or(mass.span, |p| p.span);
+    Ok((
+        i,
+        ast::Carry {
+            span: start.to(end),
+            mass: Some(mass),
+            at,
+        },
+    ))
 }
 
 /// `move := "move" ("to" point ["via" point ("," point)*]
@@ -1543,7 +1580,7 @@ mod tests {
             [
                 "expected `robot`, `scene`, `period`, `control`, `operational`, `weight`, `blend`, `slow_down`, `alpha_max`, `takeover`, `contact`, `constraint`, `param`, `task` or `final`, found `robt`",
                 "expected `to` or `along`, found `too`",
-                "expected `move`, `hold`, `push`, `teleop`, `use`, `ignore` or `on`, found `jump`",
+                "expected `move`, `hold`, `push`, `teleop`, `use`, `ignore`, `carry` or `on`, found `jump`",
             ]
         );
         let m = file.mission.expect("parsed");

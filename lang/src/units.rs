@@ -25,6 +25,7 @@ impl Dim {
     pub const ANGULAR_ACCELERATION: Dim = Dim::new(0, 0, -2, 1);
     pub const FORCE: Dim = Dim::new(1, 1, -2, 0);
     pub const TORQUE: Dim = Dim::new(2, 1, -2, 0);
+    pub const MASS: Dim = Dim::new(0, 1, 0, 0);
 
     pub const fn new(length: i8, mass: i8, time: i8, angle: i8) -> Self {
         Dim {
@@ -54,6 +55,7 @@ impl fmt::Display for Dim {
             (Dim::ANGULAR_ACCELERATION, "an angular acceleration"),
             (Dim::FORCE, "a force"),
             (Dim::TORQUE, "a torque"),
+            (Dim::MASS, "a mass"),
         ];
         match named.iter().find(|(d, _)| d == self) {
             Some((_, name)) => f.write_str(name),
@@ -103,6 +105,8 @@ pub const UNITS: &[Unit] = &[
     unit("N·m", Dim::TORQUE, 1.0),
     unit("N*m", Dim::TORQUE, 1.0),
     unit("Nm", Dim::TORQUE, 1.0),
+    unit("kg", Dim::MASS, 1.0),
+    unit("g", Dim::MASS, 1e-3),
 ];
 
 pub fn lookup(name: &str) -> Option<Unit> {
@@ -144,6 +148,13 @@ pub fn sensor_dim(s: Sensor) -> Dim {
         Sensor::Force => Dim::FORCE,
         Sensor::Margin | Sensor::OrientationError => Dim::ANGLE,
     }
+}
+
+/// A `carry`'s centre of mass in the tool frame, SI (the tool point when not given; a
+/// coordinate that is missing or has no SI value counts as 0: the checks report it).
+pub(crate) fn carry_com_si(c: &crate::ast::Carry) -> [f64; 3] {
+    let coords = c.at.as_ref().map_or(&[][..], |p| &p.coords[..]);
+    std::array::from_fn(|i| coords.get(i).and_then(si_value).map_or(0.0, |v| v.0))
 }
 
 #[cfg(test)]

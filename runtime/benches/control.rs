@@ -6,7 +6,8 @@
 //! robot's, with its steering row and three driven wheels shared: ≤ 6 µs). Among five
 //! obstacles, the tick with the safety layer (docs/safety.md) beside the same tick without it:
 //! target ≤ 1.5 µs. `6r_kinematics_planar` (the kinematics alone) is the anchor of the ticks'
-//! ratios: the obstacle tick ≤ 1.2× it, the manipulability tick ≤ 1.5×.
+//! ratios: the obstacle tick ≤ 1.2× it, the manipulability tick ≤ 1.5×. With the tip-over
+//! potential active (5 kg at the tool): ≤ 3 µs.
 //!
 //!     cargo bench -p wmm-runtime --bench control
 
@@ -50,6 +51,14 @@ fn bench(c: &mut Criterion) {
     assert_eq!(active.as_deref(), Some("dexterity"));
     c.bench_function("control/6r_kinematic_tick_manipulability", |b| {
         b.iter(|| black_box(manip.tick(black_box(10.0))))
+    });
+    // The tip-over potential active (issue 27's target: ≤ 3 µs), the tool carrying 5 kg.
+    let mut tip = common::ControlTick::tip_over();
+    tip.tick(0.0);
+    let active = tip.core.active().map(|k| tip.core.name(k).to_string());
+    assert_eq!(active.as_deref(), Some("stable"));
+    c.bench_function("control/6r_kinematic_tick_tip_over", |b| {
+        b.iter(|| black_box(tip.tick(black_box(10.0))))
     });
     // The same tick with the full pose (6 operational coordinates) and with position + yaw.
     for op in [

@@ -81,6 +81,18 @@ fn a_full_control_tick_allocates_nothing() {
     // A steered, over-actuated platform's torque tick (steering rows, the weighted inverse).
     let mut car = common::ControlTick::car_like();
     assert_eq!(torque_tick_allocations(&mut car), 0, "car-like torque tick");
+    // The tip-over potential active, the arm and the castor moving (its hull recomputed).
+    let mut tip = common::ControlTick::tip_over();
+    tip.tick(0.0);
+    let castor = tip.model.castor_index();
+    let before = allocations();
+    for k in 1..100 {
+        tip.q[0] = 0.001 * k as f64;
+        tip.q[castor] = 0.05 * k as f64;
+        tip.tick(0.01 * k as f64);
+    }
+    assert_eq!(allocations() - before, 0, "tip-over tick");
+    assert_eq!(tip.core.active().map(|k| tip.core.name(k)), Some("stable"));
 }
 
 /// The allocations of 99 torque ticks after a first one, the first joint moving.

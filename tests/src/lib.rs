@@ -557,8 +557,10 @@ pub struct WindowSpeed {
 /// The end-effector's speed against the speed the controller asks for: over the tracking tasks
 /// of a run (no `push`), away from contact (no force on the tool for 0.1 s), at the ticks where
 /// the set-point moves at `min_speed` m/s or more, the tool's speed (its position's finite
-/// difference over the tick) over |ξ̇* + k_p e| (k_p = 4, the operational gain), the adapted
-/// set-point with its feedback. Every such tick's ratio, with its time and state.
+/// difference over the tick), less the drives' lag of the set-point's rate of change over the
+/// tick ([`DRIVE_LAG_S`] times it: braking at 4 m/s², the loops are 8 cm/s behind), over
+/// |ξ̇* + k_p e| (k_p = 4, the operational gain), the adapted set-point with its feedback.
+/// Every such tick's ratio, with its time and state.
 pub fn speed_over_asked(
     mission: &wmm_lang::ir::Mission,
     samples: &[Sample],
@@ -584,7 +586,12 @@ pub fn speed_over_asked(
         let asked: Vec<f64> = (0..linear)
             .map(|k| b.xi_dot_ref[k] + 4.0 * b.error[k])
             .collect();
-        out.push((norm(&real) / norm(&asked), b.t, b.state.clone()));
+        // The drives lag a decelerating set-point by its rate times their time constant.
+        let rate: Vec<f64> = (0..linear)
+            .map(|k| (b.xi_dot_ref[k] - a.xi_dot_ref[k]) / dt)
+            .collect();
+        let lag = DRIVE_LAG_S * norm(&rate);
+        out.push(((norm(&real) - lag) / norm(&asked), b.t, b.state.clone()));
     }
     out
 }

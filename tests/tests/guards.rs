@@ -200,3 +200,54 @@ fn a_tip_over_watchdog_reads_the_margin_of_the_zero_moment_point() {
             .all(|s| s.tip_margin_m.is_none() && s.slip_margin.is_none())
     );
 }
+
+/// `carry` on entering a task: the watchdog mission's `wait` carrying 3 kg at 5 cm beyond the
+/// tool point. The run watches the ground (it carries a payload), so it measures the margins
+/// each tick: while the robot waits, still, the margin is the one of the whole body's
+/// dynamics at rest with the payload on the last link (the ZMP below the centre of mass, which
+/// the payload moves), not the unloaded one.
+#[test]
+fn a_carried_payload_moves_the_measured_tip_over_margin() {
+    use wmm_runtime::dynamics::{Tree, stability};
+    let path = variant(
+        "carry",
+        &|s| {
+            s.replace("        hold\n        on signal deadman > 0.5 -> approach", "        carry 3 kg at (0 m, 0 m, 5 cm)\n        hold\n        on signal deadman > 0.5 -> approach")
+                .replace("        use soft within 0.5 m of board release 0.6 m", "        carry none\n        use soft within 0.5 m of board release 0.6 m")
+        },
+        &|s| s,
+    );
+    let mut rec = Recorder::default();
+    let (m, _) = run_sim(&path, &mut rec, |c| c);
+    assert!(m.watches_ground());
+    let l = wmm_tests::load(&path, &[]);
+    let model = &l.model;
+    let at_rest = |payload: Option<&wmm_runtime::model::Body>, q: &[f64]| {
+        let mut tree = Tree::whole(model);
+        tree.set_payload(model, payload);
+        let zero = vec![0.0; model.n()];
+        let r = stability::ground_reaction(model, &tree, q, &zero, &zero, &Default::default());
+        let z = stability::zmp(&r).expect("on the ground");
+        stability::tip_margin(
+            &z,
+            &stability::support_polygon(&stability::contact_points(model, &tree, q)),
+        )
+    };
+    let payload = wmm_runtime::model::Body {
+        mass: 3.0,
+        com: nalgebra::Vector3::new(0.0, 0.0, 0.05),
+        inertia: nalgebra::Matrix3::zeros(),
+    };
+    let waiting: Vec<_> = rec.samples.iter().filter(|s| s.state == "wait").collect();
+    assert!(waiting.len() > 10, "{} ticks waiting", waiting.len());
+    let s = waiting[5];
+    let want = at_rest(Some(&payload), &s.q);
+    let got = s.tip_margin_m.expect("measured");
+    assert!((got - want).abs() < 5e-4, "{got} vs {want}");
+    // 3 kg moves it by 2.3 mm: ten times the measurement's difference from the model's.
+    let unloaded = at_rest(None, &s.q);
+    assert!((want - unloaded).abs() > 2e-3, "{want} vs {unloaded}");
+    // `carry none` in `approach` releases it: the tip-over potential's and the margins' model
+    // are the robot's own again (the run goes on to the board).
+    assert!(rec.samples.iter().any(|s| s.state == "approach"));
+}

@@ -153,3 +153,72 @@ fn whole_body_reduced_dynamics_match_pinocchio() {
     }
     assert!(worst < 1e-10, "largest difference {worst:e}");
 }
+
+/// The wheels' forces and the margins of `dynamics::stability` against an independent
+/// computation (tools/gen_wheel_force_fixtures.py): Pinocchio's whole-body dynamics of the
+/// unicycle_2r, the wheels' rolling and no-skid constraints written there from Campion's
+/// equations, λ the minimum-norm solution of eq. (25), the ground reaction from Pinocchio's
+/// centroidal momentum, the normal loads by least squares. At 12 random states (q, u, u̇)
+/// under the torques that give them, both wheels given μ = 0.6: each wheel's tangential force,
+/// the reaction, the ZMP, the normal loads and the slip margins, to 1e-9 relative.
+#[test]
+fn wheel_forces_and_slip_margins_match_pinocchio() {
+    use wmm_runtime::dynamics::{Tree, actuators, stability};
+    let text = std::fs::read_to_string(root().join("tests/fixtures/wheel_forces_unicycle_2r.json"))
+        .expect("fixtures exist");
+    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
+    let num = |v: &Value| v.as_f64().expect("number");
+    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    let mu = num(&fixtures["meta"]["mu"]);
+    let dir = root().join("examples/robots");
+    let src = std::fs::read_to_string(dir.join("unicycle_2r.ron"))
+        .expect("readable")
+        .replace("actuated: true)", &format!("actuated: true, mu: {mu})"));
+    let m = wmm_runtime::files::robot::load(&src).expect("valid");
+    assert!(m.ground.mu.iter().all(|x| *x == Some(mu)));
+    // Γ's order in the fixture: the arm joints, then the wheels' spins.
+    let coords: Vec<usize> = actuators(&m).iter().map(|a| a.coord).collect();
+    assert_eq!(coords, [0, 1, m.spin_index(), m.spin_index() + 1]);
+    let tree = Tree::whole(&m);
+    let cases = fixtures["cases"].as_array().expect("cases");
+    assert!(cases.len() >= 12);
+    let (mut worst, mut slips) = (0.0f64, 0);
+    for case in cases {
+        let (q, u, udot, gamma) = (
+            vec(&case["q"]),
+            vec(&case["u"]),
+            vec(&case["udot"]),
+            vec(&case["gamma"]),
+        );
+        let mg = stability::margins(&m, &tree, &q, &u, &udot, &gamma, &Default::default());
+        let force = vec(&case["force"]);
+        let scale = 1.0 + force.iter().map(|f| f.abs()).fold(0.0, f64::max);
+        let mut diff = |a: f64, b: f64| worst = worst.max((a - b).abs() / scale);
+        for k in 0..3 {
+            diff(mg.reaction.force[k], force[k]);
+            diff(mg.reaction.moment[k], num(&case["moment"][k]));
+        }
+        let zmp = mg.zmp.expect("pressed on the ground");
+        diff(zmp.x * scale, num(&case["zmp"][0]) * scale);
+        diff(zmp.y * scale, num(&case["zmp"][1]) * scale);
+        for (i, p) in mg.points.iter().enumerate() {
+            diff(p.x * scale, num(&case["points"][i][0]) * scale);
+            diff(p.y * scale, num(&case["points"][i][1]) * scale);
+            diff(mg.normal[i], num(&case["normal"][i]));
+        }
+        for i in 0..2 {
+            diff(mg.tangential[i].x, num(&case["tangential"][i][0]));
+            diff(mg.tangential[i].y, num(&case["tangential"][i][1]));
+            match (mg.slip[i], case["slip"][i].as_f64()) {
+                (Some(s), Some(want)) => {
+                    diff(s * scale, want * scale);
+                    slips += 1;
+                }
+                (Some(s), None) => assert_eq!(s, f64::NEG_INFINITY, "a wheel off the ground"),
+                (None, _) => panic!("wheel {i} has μ"),
+            }
+        }
+    }
+    assert!(slips >= 12, "{slips} slip margins compared");
+    assert!(worst < 1e-9, "largest relative difference {worst:e}");
+}

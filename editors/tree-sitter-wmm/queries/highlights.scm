@@ -48,6 +48,8 @@
   "teleop"
   "use"
   "ignore"
+  "carry"
+  "none"
   "within"
   "of"
   "on"

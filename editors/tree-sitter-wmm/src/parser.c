@@ -7,11 +7,11 @@
 #endif
 
 #define LANGUAGE_VERSION 15
-#define STATE_COUNT 212
+#define STATE_COUNT 217
 #define LARGE_STATE_COUNT 2
-#define SYMBOL_COUNT 140
+#define SYMBOL_COUNT 143
 #define ALIAS_COUNT 0
-#define TOKEN_COUNT 79
+#define TOKEN_COUNT 81
 #define EXTERNAL_TOKEN_COUNT 0
 #define FIELD_COUNT 17
 #define MAX_ALIAS_SEQUENCE_LENGTH 13
@@ -77,88 +77,91 @@ enum ts_symbol_identifiers {
   anon_sym_within = 55,
   anon_sym_of = 56,
   anon_sym_ignore = 57,
-  anon_sym_on = 58,
-  anon_sym_for = 59,
-  anon_sym_DASH_GT = 60,
-  anon_sym_or = 61,
-  anon_sym_and = 62,
-  anon_sym_not = 63,
-  sym_done = 64,
-  anon_sym_signal = 65,
-  anon_sym_LT = 66,
-  anon_sym_LT_EQ = 67,
-  anon_sym_GT = 68,
-  anon_sym_GT_EQ = 69,
-  anon_sym_final = 70,
-  anon_sym_success = 71,
-  anon_sym_failure = 72,
-  aux_sym_unit_token1 = 73,
-  aux_sym_unit_token2 = 74,
-  anon_sym_u00b2 = 75,
-  sym_number = 76,
-  sym_string = 77,
-  sym_comment = 78,
-  sym_source_file = 79,
-  sym_mission = 80,
-  sym__item = 81,
-  sym_robot = 82,
-  sym_scene = 83,
-  sym_period = 84,
-  sym_actuator_period = 85,
-  sym_control = 86,
-  sym_operational = 87,
-  sym_weight = 88,
-  sym_blend = 89,
-  sym_slow_down = 90,
-  sym_alpha_max = 91,
-  sym_takeover = 92,
-  sym__margin = 93,
-  sym__dwell = 94,
-  sym_contact = 95,
-  sym_param = 96,
-  sym_constraint = 97,
-  sym_constraint_block = 98,
-  sym_potential = 99,
-  sym_direction = 100,
-  sym__constraint_statement = 101,
-  sym_gain = 102,
-  sym_activate = 103,
-  sym_release = 104,
-  sym_filter_gain = 105,
-  sym_task = 106,
-  sym_task_body = 107,
-  sym__statement = 108,
-  sym_move = 109,
-  sym_point = 110,
-  sym_trapezoid = 111,
-  sym_bounds = 112,
-  sym_push = 113,
-  sym_gains = 114,
-  sym_teleop = 115,
-  sym_use = 116,
-  sym_ignore = 117,
-  sym_transition = 118,
-  sym__guard = 119,
-  sym_or = 120,
-  sym_and = 121,
-  sym_not = 122,
-  sym_parenthesized = 123,
-  sym_contact_guard = 124,
-  sym_signal = 125,
-  sym_comparison = 126,
-  sym_operator = 127,
-  sym_final = 128,
-  sym__quantity = 129,
-  sym_quantity = 130,
-  sym_unit = 131,
-  aux_sym_mission_repeat1 = 132,
-  aux_sym_constraint_block_repeat1 = 133,
-  aux_sym_potential_repeat1 = 134,
-  aux_sym_direction_repeat1 = 135,
-  aux_sym_task_body_repeat1 = 136,
-  aux_sym_move_repeat1 = 137,
-  aux_sym_point_repeat1 = 138,
-  aux_sym_unit_repeat1 = 139,
+  anon_sym_carry = 58,
+  anon_sym_none = 59,
+  anon_sym_on = 60,
+  anon_sym_for = 61,
+  anon_sym_DASH_GT = 62,
+  anon_sym_or = 63,
+  anon_sym_and = 64,
+  anon_sym_not = 65,
+  sym_done = 66,
+  anon_sym_signal = 67,
+  anon_sym_LT = 68,
+  anon_sym_LT_EQ = 69,
+  anon_sym_GT = 70,
+  anon_sym_GT_EQ = 71,
+  anon_sym_final = 72,
+  anon_sym_success = 73,
+  anon_sym_failure = 74,
+  aux_sym_unit_token1 = 75,
+  aux_sym_unit_token2 = 76,
+  anon_sym_u00b2 = 77,
+  sym_number = 78,
+  sym_string = 79,
+  sym_comment = 80,
+  sym_source_file = 81,
+  sym_mission = 82,
+  sym__item = 83,
+  sym_robot = 84,
+  sym_scene = 85,
+  sym_period = 86,
+  sym_actuator_period = 87,
+  sym_control = 88,
+  sym_operational = 89,
+  sym_weight = 90,
+  sym_blend = 91,
+  sym_slow_down = 92,
+  sym_alpha_max = 93,
+  sym_takeover = 94,
+  sym__margin = 95,
+  sym__dwell = 96,
+  sym_contact = 97,
+  sym_param = 98,
+  sym_constraint = 99,
+  sym_constraint_block = 100,
+  sym_potential = 101,
+  sym_direction = 102,
+  sym__constraint_statement = 103,
+  sym_gain = 104,
+  sym_activate = 105,
+  sym_release = 106,
+  sym_filter_gain = 107,
+  sym_task = 108,
+  sym_task_body = 109,
+  sym__statement = 110,
+  sym_move = 111,
+  sym_point = 112,
+  sym_trapezoid = 113,
+  sym_bounds = 114,
+  sym_push = 115,
+  sym_gains = 116,
+  sym_teleop = 117,
+  sym_use = 118,
+  sym_ignore = 119,
+  sym_carry = 120,
+  sym_transition = 121,
+  sym__guard = 122,
+  sym_or = 123,
+  sym_and = 124,
+  sym_not = 125,
+  sym_parenthesized = 126,
+  sym_contact_guard = 127,
+  sym_signal = 128,
+  sym_comparison = 129,
+  sym_operator = 130,
+  sym_final = 131,
+  sym__quantity = 132,
+  sym_quantity = 133,
+  sym_unit = 134,
+  aux_sym_mission_repeat1 = 135,
+  aux_sym_constraint_block_repeat1 = 136,
+  aux_sym_potential_repeat1 = 137,
+  aux_sym_direction_repeat1 = 138,
+  aux_sym_task_body_repeat1 = 139,
+  aux_sym_move_repeat1 = 140,
+  aux_sym_point_repeat1 = 141,
+  aux_sym_unit_repeat1 = 142,
 };
 
 static const char * const ts_symbol_names[] = {
@@ -220,6 +223,8 @@ static const char * const ts_symbol_names[] = {
   [anon_sym_within] = "within",
   [anon_sym_of] = "of",
   [anon_sym_ignore] = "ignore",
+  [anon_sym_carry] = "carry",
+  [anon_sym_none] = "none",
   [anon_sym_on] = "on",
   [anon_sym_for] = "for",
   [anon_sym_DASH_GT] = "->",
@@ -280,6 +285,7 @@ static const char * const ts_symbol_names[] = {
   [sym_teleop] = "teleop",
   [sym_use] = "use",
   [sym_ignore] = "ignore",
+  [sym_carry] = "carry",
   [sym_transition] = "transition",
   [sym__guard] = "_guard",
   [sym_or] = "or",
@@ -363,6 +369,8 @@ static const TSSymbol ts_symbol_map[] = {
   [anon_sym_within] = anon_sym_within,
   [anon_sym_of] = anon_sym_of,
   [anon_sym_ignore] = anon_sym_ignore,
+  [anon_sym_carry] = anon_sym_carry,
+  [anon_sym_none] = anon_sym_none,
   [anon_sym_on] = anon_sym_on,
   [anon_sym_for] = anon_sym_for,
   [anon_sym_DASH_GT] = anon_sym_DASH_GT,
@@ -423,6 +431,7 @@ static const TSSymbol ts_symbol_map[] = {
   [sym_teleop] = sym_teleop,
   [sym_use] = sym_use,
   [sym_ignore] = sym_ignore,
+  [sym_carry] = sym_carry,
   [sym_transition] = sym_transition,
   [sym__guard] = sym__guard,
   [sym_or] = sym_or,
@@ -680,6 +689,14 @@ static const TSSymbolMetadata ts_symbol_metadata[] = {
     .visible = true,
     .named = false,
   },
+  [anon_sym_carry] = {
+    .visible = true,
+    .named = false,
+  },
+  [anon_sym_none] = {
+    .visible = true,
+    .named = false,
+  },
   [anon_sym_on] = {
     .visible = true,
     .named = false,
@@ -917,6 +934,10 @@ static const TSSymbolMetadata ts_symbol_metadata[] = {
     .named = true,
   },
   [sym_ignore] = {
+    .visible = true,
+    .named = true,
+  },
+  [sym_carry] = {
     .visible = true,
     .named = true,
   },
@@ -1351,6 +1372,11 @@ static const TSStateId ts_primary_state_ids[STATE_COUNT] = {
   [209] = 209,
   [210] = 210,
   [211] = 211,
+  [212] = 212,
+  [213] = 213,
+  [214] = 214,
+  [215] = 215,
+  [216] = 216,
 };
 
 static bool ts_lex(TSLexer *lexer, TSStateId state) {
@@ -1582,826 +1608,846 @@ static bool ts_lex_keywords(TSLexer *lexer, TSStateId state) {
       if (lookahead == 'y') ADVANCE(28);
       END_STATE();
     case 3:
-      if (lookahead == 'o') ADVANCE(29);
+      if (lookahead == 'a') ADVANCE(29);
+      if (lookahead == 'o') ADVANCE(30);
       END_STATE();
     case 4:
-      if (lookahead == 'e') ADVANCE(30);
-      if (lookahead == 'o') ADVANCE(31);
-      if (lookahead == 'w') ADVANCE(32);
+      if (lookahead == 'e') ADVANCE(31);
+      if (lookahead == 'o') ADVANCE(32);
+      if (lookahead == 'w') ADVANCE(33);
       END_STATE();
     case 5:
-      if (lookahead == 'a') ADVANCE(33);
-      if (lookahead == 'i') ADVANCE(34);
-      if (lookahead == 'o') ADVANCE(35);
+      if (lookahead == 'a') ADVANCE(34);
+      if (lookahead == 'i') ADVANCE(35);
+      if (lookahead == 'o') ADVANCE(36);
       END_STATE();
     case 6:
-      if (lookahead == 'a') ADVANCE(36);
+      if (lookahead == 'a') ADVANCE(37);
       END_STATE();
     case 7:
-      if (lookahead == 'o') ADVANCE(37);
+      if (lookahead == 'o') ADVANCE(38);
       END_STATE();
     case 8:
-      if (lookahead == 'g') ADVANCE(38);
+      if (lookahead == 'g') ADVANCE(39);
       END_STATE();
     case 9:
-      if (lookahead == 'i') ADVANCE(39);
-      if (lookahead == 'p') ADVANCE(40);
+      if (lookahead == 'i') ADVANCE(40);
+      if (lookahead == 'p') ADVANCE(41);
       END_STATE();
     case 10:
-      if (lookahead == 'i') ADVANCE(41);
+      if (lookahead == 'i') ADVANCE(42);
       END_STATE();
     case 11:
-      if (lookahead == 'a') ADVANCE(42);
-      if (lookahead == 'i') ADVANCE(43);
-      if (lookahead == 'o') ADVANCE(44);
-      END_STATE();
-    case 12:
+      if (lookahead == 'a') ADVANCE(43);
+      if (lookahead == 'i') ADVANCE(44);
       if (lookahead == 'o') ADVANCE(45);
       END_STATE();
+    case 12:
+      if (lookahead == 'o') ADVANCE(46);
+      END_STATE();
     case 13:
-      if (lookahead == 'f') ADVANCE(46);
-      if (lookahead == 'n') ADVANCE(47);
-      if (lookahead == 'p') ADVANCE(48);
-      if (lookahead == 'r') ADVANCE(49);
+      if (lookahead == 'f') ADVANCE(47);
+      if (lookahead == 'n') ADVANCE(48);
+      if (lookahead == 'p') ADVANCE(49);
+      if (lookahead == 'r') ADVANCE(50);
       END_STATE();
     case 14:
-      if (lookahead == 'a') ADVANCE(50);
-      if (lookahead == 'e') ADVANCE(51);
-      if (lookahead == 'u') ADVANCE(52);
+      if (lookahead == 'a') ADVANCE(51);
+      if (lookahead == 'e') ADVANCE(52);
+      if (lookahead == 'u') ADVANCE(53);
       END_STATE();
     case 15:
-      if (lookahead == 'e') ADVANCE(53);
-      if (lookahead == 'o') ADVANCE(54);
+      if (lookahead == 'e') ADVANCE(54);
+      if (lookahead == 'o') ADVANCE(55);
       END_STATE();
     case 16:
-      if (lookahead == 'c') ADVANCE(55);
-      if (lookahead == 'i') ADVANCE(56);
-      if (lookahead == 'l') ADVANCE(57);
-      if (lookahead == 'u') ADVANCE(58);
+      if (lookahead == 'c') ADVANCE(56);
+      if (lookahead == 'i') ADVANCE(57);
+      if (lookahead == 'l') ADVANCE(58);
+      if (lookahead == 'u') ADVANCE(59);
       END_STATE();
     case 17:
-      if (lookahead == 'a') ADVANCE(59);
-      if (lookahead == 'e') ADVANCE(60);
-      if (lookahead == 'o') ADVANCE(61);
-      if (lookahead == 'r') ADVANCE(62);
+      if (lookahead == 'a') ADVANCE(60);
+      if (lookahead == 'e') ADVANCE(61);
+      if (lookahead == 'o') ADVANCE(62);
+      if (lookahead == 'r') ADVANCE(63);
       END_STATE();
     case 18:
-      if (lookahead == 's') ADVANCE(63);
+      if (lookahead == 's') ADVANCE(64);
       END_STATE();
     case 19:
-      if (lookahead == 'i') ADVANCE(64);
-      if (lookahead == 'm') ADVANCE(65);
+      if (lookahead == 'i') ADVANCE(65);
+      if (lookahead == 'm') ADVANCE(66);
       END_STATE();
     case 20:
-      if (lookahead == 'a') ADVANCE(66);
-      if (lookahead == 'e') ADVANCE(67);
-      if (lookahead == 'h') ADVANCE(68);
-      if (lookahead == 'i') ADVANCE(69);
-      if (lookahead == 'm') ADVANCE(70);
+      if (lookahead == 'a') ADVANCE(67);
+      if (lookahead == 'e') ADVANCE(68);
+      if (lookahead == 'h') ADVANCE(69);
+      if (lookahead == 'i') ADVANCE(70);
+      if (lookahead == 'm') ADVANCE(71);
       END_STATE();
     case 21:
-      if (lookahead == 't') ADVANCE(71);
+      if (lookahead == 't') ADVANCE(72);
       END_STATE();
     case 22:
-      if (lookahead == 'o') ADVANCE(72);
-      if (lookahead == 'p') ADVANCE(73);
-      if (lookahead == 'w') ADVANCE(74);
+      if (lookahead == 'o') ADVANCE(73);
+      if (lookahead == 'p') ADVANCE(74);
+      if (lookahead == 'w') ADVANCE(75);
       END_STATE();
     case 23:
-      if (lookahead == 'a') ADVANCE(75);
+      if (lookahead == 'a') ADVANCE(76);
       END_STATE();
     case 24:
-      if (lookahead == 'd') ADVANCE(76);
+      if (lookahead == 'd') ADVANCE(77);
       END_STATE();
     case 25:
-      if (lookahead == 'm') ADVANCE(77);
+      if (lookahead == 'm') ADVANCE(78);
       END_STATE();
     case 26:
       ACCEPT_TOKEN(anon_sym_at);
       END_STATE();
     case 27:
-      if (lookahead == 'e') ADVANCE(78);
+      if (lookahead == 'e') ADVANCE(79);
       END_STATE();
     case 28:
       ACCEPT_TOKEN(anon_sym_by);
       END_STATE();
     case 29:
-      if (lookahead == 'n') ADVANCE(79);
+      if (lookahead == 'r') ADVANCE(80);
       END_STATE();
     case 30:
-      if (lookahead == 'f') ADVANCE(80);
-      END_STATE();
-    case 31:
       if (lookahead == 'n') ADVANCE(81);
       END_STATE();
+    case 31:
+      if (lookahead == 'f') ADVANCE(82);
+      END_STATE();
     case 32:
-      if (lookahead == 'e') ADVANCE(82);
+      if (lookahead == 'n') ADVANCE(83);
       END_STATE();
     case 33:
-      if (lookahead == 'i') ADVANCE(83);
+      if (lookahead == 'e') ADVANCE(84);
       END_STATE();
     case 34:
-      if (lookahead == 'l') ADVANCE(84);
-      if (lookahead == 'n') ADVANCE(85);
+      if (lookahead == 'i') ADVANCE(85);
       END_STATE();
     case 35:
-      if (lookahead == 'r') ADVANCE(86);
+      if (lookahead == 'l') ADVANCE(86);
+      if (lookahead == 'n') ADVANCE(87);
       END_STATE();
     case 36:
-      if (lookahead == 'i') ADVANCE(87);
+      if (lookahead == 'r') ADVANCE(88);
       END_STATE();
     case 37:
-      if (lookahead == 'l') ADVANCE(88);
+      if (lookahead == 'i') ADVANCE(89);
       END_STATE();
     case 38:
-      if (lookahead == 'n') ADVANCE(89);
+      if (lookahead == 'l') ADVANCE(90);
       END_STATE();
     case 39:
-      ACCEPT_TOKEN(anon_sym_ki);
+      if (lookahead == 'n') ADVANCE(91);
       END_STATE();
     case 40:
-      ACCEPT_TOKEN(anon_sym_kp);
+      ACCEPT_TOKEN(anon_sym_ki);
       END_STATE();
     case 41:
-      if (lookahead == 'm') ADVANCE(90);
+      ACCEPT_TOKEN(anon_sym_kp);
       END_STATE();
     case 42:
-      if (lookahead == 'r') ADVANCE(91);
+      if (lookahead == 'm') ADVANCE(92);
       END_STATE();
     case 43:
-      if (lookahead == 's') ADVANCE(92);
+      if (lookahead == 'r') ADVANCE(93);
       END_STATE();
     case 44:
-      if (lookahead == 'v') ADVANCE(93);
+      if (lookahead == 's') ADVANCE(94);
       END_STATE();
     case 45:
-      if (lookahead == 'r') ADVANCE(94);
-      if (lookahead == 't') ADVANCE(95);
+      if (lookahead == 'v') ADVANCE(95);
       END_STATE();
     case 46:
-      ACCEPT_TOKEN(anon_sym_of);
+      if (lookahead == 'n') ADVANCE(96);
+      if (lookahead == 'r') ADVANCE(97);
+      if (lookahead == 't') ADVANCE(98);
       END_STATE();
     case 47:
-      ACCEPT_TOKEN(anon_sym_on);
+      ACCEPT_TOKEN(anon_sym_of);
       END_STATE();
     case 48:
-      if (lookahead == 'e') ADVANCE(96);
+      ACCEPT_TOKEN(anon_sym_on);
       END_STATE();
     case 49:
-      ACCEPT_TOKEN(anon_sym_or);
+      if (lookahead == 'e') ADVANCE(99);
       END_STATE();
     case 50:
-      if (lookahead == 'r') ADVANCE(97);
+      ACCEPT_TOKEN(anon_sym_or);
       END_STATE();
     case 51:
-      if (lookahead == 'r') ADVANCE(98);
+      if (lookahead == 'r') ADVANCE(100);
       END_STATE();
     case 52:
-      if (lookahead == 's') ADVANCE(99);
+      if (lookahead == 'r') ADVANCE(101);
       END_STATE();
     case 53:
-      if (lookahead == 'l') ADVANCE(100);
+      if (lookahead == 's') ADVANCE(102);
       END_STATE();
     case 54:
-      if (lookahead == 'b') ADVANCE(101);
+      if (lookahead == 'l') ADVANCE(103);
       END_STATE();
     case 55:
-      if (lookahead == 'e') ADVANCE(102);
+      if (lookahead == 'b') ADVANCE(104);
       END_STATE();
     case 56:
-      if (lookahead == 'g') ADVANCE(103);
+      if (lookahead == 'e') ADVANCE(105);
       END_STATE();
     case 57:
-      if (lookahead == 'o') ADVANCE(104);
+      if (lookahead == 'g') ADVANCE(106);
       END_STATE();
     case 58:
-      if (lookahead == 'c') ADVANCE(105);
+      if (lookahead == 'o') ADVANCE(107);
       END_STATE();
     case 59:
-      if (lookahead == 'k') ADVANCE(106);
-      if (lookahead == 'n') ADVANCE(107);
-      if (lookahead == 's') ADVANCE(108);
+      if (lookahead == 'c') ADVANCE(108);
       END_STATE();
     case 60:
-      if (lookahead == 'l') ADVANCE(109);
+      if (lookahead == 'k') ADVANCE(109);
+      if (lookahead == 'n') ADVANCE(110);
+      if (lookahead == 's') ADVANCE(111);
       END_STATE();
     case 61:
-      ACCEPT_TOKEN(anon_sym_to);
+      if (lookahead == 'l') ADVANCE(112);
       END_STATE();
     case 62:
-      if (lookahead == 'a') ADVANCE(110);
+      ACCEPT_TOKEN(anon_sym_to);
       END_STATE();
     case 63:
-      if (lookahead == 'e') ADVANCE(111);
-      END_STATE();
-    case 64:
-      if (lookahead == 'a') ADVANCE(112);
-      END_STATE();
-    case 65:
       if (lookahead == 'a') ADVANCE(113);
       END_STATE();
+    case 64:
+      if (lookahead == 'e') ADVANCE(114);
+      END_STATE();
+    case 65:
+      if (lookahead == 'a') ADVANCE(115);
+      END_STATE();
     case 66:
-      if (lookahead == 'm') ADVANCE(114);
+      if (lookahead == 'a') ADVANCE(116);
       END_STATE();
     case 67:
-      if (lookahead == 'i') ADVANCE(115);
+      if (lookahead == 'm') ADVANCE(117);
       END_STATE();
     case 68:
-      if (lookahead == 'e') ADVANCE(116);
+      if (lookahead == 'i') ADVANCE(118);
       END_STATE();
     case 69:
-      if (lookahead == 't') ADVANCE(117);
+      if (lookahead == 'e') ADVANCE(119);
       END_STATE();
     case 70:
-      if (lookahead == 'a') ADVANCE(118);
+      if (lookahead == 't') ADVANCE(120);
       END_STATE();
     case 71:
-      if (lookahead == 'i') ADVANCE(119);
-      if (lookahead == 'u') ADVANCE(120);
+      if (lookahead == 'a') ADVANCE(121);
       END_STATE();
     case 72:
-      if (lookahead == 'n') ADVANCE(121);
+      if (lookahead == 'i') ADVANCE(122);
+      if (lookahead == 'u') ADVANCE(123);
       END_STATE();
     case 73:
-      if (lookahead == 'h') ADVANCE(122);
+      if (lookahead == 'n') ADVANCE(124);
       END_STATE();
     case 74:
-      if (lookahead == 'a') ADVANCE(123);
+      if (lookahead == 'h') ADVANCE(125);
       END_STATE();
     case 75:
-      if (lookahead == 'x') ADVANCE(124);
+      if (lookahead == 'a') ADVANCE(126);
       END_STATE();
     case 76:
-      ACCEPT_TOKEN(anon_sym_and);
+      if (lookahead == 'x') ADVANCE(127);
       END_STATE();
     case 77:
-      if (lookahead == 'i') ADVANCE(125);
+      ACCEPT_TOKEN(anon_sym_and);
       END_STATE();
     case 78:
-      if (lookahead == 'n') ADVANCE(126);
+      if (lookahead == 'i') ADVANCE(128);
       END_STATE();
     case 79:
-      if (lookahead == 's') ADVANCE(127);
-      if (lookahead == 't') ADVANCE(128);
+      if (lookahead == 'n') ADVANCE(129);
       END_STATE();
     case 80:
-      if (lookahead == 'a') ADVANCE(129);
+      if (lookahead == 'r') ADVANCE(130);
       END_STATE();
     case 81:
-      if (lookahead == 'e') ADVANCE(130);
+      if (lookahead == 's') ADVANCE(131);
+      if (lookahead == 't') ADVANCE(132);
       END_STATE();
     case 82:
-      if (lookahead == 'l') ADVANCE(131);
+      if (lookahead == 'a') ADVANCE(133);
       END_STATE();
     case 83:
-      if (lookahead == 'l') ADVANCE(132);
+      if (lookahead == 'e') ADVANCE(134);
       END_STATE();
     case 84:
-      if (lookahead == 't') ADVANCE(133);
+      if (lookahead == 'l') ADVANCE(135);
       END_STATE();
     case 85:
-      if (lookahead == 'a') ADVANCE(134);
+      if (lookahead == 'l') ADVANCE(136);
       END_STATE();
     case 86:
-      ACCEPT_TOKEN(anon_sym_for);
+      if (lookahead == 't') ADVANCE(137);
       END_STATE();
     case 87:
-      if (lookahead == 'n') ADVANCE(135);
+      if (lookahead == 'a') ADVANCE(138);
       END_STATE();
     case 88:
-      if (lookahead == 'd') ADVANCE(136);
+      ACCEPT_TOKEN(anon_sym_for);
       END_STATE();
     case 89:
-      if (lookahead == 'o') ADVANCE(137);
+      if (lookahead == 'n') ADVANCE(139);
       END_STATE();
     case 90:
-      if (lookahead == 'i') ADVANCE(138);
+      if (lookahead == 'd') ADVANCE(140);
       END_STATE();
     case 91:
-      if (lookahead == 'g') ADVANCE(139);
+      if (lookahead == 'o') ADVANCE(141);
       END_STATE();
     case 92:
-      if (lookahead == 's') ADVANCE(140);
+      if (lookahead == 'i') ADVANCE(142);
       END_STATE();
     case 93:
-      if (lookahead == 'e') ADVANCE(141);
+      if (lookahead == 'g') ADVANCE(143);
       END_STATE();
     case 94:
-      if (lookahead == 'm') ADVANCE(142);
+      if (lookahead == 's') ADVANCE(144);
       END_STATE();
     case 95:
-      ACCEPT_TOKEN(anon_sym_not);
+      if (lookahead == 'e') ADVANCE(145);
       END_STATE();
     case 96:
-      if (lookahead == 'r') ADVANCE(143);
+      if (lookahead == 'e') ADVANCE(146);
       END_STATE();
     case 97:
-      if (lookahead == 'a') ADVANCE(144);
+      if (lookahead == 'm') ADVANCE(147);
       END_STATE();
     case 98:
-      if (lookahead == 'i') ADVANCE(145);
+      ACCEPT_TOKEN(anon_sym_not);
       END_STATE();
     case 99:
-      if (lookahead == 'h') ADVANCE(146);
+      if (lookahead == 'r') ADVANCE(148);
       END_STATE();
     case 100:
-      if (lookahead == 'e') ADVANCE(147);
+      if (lookahead == 'a') ADVANCE(149);
       END_STATE();
     case 101:
-      if (lookahead == 'o') ADVANCE(148);
+      if (lookahead == 'i') ADVANCE(150);
       END_STATE();
     case 102:
-      if (lookahead == 'n') ADVANCE(149);
+      if (lookahead == 'h') ADVANCE(151);
       END_STATE();
     case 103:
-      if (lookahead == 'n') ADVANCE(150);
+      if (lookahead == 'e') ADVANCE(152);
       END_STATE();
     case 104:
-      if (lookahead == 'w') ADVANCE(151);
+      if (lookahead == 'o') ADVANCE(153);
       END_STATE();
     case 105:
-      if (lookahead == 'c') ADVANCE(152);
+      if (lookahead == 'n') ADVANCE(154);
       END_STATE();
     case 106:
-      if (lookahead == 'e') ADVANCE(153);
+      if (lookahead == 'n') ADVANCE(155);
       END_STATE();
     case 107:
-      if (lookahead == 'g') ADVANCE(154);
+      if (lookahead == 'w') ADVANCE(156);
       END_STATE();
     case 108:
-      if (lookahead == 'k') ADVANCE(155);
+      if (lookahead == 'c') ADVANCE(157);
       END_STATE();
     case 109:
-      if (lookahead == 'e') ADVANCE(156);
+      if (lookahead == 'e') ADVANCE(158);
       END_STATE();
     case 110:
-      if (lookahead == 'p') ADVANCE(157);
+      if (lookahead == 'g') ADVANCE(159);
       END_STATE();
     case 111:
-      ACCEPT_TOKEN(anon_sym_use);
+      if (lookahead == 'k') ADVANCE(160);
       END_STATE();
     case 112:
-      ACCEPT_TOKEN(anon_sym_via);
+      if (lookahead == 'e') ADVANCE(161);
       END_STATE();
     case 113:
-      if (lookahead == 'x') ADVANCE(158);
+      if (lookahead == 'p') ADVANCE(162);
       END_STATE();
     case 114:
-      if (lookahead == 'a') ADVANCE(159);
+      ACCEPT_TOKEN(anon_sym_use);
       END_STATE();
     case 115:
-      if (lookahead == 'g') ADVANCE(160);
+      ACCEPT_TOKEN(anon_sym_via);
       END_STATE();
     case 116:
-      if (lookahead == 'n') ADVANCE(161);
-      END_STATE();
-    case 117:
-      if (lookahead == 'h') ADVANCE(162);
-      END_STATE();
-    case 118:
       if (lookahead == 'x') ADVANCE(163);
       END_STATE();
+    case 117:
+      if (lookahead == 'a') ADVANCE(164);
+      END_STATE();
+    case 118:
+      if (lookahead == 'g') ADVANCE(165);
+      END_STATE();
     case 119:
-      if (lookahead == 'v') ADVANCE(164);
+      if (lookahead == 'n') ADVANCE(166);
       END_STATE();
     case 120:
-      if (lookahead == 'a') ADVANCE(165);
+      if (lookahead == 'h') ADVANCE(167);
       END_STATE();
     case 121:
-      if (lookahead == 'g') ADVANCE(166);
+      if (lookahead == 'x') ADVANCE(168);
       END_STATE();
     case 122:
-      if (lookahead == 'a') ADVANCE(167);
+      if (lookahead == 'v') ADVANCE(169);
       END_STATE();
     case 123:
-      if (lookahead == 'y') ADVANCE(168);
+      if (lookahead == 'a') ADVANCE(170);
       END_STATE();
     case 124:
-      ACCEPT_TOKEN(anon_sym_amax);
+      if (lookahead == 'g') ADVANCE(171);
       END_STATE();
     case 125:
-      if (lookahead == 'j') ADVANCE(169);
+      if (lookahead == 'a') ADVANCE(172);
       END_STATE();
     case 126:
-      if (lookahead == 'd') ADVANCE(170);
+      if (lookahead == 'y') ADVANCE(173);
       END_STATE();
     case 127:
-      if (lookahead == 't') ADVANCE(171);
+      ACCEPT_TOKEN(anon_sym_amax);
       END_STATE();
     case 128:
-      if (lookahead == 'a') ADVANCE(172);
-      if (lookahead == 'r') ADVANCE(173);
+      if (lookahead == 'j') ADVANCE(174);
       END_STATE();
     case 129:
-      if (lookahead == 'u') ADVANCE(174);
+      if (lookahead == 'd') ADVANCE(175);
       END_STATE();
     case 130:
-      ACCEPT_TOKEN(sym_done);
+      if (lookahead == 'y') ADVANCE(176);
       END_STATE();
     case 131:
-      if (lookahead == 'l') ADVANCE(175);
+      if (lookahead == 't') ADVANCE(177);
       END_STATE();
     case 132:
-      if (lookahead == 'u') ADVANCE(176);
+      if (lookahead == 'a') ADVANCE(178);
+      if (lookahead == 'r') ADVANCE(179);
       END_STATE();
     case 133:
-      if (lookahead == 'e') ADVANCE(177);
+      if (lookahead == 'u') ADVANCE(180);
       END_STATE();
     case 134:
-      if (lookahead == 'l') ADVANCE(178);
+      ACCEPT_TOKEN(sym_done);
       END_STATE();
     case 135:
-      ACCEPT_TOKEN(anon_sym_gain);
-      if (lookahead == 's') ADVANCE(179);
+      if (lookahead == 'l') ADVANCE(181);
       END_STATE();
     case 136:
-      ACCEPT_TOKEN(sym_hold);
+      if (lookahead == 'u') ADVANCE(182);
       END_STATE();
     case 137:
-      if (lookahead == 'r') ADVANCE(180);
+      if (lookahead == 'e') ADVANCE(183);
       END_STATE();
     case 138:
-      if (lookahead == 't') ADVANCE(181);
+      if (lookahead == 'l') ADVANCE(184);
       END_STATE();
     case 139:
-      if (lookahead == 'i') ADVANCE(182);
+      ACCEPT_TOKEN(anon_sym_gain);
+      if (lookahead == 's') ADVANCE(185);
       END_STATE();
     case 140:
-      if (lookahead == 'i') ADVANCE(183);
+      ACCEPT_TOKEN(sym_hold);
       END_STATE();
     case 141:
-      ACCEPT_TOKEN(anon_sym_move);
+      if (lookahead == 'r') ADVANCE(186);
       END_STATE();
     case 142:
-      if (lookahead == 'a') ADVANCE(184);
+      if (lookahead == 't') ADVANCE(187);
       END_STATE();
     case 143:
-      if (lookahead == 'a') ADVANCE(185);
+      if (lookahead == 'i') ADVANCE(188);
       END_STATE();
     case 144:
-      if (lookahead == 'm') ADVANCE(186);
+      if (lookahead == 'i') ADVANCE(189);
       END_STATE();
     case 145:
-      if (lookahead == 'o') ADVANCE(187);
+      ACCEPT_TOKEN(anon_sym_move);
       END_STATE();
     case 146:
-      ACCEPT_TOKEN(anon_sym_push);
+      ACCEPT_TOKEN(anon_sym_none);
       END_STATE();
     case 147:
-      if (lookahead == 'a') ADVANCE(188);
+      if (lookahead == 'a') ADVANCE(190);
       END_STATE();
     case 148:
-      if (lookahead == 't') ADVANCE(189);
-      END_STATE();
-    case 149:
-      if (lookahead == 'e') ADVANCE(190);
-      END_STATE();
-    case 150:
       if (lookahead == 'a') ADVANCE(191);
       END_STATE();
+    case 149:
+      if (lookahead == 'm') ADVANCE(192);
+      END_STATE();
+    case 150:
+      if (lookahead == 'o') ADVANCE(193);
+      END_STATE();
     case 151:
-      if (lookahead == '_') ADVANCE(192);
+      ACCEPT_TOKEN(anon_sym_push);
       END_STATE();
     case 152:
-      if (lookahead == 'e') ADVANCE(193);
+      if (lookahead == 'a') ADVANCE(194);
       END_STATE();
     case 153:
-      if (lookahead == 'o') ADVANCE(194);
+      if (lookahead == 't') ADVANCE(195);
       END_STATE();
     case 154:
-      if (lookahead == 'e') ADVANCE(195);
+      if (lookahead == 'e') ADVANCE(196);
       END_STATE();
     case 155:
-      ACCEPT_TOKEN(anon_sym_task);
+      if (lookahead == 'a') ADVANCE(197);
       END_STATE();
     case 156:
-      if (lookahead == 'o') ADVANCE(196);
+      if (lookahead == '_') ADVANCE(198);
       END_STATE();
     case 157:
-      if (lookahead == 'e') ADVANCE(197);
+      if (lookahead == 'e') ADVANCE(199);
       END_STATE();
     case 158:
-      ACCEPT_TOKEN(anon_sym_vmax);
+      if (lookahead == 'o') ADVANCE(200);
       END_STATE();
     case 159:
-      if (lookahead == 'x') ADVANCE(198);
+      if (lookahead == 'e') ADVANCE(201);
       END_STATE();
     case 160:
-      if (lookahead == 'h') ADVANCE(199);
+      ACCEPT_TOKEN(anon_sym_task);
       END_STATE();
     case 161:
-      ACCEPT_TOKEN(anon_sym_when);
+      if (lookahead == 'o') ADVANCE(202);
       END_STATE();
     case 162:
-      if (lookahead == 'i') ADVANCE(200);
+      if (lookahead == 'e') ADVANCE(203);
       END_STATE();
     case 163:
-      ACCEPT_TOKEN(anon_sym_wmax);
+      ACCEPT_TOKEN(anon_sym_vmax);
       END_STATE();
     case 164:
-      if (lookahead == 'a') ADVANCE(201);
+      if (lookahead == 'x') ADVANCE(204);
       END_STATE();
     case 165:
-      if (lookahead == 't') ADVANCE(202);
+      if (lookahead == 'h') ADVANCE(205);
       END_STATE();
     case 166:
-      ACCEPT_TOKEN(anon_sym_along);
+      ACCEPT_TOKEN(anon_sym_when);
       END_STATE();
     case 167:
-      if (lookahead == '_') ADVANCE(203);
+      if (lookahead == 'i') ADVANCE(206);
       END_STATE();
     case 168:
-      if (lookahead == 's') ADVANCE(204);
+      ACCEPT_TOKEN(anon_sym_wmax);
       END_STATE();
     case 169:
-      if (lookahead == 'o') ADVANCE(205);
+      if (lookahead == 'a') ADVANCE(207);
       END_STATE();
     case 170:
-      ACCEPT_TOKEN(anon_sym_blend);
+      if (lookahead == 't') ADVANCE(208);
       END_STATE();
     case 171:
-      if (lookahead == 'r') ADVANCE(206);
+      ACCEPT_TOKEN(anon_sym_along);
       END_STATE();
     case 172:
-      if (lookahead == 'c') ADVANCE(207);
+      if (lookahead == '_') ADVANCE(209);
       END_STATE();
     case 173:
-      if (lookahead == 'o') ADVANCE(208);
+      if (lookahead == 's') ADVANCE(210);
       END_STATE();
     case 174:
-      if (lookahead == 'l') ADVANCE(209);
+      if (lookahead == 'o') ADVANCE(211);
       END_STATE();
     case 175:
-      ACCEPT_TOKEN(anon_sym_dwell);
+      ACCEPT_TOKEN(anon_sym_blend);
       END_STATE();
     case 176:
-      if (lookahead == 'r') ADVANCE(210);
+      ACCEPT_TOKEN(anon_sym_carry);
       END_STATE();
     case 177:
-      if (lookahead == 'r') ADVANCE(211);
+      if (lookahead == 'r') ADVANCE(212);
       END_STATE();
     case 178:
-      ACCEPT_TOKEN(anon_sym_final);
+      if (lookahead == 'c') ADVANCE(213);
       END_STATE();
     case 179:
-      ACCEPT_TOKEN(anon_sym_gains);
+      if (lookahead == 'o') ADVANCE(214);
       END_STATE();
     case 180:
-      if (lookahead == 'e') ADVANCE(212);
+      if (lookahead == 'l') ADVANCE(215);
       END_STATE();
     case 181:
-      if (lookahead == 's') ADVANCE(213);
+      ACCEPT_TOKEN(anon_sym_dwell);
       END_STATE();
     case 182:
-      if (lookahead == 'n') ADVANCE(214);
+      if (lookahead == 'r') ADVANCE(216);
       END_STATE();
     case 183:
-      if (lookahead == 'o') ADVANCE(215);
+      if (lookahead == 'r') ADVANCE(217);
       END_STATE();
     case 184:
-      if (lookahead == 'l') ADVANCE(216);
+      ACCEPT_TOKEN(anon_sym_final);
       END_STATE();
     case 185:
-      if (lookahead == 't') ADVANCE(217);
+      ACCEPT_TOKEN(anon_sym_gains);
       END_STATE();
     case 186:
-      ACCEPT_TOKEN(anon_sym_param);
+      if (lookahead == 'e') ADVANCE(218);
       END_STATE();
     case 187:
-      if (lookahead == 'd') ADVANCE(218);
-      END_STATE();
-    case 188:
       if (lookahead == 's') ADVANCE(219);
       END_STATE();
+    case 188:
+      if (lookahead == 'n') ADVANCE(220);
+      END_STATE();
     case 189:
-      ACCEPT_TOKEN(anon_sym_robot);
+      if (lookahead == 'o') ADVANCE(221);
       END_STATE();
     case 190:
-      ACCEPT_TOKEN(anon_sym_scene);
+      if (lookahead == 'l') ADVANCE(222);
       END_STATE();
     case 191:
-      if (lookahead == 'l') ADVANCE(220);
+      if (lookahead == 't') ADVANCE(223);
       END_STATE();
     case 192:
-      if (lookahead == 'd') ADVANCE(221);
+      ACCEPT_TOKEN(anon_sym_param);
       END_STATE();
     case 193:
-      if (lookahead == 's') ADVANCE(222);
+      if (lookahead == 'd') ADVANCE(224);
       END_STATE();
     case 194:
-      if (lookahead == 'v') ADVANCE(223);
+      if (lookahead == 's') ADVANCE(225);
       END_STATE();
     case 195:
-      if (lookahead == 'n') ADVANCE(224);
+      ACCEPT_TOKEN(anon_sym_robot);
       END_STATE();
     case 196:
-      if (lookahead == 'p') ADVANCE(225);
+      ACCEPT_TOKEN(anon_sym_scene);
       END_STATE();
     case 197:
-      if (lookahead == 'z') ADVANCE(226);
+      if (lookahead == 'l') ADVANCE(226);
       END_STATE();
     case 198:
-      ACCEPT_TOKEN(anon_sym_wamax);
+      if (lookahead == 'd') ADVANCE(227);
       END_STATE();
     case 199:
-      if (lookahead == 't') ADVANCE(227);
+      if (lookahead == 's') ADVANCE(228);
       END_STATE();
     case 200:
-      if (lookahead == 'n') ADVANCE(228);
+      if (lookahead == 'v') ADVANCE(229);
       END_STATE();
     case 201:
-      if (lookahead == 't') ADVANCE(229);
+      if (lookahead == 'n') ADVANCE(230);
       END_STATE();
     case 202:
-      if (lookahead == 'o') ADVANCE(230);
+      if (lookahead == 'p') ADVANCE(231);
       END_STATE();
     case 203:
-      if (lookahead == 'm') ADVANCE(231);
+      if (lookahead == 'z') ADVANCE(232);
       END_STATE();
     case 204:
-      ACCEPT_TOKEN(anon_sym_always);
+      ACCEPT_TOKEN(anon_sym_wamax);
       END_STATE();
     case 205:
-      ACCEPT_TOKEN(anon_sym_armijo);
-      END_STATE();
-    case 206:
-      if (lookahead == 'a') ADVANCE(232);
-      END_STATE();
-    case 207:
       if (lookahead == 't') ADVANCE(233);
       END_STATE();
-    case 208:
-      if (lookahead == 'l') ADVANCE(234);
+    case 206:
+      if (lookahead == 'n') ADVANCE(234);
       END_STATE();
-    case 209:
+    case 207:
       if (lookahead == 't') ADVANCE(235);
       END_STATE();
+    case 208:
+      if (lookahead == 'o') ADVANCE(236);
+      END_STATE();
+    case 209:
+      if (lookahead == 'm') ADVANCE(237);
+      END_STATE();
     case 210:
-      if (lookahead == 'e') ADVANCE(236);
+      ACCEPT_TOKEN(anon_sym_always);
       END_STATE();
     case 211:
-      if (lookahead == '_') ADVANCE(237);
+      ACCEPT_TOKEN(anon_sym_armijo);
       END_STATE();
     case 212:
-      ACCEPT_TOKEN(anon_sym_ignore);
+      if (lookahead == 'a') ADVANCE(238);
       END_STATE();
     case 213:
-      ACCEPT_TOKEN(anon_sym_limits);
+      if (lookahead == 't') ADVANCE(239);
       END_STATE();
     case 214:
-      ACCEPT_TOKEN(anon_sym_margin);
+      if (lookahead == 'l') ADVANCE(240);
       END_STATE();
     case 215:
-      if (lookahead == 'n') ADVANCE(238);
+      if (lookahead == 't') ADVANCE(241);
       END_STATE();
     case 216:
-      ACCEPT_TOKEN(anon_sym_normal);
+      if (lookahead == 'e') ADVANCE(242);
       END_STATE();
     case 217:
-      if (lookahead == 'i') ADVANCE(239);
+      if (lookahead == '_') ADVANCE(243);
       END_STATE();
     case 218:
-      ACCEPT_TOKEN(anon_sym_period);
+      ACCEPT_TOKEN(anon_sym_ignore);
       END_STATE();
     case 219:
-      if (lookahead == 'e') ADVANCE(240);
+      ACCEPT_TOKEN(anon_sym_limits);
       END_STATE();
     case 220:
-      ACCEPT_TOKEN(anon_sym_signal);
+      ACCEPT_TOKEN(anon_sym_margin);
       END_STATE();
     case 221:
-      if (lookahead == 'o') ADVANCE(241);
+      if (lookahead == 'n') ADVANCE(244);
       END_STATE();
     case 222:
-      if (lookahead == 's') ADVANCE(242);
+      ACCEPT_TOKEN(anon_sym_normal);
       END_STATE();
     case 223:
-      if (lookahead == 'e') ADVANCE(243);
+      if (lookahead == 'i') ADVANCE(245);
       END_STATE();
     case 224:
-      if (lookahead == 't') ADVANCE(244);
+      ACCEPT_TOKEN(anon_sym_period);
       END_STATE();
     case 225:
-      ACCEPT_TOKEN(anon_sym_teleop);
-      END_STATE();
-    case 226:
-      if (lookahead == 'o') ADVANCE(245);
-      END_STATE();
-    case 227:
-      ACCEPT_TOKEN(anon_sym_weight);
-      END_STATE();
-    case 228:
-      ACCEPT_TOKEN(anon_sym_within);
-      END_STATE();
-    case 229:
       if (lookahead == 'e') ADVANCE(246);
       END_STATE();
+    case 226:
+      ACCEPT_TOKEN(anon_sym_signal);
+      END_STATE();
+    case 227:
+      if (lookahead == 'o') ADVANCE(247);
+      END_STATE();
+    case 228:
+      if (lookahead == 's') ADVANCE(248);
+      END_STATE();
+    case 229:
+      if (lookahead == 'e') ADVANCE(249);
+      END_STATE();
     case 230:
-      if (lookahead == 'r') ADVANCE(247);
+      if (lookahead == 't') ADVANCE(250);
       END_STATE();
     case 231:
-      if (lookahead == 'a') ADVANCE(248);
+      ACCEPT_TOKEN(anon_sym_teleop);
       END_STATE();
     case 232:
-      if (lookahead == 'i') ADVANCE(249);
-      END_STATE();
-    case 233:
-      ACCEPT_TOKEN(anon_sym_contact);
-      END_STATE();
-    case 234:
-      ACCEPT_TOKEN(anon_sym_control);
-      END_STATE();
-    case 235:
-      ACCEPT_TOKEN(anon_sym_default);
-      END_STATE();
-    case 236:
-      ACCEPT_TOKEN(anon_sym_failure);
-      END_STATE();
-    case 237:
-      if (lookahead == 'g') ADVANCE(250);
-      END_STATE();
-    case 238:
-      ACCEPT_TOKEN(anon_sym_mission);
-      END_STATE();
-    case 239:
       if (lookahead == 'o') ADVANCE(251);
       END_STATE();
-    case 240:
-      ACCEPT_TOKEN(anon_sym_release);
+    case 233:
+      ACCEPT_TOKEN(anon_sym_weight);
       END_STATE();
-    case 241:
-      if (lookahead == 'w') ADVANCE(252);
+    case 234:
+      ACCEPT_TOKEN(anon_sym_within);
       END_STATE();
-    case 242:
-      ACCEPT_TOKEN(anon_sym_success);
+    case 235:
+      if (lookahead == 'e') ADVANCE(252);
       END_STATE();
-    case 243:
+    case 236:
       if (lookahead == 'r') ADVANCE(253);
       END_STATE();
+    case 237:
+      if (lookahead == 'a') ADVANCE(254);
+      END_STATE();
+    case 238:
+      if (lookahead == 'i') ADVANCE(255);
+      END_STATE();
+    case 239:
+      ACCEPT_TOKEN(anon_sym_contact);
+      END_STATE();
+    case 240:
+      ACCEPT_TOKEN(anon_sym_control);
+      END_STATE();
+    case 241:
+      ACCEPT_TOKEN(anon_sym_default);
+      END_STATE();
+    case 242:
+      ACCEPT_TOKEN(anon_sym_failure);
+      END_STATE();
+    case 243:
+      if (lookahead == 'g') ADVANCE(256);
+      END_STATE();
     case 244:
-      ACCEPT_TOKEN(anon_sym_tangent);
+      ACCEPT_TOKEN(anon_sym_mission);
       END_STATE();
     case 245:
-      if (lookahead == 'i') ADVANCE(254);
+      if (lookahead == 'o') ADVANCE(257);
       END_STATE();
     case 246:
-      ACCEPT_TOKEN(anon_sym_activate);
+      ACCEPT_TOKEN(anon_sym_release);
       END_STATE();
     case 247:
-      ACCEPT_TOKEN(anon_sym_actuator);
+      if (lookahead == 'w') ADVANCE(258);
       END_STATE();
     case 248:
-      if (lookahead == 'x') ADVANCE(255);
+      ACCEPT_TOKEN(anon_sym_success);
       END_STATE();
     case 249:
-      if (lookahead == 'n') ADVANCE(256);
+      if (lookahead == 'r') ADVANCE(259);
       END_STATE();
     case 250:
-      if (lookahead == 'a') ADVANCE(257);
+      ACCEPT_TOKEN(anon_sym_tangent);
       END_STATE();
     case 251:
-      if (lookahead == 'n') ADVANCE(258);
+      if (lookahead == 'i') ADVANCE(260);
       END_STATE();
     case 252:
-      if (lookahead == 'n') ADVANCE(259);
+      ACCEPT_TOKEN(anon_sym_activate);
       END_STATE();
     case 253:
-      ACCEPT_TOKEN(anon_sym_takeover);
+      ACCEPT_TOKEN(anon_sym_actuator);
       END_STATE();
     case 254:
-      if (lookahead == 'd') ADVANCE(260);
+      if (lookahead == 'x') ADVANCE(261);
       END_STATE();
     case 255:
-      ACCEPT_TOKEN(anon_sym_alpha_max);
+      if (lookahead == 'n') ADVANCE(262);
       END_STATE();
     case 256:
-      if (lookahead == 't') ADVANCE(261);
-      END_STATE();
-    case 257:
-      if (lookahead == 'i') ADVANCE(262);
-      END_STATE();
-    case 258:
       if (lookahead == 'a') ADVANCE(263);
       END_STATE();
-    case 259:
-      ACCEPT_TOKEN(anon_sym_slow_down);
-      END_STATE();
-    case 260:
-      ACCEPT_TOKEN(anon_sym_trapezoid);
-      END_STATE();
-    case 261:
-      ACCEPT_TOKEN(anon_sym_constraint);
-      END_STATE();
-    case 262:
+    case 257:
       if (lookahead == 'n') ADVANCE(264);
       END_STATE();
+    case 258:
+      if (lookahead == 'n') ADVANCE(265);
+      END_STATE();
+    case 259:
+      ACCEPT_TOKEN(anon_sym_takeover);
+      END_STATE();
+    case 260:
+      if (lookahead == 'd') ADVANCE(266);
+      END_STATE();
+    case 261:
+      ACCEPT_TOKEN(anon_sym_alpha_max);
+      END_STATE();
+    case 262:
+      if (lookahead == 't') ADVANCE(267);
+      END_STATE();
     case 263:
-      if (lookahead == 'l') ADVANCE(265);
+      if (lookahead == 'i') ADVANCE(268);
       END_STATE();
     case 264:
-      ACCEPT_TOKEN(anon_sym_filter_gain);
+      if (lookahead == 'a') ADVANCE(269);
       END_STATE();
     case 265:
+      ACCEPT_TOKEN(anon_sym_slow_down);
+      END_STATE();
+    case 266:
+      ACCEPT_TOKEN(anon_sym_trapezoid);
+      END_STATE();
+    case 267:
+      ACCEPT_TOKEN(anon_sym_constraint);
+      END_STATE();
+    case 268:
+      if (lookahead == 'n') ADVANCE(270);
+      END_STATE();
+    case 269:
+      if (lookahead == 'l') ADVANCE(271);
+      END_STATE();
+    case 270:
+      ACCEPT_TOKEN(anon_sym_filter_gain);
+      END_STATE();
+    case 271:
       ACCEPT_TOKEN(anon_sym_operational);
       END_STATE();
     default:
@@ -2571,7 +2617,7 @@ static const TSLexerMode ts_lex_modes[STATE_COUNT] = {
   [158] = {.lex_state = 0},
   [159] = {.lex_state = 0},
   [160] = {.lex_state = 0},
-  [161] = {.lex_state = 4},
+  [161] = {.lex_state = 0},
   [162] = {.lex_state = 0},
   [163] = {.lex_state = 0},
   [164] = {.lex_state = 0},
@@ -2604,7 +2650,7 @@ static const TSLexerMode ts_lex_modes[STATE_COUNT] = {
   [191] = {.lex_state = 0},
   [192] = {.lex_state = 0},
   [193] = {.lex_state = 0},
-  [194] = {.lex_state = 0},
+  [194] = {.lex_state = 4},
   [195] = {.lex_state = 0},
   [196] = {.lex_state = 0},
   [197] = {.lex_state = 0},
@@ -2622,6 +2668,11 @@ static const TSLexerMode ts_lex_modes[STATE_COUNT] = {
   [209] = {.lex_state = 0},
   [210] = {.lex_state = 0},
   [211] = {.lex_state = 0},
+  [212] = {.lex_state = 0},
+  [213] = {.lex_state = 0},
+  [214] = {.lex_state = 0},
+  [215] = {.lex_state = 0},
+  [216] = {.lex_state = 0},
 };
 
 static const uint16_t ts_parse_table[LARGE_STATE_COUNT][SYMBOL_COUNT] = {
@@ -2684,6 +2735,8 @@ static const uint16_t ts_parse_table[LARGE_STATE_COUNT][SYMBOL_COUNT] = {
     [anon_sym_within] = ACTIONS(1),
     [anon_sym_of] = ACTIONS(1),
     [anon_sym_ignore] = ACTIONS(1),
+    [anon_sym_carry] = ACTIONS(1),
+    [anon_sym_none] = ACTIONS(1),
     [anon_sym_on] = ACTIONS(1),
     [anon_sym_for] = ACTIONS(1),
     [anon_sym_DASH_GT] = ACTIONS(1),
@@ -2706,8 +2759,8 @@ static const uint16_t ts_parse_table[LARGE_STATE_COUNT][SYMBOL_COUNT] = {
     [sym_comment] = ACTIONS(3),
   },
   [STATE(1)] = {
-    [sym_source_file] = STATE(168),
-    [sym_mission] = STATE(192),
+    [sym_source_file] = STATE(215),
+    [sym_mission] = STATE(175),
     [anon_sym_mission] = ACTIONS(5),
     [sym_comment] = ACTIONS(3),
   },
@@ -2721,7 +2774,7 @@ static const uint16_t ts_small_parse_table[] = {
       aux_sym_unit_token1,
     STATE(2), 1,
       aux_sym_unit_repeat1,
-    ACTIONS(7), 40,
+    ACTIONS(7), 42,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -2737,6 +2790,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -2755,6 +2809,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
@@ -2762,7 +2817,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_and,
       anon_sym_final,
       anon_sym_u00b2,
-  [52] = 5,
+  [54] = 5,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(14), 1,
@@ -2771,7 +2826,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_u00b2,
     STATE(4), 1,
       aux_sym_unit_repeat1,
-    ACTIONS(12), 39,
+    ACTIONS(12), 41,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -2787,6 +2842,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -2805,13 +2861,14 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [106] = 5,
+  [110] = 5,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(14), 1,
@@ -2820,7 +2877,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_u00b2,
     STATE(2), 1,
       aux_sym_unit_repeat1,
-    ACTIONS(18), 39,
+    ACTIONS(18), 41,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -2836,6 +2893,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -2854,13 +2912,14 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [160] = 5,
+  [166] = 5,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(22), 1,
@@ -2872,7 +2931,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_COMMA,
       anon_sym_RPAREN,
       anon_sym_DASH_GT,
-    ACTIONS(26), 35,
+    ACTIONS(26), 37,
       anon_sym_robot,
       anon_sym_scene,
       anon_sym_period,
@@ -2887,6 +2946,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_gain,
@@ -2903,17 +2963,18 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [213] = 3,
+  [221] = 3,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(28), 1,
       aux_sym_unit_token1,
-    ACTIONS(7), 40,
+    ACTIONS(7), 42,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -2929,6 +2990,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -2947,6 +3009,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
@@ -2954,10 +3017,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_and,
       anon_sym_final,
       anon_sym_u00b2,
-  [262] = 2,
+  [272] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(30), 39,
+    ACTIONS(30), 41,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -2973,6 +3036,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -2991,16 +3055,17 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [307] = 2,
+  [319] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(32), 39,
+    ACTIONS(32), 41,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3016,6 +3081,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -3034,16 +3100,17 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [352] = 2,
+  [366] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(18), 39,
+    ACTIONS(18), 41,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3059,6 +3126,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_margin,
       anon_sym_dwell,
       anon_sym_contact,
+      anon_sym_at,
       anon_sym_param,
       anon_sym_constraint,
       anon_sym_COMMA,
@@ -3077,13 +3145,14 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_use,
       anon_sym_of,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [397] = 19,
+  [413] = 19,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(34), 1,
@@ -3139,7 +3208,7 @@ static const uint16_t ts_small_parse_table[] = {
       sym_task,
       sym_final,
       aux_sym_mission_repeat1,
-  [472] = 19,
+  [488] = 19,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(68), 1,
@@ -3195,7 +3264,7 @@ static const uint16_t ts_small_parse_table[] = {
       sym_task,
       sym_final,
       aux_sym_mission_repeat1,
-  [547] = 19,
+  [563] = 19,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(36), 1,
@@ -3251,7 +3320,7 @@ static const uint16_t ts_small_parse_table[] = {
       sym_task,
       sym_final,
       aux_sym_mission_repeat1,
-  [622] = 2,
+  [638] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(120), 26,
@@ -3281,12 +3350,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_or,
       anon_sym_and,
       anon_sym_final,
-  [654] = 4,
+  [670] = 4,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(124), 1,
       anon_sym_margin,
-    STATE(20), 1,
+    STATE(18), 1,
       sym__margin,
     ACTIONS(122), 21,
       anon_sym_RBRACE,
@@ -3310,7 +3379,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_filter_gain,
       anon_sym_task,
       anon_sym_final,
-  [687] = 4,
+  [703] = 4,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(128), 1,
@@ -3339,7 +3408,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_filter_gain,
       anon_sym_task,
       anon_sym_final,
-  [720] = 2,
+  [736] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(130), 22,
@@ -3365,7 +3434,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_filter_gain,
       anon_sym_task,
       anon_sym_final,
-  [748] = 2,
+  [764] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(132), 22,
@@ -3391,91 +3460,62 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_filter_gain,
       anon_sym_task,
       anon_sym_final,
-  [776] = 6,
+  [792] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(134), 1,
-      anon_sym_LBRACE,
-    ACTIONS(138), 1,
-      anon_sym_default,
+    ACTIONS(134), 21,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_gain,
+      anon_sym_activate,
+      anon_sym_release,
+      anon_sym_filter_gain,
+      anon_sym_task,
+      anon_sym_final,
+  [819] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(136), 21,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_gain,
+      anon_sym_activate,
+      anon_sym_release,
+      anon_sym_filter_gain,
+      anon_sym_task,
+      anon_sym_final,
+  [846] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
     ACTIONS(140), 1,
-      anon_sym_always,
-    STATE(39), 1,
-      sym_constraint_block,
-    ACTIONS(136), 17,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_task,
-      anon_sym_final,
-  [811] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(142), 21,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_gain,
-      anon_sym_activate,
-      anon_sym_release,
-      anon_sym_filter_gain,
-      anon_sym_task,
-      anon_sym_final,
-  [838] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(144), 21,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_gain,
-      anon_sym_activate,
-      anon_sym_release,
-      anon_sym_filter_gain,
-      anon_sym_task,
-      anon_sym_final,
-  [865] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(148), 1,
       anon_sym_LPAREN,
-    ACTIONS(146), 20,
+    ACTIONS(138), 20,
       anon_sym_LBRACE,
       anon_sym_RBRACE,
       anon_sym_robot,
@@ -3496,7 +3536,36 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_always,
       anon_sym_task,
       anon_sym_final,
-  [894] = 2,
+  [875] = 6,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(142), 1,
+      anon_sym_LBRACE,
+    ACTIONS(146), 1,
+      anon_sym_default,
+    ACTIONS(148), 1,
+      anon_sym_always,
+    STATE(41), 1,
+      sym_constraint_block,
+    ACTIONS(144), 17,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_task,
+      anon_sym_final,
+  [910] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(150), 21,
@@ -3521,7 +3590,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_filter_gain,
       anon_sym_task,
       anon_sym_final,
-  [921] = 2,
+  [937] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(152), 20,
@@ -3545,14 +3614,14 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_always,
       anon_sym_task,
       anon_sym_final,
-  [947] = 5,
+  [963] = 5,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(134), 1,
+    ACTIONS(142), 1,
       anon_sym_LBRACE,
     ACTIONS(156), 1,
       anon_sym_always,
-    STATE(41), 1,
+    STATE(46), 1,
       sym_constraint_block,
     ACTIONS(154), 17,
       anon_sym_RBRACE,
@@ -3572,7 +3641,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [979] = 2,
+  [995] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(158), 20,
@@ -3596,7 +3665,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_always,
       anon_sym_task,
       anon_sym_final,
-  [1005] = 3,
+  [1021] = 3,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(162), 2,
@@ -3620,12 +3689,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1032] = 4,
+  [1048] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(134), 1,
+    ACTIONS(142), 1,
       anon_sym_LBRACE,
-    STATE(41), 1,
+    STATE(46), 1,
       sym_constraint_block,
     ACTIONS(154), 17,
       anon_sym_RBRACE,
@@ -3645,12 +3714,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1061] = 4,
+  [1077] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(134), 1,
+    ACTIONS(142), 1,
       anon_sym_LBRACE,
-    STATE(47), 1,
+    STATE(44), 1,
       sym_constraint_block,
     ACTIONS(164), 17,
       anon_sym_RBRACE,
@@ -3670,10 +3739,103 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1090] = 2,
+  [1106] = 11,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(166), 17,
+    ACTIONS(166), 1,
+      anon_sym_RBRACE,
+    ACTIONS(168), 1,
+      anon_sym_move,
+    ACTIONS(170), 1,
+      sym_hold,
+    ACTIONS(172), 1,
+      anon_sym_push,
+    ACTIONS(174), 1,
+      anon_sym_teleop,
+    ACTIONS(176), 1,
+      anon_sym_use,
+    ACTIONS(178), 1,
+      anon_sym_ignore,
+    ACTIONS(180), 1,
+      anon_sym_carry,
+    ACTIONS(182), 1,
+      anon_sym_on,
+    STATE(31), 9,
+      sym__statement,
+      sym_move,
+      sym_push,
+      sym_teleop,
+      sym_use,
+      sym_ignore,
+      sym_carry,
+      sym_transition,
+      aux_sym_task_body_repeat1,
+  [1148] = 11,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(184), 1,
+      anon_sym_RBRACE,
+    ACTIONS(186), 1,
+      anon_sym_move,
+    ACTIONS(189), 1,
+      sym_hold,
+    ACTIONS(192), 1,
+      anon_sym_push,
+    ACTIONS(195), 1,
+      anon_sym_teleop,
+    ACTIONS(198), 1,
+      anon_sym_use,
+    ACTIONS(201), 1,
+      anon_sym_ignore,
+    ACTIONS(204), 1,
+      anon_sym_carry,
+    ACTIONS(207), 1,
+      anon_sym_on,
+    STATE(30), 9,
+      sym__statement,
+      sym_move,
+      sym_push,
+      sym_teleop,
+      sym_use,
+      sym_ignore,
+      sym_carry,
+      sym_transition,
+      aux_sym_task_body_repeat1,
+  [1190] = 11,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(168), 1,
+      anon_sym_move,
+    ACTIONS(172), 1,
+      anon_sym_push,
+    ACTIONS(174), 1,
+      anon_sym_teleop,
+    ACTIONS(176), 1,
+      anon_sym_use,
+    ACTIONS(178), 1,
+      anon_sym_ignore,
+    ACTIONS(180), 1,
+      anon_sym_carry,
+    ACTIONS(182), 1,
+      anon_sym_on,
+    ACTIONS(210), 1,
+      anon_sym_RBRACE,
+    ACTIONS(212), 1,
+      sym_hold,
+    STATE(30), 9,
+      sym__statement,
+      sym_move,
+      sym_push,
+      sym_teleop,
+      sym_use,
+      sym_ignore,
+      sym_carry,
+      sym_transition,
+      aux_sym_task_body_repeat1,
+  [1232] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(214), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3691,10 +3853,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1113] = 2,
+  [1255] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(168), 17,
+    ACTIONS(216), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3712,10 +3874,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1136] = 2,
+  [1278] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(170), 17,
+    ACTIONS(218), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3733,10 +3895,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1159] = 2,
+  [1301] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(172), 17,
+    ACTIONS(220), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3754,10 +3916,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1182] = 2,
+  [1324] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(174), 17,
+    ACTIONS(222), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3775,10 +3937,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1205] = 2,
+  [1347] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(176), 17,
+    ACTIONS(224), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3796,10 +3958,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1228] = 2,
+  [1370] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(178), 17,
+    ACTIONS(226), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3817,10 +3979,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1251] = 2,
+  [1393] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(180), 17,
+    ACTIONS(228), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3838,10 +4000,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1274] = 2,
+  [1416] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(182), 17,
+    ACTIONS(230), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3859,28 +4021,7 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1297] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(184), 17,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_task,
-      anon_sym_final,
-  [1320] = 2,
+  [1439] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(154), 17,
@@ -3901,10 +4042,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1343] = 2,
+  [1462] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(186), 17,
+    ACTIONS(232), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3922,7 +4063,70 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1366] = 2,
+  [1485] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(234), 17,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_task,
+      anon_sym_final,
+  [1508] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(236), 17,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_task,
+      anon_sym_final,
+  [1531] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(238), 17,
+      anon_sym_RBRACE,
+      anon_sym_robot,
+      anon_sym_scene,
+      anon_sym_period,
+      anon_sym_actuator,
+      anon_sym_control,
+      anon_sym_operational,
+      anon_sym_weight,
+      anon_sym_blend,
+      anon_sym_slow_down,
+      anon_sym_alpha_max,
+      anon_sym_takeover,
+      anon_sym_contact,
+      anon_sym_param,
+      anon_sym_constraint,
+      anon_sym_task,
+      anon_sym_final,
+  [1554] = 2,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(164), 17,
@@ -3943,10 +4147,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1389] = 2,
+  [1577] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(188), 17,
+    ACTIONS(240), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3964,10 +4168,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1412] = 2,
+  [1600] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(190), 17,
+    ACTIONS(242), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -3985,10 +4189,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1435] = 2,
+  [1623] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(192), 17,
+    ACTIONS(244), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -4006,10 +4210,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1458] = 2,
+  [1646] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(194), 17,
+    ACTIONS(246), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -4027,10 +4231,10 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1481] = 2,
+  [1669] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(196), 17,
+    ACTIONS(248), 17,
       anon_sym_RBRACE,
       anon_sym_robot,
       anon_sym_scene,
@@ -4048,148 +4252,22 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_constraint,
       anon_sym_task,
       anon_sym_final,
-  [1504] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(198), 17,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_task,
-      anon_sym_final,
-  [1527] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(200), 17,
-      anon_sym_RBRACE,
-      anon_sym_robot,
-      anon_sym_scene,
-      anon_sym_period,
-      anon_sym_actuator,
-      anon_sym_control,
-      anon_sym_operational,
-      anon_sym_weight,
-      anon_sym_blend,
-      anon_sym_slow_down,
-      anon_sym_alpha_max,
-      anon_sym_takeover,
-      anon_sym_contact,
-      anon_sym_param,
-      anon_sym_constraint,
-      anon_sym_task,
-      anon_sym_final,
-  [1550] = 10,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(202), 1,
-      anon_sym_RBRACE,
-    ACTIONS(204), 1,
-      anon_sym_move,
-    ACTIONS(206), 1,
-      sym_hold,
-    ACTIONS(208), 1,
-      anon_sym_push,
-    ACTIONS(210), 1,
-      anon_sym_teleop,
-    ACTIONS(212), 1,
-      anon_sym_use,
-    ACTIONS(214), 1,
-      anon_sym_ignore,
-    ACTIONS(216), 1,
-      anon_sym_on,
-    STATE(50), 8,
-      sym__statement,
-      sym_move,
-      sym_push,
-      sym_teleop,
-      sym_use,
-      sym_ignore,
-      sym_transition,
-      aux_sym_task_body_repeat1,
-  [1588] = 10,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(204), 1,
-      anon_sym_move,
-    ACTIONS(208), 1,
-      anon_sym_push,
-    ACTIONS(210), 1,
-      anon_sym_teleop,
-    ACTIONS(212), 1,
-      anon_sym_use,
-    ACTIONS(214), 1,
-      anon_sym_ignore,
-    ACTIONS(216), 1,
-      anon_sym_on,
-    ACTIONS(218), 1,
-      anon_sym_RBRACE,
-    ACTIONS(220), 1,
-      sym_hold,
-    STATE(51), 8,
-      sym__statement,
-      sym_move,
-      sym_push,
-      sym_teleop,
-      sym_use,
-      sym_ignore,
-      sym_transition,
-      aux_sym_task_body_repeat1,
-  [1626] = 10,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(222), 1,
-      anon_sym_RBRACE,
-    ACTIONS(224), 1,
-      anon_sym_move,
-    ACTIONS(227), 1,
-      sym_hold,
-    ACTIONS(230), 1,
-      anon_sym_push,
-    ACTIONS(233), 1,
-      anon_sym_teleop,
-    ACTIONS(236), 1,
-      anon_sym_use,
-    ACTIONS(239), 1,
-      anon_sym_ignore,
-    ACTIONS(242), 1,
-      anon_sym_on,
-    STATE(51), 8,
-      sym__statement,
-      sym_move,
-      sym_push,
-      sym_teleop,
-      sym_use,
-      sym_ignore,
-      sym_transition,
-      aux_sym_task_body_repeat1,
-  [1664] = 9,
+  [1692] = 9,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(50), 1,
       anon_sym_blend,
     ACTIONS(56), 1,
       anon_sym_takeover,
-    ACTIONS(245), 1,
+    ACTIONS(250), 1,
       anon_sym_RBRACE,
-    ACTIONS(247), 1,
+    ACTIONS(252), 1,
       anon_sym_gain,
-    ACTIONS(249), 1,
+    ACTIONS(254), 1,
       anon_sym_activate,
-    ACTIONS(251), 1,
+    ACTIONS(256), 1,
       anon_sym_release,
-    ACTIONS(253), 1,
+    ACTIONS(258), 1,
       anon_sym_filter_gain,
     STATE(53), 8,
       sym_blend,
@@ -4200,22 +4278,22 @@ static const uint16_t ts_small_parse_table[] = {
       sym_release,
       sym_filter_gain,
       aux_sym_constraint_block_repeat1,
-  [1699] = 9,
+  [1727] = 9,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(50), 1,
       anon_sym_blend,
     ACTIONS(56), 1,
       anon_sym_takeover,
-    ACTIONS(247), 1,
+    ACTIONS(252), 1,
       anon_sym_gain,
-    ACTIONS(249), 1,
+    ACTIONS(254), 1,
       anon_sym_activate,
-    ACTIONS(251), 1,
+    ACTIONS(256), 1,
       anon_sym_release,
-    ACTIONS(253), 1,
+    ACTIONS(258), 1,
       anon_sym_filter_gain,
-    ACTIONS(255), 1,
+    ACTIONS(260), 1,
       anon_sym_RBRACE,
     STATE(54), 8,
       sym_blend,
@@ -4226,22 +4304,22 @@ static const uint16_t ts_small_parse_table[] = {
       sym_release,
       sym_filter_gain,
       aux_sym_constraint_block_repeat1,
-  [1734] = 9,
+  [1762] = 9,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(257), 1,
-      anon_sym_RBRACE,
-    ACTIONS(259), 1,
-      anon_sym_blend,
     ACTIONS(262), 1,
+      anon_sym_RBRACE,
+    ACTIONS(264), 1,
+      anon_sym_blend,
+    ACTIONS(267), 1,
       anon_sym_takeover,
-    ACTIONS(265), 1,
+    ACTIONS(270), 1,
       anon_sym_gain,
-    ACTIONS(268), 1,
+    ACTIONS(273), 1,
       anon_sym_activate,
-    ACTIONS(271), 1,
+    ACTIONS(276), 1,
       anon_sym_release,
-    ACTIONS(274), 1,
+    ACTIONS(279), 1,
       anon_sym_filter_gain,
     STATE(54), 8,
       sym_blend,
@@ -4252,21 +4330,93 @@ static const uint16_t ts_small_parse_table[] = {
       sym_release,
       sym_filter_gain,
       aux_sym_constraint_block_repeat1,
-  [1769] = 8,
+  [1797] = 8,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(277), 1,
+    ACTIONS(282), 1,
       sym_identifier,
-    ACTIONS(279), 1,
+    ACTIONS(284), 1,
       anon_sym_contact,
-    ACTIONS(281), 1,
+    ACTIONS(286), 1,
       anon_sym_LPAREN,
-    ACTIONS(283), 1,
+    ACTIONS(288), 1,
       anon_sym_not,
-    ACTIONS(285), 1,
+    ACTIONS(290), 1,
       sym_done,
-    ACTIONS(287), 1,
+    ACTIONS(292), 1,
       anon_sym_signal,
+    STATE(122), 8,
+      sym__guard,
+      sym_or,
+      sym_and,
+      sym_not,
+      sym_parenthesized,
+      sym_contact_guard,
+      sym_signal,
+      sym_comparison,
+  [1829] = 8,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(282), 1,
+      sym_identifier,
+    ACTIONS(284), 1,
+      anon_sym_contact,
+    ACTIONS(286), 1,
+      anon_sym_LPAREN,
+    ACTIONS(288), 1,
+      anon_sym_not,
+    ACTIONS(292), 1,
+      anon_sym_signal,
+    ACTIONS(294), 1,
+      sym_done,
+    STATE(91), 8,
+      sym__guard,
+      sym_or,
+      sym_and,
+      sym_not,
+      sym_parenthesized,
+      sym_contact_guard,
+      sym_signal,
+      sym_comparison,
+  [1861] = 8,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(282), 1,
+      sym_identifier,
+    ACTIONS(284), 1,
+      anon_sym_contact,
+    ACTIONS(286), 1,
+      anon_sym_LPAREN,
+    ACTIONS(288), 1,
+      anon_sym_not,
+    ACTIONS(292), 1,
+      anon_sym_signal,
+    ACTIONS(296), 1,
+      sym_done,
+    STATE(96), 8,
+      sym__guard,
+      sym_or,
+      sym_and,
+      sym_not,
+      sym_parenthesized,
+      sym_contact_guard,
+      sym_signal,
+      sym_comparison,
+  [1893] = 8,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(282), 1,
+      sym_identifier,
+    ACTIONS(284), 1,
+      anon_sym_contact,
+    ACTIONS(286), 1,
+      anon_sym_LPAREN,
+    ACTIONS(288), 1,
+      anon_sym_not,
+    ACTIONS(292), 1,
+      anon_sym_signal,
+    ACTIONS(298), 1,
+      sym_done,
     STATE(86), 8,
       sym__guard,
       sym_or,
@@ -4276,22 +4426,22 @@ static const uint16_t ts_small_parse_table[] = {
       sym_contact_guard,
       sym_signal,
       sym_comparison,
-  [1801] = 8,
+  [1925] = 8,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(277), 1,
+    ACTIONS(282), 1,
       sym_identifier,
-    ACTIONS(279), 1,
+    ACTIONS(284), 1,
       anon_sym_contact,
-    ACTIONS(281), 1,
+    ACTIONS(286), 1,
       anon_sym_LPAREN,
-    ACTIONS(283), 1,
+    ACTIONS(288), 1,
       anon_sym_not,
-    ACTIONS(287), 1,
+    ACTIONS(292), 1,
       anon_sym_signal,
-    ACTIONS(289), 1,
+    ACTIONS(300), 1,
       sym_done,
-    STATE(116), 8,
+    STATE(89), 8,
       sym__guard,
       sym_or,
       sym_and,
@@ -4300,86 +4450,46 @@ static const uint16_t ts_small_parse_table[] = {
       sym_contact_guard,
       sym_signal,
       sym_comparison,
-  [1833] = 8,
+  [1957] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(277), 1,
-      sym_identifier,
-    ACTIONS(279), 1,
-      anon_sym_contact,
-    ACTIONS(281), 1,
-      anon_sym_LPAREN,
-    ACTIONS(283), 1,
-      anon_sym_not,
-    ACTIONS(287), 1,
-      anon_sym_signal,
-    ACTIONS(291), 1,
-      sym_done,
-    STATE(101), 8,
-      sym__guard,
-      sym_or,
-      sym_and,
-      sym_not,
-      sym_parenthesized,
-      sym_contact_guard,
-      sym_signal,
-      sym_comparison,
-  [1865] = 8,
+    ACTIONS(302), 12,
+      anon_sym_RBRACE,
+      anon_sym_COMMA,
+      anon_sym_move,
+      anon_sym_via,
+      anon_sym_trapezoid,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [1975] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(277), 1,
-      sym_identifier,
-    ACTIONS(279), 1,
-      anon_sym_contact,
-    ACTIONS(281), 1,
-      anon_sym_LPAREN,
-    ACTIONS(283), 1,
-      anon_sym_not,
-    ACTIONS(287), 1,
-      anon_sym_signal,
-    ACTIONS(293), 1,
-      sym_done,
-    STATE(81), 8,
-      sym__guard,
-      sym_or,
-      sym_and,
-      sym_not,
-      sym_parenthesized,
-      sym_contact_guard,
-      sym_signal,
-      sym_comparison,
-  [1897] = 8,
+    ACTIONS(304), 12,
+      anon_sym_RBRACE,
+      anon_sym_COMMA,
+      anon_sym_move,
+      anon_sym_via,
+      anon_sym_trapezoid,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [1993] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(277), 1,
-      sym_identifier,
-    ACTIONS(279), 1,
-      anon_sym_contact,
-    ACTIONS(281), 1,
-      anon_sym_LPAREN,
-    ACTIONS(283), 1,
-      anon_sym_not,
-    ACTIONS(287), 1,
-      anon_sym_signal,
-    ACTIONS(295), 1,
-      sym_done,
-    STATE(84), 8,
-      sym__guard,
-      sym_or,
-      sym_and,
-      sym_not,
-      sym_parenthesized,
-      sym_contact_guard,
-      sym_signal,
-      sym_comparison,
-  [1929] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(299), 1,
+    ACTIONS(308), 1,
       anon_sym_gains,
-    STATE(63), 1,
+    STATE(78), 1,
       sym_gains,
-    ACTIONS(297), 8,
+    ACTIONS(306), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4387,13 +4497,29 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [1949] = 3,
+  [2014] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(303), 1,
+    ACTIONS(312), 1,
+      anon_sym_release,
+    ACTIONS(310), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2032] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(316), 1,
       anon_sym_within,
-    ACTIONS(301), 8,
+    ACTIONS(314), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4401,13 +4527,14 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [1966] = 3,
+  [2050] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(307), 1,
-      anon_sym_release,
-    ACTIONS(305), 8,
+    ACTIONS(320), 1,
+      anon_sym_at,
+    ACTIONS(318), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4415,11 +4542,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [1983] = 2,
+  [2068] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(309), 8,
+    ACTIONS(322), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4427,11 +4555,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [1997] = 2,
+  [2083] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(311), 8,
+    ACTIONS(324), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4439,11 +4568,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2011] = 2,
+  [2098] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(313), 8,
+    ACTIONS(326), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4451,11 +4581,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2025] = 2,
+  [2113] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(315), 8,
+    ACTIONS(328), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4463,11 +4594,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2039] = 2,
+  [2128] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(317), 8,
+    ACTIONS(330), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4475,11 +4607,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2053] = 2,
+  [2143] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(319), 8,
+    ACTIONS(332), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4487,11 +4620,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2067] = 2,
+  [2158] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(321), 8,
+    ACTIONS(318), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4499,11 +4633,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2081] = 2,
+  [2173] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(323), 8,
+    ACTIONS(334), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4511,11 +4646,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2095] = 2,
+  [2188] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(325), 8,
+    ACTIONS(336), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4523,11 +4659,12 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2109] = 2,
+  [2203] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(327), 8,
+    ACTIONS(338), 9,
       anon_sym_RBRACE,
       anon_sym_move,
       sym_hold,
@@ -4535,92 +4672,90 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_teleop,
       anon_sym_use,
       anon_sym_ignore,
+      anon_sym_carry,
       anon_sym_on,
-  [2123] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(329), 8,
-      anon_sym_RBRACE,
-      anon_sym_move,
-      sym_hold,
-      anon_sym_push,
-      anon_sym_teleop,
-      anon_sym_use,
-      anon_sym_ignore,
-      anon_sym_on,
-  [2137] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(331), 8,
-      anon_sym_RBRACE,
-      anon_sym_move,
-      sym_hold,
-      anon_sym_push,
-      anon_sym_teleop,
-      anon_sym_use,
-      anon_sym_ignore,
-      anon_sym_on,
-  [2151] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(333), 8,
-      anon_sym_RBRACE,
-      anon_sym_move,
-      sym_hold,
-      anon_sym_push,
-      anon_sym_teleop,
-      anon_sym_use,
-      anon_sym_ignore,
-      anon_sym_on,
-  [2165] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(335), 8,
-      anon_sym_RBRACE,
-      anon_sym_move,
-      sym_hold,
-      anon_sym_push,
-      anon_sym_teleop,
-      anon_sym_use,
-      anon_sym_ignore,
-      anon_sym_on,
-  [2179] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(337), 7,
-      anon_sym_RBRACE,
-      anon_sym_blend,
-      anon_sym_takeover,
-      anon_sym_gain,
-      anon_sym_activate,
-      anon_sym_release,
-      anon_sym_filter_gain,
-  [2192] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(339), 7,
-      anon_sym_RBRACE,
-      anon_sym_blend,
-      anon_sym_takeover,
-      anon_sym_gain,
-      anon_sym_activate,
-      anon_sym_release,
-      anon_sym_filter_gain,
-  [2205] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(341), 7,
-      anon_sym_RBRACE,
-      anon_sym_blend,
-      anon_sym_takeover,
-      anon_sym_gain,
-      anon_sym_activate,
-      anon_sym_release,
-      anon_sym_filter_gain,
   [2218] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(343), 7,
+    ACTIONS(340), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2233] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(342), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2248] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(344), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2263] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(346), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2278] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(348), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2293] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(350), 9,
+      anon_sym_RBRACE,
+      anon_sym_move,
+      sym_hold,
+      anon_sym_push,
+      anon_sym_teleop,
+      anon_sym_use,
+      anon_sym_ignore,
+      anon_sym_carry,
+      anon_sym_on,
+  [2308] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(352), 7,
       anon_sym_RBRACE,
       anon_sym_blend,
       anon_sym_takeover,
@@ -4628,337 +4763,252 @@ static const uint16_t ts_small_parse_table[] = {
       anon_sym_activate,
       anon_sym_release,
       anon_sym_filter_gain,
-  [2231] = 3,
+  [2321] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(347), 1,
+    ACTIONS(354), 7,
+      anon_sym_RBRACE,
+      anon_sym_blend,
+      anon_sym_takeover,
+      anon_sym_gain,
+      anon_sym_activate,
+      anon_sym_release,
+      anon_sym_filter_gain,
+  [2334] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(356), 7,
+      anon_sym_RBRACE,
+      anon_sym_blend,
+      anon_sym_takeover,
+      anon_sym_gain,
+      anon_sym_activate,
+      anon_sym_release,
+      anon_sym_filter_gain,
+  [2347] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(358), 7,
+      anon_sym_RBRACE,
+      anon_sym_blend,
+      anon_sym_takeover,
+      anon_sym_gain,
+      anon_sym_activate,
+      anon_sym_release,
+      anon_sym_filter_gain,
+  [2360] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(362), 1,
       anon_sym_and,
-    ACTIONS(345), 4,
+    ACTIONS(360), 4,
       anon_sym_RPAREN,
       anon_sym_for,
       anon_sym_DASH_GT,
       anon_sym_or,
-  [2244] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(349), 2,
-      anon_sym_armijo,
-      sym_identifier,
-    STATE(44), 2,
-      sym__quantity,
-      sym_quantity,
-  [2259] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(353), 5,
-      anon_sym_RPAREN,
-      anon_sym_for,
-      anon_sym_DASH_GT,
-      anon_sym_or,
-      anon_sym_and,
-  [2270] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(355), 5,
-      anon_sym_RPAREN,
-      anon_sym_for,
-      anon_sym_DASH_GT,
-      anon_sym_or,
-      anon_sym_and,
-  [2281] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    STATE(115), 1,
-      sym_operator,
-    ACTIONS(357), 2,
-      anon_sym_LT,
-      anon_sym_GT,
-    ACTIONS(359), 2,
-      anon_sym_LT_EQ,
-      anon_sym_GT_EQ,
-  [2296] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(361), 5,
-      anon_sym_RPAREN,
-      anon_sym_for,
-      anon_sym_DASH_GT,
-      anon_sym_or,
-      anon_sym_and,
-  [2307] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(363), 5,
-      anon_sym_RPAREN,
-      anon_sym_for,
-      anon_sym_DASH_GT,
-      anon_sym_or,
-      anon_sym_and,
-  [2318] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(365), 5,
-      anon_sym_RPAREN,
-      anon_sym_for,
-      anon_sym_DASH_GT,
-      anon_sym_or,
-      anon_sym_and,
-  [2329] = 5,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(367), 1,
-      anon_sym_COMMA,
-    ACTIONS(369), 1,
-      anon_sym_trapezoid,
-    STATE(72), 1,
-      sym_trapezoid,
-    STATE(131), 1,
-      aux_sym_move_repeat1,
-  [2345] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(371), 1,
-      sym_identifier,
-    STATE(32), 2,
-      sym__quantity,
-      sym_quantity,
-  [2359] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(373), 1,
-      sym_identifier,
-    STATE(16), 2,
-      sym__quantity,
-      sym_quantity,
   [2373] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(375), 1,
-      sym_identifier,
-    STATE(121), 2,
-      sym__quantity,
-      sym_quantity,
-  [2387] = 4,
+    STATE(103), 1,
+      sym_operator,
+    ACTIONS(364), 2,
+      anon_sym_LT,
+      anon_sym_GT,
+    ACTIONS(366), 2,
+      anon_sym_LT_EQ,
+      anon_sym_GT_EQ,
+  [2388] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(377), 1,
-      sym_identifier,
-    STATE(140), 2,
-      sym__quantity,
-      sym_quantity,
-  [2401] = 5,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(367), 1,
-      anon_sym_COMMA,
-    ACTIONS(369), 1,
-      anon_sym_trapezoid,
-    STATE(65), 1,
-      sym_trapezoid,
-    STATE(89), 1,
-      aux_sym_move_repeat1,
-  [2417] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(379), 1,
-      sym_identifier,
-    STATE(169), 2,
-      sym__quantity,
-      sym_quantity,
-  [2431] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(381), 1,
-      sym_identifier,
-    STATE(176), 2,
-      sym__quantity,
-      sym_quantity,
-  [2445] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(383), 1,
-      sym_identifier,
-    STATE(171), 2,
-      sym__quantity,
-      sym_quantity,
-  [2459] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(385), 1,
-      sym_identifier,
-    STATE(80), 2,
-      sym__quantity,
-      sym_quantity,
-  [2473] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(387), 1,
-      sym_identifier,
-    STATE(37), 2,
-      sym__quantity,
-      sym_quantity,
-  [2487] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(389), 1,
-      sym_identifier,
-    STATE(48), 2,
-      sym__quantity,
-      sym_quantity,
-  [2501] = 5,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(347), 1,
-      anon_sym_and,
-    ACTIONS(391), 1,
+    ACTIONS(368), 5,
+      anon_sym_RPAREN,
       anon_sym_for,
-    ACTIONS(393), 1,
       anon_sym_DASH_GT,
-    ACTIONS(395), 1,
       anon_sym_or,
-  [2517] = 4,
+      anon_sym_and,
+  [2399] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(370), 5,
+      anon_sym_RPAREN,
+      anon_sym_for,
+      anon_sym_DASH_GT,
+      anon_sym_or,
+      anon_sym_and,
+  [2410] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(397), 1,
+    ACTIONS(372), 2,
+      anon_sym_armijo,
       sym_identifier,
-    STATE(151), 2,
+    STATE(47), 2,
       sym__quantity,
       sym_quantity,
-  [2531] = 4,
+  [2425] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(376), 5,
+      anon_sym_RPAREN,
+      anon_sym_for,
+      anon_sym_DASH_GT,
+      anon_sym_or,
+      anon_sym_and,
+  [2436] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(378), 5,
+      anon_sym_RPAREN,
+      anon_sym_for,
+      anon_sym_DASH_GT,
+      anon_sym_or,
+      anon_sym_and,
+  [2447] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(380), 5,
+      anon_sym_RPAREN,
+      anon_sym_for,
+      anon_sym_DASH_GT,
+      anon_sym_or,
+      anon_sym_and,
+  [2458] = 5,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(399), 1,
+    ACTIONS(382), 1,
       sym_identifier,
-    STATE(179), 2,
+    ACTIONS(384), 1,
+      anon_sym_none,
+    STATE(65), 2,
       sym__quantity,
       sym_quantity,
-  [2545] = 4,
+  [2475] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(401), 1,
+    ACTIONS(386), 1,
       sym_identifier,
-    STATE(73), 2,
+    STATE(205), 2,
       sym__quantity,
       sym_quantity,
-  [2559] = 4,
+  [2489] = 5,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(362), 1,
+      anon_sym_and,
+    ACTIONS(388), 1,
+      anon_sym_for,
+    ACTIONS(390), 1,
+      anon_sym_DASH_GT,
+    ACTIONS(392), 1,
+      anon_sym_or,
+  [2505] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(403), 1,
+    ACTIONS(394), 1,
       sym_identifier,
-    STATE(17), 2,
+    STATE(149), 2,
       sym__quantity,
       sym_quantity,
-  [2573] = 4,
+  [2519] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(405), 1,
-      sym_identifier,
-    STATE(153), 2,
-      sym__quantity,
-      sym_quantity,
-  [2587] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(407), 1,
+    ACTIONS(396), 1,
       sym_identifier,
     STATE(22), 2,
       sym__quantity,
       sym_quantity,
-  [2601] = 4,
+  [2533] = 5,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
-    ACTIONS(409), 1,
-      sym_identifier,
-    STATE(78), 2,
-      sym__quantity,
-      sym_quantity,
-  [2615] = 4,
+    ACTIONS(398), 1,
+      anon_sym_COMMA,
+    ACTIONS(400), 1,
+      anon_sym_trapezoid,
+    STATE(73), 1,
+      sym_trapezoid,
+    STATE(104), 1,
+      aux_sym_move_repeat1,
+  [2549] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(411), 1,
+    ACTIONS(402), 1,
       sym_identifier,
-    STATE(156), 2,
+    STATE(172), 2,
       sym__quantity,
       sym_quantity,
-  [2629] = 4,
+  [2563] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(413), 1,
+    ACTIONS(404), 1,
       sym_identifier,
-    STATE(31), 2,
+    STATE(181), 2,
       sym__quantity,
       sym_quantity,
-  [2643] = 4,
+  [2577] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(415), 1,
+    ACTIONS(406), 1,
       sym_identifier,
-    STATE(203), 2,
+    STATE(162), 2,
       sym__quantity,
       sym_quantity,
-  [2657] = 4,
+  [2591] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(417), 1,
+    ACTIONS(408), 1,
       sym_identifier,
-    STATE(206), 2,
+    STATE(13), 2,
       sym__quantity,
       sym_quantity,
-  [2671] = 4,
+  [2605] = 5,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(398), 1,
+      anon_sym_COMMA,
+    ACTIONS(400), 1,
+      anon_sym_trapezoid,
+    STATE(77), 1,
+      sym_trapezoid,
+    STATE(136), 1,
+      aux_sym_move_repeat1,
+  [2621] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(419), 1,
+    ACTIONS(410), 1,
       sym_identifier,
-    STATE(209), 2,
+    STATE(50), 2,
       sym__quantity,
       sym_quantity,
-  [2685] = 5,
+  [2635] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(412), 1,
+      sym_identifier,
+    STATE(35), 2,
+      sym__quantity,
+      sym_quantity,
+  [2649] = 5,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(124), 1,
@@ -4969,822 +5019,950 @@ static const uint16_t ts_small_parse_table[] = {
       sym__dwell,
     STATE(15), 1,
       sym__margin,
-  [2701] = 4,
+  [2665] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(421), 1,
+    ACTIONS(414), 1,
       sym_identifier,
-    STATE(13), 2,
+    STATE(157), 2,
       sym__quantity,
       sym_quantity,
-  [2715] = 4,
+  [2679] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(347), 1,
-      anon_sym_and,
-    ACTIONS(395), 1,
-      anon_sym_or,
-    ACTIONS(423), 1,
-      anon_sym_RPAREN,
-  [2728] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
+    ACTIONS(374), 1,
       sym_number,
-    ACTIONS(425), 1,
+    ACTIONS(416), 1,
       sym_identifier,
-    STATE(122), 1,
+    STATE(169), 2,
+      sym__quantity,
       sym_quantity,
-  [2741] = 4,
+  [2693] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(427), 1,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(418), 1,
       sym_identifier,
-    ACTIONS(429), 1,
-      anon_sym_normal,
-    STATE(144), 1,
-      sym_direction,
-  [2754] = 4,
+    STATE(79), 2,
+      sym__quantity,
+      sym_quantity,
+  [2707] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(431), 1,
-      anon_sym_COMMA,
-    ACTIONS(433), 1,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(420), 1,
+      sym_identifier,
+    STATE(45), 2,
+      sym__quantity,
+      sym_quantity,
+  [2721] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(422), 1,
+      sym_identifier,
+    STATE(158), 2,
+      sym__quantity,
+      sym_quantity,
+  [2735] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(424), 1,
+      sym_identifier,
+    STATE(16), 2,
+      sym__quantity,
+      sym_quantity,
+  [2749] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(426), 1,
+      sym_identifier,
+    STATE(39), 2,
+      sym__quantity,
+      sym_quantity,
+  [2763] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(428), 1,
+      sym_identifier,
+    STATE(128), 2,
+      sym__quantity,
+      sym_quantity,
+  [2777] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(430), 1,
+      sym_identifier,
+    STATE(83), 2,
+      sym__quantity,
+      sym_quantity,
+  [2791] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(432), 1,
+      sym_identifier,
+    STATE(208), 2,
+      sym__quantity,
+      sym_quantity,
+  [2805] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(434), 1,
+      sym_identifier,
+    STATE(211), 2,
+      sym__quantity,
+      sym_quantity,
+  [2819] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(436), 1,
+      sym_identifier,
+    STATE(214), 2,
+      sym__quantity,
+      sym_quantity,
+  [2833] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(438), 1,
+      sym_identifier,
+    STATE(82), 2,
+      sym__quantity,
+      sym_quantity,
+  [2847] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(440), 1,
+      sym_identifier,
+    STATE(17), 2,
+      sym__quantity,
+      sym_quantity,
+  [2861] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(362), 1,
+      anon_sym_and,
+    ACTIONS(392), 1,
+      anon_sym_or,
+    ACTIONS(442), 1,
       anon_sym_RPAREN,
-    STATE(123), 1,
-      aux_sym_potential_repeat1,
-  [2767] = 4,
+  [2874] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(429), 1,
-      anon_sym_normal,
-    ACTIONS(435), 1,
+    ACTIONS(400), 1,
+      anon_sym_trapezoid,
+    ACTIONS(444), 1,
+      anon_sym_via,
+    STATE(67), 1,
+      sym_trapezoid,
+  [2887] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(374), 1,
+      sym_number,
+    ACTIONS(446), 1,
       sym_identifier,
     STATE(129), 1,
-      sym_direction,
-  [2780] = 4,
+      sym_quantity,
+  [2900] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(437), 1,
-      anon_sym_COMMA,
-    ACTIONS(439), 1,
-      anon_sym_RPAREN,
-    STATE(125), 1,
-      aux_sym_point_repeat1,
-  [2793] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(441), 1,
-      anon_sym_COMMA,
-    ACTIONS(443), 1,
-      anon_sym_RPAREN,
-    STATE(126), 1,
-      aux_sym_direction_repeat1,
-  [2806] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(445), 1,
-      anon_sym_COMMA,
     ACTIONS(448), 1,
-      anon_sym_RPAREN,
-    STATE(123), 1,
-      aux_sym_potential_repeat1,
-  [2819] = 2,
+      sym_identifier,
+    ACTIONS(450), 1,
+      anon_sym_normal,
+    STATE(142), 1,
+      sym_direction,
+  [2913] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(450), 3,
-      anon_sym_COMMA,
-      anon_sym_via,
-      anon_sym_trapezoid,
-  [2828] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(437), 1,
-      anon_sym_COMMA,
     ACTIONS(452), 1,
-      anon_sym_RPAREN,
-    STATE(128), 1,
-      aux_sym_point_repeat1,
-  [2841] = 4,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(441), 1,
       anon_sym_COMMA,
     ACTIONS(454), 1,
       anon_sym_RPAREN,
     STATE(130), 1,
-      aux_sym_direction_repeat1,
-  [2854] = 2,
+      aux_sym_potential_repeat1,
+  [2926] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(456), 3,
-      anon_sym_COMMA,
-      anon_sym_via,
-      anon_sym_trapezoid,
-  [2863] = 4,
+    ACTIONS(450), 1,
+      anon_sym_normal,
+    ACTIONS(456), 1,
+      sym_identifier,
+    STATE(134), 1,
+      sym_direction,
+  [2939] = 4,
     ACTIONS(3), 1,
       sym_comment,
     ACTIONS(458), 1,
       anon_sym_COMMA,
-    ACTIONS(461), 1,
+    ACTIONS(460), 1,
       anon_sym_RPAREN,
-    STATE(128), 1,
+    STATE(131), 1,
       aux_sym_point_repeat1,
-  [2876] = 4,
+  [2952] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(431), 1,
+    ACTIONS(462), 1,
       anon_sym_COMMA,
-    ACTIONS(463), 1,
+    ACTIONS(464), 1,
       anon_sym_RPAREN,
-    STATE(119), 1,
-      aux_sym_potential_repeat1,
-  [2889] = 4,
+    STATE(132), 1,
+      aux_sym_direction_repeat1,
+  [2965] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(465), 1,
+    ACTIONS(466), 1,
       anon_sym_COMMA,
-    ACTIONS(468), 1,
+    ACTIONS(469), 1,
       anon_sym_RPAREN,
     STATE(130), 1,
-      aux_sym_direction_repeat1,
-  [2902] = 4,
+      aux_sym_potential_repeat1,
+  [2978] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(470), 1,
+    ACTIONS(458), 1,
+      anon_sym_COMMA,
+    ACTIONS(471), 1,
+      anon_sym_RPAREN,
+    STATE(133), 1,
+      aux_sym_point_repeat1,
+  [2991] = 4,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(462), 1,
       anon_sym_COMMA,
     ACTIONS(473), 1,
-      anon_sym_trapezoid,
-    STATE(131), 1,
-      aux_sym_move_repeat1,
-  [2915] = 4,
+      anon_sym_RPAREN,
+    STATE(135), 1,
+      aux_sym_direction_repeat1,
+  [3004] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(369), 1,
-      anon_sym_trapezoid,
     ACTIONS(475), 1,
-      anon_sym_via,
-    STATE(67), 1,
-      sym_trapezoid,
-  [2928] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(468), 2,
       anon_sym_COMMA,
+    ACTIONS(478), 1,
       anon_sym_RPAREN,
-  [2936] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(477), 1,
-      anon_sym_LPAREN,
-    STATE(66), 1,
-      sym_bounds,
-  [2946] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(479), 1,
-      sym_identifier,
-    STATE(87), 1,
-      sym_comparison,
-  [2956] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(481), 2,
-      anon_sym_COMMA,
-      anon_sym_RPAREN,
-  [2964] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(351), 1,
-      sym_number,
     STATE(133), 1,
-      sym_quantity,
-  [2974] = 2,
+      aux_sym_point_repeat1,
+  [3017] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(483), 2,
+    ACTIONS(452), 1,
       anon_sym_COMMA,
+    ACTIONS(480), 1,
       anon_sym_RPAREN,
-  [2982] = 3,
+    STATE(126), 1,
+      aux_sym_potential_repeat1,
+  [3030] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(479), 1,
-      sym_identifier,
-    STATE(46), 1,
-      sym_comparison,
-  [2992] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(461), 2,
+    ACTIONS(482), 1,
       anon_sym_COMMA,
-      anon_sym_RPAREN,
-  [3000] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
     ACTIONS(485), 1,
-      anon_sym_LPAREN,
-    STATE(132), 1,
-      sym_point,
-  [3010] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(479), 1,
-      sym_identifier,
-    STATE(77), 1,
-      sym_comparison,
-  [3020] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(485), 1,
-      anon_sym_LPAREN,
-    STATE(148), 1,
-      sym_point,
-  [3030] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(448), 2,
-      anon_sym_COMMA,
       anon_sym_RPAREN,
-  [3038] = 3,
+    STATE(135), 1,
+      aux_sym_direction_repeat1,
+  [3043] = 4,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(477), 1,
-      anon_sym_LPAREN,
-    STATE(68), 1,
-      sym_bounds,
-  [3048] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(487), 2,
+    ACTIONS(487), 1,
       anon_sym_COMMA,
-      anon_sym_RPAREN,
+    ACTIONS(490), 1,
+      anon_sym_trapezoid,
+    STATE(136), 1,
+      aux_sym_move_repeat1,
   [3056] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(479), 1,
+    ACTIONS(374), 1,
+      sym_number,
+    STATE(152), 1,
+      sym_quantity,
+  [3066] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(492), 1,
+      anon_sym_LPAREN,
+    STATE(99), 1,
+      sym_point,
+  [3076] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(494), 1,
+      anon_sym_LPAREN,
+    STATE(74), 1,
+      sym_bounds,
+  [3086] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(492), 1,
+      anon_sym_LPAREN,
+    STATE(123), 1,
+      sym_point,
+  [3096] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(496), 1,
       sym_identifier,
-    STATE(79), 1,
-      sym_comparison,
-  [3066] = 2,
+    STATE(21), 1,
+      sym_potential,
+  [3106] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(473), 2,
+    ACTIONS(469), 2,
       anon_sym_COMMA,
-      anon_sym_trapezoid,
-  [3074] = 2,
+      anon_sym_RPAREN,
+  [3114] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(489), 2,
+    ACTIONS(498), 1,
+      sym_identifier,
+    STATE(92), 1,
+      sym_comparison,
+  [3124] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(498), 1,
+      sym_identifier,
+    STATE(84), 1,
+      sym_comparison,
+  [3134] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(500), 2,
       sym_number,
       sym_identifier,
-  [3082] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(491), 1,
-      sym_identifier,
-    STATE(18), 1,
-      sym_potential,
-  [3092] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(369), 1,
-      anon_sym_trapezoid,
-    STATE(74), 1,
-      sym_trapezoid,
-  [3102] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(493), 1,
-      anon_sym_LBRACE,
-    STATE(38), 1,
-      sym_task_body,
-  [3112] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(495), 1,
-      anon_sym_COMMA,
-    ACTIONS(497), 1,
-      anon_sym_RPAREN,
-  [3122] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(499), 1,
-      anon_sym_to,
-    ACTIONS(501), 1,
-      anon_sym_along,
-  [3132] = 3,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(485), 1,
-      anon_sym_LPAREN,
-    STATE(94), 1,
-      sym_point,
   [3142] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(503), 1,
+    ACTIONS(502), 2,
       anon_sym_COMMA,
-  [3149] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(505), 1,
-      sym_identifier,
-  [3156] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(507), 1,
-      sym_identifier,
-  [3163] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(509), 1,
       anon_sym_RPAREN,
-  [3170] = 2,
+  [3150] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(511), 1,
-      sym_identifier,
-  [3177] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(513), 1,
-      aux_sym_unit_token2,
-  [3184] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(515), 1,
-      sym_identifier,
-  [3191] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(517), 1,
-      sym_identifier,
-  [3198] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(519), 1,
-      anon_sym_when,
-  [3205] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(521), 1,
-      sym_identifier,
-  [3212] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(523), 1,
-      anon_sym_LPAREN,
-  [3219] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(525), 1,
-      anon_sym_vmax,
-  [3226] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(527), 1,
-      ts_builtin_sym_end,
-  [3233] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(529), 1,
-      anon_sym_of,
-  [3240] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(531), 1,
-      sym_string,
-  [3247] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(533), 1,
-      anon_sym_DASH_GT,
-  [3254] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(535), 1,
-      sym_identifier,
-  [3261] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(537), 1,
-      sym_identifier,
-  [3268] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(539), 1,
-      anon_sym_by,
-  [3275] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(541), 1,
-      anon_sym_RPAREN,
-  [3282] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(543), 1,
+    ACTIONS(504), 2,
       anon_sym_COMMA,
-  [3289] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(545), 1,
-      anon_sym_LPAREN,
-  [3296] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(547), 1,
-      anon_sym_tangent,
-  [3303] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(549), 1,
-      anon_sym_along,
-  [3310] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(551), 1,
-      sym_identifier,
-  [3317] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(553), 1,
       anon_sym_RPAREN,
-  [3324] = 2,
+  [3158] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(555), 1,
+    ACTIONS(498), 1,
       sym_identifier,
-  [3331] = 2,
+    STATE(85), 1,
+      sym_comparison,
+  [3168] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(557), 1,
-      sym_identifier,
-  [3338] = 2,
+    ACTIONS(478), 2,
+      anon_sym_COMMA,
+      anon_sym_RPAREN,
+  [3176] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(559), 1,
+    ACTIONS(492), 1,
+      anon_sym_LPAREN,
+    STATE(155), 1,
+      sym_point,
+  [3186] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(506), 1,
       anon_sym_LBRACE,
-  [3345] = 2,
+    STATE(38), 1,
+      sym_task_body,
+  [3196] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(561), 1,
-      anon_sym_EQ,
-  [3352] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(563), 1,
-      anon_sym_when,
-  [3359] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(565), 1,
-      anon_sym_amax,
-  [3366] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(567), 1,
-      anon_sym_when,
-  [3373] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(569), 1,
-      sym_identifier,
-  [3380] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(571), 1,
-      anon_sym_LPAREN,
-  [3387] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(573), 1,
-      anon_sym_EQ,
-  [3394] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(575), 1,
-      ts_builtin_sym_end,
-  [3401] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(577), 1,
-      sym_identifier,
-  [3408] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(579), 1,
-      ts_builtin_sym_end,
-  [3415] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(581), 1,
-      anon_sym_kp,
-  [3422] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(583), 1,
-      sym_string,
-  [3429] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(585), 1,
-      anon_sym_at,
-  [3436] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(587), 1,
-      anon_sym_wmax,
-  [3443] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(589), 1,
-      anon_sym_period,
-  [3450] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(591), 1,
-      sym_identifier,
-  [3457] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(593), 1,
-      anon_sym_LPAREN,
-  [3464] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(595), 1,
-      anon_sym_ki,
-  [3471] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(597), 1,
+    ACTIONS(485), 2,
       anon_sym_COMMA,
-  [3478] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(599), 1,
-      anon_sym_normal,
-  [3485] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(601), 1,
-      anon_sym_wamax,
-  [3492] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(603), 1,
       anon_sym_RPAREN,
-  [3499] = 2,
+  [3204] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(605), 1,
-      sym_string,
-  [3506] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(607), 1,
-      ts_builtin_sym_end,
-  [3513] = 2,
-    ACTIONS(3), 1,
-      sym_comment,
-    ACTIONS(609), 1,
+    ACTIONS(508), 2,
+      anon_sym_COMMA,
       anon_sym_RPAREN,
-  [3520] = 2,
+  [3212] = 3,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(611), 1,
-      sym_string,
-  [3527] = 2,
+    ACTIONS(498), 1,
+      sym_identifier,
+    STATE(34), 1,
+      sym_comparison,
+  [3222] = 2,
     ACTIONS(3), 1,
       sym_comment,
-    ACTIONS(613), 1,
+    ACTIONS(490), 2,
+      anon_sym_COMMA,
+      anon_sym_trapezoid,
+  [3230] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(510), 1,
+      anon_sym_to,
+    ACTIONS(512), 1,
+      anon_sym_along,
+  [3240] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(400), 1,
+      anon_sym_trapezoid,
+    STATE(75), 1,
+      sym_trapezoid,
+  [3250] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(514), 1,
+      anon_sym_COMMA,
+    ACTIONS(516), 1,
+      anon_sym_RPAREN,
+  [3260] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(494), 1,
+      anon_sym_LPAREN,
+    STATE(70), 1,
+      sym_bounds,
+  [3270] = 3,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(492), 1,
+      anon_sym_LPAREN,
+    STATE(66), 1,
+      sym_point,
+  [3280] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(518), 1,
+      anon_sym_RPAREN,
+  [3287] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(520), 1,
+      anon_sym_of,
+  [3294] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(522), 1,
+      anon_sym_EQ,
+  [3301] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(524), 1,
+      anon_sym_RPAREN,
+  [3308] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(526), 1,
+      sym_identifier,
+  [3315] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(528), 1,
+      anon_sym_EQ,
+  [3322] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(530), 1,
+      sym_identifier,
+  [3329] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(532), 1,
+      sym_identifier,
+  [3336] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(534), 1,
+      anon_sym_along,
+  [3343] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(536), 1,
+      anon_sym_period,
+  [3350] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(538), 1,
       anon_sym_limits,
+  [3357] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(540), 1,
+      anon_sym_DASH_GT,
+  [3364] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(542), 1,
+      sym_identifier,
+  [3371] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(544), 1,
+      anon_sym_LPAREN,
+  [3378] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(546), 1,
+      ts_builtin_sym_end,
+  [3385] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(548), 1,
+      sym_string,
+  [3392] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(550), 1,
+      anon_sym_when,
+  [3399] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(552), 1,
+      anon_sym_at,
+  [3406] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(554), 1,
+      anon_sym_by,
+  [3413] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(556), 1,
+      sym_identifier,
+  [3420] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(558), 1,
+      anon_sym_COMMA,
+  [3427] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(560), 1,
+      sym_identifier,
+  [3434] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(562), 1,
+      anon_sym_when,
+  [3441] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(564), 1,
+      anon_sym_RPAREN,
+  [3448] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(566), 1,
+      anon_sym_tangent,
+  [3455] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(568), 1,
+      anon_sym_LPAREN,
+  [3462] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(570), 1,
+      sym_identifier,
+  [3469] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(572), 1,
+      anon_sym_when,
+  [3476] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(574), 1,
+      anon_sym_LBRACE,
+  [3483] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(576), 1,
+      ts_builtin_sym_end,
+  [3490] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(578), 1,
+      sym_identifier,
+  [3497] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(580), 1,
+      anon_sym_amax,
+  [3504] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(582), 1,
+      ts_builtin_sym_end,
+  [3511] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(584), 1,
+      aux_sym_unit_token2,
+  [3518] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(586), 1,
+      anon_sym_LPAREN,
+  [3525] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(588), 1,
+      sym_string,
+  [3532] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(590), 1,
+      sym_identifier,
+  [3539] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(592), 1,
+      sym_identifier,
+  [3546] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(594), 1,
+      anon_sym_LPAREN,
+  [3553] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(596), 1,
+      anon_sym_kp,
+  [3560] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(598), 1,
+      sym_identifier,
+  [3567] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(600), 1,
+      anon_sym_normal,
+  [3574] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(602), 1,
+      anon_sym_wmax,
+  [3581] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(604), 1,
+      sym_identifier,
+  [3588] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(606), 1,
+      anon_sym_COMMA,
+  [3595] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(608), 1,
+      sym_identifier,
+  [3602] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(610), 1,
+      anon_sym_ki,
+  [3609] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(612), 1,
+      anon_sym_COMMA,
+  [3616] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(614), 1,
+      anon_sym_vmax,
+  [3623] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(616), 1,
+      anon_sym_wamax,
+  [3630] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(618), 1,
+      anon_sym_RPAREN,
+  [3637] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(620), 1,
+      sym_string,
+  [3644] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(622), 1,
+      sym_string,
+  [3651] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(624), 1,
+      anon_sym_RPAREN,
+  [3658] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(626), 1,
+      ts_builtin_sym_end,
+  [3665] = 2,
+    ACTIONS(3), 1,
+      sym_comment,
+    ACTIONS(628), 1,
+      sym_identifier,
 };
 
 static const uint32_t ts_small_parse_table_map[] = {
   [SMALL_STATE(2)] = 0,
-  [SMALL_STATE(3)] = 52,
-  [SMALL_STATE(4)] = 106,
-  [SMALL_STATE(5)] = 160,
-  [SMALL_STATE(6)] = 213,
-  [SMALL_STATE(7)] = 262,
-  [SMALL_STATE(8)] = 307,
-  [SMALL_STATE(9)] = 352,
-  [SMALL_STATE(10)] = 397,
-  [SMALL_STATE(11)] = 472,
-  [SMALL_STATE(12)] = 547,
-  [SMALL_STATE(13)] = 622,
-  [SMALL_STATE(14)] = 654,
-  [SMALL_STATE(15)] = 687,
-  [SMALL_STATE(16)] = 720,
-  [SMALL_STATE(17)] = 748,
-  [SMALL_STATE(18)] = 776,
-  [SMALL_STATE(19)] = 811,
-  [SMALL_STATE(20)] = 838,
-  [SMALL_STATE(21)] = 865,
-  [SMALL_STATE(22)] = 894,
-  [SMALL_STATE(23)] = 921,
-  [SMALL_STATE(24)] = 947,
-  [SMALL_STATE(25)] = 979,
-  [SMALL_STATE(26)] = 1005,
-  [SMALL_STATE(27)] = 1032,
-  [SMALL_STATE(28)] = 1061,
-  [SMALL_STATE(29)] = 1090,
-  [SMALL_STATE(30)] = 1113,
-  [SMALL_STATE(31)] = 1136,
-  [SMALL_STATE(32)] = 1159,
-  [SMALL_STATE(33)] = 1182,
-  [SMALL_STATE(34)] = 1205,
-  [SMALL_STATE(35)] = 1228,
-  [SMALL_STATE(36)] = 1251,
-  [SMALL_STATE(37)] = 1274,
-  [SMALL_STATE(38)] = 1297,
-  [SMALL_STATE(39)] = 1320,
-  [SMALL_STATE(40)] = 1343,
-  [SMALL_STATE(41)] = 1366,
-  [SMALL_STATE(42)] = 1389,
-  [SMALL_STATE(43)] = 1412,
-  [SMALL_STATE(44)] = 1435,
-  [SMALL_STATE(45)] = 1458,
-  [SMALL_STATE(46)] = 1481,
-  [SMALL_STATE(47)] = 1504,
-  [SMALL_STATE(48)] = 1527,
-  [SMALL_STATE(49)] = 1550,
-  [SMALL_STATE(50)] = 1588,
-  [SMALL_STATE(51)] = 1626,
-  [SMALL_STATE(52)] = 1664,
-  [SMALL_STATE(53)] = 1699,
-  [SMALL_STATE(54)] = 1734,
-  [SMALL_STATE(55)] = 1769,
-  [SMALL_STATE(56)] = 1801,
-  [SMALL_STATE(57)] = 1833,
-  [SMALL_STATE(58)] = 1865,
-  [SMALL_STATE(59)] = 1897,
-  [SMALL_STATE(60)] = 1929,
-  [SMALL_STATE(61)] = 1949,
-  [SMALL_STATE(62)] = 1966,
-  [SMALL_STATE(63)] = 1983,
-  [SMALL_STATE(64)] = 1997,
-  [SMALL_STATE(65)] = 2011,
-  [SMALL_STATE(66)] = 2025,
-  [SMALL_STATE(67)] = 2039,
-  [SMALL_STATE(68)] = 2053,
-  [SMALL_STATE(69)] = 2067,
-  [SMALL_STATE(70)] = 2081,
-  [SMALL_STATE(71)] = 2095,
-  [SMALL_STATE(72)] = 2109,
-  [SMALL_STATE(73)] = 2123,
-  [SMALL_STATE(74)] = 2137,
-  [SMALL_STATE(75)] = 2151,
-  [SMALL_STATE(76)] = 2165,
-  [SMALL_STATE(77)] = 2179,
-  [SMALL_STATE(78)] = 2192,
-  [SMALL_STATE(79)] = 2205,
-  [SMALL_STATE(80)] = 2218,
-  [SMALL_STATE(81)] = 2231,
-  [SMALL_STATE(82)] = 2244,
-  [SMALL_STATE(83)] = 2259,
-  [SMALL_STATE(84)] = 2270,
-  [SMALL_STATE(85)] = 2281,
-  [SMALL_STATE(86)] = 2296,
-  [SMALL_STATE(87)] = 2307,
-  [SMALL_STATE(88)] = 2318,
-  [SMALL_STATE(89)] = 2329,
-  [SMALL_STATE(90)] = 2345,
-  [SMALL_STATE(91)] = 2359,
-  [SMALL_STATE(92)] = 2373,
-  [SMALL_STATE(93)] = 2387,
-  [SMALL_STATE(94)] = 2401,
-  [SMALL_STATE(95)] = 2417,
-  [SMALL_STATE(96)] = 2431,
-  [SMALL_STATE(97)] = 2445,
-  [SMALL_STATE(98)] = 2459,
-  [SMALL_STATE(99)] = 2473,
-  [SMALL_STATE(100)] = 2487,
-  [SMALL_STATE(101)] = 2501,
-  [SMALL_STATE(102)] = 2517,
-  [SMALL_STATE(103)] = 2531,
-  [SMALL_STATE(104)] = 2545,
-  [SMALL_STATE(105)] = 2559,
-  [SMALL_STATE(106)] = 2573,
-  [SMALL_STATE(107)] = 2587,
-  [SMALL_STATE(108)] = 2601,
-  [SMALL_STATE(109)] = 2615,
-  [SMALL_STATE(110)] = 2629,
-  [SMALL_STATE(111)] = 2643,
-  [SMALL_STATE(112)] = 2657,
-  [SMALL_STATE(113)] = 2671,
-  [SMALL_STATE(114)] = 2685,
-  [SMALL_STATE(115)] = 2701,
-  [SMALL_STATE(116)] = 2715,
-  [SMALL_STATE(117)] = 2728,
-  [SMALL_STATE(118)] = 2741,
-  [SMALL_STATE(119)] = 2754,
-  [SMALL_STATE(120)] = 2767,
-  [SMALL_STATE(121)] = 2780,
-  [SMALL_STATE(122)] = 2793,
-  [SMALL_STATE(123)] = 2806,
-  [SMALL_STATE(124)] = 2819,
-  [SMALL_STATE(125)] = 2828,
-  [SMALL_STATE(126)] = 2841,
-  [SMALL_STATE(127)] = 2854,
-  [SMALL_STATE(128)] = 2863,
-  [SMALL_STATE(129)] = 2876,
-  [SMALL_STATE(130)] = 2889,
-  [SMALL_STATE(131)] = 2902,
-  [SMALL_STATE(132)] = 2915,
-  [SMALL_STATE(133)] = 2928,
-  [SMALL_STATE(134)] = 2936,
-  [SMALL_STATE(135)] = 2946,
-  [SMALL_STATE(136)] = 2956,
-  [SMALL_STATE(137)] = 2964,
-  [SMALL_STATE(138)] = 2974,
-  [SMALL_STATE(139)] = 2982,
-  [SMALL_STATE(140)] = 2992,
-  [SMALL_STATE(141)] = 3000,
-  [SMALL_STATE(142)] = 3010,
-  [SMALL_STATE(143)] = 3020,
-  [SMALL_STATE(144)] = 3030,
-  [SMALL_STATE(145)] = 3038,
-  [SMALL_STATE(146)] = 3048,
-  [SMALL_STATE(147)] = 3056,
-  [SMALL_STATE(148)] = 3066,
-  [SMALL_STATE(149)] = 3074,
-  [SMALL_STATE(150)] = 3082,
-  [SMALL_STATE(151)] = 3092,
-  [SMALL_STATE(152)] = 3102,
-  [SMALL_STATE(153)] = 3112,
-  [SMALL_STATE(154)] = 3122,
-  [SMALL_STATE(155)] = 3132,
-  [SMALL_STATE(156)] = 3142,
-  [SMALL_STATE(157)] = 3149,
-  [SMALL_STATE(158)] = 3156,
-  [SMALL_STATE(159)] = 3163,
-  [SMALL_STATE(160)] = 3170,
-  [SMALL_STATE(161)] = 3177,
-  [SMALL_STATE(162)] = 3184,
-  [SMALL_STATE(163)] = 3191,
-  [SMALL_STATE(164)] = 3198,
-  [SMALL_STATE(165)] = 3205,
-  [SMALL_STATE(166)] = 3212,
-  [SMALL_STATE(167)] = 3219,
-  [SMALL_STATE(168)] = 3226,
-  [SMALL_STATE(169)] = 3233,
-  [SMALL_STATE(170)] = 3240,
-  [SMALL_STATE(171)] = 3247,
-  [SMALL_STATE(172)] = 3254,
-  [SMALL_STATE(173)] = 3261,
-  [SMALL_STATE(174)] = 3268,
-  [SMALL_STATE(175)] = 3275,
-  [SMALL_STATE(176)] = 3282,
-  [SMALL_STATE(177)] = 3289,
-  [SMALL_STATE(178)] = 3296,
-  [SMALL_STATE(179)] = 3303,
-  [SMALL_STATE(180)] = 3310,
-  [SMALL_STATE(181)] = 3317,
-  [SMALL_STATE(182)] = 3324,
-  [SMALL_STATE(183)] = 3331,
-  [SMALL_STATE(184)] = 3338,
-  [SMALL_STATE(185)] = 3345,
-  [SMALL_STATE(186)] = 3352,
-  [SMALL_STATE(187)] = 3359,
-  [SMALL_STATE(188)] = 3366,
-  [SMALL_STATE(189)] = 3373,
-  [SMALL_STATE(190)] = 3380,
-  [SMALL_STATE(191)] = 3387,
-  [SMALL_STATE(192)] = 3394,
-  [SMALL_STATE(193)] = 3401,
-  [SMALL_STATE(194)] = 3408,
-  [SMALL_STATE(195)] = 3415,
-  [SMALL_STATE(196)] = 3422,
-  [SMALL_STATE(197)] = 3429,
-  [SMALL_STATE(198)] = 3436,
-  [SMALL_STATE(199)] = 3443,
-  [SMALL_STATE(200)] = 3450,
-  [SMALL_STATE(201)] = 3457,
-  [SMALL_STATE(202)] = 3464,
-  [SMALL_STATE(203)] = 3471,
-  [SMALL_STATE(204)] = 3478,
-  [SMALL_STATE(205)] = 3485,
-  [SMALL_STATE(206)] = 3492,
-  [SMALL_STATE(207)] = 3499,
-  [SMALL_STATE(208)] = 3506,
-  [SMALL_STATE(209)] = 3513,
-  [SMALL_STATE(210)] = 3520,
-  [SMALL_STATE(211)] = 3527,
+  [SMALL_STATE(3)] = 54,
+  [SMALL_STATE(4)] = 110,
+  [SMALL_STATE(5)] = 166,
+  [SMALL_STATE(6)] = 221,
+  [SMALL_STATE(7)] = 272,
+  [SMALL_STATE(8)] = 319,
+  [SMALL_STATE(9)] = 366,
+  [SMALL_STATE(10)] = 413,
+  [SMALL_STATE(11)] = 488,
+  [SMALL_STATE(12)] = 563,
+  [SMALL_STATE(13)] = 638,
+  [SMALL_STATE(14)] = 670,
+  [SMALL_STATE(15)] = 703,
+  [SMALL_STATE(16)] = 736,
+  [SMALL_STATE(17)] = 764,
+  [SMALL_STATE(18)] = 792,
+  [SMALL_STATE(19)] = 819,
+  [SMALL_STATE(20)] = 846,
+  [SMALL_STATE(21)] = 875,
+  [SMALL_STATE(22)] = 910,
+  [SMALL_STATE(23)] = 937,
+  [SMALL_STATE(24)] = 963,
+  [SMALL_STATE(25)] = 995,
+  [SMALL_STATE(26)] = 1021,
+  [SMALL_STATE(27)] = 1048,
+  [SMALL_STATE(28)] = 1077,
+  [SMALL_STATE(29)] = 1106,
+  [SMALL_STATE(30)] = 1148,
+  [SMALL_STATE(31)] = 1190,
+  [SMALL_STATE(32)] = 1232,
+  [SMALL_STATE(33)] = 1255,
+  [SMALL_STATE(34)] = 1278,
+  [SMALL_STATE(35)] = 1301,
+  [SMALL_STATE(36)] = 1324,
+  [SMALL_STATE(37)] = 1347,
+  [SMALL_STATE(38)] = 1370,
+  [SMALL_STATE(39)] = 1393,
+  [SMALL_STATE(40)] = 1416,
+  [SMALL_STATE(41)] = 1439,
+  [SMALL_STATE(42)] = 1462,
+  [SMALL_STATE(43)] = 1485,
+  [SMALL_STATE(44)] = 1508,
+  [SMALL_STATE(45)] = 1531,
+  [SMALL_STATE(46)] = 1554,
+  [SMALL_STATE(47)] = 1577,
+  [SMALL_STATE(48)] = 1600,
+  [SMALL_STATE(49)] = 1623,
+  [SMALL_STATE(50)] = 1646,
+  [SMALL_STATE(51)] = 1669,
+  [SMALL_STATE(52)] = 1692,
+  [SMALL_STATE(53)] = 1727,
+  [SMALL_STATE(54)] = 1762,
+  [SMALL_STATE(55)] = 1797,
+  [SMALL_STATE(56)] = 1829,
+  [SMALL_STATE(57)] = 1861,
+  [SMALL_STATE(58)] = 1893,
+  [SMALL_STATE(59)] = 1925,
+  [SMALL_STATE(60)] = 1957,
+  [SMALL_STATE(61)] = 1975,
+  [SMALL_STATE(62)] = 1993,
+  [SMALL_STATE(63)] = 2014,
+  [SMALL_STATE(64)] = 2032,
+  [SMALL_STATE(65)] = 2050,
+  [SMALL_STATE(66)] = 2068,
+  [SMALL_STATE(67)] = 2083,
+  [SMALL_STATE(68)] = 2098,
+  [SMALL_STATE(69)] = 2113,
+  [SMALL_STATE(70)] = 2128,
+  [SMALL_STATE(71)] = 2143,
+  [SMALL_STATE(72)] = 2158,
+  [SMALL_STATE(73)] = 2173,
+  [SMALL_STATE(74)] = 2188,
+  [SMALL_STATE(75)] = 2203,
+  [SMALL_STATE(76)] = 2218,
+  [SMALL_STATE(77)] = 2233,
+  [SMALL_STATE(78)] = 2248,
+  [SMALL_STATE(79)] = 2263,
+  [SMALL_STATE(80)] = 2278,
+  [SMALL_STATE(81)] = 2293,
+  [SMALL_STATE(82)] = 2308,
+  [SMALL_STATE(83)] = 2321,
+  [SMALL_STATE(84)] = 2334,
+  [SMALL_STATE(85)] = 2347,
+  [SMALL_STATE(86)] = 2360,
+  [SMALL_STATE(87)] = 2373,
+  [SMALL_STATE(88)] = 2388,
+  [SMALL_STATE(89)] = 2399,
+  [SMALL_STATE(90)] = 2410,
+  [SMALL_STATE(91)] = 2425,
+  [SMALL_STATE(92)] = 2436,
+  [SMALL_STATE(93)] = 2447,
+  [SMALL_STATE(94)] = 2458,
+  [SMALL_STATE(95)] = 2475,
+  [SMALL_STATE(96)] = 2489,
+  [SMALL_STATE(97)] = 2505,
+  [SMALL_STATE(98)] = 2519,
+  [SMALL_STATE(99)] = 2533,
+  [SMALL_STATE(100)] = 2549,
+  [SMALL_STATE(101)] = 2563,
+  [SMALL_STATE(102)] = 2577,
+  [SMALL_STATE(103)] = 2591,
+  [SMALL_STATE(104)] = 2605,
+  [SMALL_STATE(105)] = 2621,
+  [SMALL_STATE(106)] = 2635,
+  [SMALL_STATE(107)] = 2649,
+  [SMALL_STATE(108)] = 2665,
+  [SMALL_STATE(109)] = 2679,
+  [SMALL_STATE(110)] = 2693,
+  [SMALL_STATE(111)] = 2707,
+  [SMALL_STATE(112)] = 2721,
+  [SMALL_STATE(113)] = 2735,
+  [SMALL_STATE(114)] = 2749,
+  [SMALL_STATE(115)] = 2763,
+  [SMALL_STATE(116)] = 2777,
+  [SMALL_STATE(117)] = 2791,
+  [SMALL_STATE(118)] = 2805,
+  [SMALL_STATE(119)] = 2819,
+  [SMALL_STATE(120)] = 2833,
+  [SMALL_STATE(121)] = 2847,
+  [SMALL_STATE(122)] = 2861,
+  [SMALL_STATE(123)] = 2874,
+  [SMALL_STATE(124)] = 2887,
+  [SMALL_STATE(125)] = 2900,
+  [SMALL_STATE(126)] = 2913,
+  [SMALL_STATE(127)] = 2926,
+  [SMALL_STATE(128)] = 2939,
+  [SMALL_STATE(129)] = 2952,
+  [SMALL_STATE(130)] = 2965,
+  [SMALL_STATE(131)] = 2978,
+  [SMALL_STATE(132)] = 2991,
+  [SMALL_STATE(133)] = 3004,
+  [SMALL_STATE(134)] = 3017,
+  [SMALL_STATE(135)] = 3030,
+  [SMALL_STATE(136)] = 3043,
+  [SMALL_STATE(137)] = 3056,
+  [SMALL_STATE(138)] = 3066,
+  [SMALL_STATE(139)] = 3076,
+  [SMALL_STATE(140)] = 3086,
+  [SMALL_STATE(141)] = 3096,
+  [SMALL_STATE(142)] = 3106,
+  [SMALL_STATE(143)] = 3114,
+  [SMALL_STATE(144)] = 3124,
+  [SMALL_STATE(145)] = 3134,
+  [SMALL_STATE(146)] = 3142,
+  [SMALL_STATE(147)] = 3150,
+  [SMALL_STATE(148)] = 3158,
+  [SMALL_STATE(149)] = 3168,
+  [SMALL_STATE(150)] = 3176,
+  [SMALL_STATE(151)] = 3186,
+  [SMALL_STATE(152)] = 3196,
+  [SMALL_STATE(153)] = 3204,
+  [SMALL_STATE(154)] = 3212,
+  [SMALL_STATE(155)] = 3222,
+  [SMALL_STATE(156)] = 3230,
+  [SMALL_STATE(157)] = 3240,
+  [SMALL_STATE(158)] = 3250,
+  [SMALL_STATE(159)] = 3260,
+  [SMALL_STATE(160)] = 3270,
+  [SMALL_STATE(161)] = 3280,
+  [SMALL_STATE(162)] = 3287,
+  [SMALL_STATE(163)] = 3294,
+  [SMALL_STATE(164)] = 3301,
+  [SMALL_STATE(165)] = 3308,
+  [SMALL_STATE(166)] = 3315,
+  [SMALL_STATE(167)] = 3322,
+  [SMALL_STATE(168)] = 3329,
+  [SMALL_STATE(169)] = 3336,
+  [SMALL_STATE(170)] = 3343,
+  [SMALL_STATE(171)] = 3350,
+  [SMALL_STATE(172)] = 3357,
+  [SMALL_STATE(173)] = 3364,
+  [SMALL_STATE(174)] = 3371,
+  [SMALL_STATE(175)] = 3378,
+  [SMALL_STATE(176)] = 3385,
+  [SMALL_STATE(177)] = 3392,
+  [SMALL_STATE(178)] = 3399,
+  [SMALL_STATE(179)] = 3406,
+  [SMALL_STATE(180)] = 3413,
+  [SMALL_STATE(181)] = 3420,
+  [SMALL_STATE(182)] = 3427,
+  [SMALL_STATE(183)] = 3434,
+  [SMALL_STATE(184)] = 3441,
+  [SMALL_STATE(185)] = 3448,
+  [SMALL_STATE(186)] = 3455,
+  [SMALL_STATE(187)] = 3462,
+  [SMALL_STATE(188)] = 3469,
+  [SMALL_STATE(189)] = 3476,
+  [SMALL_STATE(190)] = 3483,
+  [SMALL_STATE(191)] = 3490,
+  [SMALL_STATE(192)] = 3497,
+  [SMALL_STATE(193)] = 3504,
+  [SMALL_STATE(194)] = 3511,
+  [SMALL_STATE(195)] = 3518,
+  [SMALL_STATE(196)] = 3525,
+  [SMALL_STATE(197)] = 3532,
+  [SMALL_STATE(198)] = 3539,
+  [SMALL_STATE(199)] = 3546,
+  [SMALL_STATE(200)] = 3553,
+  [SMALL_STATE(201)] = 3560,
+  [SMALL_STATE(202)] = 3567,
+  [SMALL_STATE(203)] = 3574,
+  [SMALL_STATE(204)] = 3581,
+  [SMALL_STATE(205)] = 3588,
+  [SMALL_STATE(206)] = 3595,
+  [SMALL_STATE(207)] = 3602,
+  [SMALL_STATE(208)] = 3609,
+  [SMALL_STATE(209)] = 3616,
+  [SMALL_STATE(210)] = 3623,
+  [SMALL_STATE(211)] = 3630,
+  [SMALL_STATE(212)] = 3637,
+  [SMALL_STATE(213)] = 3644,
+  [SMALL_STATE(214)] = 3651,
+  [SMALL_STATE(215)] = 3658,
+  [SMALL_STATE(216)] = 3665,
 };
 
 static const TSParseActionEntry ts_parse_actions[] = {
   [0] = {.entry = {.count = 0, .reusable = false}},
   [1] = {.entry = {.count = 1, .reusable = false}}, RECOVER(),
   [3] = {.entry = {.count = 1, .reusable = true}}, SHIFT_EXTRA(),
-  [5] = {.entry = {.count = 1, .reusable = true}}, SHIFT(196),
+  [5] = {.entry = {.count = 1, .reusable = true}}, SHIFT(176),
   [7] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_unit_repeat1, 2, 0, 0),
-  [9] = {.entry = {.count = 2, .reusable = false}}, REDUCE(aux_sym_unit_repeat1, 2, 0, 0), SHIFT_REPEAT(161),
+  [9] = {.entry = {.count = 2, .reusable = false}}, REDUCE(aux_sym_unit_repeat1, 2, 0, 0), SHIFT_REPEAT(194),
   [12] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_unit, 1, 0, 0),
-  [14] = {.entry = {.count = 1, .reusable = false}}, SHIFT(161),
+  [14] = {.entry = {.count = 1, .reusable = false}}, SHIFT(194),
   [16] = {.entry = {.count = 1, .reusable = true}}, SHIFT(9),
   [18] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_unit, 2, 0, 0),
   [20] = {.entry = {.count = 1, .reusable = true}}, SHIFT(8),
@@ -5794,280 +5972,287 @@ static const TSParseActionEntry ts_parse_actions[] = {
   [28] = {.entry = {.count = 1, .reusable = false}}, REDUCE(aux_sym_unit_repeat1, 2, 0, 0),
   [30] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_quantity, 2, 0, 0),
   [32] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_unit, 3, 0, 0),
-  [34] = {.entry = {.count = 1, .reusable = true}}, SHIFT(208),
-  [36] = {.entry = {.count = 1, .reusable = true}}, SHIFT(170),
-  [38] = {.entry = {.count = 1, .reusable = true}}, SHIFT(207),
-  [40] = {.entry = {.count = 1, .reusable = true}}, SHIFT(100),
-  [42] = {.entry = {.count = 1, .reusable = true}}, SHIFT(199),
-  [44] = {.entry = {.count = 1, .reusable = true}}, SHIFT(158),
-  [46] = {.entry = {.count = 1, .reusable = true}}, SHIFT(182),
-  [48] = {.entry = {.count = 1, .reusable = true}}, SHIFT(189),
-  [50] = {.entry = {.count = 1, .reusable = true}}, SHIFT(107),
-  [52] = {.entry = {.count = 1, .reusable = true}}, SHIFT(164),
-  [54] = {.entry = {.count = 1, .reusable = true}}, SHIFT(82),
-  [56] = {.entry = {.count = 1, .reusable = true}}, SHIFT(114),
-  [58] = {.entry = {.count = 1, .reusable = true}}, SHIFT(197),
-  [60] = {.entry = {.count = 1, .reusable = true}}, SHIFT(157),
-  [62] = {.entry = {.count = 1, .reusable = true}}, SHIFT(172),
-  [64] = {.entry = {.count = 1, .reusable = true}}, SHIFT(173),
-  [66] = {.entry = {.count = 1, .reusable = true}}, SHIFT(193),
+  [34] = {.entry = {.count = 1, .reusable = true}}, SHIFT(193),
+  [36] = {.entry = {.count = 1, .reusable = true}}, SHIFT(212),
+  [38] = {.entry = {.count = 1, .reusable = true}}, SHIFT(213),
+  [40] = {.entry = {.count = 1, .reusable = true}}, SHIFT(114),
+  [42] = {.entry = {.count = 1, .reusable = true}}, SHIFT(170),
+  [44] = {.entry = {.count = 1, .reusable = true}}, SHIFT(216),
+  [46] = {.entry = {.count = 1, .reusable = true}}, SHIFT(191),
+  [48] = {.entry = {.count = 1, .reusable = true}}, SHIFT(198),
+  [50] = {.entry = {.count = 1, .reusable = true}}, SHIFT(98),
+  [52] = {.entry = {.count = 1, .reusable = true}}, SHIFT(177),
+  [54] = {.entry = {.count = 1, .reusable = true}}, SHIFT(90),
+  [56] = {.entry = {.count = 1, .reusable = true}}, SHIFT(107),
+  [58] = {.entry = {.count = 1, .reusable = true}}, SHIFT(178),
+  [60] = {.entry = {.count = 1, .reusable = true}}, SHIFT(187),
+  [62] = {.entry = {.count = 1, .reusable = true}}, SHIFT(201),
+  [64] = {.entry = {.count = 1, .reusable = true}}, SHIFT(204),
+  [66] = {.entry = {.count = 1, .reusable = true}}, SHIFT(182),
   [68] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0),
-  [70] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(170),
-  [73] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(207),
-  [76] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(100),
-  [79] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(199),
-  [82] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(158),
-  [85] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(182),
-  [88] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(189),
-  [91] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(107),
-  [94] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(164),
-  [97] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(82),
-  [100] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(114),
-  [103] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(197),
-  [106] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(157),
-  [109] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(172),
-  [112] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(173),
-  [115] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(193),
-  [118] = {.entry = {.count = 1, .reusable = true}}, SHIFT(194),
+  [70] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(212),
+  [73] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(213),
+  [76] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(114),
+  [79] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(170),
+  [82] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(216),
+  [85] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(191),
+  [88] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(198),
+  [91] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(98),
+  [94] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(177),
+  [97] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(90),
+  [100] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(107),
+  [103] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(178),
+  [106] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(187),
+  [109] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(201),
+  [112] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(204),
+  [115] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_mission_repeat1, 2, 0, 0), SHIFT_REPEAT(182),
+  [118] = {.entry = {.count = 1, .reusable = true}}, SHIFT(190),
   [120] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_comparison, 3, 0, 13),
   [122] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 2, 0, 5),
-  [124] = {.entry = {.count = 1, .reusable = true}}, SHIFT(91),
+  [124] = {.entry = {.count = 1, .reusable = true}}, SHIFT(113),
   [126] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 2, 0, 4),
-  [128] = {.entry = {.count = 1, .reusable = true}}, SHIFT(105),
+  [128] = {.entry = {.count = 1, .reusable = true}}, SHIFT(121),
   [130] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym__margin, 2, 0, 6),
   [132] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym__dwell, 2, 0, 7),
-  [134] = {.entry = {.count = 1, .reusable = true}}, SHIFT(52),
-  [136] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 4, 0, 1),
-  [138] = {.entry = {.count = 1, .reusable = true}}, SHIFT(24),
-  [140] = {.entry = {.count = 1, .reusable = true}}, SHIFT(27),
-  [142] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 3, 0, 8),
-  [144] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 3, 0, 9),
-  [146] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 1, 0, 12),
-  [148] = {.entry = {.count = 1, .reusable = true}}, SHIFT(120),
+  [134] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 3, 0, 9),
+  [136] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_takeover, 3, 0, 8),
+  [138] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 1, 0, 12),
+  [140] = {.entry = {.count = 1, .reusable = true}}, SHIFT(127),
+  [142] = {.entry = {.count = 1, .reusable = true}}, SHIFT(52),
+  [144] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 4, 0, 1),
+  [146] = {.entry = {.count = 1, .reusable = true}}, SHIFT(24),
+  [148] = {.entry = {.count = 1, .reusable = true}}, SHIFT(27),
   [150] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_blend, 2, 0, 0),
-  [152] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 5, 0, 12),
+  [152] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 4, 0, 12),
   [154] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 5, 0, 1),
   [156] = {.entry = {.count = 1, .reusable = true}}, SHIFT(28),
-  [158] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 4, 0, 12),
+  [158] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_potential, 5, 0, 12),
   [160] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_final, 2, 0, 1),
-  [162] = {.entry = {.count = 1, .reusable = true}}, SHIFT(45),
+  [162] = {.entry = {.count = 1, .reusable = true}}, SHIFT(40),
   [164] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 6, 0, 1),
-  [166] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_scene, 2, 0, 2),
-  [168] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_control, 2, 0, 3),
-  [170] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_param, 4, 0, 11),
-  [172] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_contact, 3, 0, 0),
-  [174] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_robot, 2, 0, 2),
-  [176] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task_body, 2, 0, 0),
-  [178] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_weight, 2, 0, 3),
-  [180] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_operational, 2, 0, 3),
-  [182] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_actuator_period, 3, 0, 0),
-  [184] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task, 3, 0, 1),
-  [186] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task_body, 3, 0, 0),
-  [188] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint_block, 2, 0, 0),
-  [190] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint_block, 3, 0, 0),
-  [192] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_alpha_max, 2, 0, 0),
-  [194] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_final, 3, 0, 10),
-  [196] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_slow_down, 3, 0, 0),
-  [198] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 7, 0, 1),
-  [200] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_period, 2, 0, 0),
-  [202] = {.entry = {.count = 1, .reusable = true}}, SHIFT(34),
-  [204] = {.entry = {.count = 1, .reusable = true}}, SHIFT(154),
-  [206] = {.entry = {.count = 1, .reusable = true}}, SHIFT(50),
-  [208] = {.entry = {.count = 1, .reusable = true}}, SHIFT(103),
-  [210] = {.entry = {.count = 1, .reusable = true}}, SHIFT(210),
-  [212] = {.entry = {.count = 1, .reusable = true}}, SHIFT(200),
-  [214] = {.entry = {.count = 1, .reusable = true}}, SHIFT(180),
-  [216] = {.entry = {.count = 1, .reusable = true}}, SHIFT(57),
-  [218] = {.entry = {.count = 1, .reusable = true}}, SHIFT(40),
-  [220] = {.entry = {.count = 1, .reusable = true}}, SHIFT(51),
-  [222] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0),
-  [224] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(154),
-  [227] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(51),
-  [230] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(103),
-  [233] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(210),
-  [236] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(200),
-  [239] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(180),
-  [242] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(57),
-  [245] = {.entry = {.count = 1, .reusable = true}}, SHIFT(42),
-  [247] = {.entry = {.count = 1, .reusable = true}}, SHIFT(98),
-  [249] = {.entry = {.count = 1, .reusable = true}}, SHIFT(186),
-  [251] = {.entry = {.count = 1, .reusable = true}}, SHIFT(188),
-  [253] = {.entry = {.count = 1, .reusable = true}}, SHIFT(108),
-  [255] = {.entry = {.count = 1, .reusable = true}}, SHIFT(43),
-  [257] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0),
-  [259] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(107),
-  [262] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(114),
-  [265] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(98),
-  [268] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(186),
-  [271] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(188),
-  [274] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(108),
-  [277] = {.entry = {.count = 1, .reusable = false}}, SHIFT(85),
-  [279] = {.entry = {.count = 1, .reusable = false}}, SHIFT(88),
-  [281] = {.entry = {.count = 1, .reusable = true}}, SHIFT(56),
-  [283] = {.entry = {.count = 1, .reusable = false}}, SHIFT(55),
-  [285] = {.entry = {.count = 1, .reusable = false}}, SHIFT(86),
-  [287] = {.entry = {.count = 1, .reusable = false}}, SHIFT(135),
-  [289] = {.entry = {.count = 1, .reusable = false}}, SHIFT(116),
-  [291] = {.entry = {.count = 1, .reusable = false}}, SHIFT(101),
-  [293] = {.entry = {.count = 1, .reusable = false}}, SHIFT(81),
-  [295] = {.entry = {.count = 1, .reusable = false}}, SHIFT(84),
-  [297] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_push, 7, 0, 20),
-  [299] = {.entry = {.count = 1, .reusable = true}}, SHIFT(190),
-  [301] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 2, 0, 14),
-  [303] = {.entry = {.count = 1, .reusable = true}}, SHIFT(95),
-  [305] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 6, 0, 18),
-  [307] = {.entry = {.count = 1, .reusable = true}}, SHIFT(104),
-  [309] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_push, 8, 0, 20),
-  [311] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_bounds, 13, 0, 0),
-  [313] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 6, 0, 0),
-  [315] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_trapezoid, 2, 0, 0),
-  [317] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 4, 0, 0),
-  [319] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_teleop, 4, 0, 15),
-  [321] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_transition, 4, 0, 16),
-  [323] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_ignore, 2, 0, 14),
-  [325] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_transition, 6, 0, 19),
-  [327] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 7, 0, 0),
-  [329] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 8, 0, 18),
-  [331] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 9, 0, 21),
-  [333] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_bounds, 7, 0, 0),
-  [335] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_gains, 8, 0, 0),
-  [337] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_activate, 3, 0, 0),
-  [339] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_filter_gain, 2, 0, 0),
-  [341] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_release, 3, 0, 0),
-  [343] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_gain, 2, 0, 0),
-  [345] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_or, 3, 0, 0),
-  [347] = {.entry = {.count = 1, .reusable = true}}, SHIFT(59),
-  [349] = {.entry = {.count = 1, .reusable = false}}, SHIFT(44),
-  [351] = {.entry = {.count = 1, .reusable = true}}, SHIFT(5),
-  [353] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_parenthesized, 3, 0, 0),
-  [355] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_and, 3, 0, 0),
-  [357] = {.entry = {.count = 1, .reusable = false}}, SHIFT(149),
-  [359] = {.entry = {.count = 1, .reusable = true}}, SHIFT(149),
-  [361] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_not, 2, 0, 0),
-  [363] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_signal, 2, 0, 0),
-  [365] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_contact_guard, 1, 0, 0),
-  [367] = {.entry = {.count = 1, .reusable = true}}, SHIFT(143),
-  [369] = {.entry = {.count = 1, .reusable = true}}, SHIFT(134),
-  [371] = {.entry = {.count = 1, .reusable = true}}, SHIFT(32),
-  [373] = {.entry = {.count = 1, .reusable = true}}, SHIFT(16),
-  [375] = {.entry = {.count = 1, .reusable = true}}, SHIFT(121),
-  [377] = {.entry = {.count = 1, .reusable = true}}, SHIFT(140),
-  [379] = {.entry = {.count = 1, .reusable = true}}, SHIFT(169),
-  [381] = {.entry = {.count = 1, .reusable = true}}, SHIFT(176),
-  [383] = {.entry = {.count = 1, .reusable = true}}, SHIFT(171),
-  [385] = {.entry = {.count = 1, .reusable = true}}, SHIFT(80),
-  [387] = {.entry = {.count = 1, .reusable = true}}, SHIFT(37),
-  [389] = {.entry = {.count = 1, .reusable = true}}, SHIFT(48),
-  [391] = {.entry = {.count = 1, .reusable = true}}, SHIFT(97),
-  [393] = {.entry = {.count = 1, .reusable = true}}, SHIFT(183),
-  [395] = {.entry = {.count = 1, .reusable = true}}, SHIFT(58),
-  [397] = {.entry = {.count = 1, .reusable = true}}, SHIFT(151),
-  [399] = {.entry = {.count = 1, .reusable = true}}, SHIFT(179),
-  [401] = {.entry = {.count = 1, .reusable = true}}, SHIFT(73),
-  [403] = {.entry = {.count = 1, .reusable = true}}, SHIFT(17),
-  [405] = {.entry = {.count = 1, .reusable = true}}, SHIFT(153),
-  [407] = {.entry = {.count = 1, .reusable = true}}, SHIFT(22),
-  [409] = {.entry = {.count = 1, .reusable = true}}, SHIFT(78),
-  [411] = {.entry = {.count = 1, .reusable = true}}, SHIFT(156),
-  [413] = {.entry = {.count = 1, .reusable = true}}, SHIFT(31),
-  [415] = {.entry = {.count = 1, .reusable = true}}, SHIFT(203),
-  [417] = {.entry = {.count = 1, .reusable = true}}, SHIFT(206),
-  [419] = {.entry = {.count = 1, .reusable = true}}, SHIFT(209),
-  [421] = {.entry = {.count = 1, .reusable = true}}, SHIFT(13),
-  [423] = {.entry = {.count = 1, .reusable = true}}, SHIFT(83),
-  [425] = {.entry = {.count = 1, .reusable = true}}, SHIFT(181),
-  [427] = {.entry = {.count = 1, .reusable = false}}, SHIFT(144),
-  [429] = {.entry = {.count = 1, .reusable = false}}, SHIFT(177),
-  [431] = {.entry = {.count = 1, .reusable = true}}, SHIFT(118),
-  [433] = {.entry = {.count = 1, .reusable = true}}, SHIFT(23),
-  [435] = {.entry = {.count = 1, .reusable = false}}, SHIFT(129),
-  [437] = {.entry = {.count = 1, .reusable = true}}, SHIFT(93),
-  [439] = {.entry = {.count = 1, .reusable = true}}, SHIFT(124),
-  [441] = {.entry = {.count = 1, .reusable = true}}, SHIFT(137),
-  [443] = {.entry = {.count = 1, .reusable = true}}, SHIFT(138),
-  [445] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_potential_repeat1, 2, 0, 0), SHIFT_REPEAT(118),
-  [448] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_potential_repeat1, 2, 0, 0),
-  [450] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_point, 3, 0, 0),
-  [452] = {.entry = {.count = 1, .reusable = true}}, SHIFT(127),
-  [454] = {.entry = {.count = 1, .reusable = true}}, SHIFT(146),
-  [456] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_point, 4, 0, 0),
-  [458] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_point_repeat1, 2, 0, 0), SHIFT_REPEAT(93),
-  [461] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_point_repeat1, 2, 0, 0),
-  [463] = {.entry = {.count = 1, .reusable = true}}, SHIFT(25),
-  [465] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_direction_repeat1, 2, 0, 0), SHIFT_REPEAT(137),
-  [468] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_direction_repeat1, 2, 0, 0),
-  [470] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_move_repeat1, 2, 0, 0), SHIFT_REPEAT(143),
-  [473] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_move_repeat1, 2, 0, 0),
-  [475] = {.entry = {.count = 1, .reusable = true}}, SHIFT(155),
-  [477] = {.entry = {.count = 1, .reusable = true}}, SHIFT(167),
-  [479] = {.entry = {.count = 1, .reusable = true}}, SHIFT(85),
-  [481] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 4, 0, 17),
-  [483] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 4, 0, 0),
-  [485] = {.entry = {.count = 1, .reusable = true}}, SHIFT(92),
-  [487] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 5, 0, 0),
-  [489] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_operator, 1, 0, 0),
-  [491] = {.entry = {.count = 1, .reusable = true}}, SHIFT(21),
-  [493] = {.entry = {.count = 1, .reusable = true}}, SHIFT(49),
-  [495] = {.entry = {.count = 1, .reusable = true}}, SHIFT(198),
-  [497] = {.entry = {.count = 1, .reusable = true}}, SHIFT(75),
-  [499] = {.entry = {.count = 1, .reusable = true}}, SHIFT(141),
-  [501] = {.entry = {.count = 1, .reusable = true}}, SHIFT(178),
-  [503] = {.entry = {.count = 1, .reusable = true}}, SHIFT(202),
-  [505] = {.entry = {.count = 1, .reusable = true}}, SHIFT(185),
-  [507] = {.entry = {.count = 1, .reusable = true}}, SHIFT(30),
-  [509] = {.entry = {.count = 1, .reusable = true}}, SHIFT(174),
-  [511] = {.entry = {.count = 1, .reusable = true}}, SHIFT(175),
-  [513] = {.entry = {.count = 1, .reusable = true}}, SHIFT(6),
-  [515] = {.entry = {.count = 1, .reusable = true}}, SHIFT(62),
-  [517] = {.entry = {.count = 1, .reusable = true}}, SHIFT(71),
-  [519] = {.entry = {.count = 1, .reusable = true}}, SHIFT(139),
-  [521] = {.entry = {.count = 1, .reusable = true}}, SHIFT(159),
-  [523] = {.entry = {.count = 1, .reusable = true}}, SHIFT(160),
-  [525] = {.entry = {.count = 1, .reusable = true}}, SHIFT(96),
-  [527] = {.entry = {.count = 1, .reusable = true}},  ACCEPT_INPUT(),
-  [529] = {.entry = {.count = 1, .reusable = true}}, SHIFT(162),
-  [531] = {.entry = {.count = 1, .reusable = true}}, SHIFT(33),
-  [533] = {.entry = {.count = 1, .reusable = true}}, SHIFT(163),
-  [535] = {.entry = {.count = 1, .reusable = true}}, SHIFT(191),
-  [537] = {.entry = {.count = 1, .reusable = true}}, SHIFT(152),
-  [539] = {.entry = {.count = 1, .reusable = true}}, SHIFT(102),
-  [541] = {.entry = {.count = 1, .reusable = true}}, SHIFT(60),
-  [543] = {.entry = {.count = 1, .reusable = true}}, SHIFT(187),
-  [545] = {.entry = {.count = 1, .reusable = true}}, SHIFT(117),
-  [547] = {.entry = {.count = 1, .reusable = true}}, SHIFT(201),
-  [549] = {.entry = {.count = 1, .reusable = true}}, SHIFT(204),
-  [551] = {.entry = {.count = 1, .reusable = true}}, SHIFT(70),
-  [553] = {.entry = {.count = 1, .reusable = true}}, SHIFT(136),
-  [555] = {.entry = {.count = 1, .reusable = true}}, SHIFT(36),
-  [557] = {.entry = {.count = 1, .reusable = true}}, SHIFT(69),
-  [559] = {.entry = {.count = 1, .reusable = true}}, SHIFT(10),
-  [561] = {.entry = {.count = 1, .reusable = true}}, SHIFT(110),
-  [563] = {.entry = {.count = 1, .reusable = true}}, SHIFT(142),
-  [565] = {.entry = {.count = 1, .reusable = true}}, SHIFT(106),
-  [567] = {.entry = {.count = 1, .reusable = true}}, SHIFT(147),
-  [569] = {.entry = {.count = 1, .reusable = true}}, SHIFT(35),
-  [571] = {.entry = {.count = 1, .reusable = true}}, SHIFT(195),
-  [573] = {.entry = {.count = 1, .reusable = true}}, SHIFT(150),
-  [575] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_source_file, 1, 0, 0),
-  [577] = {.entry = {.count = 1, .reusable = true}}, SHIFT(26),
-  [579] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_mission, 5, 0, 1),
-  [581] = {.entry = {.count = 1, .reusable = true}}, SHIFT(109),
-  [583] = {.entry = {.count = 1, .reusable = true}}, SHIFT(184),
-  [585] = {.entry = {.count = 1, .reusable = true}}, SHIFT(90),
-  [587] = {.entry = {.count = 1, .reusable = true}}, SHIFT(111),
-  [589] = {.entry = {.count = 1, .reusable = true}}, SHIFT(99),
-  [591] = {.entry = {.count = 1, .reusable = true}}, SHIFT(61),
-  [593] = {.entry = {.count = 1, .reusable = true}}, SHIFT(165),
-  [595] = {.entry = {.count = 1, .reusable = true}}, SHIFT(112),
-  [597] = {.entry = {.count = 1, .reusable = true}}, SHIFT(205),
-  [599] = {.entry = {.count = 1, .reusable = true}}, SHIFT(166),
-  [601] = {.entry = {.count = 1, .reusable = true}}, SHIFT(113),
-  [603] = {.entry = {.count = 1, .reusable = true}}, SHIFT(76),
-  [605] = {.entry = {.count = 1, .reusable = true}}, SHIFT(29),
-  [607] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_mission, 4, 0, 1),
-  [609] = {.entry = {.count = 1, .reusable = true}}, SHIFT(64),
-  [611] = {.entry = {.count = 1, .reusable = true}}, SHIFT(211),
-  [613] = {.entry = {.count = 1, .reusable = true}}, SHIFT(145),
+  [166] = {.entry = {.count = 1, .reusable = true}}, SHIFT(51),
+  [168] = {.entry = {.count = 1, .reusable = true}}, SHIFT(156),
+  [170] = {.entry = {.count = 1, .reusable = true}}, SHIFT(31),
+  [172] = {.entry = {.count = 1, .reusable = true}}, SHIFT(109),
+  [174] = {.entry = {.count = 1, .reusable = true}}, SHIFT(196),
+  [176] = {.entry = {.count = 1, .reusable = true}}, SHIFT(197),
+  [178] = {.entry = {.count = 1, .reusable = true}}, SHIFT(206),
+  [180] = {.entry = {.count = 1, .reusable = true}}, SHIFT(94),
+  [182] = {.entry = {.count = 1, .reusable = true}}, SHIFT(57),
+  [184] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0),
+  [186] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(156),
+  [189] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(30),
+  [192] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(109),
+  [195] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(196),
+  [198] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(197),
+  [201] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(206),
+  [204] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(94),
+  [207] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_task_body_repeat1, 2, 0, 0), SHIFT_REPEAT(57),
+  [210] = {.entry = {.count = 1, .reusable = true}}, SHIFT(33),
+  [212] = {.entry = {.count = 1, .reusable = true}}, SHIFT(30),
+  [214] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_operational, 2, 0, 3),
+  [216] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task_body, 3, 0, 0),
+  [218] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_slow_down, 3, 0, 0),
+  [220] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_contact, 3, 0, 0),
+  [222] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_weight, 2, 0, 3),
+  [224] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_scene, 2, 0, 2),
+  [226] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task, 3, 0, 1),
+  [228] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_period, 2, 0, 0),
+  [230] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_final, 3, 0, 10),
+  [232] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_control, 2, 0, 3),
+  [234] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint_block, 2, 0, 0),
+  [236] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint, 7, 0, 1),
+  [238] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_param, 4, 0, 11),
+  [240] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_alpha_max, 2, 0, 0),
+  [242] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_robot, 2, 0, 2),
+  [244] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_constraint_block, 3, 0, 0),
+  [246] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_actuator_period, 3, 0, 0),
+  [248] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_task_body, 2, 0, 0),
+  [250] = {.entry = {.count = 1, .reusable = true}}, SHIFT(43),
+  [252] = {.entry = {.count = 1, .reusable = true}}, SHIFT(116),
+  [254] = {.entry = {.count = 1, .reusable = true}}, SHIFT(183),
+  [256] = {.entry = {.count = 1, .reusable = true}}, SHIFT(188),
+  [258] = {.entry = {.count = 1, .reusable = true}}, SHIFT(120),
+  [260] = {.entry = {.count = 1, .reusable = true}}, SHIFT(49),
+  [262] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0),
+  [264] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(98),
+  [267] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(107),
+  [270] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(116),
+  [273] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(183),
+  [276] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(188),
+  [279] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_constraint_block_repeat1, 2, 0, 0), SHIFT_REPEAT(120),
+  [282] = {.entry = {.count = 1, .reusable = false}}, SHIFT(87),
+  [284] = {.entry = {.count = 1, .reusable = false}}, SHIFT(93),
+  [286] = {.entry = {.count = 1, .reusable = true}}, SHIFT(55),
+  [288] = {.entry = {.count = 1, .reusable = false}}, SHIFT(56),
+  [290] = {.entry = {.count = 1, .reusable = false}}, SHIFT(122),
+  [292] = {.entry = {.count = 1, .reusable = false}}, SHIFT(143),
+  [294] = {.entry = {.count = 1, .reusable = false}}, SHIFT(91),
+  [296] = {.entry = {.count = 1, .reusable = false}}, SHIFT(96),
+  [298] = {.entry = {.count = 1, .reusable = false}}, SHIFT(86),
+  [300] = {.entry = {.count = 1, .reusable = false}}, SHIFT(89),
+  [302] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_point, 3, 0, 0),
+  [304] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_point, 4, 0, 0),
+  [306] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_push, 7, 0, 20),
+  [308] = {.entry = {.count = 1, .reusable = true}}, SHIFT(195),
+  [310] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 6, 0, 18),
+  [312] = {.entry = {.count = 1, .reusable = true}}, SHIFT(110),
+  [314] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 2, 0, 14),
+  [316] = {.entry = {.count = 1, .reusable = true}}, SHIFT(102),
+  [318] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_carry, 2, 0, 0),
+  [320] = {.entry = {.count = 1, .reusable = true}}, SHIFT(160),
+  [322] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_carry, 4, 0, 0),
+  [324] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 4, 0, 0),
+  [326] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_bounds, 13, 0, 0),
+  [328] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_ignore, 2, 0, 14),
+  [330] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_teleop, 4, 0, 15),
+  [332] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_transition, 4, 0, 16),
+  [334] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 6, 0, 0),
+  [336] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_trapezoid, 2, 0, 0),
+  [338] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 9, 0, 21),
+  [340] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_transition, 6, 0, 19),
+  [342] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_move, 7, 0, 0),
+  [344] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_push, 8, 0, 20),
+  [346] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_use, 8, 0, 18),
+  [348] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_bounds, 7, 0, 0),
+  [350] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_gains, 8, 0, 0),
+  [352] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_filter_gain, 2, 0, 0),
+  [354] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_gain, 2, 0, 0),
+  [356] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_activate, 3, 0, 0),
+  [358] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_release, 3, 0, 0),
+  [360] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_or, 3, 0, 0),
+  [362] = {.entry = {.count = 1, .reusable = true}}, SHIFT(59),
+  [364] = {.entry = {.count = 1, .reusable = false}}, SHIFT(145),
+  [366] = {.entry = {.count = 1, .reusable = true}}, SHIFT(145),
+  [368] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_parenthesized, 3, 0, 0),
+  [370] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_and, 3, 0, 0),
+  [372] = {.entry = {.count = 1, .reusable = false}}, SHIFT(47),
+  [374] = {.entry = {.count = 1, .reusable = true}}, SHIFT(5),
+  [376] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_not, 2, 0, 0),
+  [378] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_signal, 2, 0, 0),
+  [380] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_contact_guard, 1, 0, 0),
+  [382] = {.entry = {.count = 1, .reusable = false}}, SHIFT(65),
+  [384] = {.entry = {.count = 1, .reusable = false}}, SHIFT(72),
+  [386] = {.entry = {.count = 1, .reusable = true}}, SHIFT(205),
+  [388] = {.entry = {.count = 1, .reusable = true}}, SHIFT(100),
+  [390] = {.entry = {.count = 1, .reusable = true}}, SHIFT(180),
+  [392] = {.entry = {.count = 1, .reusable = true}}, SHIFT(58),
+  [394] = {.entry = {.count = 1, .reusable = true}}, SHIFT(149),
+  [396] = {.entry = {.count = 1, .reusable = true}}, SHIFT(22),
+  [398] = {.entry = {.count = 1, .reusable = true}}, SHIFT(150),
+  [400] = {.entry = {.count = 1, .reusable = true}}, SHIFT(139),
+  [402] = {.entry = {.count = 1, .reusable = true}}, SHIFT(172),
+  [404] = {.entry = {.count = 1, .reusable = true}}, SHIFT(181),
+  [406] = {.entry = {.count = 1, .reusable = true}}, SHIFT(162),
+  [408] = {.entry = {.count = 1, .reusable = true}}, SHIFT(13),
+  [410] = {.entry = {.count = 1, .reusable = true}}, SHIFT(50),
+  [412] = {.entry = {.count = 1, .reusable = true}}, SHIFT(35),
+  [414] = {.entry = {.count = 1, .reusable = true}}, SHIFT(157),
+  [416] = {.entry = {.count = 1, .reusable = true}}, SHIFT(169),
+  [418] = {.entry = {.count = 1, .reusable = true}}, SHIFT(79),
+  [420] = {.entry = {.count = 1, .reusable = true}}, SHIFT(45),
+  [422] = {.entry = {.count = 1, .reusable = true}}, SHIFT(158),
+  [424] = {.entry = {.count = 1, .reusable = true}}, SHIFT(16),
+  [426] = {.entry = {.count = 1, .reusable = true}}, SHIFT(39),
+  [428] = {.entry = {.count = 1, .reusable = true}}, SHIFT(128),
+  [430] = {.entry = {.count = 1, .reusable = true}}, SHIFT(83),
+  [432] = {.entry = {.count = 1, .reusable = true}}, SHIFT(208),
+  [434] = {.entry = {.count = 1, .reusable = true}}, SHIFT(211),
+  [436] = {.entry = {.count = 1, .reusable = true}}, SHIFT(214),
+  [438] = {.entry = {.count = 1, .reusable = true}}, SHIFT(82),
+  [440] = {.entry = {.count = 1, .reusable = true}}, SHIFT(17),
+  [442] = {.entry = {.count = 1, .reusable = true}}, SHIFT(88),
+  [444] = {.entry = {.count = 1, .reusable = true}}, SHIFT(138),
+  [446] = {.entry = {.count = 1, .reusable = true}}, SHIFT(184),
+  [448] = {.entry = {.count = 1, .reusable = false}}, SHIFT(142),
+  [450] = {.entry = {.count = 1, .reusable = false}}, SHIFT(174),
+  [452] = {.entry = {.count = 1, .reusable = true}}, SHIFT(125),
+  [454] = {.entry = {.count = 1, .reusable = true}}, SHIFT(25),
+  [456] = {.entry = {.count = 1, .reusable = false}}, SHIFT(134),
+  [458] = {.entry = {.count = 1, .reusable = true}}, SHIFT(97),
+  [460] = {.entry = {.count = 1, .reusable = true}}, SHIFT(60),
+  [462] = {.entry = {.count = 1, .reusable = true}}, SHIFT(137),
+  [464] = {.entry = {.count = 1, .reusable = true}}, SHIFT(147),
+  [466] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_potential_repeat1, 2, 0, 0), SHIFT_REPEAT(125),
+  [469] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_potential_repeat1, 2, 0, 0),
+  [471] = {.entry = {.count = 1, .reusable = true}}, SHIFT(61),
+  [473] = {.entry = {.count = 1, .reusable = true}}, SHIFT(153),
+  [475] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_point_repeat1, 2, 0, 0), SHIFT_REPEAT(97),
+  [478] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_point_repeat1, 2, 0, 0),
+  [480] = {.entry = {.count = 1, .reusable = true}}, SHIFT(23),
+  [482] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_direction_repeat1, 2, 0, 0), SHIFT_REPEAT(137),
+  [485] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_direction_repeat1, 2, 0, 0),
+  [487] = {.entry = {.count = 2, .reusable = true}}, REDUCE(aux_sym_move_repeat1, 2, 0, 0), SHIFT_REPEAT(150),
+  [490] = {.entry = {.count = 1, .reusable = true}}, REDUCE(aux_sym_move_repeat1, 2, 0, 0),
+  [492] = {.entry = {.count = 1, .reusable = true}}, SHIFT(115),
+  [494] = {.entry = {.count = 1, .reusable = true}}, SHIFT(209),
+  [496] = {.entry = {.count = 1, .reusable = true}}, SHIFT(20),
+  [498] = {.entry = {.count = 1, .reusable = true}}, SHIFT(87),
+  [500] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_operator, 1, 0, 0),
+  [502] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 4, 0, 17),
+  [504] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 4, 0, 0),
+  [506] = {.entry = {.count = 1, .reusable = true}}, SHIFT(29),
+  [508] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_direction, 5, 0, 0),
+  [510] = {.entry = {.count = 1, .reusable = true}}, SHIFT(140),
+  [512] = {.entry = {.count = 1, .reusable = true}}, SHIFT(185),
+  [514] = {.entry = {.count = 1, .reusable = true}}, SHIFT(203),
+  [516] = {.entry = {.count = 1, .reusable = true}}, SHIFT(80),
+  [518] = {.entry = {.count = 1, .reusable = true}}, SHIFT(62),
+  [520] = {.entry = {.count = 1, .reusable = true}}, SHIFT(167),
+  [522] = {.entry = {.count = 1, .reusable = true}}, SHIFT(111),
+  [524] = {.entry = {.count = 1, .reusable = true}}, SHIFT(179),
+  [526] = {.entry = {.count = 1, .reusable = true}}, SHIFT(161),
+  [528] = {.entry = {.count = 1, .reusable = true}}, SHIFT(141),
+  [530] = {.entry = {.count = 1, .reusable = true}}, SHIFT(63),
+  [532] = {.entry = {.count = 1, .reusable = true}}, SHIFT(76),
+  [534] = {.entry = {.count = 1, .reusable = true}}, SHIFT(202),
+  [536] = {.entry = {.count = 1, .reusable = true}}, SHIFT(105),
+  [538] = {.entry = {.count = 1, .reusable = true}}, SHIFT(159),
+  [540] = {.entry = {.count = 1, .reusable = true}}, SHIFT(168),
+  [542] = {.entry = {.count = 1, .reusable = true}}, SHIFT(164),
+  [544] = {.entry = {.count = 1, .reusable = true}}, SHIFT(124),
+  [546] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_source_file, 1, 0, 0),
+  [548] = {.entry = {.count = 1, .reusable = true}}, SHIFT(189),
+  [550] = {.entry = {.count = 1, .reusable = true}}, SHIFT(154),
+  [552] = {.entry = {.count = 1, .reusable = true}}, SHIFT(106),
+  [554] = {.entry = {.count = 1, .reusable = true}}, SHIFT(108),
+  [556] = {.entry = {.count = 1, .reusable = true}}, SHIFT(71),
+  [558] = {.entry = {.count = 1, .reusable = true}}, SHIFT(192),
+  [560] = {.entry = {.count = 1, .reusable = true}}, SHIFT(26),
+  [562] = {.entry = {.count = 1, .reusable = true}}, SHIFT(144),
+  [564] = {.entry = {.count = 1, .reusable = true}}, SHIFT(146),
+  [566] = {.entry = {.count = 1, .reusable = true}}, SHIFT(199),
+  [568] = {.entry = {.count = 1, .reusable = true}}, SHIFT(165),
+  [570] = {.entry = {.count = 1, .reusable = true}}, SHIFT(163),
+  [572] = {.entry = {.count = 1, .reusable = true}}, SHIFT(148),
+  [574] = {.entry = {.count = 1, .reusable = true}}, SHIFT(10),
+  [576] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_mission, 5, 0, 1),
+  [578] = {.entry = {.count = 1, .reusable = true}}, SHIFT(32),
+  [580] = {.entry = {.count = 1, .reusable = true}}, SHIFT(112),
+  [582] = {.entry = {.count = 1, .reusable = true}}, REDUCE(sym_mission, 4, 0, 1),
+  [584] = {.entry = {.count = 1, .reusable = true}}, SHIFT(6),
+  [586] = {.entry = {.count = 1, .reusable = true}}, SHIFT(200),
+  [588] = {.entry = {.count = 1, .reusable = true}}, SHIFT(171),
+  [590] = {.entry = {.count = 1, .reusable = true}}, SHIFT(64),
+  [592] = {.entry = {.count = 1, .reusable = true}}, SHIFT(36),
+  [594] = {.entry = {.count = 1, .reusable = true}}, SHIFT(173),
+  [596] = {.entry = {.count = 1, .reusable = true}}, SHIFT(95),
+  [598] = {.entry = {.count = 1, .reusable = true}}, SHIFT(166),
+  [600] = {.entry = {.count = 1, .reusable = true}}, SHIFT(186),
+  [602] = {.entry = {.count = 1, .reusable = true}}, SHIFT(117),
+  [604] = {.entry = {.count = 1, .reusable = true}}, SHIFT(151),
+  [606] = {.entry = {.count = 1, .reusable = true}}, SHIFT(207),
+  [608] = {.entry = {.count = 1, .reusable = true}}, SHIFT(69),
+  [610] = {.entry = {.count = 1, .reusable = true}}, SHIFT(118),
+  [612] = {.entry = {.count = 1, .reusable = true}}, SHIFT(210),
+  [614] = {.entry = {.count = 1, .reusable = true}}, SHIFT(101),
+  [616] = {.entry = {.count = 1, .reusable = true}}, SHIFT(119),
+  [618] = {.entry = {.count = 1, .reusable = true}}, SHIFT(81),
+  [620] = {.entry = {.count = 1, .reusable = true}}, SHIFT(48),
+  [622] = {.entry = {.count = 1, .reusable = true}}, SHIFT(37),
+  [624] = {.entry = {.count = 1, .reusable = true}}, SHIFT(68),
+  [626] = {.entry = {.count = 1, .reusable = true}},  ACCEPT_INPUT(),
+  [628] = {.entry = {.count = 1, .reusable = true}}, SHIFT(42),
 };
 
 #ifdef __cplusplus

@@ -60,12 +60,27 @@ pub(crate) fn constraints<'m>(
     seen
 }
 
-pub(crate) const POTENTIALS: [&str; 4] = [
+pub(crate) const POTENTIALS: [&str; 6] = [
     "obstacle_distance",
     "joint_limits",
     "manipulability",
     "impact_reduction",
+    "tip_over",
+    "slip",
 ];
+
+/// The indicator a potential's thresholds compare (`None` for a name that is not one).
+pub(crate) fn indicator_of(kind: &str) -> Option<Sensor> {
+    Some(match kind {
+        "obstacle_distance" => Sensor::Distance,
+        "joint_limits" => Sensor::Margin,
+        "manipulability" => Sensor::Manipulability,
+        "impact_reduction" => Sensor::SurfaceDistance,
+        "tip_over" => Sensor::TipMargin,
+        "slip" => Sensor::SlipMargin,
+        _ => return None,
+    })
+}
 
 /// A constraint's potential, arguments, gain, thresholds (hysteresis) and blend time.
 pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
@@ -74,7 +89,15 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
     let bad_arg = |span: Span, msg: String, help: &str| {
         crate::codes::check::bad_argument(msg, span, help.to_string())
     };
-    let indicator = match kind {
+    let Some(indicator) = indicator_of(kind) else {
+        out.push(crate::codes::check::unknown_potential(
+            kind,
+            &POTENTIALS,
+            p.kind.span,
+        ));
+        return;
+    };
+    match kind {
         "obstacle_distance" => {
             match p.args.as_slice() {
                 [] => {}
@@ -91,7 +114,6 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                     p.span,
                 ));
             }
-            Sensor::Distance
         }
         "joint_limits" => {
             for a in &p.args {
@@ -103,7 +125,6 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                     ));
                 }
             }
-            Sensor::Margin
         }
         "manipulability" => {
             if let Some(a) = p.args.first() {
@@ -113,28 +134,29 @@ pub(crate) fn constraint(c: &Constraint, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic
                     "write `manipulability`",
                 ));
             }
-            Sensor::Manipulability
         }
-        "impact_reduction" => {
-            match p.args.as_slice() {
-                [ast::Arg::Normal(d)] => direction(d, ctx, out),
-                _ => out.push(bad_arg(
-                    p.span,
-                    "`impact_reduction` takes the surface normal to reduce the impact along".into(),
-                    "write `impact_reduction(normal(board))` or `impact_reduction(normal(1, 0))`",
-                )),
+        "impact_reduction" => match p.args.as_slice() {
+            [ast::Arg::Normal(d)] => direction(d, ctx, out),
+            _ => out.push(bad_arg(
+                p.span,
+                "`impact_reduction` takes the surface normal to reduce the impact along".into(),
+                "write `impact_reduction(normal(board))` or `impact_reduction(normal(1, 0))`",
+            )),
+        },
+        "tip_over" | "slip" => {
+            if let Some(a) = p.args.first() {
+                out.push(bad_arg(
+                    arg_span(a),
+                    format!(
+                        "`{kind}` takes no argument: it weighs the whole robot's centre of mass \
+                         against the support polygon"
+                    ),
+                    &format!("write `{kind}`"),
+                ));
             }
-            Sensor::SurfaceDistance
         }
-        _ => {
-            out.push(crate::codes::check::unknown_potential(
-                kind,
-                &POTENTIALS,
-                p.kind.span,
-            ));
-            return;
-        }
-    };
+        _ => {}
+    }
     let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
     let mut activate = None;
     let mut release = None;

@@ -6,7 +6,7 @@
 //! order of the first label.
 
 mod constraints;
-pub(crate) use constraints::POTENTIALS;
+pub(crate) use constraints::{POTENTIALS, indicator_of};
 mod ctx;
 mod guards;
 mod header;

@@ -31,6 +31,7 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
     let mut pushes = Vec::new();
     let mut used: BTreeMap<&str, Span> = BTreeMap::new();
     let mut ignored: BTreeMap<&str, Span> = BTreeMap::new();
+    let mut carried: Option<Span> = None;
     for s in &t.body {
         match s {
             Statement::Move(mv) => move_stmt(mv, ctx, out),
@@ -68,6 +69,27 @@ pub(crate) fn task(t: &Task, ctx: &Ctx<'_>, out: &mut Vec<Diagnostic>) {
             Statement::Ignore(c) => {
                 known_constraint(c, ctx, out);
                 duplicate_in_task(&mut ignored, c, "ignored", out);
+            }
+            Statement::Carry(c) => {
+                if let Some(first) = carried {
+                    out.push(crate::codes::check::duplicate_item(
+                        crate::codes::check::Twice::Item { what: "carry" },
+                        c.span,
+                        first,
+                    ));
+                }
+                carried.get_or_insert(c.span);
+                if let Some(m) = &c.mass {
+                    non_negative(m, Dim::MASS, "the payload's mass", out);
+                }
+                if let Some(p) = &c.at {
+                    if p.coords.len() != 3 {
+                        out.push(crate::codes::check::payload_point(p.coords.len(), p.span));
+                    }
+                    for q in &p.coords {
+                        expect_dim(q, Dim::LENGTH, "the payload's centre of mass", out);
+                    }
+                }
             }
             Statement::Hold(_) | Statement::Transition(_) => {}
         }

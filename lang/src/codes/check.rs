@@ -1073,10 +1073,11 @@ pub fn unknown_constraint(name: &str, constraints: Option<&[&str]>, at: Span) ->
     }
 }
 
-/// `wmm::check::no_margin`: a guard reads the slip or tip-over margin of a robot whose file
-/// gives no friction coefficient, or no support polygon.
-pub fn no_margin(robot: &str, sensor: &str, at: Span) -> Diagnostic {
-    let (what, help) = if sensor == "slip_margin" {
+/// `wmm::check::no_margin`: a guard or a potential (`sensor`, as written) needs the slip or
+/// tip-over margin of a robot whose file gives no friction coefficient (`friction`), or no
+/// support polygon.
+pub fn no_margin(robot: &str, sensor: &str, friction: bool, at: Span) -> Diagnostic {
+    let (what, help) = if friction {
         (
             "no wheel's friction coefficient",
             "give the wheels' `mu` (friction with the ground) in the robot file: see \
@@ -1146,4 +1147,39 @@ pub fn unknown_param(name: &str, params: Option<&[String]>, at: Span) -> Diagnos
         Some(names) => near_or_fix(d, at, name, names.iter().map(String::as_str), declare),
         None => d.help(declare()),
     }
+}
+
+/// `wmm::check::payload_point`: a payload's centre of mass is a point of the tool frame.
+pub fn payload_point(n: usize, at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::payload_point",
+        format!("the payload's centre of mass has {n} coordinates, not 3"),
+    )
+    .label(at, "a point of the tool frame: x, y, z")
+    .help("write `carry 5 kg at (0 m, 0 m, 5 cm)`, or `carry 5 kg` for a payload at the tool point")
+}
+
+/// `wmm::check::payload_beyond_effort`: holding the payload still at the robot's home
+/// configuration takes more torque than a joint's effort limit.
+pub fn payload_beyond_effort(
+    robot: &str,
+    mass_kg: f64,
+    joint: &str,
+    needed: f64,
+    effort: f64,
+    at: Span,
+) -> Diagnostic {
+    Diagnostic::error(
+        "wmm::check::payload_beyond_effort",
+        format!(
+            "the robot `{robot}` cannot hold {mass_kg} kg: at its home configuration the joint \
+             `{joint}` needs {needed:.1} N·m against gravity, beyond its effort limit of \
+             {effort:.1} N·m"
+        ),
+    )
+    .label(at, "too heavy for the arm")
+    .help(format!(
+        "carry less, nearer the tool point, or give `{joint}` a larger `effort` in the robot file \
+         if its actuator has it"
+    ))
 }

@@ -98,6 +98,44 @@ impl ControlTick {
 
     /// The fixture of `model` at `q` in the operational space `op` among `scene`'s obstacles.
     pub fn on(model: Wmm, q: Vec<f64>, op: wmm_runtime::model::Operational, scene: &str) -> Self {
+        Self::with_default(
+            model,
+            q,
+            op,
+            scene,
+            "constraint dexterity = manipulability default",
+        )
+    }
+
+    /// [`ControlTick::new`] with the tip-over potential as the default constraint in place of
+    /// the manipulability, the tool carrying 5 kg (the obstacle not known yet: it is active).
+    pub fn tip_over() -> Self {
+        let (model, q) = robot_6r();
+        let mut f = Self::with_default(
+            model,
+            q,
+            wmm_runtime::model::Operational::Planar,
+            "Scene(obstacles: [Obstacle(name: \"o\", position: (0.6, 0.45), radius: 0.1)])",
+            "constraint stable = tip_over default",
+        );
+        f.obstacles.known.fill(false);
+        f.core.set_payload(Some(&wmm_runtime::model::Body {
+            mass: 5.0,
+            com: nalgebra::Vector3::zeros(),
+            inertia: nalgebra::Matrix3::zeros(),
+        }));
+        f
+    }
+
+    /// [`ControlTick::on`] with `default` (a constraint's declaration) beside the obstacle and
+    /// the joint limits.
+    pub fn with_default(
+        model: Wmm,
+        q: Vec<f64>,
+        op: wmm_runtime::model::Operational,
+        scene: &str,
+        default: &str,
+    ) -> Self {
         let target = match op.dim() {
             2 => "(1 m, 0.5 m)",
             3 => "(1 m, 0.5 m, 0.6 m)",
@@ -110,7 +148,7 @@ impl ControlTick {
                    activate when distance < 0.6 m release when distance > 0.8 m }}
                constraint limits = joint_limits {{
                    activate when margin < 10 deg release when margin > 20 deg }}
-               constraint dexterity = manipulability default
+               {default}
                blend 0.4 s
                task a {{ move to {target} trapezoid(vmax 0.2 m/s, amax 0.2 m/s2)
                         on done -> z }}

@@ -72,6 +72,12 @@ pub trait Backend {
         let _ = name;
         None
     }
+    /// The tool carries `payload` from now on (its frame; `None`: nothing), as a mission's
+    /// `carry` says: a simulator adds it to its dynamics; a real robot carries what it holds,
+    /// and ignores this.
+    fn set_payload(&mut self, payload: Option<&crate::model::Body>) {
+        let _ = payload;
+    }
 }
 
 /// A remote link's timing over the last cycle.

@@ -59,9 +59,11 @@ pub struct SimConfig {
     /// zero-moment point out of the support polygon) or a wheel whose friction coefficient the
     /// robot file gives needing more than μN ([`crate::dynamics::stability`]), checked at the
     /// end of each advance (each control period), under gravity. Rolling without slipping
-    /// holds until then. Off by default: an instant's ZMP out of the polygon also happens in an
-    /// impact's or a velocity step's transient that rocks a real robot without tipping it, and
-    /// the shipped contact and torque missions have such instants (docs/robot-format.md).
+    /// holds until then. Off by default, on for a mission that watches the ground
+    /// ([`SimConfig::for_mission`], `ir::Mission::watches_ground`): an instant's ZMP out of the
+    /// polygon also happens in an impact's or a velocity step's transient that rocks a real
+    /// robot without tipping it, and the shipped contact and torque missions have such
+    /// instants (docs/robot-format.md).
     pub ground: bool,
 }
 
@@ -82,6 +84,7 @@ impl SimConfig {
         let base = SimConfig::for_robot(model);
         SimConfig {
             actuator_period_s: mission.actuator_period_s.unwrap_or(base.actuator_period_s),
+            ground: mission.watches_ground(),
             ..base
         }
     }
@@ -1368,6 +1371,11 @@ impl Backend for Sim<'_> {
     }
 
     /// Zero velocity commands: the velocity loops brake the robot.
+    fn set_payload(&mut self, payload: Option<&crate::model::Body>) {
+        self.tree.set_payload(self.model, payload);
+        self.dynamics.set_bodies(&self.tree);
+    }
+
     fn stop(&mut self) -> Result<(), BackendError> {
         self.drive = Drive::Velocity;
         self.command.fill(0.0);

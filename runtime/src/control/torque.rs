@@ -294,6 +294,12 @@ fn jbar_t_force(ws: &Workspace, f: &[f64; 3], c: usize) -> f64 {
 }
 
 impl TorqueWorkspace {
+    /// The payload the tool carries from now on, in the model the torques are computed with.
+    pub fn set_payload(&mut self, model: &Wmm, payload: Option<&crate::model::Body>) {
+        self.tree.set_payload(model, payload);
+        self.dynamics.set_bodies(&self.tree);
+    }
+
     /// For `model` with m operational coordinates.
     pub fn new(model: &Wmm, m: usize) -> Result<Self, NotTorqueControllable> {
         let acts = actuators(model);

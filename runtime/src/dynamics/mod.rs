@@ -144,7 +144,18 @@ fn force_to_parent(
 
 /// Appends the arm's joints to `nodes`, the first one a child of `base` (its placement
 /// composed with the mount), each next one a child of the previous.
+/// The last chain joint's link with `payload` (in the tool frame) joined to it; `None` for an
+/// arm without joints.
+fn tool_link(model: &Wmm, payload: Option<&Body>) -> Option<Body> {
+    let last = model.arm.joints.last()?;
+    Some(match payload {
+        Some(p) => last.link.joined(p, &model.arm.tool),
+        None => last.link.clone(),
+    })
+}
+
 fn push_arm(model: &Wmm, base: Option<usize>, nodes: &mut Vec<Node>) {
+    let first = nodes.len();
     for (k, j) in model.arm.joints.iter().enumerate() {
         let (parent, placement) = if k == 0 {
             (base, model.arm.mount * j.placement)
@@ -162,6 +173,12 @@ fn push_arm(model: &Wmm, base: Option<usize>, nodes: &mut Vec<Node>) {
             body: j.link.clone(),
             armature: j.armature,
         });
+    }
+    if let (Some(last), Some(body)) = (
+        nodes.get_mut(first..).and_then(<[Node]>::last_mut),
+        tool_link(model, model.payload.as_ref()),
+    ) {
+        last.body = body;
     }
 }
 
@@ -495,6 +512,15 @@ impl Tree {
         }
     }
 
+    /// The payload the tool carries from now on (in the tool frame; `None`: nothing), on the
+    /// last link of `model`'s arm, which must be this tree's last node ([`Tree::arm`],
+    /// [`Tree::whole`]). A [`DynWorkspace`] of this tree then needs [`DynWorkspace::set_bodies`].
+    pub fn set_payload(&mut self, model: &Wmm, payload: Option<&Body>) {
+        if let (Some(last), Some(body)) = (self.nodes.last_mut(), tool_link(model, payload)) {
+            last.body = body;
+        }
+    }
+
     /// The tree node of q's coordinate `qi` (the first, for a joint with mimics).
     pub fn index_of(&self, qi: usize) -> usize {
         self.nodes_of[qi][0]
@@ -599,9 +625,14 @@ impl Tree {
         ws.transforms(self, q);
         let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(self.len());
         for (i, nd) in self.nodes.iter().enumerate() {
+            // The transforms' rotations are orthonormal to rounding (a placement's times a
+            // Rodrigues rotation): the closed-form conversion, not the iterative projection
+            // (`from_matrix`, a sixth of a stability-watching run's time).
             let local = Isometry3::from_parts(
                 nalgebra::Translation3::from(ws.pos[i]),
-                nalgebra::UnitQuaternion::from_matrix(&ws.rot[i]),
+                nalgebra::UnitQuaternion::from_rotation_matrix(
+                    &nalgebra::Rotation3::from_matrix_unchecked(ws.rot[i]),
+                ),
             );
             let pose = match nd.parent {
                 Some(p) => out[p] * local,
@@ -689,6 +720,13 @@ pub struct DynWorkspace {
 }
 
 impl DynWorkspace {
+    /// Reads the bodies of `tree` again (after [`Tree::set_payload`]), without allocating.
+    pub fn set_bodies(&mut self, tree: &Tree) {
+        for (c, nd) in self.scratch.body.iter_mut().zip(&tree.nodes) {
+            *c = Composite::of(&nd.body);
+        }
+    }
+
     pub fn new(model: &Wmm, tree: &Tree) -> Self {
         let (n, ndof) = (model.n(), model.ndof());
         let (nm, dm) = (model.n_arm(), model.delta_mob());

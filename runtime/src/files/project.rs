@@ -362,5 +362,76 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
             &crate::dynamics::Tree::whole(model),
         ),
         signals: model.sensors.signals.clone(),
+        holding: holding(model),
+    }
+}
+
+/// The arm's torques against gravity at home without a payload, and the tool's Jacobian and
+/// rotation there ([`wmm_lang::facts::Holding`]).
+fn holding(model: &Wmm) -> wmm_lang::facts::Holding {
+    let mut tree = crate::dynamics::Tree::whole(model);
+    tree.set_payload(model, None);
+    let zero = vec![0.0; model.n()];
+    let tau = tree.rnea_q(&model.home, &zero, &zero);
+    let j = model.jacobian(&model.home);
+    let r = model
+        .ee_pose(&model.home)
+        .rotation
+        .to_rotation_matrix()
+        .into_inner();
+    wmm_lang::facts::Holding {
+        gravity: tau.iter().take(model.n_arm()).copied().collect(),
+        jacobian: j
+            .column_iter()
+            .take(model.n_arm())
+            .map(|c| {
+                let mut col = [0.0; 6];
+                for (x, v) in col.iter_mut().zip(c.iter()) {
+                    *x = *v;
+                }
+                col
+            })
+            .collect(),
+        tool_rotation: [
+            [r.m11, r.m12, r.m13],
+            [r.m21, r.m22, r.m23],
+            [r.m31, r.m32, r.m33],
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// What the checker's facts say a payload asks of each arm coordinate at home is the
+    /// gravity torque of the whole body's dynamics with the payload on its last link, on every
+    /// example robot, for three payloads (at the tool point and off it).
+    #[test]
+    fn the_holding_torques_are_the_dynamics_with_the_payload() {
+        for (path, m) in crate::files::robot::example_robots() {
+            let h = super::holding(&m);
+            let zero = vec![0.0; m.n()];
+            for (mass, com) in [
+                (2.0, [0.0, 0.0, 0.0]),
+                (5.0, [0.03, -0.02, 0.05]),
+                (0.5, [0.0, 0.1, 0.0]),
+            ] {
+                let mut tree = crate::dynamics::Tree::whole(&m);
+                let body = crate::model::Body {
+                    mass,
+                    com: nalgebra::Vector3::from(com),
+                    inertia: nalgebra::Matrix3::zeros(),
+                };
+                tree.set_payload(&m, Some(&body));
+                let want = tree.rnea_q(&m.home, &zero, &zero);
+                for (k, got) in h.torques(mass, com).enumerate() {
+                    assert!(
+                        (got - want[k]).abs() < 1e-9 * (1.0 + want[k].abs()),
+                        "{}: coordinate {k}: {got} vs {}",
+                        path.display(),
+                        want[k]
+                    );
+                }
+            }
+        }
     }
 }

@@ -31,6 +31,23 @@ pub struct RobotDesc {
     /// Optional: the arm's links as capsules, for collision checks.
     #[serde(default)]
     pub collision: Option<CollisionDesc>,
+    /// Optional: what the tool carries at the start, in the tool frame (a mission's `carry`
+    /// changes it).
+    #[serde(default)]
+    pub payload: Option<PayloadDesc>,
+}
+
+/// `payload: Some(Payload(mass: 2.0, com: (0.0, 0.0, 0.05)))`: kg, the centre of mass in the
+/// tool frame (m, default the tool point), the inertia about it (kg·m², default none: a point
+/// mass).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Payload")]
+pub struct PayloadDesc {
+    pub mass: f64,
+    #[serde(default)]
+    pub com: (f64, f64, f64),
+    #[serde(default)]
+    pub inertia: Option<InertiaDesc>,
 }
 
 /// `collision: Collision(link_radius: 0.04, clearance: 0.02)`: m, the radius of the capsule
@@ -605,6 +622,30 @@ fn validate(d: &RobotDesc, src: &str, out: &mut Vec<Diagnostic>) {
             "give the platform's x, y (m), heading (rad) and each joint's value as finite numbers",
         );
     }
+    if let Some(pl) = &d.payload {
+        let (x, y, z) = pl.com;
+        if !(pl.mass >= 0.0 && finite(pl.mass) && all_finite(&[x, y, z])) {
+            bad(
+                format!(
+                    "the payload must have a mass >= 0 (at most 1e9 kg) and a finite centre of \
+                     mass, not {} kg at ({x}, {y}, {z})",
+                    pl.mass
+                ),
+                locate(src, "payload:"),
+                "give the payload's mass in kg and its centre of mass in m, in the tool frame",
+            );
+        } else if let Some(why) = pl
+            .inertia
+            .as_ref()
+            .and_then(|i| inertia_problem(i, pl.mass))
+        {
+            bad(
+                format!("the payload's inertia: {why}"),
+                locate(src, "payload:"),
+                INERTIA_HELP,
+            );
+        }
+    }
     if p.support.iter().any(|&(x, y)| !all_finite(&[x, y])) {
         bad(
             "a support point of the platform is not finite (within ±1e9)".into(),
@@ -1109,6 +1150,11 @@ fn build(
             support: d.platform.support.iter().map(|&(x, y)| [x, y]).collect(),
         },
         arm,
+        payload: d.payload.map(|p| Body {
+            mass: p.mass,
+            com: v3(p.com),
+            inertia: p.inertia.as_ref().map_or_else(Matrix3::zeros, inertia),
+        }),
         home_platform: [d.home.platform.0, d.home.platform.1, d.home.platform.2],
         home_arm: d.home.arm.clone(),
         urdf,

@@ -230,19 +230,7 @@ fn collision_radius(link: Node<'_, '_>) -> Result<Option<f64>, Diagnostic> {
 
 /// `b` expressed in a frame where `b`'s frame is at `t`, added to `a` (same frame as `a`).
 pub(crate) fn merge(a: &Body, b: &Body, t: &Isometry3<f64>) -> Body {
-    let rot = t.rotation.to_rotation_matrix();
-    let b_com = t * nalgebra::Point3::from(b.com);
-    let b_inertia = rot * b.inertia * rot.transpose();
-    let mass = a.mass + b.mass;
-    if mass == 0.0 {
-        return a.clone();
-    }
-    let com = (a.com * a.mass + b_com.coords * b.mass) / mass;
-    // Parallel axis: I about the common centre of mass.
-    let shift = |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
-    let inertia =
-        a.inertia + shift(a.mass, a.com - com) + b_inertia + shift(b.mass, b_com.coords - com);
-    Body { mass, com, inertia }
+    a.joined(b, t)
 }
 
 /// Reads the chain from `base` to `tip` in the URDF text `src`.

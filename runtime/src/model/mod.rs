@@ -59,6 +59,36 @@ pub struct Body {
     pub inertia: Matrix3<f64>,
 }
 
+impl Body {
+    /// No body: no mass, no inertia.
+    pub fn none() -> Body {
+        Body {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
+    }
+
+    /// This body and `other` rigidly joined, `other`'s frame at `at` in this one's: the mass
+    /// sum, the mass-weighted centre, the inertias about it (parallel axes).
+    pub fn joined(&self, other: &Body, at: &Isometry3<f64>) -> Body {
+        let mass = self.mass + other.mass;
+        if mass <= 0.0 {
+            return self.clone();
+        }
+        let c2 = at * nalgebra::Point3::from(other.com);
+        let com = (self.com * self.mass + c2.coords * other.mass) / mass;
+        let r2 = at.rotation.to_rotation_matrix();
+        let shift =
+            |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
+        let inertia = self.inertia
+            + shift(self.mass, self.com - com)
+            + r2.matrix() * other.inertia * r2.matrix().transpose()
+            + shift(other.mass, c2.coords - com);
+        Body { mass, com, inertia }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointKind {
     Revolute,
@@ -448,6 +478,8 @@ pub struct Parts {
     pub wheels: Vec<Wheel>,
     pub ground: Ground,
     pub arm: Arm,
+    /// The payload the tool carries at the start (the robot file's), in the tool frame.
+    pub payload: Option<Body>,
     pub home_platform: [f64; 3],
     pub home_arm: Vec<f64>,
     /// Where a URDF-armed robot's arm came from (None for a DH arm).
@@ -625,6 +657,9 @@ pub struct Wmm {
     pub wheels: Vec<Wheel>,
     pub ground: Ground,
     pub arm: Arm,
+    /// The payload the tool carries at the start (the robot file's `payload`), in the tool
+    /// frame; a mission's `carry` changes the one the run works with.
+    pub payload: Option<Body>,
     /// The configuration the robot starts in, full q.
     pub home: Vec<f64>,
     pub campion: Campion,
@@ -827,6 +862,7 @@ impl Wmm {
             wheels: parts.wheels,
             ground: parts.ground,
             arm: parts.arm,
+            payload: parts.payload,
             urdf: parts.urdf,
             home,
             campion,

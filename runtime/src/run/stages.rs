@@ -113,8 +113,8 @@ struct Margins {
 }
 
 impl Margins {
-    /// (tip margin, slip margin) at q with inputs u, `period` after the last measurement, the
-    /// force sensor reading `force` (world).
+    /// The margins at q with inputs u, `period` after the last measurement, the force sensor
+    /// reading `force` (world).
     fn measure(
         &mut self,
         model: &Wmm,
@@ -122,8 +122,8 @@ impl Margins {
         u: &[f64],
         period: f64,
         force: &[f64; 3],
-    ) -> (f64, f64) {
-        use crate::dynamics::{mbar, reduced, stability};
+    ) -> crate::dynamics::stability::Margins {
+        use crate::dynamics::{mbar, reduced};
         let udot: Vec<f64> = match &self.last_u {
             Some(last) => u.iter().zip(last).map(|(a, b)| (a - b) / period).collect(),
             None => vec![0.0; u.len()],
@@ -140,8 +140,7 @@ impl Margins {
             .svd(true, true)
             .solve(&rhs, 1e-12)
             .unwrap_or_else(|_| nalgebra::DVector::zeros(0));
-        let m = stability::margins(model, &self.tree, q, u, &udot, gamma.as_slice(), &f);
-        (m.tip, m.slip_margin().unwrap_or(f64::NAN))
+        crate::dynamics::stability::margins(model, &self.tree, q, u, &udot, gamma.as_slice(), &f)
     }
 }
 
@@ -158,7 +157,7 @@ pub(super) struct Run<'a> {
     q: Vec<f64>,
     /// The true configuration, where the backend knows it (a simulator).
     true_q: Vec<f64>,
-    /// The tip-over and slip margins, when the guards read them.
+    /// The tip-over and slip margins, when the mission watches the ground (`watches_ground`).
     margins: Option<Margins>,
     ws: Workspace,
     inertia: Option<InertiaWeight>,
@@ -191,6 +190,8 @@ pub(super) struct Run<'a> {
     /// last prediction's error where that made them grow).
     predicted: Vec<f64>,
     ahead_from: Vec<f64>,
+    /// The task entered last (its `carry` applied on entry).
+    entered: Option<&'a ir::Task>,
 }
 
 impl std::fmt::Debug for Run<'_> {
@@ -268,6 +269,7 @@ impl<'a> Run<'a> {
             direction_last: vec![0.0; ws.jbar.ncols()],
             predicted: vec![f64::NAN; model.ndof()],
             ahead_from: vec![0.0; model.ndof()],
+            entered: None,
             ws,
             inertia,
             core,
@@ -275,9 +277,7 @@ impl<'a> Run<'a> {
             torque,
             obstacles: Obstacles::new(world.scene),
             true_q: q.clone(),
-            margins: (support::reads_sensor(mission, ir::Sensor::TipMargin)
-                || support::reads_sensor(mission, ir::Sensor::SlipMargin))
-            .then(|| Margins {
+            margins: mission.watches_ground().then(|| Margins {
                 tree: Tree::whole(model),
                 last_u: None,
             }),
@@ -409,7 +409,16 @@ impl<'a> Run<'a> {
         read.force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
         read.contact = read.force > self.contact_threshold_n;
         if let Some(m) = &mut self.margins {
-            let (tip, slip) = m.measure(model, q, &self.state.u, self.mission.period_s, &f);
+            let measured = m.measure(model, q, &self.state.u, self.mission.period_s, &f);
+            // The slip potential holds the motion's tangential forces and loads.
+            self.core.hold_grip(
+                model,
+                &self.ws,
+                q,
+                &measured.tangential,
+                measured.normal.as_slice(),
+            );
+            let (tip, slip) = (measured.tip, measured.slip_margin().unwrap_or(f64::NAN));
             read.tip_margin = tip;
             read.slip_margin = slip;
             self.sample.tip_margin_m = Some(tip);
@@ -451,6 +460,14 @@ impl<'a> Run<'a> {
             Step::Ended(outcome) => return Ok(Err(Ending::Reached(outcome))),
             Step::Track(sp) => sp,
         };
+        if let Some(task) = self.exec.task()
+            && !self.entered.is_some_and(|e| std::ptr::eq(e, task))
+        {
+            self.entered = Some(task);
+            if let Some(p) = task.carry {
+                self.carry(&p);
+            }
+        }
         if self
             .config
             .interrupt
@@ -471,6 +488,29 @@ impl<'a> Run<'a> {
             return Ok(Err(Ending::TimedOut));
         }
         Ok(Ok(setpoint))
+    }
+
+    /// The tool carries `p` from now on (mass 0: nothing): in the backend (a simulator's
+    /// dynamics), the tip-over potential, the torque controller's model and the margins'.
+    fn carry(&mut self, p: &ir::Payload) {
+        let body = (p.mass_kg > 0.0).then(|| crate::model::Body {
+            mass: p.mass_kg,
+            com: nalgebra::Vector3::from(p.com_m),
+            inertia: nalgebra::Matrix3::zeros(),
+        });
+        let body = body.as_ref();
+        self.backend.set_payload(body);
+        self.core.set_payload(body);
+        if let Some(t) = &mut self.torque {
+            t.set_payload(self.model, body);
+        }
+        if let Some(m) = &mut self.margins {
+            m.tree.set_payload(self.model, body);
+        }
+        if let Some(w) = &mut self.inertia {
+            w.tree.set_payload(self.model, body);
+            w.dynamics.set_bodies(&w.tree);
+        }
     }
 
     /// Command: [`Run::compute`], then a command that is not finite is a fault, named by its

@@ -33,27 +33,6 @@ pub fn contact_threshold_n(m: &ir::Mission, model: &Wmm) -> f64 {
         .unwrap_or(ir::DEFAULT_CONTACT_THRESHOLD_N)
 }
 
-/// Whether some guard of the mission reads `sensor`.
-pub fn reads_sensor(m: &ir::Mission, sensor: ir::Sensor) -> bool {
-    m.states.iter().any(|s| {
-        let StateKind::Task(t) = &s.kind else {
-            return false;
-        };
-        t.transitions.iter().any(|tr| {
-            let mut stack = vec![&tr.guard];
-            while let Some(g) = stack.pop() {
-                match g {
-                    Guard::Compare { sensor: s, .. } if *s == sensor => return true,
-                    Guard::Not(inner) => stack.push(inner),
-                    Guard::And(v) | Guard::Or(v) => stack.extend(v),
-                    _ => {}
-                }
-            }
-            false
-        })
-    })
-}
-
 /// The names of the signals the mission's guards read, each once, in order of appearance.
 pub fn signal_names(m: &ir::Mission) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();

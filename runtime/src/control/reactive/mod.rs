@@ -23,7 +23,10 @@ use crate::{
     dynamics::ImpactWorkspace,
     model::{Wmm, kin::Workspace},
 };
-use potentials::{ManipBuffers, impact_normal, joint_limits, manipulability, obstacle_arm};
+use potentials::{
+    GripBuffers, ManipBuffers, TipBuffers, impact_normal, joint_limits, manipulability,
+    obstacle_arm, slip, tip_over,
+};
 
 /// What the core reads this tick: the time, the model, the kinematic workspace evaluated at
 /// the configuration q, and the environment. Built once per tick by the run loop.
@@ -46,6 +49,8 @@ enum Kind {
     Manipulability,
     /// Along a written normal, or a scene surface's.
     ImpactReduction(ir::Direction),
+    TipOver,
+    Slip,
 }
 
 /// The constraint a task can name, resolved.
@@ -140,6 +145,8 @@ pub struct Core {
     base: Vec<f64>,
     pub c_max: Vec<f64>,
     manip: ManipBuffers,
+    tip: TipBuffers,
+    grip: GripBuffers,
     /// The impact-reduction criterion's workspace, when a constraint needs it.
     impact: Option<Box<ImpactWorkspace>>,
     /// `alpha_max armijo`: the line search's step and trial workspace.
@@ -208,6 +215,8 @@ impl Core {
                 ),
                 Potential::Manipulability => Kind::Manipulability,
                 Potential::ImpactReduction { normal } => Kind::ImpactReduction(normal.clone()),
+                Potential::TipOver => Kind::TipOver,
+                Potential::Slip => Kind::Slip,
             };
             constraints.push(Resolved {
                 kind,
@@ -269,11 +278,45 @@ impl Core {
             base: vec![0.0; nmob],
             c_max: vec![f64::INFINITY; model.ndof()],
             manip: ManipBuffers::new(ws),
+            tip: TipBuffers::new(model),
+            grip: GripBuffers::new(model),
         })
     }
 
     pub fn name(&self, k: usize) -> &str {
         &self.names[k]
+    }
+
+    /// What the slip potential holds of the margins measured at q (`ws` evaluated there): each
+    /// wheel's tangential force and each contact point's load (N), as
+    /// [`crate::dynamics::stability::margins`] gives them.
+    pub fn hold_grip(
+        &mut self,
+        model: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        tangential: &[nalgebra::Vector2<f64>],
+        normal: &[f64],
+    ) {
+        // Only the slip potential reads it.
+        if !self.constraints.iter().any(|c| c.kind == Kind::Slip) {
+            return;
+        }
+        potentials::hold_grip(
+            model,
+            ws,
+            q,
+            &mut self.tip,
+            &mut self.grip,
+            tangential,
+            normal,
+        );
+    }
+
+    /// The payload the tool carries from now on (the tip-over potential's centre of mass
+    /// counts it), in the tool frame; `None`: nothing.
+    pub fn set_payload(&mut self, payload: Option<&crate::model::Body>) {
+        self.tip.payload = payload.cloned().unwrap_or_else(crate::model::Body::none);
     }
 
     /// The bound α_s,max of the redundancy scale (Armijo's first step under `alpha_max armijo`).
@@ -291,7 +334,13 @@ impl Core {
             model, ws, q, env, ..
         } = *now;
         // `which`: Some(false) → self.grad, Some(true) → self.grad_old, None → no gradient.
-        let (grad, grad_old, manip) = (&mut self.grad, &mut self.grad_old, &mut self.manip);
+        let (grad, grad_old, manip, tip, grip) = (
+            &mut self.grad,
+            &mut self.grad_old,
+            &mut self.manip,
+            &mut self.tip,
+            &mut self.grip,
+        );
         let impact = &mut self.impact;
         let g = match which {
             Some(false) => Some(&mut grad[..]),
@@ -323,6 +372,20 @@ impl Core {
                 let mut g = g;
                 let w = manipulability(model, ws, q, manip, g.as_deref_mut());
                 (w, g.map(|g| (g, 1.0)))
+            }
+            Kind::TipOver => {
+                // Indicator: the margin at rest; P the smoothed minus-the-margin (scale-free
+                // in the gain like the manipulability's −ln w: a unit gradient).
+                let mut g = g;
+                let (_, margin) = tip_over(model, ws, q, tip, g.as_deref_mut());
+                (margin, g.map(|g| (g, 1.0)))
+            }
+            Kind::Slip => {
+                // Indicator: the least slip margin, the tangential forces of the last
+                // measurement held; P its smoothed opposite.
+                let mut g = g;
+                let (_, margin) = slip(model, ws, q, tip, grip, g.as_deref_mut());
+                (margin, g.map(|g| (g, 1.0)))
             }
             Kind::ImpactReduction(direction) => {
                 let name = match direction {
@@ -620,6 +683,8 @@ impl Core {
             Kind::ObstacleArm => 1.0 / obstacle_arm(model, ws, env, None).max(MIN_DISTANCE_M),
             Kind::JointLimits(joints) => joint_limits(model, joints, q, None).0,
             Kind::Manipulability => -manipulability(model, ws, q, &mut self.manip, None).ln(),
+            Kind::TipOver => tip_over(model, ws, q, &mut self.tip, None).0,
+            Kind::Slip => slip(model, ws, q, &mut self.tip, &mut self.grip, None).0,
             Kind::ImpactReduction(direction) => {
                 let n = impact_normal(direction, env);
                 match self.impact.as_deref_mut() {
@@ -1116,6 +1181,226 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A configuration around `q0`: each arm coordinate within `by` of it (and its limits), the
+    /// platform moved, every castor and steerable wheel turned.
+    fn around(m: &Wmm, q0: &[f64], by: f64, rng: &mut Lcg) -> Vec<f64> {
+        let mut q = q0.to_vec();
+        for (k, j) in m
+            .arm
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.mimic.is_none())
+        {
+            let c = m.coupling(k).coord;
+            let (lo, hi) = (j.limits.lower.max(q[c] - by), j.limits.upper.min(q[c] + by));
+            q[c] = lo + (hi - lo) * (0.1 + 0.8 * rng.next());
+        }
+        let p = m.platform_index();
+        q[p] += rng.next() - 0.5;
+        q[p + 1] += rng.next() - 0.5;
+        q[p + 2] += 2.0 * rng.next() - 1.0;
+        for x in q.iter_mut().skip(m.castor_index()) {
+            *x += 2.0 * rng.next() - 1.0;
+        }
+        q
+    }
+
+    /// Central differences of `f` (evaluated on a workspace at its argument) over every
+    /// coordinate of q.
+    fn fd_all(
+        m: &Wmm,
+        ws: &Workspace,
+        q: &[f64],
+        f: &mut dyn FnMut(&Workspace, &[f64]) -> f64,
+    ) -> Vec<f64> {
+        let h = 1e-6;
+        let mut w2 = ws.clone();
+        (0..m.n())
+            .map(|k| {
+                let (mut a, mut b) = (q.to_vec(), q.to_vec());
+                a[k] += h;
+                b[k] -= h;
+                w2.evaluate(m, &a);
+                let pa = f(&w2, &a);
+                w2.evaluate(m, &b);
+                let pb = f(&w2, &b);
+                (pa - pb) / (2.0 * h)
+            })
+            .collect()
+    }
+
+    /// The tip-over potential on every example robot that stands on a support polygon, with
+    /// and without a payload, at 12 configurations each (arm joints across their range,
+    /// castors and steerable wheels turned, the platform moved): its margin is the one of
+    /// `dynamics::stability` for the robot standing still (the ZMP at rest, from the whole
+    /// tree's RNEA with the payload on its last link), its gradient over every coordinate the
+    /// central differences of P (castor and steering angles included), and the platform's
+    /// pose has none.
+    #[test]
+    fn the_tip_over_potential_s_gradient_matches_finite_differences_on_every_robot() {
+        use crate::dynamics::{Tree, stability};
+        let mut rng = Lcg(11);
+        let mut robots = 0;
+        for (path, m) in crate::files::robot::example_robots() {
+            let name = path.display().to_string();
+            let mut tree = Tree::whole(&m);
+            if !stability::has_support_polygon(&m, &tree) {
+                continue;
+            }
+            robots += 1;
+            let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+            let mut buf = TipBuffers::new(&m);
+            let payload = crate::model::Body {
+                mass: 3.0,
+                com: nalgebra::Vector3::new(0.02, -0.01, 0.05),
+                inertia: nalgebra::Matrix3::from_diagonal_element(0.01),
+            };
+            for (carry, seed) in [(None, 0), (Some(&payload), 1)] {
+                buf.payload = carry.cloned().unwrap_or_else(crate::model::Body::none);
+                tree.set_payload(&m, carry);
+                for _ in 0..12 {
+                    let q = around(&m, &m.home, 1.5, &mut rng);
+                    let p = m.platform_index();
+                    ws.evaluate(&m, &q);
+                    let mut g = vec![f64::NAN; m.n()];
+                    let (pot, margin) = tip_over(&m, &ws, &q, &mut buf, Some(&mut g));
+                    // The margin at rest from the whole body's dynamics.
+                    let zero = vec![0.0; m.n()];
+                    let r = stability::ground_reaction(
+                        &m,
+                        &tree,
+                        &q,
+                        &zero,
+                        &zero,
+                        &Default::default(),
+                    );
+                    let z = stability::zmp(&r).expect("pressed on the ground");
+                    let want = stability::tip_margin(
+                        &z,
+                        &stability::support_polygon(&stability::contact_points(&m, &tree, &q)),
+                    );
+                    assert!(
+                        (margin - want).abs() < 1e-9,
+                        "{name} {seed}: margin {margin} vs {want}"
+                    );
+                    // P is within ℓ ln(edges) above minus the margin where the margin is an
+                    // edge's distance (inside).
+                    if margin > 0.0 {
+                        assert!(
+                            pot >= -margin - 1e-12 && pot <= -margin + TIP_SMOOTHING_M * 32f64.ln()
+                        );
+                    }
+                    let mut b2 = buf.clone();
+                    let num = fd_all(&m, &ws, &q, &mut |w, x| tip_over(&m, w, x, &mut b2, None).0);
+                    assert!(close(&g, &num, 1e-6), "{name} {seed}: {g:?} vs {num:?}");
+                    assert!(g[p..p + 3].iter().all(|x| x.abs() < 1e-12), "{name}: {g:?}");
+                }
+            }
+        }
+        assert!(robots >= 10, "{robots} robots");
+    }
+
+    /// A platform resting on 48 support points around a circle (a skirt): a polygon of many
+    /// edges, every one in the gradient (it is sized by the robot, not by a fixed bound).
+    #[test]
+    fn the_tip_over_gradient_holds_on_a_polygon_of_many_edges() {
+        let mut m = six_r();
+        m.ground.support = (0..48)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 48.0;
+                [0.05 + 0.3 * a.cos(), 0.3 * a.sin()]
+            })
+            .collect();
+        let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+        let mut buf = TipBuffers::new(&m);
+        let mut rng = Lcg(5);
+        for _ in 0..6 {
+            let q = around(&m, &m.home, 1.0, &mut rng);
+            ws.evaluate(&m, &q);
+            let mut g = vec![f64::NAN; m.n()];
+            tip_over(&m, &ws, &q, &mut buf, Some(&mut g));
+            assert!(buf.polygon.len() > 32, "{} vertices", buf.polygon.len());
+            let mut b2 = buf.clone();
+            let num = fd_all(&m, &ws, &q, &mut |w, x| tip_over(&m, w, x, &mut b2, None).0);
+            assert!(close(&g, &num, 1e-6), "{g:?} vs {num:?}");
+        }
+    }
+
+    /// The slip potential on every example robot that stands on a support polygon, each wheel
+    /// given μ = 0.6, with and without a payload: a measurement held at a configuration q₀
+    /// (tangential forces of 10 to 40 N, loads off their static share by up to ±20 N) gives
+    /// back its own slip margins there, and at 8 configurations around q₀ the gradient is the
+    /// central differences of P over every coordinate (castor and steering angles included).
+    #[test]
+    fn the_slip_potential_s_gradient_matches_finite_differences_on_every_robot() {
+        use crate::dynamics::{Tree, stability};
+        let mut rng = Lcg(23);
+        let mut robots = 0;
+        for (path, mut m) in crate::files::robot::example_robots() {
+            let name = path.display().to_string();
+            if !stability::has_support_polygon(&m, &Tree::whole(&m)) {
+                continue;
+            }
+            robots += 1;
+            m.ground.mu = vec![Some(0.6); m.wheels.len()];
+            let mut ws = Workspace::new(&m, Operational::Planar, Weighting::Identity).expect("ws");
+            let mut tip = TipBuffers::new(&m);
+            let mut grip = GripBuffers::new(&m);
+            let k = m.wheels.len() + m.ground.support.len();
+            for carry in [0.0, 3.0] {
+                tip.payload = crate::model::Body {
+                    mass: carry,
+                    com: nalgebra::Vector3::new(0.02, -0.01, 0.05),
+                    inertia: nalgebra::Matrix3::zeros(),
+                };
+                let q0 = m.home.clone();
+                ws.evaluate(&m, &q0);
+                // The static loads at q₀, from `slip`'s own model: a first hold with no force.
+                let zeros = vec![nalgebra::Vector2::zeros(); m.wheels.len()];
+                hold_grip(&m, &ws, &q0, &mut tip, &mut grip, &zeros, &vec![0.0; k]);
+                let (_, still) = slip(&m, &ws, &q0, &mut tip, &mut grip, None);
+                assert!(
+                    (still - 1.0).abs() < 1e-12,
+                    "{name}: no force, margin {still}"
+                );
+                let statics = grip.loads.clone();
+                let tangential: Vec<_> = (0..m.wheels.len())
+                    .map(|_| {
+                        nalgebra::Vector2::new(10.0 + 30.0 * rng.next(), 20.0 * rng.next() - 10.0)
+                    })
+                    .collect();
+                let normal: Vec<f64> = statics
+                    .iter()
+                    .map(|n| n + 40.0 * rng.next() - 20.0)
+                    .collect();
+                hold_grip(&m, &ws, &q0, &mut tip, &mut grip, &tangential, &normal);
+                let (_, margin) = slip(&m, &ws, &q0, &mut tip, &mut grip, None);
+                let want = (0..m.wheels.len())
+                    .map(|i| 1.0 - tangential[i].norm() / (0.6 * normal[i].max(1e-3)))
+                    .fold(f64::INFINITY, f64::min);
+                if normal.iter().take(m.wheels.len()).all(|&n| n > 1.0) {
+                    assert!((margin - want).abs() < 1e-9, "{name}: {margin} vs {want}");
+                }
+                for _ in 0..8 {
+                    let q = around(&m, &q0, 0.3, &mut rng);
+                    let p = m.platform_index();
+                    ws.evaluate(&m, &q);
+                    let mut g = vec![f64::NAN; m.n()];
+                    let (pot, least) = slip(&m, &ws, &q, &mut tip, &mut grip, Some(&mut g));
+                    assert!(pot.is_finite() && least.is_finite(), "{name}");
+                    let (mut t2, mut g2) = (tip.clone(), grip.clone());
+                    let num = fd_all(&m, &ws, &q, &mut |w, x| {
+                        slip(&m, w, x, &mut t2, &mut g2, None).0
+                    });
+                    assert!(close(&g, &num, 1e-6), "{name} {carry}: {g:?} vs {num:?}");
+                    assert!(g[p..p + 3].iter().all(|x| x.abs() < 1e-9), "{name}: {g:?}");
+                }
+            }
+        }
+        assert!(robots >= 10, "{robots} robots");
     }
 
     /// A core for `src` on `m`, its workspace evaluated at `q`.

@@ -625,3 +625,460 @@ pub(crate) fn impact_normal(direction: &ir::Direction, env: &Env<'_>) -> Vector3
         ir::Direction::Vector(v) => Vector3::new(v[0], v[1], v[2]),
     }
 }
+
+/// The smoothing length ℓ of the tip-over potential, m: P = ℓ ln Σ_e exp(−d_e / ℓ) over the
+/// support polygon's edges, within ℓ ln(edges) of minus the margin, and smooth where the
+/// nearest edge changes (an edge 3ℓ farther than the nearest weighs 5 % of it).
+pub const TIP_SMOOTHING_M: f64 = 0.02;
+
+/// Scratch of the tip-over potential, sized once: the contact points in the platform frame,
+/// the support polygon over them, the payload the tool carries.
+#[derive(Debug, Clone)]
+pub(crate) struct TipBuffers {
+    /// The payload at the tool, in the tool frame (mass 0: none).
+    pub(crate) payload: crate::model::Body,
+    /// Contact points in the platform frame (the wheels' then the support points), each one's
+    /// derivative along its castor's or steerable wheel's angle, and that angle's coordinate.
+    points: Vec<nalgebra::Vector2<f64>>,
+    d_points: Vec<nalgebra::Vector2<f64>>,
+    coord: Vec<Option<usize>>,
+    /// The support polygon: its vertices (counter-clockwise) and which point each is.
+    order: Vec<usize>,
+    hull: Vec<usize>,
+    pub(crate) polygon: Vec<nalgebra::Vector2<f64>>,
+    /// The gradient's edge normals (world) and weights, one per polygon edge.
+    normals: Vec<nalgebra::Vector2<f64>>,
+    weights: Vec<f64>,
+}
+
+impl TipBuffers {
+    pub(crate) fn new(model: &Wmm) -> Self {
+        let k = model.wheels.len() + model.ground.support.len();
+        TipBuffers {
+            payload: model
+                .payload
+                .clone()
+                .unwrap_or_else(crate::model::Body::none),
+            points: vec![nalgebra::Vector2::zeros(); k],
+            d_points: vec![nalgebra::Vector2::zeros(); k],
+            coord: vec![None; k],
+            order: (0..k).collect(),
+            hull: Vec::with_capacity(2 * k + 2),
+            polygon: Vec::with_capacity(2 * k + 2),
+            normals: Vec::with_capacity(2 * k + 2),
+            weights: Vec::with_capacity(2 * k + 2),
+        }
+    }
+
+    /// The contact points at q in the platform frame (as [`crate::dynamics::Tree::whole`] puts
+    /// the wheels: a castor's contact trails its steering axis by d, turned by its angle) and
+    /// the support polygon over them, without allocating.
+    fn support(&mut self, model: &Wmm, q: &[f64]) {
+        use crate::model::WheelKind;
+        let (mut k_oc, mut k_c) = (0, 0);
+        for (i, w) in model.wheels.iter().enumerate() {
+            let (sa, ca) = w.alpha.sin_cos();
+            let centre = nalgebra::Vector2::new(w.l * ca, w.l * sa);
+            let (trail, coord) = match w.kind {
+                WheelKind::Castor { d } => {
+                    k_oc += 1;
+                    (
+                        nalgebra::Vector2::new(sa, -ca) * d,
+                        Some(model.castor_index() + k_oc - 1),
+                    )
+                }
+                WheelKind::Steerable => {
+                    k_c += 1;
+                    (
+                        nalgebra::Vector2::zeros(),
+                        Some(model.steer_index() + k_c - 1),
+                    )
+                }
+                WheelKind::Fixed | WheelKind::Swedish { .. } => (nalgebra::Vector2::zeros(), None),
+            };
+            let t = match coord {
+                Some(c) => {
+                    let (sb, cb) = q[c].sin_cos();
+                    nalgebra::Vector2::new(cb * trail.x - sb * trail.y, sb * trail.x + cb * trail.y)
+                }
+                None => trail,
+            };
+            self.points[i] = centre + t;
+            // ∂(R(β) t₀)/∂β = e_z × R(β) t₀.
+            self.d_points[i] = nalgebra::Vector2::new(-t.y, t.x);
+            self.coord[i] = coord;
+        }
+        let nw = model.wheels.len();
+        for (j, &[x, y]) in model.ground.support.iter().enumerate() {
+            self.points[nw + j] = nalgebra::Vector2::new(x, y);
+        }
+        // Andrew's monotone chain over indices (sorting in place allocates nothing).
+        let p = &self.points;
+        self.order
+            .sort_unstable_by(|&a, &b| p[a].x.total_cmp(&p[b].x).then(p[a].y.total_cmp(&p[b].y)));
+        let cross = |o: usize, a: usize, b: usize| {
+            (p[a].x - p[o].x) * (p[b].y - p[o].y) - (p[a].y - p[o].y) * (p[b].x - p[o].x)
+        };
+        self.hull.clear();
+        for pass in 0..2 {
+            let start = self.hull.len();
+            for n in 0..self.order.len() {
+                let x = if pass == 0 {
+                    self.order[n]
+                } else {
+                    self.order[self.order.len() - 1 - n]
+                };
+                while self.hull.len() >= start + 2
+                    && cross(
+                        self.hull[self.hull.len() - 2],
+                        self.hull[self.hull.len() - 1],
+                        x,
+                    ) <= 1e-12
+                {
+                    self.hull.pop();
+                }
+                self.hull.push(x);
+            }
+            self.hull.pop();
+        }
+        if self.hull.len() < 3 {
+            self.hull.clear();
+        }
+        self.polygon.clear();
+        self.polygon.extend(self.hull.iter().map(|&k| p[k]));
+    }
+}
+
+/// The weighted edge normals (world, horizontal) a gradient of the centre of mass is taken
+/// along, and the gradient over q it is written into.
+type Along<'a> = (&'a [nalgebra::Vector2<f64>], &'a [f64], &'a mut [f64]);
+
+/// The whole robot's centre of mass (the payload's with it) in the world, and with `grad` the
+/// gradient of its (x, y) along `dir` (world, horizontal) over q: the arm coordinates move
+/// the links beyond them (∂(M c)/∂θ_j = z_j × (Σ_{b ≥ j} m_b (c_b − o_j)) for a revolute
+/// joint, z_j Σ_{b ≥ j} m_b for a prismatic one); the wheels' masses are the platform's.
+fn centre_of_mass(
+    model: &Wmm,
+    ws: &Workspace,
+    payload: &crate::model::Body,
+    dir: Option<Along<'_>>,
+) -> Vector3<f64> {
+    let f = &ws.frames;
+    let nc = model.n_chain();
+    let tool = &f[f.len() - 1];
+    // From the tool back to the arm's base: the mass and first moment beyond each joint.
+    let mut mass = payload.mass;
+    let mut moment = (tool * nalgebra::Point3::from(payload.com)).coords * payload.mass;
+    let mut out = dir;
+    if let Some((_, _, g)) = out.as_mut() {
+        g.fill(0.0);
+    }
+    for j in (0..nc).rev() {
+        let joint = &model.arm.joints[j];
+        let b = &joint.link;
+        mass += b.mass;
+        moment += (f[2 + j] * nalgebra::Point3::from(b.com)).coords * b.mass;
+        if let Some((normals, weights, g)) = out.as_mut() {
+            let z = f[2 + j].rotation * joint.axis.into_inner();
+            let d = match joint.kind {
+                JointKind::Revolute => z.cross(&(moment - f[2 + j].translation.vector * mass)),
+                JointKind::Prismatic => z * mass,
+            };
+            let c = model.coupling(j);
+            // Σ_e w_e n_eᵀ ∂(M c)_xy, divided by M below.
+            let along: f64 = normals
+                .iter()
+                .zip(weights.iter())
+                .map(|(n, w)| w * (n.x * d.x + n.y * d.y))
+                .sum();
+            g[c.coord] += c.scale * along;
+        }
+    }
+    let platform = &model.platform;
+    let total = mass + platform.mass;
+    moment += (f[0] * nalgebra::Point3::from(platform.com)).coords * platform.mass;
+    if let Some((_, _, g)) = out.as_mut() {
+        for x in g.iter_mut() {
+            *x /= total;
+        }
+    }
+    moment / total
+}
+
+/// The tip-over potential P = ℓ ln Σ_e exp(−d_e/ℓ) ([`TIP_SMOOTHING_M`]) of the whole robot's
+/// centre of mass (with the payload) over the support polygon's edges e (d_e its signed
+/// distance to the edge's line, positive inside), at rest: the ZMP of a robot standing still
+/// is below its centre of mass. Returns (P, margin): the margin is its signed distance to the
+/// polygon's boundary ([`crate::dynamics::stability::tip_margin`]), the tip-over margin at
+/// rest, −∞ without a polygon (then P = 0 and no gradient). With `grad`, ∇P over q:
+/// −Σ_e w_e ∇d_e with w_e the softmax weights, through the centre of mass (the arm
+/// coordinates) and the edges' ends (a castor's or steerable wheel's angle moves its contact
+/// point); the platform's pose moves both together and has none.
+pub(crate) fn tip_over(
+    model: &Wmm,
+    ws: &Workspace,
+    q: &[f64],
+    b: &mut TipBuffers,
+    grad: Option<&mut [f64]>,
+) -> (f64, f64) {
+    b.support(model, q);
+    let n = b.polygon.len();
+    if n < 3 {
+        if let Some(g) = grad {
+            g.fill(0.0);
+        }
+        return (0.0, f64::NEG_INFINITY);
+    }
+    let c_world = centre_of_mass(model, ws, &b.payload, None);
+    // The centre of mass in the platform frame (the polygon's).
+    let p0 = &ws.frames[0];
+    let local = p0.inverse_transform_vector(&(c_world - p0.translation.vector));
+    let c = nalgebra::Vector2::new(local.x, local.y);
+    let edge = |k: usize| {
+        let (a, e) = (b.polygon[k], b.polygon[(k + 1) % n] - b.polygon[k]);
+        (e.x * (c.y - a.y) - e.y * (c.x - a.x)) / e.norm()
+    };
+    let dmin = (0..n).map(edge).fold(f64::INFINITY, f64::min);
+    let l = TIP_SMOOTHING_M;
+    let sum: f64 = (0..n).map(|k| (-(edge(k) - dmin) / l).exp()).sum();
+    let p = -dmin + l * sum.ln();
+    let margin = crate::dynamics::stability::tip_margin(&c, &b.polygon);
+    let Some(g) = grad else {
+        return (p, margin);
+    };
+    // ∇P = −Σ_e w_e ∇d_e. Through the centre of mass: ∂d_e/∂c = n_e (the inward normal),
+    // in the world R(ϑ) n_e; the weights ride along with the normals (at most one per edge).
+    let ex = p0.rotation * Vector3::x();
+    let (co, s) = (ex.x, ex.y);
+    let rot =
+        |v: nalgebra::Vector2<f64>| nalgebra::Vector2::new(co * v.x - s * v.y, s * v.x + co * v.y);
+    // Within the capacity reserved for the hull: no allocation.
+    let (mut normals, mut weights) = (
+        std::mem::take(&mut b.normals),
+        std::mem::take(&mut b.weights),
+    );
+    normals.clear();
+    weights.clear();
+    for k in 0..n {
+        let e = b.polygon[(k + 1) % n] - b.polygon[k];
+        normals.push(rot(nalgebra::Vector2::new(-e.y, e.x) / e.norm()));
+        weights.push(-(-(edge(k) - dmin) / l).exp() / sum);
+    }
+    centre_of_mass(model, ws, &b.payload, Some((&normals, &weights, g)));
+    // Through the edges' ends: d(a, b) = cross(e, c − a)/|e|, e = b − a, r = c − a:
+    // ∂d/∂b = (r_y, −r_x)/|e| − d e/|e|², ∂d/∂a = −∂d/∂b − n.
+    for (k, &w) in weights.iter().enumerate() {
+        let (ia, ib) = (b.hull[k], b.hull[(k + 1) % n]);
+        let (a, e) = (b.points[ia], b.points[ib] - b.points[ia]);
+        let len = e.norm();
+        let r = c - a;
+        let d = (e.x * r.y - e.y * r.x) / len;
+        let db = nalgebra::Vector2::new(r.y, -r.x) / len - e * (d / (len * len));
+        let da = -db - nalgebra::Vector2::new(-e.y, e.x) / len;
+        for (i, dd) in [(ia, da), (ib, db)] {
+            if let Some(coord) = b.coord[i] {
+                g[coord] += w * dd.dot(&b.d_points[i]);
+            }
+        }
+    }
+    (b.normals, b.weights) = (normals, weights);
+    (p, margin)
+}
+
+/// The smoothing of the slip potential: P = ℓ ln Σ_i exp(−s_i/ℓ) over the wheels' slip
+/// margins s_i (plain numbers), ℓ = 0.05.
+pub const SLIP_SMOOTHING: f64 = 0.05;
+
+/// What the slip potential holds from the last measurement of the margins
+/// ([`crate::dynamics::stability::margins`], made by the run loop each tick): each wheel's
+/// tangential force |f_t| (N; the motion's, which the configuration does not change) and each
+/// contact point's normal load beyond its static share (the accelerations' part, N).
+#[derive(Debug, Clone)]
+pub(crate) struct GripBuffers {
+    force: Vec<f64>,
+    extra: Vec<f64>,
+    /// The static loads at the configuration last evaluated, and their scratch.
+    pub(crate) loads: Vec<f64>,
+    g: DMatrix<f64>,
+    /// The gradient's weight of each point's load (zero but for the wheels with μ).
+    a: Vec<f64>,
+}
+
+impl GripBuffers {
+    pub(crate) fn new(model: &Wmm) -> Self {
+        let k = model.wheels.len() + model.ground.support.len();
+        GripBuffers {
+            force: vec![0.0; model.wheels.len()],
+            extra: vec![0.0; k],
+            loads: vec![0.0; k],
+            g: DMatrix::zeros(3, k),
+            a: vec![0.0; k],
+        }
+    }
+}
+
+/// The whole robot's mass, the payload's with it, kg.
+fn total_mass(model: &Wmm, payload: &crate::model::Body) -> f64 {
+    model.platform.mass + payload.mass + model.arm.joints.iter().map(|j| j.link.mass).sum::<f64>()
+}
+
+/// The static normal loads at q into `grip.loads` (the minimum-norm loads on the contact
+/// points that carry the weight at the centre of mass c: G N = M g (1, c_y, −c_x), G's
+/// columns (1, p_y, −p_x), all in the platform frame): N = Gᵀ y, y = (G Gᵀ)⁻¹ b. `None` when
+/// the points do not span the plane.
+fn static_loads(
+    model: &Wmm,
+    ws: &Workspace,
+    tip: &TipBuffers,
+    grip: &mut GripBuffers,
+) -> Option<StaticLoads> {
+    let c_world = centre_of_mass(model, ws, &tip.payload, None);
+    let p0 = &ws.frames[0];
+    let local = p0.inverse_transform_vector(&(c_world - p0.translation.vector));
+    let c = nalgebra::Vector2::new(local.x, local.y);
+    for (k, p) in tip.points.iter().enumerate() {
+        grip.g[(0, k)] = 1.0;
+        grip.g[(1, k)] = p.y;
+        grip.g[(2, k)] = -p.x;
+    }
+    let mut ggt = nalgebra::Matrix3::zeros();
+    for col in grip.g.column_iter() {
+        let v = Vector3::new(col[0], col[1], col[2]);
+        ggt += v * v.transpose();
+    }
+    let chol = ggt.cholesky()?;
+    let weight = total_mass(model, &tip.payload) * 9.81;
+    let y = chol.solve(&(Vector3::new(1.0, c.y, -c.x) * weight));
+    for (k, col) in grip.g.column_iter().enumerate() {
+        grip.loads[k] = col[0] * y.x + col[1] * y.y + col[2] * y.z;
+    }
+    Some(StaticLoads { chol, y })
+}
+
+/// What [`static_loads`] solved with: the Cholesky factor of G Gᵀ and y = (G Gᵀ)⁻¹ b.
+struct StaticLoads {
+    chol: nalgebra::Cholesky<f64, nalgebra::U3>,
+    y: Vector3<f64>,
+}
+
+/// Holds what the slip potential keeps of a measurement at q (`ws` evaluated there): each
+/// wheel's |f_t| and each point's load beyond its static share at q.
+pub(crate) fn hold_grip(
+    model: &Wmm,
+    ws: &Workspace,
+    q: &[f64],
+    tip: &mut TipBuffers,
+    grip: &mut GripBuffers,
+    tangential: &[nalgebra::Vector2<f64>],
+    normal: &[f64],
+) {
+    tip.support(model, q);
+    let ok = static_loads(model, ws, tip, grip).is_some();
+    for (f, t) in grip.force.iter_mut().zip(tangential) {
+        *f = t.norm();
+    }
+    for ((e, &n), &s) in grip.extra.iter_mut().zip(normal).zip(&grip.loads) {
+        *e = if ok { n - s } else { 0.0 };
+    }
+}
+
+/// The slip potential P = ℓ ln Σ_i exp(−s_i/ℓ) ([`SLIP_SMOOTHING`]) over the wheels with a
+/// friction coefficient, s_i = 1 − F_i / (μ_i N_i(q)) with F_i the tangential force held
+/// ([`hold_grip`]) and N_i(q) the static load at q plus the part held: at the measured
+/// configuration its slip margins are the measured ones, and moving the centre of mass
+/// towards a wheel that needs grip raises its load. Returns (P, margin): the least s_i (1
+/// before a measurement: no tangential force). With `grad`, ∇P over q: through the centre of
+/// mass (∂N/∂q_k = Gᵀ(GGᵀ)⁻¹ ∂b/∂q_k) and the castors' contact points (∂G).
+pub(crate) fn slip(
+    model: &Wmm,
+    ws: &Workspace,
+    q: &[f64],
+    tip: &mut TipBuffers,
+    grip: &mut GripBuffers,
+    grad: Option<&mut [f64]>,
+) -> (f64, f64) {
+    tip.support(model, q);
+    let zero = |grad: Option<&mut [f64]>| {
+        if let Some(g) = grad {
+            g.fill(0.0);
+        }
+    };
+    let Some(StaticLoads { chol, y }) = static_loads(model, ws, tip, grip) else {
+        zero(grad);
+        return (0.0, 1.0);
+    };
+    let weight = total_mass(model, &tip.payload) * 9.81;
+    // A load below a thousandth of the weight counts as that (the margin stays finite).
+    let floor = 1e-3 * weight;
+    let margin_of = |i: usize, mu: f64| {
+        let n = (grip.loads[i] + grip.extra[i]).max(floor);
+        1.0 - grip.force[i] / (mu * n)
+    };
+    let wheels = || {
+        model
+            .ground
+            .mu
+            .iter()
+            .enumerate()
+            .filter_map(|(i, mu)| mu.map(|m| (i, m)))
+    };
+    let least = wheels()
+        .map(|(i, mu)| margin_of(i, mu))
+        .fold(f64::INFINITY, f64::min);
+    if !least.is_finite() {
+        zero(grad);
+        return (0.0, 1.0);
+    }
+    let l = SLIP_SMOOTHING;
+    let sum: f64 = wheels()
+        .map(|(i, mu)| (-(margin_of(i, mu) - least) / l).exp())
+        .sum();
+    let p = -least + l * sum.ln();
+    let Some(g) = grad else {
+        return (p, least);
+    };
+    // ∇P = Σ_i a_i ∇N_i, a_i = −w_i F_i / (μ_i N_i²) (0 where the load is at its floor).
+    let mut a = std::mem::take(&mut grip.a);
+    a.fill(0.0);
+    for (i, mu) in wheels() {
+        let n = grip.loads[i] + grip.extra[i];
+        if n > floor {
+            let w = (-(margin_of(i, mu) - least) / l).exp() / sum;
+            a[i] = -w * grip.force[i] / (mu * n * n);
+        }
+    }
+    // Through the centre of mass: Σ_i a_i (Gᵀ(GGᵀ)⁻¹ ∂b)_i = vᵀ ∂b with v = (GGᵀ)⁻¹ G a, and
+    // ∂b = M g (0, ∂c_y, −∂c_x): the gradient of M g (v_y c_y − v_z c_x) — the centre of mass's
+    // along M g (−v_z, v_y) in the platform frame, rotated into the world.
+    let mut ga = Vector3::zeros();
+    for (col, ak) in grip.g.column_iter().zip(&a) {
+        ga += Vector3::new(col[0], col[1], col[2]) * *ak;
+    }
+    let v = chol.solve(&ga);
+    let ex = ws.frames[0].rotation * Vector3::x();
+    let (co, s) = (ex.x, ex.y);
+    let along = nalgebra::Vector2::new(-v.z, v.y) * weight;
+    let world = [nalgebra::Vector2::new(
+        co * along.x - s * along.y,
+        s * along.x + co * along.y,
+    )];
+    centre_of_mass(model, ws, &tip.payload, Some((&world, &[1.0], g)));
+    // Through a castor's point p (column p of G moves by e = (0, ∂p_y, −∂p_x)): with
+    // N = Gᵀy, y = H b, H = (GGᵀ)⁻¹, ∂N = e_p (eᵀy) − GᵀH (e N_p + g_p (eᵀy)), so
+    // aᵀ∂N = a_p (eᵀy) − (G a)ᵀ H (e N_p + g_p (eᵀy)).
+    let h_ga = v;
+    for p in 0..tip.points.len() {
+        let Some(coord) = tip.coord[p] else {
+            continue;
+        };
+        let d = tip.d_points[p];
+        let e = Vector3::new(0.0, d.y, -d.x);
+        let ey = e.dot(&y);
+        let col = grip.g.column(p);
+        let gp = Vector3::new(col[0], col[1], col[2]);
+        let ap = a.get(p).copied().unwrap_or(0.0);
+        g[coord] += ap * ey - h_ga.dot(&(e * grip.loads[p] + gp * ey));
+    }
+    grip.a = a;
+    (p, least)
+}
