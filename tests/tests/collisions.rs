@@ -179,15 +179,24 @@ fn safety_of(events: &[wmm_runtime::trace::Event]) -> Vec<(bool, String, f64)> {
 
 /// An outcome that is never a success with a penetration: success or a stop short of the
 /// obstacle (timed out, or a failure state) with no penetration on any tick, or a collision
-/// fault.
+/// fault, or the simulator's tip-over fault (a platform swerving round a crate can tip) with no
+/// penetration before it.
 fn never_success_with_a_penetration(
     path: &Path,
     s: &wmm_runtime::trace::RunSummary,
     rec: &Recorder,
 ) {
     let depth = deepest(path, &rec.samples);
+    let tipped = rec.events.iter().any(|e| {
+        matches!(&e.kind, EventKind::Fault { reason, .. } if reason.starts_with("tip-over at t = "))
+    });
     match s.outcome {
-        RunOutcome::Fault => assert!(collision_of(&rec.events).is_some(), "{}", s.final_state),
+        RunOutcome::Fault if !tipped => assert!(
+            collision_of(&rec.events).is_some(),
+            "{}: {:?}",
+            s.final_state,
+            s.events.iter().rev().take(3).collect::<Vec<_>>()
+        ),
         _ => assert_eq!(
             depth.0, 0.0,
             "{:?} in {}: {}",

@@ -323,6 +323,12 @@ fn a_continuous_joint_under_a_joint_limit_potential_runs_without_nan() {
     );
     let mut rec = Recorder::default();
     let (_, sim) = wmm_tests::run_sim(&path, &mut rec, |c| c);
-    assert_eq!(sim.outcome, RunOutcome::Success, "{}", sim.final_state);
+    assert_eq!(
+        sim.outcome,
+        RunOutcome::Success,
+        "{}: {:?}",
+        sim.final_state,
+        sim.events.iter().rev().take(3).collect::<Vec<_>>()
+    );
     assert_finite_trace(&rec);
 }

@@ -23,7 +23,7 @@ fn the_tip_over_potential_keeps_the_loaded_robot_on_its_wheels_at_every_period()
     for period in PERIODS {
         let mut rec = Recorder::default();
         let (m, summary) = run_sim_with(&path, &[("op_period", period)], &mut rec, |c| c);
-        assert!(m.watches_ground(), "the simulator checks the ground");
+        assert!(m.watches_ground(), "the run loop measures the margins");
         assert_eq!(
             summary.outcome,
             RunOutcome::Success,

@@ -23,7 +23,7 @@ use crate::{
         Backend, BackendError,
         stiff::{self, Stiff},
     },
-    dynamics::{DynWorkspace, Tree, actuators},
+    dynamics::{DynWorkspace, Tree, actuators, stability},
     files::scene::{Scene, ScriptedSignal, Surface, scripted_value},
     linalg::{cholesky_in_place, cholesky_solve},
     model::Wmm,
@@ -55,16 +55,20 @@ pub struct SimConfig {
     /// Whether a collision stops the simulation ([`super::collision`]); off only for tests of
     /// the free dynamics.
     pub collisions: bool,
-    /// Whether leaving the ground's validity stops the simulation: the robot tipping over (the
-    /// zero-moment point out of the support polygon) or a wheel whose friction coefficient the
-    /// robot file gives needing more than μN ([`crate::dynamics::stability`]), checked at the
-    /// end of each advance (each control period), under gravity. Rolling without slipping
-    /// holds until then. Off by default, on for a mission that watches the ground
-    /// ([`SimConfig::for_mission`], `ir::Mission::watches_ground`): an instant's ZMP out of the
-    /// polygon also happens in an impact's or a velocity step's transient that rocks a real
-    /// robot without tipping it, and the shipped contact and torque missions have such
-    /// instants (docs/robot-format.md).
+    /// Whether leaving the ground's validity stops the simulation: the robot tipping over or a
+    /// wheel whose friction coefficient the robot file gives needing more than μN
+    /// ([`crate::dynamics::stability`]), checked at the end of each advance (each control
+    /// period), under gravity. Rolling without slipping holds until then. A zero-moment point
+    /// out of the support polygon rocks the robot about the polygon's edge
+    /// ([`stability::Rocking`]): a tip-over is the far wheels lifting by more than
+    /// `lift_tolerance_m`, not one instant's ZMP outside (which an impact or a velocity step's
+    /// transient also gives, rocking a real robot for milliseconds). On by default; off only
+    /// for tests of the free dynamics.
     pub ground: bool,
+    /// How far the far wheels may lift while the robot rocks before the simulation calls it a
+    /// tip-over, m: a few millimetres, the unevenness of a workshop floor that the rolling model
+    /// already ignores.
+    pub lift_tolerance_m: f64,
 }
 
 impl SimConfig {
@@ -84,7 +88,6 @@ impl SimConfig {
         let base = SimConfig::for_robot(model);
         SimConfig {
             actuator_period_s: mission.actuator_period_s.unwrap_or(base.actuator_period_s),
-            ground: mission.watches_ground(),
             ..base
         }
     }
@@ -101,7 +104,8 @@ impl Default for SimConfig {
             force_filter_hz: None,
             force_rate_hz: None,
             collisions: true,
-            ground: false,
+            ground: true,
+            lift_tolerance_m: 5e-3,
         }
     }
 }
@@ -207,6 +211,10 @@ pub struct Sim<'m> {
     /// The tip-over or slip that stopped it, if one did; and whether the robot has a support
     /// polygon (a tip-over margin) and a wheel with a friction coefficient (a slip margin).
     ground_fault: Option<String>,
+    /// The robot rocking about an edge of its support polygon, if it is; the inputs' rates at
+    /// the start of the last advance (its mean acceleration rocks the robot).
+    rocking: stability::Rocking,
+    u_before: Vec<f64>,
     support_polygon: bool,
     friction: bool,
     /// The scene's scripted signals (`Scene::signals`).
@@ -374,6 +382,8 @@ impl<'m> Sim<'m> {
             checker: super::collision::Checker::new(model, scene),
             collided: None,
             ground_fault: None,
+            rocking: stability::Rocking::default(),
+            u_before: zeros(ndof),
             support_polygon,
             friction: model.ground.mu.iter().any(Option::is_some),
             ainv_m: DMatrix::zeros(ndof, n_act),
@@ -420,10 +430,11 @@ impl<'m> Sim<'m> {
     }
 
     /// Sets the state (for tests): configuration and input velocities (the odometry restarts
-    /// there).
+    /// there, the robot stands on all its wheels).
     pub fn set_state(&mut self, q: &[f64], u: &[f64]) {
         self.q.copy_from_slice(q);
         self.u.copy_from_slice(u);
+        self.rocking = stability::Rocking::default();
         self.reset_odometry();
         self.evaluate_contact();
     }
@@ -1049,6 +1060,7 @@ impl<'m> Sim<'m> {
         self.horizon = slice.max(self.config.free_step_s);
         let mut h = slice;
         self.peak = Vector3::zeros();
+        self.u_before.copy_from_slice(&self.u);
         let mut first = true;
         'period: for _ in 0..loops {
             if self.drive == Drive::Velocity {
@@ -1093,47 +1105,91 @@ impl<'m> Sim<'m> {
             && self.collided.is_none()
             && self.ground_fault.is_none()
         {
-            self.ground_fault = self.ground_check();
+            self.ground_fault = self.ground_check(dt);
         }
     }
 
-    /// The robot's margins at its state now, with the torques it is under and its acceleration
-    /// from the dynamics there: why it has left the ground's validity, if it has.
-    fn ground_check(&mut self) -> Option<String> {
-        use crate::dynamics::stability;
+    /// Why the robot has left the ground's validity at the end of an advance of `dt`, if it has:
+    /// the tip-over margin of its state now under its mean acceleration over the advance,
+    /// rocking it ([`stability::Rocking`]); the slip margins under the torques it is under and
+    /// its acceleration from the dynamics now.
+    fn ground_check(&mut self, dt: f64) -> Option<String> {
         if !self.support_polygon && !self.friction {
             return None;
         }
-        self.q_t.copy_from_slice(&self.q);
-        self.u_t.copy_from_slice(&self.u);
-        self.derivative(0);
-        let udot = self.k_u[0].clone();
         // The tool pushes the boards with the opposite of their force on it.
-        let m = stability::margins(
-            self.model,
-            &self.tree,
-            &self.q,
-            &self.u,
-            &udot,
-            &self.torque,
-            &(-self.contact),
-        );
-        if self.support_polygon && m.tip < 0.0 {
-            let at = m.zmp.map_or_else(
-                || "the ground no longer presses the robot up".to_string(),
-                |z| format!("the zero-moment point ({:.3} m, {:.3} m) is {:.1} mm outside the support polygon", z.x, z.y, -m.tip * 1e3),
+        let tool = -self.contact;
+        if self.support_polygon {
+            // Over the advance, the moment that rocks the robot is the mean of one affine in
+            // the acceleration: the one of its mean acceleration, (u − u_before) / dt (at the
+            // state now). The acceleration at the end alone would miss the velocity loops'
+            // response to each new command, which is at a period's start.
+            let mean: Vec<f64> = self
+                .u
+                .iter()
+                .zip(&self.u_before)
+                .map(|(u, b)| (u - b) / dt)
+                .collect();
+            let m = stability::margins(
+                self.model,
+                &self.tree,
+                &self.q,
+                &self.u,
+                &mean,
+                &self.torque,
+                &tool,
             );
-            return Some(format!(
-                "tip-over at t = {:.3} s: {at} (the wheels behind its edge lift: the model has left its validity)",
-                self.time
-            ));
+            let Some(z) = m.zmp else {
+                return Some(format!(
+                    "tip-over at t = {:.3} s: the ground no longer presses the robot up (its vertical reaction {:.1} N): the model has left its validity",
+                    self.time, m.reaction.force.z
+                ));
+            };
+            let lift = self.rocking.advance(&m, &self.tree, &self.q, dt);
+            if lift > self.config.lift_tolerance_m {
+                let names = self.rocking.edge().map_or_else(String::new, |e| {
+                    let name = |i: usize| {
+                        self.model.wheels.get(i).map_or_else(
+                            || format!("support point {}", i + 1 - self.model.wheels.len()),
+                            |w| format!("`{}`", w.name),
+                        )
+                    };
+                    format!(" between {} and {}", name(e[0]), name(e[1]))
+                });
+                return Some(format!(
+                    "tip-over at t = {:.3} s: the zero-moment point went {:.1} mm outside the support polygon (now at ({:.3} m, {:.3} m)); rocking about its edge{names} for {:.0} ms, the far wheels have lifted {:.1} mm (more than {:.1} mm): the model has left its validity",
+                    self.time,
+                    self.rocking.peak_excursion * 1e3,
+                    z.x,
+                    z.y,
+                    self.rocking.duration * 1e3,
+                    lift * 1e3,
+                    self.config.lift_tolerance_m * 1e3
+                ));
+            }
         }
         if self.friction {
+            self.q_t.copy_from_slice(&self.q);
+            self.u_t.copy_from_slice(&self.u);
+            self.derivative(0);
+            let udot = self.k_u[0].clone();
+            let m = stability::margins(
+                self.model,
+                &self.tree,
+                &self.q,
+                &self.u,
+                &udot,
+                &self.torque,
+                &tool,
+            );
             let worst = m
                 .slip
                 .iter()
                 .enumerate()
                 .filter_map(|(i, s)| s.map(|s| (i, s)))
+                // While the robot rocks, the wheels beyond the edge are off the ground: lifting
+                // is the rocking's to judge.
+                .filter(|&(i, _)| !(self.rocking.edge().is_some() && m.normal[i] <= 0.0))
                 .min_by(|a, b| a.1.total_cmp(&b.1))?;
             if worst.1 < 0.0 {
                 let (i, margin) = worst;
@@ -1468,10 +1524,12 @@ mod tests {
         );
         let mut u = vec![0.0; m.ndof()];
         let mut faults = Vec::new();
+        let mut before = stability::Rocking::default();
         // Still for 50 ms, then a step to full speed: the loops' acceleration tips it.
         let speed = |k: usize| if k < 5 { 0.0 } else { 1.0 };
         for k in 0..100 {
             u[m.n_arm()] = speed(k);
+            before = sim.rocking.clone();
             if let Err(e) = sim.apply(&u, 0.01) {
                 faults.push((k, e.0));
                 break;
@@ -1480,7 +1538,20 @@ mod tests {
         let (k, why) = faults.first().expect("it tips");
         assert!(why.starts_with("tip-over at t = "), "{why}");
         assert!(why.contains("outside the support polygon"), "{why}");
+        assert!(why.contains("the far wheels have lifted"), "{why}");
         assert!(*k >= 5, "tipped at rest");
+        // Not at the first instant the ZMP left: the robot rocked for periods before, its lift
+        // under the tolerance, and the fault is the first period past it.
+        assert!(
+            before.edge().is_some(),
+            "rocking before the fault: {before:?}"
+        );
+        assert!(before.duration >= 0.02, "{before:?}");
+        assert!(
+            before.lift <= SimConfig::default().lift_tolerance_m,
+            "{before:?}"
+        );
+        assert!(sim.rocking.lift > SimConfig::default().lift_tolerance_m);
         // Disabled, the same motion goes on.
         let mut free = Sim::new(
             &m,

@@ -26,7 +26,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 
-use super::{Tree, wheel_reactions};
+use super::{Composite, Tree, wheel_reactions};
 use crate::model::Wmm;
 
 /// The ground's reaction on the robot, in the world frame, its moment about the world origin
@@ -276,6 +276,155 @@ pub fn margins(
         zmp,
         tip,
     }
+}
+
+/// The whole robot's spatial inertia about the world origin, in world axes, at q (its tree's
+/// bodies, payload included, at their poses).
+pub fn whole_inertia(tree: &Tree, q: &[f64]) -> Composite {
+    let poses = tree.poses(&tree.gather(q));
+    let mut out = Composite {
+        mass: 0.0,
+        h: Vector3::zeros(),
+        inertia: nalgebra::Matrix3::zeros(),
+    };
+    for (nd, pose) in tree.nodes.iter().zip(&poses) {
+        let r = pose.rotation.to_rotation_matrix();
+        out += Composite::of(&nd.body).in_parent(r.matrix(), &pose.translation.vector);
+    }
+    out
+}
+
+/// The moment of inertia of `body` (about the world origin, [`whole_inertia`]) about the line
+/// through `p` along the unit `e`: its inertia about its centre of mass c is I_o less m
+/// |c × e|² about e, and the parallel axis through `p` adds m |(c − p) × e|².
+pub fn about_line(body: &Composite, p: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
+    let c = body.h / body.mass;
+    (e.transpose() * body.inertia * e)[0] - body.mass * c.cross(e).norm_squared()
+        + body.mass * (c - p).cross(e).norm_squared()
+}
+
+/// The step of [`Rocking`]'s integration, s.
+const ROCKING_STEP_S: f64 = 1e-3;
+
+/// The robot rocking about an edge of its support polygon, once the zero-moment point has
+/// passed it: Housner's rocking block (1963), linearised about the ground. While the ZMP the
+/// motion needs lies a distance δ beyond the edge, the ground can press only at the edge and
+/// lacks the moment F_z δ that would hold the far wheels down: the robot turns about the edge,
+/// I_e θ̈ = F_z δ + m g h θ (I_e the whole robot's inertia about the edge line, h its centre of
+/// mass's height; the second term is its weight's moment growing as the centre of mass moves
+/// over the edge). Back inside (δ < 0) the same equation brings it down; it lands without
+/// rebound (θ = θ̇ = 0). The far wheels lift θ times their distance from the edge.
+///
+/// An impact or a velocity step moves the ZMP out for milliseconds and lifts nothing
+/// measurable; a robot leaning out, or accelerating for long, lifts its wheels more and more.
+/// The state is advanced once per check over the time since the last one, the ZMP held.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Rocking {
+    /// The edge rocked about (its ends' indices in [`Margins::points`]), while rocking.
+    edge: Option<[usize; 2]>,
+    theta: f64,
+    omega: f64,
+    /// How long the robot has been off its full support, s.
+    pub duration: f64,
+    /// The far wheels' lift now and the largest since the robot last stood on all of them, m.
+    pub lift: f64,
+    pub peak_lift: f64,
+    /// The farthest the ZMP has been beyond the edge since then, m.
+    pub peak_excursion: f64,
+}
+
+impl Rocking {
+    /// Advances by `dt` with the margins `m` of the robot's state at q (the robot's whole
+    /// `tree`); returns the far wheels' lift, m. The ground not pressing the robot up at all
+    /// (no ZMP) is not rocking: the caller decides.
+    pub fn advance(&mut self, m: &Margins, tree: &Tree, q: &[f64], dt: f64) -> f64 {
+        let Some(z) = m.zmp else {
+            return self.lift;
+        };
+        let edge = match self.edge {
+            Some(e) => e,
+            None => {
+                if m.tip >= 0.0 {
+                    return 0.0;
+                }
+                match outermost_edge(&m.points, &z) {
+                    Some(e) => e,
+                    None => return 0.0,
+                }
+            }
+        };
+        let (a, b) = (m.points[edge[0]], m.points[edge[1]]);
+        let along = b - a;
+        let len = along.norm();
+        if len < 1e-12 {
+            *self = Rocking::default();
+            return 0.0;
+        }
+        // Positive inside (left of a → b, the hull being counter-clockwise).
+        let inside = |p: &Vector2<f64>| (along.x * (p.y - a.y) - along.y * (p.x - a.x)) / len;
+        let delta = -inside(&z);
+        let reach = m.points.iter().map(inside).fold(0.0, f64::max);
+        let body = whole_inertia(tree, q);
+        let e = Vector3::new(along.x / len, along.y / len, 0.0);
+        let c = body.h / body.mass;
+        let p = Vector3::new(a.x, a.y, 0.0);
+        let about = about_line(&body, &p, &e);
+        let fz = m.reaction.force.z;
+        let tilting = body.mass * tree.gravity.norm() * c.z;
+        self.edge = Some(edge);
+        let steps = (dt / ROCKING_STEP_S).ceil().max(1.0);
+        let h = dt / steps;
+        for _ in 0..steps as usize {
+            self.omega += h * (fz * delta + tilting * self.theta) / about;
+            self.theta += h * self.omega;
+            if self.theta <= 0.0 {
+                self.theta = 0.0;
+                self.omega = 0.0;
+                if delta <= 0.0 {
+                    self.edge = None;
+                    break;
+                }
+            }
+        }
+        self.duration = if self.edge.is_some() {
+            self.duration + dt
+        } else {
+            0.0
+        };
+        self.lift = self.theta * reach;
+        if self.edge.is_none() {
+            self.peak_lift = 0.0;
+            self.peak_excursion = 0.0;
+        } else {
+            self.peak_lift = self.peak_lift.max(self.lift);
+            self.peak_excursion = self.peak_excursion.max(delta);
+        }
+        self.lift
+    }
+
+    /// The edge rocked about (indices in [`Margins::points`]), while rocking.
+    pub fn edge(&self) -> Option<[usize; 2]> {
+        self.edge
+    }
+}
+
+/// The edge of `points`' support polygon that `z` is farthest beyond (its ends' indices in
+/// `points`), when there is a polygon.
+fn outermost_edge(points: &[Vector2<f64>], z: &Vector2<f64>) -> Option<[usize; 2]> {
+    let hull = support_polygon(points);
+    if hull.len() < 3 {
+        return None;
+    }
+    let n = hull.len();
+    let (k, _) = (0..n)
+        .map(|k| {
+            let (a, b) = (hull[k], hull[(k + 1) % n]);
+            let e = b - a;
+            (k, (e.x * (z.y - a.y) - e.y * (z.x - a.x)) / e.norm())
+        })
+        .min_by(|x, y| x.1.total_cmp(&y.1))?;
+    let index = |p: &Vector2<f64>| points.iter().position(|q| q == p);
+    Some([index(&hull[k])?, index(&hull[(k + 1) % n])?])
 }
 
 #[cfg(test)]
@@ -557,5 +706,185 @@ mod tests {
         let z = mg.zmp.expect("on the ground");
         assert!((z - com.xy()).dot(&accel) < 0.0, "zmp {z} com {com}");
         assert!(mg.slip_margin().is_some());
+    }
+
+    /// The whole robot's inertia about a line, summed body by body (each body's own inertia
+    /// about its centre of mass turned into the world, plus its mass at its distance from the
+    /// line): independent of [`Composite`]'s transport.
+    fn inertia_about_line(tree: &Tree, q: &[f64], p: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
+        let poses = tree.poses(&tree.gather(q));
+        tree.nodes
+            .iter()
+            .zip(&poses)
+            .map(|(nd, pose)| {
+                let r = pose.rotation.to_rotation_matrix();
+                let own =
+                    (e.transpose() * r.matrix() * nd.body.inertia * r.matrix().transpose() * e)[0];
+                let c = (pose * nalgebra::Point3::from(nd.body.com)).coords;
+                own + nd.body.mass * (c - p).cross(e).norm_squared()
+            })
+            .sum()
+    }
+
+    /// Margins with the ZMP a distance `delta` beyond the support polygon's edge `edge` (or
+    /// inside it, negative), the weight on the ground.
+    fn leaning(m: &Wmm, tree: &Tree, q: &[f64], edge: [usize; 2], delta: f64) -> Margins {
+        let points = contact_points(m, tree, q);
+        let (a, b) = (points[edge[0]], points[edge[1]]);
+        let along = (b - a).normalize();
+        let outward = Vector2::new(along.y, -along.x);
+        let z = (a + b) / 2.0 + outward * delta;
+        let (mass, _) = centre_of_mass(tree, q);
+        let fz = mass * 9.81;
+        let reaction = GroundReaction {
+            force: Vector3::new(0.0, 0.0, fz),
+            moment: Vector3::new(z.y * fz, -z.x * fz, 0.0),
+        };
+        let polygon = support_polygon(&points);
+        Margins {
+            reaction,
+            normal: normal_loads(&reaction, &points),
+            tangential: vec![Vector2::zeros(); m.wheels.len()],
+            slip: vec![None; m.wheels.len()],
+            zmp: Some(z),
+            tip: tip_margin(&z, &polygon),
+            points,
+        }
+    }
+
+    /// Held a distance δ beyond an edge, the robot rocks as I_e θ̈ = F_z δ + m g h θ from rest:
+    /// θ(t) = (A / k)(cosh(√k t) − 1), A = F_z δ / I_e, k = m g h / I_e. The integration, at
+    /// checks 5, 10 and 20 ms apart, follows it to 1 % of the lift, on three robots and two
+    /// configurations each, about each of their edges.
+    #[test]
+    fn a_robot_held_beyond_an_edge_rocks_as_the_linearised_block() {
+        for file in [
+            "unicycle_castor_6r.ron",
+            "car_like_2r.ron",
+            "omni_mecanum_6r.ron",
+        ] {
+            let (_, m) = robots()
+                .into_iter()
+                .find(|(n, _)| n.ends_with(file))
+                .expect("an example robot");
+            let tree = Tree::whole(&m);
+            for seed in 0..2 {
+                let q = moved(&m, seed, 0.2);
+                let points = contact_points(&m, &tree, &q);
+                let hull = support_polygon(&points);
+                let n = hull.len();
+                assert!(n >= 3, "{file}");
+                for k in 0..n {
+                    let index =
+                        |p: &Vector2<f64>| points.iter().position(|x| x == p).expect("a point");
+                    let edge = [index(&hull[k]), index(&hull[(k + 1) % n])];
+                    let delta = 0.02;
+                    let mg = leaning(&m, &tree, &q, edge, delta);
+                    let (a, b) = (points[edge[0]], points[edge[1]]);
+                    let e = Vector3::new(b.x - a.x, b.y - a.y, 0.0).normalize();
+                    let about = inertia_about_line(&tree, &q, &Vector3::new(a.x, a.y, 0.0), &e);
+                    let (mass, com) = centre_of_mass(&tree, &q);
+                    let accel = mg.reaction.force.z * delta / about;
+                    let k_tilt = mass * 9.81 * com.z / about;
+                    let reach = points
+                        .iter()
+                        .map(|p| {
+                            let along = (b - a).normalize();
+                            along.x * (p.y - a.y) - along.y * (p.x - a.x)
+                        })
+                        .fold(0.0, f64::max);
+                    for dt in [0.005, 0.01, 0.02] {
+                        let mut r = Rocking::default();
+                        let mut t = 0.0;
+                        while t < 0.3 - 1e-9 {
+                            r.advance(&mg, &tree, &q, dt);
+                            t += dt;
+                        }
+                        assert_eq!(
+                            r.edge(),
+                            Some(edge),
+                            "{file}: rocks about the edge beyond the ZMP"
+                        );
+                        let theta = accel / k_tilt * ((k_tilt.sqrt() * t).cosh() - 1.0);
+                        let want = theta * reach;
+                        assert!(want > 1e-3, "{file}: {want} m lifted in 0.3 s");
+                        assert!(
+                            (r.lift - want).abs() < 0.01 * want,
+                            "{file} seed {seed} edge {edge:?} dt {dt}: lift {} vs {want}",
+                            r.lift
+                        );
+                        assert!((r.duration - t).abs() < 1e-9);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A ZMP beyond an edge for one 10 ms check (an impact's transient), then back inside,
+    /// lifts the wheels by less than a tenth of a millimetre and the robot lands: it stands on
+    /// all its wheels again and its peak is forgotten. Inside the polygon nothing rocks.
+    #[test]
+    fn a_brief_excursion_lands_and_a_zmp_inside_rocks_nothing() {
+        let (_, m) = robots()
+            .into_iter()
+            .find(|(n, _)| n.ends_with("unicycle_castor_6r.ron"))
+            .expect("an example robot");
+        let tree = Tree::whole(&m);
+        let q = m.home.clone();
+        let points = contact_points(&m, &tree, &q);
+        let hull = support_polygon(&points);
+        let index = |p: &Vector2<f64>| points.iter().position(|x| x == p).expect("a point");
+        let edge = [index(&hull[0]), index(&hull[1])];
+        let mut r = Rocking::default();
+        for _ in 0..50 {
+            assert_eq!(
+                r.advance(&leaning(&m, &tree, &q, edge, -0.05), &tree, &q, 0.01),
+                0.0
+            );
+        }
+        assert_eq!(r, Rocking::default());
+        let out = r.advance(&leaning(&m, &tree, &q, edge, 0.05), &tree, &q, 0.01);
+        assert!(out > 0.0 && out < 1e-4, "lift {out}");
+        let mut landed = None;
+        for k in 0..100 {
+            r.advance(&leaning(&m, &tree, &q, edge, -0.05), &tree, &q, 0.01);
+            if r.edge().is_none() {
+                landed = Some(k);
+                break;
+            }
+        }
+        assert!(landed.is_some(), "it lands: {r:?}");
+        assert_eq!(
+            (r.lift, r.peak_lift, r.duration, r.peak_excursion),
+            (0.0, 0.0, 0.0, 0.0)
+        );
+    }
+
+    /// [`whole_inertia`] is the bodies' inertias transported: its mass and centre of mass are
+    /// the tree's, and about any line its inertia is the body-by-body sum.
+    #[test]
+    fn the_whole_inertia_about_a_line_is_the_sum_over_the_bodies() {
+        for (name, m) in robots() {
+            let tree = Tree::whole(&m);
+            let q = moved(&m, 3, 0.3);
+            let body = whole_inertia(&tree, &q);
+            let (mass, com) = centre_of_mass(&tree, &q);
+            assert!((body.mass - mass).abs() < 1e-12 * mass, "{name}");
+            assert!((body.h / body.mass - com).norm() < 1e-12, "{name}");
+            for (p, e) in [
+                (
+                    Vector3::new(0.3, -0.2, 0.0),
+                    Vector3::new(1.0, 2.0, 0.0).normalize(),
+                ),
+                (Vector3::zeros(), Vector3::z()),
+            ] {
+                let got = about_line(&body, &p, &e);
+                let want = inertia_about_line(&tree, &q, &p, &e);
+                assert!(
+                    (got - want).abs() < 1e-9 * want.max(1.0),
+                    "{name}: {got} vs {want}"
+                );
+            }
+        }
     }
 }
