@@ -452,8 +452,6 @@ fn short(x: f64) -> String {
 fn at_rest(m: &wmm_runtime::Wmm) -> String {
     use wmm_runtime::dynamics::{Tree, stability};
     let tree = Tree::whole(m);
-    let zero = vec![0.0; m.n()];
-    let still = stability::ground_reaction(m, &tree, &m.home, &zero, &zero, &Default::default());
     let points = stability::contact_points(m, &tree, &m.home);
     let polygon = stability::support_polygon(&points);
     let mu: Vec<String> = m
@@ -474,11 +472,10 @@ fn at_rest(m: &wmm_runtime::Wmm) -> String {
             points.len()
         );
     }
-    match stability::zmp(&still) {
-        Some(z) => format!(
-            "at rest at home: tip-over margin {:.4} m (the centre of mass to the support \
+    match stability::margin_at_rest(m, &tree, &m.home).filter(|x| x.is_finite()) {
+        Some(margin) => format!(
+            "at rest at home: tip-over margin {margin:.4} m (the centre of mass to the support \
              polygon's edges, {} of {} points on its hull); {mu}",
-            stability::tip_margin(&z, &polygon),
             polygon.len(),
             points.len()
         ),

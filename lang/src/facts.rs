@@ -38,6 +38,9 @@ pub struct RobotFacts {
     pub friction: bool,
     /// The robot's contact points span a support polygon (a tip-over margin).
     pub support_polygon: bool,
+    /// Its tip-over margin at rest at home, m (the robot file's payload included; `None`
+    /// without a support polygon, −∞ when not pressed on the ground).
+    pub home_tip_margin: Option<f64>,
     /// The named signals its backend provides.
     pub signals: Vec<String>,
     /// What holding a payload still at home takes of the arm's joints.
@@ -215,6 +218,11 @@ impl<'f> FactsCheck<'f> {
 /// sensitive to tilting as to turning about z (|c_xy| = tan(elevation)).
 const YAW_ELEVATION_DEG: f64 = 60.0;
 
+/// The span of the first of the mission's items that `pick` takes, or the mission's name.
+fn item_span(m: &ast::Mission, pick: impl Fn(&Item) -> Option<Span>) -> Span {
+    m.items.iter().find_map(pick).unwrap_or(m.name.span)
+}
+
 /// The checks against the robot of the mission's other items.
 fn robot_mission(
     m: &ast::Mission,
@@ -223,14 +231,10 @@ fn robot_mission(
     out: &mut Vec<Diagnostic>,
 ) {
     let op = m.operational();
-    let op_span = m
-        .items
-        .iter()
-        .find_map(|i| match i {
-            Item::Operational(n) => Some(n.span),
-            _ => None,
-        })
-        .unwrap_or(m.name.span);
+    let op_span = item_span(m, |i| match i {
+        Item::Operational(n) => Some(n.span),
+        _ => None,
+    });
     if op.dim() > r.inputs {
         out.push(crate::codes::check::operational_too_large(
             &r.name,
@@ -280,6 +284,13 @@ fn robot_mission(
             c.name.span,
             op_span,
         ));
+    }
+    if let Some(margin) = r.home_tip_margin.filter(|&x| x < 0.0) {
+        let at = item_span(m, |i| match i {
+            Item::Robot(s) => Some(s.span),
+            _ => None,
+        });
+        out.push(crate::codes::check::unstable_at_home(&r.name, margin, at));
     }
     for c in m.constraints() {
         let kind = c.potential.kind.node.as_str();

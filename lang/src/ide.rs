@@ -1156,6 +1156,7 @@ mod tests {
             force_sensor: false,
             friction: false,
             support_polygon: true,
+            home_tip_margin: Some(0.1),
             signals: vec!["closed".into()],
             holding: Default::default(),
         };

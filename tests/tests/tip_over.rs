@@ -82,3 +82,44 @@ fn without_the_potential_the_loaded_robot_tips_over_in_the_hurry() {
         assert!(least < 0.0, "{period}: {least}");
     }
 }
+
+/// A robot that does not stand at home (tests/cases/leaning_6r.ron: the 6R robot without its
+/// front ball castor): `wmm check` refuses a mission for it (`unstable_at_home`,
+/// tests/bad/unstable_at_home.wmm), and the simulator, held still, has it rock forward over
+/// its wheels' axle and stops it with a tip-over fault within a fifth of a second; with the
+/// castor it stands indefinitely.
+#[test]
+fn a_robot_that_does_not_stand_tips_over_standing_still() {
+    use wmm_runtime::backend::{
+        Backend,
+        sim::{Sim, SimConfig},
+    };
+    let shown = wmm_tests::diagnostics(&root().join("tests/bad/unstable_at_home.wmm"));
+    assert!(shown.contains("wmm::check::unstable_at_home"), "{shown}");
+    let leaning = wmm_tests::load_robot(&root().join("tests/cases/leaning_6r.ron"));
+    let standing = wmm_tests::load_robot(&root().join("examples/robots/unicycle_castor_6r.ron"));
+    for (m, stands) in [(&leaning, false), (&standing, true)] {
+        let mut sim = Sim::new(m, None, SimConfig::for_robot(m));
+        let still = vec![0.0; m.ndof()];
+        let mut fault = None;
+        for k in 0..100 {
+            if let Err(e) = sim.apply(&still, 0.01) {
+                fault = Some((k, e.0));
+                break;
+            }
+        }
+        match fault {
+            None => assert!(stands, "{}: stood for 1 s", m.name),
+            Some((k, why)) => {
+                assert!(!stands, "{}: {why}", m.name);
+                assert!(why.starts_with("tip-over at t = "), "{why}");
+                assert!(
+                    why.contains("between `left` and `right`")
+                        || why.contains("between `right` and `left`"),
+                    "{why}"
+                );
+                assert!((5..20).contains(&k), "{k}: {why}");
+            }
+        }
+    }
+}

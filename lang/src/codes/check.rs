@@ -1098,6 +1098,33 @@ pub fn no_margin(robot: &str, sensor: &str, friction: bool, at: Span) -> Diagnos
     .help(help)
 }
 
+/// `wmm::check::unstable_at_home`: the robot's centre of mass at rest at home is `margin` (m,
+/// negative) inside its support polygon, i.e. outside it: it tips over standing still.
+pub fn unstable_at_home(robot: &str, margin: f64, at: Span) -> Diagnostic {
+    let how = if margin.is_finite() {
+        format!(
+            "its centre of mass is {:.1} cm outside its support polygon",
+            -margin * 100.0
+        )
+    } else {
+        "the ground does not press it up".to_string()
+    };
+    Diagnostic::error(
+        "wmm::check::unstable_at_home",
+        format!("the robot `{robot}` does not stand at home: {how}"),
+    )
+    .label(
+        at,
+        "tips over standing still (the simulator stops it with a tip-over fault)",
+    )
+    .help(
+        "give the platform its other points of support (`support: [(x, y), ...]`, its ball \
+         castors), or a home, platform centre of mass or payload that keeps the centre of mass \
+         over the wheels: `wmm robot FILE` prints the margin at rest (docs/robot-format.md, \
+         \"Grip and stability\")",
+    )
+}
+
 /// `wmm::check::unknown_unit`: `what` must be of dimension `dim`, like `example`. The "did you
 /// mean" is the nearest unit of that dimension (a near unit of another would be an error too).
 pub fn unknown_unit(

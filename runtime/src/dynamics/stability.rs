@@ -149,6 +149,18 @@ pub fn has_support_polygon(model: &Wmm, tree: &Tree) -> bool {
     support_polygon(&contact_points(model, tree, &model.home)).len() >= 3
 }
 
+/// The tip-over margin of the robot at rest at q (its centre of mass's, m), `None` without a
+/// support polygon; −∞ when the ground does not press it up.
+pub fn margin_at_rest(model: &Wmm, tree: &Tree, q: &[f64]) -> Option<f64> {
+    let polygon = support_polygon(&contact_points(model, tree, q));
+    if polygon.len() < 3 {
+        return None;
+    }
+    let zero = vec![0.0; model.n()];
+    let still = ground_reaction(model, tree, q, &zero, &zero, &Vector3::zeros());
+    Some(zmp(&still).map_or(f64::NEG_INFINITY, |z| tip_margin(&z, &polygon)))
+}
+
 /// The signed distance from `point` to the boundary of the convex `polygon` (counter-clockwise,
 /// [`support_polygon`]), m: positive inside, negative outside. A polygon of fewer than three
 /// vertices has no inside: minus the distance to it.

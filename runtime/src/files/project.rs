@@ -361,6 +361,11 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
             model,
             &crate::dynamics::Tree::whole(model),
         ),
+        home_tip_margin: crate::dynamics::stability::margin_at_rest(
+            model,
+            &crate::dynamics::Tree::whole(model),
+            &model.home,
+        ),
         signals: model.sensors.signals.clone(),
         holding: holding(model),
     }
