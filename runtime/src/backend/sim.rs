@@ -1130,15 +1130,7 @@ impl<'m> Sim<'m> {
                 .zip(&self.u_before)
                 .map(|(u, b)| (u - b) / dt)
                 .collect();
-            let m = stability::margins(
-                self.model,
-                &self.tree,
-                &self.q,
-                &self.u,
-                &mean,
-                &self.torque,
-                &tool,
-            );
+            let m = stability::support(self.model, &self.tree, &self.q, &self.u, &mean, &tool);
             let Some(z) = m.zmp else {
                 return Some(format!(
                     "tip-over at t = {:.3} s: the ground no longer presses the robot up (its vertical reaction {:.1} N): the model has left its validity",

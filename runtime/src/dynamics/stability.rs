@@ -198,6 +198,46 @@ pub fn tip_margin(point: &Vector2<f64>, polygon: &[Vector2<f64>]) -> f64 {
     }
 }
 
+/// What the tip-over margin needs at one instant: the ground reaction, the contact points, the
+/// ZMP and the margin ([`support`]; part of [`Margins`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Support {
+    pub reaction: GroundReaction,
+    /// The contact points (world), the wheels' first ([`contact_points`]).
+    pub points: Vec<Vector2<f64>>,
+    pub zmp: Option<Vector2<f64>>,
+    /// The ZMP's signed distance to the support polygon's edges, m (−∞ without a ZMP).
+    pub tip: f64,
+}
+
+/// The ground reaction, contact points, ZMP and tip-over margin for the motion (q, u, u̇), the
+/// tool exerting `tool_force` (world) on the environment: [`margins`] without the normal loads
+/// and the wheels' forces.
+pub fn support(
+    model: &Wmm,
+    tree: &Tree,
+    q: &[f64],
+    u: &[f64],
+    udot: &[f64],
+    tool_force: &Vector3<f64>,
+) -> Support {
+    let s = model.s(q);
+    let qd = &s * DVector::from_column_slice(u);
+    let qdd = &s * DVector::from_column_slice(udot) + model.s_dot_u(q, u);
+    let reaction = ground_reaction(model, tree, q, qd.as_slice(), qdd.as_slice(), tool_force);
+    let points = contact_points(model, tree, q);
+    let zmp = zmp(&reaction);
+    let tip = zmp.map_or(f64::NEG_INFINITY, |z| {
+        tip_margin(&z, &support_polygon(&points))
+    });
+    Support {
+        reaction,
+        points,
+        zmp,
+        tip,
+    }
+}
+
 /// Everything [`margins`] finds at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Margins {
@@ -234,11 +274,12 @@ pub fn margins(
     gamma: &[f64],
     tool_force: &Vector3<f64>,
 ) -> Margins {
-    let s = model.s(q);
-    let qd = &s * DVector::from_column_slice(u);
-    let qdd = &s * DVector::from_column_slice(udot) + model.s_dot_u(q, u);
-    let reaction = ground_reaction(model, tree, q, qd.as_slice(), qdd.as_slice(), tool_force);
-    let points = contact_points(model, tree, q);
+    let Support {
+        reaction,
+        points,
+        zmp,
+        tip,
+    } = support(model, tree, q, u, udot, tool_force);
     let normal = normal_loads(&reaction, &points);
     // Bᵀf_c over q (n values): the tool point's Jacobian's transpose times the force.
     let contact = model
@@ -275,10 +316,6 @@ pub fn margins(
             })
         })
         .collect();
-    let zmp = zmp(&reaction);
-    let tip = zmp.map_or(f64::NEG_INFINITY, |z| {
-        tip_margin(&z, &support_polygon(&points))
-    });
     Margins {
         reaction,
         points,
@@ -332,7 +369,7 @@ const ROCKING_STEP_S: f64 = 1e-3;
 /// The state is advanced once per check over the time since the last one, the ZMP held.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Rocking {
-    /// The edge rocked about (its ends' indices in [`Margins::points`]), while rocking.
+    /// The edge rocked about (its ends' indices in [`Support::points`]), while rocking.
     edge: Option<[usize; 2]>,
     theta: f64,
     omega: f64,
@@ -346,10 +383,10 @@ pub struct Rocking {
 }
 
 impl Rocking {
-    /// Advances by `dt` with the margins `m` of the robot's state at q (the robot's whole
+    /// Advances by `dt` with the support `m` of the robot's state at q (the robot's whole
     /// `tree`); returns the far wheels' lift, m. The ground not pressing the robot up at all
     /// (no ZMP) is not rocking: the caller decides.
-    pub fn advance(&mut self, m: &Margins, tree: &Tree, q: &[f64], dt: f64) -> f64 {
+    pub fn advance(&mut self, m: &Support, tree: &Tree, q: &[f64], dt: f64) -> f64 {
         let Some(z) = m.zmp else {
             return self.lift;
         };
@@ -414,7 +451,7 @@ impl Rocking {
         self.lift
     }
 
-    /// The edge rocked about (indices in [`Margins::points`]), while rocking.
+    /// The edge rocked about (indices in [`Support::points`]), while rocking.
     pub fn edge(&self) -> Option<[usize; 2]> {
         self.edge
     }
@@ -738,9 +775,9 @@ mod tests {
             .sum()
     }
 
-    /// Margins with the ZMP a distance `delta` beyond the support polygon's edge `edge` (or
+    /// A support with the ZMP a distance `delta` beyond the support polygon's edge `edge` (or
     /// inside it, negative), the weight on the ground.
-    fn leaning(m: &Wmm, tree: &Tree, q: &[f64], edge: [usize; 2], delta: f64) -> Margins {
+    fn leaning(m: &Wmm, tree: &Tree, q: &[f64], edge: [usize; 2], delta: f64) -> Support {
         let points = contact_points(m, tree, q);
         let (a, b) = (points[edge[0]], points[edge[1]]);
         let along = (b - a).normalize();
@@ -753,11 +790,8 @@ mod tests {
             moment: Vector3::new(z.y * fz, -z.x * fz, 0.0),
         };
         let polygon = support_polygon(&points);
-        Margins {
+        Support {
             reaction,
-            normal: normal_loads(&reaction, &points),
-            tangential: vec![Vector2::zeros(); m.wheels.len()],
-            slip: vec![None; m.wheels.len()],
             zmp: Some(z),
             tip: tip_margin(&z, &polygon),
             points,
