@@ -55,20 +55,24 @@ pub struct SimConfig {
     /// Whether a collision stops the simulation ([`super::collision`]); off only for tests of
     /// the free dynamics.
     pub collisions: bool,
-    /// Whether leaving the ground's validity stops the simulation: the robot tipping over or a
-    /// wheel whose friction coefficient the robot file gives needing more than μN
-    /// ([`crate::dynamics::stability`]), checked at the end of each advance (each control
-    /// period), under gravity. Rolling without slipping holds until then. A zero-moment point
-    /// out of the support polygon rocks the robot about the polygon's edge
+    /// Whether leaving the ground's validity stops the simulation, under gravity: the robot
+    /// tipping over, checked at the end of each advance (each control period), or a wheel whose
+    /// friction coefficient the robot file gives sliding, checked at each integration step
+    /// ([`crate::dynamics::stability`]). Rolling without slipping holds until then. A
+    /// zero-moment point out of the support polygon rocks the robot about the polygon's edge
     /// ([`stability::Rocking`]): a tip-over is the far wheels lifting by more than
     /// `lift_tolerance_m`, not one instant's ZMP outside (which an impact or a velocity step's
-    /// transient also gives, rocking a real robot for milliseconds). On by default; off only
-    /// for tests of the free dynamics.
+    /// transient also gives, rocking a real robot for milliseconds). Likewise a wheel past its
+    /// friction cone slides ([`stability::Sliding`]), and a slip is a slide of more than
+    /// `slide_tolerance_m`. On by default; off only for tests of the free dynamics.
     pub ground: bool,
     /// How far the far wheels may lift while the robot rocks before the simulation calls it a
     /// tip-over, m: a few millimetres, the unevenness of a workshop floor that the rolling model
     /// already ignores.
     pub lift_tolerance_m: f64,
+    /// How far a wheel may slide past its friction cone, in one episode, before the simulator
+    /// calls it a wheel slip, m ([`stability::Sliding`]).
+    pub slide_tolerance_m: f64,
 }
 
 impl SimConfig {
@@ -106,6 +110,7 @@ impl Default for SimConfig {
             collisions: true,
             ground: true,
             lift_tolerance_m: 5e-3,
+            slide_tolerance_m: 5e-3,
         }
     }
 }
@@ -215,6 +220,8 @@ pub struct Sim<'m> {
     /// the start of the last advance (its mean acceleration rocks the robot).
     rocking: stability::Rocking,
     u_before: Vec<f64>,
+    /// The wheels sliding past their friction cones, if any does.
+    sliding: stability::Sliding,
     support_polygon: bool,
     friction: bool,
     /// The scene's scripted signals (`Scene::signals`).
@@ -384,6 +391,7 @@ impl<'m> Sim<'m> {
             ground_fault: None,
             rocking: stability::Rocking::default(),
             u_before: zeros(ndof),
+            sliding: stability::Sliding::default(),
             support_polygon,
             friction: model.ground.mu.iter().any(Option::is_some),
             ainv_m: DMatrix::zeros(ndof, n_act),
@@ -435,6 +443,7 @@ impl<'m> Sim<'m> {
         self.q.copy_from_slice(q);
         self.u.copy_from_slice(u);
         self.rocking = stability::Rocking::default();
+        self.sliding = stability::Sliding::default();
         self.reset_odometry();
         self.evaluate_contact();
     }
@@ -940,6 +949,14 @@ impl<'m> Sim<'m> {
         self.q_t.copy_from_slice(&self.q);
         self.u_t.copy_from_slice(&self.u);
         self.derivative(0);
+        if self.friction
+            && self.config.ground
+            && self.tree.gravity.z < 0.0
+            && self.collided.is_none()
+            && self.ground_fault.is_none()
+        {
+            self.ground_fault = self.slip_check(h);
+        }
         let k = self.k_contact;
         if self.stiff.set(&self.l, &self.jbar3, &k, h) {
             self.exponential_step(h);
@@ -1109,14 +1126,11 @@ impl<'m> Sim<'m> {
         }
     }
 
-    /// Why the robot has left the ground's validity at the end of an advance of `dt`, if it has:
-    /// the tip-over margin of its state now under its mean acceleration over the advance,
-    /// rocking it ([`stability::Rocking`]); the slip margins under the torques it is under and
-    /// its acceleration from the dynamics now.
+    /// Why the robot has tipped over at the end of an advance of `dt`, if it has: the tip-over
+    /// margin of its state now under its mean acceleration over the advance, rocking it
+    /// ([`stability::Rocking`]). (The wheels' grip is checked at each integration step,
+    /// [`Sim::slip_check`].)
     fn ground_check(&mut self, dt: f64) -> Option<String> {
-        if !self.support_polygon && !self.friction {
-            return None;
-        }
         // The tool pushes the boards with the opposite of their force on it.
         let tool = -self.contact;
         if self.support_polygon {
@@ -1160,47 +1174,56 @@ impl<'m> Sim<'m> {
                 ));
             }
         }
-        if self.friction {
-            self.q_t.copy_from_slice(&self.q);
-            self.u_t.copy_from_slice(&self.u);
-            self.derivative(0);
-            let udot = self.k_u[0].clone();
-            let m = stability::margins(
-                self.model,
-                &self.tree,
-                &self.q,
-                &self.u,
-                &udot,
-                &self.torque,
-                &tool,
-            );
-            let worst = m
-                .slip
-                .iter()
-                .enumerate()
-                .filter_map(|(i, s)| s.map(|s| (i, s)))
-                // While the robot rocks, the wheels beyond the edge are off the ground: lifting
-                // is the rocking's to judge.
-                .filter(|&(i, _)| !(self.rocking.edge().is_some() && m.normal[i] <= 0.0))
-                .min_by(|a, b| a.1.total_cmp(&b.1))?;
-            if worst.1 < 0.0 {
-                let (i, margin) = worst;
-                let w = &self.model.wheels[i];
-                let n = m.normal[i];
-                let why = if n > 0.0 {
-                    format!(
-                        "needs a tangential force of {:.1} N, beyond μN = {:.1} N (slip margin {margin:.3})",
-                        m.tangential[i].norm(),
-                        self.model.ground.mu[i].unwrap_or(0.0) * n
-                    )
-                } else {
-                    format!("is no longer pressed on the ground (normal load {n:.1} N)")
-                };
-                return Some(format!(
-                    "wheel slip at t = {:.3} s: the wheel `{}` {why}: rolling without slipping no longer holds",
-                    self.time, w.name
-                ));
-            }
+        None
+    }
+
+    /// Why a wheel has left the rolling model at the start of an integration step of `h`, if
+    /// one has: the slip margins of the state now under the torques it is under and its
+    /// acceleration (the step's first stage, in `k_u[0]`), advancing the wheels' sliding
+    /// ([`stability::Sliding`]) over the step.
+    fn slip_check(&mut self, h: f64) -> Option<String> {
+        let m = stability::margins(
+            self.model,
+            &self.tree,
+            &self.q,
+            &self.u,
+            &self.k_u[0],
+            &self.torque,
+            &(-self.f_start),
+        );
+        // A wheel the ground no longer presses: on a robot with a support polygon that is the
+        // rocking's to judge; without one the model has no other account of it.
+        if let Some(i) = (0..m.slip.len())
+            .find(|&i| m.normal[i] <= 0.0 && m.slip[i].is_some() && !self.support_polygon)
+        {
+            return Some(format!(
+                "wheel slip at t = {:.3} s: the wheel `{}` is no longer pressed on the ground (normal load {:.1} N): rolling without slipping no longer holds",
+                self.time, self.model.wheels[i].name, m.normal[i]
+            ));
+        }
+        let slip: Vec<Option<f64>> = m
+            .slip
+            .iter()
+            .zip(m.normal.iter())
+            .map(|(s, &n)| s.filter(|_| n > 0.0))
+            .collect();
+        let worst = self
+            .sliding
+            .advance(&slip, &self.model.ground.mu, self.tree.gravity.norm(), h);
+        if let Some((i, slid)) = worst
+            && slid > self.config.slide_tolerance_m
+        {
+            return Some(format!(
+                "wheel slip at t = {:.3} s: the wheel `{}` has slid {:.1} mm in {:.0} ms (more than {:.1} mm); it needs a tangential force of {:.1} N against μN = {:.1} N (slip margin {:.3}): rolling without slipping no longer holds",
+                self.time,
+                self.model.wheels[i].name,
+                slid * 1e3,
+                self.sliding.duration[i] * 1e3,
+                self.config.slide_tolerance_m * 1e3,
+                m.tangential[i].norm(),
+                self.model.ground.mu[i].unwrap_or(0.0) * m.normal[i],
+                m.slip[i].unwrap_or(f64::NAN)
+            ));
         }
         None
     }
@@ -1454,8 +1477,9 @@ mod tests {
         crate::files::robot::load(&std::fs::read_to_string(path).expect("readable")).expect("valid")
     }
 
-    /// A wheel asked for more than μN slips: the simulation stops with a `wheel slip` fault at
-    /// the first control period whose end state needs it, and not before.
+    /// A wheel asked for more than μN slides, and a slide beyond the tolerance stops the
+    /// simulation with a `wheel slip` fault; a small step of the speed, past the cone for a few
+    /// milliseconds, slides less than a millimetre and rolls on.
     #[test]
     fn a_wheel_past_its_friction_cone_stops_the_simulation_as_a_slip() {
         let path = format!(
@@ -1466,34 +1490,51 @@ mod tests {
             .expect("readable")
             .replace("actuated: true)", "actuated: true, mu: 0.05)");
         let m = crate::files::robot::load(&src).expect("valid");
-        let ground = SimConfig {
-            ground: true,
-            ..SimConfig::default()
+        let tolerance = SimConfig::default().slide_tolerance_m;
+        let run = |speed: f64| {
+            let mut sim = Sim::new(&m, None, SimConfig::default());
+            let mut u = vec![0.0; m.ndof()];
+            // At rest, holding the arm: no tangential force, no slide.
+            for _ in 0..3 {
+                sim.apply(&u, 0.01).expect("at rest");
+            }
+            assert!(sim.sliding.distance.iter().all(|&d| d == 0.0));
+            u[m.n_arm()] = speed;
+            let mut most = 0.0f64;
+            for k in 0..50 {
+                let before = sim.sliding.clone();
+                if let Err(e) = sim.apply(&u, 0.01) {
+                    return (Some((k, e.0, before)), most);
+                }
+                most = most.max(sim.sliding.distance.iter().copied().fold(0.0, f64::max));
+            }
+            (None, most)
         };
-        let mut sim = Sim::new(&m, None, ground);
+        // A step to 1 cm/s: the loops' first acceleration asks for more than 0.05 N per N of
+        // load, for milliseconds; it slides far less than the tolerance.
+        let (fault, most) = run(0.01);
+        assert!(fault.is_none(), "{fault:?}");
+        assert!(most > 0.0 && most < 0.2 * tolerance, "slid {most} m");
+        // A step to 0.5 m/s needs 0.5 m/s of slide over a few tenths of a second: it slips.
+        let (fault, _) = run(0.5);
+        let (k, why, before) = fault.expect("slips");
+        assert!(why.starts_with("wheel slip at t = "), "{why}");
+        assert!(why.contains("has slid"), "{why}");
+        assert!(k >= 1, "{k}: {why}");
+        // The period before the fault, the wheel was sliding but within the tolerance.
+        let slid = before.distance.iter().copied().fold(0.0, f64::max);
+        assert!(slid > 0.0 && slid <= tolerance, "{slid}");
+        // With a μ of 0.8 the same step rolls on, its brief slide a fraction of the tolerance.
+        let grippy = crate::files::robot::load(&src.replace("mu: 0.05", "mu: 0.8")).expect("valid");
+        let mut sim = Sim::new(&grippy, None, SimConfig::default());
         let mut u = vec![0.0; m.ndof()];
-        // At rest, holding the arm: no tangential force, no slip.
         for _ in 0..3 {
             sim.apply(&u, 0.01).expect("at rest");
         }
-        // A small step of the forward speed: the loops' first acceleration (~0.5 m/s²) asks
-        // the tyres for more than 0.05 N per N of load, well before the ZMP leaves the polygon.
-        u[m.n_arm()] = 0.01;
-        let err = sim.apply(&u, 0.01).expect_err("slips");
-        assert!(
-            err.0.starts_with("wheel slip at t = 0.040 s: the wheel"),
-            "{err:?}"
-        );
-        assert!(err.0.contains("beyond μN"), "{err:?}");
-        // It stays stopped.
-        assert!(sim.apply(&u, 0.01).is_err());
-        // With a μ of 0.8 the same step rolls.
-        let grippy = crate::files::robot::load(&src.replace("mu: 0.05", "mu: 0.8")).expect("valid");
-        let mut sim = Sim::new(&grippy, None, ground);
-        for _ in 0..3 {
-            sim.apply(&vec![0.0; m.ndof()], 0.01).expect("at rest");
+        u[m.n_arm()] = 0.1;
+        for _ in 0..50 {
+            sim.apply(&u, 0.01).expect("rolls");
         }
-        sim.apply(&u, 0.01).expect("rolls");
     }
 
     /// The robot tips when the zero-moment point leaves the support polygon: the telescope

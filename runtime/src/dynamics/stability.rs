@@ -457,6 +457,72 @@ impl Rocking {
     }
 }
 
+/// The wheels sliding on the ground once their friction cone no longer holds them, each as the
+/// point mass it carries (N/g): past the cone, the required tangential force less the kinetic
+/// friction μN accelerates the contact's sliding, a = g (|f_t|/N − μ) = −μ g s (s the slip
+/// margin, negative); back inside, the spare friction μN s brakes it at the same rate, to a stop.
+/// A wheel that regains its grip has slid a distance that is then only an odometry error, and
+/// its episode is forgotten; one that slides farther than a tolerance in one episode has left
+/// the rolling model. A step's transient needs a few milliseconds past the cone and slides
+/// micrometres; a platform accelerating beyond μg for long slides more and more. The state is
+/// advanced once per check over the time since the last one, the margins held.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sliding {
+    /// Per wheel: its sliding speed, m/s, the distance slid and the time since it lost its
+    /// grip in the current episode (zero while it grips).
+    pub speed: Vec<f64>,
+    pub distance: Vec<f64>,
+    pub duration: Vec<f64>,
+}
+
+impl Sliding {
+    /// Advances each wheel by `dt` with its slip margin (`None`: not judged, e.g. no μ or a
+    /// wheel off the ground) and its μ, under gravity `g` (m/s²); returns the wheel that has
+    /// slid farthest in its current episode, with the distance, if any slides.
+    pub fn advance(
+        &mut self,
+        slip: &[Option<f64>],
+        mu: &[Option<f64>],
+        g: f64,
+        dt: f64,
+    ) -> Option<(usize, f64)> {
+        let n = slip.len();
+        self.speed.resize(n, 0.0);
+        self.distance.resize(n, 0.0);
+        self.duration.resize(n, 0.0);
+        for (i, (s, mu)) in slip.iter().zip(mu).enumerate() {
+            let (Some(s), Some(mu)) = (s, mu) else {
+                continue;
+            };
+            let a = -mu * g * s.max(-1e3);
+            let v = self.speed[i];
+            if v <= 0.0 && a <= 0.0 {
+                continue;
+            }
+            // Constant acceleration over dt, the speed never below zero.
+            let (v_end, d) = if a >= 0.0 || v + a * dt > 0.0 {
+                (v + a * dt, v * dt + 0.5 * a * dt * dt)
+            } else {
+                (0.0, 0.5 * v * v / -a)
+            };
+            self.speed[i] = v_end;
+            self.distance[i] += d;
+            self.duration[i] += dt;
+            if v_end <= 0.0 {
+                self.speed[i] = 0.0;
+                self.distance[i] = 0.0;
+                self.duration[i] = 0.0;
+            }
+        }
+        self.distance
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|&(_, d)| d > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
 /// The edge of `points`' support polygon that `z` is farthest beyond (its ends' indices in
 /// `points`), when there is a polygon.
 fn outermost_edge(points: &[Vector2<f64>], z: &Vector2<f64>) -> Option<[usize; 2]> {
@@ -931,6 +997,59 @@ mod tests {
                     "{name}: {got} vs {want}"
                 );
             }
+        }
+    }
+
+    /// Held past its friction cone (slip margin s < 0), a wheel slides from rest as
+    /// d = ½ μ g |s| t², at checks 5, 10 and 20 ms apart; back inside it stops after v² / (2 μ
+    /// g s) more and its episode is forgotten; a wheel without μ, or inside its cone, never
+    /// slides.
+    #[test]
+    fn a_wheel_past_its_cone_slides_as_the_point_mass_it_carries() {
+        let (g, mu) = (9.81, 0.6);
+        for dt in [0.005, 0.01, 0.02] {
+            let mut w = Sliding::default();
+            let mut t = 0.0;
+            let mut worst = None;
+            while t < 0.2 - 1e-9 {
+                worst = w.advance(
+                    &[Some(-0.25), Some(0.5), None],
+                    &[Some(mu), Some(mu), None],
+                    g,
+                    dt,
+                );
+                t += dt;
+            }
+            let want = 0.5 * mu * g * 0.25 * t * t;
+            let (i, d) = worst.expect("it slides");
+            assert_eq!(i, 0);
+            assert!(
+                (d - want).abs() < 1e-12 * want.max(1.0),
+                "{dt}: {d} vs {want}"
+            );
+            assert_eq!((w.distance[1], w.distance[2]), (0.0, 0.0));
+            assert!((w.duration[0] - t).abs() < 1e-9);
+            // Back inside at s = 0.5: it brakes at μ g 0.5 and stops within v / (μ g 0.5).
+            let v = w.speed[0];
+            let stop = v / (mu * g * 0.5);
+            let mut k = 0;
+            while w
+                .advance(
+                    &[Some(0.5), Some(0.5), None],
+                    &[Some(mu), Some(mu), None],
+                    g,
+                    dt,
+                )
+                .is_some()
+            {
+                k += 1;
+                assert!(
+                    k as f64 * dt <= stop + dt,
+                    "{dt}: still sliding after {k} checks"
+                );
+            }
+            assert_eq!(w.speed[0], 0.0);
+            assert_eq!(w.distance[0], 0.0);
         }
     }
 }
