@@ -6,14 +6,26 @@ use serde_json::Value;
 use wmm_runtime::model::Operational;
 use wmm_tests::root;
 
+/// A fixture of tests/fixtures, parsed.
+fn fixture(name: &str) -> Value {
+    let text =
+        std::fs::read_to_string(root().join("tests/fixtures").join(name)).expect("fixtures exist");
+    serde_json::from_str(&text).expect("JSON")
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn vec(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(num).collect()
+}
+
 #[test]
 fn arm_fk_and_jacobian_match_pinocchio() {
-    let text = std::fs::read_to_string(root().join("tests/fixtures/arm_pinocchio.json"))
-        .expect("fixtures exist");
-    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
+    let fixtures = fixture("arm_pinocchio.json");
     let robots = fixtures["robots"].as_object().expect("robots");
     assert_eq!(robots.len(), 2);
-    let num = |v: &Value| v.as_f64().expect("number");
     for (name, robot) in robots {
         let src = std::fs::read_to_string(root().join(format!("examples/robots/{name}.ron")))
             .expect("robot file");
@@ -45,10 +57,7 @@ fn arm_fk_and_jacobian_match_pinocchio() {
 
 #[test]
 fn an_arm_imported_from_urdf_matches_pinocchio_and_its_dh_twin() {
-    let text = std::fs::read_to_string(root().join("tests/fixtures/urdf_6r_pinocchio.json"))
-        .expect("fixtures exist");
-    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
-    let num = |v: &Value| v.as_f64().expect("number");
+    let fixtures = fixture("urdf_6r_pinocchio.json");
     let urdf = wmm_tests::load_robot(&root().join("examples/robots/unicycle_castor_urdf6r.ron"));
     let dh = wmm_tests::load_robot(&root().join("examples/robots/unicycle_castor_6r.ron"));
     assert_eq!(urdf.n(), dh.n());
@@ -92,11 +101,7 @@ fn an_arm_imported_from_urdf_matches_pinocchio_and_its_dh_twin() {
 #[test]
 fn fixed_base_arm_dynamics_match_pinocchio() {
     use wmm_runtime::dynamics::Tree;
-    let text = std::fs::read_to_string(root().join("tests/fixtures/arm_pinocchio.json"))
-        .expect("fixtures exist");
-    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
-    let num = |v: &Value| v.as_f64().expect("number");
-    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    let fixtures = fixture("arm_pinocchio.json");
     for (name, robot) in fixtures["robots"].as_object().expect("robots") {
         let src = std::fs::read_to_string(root().join(format!("examples/robots/{name}.ron")))
             .expect("robot file");
@@ -125,11 +130,7 @@ fn fixed_base_arm_dynamics_match_pinocchio() {
 #[test]
 fn whole_body_reduced_dynamics_match_pinocchio() {
     use wmm_runtime::dynamics::{Tree, reduced};
-    let text = std::fs::read_to_string(root().join("tests/fixtures/whole_body_unicycle_2r.json"))
-        .expect("fixtures exist");
-    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
-    let num = |v: &Value| v.as_f64().expect("number");
-    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    let fixtures = fixture("whole_body_unicycle_2r.json");
     let m = wmm_tests::load_robot(&root().join("examples/robots/unicycle_2r.ron"));
     let tree = Tree::whole(&m);
     let cases = fixtures["cases"].as_array().expect("cases");
@@ -164,11 +165,7 @@ fn whole_body_reduced_dynamics_match_pinocchio() {
 #[test]
 fn wheel_forces_and_slip_margins_match_pinocchio() {
     use wmm_runtime::dynamics::{Tree, actuators, stability};
-    let text = std::fs::read_to_string(root().join("tests/fixtures/wheel_forces_unicycle_2r.json"))
-        .expect("fixtures exist");
-    let fixtures: Value = serde_json::from_str(&text).expect("JSON");
-    let num = |v: &Value| v.as_f64().expect("number");
-    let vec = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(num).collect() };
+    let fixtures = fixture("wheel_forces_unicycle_2r.json");
     let mu = num(&fixtures["meta"]["mu"]);
     let dir = root().join("examples/robots");
     let src = std::fs::read_to_string(dir.join("unicycle_2r.ron"))

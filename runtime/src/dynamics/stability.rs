@@ -152,13 +152,16 @@ pub fn has_support_polygon(model: &Wmm, tree: &Tree) -> bool {
 /// The tip-over margin of the robot at rest at q (its centre of mass's, m), `None` without a
 /// support polygon; −∞ when the ground does not press it up.
 pub fn margin_at_rest(model: &Wmm, tree: &Tree, q: &[f64]) -> Option<f64> {
-    let polygon = support_polygon(&contact_points(model, tree, q));
-    if polygon.len() < 3 {
-        return None;
-    }
-    let zero = vec![0.0; model.n()];
-    let still = ground_reaction(model, tree, q, &zero, &zero, &Vector3::zeros());
-    Some(zmp(&still).map_or(f64::NEG_INFINITY, |z| tip_margin(&z, &polygon)))
+    let still = vec![0.0; model.ndof()];
+    let at_rest = support(model, tree, q, &still, &still, &Vector3::zeros());
+    (support_polygon(&at_rest.points).len() >= 3).then_some(at_rest.tip)
+}
+
+/// The signed distance from `p` to the line through the edge a → b of a counter-clockwise
+/// polygon, m: positive on its left (inside), negative beyond it.
+fn beyond_edge(a: &Vector2<f64>, b: &Vector2<f64>, p: &Vector2<f64>) -> f64 {
+    let e = b - a;
+    (e.x * (p.y - a.y) - e.y * (p.x - a.x)) / e.norm()
 }
 
 /// The signed distance from `point` to the boundary of the convex `polygon` (counter-clockwise,
@@ -182,10 +185,7 @@ pub fn tip_margin(point: &Vector2<f64>, polygon: &[Vector2<f64>]) -> f64 {
             let edges = (0..n).map(|k| (&polygon[k], &polygon[(k + 1) % n]));
             // Inside: the distance to the nearest edge's line (each is nearer than its segment's
             // ends); outside: to the nearest point of the boundary.
-            let inside = edges.clone().map(|(a, b)| {
-                let e = b - a;
-                (e.x * (point.y - a.y) - e.y * (point.x - a.x)) / e.norm()
-            });
+            let inside = edges.clone().map(|(a, b)| beyond_edge(a, b, point));
             let nearest = inside.fold(f64::INFINITY, f64::min);
             if nearest >= 0.0 {
                 nearest
@@ -375,10 +375,10 @@ pub struct Rocking {
     omega: f64,
     /// How long the robot has been off its full support, s.
     pub duration: f64,
-    /// The far wheels' lift now and the largest since the robot last stood on all of them, m.
+    /// The far wheels' lift now, m.
     pub lift: f64,
-    pub peak_lift: f64,
-    /// The farthest the ZMP has been beyond the edge since then, m.
+    /// The farthest the ZMP has been beyond the edge since the robot last stood on all its
+    /// wheels, m.
     pub peak_excursion: f64,
 }
 
@@ -409,10 +409,13 @@ impl Rocking {
             *self = Rocking::default();
             return 0.0;
         }
-        // Positive inside (left of a → b, the hull being counter-clockwise).
-        let inside = |p: &Vector2<f64>| (along.x * (p.y - a.y) - along.y * (p.x - a.x)) / len;
-        let delta = -inside(&z);
-        let reach = m.points.iter().map(inside).fold(0.0, f64::max);
+        // Positive inside (the hull is counter-clockwise).
+        let delta = -beyond_edge(&a, &b, &z);
+        let reach = m
+            .points
+            .iter()
+            .map(|p| beyond_edge(&a, &b, p))
+            .fold(0.0, f64::max);
         let body = whole_inertia(tree, q);
         let e = Vector3::new(along.x / len, along.y / len, 0.0);
         let c = body.h / body.mass;
@@ -441,13 +444,11 @@ impl Rocking {
             0.0
         };
         self.lift = self.theta * reach;
-        if self.edge.is_none() {
-            self.peak_lift = 0.0;
-            self.peak_excursion = 0.0;
+        self.peak_excursion = if self.edge.is_some() {
+            self.peak_excursion.max(delta)
         } else {
-            self.peak_lift = self.peak_lift.max(self.lift);
-            self.peak_excursion = self.peak_excursion.max(delta);
-        }
+            0.0
+        };
         self.lift
     }
 
@@ -532,11 +533,7 @@ fn outermost_edge(points: &[Vector2<f64>], z: &Vector2<f64>) -> Option<[usize; 2
     }
     let n = hull.len();
     let (k, _) = (0..n)
-        .map(|k| {
-            let (a, b) = (hull[k], hull[(k + 1) % n]);
-            let e = b - a;
-            (k, (e.x * (z.y - a.y) - e.y * (z.x - a.x)) / e.norm())
-        })
+        .map(|k| (k, beyond_edge(&hull[k], &hull[(k + 1) % n], z)))
         .min_by(|x, y| x.1.total_cmp(&y.1))?;
     let index = |p: &Vector2<f64>| points.iter().position(|q| q == p);
     Some([index(&hull[k])?, index(&hull[(k + 1) % n])?])
@@ -966,10 +963,7 @@ mod tests {
             }
         }
         assert!(landed.is_some(), "it lands: {r:?}");
-        assert_eq!(
-            (r.lift, r.peak_lift, r.duration, r.peak_excursion),
-            (0.0, 0.0, 0.0, 0.0)
-        );
+        assert_eq!((r.lift, r.duration, r.peak_excursion), (0.0, 0.0, 0.0));
     }
 
     /// [`whole_inertia`] is the bodies' inertias transported: its mass and centre of mass are
