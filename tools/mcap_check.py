@@ -8,11 +8,11 @@ Exits non-zero when a check fails. Not needed by `cargo test`; CI runs it on the
 README's main command.
 """
 import argparse
-import json
 import math
 import sys
 
 from mcap.reader import make_reader
+from wmm_mcap import Decoder
 
 
 def main() -> int:
@@ -46,17 +46,23 @@ def main() -> int:
             if m.name == "wmm.run":
                 run = dict(m.metadata)
 
-        last_state, events, prev_t = None, [], -1.0
-        for _, channel, message in reader.iter_messages(log_time_order=True):
-            # JSON channels decoded (wmm's own always are; Foxglove's and the ROS messages are
-            # Protobuf and CDR unless the trace was written with --encoding json).
-            body = json.loads(message.data) if channel.message_encoding == "json" else None
+        last_state, last_plot, events, prev_t = None, None, [], -1.0
+        states = plots = 0
+        decode = Decoder()
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            # wmm's own channels decoded: JSON, or Protobuf by the schema the trace carries
+            # (the default encoding; `/wmm/events` is JSON in both).
+            body = decode(schema, channel, message) if channel.topic.startswith("/wmm/") else None
             if message.log_time / 1e9 + 1e-12 < prev_t:
                 print("error: messages are not in time order")
                 return 1
             prev_t = message.log_time / 1e9
             if channel.topic == "/wmm/state":
                 last_state = body
+                states += 1
+            elif channel.topic == "/wmm/plot":
+                last_plot = body
+                plots += 1
             elif channel.topic == "/wmm/events":
                 events.append(body)
 
@@ -67,6 +73,15 @@ def main() -> int:
             failures.append(f"no channel {topic}")
     if last_state is None or not events:
         failures.append("no state or no event messages")
+    # `/wmm/plot` (where the trace has it): a message per tick, its numbers the state's by name.
+    if last_plot is not None and last_state is not None:
+        if plots != states:
+            failures.append(f"{plots} /wmm/plot messages for {states} states")
+        names = ["x", "y", "z"][: min(3, len(last_state["xi"]))]
+        by_name = [last_plot["t"]] + [last_plot["tool"][n] for n in names]
+        if by_name != [last_state["t"]] + last_state["xi"][: len(names)]:
+            failures.append(f"the last plot's t and tool {by_name} are not the last state's")
+        print(f"  /wmm/plot: {plots} messages, the last one's tool {by_name[1:]} as the state's")
     if args.expect_end and events:
         end = events[-1]
         if end.get("event") != "ended" or end.get("outcome") != args.expect_end:

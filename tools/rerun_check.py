@@ -15,7 +15,6 @@ the events as `TextLog`; the joint states as scalars; every mesh the trace packa
 bytes of the file (`--meshes N`: and N of them). CI runs it on shipped missions' traces.
 """
 
-import json
 import math
 import pathlib
 import sys
@@ -25,6 +24,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import rerun.chunk as rc
 from mcap.reader import make_reader
+from wmm_mcap import Decoder
 
 
 def quat_rotate(q, v):
@@ -60,6 +60,7 @@ def main():
     with open(path, "rb") as f:
         reader = make_reader(f)
         attached = {a.name: a.data for a in reader.iter_attachments()}
+        decode = Decoder()
         for schema, channel, message in reader.iter_messages():
             if channel.topic == "/robot_description":
                 if channel.message_encoding != "cdr":
@@ -67,7 +68,7 @@ def main():
                 n = int.from_bytes(message.data[4:8], "little")
                 urdf = message.data[8 : 8 + n - 1].decode()
             elif channel.topic == "/wmm/state":
-                last_state = json.loads(message.data)
+                last_state = decode(schema, channel, message)
                 ticks += 1
     if urdf is None or last_state is None:
         sys.exit("no /robot_description or no /wmm/state")

@@ -27,6 +27,7 @@ import subprocess
 import sys
 
 from mcap.reader import make_reader
+from wmm_mcap import Decoder
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ALL = ["velocity", "indicators", "force", "path"]
@@ -70,7 +71,8 @@ def samples(trace):
         reader = make_reader(f)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}["wmm.mission"]
         f.seek(0)
-        out = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/wmm/state"])]
+        decode = Decoder()
+        out = [decode(*m) for m in make_reader(f).iter_messages(topics=["/wmm/state"])]
     return meta, out
 
 

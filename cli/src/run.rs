@@ -73,10 +73,10 @@ pub struct Limits {
     /// With `--trace`: how the trace's chunks are compressed: `zstd`, `lz4` or `none`.
     #[arg(long, value_name = "KIND", default_value = "zstd", value_parser = parse_compression())]
     pub(crate) compression: Compression,
-    /// With `--trace`: how the viewers' channels are encoded: `protobuf` (Foxglove's schemas
-    /// in Protobuf, the ROS messages in CDR: what Foxglove and Rerun both read, and the
-    /// smaller and quicker to write), or `json` (readable by any MCAP reader as text). wmm's
-    /// own channels (`/wmm/state`, `/wmm/plot`, `/wmm/events`) are JSON either way.
+    /// With `--trace`: how the channels are encoded: `protobuf` (Foxglove's schemas and wmm's
+    /// per-tick channels in Protobuf, the ROS messages in CDR: what Foxglove and Rerun both
+    /// read, and the smaller and quicker to write), or `json` (readable by any MCAP reader as
+    /// text). `/wmm/events` is JSON either way.
     #[arg(long, value_name = "KIND", default_value = "protobuf", value_parser = parse_encoding())]
     pub(crate) encoding: Encoding,
     /// With `run` and `dry-run`: print the run as one JSON document instead of the timeline

@@ -610,8 +610,9 @@ fn a_traces_log_times_are_the_runs_wall_clock_with_the_mission_time_beside() {
         for m in mcap::MessageStream::new(&bytes).expect("stream") {
             let m = m.expect("message");
             if m.channel.topic == "/wmm/state" {
-                let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
-                let t = v["t"].as_f64().expect("t");
+                let t = wmm_runtime::trace::read::state(&m.channel.message_encoding, &m.data)
+                    .expect("a state")
+                    .t;
                 assert_eq!(m.log_time, start + (t * 1e9).round() as u64);
                 states += 1;
             }
@@ -893,7 +894,8 @@ fn a_urdf_arms_local_meshes_are_packaged_beside_the_trace_and_in_it() {
 fn run_takes_a_traces_encoding_by_name() {
     let trace = std::env::temp_dir().join(format!("wmm-cli-pb-{}.mcap", std::process::id()));
     let t = trace.to_str().expect("utf-8");
-    // Protobuf and CDR by default; JSON throughout when asked; wmm's own channels JSON always.
+    // Protobuf and CDR by default; JSON throughout when asked; wmm's per-tick channels in the
+    // trace's encoding, its events JSON always.
     for (flags, viewers, ros) in [
         (&[][..], "protobuf", "cdr"),
         (&["--encoding", "protobuf"][..], "protobuf", "cdr"),
@@ -925,13 +927,18 @@ fn run_takes_a_traces_encoding_by_name() {
         for topic in ["/joint_states", "/robot_description"] {
             assert_eq!(encoding(topic).as_deref(), Some(ros), "{flags:?} {topic}");
         }
-        for topic in ["/wmm/state", "/wmm/plot", "/wmm/events"] {
+        for topic in ["/wmm/state", "/wmm/plot"] {
             assert_eq!(
                 encoding(topic).as_deref(),
-                Some("json"),
+                Some(viewers),
                 "{flags:?} {topic}"
             );
         }
+        assert_eq!(
+            encoding("/wmm/events").as_deref(),
+            Some("json"),
+            "{flags:?}"
+        );
     }
     let out = wmm(&[
         "run",
@@ -1186,15 +1193,25 @@ fn a_mission_the_run_loop_does_not_execute_exits_1() {
 /// `wmm run missions/push_slide.wmm` into a fresh temporary folder (named after `tag`): the
 /// folder, the trace and the run's output (checked to have succeeded).
 fn push_slide_trace(tag: &str) -> (std::path::PathBuf, std::path::PathBuf, Output) {
+    push_slide_trace_with(tag, &[])
+}
+
+/// [`push_slide_trace`] with more flags to `wmm run`.
+fn push_slide_trace_with(
+    tag: &str,
+    flags: &[&str],
+) -> (std::path::PathBuf, std::path::PathBuf, Output) {
     let dir = std::env::temp_dir().join(format!("wmm-cli-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let trace = dir.join("push.mcap");
-    let out = wmm(&[
+    let mut args = vec![
         "run",
         "missions/push_slide.wmm",
         "--trace",
         trace.to_str().expect("utf-8"),
-    ]);
+    ];
+    args.extend(flags);
+    let out = wmm(&args);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     (dir, trace, out)
 }
@@ -1309,8 +1326,9 @@ fn with_nulls(src: &std::path::Path, dst: &std::path::Path) {
 #[test]
 fn a_trace_with_nulls_where_numbers_were_is_read() {
     // Older traces (and any NaN a run met) hold `null` where the schema says number:
-    // `wmm trace` and `wmm plot` read them, the nulls as NaN (a gap in a plot).
-    let (dir, trace, _) = push_slide_trace("nulls");
+    // `wmm trace` and `wmm plot` read them, the nulls as NaN (a gap in a plot). The JSON
+    // trace's: a Protobuf one holds NaN as NaN.
+    let (dir, trace, _) = push_slide_trace_with("nulls", &["--encoding", "json"]);
     let nulls = dir.join("nulls.mcap");
     with_nulls(&trace, &nulls);
     let nulls_s = nulls.to_str().expect("utf-8");

@@ -1,8 +1,8 @@
-//! Writing a trace: push_slide's run (23.9 s: 2 388 ticks of `/wmm/state` and `/tf`, its
-//! events, the scene), recorded once, then written into memory as `wmm run --trace` writes it,
-//! with each chunk compression, on the calling thread and (as `wmm run` writes it) on a thread
-//! of its own. Target (issue 25): zstd at most a third of the uncompressed size, its writing
-//! within 10 % of the uncompressed one's.
+//! Writing a trace: push_slide's run (23.9 s: 2 388 ticks of `/wmm/state`, `/wmm/plot`, `/tf`
+//! and `/joint_states`, its events, the scene), recorded once, then written into memory as
+//! `wmm run --trace` writes it, in JSON or Protobuf, with each chunk compression, on the calling
+//! thread and (as `wmm run` writes it) on a thread of its own. Target (issue 25): zstd at most a
+//! third of the uncompressed size, its writing within 10 % of the uncompressed one's.
 //!
 //!     cargo bench -p wmm-runtime --bench trace
 
@@ -123,6 +123,12 @@ fn bench(c: &mut Criterion) {
         ("none", Compression::None, false, json),
         ("lz4", Compression::Lz4, false, json),
         ("zstd", Compression::Zstd, false, json),
+        (
+            "none_protobuf",
+            Compression::None,
+            false,
+            Encoding::Protobuf,
+        ),
         ("none_background", Compression::None, true, json),
         ("zstd_background", Compression::Zstd, true, json),
         (

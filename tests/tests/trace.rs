@@ -523,6 +523,13 @@ fn a_protobuf_trace_carries_the_same_transforms_logs_urdf_and_joint_states() {
         wmm_runtime::trace::read::read(&pb).expect("the Protobuf trace reads"),
     );
     assert_eq!(a.samples.len(), b.samples.len());
+    // The states alike, number for number (compared as JSON: NaN for NaN); `/wmm/state` and
+    // `/wmm/plot` in Protobuf with wmm's own schemas, a message per tick on each.
+    let json_of = |s: &[wmm_runtime::trace::Sample]| serde_json::to_value(s).expect("JSON");
+    assert_eq!(json_of(&a.samples), json_of(&b.samples));
+    for topic in ["/wmm/state", "/wmm/plot"] {
+        assert_eq!(b.counts.get(topic), Some(&b.samples.len()), "{topic}");
+    }
     assert_eq!((a.obstacles, a.boards), (b.obstacles, b.boards));
     assert!(a.footprint.is_some() && a.footprint == b.footprint);
     let messages = |bytes: &[u8], topic: &str| -> Vec<(String, String, Vec<u8>)> {
@@ -540,6 +547,10 @@ fn a_protobuf_trace_carries_the_same_transforms_logs_urdf_and_joint_states() {
             })
             .collect()
     };
+    for topic in ["/wmm/state", "/wmm/plot"] {
+        let b = messages(&pb, topic);
+        assert!(!b.is_empty() && b.iter().all(|(s, m, _)| s == "protobuf" && m == "protobuf"));
+    }
     // /tf and /tf_static: Foxglove's Protobuf schema, the same frames and numbers.
     for topic in ["/tf", "/tf_static"] {
         let (a, b) = (messages(&json, topic), messages(&pb, topic));

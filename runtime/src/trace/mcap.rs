@@ -1,6 +1,7 @@
-//! The MCAP trace: JSON messages with JSON-Schema schemas (readable by Foxglove and by any MCAP
-//! reader) on `/wmm/state` (one message per tick), `/wmm/events` and `/wmm/log` (the events
-//! again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata record;
+//! The MCAP trace: `/wmm/state` (one message per tick), `/wmm/events` and `/wmm/log` (the
+//! events again as `foxglove.Log`, for a viewer's log panel), plus a `wmm.mission` metadata
+//! record; the messages in JSON with JSON-Schema schemas (readable by any MCAP reader) or in
+//! Protobuf ([`Encoding`]: `/wmm/events` is JSON in both);
 //! with the robot, Foxglove's channels ([`foxglove`]) and each tick's numbers by name on
 //! `/wmm/plot` ([`super::named`]).
 //! Log times are the run's start on the wall clock (the metadata's `start_unix_ns`; 0 without
@@ -343,11 +344,11 @@ impl<W: Write + Seek> McapTrace<W> {
             .compression_level(1)
             .create(out)
             .map_err(err)?;
-        let state = channel(
-            &mut writer,
-            &Schema::json("wmm.State", STATE_SCHEMA),
-            STATE_TOPIC,
-        )?;
+        let state_schema = match encoding {
+            Encoding::Json => Schema::json("wmm.State", STATE_SCHEMA),
+            Encoding::Protobuf => Schema::own("wmm.State", super::proto::state_schema()),
+        };
+        let state = channel(&mut writer, &state_schema, STATE_TOPIC)?;
         let events = channel(
             &mut writer,
             &Schema::json("wmm.Event", EVENT_SCHEMA),
@@ -496,10 +497,9 @@ impl<W: Write + Seek> McapTrace<W> {
                 .map(|a| a.name)
                 .collect(),
         );
-        let schema = named.schema();
         let plot = channel(
             self.here()?,
-            &Schema::json("wmm.Plot", &schema),
+            &Schema::plot(e, &named),
             super::named::PLOT_TOPIC,
         )?;
         self.plot = Some((plot, named));
@@ -668,9 +668,14 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
         // Encoded into the reused buffer: a tick allocates nothing here.
         let mut data = std::mem::take(&mut self.buffer);
         data.clear();
-        let written = serde_json::to_writer(&mut data, sample)
-            .map_err(err)
-            .and_then(|()| self.write(self.state, sample.t, &data));
+        let encoded = match self.encoding {
+            Encoding::Json => serde_json::to_writer(&mut data, sample).map_err(err),
+            Encoding::Protobuf => {
+                super::proto::write_state(&mut data, sample);
+                Ok(())
+            }
+        };
+        let written = encoded.and_then(|()| self.write(self.state, sample.t, &data));
         self.buffer = data;
         written?;
         if let Some(fg) = &mut self.foxglove
@@ -709,10 +714,14 @@ impl<W: Write + Seek> TraceSink for McapTrace<W> {
             let id = *id;
             // The state's buffer, its message written.
             let mut data = std::mem::take(&mut self.buffer);
-            let written = named
-                .write(&mut data, sample)
-                .map_err(err)
-                .and_then(|()| self.write(id, sample.t, &data));
+            let encoded = match self.encoding {
+                Encoding::Json => named.write(&mut data, sample).map_err(err),
+                Encoding::Protobuf => {
+                    named.write_protobuf(&mut data, sample);
+                    Ok(())
+                }
+            };
+            let written = encoded.and_then(|()| self.write(id, sample.t, &data));
             self.buffer = data;
             written?;
         }

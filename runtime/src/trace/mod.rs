@@ -4,6 +4,7 @@
 pub mod foxglove;
 pub mod metadata;
 pub mod named;
+pub mod proto;
 pub mod read;
 pub mod timeline;
 pub mod wire;

@@ -88,7 +88,7 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
         *trace.counts.entry(topic.clone()).or_default() += 1;
         match topic.as_str() {
             STATE_TOPIC => {
-                let s: Sample = serde_json::from_slice(&message.data)
+                let s = state(&message.channel.message_encoding, &message.data)
                     .map_err(|e| bad(format!("a state message is not valid: {e}")))?;
                 trace.samples.push(s);
             }
@@ -152,6 +152,15 @@ pub fn read(bytes: &[u8]) -> Result<Trace, NotATrace> {
     }
     Ok(trace)
 }
+/// A `/wmm/state` message in its channel's encoding (`json` or `protobuf`).
+pub fn state(message_encoding: &str, data: &[u8]) -> Result<Sample, String> {
+    if message_encoding == "protobuf" {
+        super::proto::read_state(data)
+    } else {
+        serde_json::from_slice(data).map_err(|e| e.to_string())
+    }
+}
+
 /// A board's cube of the Foxglove scene (x along its normal, y along its horizontal tangent)
 /// seen from above: the segment its width spans, through its centre.
 // As in `read`: indexing a `serde_json::Value` cannot panic.

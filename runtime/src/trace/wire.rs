@@ -4,7 +4,8 @@
 //! foxglove crate's own message types and descriptors) and ROS 2's CDR for the ROS messages
 //! (`/robot_description`, `/joint_states`), as rosbag2 records them. Rerun decodes only those:
 //! it shows a Protobuf trace's `/tf` as transforms and its URDF as the robot. wmm's own
-//! channels (`/wmm/*` but the log) stay JSON in both.
+//! per-tick channels (`/wmm/state`, `/wmm/plot`) follow the encoding, in Protobuf with schemas
+//! of wmm's own ([`super::proto`]); `/wmm/events` stays JSON in both.
 
 use std::borrow::Cow;
 
@@ -72,6 +73,24 @@ impl Schema {
             encoding: s.encoding,
             data: s.data,
             message_encoding: T::get_message_encoding(),
+        }
+    }
+
+    /// A Protobuf schema of wmm's own: `name`'s `FileDescriptorSet` ([`super::proto`]).
+    pub(crate) fn own(name: &str, descriptor: Vec<u8>) -> Schema {
+        Schema {
+            name: name.into(),
+            encoding: "protobuf".into(),
+            data: Cow::Owned(descriptor),
+            message_encoding: "protobuf".into(),
+        }
+    }
+
+    /// `/wmm/plot`'s, with the mission's names.
+    pub(crate) fn plot(e: Encoding, named: &super::named::Named) -> Schema {
+        match e {
+            Encoding::Json => Schema::json("wmm.Plot", &named.schema()),
+            Encoding::Protobuf => Schema::own("wmm.Plot", named.protobuf_schema()),
         }
     }
 
