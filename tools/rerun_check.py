@@ -12,7 +12,8 @@ tool, composed through Rerun's last transforms, where `/wmm/state` says the end-
 (to 1e-4 m: Rerun keeps transforms in 32-bit floats); the URDF's geometry as Rerun entities;
 the events as `TextLog`; the joint states as scalars; every mesh the trace packaged (a
 `file://` URL in the URDF, docs/traces.md) loaded by Rerun as that link's `Asset3D`, the very
-bytes of the file (`--meshes N`: and N of them). CI runs it on shipped missions' traces.
+bytes of the file (`--meshes N`: and N of them). `/wmm/state` is read by tools/wmm_mcap.py
+(`pip install mcap-protobuf-support`). CI runs it on shipped missions' traces.
 """
 
 import math

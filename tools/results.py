@@ -3,7 +3,8 @@
 
 Runs each of the paper's missions with `wmm run` (release build, the built-in simulator, seed
 1), draws its figures with `wmm plot` into docs/results/NAME/, and measures from the trace
-(read with the Python `mcap` package):
+(read with the Python `mcap` package, its Protobuf `/wmm/state` by `mcap-protobuf-support`:
+tools/wmm_mcap.py):
 
 - the impact peak: the largest true contact force over the `press` task (the impact and the
   force loop's settling after it), its overshoot over the 10 N set-point, and the impact's own

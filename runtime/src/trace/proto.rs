@@ -268,8 +268,9 @@ pub fn read_state(data: &[u8]) -> Result<Sample, String> {
         cycle_s: m.cycle_s.unwrap_or(f64::NAN),
         true_pose: m.true_pose,
         force_peak: m.force_peak,
-        tip_margin_m: m.tip_margin_m,
-        // As from JSON: a margin the robot cannot have (NaN) is absent.
+        // As from JSON, which writes a NaN `null`: a NaN margin (the slip margin of a robot
+        // without a wheel's μ) reads back absent.
+        tip_margin_m: m.tip_margin_m.filter(|m| !m.is_nan()),
         slip_margin: m.slip_margin.filter(|m| !m.is_nan()),
     })
 }
@@ -394,8 +395,8 @@ mod tests {
             cycle_s: f64::NAN,
             true_pose: vec![0.1, 0.2, 0.3],
             force_peak: vec![],
-            tip_margin_m: (k % 2 == 1).then_some(0.12),
-            slip_margin: (k % 3 == 1).then_some(0.5),
+            tip_margin_m: (k % 2 == 1).then_some(if k % 4 == 1 { 0.12 } else { f64::NAN }),
+            slip_margin: (k % 3 == 1).then_some(if k % 6 == 1 { 0.5 } else { f64::NAN }),
         }
     }
 
@@ -411,7 +412,9 @@ mod tests {
             let s = sample(k);
             write_state(&mut buf, &s);
             let back = read_state(&buf).expect("reads back");
-            assert_eq!(json(&back), json(&s), "sample {k}");
+            // As the same sample reads back from JSON (a NaN margin absent there too).
+            let via_json: Sample = serde_json::from_value(json(&s)).expect("JSON reads back");
+            assert_eq!(json(&back), json(&via_json), "sample {k}");
             // Bit for bit where JSON cannot tell: the infinity, -0.
             assert_eq!(back.u[2], f64::INFINITY);
             assert!(back.xi_dot_ref[1].is_sign_negative());
