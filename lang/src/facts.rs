@@ -36,15 +36,21 @@ pub struct RobotFacts {
     pub force_sensor: bool,
     /// Some wheel has a friction coefficient (a slip margin).
     pub friction: bool,
-    /// The robot's contact points span a support polygon (a tip-over margin).
-    pub support_polygon: bool,
     /// Its tip-over margin at rest at home, m (the robot file's payload included; `None`
-    /// without a support polygon, −∞ when not pressed on the ground).
+    /// without a support polygon — contact points that span none: no tip-over margin at all —
+    /// and −∞ when not pressed on the ground).
     pub home_tip_margin: Option<f64>,
     /// The named signals its backend provides.
     pub signals: Vec<String>,
     /// What holding a payload still at home takes of the arm's joints.
     pub holding: Holding,
+}
+
+impl RobotFacts {
+    /// The robot's contact points span a support polygon (a tip-over margin).
+    pub fn support_polygon(&self) -> bool {
+        self.home_tip_margin.is_some()
+    }
 }
 
 /// The arm at the robot's home configuration, for what a payload asks of its joints: each arm
@@ -294,7 +300,7 @@ fn robot_mission(
     }
     for c in m.constraints() {
         let kind = c.potential.kind.node.as_str();
-        if (kind == "tip_over" || kind == "slip") && !r.support_polygon {
+        if (kind == "tip_over" || kind == "slip") && !r.support_polygon() {
             out.push(crate::codes::check::no_margin(
                 &r.name,
                 kind,
@@ -400,13 +406,14 @@ fn robot_task(
                     Guard::Compare(c) if c.sensor.node == "slip_margin" && !r.friction => out.push(
                         crate::codes::check::no_margin(&r.name, "slip_margin", true, c.sensor.span),
                     ),
-                    Guard::Compare(c) if c.sensor.node == "tip_margin" && !r.support_polygon => out
-                        .push(crate::codes::check::no_margin(
+                    Guard::Compare(c) if c.sensor.node == "tip_margin" && !r.support_polygon() => {
+                        out.push(crate::codes::check::no_margin(
                             &r.name,
                             "tip_margin",
                             false,
                             c.sensor.span,
-                        )),
+                        ))
+                    }
                     Guard::Signal(c) if !signals.contains(c.sensor.node.as_str()) => {
                         out.push(crate::codes::check::unknown_signal(
                             &r.name,

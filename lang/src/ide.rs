@@ -1155,7 +1155,6 @@ mod tests {
             max_tool_speed: 1.0,
             force_sensor: false,
             friction: false,
-            support_polygon: true,
             home_tip_margin: Some(0.1),
             signals: vec!["closed".into()],
             holding: Default::default(),

@@ -1201,15 +1201,13 @@ impl<'m> Sim<'m> {
                 self.time, self.model.wheels[i].name, m.normal[i]
             ));
         }
-        let slip: Vec<Option<f64>> = m
-            .slip
-            .iter()
-            .zip(m.normal.iter())
-            .map(|(s, &n)| s.filter(|_| n > 0.0))
-            .collect();
-        let worst = self
-            .sliding
-            .advance(&slip, &self.model.ground.mu, self.tree.gravity.norm(), h);
+        let worst = self.sliding.advance(
+            &m.slip,
+            m.normal.as_slice(),
+            &self.model.ground.mu,
+            self.tree.gravity.norm(),
+            h,
+        );
         if let Some((i, slid)) = worst
             && slid > self.config.slide_tolerance_m
         {

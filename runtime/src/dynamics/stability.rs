@@ -477,12 +477,14 @@ pub struct Sliding {
 }
 
 impl Sliding {
-    /// Advances each wheel by `dt` with its slip margin (`None`: not judged, e.g. no μ or a
-    /// wheel off the ground) and its μ, under gravity `g` (m/s²); returns the wheel that has
-    /// slid farthest in its current episode, with the distance, if any slides.
+    /// Advances each wheel by `dt` with its slip margin (`None`: not judged, no μ), its normal
+    /// load (a wheel the ground does not press, N ≤ 0, is not judged either) and its μ, under
+    /// gravity `g` (m/s²); returns the wheel that has slid farthest in its current episode,
+    /// with the distance, if any slides.
     pub fn advance(
         &mut self,
         slip: &[Option<f64>],
+        normal: &[f64],
         mu: &[Option<f64>],
         g: f64,
         dt: f64,
@@ -491,10 +493,13 @@ impl Sliding {
         self.speed.resize(n, 0.0);
         self.distance.resize(n, 0.0);
         self.duration.resize(n, 0.0);
-        for (i, (s, mu)) in slip.iter().zip(mu).enumerate() {
+        for (i, ((s, mu), &load)) in slip.iter().zip(mu).zip(normal).enumerate() {
             let (Some(s), Some(mu)) = (s, mu) else {
                 continue;
             };
+            if load <= 0.0 {
+                continue;
+            }
             let a = -mu * g * s.max(-1e3);
             let v = self.speed[i];
             if v <= 0.0 && a <= 0.0 {
@@ -996,8 +1001,8 @@ mod tests {
 
     /// Held past its friction cone (slip margin s < 0), a wheel slides from rest as
     /// d = ½ μ g |s| t², at checks 5, 10 and 20 ms apart; back inside it stops after v² / (2 μ
-    /// g s) more and its episode is forgotten; a wheel without μ, or inside its cone, never
-    /// slides.
+    /// g s) more and its episode is forgotten; a wheel without μ, inside its cone, or not
+    /// pressed on the ground never slides.
     #[test]
     fn a_wheel_past_its_cone_slides_as_the_point_mass_it_carries() {
         let (g, mu) = (9.81, 0.6);
@@ -1007,8 +1012,9 @@ mod tests {
             let mut worst = None;
             while t < 0.2 - 1e-9 {
                 worst = w.advance(
-                    &[Some(-0.25), Some(0.5), None],
-                    &[Some(mu), Some(mu), None],
+                    &[Some(-0.25), Some(0.5), None, Some(-0.25)],
+                    &[1.0, 1.0, 1.0, 0.0],
+                    &[Some(mu), Some(mu), None, Some(mu)],
                     g,
                     dt,
                 );
@@ -1021,7 +1027,10 @@ mod tests {
                 (d - want).abs() < 1e-12 * want.max(1.0),
                 "{dt}: {d} vs {want}"
             );
-            assert_eq!((w.distance[1], w.distance[2]), (0.0, 0.0));
+            assert_eq!(
+                (w.distance[1], w.distance[2], w.distance[3]),
+                (0.0, 0.0, 0.0)
+            );
             assert!((w.duration[0] - t).abs() < 1e-9);
             // Back inside at s = 0.5: it brakes at μ g 0.5 and stops within v / (μ g 0.5).
             let v = w.speed[0];
@@ -1029,8 +1038,9 @@ mod tests {
             let mut k = 0;
             while w
                 .advance(
-                    &[Some(0.5), Some(0.5), None],
-                    &[Some(mu), Some(mu), None],
+                    &[Some(0.5), Some(0.5), None, Some(-0.25)],
+                    &[1.0, 1.0, 1.0, 0.0],
+                    &[Some(mu), Some(mu), None, Some(mu)],
                     g,
                     dt,
                 )

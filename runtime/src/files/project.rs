@@ -357,10 +357,6 @@ pub fn robot_facts(model: &Wmm) -> RobotFacts {
         max_tool_speed: model.max_tool_speed(),
         force_sensor: model.sensors.force,
         friction: model.ground.mu.iter().any(Option::is_some),
-        support_polygon: crate::dynamics::stability::has_support_polygon(
-            model,
-            &crate::dynamics::Tree::whole(model),
-        ),
         home_tip_margin: crate::dynamics::stability::margin_at_rest(
             model,
             &crate::dynamics::Tree::whole(model),

@@ -497,11 +497,11 @@ impl<W: Write + Seek> McapTrace<W> {
                 .map(|a| a.name)
                 .collect(),
         );
-        let plot = channel(
-            self.here()?,
-            &Schema::plot(e, &named),
-            super::named::PLOT_TOPIC,
-        )?;
+        let plot_schema = match e {
+            Encoding::Json => Schema::json("wmm.Plot", &named.schema()),
+            Encoding::Protobuf => Schema::own("wmm.Plot", named.protobuf_schema()),
+        };
+        let plot = channel(self.here()?, &plot_schema, super::named::PLOT_TOPIC)?;
         self.plot = Some((plot, named));
         self.foxglove = Some(Foxglove {
             protobuf: (e == Encoding::Protobuf).then(|| wire::Transforms::new(&pairs)),

@@ -211,7 +211,7 @@ impl Named {
     /// The Protobuf schema ([`proto`]): `wmm.Plot` with the JSON's fields and names (the
     /// constraints' and actuators' made field names: [`proto::field_names`]).
     pub fn protobuf_schema(&self) -> Vec<u8> {
-        use proto::Kind::{Double, Int32, Message, String};
+        use proto::Kind::{self, Double, Int32, Message};
         let doubles = |names: &'static [&'static str]| names.iter().map(|&n| (n, Double));
         let constraints = proto::field_names(&self.constraints);
         let actuators = proto::field_names(&self.actuators);
@@ -222,7 +222,7 @@ impl Named {
                     "Plot",
                     [
                         ("t", Double),
-                        ("state", String),
+                        ("state", Kind::String),
                         ("set_point", Message("Coordinates")),
                         ("tool", Message("Coordinates")),
                         ("error", Message("Error")),

@@ -86,14 +86,6 @@ impl Schema {
         }
     }
 
-    /// `/wmm/plot`'s, with the mission's names.
-    pub(crate) fn plot(e: Encoding, named: &super::named::Named) -> Schema {
-        match e {
-            Encoding::Json => Schema::json("wmm.Plot", &named.schema()),
-            Encoding::Protobuf => Schema::own("wmm.Plot", named.protobuf_schema()),
-        }
-    }
-
     fn ros2(name: &str, definition: &'static str) -> Schema {
         Schema {
             name: name.into(),
